@@ -16,6 +16,7 @@ __all__ = [
     "IntegrationError",
     "StoreError",
     "AquaromWarning",
+    "AquaromDeprecationWarning",
     "PhysicalLimitWarning",
 ]
 
@@ -56,7 +57,17 @@ class WorkspaceError(ParameterError):
 
 
 class IntegrationError(AquaromError, RuntimeError):
-    """Raised by :meth:`aquarom.results.SimResult.raise_for_status` on a failed run."""
+    """Raised by :meth:`aquarom.results.SimResult.raise_for_status` on a failed run.
+
+    Attributes
+    ----------
+    reason:
+        The :class:`aquarom.results.Reason` of the failed run (``None`` when raised elsewhere).
+    """
+
+    def __init__(self, message: str, reason=None):
+        super().__init__(message)
+        self.reason = reason
 
 
 class StoreError(AquaromError, RuntimeError):
@@ -65,6 +76,14 @@ class StoreError(AquaromError, RuntimeError):
 
 class AquaromWarning(UserWarning):
     """Base class of aquarom's warnings."""
+
+
+class AquaromDeprecationWarning(AquaromWarning, DeprecationWarning):
+    """An old spelling (a name, an argument order, a CLI group) that still works for one release.
+
+    The message names the new spelling. Shown by default (it derives from
+    :class:`UserWarning` too), so a script's user sees it, not only its author.
+    """
 
 
 class PhysicalLimitWarning(AquaromWarning):

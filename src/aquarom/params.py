@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import typing
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
@@ -39,7 +40,7 @@ import numpy as np
 
 from .errors import ParameterError
 
-__all__ = ["Params", "ParamSpec", "param", "PresetRegistry", "Preset", "parse_assignment"]
+__all__ = ["Params", "ParamSpec", "param", "PresetRegistry", "Preset", "parse_assignment", "preset_key", "PRESET_NAME"]
 
 _META_KEY = "aquarom"
 
@@ -335,11 +336,22 @@ class Preset(Generic[T]):
     description: str = ""
 
 
+#: The one naming scheme of presets: lower-case words joined by hyphens (``"firm-mud"``, ``"pitch-table1"``).
+PRESET_NAME = re.compile(r"^[a-z0-9][a-z0-9.]*(-[a-z0-9.]+)*$")
+
+
+def preset_key(name: str) -> str:
+    """The canonical spelling of a preset name: lower case, ``_`` and spaces as ``-``."""
+    return "-".join(str(name).strip().lower().replace("_", " ").split())
+
+
 class PresetRegistry(Generic[T]):
     """Named parameter sets of one kind (e.g. the AQUA axis presets).
 
     ``registry["pitch"]`` returns the parameter object; an unknown name raises
-    :class:`ParameterError` listing the known ones.
+    :class:`ParameterError` listing the known ones. Names follow one scheme,
+    :data:`PRESET_NAME` (``"firm-mud"``); a lookup accepts any spelling that
+    :func:`preset_key` maps to it (``"firm_mud"``, ``"Firm-Mud"``).
     """
 
     kind: ClassVar[str] = "preset"
@@ -349,6 +361,10 @@ class PresetRegistry(Generic[T]):
         self._items: dict[str, Preset[T]] = {}
 
     def register(self, name: str, value: T, *, source: str, description: str = "") -> T:
+        """Add a preset under its canonical name (:func:`preset_key`; ``firm_mud`` becomes ``firm-mud``)."""
+        name = preset_key(name)
+        if not PRESET_NAME.match(name):
+            raise ValueError(f"{self.what} preset name {name!r} must be lower-case words joined by hyphens")
         if name in self._items:
             raise ValueError(f"{self.what} preset {name!r} registered twice")
         self._items[name] = Preset(name, value, source, description)
@@ -357,16 +373,30 @@ class PresetRegistry(Generic[T]):
     def __getitem__(self, name: str) -> T:
         return self.info(name).value
 
+    def get(self, name: str, default: Any = None) -> Any:
+        """The preset ``name``, or ``default`` when there is none."""
+        return self[name] if name in self else default
+
     def info(self, name: str) -> Preset[T]:
         try:
-            return self._items[name]
-        except KeyError:
+            return self._items[preset_key(name)]
+        except (KeyError, AttributeError):
             raise ParameterError(
                 f"unknown {self.what} preset {name!r}; known: {', '.join(self._items) or '(none)'}"
             ) from None
 
+    def items(self):
+        """``(name, value)`` pairs in registration order."""
+        return [(k, p.value) for k, p in self._items.items()]
+
+    def values(self):
+        return [p.value for p in self._items.values()]
+
+    def keys(self):
+        return list(self._items)
+
     def __contains__(self, name: object) -> bool:
-        return name in self._items
+        return isinstance(name, str) and preset_key(name) in self._items
 
     def names(self) -> list[str]:
         return list(self._items)

@@ -14,7 +14,7 @@ from typing import Annotated, Any
 import typer
 from rich.markup import escape
 
-from ..cli._common import JsonFlag, PlotOption, SetOption, emit_json, err, print_table
+from ..console import JsonFlag, PlotOption, SetOption, emit_json, err, print_table
 from ..errors import ParameterError
 
 app = typer.Typer(no_args_is_help=True, help="AQUA six-flipper robot: per-axis attitude model.")

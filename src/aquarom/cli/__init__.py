@@ -27,32 +27,29 @@ app = typer.Typer(
     add_completion=False,
 )
 
-# -- robot families --------------------------------------------------------------
+# -- robot families: one group per family, named as its package ---------------------------------
+# (The old spellings stay for one release as hidden, deprecated aliases: ``swim`` for ``swimmer``,
+# ``leg``/``seabed``/``actuator``/``joint`` for ``quadruped leg|seabed|actuator|joint``.)
 from ..aqua.cli import app as _aqua_app  # noqa: E402
+from ..quadruped.cli import SUBGROUPS as _quadruped_subgroups  # noqa: E402
+from ..quadruped.cli import app as _quadruped_app  # noqa: E402
+from ..swimmer.cli import app as _swimmer_app  # noqa: E402
+from ..swimmer.workbench.cli import mount as _mount_workbench  # noqa: E402
+
+_mount_workbench(_swimmer_app)  # trial, sweep, optimize, compare: the swimmer's gait-design workbench
 
 app.add_typer(_aqua_app, name="aqua", help="AQUA six-flipper robot: per-axis attitude model, characterisation, fitting.")
-from ..swimmer.cli import app as _swim_app  # noqa: E402
-
-app.add_typer(_swim_app, name="swim", help="N-link swimmers (Trident): slender-cylinder and potential-flow models.")
-
-from ..quadruped.cli import actuator_app as _actuator_app  # noqa: E402
-from ..quadruped.cli import joint_app as _joint_app  # noqa: E402
-from ..quadruped.cli import leg_app as _leg_app  # noqa: E402
-from ..quadruped.cli import seabed_app as _seabed_app  # noqa: E402
-
-app.add_typer(_leg_app, name="leg", help="Seabed quadruped: 5R five-bar leg kinematics, workspace, foot trajectories.")
-app.add_typer(_seabed_app, name="seabed", help="Seabed quadruped: soil contact forces and foot penetration.")
-app.add_typer(_actuator_app, name="actuator", help="Seabed quadruped: joint gearbox sizing and PWM speed maps.")
-app.add_typer(_joint_app, name="joint", help="Seabed quadruped: PID joint position control through the ESC.")
-from ..quadruped.multibody.cli import app as _quadruped_mb_app  # noqa: E402
-
-app.add_typer(_quadruped_mb_app, name="quadruped", help="Seabed quadruped multibody gait (MuJoCo): joint torques and speeds.")
+app.add_typer(_swimmer_app, name="swimmer", help="N-link swimmers (Trident): slender-cylinder and potential-flow models, gait design.")
+app.add_typer(_quadruped_app, name="quadruped", help="Seabed quadruped with 5R legs: kinematics, soil, actuators, joint control, multibody gait.")
+app.add_typer(_swimmer_app, name="swim", hidden=True, deprecated=True, help="Deprecated alias of 'aquarom swimmer'.")
+for _name, (_sub, _help) in _quadruped_subgroups.items():
+    app.add_typer(_sub, name=_name, hidden=True, deprecated=True, help=f"Deprecated alias of 'aquarom quadruped {_name}'.")
 
 
 @app.command("reproduce")
 def reproduce_cmd(
     targets: Annotated[
-        list[str] | None, typer.Argument(help="Which papers: all (default), or target names.", show_default=False)
+        list[str] | None, typer.Argument(help="What to reproduce: all (default), family targets (aqua, swimmer, quadruped) or claim ids (aqua.table1.pitch).", show_default=False)
     ] = None,
     out: Annotated[Path, typer.Option("--out", help="Output directory for results.json and report.html.")] = Path(
         "results"

@@ -8,7 +8,9 @@ result's ``info``.
 
 from __future__ import annotations
 
-__all__: list[str] = ["dopri5"]
+from .options import SCIPY_METHODS, Dopri5, FixedStep, ScipyIVP, SolverOptions, solver_options
+
+__all__: list[str] = ["dopri5", "SolverOptions", "Dopri5", "ScipyIVP", "FixedStep", "solver_options", "SCIPY_METHODS"]
 
 
 def __getattr__(name: str):

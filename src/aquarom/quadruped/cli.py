@@ -1,4 +1,8 @@
-"""``aquarom leg|seabed|actuator|joint ...`` commands (the seabed-legs family).
+"""``aquarom quadruped leg|seabed|actuator|joint|simulate ...``: the seabed-quadruped family's commands.
+
+:data:`app` is the family's one CLI group; ``simulate`` is the multibody gait
+(:mod:`aquarom.quadruped.multibody.cli`). The old top-level groups ``aquarom leg``,
+``seabed``, ``actuator`` and ``joint`` remain as deprecated aliases for one release.
 
 Lengths in m and forces in N at the CLI as inside; angles in degrees (options
 ending ``-deg``) and speeds in rpm (``-rpm``) at the edge only. Every command
@@ -13,14 +17,30 @@ from typing import Annotated
 
 import typer
 
-from ..cli._common import JsonFlag, PlotOption, SetOption, emit_json, err, print_table
+from ..console import JsonFlag, PlotOption, SetOption, emit_json, err, print_table
 
-__all__ = ["leg_app", "seabed_app", "actuator_app", "joint_app"]
+__all__ = ["app", "leg_app", "seabed_app", "actuator_app", "joint_app", "SUBGROUPS"]
 
 leg_app = typer.Typer(no_args_is_help=True, help="5R five-bar leg: inverse/forward kinematics, workspace, foot trajectories.")
 seabed_app = typer.Typer(no_args_is_help=True, help="Seabed soil: sphere-plane contact force and foot penetration.")
 actuator_app = typer.Typer(no_args_is_help=True, help="Joint actuators: gearbox sizing and the PWM speed map.")
 joint_app = typer.Typer(no_args_is_help=True, help="PID joint position control through a speed-controlled motor.")
+
+#: The family's sub-groups: name -> (Typer app, help in the family group).
+SUBGROUPS: dict[str, tuple[typer.Typer, str]] = {
+    "leg": (leg_app, "5R five-bar leg kinematics, workspace, foot trajectories."),
+    "seabed": (seabed_app, "Soil contact forces and foot penetration."),
+    "actuator": (actuator_app, "Joint gearbox sizing and PWM speed maps."),
+    "joint": (joint_app, "PID joint position control through the ESC."),
+}
+
+#: ``aquarom quadruped``: the whole family in one group.
+app = typer.Typer(
+    no_args_is_help=True,
+    help="Seabed quadruped with 5R legs (paper 3): legs, soil, actuators, joint control, multibody gait.",
+)
+for _name, (_sub, _help) in SUBGROUPS.items():
+    app.add_typer(_sub, name=_name, help=_help)
 
 LegPreset = Annotated[str, typer.Option("--preset", help="Leg geometry preset (paper, symmetric).")]
 DEG = math.pi / 180.0
@@ -410,3 +430,11 @@ def joint_track(
         emit_json(out)
     else:
         print_table(f"tracking {joint}", ["unit", "MSE"], [[f"{u}^2", v] for u, v in out["mse"].items()])
+
+
+# the multibody gait (MuJoCo): ``aquarom quadruped simulate``
+from .multibody.cli import simulate_cmd as _multibody_simulate  # noqa: E402
+
+app.command("simulate", help="Multibody gait (MuJoCo) on the seabed: joint torques, speeds, envelope, video.")(
+    _multibody_simulate
+)

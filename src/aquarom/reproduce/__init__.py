@@ -21,13 +21,28 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..claims import (
+    Claim,
+    ClaimRegistry,
+    Context,
+    Figure,
+    Section,
+    compare_exact,
+    compare_number,
+    compare_range,
+    inconsistent,
+)
+from ..contract import deprecated
 from ..errors import AquaromError
 from ..jsonutil import write_json_atomic
-from .claims import Claim, compare_exact, compare_number, compare_range, inconsistent
 
 __all__ = [
     "TARGETS",
+    "TARGET_ALIASES",
     "Claim",
+    "ClaimRegistry",
+    "registries",
+    "find_claim",
     "Section",
     "Context",
     "Figure",
@@ -38,103 +53,90 @@ __all__ = [
     "inconsistent",
 ]
 
-#: target name -> providers ("module:function"), in report order.
+#: target name (= family name) -> providers, in report order. A provider is ``"module:NAME"``
+#: where NAME is a :class:`~aquarom.claims.ClaimRegistry` (or a function ``f(ctx) -> Section``).
 TARGETS: dict[str, tuple[str, ...]] = {
     "aqua": ("aquarom.aqua.reproduce:reproduce",),
-    "trident": ("aquarom.swimmer.reproduce:reproduce", "aquarom.swimmer.workbench.reproduce:reproduce"),
+    "swimmer": ("aquarom.swimmer.reproduce:reproduce", "aquarom.swimmer.workbench.reproduce:reproduce"),
     "quadruped": ("aquarom.quadruped.reproduce:reproduce", "aquarom.quadruped.multibody.reproduce:reproduce"),
 }
 
-
-@dataclass(frozen=True)
-class Figure:
-    """A figure of the report: a PNG file under ``out/figures``."""
-
-    name: str
-    caption: str
-    path: Path
-
-
-@dataclass
-class Section:
-    """What one provider reproduced.
-
-    Attributes
-    ----------
-    key: short name (``"aqua"``).
-    title: heading in the report.
-    paper: the paper's file name.
-    claims: the claims, in report order.
-    figures: figures added through :meth:`Context.add_figure`.
-    notes: paragraphs of text for the report (conventions chosen, caveats).
-    tables: extra tables, each ``{"title": str, "columns": [...], "rows": [[...], ...]}``.
-    """
-
-    key: str
-    title: str
-    paper: str
-    claims: list[Claim] = field(default_factory=list)
-    figures: list[Figure] = field(default_factory=list)
-    notes: list[str] = field(default_factory=list)
-    tables: list[dict[str, Any]] = field(default_factory=list)
-    seconds: float = 0.0
-
-
-class Context:
-    """What a provider gets: where to write, how thorough to be, a progress hook.
-
-    Attributes
-    ----------
-    out: output directory.
-    quick: a fast run (CI): fewer samples, shorter fits; claims must stay meaningful.
-    """
-
-    def __init__(self, out: Path, *, quick: bool = False, progress: Callable[[str], None] | None = None):
-        self.out = Path(out)
-        self.quick = quick
-        self.figures_dir = self.out / "figures"
-        self._progress = progress or (lambda msg: None)
-        self._figures: list[Figure] = []
-
-    def step(self, message: str) -> None:
-        """Report progress (shown by the CLI's progress display)."""
-        self._progress(message)
-
-    def add_figure(self, fig: Any, name: str, caption: str) -> Figure:
-        """Save a matplotlib figure as ``figures/<name>.png`` and close it."""
-        import matplotlib.pyplot as plt
-
-        self.figures_dir.mkdir(parents=True, exist_ok=True)
-        path = self.figures_dir / f"{name}.png"
-        fig.savefig(path, dpi=110, bbox_inches="tight")
-        plt.close(fig)
-        f = Figure(name, caption, path)
-        self._figures.append(f)
-        return f
-
-    def take_figures(self) -> list[Figure]:
-        figs, self._figures = self._figures, []
-        return figs
+#: Old target names, kept for one release (each use warns).
+TARGET_ALIASES: dict[str, str] = {"trident": "swimmer"}
 
 
 def resolve(targets: Iterable[str]) -> list[str]:
-    """Providers for target names (``all`` = every target)."""
+    """Providers for target names (``all`` = every target). Claim ids: see :func:`plan`."""
+    return [p for p, _ in plan(targets)]
+
+
+def plan(targets: Iterable[str]) -> list[tuple[str, frozenset[str] | None]]:
+    """``(provider, claim ids or None for all)`` for target names and/or claim ids, in report order.
+
+    A name is ``all``, a target (:data:`TARGETS`, or a deprecated alias), or a claim id such as
+    ``aqua.table1.pitch`` (then only the function producing it runs).
+    """
     names = list(targets) or ["all"]
-    providers: list[str] = []
+    whole: list[str] = []
+    single: dict[str, set[str]] = {}
     for name in names:
+        if name in TARGET_ALIASES:
+            deprecated(f"reproduction target {name!r}", repr(TARGET_ALIASES[name]))
+            name = TARGET_ALIASES[name]
         if name == "all":
             for ps in TARGETS.values():
-                providers.extend(p for p in ps if p not in providers)
+                whole.extend(p for p in ps if p not in whole)
         elif name in TARGETS:
-            providers.extend(p for p in TARGETS[name] if p not in providers)
+            whole.extend(p for p in TARGETS[name] if p not in whole)
         else:
-            raise AquaromError(f"unknown reproduction target {name!r}; known: all, {', '.join(TARGETS)}")
-    return providers
+            provider = find_claim(name)
+            single.setdefault(provider, set()).add(name)
+    order = [p for ps in TARGETS.values() for p in ps]
+    out: list[tuple[str, frozenset[str] | None]] = []
+    for p in order:
+        if p in whole:
+            out.append((p, None))
+        elif p in single:
+            out.append((p, frozenset(single[p])))
+    return out
 
 
-def _load(path: str) -> Callable[[Context], Section]:
+def _load(path: str) -> Any:
     module, _, func = path.partition(":")
     return getattr(importlib.import_module(module), func)
+
+
+def registries() -> dict[str, ClaimRegistry]:
+    """Every provider that is a :class:`ClaimRegistry`, by provider path (imports the families)."""
+    out: dict[str, ClaimRegistry] = {}
+    for ps in TARGETS.values():
+        for p in ps:
+            obj = _load(p)
+            if isinstance(obj, ClaimRegistry):
+                out[p] = obj
+    return out
+
+
+def find_claim(claim_id: str) -> str:
+    """The provider whose registry produces ``claim_id``; an unknown id lists the targets and close ids."""
+    family = claim_id.split(".")[0]
+    family = TARGET_ALIASES.get(family, family)
+    candidates = [p for p in TARGETS.get(family, ()) if True] or [p for ps in TARGETS.values() for p in ps]
+    known: list[str] = []
+    for p in candidates:
+        obj = _load(p)
+        if isinstance(obj, ClaimRegistry):
+            if claim_id in obj:
+                return p
+            known.extend(obj.ids())
+    import difflib
+
+    close = difflib.get_close_matches(claim_id, known, n=3, cutoff=0.6)
+    hint = f"; did you mean {', '.join(close)}?" if close else ""
+    raise AquaromError(
+        f"unknown reproduction target {claim_id!r} (neither a target nor a claim id); "
+        f"targets: all, {', '.join(TARGETS)}{hint}"
+    )
 
 
 def run(
@@ -152,21 +154,28 @@ def run(
     from .report import write_report
 
     out = Path(out)
+    steps = plan(targets)
     out.mkdir(parents=True, exist_ok=True)
-    providers = resolve(targets)
     sections: list[Section] = []
     errors: list[tuple[str, str]] = []
-    for path in providers:
+    for path, only in steps:
         ctx = Context(out, quick=quick, progress=progress)
         ctx.step(f"{path}")
         t0 = time.perf_counter()
         try:
-            section = _load(path)(ctx)
+            provider = _load(path)
+            if isinstance(provider, ClaimRegistry):
+                section = provider.run(ctx, only=only)
+            else:
+                section = provider(ctx)
+                section.figures.extend(ctx.take_figures())
+                if only is not None:
+                    section.claims = [c for c in section.claims if c.id in only]
+                section.seconds = time.perf_counter() - t0
         except Exception:
             errors.append((path, traceback.format_exc()))
         else:
-            section.figures.extend(ctx.take_figures())
-            section.seconds = time.perf_counter() - t0
+            errors.extend(section.errors)
             sections.append(section)
         _write(out, sections, errors, quick)
     write_report(out, sections, errors, quick=quick)

@@ -7,7 +7,7 @@ from typing import Annotated, Any
 
 import typer
 
-from ..cli._common import JsonFlag, PlotOption, SetOption, emit_json, err, print_table
+from ..console import JsonFlag, PlotOption, SetOption, emit_json, err, print_table
 from ..errors import ParameterError
 from ..params import Params, parse_assignment
 
@@ -174,8 +174,3 @@ def params_cmd(robot: RobotOption = "trident", set_: SetOption = None, json_out:
     print_table(f"robot {robot}: {ROBOTS.info(robot).source}", ["name", "value", "unit", "range", "doc"],
                 [[r["name"], r["value"], r["unit"], r["range"], r["doc"]] for r in rows])
 
-
-# the gait-design workbench: trial, sweep, optimize, compare (aquarom.swimmer.workbench)
-from .workbench.cli import mount as _mount_workbench  # noqa: E402
-
-_mount_workbench(app)

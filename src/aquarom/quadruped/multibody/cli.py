@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from ...cli._common import JsonFlag, SetOption, emit_json, err, print_table, progress
+from ...console import JsonFlag, SetOption, emit_json, err, print_table, progress
 from ...errors import ParameterError
 
 app = typer.Typer(no_args_is_help=True, help="Seabed quadruped: MuJoCo multibody gait with closed five-bar legs and the soil law.")

@@ -25,7 +25,7 @@ from typing import Annotated
 
 import typer
 
-from ...cli._common import JsonFlag, PlotOption, SetOption, emit_json, err, print_table, progress
+from ...console import JsonFlag, PlotOption, SetOption, emit_json, err, print_table, progress
 from ...errors import ParameterError
 
 __all__ = ["trial_app", "sweep_cmd", "optimize_cmd", "compare_cmd", "mount"]

@@ -1,0 +1,461 @@
+"""Claims from the papers, set beside what our models give, and the registry that holds them.
+
+Each paper's claims are small functions registered in a :class:`ClaimRegistry`
+(one per reproduction provider)::
+
+    CLAIMS = ClaimRegistry("aqua", title="AQUA: ...", paper=refs.AQUA)
+
+    @CLAIMS.add("aqua.table1.pitch", tags=("quick",))
+    def table1_pitch(ctx: Context) -> Claim:
+        ch = ctx.memo("characterization:pitch", lambda: characterize(preset("pitch")))
+        return compare_number("aqua.table1.pitch", paper=CLAIMS.paper.file, ...)
+
+``aquarom reproduce aqua.table1.pitch`` runs that one function; a registry is also the
+provider ``aquarom reproduce aqua`` runs (:meth:`ClaimRegistry.__call__`), and tests
+parametrise over :meth:`ClaimRegistry.entries`. Figures, tables and notes that belong to
+the paper's section but are no claim are registered with :meth:`ClaimRegistry.material`.
+This module is core (it imports no model), so every family can register its claims.
+
+A :class:`Claim` is one row of ``results.json``. Its ``status`` is never typed in
+by hand: the constructors :func:`compare_number`, :func:`compare_range` and
+:func:`compare_exact` derive it from the values and the tolerance, and a claim
+that comes out ``differs`` must carry an ``explanation`` with the evidence (the
+constructors raise if none was given). :func:`inconsistent` records a published
+figure that contradicts the paper's own numbers: it is always ``differs``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import traceback
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from .errors import AquaromError
+from .jsonutil import to_jsonable
+from .refs import Paper
+
+__all__ = [
+    "Claim",
+    "compare_number",
+    "compare_range",
+    "compare_exact",
+    "inconsistent",
+    "ClaimStatus",
+    "ClaimRegistry",
+    "ClaimEntry",
+    "Context",
+    "Section",
+    "Figure",
+]
+
+ClaimStatus = Literal["reproduced", "differs"]
+
+Explanation = str | Callable[[], str] | None
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One paper claim and our value.
+
+    Attributes
+    ----------
+    id: stable identifier, ``<paper-key>.<short-name>``, e.g. ``aqua.table1.pitch``.
+    paper: the paper's file name in ``shared/papers``.
+    where: table / figure / section of the paper.
+    claim: the claim in words.
+    paper_value: the published value (number, ``[lo, hi]`` range, or text).
+    our_value: what aquarom computes.
+    unit: unit of both values (``"-"`` when dimensionless or qualitative).
+    tolerance: how close counts as reproduced, e.g. ``{"rel": 0.1}``, ``{"abs": 0.02}``,
+        ``{"range": [lo, hi]}``, ``{"match": "exact"}``, with a ``why`` entry justifying it.
+    status: ``"reproduced"`` or ``"differs"``, derived from the values.
+    explanation: for ``differs``: why, with the evidence; optional otherwise.
+    details: supporting numbers (JSON-serialisable).
+    """
+
+    id: str
+    paper: str
+    where: str
+    claim: str
+    paper_value: Any
+    our_value: Any
+    unit: str
+    tolerance: Mapping[str, Any]
+    status: ClaimStatus
+    explanation: str | None = None
+    details: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.status not in ("reproduced", "differs"):
+            raise ValueError(f"claim {self.id}: status must be 'reproduced' or 'differs', got {self.status!r}")
+        if self.status == "differs" and not (self.explanation and self.explanation.strip()):
+            raise ValueError(f"claim {self.id} differs from the paper but has no explanation")
+
+    @property
+    def reproduced(self) -> bool:
+        return self.status == "reproduced"
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        if d["explanation"] is None:
+            d.pop("explanation")
+        return to_jsonable(d)
+
+
+def _explain(explanation: Explanation, claim_id: str, default: str | None = None) -> str:
+    text = explanation() if callable(explanation) else explanation
+    if not text:
+        if default is None:
+            raise ValueError(f"claim {claim_id} differs from the paper and no explanation was supplied")
+        return default
+    return text
+
+
+def _decided(
+    ok: bool,
+    *,
+    tolerance: Mapping[str, Any],
+    if_differs: Explanation,
+    note: str | None,
+    details: Mapping[str, Any] | None,
+    **fields: Any,
+) -> Claim:
+    """A claim whose status is ``ok``; the explanation is the evidence when it differs."""
+    return Claim(
+        **fields,
+        tolerance=tolerance,
+        status="reproduced" if ok else "differs",
+        explanation=note if ok else _explain(if_differs, fields["id"]),
+        details=dict(details or {}),
+    )
+
+
+def compare_number(
+    id: str,
+    *,
+    paper: str,
+    where: str,
+    claim: str,
+    paper_value: float,
+    our_value: float,
+    unit: str,
+    rel: float | None = None,
+    abs: float | None = None,
+    why_tolerance: str,
+    if_differs: Explanation = None,
+    note: str | None = None,
+    details: Mapping[str, Any] | None = None,
+) -> Claim:
+    """Reproduced iff ``|ours - paper| <= max(abs, rel * |paper|)``.
+
+    ``why_tolerance`` justifies the tolerance (measurement resolution, the figure's
+    reading accuracy, ...). ``if_differs`` (text, or a callable producing it) is
+    the evidence shown when the values disagree; ``note`` is kept on success.
+    A NaN ``our_value`` (e.g. a failed run) always differs.
+    """
+    if rel is None and abs is None:
+        raise ValueError(f"claim {id}: give rel and/or abs tolerance")
+    tol = max(abs or 0.0, (rel or 0.0) * math.fabs(paper_value))
+    ok = our_value is not None and math.isfinite(our_value) and math.fabs(our_value - paper_value) <= tol
+    tolerance: dict[str, Any] = {}
+    if rel is not None:
+        tolerance["rel"] = rel
+    if abs is not None:
+        tolerance["abs"] = abs
+    tolerance["why"] = why_tolerance
+    return _decided(ok, tolerance=tolerance, if_differs=if_differs, note=note, details=details, id=id, paper=paper,
+                    where=where, claim=claim, paper_value=paper_value, our_value=our_value, unit=unit)
+
+
+def compare_range(
+    id: str,
+    *,
+    paper: str,
+    where: str,
+    claim: str,
+    paper_value: Any,
+    our_value: float,
+    unit: str,
+    low: float,
+    high: float,
+    why_tolerance: str,
+    if_differs: Explanation = None,
+    note: str | None = None,
+    details: Mapping[str, Any] | None = None,
+) -> Claim:
+    """Reproduced iff ``low <= ours <= high`` (e.g. "2.2 to 6.5 times", "under 8 deg")."""
+    ok = our_value is not None and math.isfinite(our_value) and low <= our_value <= high
+    return _decided(ok, tolerance={"range": [low, high], "why": why_tolerance}, if_differs=if_differs, note=note,
+                    details=details, id=id, paper=paper, where=where, claim=claim, paper_value=paper_value,
+                    our_value=our_value, unit=unit)
+
+
+def compare_exact(
+    id: str,
+    *,
+    paper: str,
+    where: str,
+    claim: str,
+    paper_value: Any,
+    our_value: Any,
+    unit: str = "-",
+    if_differs: Explanation = None,
+    note: str | None = None,
+    details: Mapping[str, Any] | None = None,
+) -> Claim:
+    """Reproduced iff ``ours == paper`` (qualitative claims: a direction, a sign, a label)."""
+    return _decided(our_value == paper_value, tolerance={"match": "exact"}, if_differs=if_differs, note=note,
+                    details=details, id=id, paper=paper, where=where, claim=claim, paper_value=paper_value,
+                    our_value=our_value, unit=unit)
+
+
+def inconsistent(
+    id: str,
+    *,
+    paper: str,
+    where: str,
+    claim: str,
+    paper_value: Any,
+    our_value: Any,
+    unit: str,
+    explanation: str,
+    details: Mapping[str, Any] | None = None,
+) -> Claim:
+    """A published value that does not follow from the paper's own data: always ``differs``.
+
+    ``our_value`` is what follows from the stated parameters; ``explanation`` gives
+    the evidence (the arithmetic, the contradicting statement).
+    """
+    return Claim(
+        id=id,
+        paper=paper,
+        where=where,
+        claim=claim,
+        paper_value=paper_value,
+        our_value=our_value,
+        unit=unit,
+        tolerance={"match": "the paper's figure must follow from its stated parameters"},
+        status="differs",
+        explanation=explanation,
+        details=dict(details or {}),
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# Sections, the run context, and the registry of claim functions
+
+
+@dataclass(frozen=True)
+class Figure:
+    """A figure of the report: a PNG file under ``out/figures``."""
+
+    name: str
+    caption: str
+    path: Path
+
+
+@dataclass
+class Section:
+    """What one provider reproduced.
+
+    Attributes
+    ----------
+    key: short name (``"aqua"``).
+    title: heading in the report.
+    paper: the paper's file name.
+    claims: the claims, in report order.
+    figures: figures added through :meth:`Context.add_figure`.
+    notes: paragraphs of text for the report (conventions chosen, caveats).
+    tables: extra tables, each ``{"title": str, "columns": [...], "rows": [[...], ...]}``.
+    errors: ``(entry, traceback)`` of claim functions that raised (their claims are absent).
+    """
+
+    key: str
+    title: str
+    paper: str
+    claims: list[Claim] = field(default_factory=list)
+    figures: list[Figure] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    tables: list[dict[str, Any]] = field(default_factory=list)
+    seconds: float = 0.0
+    errors: list[tuple[str, str]] = field(default_factory=list)
+
+
+class Context:
+    """What a claim function gets: where to write, how thorough to be, shared computations.
+
+    Attributes
+    ----------
+    out: output directory.
+    quick: a fast run (CI): fewer samples, shorter fits; claims must stay meaningful.
+    """
+
+    def __init__(self, out: Path | str, *, quick: bool = False, progress: Callable[[str], None] | None = None):
+        self.out = Path(out)
+        self.quick = quick
+        self.figures_dir = self.out / "figures"
+        self._progress = progress or (lambda msg: None)
+        self._figures: list[Figure] = []
+        self._memo: dict[str, Any] = {}
+        self.notes: list[str] = []
+        self.tables: list[dict[str, Any]] = []
+
+    def step(self, message: str) -> None:
+        """Report progress (shown by the CLI's progress display)."""
+        self._progress(message)
+
+    def memo(self, key: str, compute: Callable[[], Any]) -> Any:
+        """``compute()`` once per run: claims that share a computation share its result."""
+        if key not in self._memo:
+            self._memo[key] = compute()
+        return self._memo[key]
+
+    def add_figure(self, fig: Any, name: str, caption: str) -> Figure:
+        """Save a matplotlib figure as ``figures/<name>.png`` (atomically) and close it."""
+        from .plotting import save_figure
+
+        path = save_figure(fig, self.figures_dir / f"{name}.png", dpi=110)
+        f = Figure(name, caption, path)
+        self._figures.append(f)
+        return f
+
+    def add_note(self, text: str) -> None:
+        """A paragraph for the section's notes in the report."""
+        self.notes.append(text)
+
+    def add_table(self, title: str, columns: Sequence[str], rows: Sequence[Sequence[Any]]) -> None:
+        """An extra table for the section in the report."""
+        self.tables.append({"title": title, "columns": list(columns), "rows": [list(r) for r in rows]})
+
+    def take_figures(self) -> list[Figure]:
+        figs, self._figures = self._figures, []
+        return figs
+
+
+ClaimFunction = Callable[[Context], "Claim | Sequence[Claim]"]
+
+
+@dataclass(frozen=True)
+class ClaimEntry:
+    """One registered function: the claim ids it produces (none for material), its tags."""
+
+    name: str
+    func: Callable[[Context], Any]
+    ids: tuple[str, ...]
+    tags: tuple[str, ...] = ()
+
+    @property
+    def is_material(self) -> bool:
+        return not self.ids
+
+
+class ClaimRegistry:
+    """The claims of one reproduction provider (one paper's section, or part of it), in report order.
+
+    Parameters
+    ----------
+    key: the section's key (``"aqua"``, ``"swimmer.workbench"``).
+    title: the section's heading in the report.
+    paper: the :class:`~aquarom.refs.Paper` the claims come from.
+    """
+
+    def __init__(self, key: str, *, title: str, paper: Paper):
+        self.key = key
+        self.title = title
+        self.paper = paper
+        self._entries: list[ClaimEntry] = []
+
+    # -- registration ------------------------------------------------------------
+    def add(self, *ids: str, tags: Iterable[str] = ()) -> Callable[[Callable[[Context], Any]], Callable[[Context], Any]]:
+        """Register a claim function producing the claims ``ids`` (in that order)."""
+        if not ids:
+            raise ValueError("ClaimRegistry.add needs at least one claim id")
+        known = set(self.ids())
+        for i in ids:
+            if i in known:
+                raise ValueError(f"claim id {i!r} registered twice in {self.key}")
+
+        def deco(func: Callable[[Context], Any]) -> Callable[[Context], Any]:
+            self._entries.append(ClaimEntry(func.__name__, func, tuple(ids), tuple(tags)))
+            return func
+
+        return deco
+
+    def material(self, func: Callable[[Context], Any]) -> Callable[[Context], Any]:
+        """Register a function that adds figures, tables or notes (no claims) to the section."""
+        self._entries.append(ClaimEntry(func.__name__, func, (), ("material",)))
+        return func
+
+    # -- introspection -------------------------------------------------------------
+    def entries(self, *, tag: str | None = None, claims_only: bool = False) -> list[ClaimEntry]:
+        """The registered functions (with ``tag``; without material if ``claims_only``)."""
+        return [e for e in self._entries if (tag is None or tag in e.tags) and not (claims_only and e.is_material)]
+
+    def ids(self) -> list[str]:
+        """Every claim id, in report order."""
+        return [i for e in self._entries for i in e.ids]
+
+    def entry_for(self, claim_id: str) -> ClaimEntry:
+        for e in self._entries:
+            if claim_id in e.ids:
+                return e
+        raise KeyError(f"no claim {claim_id!r} in {self.key}; known: {', '.join(self.ids())}")
+
+    def __contains__(self, claim_id: object) -> bool:
+        return claim_id in self.ids()
+
+    # -- running -----------------------------------------------------------------
+    def run_entry(self, entry: ClaimEntry, ctx: Context) -> list[Claim]:
+        """Run one function; check it returned exactly its declared claims."""
+        out = entry.func(ctx)
+        if entry.is_material:
+            return []
+        claims = [out] if isinstance(out, Claim) else list(out)
+        got = [c.id for c in claims]
+        if got != list(entry.ids):
+            raise AquaromError(f"claim function {self.key}:{entry.name} returned {got}, declared {list(entry.ids)}")
+        for c in claims:
+            if c.paper != self.paper.file:
+                raise AquaromError(f"claim {c.id} names paper {c.paper!r}, its registry's is {self.paper.file!r}")
+        return claims
+
+    def run(self, ctx: Context, *, only: Iterable[str] | None = None, material: bool | None = None) -> Section:
+        """Run the registered functions (only those producing ``only``'s ids, if given) into a section.
+
+        A function that raises is recorded in ``section.errors`` and the others still run.
+        Material runs with a full run, and with ``only`` only if ``material=True``.
+        """
+        wanted = set(only) if only is not None else None
+        if material is None:
+            material = wanted is None
+        section = Section(self.key, self.title, self.paper.file)
+        t0 = time.perf_counter()
+        for e in self._entries:
+            if e.is_material and not material:
+                continue
+            if not e.is_material and wanted is not None and not wanted & set(e.ids):
+                continue
+            ctx.step(f"{self.key}: {e.ids[0] if e.ids else e.name}")
+            try:
+                claims = self.run_entry(e, ctx)
+            except Exception:
+                section.errors.append((f"{self.key}:{e.name}", traceback.format_exc()))
+            else:
+                section.claims.extend(c for c in claims if wanted is None or c.id in wanted)
+        section.figures.extend(ctx.take_figures())
+        section.notes.extend(ctx.notes)
+        section.tables.extend(ctx.tables)
+        ctx.notes, ctx.tables = [], []
+        section.seconds = time.perf_counter() - t0
+        return section
+
+    def __call__(self, ctx: Context) -> Section:
+        """A registry is a reproduction provider: run everything."""
+        return self.run(ctx)
+
+    def __repr__(self) -> str:
+        return f"ClaimRegistry({self.key!r}, {len(self.ids())} claims)"

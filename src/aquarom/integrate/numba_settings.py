@@ -1,0 +1,46 @@
+"""The one numba policy of aquarom's compiled kernels.
+
+* ``cache=True``: compiled once per machine, reused from ``__pycache__`` (a cold start
+  compiles; later processes load in well under a second).
+* ``nogil=True``: batch APIs run kernels in threads.
+* ``fastmath=False``, deliberately: fastmath's ``nnan``/``ninf`` flags let LLVM assume
+  that no value is NaN or infinite, and aquarom detects failed runs (a state that became
+  NaN or blew up) by exactly those values. ``error_model="numpy"`` keeps division by zero
+  producing inf/NaN (detected and reported) instead of raising inside a kernel.
+
+Use :func:`kernel` for every compiled function::
+
+    from aquarom.integrate.numba_settings import kernel
+
+    @kernel
+    def rhs(t, y, p, out): ...
+
+Importing this module imports numba.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+import numba as nb
+
+__all__ = ["JIT_OPTIONS", "kernel"]
+
+#: The keyword arguments every aquarom kernel is compiled with.
+JIT_OPTIONS: dict[str, Any] = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def kernel(func: F | None = None, **overrides: Any) -> Any:
+    """``numba.njit`` with :data:`JIT_OPTIONS` (``@kernel`` or ``@kernel(inline="always")``).
+
+    ``fastmath`` cannot be overridden: see the module docstring.
+    """
+    if "fastmath" in overrides:
+        raise ValueError("aquarom kernels do not use fastmath (it breaks NaN/inf failure detection)")
+    opts = {**JIT_OPTIONS, **overrides}
+    if func is None:
+        return lambda f: nb.njit(**opts)(f)
+    return nb.njit(**opts)(func)

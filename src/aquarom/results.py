@@ -217,7 +217,7 @@ class SimResult:
         """Return ``self`` if the run succeeded, else raise :class:`IntegrationError`."""
         if not self.ok:
             raise IntegrationError(
-                f"{self.info.get('model', 'simulation')} failed ({self.reason.label}): {self.message}",
+                f"{self.info.get('model', 'simulation')} failed: {self.message} [reason: {self.reason.label}]",
                 reason=self.reason,
             )
         return self

@@ -13,8 +13,13 @@ Robot families (one subpackage per paper):
 Shared machinery beside them:
 
 * :mod:`aquarom.params` -- frozen, self-validating parameter dataclasses, presets.
-* :mod:`aquarom.results` -- :class:`~aquarom.results.SimResult`, what was run and how it went.
-* :mod:`aquarom.integrate` -- integrators, chosen by keyword, separate from the models.
+* :mod:`aquarom.results` -- :class:`~aquarom.results.SimResult` (one run) and
+  :class:`~aquarom.results.BatchResult` (many), what was run and how it went; a failed run's
+  :class:`~aquarom.results.Reason`.
+* :mod:`aquarom.integrate` -- integrators, separate from the models, chosen by a solver options
+  object (``Dopri5``, ``ScipyIVP``, ``FixedStep``); the one numba policy for compiled kernels.
+* :mod:`aquarom.contract` -- the family contract's checks; :mod:`aquarom.families` -- every family
+  and model (``docs/conventions.md``); :mod:`aquarom.claims` -- reproduction claims and their registries.
 * :mod:`aquarom.metrics` -- fit %, RMSE, step-response metrics.
 * :mod:`aquarom.dataio` -- CSV/Parquet logs against documented schemas.
 * :mod:`aquarom.reproduce` -- the papers' claims beside ours (``aquarom reproduce``).
@@ -30,7 +35,7 @@ from importlib.metadata import PackageNotFoundError, version
 
 from .errors import AquaromError, DataFormatError, IntegrationError, ParameterError, WorkspaceError
 from .params import Params, param
-from .results import SimResult
+from .results import BatchResult, Reason, SimResult
 
 try:
     __version__ = version("aquarom")
@@ -47,4 +52,6 @@ __all__ = [
     "Params",
     "param",
     "SimResult",
+    "BatchResult",
+    "Reason",
 ]

@@ -294,7 +294,7 @@ class Context:
     quick: a fast run (CI): fewer samples, shorter fits; claims must stay meaningful.
     """
 
-    def __init__(self, out: Path | str, *, quick: bool = False, progress: Callable[[str], None] | None = None):
+    def __init__(self, out: Path | str, *, quick: bool = False, progress: Callable[[str], None] | None = None) -> None:
         self.out = Path(out)
         self.quick = quick
         self.figures_dir = self.out / "figures"
@@ -363,7 +363,7 @@ class ClaimRegistry:
     paper: the :class:`~aquarom.refs.Paper` the claims come from.
     """
 
-    def __init__(self, key: str, *, title: str, paper: Paper):
+    def __init__(self, key: str, *, title: str, paper: Paper) -> None:
         self.key = key
         self.title = title
         self.paper = paper

@@ -86,7 +86,7 @@ def progress(description: str, total: int | None = None, *, enabled: bool = True
         task = bar.add_task(description, total=total)
 
         def advance(n: int = 1, description: str | None = None) -> None:
-            kw = {"description": description} if description else {}
+            kw: dict[str, Any] = {"description": description} if description else {}
             bar.update(task, advance=n, **kw)
 
         yield advance

@@ -19,10 +19,14 @@ import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
 from .errors import DataFormatError
+
+if TYPE_CHECKING:  # pragma: no cover - annotations only; pandas is imported when a table is read
+    import pandas as pd
 
 __all__ = ["Column", "TableSchema", "read_table", "atomic_path"]
 
@@ -76,7 +80,7 @@ class TableSchema:
                 return c
         raise KeyError(name)
 
-    def load(self, path: str | Path):
+    def load(self, path: str | Path) -> pd.DataFrame:
         """Read and validate a CSV or Parquet file; returns a :class:`pandas.DataFrame`.
 
         The frame has the canonical column names (aliases renamed), float dtype,
@@ -85,7 +89,7 @@ class TableSchema:
         df = read_table(path)
         return self.validate(df, source=str(path))
 
-    def validate(self, df, source: str = "<table>"):
+    def validate(self, df: pd.DataFrame, source: str = "<table>") -> pd.DataFrame:
         """Validate a DataFrame against the schema (see :meth:`load`)."""
         import pandas as pd
 
@@ -112,7 +116,7 @@ class TableSchema:
         for c in self.columns:
             if c.name not in df.columns:
                 continue
-            col = pd.to_numeric(df[c.name], errors="coerce")
+            col = cast("pd.Series", pd.to_numeric(df[c.name], errors="coerce"))  # a column in, a column out
             bad_text = col.isna() & df[c.name].notna()
             if bad_text.any():
                 row = int(np.nonzero(bad_text.to_numpy())[0][0])
@@ -150,7 +154,7 @@ class TableSchema:
                     f"({t[row]:g} s after {t[row - 1]:g} s)"
                 )
         keep = [c.name for c in self.columns if c.name in df.columns]
-        out = df[keep].reset_index(drop=True)
+        out = cast("pd.DataFrame", df[keep]).reset_index(drop=True)
         out.attrs["source"] = source
         return out
 
@@ -172,7 +176,7 @@ def _f(x: float | None) -> str:
     return "inf" if x is None else f"{x:g}"
 
 
-def read_table(path: str | Path):
+def read_table(path: str | Path) -> pd.DataFrame:
     """Read a ``.csv`` / ``.txt`` (``#`` comments allowed) or ``.parquet`` / ``.pq`` file."""
     import pandas as pd
 

@@ -8,6 +8,8 @@ catches ``ValueError`` keeps working.
 
 from __future__ import annotations
 
+from typing import Any
+
 __all__ = [
     "AquaromError",
     "ParameterError",
@@ -50,7 +52,7 @@ class WorkspaceError(ParameterError):
         The nearest reachable, non-singular point [m], where one could be found.
     """
 
-    def __init__(self, message: str, point=None, nearest=None):
+    def __init__(self, message: str, point: Any = None, nearest: Any = None) -> None:
         super().__init__(message)
         self.point = point
         self.nearest = nearest
@@ -63,9 +65,10 @@ class IntegrationError(AquaromError, RuntimeError):
     ----------
     reason:
         The :class:`aquarom.results.Reason` of the failed run (``None`` when raised elsewhere).
+        (Typed ``Any`` here: this module is the bottom layer and cannot import :mod:`aquarom.results`.)
     """
 
-    def __init__(self, message: str, reason=None):
+    def __init__(self, message: str, reason: Any = None) -> None:
         super().__init__(message)
         self.reason = reason
 

@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .errors import ParameterError
 
@@ -26,7 +28,7 @@ __all__ = [
 ]
 
 
-def _pair(y, yhat, name: str = "y") -> tuple[np.ndarray, np.ndarray]:
+def _pair(y: ArrayLike, yhat: ArrayLike, name: str = "y") -> tuple[np.ndarray, np.ndarray]:
     a = np.asarray(y, dtype=float)
     b = np.asarray(yhat, dtype=float)
     if a.shape != b.shape:
@@ -38,7 +40,7 @@ def _pair(y, yhat, name: str = "y") -> tuple[np.ndarray, np.ndarray]:
     return a, b
 
 
-def fit_percent(y, yhat) -> float:
+def fit_percent(y: ArrayLike, yhat: ArrayLike) -> float:
     """MATLAB-style normalised fit: ``100 (1 - ||y - yhat|| / ||y - mean(y)||)`` [%].
 
     100 is a perfect fit, 0 is no better than the mean of ``y``, and it is
@@ -52,18 +54,18 @@ def fit_percent(y, yhat) -> float:
     return 100.0 * (1.0 - float(np.linalg.norm(a - b)) / den)
 
 
-def mse(y, yhat) -> float:
+def mse(y: ArrayLike, yhat: ArrayLike) -> float:
     """Mean squared error, in the square of the signal's unit."""
     a, b = _pair(y, yhat)
     return float(np.mean((a - b) ** 2))
 
 
-def rmse(y, yhat) -> float:
+def rmse(y: ArrayLike, yhat: ArrayLike) -> float:
     """Root-mean-square error, in the signal's unit."""
     return math.sqrt(mse(y, yhat))
 
 
-def max_abs_error(y, yhat) -> float:
+def max_abs_error(y: ArrayLike, yhat: ArrayLike) -> float:
     """Largest absolute error, in the signal's unit."""
     a, b = _pair(y, yhat)
     return float(np.max(np.abs(a - b)))
@@ -90,11 +92,11 @@ class FitMetrics:
     max_error_percent_of_range: float
     n: int
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
 
-def fit_metrics(y, yhat) -> FitMetrics:
+def fit_metrics(y: ArrayLike, yhat: ArrayLike) -> FitMetrics:
     """All fit metrics of ``yhat`` against ``y`` at once."""
     a, b = _pair(y, yhat)
     rng = float(np.ptp(a))
@@ -139,13 +141,13 @@ class StepMetrics:
     overshoot_percent: float
     peak: float
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
 
 def step_metrics(
-    t,
-    y,
+    t: ArrayLike,
+    y: ArrayLike,
     *,
     band: float = 0.1,
     initial: float | None = None,
@@ -230,6 +232,6 @@ def step_metrics(
     )
 
 
-def response_time(t, y, *, band: float = 0.1, **kwargs) -> float:
+def response_time(t: ArrayLike, y: ArrayLike, *, band: float = 0.1, **kwargs: Any) -> float:
     """Shorthand for ``step_metrics(t, y, band=band, **kwargs).response_time`` [s]."""
     return step_metrics(t, y, band=band, **kwargs).response_time

@@ -32,9 +32,9 @@ import dataclasses
 import math
 import re
 import typing
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
-from typing import Any, ClassVar, Generic, TypeVar
+from typing import Any, ClassVar, Generic, Self, TypeVar
 
 import numpy as np
 
@@ -210,7 +210,7 @@ class Params:
         """Cross-field validation hook; called after every field has been checked."""
 
     # -- copies -------------------------------------------------------------
-    def replace(self, **changes: Any):
+    def replace(self, **changes: Any) -> Self:
         """A validated copy with some fields changed (``dataclasses.replace``).
 
         Dotted names change nested parameter sets: ``p.replace(**{"motor.stall_torque": 0.3})``.
@@ -260,7 +260,7 @@ class Params:
         return out
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any]):
+    def from_dict(cls, data: Mapping[str, Any]) -> Self:
         """Build (and validate) an instance from :meth:`to_dict` output."""
         kwargs: dict[str, Any] = {}
         hints = typing.get_type_hints(cls)
@@ -298,7 +298,7 @@ class Params:
             )
         return rows
 
-    def with_assignments(self, assignments: Iterable[str]):
+    def with_assignments(self, assignments: Iterable[str]) -> Self:
         """Apply CLI-style ``key=value`` strings (dotted keys for nested sets)."""
         changes = dict(parse_assignment(a) for a in assignments)
         return self.replace(**changes) if changes else self
@@ -356,7 +356,7 @@ class PresetRegistry(Generic[T]):
 
     kind: ClassVar[str] = "preset"
 
-    def __init__(self, what: str):
+    def __init__(self, what: str) -> None:
         self.what = what
         self._items: dict[str, Preset[T]] = {}
 
@@ -385,14 +385,14 @@ class PresetRegistry(Generic[T]):
                 f"unknown {self.what} preset {name!r}; known: {', '.join(self._items) or '(none)'}"
             ) from None
 
-    def items(self):
+    def items(self) -> list[tuple[str, T]]:
         """``(name, value)`` pairs in registration order."""
         return [(k, p.value) for k, p in self._items.items()]
 
-    def values(self):
+    def values(self) -> list[T]:
         return [p.value for p in self._items.values()]
 
-    def keys(self):
+    def keys(self) -> list[str]:
         return list(self._items)
 
     def __contains__(self, name: object) -> bool:
@@ -401,7 +401,7 @@ class PresetRegistry(Generic[T]):
     def names(self) -> list[str]:
         return list(self._items)
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[str]:
         return iter(self._items)
 
     def __len__(self) -> int:

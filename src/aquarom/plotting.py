@@ -13,7 +13,10 @@ Importing this module does not import matplotlib; :func:`subplots` does.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # pragma: no cover - annotations only; matplotlib is imported when a figure is made
+    from matplotlib.figure import Figure
 
 __all__ = ["subplots", "save_figure", "FIGURE_DPI"]
 
@@ -21,7 +24,7 @@ __all__ = ["subplots", "save_figure", "FIGURE_DPI"]
 FIGURE_DPI = 120
 
 
-def subplots(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float] = (7.0, 4.5), **kwargs: Any):
+def subplots(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float] = (7.0, 4.5), **kwargs: Any) -> tuple[Figure, Any]:
     """``(fig, axes)`` like :func:`matplotlib.pyplot.subplots`, without pyplot.
 
     ``figsize`` is in inches; the other keywords go to :meth:`matplotlib.figure.Figure.subplots`

@@ -19,11 +19,15 @@ import math
 from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
 from .errors import IntegrationError
+
+if TYPE_CHECKING:  # pragma: no cover - annotations only; both are imported by the methods that need them
+    import pandas as pd
+    import xarray as xr
 
 __all__ = ["SimResult", "BatchResult", "Reason", "Status", "INFO_KEYS"]
 
@@ -278,7 +282,7 @@ class SimResult:
         return float(self[name][-1])
 
     # -- conversion -------------------------------------------------------------
-    def to_pandas(self):
+    def to_pandas(self) -> pd.DataFrame:
         """A :class:`pandas.DataFrame` indexed by ``time_s``; units in ``df.attrs["units"]``.
 
         Multi-column outputs of shape ``(n, k)`` become columns ``name[0] .. name[k-1]``.
@@ -306,7 +310,7 @@ class SimResult:
             df.attrs["params"] = self.params.to_dict()
         return df
 
-    def to_xarray(self):
+    def to_xarray(self) -> xr.Dataset:
         """An :class:`xarray.Dataset` over ``time``, units and run info in attributes."""
         import xarray as xr
 
@@ -618,7 +622,7 @@ class BatchResult:
         return self.metric_units.get(name, "")
 
     # -- conversion -------------------------------------------------------------
-    def to_pandas(self):
+    def to_pandas(self) -> pd.DataFrame:
         """One row per run (index ``run``): metrics, ``ok``, ``reason`` (label), ``message``.
 
         Units in ``df.attrs["units"]``, ``info`` in ``df.attrs["info"]``. Signals are not included
@@ -635,7 +639,7 @@ class BatchResult:
         df.attrs["info"] = dict(self.info)
         return df
 
-    def to_xarray(self):
+    def to_xarray(self) -> xr.Dataset:
         """An :class:`xarray.Dataset` over ``run`` (and ``time`` for signals); units in attributes."""
         import xarray as xr
 

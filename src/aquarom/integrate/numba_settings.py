@@ -21,7 +21,7 @@ Importing this module imports numba.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, TypeVar
+from typing import Any
 
 import numba as nb
 
@@ -30,10 +30,8 @@ __all__ = ["JIT_OPTIONS", "kernel"]
 #: The keyword arguments every aquarom kernel is compiled with.
 JIT_OPTIONS: dict[str, Any] = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
 
-F = TypeVar("F", bound=Callable[..., Any])
 
-
-def kernel(func: F | None = None, **overrides: Any) -> Any:
+def kernel(func: Callable[..., Any] | None = None, **overrides: Any) -> Any:
     """``numba.njit`` with :data:`JIT_OPTIONS` (``@kernel`` or ``@kernel(inline="always")``).
 
     ``fastmath`` cannot be overridden: see the module docstring.

@@ -57,7 +57,7 @@ def write_report(out: Path, sections: list[Section], errors: list[tuple[str, str
     """Write ``out/report.html``; returns its path."""
     n = sum(len(s.claims) for s in sections)
     n_ok = sum(c.reproduced for s in sections for c in s.claims)
-    now = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    now = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
     parts = [
         "<!doctype html><html><head><meta charset='utf-8'><title>aquarom reproduction report</title>",
         f"<style>{_CSS}</style></head><body>",

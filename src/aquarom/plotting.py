@@ -24,7 +24,9 @@ __all__ = ["subplots", "save_figure", "FIGURE_DPI"]
 FIGURE_DPI = 120
 
 
-def subplots(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float] = (7.0, 4.5), **kwargs: Any) -> tuple[Figure, Any]:
+def subplots(
+    nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float] = (7.0, 4.5), **kwargs: Any
+) -> tuple[Figure, Any]:
     """``(fig, axes)`` like :func:`matplotlib.pyplot.subplots`, without pyplot.
 
     ``figsize`` is in inches; the other keywords go to :meth:`matplotlib.figure.Figure.subplots`

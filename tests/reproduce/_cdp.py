@@ -223,11 +223,12 @@ class Page:
         return [json.dumps(e["params"])[:300] for e in self._events("Network.loadingFailed")]
 
     def click(self, selector: str) -> None:
-        """A real mouse click at the centre of the first element matching ``selector``."""
+        """A real mouse click at the centre of (the first line box of) the first element matching ``selector``."""
         rect = self.eval(
             f"(() => {{const el = document.querySelector({json.dumps(selector)});"
             "if (!el) return null; el.scrollIntoView({block: 'center'});"
-            "const r = el.getBoundingClientRect(); return [r.left + r.width / 2, r.top + r.height / 2];})()"
+            "const r = el.getClientRects()[0] || el.getBoundingClientRect();"  # first line box of a wrapped link
+            "return [r.left + r.width / 2, r.top + r.height / 2];})()"
         )
         if rect is None:
             raise CDPError(f"nothing matches {selector!r}")

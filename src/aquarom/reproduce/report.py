@@ -120,6 +120,11 @@ def _fmt(v: Any) -> str:
     return _e(_plain(v))
 
 
+def _num_class(v: Any) -> str:
+    v = to_jsonable(v)
+    return " class='num'" if isinstance(v, (int, float)) and not isinstance(v, bool) else ""
+
+
 def _tol(t: dict) -> str:
     parts = [f"{_e(k)}: {_fmt(v)}" for k, v in t.items() if k != "why"]
     return "; ".join(parts) or "<span class='muted'>none</span>"
@@ -197,6 +202,7 @@ table{border-collapse:collapse;width:100%;font-size:.9rem;margin:.6rem 0 1rem}
 th,td{border:1px solid #cfcfcf;padding:.35em .5em;vertical-align:top;text-align:left}
 thead th{background:#f1f1f3} td.num,th.num{text-align:right;font-variant-numeric:tabular-nums}
 .scroll{overflow-x:auto;max-width:100%}
+.scroll>table.extra{width:auto;min-width:50%}
 #summary table th.paper{background:#fafafa;font-weight:normal}
 #summary table td:first-child{min-width:12em} #summary table thead .badge{white-space:normal} #summary table thead th.num{vertical-align:bottom}
 #summary table td.zero{color:#6a6a6a}
@@ -211,8 +217,9 @@ thead th{background:#f1f1f3} td.num,th.num{text-align:right;font-variant-numeric
 section.paper{scroll-margin-top:4rem}
 .claim{scroll-margin-top:4.5rem}
 table.claims{table-layout:fixed}
-table.claims col.c-status{width:9.5em} table.claims col.c-claim{width:31%} table.claims col.c-where{width:11%}
-table.claims col.c-unit{width:5.5em} table.claims col.c-tol{width:13%}
+table.claims col.c-status{width:9.5em} table.claims col.c-claim{width:27%} table.claims col.c-where{width:11%}
+table.claims col.c-unit{width:6.5em} table.claims col.c-tol{width:15%}
+table.claims td[data-label=Unit]{overflow-wrap:break-word}
 table.claims tbody{border-top:2px solid #bdbdbd}
 table.claims td.status{border-left:6px solid var(--accent)}
 table.claims tr.expl td{border-left:6px solid var(--accent);background:#fcfcfc}
@@ -376,11 +383,11 @@ def _section(s: Any) -> str:
     else:
         out.append("<p class='muted'>No claims in this section.</p>")
     for t in s.tables:
-        out.append(f"<h3>{_e(t['title'])}</h3><div class='scroll'><table><thead><tr>")
+        out.append(f"<h3>{_e(t['title'])}</h3><div class='scroll'><table class='extra'><thead><tr>")
         out.extend(f"<th scope='col'>{_e(h)}</th>" for h in t["columns"])
         out.append("</tr></thead><tbody>")
         for row in t["rows"]:
-            out.append("<tr>" + "".join(f"<td>{_fmt(v)}</td>" for v in row) + "</tr>")
+            out.append("<tr>" + "".join(f"<td{_num_class(v)}>{_fmt(v)}</td>" for v in row) + "</tr>")
         out.append("</tbody></table></div>")
     if s.figures:
         out.append("<div class='figures'>" + "".join(_figure(f, s.key) for f in s.figures) + "</div>")

@@ -103,6 +103,10 @@ def test_every_claim_id_and_section_key_is_an_element(browser, report):
     try:
         top = page.eval("document.getElementById('aqua.table1.pitch').getBoundingClientRect().top")
         assert 0 <= top < 200
+        # and nothing (a sticky bar) covers it
+        assert page.eval("(e => {const r = e.getBoundingClientRect();"
+                         "return document.elementFromPoint(r.left + 20, r.top + 8).closest('.claim') === e;})"
+                         "(document.getElementById('aqua.table1.pitch'))")
         assert page.eval("document.querySelector(':target').id") == "aqua.table1.pitch"
     finally:
         page.close()
@@ -237,3 +241,16 @@ def test_baseline_run_smoke(browser, tmp_path, artefacts):
             before = page.eval("document.documentElement.scrollHeight")
             page.close()
         print(f"page height at {width} px: {before} px (the run's own report.html) -> {h} px")
+
+
+@pytest.mark.parametrize("width", WIDTHS)
+def test_status_badges_stay_inside_their_cells(browser, report, width):
+    path, _ = report
+    page = _open(browser, path, width)
+    try:
+        out = page.eval("[...document.querySelectorAll('td.status .badge')].filter(b => {"
+                        "const r = b.getBoundingClientRect(), c = b.closest('td').getBoundingClientRect();"
+                        "return r.right > c.right + 0.5 || r.left < c.left - 0.5;}).map(b => b.textContent)")
+        assert out == []
+    finally:
+        page.close()

@@ -150,6 +150,15 @@ def _citation(file: str) -> str:
     return " ".join(b for b in bits if b)
 
 
+def _short(file: str) -> str:
+    from .. import refs
+
+    try:
+        return refs.by_file(file).short()
+    except KeyError:
+        return ""
+
+
 def _png_size(data: bytes) -> tuple[int, int] | None:
     if data[:8] == b"\x89PNG\r\n\x1a\n" and data[12:16] == b"IHDR":
         return struct.unpack(">II", data[16:24])
@@ -193,9 +202,11 @@ nav#contents h2{font-size:1rem;border:0;margin:.4rem 0}
 nav#contents ol{margin:.2rem 0;padding-left:1.3em} nav#contents li{margin:.15rem 0}
 nav#contents details{margin:.1rem 0 .3rem} nav#contents details li{font-size:.86rem}
 nav#contents .badge{font-size:.78rem;padding:0 .3em}
+nav#contents .sym{color:var(--accent);font-weight:700}
 .badge{display:inline-block;white-space:nowrap;color:var(--fg);background:var(--bg);border:1px solid var(--accent);
  border-radius:999px;padding:.05em .5em;font-size:.85rem;font-weight:600;line-height:1.35}
 .badge.st-other{border-style:dashed}
+td.status .badge{white-space:normal;max-width:100%;border-radius:.8em;overflow-wrap:anywhere}
 .badge .n{font-variant-numeric:tabular-nums}
 .legend{margin:.4rem 0 1rem;padding-left:0;list-style:none} .legend li{margin:.25rem 0}
 table{border-collapse:collapse;width:100%;font-size:.9rem;margin:.6rem 0 1rem}
@@ -207,15 +218,16 @@ thead th{background:#f1f1f3} td.num,th.num{text-align:right;font-variant-numeric
 #summary table td:first-child{min-width:12em} #summary table thead .badge{white-space:normal} #summary table thead th.num{vertical-align:bottom}
 #summary table td.zero{color:#6a6a6a}
 #summary table tfoot td,#summary table tfoot th{font-weight:700;background:#f6f6f6}
-#filters{position:sticky;top:0;z-index:5;background:#fffffff2;border:1px solid #d8d8d8;border-radius:6px;
+#filters{background:#fff;border:1px solid #d8d8d8;border-radius:6px;
  padding:.45rem .7rem;margin:1rem 0;display:flex;flex-wrap:wrap;gap:.4rem .9rem;align-items:center;font-size:.9rem}
 #filters fieldset{border:0;margin:0;padding:0;display:flex;flex-wrap:wrap;gap:.3rem .6rem;align-items:center}
 #filters legend{float:left;font-weight:600;margin-right:.3rem}
 #filters label{display:inline-flex;align-items:center;gap:.25rem;cursor:pointer}
 #filters button,#filters select{font:inherit;padding:.15em .5em}
+#filters label.paper{max-width:100%;min-width:0} #paper-filter{min-width:0;max-width:100%;flex:0 1 auto;text-overflow:ellipsis}
 #filter-count{font-weight:600}
-section.paper{scroll-margin-top:4rem}
-.claim{scroll-margin-top:4.5rem}
+section.paper,.claim{scroll-margin-top:.6rem}
+.vh{position:absolute!important;width:1px;height:1px;overflow:hidden;clip:rect(0 0 0 0);white-space:nowrap}
 table.claims{table-layout:fixed}
 table.claims col.c-status{width:9.5em} table.claims col.c-claim{width:27%} table.claims col.c-where{width:11%}
 table.claims col.c-unit{width:6.5em} table.claims col.c-tol{width:15%}
@@ -269,7 +281,6 @@ pre{white-space:pre-wrap;background:#fdeeee;border:1px solid #e9b9b9;padding:.5e
  #summary table tbody{border:1px solid #cfcfcf;border-radius:4px;margin:0 0 .7rem}
  #summary table tfoot{border:2px solid #bdbdbd;border-radius:4px}
  #summary table tr{border-top:1px solid #e4e4e4;padding:.2em 0}
- #filters{position:static}
 }
 @media print{
  body{max-width:none;padding:0;font-size:10pt}
@@ -439,8 +450,9 @@ def _contents(sections: list[Section], n_errors: int) -> str:
         if s.claims:
             out.append(f"<details><summary>{len(s.claims)} claim{'s' if len(s.claims) != 1 else ''}</summary><ol>")
             out.extend(f"<li><a href='#{_e(c.id)}'>{_e(c.id)}</a> "
-                       f"<span class='sym {_status_class(c.status)}' title='{_e(status_label(c.status))}'>"
-                       f"{(STATUS_STYLE.get(c.status) or OTHER_STYLE)[0]}</span></li>" for c in s.claims)
+                       f"<span class='sym {_status_class(c.status)}' title='{_e(status_label(c.status))}' "
+                       f"aria-hidden='true'>{(STATUS_STYLE.get(c.status) or OTHER_STYLE)[0]}</span>"
+                       f"<span class='vh'> ({_e(status_label(c.status))})</span></li>" for c in s.claims)
             out.append("</ol></details>")
         out.append("</li>")
     out.append("</ol></nav>")
@@ -451,11 +463,12 @@ def _filters(sections: list[Section], totals: Counter, statuses: list[str]) -> s
     boxes = "".join(f"<label><input type='checkbox' name='status' value='{_e(st)}' checked> {_badge(st, totals[st])}"
                     "</label>" for st in statuses)
     papers = list(dict.fromkeys(s.paper for s in sections))
-    opts = "".join(f"<option value='{_e(p)}'>{_e(p)}</option>" for p in papers)
+    opts = "".join(f"<option value='{_e(p)}'>{_e(_short(p) + ': ' if _short(p) else '')}{_e(p)}</option>"
+                   for p in papers)
     only = "<button type='button' data-only='differs'>only differs</button>" if "differs" in statuses else ""
     return (f"<div id='filters' role='search' aria-label='Filter the claims' hidden>"
             f"<fieldset><legend>Status</legend>{boxes}</fieldset>"
-            f"<label>Paper <select id='paper-filter'><option value=''>all papers</option>{opts}</select></label>"
+            f"<label class='paper'>Paper <select id='paper-filter'><option value=''>all papers</option>{opts}</select></label>"
             f"{only}<button type='button' id='filter-reset'>show all</button>"
             f"<output id='filter-count' aria-live='polite'></output></div>")
 

@@ -229,7 +229,7 @@ thead th{background:#f1f1f3} td.num,th.num{text-align:right;font-variant-numeric
 section.paper,.claim{scroll-margin-top:.6rem}
 .vh{position:absolute!important;width:1px;height:1px;overflow:hidden;clip:rect(0 0 0 0);white-space:nowrap}
 table.claims{table-layout:fixed}
-table.claims col.c-status{width:9.5em} table.claims col.c-claim{width:27%} table.claims col.c-where{width:11%}
+table.claims col.c-status{width:11em} table.claims col.c-claim{width:27%} table.claims col.c-where{width:11%}
 table.claims col.c-unit{width:6.5em} table.claims col.c-tol{width:15%}
 table.claims td[data-label=Unit]{overflow-wrap:break-word}
 table.claims tbody{border-top:2px solid #bdbdbd}

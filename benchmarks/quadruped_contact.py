@@ -13,7 +13,7 @@ from _timing import timed
 from aquarom.quadruped import SOIL_PRESETS, contact_force_py, contact_kernel, friction_force, normal_force
 
 n = int(sys.argv[1]) if len(sys.argv) > 1 else 200_000
-soil = SOIL_PRESETS["soft_clay"]
+soil = SOIL_PRESETS["soft-clay"]
 args = soil.kernel_args()
 rng = np.random.default_rng(0)
 pen = rng.uniform(-1e-3, 3e-3, n)

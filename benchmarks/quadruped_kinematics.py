@@ -24,7 +24,7 @@ p = forward_kinematics(PAPER_LEG, q_true)
 def baseline(points, q0):
     out = np.empty_like(points)
     for i, (pt, g) in enumerate(zip(points, q0)):
-        def resid(q):
+        def resid(q, pt=pt):
             *_, P, ok = _pose_raw(PAPER_LEG, q[None])
             return P[0] - pt if ok[0] else np.array([1.0, 1.0])
 

@@ -33,7 +33,7 @@ try:                                             # Table 3's targets about the b
 except WorkspaceError as e:
     print("Table 3 about O:", e)
 
-walk = TRAJECTORY_PRESETS["walk_demo"]           # 80 mm stride about home at 4 rad/s
+walk = TRAJECTORY_PRESETS["walk-demo"]           # 80 mm stride about home at 4 rad/s
 r = joint_trajectory(leg, walk)                  # SimResult: q1, q2 and omega1, omega2
 print("peak joint speeds [rad/s]", np.abs(r["omega1"]).max().round(3), np.abs(r["omega2"]).max().round(3))
 print("walk offsets:", {k: round(v.delay, 3) for k, v in gait_trajectories(walk, "walk").items()})

@@ -24,7 +24,7 @@ from aquarom.quadruped.actuator import (
 )
 from aquarom.quadruped.pwm import PAPER_PWM_MAP, PolynomialPWMMap, table_pwm_map
 
-MOTOR = MOTOR_PRESETS["bluerobotics_table4"]
+MOTOR = MOTOR_PRESETS["bluerobotics-table4"]
 
 
 def test_gearbox_arithmetic():

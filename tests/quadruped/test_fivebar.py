@@ -14,8 +14,9 @@ from aquarom.quadruped import (
     LEG_PRESETS,
     PAPER_LEG,
     LegGeometry,
-    forward_kinematics,
     foot_force_from_torques,
+    forward_kinematics,
+    from_paper_angles,
     home_pose,
     inverse_kinematics,
     jacobian,
@@ -26,7 +27,6 @@ from aquarom.quadruped import (
     reachable,
     singularity,
     to_paper_angles,
-    from_paper_angles,
     workspace,
 )
 

@@ -48,7 +48,7 @@ def test_table3_about_the_base_origin_is_outside_the_workspace():
         joint_trajectory(PAPER_LEG, TABLE3)
 
 
-@pytest.mark.parametrize("name", ["table3_home", "walk_demo"])
+@pytest.mark.parametrize("name", ["table3-home", "walk-demo"])
 def test_joint_speeds_match_time_derivative_of_angles(name):
     tr = TRAJECTORY_PRESETS[name]
     t = np.linspace(0, tr.period, 801)
@@ -63,7 +63,7 @@ def test_joint_speeds_match_time_derivative_of_angles(name):
 
 
 def test_user_trajectory_function():
-    tr = TRAJECTORY_PRESETS["walk_demo"]
+    tr = TRAJECTORY_PRESETS["walk-demo"]
     t = np.linspace(0, 1, 11)
     r1 = joint_trajectory(PAPER_LEG, lambda tt: (tr.position(tt), tr.velocity(tt)), t)
     r2 = joint_trajectory(PAPER_LEG, tr, t)
@@ -73,7 +73,7 @@ def test_user_trajectory_function():
 
 
 def test_gait_offsets_delay_each_leg():
-    tr = TRAJECTORY_PRESETS["walk_demo"]
+    tr = TRAJECTORY_PRESETS["walk-demo"]
     legs = gait_trajectories(tr, "walk")
     assert set(legs) == {"LF", "RF", "LH", "RH"}
     t = np.linspace(0, 3, 17)

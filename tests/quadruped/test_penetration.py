@@ -21,7 +21,7 @@ from aquarom.quadruped.penetration import (
 )
 from aquarom.quadruped.soil import SOIL_PRESETS
 
-CLAY = PenetrationParams.from_soil(SOIL_PRESETS["soft_clay"], friction="none")
+CLAY = PenetrationParams.from_soil(SOIL_PRESETS["soft-clay"], friction="none")
 
 
 def test_step_response_matches_closed_form():
@@ -48,7 +48,7 @@ def test_steady_sinusoid_amplitude_matches_frequency_response():
     assert amp == pytest.approx(steady_velocity_amplitude(p, load), rel=1e-3)
 
 
-@pytest.mark.parametrize("params", [PAPER_PENETRATION, CLAY.replace(mass=0.2)], ids=["firm_mud", "soft_clay"])
+@pytest.mark.parametrize("params", [PAPER_PENETRATION, CLAY.replace(mass=0.2)], ids=["firm-mud", "soft-clay"])
 def test_exact_solution_agrees_with_implicit_solvers(params):
     load = SinusoidalLoad(bias=47.175, amplitude=1.0, frequency=4.0, phase=0.3)
     ref = simulate_penetration(params, load, t_end=0.2, dt=1e-3, x0=(1e-6, 0.0), solver="expm")

@@ -1,4 +1,4 @@
-"""Every quadruped example runs."""
+"""Every quadruped example runs (against this checkout's ``src``)."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_example_runs(script, args, tmp_path):
     argv = [a.format(tmp=tmp_path) for a in args]
     p = subprocess.run([sys.executable, str(ROOT / "examples" / script), *argv], capture_output=True, text=True, timeout=300,
-                       env={"MPLBACKEND": "Agg", "PATH": "/usr/bin:/bin"}, cwd=tmp_path)
+                       env={"MPLBACKEND": "Agg", "PATH": "/usr/bin:/bin", "PYTHONPATH": str(ROOT / "src")}, cwd=tmp_path)
     assert p.returncode == 0, p.stderr
     assert p.stdout.strip()
     if script == "quadruped_leg_kinematics.py":

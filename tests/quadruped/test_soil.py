@@ -28,7 +28,7 @@ from aquarom.quadruped.soil import (
     static_penetration,
 )
 
-CLAY = SOIL_PRESETS["soft_clay"]
+CLAY = SOIL_PRESETS["soft-clay"]
 
 
 @pytest.mark.parametrize("law", ["linear", "nonlinear"])
@@ -146,7 +146,7 @@ def test_literature_formulas():
     assert halfspace_stiffness(1e6, 0.5, 0.1) == pytest.approx(4 * (1e6 / 3) * 0.1 / 0.5)
     for name in SOIL_PRESETS:
         info = SOIL_PRESETS.info(name)
-        assert name == "firm_mud" or "LITERATURE PRESET" in info.source
+        assert name == "firm-mud" or "LITERATURE PRESET" in info.source
 
 
 def test_bad_soil_parameters():

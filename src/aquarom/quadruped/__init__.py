@@ -8,45 +8,29 @@ Mechatronic Implementation", Sensors 22 (2022) 8462
 
 from __future__ import annotations
 
+from typing import Any
+
 from .actuator import (
+    MOTOR_PRESETS,
+    MOTOR_TABLE_SCHEMA,
+    PAPER_GEARBOX,
+    PAPER_PLANETARY,
+    REQUIREMENTS_SCHEMA,
+    RPM,
     GearboxParams,
     GearboxSizing,
     JointRequirement,
-    MOTOR_PRESETS,
-    MOTOR_TABLE_SCHEMA,
     MotorParams,
     MotorTable,
-    PAPER_GEARBOX,
-    PAPER_PLANETARY,
     PlanetaryStage,
-    RPM,
     bluerobotics_table4,
     check_envelope,
     check_planetary,
     gearbox_output,
+    load_requirements,
     planetary_for_ratio,
+    requirement_from_file,
     size_gearbox,
-)
-from .pwm import (
-    PAPER_PWM_COEFFICIENTS,
-    PAPER_PWM_MAP,
-    PolynomialPWMMap,
-    TablePWMMap,
-    table_pwm_map,
-)
-from .joint import (
-    JointDriveParams,
-    JointSetpoint,
-    LinearPWMMap,
-    PAPER_DRIVE,
-    PIDGains,
-    PID_PRESETS,
-    TABLE6_SETPOINTS,
-    TuningResult,
-    simulate_joint,
-    simulate_joint_reference,
-    tracking_mse,
-    tune_pid,
 )
 from .fivebar import (
     DEFAULT_SINGULAR_TOL,
@@ -71,14 +55,14 @@ from .fivebar import (
     to_paper_angles,
     workspace,
 )
-
 from .gait import (
-    FootTrajectory,
     GAITS,
     LEGS,
-    SineSignal,
     TABLE3,
     TRAJECTORY_PRESETS,
+    FootTrajectory,
+    GaitOffsets,
+    SineSignal,
     check_trajectory,
     gait_trajectories,
     implied_speed,
@@ -86,6 +70,22 @@ from .gait import (
     leg_phase_offsets,
     stance_torques,
     stride_length,
+)
+from .joint import (
+    DRIVE_PRESETS,
+    PAPER_DRIVE,
+    PID_PRESETS,
+    TABLE6_SETPOINTS,
+    JointDriveParams,
+    JointLoop,
+    JointSetpoint,
+    LinearPWMMap,
+    PIDGains,
+    TuningResult,
+    simulate_joint,
+    simulate_joint_reference,
+    tracking_mse,
+    tune_pid,
 )
 from .penetration import (
     PAPER_LOAD,
@@ -101,13 +101,21 @@ from .penetration import (
     steady_velocity_amplitude,
     table1_metrics,
 )
+from .pwm import (
+    PAPER_PWM_COEFFICIENTS,
+    PAPER_PWM_MAP,
+    PolynomialPWMMap,
+    TablePWMMap,
+    table_pwm_map,
+)
 from .soil import (
     FIRM_MUD,
     SEAWATER_DENSITY,
     SOIL_PRESETS,
-    SoilParams,
     TIP_AREA,
     TIP_RADIUS,
+    ContactArgs,
+    SoilParams,
     bearing_capacity_clay,
     bearing_capacity_sand,
     bearing_limit,
@@ -149,6 +157,7 @@ __all__ = [
     "to_paper_angles",
     "workspace",
     "FIRM_MUD",
+    "ContactArgs",
     "SEAWATER_DENSITY",
     "SOIL_PRESETS",
     "SoilParams",
@@ -172,6 +181,7 @@ __all__ = [
     "static_penetration",
     "FootTrajectory",
     "GAITS",
+    "GaitOffsets",
     "LEGS",
     "SineSignal",
     "TABLE3",
@@ -206,10 +216,13 @@ __all__ = [
     "PAPER_GEARBOX",
     "PAPER_PLANETARY",
     "PlanetaryStage",
+    "REQUIREMENTS_SCHEMA",
     "RPM",
     "check_envelope",
     "check_planetary",
     "gearbox_output",
+    "load_requirements",
+    "requirement_from_file",
     "planetary_for_ratio",
     "size_gearbox",
     "PAPER_PWM_COEFFICIENTS",
@@ -217,7 +230,9 @@ __all__ = [
     "PolynomialPWMMap",
     "TablePWMMap",
     "table_pwm_map",
+    "DRIVE_PRESETS",
     "JointDriveParams",
+    "JointLoop",
     "JointSetpoint",
     "LinearPWMMap",
     "PAPER_DRIVE",
@@ -233,7 +248,7 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):  # lazy: BLUEROBOTICS_TABLE4 reads a file (pandas) on first use
+def __getattr__(name: str) -> Any:  # lazy: BLUEROBOTICS_TABLE4 reads a file (pandas) on first use
     if name == "BLUEROBOTICS_TABLE4":
         from .actuator import bluerobotics_table4 as _load
 

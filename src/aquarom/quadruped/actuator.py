@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..dataio import Column, TableSchema
 from ..errors import DataFormatError, ParameterError
@@ -34,7 +35,7 @@ __all__ = [
     "MotorTable",
     "MotorParams",
     "MOTOR_PRESETS",
-    "BLUEROBOTICS_TABLE4",
+    "BLUEROBOTICS_TABLE4",  # noqa: F822 - a lazy module attribute (__getattr__ below)
     "bluerobotics_table4",
     "GearboxParams",
     "PAPER_GEARBOX",
@@ -47,6 +48,10 @@ __all__ = [
     "PAPER_PLANETARY",
     "check_planetary",
     "planetary_for_ratio",
+    "REQUIREMENTS_SCHEMA",
+    "REQUIREMENT_KEY_ALIASES",
+    "load_requirements",
+    "requirement_from_file",
 ]
 
 #: rad/s per rpm
@@ -86,7 +91,7 @@ class MotorTable:
     power: np.ndarray
     source: str = ""
     neutral_us: float = 1500.0
-    extra: dict = field(default_factory=dict)
+    extra: dict[str, Any] = field(default_factory=dict)
 
     @property
     def rpm_signed(self) -> np.ndarray:
@@ -100,7 +105,8 @@ class MotorTable:
         return cls.from_frame(df, source=str(path), neutral_us=neutral_us)
 
     @classmethod
-    def from_frame(cls, df, *, source: str = "<table>", neutral_us: float = 1500.0) -> MotorTable:
+    def from_frame(cls, df: Any, *, source: str = "<table>", neutral_us: float = 1500.0) -> MotorTable:
+        """Build from a :class:`pandas.DataFrame` following :data:`MOTOR_TABLE_SCHEMA` (validated)."""
         df = MOTOR_TABLE_SCHEMA.validate(df, source=source).sort_values("pwm_us").reset_index(drop=True)
         pwm = df["pwm_us"].to_numpy(dtype=float)
         if np.any(np.diff(pwm) <= 0):
@@ -152,7 +158,7 @@ class MotorParams(Params):
         """P / omega at the rated point [N m]."""
         return self.rated_power / self.rated_speed
 
-    def check_speed(self, speed, what: str = "motor speed") -> None:
+    def check_speed(self, speed: ArrayLike, what: str = "motor speed") -> None:
         """Raise :class:`ParameterError` if any |speed| [rad/s] exceeds the rated speed."""
         s = np.abs(np.asarray(speed, dtype=float))
         if s.size and float(s.max()) > self.rated_speed * (1 + 1e-12):
@@ -160,7 +166,7 @@ class MotorParams(Params):
                 f"{what} {float(s.max()) / RPM:.6g} rpm is beyond the motor's rated {self.rated_speed / RPM:.6g} rpm"
             )
 
-    def check_pwm(self, pwm_us, what: str = "PWM") -> None:
+    def check_pwm(self, pwm_us: ArrayLike, what: str = "PWM") -> None:
         """Raise :class:`ParameterError` if any pulse is outside the ESC's [pwm_min_us, pwm_max_us]."""
         p = np.asarray(pwm_us, dtype=float)
         eps = 1e-9  # round-off at the window's ends
@@ -171,7 +177,7 @@ class MotorParams(Params):
             )
 
     @classmethod
-    def from_table(cls, table: MotorTable, **kw) -> MotorParams:
+    def from_table(cls, table: MotorTable, **kw: Any) -> MotorParams:
         """Rated point from a table: the largest |speed| and the largest power."""
         i = int(np.argmax(np.abs(table.speed)))
         if "rated_power" not in kw:
@@ -181,13 +187,13 @@ class MotorParams(Params):
         return cls(rated_speed=float(abs(table.speed[i])), pwm_neutral_us=table.neutral_us, **kw)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def bluerobotics_table4() -> MotorTable:
     """The paper's Table 4 (packaged file ``data/bluerobotics_table4.csv``), loaded on first use."""
     return _packaged_table("bluerobotics_table4.csv")
 
 
-def __getattr__(name: str):  # lazy module attribute (PEP 562): reading the file needs pandas
+def __getattr__(name: str) -> Any:  # lazy module attribute (PEP 562): reading the file needs pandas
     if name == "BLUEROBOTICS_TABLE4":
         return bluerobotics_table4()
     raise AttributeError(name)
@@ -195,7 +201,7 @@ def __getattr__(name: str):  # lazy module attribute (PEP 562): reading the file
 
 MOTOR_PRESETS: PresetRegistry[MotorParams] = PresetRegistry("motor")
 MOTOR_PRESETS.register(
-    "bluerobotics_table4",
+    "bluerobotics-table4",
     # the rated point of Table 4 (1120 rpm, 10 W); equal to MotorParams.from_table(bluerobotics_table4())
     MotorParams(rated_speed=1120.0 * RPM, rated_power=10.0),
     source="Pérez Bayas et al., Table 4 (BlueRobotics brushless motor at 20 V): 1120 rpm, 10 W; "
@@ -246,14 +252,14 @@ class JointRequirement:
     rms_torque: float = math.nan
     peak_power: float = math.nan
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for k in ("peak_torque", "peak_speed"):
             v = getattr(self, k)
             if not (math.isfinite(v) and v >= 0):
                 raise ParameterError(f"JointRequirement.{k} = {v!r} must be a finite number >= 0")
 
     @classmethod
-    def from_cycle(cls, torque, speed) -> JointRequirement:
+    def from_cycle(cls, torque: ArrayLike, speed: ArrayLike) -> JointRequirement:
         """From torque [N m] and speed [rad/s] samples over a gait cycle (same length)."""
         tau = np.asarray(torque, dtype=float)
         w = np.asarray(speed, dtype=float)
@@ -264,7 +270,8 @@ class JointRequirement:
         return cls(float(np.max(np.abs(tau))), float(np.max(np.abs(w))), float(np.sqrt(np.mean(tau**2))),
                    float(np.max(np.abs(tau * w))))
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, float]:
+        """The four numbers by name (SI)."""
         return {"peak_torque": self.peak_torque, "peak_speed": self.peak_speed, "rms_torque": self.rms_torque,
                 "peak_power": self.peak_power}
 
@@ -297,9 +304,11 @@ class GearboxSizing:
 
     @property
     def output_speed_rpm(self) -> float:
+        """Output speed [rpm]."""
         return self.output_speed / RPM
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: the chosen box, its output, margins and every candidate."""
         return {
             "stages": self.gearbox.stages,
             "stage_ratio": self.gearbox.stage_ratio,
@@ -307,7 +316,7 @@ class GearboxSizing:
             "efficiency": self.gearbox.efficiency,
             "output_speed_rad_s": self.output_speed,
             "output_speed_rpm": self.output_speed_rpm,
-            "output_torque_nm": self.output_torque,
+            "output_torque_n_m": self.output_torque,
             "speed_margin": self.speed_margin,
             "torque_margin": self.torque_margin,
             "ratio_window": list(self.ratio_window),
@@ -315,23 +324,51 @@ class GearboxSizing:
             "basis": self.basis,
             "requirement": self.requirement.to_dict(),
             "candidates": [
-                {"stages": s, "ratio": r, "speed_rpm": w / RPM, "torque_nm": t, "ok": ok} for s, r, w, t, ok in self.candidates
+                {"stages": s, "ratio": r, "speed_rpm": w / RPM, "torque_n_m": t, "ok": ok} for s, r, w, t, ok in self.candidates
             ],
         }
 
 
 #: schema name of a joint requirements file (written by
-#: :meth:`aquarom.quadruped.multibody.Envelope.to_json`, read by ``aquarom actuator size --requirements``)
+#: :meth:`aquarom.quadruped.multibody.Envelope.to_json`, read by ``aquarom quadruped actuator size --requirements``)
 REQUIREMENTS_SCHEMA = "aquarom.quadruped.requirements/1"
+
+
+#: old spellings of the requirements file's keys (before the one unit-suffix rule, aquarom 0.2.0) -> the
+#: canonical ones; :func:`load_requirements` accepts either (both: they must agree).
+REQUIREMENT_KEY_ALIASES: dict[str, str] = {
+    "torque_N_m": "torque_n_m",
+    "rms_torque_N_m": "rms_torque_n_m",
+    "peak_torque_N_m": "peak_torque_n_m",
+    "power_W": "power_w",
+    "peak_power_W": "peak_power_w",
+}
+
+
+def _canonical_keys(block: Any, where: str, path: Path) -> Any:
+    """``block`` with the canonical key added beside each old spelling (both given: they must agree)."""
+    if not isinstance(block, dict):
+        return block
+    out = dict(block)
+    for old, new in REQUIREMENT_KEY_ALIASES.items():
+        if old in block:
+            if new in block and block[new] != block[old]:
+                raise DataFormatError(f"{path}: {where}.{new} = {block[new]!r} and its old spelling {where}.{old} = "
+                                      f"{block[old]!r} disagree")
+            out.setdefault(new, block[old])
+    return out
 
 
 def load_requirements(path: str | Path) -> dict[str, Any]:
     """Read a joint requirements JSON file and check it.
 
     Format ``aquarom.quadruped.requirements/1``: a ``design`` block with
-    ``torque_N_m`` [N m], ``speed_rad_s`` [rad/s], ``speed_rpm`` [rpm],
-    ``rms_torque_N_m`` [N m] and ``power_W`` [W], and a ``joints`` table with the
-    same quantities per joint. Raises :class:`DataFormatError` naming the file.
+    ``torque_n_m`` [N m], ``speed_rad_s`` [rad/s], ``speed_rpm`` [rpm],
+    ``rms_torque_n_m`` [N m] and ``power_w`` [W], and a ``joints`` table with the
+    same quantities per joint (``peak_torque_n_m``, ``peak_power_w``, ...). Files
+    written before aquarom 0.2.0 spell the suffixes ``_N_m`` and ``_W``
+    (:data:`REQUIREMENT_KEY_ALIASES`); they are read too, and the returned document
+    has the canonical keys added. Raises :class:`DataFormatError` naming the file.
     """
     import json
 
@@ -343,8 +380,11 @@ def load_requirements(path: str | Path) -> dict[str, Any]:
     if not isinstance(doc, dict) or doc.get("schema") != REQUIREMENTS_SCHEMA:
         got = doc.get("schema") if isinstance(doc, dict) else type(doc).__name__
         raise DataFormatError(f"{p}: not a requirements file (schema {REQUIREMENTS_SCHEMA!r} expected, got {got!r})")
-    for k in ("torque_N_m", "speed_rad_s"):
-        v = doc.get("design", {}).get(k)
+    doc["design"] = _canonical_keys(doc.get("design", {}), "design", p)
+    if isinstance(doc.get("joints"), dict):
+        doc["joints"] = {k: _canonical_keys(v, f"joints.{k}", p) for k, v in doc["joints"].items()}
+    for k in ("torque_n_m", "speed_rad_s"):
+        v = doc["design"].get(k) if isinstance(doc["design"], dict) else None
         if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
             raise DataFormatError(f"{p}: design.{k} = {v!r} must be a finite number >= 0")
     return doc
@@ -354,10 +394,10 @@ def requirement_from_file(path: str | Path) -> JointRequirement:
     """The design-point :class:`JointRequirement` of a requirements file (see :func:`load_requirements`)."""
     d = load_requirements(path)["design"]
     return JointRequirement(
-        float(d["torque_N_m"]),
+        float(d["torque_n_m"]),
         float(d["speed_rad_s"]),
-        float(d.get("rms_torque_N_m", math.nan)),
-        float(d.get("power_W", math.nan)),
+        float(d.get("rms_torque_n_m", math.nan)),
+        float(d.get("power_w", math.nan)),
     )
 
 
@@ -396,7 +436,7 @@ def size_gearbox(
     lo = treq * motor.rated_speed / (eta_mid * motor.rated_power) if treq > 0 else 1.0
     hi = motor.rated_speed / wreq if wreq > 0 else math.inf
 
-    def score(c):
+    def score(c: tuple[int, float, float, float, bool]) -> float:
         _, _, w, t, _ = c
         return min(w / wreq if wreq > 0 else math.inf, t / treq if treq > 0 else math.inf)
 
@@ -410,7 +450,7 @@ def size_gearbox(
     )
 
 
-def check_envelope(torque, speed, motor: MotorParams, gearbox: GearboxParams) -> dict[str, Any]:
+def check_envelope(torque: ArrayLike, speed: ArrayLike, motor: MotorParams, gearbox: GearboxParams) -> dict[str, Any]:
     """Check a joint torque-speed history [N m], [rad/s] against the geared motor.
 
     The rated-point model gives a rectangle |omega| <= omega_m / i, |tau| <= eta P i / omega_m;

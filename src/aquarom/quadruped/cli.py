@@ -6,14 +6,16 @@
 
 Lengths in m and forces in N at the CLI as inside; angles in degrees (options
 ending ``-deg``) and speeds in rpm (``-rpm``) at the edge only. Every command
-has ``--json``; figures with ``--plot FILE``.
+has ``--json`` (keys with unit suffixes: ``_n_m`` for N m, ``_rad_s``, ``_rpm``);
+figures with ``--plot FILE``. Preset names are kebab-case (``firm-mud``,
+``walk-demo``); the snake_case spelling is accepted too.
 """
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -46,13 +48,13 @@ LegPreset = Annotated[str, typer.Option("--preset", help="Leg geometry preset (p
 DEG = math.pi / 180.0
 
 
-def _geom(preset: str, sets):
+def _geom(preset: str, sets: list[str] | None) -> Any:
     from .fivebar import LEG_PRESETS
 
     return LEG_PRESETS[preset].with_assignments(sets or [])
 
 
-def _save(fig, path):
+def _save(fig: Any, path: str) -> None:
     from .plotting import save
 
     save(fig, path)
@@ -62,7 +64,7 @@ def _save(fig, path):
 # -----------------------------------------------------------------------------
 # leg
 # -----------------------------------------------------------------------------
-def _pose_json(geom, q):
+def _pose_json(geom: Any, q: Any) -> dict[str, Any]:
     import numpy as np
 
     from .fivebar import jacobian, leg_pose, singularity, to_paper_angles
@@ -97,13 +99,13 @@ def leg_ik(
 
     g = _geom(preset, sets)
     q = inverse_kinematics(g, np.array([x, y]))
-    out = {"target_m": [x, y], **_pose_json(g, q), "force_n": [fx, fy], "torque_nm": joint_torques(g, q, [fx, fy]).tolist(),
+    out = {"target_m": [x, y], **_pose_json(g, q), "force_n": [fx, fy], "torque_n_m": joint_torques(g, q, [fx, fy]).tolist(),
            "geometry": g.to_dict()}
     if json_out:
         emit_json(out)
     else:
         print_table("inverse kinematics", ["quantity", "joint 1", "joint 2"],
-                    [["q [deg]", *out["q_deg"]], ["paper Q [deg]", *out["paper_Q_deg"]], ["torque [N m]", *out["torque_nm"]]])
+                    [["q [deg]", *out["q_deg"]], ["paper Q [deg]", *out["paper_Q_deg"]], ["torque [N m]", *out["torque_n_m"]]])
 
 
 @leg_app.command("fk")
@@ -162,7 +164,7 @@ def leg_workspace(
 
 @leg_app.command("trajectory")
 def leg_trajectory(
-    trajectory: Annotated[str, typer.Option("--trajectory", help="Foot trajectory preset (table3, table3_home, walk_demo).")] = "table3_home",
+    trajectory: Annotated[str, typer.Option("--trajectory", help="Foot trajectory preset (table3, table3-home, walk-demo).")] = "table3-home",
     cycles: Annotated[float, typer.Option("--cycles", help="Number of cycles.", min=0.01)] = 1.0,
     gait: Annotated[str, typer.Option("--gait", help="Gait for the leg phase offsets (walk, trot, pace, bound, pronk).")] = "walk",
     preset: LegPreset = "paper",
@@ -208,7 +210,7 @@ def leg_trajectory(
 # -----------------------------------------------------------------------------
 # seabed
 # -----------------------------------------------------------------------------
-SoilOption = Annotated[str, typer.Option("--soil", help="Soil preset (firm_mud, soft_clay, silt, loose_sand, dense_sand).")]
+SoilOption = Annotated[str, typer.Option("--soil", help="Soil preset (firm-mud, soft-clay, silt, loose-sand, dense-sand).")]
 
 
 @seabed_app.command("contact")
@@ -217,16 +219,22 @@ def seabed_contact(
     rate: Annotated[float, typer.Option("--rate", help="Penetration rate [m/s] (> 0 pressing in).")] = 0.0,
     slip: Annotated[float, typer.Option("--slip", help="Tangential slip speed [m/s].")] = 0.0,
     load: Annotated[float | None, typer.Option("--load", help="Foot load [N] to check against the bearing limit.")] = None,
-    soil: SoilOption = "firm_mud",
+    soil: SoilOption = "firm-mud",
     sets: SetOption = None,
     json_out: JsonFlag = False,
 ) -> None:
     """Normal and friction force of the sphere-plane contact, static penetration and bearing limit."""
     import warnings
 
-
     from ..errors import PhysicalLimitWarning
-    from .soil import SOIL_PRESETS, check_bearing, friction_coefficient, normal_force, static_penetration, friction_force_1d
+    from .soil import (
+        SOIL_PRESETS,
+        check_bearing,
+        friction_coefficient,
+        friction_force_1d,
+        normal_force,
+        static_penetration,
+    )
 
     s = SOIL_PRESETS[soil].with_assignments(sets or [])
     fn = float(normal_force(penetration, rate, s))
@@ -254,7 +262,7 @@ def seabed_contact(
 
 @seabed_app.command("penetration")
 def seabed_penetration(
-    soil: SoilOption = "firm_mud",
+    soil: SoilOption = "firm-mud",
     t_end: Annotated[float, typer.Option("--t-end", help="Duration [s].", min=0.0)] = 3.0,
     dt: Annotated[float, typer.Option("--dt", help="Output step [s].", min=0.0)] = 1e-3,
     bias: Annotated[float, typer.Option("--bias", help="Steady leg load W [N].")] = 47.175,
@@ -302,7 +310,7 @@ def actuator_size(
     stage_ratio: Annotated[float, typer.Option("--stage-ratio", help="Reduction of one stage.")] = 6.0,
     efficiency: Annotated[float, typer.Option("--efficiency", help="Efficiency of one stage (paper: 1).")] = 1.0,
     max_stages: Annotated[int, typer.Option("--max-stages", help="Most stages to consider.", min=1)] = 6,
-    motor: Annotated[str, typer.Option("--motor", help="Motor preset.")] = "bluerobotics_table4",
+    motor: Annotated[str, typer.Option("--motor", help="Motor preset.")] = "bluerobotics-table4",
     json_out: JsonFlag = False,
 ) -> None:
     """Gear stages and ratio for a joint's torque and speed, with margins (section 4.3)."""
@@ -323,14 +331,14 @@ def actuator_size(
         if torque is not None or speed_rpm is not None:
             raise ParameterError("give either --requirements FILE or --torque/--speed-rpm, not both")
         req = requirement_from_file(requirements)
-        design = load_requirements(requirements)["design"]
+        design = load_requirements(requirements)["design"]  # the file's block, canonical keys added
     else:
         torque = 16.02 if torque is None else torque
         speed_rpm = 4.32 if speed_rpm is None else speed_rpm
         if speed_rpm < 0 or torque < 0:
             raise ParameterError(f"--torque = {torque:g} N m and --speed-rpm = {speed_rpm:g} rpm must be >= 0")
         req = JointRequirement(torque, speed_rpm * RPM)
-        design = {"torque_N_m": torque, "speed_rad_s": speed_rpm * RPM, "speed_rpm": speed_rpm}
+        design = {"torque_n_m": torque, "speed_rad_s": speed_rpm * RPM, "speed_rpm": speed_rpm}
     s = size_gearbox(req, m, stage_ratio=stage_ratio, efficiency_per_stage=efficiency, max_stages=max_stages, basis=basis)
     out = {"motor": m.to_dict(), "design": design, "requirements": str(requirements) if requirements else None,
            **s.to_dict(), "table5_stage_check": check_planetary(),
@@ -339,7 +347,7 @@ def actuator_size(
         emit_json(out)
     else:
         print_table("gearbox sizing", ["stages", "ratio", "speed [rpm]", "torque [N m]", "meets"],
-                    [[c["stages"], c["ratio"], c["speed_rpm"], c["torque_nm"], c["ok"]] for c in out["candidates"]])
+                    [[c["stages"], c["ratio"], c["speed_rpm"], c["torque_n_m"], c["ok"]] for c in out["candidates"]])
         err.print(f"chosen: {s.gearbox.stages} x {stage_ratio:g} = {s.gearbox.ratio:g}, feasible: {s.feasible}")
 
 
@@ -363,7 +371,7 @@ def actuator_pwm(
     if map_name not in maps:
         raise ParameterError(f"--map = {map_name!r} must be one of {', '.join(maps)}")
     m = maps[map_name]
-    out: dict = {"map": m.describe()}
+    out: dict[str, Any] = {"map": m.describe()}
     if rpm is not None:
         out["rpm"] = rpm
         out["pwm_us"] = float(m.pwm(rpm * RPM))
@@ -409,17 +417,17 @@ def joint_track(
         raise ParameterError(f"--map = {map_name!r} must be one of {', '.join(maps)}")
     drive = PAPER_DRIVE.replace(backlash=backlash_deg * DEG).with_assignments(sets or [])
     sp = TABLE6_SETPOINTS[joint]
-    gains = PID_PRESETS[f"paper_{joint}"]
-    r = simulate_joint(sp, gains, drive, cycles=cycles, command_map=maps[map_name]).raise_for_status()
+    gains = PID_PRESETS[f"paper-{joint}"]
+    r = simulate_joint(drive, sp, gains=gains, cycles=cycles, command_map=maps[map_name]).raise_for_status()
     out = {"joint": joint, "setpoint": sp.to_dict(), "gains": gains.to_dict(), "drive": drive.to_dict(), "map": map_name,
            "mse": {u: tracking_mse(r, unit=u) for u in ("rad", "deg", "rev", "motor_rad")},
            "max_error_deg": float(abs(r["error"]).max() / DEG), "pwm_range_us": [float(r["pwm"].min()), float(r["pwm"].max())]}
     results = {f"PID, {map_name} map": r}
     if tune:
         with_progress = not json_out
-        res = tune_pid(sp, drive, initial=gains, command_map=maps[map_name], cycles=min(cycles, 1.0),
+        res = tune_pid(drive, sp, initial=gains, command_map=maps[map_name], cycles=min(cycles, 1.0),
                        progress=(lambda n, v: err.print(f"tuning {n}: mse {v:.3g}", end="\r")) if with_progress else None)
-        rt = simulate_joint(sp, res.gains, drive, cycles=cycles, command_map=maps[map_name])
+        rt = simulate_joint(drive, sp, gains=res.gains, cycles=cycles, command_map=maps[map_name])
         out["tuned"] = {**res.to_dict(), "mse_rad2_full": tracking_mse(rt)}
         results["tuned PID"] = rt
     if plot:

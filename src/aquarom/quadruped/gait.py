@@ -22,13 +22,26 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import ParameterError, WorkspaceError
 from ..params import Params, PresetRegistry, param
 from ..results import SimResult
-from .fivebar import PAPER_LEG, LegGeometry, _ik_raw, _singularity_raw, home_pose, inverse_kinematics, jacobian, nearest_reachable, DEFAULT_SINGULAR_TOL
+from .fivebar import (
+    DEFAULT_SINGULAR_TOL,
+    PAPER_LEG,
+    LegGeometry,
+    _ik_raw,
+    _singularity_raw,
+    home_pose,
+    inverse_kinematics,
+    jacobian,
+    joint_torques,
+    nearest_reachable,
+)
 
 __all__ = [
+    "GaitOffsets",
     "SineSignal",
     "FootTrajectory",
     "TRAJECTORY_PRESETS",
@@ -46,15 +59,47 @@ __all__ = [
 
 LEGS = ("LF", "RF", "LH", "RH")
 
+
+@dataclass(frozen=True)
+class GaitOffsets(Params):
+    """Phase offsets of the four legs of a symmetrical gait, as fractions of the cycle in [0, 1).
+
+    A leg with offset f runs the foot signal s(t - f T). ``offsets["LF"]`` and
+    :meth:`items` read it like the ``{leg: offset}`` mapping it replaces.
+    """
+
+    lf: float = param(0.0, unit="cycle", ge=0, lt=1, doc="left fore leg")
+    rf: float = param(0.0, unit="cycle", ge=0, lt=1, doc="right fore leg")
+    lh: float = param(0.0, unit="cycle", ge=0, lt=1, doc="left hind leg")
+    rh: float = param(0.0, unit="cycle", ge=0, lt=1, doc="right hind leg")
+
+    def as_dict(self) -> dict[str, float]:
+        """``{"LF": .., "RF": .., "LH": .., "RH": ..}`` (the order of :data:`LEGS`)."""
+        return {leg: float(getattr(self, leg.lower())) for leg in LEGS}
+
+    def __getitem__(self, leg: str) -> float:
+        if leg not in LEGS:
+            raise ParameterError(f"unknown leg {leg!r}; legs: {', '.join(LEGS)}")
+        return float(getattr(self, leg.lower()))
+
+    def items(self) -> list[tuple[str, float]]:
+        """``(leg, offset)`` pairs in the order of :data:`LEGS`."""
+        return list(self.as_dict().items())
+
+
+_HILDEBRAND = "Hildebrand 1965, 'Symmetrical gaits of horses', Science 150: 701-708"
+
 #: leg phase offsets (fraction of the cycle) of symmetrical gaits (Hildebrand 1965)
-GAITS: dict[str, dict[str, float]] = {
-    # lateral-sequence walk: LH, LF, RH, RF footfalls a quarter cycle apart
-    "walk": {"LH": 0.0, "LF": 0.25, "RH": 0.5, "RF": 0.75},
-    "trot": {"LF": 0.0, "RH": 0.0, "RF": 0.5, "LH": 0.5},
-    "pace": {"LF": 0.0, "LH": 0.0, "RF": 0.5, "RH": 0.5},
-    "bound": {"LF": 0.0, "RF": 0.0, "LH": 0.5, "RH": 0.5},
-    "pronk": {"LF": 0.0, "RF": 0.0, "LH": 0.0, "RH": 0.0},
-}
+GAITS: PresetRegistry[GaitOffsets] = PresetRegistry("gait")
+GAITS.register("walk", GaitOffsets(lh=0.0, lf=0.25, rh=0.5, rf=0.75),
+               source=f"{_HILDEBRAND}: lateral-sequence walk, LH, LF, RH, RF footfalls a quarter cycle apart")
+GAITS.register("trot", GaitOffsets(lf=0.0, rh=0.0, rf=0.5, lh=0.5),
+               source=f"{_HILDEBRAND}: trot, diagonal pairs in phase, half a cycle apart")
+GAITS.register("pace", GaitOffsets(lf=0.0, lh=0.0, rf=0.5, rh=0.5),
+               source=f"{_HILDEBRAND}: pace, lateral pairs in phase, half a cycle apart")
+GAITS.register("bound", GaitOffsets(lf=0.0, rf=0.0, lh=0.5, rh=0.5),
+               source="fore and hind pairs in phase, half a cycle apart (bound)")
+GAITS.register("pronk", GaitOffsets(), source="all four legs in phase (pronk)")
 
 
 @dataclass(frozen=True)
@@ -66,13 +111,16 @@ class SineSignal(Params):
     frequency: float = param(4.0, unit="rad/s", gt=0, doc="angular frequency")
     phase: float = param(0.0, unit="rad", doc="phase")
 
-    def value(self, t):
+    def value(self, t: ArrayLike) -> np.ndarray:
+        """s(t) [m]."""
         return self.amplitude * np.sin(self.frequency * np.asarray(t, dtype=float) + self.phase) + self.bias
 
-    def rate(self, t):
+    def rate(self, t: ArrayLike) -> np.ndarray:
+        """ds/dt [m/s]."""
         return self.amplitude * self.frequency * np.cos(self.frequency * np.asarray(t, dtype=float) + self.phase)
 
-    def accel(self, t):
+    def accel(self, t: ArrayLike) -> np.ndarray:
+        """d2s/dt2 [m/s^2]."""
         return -self.amplitude * self.frequency**2 * np.sin(self.frequency * np.asarray(t, dtype=float) + self.phase)
 
 
@@ -104,17 +152,17 @@ class FootTrajectory(Params):
         """Cycle period T = 2 pi / frequency [s]."""
         return 2 * math.pi / self.frequency
 
-    def position(self, t) -> np.ndarray:
+    def position(self, t: ArrayLike) -> np.ndarray:
         """p(t) (..., 2) [m]."""
         tt = np.asarray(t, dtype=float) - self.delay
         return np.stack([self.origin_x + self.x.value(tt), self.origin_y + self.y.value(tt)], axis=-1)
 
-    def velocity(self, t) -> np.ndarray:
+    def velocity(self, t: ArrayLike) -> np.ndarray:
         """dp/dt (..., 2) [m/s]."""
         tt = np.asarray(t, dtype=float) - self.delay
         return np.stack([self.x.rate(tt), self.y.rate(tt)], axis=-1)
 
-    def acceleration(self, t) -> np.ndarray:
+    def acceleration(self, t: ArrayLike) -> np.ndarray:
         """d2p/dt2 (..., 2) [m/s^2]."""
         tt = np.asarray(t, dtype=float) - self.delay
         return np.stack([self.x.accel(tt), self.y.accel(tt)], axis=-1)
@@ -125,7 +173,7 @@ class FootTrajectory(Params):
         n = int(round(cycles * self.period / dt))
         return np.arange(n + 1) * dt
 
-    def about(self, origin) -> FootTrajectory:
+    def about(self, origin: ArrayLike) -> FootTrajectory:
         """A copy with the signals added to ``origin`` (2,) [m]."""
         o = np.asarray(origin, dtype=float)
         return self.replace(origin_x=float(o[0]), origin_y=float(o[1]))
@@ -147,13 +195,13 @@ TABLE3 = TRAJECTORY_PRESETS.register(
     description="as published: these sub-millimetre targets about O lie outside the leg's workspace",
 )
 TRAJECTORY_PRESETS.register(
-    "table3_home",
+    "table3-home",
     FootTrajectory().about(home_pose(PAPER_LEG)),
     source="Table 3's signals added to our home stance point of the paper leg (fivebar.home_pose) instead of O",
     description="OUR CHOICE: Table 3 as offsets about a reachable stance point (sub-millimetre stride)",
 )
 TRAJECTORY_PRESETS.register(
-    "walk_demo",
+    "walk-demo",
     FootTrajectory(
         x=SineSignal(amplitude=-0.04, bias=0.0, frequency=4.0, phase=math.pi / 2),
         y=SineSignal(amplitude=0.02, bias=0.03, frequency=4.0, phase=0.0),
@@ -164,11 +212,8 @@ TRAJECTORY_PRESETS.register(
 
 
 def leg_phase_offsets(gait: str = "walk") -> dict[str, float]:
-    """Phase offsets of the four legs (fraction of the cycle, in [0, 1)) for ``gait``."""
-    try:
-        return dict(GAITS[gait])
-    except KeyError:
-        raise ParameterError(f"unknown gait {gait!r}; known: {', '.join(GAITS)}") from None
+    """Phase offsets of the four legs (fraction of the cycle, in [0, 1)) for the :data:`GAITS` preset ``gait``."""
+    return GAITS[gait].as_dict()
 
 
 def gait_trajectories(traj: FootTrajectory, gait: str = "walk") -> dict[str, FootTrajectory]:
@@ -266,7 +311,5 @@ def stance_torques(geom: LegGeometry, result: SimResult, foot_load: float, *, st
     y = result["y"]
     level = 0.5 * (float(y.min()) + float(y.max())) if stance_below is None else stance_below
     stance = y <= level + 1e-12
-    from .fivebar import joint_torques
-
     tau = joint_torques(geom, result.states, np.array([0.0, -foot_load]))
     return np.where(stance[:, None], tau, 0.0)

@@ -1,14 +1,24 @@
-"""Figures of the quadruped-leg family (matplotlib imported lazily, here only).
+"""Figures of the quadruped-leg family, through :mod:`aquarom.plotting` (no pyplot, no ``matplotlib.use``).
 
-Each function returns a matplotlib Figure; nothing is shown or saved here.
+Each function returns a :class:`matplotlib.figure.Figure` (or draws into a given ``ax``);
+nothing is shown. :func:`save` writes one atomically. Importing this module does not
+import matplotlib.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
+
+from ..plotting import save_figure, subplots
+from ..results import SimResult
+from .actuator import RPM, MotorParams, MotorTable
+from .fivebar import LegGeometry, Workspace, home_pose, inverse_kinematics, leg_pose
 
 __all__ = [
     "plot_mechanism",
@@ -22,33 +32,20 @@ __all__ = [
 ]
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
+def save(fig: Any, path: str | Path) -> Path:
+    """Save a figure (format from the suffix) atomically (:func:`aquarom.plotting.save_figure`)."""
+    return save_figure(fig, path)
 
 
-def save(fig, path) -> None:
-    """Save a figure (format from the suffix) and close it."""
-    plt = _plt()
-    fig.savefig(path, dpi=120, bbox_inches="tight")
-    plt.close(fig)
-
-
-def plot_mechanism(geom, q=None, *, ax=None, title: str | None = None):
+def plot_mechanism(geom: LegGeometry, q: ArrayLike | None = None, *, ax: Any = None, title: str | None = None) -> Any:
     """The five-bar leg drawn at joint angles ``q`` (default: the home pose), labelled."""
-    from .fivebar import home_pose, inverse_kinematics, leg_pose
+    from matplotlib.patches import Circle
 
-    plt = _plt()
     if q is None:  # an illustrative pose above and behind the home stance point
         q = inverse_kinematics(geom, home_pose(geom) + np.array([-0.05, 0.07]))
     pose = leg_pose(geom, np.asarray(q, dtype=float))
-    fig = None
     if ax is None:
-        fig, ax = plt.subplots(figsize=(6, 6))
+        _, ax = subplots(figsize=(6, 6))
     A1, A2, B1, B2, E, P = (np.asarray(getattr(pose, k)) for k in ("A1", "A2", "B1", "B2", "E", "P"))
     Bk = B1 if geom.foot_link == 1 else B2
     ax.plot([A1[0], A2[0]], [A1[1], A2[1]], "k-", lw=1.5, label=f"base L_B = {geom.base_length * 1e3:g} mm")
@@ -59,12 +56,12 @@ def plot_mechanism(geom, q=None, *, ax=None, title: str | None = None):
     if geom.foot_length > 0:
         ax.plot([E[0], P[0]], [E[1], P[1]], "C2-", lw=3, label=f"foot extension L3 = {geom.foot_length * 1e3:g} mm (rigid with coupler {geom.foot_link})")
         ax.plot([Bk[0], E[0]], [Bk[1], E[1]], "C2:", lw=1)
-    ax.add_patch(plt.Circle(P, geom.foot_radius, fill=False, color="C2"))
+    ax.add_patch(Circle((float(P[0]), float(P[1])), geom.foot_radius, fill=False, color="C2"))
     for name, pt, off in (("A1", A1, (-0.03, 0.015)), ("A2", A2, (0.01, 0.015)), ("B1", B1, (-0.04, 0.0)),
                           ("B2", B2, (0.01, 0.0)), ("E", E, (0.012, 0.0)), ("P (foot)", P, (0.02, -0.01)), ("O", (0, 0), (0.005, 0.012))):
         ax.plot(*pt, "ko", ms=4)
         ax.annotate(name, (pt[0] + off[0], pt[1] + off[1]))
-    for i, (A, B) in enumerate(((A1, B1), (A2, B2))):
+    for i, A in enumerate((A1, A2)):
         r = 0.045
         ang = np.linspace(0, float(np.asarray(q)[i]), 30)
         ax.plot(A[0] + r * np.cos(ang), A[1] + r * np.sin(ang), "C0-", lw=0.8)
@@ -79,15 +76,14 @@ def plot_mechanism(geom, q=None, *, ax=None, title: str | None = None):
     ax.set_title(title or f"5R leg ({geom.knees!r} knees, {geom.assembly!r} assembly); q from +x, counter-clockwise")
     ax.legend(loc="center left", fontsize=7)
     ax.grid(alpha=0.3)
-    return fig if fig is not None else ax.figure
+    return ax.figure
 
 
-def plot_workspace(ws, *, targets: dict[str, Any] | None = None, ax=None, title: str | None = None):
+def plot_workspace(ws: Workspace, *, targets: Mapping[str, ArrayLike] | None = None, ax: Any = None,
+                   title: str | None = None) -> Any:
     """Reachable foot positions, serial and parallel singular curves, optional marked targets."""
-    plt = _plt()
-    fig = None
     if ax is None:
-        fig, ax = plt.subplots(figsize=(6.5, 6))
+        _, ax = subplots(figsize=(6.5, 6))
     pts = ws.points
     ax.scatter(pts[:, 0], pts[:, 1], s=1.5, c="0.75", label="reachable foot positions", rasterized=True)
     if ws.serial_points.size:
@@ -106,13 +102,12 @@ def plot_workspace(ws, *, targets: dict[str, Any] | None = None, ax=None, title:
     ax.set_title(title or "foot workspace of the 5R leg")
     ax.legend(loc="upper right", fontsize=7, markerscale=1.5)
     ax.grid(alpha=0.3)
-    return fig if fig is not None else ax.figure
+    return ax.figure
 
 
-def plot_joint_trajectory(result, *, title: str | None = None):
+def plot_joint_trajectory(result: SimResult, *, title: str | None = None) -> Any:
     """Joint angles and speeds over time (the paper's Fig. 8)."""
-    plt = _plt()
-    fig, axs = plt.subplots(2, 2, figsize=(9, 5.5), sharex=True)
+    fig, axs = subplots(2, 2, figsize=(9, 5.5), sharex=True)
     t = result.t
     for i in (0, 1):
         axs[0, i].plot(t, np.degrees(result[f"q{i + 1}"]), "C0")
@@ -123,14 +118,12 @@ def plot_joint_trajectory(result, *, title: str | None = None):
         for a in axs[:, i]:
             a.grid(alpha=0.3)
     fig.suptitle(title or "joint angles and speeds along the foot trajectory")
-    fig.tight_layout()
     return fig
 
 
-def plot_penetration(result, *, title: str | None = None):
+def plot_penetration(result: SimResult, *, title: str | None = None) -> Any:
     """Velocity and penetration depth of the M.S.D.F. model (Table 1)."""
-    plt = _plt()
-    fig, axs = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    fig, axs = subplots(2, 1, figsize=(7, 5), sharex=True)
     axs[0].plot(result.t, result["v"], "C0")
     axs[0].set_ylabel("penetration rate [m/s]")
     axs[1].plot(result.t, result["u"], "C1")
@@ -139,16 +132,13 @@ def plot_penetration(result, *, title: str | None = None):
     for a in axs:
         a.grid(alpha=0.3)
     fig.suptitle(title or "M.S.D.F. penetration under the sinusoidal leg load")
-    fig.tight_layout()
     return fig
 
 
-def plot_pwm_maps(maps: dict[str, Any], *, table=None, motor=None, title: str | None = None):
+def plot_pwm_maps(maps: Mapping[str, Any], *, table: MotorTable | None = None, motor: MotorParams | None = None,
+                  title: str | None = None) -> Any:
     """rpm -> PWM of several maps over the ESC window, with the table points (Fig. 13)."""
-    from .actuator import RPM
-
-    plt = _plt()
-    fig, axs = plt.subplots(1, 2, figsize=(11, 4.5))
+    fig, axs = subplots(1, 2, figsize=(11, 4.5))
     for i, (name, m) in enumerate(maps.items()):
         lo, hi = m.speed_range()
         w = np.linspace(lo, hi, 1601)
@@ -178,14 +168,12 @@ def plot_pwm_maps(maps: dict[str, Any], *, table=None, motor=None, title: str | 
         a.grid(alpha=0.3)
         a.legend(fontsize=8)
     fig.suptitle(title or "speed -> PWM maps: the paper's eq. 9 and the monotone table fit")
-    fig.tight_layout()
     return fig
 
 
-def plot_tracking(results: dict[str, Any], *, title: str | None = None):
+def plot_tracking(results: Mapping[str, SimResult], *, title: str | None = None) -> Any:
     """Setpoint and measured joint angle, and the error (the paper's Figs. 17-18)."""
-    plt = _plt()
-    fig, axs = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    fig, axs = subplots(2, 1, figsize=(8, 5.5), sharex=True)
     first = True
     for i, (name, r) in enumerate(results.items()):
         if first:
@@ -200,14 +188,13 @@ def plot_tracking(results: dict[str, Any], *, title: str | None = None):
         a.grid(alpha=0.3)
         a.legend(fontsize=8)
     fig.suptitle(title or "PID position tracking through the ESC")
-    fig.tight_layout()
     return fig
 
 
-def plot_envelope(torque, speed, output_torque: float, output_speed: float, *, labels=("joint",), title: str | None = None):
+def plot_envelope(torque: ArrayLike, speed: ArrayLike, output_torque: float, output_speed: float, *,
+                  labels: Sequence[str] = ("joint",), title: str | None = None) -> Any:
     """Torque-speed samples against the geared motor's rated rectangle."""
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(6, 4.5))
+    fig, ax = subplots(figsize=(6, 4.5))
     torque = np.atleast_2d(torque)
     speed = np.atleast_2d(speed)
     for i in range(torque.shape[0]):

@@ -47,7 +47,7 @@ class PolynomialPWMMap:
     """
 
     coefficients: tuple[float, ...] = PAPER_PWM_COEFFICIENTS
-    motor: MotorParams = MOTOR_PRESETS["bluerobotics_table4"]
+    motor: MotorParams = MOTOR_PRESETS["bluerobotics-table4"]
 
     @property
     def poly(self) -> np.poly1d:

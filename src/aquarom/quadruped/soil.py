@@ -44,9 +44,12 @@ from __future__ import annotations
 import functools
 import math
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import ParameterError, PhysicalLimitWarning
 from ..params import Params, PresetRegistry, param
@@ -76,6 +79,7 @@ __all__ = [
     "contact_force_py",
     "smooth_step",
     "LAW_CODES",
+    "ContactArgs",
 ]
 
 #: density of seawater used for buoyant unit weights [kg/m^3]
@@ -88,6 +92,27 @@ G = 9.81
 
 #: integer codes of the force law and damping mode, as passed to the kernel
 LAW_CODES = {"linear": 0, "nonlinear": 1, "in": 0, "both": 1}
+
+
+class ContactArgs(NamedTuple):
+    """The soil parameters of :func:`contact_kernel`, by name and in its argument order
+    (after ``pen, pen_rate, vt1, vt2``); :meth:`SoilParams.kernel_args` builds one.
+
+    ``law`` and ``damp`` are :data:`LAW_CODES` as floats. Being a tuple, it unpacks
+    into the kernel's call (``kernel(pen, rate, vt1, vt2, *args)``); other kernels
+    index a parameter vector by ``ContactArgs._fields.index(name)``.
+    """
+
+    k: float  # contact stiffness [N/m or N/m^e]
+    c: float  # contact damping [N s/m]
+    e: float  # exponent of the nonlinear law [-]
+    d: float  # penetration for full damping (nonlinear law) [m]
+    mu_s: float  # static friction coefficient [-]
+    mu_k: float  # kinetic friction coefficient [-]
+    vth: float  # stick-slip velocity threshold [m/s]
+    ratio: float  # mu reaches mu_k at ratio * vth [-]
+    law: float  # 0 linear, 1 nonlinear
+    damp: float  # 0 damping only while pressing in, 1 both ways
 
 
 @dataclass(frozen=True)
@@ -115,20 +140,19 @@ class SoilParams(Params):
                 f"the static friction coefficient must be at least the kinetic one"
             )
 
-    def kernel_args(self) -> tuple[float, ...]:
-        """Parameters for :func:`contact_kernel`, in its argument order:
-        ``(k, c, e, d, mu_s, mu_k, v_th, ratio, law_code, damping_code)``."""
-        return (
-            float(self.stiffness),
-            float(self.damping),
-            float(self.exponent),
-            float(self.full_damping_depth),
-            float(self.mu_static),
-            float(self.mu_kinetic),
-            float(self.velocity_threshold),
-            float(self.transition_ratio),
-            float(LAW_CODES[self.force_law]),
-            float(LAW_CODES[self.damping_mode]),
+    def kernel_args(self) -> ContactArgs:
+        """Parameters for :func:`contact_kernel`, by name (:class:`ContactArgs`, a tuple in its argument order)."""
+        return ContactArgs(
+            k=float(self.stiffness),
+            c=float(self.damping),
+            e=float(self.exponent),
+            d=float(self.full_damping_depth),
+            mu_s=float(self.mu_static),
+            mu_k=float(self.mu_kinetic),
+            vth=float(self.velocity_threshold),
+            ratio=float(self.transition_ratio),
+            law=float(LAW_CODES[self.force_law]),
+            damp=float(LAW_CODES[self.damping_mode]),
         )
 
     def bearing_limit(self, area: float = TIP_AREA) -> float:
@@ -139,13 +163,13 @@ class SoilParams(Params):
 # -----------------------------------------------------------------------------
 # laws (numpy, vectorised)
 # -----------------------------------------------------------------------------
-def smooth_step(x, x0: float, x1: float):
+def smooth_step(x: ArrayLike, x0: float, x1: float) -> np.ndarray:
     """Cubic smooth step: 0 for x <= x0, 1 for x >= x1, 3u^2 - 2u^3 between [-]."""
     u = np.clip((np.asarray(x, dtype=float) - x0) / (x1 - x0), 0.0, 1.0)
     return u * u * (3.0 - 2.0 * u)
 
 
-def normal_force(penetration, penetration_rate, soil: SoilParams):
+def normal_force(penetration: ArrayLike, penetration_rate: ArrayLike, soil: SoilParams) -> np.ndarray:
     """Normal contact force F_n >= 0 [N] for penetration x [m] and its rate [m/s] (arrays broadcast)."""
     x = np.asarray(penetration, dtype=float)
     xd = np.asarray(penetration_rate, dtype=float)
@@ -158,7 +182,7 @@ def normal_force(penetration, penetration_rate, soil: SoilParams):
     return np.where(x > 0, np.maximum(f, 0.0), 0.0)
 
 
-def friction_coefficient(speed, soil: SoilParams):
+def friction_coefficient(speed: ArrayLike, soil: SoilParams) -> np.ndarray:
     """mu(|v|) of the continuous stick-slip law [-] for slip speed |v| [m/s]."""
     v = np.abs(np.asarray(speed, dtype=float))
     vth = soil.velocity_threshold
@@ -169,7 +193,7 @@ def friction_coefficient(speed, soil: SoilParams):
     return np.where(v <= vth, stick, np.where(v < v2, trans, mu_k))
 
 
-def friction_force(tangential_velocity, normal, soil: SoilParams):
+def friction_force(tangential_velocity: ArrayLike, normal: ArrayLike, soil: SoilParams) -> np.ndarray:
     """Friction force (..., d) [N] opposing the slip velocity (..., d) [m/s] (d = 1, 2 or 3)
     under normal force ``normal`` (...) [N]: F_t = -mu(|v|) F_n v/|v| (0 at v = 0).
 
@@ -185,19 +209,21 @@ def friction_force(tangential_velocity, normal, soil: SoilParams):
     return -scale[..., None] * v
 
 
-def friction_force_1d(velocity, normal, soil: SoilParams):
+def friction_force_1d(velocity: ArrayLike, normal: ArrayLike, soil: SoilParams) -> np.ndarray:
     """Friction force [N] for signed slip velocities along one axis [m/s]: -mu(|v|) F_n sign(v)."""
     v = np.asarray(velocity, dtype=float)
     return -friction_coefficient(v, soil) * np.asarray(normal, dtype=float) * np.sign(v)
 
 
-def contact_force(penetration, penetration_rate, tangential_velocity, soil: SoilParams):
+def contact_force(penetration: ArrayLike, penetration_rate: ArrayLike, tangential_velocity: ArrayLike,
+                  soil: SoilParams) -> tuple[np.ndarray, np.ndarray]:
     """(F_n, F_t): normal force (...) and friction force (..., d) [N] of one contact."""
     fn = normal_force(penetration, penetration_rate, soil)
     return fn, friction_force(tangential_velocity, fn, soil)
 
 
-def sphere_plane_force(center, velocity, soil: SoilParams, *, radius: float = TIP_RADIUS, plane: float = 0.0):
+def sphere_plane_force(center: ArrayLike, velocity: ArrayLike, soil: SoilParams, *, radius: float = TIP_RADIUS,
+                       plane: float = 0.0) -> np.ndarray:
     """Contact force on a sphere from the seabed plane (the last coordinate is the height).
 
     ``center`` and ``velocity`` (..., d) [m, m/s], d = 2 (x, y) or 3 (x, y, z); the
@@ -236,7 +262,7 @@ def bearing_limit(area: float, pressure: float) -> float:
     return float(area * pressure)
 
 
-def check_bearing(load, soil: SoilParams, *, area: float = TIP_AREA, what: str = "foot load") -> float:
+def check_bearing(load: ArrayLike, soil: SoilParams, *, area: float = TIP_AREA, what: str = "foot load") -> float:
     """Ratio load / F_limit; warns (:class:`PhysicalLimitWarning`) when a load exceeds the limit.
 
     ``load`` may be an array of foot loads [N] (e.g. over a gait); the largest is checked.
@@ -324,8 +350,8 @@ def soil_from_elastic(
 # -----------------------------------------------------------------------------
 SOIL_PRESETS: PresetRegistry[SoilParams] = PresetRegistry("soil")
 FIRM_MUD = SOIL_PRESETS.register(
-    "firm_mud",
-    SoilParams(name="firm_mud"),
+    "firm-mud",
+    SoilParams(name="firm-mud"),
     source=(
         "Pérez Bayas et al., Table 2 and section 3: k = 0.62 N/m, c = 1.166e7 N s/m, mu_d = 0.62, mu_s = 1.01, "
         "v_th = 0.001 m/s, rho = 1580 kg/m^3 (their ref. 21), P_c = 34.47 kPa (their ref. 19)"
@@ -340,7 +366,7 @@ def _literature_presets() -> None:
     tip_d = 2.0 * math.sqrt(TIP_AREA / math.pi)
     specs = [
         (
-            "soft_clay",
+            "soft-clay",
             dict(young=5e6, poisson=0.45, density=1650.0, friction_angle=rad(22.0), bearing_pressure=bearing_capacity_clay(15e3)),
             "LITERATURE PRESET (not from the paper). Soft marine clay: E = 5 MPa (Bowles 1996, Foundation Analysis "
             "and Design, 5th ed., Table 2-7: soft clay 5-25 MPa), nu = 0.45 (ibid., saturated clay 0.4-0.5), "
@@ -356,7 +382,7 @@ def _literature_presets() -> None:
             "drained bearing of the tip at the surface, 0.3 gamma' B N_gamma (Vesic 1973)",
         ),
         (
-            "loose_sand",
+            "loose-sand",
             dict(young=15e6, poisson=0.3, density=1900.0, friction_angle=rad(30.0),
                  bearing_pressure=bearing_capacity_sand(rad(30.0), (1900.0 - dw) * G, tip_d)),
             "LITERATURE PRESET (not from the paper). Loose sand: E = 15 MPa (Bowles 1996, Table 2-7: loose sand "
@@ -364,7 +390,7 @@ def _literature_presets() -> None:
             "loose sand 28-34 deg); drained bearing of the tip at the surface, 0.3 gamma' B N_gamma (Vesic 1973)",
         ),
         (
-            "dense_sand",
+            "dense-sand",
             dict(young=60e6, poisson=0.3, density=2050.0, friction_angle=rad(40.0),
                  bearing_pressure=bearing_capacity_sand(rad(40.0), (2050.0 - dw) * G, tip_d)),
             "LITERATURE PRESET (not from the paper). Dense sand: E = 60 MPa (Bowles 1996, Table 2-7: dense sand "
@@ -391,13 +417,14 @@ _literature_presets()
 # -----------------------------------------------------------------------------
 # scalar kernel (numba)
 # -----------------------------------------------------------------------------
-def contact_force_py(pen, pen_rate, vt1, vt2, k, c, e, d, mu_s, mu_k, vth, ratio, law, damp):
+def contact_force_py(pen: float, pen_rate: float, vt1: float, vt2: float, k: float, c: float, e: float, d: float,
+                     mu_s: float, mu_k: float, vth: float, ratio: float, law: float, damp: float) -> tuple[float, float, float]:
     """Scalar contact law: returns ``(F_n, F_t1, F_t2)`` [N].
 
     ``pen`` penetration [m] (> 0 in contact), ``pen_rate`` its rate [m/s] (> 0
     pressing in), ``vt1, vt2`` tangential slip velocity components [m/s] (pass
-    vt2 = 0 in 2-D); the rest is :meth:`SoilParams.kernel_args`. The numba-compiled
-    twin is :func:`contact_kernel`.
+    vt2 = 0 in 2-D); the rest is :class:`ContactArgs` (:meth:`SoilParams.kernel_args`),
+    same names, same order. The numba-compiled twin is :func:`contact_kernel`.
     """
     if pen <= 0.0:
         return 0.0, 0.0, 0.0
@@ -427,12 +454,13 @@ def contact_force_py(pen, pen_rate, vt1, vt2, k, c, e, d, mu_s, mu_k, vth, ratio
 
 
 @functools.lru_cache(maxsize=1)
-def contact_kernel():
-    """The numba ``njit`` version of :func:`contact_force_py` (compiled once, cached on disk).
+def contact_kernel() -> Callable[..., tuple[float, float, float]]:
+    """The compiled version of :func:`contact_force_py` (aquarom's numba policy,
+    :mod:`aquarom.integrate.numba_settings`: compiled once, cached on disk, no fastmath).
 
     Call it as ``fn, ft1, ft2 = contact_kernel()(pen, pen_rate, vt1, vt2, *soil.kernel_args())``;
-    it can be called from other ``njit`` functions.
+    it can be called from other compiled functions. Importing numba happens here, on first use.
     """
-    import numba
+    from ..integrate.numba_settings import kernel
 
-    return numba.njit(cache=True, fastmath=False)(contact_force_py)
+    return kernel(contact_force_py)

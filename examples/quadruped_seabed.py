@@ -30,5 +30,5 @@ for name in SOIL_PRESETS:                        # firm-mud (paper) and literatu
 kernel = contact_kernel()                        # numba scalar twin for multibody loops
 print("kernel:", kernel(1e-3, 0.01, 0.002, 0.0, *SOIL_PRESETS["soft-clay"].kernel_args()))
 
-r = simulate_penetration(PenetrationParams.from_soil(SOIL_PRESETS["firm-mud"]), SinusoidalLoad(), t_end=3.0)
+r = simulate_penetration(PenetrationParams.from_soil(SOIL_PRESETS["firm-mud"]), SinusoidalLoad(), duration=3.0)
 print(table1_metrics(r))                         # Table 1: velocity range, the paper's depth, the true integral

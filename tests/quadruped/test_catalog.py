@@ -18,6 +18,7 @@ def test_joint_entry_runs_as_declared():
     from aquarom.quadruped.catalog import MODELS
 
     spec = MODELS["quadruped.joint"]
+    assert spec.reference is not None and spec.failing is not None and spec.failing_reason is not None
     ok, ref, bad = spec.example(), spec.reference(), spec.failing()
     assert ok.ok and ref.ok and not bad.ok
     assert bad.reason is Reason.parse(spec.failing_reason) is Reason.MOTOR_LIMIT

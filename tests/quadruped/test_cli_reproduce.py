@@ -44,8 +44,9 @@ def test_seabed_commands(cli):
     assert d["normal_force_n"] == pytest.approx(0.62e-3)
     assert d["friction_force_n"] == pytest.approx(-0.62 * 0.62e-3)
     assert d["bearing_limit_n"] == pytest.approx(26.1972) and d["load_over_limit"] > 1 and d["warnings"]
-    p = cli.json("quadruped", "seabed", "penetration", "--t-end", "2", "--dt", "0.002")
+    p = cli.json("quadruped", "seabed", "penetration", "--duration", "2", "--dt", "0.002")
     assert p["v_range"] == pytest.approx(6.52e-8, rel=2e-3)
+    assert cli.json("quadruped", "seabed", "penetration", "--t-end", "2", "--dt", "0.002") == p
     code, _, err = cli("quadruped", "seabed", "contact", "--set", "stiffness=-1")
     assert code == 2 and "stiffness = -1" in err
 

@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from aquarom.errors import ParameterError
+from aquarom.errors import AquaromDeprecationWarning, ParameterError
+from aquarom.integrate import ScipyIVP
 from aquarom.quadruped.penetration import (
     PAPER_LOAD,
     PAPER_PENETRATION,
@@ -28,7 +29,7 @@ def test_step_response_matches_closed_form():
     p = CLAY.replace(mass=0.5)
     W = 47.175
     load = SinusoidalLoad(bias=W, amplitude=0.0)
-    r = simulate_penetration(p, load, t_end=0.05, dt=1e-5)
+    r = simulate_penetration(p, load, duration=0.05, dt=1e-5)
     m, c, k = p.mass, p.damping, p.stiffness
     wn = math.sqrt(k / m)
     z = c / (2 * math.sqrt(k * m))
@@ -42,7 +43,7 @@ def test_step_response_matches_closed_form():
 def test_steady_sinusoid_amplitude_matches_frequency_response():
     p = CLAY.replace(mass=0.5)
     load = SinusoidalLoad(bias=0.0, amplitude=2.0, frequency=300.0)
-    r = simulate_penetration(p, load, t_end=0.4, dt=2e-5)
+    r = simulate_penetration(p, load, duration=0.4, dt=2e-5)
     late = r.t > 0.3  # transient e^{-zeta wn t} gone
     amp = 0.5 * np.ptp(r["v"][late])
     assert amp == pytest.approx(steady_velocity_amplitude(p, load), rel=1e-3)
@@ -51,16 +52,18 @@ def test_steady_sinusoid_amplitude_matches_frequency_response():
 @pytest.mark.parametrize("params", [PAPER_PENETRATION, CLAY.replace(mass=0.2)], ids=["firm-mud", "soft-clay"])
 def test_exact_solution_agrees_with_implicit_solvers(params):
     load = SinusoidalLoad(bias=47.175, amplitude=1.0, frequency=4.0, phase=0.3)
-    ref = simulate_penetration(params, load, t_end=0.2, dt=1e-3, x0=(1e-6, 0.0), solver="expm")
-    for solver in ("radau", "lsoda"):
-        r = simulate_penetration(params, load, t_end=0.2, dt=1e-3, x0=(1e-6, 0.0), solver=solver, rtol=1e-9)
+    ref = simulate_penetration(params, load, duration=0.2, dt=1e-3, x0=(1e-6, 0.0), solver="expm")
+    for method in ("Radau", "LSODA"):
+        r = simulate_penetration(params, load, duration=0.2, dt=1e-3, x0=(1e-6, 0.0),
+                                 solver=ScipyIVP(method=method, rtol=1e-9, atol=1e-18))
+        assert r.info["backend"] == "reference" and r.info["solver"]["name"] == f"scipy:{method}"
         assert r.ok, r.message
         scale = np.max(np.abs(ref["u"]))
         assert np.max(np.abs(r["u"] - ref["u"])) < 1e-6 * scale
 
 
 def test_paper_model_velocity_range_follows_from_damping():
-    r = simulate_penetration(t_end=3.0, dt=1e-3)
+    r = simulate_penetration(duration=3.0, dt=1e-3)
     m = table1_metrics(r)
     g = 1 - PAPER_PENETRATION.mu
     # damping-dominated: udot ~ (1 - mu) F(t) / c
@@ -76,7 +79,7 @@ def test_paper_model_velocity_range_follows_from_damping():
 def test_coulomb_friction_holds_a_load_below_mu_n():
     p = CLAY.replace(friction="coulomb", mu=0.62, normal_force=47.175, stiffness=0.0, damping=1.0)
     load = SinusoidalLoad(bias=20.0, amplitude=0.0)  # 20 N < mu N = 29.2 N
-    r = simulate_penetration(p, load, t_end=0.5, dt=1e-3, solver="radau", atol=1e-12)
+    r = simulate_penetration(p, load, duration=0.5, dt=1e-3, solver=ScipyIVP(method="Radau", rtol=1e-10, atol=1e-12))
     assert r.ok
     assert np.max(np.abs(r["v"])) <= p.velocity_threshold
 
@@ -90,3 +93,17 @@ def test_mass_and_bad_input():
         PAPER_PENETRATION.replace(damping=-1.0)
     with pytest.raises(ParameterError, match="solver"):
         simulate_penetration(solver="euler")
+    with pytest.raises(ParameterError, match="stiff"):
+        simulate_penetration(solver=ScipyIVP(method="RK45"))
+    with pytest.raises(ParameterError, match="duration = -1"):
+        simulate_penetration(duration=-1.0)
+
+
+def test_old_keywords_still_work_and_warn():
+    load = SinusoidalLoad(bias=47.175, amplitude=1.0, frequency=4.0)
+    new = simulate_penetration(CLAY, load, duration=0.1, dt=1e-3, solver=ScipyIVP(method="Radau", rtol=1e-9, atol=1e-18))
+    with pytest.warns(AquaromDeprecationWarning) as rec:
+        old = simulate_penetration(CLAY, load, t_end=0.1, dt=1e-3, solver="radau", rtol=1e-9)
+    assert {"t_end=" in str(w.message) for w in rec} == {True, False} and all(w.filename == __file__ for w in rec)
+    np.testing.assert_array_equal(old.states, new.states)
+    assert simulate_penetration(duration=0.2).info["model"] == "quadruped.penetration"

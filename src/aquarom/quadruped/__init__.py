@@ -250,7 +250,5 @@ __all__ = [
 
 def __getattr__(name: str) -> Any:  # lazy: BLUEROBOTICS_TABLE4 reads a file (pandas) on first use
     if name == "BLUEROBOTICS_TABLE4":
-        from .actuator import bluerobotics_table4 as _load
-
-        return _load()
+        return bluerobotics_table4()
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -16,6 +16,7 @@ widths in microseconds in names ending ``_us``.
 from __future__ import annotations
 
 import functools
+import json
 import math
 from dataclasses import dataclass, field
 from importlib import resources
@@ -370,8 +371,6 @@ def load_requirements(path: str | Path) -> dict[str, Any]:
     (:data:`REQUIREMENT_KEY_ALIASES`); they are read too, and the returned document
     has the canonical keys added. Raises :class:`DataFormatError` naming the file.
     """
-    import json
-
     p = Path(path)
     try:
         doc = json.loads(p.read_text())

@@ -14,12 +14,51 @@ figures with ``--plot FILE``. Preset names are kebab-case (``firm-mud``,
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 from typing import Annotated, Any
 
+import numpy as np
 import typer
 
 from ..console import JsonFlag, PlotOption, SetOption, emit_json, err, print_table
+from ..errors import ParameterError, PhysicalLimitWarning
+from .actuator import (
+    MOTOR_PRESETS,
+    RPM,
+    JointRequirement,
+    bluerobotics_table4,
+    check_planetary,
+    load_requirements,
+    planetary_for_ratio,
+    requirement_from_file,
+    size_gearbox,
+)
+from .fivebar import (
+    LEG_PRESETS,
+    home_pose,
+    inverse_kinematics,
+    jacobian,
+    joint_torques,
+    leg_pose,
+    reachable,
+    singularity,
+    to_paper_angles,
+    workspace,
+)
+from .gait import TRAJECTORY_PRESETS, implied_speed, joint_trajectory, leg_phase_offsets, stride_length
+from .joint import PAPER_DRIVE, PID_PRESETS, TABLE6_SETPOINTS, simulate_joint, tracking_mse, tune_pid
+from .penetration import PenetrationParams, SinusoidalLoad, simulate_penetration, table1_metrics
+from .plotting import (
+    plot_joint_trajectory,
+    plot_penetration,
+    plot_pwm_maps,
+    plot_tracking,
+    plot_workspace,
+    save,
+)
+from .pwm import PAPER_PWM_MAP, table_pwm_map
+from .soil import SOIL_PRESETS, check_bearing, friction_coefficient, friction_force_1d, normal_force, static_penetration
 
 __all__ = ["app", "leg_app", "seabed_app", "actuator_app", "joint_app", "SUBGROUPS"]
 
@@ -49,14 +88,10 @@ DEG = math.pi / 180.0
 
 
 def _geom(preset: str, sets: list[str] | None) -> Any:
-    from .fivebar import LEG_PRESETS
-
     return LEG_PRESETS[preset].with_assignments(sets or [])
 
 
 def _save(fig: Any, path: str) -> None:
-    from .plotting import save
-
     save(fig, path)
     err.print(f"wrote {path}")
 
@@ -65,10 +100,6 @@ def _save(fig: Any, path: str) -> None:
 # leg
 # -----------------------------------------------------------------------------
 def _pose_json(geom: Any, q: Any) -> dict[str, Any]:
-    import numpy as np
-
-    from .fivebar import jacobian, leg_pose, singularity, to_paper_angles
-
     pose = leg_pose(geom, q)
     s = singularity(geom, q)
     return {
@@ -93,10 +124,6 @@ def leg_ik(
     json_out: JsonFlag = False,
 ) -> None:
     """Joint angles that put the foot at (x, y); an unreachable or singular target is an error."""
-    import numpy as np
-
-    from .fivebar import inverse_kinematics, joint_torques
-
     g = _geom(preset, sets)
     q = inverse_kinematics(g, np.array([x, y]))
     out = {"target_m": [x, y], **_pose_json(g, q), "force_n": [fx, fy], "torque_n_m": joint_torques(g, q, [fx, fy]).tolist(),
@@ -117,8 +144,6 @@ def leg_fk(
     json_out: JsonFlag = False,
 ) -> None:
     """Foot position (and every joint) at the given crank angles."""
-    import numpy as np
-
     g = _geom(preset, sets)
     q = np.array([q1_deg, q2_deg]) * DEG
     out = _pose_json(g, q)
@@ -138,10 +163,6 @@ def leg_workspace(
     json_out: JsonFlag = False,
 ) -> None:
     """Sample the reachable workspace and its singular curves."""
-    import numpy as np
-
-    from .fivebar import home_pose, reachable, workspace
-
     g = _geom(preset, sets)
     ws = workspace(g, n)
     home = home_pose(g)
@@ -150,8 +171,6 @@ def leg_workspace(
            "serial_points": int(ws.serial_points.shape[0]), "parallel_points": int(ws.parallel_points.shape[0]),
            "table3_bias_about_O_reachable": origin_ok}
     if plot:
-        from .plotting import plot_workspace
-
         _save(plot_workspace(ws, targets={"home": home, "Table 3 bias about O": [-6.8e-4, -1.2e-3]}), plot)
     if json_out:
         emit_json(out)
@@ -174,10 +193,6 @@ def leg_trajectory(
     json_out: JsonFlag = False,
 ) -> None:
     """Joint angles and speeds along a Table 3-style foot trajectory (Fig. 8)."""
-    import numpy as np
-
-    from .gait import TRAJECTORY_PRESETS, implied_speed, joint_trajectory, leg_phase_offsets, stride_length
-
     g = _geom(preset, sets)
     tr = TRAJECTORY_PRESETS[trajectory].with_assignments(traj_sets or [])
     r = joint_trajectory(g, tr, tr.times(cycles))
@@ -196,8 +211,6 @@ def leg_trajectory(
         "phase_offsets": leg_phase_offsets(gait),
     }
     if plot:
-        from .plotting import plot_joint_trajectory
-
         _save(plot_joint_trajectory(r, title=f"joint trajectory: {trajectory}"), plot)
     if json_out:
         emit_json(out)
@@ -224,18 +237,6 @@ def seabed_contact(
     json_out: JsonFlag = False,
 ) -> None:
     """Normal and friction force of the sphere-plane contact, static penetration and bearing limit."""
-    import warnings
-
-    from ..errors import PhysicalLimitWarning
-    from .soil import (
-        SOIL_PRESETS,
-        check_bearing,
-        friction_coefficient,
-        friction_force_1d,
-        normal_force,
-        static_penetration,
-    )
-
     s = SOIL_PRESETS[soil].with_assignments(sets or [])
     fn = float(normal_force(penetration, rate, s))
     out = {
@@ -263,7 +264,7 @@ def seabed_contact(
 @seabed_app.command("penetration")
 def seabed_penetration(
     soil: SoilOption = "firm-mud",
-    t_end: Annotated[float, typer.Option("--t-end", help="Duration [s].", min=0.0)] = 3.0,
+    duration: Annotated[float, typer.Option("--duration", "--t-end", help="Duration [s] (--t-end: the old name).", min=0.0)] = 3.0,
     dt: Annotated[float, typer.Option("--dt", help="Output step [s].", min=0.0)] = 1e-3,
     bias: Annotated[float, typer.Option("--bias", help="Steady leg load W [N].")] = 47.175,
     amplitude: Annotated[float, typer.Option("--amplitude", help="Disturbance amplitude F_e [N].")] = 1.0,
@@ -275,19 +276,14 @@ def seabed_penetration(
     json_out: JsonFlag = False,
 ) -> None:
     """The M.S.D.F. penetration model (eq. 8) under a sinusoidal leg load: Table 1's quantities."""
-    from .penetration import PenetrationParams, SinusoidalLoad, simulate_penetration, table1_metrics
-    from .soil import SOIL_PRESETS
-
     p = PenetrationParams.from_soil(SOIL_PRESETS[soil], friction=friction).with_assignments(sets or [])
     load = SinusoidalLoad(bias=bias, amplitude=amplitude, frequency=frequency)
     if friction == "coulomb" and solver == "expm":
         solver = "radau"
-    r = simulate_penetration(p, load, t_end=t_end, dt=dt, solver=solver).raise_for_status()
+    r = simulate_penetration(p, load, duration=duration, dt=dt, solver=solver).raise_for_status()
     m = table1_metrics(r)
     out = {"params": p.to_dict(), "load": load.to_dict(), "solver": solver, **m.to_dict(), "final_depth_m": float(r["u"][-1])}
     if plot:
-        from .plotting import plot_penetration
-
         _save(plot_penetration(r, title=f"penetration into {soil}"), plot)
     if json_out:
         emit_json(out)
@@ -314,18 +310,6 @@ def actuator_size(
     json_out: JsonFlag = False,
 ) -> None:
     """Gear stages and ratio for a joint's torque and speed, with margins (section 4.3)."""
-    from ..errors import ParameterError
-    from .actuator import (
-        MOTOR_PRESETS,
-        RPM,
-        JointRequirement,
-        check_planetary,
-        load_requirements,
-        planetary_for_ratio,
-        requirement_from_file,
-        size_gearbox,
-    )
-
     m = MOTOR_PRESETS[motor]
     if requirements is not None:
         if torque is not None or speed_rpm is not None:
@@ -361,12 +345,6 @@ def actuator_pwm(
     json_out: JsonFlag = False,
 ) -> None:
     """Convert between motor speed and ESC pulse width with the paper's or the fitted map."""
-    import numpy as np
-
-    from ..errors import ParameterError
-    from .actuator import RPM, bluerobotics_table4
-    from .pwm import PAPER_PWM_MAP, table_pwm_map
-
     maps = {"paper": PAPER_PWM_MAP, "table": table_pwm_map(extrapolate=extrapolate)}
     if map_name not in maps:
         raise ParameterError(f"--map = {map_name!r} must be one of {', '.join(maps)}")
@@ -381,8 +359,6 @@ def actuator_pwm(
     tab = bluerobotics_table4()
     out["table4_residual_us"] = (np.asarray(maps["paper"].pwm(tab.speed)) - tab.pwm_us).tolist()
     if plot:
-        from .plotting import plot_pwm_maps
-
         _save(plot_pwm_maps({"eq. 9 (paper)": maps["paper"], "table fit": table_pwm_map(extrapolate=True)}, table=tab,
                             motor=maps["table"].motor), plot)
     if json_out:
@@ -406,10 +382,6 @@ def joint_track(
     json_out: JsonFlag = False,
 ) -> None:
     """Track the joint-angle setpoint with the PID loop through the ESC (Figs. 17-18)."""
-    from ..errors import ParameterError
-    from .joint import PAPER_DRIVE, PID_PRESETS, TABLE6_SETPOINTS, simulate_joint, tracking_mse, tune_pid
-    from .pwm import PAPER_PWM_MAP, table_pwm_map
-
     if joint not in TABLE6_SETPOINTS:
         raise ParameterError(f"--joint = {joint!r} must be q1 or q2")
     maps = {"paper": PAPER_PWM_MAP, "table": table_pwm_map()}
@@ -431,8 +403,6 @@ def joint_track(
         out["tuned"] = {**res.to_dict(), "mse_rad2_full": tracking_mse(rt)}
         results["tuned PID"] = rt
     if plot:
-        from .plotting import plot_tracking
-
         _save(plot_tracking(results, title=f"{joint}: Table 6 setpoint"), plot)
     if json_out:
         emit_json(out)

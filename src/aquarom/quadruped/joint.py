@@ -45,7 +45,7 @@ import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, NamedTuple, Protocol
+from typing import Any, ClassVar, NamedTuple, Protocol, cast
 
 import numpy as np
 
@@ -519,6 +519,7 @@ def simulate_joint(
     if not (isinstance(sp, JointSetpoint) or callable(sp)):
         raise ParameterError(f"setpoint = {sp!r} is not valid: must be a JointSetpoint, one of "
                              f"{', '.join(TABLE6_SETPOINTS)}, or f(t) -> (q_ref, dq_ref)")
+    target = cast("JointSetpoint | SetpointFunction", sp)
     g = _resolve(PID_PRESETS, gains)
     if not isinstance(g, PIDGains):
         raise ParameterError(f"gains = {g!r} is not valid: must be PIDGains or one of {', '.join(PID_PRESETS)}")
@@ -532,8 +533,8 @@ def simulate_joint(
             raise ParameterError("give t or a run length (cycles, duration), not both")
         t = _check_grid(t_grid, drive)
     else:
-        t = _time_grid(sp, drive, cycles, duration)
-    return _run(drive, sp, g, t, opts, backend, command_map, plant_map)
+        t = _time_grid(target, drive, cycles, duration)
+    return _run(drive, target, g, t, opts, backend, command_map, plant_map)
 
 
 def _run(drive: JointDriveParams, setpoint: JointSetpoint | SetpointFunction, gains: PIDGains, t: np.ndarray,

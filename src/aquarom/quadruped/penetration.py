@@ -21,22 +21,28 @@ The soil mass m is the firm-mud mass in the penetration volume V_P = 2R x 2R x R
 
 Solvers (keyword ``solver``): ``"expm"`` -- exact, the linear model augmented
 with the forcing's oscillator and propagated by the matrix exponential (any
-stiffness, for ``friction`` in {"applied", "none"}); ``"radau"``, ``"bdf"``,
-``"lsoda"`` -- :func:`scipy.integrate.solve_ivp` (implicit; the firm-mud model is
-extremely stiff: m/c = 1.6e-8 s against c/k = 1.9e7 s).
+stiffness, for ``friction`` in {"applied", "none"}; ``info["backend"] == "compiled"``);
+a :class:`~aquarom.integrate.ScipyIVP` with method Radau, BDF or LSODA, or their
+short names ``"radau"``, ``"bdf"``, ``"lsoda"`` -- :func:`scipy.integrate.solve_ivp`
+(implicit; the firm-mud model is extremely stiff: m/c = 1.6e-8 s against c/k = 1.9e7 s;
+``info["backend"] == "reference"``).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from ..contract import check_horizon, deprecated
 from ..errors import ParameterError
+from ..integrate.options import ScipyIVP
 from ..params import Params, PresetRegistry, param
-from ..results import SimResult
+from ..results import Reason, SimResult
 from .soil import FIRM_MUD, TIP_RADIUS, SoilParams
 
 __all__ = [
@@ -78,7 +84,8 @@ class SinusoidalLoad(Params):
     frequency: float = param(4.0, unit="rad/s", gt=0, doc="disturbance angular frequency (paper section 3.2: 4 rad/s)")
     phase: float = param(0.0, unit="rad", doc="phase")
 
-    def __call__(self, t):
+    def __call__(self, t: ArrayLike) -> np.ndarray:
+        """F(t) [N] at times ``t`` [s]."""
         return self.bias + self.amplitude * np.sin(self.frequency * np.asarray(t, dtype=float) + self.phase)
 
 
@@ -95,7 +102,7 @@ class PenetrationParams(Params):
     velocity_threshold: float = param(1e-3, unit="m/s", gt=0, doc="smoothing velocity of the 'coulomb' term")
 
     @classmethod
-    def from_soil(cls, soil: SoilParams, *, radius: float = TIP_RADIUS, **kw) -> PenetrationParams:
+    def from_soil(cls, soil: SoilParams, *, radius: float = TIP_RADIUS, **kw: Any) -> PenetrationParams:
         """The model for a :class:`SoilParams` (m = rho V_P, k, c, mu = mu_kinetic)."""
         return cls(mass=soil_mass(soil.density, radius), stiffness=soil.stiffness, damping=soil.damping, mu=soil.mu_kinetic,
                    velocity_threshold=soil.velocity_threshold, **kw)
@@ -163,38 +170,75 @@ def _expm_solution(p: PenetrationParams, load: SinusoidalLoad, t: np.ndarray, x0
     return out
 
 
+_SCIPY_NAMES = {"radau": "Radau", "bdf": "BDF", "lsoda": "LSODA"}
+#: the tolerances a short solver name (``"radau"``, ``"bdf"``, ``"lsoda"``) stands for: the
+#: firm-mud model's states are ~1e-6 m and ~1e-6 m/s, far below ScipyIVP's generic defaults
+_STIFF_RTOL, _STIFF_ATOL = 1e-10, 1e-18
+
+
+def _penetration_solver(solver: str | ScipyIVP, rtol: float | None, atol: float | None) -> str | ScipyIVP:
+    if rtol is not None or atol is not None:
+        deprecated("simulate_penetration(..., rtol=, atol=)", "solver=ScipyIVP(method=..., rtol=..., atol=...)", stacklevel=5)
+    if isinstance(solver, ScipyIVP):
+        if rtol is not None or atol is not None:
+            raise ParameterError("give the tolerances in the ScipyIVP object, not also as rtol=/atol=")
+        if solver.method not in _SCIPY_NAMES.values():
+            raise ParameterError(f"solver = ScipyIVP(method={solver.method!r}) is not valid here: the model is stiff, use one of "
+                                 f"{', '.join(_SCIPY_NAMES.values())}")
+        return solver
+    if solver == "expm":
+        return solver
+    if isinstance(solver, str) and solver.lower() in _SCIPY_NAMES:
+        return ScipyIVP(method=_SCIPY_NAMES[solver.lower()], rtol=_STIFF_RTOL if rtol is None else rtol,
+                        atol=_STIFF_ATOL if atol is None else atol)
+    raise ParameterError(f"solver = {solver!r} must be 'expm', one of {', '.join(_SCIPY_NAMES)}, or a ScipyIVP(method=...)")
+
+
 def simulate_penetration(
     params: PenetrationParams = PAPER_PENETRATION,
-    load: SinusoidalLoad | Any = PAPER_LOAD,
+    load: SinusoidalLoad | Callable[[Any], Any] = PAPER_LOAD,
     *,
-    t_end: float = 3.0,
+    duration: float | None = None,
     dt: float = 1e-3,
     x0: tuple[float, float] = (0.0, 0.0),
-    solver: str = "expm",
-    rtol: float = 1e-10,
-    atol: float = 1e-18,
+    solver: str | ScipyIVP = "expm",
+    t_end: float | None = None,
+    rtol: float | None = None,
+    atol: float | None = None,
 ) -> SimResult:
-    """Simulate the penetration model from state ``x0`` over [0, t_end] [s], output every ``dt`` [s].
+    """Simulate the penetration model from state ``x0`` over ``duration`` [s] (default 3 s), output every ``dt`` [s].
 
     ``load`` is a :class:`SinusoidalLoad` or any callable F(t) [N] (then a
-    ``solve_ivp`` solver is required). Returns a :class:`SimResult` with states
-    ``u`` [m], ``v`` [m/s] and outputs ``force`` (F(t)), ``friction`` and
-    ``net_force`` [N]. A solver failure gives ``status="failed"`` with the reason.
+    ``solve_ivp`` solver is required). ``solver``: ``"expm"`` (exact, the linear
+    model only), a :class:`~aquarom.integrate.ScipyIVP` (Radau, BDF or LSODA), or
+    ``"radau"``, ``"bdf"``, ``"lsoda"`` (those with rtol 1e-10, atol 1e-18). Returns a
+    :class:`SimResult` with states ``u`` [m], ``v`` [m/s] and outputs ``force``
+    (F(t)), ``friction`` and ``net_force`` [N]. A solver failure gives
+    ``status="failed"`` with :attr:`~aquarom.results.Reason.SOLVER_ERROR`.
+    The old keywords ``t_end=``, ``rtol=``, ``atol=`` still work (deprecated).
     """
-    if not t_end > 0:
-        raise ParameterError(f"t_end = {t_end!r} s must be > 0")
-    if not 0 < dt <= t_end:
-        raise ParameterError(f"dt = {dt!r} s must be in (0, t_end = {t_end:g}]")
-    solvers = ("expm", "radau", "bdf", "lsoda")
-    if solver not in solvers:
-        raise ParameterError(f"solver = {solver!r} must be one of {', '.join(solvers)}")
-    n = int(round(t_end / dt))
+    if t_end is not None:
+        deprecated("simulate_penetration(..., t_end=)", "duration=", stacklevel=4)
+        if duration is not None:
+            raise ParameterError("give duration or t_end (deprecated), not both")
+        if not t_end > 0:
+            raise ParameterError(f"t_end = {t_end!r} s must be > 0")
+        duration = t_end
+    _, duration = check_horizon(duration=duration, default=("duration", 3.0))
+    if not 0 < dt <= duration:
+        raise ParameterError(f"dt = {dt!r} s must be in (0, duration = {duration:g}]")
+    method = _penetration_solver(solver, rtol, atol)
+    n = int(round(duration / dt))
     t = np.linspace(0.0, n * dt, n + 1)
     x0a = np.asarray(x0, dtype=float)
     names, units = ("u", "v"), ("m", "m/s")
-    info: dict[str, Any] = {"model": "quadruped.penetration (M.S.D.F., eq. 8)", "solver": solver, "dt": dt, "t_end": t_end,
-                            "load": load.to_dict() if isinstance(load, Params) else repr(load)}
-    if solver == "expm":
+    info: dict[str, Any] = {
+        "model": "quadruped.penetration", "equation": "M.S.D.F., eq. 8 and Fig. 4",
+        "solver": method if isinstance(method, str) else method.describe_solver(),
+        "backend": "compiled" if method == "expm" else "reference", "dt": dt, "duration": duration,
+        "load": load.to_dict() if isinstance(load, SinusoidalLoad) else repr(load),
+    }
+    if isinstance(method, str):
         if params.friction == "coulomb":
             raise ParameterError("solver 'expm' is exact only for the linear model: friction must be 'applied' or 'none'")
         if not isinstance(load, SinusoidalLoad):
@@ -203,25 +247,26 @@ def simulate_penetration(
     else:
         from scipy.integrate import solve_ivp
 
-        method = {"radau": "Radau", "bdf": "BDF", "lsoda": "LSODA"}[solver]
-
-        def f(tt, x):
+        def f(tt: float, x: np.ndarray) -> np.ndarray:
             return penetration_rhs(tt, x, float(load(tt)), params)
 
-        def jac(tt, x):
+        def jac(tt: float, x: np.ndarray) -> np.ndarray:
             dfv = 0.0
             if params.friction == "coulomb" and abs(x[1]) < params.velocity_threshold:
                 dfv = params.mu * params.normal_force / params.velocity_threshold
             return np.array([[0.0, 1.0], [-params.stiffness / params.mass, -(params.damping + dfv) / params.mass]])
 
+        kw: dict[str, Any] = method.ivp_kwargs()
+        if method.method != "LSODA":
+            kw["jac"] = jac
         try:
-            sol = solve_ivp(f, (0.0, t[-1]), x0a, method=method, t_eval=t, rtol=rtol, atol=atol,
-                            **({"jac": jac} if method != "LSODA" else {}))
+            sol = solve_ivp(f, (0.0, t[-1]), x0a, t_eval=t, **kw)
         except Exception as exc:  # pragma: no cover - defensive
-            return SimResult.failed(f"{method} raised {exc!r}", state_names=names, state_units=units, params=params, info=info)
+            return SimResult.failed(f"{method.method} raised {exc!r}", state_names=names, state_units=units, params=params,
+                                    info=info, reason=Reason.SOLVER_ERROR)
         if not sol.success or sol.y.shape[1] != t.size:
-            return SimResult.failed(f"{method} failed: {sol.message}", state_names=names, state_units=units,
-                                    t=sol.t, states=sol.y.T, params=params, info=info)
+            return SimResult.failed(f"{method.method} failed: {sol.message}", state_names=names, state_units=units,
+                                    t=sol.t, states=sol.y.T, params=params, info=info, reason=Reason.SOLVER_ERROR)
         states = sol.y.T
         info["nfev"] = int(sol.nfev)
     F = np.asarray(load(t), dtype=float)
@@ -272,7 +317,8 @@ class Table1Metrics:
     mean_velocity: float
     window: tuple[float, float]
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
+        """Every quantity by name (SI)."""
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
 
 

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import DataFormatError, ParameterError
 from .actuator import MOTOR_PRESETS, RPM, MotorParams, MotorTable, bluerobotics_table4
@@ -69,7 +70,7 @@ class PolynomialPWMMap:
         x = np.linspace(lo / RPM, hi / RPM, n)
         return bool(np.all(self.poly.deriv()(x) > 0))
 
-    def pwm(self, speed) -> np.ndarray:
+    def pwm(self, speed: ArrayLike) -> np.ndarray:
         """PWM [us] for signed motor speed [rad/s]; refuses speeds outside :meth:`speed_range`."""
         s = np.asarray(speed, dtype=float)
         lo, hi = self.speed_range()
@@ -81,7 +82,7 @@ class PolynomialPWMMap:
             )
         return self.poly(s / RPM)
 
-    def speed(self, pwm_us) -> np.ndarray:
+    def speed(self, pwm_us: ArrayLike) -> np.ndarray:
         """Signed motor speed [rad/s] for PWM [us] (inverse on the monotone branch, bisection)."""
         p = np.asarray(pwm_us, dtype=float)
         self.motor.check_pwm(p)
@@ -137,7 +138,7 @@ class TablePWMMap:
         self.motor.check_pwm(pw, what=f"{self.table.source}: pwm_us")
 
     # the two monotone branches as (pwm knots, speed knots)
-    def _branch(self, forward: bool):
+    def _branch(self, forward: bool) -> tuple[np.ndarray, np.ndarray]:
         n, d = self.motor.pwm_neutral_us, self.motor.dead_band_us
         pw, sp = self.table.pwm_us, self.table.speed
         if forward:
@@ -150,7 +151,7 @@ class TablePWMMap:
             y = np.concatenate([sp[m], [0.0]])
         return x, y
 
-    def _interp(self, xk, yk, x):
+    def _interp(self, xk: np.ndarray, yk: np.ndarray, x: np.ndarray) -> np.ndarray:
         from scipy.interpolate import PchipInterpolator
 
         if xk.size == 2:
@@ -169,7 +170,7 @@ class TablePWMMap:
             return self.motor.pwm_min_us, self.motor.pwm_max_us
         return float(self.table.pwm_us.min()), float(self.table.pwm_us.max())
 
-    def speed(self, pwm_us) -> np.ndarray:
+    def speed(self, pwm_us: ArrayLike) -> np.ndarray:
         """Signed motor speed [rad/s] at PWM [us]; 0 inside the dead band."""
         p = np.asarray(pwm_us, dtype=float)
         self.motor.check_pwm(p)
@@ -200,7 +201,7 @@ class TablePWMMap:
             out[m] = v
         return out
 
-    def pwm(self, speed) -> np.ndarray:
+    def pwm(self, speed: ArrayLike) -> np.ndarray:
         """PWM [us] for signed speed [rad/s]: the dead-band edge for speeds -> 0, neutral at 0."""
         s = np.asarray(speed, dtype=float)
         lo, hi = self.speed_range()

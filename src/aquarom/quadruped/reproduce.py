@@ -96,7 +96,7 @@ def _walk(ctx: Context) -> tuple[SimResult, np.ndarray]:
 
 def _penetration(ctx: Context) -> tuple[SimResult, pen.Table1Metrics]:
     def compute() -> tuple[SimResult, pen.Table1Metrics]:
-        r = pen.simulate_penetration(t_end=3.0, dt=1e-3 if ctx.quick else 5e-4)
+        r = pen.simulate_penetration(duration=3.0, dt=1e-3 if ctx.quick else 5e-4)
         return r, pen.table1_metrics(r)
 
     return ctx.memo("quadruped:penetration", compute)
@@ -491,7 +491,7 @@ def soil_table(ctx: Context) -> None:
 @CLAIMS.add("quadruped.table1.v_range")
 def table1_v_range(ctx: Context) -> Claim:
     _, m1 = _penetration(ctx)
-    m_nf = pen.table1_metrics(pen.simulate_penetration(pen.PAPER_PENETRATION.replace(friction="none"), t_end=1.0, dt=1e-3))
+    m_nf = pen.table1_metrics(pen.simulate_penetration(pen.PAPER_PENETRATION.replace(friction="none"), duration=1.0, dt=1e-3))
     return compare_number(
         "quadruped.table1.v_range", paper=PAPER, where="Table 1, Fig. 4", claim="Vmax - Vmin of the penetration velocity in firm mud",
         paper_value=6.52e-8, our_value=m1.v_range, unit="m/s", rel=0.005, why_tolerance="the paper gives 3 digits",
@@ -527,7 +527,7 @@ def table1_depth_paper_method(ctx: Context) -> Claim:
 @CLAIMS.add("quadruped.table1.depth_integral")
 def table1_depth_integral(ctx: Context) -> Claim:
     _, m1 = _penetration(ctx)
-    depth15 = float(pen.simulate_penetration(t_end=1.5, dt=1e-3)["u"][-1])
+    depth15 = float(pen.simulate_penetration(duration=1.5, dt=1e-3)["u"][-1])
     return compare_number(
         "quadruped.table1.depth_integral", paper=PAPER, where="Table 1, section 3.1",
         claim="P_D = 9.78e-8 m is the depth from integrating the velocity ('with an integrator block')",

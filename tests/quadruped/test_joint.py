@@ -247,3 +247,13 @@ def test_old_order_and_keywords_still_work_and_warn():
     with pytest.raises(ParameterError, match="uniform"):
         with pytest.warns(AquaromDeprecationWarning):
             simulate_joint(TABLE6_SETPOINTS["q1"], t=np.array([0.0, 0.01, 0.03]))
+
+
+def test_loop_kernel_reads_its_parameters_by_name():
+    from aquarom.quadruped.joint import LoopParams, _loop_compiled
+
+    kern = _loop_compiled()
+    assert kern.targetoptions["fastmath"] is False
+    simulate_joint(PAPER_DRIVE, "q2", cycles=0.05)
+    # the parameters reach the kernel as one NamedTuple of floats (a field of another type would compile another one)
+    assert kern.signatures and all(f"LoopParams(float64 x {len(LoopParams._fields)})" in str(sig) for sig in kern.signatures)

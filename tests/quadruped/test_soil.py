@@ -158,3 +158,20 @@ def test_bad_soil_parameters():
         FIRM_MUD.replace(mu_static=0.3)
     with pytest.raises(ParameterError, match="velocity_threshold"):
         FIRM_MUD.replace(velocity_threshold=0.0)
+
+
+def test_kernel_parameters_are_declared_once_and_read_by_name():
+    import inspect
+
+    from aquarom.integrate.numba_settings import JIT_OPTIONS
+    from aquarom.quadruped.soil import ContactArgs
+
+    args = CLAY.replace(force_law="nonlinear", damping_mode="both").kernel_args()
+    assert isinstance(args, ContactArgs)
+    # the kernel's signature names its soil parameters exactly as ContactArgs does, in the same order
+    names = list(inspect.signature(contact_force_py).parameters)[4:]
+    assert names == list(ContactArgs._fields)
+    assert (args.k, args.e, args.law, args.damp) == (CLAY.stiffness, CLAY.exponent, 1.0, 1.0)
+    # compiled with the one numba policy: no fastmath (NaN and inf must survive)
+    opts = contact_kernel().targetoptions
+    assert opts["fastmath"] is False and opts["error_model"] == JIT_OPTIONS["error_model"]

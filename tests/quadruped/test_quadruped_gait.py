@@ -14,6 +14,7 @@ from aquarom.quadruped.gait import (
     TABLE3,
     TRAJECTORY_PRESETS,
     FootTrajectory,
+    GaitOffsets,
     SineSignal,
     gait_trajectories,
     implied_speed,
@@ -84,6 +85,11 @@ def test_gait_offsets_delay_each_leg():
     assert off["LF"] == off["RH"] and abs(off["LF"] - off["RF"]) == 0.5
     with pytest.raises(ParameterError, match="unknown gait"):
         leg_phase_offsets("gallop")
+    # the registry's entries read like the {leg: offset} dicts they replace
+    assert dict(GAITS["walk"]) == leg_phase_offsets("walk") == {"LH": 0.0, "LF": 0.25, "RH": 0.5, "RF": 0.75}
+    assert GAITS["pronk"]["RH"] == 0.0 and "walk" in GAITS and GAITS["Walk"] is GAITS["walk"]
+    with pytest.raises(ParameterError, match="lf"):
+        GaitOffsets(lf=1.0)
 
 
 def test_stride_and_speed_of_table3():

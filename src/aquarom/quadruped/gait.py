@@ -64,8 +64,8 @@ LEGS = ("LF", "RF", "LH", "RH")
 class GaitOffsets(Params):
     """Phase offsets of the four legs of a symmetrical gait, as fractions of the cycle in [0, 1).
 
-    A leg with offset f runs the foot signal s(t - f T). ``offsets["LF"]`` and
-    :meth:`items` read it like the ``{leg: offset}`` mapping it replaces.
+    A leg with offset f runs the foot signal s(t - f T). ``offsets["LF"]``, :meth:`items`,
+    :meth:`keys` and ``dict(offsets)`` read it like the ``{leg: offset}`` mapping it replaces.
     """
 
     lf: float = param(0.0, unit="cycle", ge=0, lt=1, doc="left fore leg")
@@ -85,6 +85,10 @@ class GaitOffsets(Params):
     def items(self) -> list[tuple[str, float]]:
         """``(leg, offset)`` pairs in the order of :data:`LEGS`."""
         return list(self.as_dict().items())
+
+    def keys(self) -> tuple[str, ...]:
+        """The legs, :data:`LEGS` (so ``dict(offsets)`` gives the ``{leg: offset}`` mapping)."""
+        return LEGS
 
 
 _HILDEBRAND = "Hildebrand 1965, 'Symmetrical gaits of horses', Science 150: 701-708"

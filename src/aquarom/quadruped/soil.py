@@ -351,7 +351,7 @@ def soil_from_elastic(
 SOIL_PRESETS: PresetRegistry[SoilParams] = PresetRegistry("soil")
 FIRM_MUD = SOIL_PRESETS.register(
     "firm-mud",
-    SoilParams(name="firm-mud"),
+    SoilParams(name="firm_mud"),  # the label keeps its 0.1 spelling: multibody outputs and tests print it
     source=(
         "Pérez Bayas et al., Table 2 and section 3: k = 0.62 N/m, c = 1.166e7 N s/m, mu_d = 0.62, mu_s = 1.01, "
         "v_th = 0.001 m/s, rho = 1580 kg/m^3 (their ref. 21), P_c = 34.47 kPa (their ref. 19)"
@@ -401,7 +401,7 @@ def _literature_presets() -> None:
     for name, kw, src in specs:
         SOIL_PRESETS.register(
             name,
-            soil_from_elastic(name, **kw),
+            soil_from_elastic(name.replace("-", "_"), **kw),  # labels keep their 0.1 spelling (see firm_mud)
             source=src,
             description=(
                 "k, c: rigid circle of the tip area on an elastic half-space (K = 2Ea/(1-nu^2); Lysmer's analog "

@@ -6,18 +6,59 @@
 
 Lengths in m and forces in N at the CLI as inside; angles in degrees (options
 ending ``-deg``) and speeds in rpm (``-rpm``) at the edge only. Every command
-has ``--json``; figures with ``--plot FILE``.
+has ``--json`` (keys with unit suffixes: ``_n_m`` for N m, ``_rad_s``, ``_rpm``);
+figures with ``--plot FILE``. Preset names are kebab-case (``firm-mud``,
+``walk-demo``); the snake_case spelling is accepted too.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
+import numpy as np
 import typer
 
 from ..console import JsonFlag, PlotOption, SetOption, emit_json, err, print_table
+from ..errors import ParameterError, PhysicalLimitWarning
+from .actuator import (
+    MOTOR_PRESETS,
+    RPM,
+    JointRequirement,
+    bluerobotics_table4,
+    check_planetary,
+    load_requirements,
+    planetary_for_ratio,
+    requirement_from_file,
+    size_gearbox,
+)
+from .fivebar import (
+    LEG_PRESETS,
+    home_pose,
+    inverse_kinematics,
+    jacobian,
+    joint_torques,
+    leg_pose,
+    reachable,
+    singularity,
+    to_paper_angles,
+    workspace,
+)
+from .gait import TRAJECTORY_PRESETS, implied_speed, joint_trajectory, leg_phase_offsets, stride_length
+from .joint import PAPER_DRIVE, PID_PRESETS, TABLE6_SETPOINTS, simulate_joint, tracking_mse, tune_pid
+from .penetration import PenetrationParams, SinusoidalLoad, simulate_penetration, table1_metrics
+from .plotting import (
+    plot_joint_trajectory,
+    plot_penetration,
+    plot_pwm_maps,
+    plot_tracking,
+    plot_workspace,
+    save,
+)
+from .pwm import PAPER_PWM_MAP, table_pwm_map
+from .soil import SOIL_PRESETS, check_bearing, friction_coefficient, friction_force_1d, normal_force, static_penetration
 
 __all__ = ["app", "leg_app", "seabed_app", "actuator_app", "joint_app", "SUBGROUPS"]
 
@@ -46,15 +87,11 @@ LegPreset = Annotated[str, typer.Option("--preset", help="Leg geometry preset (p
 DEG = math.pi / 180.0
 
 
-def _geom(preset: str, sets):
-    from .fivebar import LEG_PRESETS
-
+def _geom(preset: str, sets: list[str] | None) -> Any:
     return LEG_PRESETS[preset].with_assignments(sets or [])
 
 
-def _save(fig, path):
-    from .plotting import save
-
+def _save(fig: Any, path: str) -> None:
     save(fig, path)
     err.print(f"wrote {path}")
 
@@ -62,11 +99,7 @@ def _save(fig, path):
 # -----------------------------------------------------------------------------
 # leg
 # -----------------------------------------------------------------------------
-def _pose_json(geom, q):
-    import numpy as np
-
-    from .fivebar import jacobian, leg_pose, singularity, to_paper_angles
-
+def _pose_json(geom: Any, q: Any) -> dict[str, Any]:
     pose = leg_pose(geom, q)
     s = singularity(geom, q)
     return {
@@ -91,19 +124,15 @@ def leg_ik(
     json_out: JsonFlag = False,
 ) -> None:
     """Joint angles that put the foot at (x, y); an unreachable or singular target is an error."""
-    import numpy as np
-
-    from .fivebar import inverse_kinematics, joint_torques
-
     g = _geom(preset, sets)
     q = inverse_kinematics(g, np.array([x, y]))
-    out = {"target_m": [x, y], **_pose_json(g, q), "force_n": [fx, fy], "torque_nm": joint_torques(g, q, [fx, fy]).tolist(),
+    out = {"target_m": [x, y], **_pose_json(g, q), "force_n": [fx, fy], "torque_n_m": joint_torques(g, q, [fx, fy]).tolist(),
            "geometry": g.to_dict()}
     if json_out:
         emit_json(out)
     else:
         print_table("inverse kinematics", ["quantity", "joint 1", "joint 2"],
-                    [["q [deg]", *out["q_deg"]], ["paper Q [deg]", *out["paper_Q_deg"]], ["torque [N m]", *out["torque_nm"]]])
+                    [["q [deg]", *out["q_deg"]], ["paper Q [deg]", *out["paper_Q_deg"]], ["torque [N m]", *out["torque_n_m"]]])
 
 
 @leg_app.command("fk")
@@ -115,8 +144,6 @@ def leg_fk(
     json_out: JsonFlag = False,
 ) -> None:
     """Foot position (and every joint) at the given crank angles."""
-    import numpy as np
-
     g = _geom(preset, sets)
     q = np.array([q1_deg, q2_deg]) * DEG
     out = _pose_json(g, q)
@@ -136,10 +163,6 @@ def leg_workspace(
     json_out: JsonFlag = False,
 ) -> None:
     """Sample the reachable workspace and its singular curves."""
-    import numpy as np
-
-    from .fivebar import home_pose, reachable, workspace
-
     g = _geom(preset, sets)
     ws = workspace(g, n)
     home = home_pose(g)
@@ -148,8 +171,6 @@ def leg_workspace(
            "serial_points": int(ws.serial_points.shape[0]), "parallel_points": int(ws.parallel_points.shape[0]),
            "table3_bias_about_O_reachable": origin_ok}
     if plot:
-        from .plotting import plot_workspace
-
         _save(plot_workspace(ws, targets={"home": home, "Table 3 bias about O": [-6.8e-4, -1.2e-3]}), plot)
     if json_out:
         emit_json(out)
@@ -162,7 +183,7 @@ def leg_workspace(
 
 @leg_app.command("trajectory")
 def leg_trajectory(
-    trajectory: Annotated[str, typer.Option("--trajectory", help="Foot trajectory preset (table3, table3_home, walk_demo).")] = "table3_home",
+    trajectory: Annotated[str, typer.Option("--trajectory", help="Foot trajectory preset (table3, table3-home, walk-demo).")] = "table3-home",
     cycles: Annotated[float, typer.Option("--cycles", help="Number of cycles.", min=0.01)] = 1.0,
     gait: Annotated[str, typer.Option("--gait", help="Gait for the leg phase offsets (walk, trot, pace, bound, pronk).")] = "walk",
     preset: LegPreset = "paper",
@@ -172,10 +193,6 @@ def leg_trajectory(
     json_out: JsonFlag = False,
 ) -> None:
     """Joint angles and speeds along a Table 3-style foot trajectory (Fig. 8)."""
-    import numpy as np
-
-    from .gait import TRAJECTORY_PRESETS, implied_speed, joint_trajectory, leg_phase_offsets, stride_length
-
     g = _geom(preset, sets)
     tr = TRAJECTORY_PRESETS[trajectory].with_assignments(traj_sets or [])
     r = joint_trajectory(g, tr, tr.times(cycles))
@@ -194,8 +211,6 @@ def leg_trajectory(
         "phase_offsets": leg_phase_offsets(gait),
     }
     if plot:
-        from .plotting import plot_joint_trajectory
-
         _save(plot_joint_trajectory(r, title=f"joint trajectory: {trajectory}"), plot)
     if json_out:
         emit_json(out)
@@ -208,7 +223,7 @@ def leg_trajectory(
 # -----------------------------------------------------------------------------
 # seabed
 # -----------------------------------------------------------------------------
-SoilOption = Annotated[str, typer.Option("--soil", help="Soil preset (firm_mud, soft_clay, silt, loose_sand, dense_sand).")]
+SoilOption = Annotated[str, typer.Option("--soil", help="Soil preset (firm-mud, soft-clay, silt, loose-sand, dense-sand).")]
 
 
 @seabed_app.command("contact")
@@ -217,17 +232,11 @@ def seabed_contact(
     rate: Annotated[float, typer.Option("--rate", help="Penetration rate [m/s] (> 0 pressing in).")] = 0.0,
     slip: Annotated[float, typer.Option("--slip", help="Tangential slip speed [m/s].")] = 0.0,
     load: Annotated[float | None, typer.Option("--load", help="Foot load [N] to check against the bearing limit.")] = None,
-    soil: SoilOption = "firm_mud",
+    soil: SoilOption = "firm-mud",
     sets: SetOption = None,
     json_out: JsonFlag = False,
 ) -> None:
     """Normal and friction force of the sphere-plane contact, static penetration and bearing limit."""
-    import warnings
-
-
-    from ..errors import PhysicalLimitWarning
-    from .soil import SOIL_PRESETS, check_bearing, friction_coefficient, normal_force, static_penetration, friction_force_1d
-
     s = SOIL_PRESETS[soil].with_assignments(sets or [])
     fn = float(normal_force(penetration, rate, s))
     out = {
@@ -254,8 +263,8 @@ def seabed_contact(
 
 @seabed_app.command("penetration")
 def seabed_penetration(
-    soil: SoilOption = "firm_mud",
-    t_end: Annotated[float, typer.Option("--t-end", help="Duration [s].", min=0.0)] = 3.0,
+    soil: SoilOption = "firm-mud",
+    duration: Annotated[float, typer.Option("--duration", "--t-end", help="Duration [s] (--t-end: the old name).", min=0.0)] = 3.0,
     dt: Annotated[float, typer.Option("--dt", help="Output step [s].", min=0.0)] = 1e-3,
     bias: Annotated[float, typer.Option("--bias", help="Steady leg load W [N].")] = 47.175,
     amplitude: Annotated[float, typer.Option("--amplitude", help="Disturbance amplitude F_e [N].")] = 1.0,
@@ -267,19 +276,14 @@ def seabed_penetration(
     json_out: JsonFlag = False,
 ) -> None:
     """The M.S.D.F. penetration model (eq. 8) under a sinusoidal leg load: Table 1's quantities."""
-    from .penetration import PenetrationParams, SinusoidalLoad, simulate_penetration, table1_metrics
-    from .soil import SOIL_PRESETS
-
     p = PenetrationParams.from_soil(SOIL_PRESETS[soil], friction=friction).with_assignments(sets or [])
     load = SinusoidalLoad(bias=bias, amplitude=amplitude, frequency=frequency)
     if friction == "coulomb" and solver == "expm":
         solver = "radau"
-    r = simulate_penetration(p, load, t_end=t_end, dt=dt, solver=solver).raise_for_status()
+    r = simulate_penetration(p, load, duration=duration, dt=dt, solver=solver).raise_for_status()
     m = table1_metrics(r)
     out = {"params": p.to_dict(), "load": load.to_dict(), "solver": solver, **m.to_dict(), "final_depth_m": float(r["u"][-1])}
     if plot:
-        from .plotting import plot_penetration
-
         _save(plot_penetration(r, title=f"penetration into {soil}"), plot)
     if json_out:
         emit_json(out)
@@ -302,35 +306,23 @@ def actuator_size(
     stage_ratio: Annotated[float, typer.Option("--stage-ratio", help="Reduction of one stage.")] = 6.0,
     efficiency: Annotated[float, typer.Option("--efficiency", help="Efficiency of one stage (paper: 1).")] = 1.0,
     max_stages: Annotated[int, typer.Option("--max-stages", help="Most stages to consider.", min=1)] = 6,
-    motor: Annotated[str, typer.Option("--motor", help="Motor preset.")] = "bluerobotics_table4",
+    motor: Annotated[str, typer.Option("--motor", help="Motor preset.")] = "bluerobotics-table4",
     json_out: JsonFlag = False,
 ) -> None:
     """Gear stages and ratio for a joint's torque and speed, with margins (section 4.3)."""
-    from ..errors import ParameterError
-    from .actuator import (
-        MOTOR_PRESETS,
-        RPM,
-        JointRequirement,
-        check_planetary,
-        load_requirements,
-        planetary_for_ratio,
-        requirement_from_file,
-        size_gearbox,
-    )
-
     m = MOTOR_PRESETS[motor]
     if requirements is not None:
         if torque is not None or speed_rpm is not None:
             raise ParameterError("give either --requirements FILE or --torque/--speed-rpm, not both")
         req = requirement_from_file(requirements)
-        design = load_requirements(requirements)["design"]
+        design = load_requirements(requirements)["design"]  # the file's block, canonical keys added
     else:
         torque = 16.02 if torque is None else torque
         speed_rpm = 4.32 if speed_rpm is None else speed_rpm
         if speed_rpm < 0 or torque < 0:
             raise ParameterError(f"--torque = {torque:g} N m and --speed-rpm = {speed_rpm:g} rpm must be >= 0")
         req = JointRequirement(torque, speed_rpm * RPM)
-        design = {"torque_N_m": torque, "speed_rad_s": speed_rpm * RPM, "speed_rpm": speed_rpm}
+        design = {"torque_n_m": torque, "speed_rad_s": speed_rpm * RPM, "speed_rpm": speed_rpm}
     s = size_gearbox(req, m, stage_ratio=stage_ratio, efficiency_per_stage=efficiency, max_stages=max_stages, basis=basis)
     out = {"motor": m.to_dict(), "design": design, "requirements": str(requirements) if requirements else None,
            **s.to_dict(), "table5_stage_check": check_planetary(),
@@ -339,7 +331,7 @@ def actuator_size(
         emit_json(out)
     else:
         print_table("gearbox sizing", ["stages", "ratio", "speed [rpm]", "torque [N m]", "meets"],
-                    [[c["stages"], c["ratio"], c["speed_rpm"], c["torque_nm"], c["ok"]] for c in out["candidates"]])
+                    [[c["stages"], c["ratio"], c["speed_rpm"], c["torque_n_m"], c["ok"]] for c in out["candidates"]])
         err.print(f"chosen: {s.gearbox.stages} x {stage_ratio:g} = {s.gearbox.ratio:g}, feasible: {s.feasible}")
 
 
@@ -353,17 +345,11 @@ def actuator_pwm(
     json_out: JsonFlag = False,
 ) -> None:
     """Convert between motor speed and ESC pulse width with the paper's or the fitted map."""
-    import numpy as np
-
-    from ..errors import ParameterError
-    from .actuator import RPM, bluerobotics_table4
-    from .pwm import PAPER_PWM_MAP, table_pwm_map
-
     maps = {"paper": PAPER_PWM_MAP, "table": table_pwm_map(extrapolate=extrapolate)}
     if map_name not in maps:
         raise ParameterError(f"--map = {map_name!r} must be one of {', '.join(maps)}")
     m = maps[map_name]
-    out: dict = {"map": m.describe()}
+    out: dict[str, Any] = {"map": m.describe()}
     if rpm is not None:
         out["rpm"] = rpm
         out["pwm_us"] = float(m.pwm(rpm * RPM))
@@ -373,8 +359,6 @@ def actuator_pwm(
     tab = bluerobotics_table4()
     out["table4_residual_us"] = (np.asarray(maps["paper"].pwm(tab.speed)) - tab.pwm_us).tolist()
     if plot:
-        from .plotting import plot_pwm_maps
-
         _save(plot_pwm_maps({"eq. 9 (paper)": maps["paper"], "table fit": table_pwm_map(extrapolate=True)}, table=tab,
                             motor=maps["table"].motor), plot)
     if json_out:
@@ -398,10 +382,6 @@ def joint_track(
     json_out: JsonFlag = False,
 ) -> None:
     """Track the joint-angle setpoint with the PID loop through the ESC (Figs. 17-18)."""
-    from ..errors import ParameterError
-    from .joint import PAPER_DRIVE, PID_PRESETS, TABLE6_SETPOINTS, simulate_joint, tracking_mse, tune_pid
-    from .pwm import PAPER_PWM_MAP, table_pwm_map
-
     if joint not in TABLE6_SETPOINTS:
         raise ParameterError(f"--joint = {joint!r} must be q1 or q2")
     maps = {"paper": PAPER_PWM_MAP, "table": table_pwm_map()}
@@ -409,22 +389,20 @@ def joint_track(
         raise ParameterError(f"--map = {map_name!r} must be one of {', '.join(maps)}")
     drive = PAPER_DRIVE.replace(backlash=backlash_deg * DEG).with_assignments(sets or [])
     sp = TABLE6_SETPOINTS[joint]
-    gains = PID_PRESETS[f"paper_{joint}"]
-    r = simulate_joint(sp, gains, drive, cycles=cycles, command_map=maps[map_name]).raise_for_status()
+    gains = PID_PRESETS[f"paper-{joint}"]
+    r = simulate_joint(drive, sp, gains=gains, cycles=cycles, command_map=maps[map_name]).raise_for_status()
     out = {"joint": joint, "setpoint": sp.to_dict(), "gains": gains.to_dict(), "drive": drive.to_dict(), "map": map_name,
            "mse": {u: tracking_mse(r, unit=u) for u in ("rad", "deg", "rev", "motor_rad")},
            "max_error_deg": float(abs(r["error"]).max() / DEG), "pwm_range_us": [float(r["pwm"].min()), float(r["pwm"].max())]}
     results = {f"PID, {map_name} map": r}
     if tune:
         with_progress = not json_out
-        res = tune_pid(sp, drive, initial=gains, command_map=maps[map_name], cycles=min(cycles, 1.0),
+        res = tune_pid(drive, sp, initial=gains, command_map=maps[map_name], cycles=min(cycles, 1.0),
                        progress=(lambda n, v: err.print(f"tuning {n}: mse {v:.3g}", end="\r")) if with_progress else None)
-        rt = simulate_joint(sp, res.gains, drive, cycles=cycles, command_map=maps[map_name])
+        rt = simulate_joint(drive, sp, gains=res.gains, cycles=cycles, command_map=maps[map_name])
         out["tuned"] = {**res.to_dict(), "mse_rad2_full": tracking_mse(rt)}
         results["tuned PID"] = rt
     if plot:
-        from .plotting import plot_tracking
-
         _save(plot_tracking(results, title=f"{joint}: Table 6 setpoint"), plot)
     if json_out:
         emit_json(out)

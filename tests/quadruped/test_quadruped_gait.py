@@ -14,6 +14,7 @@ from aquarom.quadruped.gait import (
     TABLE3,
     TRAJECTORY_PRESETS,
     FootTrajectory,
+    GaitOffsets,
     SineSignal,
     gait_trajectories,
     implied_speed,
@@ -48,7 +49,7 @@ def test_table3_about_the_base_origin_is_outside_the_workspace():
         joint_trajectory(PAPER_LEG, TABLE3)
 
 
-@pytest.mark.parametrize("name", ["table3_home", "walk_demo"])
+@pytest.mark.parametrize("name", ["table3-home", "walk-demo"])
 def test_joint_speeds_match_time_derivative_of_angles(name):
     tr = TRAJECTORY_PRESETS[name]
     t = np.linspace(0, tr.period, 801)
@@ -63,7 +64,7 @@ def test_joint_speeds_match_time_derivative_of_angles(name):
 
 
 def test_user_trajectory_function():
-    tr = TRAJECTORY_PRESETS["walk_demo"]
+    tr = TRAJECTORY_PRESETS["walk-demo"]
     t = np.linspace(0, 1, 11)
     r1 = joint_trajectory(PAPER_LEG, lambda tt: (tr.position(tt), tr.velocity(tt)), t)
     r2 = joint_trajectory(PAPER_LEG, tr, t)
@@ -73,7 +74,7 @@ def test_user_trajectory_function():
 
 
 def test_gait_offsets_delay_each_leg():
-    tr = TRAJECTORY_PRESETS["walk_demo"]
+    tr = TRAJECTORY_PRESETS["walk-demo"]
     legs = gait_trajectories(tr, "walk")
     assert set(legs) == {"LF", "RF", "LH", "RH"}
     t = np.linspace(0, 3, 17)
@@ -84,6 +85,11 @@ def test_gait_offsets_delay_each_leg():
     assert off["LF"] == off["RH"] and abs(off["LF"] - off["RF"]) == 0.5
     with pytest.raises(ParameterError, match="unknown gait"):
         leg_phase_offsets("gallop")
+    # the registry's entries read like the {leg: offset} dicts they replace
+    assert dict(GAITS["walk"]) == leg_phase_offsets("walk") == {"LH": 0.0, "LF": 0.25, "RH": 0.5, "RF": 0.75}
+    assert GAITS["pronk"]["RH"] == 0.0 and "walk" in GAITS and GAITS["Walk"] is GAITS["walk"]
+    with pytest.raises(ParameterError, match="lf"):
+        GaitOffsets(lf=1.0)
 
 
 def test_stride_and_speed_of_table3():

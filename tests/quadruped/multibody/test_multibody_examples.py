@@ -11,7 +11,7 @@ import pytest
 
 pytest.importorskip("mujoco")
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 EXAMPLES = sorted((ROOT / "examples").glob("quadruped_multibody_*.py"))
 
 

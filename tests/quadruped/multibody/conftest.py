@@ -32,11 +32,12 @@ def walk_gait():
 @pytest.fixture(scope="session")
 def standing_runs(still_gait):
     """Standing 4 s (settle) + 1 s on the paper's firm mud and on soft clay."""
-    from aquarom.quadruped.multibody import SimOptions, simulate
+    from aquarom.quadruped.multibody import StepOptions, simulate
 
     out = {}
     for soil in ("firm_mud", "soft_clay"):
-        r = simulate(still_gait, soil, duration=1.0, options=SimOptions(dt=1e-3, log_dt=0.01, settle_time=4.0), ramp_time=0.0)
+        r = simulate("paper", still_gait, soil=soil, duration=1.0, solver=StepOptions(dt=1e-3, log_dt=0.01, settle_time=4.0),
+                     ramp_time=0.0)
         r.raise_for_status()
         out[soil] = r
     return out
@@ -45,9 +46,9 @@ def standing_runs(still_gait):
 @pytest.fixture(scope="session")
 def walking_run(walk_gait):
     """Walking on soft clay: settle 0.5 s, ramp one cycle, two analysed cycles."""
-    from aquarom.quadruped.multibody import SimOptions, simulate
+    from aquarom.quadruped.multibody import StepOptions, simulate
 
     T = walk_gait.period
-    r = simulate(walk_gait, "soft_clay", duration=3 * T + 0.02, options=SimOptions(dt=1e-3, log_dt=0.005))
+    r = simulate("paper", walk_gait, soil="soft_clay", duration=3 * T + 0.02, solver=StepOptions(dt=1e-3, log_dt=0.005))
     r.raise_for_status()
     return r

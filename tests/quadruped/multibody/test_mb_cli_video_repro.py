@@ -16,13 +16,13 @@ def test_cli_simulate_json(cli, tmp_path):
                    "--out", str(tmp_path / "ts.csv"))
     assert out["soil"] == "soft_clay"
     s = out["summary"]
-    for k in ("walking_speed_m_s", "peak_joint_speed_rad_s", "peak_joint_torque_N_m", "max_penetration_m",
-              "max_closure_error_m", "real_time_factor", "underwater_weight_N"):
+    for k in ("walking_speed_m_s", "peak_joint_speed_rad_s", "peak_joint_torque_n_m", "max_penetration_m",
+              "max_closure_error_m", "real_time_factor", "underwater_weight_n"):
         assert isinstance(s[k], float)
     assert s["max_penetration_m"] < s["plane_depth_m"]
-    assert out["design"]["torque_N_m"] == pytest.approx(max(j["peak_torque_N_m"] for j in out["joints"].values()))
+    assert out["design"]["torque_n_m"] == pytest.approx(max(j["peak_torque_n_m"] for j in out["joints"].values()))
     doc = json.loads(env.read_text())
-    assert doc["design"]["torque_N_m"] == pytest.approx(out["design"]["torque_N_m"])
+    assert doc["design"]["torque_n_m"] == pytest.approx(out["design"]["torque_n_m"])
     import pandas as pd
 
     df = pd.read_csv(tmp_path / "ts.csv", index_col=0)
@@ -43,6 +43,8 @@ def test_cli_speed_option_sets_stride(cli):
         (["--contact", "magic"], "contact"),
         (["--trajectory", "nope"], "foot trajectory"),
         (["--contact", "explicit"], "stability limit"),
+        (["--duration", "2"], "too short"),
+        (["--dt", "0.01"], "dt"),
     ],
 )
 def test_cli_bad_input(cli, args, match):
@@ -68,11 +70,18 @@ def test_video_matplotlib_and_mujoco(tmp_path, walking_run):
 
 
 def test_reproduce_quick(tmp_path):
-    from aquarom.reproduce import Context
+    from aquarom.claims import ClaimRegistry, Context
     from aquarom.quadruped.multibody.reproduce import reproduce
+    from aquarom.refs import QUADRUPED
 
+    assert isinstance(reproduce, ClaimRegistry) and reproduce.paper is QUADRUPED
+    assert reproduce.ids() == ["quadruped.mb.speed.table3", "quadruped.mb.speed.stride_for_0.2", "quadruped.mb.omega2",
+                               "quadruped.mb.torque_q2", "quadruped.mb.max_penetration"]
     sec = reproduce(Context(tmp_path, quick=True))
+    assert not sec.errors, sec.errors
+    assert sec.key == "quadruped.multibody" and sec.paper == QUADRUPED.file
     ids = [c.id for c in sec.claims]
+    assert ids == reproduce.ids()
     assert len(ids) == len(set(ids)) and all(i.startswith("quadruped.mb.") for i in ids)
     by = {c.id: c for c in sec.claims}
     # the paper's Table 3 stride cannot give 0.2 m/s: derived status, with the evidence
@@ -85,22 +94,38 @@ def test_reproduce_quick(tmp_path):
             assert c.explanation
     assert (tmp_path / "quadruped_mb_requirements.json").exists()
     assert (tmp_path / "figures" / "quadruped_mb_envelope.png").exists()
+    assert len(sec.tables) == 2 and sec.notes  # the runs and the standing checks; quick: no convergence table
+
+
+def test_reproduce_one_claim_runs_only_what_it_needs(tmp_path):
+    """One claim id: its function and the runs it uses (three gaits, no standing checks, no material)."""
+    from aquarom.claims import Context
+    from aquarom.quadruped.multibody.reproduce import reproduce
+
+    ctx = Context(tmp_path, quick=True)
+    sec = reproduce.run(ctx, only=["quadruped.mb.omega2"])
+    assert [c.id for c in sec.claims] == ["quadruped.mb.omega2"] and not sec.errors
+    assert sorted(k for k in ctx._memo if k.startswith("quadruped.mb:run")) == [
+        "quadruped.mb:run:firm_mud:speed", "quadruped.mb:run:firm_mud:table3", "quadruped.mb:run:soft_clay:speed"]
+    assert "quadruped.mb:standing" not in ctx._memo and not sec.figures
 
 
 def test_cli_size_reads_requirements(cli, tmp_path):
     env = tmp_path / "req.json"
     cli.json("quadruped", "simulate", "--soil", "soft-clay", "--duration", "3.3", "--envelope", str(env))
-    out = cli.json("actuator", "size", "--requirements", str(env))
-    import json
+    out = cli.json("quadruped", "actuator", "size", "--requirements", str(env))
+
+    def torque(design):  # the sizing command's own output: either unit-suffix spelling (renamed in 0.2)
+        return design["torque_n_m"] if "torque_n_m" in design else design["torque_N_m"]
 
     doc = json.loads(env.read_text())
-    assert out["design"]["torque_N_m"] == pytest.approx(doc["design"]["torque_N_m"])
+    assert torque(out["design"]) == pytest.approx(doc["design"]["torque_n_m"])
     # same answer as the seabed-legs sizing command given the design point
-    code, o, e = cli("actuator", "size", "--torque", str(doc["design"]["torque_N_m"]), "--speed-rpm",
+    code, o, e = cli("quadruped", "actuator", "size", "--torque", str(doc["design"]["torque_n_m"]), "--speed-rpm",
                      str(doc["design"]["speed_rpm"]), "--json")
     assert code == 0
     assert json.loads(o)["stages"] == out["stages"]
     bad = tmp_path / "bad.json"
     bad.write_text('{"schema": "x"}')
-    code, o, e = cli("actuator", "size", "--requirements", str(bad))
+    code, o, e = cli("quadruped", "actuator", "size", "--requirements", str(bad))
     assert code == 2 and "schema" in e

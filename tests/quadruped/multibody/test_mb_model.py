@@ -7,12 +7,14 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco")
 
+from aquarom.errors import ParameterError
 from aquarom.quadruped.fivebar import forward_kinematics, home_pose, inverse_kinematics, leg_pose
 from aquarom.quadruped.multibody import (
     LEG_NAMES,
+    Physics,
     RobotParams,
     ServoParams,
-    SimOptions,
+    StepOptions,
     build_mjcf,
     build_model,
     initial_state,
@@ -23,7 +25,7 @@ from aquarom.quadruped.multibody import (
 @pytest.fixture(scope="module")
 def handle():
     robot = RobotParams()
-    return build_model(robot, ServoParams(), SimOptions(), home_pose(robot.leg))
+    return build_model(robot, ServoParams(), StepOptions(), home_pose(robot.leg))
 
 
 def test_masses_and_underwater_weight(handle):
@@ -96,7 +98,7 @@ def test_stance_feet_are_centred():
 
 def test_mjcf_is_text_with_the_parameters():
     robot = RobotParams(trunk_length=0.9)
-    xml = build_mjcf(robot, ServoParams(kp=1234.0), SimOptions(dt=5e-4), home_pose(robot.leg))
+    xml = build_mjcf(robot, ServoParams(kp=1234.0), StepOptions(dt=5e-4), home_pose(robot.leg))
     assert 'timestep="0.0005"' in xml and 'gainprm="1234"' in xml and "0.45 " in xml
     assert xml.count("<connect ") == 4
 
@@ -107,3 +109,33 @@ def test_leg_pose_passive_angles_consistent(handle):
     pose = leg_pose(robot.leg, handle.pose["q"])
     np.testing.assert_allclose(pose.E, handle.pose["E"], atol=1e-12)
     np.testing.assert_allclose(pose.P, handle.pose["P"], atol=1e-12)
+
+
+def test_name_maps(handle):
+    """Elements by MJCF name: the index arrays the loop uses are those of the named elements."""
+    for L, leg in enumerate(LEG_NAMES):
+        assert handle.id("actuator", f"{leg}_q1_servo") == handle.servo_act[L, 0]
+        assert handle.id("actuator", f"{leg}_soil_z") == handle.soil_act[L, 2]
+        assert handle.qpos_adr(f"{leg}_q2") == handle.active_qpos[L, 1]
+        assert handle.dof_adr(f"{leg}_q1") == handle.active_dof[L, 0]
+        assert handle.id("site", f"{leg}_foot") == handle.foot_site[L]
+    assert handle.id("body", "trunk") == handle.trunk_body
+    assert handle.names("actuator")[handle.servo_act[0, 1]] == "LF_q2_servo"
+    with pytest.raises(ParameterError, match="no joint named 'LF_q9'"):
+        handle.id("joint", "LF_q9")
+    with pytest.raises(ParameterError, match="kind"):
+        handle.id("tendon", "x")
+
+
+def test_physics_stands_on_the_soil():
+    """Physics.stand places the lowest foot at the static penetration of a quarter of the underwater weight."""
+    robot = RobotParams()
+    soil = resolve_soil("soft-clay")
+    ph = Physics.from_params(robot, ServoParams(), StepOptions(), home_pose(robot.leg))
+    assert ph.id("joint", "RH_p1") == ph.handle.id("joint", "RH_p1")
+    q = np.tile(ph.handle.pose["q"], (4, 1))
+    ph.stand(q, soil)
+    pen = robot.leg.foot_radius - ph.data.site_xpos[ph.handle.foot_site, 2]
+    np.testing.assert_allclose(pen, robot.underwater_weight() / 4 / soil.stiffness, rtol=1e-9)
+    assert np.all(ph.closure_gaps() < 1e-10)
+    assert ph.trunk_tilt_deg() == pytest.approx(0.0, abs=1e-6)

@@ -9,7 +9,7 @@ pytest.importorskip("mujoco")
 
 from aquarom.quadruped.fivebar import joint_torques
 from aquarom.quadruped.soil import SOIL_PRESETS, SoilParams
-from aquarom.quadruped.multibody import LEG_NAMES, RobotParams, ServoParams, SimOptions, simulate
+from aquarom.quadruped.multibody import LEG_NAMES, RobotParams, ServoParams, StepOptions, simulate
 
 
 def _settled(r, t0=4.0):
@@ -57,7 +57,7 @@ def test_quasi_static_torques_equal_jacobian_transpose(still_gait):
     """Held still, each leg's servo torques equal tau = J^T F (F: the force the foot applies to the soil)."""
     # neutrally buoyant legs: their own weight puts no torque on the joints
     robot = RobotParams(link_density=1025.0, foot_density=1025.0)
-    r = simulate(still_gait, "soft_clay", duration=0.5, robot=robot, options=SimOptions(dt=1e-3, log_dt=0.01, settle_time=4.0),
+    r = simulate(robot, still_gait, soil="soft_clay", duration=0.5, solver=StepOptions(dt=1e-3, log_dt=0.01, settle_time=4.0),
                  ramp_time=0.0)
     r.raise_for_status()
     k = -1
@@ -77,7 +77,7 @@ def test_momentum_conserved_without_friction(walk_gait):
     soil = SoilParams(stiffness=2e5, damping=80.0, mu_static=0.0, mu_kinetic=0.0, name="frictionless")
     drift = {}
     for dt in (1e-3, 5e-4):
-        r = simulate(walk_gait, soil, duration=2.0, options=SimOptions(dt=dt, log_dt=0.01))
+        r = simulate("paper", walk_gait, soil=soil, duration=2.0, solver=StepOptions(dt=dt, log_dt=0.01))
         r.raise_for_status()
         drift[dt] = max(np.max(np.abs(r["momentum_x"])), np.max(np.abs(r["momentum_y"])))
     # scale: the legs' own momentum while they swing (1.4 kg of legs at ~0.3 m/s)
@@ -98,7 +98,7 @@ def test_loop_closure_error_bounds(walk_gait, standing_runs):
     assert standing_runs["soft_clay"].max_closure_error() < 1e-6
     errs = []
     for dt in (5e-4, 1e-3, 2e-3):
-        r = simulate(walk_gait, "firm_mud", duration=2.5, options=SimOptions(dt=dt, log_dt=max(dt, 0.005)))
+        r = simulate("paper", walk_gait, soil="firm_mud", duration=2.5, solver=StepOptions(dt=dt, log_dt=max(dt, 0.005)))
         r.raise_for_status()
         errs.append(r.max_closure_error())
     assert max(errs) < 1e-4
@@ -109,10 +109,10 @@ def test_loop_closure_error_bounds(walk_gait, standing_runs):
 def test_implicit_matches_explicit_at_small_step(still_gait):
     """The implicit soil/servo solve at 1 ms agrees with the explicit law at a step inside its stability limit."""
     soil = SoilParams(stiffness=2e4, damping=30.0, mu_static=0.05, mu_kinetic=0.03, velocity_threshold=0.01, name="soft")
-    opts_e = SimOptions(dt=2e-5, contact="explicit", log_dt=0.01, settle_time=0.0)
-    opts_i = SimOptions(dt=1e-3, log_dt=0.01, settle_time=0.0)
-    re = simulate(still_gait, soil, duration=0.6, options=opts_e, ramp_time=0.0)
-    ri = simulate(still_gait, soil, duration=0.6, options=opts_i, ramp_time=0.0)
+    opts_e = StepOptions(dt=2e-5, contact="explicit", log_dt=0.01, settle_time=0.0)
+    opts_i = StepOptions(dt=1e-3, log_dt=0.01, settle_time=0.0)
+    re = simulate("paper", still_gait, soil=soil, duration=0.6, solver=opts_e, ramp_time=0.0)
+    ri = simulate("paper", still_gait, soil=soil, duration=0.6, solver=opts_i, ramp_time=0.0)
     re.raise_for_status()
     ri.raise_for_status()
     # the drop onto the soil: trunk height and penetration histories agree to a small fraction of the sink
@@ -137,7 +137,7 @@ def test_drag_changes_momentum_by_its_impulse(walk_gait):
 
     soil = SoilParams(stiffness=2e5, damping=80.0, mu_static=0.0, mu_kinetic=0.0, name="frictionless")
     drag = DragParams(enabled=True, lin=(20.0, 20.0, 20.0), quad=(200.0, 200.0, 200.0))
-    r = simulate(walk_gait, soil, duration=1.5, drag=drag, options=SimOptions(dt=1e-3, log_dt=1e-3))
+    r = simulate("paper", walk_gait, soil=soil, duration=1.5, drag=drag, solver=StepOptions(dt=1e-3, log_dt=1e-3))
     r.raise_for_status()
     lin, quad = np.array(drag.lin), np.array(drag.quad)
     f = np.zeros((r.t.size, 3))
@@ -160,8 +160,8 @@ def test_explicit_step_rule_separates_stable_from_chattering(walk_gait):
 
     soil = SoilParams(stiffness=2e4, damping=30.0, mu_static=0.1, mu_kinetic=0.08, velocity_threshold=0.01, name="soft")
     robot = RobotParams()
-    h = build_model(robot, ServoParams(), SimOptions(), walk_gait.stance_point())
-    lim = check_step(h, robot, soil, SimOptions(dt=1e-6, contact="explicit"))
+    h = build_model(robot, ServoParams(), StepOptions(), walk_gait.stance_point())
+    lim = check_step(h, robot, soil, StepOptions(dt=1e-6, contact="explicit"))
     assert lim["binding"] == "stick_friction"
     dt_lim = lim["limits_s"]["stick_friction"]
     # the rule is the damper formula 2 m v_th / (mu_s N) with N half the underwater weight
@@ -169,8 +169,8 @@ def test_explicit_step_rule_separates_stable_from_chattering(walk_gait):
     assert dt_lim == pytest.approx(2 * m_t * 0.01 / (0.1 * robot.underwater_weight() / 2))
 
     def chatter(dt):
-        r = simulate(walk_gait, soil, duration=0.6, options=SimOptions(dt=dt, contact="explicit", log_dt=dt, settle_time=0.3,
-                                                                   check_step=False))
+        r = simulate("paper", walk_gait, soil=soil, duration=0.6,
+                     solver=StepOptions(dt=dt, contact="explicit", log_dt=dt, settle_time=0.3, check_step=False))
         if not r.ok:
             return 1.0
         fx = r.foot_array("contact")
@@ -182,3 +182,55 @@ def test_explicit_step_rule_separates_stable_from_chattering(walk_gait):
     assert chatter(0.4 * dt_lim) < 0.01
     assert chatter(1.0 * dt_lim) < 0.01  # the limit is conservative (N = half the weight)
     assert chatter(4.0 * dt_lim) > 0.3
+
+
+def test_step_accuracy_band(walk_gait):
+    """Over the validated band (0.5 to 2 ms) the walking speed and the peak joint speed agree within 10%
+    (StepOptions' docstring and the README); above it the step is refused."""
+    from aquarom.errors import ParameterError
+    from aquarom.quadruped.multibody import DT_MAX, DT_VALIDATED
+
+    speed, peak = {}, {}
+    for dt in (DT_VALIDATED[0], 1e-3, DT_VALIDATED[1]):
+        r = simulate("paper", walk_gait, soil="soft-clay", cycles=1, solver=StepOptions(dt=dt, log_dt=0.005))
+        r.raise_for_status()
+        speed[dt], peak[dt] = r.walking_speed(), r.envelope().design_speed
+    assert speed[1e-3] > 0.01  # it walks: the comparison is not between zeros
+    for dt in speed:
+        assert speed[dt] == pytest.approx(speed[1e-3], rel=0.10)
+        assert peak[dt] == pytest.approx(peak[1e-3], rel=0.10)
+    with pytest.raises(ParameterError, match="dt"):
+        StepOptions(dt=1.5 * DT_MAX)
+
+
+@pytest.mark.parametrize(
+    "soil, solver, kw",
+    [
+        ("soft_clay", StepOptions(dt=1e-3, log_dt=0.005, settle_time=0.05), {}),
+        # drag and a torque limit low enough to saturate: the kernels' other branches
+        ("soft_clay", StepOptions(dt=1e-3, log_dt=0.005, settle_time=0.05),
+         {"servo": ServoParams(torque_limit=3.0)}),
+        ("firm_mud", StepOptions(dt=1e-3, log_dt=0.005, settle_time=0.05), {"drag": "on"}),
+        (SoilParams(stiffness=2e4, damping=30.0, mu_static=0.05, mu_kinetic=0.03, velocity_threshold=0.01, name="soft"),
+         StepOptions(dt=2e-5, contact="explicit", log_dt=0.005, settle_time=0.0), {}),
+    ],
+    ids=["implicit", "saturated", "drag", "explicit"],
+)
+def test_reference_backend_agrees_with_compiled(walk_gait, soil, solver, kw):
+    """The plain-Python kernels (backend="reference") and the numba ones give the same run (no fastmath)."""
+    from aquarom.quadruped.multibody import DragParams
+
+    if kw.get("drag") == "on":
+        kw = {"drag": DragParams(enabled=True, lin=(20.0, 20.0, 20.0), quad=(200.0, 200.0, 200.0))}
+    duration = 0.15 if solver.contact == "implicit" else 0.004
+    runs = {b: simulate("paper", walk_gait, soil=soil, duration=duration, solver=solver, backend=b, ramp_time=0.05, **kw)
+            for b in ("compiled", "reference")}
+    c, r = runs["compiled"], runs["reference"]
+    assert c.ok and r.ok, (c.message, r.message)
+    assert r.info["backend"] == "reference" and c.info["backend"] == "compiled"
+    assert np.max(np.abs(c.joint_array("torque"))) > 1.0  # the servos work: a real load
+    if "servo" in kw:
+        assert np.max(np.abs(c.joint_array("torque"))) == pytest.approx(3.0)  # saturated
+    np.testing.assert_allclose(r.states, c.states, rtol=1e-10, atol=1e-12)
+    for k in c.outputs:
+        np.testing.assert_allclose(r[k], c[k], rtol=1e-10, atol=1e-9, err_msg=k)

@@ -11,17 +11,20 @@ What is here:
   parameter objects (trunk, four five-bar legs of
   :mod:`aquarom.quadruped.fivebar` closed by ``connect`` equalities, sphere
   feet, fixed shoulders, masses from geometry and materials, buoyancy).
-* :func:`simulate` -- the loop: the soil law of :mod:`aquarom.quadruped.soil` at
-  each foot as an external force (not MuJoCo's contact), PD servos tracking the
-  gait's inverse kinematics, optional Fossen drag; soil and servo forces are
-  integrated implicitly in one constrained solve (see :mod:`.contact`,
-  :mod:`.stepsize`).
+* :func:`simulate` -- ``simulate(params, gait, *, soil=..., duration=... | cycles=...,
+  solver=StepOptions(...), backend="compiled" | "reference")``: the soil law of
+  :mod:`aquarom.quadruped.soil` at each foot as an external force (not MuJoCo's
+  contact), PD servos tracking the gait's inverse kinematics, optional Fossen
+  drag; soil and servo forces are integrated implicitly in one constrained solve
+  (see :mod:`.contact`, :mod:`.stepsize`). Its parts: :class:`Physics` (model,
+  data, names), :class:`ServoController` (setpoints, gains), the loop
+  (:func:`~.sim.run_loop`: stepping, logging, termination).
 * :class:`QuadrupedGait` -- the gait input (foot trajectories of
   :mod:`aquarom.quadruped.gait` with leg phase offsets); any object with
   ``foot_positions(t)`` works.
 * :class:`QuadrupedResult` -- time series (to pandas), walking speed, closure
   error, :meth:`~QuadrupedResult.envelope` (torque-speed requirements,
-  :class:`Envelope`, JSON for ``aquarom actuator size``).
+  :class:`Envelope`, JSON for ``aquarom quadruped actuator size``).
 * :func:`write_video` -- GIF/MP4 of the gait (MuJoCo offscreen or matplotlib).
 
 Importing this package imports neither mujoco nor numba; both load on first use.
@@ -29,30 +32,52 @@ Importing this package imports neither mujoco nor numba; both load on first use.
 
 from __future__ import annotations
 
+from typing import Any
+
+from ...contract import deprecated
 from .contact import DEFAULT_SOIL, foot_forces, plane_depth, resolve_soil
+from .controller import ServoController
 from .envelope import Envelope, requirement_envelope
 from .mjcf import ModelHandle, build_mjcf, build_model, nominal_pose
-from .params import ASSUMPTIONS, LEG_NAMES, ROBOTS, DragParams, RobotParams, ServoParams, SimOptions
+from .params import (
+    ASSUMPTIONS,
+    DT_MAX,
+    DT_VALIDATED,
+    JOINT_NAMES,
+    LEG_NAMES,
+    ROBOTS,
+    DragParams,
+    RobotParams,
+    ServoParams,
+    StepOptions,
+)
+from .physics import Physics, initial_state
 from .render import write_video
-from .results import JOINT_NAMES, QuadrupedResult
+from .results import QuadrupedResult, RunTooShortError
 from .setpoints import QuadrupedGait, gait_from_preset, joint_setpoints, stride_amplitude_for_speed
-from .sim import initial_state, simulate
+from .sim import MODEL_ID, simulate
 from .stepsize import apparent_masses, check_step, explicit_step_limit
 
 __all__ = [
     "ASSUMPTIONS",
     "DEFAULT_SOIL",
+    "DT_MAX",
+    "DT_VALIDATED",
     "DragParams",
     "Envelope",
     "JOINT_NAMES",
     "LEG_NAMES",
+    "MODEL_ID",
     "ModelHandle",
+    "Physics",
     "QuadrupedGait",
     "QuadrupedResult",
     "ROBOTS",
     "RobotParams",
+    "RunTooShortError",
+    "ServoController",
     "ServoParams",
-    "SimOptions",
+    "StepOptions",
     "apparent_masses",
     "build_mjcf",
     "build_model",
@@ -70,3 +95,11 @@ __all__ = [
     "stride_amplitude_for_speed",
     "write_video",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name == "SimOptions":  # the old name of StepOptions, for one release
+        deprecated("aquarom.quadruped.multibody.SimOptions", "aquarom.quadruped.multibody.StepOptions (solver=...)",
+                   stacklevel=4)
+        return StepOptions
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,71 +1,223 @@
-"""Compiled per-step kernels of the multibody loop (numba; imported only by the loop).
+"""Per-step kernels of the multibody loop: compiled (numba), and their plain-Python twins.
 
 The soil law is the seabed-legs model's scalar kernel
-(:func:`aquarom.quadruped.soil.contact_kernel`), called here for the explicit
-force and for the friction coefficient of the implicit linearisation.
+(:func:`aquarom.quadruped.soil.contact_kernel`; its plain-Python original
+:func:`~aquarom.quadruped.soil.contact_force_py` in the reference twins), called
+here for the explicit force and for the friction coefficient of the implicit
+linearisation.
 
-``fc`` layout: ``soil.kernel_args()`` (10 numbers: k, c, e, d, mu_s, mu_k, v_th,
-ratio, law, damp) then ``R, implicit, kp, kd, ki, ff, dt, drag_on, torque_limit``
-(indices 10..18). ``drag``: ``lin(3), quad(3), ang_lin(3), ang_quad(3)``.
+Two layouts, each declared once (a :class:`~typing.NamedTuple`) and read by name
+on both sides:
+
+* :class:`KernelParams` -- every number the kernels read, packed into one float64
+  vector (:meth:`KernelParams.pack`); the kernels index it with the ``P_<FIELD>``
+  constants, each the position of its field by name (``P_KP = _fields.index("kp")``);
+* :class:`LoopArrays` -- the arrays the kernels read and write (MuJoCo data views,
+  the model's index maps, the setpoint table, the loop's state); the loop passes
+  them as one plain tuple (``tuple(arrays)``) and the kernels take each by its
+  ``A_<FIELD>`` constant.
+
+Plain tuples indexed by module-level integer constants keep numba's call cost
+and its on-disk cache (a NamedTuple argument costs about 2.5x the call
+overhead, measured); keeping the layouts in this file keeps the cache honest
+(numba invalidates a cached kernel when this file changes, not when another
+module does).
+
+:func:`step_kernels` hands out ``(pre, post)`` for a backend: ``"compiled"``
+(numba, :func:`aquarom.integrate.numba_settings.kernel`) or ``"reference"``
+(the same source run by the Python interpreter, the soil law included: about
+50x slower, agreeing with the compiled kernels to rounding).
 """
 
 from __future__ import annotations
 
-import numba as nb
+import functools
+import types
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
 import numpy as np
 
-from ..soil import contact_kernel
+from ...integrate.numba_settings import kernel
+from ..soil import contact_force_py, contact_kernel
+
+__all__ = ["KernelParams", "LoopArrays", "SOIL_FIELDS", "step_kernels", "pre_kernel", "post_kernel"]
 
 _ck = contact_kernel()
 
-I_R, I_IMPLICIT, I_KP, I_KD, I_KI, I_FF, I_DT, I_DRAG, I_TLIM = 10, 11, 12, 13, 14, 15, 16, 17, 18
+
+class KernelParams(NamedTuple):
+    """Every number the per-step kernels read [SI], in the order of the packed vector."""
+
+    # the soil law, in the order of SoilParams.kernel_args()
+    k: float  #: spring stiffness [N/m] (or N/m^e)
+    c: float  #: damping [N s/m]
+    e: float  #: exponent of the nonlinear law [-]
+    d: float  #: full-damping depth of the nonlinear law [m]
+    mu_s: float  #: static friction coefficient [-]
+    mu_k: float  #: kinetic friction coefficient [-]
+    v_th: float  #: stick-slip velocity threshold [m/s]
+    ratio: float  #: mu reaches mu_k at ratio * v_th [-]
+    law: float  #: 0 linear, 1 nonlinear
+    damp: float  #: 0 damping only pressing in, 1 both ways
+    # the foot, the contact integration, the servos
+    radius: float  #: foot sphere radius [m]
+    implicit: float  #: 1 implicit soil force, 0 explicit
+    kp: float  #: servo proportional gain [N m/rad]
+    kd: float  #: servo derivative gain [N m s/rad]
+    ki: float  #: servo integral gain [N m/(rad s)]
+    ff: float  #: velocity feedforward fraction [-]
+    dt: float  #: time step [s]
+    torque_limit: float  #: servo saturation [N m] (1e300: none)
+    # Fossen drag of the trunk, trunk frame: F = -(lin + quad |v|) v per axis
+    drag_on: float  #: 1 drag applied, 0 none
+    lin_x: float  #: [N s/m]
+    lin_y: float
+    lin_z: float
+    quad_x: float  #: [N s^2/m^2]
+    quad_y: float
+    quad_z: float
+    ang_lin_x: float  #: [N m s/rad]
+    ang_lin_y: float
+    ang_lin_z: float
+    ang_quad_x: float  #: [N m s^2/rad^2]
+    ang_quad_y: float
+    ang_quad_z: float
+
+    def pack(self) -> np.ndarray:
+        """The float64 vector the kernels read (field order)."""
+        return np.array(self, dtype=np.float64)
 
 
-@nb.njit(cache=True)
+class LoopArrays(NamedTuple):
+    """The arrays the per-step kernels read and write, in the order of the packed tuple."""
+
+    # MuJoCo data (views into MjData, updated in place by the engine)
+    qpos: np.ndarray  #: (nq,)
+    qvel: np.ndarray  #: (nv,)
+    act_len: np.ndarray  #: (nu,) actuator lengths (soil actuators: foot centre, world)
+    act_vel: np.ndarray  #: (nu,)
+    act_force: np.ndarray  #: (nu,)
+    ctrl: np.ndarray  #: (nu,) written: soil forces and servo setpoints
+    xfrc_trunk: np.ndarray  #: (6,) written: drag wrench on the trunk (world)
+    xmat_trunk: np.ndarray  #: (9,) trunk orientation
+    moment: np.ndarray  #: actuator moment arms (sparse rows)
+    moment_rowadr: np.ndarray
+    moment_rownnz: np.ndarray
+    moment_colind: np.ndarray
+    mfull: np.ndarray  #: (nv, nv) the dense inertia, filled by mj_fullM before post
+    # the model's index maps (ModelHandle)
+    soil_act: np.ndarray  #: (4, 3) int64
+    servo_act: np.ndarray  #: (4, 2) int64
+    active_qpos: np.ndarray  #: (4, 2) int64
+    active_dof: np.ndarray  #: (4, 2) int64
+    # the controller's setpoint table and integrator
+    q_ref: np.ndarray  #: (n_steps + 1, 8) [rad]
+    qd_ref: np.ndarray  #: (n_steps + 1, 8) [rad/s]
+    integ: np.ndarray  #: (8,) integral of the tracking error [rad s]
+    # loop state carried from step to step
+    f_prev: np.ndarray  #: (4, 3) foot forces applied over the last step [N]
+    in_contact: np.ndarray  #: (4,) bool
+    n_prev: np.ndarray  #: (4,) last normal forces [N]
+    tau: np.ndarray  #: (8,) servo torques applied over the last step [N m]
+    qpos_old: np.ndarray  #: (nq,) the step's start configuration
+
+
+#: the soil law's part of :class:`KernelParams` (the order of ``SoilParams.kernel_args()``)
+SOIL_FIELDS: tuple[str, ...] = KernelParams._fields[: KernelParams._fields.index("radius")]
+
+
+def _p(name: str) -> int:
+    return KernelParams._fields.index(name)
+
+
+def _a(name: str) -> int:
+    return LoopArrays._fields.index(name)
+
+
+P_K, P_C, P_E, P_D = _p("k"), _p("c"), _p("e"), _p("d")
+P_MU_S, P_MU_K, P_V_TH, P_RATIO, P_LAW, P_DAMP = _p("mu_s"), _p("mu_k"), _p("v_th"), _p("ratio"), _p("law"), _p("damp")
+P_RADIUS, P_IMPLICIT, P_KP, P_KD, P_KI, P_FF, P_DT = (
+    _p("radius"), _p("implicit"), _p("kp"), _p("kd"), _p("ki"), _p("ff"), _p("dt")
+)
+P_TORQUE_LIMIT, P_DRAG_ON = _p("torque_limit"), _p("drag_on")
+P_LIN_X, P_LIN_Y, P_LIN_Z = _p("lin_x"), _p("lin_y"), _p("lin_z")
+P_QUAD_X, P_QUAD_Y, P_QUAD_Z = _p("quad_x"), _p("quad_y"), _p("quad_z")
+P_ANG_LIN_X, P_ANG_LIN_Y, P_ANG_LIN_Z = _p("ang_lin_x"), _p("ang_lin_y"), _p("ang_lin_z")
+P_ANG_QUAD_X, P_ANG_QUAD_Y, P_ANG_QUAD_Z = _p("ang_quad_x"), _p("ang_quad_y"), _p("ang_quad_z")
+
+A_QPOS, A_QVEL, A_ACT_LEN, A_ACT_VEL, A_ACT_FORCE, A_CTRL = (
+    _a("qpos"), _a("qvel"), _a("act_len"), _a("act_vel"), _a("act_force"), _a("ctrl")
+)
+A_XFRC_TRUNK, A_XMAT_TRUNK = _a("xfrc_trunk"), _a("xmat_trunk")
+A_MOMENT, A_MOMENT_ROWADR, A_MOMENT_ROWNNZ, A_MOMENT_COLIND, A_MFULL = (
+    _a("moment"), _a("moment_rowadr"), _a("moment_rownnz"), _a("moment_colind"), _a("mfull")
+)
+A_SOIL_ACT, A_SERVO_ACT, A_ACTIVE_QPOS, A_ACTIVE_DOF = _a("soil_act"), _a("servo_act"), _a("active_qpos"), _a("active_dof")
+A_Q_REF, A_QD_REF, A_INTEG = _a("q_ref"), _a("qd_ref"), _a("integ")
+A_F_PREV, A_IN_CONTACT, A_N_PREV, A_TAU, A_QPOS_OLD = (
+    _a("f_prev"), _a("in_contact"), _a("n_prev"), _a("tau"), _a("qpos_old")
+)
+
+
+@kernel
 def _mu(s, fc):
     """Friction coefficient of the soil law at slip speed s (>0) [-]."""
-    fn, ft1, ft2 = _ck(1.0, 0.0, s, 0.0, 1.0, 0.0, 1.0, fc[3], fc[4], fc[5], fc[6], fc[7], 0.0, 0.0)
+    fn, ft1, ft2 = _ck(1.0, 0.0, s, 0.0, 1.0, 0.0, 1.0, fc[P_D], fc[P_MU_S], fc[P_MU_K], fc[P_V_TH], fc[P_RATIO], 0.0, 0.0)
     return -ft1
 
 
-@nb.njit(cache=True)
+@kernel
 def _spring(delta, fc):
     """Spring part of the normal force and its slope d/d(delta) at penetration delta > 0."""
-    k = fc[0]
-    if fc[8] == 0.0:
+    k = fc[P_K]
+    if fc[P_LAW] == 0.0:
         return k * delta, k
-    e = fc[2]
+    e = fc[P_E]
     return k * delta**e, k * e * delta ** (e - 1.0)
 
 
-@nb.njit(cache=True)
+@kernel
 def _damping(delta, fc):
     """Damping coefficient of the normal law at penetration delta [N s/m]."""
-    c = fc[1]
-    if fc[8] == 0.0:
+    c = fc[P_C]
+    if fc[P_LAW] == 0.0:
         return c
-    u = delta / fc[3]
+    u = delta / fc[P_D]
     if u > 1.0:
         u = 1.0
     return c * u * u * (3.0 - 2.0 * u)
 
 
-@nb.njit(cache=True)
-def pre_kernel(i, qpos, qvel, act_len, act_vel, ctrl, xfrc, xmat, fc, soil_act, servo_act, active_qpos,
-               qref, qdref, integ, drag, trunk_body, f_prev, in_contact_prev, qpos_old):
-    """Inputs of one step: soil force predictor at the feet, servo commands, trunk drag.
+@kernel
+def pre_kernel(i, fc, arrays):
+    """Inputs of step ``i``: soil force predictor at the feet, servo commands, trunk drag.
 
     Explicit contact: the soil law at the step's start. Implicit contact: a
     predictor (last step's force if the foot was in contact, else the spring
     force), corrected after the step by :func:`post_kernel`.
     """
-    R = fc[I_R]
-    implicit = fc[I_IMPLICIT] > 0.5
-    kp = fc[I_KP]
-    kd = fc[I_KD]
-    ki = fc[I_KI]
-    ff = fc[I_FF]
-    dt = fc[I_DT]
+    qpos = arrays[A_QPOS]
+    qvel = arrays[A_QVEL]
+    act_len = arrays[A_ACT_LEN]
+    act_vel = arrays[A_ACT_VEL]
+    ctrl = arrays[A_CTRL]
+    soil_act = arrays[A_SOIL_ACT]
+    servo_act = arrays[A_SERVO_ACT]
+    active_qpos = arrays[A_ACTIVE_QPOS]
+    qref = arrays[A_Q_REF]
+    qdref = arrays[A_QD_REF]
+    integ = arrays[A_INTEG]
+    f_prev = arrays[A_F_PREV]
+    in_contact_prev = arrays[A_IN_CONTACT]
+    qpos_old = arrays[A_QPOS_OLD]
+    R = fc[P_RADIUS]
+    implicit = fc[P_IMPLICIT] > 0.5
+    kp = fc[P_KP]
+    kd = fc[P_KD]
+    ki = fc[P_KI]
+    ff = fc[P_FF]
+    dt = fc[P_DT]
     for f in range(soil_act.shape[0]):
         ax = soil_act[f, 0]
         ay = soil_act[f, 1]
@@ -87,7 +239,8 @@ def pre_kernel(i, qpos, qvel, act_len, act_vel, ctrl, xfrc, xmat, fc, soil_act, 
                 ctrl[az] = _spring(delta, fc)[0]
             continue
         fn, ftx, fty = _ck(delta, -act_vel[az], act_vel[ax], act_vel[ay],
-                           fc[0], fc[1], fc[2], fc[3], fc[4], fc[5], fc[6], fc[7], fc[8], fc[9])
+                           fc[P_K], fc[P_C], fc[P_E], fc[P_D], fc[P_MU_S], fc[P_MU_K], fc[P_V_TH], fc[P_RATIO],
+                           fc[P_LAW], fc[P_DAMP])
         ctrl[ax] = ftx
         ctrl[ay] = fty
         ctrl[az] = fn
@@ -105,30 +258,33 @@ def pre_kernel(i, qpos, qvel, act_len, act_vel, ctrl, xfrc, xmat, fc, soil_act, 
                 u += (ki / kp) * integ[col]
             ctrl[servo_act[L, j]] = u
     # Fossen drag on the trunk (free joint: qvel[0:3] world linear, qvel[3:6] body angular)
-    if fc[I_DRAG] > 0.5:
+    if fc[P_DRAG_ON] > 0.5:
+        xmat = arrays[A_XMAT_TRUNK]
+        xfrc = arrays[A_XFRC_TRUNK]
         vb0 = xmat[0] * qvel[0] + xmat[3] * qvel[1] + xmat[6] * qvel[2]
         vb1 = xmat[1] * qvel[0] + xmat[4] * qvel[1] + xmat[7] * qvel[2]
         vb2 = xmat[2] * qvel[0] + xmat[5] * qvel[1] + xmat[8] * qvel[2]
-        f0 = -(drag[0] + drag[3] * abs(vb0)) * vb0
-        f1 = -(drag[1] + drag[4] * abs(vb1)) * vb1
-        f2 = -(drag[2] + drag[5] * abs(vb2)) * vb2
+        f0 = -(fc[P_LIN_X] + fc[P_QUAD_X] * abs(vb0)) * vb0
+        f1 = -(fc[P_LIN_Y] + fc[P_QUAD_Y] * abs(vb1)) * vb1
+        f2 = -(fc[P_LIN_Z] + fc[P_QUAD_Z] * abs(vb2)) * vb2
         w0 = qvel[3]
         w1 = qvel[4]
         w2 = qvel[5]
-        m0 = -(drag[6] + drag[9] * abs(w0)) * w0
-        m1 = -(drag[7] + drag[10] * abs(w1)) * w1
-        m2 = -(drag[8] + drag[11] * abs(w2)) * w2
-        xfrc[trunk_body, 0] = xmat[0] * f0 + xmat[1] * f1 + xmat[2] * f2
-        xfrc[trunk_body, 1] = xmat[3] * f0 + xmat[4] * f1 + xmat[5] * f2
-        xfrc[trunk_body, 2] = xmat[6] * f0 + xmat[7] * f1 + xmat[8] * f2
-        xfrc[trunk_body, 3] = xmat[0] * m0 + xmat[1] * m1 + xmat[2] * m2
-        xfrc[trunk_body, 4] = xmat[3] * m0 + xmat[4] * m1 + xmat[5] * m2
-        xfrc[trunk_body, 5] = xmat[6] * m0 + xmat[7] * m1 + xmat[8] * m2
+        m0 = -(fc[P_ANG_LIN_X] + fc[P_ANG_QUAD_X] * abs(w0)) * w0
+        m1 = -(fc[P_ANG_LIN_Y] + fc[P_ANG_QUAD_Y] * abs(w1)) * w1
+        m2 = -(fc[P_ANG_LIN_Z] + fc[P_ANG_QUAD_Z] * abs(w2)) * w2
+        xfrc[0] = xmat[0] * f0 + xmat[1] * f1 + xmat[2] * f2
+        xfrc[1] = xmat[3] * f0 + xmat[4] * f1 + xmat[5] * f2
+        xfrc[2] = xmat[6] * f0 + xmat[7] * f1 + xmat[8] * f2
+        xfrc[3] = xmat[0] * m0 + xmat[1] * m1 + xmat[2] * m2
+        xfrc[4] = xmat[3] * m0 + xmat[4] * m1 + xmat[5] * m2
+        xfrc[5] = xmat[6] * m0 + xmat[7] * m1 + xmat[8] * m2
     # the step's start configuration, for the post-step position update
     for a in range(qpos.shape[0]):
         qpos_old[a] = qpos[a]
 
-@nb.njit(cache=True, fastmath=True)
+
+@kernel
 def _chol_rows_inplace(H, U, Bt, n, m):
     """Solve H x = b for the m rows b of Bt (H SPD n x n) by Cholesky.
 
@@ -165,7 +321,7 @@ def _chol_rows_inplace(H, U, Bt, n, m):
     return True
 
 
-@nb.njit(cache=True)
+@kernel
 def _gauss_solve(S, r, n):
     """Solve S x = r (n x n, partial pivoting); S and r are overwritten, x returned in r."""
     for k in range(n):
@@ -196,19 +352,19 @@ def _gauss_solve(S, r, n):
             x -= S[i, j] * r[j]
         r[i] = x / S[i, i]
 
-@nb.njit(cache=True, fastmath=True)
-def post_kernel(Mfull, efc_J, efc_D, nefc, mom, mom_rowadr, mom_rownnz, mom_colind, soil_act, servo_act, active_dof,
-                fc, ctrl, act_len, act_vel, act_force, qvel, qpos_old, active_qpos, f_prev, in_contact_prev, n_prev,
-                tau_out, work, qpos):
+
+@kernel
+def post_kernel(fc, arrays, efc_J, efc_D, nefc):
     """Linearly implicit correction of the stiff force elements after the engine's step.
 
     The engine (semi-implicit Euler) stepped with explicit forces F0: the soil
     predictor at the feet (``ctrl`` of the soil actuators) and the servo torques
     at the step's start (``act_force``). The velocity response to changes dF of
     these element forces is linear, with the loop-closure constraints (soft,
-    regulariser D = 1/R) included: ``dqvel = h (M + Je^T D Je)^-1 J^T dF``, J the
-    elements' rows (foot Jacobians in world axes; unit rows of the active
-    joints). The final forces obey each element's law at the step's *end*:
+    regulariser D = 1/R; rows ``efc_J``, ``efc_D`` of this step) included:
+    ``dqvel = h (M + Je^T D Je)^-1 J^T dF``, J the elements' rows (foot Jacobians
+    in world axes; unit rows of the active joints). The final forces obey each
+    element's law at the step's *end*:
 
     * servos ``kp (u - q - h qd) - kd qd`` at the end velocity, saturated at the
       torque limit. Being linear, they are folded into the inertia:
@@ -221,18 +377,38 @@ def post_kernel(Mfull, efc_J, efc_D, nefc, mom, mom_rowadr, mom_rownnz, mom_coli
       last step's normal force (exact in the stick regime).
 
     Solves the (3 n_contact)-row contact system, updates ``qvel`` in place and
-    ``f_prev`` (applied foot forces), ``tau_out`` (applied servo torques).
+    ``f_prev`` (applied foot forces), ``tau`` (applied servo torques).
     Returns False if the effective inertia was not positive definite.
     """
-    R = fc[I_R]
-    kp = fc[I_KP]
-    kd = fc[I_KD]
-    h = fc[I_DT]
-    implicit = fc[I_IMPLICIT] > 0.5
-    lim = fc[I_TLIM]
-    v_th = fc[6]
-    mu_s = fc[4]
-    both = fc[9] > 0.5
+    Mfull = arrays[A_MFULL]
+    mom = arrays[A_MOMENT]
+    mom_rowadr = arrays[A_MOMENT_ROWADR]
+    mom_rownnz = arrays[A_MOMENT_ROWNNZ]
+    mom_colind = arrays[A_MOMENT_COLIND]
+    soil_act = arrays[A_SOIL_ACT]
+    servo_act = arrays[A_SERVO_ACT]
+    active_dof = arrays[A_ACTIVE_DOF]
+    active_qpos = arrays[A_ACTIVE_QPOS]
+    ctrl = arrays[A_CTRL]
+    act_len = arrays[A_ACT_LEN]
+    act_vel = arrays[A_ACT_VEL]
+    act_force = arrays[A_ACT_FORCE]
+    qvel = arrays[A_QVEL]
+    qpos = arrays[A_QPOS]
+    qpos_old = arrays[A_QPOS_OLD]
+    f_prev = arrays[A_F_PREV]
+    in_contact_prev = arrays[A_IN_CONTACT]
+    n_prev = arrays[A_N_PREV]
+    tau_out = arrays[A_TAU]
+    R = fc[P_RADIUS]
+    kp = fc[P_KP]
+    kd = fc[P_KD]
+    h = fc[P_DT]
+    implicit = fc[P_IMPLICIT] > 0.5
+    lim = fc[P_TORQUE_LIMIT]
+    v_th = fc[P_V_TH]
+    mu_s = fc[P_MU_S]
+    both = fc[P_DAMP] > 0.5
     nv = qvel.shape[0]
     nf = soil_act.shape[0]
     ns = servo_act.shape[0] * 2
@@ -331,7 +507,7 @@ def post_kernel(Mfull, efc_J, efc_D, nefc, mom, mom_rowadr, mom_rownnz, mom_coli
     rhs = np.zeros(nr)
     vnew = np.zeros(nr)
     ws = np.zeros(nv)
-    for outer in range(4):
+    for _outer in range(4):
         # H = H0 + h (kd + h kp) on the free servos' joints
         H[:, :] = H0
         for c in range(ns):
@@ -361,7 +537,7 @@ def post_kernel(Mfull, efc_J, efc_D, nefc, mom, mom_rowadr, mom_rownnz, mom_coli
                     a = nzi[r, t]
                     acc += Jr[r, a] * Gt[q, a]
                 A[r, q] = acc
-        for it in range(10):
+        for _it in range(10):
             for cidx in range(nc):
                 if apart[cidx]:
                     dd[3 * cidx] = 0.0
@@ -438,3 +614,30 @@ def post_kernel(Mfull, efc_J, efc_D, nefc, mom, mom_rowadr, mom_rownnz, mom_coli
         for f in range(nf):
             n_prev[f] = f_prev[f, 2]
     return True
+
+
+#: every compiled function of this module (the reference twins replace each of them)
+_KERNELS: tuple[str, ...] = ("_mu", "_spring", "_damping", "pre_kernel", "_chol_rows_inplace", "_gauss_solve", "post_kernel")
+
+StepKernel = Callable[..., Any]
+
+
+@functools.lru_cache(maxsize=None)
+def step_kernels(backend: str = "compiled") -> tuple[StepKernel, StepKernel]:
+    """The per-step kernels ``(pre, post)`` of ``backend``.
+
+    ``"compiled"``: the numba kernels (compiled on first use, cached on disk).
+    ``"reference"``: the same functions run by the interpreter, calling each other and the
+    soil law's plain-Python original (:func:`aquarom.quadruped.soil.contact_force_py`):
+    no compiled code in the loop besides MuJoCo itself.
+    """
+    if backend == "compiled":
+        return pre_kernel, post_kernel
+    if backend != "reference":
+        raise ValueError(f"unknown kernel backend {backend!r}")
+    namespace: dict[str, Any] = dict(globals())
+    namespace["_ck"] = contact_force_py
+    for name in _KERNELS:
+        code = globals()[name].py_func.__code__
+        namespace[name] = types.FunctionType(code, namespace, name)
+    return namespace["pre_kernel"], namespace["post_kernel"]

@@ -1,20 +1,19 @@
-"""``aquarom quadruped ...``: the multibody gait simulation."""
+"""``aquarom quadruped simulate``: the multibody gait simulation (mounted by :mod:`aquarom.quadruped.cli`)."""
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
 from ...console import JsonFlag, SetOption, emit_json, err, print_table, progress
 from ...errors import ParameterError
 
-app = typer.Typer(no_args_is_help=True, help="Seabed quadruped: MuJoCo multibody gait with closed five-bar legs and the soil law.")
+__all__ = ["simulate_cmd"]
 
 
-@app.command("simulate")
 def simulate_cmd(
     soil: Annotated[str, typer.Option("--soil", help="Soil preset: firm-mud (the paper's Table 2), soft-clay, silt, loose-sand, dense-sand.")] = "firm-mud",
     duration: Annotated[float, typer.Option("--duration", help="Walking time [s] (after the standing phase).", min=0.0)] = 6.0,
@@ -24,14 +23,16 @@ def simulate_cmd(
         float | None,
         typer.Option("--speed", help="Set the stride amplitude for this body speed [m/s] (no-slip kinematics, duty 0.5)."),
     ] = None,
-    dt: Annotated[float, typer.Option("--dt", help="Time step [s].")] = 1e-3,
+    dt: Annotated[float, typer.Option("--dt", help="Time step [s] (at most 2e-3; validated 5e-4 to 2e-3).")] = 1e-3,
     contact: Annotated[str, typer.Option("--contact", help="Soil force integration: implicit or explicit.")] = "implicit",
     drag: Annotated[bool, typer.Option("--drag/--no-drag", help="Fossen linear+quadratic drag on the trunk.")] = False,
     kp: Annotated[float | None, typer.Option("--kp", help="Servo proportional gain [N m/rad].")] = None,
     kd: Annotated[float | None, typer.Option("--kd", help="Servo derivative gain [N m s/rad].")] = None,
     video: Annotated[Path | None, typer.Option("--video", help="Write the gait as a .gif (or .mp4 with ffmpeg).", metavar="FILE")] = None,
     envelope: Annotated[
-        Path | None, typer.Option("--envelope", help="Write the torque-speed requirements JSON (for `aquarom actuator size`).", metavar="FILE")
+        Path | None,
+        typer.Option("--envelope", help="Write the torque-speed requirements JSON (for `aquarom quadruped actuator size`).",
+                     metavar="FILE"),
     ] = None,
     plot: Annotated[Path | None, typer.Option("--plot", help="Write the torque-speed envelope figure.", metavar="FILE")] = None,
     out: Annotated[Path | None, typer.Option("--out", help="Write the time series (.csv or .parquet).", metavar="FILE")] = None,
@@ -40,9 +41,10 @@ def simulate_cmd(
     json_out: JsonFlag = False,
 ) -> None:
     """Simulate the quadruped walking on the seabed; report speed, joint speeds and torques."""
+    from ...results import Reason
     from ..gait import TRAJECTORY_PRESETS
     from .contact import resolve_soil
-    from .params import DragParams, RobotParams, ServoParams, SimOptions
+    from .params import DragParams, RobotParams, ServoParams, StepOptions
     from .render import check_video_path
     from .setpoints import QuadrupedGait, stride_amplitude_for_speed
     from .sim import simulate
@@ -58,9 +60,17 @@ def simulate_cmd(
         qgait = qgait.with_amplitude(amp_x=-amp if traj.x.amplitude <= 0 else amp)
     if not (duration > 0 and math.isfinite(duration)):
         raise ParameterError(f"--duration = {duration!r} s must be > 0")
+    needed = 2 * qgait.period  # the amplitude ramp (one period), then one whole cycle for the envelope
+    if duration < needed:
+        raise ParameterError(
+            Reason.TOO_SHORT.describe(
+                f"--duration = {duration:g} s is too short: the speed and the torque-speed envelope need the ramp and "
+                f"one whole gait cycle, duration >= 2 T = {needed:.4g} s"
+            )
+        )
     robot = RobotParams().with_assignments(set_ or [])
     servo = ServoParams(**{k: v for k, v in (("kp", kp), ("kd", kd)) if v is not None})
-    options = SimOptions(dt=dt, contact=contact, log_dt=max(0.01, dt))
+    options = StepOptions(dt=dt, contact=contact, log_dt=max(0.01, dt))
     if video is not None:
         check_video_path(video)
     for p, exts in ((out, (".csv", ".parquet")), (plot, (".png", ".pdf", ".svg")), (envelope, (".json",))):
@@ -75,11 +85,12 @@ def simulate_cmd(
             advance(n - last[0])
             last[0] = n
 
-        res = simulate(qgait, soil_p, duration=duration, robot=robot, servo=servo, drag=DragParams(enabled=drag), options=options, progress=prog)
+        res = simulate(robot, qgait, soil=soil_p, duration=duration, solver=options, servo=servo,
+                       drag=DragParams(enabled=drag), progress=prog)
     res.raise_for_status()  # a failed run is one clear error line (IntegrationError), never numbers
     summary = res.summary()
     env = res.envelope()
-    payload: dict = {
+    payload: dict[str, Any] = {
         "soil": soil_p.name,
         "trajectory": trajectory,
         "gait": gait,
@@ -101,11 +112,9 @@ def simulate_cmd(
         env.to_json(envelope)
         payload["files"]["envelope"] = str(envelope)
     if plot is not None:
-        import matplotlib.pyplot as plt
+        from ...plotting import save_figure
 
-        fig = env.figure()
-        fig.savefig(plot, dpi=110)
-        plt.close(fig)
+        save_figure(env.figure(), plot, dpi=110)
         payload["files"]["plot"] = str(plot)
     if out is not None:
         df = res.to_pandas()
@@ -121,8 +130,9 @@ def simulate_cmd(
         save_xml.write_text(build_mjcf(robot, servo, options, res.info["stance_point"]))
         payload["files"]["mjcf"] = str(save_xml)
     if video is not None:
-        info = __import__("aquarom.quadruped.multibody.render", fromlist=["write_video"]).write_video(res, video)
-        payload["files"]["video"] = info
+        from .render import write_video
+
+        payload["files"]["video"] = write_video(res, video)
     if json_out:
         emit_json(payload)
         return
@@ -133,11 +143,11 @@ def simulate_cmd(
         [
             ["walking speed", s.get("walking_speed_m_s", float("nan")), "m/s"],
             ["peak joint speed", s.get("peak_joint_speed_rad_s", float("nan")), "rad/s"],
-            ["peak joint torque", s.get("peak_joint_torque_N_m", float("nan")), "N m"],
+            ["peak joint torque", s.get("peak_joint_torque_n_m", float("nan")), "N m"],
             ["max penetration", s["max_penetration_m"], "m"],
             ["soil plane depth R/2", s["plane_depth_m"], "m"],
             ["max loop-closure error", s["max_closure_error_m"], "m"],
-            ["underwater weight", s["underwater_weight_N"], "N"],
+            ["underwater weight", s["underwater_weight_n"], "N"],
             ["real-time factor", s["real_time_factor"], "-"],
         ],
     )

@@ -7,8 +7,8 @@ stick-slip friction with static and kinetic coefficients and a velocity
 threshold, parameterised by :class:`~aquarom.quadruped.soil.SoilParams` in N/m
 and N s/m. This module resolves soil names and parameter sets
 (:func:`resolve_soil`), evaluates the law for all feet at once
-(:func:`foot_forces`, the vectorised reference used for tests and logs) and
-hands out the compiled per-step kernels (:func:`kernels`).
+(:func:`foot_forces`, the vectorised reference used for tests and logs); the
+per-step kernels that apply it are in :mod:`._kernels`.
 
 Soil frame: the soil surface is the world plane ``z = 0``; a foot of radius R
 whose centre is at height ``z`` penetrates ``x = R - z`` (when positive). The
@@ -31,23 +31,25 @@ limits are in :mod:`~aquarom.quadruped.multibody.stepsize`.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from ...errors import ParameterError
 from ..soil import SOIL_PRESETS, SoilParams, friction_coefficient, normal_force
 
-__all__ = ["resolve_soil", "foot_forces", "plane_depth", "kernels", "DEFAULT_SOIL"]
+__all__ = ["resolve_soil", "foot_forces", "plane_depth", "DEFAULT_SOIL"]
 
 #: soil the CLI and the examples use unless told otherwise (the paper's Table 2)
-DEFAULT_SOIL = "firm_mud"
+DEFAULT_SOIL = "firm-mud"
 
 
-def resolve_soil(soil) -> SoilParams:
+def resolve_soil(soil: SoilParams | str) -> SoilParams:
     """A :class:`~aquarom.quadruped.soil.SoilParams` from itself or a preset name (``firm-mud`` or ``firm_mud``)."""
     if isinstance(soil, SoilParams):
         return soil
     if isinstance(soil, str):
-        return SOIL_PRESETS[soil.replace("-", "_")]
+        return SOIL_PRESETS[soil]
     raise ParameterError(f"soil must be a SoilParams or a preset name ({', '.join(SOIL_PRESETS.names())}), got {type(soil).__name__}")
 
 
@@ -56,7 +58,7 @@ def plane_depth(radius: float) -> float:
     return 0.5 * radius
 
 
-def foot_forces(soil: SoilParams, radius: float, pos, vel) -> dict[str, np.ndarray]:
+def foot_forces(soil: SoilParams, radius: float, pos: Any, vel: Any) -> dict[str, np.ndarray]:
     """The soil law at feet with centres ``pos`` and velocities ``vel`` (world, shape ``(..., 3)``).
 
     Returns ``force (..., 3)`` [N] on the foot, ``penetration (...)`` [m],
@@ -80,10 +82,3 @@ def foot_forces(soil: SoilParams, radius: float, pos, vel) -> dict[str, np.ndarr
         "stick": contact & (s < soil.velocity_threshold),
         "contact": contact,
     }
-
-
-def kernels():
-    """The compiled per-step kernels ``(pre, post)`` (compiled on first use, cached on disk)."""
-    from ._kernels import post_kernel, pre_kernel
-
-    return pre_kernel, post_kernel

@@ -4,7 +4,7 @@
 ``--save-xml``); :func:`build_model` compiles it and returns a
 :class:`ModelHandle` with the index maps the simulation loop needs.
 
-What the model contains, per leg ``L`` in ``FL, FR, RL, RR``:
+What the model contains, per leg ``L`` in ``LF, RF, LH, RH``:
 
 * bodies ``L_crank1``, ``L_coupler1`` (chain 1, rear active joint A1) and
   ``L_crank2``, ``L_coupler2`` (chain 2, front active joint A2), children of
@@ -32,11 +32,14 @@ centre of mass), ``rho_water * V / m``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
+from ...errors import ParameterError
 from ..fivebar import LegGeometry, inverse_kinematics, leg_pose
-from .params import LEG_NAMES, RobotParams, ServoParams, SimOptions
+from ._mujoco import mujoco_module
+from .params import LEG_NAMES, RobotParams, ServoParams, StepOptions
 
 __all__ = ["build_mjcf", "build_model", "ModelHandle", "nominal_pose"]
 
@@ -53,7 +56,7 @@ def _ang(v: np.ndarray) -> float:
     return float(np.arctan2(v[1], v[0]))
 
 
-def nominal_pose(geom: LegGeometry, p0) -> dict[str, np.ndarray]:
+def nominal_pose(geom: LegGeometry, p0: Any) -> dict[str, np.ndarray]:
     """Assembled leg pose for foot point ``p0`` (leg plane, m): angles and points.
 
     Returns ``q`` (active crank angles, absolute), ``phi`` (coupler angles,
@@ -86,8 +89,8 @@ def _link_geom(name: str, start: np.ndarray, end: np.ndarray, robot: RobotParams
 def build_mjcf(
     robot: RobotParams,
     servo: ServoParams,
-    options: SimOptions,
-    stance_point,
+    options: StepOptions,
+    stance_point: Any,
     *,
     trunk_height_above_soil: float | None = None,
 ) -> str:
@@ -190,9 +193,13 @@ def build_mjcf(
     return "\n".join(lines) + "\n"
 
 
+#: MuJoCo object kinds :meth:`ModelHandle.id` looks names up in
+_KINDS: tuple[str, ...] = ("body", "joint", "actuator", "site", "geom", "equality")
+
+
 @dataclass
 class ModelHandle:
-    """A compiled model and the indices the loop and the logs use.
+    """A compiled model, its name maps, and the index arrays the loop and the logs use.
 
     Attributes
     ----------
@@ -204,11 +211,15 @@ class ModelHandle:
     passive_qpos: (4, 2) qpos addresses of the passive elbows.
     foot_site, e1_site, e2_site: (4,) site ids.
     trunk_body: body id of the trunk.
+
+    Any other element is found by its MJCF name (the names are listed in the module
+    docstring): :meth:`id` (``h.id("actuator", "LF_q1_servo")``), :meth:`qpos_adr`,
+    :meth:`dof_adr`.
     """
 
-    model: object
+    model: Any
     xml: str
-    pose: dict
+    pose: dict[str, np.ndarray]
     servo_act: np.ndarray
     soil_act: np.ndarray
     active_qpos: np.ndarray
@@ -219,34 +230,63 @@ class ModelHandle:
     e2_site: np.ndarray
     trunk_body: int
 
+    def id(self, kind: str, name: str) -> int:
+        """Index of the element ``name`` of ``kind`` (``body``, ``joint``, ``actuator``, ``site``, ``geom``,
+        ``equality``); :class:`~aquarom.errors.ParameterError` if there is none."""
+        return _name2id(self.model, kind, name)
 
-def build_model(robot: RobotParams, servo: ServoParams, options: SimOptions, stance_point, **kw) -> ModelHandle:
-    """Compile :func:`build_mjcf` and collect the index maps."""
-    from .render import mujoco_module
+    def qpos_adr(self, joint: str) -> int:
+        """qpos address of the joint ``joint`` (e.g. ``"LF_q1"``)."""
+        return int(self.model.jnt_qposadr[self.id("joint", joint)])
 
+    def dof_adr(self, joint: str) -> int:
+        """qvel (dof) address of the joint ``joint``."""
+        return int(self.model.jnt_dofadr[self.id("joint", joint)])
+
+    def names(self, kind: str) -> list[str]:
+        """Every element name of ``kind``, in index order."""
+        mujoco = mujoco_module()
+        obj = _obj(mujoco, kind)
+        count = {"body": "nbody", "joint": "njnt", "actuator": "nu", "site": "nsite", "geom": "ngeom", "equality": "neq"}[kind]
+        return [mujoco.mj_id2name(self.model, obj, i) or "" for i in range(int(getattr(self.model, count)))]
+
+
+def _obj(mujoco: Any, kind: str) -> Any:
+    if kind not in _KINDS:
+        raise ParameterError(f"element kind {kind!r} is not valid: must be one of {', '.join(_KINDS)}")
+    return getattr(mujoco.mjtObj, f"mjOBJ_{kind.upper()}")
+
+
+def _name2id(model: Any, kind: str, name: str) -> int:
     mujoco = mujoco_module()
+    i = int(mujoco.mj_name2id(model, _obj(mujoco, kind), name))
+    if i < 0:
+        raise ParameterError(f"the quadruped model has no {kind} named {name!r}")
+    return i
 
+
+def build_model(robot: RobotParams, servo: ServoParams, options: StepOptions, stance_point: Any, **kw: Any) -> ModelHandle:
+    """Compile :func:`build_mjcf` (``kw`` go to it) and collect the index maps."""
+    mujoco = mujoco_module()
     xml = build_mjcf(robot, servo, options, stance_point, **kw)
     m = mujoco.MjModel.from_xml_string(xml)
-    aid = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, n)  # noqa: E731
-    jid = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)  # noqa: E731
-    sid = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, n)  # noqa: E731
-    servo_act = np.array([[aid(f"{L}_{j}_servo") for j in ("q1", "q2")] for L in LEG_NAMES], dtype=np.int64)
-    soil_act = np.array([[aid(f"{L}_soil_{k}") for k in "xyz"] for L in LEG_NAMES], dtype=np.int64)
-    active_qpos = np.array([[m.jnt_qposadr[jid(f"{L}_{j}")] for j in ("q1", "q2")] for L in LEG_NAMES], dtype=np.int64)
-    active_dof = np.array([[m.jnt_dofadr[jid(f"{L}_{j}")] for j in ("q1", "q2")] for L in LEG_NAMES], dtype=np.int64)
-    passive_qpos = np.array([[m.jnt_qposadr[jid(f"{L}_{j}")] for j in ("p1", "p2")] for L in LEG_NAMES], dtype=np.int64)
+
+    def ids(kind: str, fmt: str, parts: tuple[str, ...]) -> np.ndarray:
+        return np.array([[_name2id(m, kind, fmt.format(L=L, p=p)) for p in parts] for L in LEG_NAMES], dtype=np.int64)
+
+    joints = ids("joint", "{L}_{p}", ("q1", "q2"))
+    passive = ids("joint", "{L}_{p}", ("p1", "p2"))
     return ModelHandle(
         model=m,
         xml=xml,
         pose=nominal_pose(robot.leg, stance_point),
-        servo_act=servo_act,
-        soil_act=soil_act,
-        active_qpos=active_qpos,
-        active_dof=active_dof,
-        passive_qpos=passive_qpos,
-        foot_site=np.array([sid(f"{L}_foot") for L in LEG_NAMES], dtype=np.int64),
-        e1_site=np.array([sid(f"{L}_E1") for L in LEG_NAMES], dtype=np.int64),
-        e2_site=np.array([sid(f"{L}_E2") for L in LEG_NAMES], dtype=np.int64),
-        trunk_body=mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "trunk"),
+        servo_act=ids("actuator", "{L}_{p}_servo", ("q1", "q2")),
+        soil_act=ids("actuator", "{L}_soil_{p}", ("x", "y", "z")),
+        active_qpos=np.asarray(m.jnt_qposadr[joints], dtype=np.int64),
+        active_dof=np.asarray(m.jnt_dofadr[joints], dtype=np.int64),
+        passive_qpos=np.asarray(m.jnt_qposadr[passive], dtype=np.int64),
+        foot_site=ids("site", "{L}_{p}", ("foot",))[:, 0].copy(),
+        e1_site=ids("site", "{L}_{p}", ("E1",))[:, 0].copy(),
+        e2_site=ids("site", "{L}_{p}", ("E2",))[:, 0].copy(),
+        trunk_body=_name2id(m, "body", "trunk"),
     )

@@ -3,7 +3,8 @@
 * :class:`RobotParams` -- trunk, leg placement, masses, materials, water, gravity.
 * :class:`ServoParams` -- the joint servos (PD, optional integral term, torque limit).
 * :class:`DragParams` -- optional Fossen-style hydrodynamic drag on the trunk.
-* :class:`SimOptions` -- step size, contact integration, logging, constraint solver.
+* :class:`StepOptions` -- step size, contact integration, logging, constraint solver, failure checks
+  (the ``solver=`` of :func:`~aquarom.quadruped.multibody.simulate`; ``SimOptions`` is its old name).
 
 Frames (see the README): world ``x`` forward (walking direction), ``y`` left,
 ``z`` up; the soil surface is the plane ``z = 0``. The trunk frame is the
@@ -23,10 +24,13 @@ not in the text) the defaults are stated assumptions, listed in
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any, ClassVar
 
 import numpy as np
 
+from ...contract import deprecated
 from ...errors import ParameterError
+from ...integrate.options import SolverOptions
 from ...params import Params, PresetRegistry, param
 from ..fivebar import PAPER_LEG, LegGeometry
 
@@ -35,8 +39,11 @@ __all__ = [
     "RobotParams",
     "ServoParams",
     "DragParams",
-    "SimOptions",
+    "StepOptions",
     "ROBOTS",
+    "JOINT_NAMES",
+    "DT_MAX",
+    "DT_VALIDATED",
     "ASSUMPTIONS",
     "G0",
 ]
@@ -46,6 +53,9 @@ G0 = 9.80665
 
 #: leg order used in every array of this package (left/right, fore/hind; as :data:`aquarom.quadruped.gait.LEGS`)
 LEG_NAMES: tuple[str, ...] = ("LF", "RF", "LH", "RH")
+
+#: the eight active joints, in the column order of every (n, 8) array (per leg: crank 1 at A1, crank 2 at A2)
+JOINT_NAMES: tuple[str, ...] = tuple(f"{L}_{j}" for L in LEG_NAMES for j in ("q1", "q2"))
 
 #: paper: "robot weight divided by four (from the Inventor model) W_Leg = 47.175 N"
 PAPER_LEG_WEIGHT_N = 47.175
@@ -201,21 +211,42 @@ class DragParams(Params):
                 raise ParameterError(f"DragParams.{name} must have 3 values (x, y, z), got {len(v)}")
 
 
-@dataclass(frozen=True)
-class SimOptions(Params):
-    """How the multibody model is stepped.
+#: the largest time step [s] :class:`StepOptions` accepts: the top of the validated accuracy band
+DT_MAX = 2e-3
+#: the step range [s] over which the walking speed and the peak joint speeds are validated to agree
+#: within 10% (implicit contact, the paper's firm mud and soft clay; ``tests/quadruped/multibody``)
+DT_VALIDATED: tuple[float, float] = (5e-4, 2e-3)
 
+
+@dataclass(frozen=True)
+class StepOptions(SolverOptions):
+    """How the multibody model is stepped: the ``solver=`` of :func:`~aquarom.quadruped.multibody.simulate`.
+
+    The engine steps with MuJoCo's semi-implicit Euler at ``dt``.
     ``contact="implicit"`` (default) integrates the soil law's spring, damper and
     stick-regime friction slope, and the servos, implicitly (one linearised,
     constrained solve per step, see :mod:`~aquarom.quadruped.multibody.contact`),
     so the paper's huge contact damping and the 1 mm/s stick threshold do not
-    limit the step. ``contact="explicit"`` applies the soil force as a plain
-    external force evaluated at the start of each step; its step must satisfy the
-    limits of :func:`aquarom.quadruped.multibody.stepsize.explicit_step_limit`,
-    and a larger step is refused (a failed result naming the limit).
+    limit the step; ``dt`` is then chosen for accuracy: from 0.5 to 2 ms
+    (:data:`DT_VALIDATED`) the walking speed and the peak joint speeds agree
+    within 10% (the peak torques, set by foot impacts, within 30%); larger steps
+    are refused (:data:`DT_MAX`: at 3 ms the walking speed on firm mud already
+    halves). ``contact="explicit"`` applies the soil force as a plain external
+    force evaluated at the start of each step; its step must satisfy the limits of
+    :func:`aquarom.quadruped.multibody.stepsize.explicit_step_limit`, and a larger
+    step is refused (a failed result, :attr:`~aquarom.results.Reason.STEP_TOO_LARGE`,
+    naming the limit).
+
+    The run itself is shaped here too: ``settle_time`` of standing before the gait
+    starts, ``log_dt`` between logged samples, and the checks that end a run as
+    failed (at each logged sample): ``max_abs`` (a speed so large the integration
+    blew up; walking joint speeds are about 1 rad/s), ``max_tilt_deg`` (the robot
+    fell over) and ``max_closure_error`` (the loop-closure constraints drifted).
     """
 
-    dt: float = param(1e-3, unit="s", gt=0, le=0.05, doc="time step")
+    kind: ClassVar[str] = "multibody-step"
+
+    dt: float = param(1e-3, unit="s", gt=0, le=DT_MAX, doc="time step (validated accuracy band 0.5-2 ms, implicit contact)")
     contact: str = param("implicit", choices=("implicit", "explicit"), doc="how the soil force is integrated")
     log_dt: float = param(0.01, unit="s", gt=0, le=10.0, doc="logging interval (rounded to whole steps)")
     settle_time: float = param(0.5, unit="s", ge=0, le=100.0, doc="standing time at the gait's start pose before walking")
@@ -224,7 +255,18 @@ class SimOptions(Params):
     solver_tolerance: float = param(1e-12, unit="-", gt=0, le=1e-2, doc="constraint solver tolerance")
     step_safety: float = param(0.5, unit="-", gt=0, le=1.0, doc="fraction of the stability limit an explicit step may use")
     max_tilt_deg: float = param(45.0, unit="deg", gt=0, le=180.0, doc="trunk roll or pitch beyond which the robot has fallen (run fails)")
+    max_abs: float = param(
+        100.0, unit="m/s, rad/s", gt=0, doc="a generalized velocity beyond this (trunk or joint speed) fails the run (blow_up)"
+    )
+    max_closure_error: float = param(
+        1e-3, unit="m", gt=0, le=0.1, doc="loop-closure error (gap at the closing joint E) beyond which the run fails"
+    )
     check_step: bool = True
+
+    @property
+    def label(self) -> str:
+        """``"euler+implicit"`` or ``"euler+explicit"``: the engine's integrator and the contact's."""
+        return f"euler+{self.contact}"
 
     def closure_tc(self) -> float:
         """Loop-closure time constant actually used [s] (MuJoCo needs >= 2 dt)."""
@@ -233,10 +275,17 @@ class SimOptions(Params):
     def __check_init__(self) -> None:
         if self.closure_timeconst and self.closure_timeconst < 2 * self.dt:
             raise ParameterError(
-                f"SimOptions.closure_timeconst = {self.closure_timeconst:g} s must be >= 2 dt = {2 * self.dt:g} s"
+                f"StepOptions.closure_timeconst = {self.closure_timeconst:g} s must be >= 2 dt = {2 * self.dt:g} s"
             )
         if self.log_dt < self.dt:
-            raise ParameterError(f"SimOptions.log_dt = {self.log_dt:g} s must be >= dt = {self.dt:g} s")
+            raise ParameterError(f"StepOptions.log_dt = {self.log_dt:g} s must be >= dt = {self.dt:g} s")
+
+
+def __getattr__(name: str) -> Any:
+    if name == "SimOptions":  # the old name, for one release
+        deprecated("aquarom.quadruped.multibody.SimOptions", "aquarom.quadruped.multibody.StepOptions (solver=...)", stacklevel=4)
+        return StepOptions
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 ROBOTS: PresetRegistry[RobotParams] = PresetRegistry("quadruped robot")

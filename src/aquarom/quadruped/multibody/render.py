@@ -4,35 +4,31 @@
 crank angles; the passive joints follow from the leg kinematics) into a GIF (or
 an MP4 where ``ffmpeg`` is installed). ``backend="auto"`` tries MuJoCo's
 offscreen renderer first (headless: set ``MUJOCO_GL=egl`` or ``osmesa`` before
-Python starts; :func:`mujoco_module` sets ``egl`` when no display is present and
-nothing was chosen) and falls back to a matplotlib side-view stick animation.
+Python starts; :func:`~._mujoco.mujoco_module` sets ``egl`` when no display is
+present and nothing was chosen) and falls back to a matplotlib side-view stick
+animation (frames drawn on a plain :class:`matplotlib.figure.Figure`, no pyplot).
 """
 
 from __future__ import annotations
 
-import os
 import shutil
 import subprocess
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from ...errors import ParameterError
-from .params import LEG_NAMES
+from ..fivebar import leg_pose
+from ._mujoco import mujoco_module
+from .mjcf import ModelHandle, build_model, nominal_pose
+from .params import LEG_NAMES, ServoParams, StepOptions
+from .results import QuadrupedResult
 
 __all__ = ["write_video", "mujoco_module", "check_video_path"]
 
 
-def mujoco_module():
-    """Import mujoco, choosing a headless GL backend (EGL) when there is no display."""
-    if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
-        os.environ["MUJOCO_GL"] = "egl"
-    import mujoco
-
-    return mujoco
-
-
-def check_video_path(path) -> Path:
+def check_video_path(path: str | Path) -> Path:
     """Validate a video file name before any computation (.gif, or .mp4 with ffmpeg)."""
     p = Path(path)
     ext = p.suffix.lower()
@@ -53,9 +49,7 @@ def _frame_index(t: np.ndarray, fps: float, max_frames: int | None) -> np.ndarra
     return idx
 
 
-def _qpos_frames(result, handle, idx: np.ndarray) -> np.ndarray:
-    from ..fivebar import leg_pose
-
+def _qpos_frames(result: QuadrupedResult, handle: ModelHandle, idx: np.ndarray) -> np.ndarray:
     m = handle.model
     geom = result.params.leg
     out = np.tile(m.qpos0, (idx.size, 1))
@@ -73,12 +67,10 @@ def _qpos_frames(result, handle, idx: np.ndarray) -> np.ndarray:
     return out
 
 
-def _frames_mujoco(result, idx, width, height):
+def _frames_mujoco(result: QuadrupedResult, idx: np.ndarray, width: int, height: int) -> list[np.ndarray]:
     mujoco = mujoco_module()
-    from .mjcf import build_model
-    from .params import ServoParams, SimOptions
-
-    handle = build_model(result.params, ServoParams(), SimOptions(dt=float(result.info["dt"]), log_dt=1.0), result.info["stance_point"])
+    opts = StepOptions(dt=float(result.info["dt"]), log_dt=1.0)
+    handle = build_model(result.params, ServoParams(), opts, result.info["stance_point"])
     m = handle.model
     d = mujoco.MjData(m)
     qs = _qpos_frames(result, handle, idx)
@@ -101,36 +93,29 @@ def _frames_mujoco(result, idx, width, height):
     return frames
 
 
-def _frames_matplotlib(result, idx, width, height):
-    import matplotlib
+def _frames_matplotlib(result: QuadrupedResult, idx: np.ndarray, width: int, height: int) -> list[np.ndarray]:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.patches import Circle
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    from ..fivebar import leg_pose
-    from .mjcf import nominal_pose
+    from ...plotting import subplots
 
     robot = result.params
     geom = robot.leg
     stance = np.asarray(result.info["stance_point"])
     px = float(nominal_pose(geom, stance)["P"][0])
     q = result.joint_array("angle").reshape(-1, 4, 2)
-    frames = []
+    frames: list[np.ndarray] = []
     dpi = 100
-    fig, ax = plt.subplots(figsize=(width / dpi, height / dpi), dpi=dpi)
+    fig, ax = subplots(figsize=(width / dpi, height / dpi), dpi=dpi, layout=None)
+    canvas = FigureCanvasAgg(fig)
+    hl, hh = robot.trunk_length / 2, robot.trunk_height / 2
+    box = np.array([[-hl, -hh], [hl, -hh], [hl, hh], [-hl, hh], [-hl, -hh]])
     for k in idx:
         ax.clear()
-        x, z = result["x"][k], result["z"][k]
+        x, z = float(result["x"][k]), float(result["z"][k])
         qw, qx, qy, qz = result.states[k, 3:7]
-        pitch = np.arcsin(np.clip(2 * (qw * qy - qz * qx), -1, 1))
-        c, s = np.cos(pitch), np.sin(pitch)
-
-        def world(p):  # trunk-frame (x, z) -> world (x, z), pitch only (side view)
-            return x + c * p[..., 0] + s * p[..., 1], z - s * p[..., 0] + c * p[..., 1]
-
-        hl, hh = robot.trunk_length / 2, robot.trunk_height / 2
-        box = np.array([[-hl, -hh], [hl, -hh], [hl, hh], [-hl, hh], [-hl, -hh]])
-        bx, bz = world(box)
+        pitch = float(np.arcsin(np.clip(2 * (qw * qy - qz * qx), -1, 1)))
+        bx, bz = _side_view(box, x, z, pitch)
         ax.fill(bx, bz, color="#d98c26", alpha=0.9)
         for L, name in enumerate(LEG_NAMES):
             o = robot.hip(name, px)
@@ -138,28 +123,31 @@ def _frames_matplotlib(result, idx, width, height):
             col = "#1f4e99" if name[0] == "L" else "#7fa8e0"
             for chain in (("A1", "B1", "E"), ("A2", "B2", "E")):
                 pts = np.array([getattr(pose, n) for n in chain]) + np.array([o[0], o[2]])
-                wx, wz = world(pts)
+                wx, wz = _side_view(pts, x, z, pitch)
                 ax.plot(wx, wz, "-o", color=col, ms=2, lw=2)
-            k_ = geom.foot_link
             pts = np.array([pose.E, pose.P]) + np.array([o[0], o[2]])
-            wx, wz = world(pts)
+            wx, wz = _side_view(pts, x, z, pitch)
             ax.plot(wx, wz, "-", color=col, lw=2)
-            ax.add_patch(plt.Circle((wx[-1], wz[-1]), geom.foot_radius, color="0.15"))
-            del k_
+            ax.add_patch(Circle((wx[-1], wz[-1]), geom.foot_radius, color="0.15"))
         ax.axhline(0, color="#6b5a3a", lw=3)
         ax.set_xlim(x - 1.0, x + 1.0)
         ax.set_ylim(-0.1, 0.9)
         ax.set_aspect("equal")
         ax.set_title(f"t = {result.t[k]:.2f} s   v = {result['vx'][k]:+.3f} m/s", fontsize=9)
         ax.set_xlabel("x [m]")
-        fig.canvas.draw()
-        frames.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
-    plt.close(fig)
+        canvas.draw()
+        frames.append(np.asarray(canvas.buffer_rgba())[..., :3].copy())
     return frames
 
 
-def write_video(result, path, *, fps: float = 25.0, width: int = 640, height: int = 360, backend: str = "auto",
-                max_frames: int | None = None) -> dict:
+def _side_view(p: np.ndarray, x: float, z: float, pitch: float) -> tuple[np.ndarray, np.ndarray]:
+    """Trunk-frame (x, z) points to world (x, z): the trunk at (x, z), pitched (side view)."""
+    c, s = np.cos(pitch), np.sin(pitch)
+    return x + c * p[..., 0] + s * p[..., 1], z - s * p[..., 0] + c * p[..., 1]
+
+
+def write_video(result: QuadrupedResult, path: str | Path, *, fps: float = 25.0, width: int = 640, height: int = 360,
+                backend: str = "auto", max_frames: int | None = None) -> dict[str, Any]:
     """Write the gait of ``result`` to ``path`` (.gif, or .mp4 with ffmpeg).
 
     ``backend``: ``"mujoco"`` (offscreen OpenGL), ``"matplotlib"`` (no OpenGL) or
@@ -190,7 +178,7 @@ def write_video(result, path, *, fps: float = 25.0, width: int = 640, height: in
     return {"path": str(p), "backend": used, "frames": len(frames), "fallback_reason": why}
 
 
-def _write_frames(frames, p: Path, fps: float) -> None:
+def _write_frames(frames: list[np.ndarray], p: Path, fps: float) -> None:
     if p.suffix.lower() == ".gif":
         from PIL import Image
 

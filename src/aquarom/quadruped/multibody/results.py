@@ -18,29 +18,46 @@ L_q2_ref`` [rad] (setpoints), per foot ``L_foot_x/y/z`` [m] (centre, world),
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from ...errors import ParameterError
-from ...results import SimResult
-from .params import LEG_NAMES
+from ...results import Reason, SimResult
+from ._compat import RenamedKeys
+from .envelope import Envelope, requirement_envelope
+from .params import JOINT_NAMES, LEG_NAMES, RobotParams
 
-__all__ = ["QuadrupedResult", "signal_layout", "JOINT_NAMES"]
-
-#: the eight active joints, in the column order of every (n, 8) array
-JOINT_NAMES: tuple[str, ...] = tuple(f"{L}_{j}" for L in LEG_NAMES for j in ("q1", "q2"))
+__all__ = ["QuadrupedResult", "RunTooShortError", "signal_layout", "state_layout", "JOINT_NAMES"]
 
 
-def signal_layout() -> tuple[dict, dict]:
-    """State names and units (``({"states": names}, {"states": units})``)."""
+class RunTooShortError(ParameterError):
+    """A quantity needs whole gait cycles after the ramp and the run holds none.
+
+    ``reason`` is :attr:`aquarom.results.Reason.TOO_SHORT`; the message ends with its hint.
+    A :class:`~aquarom.errors.ParameterError` (what this raised before it had a reason).
+    """
+
+    reason = Reason.TOO_SHORT
+
+
+def state_layout() -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """State names and units of every :class:`QuadrupedResult`: ``(names, units)``."""
     names = ["x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "wx", "wy", "wz"]
     units = ["m"] * 3 + ["-"] * 4 + ["m/s"] * 3 + ["rad/s"] * 3
     names += list(JOINT_NAMES)
     units += ["rad"] * 8
     names += [f"{j}_rate" for j in JOINT_NAMES]
     units += ["rad/s"] * 8
-    return {"states": names}, {"states": units}
+    return tuple(names), tuple(units)
+
+
+def signal_layout() -> tuple[dict[str, list[str]], dict[str, list[str]]]:
+    """State names and units as ``({"states": names}, {"states": units})`` (the old form of :func:`state_layout`)."""
+    names, units = state_layout()
+    return {"states": list(names)}, {"states": list(units)}
 
 
 @dataclass(frozen=True, eq=False)
@@ -48,8 +65,27 @@ class QuadrupedResult(SimResult):
     """A :class:`~aquarom.results.SimResult` with the quadruped's accessors."""
 
     @classmethod
-    def from_arrays(cls, *, t, trunk, q, qd, tau, q_ref, foot_pos, foot_vel, forces, closure, params, info, momentum=None):
-        names, units = signal_layout()
+    def from_arrays(
+        cls,
+        *,
+        t: np.ndarray,
+        trunk: np.ndarray,
+        q: np.ndarray,
+        qd: np.ndarray,
+        tau: np.ndarray,
+        q_ref: np.ndarray,
+        foot_pos: np.ndarray,
+        foot_vel: np.ndarray,
+        forces: Mapping[str, np.ndarray],
+        closure: np.ndarray,
+        params: RobotParams,
+        info: Mapping[str, Any],
+        momentum: np.ndarray | None = None,
+    ) -> QuadrupedResult:
+        """A result from the logged arrays: ``trunk (n, 13)`` (position, quaternion, world linear velocity,
+        body angular velocity), ``q, qd, tau, q_ref (n, 8)``, ``foot_pos, foot_vel (n, 4, 3)``, the soil
+        law's ``forces`` (:func:`~.contact.foot_forces`), ``closure (n, 4)`` [m], ``momentum (n, 3)`` [kg m/s]."""
+        names, units = state_layout()
         states = np.concatenate([trunk, q, qd], axis=1)
         out: dict[str, np.ndarray] = {}
         ou: dict[str, str] = {}
@@ -85,8 +121,8 @@ class QuadrupedResult(SimResult):
         return cls(
             t=t,
             states=states,
-            state_names=tuple(names["states"]),
-            state_units=tuple(units["states"]),
+            state_names=names,
+            state_units=units,
             params=params,
             outputs=out,
             output_units=ou,
@@ -115,7 +151,12 @@ class QuadrupedResult(SimResult):
         end = float(self.t[-1])
         avail = int(math.floor((end - start) / T + 1e-9))
         if avail < 1:
-            raise ParameterError(f"the run has no whole gait cycle after t = {start:.3g} s (ends at {end:.3g} s, T = {T:.3g} s)")
+            raise RunTooShortError(
+                Reason.TOO_SHORT.describe(
+                    f"the run has no whole gait cycle after t = {start:.3g} s (ends at {end:.3g} s, T = {T:.3g} s; "
+                    f"it needs duration >= ramp + one period = {start - float(self.info['settle_time']) + T:.3g} s)"
+                )
+            )
         n = avail if cycles is None else min(cycles, avail)
         t0 = end - n * T
         return (self.t >= t0 - 1e-9) & (self.t <= end + 1e-9)
@@ -137,18 +178,20 @@ class QuadrupedResult(SimResult):
         c = self.foot_array("closure")
         return float(np.max(c)) if c.size else float("nan")
 
-    def envelope(self, cycles: int | None = None):
+    def envelope(self, cycles: int | None = None) -> Envelope:
         """The torque-speed requirement envelope over the last gait cycles (see :mod:`.envelope`)."""
-        from .envelope import requirement_envelope
-
         return requirement_envelope(self, cycles=cycles)
 
-    def summary(self) -> dict:
-        """Key numbers of the run (JSON-friendly)."""
+    def summary(self) -> dict[str, float]:
+        """Key numbers of the run (JSON-friendly; SI, unit-suffixed keys).
+
+        The walking numbers (speed, peak joint speed and torque, stick fraction, duty factor) are
+        present only when the run holds a whole gait cycle after the ramp.
+        """
         self.raise_for_status()
-        d: dict = {
+        d: dict[str, float] = {
             "duration_s": float(self.t[-1] - self.t[0]),
-            "underwater_weight_N": float(self.info.get("underwater_weight", float("nan"))),
+            "underwater_weight_n": float(self.info.get("underwater_weight", float("nan"))),
             "max_penetration_m": self.max_penetration(),
             "plane_depth_m": float(self.info["soil"]["plane_depth"]),
             "max_closure_error_m": self.max_closure_error(),
@@ -159,9 +202,9 @@ class QuadrupedResult(SimResult):
             w = self.walking_window()
             d["walking_speed_m_s"] = self.walking_speed()
             d["peak_joint_speed_rad_s"] = float(np.max(np.abs(self.joint_array("rate")[w])))
-            d["peak_joint_torque_N_m"] = float(np.max(np.abs(self.joint_array("torque")[w])))
+            d["peak_joint_torque_n_m"] = float(np.max(np.abs(self.joint_array("torque")[w])))
             d["stick_fraction"] = float(np.mean(self.foot_array("stick")[w][self.foot_array("contact")[w] > 0]))
             d["duty_factor"] = float(np.mean(self.foot_array("contact")[w]))
-        except ParameterError:
+        except RunTooShortError:
             pass
-        return d
+        return RenamedKeys(d, "QuadrupedResult.summary()")

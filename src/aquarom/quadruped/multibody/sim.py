@@ -1,101 +1,101 @@
-"""The simulation loop: MuJoCo multibody + aquarom's soil law at the feet + joint servos.
+"""The simulation: MuJoCo multibody + aquarom's soil law at the feet + joint servos.
 
-Per step (``dt``): ``mj_step1`` (kinematics and velocities), the compiled
-pre-step kernel (soil force predictor at each foot, servo commands from the
-setpoint table, optional trunk drag), ``mj_step2`` (dynamics with the
-loop-closure constraints, semi-implicit Euler), then the compiled post-step
-kernel: the linearly implicit correction of the soil and servo forces with the
-constrained velocity response, and the position update with the corrected
-velocity. The state is logged every ``log_dt`` right after ``mj_step1``; the
-logged foot forces and servo torques are those applied over the step that ended
-at that instant (implicit Euler: the forces of the end state).
+Three parts, in the manner of dm_control's Physics / Task / Environment:
+
+* :class:`~.physics.Physics` -- the compiled model, its data and the elements by name;
+* :class:`~.controller.ServoController` -- the servo setpoints (the gait's inverse
+  kinematics on the step grid) and gains;
+* the loop here (:func:`run_loop`): stepping, logging (:class:`Recorder`) and
+  termination (:class:`Termination`); :func:`simulate` ties them together.
+
+Per step (``dt``): ``mj_step1`` (kinematics and velocities), the pre-step kernel
+(soil force predictor at each foot, servo commands from the setpoint table,
+optional trunk drag), ``mj_step2`` (dynamics with the loop-closure constraints,
+semi-implicit Euler), then the post-step kernel: the linearly implicit correction
+of the soil and servo forces with the constrained velocity response, and the
+position update with the corrected velocity. The state is logged every ``log_dt``
+right after ``mj_step1``; the logged foot forces and servo torques are those
+applied over the step that ended at that instant (implicit Euler: the forces of
+the end state). The termination checks run at the logged instants.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 import warnings
 from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from ...errors import ParameterError, PhysicalLimitWarning
-from ..soil import SoilParams, static_penetration
-from .contact import foot_forces, kernels, plane_depth, resolve_soil
-from .mjcf import build_model
-from .params import DragParams, RobotParams, ServoParams, SimOptions
-from .results import QuadrupedResult, signal_layout
-from .setpoints import joint_setpoints
+from ...contract import check_backend, check_horizon, deprecated
+from ...errors import ParameterError, PhysicalLimitWarning, WorkspaceError
+from ...integrate.options import SolverOptions, solver_options
+from ...results import Reason
+from ..soil import SoilParams
+from .contact import DEFAULT_SOIL, foot_forces, plane_depth, resolve_soil
+from .controller import ServoController
+from .params import LEG_NAMES, ROBOTS, DragParams, RobotParams, ServoParams, StepOptions
+from .physics import Physics, initial_state
+from .results import QuadrupedResult, state_layout
 from .stepsize import check_step
 
-__all__ = ["simulate", "initial_state"]
+__all__ = ["simulate", "initial_state", "run_loop", "Recorder", "Termination", "LoopOutcome", "MODEL_ID"]
 
+#: ``info["model"]`` of every result
+MODEL_ID = "quadruped.multibody"
 
-def initial_state(handle, robot: RobotParams, q_active: np.ndarray, soil: SoilParams, *, sink: bool = True):
-    """qpos: the trunk level above the soil with the legs at crank angles ``q_active`` (4, 2) [rad].
-
-    The passive joints follow from the leg's kinematics; the trunk is placed so
-    that the lowest foot sits at the static penetration of an equal share of the
-    underwater weight (when that is shallower than the plane depth R/2), else
-    just touching.
-    """
-    from ..fivebar import leg_pose
-
-    m = handle.model
-    qpos = m.qpos0.copy()
-    lowest = np.inf
-    for L in range(4):
-        pose = leg_pose(robot.leg, q_active[L])
-        phi1 = np.arctan2(*(pose.E - pose.B1)[::-1])
-        phi2 = np.arctan2(*(pose.E - pose.B2)[::-1])
-        qpos[handle.active_qpos[L, 0]] = q_active[L, 0]
-        qpos[handle.active_qpos[L, 1]] = q_active[L, 1]
-        qpos[handle.passive_qpos[L, 0]] = _near(phi1 - q_active[L, 0], m.qpos0[handle.passive_qpos[L, 0]])
-        qpos[handle.passive_qpos[L, 1]] = _near(phi2 - q_active[L, 1], m.qpos0[handle.passive_qpos[L, 1]])
-        lowest = min(lowest, robot.hip_z + float(pose.P[1]))  # trunk level: O at hip_z
-    delta0 = 0.0
-    if sink:
-        d = static_penetration(max(robot.underwater_weight(), 0.0) / 4.0, soil)
-        if d < plane_depth(robot.leg.foot_radius):
-            delta0 = d
-    qpos[2] = robot.leg.foot_radius - delta0 - lowest
-    qpos[3:7] = (1.0, 0.0, 0.0, 0.0)
-    return qpos
-
-
-def _near(angle: float, ref: float) -> float:
-    """``angle`` shifted by whole turns to lie within pi of ``ref``."""
-    return angle + 2 * np.pi * np.round((ref - angle) / (2 * np.pi))
+#: solver shorthands: the contact integration with the default step
+_SOLVER_SHORTHANDS = {"implicit": StepOptions(), "explicit": StepOptions(contact="explicit")}
 
 
 def simulate(
-    gait,
-    soil,
+    params: RobotParams | str = "paper",
+    gait: Any = None,
     *,
-    duration: float,
-    robot: RobotParams | None = None,
+    soil: SoilParams | str = DEFAULT_SOIL,
+    duration: float | None = None,
+    cycles: int | None = None,
+    solver: StepOptions | str | None = None,
+    backend: str = "compiled",
     servo: ServoParams | None = None,
     drag: DragParams | None = None,
-    options: SimOptions | None = None,
     ramp_time: float | None = None,
-    ik: Callable | None = None,
+    ik: Callable[..., Any] | None = None,
     progress: Callable[[float], None] | None = None,
+    robot: RobotParams | None = None,
+    options: StepOptions | None = None,
 ) -> QuadrupedResult:
-    """Simulate the quadruped walking ``gait`` on ``soil`` for ``duration`` s of gait time.
+    """Simulate the quadruped ``params`` walking ``gait`` on ``soil``.
 
     Parameters
     ----------
+    params:
+        The robot: a :class:`~.params.RobotParams` or a preset name of :data:`~.params.ROBOTS`
+        (``"paper"``, the default).
     gait:
         Foot trajectories: an object with ``foot_positions(t[, scale]) -> (n, 4, 2)``
-        [m] in each leg's plane and ``period`` [s] (e.g. :class:`~.setpoints.SineGait`).
+        [m] in each leg's plane and ``period`` [s] (e.g. :class:`~.setpoints.QuadrupedGait`,
+        :func:`~.setpoints.gait_from_preset`).
     soil:
         The seabed-legs model's :class:`~aquarom.quadruped.soil.SoilParams`, or a
-        preset name (``firm_mud``: the paper's Table 2; ``soft_clay``, ...).
-    duration:
-        Walking time [s], after ``options.settle_time`` of standing.
-    robot, servo, drag, options:
-        Parameter sets (defaults: the paper robot, PD servos, no drag, 1 ms implicit).
+        preset name (``"firm-mud"``: the paper's Table 2, the default; ``"soft-clay"``, ...).
+    duration, cycles:
+        The run length, one of them: ``duration`` walking time [s] after
+        ``solver.settle_time`` of standing; or ``cycles``, whole gait cycles after the
+        amplitude ramp (what the walking speed and the envelope are computed over).
+    solver:
+        The step options, :class:`~.params.StepOptions` (default: dt = 1 ms, implicit
+        contact); ``"implicit"`` / ``"explicit"`` are shorthands for the default step.
+    backend:
+        ``"compiled"`` (numba kernels) or ``"reference"`` (the same kernels run by the
+        Python interpreter, about 50x slower: the check of the compiled ones).
+    servo, drag:
+        The servos (default: PD, kp = 2000 N m/rad, kd = 20 N m s/rad) and the trunk's
+        Fossen drag (default: off).
     ramp_time:
         Amplitude ramp at the gait's start [s] (default: one gait period).
     ik:
@@ -103,45 +103,117 @@ def simulate(
         model's own five-bar IK).
     progress:
         Called with the fraction done, about 100 times.
+    robot, options:
+        Deprecated spellings of ``params`` and ``solver`` (as is the old call
+        ``simulate(gait, soil, duration=..., robot=..., options=...)``): they warn.
 
     Returns
     -------
     QuadrupedResult
-        ``status="failed"`` (with the reason) if the step is too large for the
-        explicit contact, the setpoints leave the workspace, or the integration
-        blows up.
+        ``status="failed"`` with a :class:`~aquarom.results.Reason` (and its hint in the
+        message) if the gait leaves the workspace (``left_workspace``), the explicit
+        contact's step is too large (``step_too_large``), the integration blows up
+        (``blow_up``), the robot falls over (``fell_over``) or a loop closure drifts
+        (``constraint_violated``). Bad arguments raise
+        :class:`~aquarom.errors.ParameterError` before anything is computed.
     """
-    from .render import mujoco_module
-
-    mujoco = mujoco_module()
-
-    robot = robot or RobotParams()
-    servo = servo or ServoParams()
-    drag = drag or DragParams()
-    options = options or SimOptions()
+    params, gait, soil, solver = _legacy_call(params, gait, soil, solver, robot, options)
+    check_backend(backend)
+    robot_p = _robot(params)
+    opts = _step_options(solver)
+    if gait is None or not callable(getattr(gait, "foot_positions", None)):
+        raise ParameterError(
+            f"gait = {gait!r} is not valid: must have foot_positions(t) (e.g. gait_from_preset('walk_demo'))"
+        )
     law = resolve_soil(soil)
-    depth = plane_depth(robot.leg.foot_radius)
-    if not (duration > 0 and math.isfinite(duration)):
-        raise ParameterError(f"duration = {duration!r} s must be a positive finite number")
     period = float(getattr(gait, "period", 1.0))
     ramp = period if ramp_time is None else float(ramp_time)
-    if ramp < 0:
-        raise ParameterError(f"ramp_time = {ramp!r} s must be >= 0")
+    if not (ramp >= 0 and math.isfinite(ramp)):
+        raise ParameterError(f"ramp_time = {ramp_time!r} s must be a finite number >= 0")
+    name, value = check_horizon(duration=duration, cycles=cycles, integer={"cycles": True})
+    walk = value if name == "duration" else ramp + value * period + opts.log_dt
+    return _simulate(robot_p, gait, law, walk, opts, backend, servo or ServoParams(), drag or DragParams(),
+                     ramp, period, ik, progress)
 
+
+def _legacy_call(
+    params: Any, gait: Any, soil: Any, solver: Any, robot: RobotParams | None, options: StepOptions | None
+) -> tuple[Any, Any, Any, Any]:
+    """The arguments of the old call shape ``simulate(gait, soil, *, robot=, options=)`` in the new places (warning)."""
+    if not isinstance(params, (RobotParams, str)) and callable(getattr(params, "foot_positions", None)):
+        deprecated("simulate(gait, soil, ...)", "simulate(params, gait, soil=..., solver=...)", stacklevel=5)
+        if gait is not None:
+            if isinstance(soil, SoilParams) or soil != DEFAULT_SOIL:
+                raise ParameterError("the soil is given twice (second argument and soil=)")
+            soil = gait
+        params, gait = "paper", params
+    if robot is not None:
+        deprecated("simulate(..., robot=...)", "simulate(robot, gait, ...)", stacklevel=5)
+        if not (isinstance(params, str) and params == "paper"):
+            raise ParameterError("the robot is given twice (params and robot=)")
+        params = robot
+    if options is not None:
+        deprecated("simulate(..., options=...)", "simulate(..., solver=StepOptions(...))", stacklevel=5)
+        if solver is not None:
+            raise ParameterError("the step options are given twice (solver= and options=)")
+        solver = options
+    return params, gait, soil, solver
+
+
+def _robot(params: Any) -> RobotParams:
+    if isinstance(params, RobotParams):
+        return params
+    if isinstance(params, str):
+        return ROBOTS[params]
+    raise ParameterError(
+        f"params = {params!r} is not valid: must be a RobotParams or a robot preset ({', '.join(ROBOTS.names())})"
+    )
+
+
+def _step_options(solver: Any) -> StepOptions:
+    if isinstance(solver, str) and solver in _SOLVER_SHORTHANDS:
+        return _SOLVER_SHORTHANDS[solver]
+    if solver is None or isinstance(solver, (SolverOptions, str)):
+        opts = solver_options(solver, default=StepOptions(), allowed=[StepOptions])
+        assert isinstance(opts, StepOptions)
+        return opts
+    raise ParameterError(f"solver = {solver!r} is not valid: must be StepOptions(...), 'implicit' or 'explicit'")
+
+
+def _simulate(
+    robot: RobotParams,
+    gait: Any,
+    law: SoilParams,
+    duration: float,
+    options: StepOptions,
+    backend: str,
+    servo: ServoParams,
+    drag: DragParams,
+    ramp: float,
+    period: float,
+    ik: Callable[..., Any] | None,
+    progress: Callable[[float], None] | None,
+) -> QuadrupedResult:
+    from ._mujoco import mujoco_module
+
+    mujoco = mujoco_module()
+    depth = plane_depth(robot.leg.foot_radius)
     dt = options.dt
-    settle = options.settle_time
-    n_steps = int(round((settle + duration) / dt))
+    n_steps = int(round((options.settle_time + duration) / dt))
     log_every = max(1, int(round(options.log_dt / dt)))
     t_grid = np.arange(n_steps + 1) * dt
-    names, units = signal_layout()
-    info = {
-        "model": "quadruped multibody (MuJoCo) + aquarom soil law",
+    names, units = state_layout()
+    info: dict[str, Any] = {
+        "model": MODEL_ID,
+        "solver": options.describe_solver(),
+        "backend": backend,
+        "description": "quadruped multibody (MuJoCo) + aquarom soil law",
         "engine": f"mujoco {mujoco.__version__}",
         "integrator": "semi-implicit Euler + linearly implicit soil and servo forces",
         "contact": options.contact,
         "dt": dt,
         "log_dt": log_every * dt,
-        "settle_time": settle,
+        "settle_time": options.settle_time,
         "ramp_time": ramp,
         "duration": duration,
         "gait": gait.to_dict() if hasattr(gait, "to_dict") else repr(gait),
@@ -149,169 +221,113 @@ def simulate(
         "soil": {**law.to_dict(), "plane_depth": depth},
         "servo": servo.to_dict(),
         "drag": drag.to_dict(),
-        "options": options.to_dict(),
         "underwater_weight": robot.underwater_weight(),
     }
-    stance = gait.stance_point() if hasattr(gait, "stance_point") else None
 
-    def fail(msg: str, t=None, states=None, outputs=None) -> QuadrupedResult:
-        return QuadrupedResult.failed(msg, state_names=names["states"], state_units=units["states"], params=robot, info=info)
+    def fail(msg: str, reason: Reason) -> QuadrupedResult:
+        res = QuadrupedResult.failed(msg, state_names=names, state_units=units, params=robot, info=info, reason=reason)
+        assert isinstance(res, QuadrupedResult)
+        return res
 
-    # setpoints through the IK (before anything is built: a workspace error is a failed run)
-    from ...errors import WorkspaceError
-
+    # the controller first: a gait outside the workspace is a failed run before anything is built
     try:
-        sp = joint_setpoints(gait, robot.leg, t_grid, settle_time=settle, ramp_time=ramp, ik=ik)
+        controller = ServoController.from_gait(gait, robot.leg, servo, t_grid, settle_time=options.settle_time,
+                                               ramp_time=ramp, ik=ik)
     except WorkspaceError as exc:
-        return fail(f"gait leaves the leg's workspace: {exc}")
-    if stance is None:
-        stance = sp["feet"][0, 0]
+        return fail(f"gait leaves the leg's workspace: {exc}", Reason.LEFT_WORKSPACE)
+    stance = gait.stance_point() if hasattr(gait, "stance_point") else controller.feet[0, 0]
     info["stance_point"] = [float(stance[0]), float(stance[1])]
     try:
-        handle = build_model(robot, servo, options, stance)
+        physics = Physics.from_params(robot, servo, options, stance)
     except WorkspaceError as exc:
-        return fail(f"the gait's stance point is outside the leg's workspace: {exc}")
-    q0 = np.tile(handle.pose["q"], 4)
-    q_ref = sp["q"] + 2 * np.pi * np.round((q0 - sp["q"][0]) / (2 * np.pi))  # the model's angle branch
-    q_ref = np.ascontiguousarray(q_ref)
-    qd_ref = np.ascontiguousarray(sp["qd"])
-    m = handle.model
-    d = mujoco.MjData(m)
-    limit = check_step(handle, robot, law, options)
+        return fail(f"the gait's stance point is outside the leg's workspace: {exc}", Reason.LEFT_WORKSPACE)
+    controller.on_branch(np.tile(physics.handle.pose["q"], 4))
+    limit = check_step(physics.handle, robot, law, options)
     info["step_limits"] = limit
     if limit.get("refused"):
-        return fail(limit["refused"])
+        return fail(limit["refused"], Reason.STEP_TOO_LARGE)
 
-    d.qpos[:] = initial_state(handle, robot, q_ref[0].reshape(4, 2), law)
-    mujoco.mj_forward(m, d)
-
-    fc = np.array(
-        [
-            *law.kernel_args(),
-            robot.leg.foot_radius,
-            1.0 if options.contact == "implicit" else 0.0,
-            servo.kp,
-            servo.kd,
-            servo.ki,
-            servo.velocity_feedforward,
-            dt,
-            1.0 if drag.enabled else 0.0,
-            servo.torque_limit if math.isfinite(servo.torque_limit) else 1e300,
-        ]
-    )
-    dragc = np.array([*drag.lin, *drag.quad, *drag.ang_lin, *drag.ang_quad], dtype=float)
-    integ = np.zeros(8)
-    pre, post = kernels()
-    trunk = handle.trunk_body
-    xmat_trunk = d.xmat[trunk]
-
-    n_log = n_steps // log_every + 1
-    log = _Log(n_log)
-    ctrl = d.ctrl
-    act_len, act_vel = d.actuator_length, d.actuator_velocity
-    qpos, qvel, xfrc = d.qpos, d.qvel, d.xfrc_applied
-    soil_act, servo_act, aq, adof = handle.soil_act, handle.servo_act, handle.active_qpos, handle.active_dof
-    f_prev = np.zeros((4, 3))
-    in_contact = np.zeros(4, dtype=np.bool_)
-    n_prev = np.zeros(4)
-    Mfull = np.zeros((m.nv, m.nv))
-    qpos_old = np.zeros(m.nq)
-    tau_applied = np.zeros(8)
-    nw = 2 * m.nv + 16
-    work = np.zeros((6, nw, nw))
-    step1, step2, fullM, integrate = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_fullM, mujoco.mj_integratePos
-    subtree_vel = mujoco.mj_subtreeVel
-    log._mass = float(m.body_subtreemass[0])
-    bad = int(mujoco.mjtWarning.mjWARN_BADQACC)
-    cos_tilt = math.cos(math.radians(options.max_tilt_deg))
-    tick = max(1, n_steps // 100)
-    wall0 = time.perf_counter()
-    status_msg = ""
-    k_log = 0
-    i = -1
-    for i in range(n_steps + 1):
-        step1(m, d)
-        pre(i, qpos, qvel, act_len, act_vel, ctrl, xfrc, xmat_trunk, fc, soil_act, servo_act, aq, q_ref, qd_ref, integ,
-            dragc, trunk, f_prev, in_contact, qpos_old)
-        if i % log_every == 0:
-            subtree_vel(m, d)
-            log.record(k_log, d, handle, q_ref[i], f_prev, tau_applied)
-            k_log += 1
-            if d.warning[bad].number or not np.isfinite(qpos).all() or not np.isfinite(f_prev).all():
-                status_msg = f"integration blew up at t = {i * dt:.4g} s (step {i}, dt = {dt:g} s)"
-                break
-            # trunk z axis in the world: (2(qx qz + qw qy), 2(qy qz - qw qx), 1 - 2(qx^2 + qy^2))
-            up = 1.0 - 2.0 * (qpos[4] ** 2 + qpos[5] ** 2)
-            if up < cos_tilt:
-                status_msg = (
-                    f"the robot fell over at t = {i * dt:.4g} s: the trunk tilted "
-                    f"{np.degrees(np.arccos(np.clip(up, -1, 1))):.0f} deg (> {options.max_tilt_deg:g} deg)"
-                )
-                break
-        if i == n_steps:
-            break
-        step2(m, d)
-        fullM(m, d, Mfull)
-        if not post(Mfull, d.efc_J, d.efc_D, d.nefc, d.actuator_moment, d.moment_rowadr, d.moment_rownnz, d.moment_colind,
-                    soil_act, servo_act, adof, fc, ctrl, act_len, act_vel, d.actuator_force, qvel, qpos_old, aq, f_prev,
-                    in_contact, n_prev, tau_applied, work, qpos):
-            status_msg = f"the effective inertia lost positive definiteness at t = {i * dt:.4g} s"
-            break
-        integrate(m, qpos, qvel, dt)
-        if progress is not None and i % tick == 0:
-            progress(i / n_steps)
-    wall = time.perf_counter() - wall0
-    info["wall_time_s"] = wall
-    info["steps"] = i
-    info["real_time_factor"] = i * dt / wall if wall > 0 else float("inf")
-    t = t_grid[: (k_log - 1) * log_every + 1 : log_every][:k_log]
-    res = log.to_result(t, k_log, law, robot, info, q_ref_all=q_ref[::log_every][:k_log])
-    if status_msg:
-        import dataclasses
-
-        res = dataclasses.replace(res, status="failed", message=status_msg)
-    else:
-        pen = res.max_penetration()
-        if pen > depth:
-            warnings.warn(
-                f"a foot sank {pen:.4g} m, deeper than the soil plane depth R/2 = {depth:.4g} m: "
-                "the sphere-plane contact is outside its validity",
-                PhysicalLimitWarning,
-                stacklevel=2,
-            )
+    physics.stand(controller.start, law)
+    out = run_loop(physics, controller, _kernel_params(law, robot, controller, drag, options), options,
+                   n_steps=n_steps, log_every=log_every, backend=backend, progress=progress)
+    info["wall_time_s"] = out.wall_time
+    info["steps"] = out.steps
+    info["real_time_factor"] = out.steps * dt / out.wall_time if out.wall_time > 0 else float("inf")
+    k = out.samples
+    t = t_grid[::log_every][:k]
+    res = out.recorder.to_result(t, k, law, robot, info, q_ref=controller.q_ref[::log_every][:k])
+    if out.reason is not Reason.SUCCESS:
+        return dataclasses.replace(res, status="failed", reason=out.reason, message=out.reason.describe(out.message))
+    pen = res.max_penetration()
+    if pen > depth:
+        warnings.warn(
+            f"a foot sank {pen:.4g} m, deeper than the soil plane depth R/2 = {depth:.4g} m: "
+            "the sphere-plane contact is outside its validity",
+            PhysicalLimitWarning,
+            stacklevel=3,
+        )
     return res
 
 
-class _Log:
-    """Preallocated log arrays, filled right after ``mj_step1``."""
+def _kernel_params(law: SoilParams, robot: RobotParams, controller: ServoController, drag: DragParams,
+                   options: StepOptions) -> Any:
+    """The :class:`~._kernels.KernelParams` of a run, every number by its name."""
+    from ._kernels import SOIL_FIELDS, KernelParams
 
-    def __init__(self, n: int):
+    args = law.kernel_args()
+    if len(args) != len(SOIL_FIELDS):  # the soil kernel's argument list changed: the layout must follow
+        raise RuntimeError(f"SoilParams.kernel_args() gives {len(args)} numbers, the kernels expect {SOIL_FIELDS}")
+    soil = dict(zip(SOIL_FIELDS, args))
+    drag_terms = {f"{group}_{axis}": float(v)
+                  for group, vals in (("lin", drag.lin), ("quad", drag.quad), ("ang_lin", drag.ang_lin), ("ang_quad", drag.ang_quad))
+                  for axis, v in zip("xyz", vals)}
+    return KernelParams(
+        **soil,
+        radius=robot.leg.foot_radius,
+        implicit=1.0 if options.contact == "implicit" else 0.0,
+        dt=options.dt,
+        drag_on=1.0 if drag.enabled else 0.0,
+        **controller.kernel_gains(),
+        **drag_terms,
+    )
+
+
+# -- the loop -------------------------------------------------------------------------
+class Recorder:
+    """Preallocated log arrays, filled right after ``mj_step1`` every ``log_every`` steps."""
+
+    def __init__(self, n: int, physics: Physics) -> None:
+        self.physics = physics
         self.trunk = np.zeros((n, 13))  # pos 3, quat 4, linvel world 3, angvel body 3
         self.q = np.zeros((n, 8))
         self.qd = np.zeros((n, 8))
         self.tau = np.zeros((n, 8))
-        self.qref = np.zeros((n, 8))
         self.foot_pos = np.zeros((n, 4, 3))
         self.foot_vel = np.zeros((n, 4, 3))
         self.closure = np.zeros((n, 4))
         self.force = np.zeros((n, 4, 3))
         self.momentum = np.zeros((n, 3))
 
-    def record(self, k: int, d, h, qref, f_applied, tau_applied) -> None:
+    def record(self, k: int, f_applied: np.ndarray, tau_applied: np.ndarray) -> None:
+        """Log sample ``k``: the state now, the forces and torques applied over the step that ended now."""
+        p = self.physics
+        d, h = p.data, p.handle
+        p.mujoco.mj_subtreeVel(p.model, d)
         self.trunk[k, :7] = d.qpos[:7]
         self.trunk[k, 7:13] = d.qvel[:6]
         self.q[k] = d.qpos[h.active_qpos.ravel()]
         self.qd[k] = d.qvel[h.active_dof.ravel()]
-        self.tau[k] = tau_applied  # the servo torques applied over the step that ended here
-        self.qref[k] = qref
+        self.tau[k] = tau_applied
         sa = h.soil_act
         self.foot_pos[k] = d.actuator_length[sa]
         self.foot_vel[k] = d.actuator_velocity[sa]
         self.force[k] = f_applied
-        self.momentum[k] = d.subtree_linvel[0] * self._mass
-        self.closure[k] = np.linalg.norm(d.site_xpos[h.e1_site] - d.site_xpos[h.e2_site], axis=1)
+        self.momentum[k] = d.subtree_linvel[0] * p.mass
+        self.closure[k] = p.closure_gaps()
 
-    def to_result(self, t, n, law, robot, info, q_ref_all=None) -> QuadrupedResult:
+    def to_result(self, t: np.ndarray, n: int, law: SoilParams, robot: RobotParams, info: dict[str, Any],
+                  q_ref: np.ndarray) -> QuadrupedResult:
+        """The first ``n`` samples as a :class:`~.results.QuadrupedResult` on the time grid ``t``."""
         sl = slice(0, n)
         forces = foot_forces(law, robot.leg.foot_radius, self.foot_pos[sl], self.foot_vel[sl])
         # the forces actually applied (implicit: the law at the step's end velocity)
@@ -323,7 +339,7 @@ class _Log:
             q=self.q[sl],
             qd=self.qd[sl],
             tau=self.tau[sl],
-            q_ref=self.qref[sl],
+            q_ref=q_ref,
             foot_pos=self.foot_pos[sl],
             foot_vel=self.foot_vel[sl],
             forces=forces,
@@ -333,3 +349,118 @@ class _Log:
             info=info,
         )
 
+
+class Termination:
+    """The checks that end a run as failed, evaluated at each logged instant.
+
+    In order: the integration blew up (MuJoCo's bad-acceleration warning, a
+    non-finite position or foot force, or a generalized velocity beyond ``max_abs``:
+    :attr:`~aquarom.results.Reason.BLOW_UP`), the
+    trunk tilted beyond ``max_tilt_deg`` (``FELL_OVER``), a loop closure drifted
+    beyond ``max_closure_error`` (``CONSTRAINT_VIOLATED``).
+    """
+
+    def __init__(self, physics: Physics, options: StepOptions) -> None:
+        self.physics = physics
+        self.options = options
+        self.cos_tilt = math.cos(math.radians(options.max_tilt_deg))
+        self._bad = int(physics.mujoco.mjtWarning.mjWARN_BADQACC)
+
+    def check(self, t: float, step: int, f_applied: np.ndarray, closure: np.ndarray) -> tuple[Reason, str] | None:
+        """``(reason, what happened)`` if the run must stop at time ``t`` [s] (step ``step``), else ``None``."""
+        p, o = self.physics, self.options
+        d = p.data
+        if d.warning[self._bad].number or not np.isfinite(d.qpos).all() or not np.isfinite(f_applied).all():
+            return Reason.BLOW_UP, f"integration blew up at t = {t:.4g} s (step {step}, dt = {o.dt:g} s)"
+        fastest = float(np.max(np.abs(d.qvel)))
+        if not fastest <= o.max_abs:
+            return Reason.BLOW_UP, (
+                f"integration blew up at t = {t:.4g} s (step {step}, dt = {o.dt:g} s): a speed of {fastest:.3g} "
+                f"(> max_abs = {o.max_abs:g} m/s or rad/s)"
+            )
+        if p.trunk_tilt_cos() < self.cos_tilt:
+            return Reason.FELL_OVER, (
+                f"the robot fell over at t = {t:.4g} s: the trunk tilted {p.trunk_tilt_deg():.0f} deg "
+                f"(> {o.max_tilt_deg:g} deg)"
+            )
+        worst = int(np.argmax(closure))
+        if closure[worst] > o.max_closure_error:
+            return Reason.CONSTRAINT_VIOLATED, (
+                f"the loop closure of leg {LEG_NAMES[worst]} drifted {closure[worst]:.3g} m at t = {t:.4g} s "
+                f"(> max_closure_error = {o.max_closure_error:g} m, dt = {o.dt:g} s)"
+            )
+        return None
+
+
+@dataclass
+class LoopOutcome:
+    """What :func:`run_loop` did: the log, how far it got and why it stopped."""
+
+    recorder: Recorder
+    samples: int
+    steps: int
+    wall_time: float
+    reason: Reason = Reason.SUCCESS
+    message: str = ""
+
+
+def run_loop(
+    physics: Physics,
+    controller: ServoController,
+    kparams: Any,
+    options: StepOptions,
+    *,
+    n_steps: int,
+    log_every: int,
+    backend: str = "compiled",
+    progress: Callable[[float], None] | None = None,
+) -> LoopOutcome:
+    """Step ``physics`` ``n_steps`` times under ``controller``, logging every ``log_every`` steps.
+
+    ``kparams`` is the run's :class:`~._kernels.KernelParams`; ``backend`` picks the kernels
+    (:func:`~._kernels.step_kernels`). Stops early (with the reason) when a
+    :class:`Termination` check fires.
+    """
+    from ._kernels import LoopArrays, step_kernels
+
+    mujoco = physics.mujoco
+    m, d = physics.model, physics.data
+    pre, post = step_kernels(backend)
+    fc = kparams.pack()
+    arrays = LoopArrays(**physics.kernel_views(), **controller.kernel_arrays(), f_prev=np.zeros((4, 3)),
+                        in_contact=np.zeros(4, dtype=np.bool_), n_prev=np.zeros(4), tau=np.zeros(8),
+                        qpos_old=np.zeros(m.nq))
+    packed = tuple(arrays)  # a plain tuple: what the kernels index by their A_* constants
+    f_prev, tau, mfull, qpos, qvel = arrays.f_prev, arrays.tau, arrays.mfull, arrays.qpos, arrays.qvel
+    recorder = Recorder(n_steps // log_every + 1, physics)
+    stop = Termination(physics, options)
+    step1, step2, full_m, integrate = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_fullM, mujoco.mj_integratePos
+    dt = options.dt
+    tick = max(1, n_steps // 100)
+    reason, message = Reason.SUCCESS, ""
+    k = 0
+    i = -1
+    wall0 = time.perf_counter()
+    for i in range(n_steps + 1):
+        step1(m, d)
+        pre(i, fc, packed)
+        if i % log_every == 0:
+            recorder.record(k, f_prev, tau)
+            k += 1
+            why = stop.check(i * dt, i, f_prev, recorder.closure[k - 1])
+            if why is not None:
+                reason, message = why
+                break
+        if i == n_steps:
+            break
+        step2(m, d)
+        full_m(m, d, mfull)
+        if not post(fc, packed, d.efc_J, d.efc_D, d.nefc):
+            reason = Reason.BLOW_UP
+            message = f"the effective inertia lost positive definiteness at t = {i * dt:.4g} s"
+            break
+        integrate(m, qpos, qvel, dt)
+        if progress is not None and i % tick == 0:
+            progress(i / n_steps)
+    wall = time.perf_counter() - wall0
+    return LoopOutcome(recorder, k, i, wall, reason, message)

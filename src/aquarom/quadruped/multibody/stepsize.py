@@ -32,15 +32,21 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
 from ...errors import AquaromWarning
+from ..soil import SoilParams, static_penetration
+from ._mujoco import mujoco_module
+from .mjcf import ModelHandle
+from .params import RobotParams, StepOptions
 
 __all__ = ["apparent_masses", "explicit_step_limit", "check_step"]
 
 
-def apparent_masses(handle, qpos=None) -> dict[str, float]:
+def apparent_masses(handle: ModelHandle, qpos: np.ndarray | None = None) -> dict[str, float]:
     """Smallest apparent masses [kg] of the feet (normal ``z``, tangential ``t``) and joint inertia [kg m^2].
 
     Computed with the loop-closure constraints (the inverse inertia
@@ -48,10 +54,7 @@ def apparent_masses(handle, qpos=None) -> dict[str, float]:
     is the inertia of the fastest servo mode, ``1 / lambda_max`` of the active
     joints' block.
     """
-    from .render import mujoco_module
-
     mujoco = mujoco_module()
-
     m = handle.model
     d = mujoco.MjData(m)
     if qpos is not None:
@@ -76,13 +79,15 @@ def apparent_masses(handle, qpos=None) -> dict[str, float]:
     return {"foot_normal": float(mz), "foot_tangential": float(mt), "joint": float(inertia)}
 
 
-def explicit_step_limit(masses: dict, law, kp: float, normal_load: float) -> dict[str, float]:
-    """Stability limits [s] of each explicitly integrated element (``inf`` where absent)."""
+def explicit_step_limit(masses: Mapping[str, float], law: SoilParams, kp: float, normal_load: float) -> dict[str, float]:
+    """Stability limits [s] of each explicitly integrated element (``inf`` where absent).
+
+    ``masses`` as :func:`apparent_masses` gives them, ``kp`` the servo gain [N m/rad],
+    ``normal_load`` the normal force of one stance foot [N].
+    """
     mz, mt, inertia = masses["foot_normal"], masses["foot_tangential"], masses["joint"]
     k = law.stiffness
     if getattr(law, "force_law", "linear") == "nonlinear" and k > 0:
-        from ..soil import static_penetration
-
         x = static_penetration(normal_load / 2.0, law)  # a quarter of the weight per foot
         k = law.stiffness * law.exponent * x ** (law.exponent - 1.0)
     lim = {
@@ -96,12 +101,15 @@ def explicit_step_limit(masses: dict, law, kp: float, normal_load: float) -> dic
     return lim
 
 
-def check_step(handle, robot, law, options, kp: float | None = None) -> dict:
-    """Limits for this model and ``options.dt``; ``refused`` holds the reason when the step is too large."""
-    from .params import ServoParams
+def check_step(handle: ModelHandle, robot: RobotParams, law: SoilParams, options: StepOptions) -> dict[str, Any]:
+    """Limits for this model and ``options.dt``; ``refused`` holds the reason when the step is too large.
 
+    Returns ``limits_s`` (every element's limit, :func:`explicit_step_limit`), ``masses``,
+    ``applicable`` (the limits the contact mode must respect), ``allowed_dt`` [s] and ``binding``
+    (the smallest applicable limit's name), plus ``refused`` or ``warning`` (with
+    ``check_step=False``) when ``options.dt`` exceeds ``allowed_dt``. The servo gain is the model's.
+    """
     masses = apparent_masses(handle)
-    kp = ServoParams().kp if kp is None else kp
     kp = float(handle.model.actuator_gainprm[handle.servo_act[0, 0], 0])
     lim = explicit_step_limit(masses, law, kp, max(robot.underwater_weight(), 0.0) / 2.0)
     applicable = ["soil_spring", "soil_damper", "stick_friction"] if options.contact == "explicit" else []
@@ -110,7 +118,8 @@ def check_step(handle, robot, law, options, kp: float | None = None) -> dict:
     smallest = min(lim[k] for k in applicable)
     which = min(applicable, key=lambda k: lim[k])
     allowed = options.step_safety * smallest
-    out = {"limits_s": lim, "masses": masses, "applicable": applicable, "allowed_dt": allowed, "binding": which}
+    out: dict[str, Any] = {"limits_s": lim, "masses": masses, "applicable": applicable, "allowed_dt": allowed,
+                           "binding": which}
     if options.dt > allowed:
         msg = (
             f"time step dt = {options.dt:g} s exceeds {options.step_safety:g} x the {which.replace('_', ' ')} "

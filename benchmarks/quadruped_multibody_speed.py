@@ -41,18 +41,26 @@ def main() -> None:
         pass
 
     import mujoco
-    import numpy as np
 
-    from aquarom.quadruped.multibody import RobotParams, ServoParams, SimOptions, build_model, gait_from_preset, simulate
+    from aquarom.quadruped.multibody import (
+        RobotParams,
+        ServoParams,
+        StepOptions,
+        build_model,
+        check_step,
+        gait_from_preset,
+        resolve_soil,
+        simulate,
+    )
 
     gait = gait_from_preset("walk_demo")
-    simulate(gait, "soft_clay", duration=0.2)  # compile / load the kernels
+    simulate("paper", gait, soil="soft-clay", duration=0.2)  # compile / load the kernels
 
     def rtf(soil, opts, duration):
         vals = []
         for _ in range(args.repeats):
             t0 = time.perf_counter()
-            r = simulate(gait, soil, duration=duration, options=opts)
+            r = simulate("paper", gait, soil=soil, duration=duration, solver=opts)
             wall = time.perf_counter() - t0
             r.raise_for_status()
             vals.append((duration + opts.settle_time) / wall)
@@ -62,28 +70,26 @@ def main() -> None:
     rows = []
     best = [float("nan")]
     for soil in ("firm_mud", "soft_clay"):
-        opts = SimOptions(dt=1e-3, log_dt=0.01)
+        opts = StepOptions(dt=1e-3, log_dt=0.01)
         v, r = rtf(soil, opts, args.duration)
         rows.append((f"aquarom implicit, {soil}", opts.dt, v, r.summary()["walking_speed_m_s"], best[0]))
 
-    opts2 = SimOptions(dt=2e-3, log_dt=0.01)
+    opts2 = StepOptions(dt=2e-3, log_dt=0.01)
     v2, r2 = rtf("firm_mud", opts2, args.duration)
     rows.append(("aquarom implicit, firm_mud, dt = 2 ms", opts2.dt, v2, r2.summary()["walking_speed_m_s"], best[0]))
 
     # explicit soil force at its stability step (soft clay)
-    from aquarom.quadruped.multibody import check_step, resolve_soil
-
-    h0 = build_model(RobotParams(), ServoParams(), SimOptions(), gait.stance_point())
-    lim = check_step(h0, RobotParams(), resolve_soil("soft_clay"), SimOptions(contact="explicit", check_step=False, dt=1e-9))["limits_s"]
+    h0 = build_model(RobotParams(), ServoParams(), StepOptions(), gait.stance_point())
+    lim = check_step(h0, RobotParams(), resolve_soil("soft_clay"), StepOptions(contact="explicit", check_step=False, dt=1e-9))["limits_s"]
     dt_e = 0.5 * min(lim["soil_spring"], lim["soil_damper"], lim["stick_friction"])
-    opts_e = SimOptions(dt=dt_e, contact="explicit", log_dt=max(0.01, dt_e), settle_time=0.1)
+    opts_e = StepOptions(dt=dt_e, contact="explicit", log_dt=max(0.01, dt_e), settle_time=0.1)
     dur_e = 0.3
     v_e, r_e = rtf("soft_clay", opts_e, dur_e)
     rows.append(("baseline explicit soil force, soft_clay", dt_e, v_e, float("nan"), best[0]))
 
     # engine only: bare mj_step, no soil, no Python work per step beyond the call
     robot = RobotParams()
-    h = build_model(robot, ServoParams(), SimOptions(dt=1e-3), gait.stance_point())
+    h = build_model(robot, ServoParams(), StepOptions(dt=1e-3), gait.stance_point())
     m, d = h.model, mujoco.MjData(h.model)
     # passive legs (an explicit stiff servo would need a smaller step without our implicit correction)
     m.actuator_gainprm[h.servo_act.ravel(), 0] = 0.0
@@ -108,7 +114,6 @@ def main() -> None:
     print(f"ratio aquarom (firm mud, 1 ms) / engine only: {ours / rows[-1][2]:.2f}")
     print(f"target >= 10x real time at dt = 1 ms: {'met' if min(r[2] for r in rows[:2]) >= 10 else 'NOT met'} (median); "
           f"{'met' if min(r[4] for r in rows[:2]) >= 10 else 'NOT met'} (best repeat)")
-    del np
 
 
 if __name__ == "__main__":

@@ -188,19 +188,22 @@ def test_step_accuracy_band(walk_gait):
     """Over the validated band (0.5 to 2 ms) the walking speed and the peak joint speed agree within 10%
     (StepOptions' docstring and the README); above it the step is refused."""
     from aquarom.errors import ParameterError
-    from aquarom.quadruped.multibody import DT_MAX, DT_VALIDATED
+    from aquarom.quadruped.multibody import DT_LIMIT, DT_MAX, DT_VALIDATED
 
     speed, peak = {}, {}
     for dt in (DT_VALIDATED[0], 1e-3, DT_VALIDATED[1]):
-        r = simulate("paper", walk_gait, soil="soft-clay", cycles=1, solver=StepOptions(dt=dt, log_dt=0.005))
+        r = simulate("paper", walk_gait, soil="soft-clay", cycles=2, solver=StepOptions(dt=dt, log_dt=0.005))
         r.raise_for_status()
         speed[dt], peak[dt] = r.walking_speed(), r.envelope().design_speed
     assert speed[1e-3] > 0.01  # it walks: the comparison is not between zeros
     for dt in speed:
         assert speed[dt] == pytest.approx(speed[1e-3], rel=0.10)
         assert peak[dt] == pytest.approx(peak[1e-3], rel=0.10)
-    with pytest.raises(ParameterError, match="dt"):
+    with pytest.raises(ParameterError, match="too large for the implicit contact"):
         StepOptions(dt=1.5 * DT_MAX)
+    with pytest.raises(ParameterError, match="dt"):
+        StepOptions(dt=1.5 * DT_LIMIT, contact="explicit")
+    assert StepOptions(dt=1.5 * DT_MAX, contact="explicit", check_step=False).dt == 1.5 * DT_MAX
 
 
 @pytest.mark.parametrize(
@@ -212,7 +215,7 @@ def test_step_accuracy_band(walk_gait):
          {"servo": ServoParams(torque_limit=3.0)}),
         ("firm_mud", StepOptions(dt=1e-3, log_dt=0.005, settle_time=0.05), {"drag": "on"}),
         (SoilParams(stiffness=2e4, damping=30.0, mu_static=0.05, mu_kinetic=0.03, velocity_threshold=0.01, name="soft"),
-         StepOptions(dt=2e-5, contact="explicit", log_dt=0.005, settle_time=0.0), {}),
+         StepOptions(dt=2e-5, contact="explicit", log_dt=2e-4, settle_time=0.0), {}),
     ],
     ids=["implicit", "saturated", "drag", "explicit"],
 )
@@ -228,7 +231,8 @@ def test_reference_backend_agrees_with_compiled(walk_gait, soil, solver, kw):
     c, r = runs["compiled"], runs["reference"]
     assert c.ok and r.ok, (c.message, r.message)
     assert r.info["backend"] == "reference" and c.info["backend"] == "compiled"
-    assert np.max(np.abs(c.joint_array("torque"))) > 1.0  # the servos work: a real load
+    assert np.max(c["total_normal"]) > 10.0  # the soil carries the robot: a real load
+    assert np.max(np.abs(c.joint_array("torque"))) > (1.0 if solver.contact == "implicit" else 0.01)
     if "servo" in kw:
         assert np.max(np.abs(c.joint_array("torque"))) == pytest.approx(3.0)  # saturated
     np.testing.assert_allclose(r.states, c.states, rtol=1e-10, atol=1e-12)

@@ -41,6 +41,7 @@ from .envelope import Envelope, requirement_envelope
 from .mjcf import ModelHandle, build_mjcf, build_model, nominal_pose
 from .params import (
     ASSUMPTIONS,
+    DT_LIMIT,
     DT_MAX,
     DT_VALIDATED,
     JOINT_NAMES,
@@ -61,6 +62,7 @@ from .stepsize import apparent_masses, check_step, explicit_step_limit
 __all__ = [
     "ASSUMPTIONS",
     "DEFAULT_SOIL",
+    "DT_LIMIT",
     "DT_MAX",
     "DT_VALIDATED",
     "DragParams",

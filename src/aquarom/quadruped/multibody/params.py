@@ -43,6 +43,7 @@ __all__ = [
     "ROBOTS",
     "JOINT_NAMES",
     "DT_MAX",
+    "DT_LIMIT",
     "DT_VALIDATED",
     "ASSUMPTIONS",
     "G0",
@@ -211,8 +212,10 @@ class DragParams(Params):
                 raise ParameterError(f"DragParams.{name} must have 3 values (x, y, z), got {len(v)}")
 
 
-#: the largest time step [s] :class:`StepOptions` accepts: the top of the validated accuracy band
+#: the largest time step [s] of the implicit contact (the default): the top of the validated accuracy band
 DT_MAX = 2e-3
+#: the largest time step [s] at all (explicit contact with ``check_step=False``, its stability rule overridden)
+DT_LIMIT = 1e-2
 #: the step range [s] over which the walking speed and the peak joint speeds are validated to agree
 #: within 10% (implicit contact, the paper's firm mud and soft clay; ``tests/quadruped/multibody``)
 DT_VALIDATED: tuple[float, float] = (5e-4, 2e-3)
@@ -229,13 +232,15 @@ class StepOptions(SolverOptions):
     so the paper's huge contact damping and the 1 mm/s stick threshold do not
     limit the step; ``dt`` is then chosen for accuracy: from 0.5 to 2 ms
     (:data:`DT_VALIDATED`) the walking speed and the peak joint speeds agree
-    within 10% (the peak torques, set by foot impacts, within 30%); larger steps
-    are refused (:data:`DT_MAX`: at 3 ms the walking speed on firm mud already
-    halves). ``contact="explicit"`` applies the soil force as a plain external
-    force evaluated at the start of each step; its step must satisfy the limits of
-    :func:`aquarom.quadruped.multibody.stepsize.explicit_step_limit`, and a larger
-    step is refused (a failed result, :attr:`~aquarom.results.Reason.STEP_TOO_LARGE`,
-    naming the limit).
+    within 10% (the peak torques, set by foot impacts, within 30%); a larger
+    implicit step is refused (:data:`DT_MAX`: at 3 ms the walking speed on firm
+    mud already halves). ``contact="explicit"`` applies the soil force as a plain
+    external force evaluated at the start of each step; its step must satisfy the
+    limits of :func:`aquarom.quadruped.multibody.stepsize.explicit_step_limit`
+    (micro- to nanoseconds), and a larger step is refused (a failed result,
+    :attr:`~aquarom.results.Reason.STEP_TOO_LARGE`, naming the limit) unless
+    ``check_step=False`` (then it only warns, to study the instability); no step
+    above :data:`DT_LIMIT` is accepted.
 
     The run itself is shaped here too: ``settle_time`` of standing before the gait
     starts, ``log_dt`` between logged samples, and the checks that end a run as
@@ -246,7 +251,7 @@ class StepOptions(SolverOptions):
 
     kind: ClassVar[str] = "multibody-step"
 
-    dt: float = param(1e-3, unit="s", gt=0, le=DT_MAX, doc="time step (validated accuracy band 0.5-2 ms, implicit contact)")
+    dt: float = param(1e-3, unit="s", gt=0, le=DT_LIMIT, doc="time step (implicit contact: at most 2 ms, validated 0.5-2 ms)")
     contact: str = param("implicit", choices=("implicit", "explicit"), doc="how the soil force is integrated")
     log_dt: float = param(0.01, unit="s", gt=0, le=10.0, doc="logging interval (rounded to whole steps)")
     settle_time: float = param(0.5, unit="s", ge=0, le=100.0, doc="standing time at the gait's start pose before walking")
@@ -273,6 +278,12 @@ class StepOptions(SolverOptions):
         return self.closure_timeconst if self.closure_timeconst > 0 else 2.0 * self.dt
 
     def __check_init__(self) -> None:
+        if self.contact == "implicit" and self.dt > DT_MAX:
+            raise ParameterError(
+                f"StepOptions.dt = {self.dt:g} s is too large for the implicit contact: at most {DT_MAX:g} s "
+                f"(the walking speed and the peak joint speeds are validated for dt = {DT_VALIDATED[0]:g} to "
+                f"{DT_VALIDATED[1]:g} s)"
+            )
         if self.closure_timeconst and self.closure_timeconst < 2 * self.dt:
             raise ParameterError(
                 f"StepOptions.closure_timeconst = {self.closure_timeconst:g} s must be >= 2 dt = {2 * self.dt:g} s"

@@ -5,11 +5,19 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-mujoco = pytest.importorskip("mujoco")
-
 from aquarom.quadruped.fivebar import home_pose
+from aquarom.quadruped.multibody import (
+    RobotParams,
+    ServoParams,
+    StepOptions,
+    build_model,
+    foot_forces,
+    plane_depth,
+    resolve_soil,
+)
 from aquarom.quadruped.soil import SOIL_PRESETS, sphere_plane_force
-from aquarom.quadruped.multibody import RobotParams, ServoParams, StepOptions, build_model, foot_forces, plane_depth, resolve_soil
+
+mujoco = pytest.importorskip("mujoco")
 
 
 @pytest.mark.parametrize("name", ["firm_mud", "soft_clay", "dense_sand"])

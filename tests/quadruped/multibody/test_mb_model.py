@@ -5,8 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-mujoco = pytest.importorskip("mujoco")
-
 from aquarom.errors import ParameterError
 from aquarom.quadruped.fivebar import forward_kinematics, home_pose, inverse_kinematics, leg_pose
 from aquarom.quadruped.multibody import (
@@ -20,6 +18,8 @@ from aquarom.quadruped.multibody import (
     initial_state,
     resolve_soil,
 )
+
+mujoco = pytest.importorskip("mujoco")
 
 
 @pytest.fixture(scope="module")

@@ -8,8 +8,8 @@ import pytest
 pytest.importorskip("mujoco")
 
 from aquarom.quadruped.fivebar import joint_torques
-from aquarom.quadruped.soil import SOIL_PRESETS, SoilParams
 from aquarom.quadruped.multibody import LEG_NAMES, RobotParams, ServoParams, StepOptions, simulate
+from aquarom.quadruped.soil import SOIL_PRESETS, SoilParams
 
 
 def _settled(r, t0=4.0):

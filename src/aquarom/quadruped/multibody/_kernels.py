@@ -190,7 +190,7 @@ def _damping(delta, fc):
 
 
 @kernel
-def pre_kernel(i, fc, arrays):
+def pre_kernel(i: int, fc: np.ndarray, arrays: tuple[Any, ...]) -> None:
     """Inputs of step ``i``: soil force predictor at the feet, servo commands, trunk drag.
 
     Explicit contact: the soil law at the step's start. Implicit contact: a
@@ -354,7 +354,7 @@ def _gauss_solve(S, r, n):
 
 
 @kernel
-def post_kernel(fc, arrays, efc_J, efc_D, nefc):
+def post_kernel(fc: np.ndarray, arrays: tuple[Any, ...], efc_J: np.ndarray, efc_D: np.ndarray, nefc: int) -> bool:
     """Linearly implicit correction of the stiff force elements after the engine's step.
 
     The engine (semi-implicit Euler) stepped with explicit forces F0: the soil
@@ -622,7 +622,7 @@ _KERNELS: tuple[str, ...] = ("_mu", "_spring", "_damping", "pre_kernel", "_chol_
 StepKernel = Callable[..., Any]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def step_kernels(backend: str = "compiled") -> tuple[StepKernel, StepKernel]:
     """The per-step kernels ``(pre, post)`` of ``backend``.
 

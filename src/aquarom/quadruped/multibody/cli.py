@@ -10,6 +10,15 @@ import typer
 
 from ...console import JsonFlag, SetOption, emit_json, err, print_table, progress
 from ...errors import ParameterError
+from ...plotting import save_figure
+from ...results import Reason
+from ..gait import TRAJECTORY_PRESETS
+from .contact import resolve_soil
+from .mjcf import build_mjcf
+from .params import DragParams, RobotParams, ServoParams, StepOptions
+from .render import check_video_path, write_video
+from .setpoints import QuadrupedGait, stride_amplitude_for_speed
+from .sim import simulate
 
 __all__ = ["simulate_cmd"]
 
@@ -41,14 +50,6 @@ def simulate_cmd(
     json_out: JsonFlag = False,
 ) -> None:
     """Simulate the quadruped walking on the seabed; report speed, joint speeds and torques."""
-    from ...results import Reason
-    from ..gait import TRAJECTORY_PRESETS
-    from .contact import resolve_soil
-    from .params import DragParams, RobotParams, ServoParams, StepOptions
-    from .render import check_video_path
-    from .setpoints import QuadrupedGait, stride_amplitude_for_speed
-    from .sim import simulate
-
     # -- validate everything before computing
     soil_p = resolve_soil(soil)
     traj = TRAJECTORY_PRESETS[trajectory]
@@ -112,8 +113,6 @@ def simulate_cmd(
         env.to_json(envelope)
         payload["files"]["envelope"] = str(envelope)
     if plot is not None:
-        from ...plotting import save_figure
-
         save_figure(env.figure(), plot, dpi=110)
         payload["files"]["plot"] = str(plot)
     if out is not None:
@@ -125,13 +124,9 @@ def simulate_cmd(
             df.to_parquet(out)
         payload["files"]["timeseries"] = str(out)
     if save_xml is not None:
-        from .mjcf import build_mjcf
-
         save_xml.write_text(build_mjcf(robot, servo, options, res.info["stance_point"]))
         payload["files"]["mjcf"] = str(save_xml)
     if video is not None:
-        from .render import write_video
-
         payload["files"]["video"] = write_video(res, video)
     if json_out:
         emit_json(payload)

@@ -29,6 +29,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from ...jsonutil import write_json_atomic
+from ...plotting import subplots
 from ..actuator import REQUIREMENTS_SCHEMA as SCHEMA
 from ..actuator import JointRequirement, load_requirements
 from ._compat import OLD_KEYS, RenamedKeys
@@ -42,8 +43,11 @@ RPM = 60.0 / (2.0 * math.pi)
 class GaitRun(Protocol):
     """What :func:`requirement_envelope` reads of a run (a :class:`~.results.QuadrupedResult`)."""
 
-    t: np.ndarray
-    info: Mapping[str, Any]
+    @property
+    def t(self) -> np.ndarray: ...
+
+    @property
+    def info(self) -> Mapping[str, Any]: ...
 
     def walking_window(self, cycles: int | None = None) -> np.ndarray: ...
 
@@ -136,8 +140,6 @@ class Envelope:
         """Torque-speed plane (a :class:`matplotlib.figure.Figure`): each joint's (speed, torque) cycle,
         its peak box and RMS point."""
         from matplotlib import colormaps
-
-        from ...plotting import subplots
 
         fig, ax = subplots(figsize=(7.5, 5.2))
         cmap = colormaps["tab10"]

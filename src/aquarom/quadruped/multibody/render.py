@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from ...errors import ParameterError
+from ...plotting import subplots
 from ..fivebar import leg_pose
 from ._mujoco import mujoco_module
 from .mjcf import ModelHandle, build_model, nominal_pose
@@ -96,8 +97,6 @@ def _frames_mujoco(result: QuadrupedResult, idx: np.ndarray, width: int, height:
 def _frames_matplotlib(result: QuadrupedResult, idx: np.ndarray, width: int, height: int) -> list[np.ndarray]:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.patches import Circle
-
-    from ...plotting import subplots
 
     robot = result.params
     geom = robot.leg

@@ -26,6 +26,7 @@ import numpy as np
 
 from ... import refs
 from ...claims import Claim, ClaimRegistry, Context, compare_number, compare_range
+from ...plotting import subplots
 from ..gait import TRAJECTORY_PRESETS, implied_speed
 from ..soil import SoilParams
 from .contact import plane_depth, resolve_soil
@@ -289,8 +290,6 @@ def max_penetration(ctx: Context) -> Claim:
 
 # -- figures, tables, notes ----------------------------------------------------------------
 def _fig_joints(runs: dict[str, QuadrupedResult], title: str) -> Any:
-    from ...plotting import subplots
-
     fig, axes = subplots(3, 2, figsize=(10, 8), sharex="col")
     for col, (label, res) in enumerate(runs.items()):
         w = res.walking_window()

@@ -19,7 +19,9 @@ pose at time 0 first, then the gait with its amplitudes ramped in smoothly.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -61,7 +63,7 @@ class QuadrupedGait:
         off = leg_phase_offsets(self.gait)
         return np.array([off[L] for L in LEG_NAMES])
 
-    def foot_positions(self, t, scale=1.0) -> np.ndarray:
+    def foot_positions(self, t: Any, scale: Any = 1.0) -> np.ndarray:
         """Foot targets [m], shape ``(n, 4, 2)``; ``scale`` (scalar or ``(n,)``) multiplies the amplitudes only."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         s = np.broadcast_to(np.asarray(scale, dtype=float), t.shape)[:, None]
@@ -85,7 +87,7 @@ class QuadrupedGait:
             ch["y.amplitude"] = amp_y
         return QuadrupedGait(self.trajectory.replace(**ch), self.gait, self.name)
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return {"name": self.name, "gait": self.gait, "offsets": self.offsets.tolist(), "trajectory": self.trajectory.to_dict()}
 
 
@@ -117,7 +119,13 @@ def _smoothstep(x):
 
 
 def joint_setpoints(
-    gait, geom: LegGeometry, t: np.ndarray, *, settle_time: float = 0.0, ramp_time: float = 0.0, ik=None
+    gait: Any,
+    geom: LegGeometry,
+    t: np.ndarray,
+    *,
+    settle_time: float = 0.0,
+    ramp_time: float = 0.0,
+    ik: Callable[..., Any] | None = None,
 ) -> dict[str, np.ndarray]:
     """Active-joint setpoints on the time grid ``t`` [s].
 
@@ -142,6 +150,6 @@ def joint_setpoints(
         feet = gait.foot_positions(tg)
     q = np.asarray(ik(geom, feet), dtype=float).reshape(t.size, 8)
     q = np.unwrap(q, axis=0)
-    qd = np.gradient(q, t, axis=0) if t.size > 1 else np.zeros_like(q)
+    qd = np.asarray(np.gradient(q, t, axis=0)) if t.size > 1 else np.zeros_like(q)
     qd[t < settle_time] = 0.0
     return {"q": q, "qd": qd, "feet": feet, "gait_time": tg}

@@ -36,6 +36,7 @@ from ...errors import ParameterError, PhysicalLimitWarning, WorkspaceError
 from ...integrate.options import SolverOptions, solver_options
 from ...results import Reason
 from ..soil import SoilParams
+from ._mujoco import mujoco_module
 from .contact import DEFAULT_SOIL, foot_forces, plane_depth, resolve_soil
 from .controller import ServoController
 from .params import LEG_NAMES, ROBOTS, DragParams, RobotParams, ServoParams, StepOptions
@@ -194,8 +195,6 @@ def _simulate(
     ik: Callable[..., Any] | None,
     progress: Callable[[float], None] | None,
 ) -> QuadrupedResult:
-    from ._mujoco import mujoco_module
-
     mujoco = mujoco_module()
     depth = plane_depth(robot.leg.foot_radius)
     dt = options.dt

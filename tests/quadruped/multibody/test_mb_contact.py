@@ -67,6 +67,7 @@ def _kernel_inputs(soil, pos, vel, *, implicit=0.0):
 @pytest.mark.parametrize("backend", ["compiled", "reference"])
 def test_explicit_kernel_equals_law(backend):
     """The per-step kernel (explicit mode) writes exactly the soil law's force, compiled and plain Python alike."""
+    from aquarom.quadruped.multibody import _kernels as K
     from aquarom.quadruped.multibody._kernels import step_kernels
 
     soil = SOIL_PRESETS["soft_clay"]
@@ -75,7 +76,7 @@ def test_explicit_kernel_equals_law(backend):
     vel = rng.normal(scale=2e-3, size=(4, 3))
     kp, arrays = _kernel_inputs(soil, pos, vel)
     pre, _ = step_kernels(backend)
-    pre(0, kp.pack(), tuple(arrays))
+    pre(0, kp.pack(), tuple(arrays)[: K.N_PRE])
     ref = sphere_plane_force(pos, vel, soil, radius=0.031)
     np.testing.assert_allclose(arrays.ctrl[:12].reshape(4, 3), ref, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(arrays.f_prev, ref, rtol=1e-12, atol=1e-12)
@@ -95,7 +96,7 @@ def test_kernel_layout_is_read_by_name():
     pos = np.tile([0.0, 0.0, 0.031 - 1e-3], (4, 1))
     kp, arrays = _kernel_inputs(soil, pos, np.zeros((4, 3)), implicit=1.0)
     arrays.q_ref[:] = 0.25
-    K.pre_kernel(0, kp.pack(), tuple(arrays))
+    K.pre_kernel(0, kp.pack(), tuple(arrays)[: K.N_PRE])
     np.testing.assert_allclose(arrays.ctrl[2:12:3], soil.stiffness * 1e-3, rtol=1e-12)  # predictor: spring only
     np.testing.assert_allclose(arrays.ctrl[12:], 0.25)  # servo setpoint (no feedforward at rest)
     np.testing.assert_allclose(arrays.integ, 0.25 * 1e-3)  # integral of the error over dt

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -219,12 +221,13 @@ def test_step_accuracy_band(walk_gait):
     ],
     ids=["implicit", "saturated", "drag", "explicit"],
 )
-def test_reference_backend_agrees_with_compiled(walk_gait, soil, solver, kw):
+def test_reference_backend_agrees_with_compiled(walk_gait, soil, solver, kw: dict[str, Any]):
     """The plain-Python kernels (backend="reference") and the numba ones give the same run (no fastmath)."""
     from aquarom.quadruped.multibody import DragParams
 
+    kw = dict(kw)
     if kw.get("drag") == "on":
-        kw = {"drag": DragParams(enabled=True, lin=(20.0, 20.0, 20.0), quad=(200.0, 200.0, 200.0))}
+        kw["drag"] = DragParams(enabled=True, lin=(20.0, 20.0, 20.0), quad=(200.0, 200.0, 200.0))
     duration = 0.15 if solver.contact == "implicit" else 0.004
     runs = {b: simulate("paper", walk_gait, soil=soil, duration=duration, solver=solver, backend=b, ramp_time=0.05, **kw)
             for b in ("compiled", "reference")}

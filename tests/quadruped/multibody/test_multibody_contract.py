@@ -81,7 +81,7 @@ def test_json_round_trip(model_id, examples):
 @pytest.mark.parametrize("model_id", IDS)
 def test_failure_reason(model_id):
     spec = MODELS[model_id]
-    assert spec.failing is not None
+    assert spec.failing is not None and spec.failing_reason is not None
     r = spec.failing()
     assert isinstance(r, SimResult)
     assert not r.ok and r.status == "failed"

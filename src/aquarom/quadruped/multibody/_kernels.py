@@ -14,7 +14,8 @@ on both sides:
   constants, each the position of its field by name (``P_KP = _fields.index("kp")``);
 * :class:`LoopArrays` -- the arrays the kernels read and write (MuJoCo data views,
   the model's index maps, the setpoint table, the loop's state); the loop passes
-  them as one plain tuple (``tuple(arrays)``) and the kernels take each by its
+  them as one plain tuple (``tuple(arrays)``; the pre-step kernel gets its leading
+  :data:`N_PRE` fields, all it reads) and the kernels take each by its
   ``A_<FIELD>`` constant.
 
 Plain tuples indexed by module-level integer constants keep numba's call cost
@@ -41,7 +42,7 @@ import numpy as np
 from ...integrate.numba_settings import kernel
 from ..soil import contact_force_py, contact_kernel
 
-__all__ = ["KernelParams", "LoopArrays", "SOIL_FIELDS", "step_kernels", "pre_kernel", "post_kernel"]
+__all__ = ["KernelParams", "LoopArrays", "SOIL_FIELDS", "PRE_FIELDS", "N_PRE", "step_kernels", "pre_kernel", "post_kernel"]
 
 _ck = contact_kernel()
 
@@ -90,27 +91,25 @@ class KernelParams(NamedTuple):
 
 
 class LoopArrays(NamedTuple):
-    """The arrays the per-step kernels read and write, in the order of the packed tuple."""
+    """The arrays the per-step kernels read and write, in the order of the packed tuple.
 
+    The fields up to ``qpos_old`` (:data:`PRE_FIELDS`) are all :func:`pre_kernel` reads: it gets
+    that prefix of the tuple (fewer arrays to unbox every step); :func:`post_kernel` gets all.
+    """
+
+    # -- read by both kernels (the prefix pre_kernel gets)
     # MuJoCo data (views into MjData, updated in place by the engine)
     qpos: np.ndarray  #: (nq,)
     qvel: np.ndarray  #: (nv,)
     act_len: np.ndarray  #: (nu,) actuator lengths (soil actuators: foot centre, world)
     act_vel: np.ndarray  #: (nu,)
-    act_force: np.ndarray  #: (nu,)
     ctrl: np.ndarray  #: (nu,) written: soil forces and servo setpoints
     xfrc_trunk: np.ndarray  #: (6,) written: drag wrench on the trunk (world)
     xmat_trunk: np.ndarray  #: (9,) trunk orientation
-    moment: np.ndarray  #: actuator moment arms (sparse rows)
-    moment_rowadr: np.ndarray
-    moment_rownnz: np.ndarray
-    moment_colind: np.ndarray
-    mfull: np.ndarray  #: (nv, nv) the dense inertia, filled by mj_fullM before post
     # the model's index maps (ModelHandle)
     soil_act: np.ndarray  #: (4, 3) int64
     servo_act: np.ndarray  #: (4, 2) int64
     active_qpos: np.ndarray  #: (4, 2) int64
-    active_dof: np.ndarray  #: (4, 2) int64
     # the controller's setpoint table and integrator
     q_ref: np.ndarray  #: (n_steps + 1, 8) [rad]
     qd_ref: np.ndarray  #: (n_steps + 1, 8) [rad/s]
@@ -118,9 +117,22 @@ class LoopArrays(NamedTuple):
     # loop state carried from step to step
     f_prev: np.ndarray  #: (4, 3) foot forces applied over the last step [N]
     in_contact: np.ndarray  #: (4,) bool
+    qpos_old: np.ndarray  #: (nq,) the step's start configuration
+    # -- read by post_kernel only
+    act_force: np.ndarray  #: (nu,)
+    moment: np.ndarray  #: actuator moment arms (sparse rows)
+    moment_rowadr: np.ndarray
+    moment_rownnz: np.ndarray
+    moment_colind: np.ndarray
+    mfull: np.ndarray  #: (nv, nv) the dense inertia, filled by mj_fullM before post
+    active_dof: np.ndarray  #: (4, 2) int64
     n_prev: np.ndarray  #: (4,) last normal forces [N]
     tau: np.ndarray  #: (8,) servo torques applied over the last step [N m]
-    qpos_old: np.ndarray  #: (nq,) the step's start configuration
+
+
+#: the leading fields of :class:`LoopArrays` that :func:`pre_kernel` reads (it is passed ``tuple(arrays)[:N_PRE]``)
+PRE_FIELDS: tuple[str, ...] = LoopArrays._fields[: LoopArrays._fields.index("act_force")]
+N_PRE = len(PRE_FIELDS)
 
 
 #: the soil law's part of :class:`KernelParams` (the order of ``SoilParams.kernel_args()``)
@@ -192,6 +204,8 @@ def _damping(delta, fc):
 @kernel
 def pre_kernel(i: int, fc: np.ndarray, arrays: tuple[Any, ...]) -> None:
     """Inputs of step ``i``: soil force predictor at the feet, servo commands, trunk drag.
+
+    ``arrays``: the leading :data:`N_PRE` entries of the packed :class:`LoopArrays`.
 
     Explicit contact: the soil law at the step's start. Implicit contact: a
     predictor (last step's force if the foot was in contact, else the spring

@@ -261,7 +261,8 @@ class StepOptions(SolverOptions):
     step_safety: float = param(0.5, unit="-", gt=0, le=1.0, doc="fraction of the stability limit an explicit step may use")
     max_tilt_deg: float = param(45.0, unit="deg", gt=0, le=180.0, doc="trunk roll or pitch beyond which the robot has fallen (run fails)")
     max_abs: float = param(
-        100.0, unit="m/s, rad/s", gt=0, doc="a generalized velocity beyond this (trunk or joint speed) fails the run (blow_up)"
+        100.0, unit="m/s, rad/s", gt=0,
+        doc="a generalized velocity vector (trunk and joint speeds) longer than this fails the run (blow_up)"
     )
     max_closure_error: float = param(
         1e-3, unit="m", gt=0, le=0.1, doc="loop-closure error (gap at the closing joint E) beyond which the run fails"

@@ -306,23 +306,29 @@ class Recorder:
         self.closure = np.zeros((n, 4))
         self.force = np.zeros((n, 4, 3))
         self.momentum = np.zeros((n, 3))
+        # what record() reads, looked up once (it runs every log_dt: keep it lean)
+        d, h = physics.data, physics.handle
+        self._views = (d.qpos, d.qvel, d.actuator_length, d.actuator_velocity, d.subtree_linvel, d.site_xpos)
+        self._index = (h.active_qpos.ravel(), h.active_dof.ravel(), h.soil_act, h.e1_site, h.e2_site)
+        self._subtree_vel = physics.mujoco.mj_subtreeVel
+        self._model, self._data = physics.model, d
 
     def record(self, k: int, f_applied: np.ndarray, tau_applied: np.ndarray) -> None:
         """Log sample ``k``: the state now, the forces and torques applied over the step that ended now."""
-        p = self.physics
-        d, h = p.data, p.handle
-        p.mujoco.mj_subtreeVel(p.model, d)
-        self.trunk[k, :7] = d.qpos[:7]
-        self.trunk[k, 7:13] = d.qvel[:6]
-        self.q[k] = d.qpos[h.active_qpos.ravel()]
-        self.qd[k] = d.qvel[h.active_dof.ravel()]
+        qpos, qvel, act_len, act_vel, sub_linvel, site_x = self._views
+        aq, adof, sa, e1, e2 = self._index
+        self._subtree_vel(self._model, self._data)
+        self.trunk[k, :7] = qpos[:7]
+        self.trunk[k, 7:13] = qvel[:6]
+        self.q[k] = qpos[aq]
+        self.qd[k] = qvel[adof]
         self.tau[k] = tau_applied
-        sa = h.soil_act
-        self.foot_pos[k] = d.actuator_length[sa]
-        self.foot_vel[k] = d.actuator_velocity[sa]
+        self.foot_pos[k] = act_len[sa]
+        self.foot_vel[k] = act_vel[sa]
         self.force[k] = f_applied
-        self.momentum[k] = d.subtree_linvel[0] * p.mass
-        self.closure[k] = p.closure_gaps()
+        self.momentum[k] = sub_linvel[0] * self.physics.mass
+        gap = site_x.take(e1, axis=0) - site_x.take(e2, axis=0)  # Physics.closure_gaps, inlined
+        self.closure[k] = np.sqrt((gap * gap).sum(axis=1))
 
     def to_result(self, t: np.ndarray, n: int, law: SoilParams, robot: RobotParams, info: dict[str, Any],
                   q_ref: np.ndarray) -> QuadrupedResult:
@@ -353,8 +359,8 @@ class Termination:
     """The checks that end a run as failed, evaluated at each logged instant.
 
     In order: the integration blew up (MuJoCo's bad-acceleration warning, a
-    non-finite position or foot force, or a generalized velocity beyond ``max_abs``:
-    :attr:`~aquarom.results.Reason.BLOW_UP`), the
+    non-finite position or foot force, or a generalized velocity vector longer than
+    ``max_abs``: :attr:`~aquarom.results.Reason.BLOW_UP`), the
     trunk tilted beyond ``max_tilt_deg`` (``FELL_OVER``), a loop closure drifted
     beyond ``max_closure_error`` (``CONSTRAINT_VIOLATED``).
     """
@@ -363,27 +369,31 @@ class Termination:
         self.physics = physics
         self.options = options
         self.cos_tilt = math.cos(math.radians(options.max_tilt_deg))
-        self._bad = int(physics.mujoco.mjtWarning.mjWARN_BADQACC)
+        d = physics.data
+        self._bad_qacc = d.warning[int(physics.mujoco.mjtWarning.mjWARN_BADQACC)]  # a live view of the counter
+        self._qpos, self._qvel = d.qpos, d.qvel
+        self._max_abs2 = options.max_abs**2
 
     def check(self, t: float, step: int, f_applied: np.ndarray, closure: np.ndarray) -> tuple[Reason, str] | None:
         """``(reason, what happened)`` if the run must stop at time ``t`` [s] (step ``step``), else ``None``."""
-        p, o = self.physics, self.options
-        d = p.data
-        if d.warning[self._bad].number or not np.isfinite(d.qpos).all() or not np.isfinite(f_applied).all():
+        o = self.options
+        q, v = self._qpos, self._qvel
+        qq, vv, ff = float(q @ q), float(v @ v), float(np.vdot(f_applied, f_applied))  # NaN and inf propagate
+        if self._bad_qacc.number or not (math.isfinite(qq) and math.isfinite(ff)):
             return Reason.BLOW_UP, f"integration blew up at t = {t:.4g} s (step {step}, dt = {o.dt:g} s)"
-        fastest = float(np.max(np.abs(d.qvel)))
-        if not fastest <= o.max_abs:
+        if not vv <= self._max_abs2:
             return Reason.BLOW_UP, (
-                f"integration blew up at t = {t:.4g} s (step {step}, dt = {o.dt:g} s): a speed of {fastest:.3g} "
-                f"(> max_abs = {o.max_abs:g} m/s or rad/s)"
+                f"integration blew up at t = {t:.4g} s (step {step}, dt = {o.dt:g} s): the generalized velocity "
+                f"reached |qvel| = {math.sqrt(vv):.3g} (> max_abs = {o.max_abs:g})"
             )
-        if p.trunk_tilt_cos() < self.cos_tilt:
+        qx, qy = float(q[4]), float(q[5])
+        if 1.0 - 2.0 * (qx * qx + qy * qy) < self.cos_tilt:  # trunk z axis against the world's
             return Reason.FELL_OVER, (
-                f"the robot fell over at t = {t:.4g} s: the trunk tilted {p.trunk_tilt_deg():.0f} deg "
+                f"the robot fell over at t = {t:.4g} s: the trunk tilted {self.physics.trunk_tilt_deg():.0f} deg "
                 f"(> {o.max_tilt_deg:g} deg)"
             )
-        worst = int(np.argmax(closure))
-        if closure[worst] > o.max_closure_error:
+        if float(closure.max()) > o.max_closure_error:
+            worst = int(np.argmax(closure))
             return Reason.CONSTRAINT_VIOLATED, (
                 f"the loop closure of leg {LEG_NAMES[worst]} drifted {closure[worst]:.3g} m at t = {t:.4g} s "
                 f"(> max_closure_error = {o.max_closure_error:g} m, dt = {o.dt:g} s)"
@@ -420,7 +430,7 @@ def run_loop(
     (:func:`~._kernels.step_kernels`). Stops early (with the reason) when a
     :class:`Termination` check fires.
     """
-    from ._kernels import LoopArrays, step_kernels
+    from ._kernels import N_PRE, LoopArrays, step_kernels
 
     mujoco = physics.mujoco
     m, d = physics.model, physics.data
@@ -430,6 +440,7 @@ def run_loop(
                         in_contact=np.zeros(4, dtype=np.bool_), n_prev=np.zeros(4), tau=np.zeros(8),
                         qpos_old=np.zeros(m.nq))
     packed = tuple(arrays)  # a plain tuple: what the kernels index by their A_* constants
+    packed_pre = packed[:N_PRE]  # the leading fields, all the pre-step kernel reads
     f_prev, tau, mfull, qpos, qvel = arrays.f_prev, arrays.tau, arrays.mfull, arrays.qpos, arrays.qvel
     recorder = Recorder(n_steps // log_every + 1, physics)
     stop = Termination(physics, options)
@@ -442,7 +453,7 @@ def run_loop(
     wall0 = time.perf_counter()
     for i in range(n_steps + 1):
         step1(m, d)
-        pre(i, fc, packed)
+        pre(i, fc, packed_pre)
         if i % log_every == 0:
             recorder.record(k, f_prev, tau)
             k += 1

@@ -104,13 +104,16 @@ class FixedStep(SolverOptions):
     """A fixed-step explicit integrator over each sample period of a sampled-data model.
 
     ``method`` is ``"rk4"`` (classical Runge-Kutta, 4th order) or ``"euler"`` (forward Euler,
-    1st order); ``substeps`` divides each period further.
+    1st order); ``substeps`` divides each period further. ``max_abs`` bounds the state as
+    :class:`Dopri5`'s does (a run beyond it fails with ``Reason.BLOW_UP``).
     """
 
     kind: ClassVar[str] = "fixed"
 
     method: str = param("rk4", choices=("rk4", "euler"), doc="the one-step method")
     substeps: int = param(1, unit="-", ge=1, le=10_000, integer=True, doc="steps per sample period")
+    max_abs: float = param(1e6, unit="state units", gt=0.0,
+                           doc="a |state| component beyond this fails the run (Reason.BLOW_UP)")
 
     @property
     def label(self) -> str:

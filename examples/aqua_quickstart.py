@@ -14,7 +14,7 @@ plot_dir = sys.argv[sys.argv.index("--plot") + 1] if "--plot" in sys.argv else N
 
 for axis in ("pitch", "roll", "yaw"):
     model = preset(axis)  # calibrated to the paper's reported behaviour, I = 1 kg m^2
-    res = simulate(step_command(50.0, at=0.5), model, duration=4.0)  # 50 % step at t = 0.5 s
+    res = simulate(model, step_command(50.0, at=0.5), duration=4.0)  # 50 % step at t = 0.5 s
     print(f"{axis}: after 4 s at 50 % the body turned {math.degrees(res['angle'][-1]):.1f} deg, "
           f"rate {math.degrees(res['rate'][-1]):.2f} deg/s")
     ch = characterize(model)

@@ -97,17 +97,17 @@ def test_unphysical_parameters(make, fragment):
 def test_bad_commands_for_simulate():
     m = AxisModel()
     with pytest.raises(ParameterError, match=r"command\[3\] = 101 % is outside the valid range \[-100, 100\] %"):
-        simulate(np.array([0.0, 0.0, 0.0, 101.0]), m)
+        simulate(m, np.array([0.0, 0.0, 0.0, 101.0]))
     with pytest.raises(ParameterError, match=r"command\[1\] = nan is not a finite command"):
-        simulate(np.array([0.0, math.nan]), m)
+        simulate(m, np.array([0.0, math.nan]))
     with pytest.raises(ParameterError, match="a constant command needs duration"):
-        simulate(10.0, m)
+        simulate(m, 10.0)
     with pytest.raises(ParameterError, match="strictly increasing"):
         piecewise_command([0.0, 0.0], [1.0, 2.0])
     with pytest.raises(ParameterError, match="solver = 'rk2'"):
-        simulate(10.0, m, duration=1.0, solver="rk2")
+        simulate(m, 10.0, duration=1.0, solver="rk2")
     with pytest.raises(ParameterError, match="backend = 'gpu'"):
-        simulate(10.0, m, duration=1.0, backend="gpu")
+        simulate(m, 10.0, duration=1.0, backend="gpu")
 
 
 def test_schema_markdown_lists_columns():

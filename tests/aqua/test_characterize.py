@@ -18,7 +18,7 @@ from aquarom.metrics import step_metrics
 def test_rows_match_an_independent_step_simulation():
     m = preset("roll")
     ch = characterize(m, [50.0], both_signs=False, curve=False)
-    res = simulate(50.0, m, duration=5.0)
+    res = simulate(m, 50.0, duration=5.0)
     rss = steady_state(m, 50.0)["rate"]
     sm = step_metrics(res.t, res["rate"], band=0.1, initial=0.0, final=rss)
     assert ch.responses[0].response_time == pytest.approx(sm.response_time, abs=1e-12)

@@ -18,29 +18,29 @@ SEQ = np.r_[np.zeros(100), np.full(900, 80.0), np.full(700, -35.0), np.full(600,
 @pytest.mark.parametrize("name", ["pitch", "roll", "pitch-quadratic"])
 def test_signed_transient_mirrors(name):
     m = preset(name).replace(**{"flipper.retraction_gain": 0.6})
-    a = simulate(SEQ, m)
-    b = simulate(-SEQ, m)
+    a = simulate(m, SEQ)
+    b = simulate(m, -SEQ)
     assert np.max(np.abs(a["angle"] + b["angle"])) < 1e-12 * max(1.0, np.max(np.abs(a["angle"])))
     assert np.max(np.abs(a["moment"] + b["moment"])) < 1e-12 * np.max(np.abs(a["moment"]))
 
 
 def test_offset_breaks_symmetry_only_through_the_offset():
     m = preset("yaw")
-    a = simulate(SEQ, m)
-    b = simulate(-SEQ, m.replace(**{"flipper.m_off": -m.flipper.m_off}))
+    a = simulate(m, SEQ)
+    b = simulate(m.replace(**{"flipper.m_off": -m.flipper.m_off}), -SEQ)
     assert np.max(np.abs(a["angle"] + b["angle"])) < 1e-12 * np.max(np.abs(a["angle"]))
 
 
 def test_literal_theta_dot_squared_is_not_odd():
     m = preset("pitch").replace(**{"flipper.transient": "literal", "flipper.saturation": "clip"})
-    a = simulate(SEQ, m)
-    b = simulate(-SEQ, m)
+    a = simulate(m, SEQ)
+    b = simulate(m, -SEQ)
     asym = np.max(np.abs(a["angle"] + b["angle"])) / np.max(np.abs(a["angle"]))
     assert asym > 0.05  # the negative command is not the mirror image
     # taken literally the transient moment pushes the same way for both signs of the command:
     # right after a step to -100 % the body starts turning the wrong (positive) way
-    up = simulate(step_command(100.0), m, duration=1.0)
-    down = simulate(step_command(-100.0), m, duration=1.0)
+    up = simulate(m, step_command(100.0), duration=1.0)
+    down = simulate(m, step_command(-100.0), duration=1.0)
     assert up["moment"][0] > 0 and down["moment"][0] > 0
     assert up["rate"][50] > 0 and down["rate"][50] > 0
     assert down["rate"][-1] < 0  # it turns round once the transient has decayed
@@ -49,8 +49,8 @@ def test_literal_theta_dot_squared_is_not_odd():
 def test_scaling_all_moment_parameters_leaves_the_response_unchanged():
     m = preset("yaw").replace(**{"body.c2": 0.7, "flipper.k2": 0.3})
     for f in (0.01, 3.7, 250.0):
-        a = simulate(SEQ, m)
-        b = simulate(SEQ, m.scaled(f))
+        a = simulate(m, SEQ)
+        b = simulate(m.scaled(f), SEQ)
         assert np.max(np.abs(a["angle"] - b["angle"])) < 1e-10 * np.max(np.abs(a["angle"]))
         assert m.scaled(f).normalised() == pytest.approx(m.normalised(), rel=1e-12)
 
@@ -58,7 +58,7 @@ def test_scaling_all_moment_parameters_leaves_the_response_unchanged():
 @pytest.mark.parametrize("form", ["small_angle", "full"])
 def test_feedback_limits_the_moment_and_slows_the_surface(form):
     m = preset("pitch").replace(**{"flipper.form": form, "flipper.t_sat": 0.6 * preset("pitch").flipper.t_sat})
-    res = simulate(SEQ, m)
+    res = simulate(m, SEQ)
     t_sat = m.flipper.t_sat
     assert np.max(np.abs(res["moment"])) <= t_sat * (1 + 1e-12)
     # where the limit acts the moment is exactly +-T_sat and the surface lags its command
@@ -75,7 +75,7 @@ def test_feedback_limits_the_moment_and_slows_the_surface(form):
 
 def test_clip_reading_follows_the_filter():
     m = preset("pitch").replace(**{"flipper.saturation": "clip", "flipper.t_sat": 1.0})
-    res = simulate(SEQ, m)
+    res = simulate(m, SEQ)
     assert np.max(np.abs(res["surface"] - res["surface_command"])) < 1e-15
     assert np.max(np.abs(res["moment"])) <= 1.0 + 1e-12
 
@@ -105,7 +105,7 @@ def test_surface_update_pushes_back_when_over_extended():
 @pytest.mark.parametrize("u", [30.0, -100.0])
 def test_steady_state_formula_matches_simulation(changes, u):
     m = AxisModel(flipper=FlipperMoment(k1=1.5, k2=0.8), body=Body(c1=2.5)).replace(**changes)
-    res = simulate(u, m, duration=12.0)
+    res = simulate(m, u, duration=12.0)
     ss = steady_state(m, u)
     assert res["rate"][-1] == pytest.approx(ss["rate"], rel=1e-9, abs=1e-12)
     assert res["surface"][-1] == pytest.approx(ss["surface"], rel=1e-9, abs=1e-12)
@@ -125,8 +125,8 @@ def test_retraction_gain_changes_only_the_return():
     base = preset("pitch")
     weak = base.replace(**{"flipper.retraction_gain": 0.3})
     cmd = step_command(0.0, at=1.5, before=60.0)  # hold 60 %, then back to zero
-    a = simulate(cmd, base, duration=3.0, initial="steady")
-    b = simulate(cmd, weak, duration=3.0, initial="steady")
+    a = simulate(base, cmd, duration=3.0, initial="steady")
+    b = simulate(weak, cmd, duration=3.0, initial="steady")
     i = int(round(1.5 / base.filter.period))
     assert np.allclose(a["rate"][:i], b["rate"][:i])
     assert not np.allclose(a["rate"][i:], b["rate"][i:])
@@ -136,7 +136,7 @@ def test_retraction_gain_changes_only_the_return():
 
 def test_initial_state_steady_has_no_transient():
     m = preset("roll")
-    res = simulate(40.0, m, duration=1.0, initial="steady")
+    res = simulate(m, 40.0, duration=1.0, initial="steady")
     assert np.max(np.abs(res["rate"] - steady_state(m, 40.0)["rate"])) < 1e-12
     st = res.info["initial_state"]
     assert st["filter_pct"] == 40.0 and isinstance(AxisState(**st), AxisState)
@@ -146,7 +146,7 @@ def test_initial_state_steady_has_no_transient():
 def test_dead_band_hides_small_commands():
     m = preset("pitch").replace(**{"flipper.dead_band": 0.05})
     inside = 100.0 * 0.049 / m.surface_angle_max  # surface angle just inside the band
-    res = simulate(inside, m, duration=2.0)
+    res = simulate(m, inside, duration=2.0)
     assert np.max(np.abs(res["rate"])) == 0.0 and np.max(np.abs(res["moment"])) == 0.0
     # outside it the static moment is K1 (theta - band)
     ss = steady_state(m, 50.0)

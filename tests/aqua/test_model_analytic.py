@@ -55,7 +55,7 @@ def test_matches_linear_ode_and_converges_first_order(u):
     errs = []
     for period in (0.001, 0.0005, 0.00025):
         m = model_with(period)
-        res = simulate(float(u), m, duration=3.0)
+        res = simulate(m, float(u), duration=3.0)
         a, r = analytic(res.t, u, m)
         scale = np.max(np.abs(r))
         e = np.max(np.abs(res["rate"] - r)) / scale
@@ -70,7 +70,7 @@ def test_matches_linear_ode_and_converges_first_order(u):
 def test_rk4_body_step_is_exact_for_a_held_moment():
     # K1 = K2 = 0: only M_off acts, constant; the body ODE r' = (M - C r)/I has r = M/C (1 - e^{-lam t})
     m = AxisModel(flipper=FlipperMoment(k1=0.0, m_off=0.7), body=Body(inertia=0.8, c1=3.0))
-    res = simulate(0.0, m, duration=2.0)
+    res = simulate(m, 0.0, duration=2.0)
     lam = 3.0 / 0.8
     t = res.t
     r = 0.7 / 3.0 * (1 - np.exp(-lam * t))
@@ -78,6 +78,6 @@ def test_rk4_body_step_is_exact_for_a_held_moment():
     assert np.max(np.abs(res["rate"] - r)) < 1e-12
     assert np.max(np.abs(res["angle"] - ang)) < 1e-12
     # the explicit-Euler option converges at first order only
-    e = simulate(0.0, m, duration=2.0, solver="euler")
+    e = simulate(m, 0.0, duration=2.0, solver="euler")
     err = np.max(np.abs(e["rate"] - r))
     assert 1e-5 < err < 1e-3

@@ -14,20 +14,28 @@ Public API (imported lazily, so ``import aquarom.aqua`` is cheap)::
     from aquarom.aqua import preset, simulate, characterize, fit, synthesize, load_log
 
     model = preset("pitch")                     # calibrated preset (I = 1 kg m^2)
-    res = simulate(50.0, model, duration=3.0)   # 50 % step from rest
+    res = simulate(model, 50.0, duration=3.0)   # 50 % step from rest (parameters first)
     ch = characterize(model)                    # Fig. 3 / Table I style numbers
 
 Modules: :mod:`~aquarom.aqua.params` (parameters, presets), :mod:`~aquarom.aqua.gait`
-(eq. 1, six flippers), :mod:`~aquarom.aqua.model` (one step, compiled kernel),
-:mod:`~aquarom.aqua.simulation`, :mod:`~aquarom.aqua.characterization`,
-:mod:`~aquarom.aqua.identify`, :mod:`~aquarom.aqua.synth`, :mod:`~aquarom.aqua.logs`,
-:mod:`~aquarom.aqua.calibrate`, :mod:`~aquarom.aqua.reproduce`, :mod:`~aquarom.aqua.plots`.
+(eq. 1, six flippers), :mod:`~aquarom.aqua.model` (one step, the kernel's parameter layout),
+:mod:`~aquarom.aqua.kernel` (the compiled loop), :mod:`~aquarom.aqua.simulation`,
+:mod:`~aquarom.aqua.characterization`, :mod:`~aquarom.aqua.identify` (the fit, a package),
+:mod:`~aquarom.aqua.synth`, :mod:`~aquarom.aqua.logs`, :mod:`~aquarom.aqua.calibrate`,
+:mod:`~aquarom.aqua.reproduce` (the paper's claims, a :class:`~aquarom.claims.ClaimRegistry`),
+:mod:`~aquarom.aqua.plots`, :mod:`~aquarom.aqua.catalog` (the model registry of the contract).
+
+``aquarom.aqua.BatchResult`` is a deprecated alias of :class:`aquarom.results.BatchResult`,
+the type :func:`simulate_batch` returns.
 """
 
 from __future__ import annotations
 
 import importlib
 from typing import Any
+
+from ..contract import deprecated
+from ..results import BatchResult as _BatchResult
 
 __all__ = [
     # parameters and presets
@@ -57,7 +65,6 @@ __all__ = [
     "sampled_command",
     "simulate",
     "simulate_batch",
-    "BatchResult",
     # characterisation
     "characterize",
     "step_response",
@@ -106,7 +113,6 @@ _WHERE = {
     "sampled_command": "simulation",
     "simulate": "simulation",
     "simulate_batch": "simulation",
-    "BatchResult": "simulation",
     "characterize": "characterization",
     "step_response": "characterization",
     "Characterization": "characterization",
@@ -129,6 +135,9 @@ _WHERE = {
 
 
 def __getattr__(name: str) -> Any:
+    if name == "BatchResult":  # deprecated alias of the core class (warns on every use, so not cached)
+        deprecated("aquarom.aqua.BatchResult", "aquarom.results.BatchResult")
+        return _BatchResult
     mod = _WHERE.get(name)
     if mod is None:
         raise AttributeError(f"module 'aquarom.aqua' has no attribute {name!r}")

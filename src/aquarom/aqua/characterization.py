@@ -24,6 +24,7 @@ import numpy as np
 
 from ..errors import IntegrationError, ParameterError
 from ..metrics import step_metrics
+from ..results import Reason
 from . import model as _m
 from .params import AxisModel
 from .simulation import simulate_batch
@@ -111,15 +112,21 @@ def step_responses(
     n = int(round(dur / T))
     rest = _m.steady_state(model, 0.0)
     init = _m.AxisState(0.0, rest["surface"], 0.0, rest["rate"])
-    batch = simulate_batch(np.repeat(cmds[:, None], n, axis=1), model, initial=init, backend=backend)
+    batch = simulate_batch(model, np.repeat(cmds[:, None], n, axis=1), initial=init, backend=backend)
     if not batch.ok.all():
-        bad = cmds[~batch.ok]
-        raise IntegrationError(f"step response to {bad.tolist()} % became non-finite")
+        bad = np.flatnonzero(~batch.ok)
+        raise IntegrationError(
+            f"step response to {cmds[bad].tolist()} % failed: {batch.message[int(bad[0])]}",
+            reason=Reason(int(batch.reason[int(bad[0])])),
+        )
+    t_grid = batch.t
+    assert t_grid is not None
+    rates = batch["rate"]
     out = []
     for i, c in enumerate(cmds):
         ss = _m.steady_state(model, float(c))
         r_ss = ss["rate"]
-        r = batch.rate[i]
+        r = rates[i]
         tail = r[-max(2, n // 20):]
         if abs(tail.mean() - r_ss) > 1e-3 * max(abs(r_ss), 1e-6) + 1e-9 or np.ptp(tail) > 1e-3 * max(abs(r_ss), 1e-6) + 1e-9:
             raise IntegrationError(
@@ -128,7 +135,7 @@ def step_responses(
             )
         if r_ss == 0.0:
             raise ParameterError(f"the steady rate at {c:g} % is zero; response time is undefined")
-        m = step_metrics(batch.t, r, band=band, initial=0.0, final=r_ss, t0=0.0)
+        m = step_metrics(t_grid, r, band=band, initial=0.0, final=r_ss, t0=0.0)
         out.append(
             StepResponse(
                 command_pct=float(c),
@@ -139,7 +146,7 @@ def step_responses(
                 peak_rate=m.peak,
                 surface_limited=bool(abs(ss["surface"]) < abs(c / 100.0 * model.surface_angle_max) * (1 - 1e-12)),
                 band=band,
-                t=batch.t if keep_records else None,
+                t=t_grid if keep_records else None,
                 rate=r.copy() if keep_records else None,
             )
         )

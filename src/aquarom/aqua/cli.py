@@ -156,14 +156,14 @@ def simulate_cmd(
         exp = load_log(log)
         cmd = sampled_command(exp.t - exp.t[0], exp.command_pct)
         duration = exp.duration + model.filter.period
-        res = simulate(cmd, model, duration=duration, initial="steady")
+        res = simulate(model, cmd, duration=duration, initial="steady")
         what = f"command of {log}"
     else:
         if not -100.0 <= command <= 100.0:
             raise ParameterError(f"--command {command:g} % is outside the valid range [-100, 100] %")
         if not 0.0 <= step_at < duration:
             raise ParameterError(f"--step-at {step_at:g} s must lie in [0, --duration = {duration:g}) s")
-        res = simulate(step_command(command, at=step_at), model, duration=duration, initial="steady")
+        res = simulate(model, step_command(command, at=step_at), duration=duration, initial="steady")
         what = f"step to {command:g} % at {step_at:g} s"
     res.raise_for_status()
     summary: dict[str, Any] = {

@@ -126,10 +126,10 @@ def _replay(model: AxisModel, prep: _Prepared, angle0: float, rate0: float, back
     """Model angle [rad] at the log's sample times."""
     init = _initial(model, prep, angle0, rate0)
     if backend == "compiled":
-        out, _, n_done = _m.run_compiled(prep.cmd, packed if packed is not None else _m.pack(model), init, record=False)
+        out, _, n_done = _m.run_compiled(packed if packed is not None else _m.pack(model), prep.cmd, init, record=False)
         phi = out[:, 0]
     else:
-        out, _, n_done = _m.run_reference(prep.cmd, model, init)
+        out, _, n_done = _m.run_reference(model, prep.cmd, init)
         phi = out[:, 3]
     if n_done < prep.cmd.size:
         return np.full(prep.idx.size, np.nan)

@@ -11,47 +11,60 @@ The model runs at the controller period ``T`` (``AxisModel.filter.period``). Ste
 4. computes the flipper moment ``M(n)`` (eq. 10 or eq. 8) and adds ``M_off``;
 5. advances the body, eq. (6) with linear and quadratic damping, over ``[t_n, t_n + T]``
    with the moment held constant (zero-order hold, as the controller's output is),
-   by one classical Runge-Kutta step (``solver="rk4"``, default) or an explicit Euler
-   step (``solver="euler"``).
+   by a fixed-step integrator (:class:`~aquarom.integrate.FixedStep`: classical
+   Runge-Kutta, ``"rk4"``, default, or explicit Euler, ``"euler"``; ``substeps`` steps per
+   period).
 
 The recorded sample ``n`` holds ``y(n), theta(n), M(n)`` (the values held over step
-``n``) and the body state ``phi, phi_dot`` at ``t_n`` (before step ``n``).
+``n``) and the body state ``phi, phi_dot`` at ``t_n`` (before step ``n``). A run stops
+when the body state becomes non-finite or leaves ``|phi|, |phi_dot| < max_abs``
+(:attr:`FixedStep.max_abs <aquarom.integrate.FixedStep>`); the rows after it are NaN.
 
-:func:`step` is the plain-Python reference of one step; :func:`run_compiled` runs
-many steps in a Numba kernel (``cache=True``) that mirrors it line by line; the
-tests check that the two agree.
+:func:`step` is the plain-Python reference of one step and :func:`run_reference` a loop
+over it; :func:`run_compiled` runs many steps in the Numba kernel of
+:mod:`aquarom.aqua.kernel`, which mirrors it line by line and reads the model from the
+:class:`KernelParams` that :func:`pack` lays out (by name, on both sides). The tests check
+that the two agree.
 """
 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from collections.abc import Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 
+from ..contract import deprecated
 from ..errors import ParameterError
+from ..integrate.options import FixedStep, SolverOptions, solver_options
 from .params import AxisModel
 
 __all__ = [
     "AxisState",
     "SOLVERS",
+    "KernelParams",
     "step",
+    "dead_band",
     "flipper_moment",
     "surface_update",
     "steady_state",
     "steady_state_rate",
     "filter_commands",
+    "fixed_step",
     "pack",
     "run_compiled",
     "run_reference",
 ]
 
-#: Body integrators (one step over a controller period with the moment held).
+#: Body integrators (one step over a controller period with the moment held), as ``FixedStep.method``.
 SOLVERS: tuple[str, ...] = ("rk4", "euler")
 
 _FORMS = {"small_angle": 0, "full": 1}
 _SATS = {"feedback": 0, "clip": 1}
 _TRANS = {"signed": 0, "literal": 1}
+
+SolverSpec = FixedStep | str | None
 
 
 class AxisState(NamedTuple):
@@ -69,6 +82,18 @@ class AxisState(NamedTuple):
     surface: float = 0.0
     angle: float = 0.0
     rate: float = 0.0
+
+
+def fixed_step(solver: SolverSpec | SolverOptions = None) -> FixedStep:
+    """The :class:`~aquarom.integrate.FixedStep` options for ``solver`` (an object, ``"rk4"``, ``"euler"`` or ``None``).
+
+    Anything else (an adaptive solver, an unknown name) raises
+    :class:`~aquarom.errors.ParameterError` naming the valid choices: the AQUA model is
+    sampled-data, its body is integrated over each controller period with a fixed step.
+    """
+    opts = solver_options(solver, default=FixedStep(), allowed=[FixedStep])
+    assert isinstance(opts, FixedStep)
+    return opts
 
 
 # =============================================================================
@@ -181,21 +206,27 @@ def _accel(v: float, mt: float, model: AxisModel) -> float:
     return (mt - b.c1 * v - b.c2 * v * abs(v)) / b.inertia
 
 
-def _body_step(phi: float, v: float, mt: float, model: AxisModel, solver: str) -> tuple[float, float]:
-    h = model.filter.period
-    if solver == "euler":
-        return phi + h * v, v + h * _accel(v, mt, model)
-    a1 = _accel(v, mt, model)
-    v2 = v + 0.5 * h * a1
-    a2 = _accel(v2, mt, model)
-    v3 = v + 0.5 * h * a2
-    a3 = _accel(v3, mt, model)
-    v4 = v + h * a3
-    a4 = _accel(v4, mt, model)
-    return phi + h * (v + 2.0 * v2 + 2.0 * v3 + v4) / 6.0, v + h * (a1 + 2.0 * a2 + 2.0 * a3 + a4) / 6.0
+def _body_step(phi: float, v: float, mt: float, model: AxisModel, opts: FixedStep) -> tuple[float, float]:
+    """The body over one period with the moment ``mt`` held: ``opts.substeps`` Euler or RK4 steps."""
+    h = model.filter.period / opts.substeps
+    for _ in range(opts.substeps):
+        if opts.method == "euler":
+            phi, v = phi + h * v, v + h * _accel(v, mt, model)
+            continue
+        a1 = _accel(v, mt, model)
+        v2 = v + 0.5 * h * a1
+        a2 = _accel(v2, mt, model)
+        v3 = v + 0.5 * h * a2
+        a3 = _accel(v3, mt, model)
+        v4 = v + h * a3
+        a4 = _accel(v4, mt, model)
+        phi, v = phi + h * (v + 2.0 * v2 + 2.0 * v3 + v4) / 6.0, v + h * (a1 + 2.0 * a2 + 2.0 * a3 + a4) / 6.0
+    return phi, v
 
 
-def step(state: AxisState, command_pct: float, model: AxisModel, solver: str = "rk4") -> tuple[AxisState, dict[str, float]]:
+def step(
+    state: AxisState, command_pct: float, model: AxisModel, solver: SolverSpec = None
+) -> tuple[AxisState, dict[str, float]]:
     """One controller period of the model (pure function; the reference implementation).
 
     Parameters
@@ -203,7 +234,7 @@ def step(state: AxisState, command_pct: float, model: AxisModel, solver: str = "
     state: the state before the step.
     command_pct: the raw command ``x(n)`` [%].
     model: the axis parameters.
-    solver: ``"rk4"`` or ``"euler"`` for the body.
+    solver: the body integrator, :class:`~aquarom.integrate.FixedStep` or ``"rk4"`` (default) / ``"euler"``.
 
     Returns
     -------
@@ -211,29 +242,54 @@ def step(state: AxisState, command_pct: float, model: AxisModel, solver: str = "
     ``moment`` [N m] (flipper moment, without ``M_off``), ``angle`` [rad] and
     ``rate`` [rad/s] (the body state at the start of the step).
     """
+    return _step(state, command_pct, model, fixed_step(solver))
+
+
+def _step(state: AxisState, command_pct: float, model: AxisModel, opts: FixedStep) -> tuple[AxisState, dict[str, float]]:
     a = model.filter.alpha
     y = a * (command_pct - state.filter_pct) + state.filter_pct
     theta_c = y / 100.0 * model.surface_angle_max
     theta, m = surface_update(theta_c, state.surface, model)
-    phi, v = _body_step(state.angle, state.rate, m + model.flipper.m_off, model, solver)
+    phi, v = _body_step(state.angle, state.rate, m + model.flipper.m_off, model, opts)
     out = {"filter_pct": y, "surface": theta, "moment": m, "angle": state.angle, "rate": state.rate}
     return AxisState(y, theta, phi, v), out
 
 
-def run_reference(commands, model: AxisModel, initial: AxisState = AxisState(), solver: str = "rk4"):
+def _old_order(first: Any, second: Any, name: str) -> bool:
+    """True (and a deprecation warning) when ``name`` was called as ``name(commands, model, ...)``."""
+    if isinstance(second, (AxisModel, KernelParams)) and not isinstance(first, (AxisModel, KernelParams)):
+        what = "model" if isinstance(second, AxisModel) else "packed"
+        deprecated(f"{name}(commands, {what}, ...)", f"{name}({what}, commands, ...) (parameters first)", stacklevel=4)
+        return True
+    return False
+
+
+def run_reference(
+    model: AxisModel,
+    commands: Sequence[float] | np.ndarray,
+    initial: AxisState = AxisState(),
+    solver: SolverSpec = None,
+) -> tuple[np.ndarray, AxisState, int]:
     """Python loop over :func:`step`. Returns ``(signals (n, 5), final_state, n_done)``.
 
-    Columns: filter_pct, surface, moment, angle, rate. ``n_done < n`` when the state
-    became non-finite (the rows after it are NaN).
+    Columns: filter_pct, surface, moment, angle, rate. ``n_done < n`` when the body state
+    became non-finite or left ``|angle|, |rate| < solver.max_abs`` (the rows after it are NaN).
+    The old order ``run_reference(commands, model, ...)`` works, with a deprecation warning.
     """
+    if _old_order(model, commands, "run_reference"):
+        model, commands = commands, model  # type: ignore[assignment]
+    if not isinstance(model, AxisModel):
+        raise ParameterError(f"model must be an AxisModel, got {type(model).__name__}")
+    opts = fixed_step(solver)
     cmd = np.asarray(commands, dtype=float)
     n = cmd.size
     out = np.full((n, 5), np.nan)
     state = initial
+    bound = opts.max_abs
     for i in range(n):
-        state, o = step(state, float(cmd[i]), model, solver)
+        state, o = _step(state, float(cmd[i]), model, opts)
         out[i] = (o["filter_pct"], o["surface"], o["moment"], o["angle"], o["rate"])
-        if not (math.isfinite(state.angle) and math.isfinite(state.rate) and abs(state.rate) < 1e6):
+        if not (abs(state.rate) < bound and abs(state.angle) < bound):
             return out, state, i + 1
     return out, state, n
 
@@ -283,7 +339,7 @@ def steady_state_rate(model: AxisModel, command_pct: float) -> float:
     return steady_state(model, command_pct)["rate"]
 
 
-def filter_commands(commands, tau: float = 0.3, period: float = 0.001, initial: float = 0.0) -> np.ndarray:
+def filter_commands(commands: Sequence[float] | np.ndarray, tau: float = 0.3, period: float = 0.001, initial: float = 0.0) -> np.ndarray:
     """Eq. (2) applied to a command sequence [%] sampled at ``period`` [s]; ``initial`` is ``y(-1)``."""
     from scipy.signal import lfilter
 
@@ -296,216 +352,94 @@ def filter_commands(commands, tau: float = 0.3, period: float = 0.001, initial: 
 
 
 # =============================================================================
-# Compiled kernel (mirrors the reference above)
+# Compiled kernel (mirrors the reference above; the kernel itself is in aquarom.aqua.kernel)
 # =============================================================================
-def pack(model: AxisModel, solver: str = "rk4") -> tuple[np.ndarray, np.ndarray]:
-    """The model as a float vector and an integer flag vector for the compiled kernel."""
-    if solver not in SOLVERS:
-        raise ParameterError(f"solver = {solver!r} is not valid: must be one of {', '.join(map(repr, SOLVERS))}")
+class KernelParams(NamedTuple):
+    """The axis model as the compiled kernel reads it: one named field per quantity (see :func:`pack`).
+
+    Floats in SI units (``period`` [s], ``alpha`` [-], ``surface_angle_max`` [rad],
+    ``inertia`` [kg m^2], ``c1`` [N m s/rad], ``c2`` [N m s^2/rad^2], ``k1`` [N m/rad],
+    ``k2`` [N m s^2/rad^2], ``t_sat`` [N m], ``m_off`` [N m], ``retraction_gain`` [-],
+    ``thrust_fraction`` [-], ``dead_band`` [rad], ``max_abs`` [rad, rad/s]) and integer
+    codes: ``form`` (0 small-angle, 1 full), ``saturation`` (0 feedback, 1 clip),
+    ``transient`` (0 signed, 1 literal), ``method`` (:data:`aquarom.integrate.fixed_step.RK4`
+    or ``EULER``) and ``substeps``.
+    """
+
+    period: float
+    alpha: float
+    surface_angle_max: float
+    inertia: float
+    c1: float
+    c2: float
+    k1: float
+    k2: float
+    t_sat: float
+    m_off: float
+    retraction_gain: float
+    thrust_fraction: float
+    dead_band: float
+    max_abs: float
+    form: int
+    saturation: int
+    transient: int
+    method: int
+    substeps: int
+
+
+def pack(model: AxisModel, solver: SolverSpec = None) -> KernelParams:
+    """The model and the body integrator laid out for the compiled kernel (:class:`KernelParams`)."""
+    opts = fixed_step(solver)
     f, b = model.flipper, model.body
-    p = np.array(
-        [
-            model.filter.period,
-            model.filter.alpha,
-            model.surface_angle_max,
-            b.inertia,
-            b.c1,
-            b.c2,
-            f.k1,
-            f.k2,
-            f.t_sat,
-            f.m_off,
-            f.retraction_gain,
-            f.thrust_fraction,
-            f.dead_band,
-        ],
-        dtype=np.float64,
+    return KernelParams(
+        period=float(model.filter.period),
+        alpha=float(model.filter.alpha),
+        surface_angle_max=float(model.surface_angle_max),
+        inertia=float(b.inertia),
+        c1=float(b.c1),
+        c2=float(b.c2),
+        k1=float(f.k1),
+        k2=float(f.k2),
+        t_sat=float(f.t_sat),
+        m_off=float(f.m_off),
+        retraction_gain=float(f.retraction_gain),
+        thrust_fraction=float(f.thrust_fraction),
+        dead_band=float(f.dead_band),
+        max_abs=float(opts.max_abs),
+        form=_FORMS[f.form],
+        saturation=_SATS[f.saturation],
+        transient=_TRANS[f.transient],
+        method=SOLVERS.index(opts.method),
+        substeps=int(opts.substeps),
     )
-    flags = np.array([_FORMS[f.form], _SATS[f.saturation], _TRANS[f.transient], SOLVERS.index(solver)], dtype=np.int64)
-    return p, flags
 
 
-_KERNEL = None
-
-
-def _build_kernel():
-    import numba as nb
-
-    njit = nb.njit(cache=True, fastmath=False, nogil=True)
-
-    @njit
-    def moment(theta, theta_prev, p, fl):
-        T = p[0]
-        d = theta - theta_prev
-        rate = d / T
-        g = p[10] if theta_prev * d < 0.0 else 1.0
-        if fl[2] == 1:
-            trans = rate * rate
-        else:
-            trans = rate * abs(rate)
-        if fl[0] == 0:
-            return p[6] * theta + g * p[7] * trans
-        s = math.sin(theta)
-        c = math.cos(theta)
-        return p[6] * ((1.0 - p[11]) * s * c + p[11] * s) + g * p[7] * trans * c
-
-    @njit
-    def solve_limited(theta_prev, target, p, fl):
-        T = p[0]
-        k1 = p[6]
-        if fl[0] == 0:
-            R = target - k1 * theta_prev
-            sgn = 1.0 if R >= 0.0 else -1.0
-            g = p[10] if theta_prev * sgn < 0.0 else 1.0
-            q = g * p[7] / (T * T)
-            x = 2.0 * abs(R) / (k1 + math.sqrt(k1 * k1 + 4.0 * q * abs(R)))
-            return theta_prev + sgn * x
-        # full form: bracket, then bisection (the moment is monotone in the new angle)
-        lo = 0.0
-        hi = 0.0
-        if moment(theta_prev, theta_prev, p, fl) - target <= 0.0:
-            st = 1e-6
-            hi = st
-            while moment(theta_prev + hi, theta_prev, p, fl) - target < 0.0:
-                st *= 2.0
-                hi = st
-        else:
-            st = 1e-6
-            lo = -st
-            while moment(theta_prev + lo, theta_prev, p, fl) - target > 0.0:
-                st *= 2.0
-                lo = -st
-        for _ in range(200):
-            mid = 0.5 * (lo + hi)
-            if mid == lo or mid == hi:
-                break
-            if moment(theta_prev + mid, theta_prev, p, fl) - target < 0.0:
-                lo = mid
-            else:
-                hi = mid
-        return theta_prev + 0.5 * (lo + hi)
-
-    @njit
-    def run(cmd, p, fl, y, theta, phi, v, out, record):
-        """Simulate; out has shape (n, 5) if record else (n, 1) (angle only). Returns (n_done, final state)."""
-        n = cmd.shape[0]
-        a = p[1]
-        thmax = p[2] / 100.0
-        tsat = p[8]
-        moff = p[9]
-        h = p[0]
-        inv_i = 1.0 / p[3]
-        lam = p[4] * inv_i
-        c2i = p[5] * inv_i
-        k1 = p[6]
-        rho = p[10]
-        small = fl[0] == 0 and fl[2] == 0
-        q = p[7] / (h * h)
-        linear = p[5] == 0.0 and fl[3] == 0
-        # RK4 applied to v' = f - lam v with f held: closed form of the same four stages
-        z = lam * h
-        P1 = h * (1.0 - z / 2.0 + z * z / 6.0 - z * z * z / 24.0)
-        P2 = h * h * (0.5 - z / 6.0 + z * z / 24.0)
-        w = p[12]
-        for i in range(n):
-            y = a * (cmd[i] - y) + y
-            thc = y * thmax
-            # effective (dead-band removed) commanded and previous angles
-            if thc > w:
-                ec = thc - w
-            elif thc < -w:
-                ec = thc + w
-            else:
-                ec = 0.0
-            if theta > w:
-                ep = theta - w
-            elif theta < -w:
-                ep = theta + w
-            else:
-                ep = 0.0
-            if small:
-                d = ec - ep
-                g = rho if ep * d < 0.0 else 1.0
-                m = k1 * ec + g * q * d * abs(d)
-            else:
-                m = moment(ec, ep, p, fl)
-            if abs(m) <= tsat:
-                theta = thc
-            else:
-                target = tsat if m > 0.0 else -tsat
-                if fl[1] != 0:
-                    theta = thc
-                else:
-                    if small:  # closed form of K1 (e_p + d) + g q d|d| = target (as solve_limited)
-                        R = target - k1 * ep
-                        sgn = 1.0 if R >= 0.0 else -1.0
-                        g = rho if ep * sgn < 0.0 else 1.0
-                        x = 2.0 * abs(R) / (k1 + math.sqrt(k1 * k1 + 4.0 * g * q * abs(R)))
-                        e = ep + sgn * x
-                    else:
-                        e = solve_limited(ep, target, p, fl)
-                    if e > 0.0:
-                        theta = e + w
-                    elif e < 0.0:
-                        theta = e - w
-                    else:
-                        theta = min(max(thc, -w), w)
-                m = target
-            if record:
-                out[i, 0] = y
-                out[i, 1] = theta
-                out[i, 2] = m
-                out[i, 3] = phi
-                out[i, 4] = v
-            else:
-                out[i, 0] = phi
-            mt = (m + moff) * inv_i
-            if linear:
-                f = mt - lam * v
-                phi = phi + h * v + P2 * f
-                v = v + P1 * f
-            elif fl[3] == 1:
-                phi, v = phi + h * v, v + h * (mt - lam * v - c2i * v * abs(v))
-            else:
-                a1 = mt - lam * v - c2i * v * abs(v)
-                v2 = v + 0.5 * h * a1
-                a2 = mt - lam * v2 - c2i * v2 * abs(v2)
-                v3 = v + 0.5 * h * a2
-                a3 = mt - lam * v3 - c2i * v3 * abs(v3)
-                v4 = v + h * a3
-                a4 = mt - lam * v4 - c2i * v4 * abs(v4)
-                phi = phi + h * (v + 2.0 * v2 + 2.0 * v3 + v4) / 6.0
-                v = v + h * (a1 + 2.0 * a2 + 2.0 * a3 + a4) / 6.0
-            if not (abs(v) < 1e6 and abs(phi) < 1e12):
-                for j in range(i + 1, n):
-                    for k in range(out.shape[1]):
-                        out[j, k] = np.nan
-                return i + 1, y, theta, phi, v
-        return n, y, theta, phi, v
-
-    return run
-
-
-def _kernel():
-    global _KERNEL
-    if _KERNEL is None:
-        _KERNEL = _build_kernel()
-    return _KERNEL
-
-
-def run_compiled(commands, packed, initial: AxisState = AxisState(), *, record: bool = True, out: np.ndarray | None = None):
+def run_compiled(
+    packed: KernelParams,
+    commands: Sequence[float] | np.ndarray,
+    initial: AxisState = AxisState(),
+    *,
+    record: bool = True,
+    out: np.ndarray | None = None,
+) -> tuple[np.ndarray, AxisState, int]:
     """Compiled simulation of a command sequence [%] at the model period.
 
     ``packed`` is :func:`pack` ``(model, solver)``. Returns ``(signals, final_state, n_done)``
     where ``signals`` has shape ``(n, 5)`` (filter_pct, surface, moment, angle, rate)
-    if ``record`` else ``(n, 1)`` (angle only).
+    if ``record`` else ``(n, 1)`` (angle only); rows after a failure (``n_done < n``) are NaN.
+    The old order ``run_compiled(commands, packed, ...)`` works, with a deprecation warning.
     """
-    p, fl = packed
+    from . import kernel  # numba: imported when a compiled run is asked for
+
+    if _old_order(packed, commands, "run_compiled"):
+        packed, commands = commands, packed  # type: ignore[assignment]
+    if not isinstance(packed, KernelParams):
+        raise ParameterError(f"packed must be pack(model, solver), got {type(packed).__name__}")
     cmd = np.ascontiguousarray(commands, dtype=np.float64)
     n = cmd.size
     if out is None:
         out = np.empty((n, 5 if record else 1))
-    n_done, y, th, phi, v = _kernel()(
-        cmd, p, fl, float(initial.filter_pct), float(initial.surface), float(initial.angle), float(initial.rate), out, record
+    n_done, y, th, phi, v = kernel.run(
+        cmd, packed, float(initial.filter_pct), float(initial.surface), float(initial.angle), float(initial.rate), out, record
     )
     return out, AxisState(y, th, phi, v), int(n_done)

@@ -1,30 +1,42 @@
-"""Simulating one AQUA axis: commands in, body angle out.
+"""Simulating one AQUA axis: parameters and a command in, body angle out.
 
-:func:`simulate` runs an :class:`~aquarom.aqua.params.AxisModel` for a command given
-as a constant, a function of time, samples at the model period, or a
+:func:`simulate` runs an :class:`~aquarom.aqua.params.AxisModel` (or a preset name) for a
+command given as a constant, a function of time, samples at the model period, or a
 :class:`Command` (piecewise-constant levels, e.g. from a log), and returns a
 :class:`~aquarom.results.SimResult`. :func:`simulate_batch` runs many command
-sequences (and optionally many models) at once and returns arrays of shape
-``(n_runs, n_steps)``.
+sequences (and optionally many models) at once and returns an
+:class:`aquarom.results.BatchResult` whose signals have shape ``(n_runs, n_steps)``::
 
-The simulation is fixed-step at the controller period ``T`` and deterministic.
+    from aquarom.aqua import preset, simulate, step_command
+    res = simulate(preset("pitch"), step_command(50.0, at=0.5), duration=3.0)
+
+The simulation is fixed-step at the controller period ``T`` and deterministic;
+``solver=`` is a :class:`~aquarom.integrate.FixedStep` (``"rk4"``, default, or ``"euler"``
+for the body over each period, ``substeps``, the blow-up bound ``max_abs``).
 ``backend="compiled"`` (default) uses the Numba kernel, ``backend="reference"`` the
 plain-Python step of :mod:`aquarom.aqua.model`; both give the same numbers.
+
+A run whose body state becomes non-finite, or leaves ``|angle|, |rate| < max_abs``, is a
+failed result (``Reason.NON_FINITE`` or ``Reason.BLOW_UP``) holding what was computed
+before; the message says when and ends with the remedy.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from ..contract import BACKENDS, check_backend, check_horizon, deprecated
 from ..errors import ParameterError
-from ..results import SimResult
+from ..integrate.options import FixedStep
+from ..results import BatchResult as _CoreBatchResult
+from ..results import Reason, SimResult
 from . import model as _m
-from .params import AxisModel
+from .params import AxisModel, preset
 
 __all__ = [
     "Command",
@@ -34,15 +46,22 @@ __all__ = [
     "initial_state",
     "simulate",
     "simulate_batch",
-    "BatchResult",
     "BACKENDS",
+    "MODEL_ID",
     "STATE_NAMES",
     "STATE_UNITS",
+    "SIGNAL_UNITS",
 ]
 
-BACKENDS: tuple[str, ...] = ("compiled", "reference")
-STATE_NAMES = ("filter_pct", "surface", "angle", "rate")
-STATE_UNITS = ("%", "rad", "rad", "rad/s")
+#: The model id of every result (``info["model"]``).
+MODEL_ID = "aqua.axis"
+STATE_NAMES: tuple[str, ...] = ("filter_pct", "surface", "angle", "rate")
+STATE_UNITS: tuple[str, ...] = ("%", "rad", "rad", "rad/s")
+#: Units of the signals of a :func:`simulate_batch` result.
+SIGNAL_UNITS: dict[str, str] = {"angle": "rad", "rate": "rad/s", "filter_pct": "%", "surface": "rad", "moment": "N m"}
+
+CommandLike = float | Callable[..., Any] | Sequence[float] | np.ndarray
+InitialLike = str | _m.AxisState | Mapping[str, float] | None
 
 
 @dataclass(frozen=True)
@@ -68,7 +87,7 @@ class Command:
         object.__setattr__(self, "times", t)
         object.__setattr__(self, "levels", v)
 
-    def __call__(self, t) -> np.ndarray:
+    def __call__(self, t: float | Sequence[float] | np.ndarray) -> np.ndarray:
         t = np.asarray(t, dtype=float)
         # 1e-9 s tolerance: a log sample at 0.123 s applies at the grid point 0.123 s
         idx = np.searchsorted(self.times, t + 1e-9, side="right") - 1
@@ -85,7 +104,7 @@ def piecewise_command(times: Sequence[float], levels: Sequence[float]) -> Comman
     return Command(np.asarray(times, float), np.asarray(levels, float))
 
 
-def sampled_command(t, values) -> Command:
+def sampled_command(t: Sequence[float] | np.ndarray, values: Sequence[float] | np.ndarray) -> Command:
     """A logged command (samples ``values`` [%] at times ``t`` [s]) replayed with a zero-order hold."""
     return Command(np.asarray(t, float), np.asarray(values, float), description="sampled")
 
@@ -101,7 +120,7 @@ def _check_levels(v: np.ndarray, what: str) -> None:
         raise ParameterError(f"{what}[{i}] = {v[i]:g} % is outside the valid range [-100, 100] %")
 
 
-def initial_state(model: AxisModel, kind: str | _m.AxisState | dict | None = "rest", command_pct: float = 0.0, **overrides) -> _m.AxisState:
+def initial_state(model: AxisModel, kind: InitialLike = "rest", command_pct: float = 0.0, **overrides: float) -> _m.AxisState:
     """Build an initial state.
 
     ``kind="rest"``: filter, surface, angle and rate all zero. ``kind="steady"``: the
@@ -111,8 +130,11 @@ def initial_state(model: AxisModel, kind: str | _m.AxisState | dict | None = "re
     """
     if isinstance(kind, _m.AxisState):
         base = kind
-    elif isinstance(kind, dict):
-        base = _m.AxisState(**kind)
+    elif isinstance(kind, Mapping):
+        bad = set(kind) - set(_m.AxisState._fields)
+        if bad:
+            raise ParameterError(f"unknown initial-state entries {sorted(bad)}; known: {', '.join(_m.AxisState._fields)}")
+        base = _m.AxisState(**{k: float(v) for k, v in kind.items()})
     elif kind in (None, "rest"):
         base = _m.AxisState()
     elif kind == "steady":
@@ -166,8 +188,9 @@ def _command_samples(command: Any, model: AxisModel, duration: float | None, t0:
 
 
 def _n_steps(duration: float, T: float) -> int:
-    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
-        raise ParameterError(f"duration = {duration!r} s is outside the valid range (0, inf)")
+    if isinstance(duration, bool) or not isinstance(duration, (int, float, np.integer, np.floating)):
+        raise ParameterError(f"duration = {duration!r} s must be a number")
+    duration = check_horizon(duration=float(duration))[1]
     n = int(round(duration / T))
     if n < 1:
         raise ParameterError(f"duration = {duration:g} s is shorter than one period T = {T:g} s")
@@ -176,37 +199,64 @@ def _n_steps(duration: float, T: float) -> int:
     return n
 
 
-def _run(cmd: np.ndarray, model: AxisModel, init: _m.AxisState, solver: str, backend: str, record: bool = True):
+def _run(
+    cmd: np.ndarray, model: AxisModel, init: _m.AxisState, opts: FixedStep, backend: str, record: bool = True
+) -> tuple[np.ndarray, _m.AxisState, int]:
     if backend == "compiled":
-        return _m.run_compiled(cmd, _m.pack(model, solver), init, record=record)
-    if backend == "reference":
-        if solver not in _m.SOLVERS:
-            _m.pack(model, solver)  # raises the error
-        out, state, n_done = _m.run_reference(cmd, model, init, solver)
-        return (out if record else out[:, 3:4]), state, n_done
-    raise ParameterError(f"backend = {backend!r} is not valid: must be one of {', '.join(map(repr, BACKENDS))}")
+        return _m.run_compiled(_m.pack(model, opts), cmd, init, record=record)
+    out, state, n_done = _m.run_reference(model, cmd, init, opts)
+    return (out if record else out[:, 3:4]), state, n_done
+
+
+def _failure(final: _m.AxisState, n_done: int, t_start: float, opts: FixedStep) -> tuple[Reason, str]:
+    """Why a run stopped after ``n_done`` steps, and the message (without the remedy)."""
+    where = f"in step {n_done - 1} (from t = {t_start:g} s)"
+    if not (math.isfinite(final.angle) and math.isfinite(final.rate)):
+        return Reason.NON_FINITE, (
+            f"the body state became non-finite (angle = {final.angle:g} rad, rate = {final.rate:g} rad/s) {where}"
+        )
+    return Reason.BLOW_UP, (
+        f"the body state left |angle|, |rate| < max_abs = {opts.max_abs:g} (angle = {final.angle:.6g} rad, "
+        f"rate = {final.rate:.6g} rad/s) {where}"
+    )
+
+
+def _resolve_model(params: Any, what: str = "params") -> AxisModel:
+    if isinstance(params, str):
+        return preset(params)
+    if not isinstance(params, AxisModel):
+        raise ParameterError(f"{what} must be an AxisModel or a preset name, got {type(params).__name__}")
+    return params
+
+
+def _is_models(x: Any) -> bool:
+    if isinstance(x, AxisModel):
+        return True
+    return isinstance(x, (list, tuple)) and bool(x) and all(isinstance(m, AxisModel) for m in x)
 
 
 def simulate(
-    command: float | Callable | Sequence[float] | np.ndarray | Command,
-    model: AxisModel,
+    params: AxisModel | str,
+    command: CommandLike | Command | None = None,
     *,
     duration: float | None = None,
     t0: float = 0.0,
-    initial: str | _m.AxisState | dict | None = "rest",
-    solver: str = "rk4",
+    initial: InitialLike = "rest",
+    solver: FixedStep | str = FixedStep(),
     backend: str = "compiled",
+    model: AxisModel | None = None,
 ) -> SimResult:
     """Simulate one axis.
 
     Parameters
     ----------
+    params:
+        The axis parameters: an :class:`~aquarom.aqua.params.AxisModel` (e.g. ``preset("pitch")``,
+        or your own) or a preset name.
     command:
         The raw (unfiltered) command [%] in [-100, 100]: a constant, a function of
         time ``f(t) -> %`` (vectorised or scalar), samples at the model period, or a
         :class:`Command`.
-    model:
-        The axis parameters (a preset, e.g. ``preset("pitch")``, or your own).
     duration:
         Length of the run [s]; needed for a constant or a function, implied by samples.
     t0:
@@ -215,9 +265,14 @@ def simulate(
         ``"rest"`` (default), ``"steady"`` (steady state under the first command), an
         :class:`~aquarom.aqua.model.AxisState` or a dict of its fields (SI units).
     solver:
-        Body integrator over each period: ``"rk4"`` (default) or ``"euler"``.
+        The body integrator over each period: a :class:`~aquarom.integrate.FixedStep`
+        (``method`` ``"rk4"``, default, or ``"euler"``; ``substeps``; ``max_abs``) or the
+        shorthand ``"rk4"`` / ``"euler"``.
     backend:
         ``"compiled"`` (Numba, default) or ``"reference"`` (plain Python).
+    model:
+        Deprecated (the old name of ``params``): ``simulate(command, model=m)`` still works,
+        with a warning, as does the old order ``simulate(command, model, ...)``.
 
     Returns
     -------
@@ -225,89 +280,93 @@ def simulate(
         ``t`` [s] (``t0 + n T``); states ``filter_pct`` [%] and ``surface`` [rad] held
         over each period, ``angle`` [rad] and ``rate`` [rad/s] at ``t``; outputs
         ``command`` [%], ``surface_command`` [rad] (the filtered command as an angle)
-        and ``moment`` [N m] (flipper moment, without ``M_off``). A run whose state
-        became non-finite is ``status="failed"`` with what was computed before.
+        and ``moment`` [N m] (flipper moment, without ``M_off``). ``info`` holds ``model``
+        (``"aqua.axis"``), ``axis``, ``solver`` (the options), ``backend``, ``period`` [s],
+        ``n_steps``, ``input``, ``initial_state`` and ``final_state``. A run whose body state
+        became non-finite (``Reason.NON_FINITE``) or left ``max_abs`` (``Reason.BLOW_UP``) is
+        ``status="failed"`` with what was computed before.
     """
-    if not isinstance(model, AxisModel):
-        raise ParameterError(f"model must be an AxisModel, got {type(model).__name__}")
-    if not (isinstance(t0, (int, float)) and math.isfinite(t0)):
+    if model is not None:
+        deprecated("simulate(command, model=...)", "simulate(params, command, ...)")
+        params, command = model, params  # type: ignore[assignment]
+    elif isinstance(command, AxisModel) and not isinstance(params, (AxisModel, str)):
+        deprecated("simulate(command, model, ...)", "simulate(params, command, ...) (parameters first)")
+        params, command = command, params  # type: ignore[assignment]
+    axis_model = _resolve_model(params)
+    if command is None:
+        raise ParameterError("simulate needs a command [%]: simulate(params, command, duration=...)")
+    opts = _m.fixed_step(solver)
+    backend = check_backend(backend)
+    if isinstance(t0, bool) or not (isinstance(t0, (int, float)) and math.isfinite(t0)):
         raise ParameterError(f"t0 = {t0!r} s must be a finite number")
-    t, cmd, desc = _command_samples(command, model, duration, float(t0))
-    init = initial_state(model, initial, command_pct=float(cmd[0]))
-    out, final, n_done = _run(cmd, model, init, solver, backend)
+    t, cmd, desc = _command_samples(command, axis_model, duration, float(t0))
+    init = initial_state(axis_model, initial, command_pct=float(cmd[0]))
+    out, final, n_done = _run(cmd, axis_model, init, opts, backend)
     info = {
-        "model": "aqua-axis",
-        "axis": model.axis,
-        "solver": solver,
+        "model": MODEL_ID,
+        "axis": axis_model.axis,
+        "solver": opts.describe_solver(),
         "backend": backend,
-        "period": model.filter.period,
+        "period": axis_model.filter.period,
         "n_steps": int(cmd.size),
         "input": desc,
         "initial_state": init._asdict(),
         "final_state": final._asdict(),
     }
-    names, units = STATE_NAMES, STATE_UNITS
     states = out[:, [0, 1, 3, 4]]
+    outputs = {"command": cmd, "surface_command": out[:, 0] / 100.0 * axis_model.surface_angle_max, "moment": out[:, 2]}
+    units = {"command": "%", "surface_command": "rad", "moment": "N m"}
     if n_done < cmd.size:
-        msg = f"state became non-finite at t = {t[n_done - 1]:g} s (step {n_done - 1}); check damping and gains"
-        return SimResult(
-            t[:n_done], states[:n_done], names, units, model, "failed", msg,
-            outputs={"command": cmd[:n_done]}, output_units={"command": "%"}, info=info,
+        reason, msg = _failure(final, n_done, float(t[n_done - 1]), opts)
+        failed = SimResult.failed(
+            msg, reason=reason, state_names=STATE_NAMES, state_units=STATE_UNITS, t=t[:n_done], states=states[:n_done],
+            params=axis_model, info=info,
         )
-    return SimResult(
-        t,
-        states,
-        names,
-        units,
-        model,
-        outputs={"command": cmd, "surface_command": out[:, 0] / 100.0 * model.surface_angle_max, "moment": out[:, 2]},
-        output_units={"command": "%", "surface_command": "rad", "moment": "N m"},
-        info=info,
-    )
-
-
-@dataclass(frozen=True)
-class BatchResult:
-    """Many runs of equal length.
-
-    Attributes
-    ----------
-    t: time [s], shape ``(n_steps,)``.
-    angle, rate, filter_pct, surface, moment: shape ``(n_runs, n_steps)``, units rad,
-        rad/s, %, rad, N m (see :func:`simulate`).
-    ok: shape ``(n_runs,)``, False for runs whose state became non-finite (NaN rows after it).
-    models: the model of each run.
-    """
-
-    t: np.ndarray
-    angle: np.ndarray
-    rate: np.ndarray
-    filter_pct: np.ndarray
-    surface: np.ndarray
-    moment: np.ndarray
-    ok: np.ndarray
-    models: tuple[AxisModel, ...]
+        return failed.with_outputs(units, **{k: v[:n_done] for k, v in outputs.items()})
+    return SimResult(t, states, STATE_NAMES, STATE_UNITS, axis_model, outputs=outputs, output_units=units, info=info)
 
 
 def simulate_batch(
-    commands,
-    model: AxisModel | Sequence[AxisModel],
+    params: AxisModel | str | Sequence[AxisModel],
+    commands: Sequence[Sequence[float]] | np.ndarray | None = None,
     *,
-    initial: str | _m.AxisState | Sequence[_m.AxisState] | None = "rest",
-    solver: str = "rk4",
+    initial: InitialLike | Sequence[_m.AxisState] = "rest",
+    solver: FixedStep | str = FixedStep(),
     backend: str = "compiled",
     t0: float = 0.0,
-) -> BatchResult:
+    model: AxisModel | Sequence[AxisModel] | None = None,
+) -> _CoreBatchResult:
     """Simulate ``n_runs`` command sequences of ``n_steps`` samples each.
 
-    ``commands`` has shape ``(n_runs, n_steps)`` (or ``(n_steps,)`` to share one
-    sequence between several models); ``model`` is one model or ``n_runs`` models;
-    ``initial`` one state (or ``"rest"``/``"steady"``) or ``n_runs`` states.
+    ``params`` is one model (or preset name) or ``n_runs`` models, all with one period;
+    ``commands`` [%] has shape ``(n_runs, n_steps)`` (or ``(n_steps,)`` to share one
+    sequence between several models); ``initial`` is one state (or ``"rest"``/``"steady"``)
+    or ``n_runs`` states. ``solver`` and ``backend`` as for :func:`simulate`.
+
+    Returns an :class:`aquarom.results.BatchResult`: signals ``angle`` [rad], ``rate`` [rad/s],
+    ``filter_pct`` [%], ``surface`` [rad] and ``moment`` [N m] of shape ``(n_runs, n_steps)``
+    on ``t`` [s] (the rows of :func:`simulate`'s results; NaN after a run's failure), per-run
+    ``reason`` and ``message``, ``params`` (the model of each run), ``inputs`` (each run's
+    commands). It equals ``BatchResult.from_results`` of the single runs. The old order
+    ``simulate_batch(commands, model, ...)`` (and ``model=``) still works, with a warning.
     """
+    if model is not None:
+        deprecated("simulate_batch(commands, model=...)", "simulate_batch(params, commands, ...)")
+        params, commands = model, params  # type: ignore[assignment]
+    elif _is_models(commands) and not _is_models(params) and not isinstance(params, str):
+        deprecated("simulate_batch(commands, model, ...)", "simulate_batch(params, commands, ...) (parameters first)")
+        params, commands = commands, params  # type: ignore[assignment]
+    if commands is None:
+        raise ParameterError("simulate_batch needs commands [%] of shape (n_runs, n_steps)")
+    if isinstance(params, (str, AxisModel)):
+        models: tuple[AxisModel, ...] = (_resolve_model(params),)
+    else:
+        models = tuple(_resolve_model(m, "params[i]") for m in params)
+    if not models:
+        raise ParameterError("params must be an AxisModel, a preset name or a non-empty sequence of AxisModels")
+    opts = _m.fixed_step(solver)
+    backend = check_backend(backend)
     cmds = np.asarray(commands, dtype=float)
-    models = (model,) if isinstance(model, AxisModel) else tuple(model)
-    if not models or not all(isinstance(m, AxisModel) for m in models):
-        raise ParameterError("model must be an AxisModel or a non-empty sequence of them")
     if cmds.ndim == 1:
         cmds = np.broadcast_to(cmds, (len(models), cmds.size))
     if cmds.ndim != 2 or cmds.shape[1] == 0:
@@ -326,21 +385,33 @@ def simulate_batch(
             raise ParameterError(f"{len(initial)} initial states for {n_runs} runs")
         inits = [initial_state(m, s, command_pct=float(c[0])) for m, s, c in zip(models, initial, cmds)]
     else:
-        inits = [initial_state(m, initial, command_pct=float(c[0])) for m, c in zip(models, cmds)]
-    res = np.empty((5, n_runs, n))
-    ok = np.ones(n_runs, dtype=bool)
-    for i in range(n_runs):
-        out, _, n_done = _run(np.ascontiguousarray(cmds[i]), models[i], inits[i], solver, backend)
-        res[:, i, :] = out.T
-        ok[i] = n_done == n
+        inits = [initial_state(m, initial, command_pct=float(c[0])) for m, c in zip(models, cmds)]  # type: ignore[arg-type]
     T = next(iter(periods))
-    return BatchResult(
+    res = np.empty((5, n_runs, n))
+    reasons = np.zeros(n_runs, dtype=np.int16)
+    messages = [""] * n_runs
+    for i in range(n_runs):
+        out, final, n_done = _run(np.ascontiguousarray(cmds[i]), models[i], inits[i], opts, backend)
+        res[:, i, :] = out.T
+        if n_done < n:
+            reason, msg = _failure(final, n_done, float(t0) + (n_done - 1) * T, opts)
+            reasons[i] = reason
+            messages[i] = reason.describe(msg)
+    return _CoreBatchResult(
+        metrics={},
+        reason=reasons,
+        message=tuple(messages),
+        metric_units=dict(SIGNAL_UNITS),
         t=t0 + np.arange(n) * T,
-        angle=res[3],
-        rate=res[4],
-        filter_pct=res[0],
-        surface=res[1],
-        moment=res[2],
-        ok=ok,
-        models=models,
+        signals={"angle": res[3], "rate": res[4], "filter_pct": res[0], "surface": res[1], "moment": res[2]},
+        params=models,
+        inputs=tuple(cmds),
+        info={"model": MODEL_ID, "solver": opts.describe_solver(), "backend": backend, "period": T, "n_steps": n},
     )
+
+
+def __getattr__(name: str) -> Any:
+    if name == "BatchResult":  # the old AQUA batch type: now the one core class
+        deprecated("aquarom.aqua.simulation.BatchResult", "aquarom.results.BatchResult")
+        return _CoreBatchResult
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

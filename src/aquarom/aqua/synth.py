@@ -147,7 +147,7 @@ def synthesize(
     dt_log = 1.0 / rate_hz
     if command is None:
         command = command_sequence(level, duration, kind=kind, hold=hold, gap=gap, quantum=dt_log, seed=seed)
-    res = simulate(command, model, duration=duration + T, initial={"angle": float(initial_angle)})
+    res = simulate(model, command, duration=duration + T, initial={"angle": float(initial_angle)})
     res.raise_for_status()
     n_log = int(math.floor(duration * rate_hz + 1e-9)) + 1
     t_log = np.round(np.arange(n_log) * dt_log, 12)

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from .cmaes import CMAES
 from .driver import METHODS, OptimizationResult, optimize, plot_convergence
+from .least_squares import LeastSquaresResult, levenberg_marquardt
 from .nelder_mead import NelderMead, initial_simplex
 from .space import Space
 from .trials import Ask, TrialStore

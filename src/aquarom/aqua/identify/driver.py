@@ -1,0 +1,395 @@
+"""The fit driver: start, optimise, estimate the uncertainty, report.
+
+:func:`fit` chains the pieces of the package: the set-up (:mod:`.problem`), the stacked
+residuals (:mod:`.residuals`), the bounded Levenberg-Marquardt of
+:func:`aquarom.optimize.least_squares.levenberg_marquardt` (handing over to SciPy's
+trust-region reflective method if it stalls) and the result objects (:mod:`.results`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ...contract import check_backend
+from ...errors import ParameterError
+from ...optimize.least_squares import MAX_NFEV, STALLED, levenberg_marquardt, normal_equations
+from ..logs import Experiment
+from ..params import AxisModel
+from .problem import DEFAULT_FREE, FITTABLE, check_free_and_bounds, get_value, rate_guess, starting_values, steady_start
+from .residuals import Problem, simulate_experiment
+from .results import FitResult, LogMetrics, ParamEstimate, log_metrics
+
+__all__ = ["fit", "fit_initial_only", "SOLVERS"]
+
+#: The optimisers :func:`fit` offers (``solver=``).
+SOLVERS: tuple[str, ...] = ("lm", "scipy")
+
+_CORR_WARN = 0.95
+_Z95 = 1.959963984540054
+
+
+@dataclass(frozen=True)
+class _Box:
+    """The scaled bounds: ``lo``/``hi`` of the free parameters, ``x_lo``/``x_hi`` of all unknowns."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+    x_lo: np.ndarray
+    x_hi: np.ndarray
+
+
+def _unknowns(g: np.ndarray, a0: np.ndarray, r0: np.ndarray, fit_rate0: bool) -> np.ndarray:
+    return np.concatenate([g, a0] + ([r0] if fit_rate0 else []))
+
+
+def _choose_start(
+    prob: Problem, model: AxisModel, exps: list[Experiment], free: list[str], box: _Box, a0: np.ndarray, r0: np.ndarray,
+    fit_rate0: bool, notes: list[str],
+) -> np.ndarray:
+    """The scaled start of the free parameters: the model's, or K1/T_sat/M_off from the settled rates, T_sat from a scan."""
+    lo, hi = box.lo, box.hi
+    g0 = np.array([get_value(model, n) for n in free]) / prob.scale
+    ss_start = steady_start(model, exps, free)
+    if ss_start:
+        x_user = _unknowns(g0, a0, r0, fit_rate0)
+        g_ss = g0.copy()
+        for name, v in ss_start.items():
+            i = free.index(name)
+            g_ss[i] = min(max(v / prob.scale[i], lo[i]), hi[i])
+        x_ss = _unknowns(g_ss, a0, r0, fit_rate0)
+        r_user, r_ss = prob.residuals(x_user), prob.residuals(x_ss)
+        if float(r_ss @ r_ss) < float(r_user @ r_user):
+            g0 = g_ss
+            notes.append(
+                "start from the settled rates of the long holds: "
+                + ", ".join(f"{k} = {v:.4g} {FITTABLE[k][1]}" for k, v in ss_start.items())
+                + " (with C1 from the starting model); it fitted better than the given start"
+            )
+    if "t_sat" in free:
+        # The torque limit has no gradient where it never acts; start from the best of a
+        # coarse scan of T_sat / (K1 theta_max) so that a limit the data need is found.
+        i_t = free.index("t_sat")
+        x_try = _unknowns(g0, a0, r0, fit_rate0)
+        hold = get_value(model, "k1") * model.surface_angle_max
+        cands = [g0[i_t]] + [f * hold / prob.scale[i_t] for f in (0.3, 0.45, 0.6, 0.75, 0.9, 1.05, 1.25, 1.6, 2.5)]
+        costs = []
+        for c in cands:
+            xc = x_try.copy()
+            xc[i_t] = min(max(c, lo[i_t]), hi[i_t])
+            rr = prob.residuals(xc)
+            costs.append(float(rr @ rr))
+        best_c = cands[int(np.argmin(costs))]
+        if best_c != g0[i_t]:
+            notes.append(
+                f"t_sat starts at {best_c * prob.scale[i_t]:.4g} N m, the best of a scan of T_sat/(K1 theta_max) in [0.3, 2.5] "
+                "(a torque limit that never acts has no gradient)"
+            )
+        g0 = g0.copy()
+        g0[i_t] = min(max(best_c, lo[i_t]), hi[i_t])
+    return g0
+
+
+def _optimise(
+    prob: Problem, g0: np.ndarray, a0: np.ndarray, r0: np.ndarray, box: _Box, *, starts: int, seed: int, solver: str,
+    ftol: float, max_nfev: int, fit_rate0: bool,
+) -> Any:
+    """The best of ``starts`` least-squares runs (the first from ``g0``, the others perturbed)."""
+    from scipy.optimize import least_squares as scipy_least_squares
+
+    lo, hi, x_lo, x_hi = box.lo, box.hi, box.x_lo, box.x_hi
+    rng = np.random.default_rng(seed)
+    best: Any = None
+    for k in range(starts):
+        g = g0 if k == 0 else np.clip(g0 * np.exp(rng.uniform(-math.log(3), math.log(3), g0.size)), lo, hi)
+        x0 = np.clip(_unknowns(g, a0, r0, fit_rate0), x_lo, x_hi)
+        if solver == "lm":
+            res: Any = levenberg_marquardt(prob.residuals, x0, prob.jacobian, bounds=(x_lo, x_hi), ftol=ftol, xtol=ftol, gtol=ftol,
+                                     max_nfev=max_nfev)
+            if res.status in (MAX_NFEV, STALLED):  # stalled in a curved valley or out of evaluations: finish with scipy's trf
+                lm_msg = res.message
+                res = scipy_least_squares(
+                    prob.residuals, res.x, jac=prob.jacobian, bounds=(x_lo, x_hi), method="trf", x_scale="jac",
+                    ftol=ftol, xtol=ftol, gtol=ftol, max_nfev=max(4 * max_nfev, 50),
+                )
+                res.message = f"lm: {lm_msg}; then scipy trf: {res.message}"
+        else:
+            res = scipy_least_squares(
+                prob.residuals, x0, jac=prob.jacobian, bounds=(x_lo, x_hi), method="trf", x_scale="jac",
+                ftol=ftol, xtol=ftol, gtol=ftol, max_nfev=max_nfev,
+            )
+        if best is None or res.cost < best.cost:
+            best = res
+    assert best is not None
+    return best
+
+
+@dataclass(frozen=True)
+class _Uncertainty:
+    s2: float  # residual variance [deg^2]
+    se: np.ndarray  # standard errors of all unknowns (physical units; inf where undetermined)
+    corr: np.ndarray  # correlation matrix of the free parameters
+    deficient: int  # rank deficiency of J
+    undetermined: np.ndarray  # unknowns along a null direction of J
+
+
+def _uncertainty(prob: Problem, x: np.ndarray, resid: np.ndarray, ssr: float) -> _Uncertainty:
+    """Covariance ``s^2 (J^T J)^-1`` from a central-difference Jacobian at the optimum."""
+    dof = max(prob.nres - x.size, 1)
+    s2 = ssr / dof
+    J = prob.jacobian(x, central=True)
+    # (J^T J)^-1 from the column-scaled Gram matrix (cheap, no BLAS on the tall J); directions whose
+    # singular value is below 1e-6 of the largest are treated as undetermined
+    G, _, _ = normal_equations(J, resid)
+    dn = np.sqrt(np.diag(G))
+    dn = np.where(dn > 0, dn, 1.0)
+    lam, V = np.linalg.eigh(G / np.outer(dn, dn))
+    lam_tol = max(float(lam.max()), 0.0) * 1e-12
+    keep = lam > lam_tol
+    inv = np.where(keep, 1.0 / np.where(keep, lam, 1.0), 0.0)
+    cov_x = ((V * inv) @ V.T) / np.outer(dn, dn) * s2
+    deficient = int(np.sum(~keep))
+    Vt = V.T
+    sc = np.concatenate([prob.scale, np.ones(x.size - prob.ng)])
+    cov = cov_x * np.outer(sc, sc)
+    se_all = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    undetermined = np.zeros(x.size, dtype=bool)
+    if deficient:  # parameters moving along a null direction of J are not determined at all
+        null = Vt[~keep]
+        undetermined = np.max(np.abs(null), axis=0) > 1e-3
+        se_all = np.where(undetermined, np.inf, se_all)
+    se_g = se_all[: prob.ng]
+    d = np.where(se_g > 0, se_g, 1.0)
+    corr = cov[: prob.ng, : prob.ng] / np.outer(d, d)
+    np.fill_diagonal(corr, 1.0)
+    return _Uncertainty(s2, se_all, corr, deficient, undetermined)
+
+
+def _estimates(
+    fitted: AxisModel, free: list[str], g: np.ndarray, bnds: Mapping[str, tuple[float, float]], unc: _Uncertainty,
+    warnings: list[str],
+) -> list[ParamEstimate]:
+    """Every fittable parameter (free ones with SE and 95 % interval); warnings for bounds and poor determination."""
+    se_g = unc.se[: len(free)]
+    estimates = []
+    for name in FITTABLE:
+        unit = FITTABLE[name][1]
+        if name in free:
+            i = free.index(name)
+            v = float(g[i])
+            lo_b, hi_b = bnds[name]
+            at_b = bool(math.isclose(v, lo_b, rel_tol=1e-6, abs_tol=1e-12) or math.isclose(v, hi_b, rel_tol=1e-6, abs_tol=1e-12))
+            if at_b:
+                warnings.append(f"{name} = {v:.6g} {unit} is at its bound [{lo_b:g}, {hi_b:g}]; its standard error is not meaningful")
+            se = float(se_g[i])
+            estimates.append(ParamEstimate(name, v, unit, True, se, v - _Z95 * se, v + _Z95 * se, at_b))
+            if v != 0 and math.isfinite(se) and se > abs(v):
+                warnings.append(f"{name} is poorly determined: standard error {se:.3g} exceeds the value {v:.3g} {unit}")
+        else:
+            estimates.append(ParamEstimate(name, get_value(fitted, name), unit, False))
+    return estimates
+
+
+def fit_initial_only(model: AxisModel, exps: list[Experiment], backend: str, fit_rate0: bool) -> list[tuple[float, float]]:
+    """Initial angle [rad] and rate [rad/s] of each (validation) log with the model fixed."""
+    from scipy.optimize import least_squares as scipy_least_squares
+
+    out = []
+    for e in exps:
+        prob = Problem(model, [], [e], backend, fit_rate0)
+        x0 = np.array([e.angle[0]] + ([rate_guess(e)] if fit_rate0 else []))
+        res = scipy_least_squares(prob.residuals, x0, jac=prob.jacobian, method="trf", x_scale="jac", ftol=1e-12, xtol=1e-12,
+                                  gtol=1e-12, max_nfev=100)
+        _, a0, r0 = prob.split(res.x)
+        out.append((float(a0[0]), float(r0[0])))
+    return out
+
+
+def _check_arguments(exps: list[Experiment], model: Any, backend: str, solver: str, starts: Any) -> None:
+    if not exps:
+        raise ParameterError("fit needs at least one estimation log")
+    if not isinstance(model, AxisModel):
+        raise ParameterError(f"model must be an AxisModel, got {type(model).__name__}")
+    check_backend(backend)
+    if solver not in SOLVERS:
+        raise ParameterError(f"solver = {solver!r} is not valid: must be 'lm' or 'scipy'")
+    if not (isinstance(starts, int) and starts >= 1):
+        raise ParameterError(f"starts = {starts!r} must be an integer >= 1")
+
+
+def fit(
+    experiments: Sequence[Experiment],
+    model: AxisModel,
+    *,
+    free: Iterable[str] = DEFAULT_FREE,
+    bounds: Mapping[str, tuple[float, float]] | None = None,
+    validate: Sequence[Experiment] = (),
+    damping: str = "linear",
+    fit_initial_rate: bool = True,
+    starts: int = 1,
+    seed: int = 0,
+    backend: str = "compiled",
+    max_nfev: int = 200,
+    ftol: float = 1e-8,
+    solver: str = "lm",
+    split_damping: bool = True,
+) -> FitResult:
+    """Joint least-squares fit of ``model``'s free parameters to ``experiments``.
+
+    Parameters
+    ----------
+    experiments:
+        Estimation logs (:func:`~aquarom.aqua.logs.load_log`), all of one axis.
+    model:
+        Starting model (e.g. the axis preset); its fixed parameters, ``I`` included, are kept.
+    free:
+        Model parameters to fit (see :data:`~aquarom.aqua.identify.FITTABLE`); the others stay as in ``model``.
+    bounds:
+        ``{name: (low, high)}`` overriding the default bounds (SI units).
+    validate:
+        Validation logs: predicted with the fitted parameters (initial state fitted).
+    damping:
+        ``"linear"`` (the paper's model: ``c2`` fixed at 0) or ``"linear+quadratic"``
+        (``c2`` free as well).
+    fit_initial_rate:
+        Fit each log's initial rate (default) or take it from the log's rate column
+        (0 if absent).
+    starts:
+        Number of starts; the extra ones perturb the free parameters at random
+        (log-uniform within a factor 3, seeded) and the best is kept.
+    seed:
+        Seed of the extra starts.
+    backend:
+        ``"compiled"`` or ``"reference"`` (plain Python, for checks and benchmarks).
+    max_nfev:
+        Limit on residual evaluations per start (Jacobian evaluations not counted).
+    ftol:
+        Stop when an accepted step lowers the cost by less than this fraction.
+    split_damping:
+        With ``damping="linear+quadratic"`` and a start without quadratic damping, start
+        from half the linear damping plus an equal quadratic share at the 90th-percentile
+        rate (default), or from ``c2 = 0`` exactly (``False``).
+    solver:
+        ``"lm"`` (default: the bounded Levenberg-Marquardt of
+        :func:`aquarom.optimize.least_squares.levenberg_marquardt`, fast for many samples, handing
+        over to SciPy's trust-region reflective method if it stalls) or ``"scipy"``
+        (:func:`scipy.optimize.least_squares`, trust-region reflective, alone); both minimise
+        the same sum of squares.
+    """
+    t_start = time.perf_counter()
+    exps = list(experiments)
+    vals = list(validate)
+    _check_arguments(exps, model, backend, solver, starts)
+    damping = "linear+quadratic" if damping == "quadratic" else damping
+    model, free_l, bnds = check_free_and_bounds(model, list(free), bounds, damping)
+    model, start_notes = starting_values(model, free_l, bnds, exps, split_damping)
+    prob = Problem(model, free_l, exps, backend, fit_initial_rate)
+    lo = np.array([bnds[n][0] for n in free_l]) / prob.scale
+    hi = np.array([bnds[n][1] for n in free_l]) / prob.scale
+    prob.x_lo, prob.x_hi = lo, hi
+    a0 = np.array([e.angle[0] for e in exps])
+    r0 = prob.rate0_fixed.copy()
+    box = _Box(
+        lo, hi,
+        np.concatenate([lo, np.full(prob.ne, -np.inf)] + ([np.full(prob.ne, -50.0)] if fit_initial_rate else [])),
+        np.concatenate([hi, np.full(prob.ne, np.inf)] + ([np.full(prob.ne, 50.0)] if fit_initial_rate else [])),
+    )
+    g0 = _choose_start(prob, model, exps, free_l, box, a0, r0, fit_initial_rate, start_notes)
+    best = _optimise(prob, g0, a0, r0, box, starts=starts, seed=seed, solver=solver, ftol=ftol, max_nfev=max_nfev,
+                     fit_rate0=fit_initial_rate)
+    x = best.x
+    g, a0f, r0f = prob.split(x)
+    fitted = prob.model_for(g)
+    resid = prob.residuals(x)
+    ssr = float(np.dot(resid, resid))
+    N = prob.nres
+    kfree = x.size
+    unc = _uncertainty(prob, x, resid, ssr)
+
+    warnings: list[str] = []
+    notes = [
+        f"I is fixed at {fitted.body.inertia:g} kg m^2 (not identifiable: I, C1, C2, K1, K2, T_sat and M_off can all be "
+        "scaled by one factor without changing the response); the fitted values are the identifiable ratios "
+        "C1/I, C2/I, K1/I, K2/I, T_sat/I, M_off/I times this I",
+        "each log's initial angle (which absorbs a constant IMU angle bias) "
+        + ("and initial rate are" if fit_initial_rate else "is")
+        + " fitted; validation logs get their own initial state with the model parameters fixed",
+        f"standard errors from a central-difference Jacobian, s^2 = SSR/(N-k) = {unc.s2:.4g} deg^2, 95 % intervals = +-1.96 SE",
+    ] + start_notes
+    if unc.deficient:
+        names_u = [free_l[i] for i in range(prob.ng) if unc.undetermined[i]]
+        warnings.append(
+            f"the Jacobian is rank-deficient by {unc.deficient}: "
+            + (f"{', '.join(names_u)} not determined by these logs (no influence on the angle, e.g. a torque limit that never acts); "
+               "fix them or use logs that excite them" if names_u else "some combinations of the initial states are not determined")
+        )
+    estimates = _estimates(fitted, free_l, g, bnds, unc, warnings)
+    corr = unc.corr
+    pairs = [
+        f"{free_l[i]}-{free_l[j]} ({corr[i, j]:+.3f})"
+        for i in range(prob.ng)
+        for j in range(i + 1, prob.ng)
+        if abs(corr[i, j]) > _CORR_WARN
+    ]
+    if pairs:
+        warnings.append(
+            f"strongly correlated parameters (|r| > {_CORR_WARN}): {', '.join(pairs)}; the logs hardly separate them "
+            "(their combinations are well determined, the single values less so)"
+        )
+
+    preds = prob.predict(g, a0f, r0f)
+    est_metrics = tuple(
+        log_metrics(e.name, "estimation", e.angle, p, float(a), float(r)) for e, p, a, r in zip(exps, preds, a0f, r0f)
+    )
+    lag = [m.residual_lag1 for m in est_metrics if math.isfinite(m.residual_lag1)]
+    if lag and max(lag) > 0.5:
+        warnings.append(
+            f"residuals are strongly autocorrelated (lag-1 up to {max(lag):.2f}): model error or coloured noise; "
+            "the standard errors and intervals are then too optimistic"
+        )
+    predictions = {e.name: {"t": e.t, "measured_deg": np.degrees(e.angle), "model_deg": np.degrees(p), "role": "estimation"}
+                   for e, p in zip(exps, preds)}
+    val_metrics: list[LogMetrics] = []
+    if vals:
+        inits = fit_initial_only(fitted, vals, backend, fit_initial_rate)
+        for e, (a, r) in zip(vals, inits):
+            p = simulate_experiment(fitted, e, a, r, backend=backend)
+            val_metrics.append(log_metrics(e.name, "validation", e.angle, p, a, r))
+            predictions[e.name] = {"t": e.t, "measured_deg": np.degrees(e.angle), "model_deg": np.degrees(p), "role": "validation"}
+    lnL = N * math.log(ssr / N) if ssr > 0 else -math.inf
+    for e in exps + vals:
+        for note in e.notes:
+            notes.append(f"{e.name}: {note}")
+    return FitResult(
+        model=fitted,
+        estimates=tuple(estimates),
+        free=tuple(free_l),
+        correlation=corr,
+        estimation=est_metrics,
+        validation=tuple(val_metrics),
+        ssr=ssr,
+        n=N,
+        k=kfree,
+        aic=lnL + 2 * kfree,
+        bic=lnL + kfree * math.log(N),
+        sigma_deg=math.sqrt(unc.s2),
+        damping=damping,
+        warnings=tuple(warnings),
+        notes=tuple(notes),
+        optimizer={
+            "success": bool(best.success),
+            "status": int(best.status),
+            "message": str(best.message),
+            "nfev": int(prob.nfev),
+            "starts": starts,
+            "solver": solver,
+            "backend": backend,
+            "seconds": time.perf_counter() - t_start,
+        },
+        predictions=predictions,
+    )

@@ -1,0 +1,196 @@
+"""Residuals and Jacobian of a fit: replaying the logs through the model.
+
+Each log is replayed with its command held between samples (zero-order hold) on the
+model's grid starting at the log's first sample (:func:`prepare`, :func:`replay`); the
+model angle is interpolated at the log's sample times. :class:`Problem` stacks the angle
+errors [deg] of several logs into one residual vector over the free parameters (scaled by
+:func:`~aquarom.aqua.identify.problem.typical_scale`) and each log's initial angle and rate,
+and differentiates it (finite differences; exact columns for the initial angles).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...errors import DataFormatError, ParameterError
+from .. import model as _m
+from ..logs import Experiment
+from ..params import AxisModel
+from .problem import get_value, rate_guess, typical_scale, with_values
+
+__all__ = ["Prepared", "prepare", "initial_state_for", "replay", "simulate_experiment", "Problem"]
+
+
+@dataclass(frozen=True)
+class Prepared:
+    """A log laid out on the model grid: the held command, and where each log sample falls."""
+
+    exp: Experiment
+    cmd: np.ndarray  # command on the model grid
+    idx: np.ndarray  # left grid index of each log sample
+    w: np.ndarray  # interpolation weight of idx + 1
+    y0: float  # filter state y(-1)
+    first_cmd: float
+    stride: int = 0  # > 0: the log samples are exactly every `stride` grid points (no interpolation)
+
+
+def prepare(exp: Experiment, model: AxisModel) -> Prepared:
+    """Lay ``exp`` out on ``model``'s grid (see :class:`Prepared`)."""
+    T = model.filter.period
+    t = exp.t - exp.t[0]
+    n = int(math.floor(t[-1] / T + 1e-9)) + 2
+    if n > 20_000_000:
+        raise DataFormatError(f"{exp.name}: {exp.duration:g} s at T = {T:g} s is {n} steps; the limit is 2e7 per log")
+    grid = np.arange(n) * T
+    k = np.searchsorted(t, grid + 1e-9, side="right") - 1
+    cmd = exp.command_pct[np.clip(k, 0, t.size - 1)]
+    pos = t / T
+    idx = np.minimum(np.floor(pos + 1e-9).astype(np.int64), n - 2)
+    w = np.clip(pos - idx, 0.0, 1.0)
+    stride = 0
+    if idx.size > 1 and np.all(w < 1e-9):
+        k = int(idx[1] - idx[0])
+        if k > 0 and np.array_equal(idx, np.arange(idx.size) * k):
+            stride = k
+    return Prepared(exp, np.ascontiguousarray(cmd), idx, w, float(exp.command_pct[0]), float(exp.command_pct[0]), stride)
+
+
+def initial_state_for(model: AxisModel, prep: Prepared, angle0: float, rate0: float) -> _m.AxisState:
+    """Filter and surface settled under the first command; the body at ``angle0`` [rad], ``rate0`` [rad/s]."""
+    ss = _m.steady_state(model, prep.first_cmd)
+    return _m.AxisState(prep.y0, ss["surface"], angle0, rate0)
+
+
+def replay(
+    model: AxisModel, prep: Prepared, angle0: float, rate0: float, backend: str, packed: _m.KernelParams | None = None
+) -> np.ndarray:
+    """Model angle [rad] at the log's sample times."""
+    init = initial_state_for(model, prep, angle0, rate0)
+    if backend == "compiled":
+        out, _, n_done = _m.run_compiled(packed if packed is not None else _m.pack(model), prep.cmd, init, record=False)
+        phi = out[:, 0]
+    else:
+        out, _, n_done = _m.run_reference(model, prep.cmd, init)
+        phi = out[:, 3]
+    if n_done < prep.cmd.size:
+        return np.full(prep.idx.size, np.nan)
+    if prep.stride:
+        return phi[: prep.stride * prep.idx.size : prep.stride]
+    return (1.0 - prep.w) * phi[prep.idx] + prep.w * phi[prep.idx + 1]
+
+
+def simulate_experiment(
+    model: AxisModel, exp: Experiment, angle0: float | None = None, rate0: float = 0.0, *, backend: str = "compiled"
+) -> np.ndarray:
+    """The model's angle [rad] at the log's sample times, for the log's command.
+
+    ``angle0`` defaults to the first measured angle.
+    """
+    prep = prepare(exp, model)
+    return replay(model, prep, float(exp.angle[0] if angle0 is None else angle0), float(rate0), backend)
+
+
+class Problem:
+    """Stacked residuals [deg] of several experiments and their Jacobian.
+
+    The unknowns are ``x = [free parameters / scale, initial angles [rad], initial rates
+    [rad/s] (if fitted)]``; :meth:`split` takes them apart. ``x_lo``/``x_hi`` (the scaled
+    bounds of the free parameters) keep the finite-difference steps inside the box.
+    """
+
+    def __init__(self, model: AxisModel, free: list[str], exps: list[Experiment], backend: str, fit_rate0: bool):
+        self.base = model
+        self.free = free
+        self.exps = exps
+        self.backend = backend
+        self.fit_rate0 = fit_rate0
+        self.preps = [prepare(e, model) for e in exps]
+        self.meas = [e.angle for e in exps]
+        self.ne = len(exps)
+        self.ng = len(free)
+        self.scale = np.array([typical_scale(n, get_value(model, n), model) for n in free])
+        self.rate0_fixed = np.array([rate_guess(e) for e in exps])
+        self.offsets = np.cumsum([0] + [e.n for e in exps])
+        self.x_lo = np.full(self.ng, -np.inf)
+        self.x_hi = np.full(self.ng, np.inf)
+        self.nres = int(self.offsets[-1])
+        self.nfev = 0
+
+    def split(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(free parameter values [SI], initial angles [rad], initial rates [rad/s])`` of ``x``."""
+        g = x[: self.ng] * self.scale
+        a0 = x[self.ng : self.ng + self.ne]
+        r0 = x[self.ng + self.ne :] if self.fit_rate0 else self.rate0_fixed
+        return g, a0, r0
+
+    def model_for(self, g: np.ndarray) -> AxisModel:
+        """The model with the free parameters at ``g`` [SI]."""
+        return with_values(self.base, dict(zip(self.free, g)))
+
+    def predict(self, g: np.ndarray, a0: np.ndarray, r0: np.ndarray) -> list[np.ndarray]:
+        """The model angle [rad] at each log's sample times."""
+        model = self.model_for(g)
+        packed = _m.pack(model) if self.backend == "compiled" else None
+        return [replay(model, p, float(a), float(r), self.backend, packed) for p, a, r in zip(self.preps, a0, r0)]
+
+    def residuals(self, x: np.ndarray) -> np.ndarray:
+        """Model minus measured angle [deg], all logs stacked (1e6 where the model fails)."""
+        self.nfev += 1
+        try:
+            pred = self.predict(*self.split(x))
+        except ParameterError:
+            return np.full(self.nres, 1e6)
+        r = np.empty(self.nres)
+        for j, p in enumerate(pred):
+            sl = slice(self.offsets[j], self.offsets[j + 1])
+            np.subtract(p, self.meas[j], out=r[sl])
+        r *= 180.0 / math.pi
+        if not np.all(np.isfinite(r)):
+            r[~np.isfinite(r)] = 1e6
+        return r
+
+    def jacobian(self, x: np.ndarray, central: bool = False) -> np.ndarray:
+        """Jacobian of :meth:`residuals` (forward or ``central`` differences; exact for the initial angles)."""
+        nx = x.size
+        J = np.zeros((self.nres, nx))
+        g, a0, r0 = self.split(x)
+        base = None if central else self.residuals(x)
+        for i in range(self.ng):
+            h = 1e-6 * max(abs(x[i]), 1.0)
+            up_ok = x[i] + h <= self.x_hi[i]
+            down_ok = x[i] - h >= self.x_lo[i]
+            if central and up_ok and down_ok:
+                xp, xm = x.copy(), x.copy()
+                xp[i] += h
+                xm[i] -= h
+                J[:, i] = (self.residuals(xp) - self.residuals(xm)) / (2 * h)
+            else:  # one-sided, staying inside the bounds
+                if base is None:
+                    base = self.residuals(x)
+                hh = h if up_ok else -h
+                xp = x.copy()
+                xp[i] += hh
+                J[:, i] = (self.residuals(xp) - base) / hh
+        # initial angles: exact (the dynamics do not depend on the angle)
+        for j in range(self.ne):
+            J[self.offsets[j] : self.offsets[j + 1], self.ng + j] = math.degrees(1.0)
+        if self.fit_rate0:
+            h = 1e-6
+            cols = self.ng + self.ne + np.arange(self.ne)
+            xp = x.copy()
+            xp[cols] += h
+            if central:
+                xm = x.copy()
+                xm[cols] -= h
+                d = (self.residuals(xp) - self.residuals(xm)) / (2 * h)
+            else:
+                d = (self.residuals(xp) - base) / h
+            for j in range(self.ne):
+                sl = slice(self.offsets[j], self.offsets[j + 1])
+                J[sl, cols[j]] = d[sl]
+        return J
+
+

@@ -1,0 +1,165 @@
+"""The result objects of a fit: parameter estimates, agreement per log, the whole fit."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ...metrics import fit_metrics
+from ..params import AxisModel
+
+__all__ = ["ParamEstimate", "LogMetrics", "FitResult", "log_metrics", "lag1"]
+
+
+@dataclass(frozen=True)
+class ParamEstimate:
+    """One parameter of a fit: value, unit, standard error and 95 % interval (``nan`` if fixed)."""
+
+    name: str
+    value: float
+    unit: str
+    free: bool
+    se: float = math.nan
+    ci_low: float = math.nan
+    ci_high: float = math.nan
+    at_bound: bool = False
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name, "value": self.value, "unit": self.unit, "free": self.free, "se": self.se,
+            "ci95": [self.ci_low, self.ci_high], "rel_se": self.se / abs(self.value) if self.free and self.value else math.nan,
+            "at_bound": self.at_bound,
+        }
+
+
+@dataclass(frozen=True)
+class LogMetrics:
+    """Agreement of the model with one log (angles in degrees)."""
+
+    name: str
+    role: str  # "estimation" or "validation"
+    fit_percent: float
+    rmse_deg: float
+    max_error_deg: float
+    range_deg: float
+    max_error_percent_of_range: float
+    n: int
+    angle0_deg: float
+    rate0_deg_s: float
+    residual_lag1: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """Outcome of :func:`fit`.
+
+    Attributes
+    ----------
+    model: the fitted axis model (fixed parameters as given).
+    estimates: every fittable parameter, free or fixed.
+    free: names of the free model parameters.
+    correlation: correlation matrix of the free model parameters (order of ``free``).
+    estimation, validation: per-log metrics.
+    ssr: sum of squared angle errors over the estimation logs [deg^2].
+    n: number of estimation samples. k: number of free parameters (model + initial states).
+    aic, bic: ``N ln(SSR/N) + 2k`` and ``N ln(SSR/N) + k ln N``.
+    sigma_deg: residual standard deviation [deg].
+    damping: ``"linear"`` or ``"linear+quadratic"``.
+    warnings, notes: what the user must know (correlations, bounds, identifiability).
+    optimizer: status, message, evaluations, seconds.
+    predictions: measured and model angle per log [deg] (for plots; not in JSON).
+    """
+
+    model: AxisModel
+    estimates: tuple[ParamEstimate, ...]
+    free: tuple[str, ...]
+    correlation: np.ndarray
+    estimation: tuple[LogMetrics, ...]
+    validation: tuple[LogMetrics, ...]
+    ssr: float
+    n: int
+    k: int
+    aic: float
+    bic: float
+    sigma_deg: float
+    damping: str
+    warnings: tuple[str, ...]
+    notes: tuple[str, ...]
+    optimizer: dict[str, Any]
+    predictions: dict[str, dict[str, np.ndarray]] = field(default_factory=dict, repr=False)
+
+    @property
+    def ok(self) -> bool:
+        return bool(self.optimizer.get("success", False))
+
+    def estimate(self, name: str) -> ParamEstimate:
+        for e in self.estimates:
+            if e.name == name:
+                return e
+        raise KeyError(name)
+
+    def summary(self, role: str = "estimation") -> dict[str, float]:
+        """Pooled metrics over the logs of ``role``: worst max error, mean fit %, ..."""
+        logs = self.estimation if role == "estimation" else self.validation
+        if not logs:
+            return {}
+        return {
+            "fit_percent_mean": float(np.mean([m.fit_percent for m in logs])),
+            "fit_percent_min": float(np.min([m.fit_percent for m in logs])),
+            "rmse_deg_max": float(np.max([m.rmse_deg for m in logs])),
+            "max_error_deg": float(np.max([m.max_error_deg for m in logs])),
+            "max_error_percent_of_range": float(np.max([m.max_error_percent_of_range for m in logs])),
+        }
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "axis": self.model.axis,
+            "damping": self.damping,
+            "free": list(self.free),
+            "parameters": [e.to_dict() for e in self.estimates],
+            "correlation": {"names": list(self.free), "matrix": self.correlation.tolist()},
+            "estimation": [m.to_dict() for m in self.estimation],
+            "validation": [m.to_dict() for m in self.validation],
+            "estimation_summary": self.summary("estimation"),
+            "validation_summary": self.summary("validation"),
+            "ssr_deg2": self.ssr,
+            "n": self.n,
+            "k": self.k,
+            "aic": self.aic,
+            "bic": self.bic,
+            "sigma_deg": self.sigma_deg,
+            "warnings": list(self.warnings),
+            "notes": list(self.notes),
+            "optimizer": self.optimizer,
+            "model": self.model.to_dict(),
+            "normalised": self.model.normalised(),
+        }
+
+
+# =============================================================================
+
+
+def lag1(r: np.ndarray) -> float:
+    """Lag-1 autocorrelation of the residuals ``r`` (NaN for fewer than 3 samples or zero variance)."""
+    r = r - r.mean()
+    den = float(np.sum(r * r))
+    return float(np.sum(r[:-1] * r[1:]) / den) if den > 0 and r.size > 2 else math.nan
+
+
+def log_metrics(name: str, role: str, meas: np.ndarray, pred: np.ndarray, a0: float, r0: float) -> LogMetrics:
+    """Agreement of the model angle ``pred`` with the measured ``meas`` [rad] of one log, in degrees."""
+    ym, yp = np.degrees(meas), np.degrees(pred)
+    if not np.all(np.isfinite(yp)):
+        nan = math.nan
+        return LogMetrics(name, role, nan, nan, nan, float(np.ptp(ym)), nan, int(ym.size), math.degrees(a0), math.degrees(r0), nan)
+    m = fit_metrics(ym, yp)
+    return LogMetrics(
+        name, role, m.fit_percent, m.rmse, m.max_error, m.range, m.max_error_percent_of_range, m.n,
+        math.degrees(a0), math.degrees(r0), lag1(yp - ym),
+    )

@@ -12,7 +12,8 @@ provider ``aquarom reproduce aqua`` loads, and ``aquarom reproduce aqua.table1.p
 runs one claim. Computations that several claims share (the characterisation of a
 preset, the synthetic fits) go through :meth:`Context.memo <aquarom.claims.Context.memo>`.
 Claims tagged ``quick`` need only the presets' characterisation (seconds); the others fit
-synthetic logs or search a parameter grid.
+synthetic logs (``fit``) or search a parameter grid (``slow``). Claims tagged ``calibrated``
+are true by construction of the stored presets (a calibration target, checked).
 """
 
 from __future__ import annotations
@@ -224,7 +225,7 @@ def table1_pitch(ctx: Context) -> Claim:
     return _table1(ctx, "pitch", table_ms=200.0, text_ms=250.0)
 
 
-@CLAIMS.add("aqua.text.pitch_response_time", tags=("quick",))
+@CLAIMS.add("aqua.text.pitch_response_time", tags=("quick", "calibrated"))
 def text_pitch_response_time(ctx: Context) -> Claim:
     """Section III's pitch response time (250 ms): a calibration target."""
     return _text_response_time(ctx, "pitch", text_ms=250.0)
@@ -236,13 +237,13 @@ def table1_roll(ctx: Context) -> Claim:
     return _table1(ctx, "roll", table_ms=250.0, text_ms=200.0)
 
 
-@CLAIMS.add("aqua.text.roll_response_time", tags=("quick",))
+@CLAIMS.add("aqua.text.roll_response_time", tags=("quick", "calibrated"))
 def text_roll_response_time(ctx: Context) -> Claim:
     """Section III's roll response time (200 ms): a calibration target."""
     return _text_response_time(ctx, "roll", text_ms=200.0)
 
 
-@CLAIMS.add("aqua.table1.yaw", tags=("quick",))
+@CLAIMS.add("aqua.table1.yaw", tags=("quick", "calibrated"))
 def table1_yaw(ctx: Context) -> Claim:
     """The yaw average response time of 1300 ms over the tested commands: a calibration target."""
     yaw_cmds = [25.0, 50.0, 100.0, -25.0, -50.0, -100.0]
@@ -383,25 +384,25 @@ def _linear(ctx: Context, axis: str) -> Claim:
     )
 
 
-@CLAIMS.add("aqua.fig3.pitch_max_rate", tags=("quick",))
+@CLAIMS.add("aqua.fig3.pitch_max_rate", tags=("quick", "calibrated"))
 def fig3_pitch_max_rate(ctx: Context) -> Claim:
     """Pitch maximum rate 20 deg/s: a calibration target."""
     return _max_rate(ctx, "pitch", 20.0, 19.0, 21.0, "+-5 %: 'stood at 20 deg/s'")
 
 
-@CLAIMS.add("aqua.fig3.pitch_linear", tags=("quick",))
+@CLAIMS.add("aqua.fig3.pitch_linear", tags=("quick", "calibrated"))
 def fig3_pitch_linear(ctx: Context) -> Claim:
     """The pitch steady rate is linear in the command (Fig. 3)."""
     return _linear(ctx, "pitch")
 
 
-@CLAIMS.add("aqua.fig3.roll_max_rate", tags=("quick",))
+@CLAIMS.add("aqua.fig3.roll_max_rate", tags=("quick", "calibrated"))
 def fig3_roll_max_rate(ctx: Context) -> Claim:
     """Roll maximum rate 'exceeding 90 deg/s': a calibration target."""
     return _max_rate(ctx, "roll", "exceeding 90", 90.0, 100.0, "'exceeding 90 deg/s' read as 90-100 deg/s (preset target: 95)")
 
 
-@CLAIMS.add("aqua.fig3.roll_linear", tags=("quick",))
+@CLAIMS.add("aqua.fig3.roll_linear", tags=("quick", "calibrated"))
 def fig3_roll_linear(ctx: Context) -> Claim:
     """The roll steady rate is linear in the command (Fig. 3)."""
     return _linear(ctx, "roll")
@@ -419,7 +420,7 @@ def _yaw_max(ctx: Context) -> float:
     return 0.5 * (abs(r[100.0]) + abs(r[-100.0]))
 
 
-@CLAIMS.add("aqua.fig3.yaw_max_rate", tags=("quick",))
+@CLAIMS.add("aqua.fig3.yaw_max_rate", tags=("quick", "calibrated"))
 def fig3_yaw_max_rate(ctx: Context) -> Claim:
     """Yaw maximum rate approximately 12 deg/s: a calibration target."""
     r = _yaw_rates(ctx)
@@ -433,7 +434,7 @@ def fig3_yaw_max_rate(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("aqua.yaw.saturation_over_75", tags=("quick",))
+@CLAIMS.add("aqua.yaw.saturation_over_75", tags=("quick", "calibrated"))
 def yaw_saturation_over_75(ctx: Context) -> Claim:
     """The yaw rate saturates above 75 %: a calibration target."""
     r = _yaw_rates(ctx)

@@ -51,11 +51,11 @@ def main() -> None:
 
     fit(exps[:1], start)  # warm-up: load the cached kernel (or compile it once)
     t_ours, all_ours, r_ours = timed(lambda: fit(exps, start), args.repeats)
-    print(f"ours  (numba kernel + bounded LM)   median {t_ours:8.3f} s  runs {['%.3f' % x for x in all_ours]}  nfev {r_ours.optimizer['nfev']}")
+    print(f"ours  (numba kernel + bounded LM)   median {t_ours:8.3f} s  runs {[f'{x:.3f}' for x in all_ours]}  nfev {r_ours.optimizer['nfev']}")
     t_mid, _, r_mid = timed(lambda: fit(exps, start, solver="scipy"), 1)
     print(f"      (numba kernel + scipy trf)           {t_mid:8.3f} s  nfev {r_mid.optimizer['nfev']}")
     t_base, all_base, r_base = timed(lambda: fit(exps, start, solver="scipy", backend="reference"), args.baseline_repeats)
-    print(f"base  (python loop + scipy trf)     median {t_base:8.3f} s  runs {['%.3f' % x for x in all_base]}  nfev {r_base.optimizer['nfev']}")
+    print(f"base  (python loop + scipy trf)     median {t_base:8.3f} s  runs {[f'{x:.3f}' for x in all_base]}  nfev {r_base.optimizer['nfev']}")
     print(f"ratio baseline / ours = {t_base / t_ours:.1f}x;  target: ours < 5 s -> {'met' if t_ours < 5 else 'NOT met'}")
     print("agreement (ours vs baseline, in units of our standard error) and truth:")
     for name in r_ours.free:

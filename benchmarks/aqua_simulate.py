@@ -5,7 +5,6 @@
 
 from __future__ import annotations
 
-
 import numpy as np
 from _timing import timed
 
@@ -13,7 +12,6 @@ from aquarom.aqua.model import pack, run_compiled, run_reference
 from aquarom.aqua.params import preset
 from aquarom.aqua.simulation import simulate, simulate_batch
 from aquarom.aqua.synth import command_sequence
-
 
 
 def main() -> None:

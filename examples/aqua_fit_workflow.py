@@ -34,8 +34,8 @@ for e in result.estimates:
     if e.free:
         print(f"{e.name:6s} = {e.value:9.4g} +- {e.se:.2g} {e.unit:14s} (95 % [{e.ci_low:.4g}, {e.ci_high:.4g}])")
 for m in result.estimation + result.validation:
-    print(f"{Path(m.name).name:12s} {m.role:10s} fit {m.fit_percent:5.1f} %  max error {m.max_error_deg:.2f} deg "
-          f"({m.max_error_percent_of_range:.1f} % of range)")
+    print(f"{Path(m.name).name:12s} {m.role:10s} fit {m.fit_pct:5.1f} %  max error {m.max_error_deg:.2f} deg "
+          f"({m.max_error_pct_of_range:.1f} % of range)")
 for w in result.warnings:
     print("warning:", w)
 

@@ -19,13 +19,12 @@ theta = flipper_angles(t, gait, pitch_pct=pitch)
 for name, col in zip(FLIPPERS, theta.T):
     print(f"{name:13s} mean over the last two cycles {math.degrees(col[t >= 1.2].mean()):6.1f} deg")
 if "--plot" in sys.argv:
-    from aquarom.aqua.plots import _plt
+    from aquarom.plotting import save_figure, subplots
 
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(8, 4))
+    fig, ax = subplots(figsize=(8, 4))
     for name, col in zip(FLIPPERS, theta.T):
         ax.plot(t, np.degrees(col), lw=0.8, label=name)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("flipper angle [deg]")
     ax.legend(fontsize=7)
-    fig.savefig(sys.argv[sys.argv.index("--plot") + 1], dpi=100)
+    save_figure(fig, sys.argv[sys.argv.index("--plot") + 1], dpi=100)

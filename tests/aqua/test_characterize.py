@@ -61,3 +61,12 @@ def test_presets_are_symmetric_apart_from_offset(name):
     for c in (25.0, 50.0, 75.0, 100.0):
         assert ch.response(c).steady_rate - off == pytest.approx(-(ch.response(-c).steady_rate - off), rel=1e-9)
     assert np.isfinite([r.response_time for r in ch.responses]).all()
+
+
+def test_overshoot_percent_is_a_deprecated_alias():
+    from aquarom.errors import AquaromDeprecationWarning
+
+    r = step_response(preset("pitch"), 50.0)
+    with pytest.warns(AquaromDeprecationWarning, match="overshoot_pct"):
+        assert r.overshoot_percent == r.overshoot_pct
+    assert r.row()["overshoot_pct"] == r.overshoot_pct > 0  # the 50 % pitch step overshoots

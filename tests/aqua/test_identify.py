@@ -41,7 +41,7 @@ def test_recovers_pitch_parameters_from_noisy_logs(pitch_logs):
     # residuals at the noise level (0.3 deg white noise): fit and errors as the paper measures them
     assert r.sigma_deg == pytest.approx(0.3, rel=0.1)
     for mm in r.estimation + r.validation:
-        assert mm.fit_percent > 95 and mm.max_error_deg < 1.6 and mm.max_error_percent_of_range < 5
+        assert mm.fit_pct > 95 and mm.max_error_deg < 1.6 and mm.max_error_pct_of_range < 5
     # the initial angle absorbs the 1 deg IMU bias
     assert r.estimation[0].angle0_deg == pytest.approx(1.0, abs=0.2)
     assert any("I is fixed" in n for n in r.notes)
@@ -148,3 +148,15 @@ def test_standard_errors_are_calibrated():
         dv = np.array([r.estimate(n).value for n in r.free]) - truth
         d2.append(float(dv @ np.linalg.solve(r.correlation * np.outer(se, se), dv)))
     assert 2.5 < np.mean(d2) < 9.0
+
+
+def test_percent_names_are_deprecated_aliases():
+    from aquarom.aqua.identify import LogMetrics
+    from aquarom.errors import AquaromDeprecationWarning
+
+    m = LogMetrics("log", "estimation", 97.5, 0.3, 1.1, 40.0, 2.75, 100, 1.0, 0.0, 0.1)
+    with pytest.warns(AquaromDeprecationWarning, match="fit_pct"):
+        assert m.fit_percent == m.fit_pct == 97.5
+    with pytest.warns(AquaromDeprecationWarning, match="max_error_pct_of_range"):
+        assert m.max_error_percent_of_range == m.max_error_pct_of_range == 2.75
+    assert "fit_pct" in m.to_dict() and "fit_percent" not in m.to_dict()

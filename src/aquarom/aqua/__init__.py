@@ -32,10 +32,21 @@ the type :func:`simulate_batch` returns.
 from __future__ import annotations
 
 import importlib
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..contract import deprecated
 from ..results import BatchResult as _BatchResult
+
+if TYPE_CHECKING:  # the lazy names, for type checkers and IDEs
+    from .calibrate import TARGETS, calibrate
+    from .characterization import Characterization, StepResponse, characterize, step_response
+    from .gait import FLIPPERS, MiddleOffsetGait, amplitudes_and_offsets, flipper_angles
+    from .identify import FITTABLE, FitResult, compare_damping, fit
+    from .logs import LOG_SCHEMA, Experiment, load_log, load_logs, write_log
+    from .model import AxisState, filter_commands, steady_state, steady_state_rate, step
+    from .params import AXES, PRESETS, AxisModel, Body, CommandFilter, FlipperMoment, preset, preset_info
+    from .simulation import Command, piecewise_command, sampled_command, simulate, simulate_batch, step_command
+    from .synth import ImuNoise, command_sequence, synthesize
 
 __all__ = [
     # parameters and presets

@@ -43,17 +43,21 @@ from __future__ import annotations
 
 import math
 import sys
+from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from pathlib import Path
+from typing import Any, cast
 
 import numpy as np
 
 from ..errors import AquaromError, ParameterError
+from ..jsonutil import write_json_atomic
 from .characterization import characterize, step_responses
 from .params import (
     DEFAULT_SURFACE_ANGLE_MAX,
     PAPER_PERIOD,
     PAPER_TAU,
+    PRESETS,
     AxisModel,
     Body,
     CommandFilter,
@@ -202,7 +206,7 @@ def _solve_c_eq(target: CalibrationTarget, s: float, kappa: float) -> tuple[floa
     from scipy.optimize import brentq
 
     lo_, hi_ = sorted((a, b))
-    root = brentq(f, lo_, hi_, xtol=1e-9, rtol=1e-10, maxiter=200)
+    root = float(cast(Any, brentq)(f, lo_, hi_, xtol=1e-9, rtol=1e-10, maxiter=200))
     err = f(root)
     if abs(err) > 5e-4:  # a jump of the response time (an overshoot crossing the band edge)
         return None
@@ -301,9 +305,9 @@ def calibrate(target: CalibrationTarget | str, *, quick: bool = False) -> Calibr
                 sol = _solve_c_eq(target, s, float(k))
                 if sol is None:
                     continue
-                obj = _spread(target, build_model(target, sol[0], s, float(k)))
-                if obj < best[0]:
-                    best = (obj, (s, float(k), sol[0]))
+                spread = _spread(target, build_model(target, sol[0], s, float(k)))
+                if spread < best[0]:
+                    best = (spread, (s, float(k), sol[0]))
         if best[1] is None:
             raise AquaromError(f"calibration of {target.name!r}: no (s, kappa) on the grid reaches the response time target")
         from scipy.optimize import minimize
@@ -339,17 +343,13 @@ def calibrate(target: CalibrationTarget | str, *, quick: bool = False) -> Calibr
     return Calibration(target, model, c_eq, s, kappa, objective, achieved(model), n_eval)
 
 
-def calibrate_all(names=None, *, quick: bool = False) -> dict[str, Calibration]:
+def calibrate_all(names: Iterable[str] | None = None, *, quick: bool = False) -> dict[str, Calibration]:
     """Calibrate the presets ``names`` (default: all of :data:`TARGETS`)."""
     return {n: calibrate(TARGETS[n], quick=quick) for n in (names or TARGETS)}
 
 
-def write_presets(path=None) -> dict[str, Any]:
+def write_presets(path: str | Path | None = None) -> dict[str, Any]:
     """Re-derive every preset and write ``presets.json`` atomically; returns the document."""
-    from pathlib import Path
-
-    from ..jsonutil import write_json_atomic
-
     path = Path(path) if path else Path(__file__).with_name("presets.json")
     cals = calibrate_all()
     doc = {
@@ -363,8 +363,6 @@ def write_presets(path=None) -> dict[str, Any]:
 
 def check_presets(rel: float = 1e-3) -> list[str]:
     """Re-derive the presets and list differences from the stored ones beyond ``rel``."""
-    from .params import PRESETS
-
     problems = []
     for name, cal in calibrate_all().items():
         stored = PRESETS[name]
@@ -375,7 +373,7 @@ def check_presets(rel: float = 1e-3) -> list[str]:
     return problems
 
 
-def main(argv=None) -> int:  # pragma: no cover - maintenance entry point
+def main(argv: Sequence[str] | None = None) -> int:  # pragma: no cover - maintenance entry point
     argv = list(sys.argv[1:] if argv is None else argv)
     if "--check" in argv:
         problems = check_presets()

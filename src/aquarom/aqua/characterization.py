@@ -17,11 +17,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, cast
 
 import numpy as np
 
+from ..contract import deprecated
 from ..errors import IntegrationError, ParameterError
 from ..metrics import step_metrics
 from ..results import Reason
@@ -44,7 +45,7 @@ class StepResponse:
     steady_rate: steady-state body rate [rad/s] (analytic).
     response_time: time to stay within ``band`` of the steady rate [s] (``inf``: never).
     rise_time: 10-90 % rise time of the rate [s].
-    overshoot_percent: peak overshoot of the rate [%].
+    overshoot_pct: peak overshoot of the rate [%] (``overshoot_percent``: deprecated alias).
     peak_rate: extreme rate in the direction of the step [rad/s].
     surface_limited: the torque limit stops the surface short of its command in steady state.
     band: settling band as a fraction of ``|steady_rate|``.
@@ -55,7 +56,7 @@ class StepResponse:
     steady_rate: float
     response_time: float
     rise_time: float
-    overshoot_percent: float
+    overshoot_pct: float
     peak_rate: float
     surface_limited: bool
     band: float
@@ -69,10 +70,16 @@ class StepResponse:
             "steady_rate_deg_s": math.degrees(self.steady_rate),
             "response_time_s": self.response_time,
             "rise_time_s": self.rise_time,
-            "overshoot_pct": self.overshoot_percent,
+            "overshoot_pct": self.overshoot_pct,
             "peak_rate_deg_s": math.degrees(self.peak_rate),
             "surface_limited": self.surface_limited,
         }
+
+    @property
+    def overshoot_percent(self) -> float:
+        """Deprecated alias of :attr:`overshoot_pct`."""
+        deprecated("StepResponse.overshoot_percent", "StepResponse.overshoot_pct")
+        return self.overshoot_pct
 
 
 def default_duration(model: AxisModel) -> float:
@@ -92,7 +99,7 @@ def default_duration(model: AxisModel) -> float:
 
 def step_responses(
     model: AxisModel,
-    commands: Sequence[float],
+    commands: Sequence[float] | np.ndarray,
     *,
     band: float = 0.1,
     duration: float | None = None,
@@ -142,7 +149,7 @@ def step_responses(
                 steady_rate=float(r_ss),
                 response_time=m.response_time,
                 rise_time=m.rise_time,
-                overshoot_percent=m.overshoot_percent,
+                overshoot_pct=m.overshoot_percent,
                 peak_rate=m.peak,
                 surface_limited=bool(abs(ss["surface"]) < abs(c / 100.0 * model.surface_angle_max) * (1 - 1e-12)),
                 band=band,
@@ -153,12 +160,14 @@ def step_responses(
     return out
 
 
-def step_response(model: AxisModel, command_pct: float, **kwargs) -> StepResponse:
+def step_response(model: AxisModel, command_pct: float, **kwargs: Any) -> StepResponse:
     """Step response from zero to ``command_pct`` [%] (see :func:`step_responses`)."""
     return step_responses(model, [command_pct], **kwargs)[0]
 
 
-def response_time_curve(model: AxisModel, commands=None, *, band: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
+def response_time_curve(
+    model: AxisModel, commands: Sequence[float] | np.ndarray | None = None, *, band: float = 0.1
+) -> tuple[np.ndarray, np.ndarray]:
     """Response time [s] against command [%] (default 5 % to 100 % in 5 % steps)."""
     c = np.arange(5.0, 100.0 + 1e-9, 5.0) if commands is None else np.asarray(commands, float)
     rs = step_responses(model, c, band=band)
@@ -231,7 +240,7 @@ def saturation_command(model: AxisModel) -> float | None:
         g = lambda th: f.k1 * ((1 - f.thrust_fraction) * math.sin(th) * math.cos(th) + f.thrust_fraction * math.sin(th)) - f.t_sat  # noqa: E731
         if g(model.surface_angle_max - f.dead_band) <= 0:
             return None
-        theta = brentq(g, 0.0, model.surface_angle_max - f.dead_band) + f.dead_band
+        theta = float(cast(Any, brentq)(g, 0.0, model.surface_angle_max - f.dead_band)) + f.dead_band
     pct = 100.0 * theta / model.surface_angle_max
     return float(pct) if pct < 100.0 else None
 
@@ -277,11 +286,7 @@ def as_table(ch: Characterization) -> tuple[list[str], list[list[Any]]]:
     """Columns and rows for a printed table."""
     cols = ["command %", "steady rate deg/s", "response time ms", "rise time ms", "overshoot %", "surface limited"]
     rows = [
-        [r.command_pct, math.degrees(r.steady_rate), 1000 * r.response_time, 1000 * r.rise_time, r.overshoot_percent, r.surface_limited]
+        [r.command_pct, math.degrees(r.steady_rate), 1000 * r.response_time, 1000 * r.rise_time, r.overshoot_pct, r.surface_limited]
         for r in ch.responses
     ]
     return cols, rows
-
-
-def _asdict(x) -> dict:  # pragma: no cover - helper for debugging
-    return asdict(x)

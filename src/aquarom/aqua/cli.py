@@ -389,7 +389,7 @@ def fit_cmd(
             raise ParameterError(f"--bound {b!r}: LOW and HIGH must be numbers") from None
     est = load_logs(logs)
     val = load_logs(validate) if validate else []
-    kw = dict(free=free_l, bounds=bounds, validate=val, fit_initial_rate=fit_initial_rate, starts=starts, seed=seed)
+    kw: dict[str, Any] = dict(free=free_l, bounds=bounds, validate=val, fit_initial_rate=fit_initial_rate, starts=starts, seed=seed)
     comparison = None
     if damping == "compare":
         comparison = compare_damping(est, model, **kw)
@@ -415,7 +415,7 @@ def fit_cmd(
     print_table(
         "agreement (angle)",
         ["log", "role", "fit %", "RMSE deg", "max error deg", "max error % of range"],
-        [[Path(m.name).name, m.role, m.fit_percent, m.rmse_deg, m.max_error_deg, m.max_error_percent_of_range]
+        [[Path(m.name).name, m.role, m.fit_pct, m.rmse_deg, m.max_error_deg, m.max_error_pct_of_range]
          for m in result.estimation + result.validation],
     )
     if comparison is not None:

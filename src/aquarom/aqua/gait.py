@@ -38,6 +38,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import ParameterError
 from ..params import Params, param
@@ -85,11 +86,11 @@ class MiddleOffsetGait(Params):
             return self.yaw_amplitude_change_max
         raise ParameterError(f"axis = {axis!r} is not valid: must be one of 'pitch', 'roll', 'yaw'")
 
-    def surface_angle(self, axis: str, command_pct):
+    def surface_angle(self, axis: str, command_pct: ArrayLike) -> np.ndarray:
         """Surface angle [rad] for a command [%] (array or scalar)."""
         return np.asarray(command_pct, dtype=float) / 100.0 * self.surface_angle_max(axis)
 
-    def outer_amplitude(self, yaw_command_pct):
+    def outer_amplitude(self, yaw_command_pct: ArrayLike) -> np.ndarray:
         """Amplitude [rad] of the side that swings more under a yaw command [%]."""
         return self.amplitude + np.abs(np.asarray(yaw_command_pct, dtype=float)) / 100.0 * self.yaw_amplitude_change_max
 
@@ -98,7 +99,7 @@ class MiddleOffsetGait(Params):
         return 100.0 * (amplitude - self.amplitude) / self.yaw_amplitude_change_max
 
 
-def _check_commands(**cmds) -> dict[str, np.ndarray]:
+def _check_commands(**cmds: ArrayLike) -> dict[str, np.ndarray]:
     out = {}
     for name, v in cmds.items():
         a = np.asarray(v, dtype=float)
@@ -111,7 +112,9 @@ def _check_commands(**cmds) -> dict[str, np.ndarray]:
     return out
 
 
-def amplitudes_and_offsets(gait: MiddleOffsetGait, pitch_pct=0.0, roll_pct=0.0, yaw_pct=0.0):
+def amplitudes_and_offsets(
+    gait: MiddleOffsetGait, pitch_pct: ArrayLike = 0.0, roll_pct: ArrayLike = 0.0, yaw_pct: ArrayLike = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
     """Per-flipper amplitude and offset [rad] for (filtered) commands [%].
 
     Scalar commands give arrays of shape ``(6,)``; commands of shape ``(n,)`` give
@@ -125,7 +128,9 @@ def amplitudes_and_offsets(gait: MiddleOffsetGait, pitch_pct=0.0, roll_pct=0.0, 
     return amplitude, offset
 
 
-def flipper_angles(t, gait: MiddleOffsetGait, pitch_pct=0.0, roll_pct=0.0, yaw_pct=0.0) -> np.ndarray:
+def flipper_angles(
+    t: ArrayLike, gait: MiddleOffsetGait, pitch_pct: ArrayLike = 0.0, roll_pct: ArrayLike = 0.0, yaw_pct: ArrayLike = 0.0
+) -> np.ndarray:
     """Angles of the six flippers [rad], eq. (1), shape ``(n, 6)`` for ``t`` of shape ``(n,)``.
 
     The commands (scalars or arrays of shape ``(n,)``, in %) are the *filtered*

@@ -9,14 +9,19 @@ reported naming the file, the column, the row and the value.
 
 from __future__ import annotations
 
-import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..dataio import Column, TableSchema, atomic_path
 from ..errors import DataFormatError
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = ["LOG_SCHEMA", "Experiment", "load_log", "load_logs", "write_log", "experiment_from_arrays"]
 
@@ -62,7 +67,7 @@ class Experiment:
     def n(self) -> int:
         return int(self.t.size)
 
-    def to_frame(self):
+    def to_frame(self) -> pd.DataFrame:
         """The log as a DataFrame in the schema's units (deg, deg/s)."""
         import pandas as pd
 
@@ -72,7 +77,9 @@ class Experiment:
         return pd.DataFrame(cols)
 
 
-def experiment_from_arrays(t, command_pct, angle_deg, rate_deg_s=None, *, name: str = "<arrays>") -> Experiment:
+def experiment_from_arrays(
+    t: ArrayLike, command_pct: ArrayLike, angle_deg: ArrayLike, rate_deg_s: ArrayLike | None = None, *, name: str = "<arrays>"
+) -> Experiment:
     """An :class:`Experiment` from arrays in the log's units, validated like a file."""
     import pandas as pd
 
@@ -111,7 +118,7 @@ def load_log(path: str | Path) -> Experiment:
     return _from_frame(df, str(path))
 
 
-def load_logs(paths) -> list[Experiment]:
+def load_logs(paths: Iterable[str | Path]) -> list[Experiment]:
     """Load several logs; every file is validated before any is used."""
     paths = list(paths)
     if not paths:
@@ -119,7 +126,7 @@ def load_logs(paths) -> list[Experiment]:
     return [load_log(p) for p in paths]
 
 
-def write_log(path: str | Path, frame) -> Path:
+def write_log(path: str | Path, frame: pd.DataFrame) -> Path:
     """Write a log DataFrame (schema columns) to CSV or Parquet atomically (temp file + rename)."""
     path = Path(path)
     suffix = path.suffix.lower()
@@ -135,7 +142,3 @@ def write_log(path: str | Path, frame) -> Path:
         else:
             frame.to_parquet(tmp, index=False)
     return path
-
-
-def _finite(x: float) -> bool:  # pragma: no cover - tiny helper
-    return math.isfinite(x)

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, cast
 
 import numpy as np
 
@@ -179,7 +179,7 @@ def _solve_limited(theta_prev: float, target: float, model: AxisModel) -> float:
         while h(lo) > 0.0:
             step *= 2.0
             lo = -step
-    return theta_prev + brentq(h, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=500)
+    return theta_prev + float(cast(Any, brentq)(h, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=500))
 
 
 def surface_update(theta_c: float, theta_prev: float, model: AxisModel) -> tuple[float, float]:
@@ -321,7 +321,7 @@ def steady_state(model: AxisModel, command_pct: float) -> dict[str, float]:
             else:
                 from scipy.optimize import brentq
 
-                te = brentq(lambda th: f.k1 * _shape(th, f.thrust_fraction, True)[0] - target, 0.0, theta_e)
+                te = float(cast(Any, brentq)(lambda th: f.k1 * _shape(th, f.thrust_fraction, True)[0] - target, 0.0, theta_e))
             theta = _undead(te, theta_c, w)
         m = target
     mt = m + f.m_off

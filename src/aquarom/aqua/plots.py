@@ -1,53 +1,37 @@
 """Figures for the AQUA axis model (matplotlib, imported only when a figure is made).
 
-Every function returns a :class:`matplotlib.figure.Figure`; save it with
-``fig.savefig(path)`` or :func:`save`.
+Every function returns a :class:`matplotlib.figure.Figure` made by :func:`aquarom.plotting.subplots`
+(no pyplot, no global backend change); save it with :func:`save` (atomic) or ``fig.savefig(path)``.
 """
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+from ..plotting import save_figure, subplots
+from ..results import SimResult
+from .characterization import Characterization, step_responses
+from .identify import FitResult
+from .params import AxisModel
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["plot_simulation", "plot_characterization", "plot_fit", "save"]
 
 
-def _plt():
-    import matplotlib
-
-    if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg", "cairo") and not _has_display():
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+def save(fig: Figure, path: str | Path) -> Path:
+    """Save ``fig`` to ``path`` (format from the suffix) atomically (:func:`aquarom.plotting.save_figure`)."""
+    return save_figure(fig, path)
 
 
-def _has_display() -> bool:
-    import os
-
-    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-
-
-def save(fig, path: str | Path) -> Path:
-    """Save ``fig`` to ``path`` (format from the suffix) atomically and close it."""
-    from ..dataio import atomic_path
-
-    plt = _plt()
-    path = Path(path)
-    try:
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, dpi=120, bbox_inches="tight")
-    finally:
-        plt.close(fig)
-    return path
-
-
-def plot_simulation(res, title: str | None = None):
+def plot_simulation(res: SimResult, title: str | None = None) -> Figure:
     """Command, surface angle, body rate and angle of a :func:`~aquarom.aqua.simulation.simulate` result."""
-    plt = _plt()
-    fig, axs = plt.subplots(4, 1, figsize=(8, 8.5), sharex=True)
+    fig, axs = subplots(4, 1, figsize=(8, 8.5), sharex=True)
     t = res.t
     axs[0].plot(t, res["command"], lw=1, label="command")
     axs[0].plot(t, res["filter_pct"], lw=1, label="filtered, eq. (2)")
@@ -65,16 +49,12 @@ def plot_simulation(res, title: str | None = None):
     for a in axs:
         a.grid(alpha=0.3)
     fig.suptitle(title or f"AQUA {res.info.get('axis', '')} axis: {res.info.get('input', '')}")
-    fig.tight_layout()
     return fig
 
 
-def plot_characterization(ch, model=None, title: str | None = None):
+def plot_characterization(ch: Characterization, model: AxisModel | None = None, title: str | None = None) -> Figure:
     """Steady rate against command (Fig. 3), response time against command, and the step responses."""
-    from .characterization import step_responses
-
-    plt = _plt()
-    fig, axs = plt.subplots(1, 3, figsize=(15, 4.3))
+    fig, axs = subplots(1, 3, figsize=(15, 4.3))
     cmds = np.array([r.command_pct for r in ch.responses])
     rates = np.degrees([r.steady_rate for r in ch.responses])
     order = np.argsort(cmds)
@@ -98,6 +78,7 @@ def plot_characterization(ch, model=None, title: str | None = None):
     if model is not None:
         recs = step_responses(model, [r.command_pct for r in pos], band=ch.band, keep_records=True)
         for r in recs:
+            assert r.t is not None and r.rate is not None  # keep_records
             n = int(np.searchsorted(r.t, min(r.t[-1], 6.0 * max(r.response_time, 0.3))))
             axs[2].plot(r.t[:n], np.degrees(r.rate[:n]), lw=1, label=f"{r.command_pct:g} %")
         axs[2].set_xlabel("time after the step [s]")
@@ -109,16 +90,14 @@ def plot_characterization(ch, model=None, title: str | None = None):
     for a in axs:
         a.grid(alpha=0.3)
     fig.suptitle(title or f"AQUA {ch.axis} axis characterisation")
-    fig.tight_layout()
     return fig
 
 
-def plot_fit(result, title: str | None = None, max_logs: int = 8):
+def plot_fit(result: FitResult, title: str | None = None, max_logs: int = 8) -> Figure:
     """Measured against model angle for every estimation and validation log, with the error."""
-    plt = _plt()
     items = list(result.predictions.items())[:max_logs]
     n = max(1, len(items))
-    fig, axs = plt.subplots(2 * n, 1, figsize=(9, 2.6 * n + 1.2), sharex=False, gridspec_kw={"height_ratios": [3, 1] * n})
+    fig, axs = subplots(2 * n, 1, figsize=(9, 2.6 * n + 1.2), sharex=False, gridspec_kw={"height_ratios": [3, 1] * n})
     axs = np.atleast_1d(axs)
     metrics = {m.name: m for m in result.estimation + result.validation}
     for k, (name, p) in enumerate(items):
@@ -128,7 +107,7 @@ def plot_fit(result, title: str | None = None, max_logs: int = 8):
         m = metrics.get(name)
         label = f"{p['role']}: {Path(name).name}"
         if m is not None:
-            label += f"  fit {m.fit_percent:.1f} %, max error {m.max_error_deg:.2f} deg ({m.max_error_percent_of_range:.1f} % of range)"
+            label += f"  fit {m.fit_pct:.1f} %, max error {m.max_error_deg:.2f} deg ({m.max_error_pct_of_range:.1f} % of range)"
         a.set_title(label, fontsize=9)
         a.set_ylabel("angle [deg]")
         a.legend(fontsize=7, loc="best")
@@ -138,5 +117,4 @@ def plot_fit(result, title: str | None = None, max_logs: int = 8):
             x.grid(alpha=0.3)
     axs[-1].set_xlabel("time [s]")
     fig.suptitle(title or f"AQUA {result.model.axis} fit ({result.damping} damping)")
-    fig.tight_layout()
     return fig

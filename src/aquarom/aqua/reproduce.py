@@ -19,9 +19,10 @@ are true by construction of the stored presets (a calibration target, checked).
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
+from scipy.optimize import brentq
 
 from .. import refs
 from ..claims import Claim, ClaimRegistry, Context, compare_exact, compare_number, compare_range, inconsistent
@@ -31,6 +32,7 @@ from .gait import MiddleOffsetGait
 from .identify import DampingComparison, FitResult, compare_damping, fit
 from .logs import Experiment, experiment_from_arrays
 from .params import PAPER_PERIOD, PAPER_TAU, PRESETS, AxisModel
+from .plots import plot_characterization, plot_fit
 from .synth import ImuNoise, synthesize
 
 __all__ = ["CLAIMS", "reproduce", "PAPER"]
@@ -145,15 +147,14 @@ def characterisation_material(ctx: Context) -> None:
         ctx.add_table(
             f"{name} preset: steady rate and response time against command",
             ["command %", "steady rate deg/s", "response time ms", "overshoot %", "surface limited"],
-            [[r.command_pct, math.degrees(r.steady_rate), 1000 * r.response_time, r.overshoot_percent, r.surface_limited] for r in ch.responses],
+            [[r.command_pct, math.degrees(r.steady_rate), 1000 * r.response_time, r.overshoot_pct, r.surface_limited] for r in ch.responses],
         )
         try:
-            from .plots import plot_characterization
-
-            ctx.add_figure(plot_characterization(ch, PRESETS[name]), f"aqua_{name}_characterisation",
-                           f"{name} preset: steady rate against command (cf. Fig. 3), response time against command, step responses")
+            fig = plot_characterization(ch, PRESETS[name])
         except ImportError:  # pragma: no cover - matplotlib missing
-            pass
+            continue
+        ctx.add_figure(fig, f"aqua_{name}_characterisation",
+                       f"{name} preset: steady rate against command (cf. Fig. 3), response time against command, step responses")
     ctx.add_table(
         "calibrated presets (I = 1 kg m^2, tau = 0.3 s, T = 1 ms, surface angle 30 deg at 100 %)",
         ["preset", "C1", "C2", "K1", "K2", "T_sat", "M_off", "s = T_sat/(K1 theta_max)", "kappa", "targets"],
@@ -544,13 +545,13 @@ def roll_saturation_delays(ctx: Context) -> Claim:
 @CLAIMS.material
 def fit_figure(ctx: Context) -> None:
     """The +-100 % pitch fit: tuning and validation logs against the fitted model."""
+    f100 = _pitch_fits(ctx)[100.0]
     try:
-        from .plots import plot_fit
+        fig = plot_fit(f100, title="pitch +-100 %: synthetic tuning and validation logs, fitted model")
     except ImportError:  # pragma: no cover - matplotlib missing
         return
-    f100 = _pitch_fits(ctx)[100.0]
-    ctx.add_figure(plot_fit(f100, title="pitch +-100 %: synthetic tuning and validation logs, fitted model"),
-                   "aqua_fit_pitch_100", "Section V check: model fitted to a synthetic +-100 % pitch log (tuning) and predicting another (validation)")
+    ctx.add_figure(fig, "aqua_fit_pitch_100",
+                   "Section V check: model fitted to a synthetic +-100 % pitch log (tuning) and predicting another (validation)")
 
 
 def _tuning_error(ctx: Context, level: float) -> Claim:
@@ -563,8 +564,8 @@ def _tuning_error(ctx: Context, level: float) -> Claim:
         paper_value="< 3 deg, < 5 %", our_value=es["max_error_deg"], unit="deg", low=0.0, high=3.0,
         why_tolerance="the paper's bound",
         note=CONS + f"synthetic {dur:g} s log of the pitch preset with IMU noise (0.3 deg white, 1 deg bias, 100 Hz), fitted "
-        f"from a start 25 % off in every gain: max error {es['max_error_deg']:.2f} deg = {es['max_error_percent_of_range']:.1f} % "
-        f"of the range, fit {es['fit_percent_mean']:.1f} %. The model is exact here, so this checks the identification, not "
+        f"from a start 25 % off in every gain: max error {es['max_error_deg']:.2f} deg = {es['max_error_pct_of_range']:.1f} % "
+        f"of the range, fit {es['fit_pct_mean']:.1f} %. The model is exact here, so this checks the identification, not "
         "the paper's model against the real robot.",
         if_differs="the fit does not reach the paper's accuracy even on data from the model itself",
         details={"estimation": es, "estimates": {e.name: e.to_dict() for e in f.estimates if e.free}, "warnings": list(f.warnings)},
@@ -579,7 +580,7 @@ def _validation_error(ctx: Context, level: float) -> Claim:
         paper_value="< 8 deg", our_value=vs["max_error_deg"], unit="deg", low=0.0, high=8.0,
         why_tolerance="the paper's bound",
         note=CONS + f"a second synthetic log (other seed) predicted with the fitted parameters: max error "
-        f"{vs['max_error_deg']:.2f} deg, fit {vs['fit_percent_mean']:.1f} %.",
+        f"{vs['max_error_deg']:.2f} deg, fit {vs['fit_pct_mean']:.1f} %.",
         if_differs="the fitted model does not predict the validation log",
         details={"validation": vs},
     )
@@ -688,8 +689,8 @@ def adjustment_25_table(ctx: Context) -> None:
         "pitch at 25 %: one parameter set against the paper's 25 % adjustment (K1 -15 %, K2 -50 %)",
         ["model", "steady rate deg/s", "response time ms", "overshoot %"],
         [
-            ["pitch preset", math.degrees(p_ch.steady_rate), 1000 * p_ch.response_time, p_ch.overshoot_percent],
-            ["K1 x 0.85, K2 x 0.5", math.degrees(a_ch.steady_rate), 1000 * a_ch.response_time, a_ch.overshoot_percent],
+            ["pitch preset", math.degrees(p_ch.steady_rate), 1000 * p_ch.response_time, p_ch.overshoot_pct],
+            ["K1 x 0.85, K2 x 0.5", math.degrees(a_ch.steady_rate), 1000 * a_ch.response_time, a_ch.overshoot_pct],
         ],
     )
 
@@ -716,10 +717,8 @@ def pitch_adjust_25pct_dead_band(ctx: Context) -> Claim:
             )
         return cache[key]
 
-    from scipy.optimize import brentq
-
-    band = float(brentq(lambda b: band_ratios(b)[0] - 0.85, math.radians(0.25), math.radians(1.5),
-                        xtol=math.radians(0.05 if ctx.quick else 0.01)))
+    band = float(cast(Any, brentq)(lambda b: band_ratios(b)[0] - 0.85, math.radians(0.25), math.radians(1.5),
+                                   xtol=math.radians(0.05 if ctx.quick else 0.01)))
     k1_ratio, k2_ratio, err25 = band_ratios(band)
     t_exit = -PAPER_TAU * math.log(1.0 - band / (0.25 * pitch.surface_angle_max))
     return compare_number(

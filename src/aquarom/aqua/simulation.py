@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -171,7 +171,7 @@ def _command_samples(command: Any, model: AxisModel, duration: float | None, t0:
             if cmd.shape != t.shape:
                 cmd = np.broadcast_to(cmd, t.shape).astype(float)
         except (TypeError, ValueError):
-            cmd = np.array([float(command(float(tt))) for tt in t])
+            cmd = np.array([float(cast(Any, command)(float(tt))) for tt in t])
         desc = getattr(command, "description", getattr(command, "__name__", "function"))
     else:
         cmd = np.asarray(command, dtype=float).ravel()

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Literal, overload
 
 import numpy as np
 
@@ -19,6 +20,9 @@ from ..errors import ParameterError
 from ..params import Params, param
 from .params import AxisModel
 from .simulation import Command, simulate
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = ["ImuNoise", "command_sequence", "synthesize", "PATTERNS"]
 
@@ -113,6 +117,42 @@ def command_sequence(
     return Command(np.array(times), np.array(vals), description=f"{kind} {levels.tolist()} % seed {seed}")
 
 
+@overload
+def synthesize(
+    model: AxisModel,
+    command: Command | None = None,
+    *,
+    duration: float = 30.0,
+    level: float | Sequence[float] = 100.0,
+    kind: str = "doublets",
+    hold: tuple[float, float] = (1.0, 2.5),
+    gap: tuple[float, float] = (0.5, 1.5),
+    rate_hz: float = 100.0,
+    noise: ImuNoise | None = None,
+    initial_angle: float = 0.0,
+    seed: int = 0,
+    return_truth: Literal[False] = False,
+) -> pd.DataFrame: ...
+
+
+@overload
+def synthesize(
+    model: AxisModel,
+    command: Command | None = None,
+    *,
+    duration: float = 30.0,
+    level: float | Sequence[float] = 100.0,
+    kind: str = "doublets",
+    hold: tuple[float, float] = (1.0, 2.5),
+    gap: tuple[float, float] = (0.5, 1.5),
+    rate_hz: float = 100.0,
+    noise: ImuNoise | None = None,
+    initial_angle: float = 0.0,
+    seed: int = 0,
+    return_truth: Literal[True],
+) -> tuple[pd.DataFrame, dict[str, Any]]: ...
+
+
 def synthesize(
     model: AxisModel,
     command: Command | None = None,
@@ -127,7 +167,7 @@ def synthesize(
     initial_angle: float = 0.0,
     seed: int = 0,
     return_truth: bool = False,
-):
+) -> pd.DataFrame | tuple[pd.DataFrame, dict[str, Any]]:
     """A synthetic log of ``model`` as a DataFrame with the log schema's columns.
 
     ``command`` defaults to :func:`command_sequence` ``(level, duration, kind=..., seed=seed)``

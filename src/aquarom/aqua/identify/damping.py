@@ -33,8 +33,8 @@ class DampingComparison:
                     "ssr_deg2": r.ssr,
                     "aic": r.aic,
                     "bic": r.bic,
-                    "estimation_fit_percent": r.summary("estimation").get("fit_percent_mean", math.nan),
-                    "validation_fit_percent": r.summary("validation").get("fit_percent_mean", math.nan),
+                    "estimation_fit_pct": r.summary("estimation").get("fit_pct_mean", math.nan),
+                    "validation_fit_pct": r.summary("validation").get("fit_pct_mean", math.nan),
                     "validation_max_error_deg": r.summary("validation").get("max_error_deg", math.nan),
                 }
             )
@@ -49,7 +49,7 @@ class DampingComparison:
         if lin.validation and quad.validation:
             pref["validation"] = (
                 "linear+quadratic"
-                if quad.summary("validation")["fit_percent_mean"] > lin.summary("validation")["fit_percent_mean"]
+                if quad.summary("validation")["fit_pct_mean"] > lin.summary("validation")["fit_pct_mean"]
                 else "linear"
             )
         return pref

@@ -12,7 +12,7 @@ import math
 import time
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -114,13 +114,13 @@ def _optimise(
             if res.status in (MAX_NFEV, STALLED):  # stalled in a curved valley or out of evaluations: finish with scipy's trf
                 lm_msg = res.message
                 res = scipy_least_squares(
-                    prob.residuals, res.x, jac=prob.jacobian, bounds=(x_lo, x_hi), method="trf", x_scale="jac",
+                    prob.residuals, res.x, jac=cast(Any, prob.jacobian), bounds=(x_lo, x_hi), method="trf", x_scale="jac",
                     ftol=ftol, xtol=ftol, gtol=ftol, max_nfev=max(4 * max_nfev, 50),
                 )
                 res.message = f"lm: {lm_msg}; then scipy trf: {res.message}"
         else:
             res = scipy_least_squares(
-                prob.residuals, x0, jac=prob.jacobian, bounds=(x_lo, x_hi), method="trf", x_scale="jac",
+                prob.residuals, x0, jac=cast(Any, prob.jacobian), bounds=(x_lo, x_hi), method="trf", x_scale="jac",
                 ftol=ftol, xtol=ftol, gtol=ftol, max_nfev=max_nfev,
             )
         if best is None or res.cost < best.cost:
@@ -203,7 +203,7 @@ def fit_initial_only(model: AxisModel, exps: list[Experiment], backend: str, fit
     for e in exps:
         prob = Problem(model, [], [e], backend, fit_rate0)
         x0 = np.array([e.angle[0]] + ([rate_guess(e)] if fit_rate0 else []))
-        res = scipy_least_squares(prob.residuals, x0, jac=prob.jacobian, method="trf", x_scale="jac", ftol=1e-12, xtol=1e-12,
+        res = scipy_least_squares(prob.residuals, x0, jac=cast(Any, prob.jacobian), method="trf", x_scale="jac", ftol=1e-12, xtol=1e-12,
                                   gtol=1e-12, max_nfev=100)
         _, a0, r0 = prob.split(res.x)
         out.append((float(a0[0]), float(r0[0])))

@@ -193,6 +193,7 @@ def steady_start(model: AxisModel, exps: list[Experiment], free: list[str]) -> d
     x = theta
     coef_lin, *_ = np.linalg.lstsq(np.column_stack([x, np.ones_like(x)]), r, rcond=None)
     ssr_lin = float(np.sum((np.column_stack([x, np.ones_like(x)]) @ coef_lin - r) ** 2))
+    assert best is not None
     ssr, knee, coef = best
     if not (math.isfinite(knee) and ssr < 0.5 * ssr_lin):
         knee, coef = math.inf, coef_lin

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from ...contract import deprecated
 from ...metrics import fit_metrics
 from ..params import AxisModel
 
@@ -37,22 +38,46 @@ class ParamEstimate:
 
 @dataclass(frozen=True)
 class LogMetrics:
-    """Agreement of the model with one log (angles in degrees)."""
+    """Agreement of the model with one log (angles in degrees).
+
+    Attributes
+    ----------
+    name, role: the log, and ``"estimation"`` or ``"validation"``.
+    fit_pct: normalised-RMSE fit [%] (100 = perfect).
+    rmse_deg, max_error_deg, range_deg: RMSE, largest error and range of the measured angle [deg].
+    max_error_pct_of_range: largest error in % of the test range (the paper's metric, section V-E).
+    n: samples. angle0_deg, rate0_deg_s: the fitted initial state. residual_lag1: lag-1 autocorrelation.
+
+    ``fit_percent`` and ``max_error_percent_of_range`` are deprecated aliases (unit suffix ``_pct``).
+    """
 
     name: str
     role: str  # "estimation" or "validation"
-    fit_percent: float
+    fit_pct: float
     rmse_deg: float
     max_error_deg: float
     range_deg: float
-    max_error_percent_of_range: float
+    max_error_pct_of_range: float
     n: int
     angle0_deg: float
     rate0_deg_s: float
     residual_lag1: float
 
     def to_dict(self) -> dict[str, Any]:
+        """The fields as a dict (JSON-ready)."""
         return dict(self.__dict__)
+
+    @property
+    def fit_percent(self) -> float:
+        """Deprecated alias of :attr:`fit_pct`."""
+        deprecated("LogMetrics.fit_percent", "LogMetrics.fit_pct")
+        return self.fit_pct
+
+    @property
+    def max_error_percent_of_range(self) -> float:
+        """Deprecated alias of :attr:`max_error_pct_of_range`."""
+        deprecated("LogMetrics.max_error_percent_of_range", "LogMetrics.max_error_pct_of_range")
+        return self.max_error_pct_of_range
 
 
 @dataclass(frozen=True)
@@ -105,16 +130,16 @@ class FitResult:
         raise KeyError(name)
 
     def summary(self, role: str = "estimation") -> dict[str, float]:
-        """Pooled metrics over the logs of ``role``: worst max error, mean fit %, ..."""
+        """Pooled metrics over the logs of ``role``: ``fit_pct_mean``, ``fit_pct_min`` [%], ``rmse_deg_max``, ``max_error_deg`` [deg], ``max_error_pct_of_range`` [%]."""
         logs = self.estimation if role == "estimation" else self.validation
         if not logs:
             return {}
         return {
-            "fit_percent_mean": float(np.mean([m.fit_percent for m in logs])),
-            "fit_percent_min": float(np.min([m.fit_percent for m in logs])),
+            "fit_pct_mean": float(np.mean([m.fit_pct for m in logs])),
+            "fit_pct_min": float(np.min([m.fit_pct for m in logs])),
             "rmse_deg_max": float(np.max([m.rmse_deg for m in logs])),
             "max_error_deg": float(np.max([m.max_error_deg for m in logs])),
-            "max_error_percent_of_range": float(np.max([m.max_error_percent_of_range for m in logs])),
+            "max_error_pct_of_range": float(np.max([m.max_error_pct_of_range for m in logs])),
         }
 
     def to_dict(self) -> dict[str, Any]:

@@ -137,3 +137,22 @@ def test_simulate_replays_a_log(cli, synth_logs):
     assert d["input"].startswith("command of") and d["n_steps"] == int(round(df["time_s"].iloc[-1] / 0.001)) + 1
     # the replayed (noise-free) model ends near the logged angle minus the 1 deg IMU bias
     assert d["summary"]["final_angle_deg"] == pytest.approx(df["angle_deg"].iloc[-1] - 1.0, abs=1.5)
+
+
+def test_simulate_solver_and_backend_options(cli):
+    base = ("aqua", "simulate", "--axis", "roll", "--command", "60", "--duration", "1.5")
+    rk4 = cli.json(*base)
+    assert rk4["model"] == "aqua.axis" and rk4["backend"] == "compiled" and rk4["solver"]["method"] == "rk4"
+    ref = cli.json(*base, "--backend", "reference")
+    assert ref["backend"] == "reference"
+    assert ref["summary"]["final_angle_deg"] == pytest.approx(rk4["summary"]["final_angle_deg"], rel=1e-10)
+    eul = cli.json(*base, "--solver", "euler", "--substeps", "4")
+    assert eul["solver"] == {"name": "euler", "method": "euler", "substeps": 4, "max_abs": 1e6}
+    # a different integrator: close (1 ms periods), not identical
+    assert eul["summary"]["final_angle_deg"] != rk4["summary"]["final_angle_deg"]
+    assert eul["summary"]["final_angle_deg"] == pytest.approx(rk4["summary"]["final_angle_deg"], rel=1e-2)
+    for args, fragment in (((*base, "--solver", "rk2"), "--solver 'rk2' is not valid"),
+                           ((*base, "--backend", "gpu"), "backend = 'gpu' is not valid"),
+                           ((*base, "--substeps", "0"), "substeps")):
+        code, out, err = cli(*args)
+        assert code == 2 and out == "" and fragment in " ".join(err.split())

@@ -138,11 +138,15 @@ def simulate_cmd(
     duration: Annotated[float, typer.Option("--duration", help="Length of the run [s].")] = 4.0,
     log: Annotated[Path | None, typer.Option("--log", help="Replay the command column of this log instead of a step.")] = None,
     out: Annotated[Path | None, typer.Option("--out", help="Write the trajectory (.csv or .parquet, degrees).")] = None,
+    solver: Annotated[str, typer.Option("--solver", help="Body integrator over each period: rk4 or euler.")] = "rk4",
+    substeps: Annotated[int, typer.Option("--substeps", help="Integrator steps per controller period.")] = 1,
+    backend: Annotated[str, typer.Option("--backend", help="compiled (Numba) or reference (plain Python).")] = "compiled",
     sets: SetOption = None,
     json_out: JsonFlag = False,
     plot: PlotOption = None,
 ) -> None:
     """Simulate one axis for a command step (or a logged command) and summarise the response."""
+    from ..integrate import FixedStep
     from ..metrics import step_metrics
     from .logs import load_log
     from .model import steady_state
@@ -152,18 +156,22 @@ def simulate_cmd(
     _check_plot(plot)
     if out is not None:
         _check_out(out, (".csv", ".parquet", ".pq"), "--out")
+    if solver not in ("rk4", "euler"):
+        raise ParameterError(f"--solver {solver!r} is not valid: must be rk4 or euler")
+    opts = FixedStep(method=solver, substeps=substeps)
+    run: dict[str, Any] = {"solver": opts, "backend": backend}
     if log is not None:
         exp = load_log(log)
         cmd = sampled_command(exp.t - exp.t[0], exp.command_pct)
         duration = exp.duration + model.filter.period
-        res = simulate(model, cmd, duration=duration, initial="steady")
+        res = simulate(model, cmd, duration=duration, initial="steady", **run)
         what = f"command of {log}"
     else:
         if not -100.0 <= command <= 100.0:
             raise ParameterError(f"--command {command:g} % is outside the valid range [-100, 100] %")
         if not 0.0 <= step_at < duration:
             raise ParameterError(f"--step-at {step_at:g} s must lie in [0, --duration = {duration:g}) s")
-        res = simulate(model, step_command(command, at=step_at), duration=duration, initial="steady")
+        res = simulate(model, step_command(command, at=step_at), duration=duration, initial="steady", **run)
         what = f"step to {command:g} % at {step_at:g} s"
     res.raise_for_status()
     summary: dict[str, Any] = {
@@ -192,9 +200,12 @@ def simulate_cmd(
         k = max(1, res.t.size // 2000)
         emit_json(
             {
+                "model": res.info["model"],
                 "axis": axis,
                 "preset": name,
                 "input": what,
+                "solver": res.info["solver"],
+                "backend": res.info["backend"],
                 "params": model.to_dict(),
                 "summary": summary,
                 "n_steps": int(res.t.size),

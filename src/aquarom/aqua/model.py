@@ -65,6 +65,7 @@ _SATS = {"feedback": 0, "clip": 1}
 _TRANS = {"signed": 0, "literal": 1}
 
 SolverSpec = FixedStep | str | None
+_DEFAULT_SOLVER = FixedStep()
 
 
 class AxisState(NamedTuple):
@@ -91,7 +92,9 @@ def fixed_step(solver: SolverSpec | SolverOptions = None) -> FixedStep:
     :class:`~aquarom.errors.ParameterError` naming the valid choices: the AQUA model is
     sampled-data, its body is integrated over each controller period with a fixed step.
     """
-    opts = solver_options(solver, default=FixedStep(), allowed=[FixedStep])
+    if isinstance(solver, FixedStep):  # the common case, without re-validating
+        return solver
+    opts = solver_options(solver, default=_DEFAULT_SOLVER, allowed=[FixedStep])
     assert isinstance(opts, FixedStep)
     return opts
 

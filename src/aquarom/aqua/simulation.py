@@ -390,8 +390,16 @@ def simulate_batch(
     res = np.empty((5, n_runs, n))
     reasons = np.zeros(n_runs, dtype=np.int16)
     messages = [""] * n_runs
+    packed: dict[int, _m.KernelParams] = {}  # one layout per distinct model
     for i in range(n_runs):
-        out, final, n_done = _run(np.ascontiguousarray(cmds[i]), models[i], inits[i], opts, backend)
+        cmd_i = np.ascontiguousarray(cmds[i])
+        if backend == "compiled":
+            p = packed.get(id(models[i]))
+            if p is None:
+                p = packed[id(models[i])] = _m.pack(models[i], opts)
+            out, final, n_done = _m.run_compiled(p, cmd_i, inits[i])
+        else:
+            out, final, n_done = _run(cmd_i, models[i], inits[i], opts, backend)
         res[:, i, :] = out.T
         if n_done < n:
             reason, msg = _failure(final, n_done, float(t0) + (n_done - 1) * T, opts)

@@ -17,13 +17,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, cast
 
 import numpy as np
 
+from ..contract import deprecated
 from ..errors import IntegrationError, ParameterError
 from ..metrics import step_metrics
+from ..results import Reason
 from . import model as _m
 from .params import AxisModel
 from .simulation import simulate_batch
@@ -43,7 +45,7 @@ class StepResponse:
     steady_rate: steady-state body rate [rad/s] (analytic).
     response_time: time to stay within ``band`` of the steady rate [s] (``inf``: never).
     rise_time: 10-90 % rise time of the rate [s].
-    overshoot_percent: peak overshoot of the rate [%].
+    overshoot_pct: peak overshoot of the rate [%] (``overshoot_percent``: deprecated alias).
     peak_rate: extreme rate in the direction of the step [rad/s].
     surface_limited: the torque limit stops the surface short of its command in steady state.
     band: settling band as a fraction of ``|steady_rate|``.
@@ -54,7 +56,7 @@ class StepResponse:
     steady_rate: float
     response_time: float
     rise_time: float
-    overshoot_percent: float
+    overshoot_pct: float
     peak_rate: float
     surface_limited: bool
     band: float
@@ -68,10 +70,16 @@ class StepResponse:
             "steady_rate_deg_s": math.degrees(self.steady_rate),
             "response_time_s": self.response_time,
             "rise_time_s": self.rise_time,
-            "overshoot_pct": self.overshoot_percent,
+            "overshoot_pct": self.overshoot_pct,
             "peak_rate_deg_s": math.degrees(self.peak_rate),
             "surface_limited": self.surface_limited,
         }
+
+    @property
+    def overshoot_percent(self) -> float:
+        """Deprecated alias of :attr:`overshoot_pct`."""
+        deprecated("StepResponse.overshoot_percent", "StepResponse.overshoot_pct")
+        return self.overshoot_pct
 
 
 def default_duration(model: AxisModel) -> float:
@@ -91,7 +99,7 @@ def default_duration(model: AxisModel) -> float:
 
 def step_responses(
     model: AxisModel,
-    commands: Sequence[float],
+    commands: Sequence[float] | np.ndarray,
     *,
     band: float = 0.1,
     duration: float | None = None,
@@ -111,15 +119,21 @@ def step_responses(
     n = int(round(dur / T))
     rest = _m.steady_state(model, 0.0)
     init = _m.AxisState(0.0, rest["surface"], 0.0, rest["rate"])
-    batch = simulate_batch(np.repeat(cmds[:, None], n, axis=1), model, initial=init, backend=backend)
+    batch = simulate_batch(model, np.repeat(cmds[:, None], n, axis=1), initial=init, backend=backend)
     if not batch.ok.all():
-        bad = cmds[~batch.ok]
-        raise IntegrationError(f"step response to {bad.tolist()} % became non-finite")
+        bad = np.flatnonzero(~batch.ok)
+        raise IntegrationError(
+            f"step response to {cmds[bad].tolist()} % failed: {batch.message[int(bad[0])]}",
+            reason=Reason(int(batch.reason[int(bad[0])])),
+        )
+    t_grid = batch.t
+    assert t_grid is not None
+    rates = batch["rate"]
     out = []
     for i, c in enumerate(cmds):
         ss = _m.steady_state(model, float(c))
         r_ss = ss["rate"]
-        r = batch.rate[i]
+        r = rates[i]
         tail = r[-max(2, n // 20):]
         if abs(tail.mean() - r_ss) > 1e-3 * max(abs(r_ss), 1e-6) + 1e-9 or np.ptp(tail) > 1e-3 * max(abs(r_ss), 1e-6) + 1e-9:
             raise IntegrationError(
@@ -128,30 +142,32 @@ def step_responses(
             )
         if r_ss == 0.0:
             raise ParameterError(f"the steady rate at {c:g} % is zero; response time is undefined")
-        m = step_metrics(batch.t, r, band=band, initial=0.0, final=r_ss, t0=0.0)
+        m = step_metrics(t_grid, r, band=band, initial=0.0, final=r_ss, t0=0.0)
         out.append(
             StepResponse(
                 command_pct=float(c),
                 steady_rate=float(r_ss),
                 response_time=m.response_time,
                 rise_time=m.rise_time,
-                overshoot_percent=m.overshoot_percent,
+                overshoot_pct=m.overshoot_percent,
                 peak_rate=m.peak,
                 surface_limited=bool(abs(ss["surface"]) < abs(c / 100.0 * model.surface_angle_max) * (1 - 1e-12)),
                 band=band,
-                t=batch.t if keep_records else None,
+                t=t_grid if keep_records else None,
                 rate=r.copy() if keep_records else None,
             )
         )
     return out
 
 
-def step_response(model: AxisModel, command_pct: float, **kwargs) -> StepResponse:
+def step_response(model: AxisModel, command_pct: float, **kwargs: Any) -> StepResponse:
     """Step response from zero to ``command_pct`` [%] (see :func:`step_responses`)."""
     return step_responses(model, [command_pct], **kwargs)[0]
 
 
-def response_time_curve(model: AxisModel, commands=None, *, band: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
+def response_time_curve(
+    model: AxisModel, commands: Sequence[float] | np.ndarray | None = None, *, band: float = 0.1
+) -> tuple[np.ndarray, np.ndarray]:
     """Response time [s] against command [%] (default 5 % to 100 % in 5 % steps)."""
     c = np.arange(5.0, 100.0 + 1e-9, 5.0) if commands is None else np.asarray(commands, float)
     rs = step_responses(model, c, band=band)
@@ -224,7 +240,7 @@ def saturation_command(model: AxisModel) -> float | None:
         g = lambda th: f.k1 * ((1 - f.thrust_fraction) * math.sin(th) * math.cos(th) + f.thrust_fraction * math.sin(th)) - f.t_sat  # noqa: E731
         if g(model.surface_angle_max - f.dead_band) <= 0:
             return None
-        theta = brentq(g, 0.0, model.surface_angle_max - f.dead_band) + f.dead_band
+        theta = float(cast(Any, brentq)(g, 0.0, model.surface_angle_max - f.dead_band)) + f.dead_band
     pct = 100.0 * theta / model.surface_angle_max
     return float(pct) if pct < 100.0 else None
 
@@ -270,11 +286,7 @@ def as_table(ch: Characterization) -> tuple[list[str], list[list[Any]]]:
     """Columns and rows for a printed table."""
     cols = ["command %", "steady rate deg/s", "response time ms", "rise time ms", "overshoot %", "surface limited"]
     rows = [
-        [r.command_pct, math.degrees(r.steady_rate), 1000 * r.response_time, 1000 * r.rise_time, r.overshoot_percent, r.surface_limited]
+        [r.command_pct, math.degrees(r.steady_rate), 1000 * r.response_time, 1000 * r.rise_time, r.overshoot_pct, r.surface_limited]
         for r in ch.responses
     ]
     return cols, rows
-
-
-def _asdict(x) -> dict:  # pragma: no cover - helper for debugging
-    return asdict(x)

@@ -3,7 +3,6 @@
 import sys
 import time
 
-
 from aquarom.errors import StoreError
 from aquarom.optimize import TrialStore
 

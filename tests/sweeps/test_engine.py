@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from aquarom.errors import ParameterError, StoreError
+from aquarom.results import Reason
 from aquarom.sweeps import ChunkStore, Sweep, SweepInterrupted, counts, heatmap, open_dataset, pointwise, save_dataset
 
 HERE = Path(__file__).parent
@@ -169,8 +170,8 @@ def test_kill_minus_9_then_resume(tmp_path):
     assert not stored_starts & second_starts  # nothing stored was recomputed
     assert len(second_run) == len(ranges) - len(stored)
     assert len(first_run) >= len(stored)
-    m, s, _ = cs.assemble()
-    assert (s != 0).all()
+    m, reason, _ = cs.assemble()
+    assert (reason != Reason.NOT_RUN).all()  # every point computed (none pending)
 
 
 @pytest.mark.parametrize("suffix", [".nc", ".zarr"])

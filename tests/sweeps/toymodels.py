@@ -31,3 +31,24 @@ def slow_logged_batch(points):
         with open(log, "a") as fh:
             fh.write(f"{points['a'][0]!r} {points['b'][0]!r} {len(points['a'])}\n")
     return bowl_batch(points)
+
+
+def bowl_reasons(points):
+    """bowl_batch returning the core BatchResult with two causes of failure.
+
+    ``blow_up`` where a > 2.5 and b > -1 (as bowl_batch), ``max_steps`` where a < -2.5 and b < -3.5.
+    """
+    from aquarom.results import BatchResult, Reason
+
+    a, b = points["a"], points["b"]
+    blow = (a > 2.5) & (b > -1)
+    steps = (a < -2.5) & (b < -3.5)
+    bad = blow | steps
+    reason = np.where(blow, Reason.BLOW_UP, np.where(steps, Reason.MAX_STEPS, Reason.SUCCESS))
+    message = [
+        Reason.BLOW_UP.describe("state beyond max_abs") if x else Reason.MAX_STEPS.describe("step budget spent") if y else ""
+        for x, y in zip(blow, steps)
+    ]
+    f = np.where(bad, np.nan, (a - 1) ** 2 + 3 * (b + 2) ** 2)
+    g = np.where(bad, np.nan, a * b)
+    return BatchResult({"f": f, "g": g}, reason, tuple(message), info={"model": "toy.bowl"})

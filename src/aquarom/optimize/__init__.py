@@ -11,16 +11,22 @@
   trial is asked, run in the pool, and told; the Nelder–Mead state is rebuilt by
   replaying the told history, so it can never disagree with it.
 
-Nothing here knows about a particular robot: give it a batch evaluator.
+* :mod:`.evaluator` -- the batch-evaluator protocol shared with :mod:`aquarom.sweeps`:
+  ``evaluate(points) -> BatchResult`` (the older ``(metrics, status, message)`` is
+  accepted), :func:`as_batch_result`.
+
+Nothing here knows about a particular robot (this package imports no family, no
+sweep and no workbench): give it a batch evaluator.
 """
 
 from __future__ import annotations
 
 from .cmaes import CMAES
 from .driver import METHODS, OptimizationResult, optimize, plot_convergence
+from .evaluator import BatchEvaluator, as_batch_result, reasons_from_status
 from .nelder_mead import NelderMead, initial_simplex
 from .space import Space
-from .trials import Ask, TrialStore
+from .trials import Ask, Tell, TrialStore
 
 __all__ = [
     "optimize",
@@ -33,4 +39,8 @@ __all__ = [
     "Space",
     "TrialStore",
     "Ask",
+    "Tell",
+    "BatchEvaluator",
+    "as_batch_result",
+    "reasons_from_status",
 ]

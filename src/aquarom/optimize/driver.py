@@ -1,9 +1,10 @@
 """Optimise any metric of any batch-evaluated model over bounded parameters.
 
 :func:`optimize` maximises or minimises one metric returned by a *batch
-evaluator* (the same callable a sweep uses:
-``evaluate(points) -> (metrics, status, message)``) with Nelder–Mead (local,
-as in the Trident paper) or CMA-ES (global), from one or several starts.
+evaluator* (the same callable a sweep uses, :mod:`aquarom.optimize.evaluator`:
+``evaluate(points) -> BatchResult``, or the older ``(metrics, status, message)``)
+with Nelder–Mead (local, as in the Trident paper) or CMA-ES (global), from one or
+several starts.
 
 Multi-start: start 0 is ``x0`` (default: the centre of the box), the others are
 a Latin hypercube sample of the box (seeded). The starts run in lock step, so
@@ -11,11 +12,15 @@ each round evaluates one point per running Nelder–Mead start (or one
 generation per CMA-ES start) in a single batch call.
 
 Every evaluation is kept in the history (round, start, kind of step, the
-parameters, the metric, status, message). With ``journal=PATH`` each round is
+parameters, the metric, status, the failure :class:`~aquarom.results.Reason`, message);
+:meth:`OptimizationResult.failures` counts the failed evaluations by cause. A
+successful run whose metric is not finite counts as failed (``non_finite``). With
+``journal=PATH`` each round is
 appended to a JSON-lines file and flushed to disk before the optimisers see the
 values; re-running with the same journal replays the stored rounds (no
 evaluation repeated: both optimisers are deterministic given their values) and
-continues where the run stopped.
+continues where the run stopped (a journal written before reasons were recorded
+replays its failures as ``model_error``).
 """
 
 from __future__ import annotations
@@ -33,7 +38,10 @@ import numpy as np
 
 from ..errors import ParameterError, StoreError
 from ..jsonutil import to_jsonable
+from ..plotting import subplots
+from ..results import Reason
 from .cmaes import CMAES
+from .evaluator import BatchEvaluator, as_batch_result
 from .nelder_mead import NelderMead
 from .space import Space
 
@@ -56,7 +64,8 @@ class OptimizationResult:
     stop_reason: why that start stopped.
     starts: per start ``{"start", "x0", "x", "value", "n_evals", "stop_reason", "converged"}``.
     history: every evaluation, a :class:`pandas.DataFrame` with columns ``eval, round, start,
-        kind, <parameters>, value, objective, status, message, best_so_far``.
+        kind, <parameters>, value, objective, status, reason, message, best_so_far`` (``reason``:
+        the :class:`~aquarom.results.Reason` label, ``"success"`` for a good evaluation).
     space: the search space.
     info: settings and timings.
     """
@@ -74,7 +83,16 @@ class OptimizationResult:
     space: Space
     info: dict[str, Any] = field(default_factory=dict)
 
+    def failures(self) -> dict[str, int]:
+        """Failed evaluations counted by cause, most frequent first (``{"max_steps": 2}``; empty if none)."""
+        h = self.history
+        if not len(h):
+            return {}
+        bad = h.loc[h["reason"] != Reason.SUCCESS.label, "reason"].value_counts()
+        return {str(k): int(v) for k, v in bad.items()}
+
     def to_dict(self, with_history: bool = False) -> dict[str, Any]:
+        """JSON-ready summary (with every evaluation if ``with_history``)."""
         d = {
             "metric": self.metric,
             "direction": self.direction,
@@ -84,6 +102,7 @@ class OptimizationResult:
             "n_evals": self.n_evals,
             "converged": self.converged,
             "stop_reason": self.stop_reason,
+            "failures": self.failures(),
             "starts": self.starts,
             "space": self.space.to_dict(),
             "info": self.info,
@@ -92,17 +111,20 @@ class OptimizationResult:
             d["history"] = self.history.to_dict(orient="records")
         return to_jsonable(d)
 
-    def plot_convergence(self, ax=None, **kwargs):
+    def plot_convergence(self, ax: Any = None, *, title: str | None = None) -> Any:
         """Metric per evaluation and the best so far; returns the Axes."""
-        return plot_convergence(self.history, metric=self.metric, direction=self.direction, ax=ax, **kwargs)
+        return plot_convergence(self.history, metric=self.metric, direction=self.direction, ax=ax, title=title)
 
 
-def plot_convergence(history, *, metric: str = "value", direction: str = "max", ax=None, title: str | None = None):
-    """Convergence plot of a history table (``eval``, ``value``, ``status``, ``start``, ``best_so_far``)."""
-    import matplotlib.pyplot as plt
+def plot_convergence(
+    history: Any, *, metric: str = "value", direction: str = "max", ax: Any = None, title: str | None = None
+) -> Any:
+    """Convergence plot of a history table (``eval``, ``value``, ``status``, ``start``, ``best_so_far``).
 
+    Draws into ``ax``, or into a new figure from :func:`aquarom.plotting.subplots`; returns the Axes.
+    """
     if ax is None:
-        _, ax = plt.subplots(figsize=(6, 3.5))
+        _, ax = subplots(figsize=(6, 3.5))
     h = history
     ok = h["status"].to_numpy() == "success"
     for s in sorted(set(h["start"])):
@@ -123,7 +145,7 @@ def plot_convergence(history, *, metric: str = "value", direction: str = "max", 
 class _Journal:
     """Append-only JSON-lines record of evaluation rounds (fsync'd), replayed on resume."""
 
-    def __init__(self, path: Path, header: dict[str, Any]):
+    def __init__(self, path: Path, header: dict[str, Any]) -> None:
         self.path = Path(path)
         self.rounds: list[dict[str, Any]] = []
         header = to_jsonable(header)
@@ -179,7 +201,7 @@ class _Journal:
 
 
 def optimize(
-    evaluate: Callable,
+    evaluate: BatchEvaluator,
     space: Space | Mapping[str, tuple[float, float]],
     metric: str,
     *,
@@ -203,8 +225,8 @@ def optimize(
     Parameters
     ----------
     evaluate:
-        Batch evaluator ``evaluate(points) -> (metrics, status, message)``; ``points`` maps each
-        parameter of ``space`` (plus ``fixed``) to an ``(n,)`` array of SI values.
+        Batch evaluator ``evaluate(points) -> BatchResult`` (or ``(metrics, status, message)``);
+        ``points`` maps each parameter of ``space`` (plus ``fixed``) to an ``(n,)`` array of SI values.
     space:
         The parameters and their bounds (SI), or ``{name: (lower, upper)}``.
     metric:
@@ -317,22 +339,37 @@ def optimize(
             values = np.asarray([np.nan if v is None else v for v in rec["values"]], float)
             ok = np.asarray(rec["status"]) == "success"
             msgs = list(rec["message"])
+            reasons = _journal_reasons(rec, ok)
             replayed += len(values)
         else:
             points = {n: X[:, i].copy() for i, n in enumerate(space.names)}
             for n, v in fixed.items():
                 points[n] = np.full(X.shape[0], float(v))
-            m, status, msgs = evaluate(points)
-            if metric not in m:
-                raise ParameterError(f"metric {metric!r} is not among the evaluator's metrics: {', '.join(sorted(m))}")
-            values = np.asarray(m[metric], float).reshape(-1)
-            from ..sweeps.engine import normalise_status
-
-            ok = normalise_status(status, X.shape[0]) == 1
-            ok &= np.isfinite(values)
-            msgs = ["" if good else (str(s) or f"non-finite {metric}") for s, good in zip(msgs, ok)]
+            try:
+                batch = as_batch_result(evaluate(points), X.shape[0])
+            except ValueError as exc:
+                raise ParameterError(str(exc)) from exc
+            if metric not in batch.metrics:
+                raise ParameterError(f"metric {metric!r} is not among the evaluator's metrics: {', '.join(sorted(batch.metrics))}")
+            values = np.asarray(batch.metrics[metric], float).reshape(-1)
+            reasons = batch.reason.copy()
+            reasons[(reasons == Reason.SUCCESS) & ~np.isfinite(values)] = Reason.NON_FINITE
+            ok = reasons == Reason.SUCCESS
+            msgs = [
+                "" if good else (str(s) or Reason.NON_FINITE.describe(f"non-finite {metric}"))
+                for s, good in zip(batch.message, ok)
+            ]
             if jr is not None:
-                jr.append({"round": rnd, "points": U, "values": values, "status": ["success" if g else "failed" for g in ok], "message": msgs})
+                jr.append(
+                    {
+                        "round": rnd,
+                        "points": U,
+                        "values": values,
+                        "status": ["success" if g else "failed" for g in ok],
+                        "reason": [Reason(int(r)).label for r in reasons],
+                        "message": msgs,
+                    }
+                )
         obj = np.where(ok, sign * values, np.inf)
         pos = 0
         for k, cnt in owners:
@@ -352,6 +389,7 @@ def optimize(
                         "value": float(values[j]) if ok[j] else math.nan,
                         "objective": float(obj[j]),
                         "status": "success" if ok[j] else "failed",
+                        "reason": Reason(int(reasons[j])).label,
                         "message": msgs[j],
                         "best_so_far": sign * best_obj if math.isfinite(best_obj) else math.nan,
                     }
@@ -361,7 +399,7 @@ def optimize(
             progress({"round": rnd, "evals": len(rows), "best": sign * best_obj if math.isfinite(best_obj) else math.nan})
     import pandas as pd
 
-    hist = pd.DataFrame(rows)
+    hist = pd.DataFrame(rows, columns=_history_columns(space))
     per_start = []
     best_k, best_val = 0, math.inf
     for k, opt in enumerate(opts):
@@ -387,7 +425,11 @@ def optimize(
         if ok_obj < best_val:
             best_k, best_val = k, ok_obj
     if not math.isfinite(best_val):
-        raise ParameterError(f"every evaluation failed ({len(rows)}); first reason: {rows[0]['message'] if rows else '-'}")
+        causes = hist["reason"].value_counts().to_dict() if len(hist) else {}
+        raise ParameterError(
+            f"every evaluation failed ({len(rows)}: {', '.join(f'{k} {v}' for k, v in causes.items()) or '-'}); "
+            f"first reason: {rows[0]['message'] if rows else '-'}"
+        )
     b = per_start[best_k]
     return OptimizationResult(
         x=b["x"],
@@ -403,3 +445,14 @@ def optimize(
         space=space,
         info={**settings, "wall_s": time.perf_counter() - t0, "replayed_evals": replayed, "rounds": rnd},
     )
+
+
+def _history_columns(space: Space) -> list[str]:
+    return ["eval", "round", "start", "kind", *space.names, "value", "objective", "status", "reason", "message", "best_so_far"]
+
+
+def _journal_reasons(rec: Mapping[str, Any], ok: np.ndarray) -> np.ndarray:
+    """Reason codes of a journal round; a round written before reasons were recorded: model_error."""
+    if "reason" in rec:
+        return np.asarray([int(Reason.parse(r)) for r in rec["reason"]], np.int16)
+    return np.where(ok, Reason.SUCCESS, Reason.MODEL_ERROR).astype(np.int16)

@@ -12,8 +12,10 @@ time, possibly over days and from several terminals::
 Tables: ``meta`` (format, version), ``study`` (one row: parameter names, bounds,
 units, objective, direction, algorithm and its settings), ``asks`` (id, kind,
 parameters in SI and in the unit box, status ``open``/``told``, time) and
-``tells`` (ask id, value, status ``success``/``failed``, extra metrics, notes,
-time).
+``tells`` (ask id, value, status ``success``/``failed``, the outcome's
+:class:`~aquarom.results.Reason` label, extra metrics, notes, time). A store made
+before the ``reason`` column existed gets it when opened (its earlier failed trials
+read as ``model_error``; the change is additive, so older aquarom still reads the file).
 
 Guarantees:
 
@@ -30,7 +32,8 @@ Guarantees:
   :class:`~aquarom.errors.StoreError`.
 
 A failed trial (``failed=True``: the robot hit the wall, a motor stalled) is
-recorded and counts as the worst possible value, so the simplex moves away.
+recorded with its cause (``reason=``, a :class:`~aquarom.results.Reason`; default
+``model_error``) and counts as the worst possible value, so the simplex moves away.
 """
 
 from __future__ import annotations
@@ -39,7 +42,7 @@ import json
 import math
 import sqlite3
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -47,8 +50,11 @@ from typing import Any
 
 import numpy as np
 
+from ..dataio import atomic_path
 from ..errors import ParameterError, StoreError
 from ..jsonutil import to_jsonable
+from ..results import Reason
+from .driver import plot_convergence
 from .nelder_mead import NelderMead
 from .space import Space
 
@@ -85,7 +91,8 @@ CREATE TABLE tells (
     status TEXT NOT NULL CHECK (status IN ('success', 'failed')),
     metrics_json TEXT NOT NULL,
     notes TEXT NOT NULL,
-    told TEXT NOT NULL
+    told TEXT NOT NULL,
+    reason TEXT
 );
 CREATE UNIQUE INDEX one_open_ask ON asks (status) WHERE status = 'open';
 """
@@ -108,12 +115,13 @@ class Ask:
     reused: bool = False
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-ready fields."""
         return {"id": self.id, "params": self.params, "kind": self.kind, "status": self.status, "created": self.created, "reused": self.reused}
 
 
 @dataclass(frozen=True)
 class Tell:
-    """A recorded measurement of an ask."""
+    """A recorded measurement of an ask; ``reason``: the outcome's :class:`~aquarom.results.Reason` label."""
 
     ask_id: int
     value: float | None
@@ -121,15 +129,17 @@ class Tell:
     metrics: dict[str, float]
     notes: str
     told: str
+    reason: str = Reason.SUCCESS.label
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-ready fields."""
         return to_jsonable(self.__dict__)
 
 
 class TrialStore:
     """A hardware-in-the-loop study in an SQLite file (see the module docstring)."""
 
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         if not self.path.exists():
             raise StoreError(f"{self.path}: no such trial store; create it with 'trial new' (TrialStore.create)")
@@ -157,7 +167,16 @@ class TrialStore:
         self.space = Space.from_dict(json.loads(row[6]))
         self.settings: dict[str, Any] = json.loads(row[7])
         self.metadata: dict[str, Any] = json.loads(row[8])
+        self._add_reason_column()
 
+    def _add_reason_column(self) -> None:
+        """Give a store made before outcome reasons were recorded its (nullable) ``reason`` column."""
+        cols = {r[1] for r in self._conn.execute("PRAGMA table_info(tells)").fetchall()}
+        if "reason" in cols:
+            return
+        with self._tx() as c:
+            if "reason" not in {r[1] for r in c.execute("PRAGMA table_info(tells)").fetchall()}:
+                c.execute("ALTER TABLE tells ADD COLUMN reason TEXT")
     @staticmethod
     def _connect(path: Path) -> sqlite3.Connection:
         conn = sqlite3.connect(str(path), timeout=30.0, isolation_level=None)
@@ -168,16 +187,17 @@ class TrialStore:
         return conn
 
     def close(self) -> None:
+        """Close the database connection."""
         self._conn.close()
 
-    def __enter__(self):
+    def __enter__(self) -> TrialStore:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
     @contextmanager
-    def _tx(self):
+    def _tx(self) -> Iterator[sqlite3.Connection]:
         """One write transaction: ``BEGIN IMMEDIATE`` ... ``COMMIT`` (rollback on any error)."""
         c = self._conn
         c.execute("BEGIN IMMEDIATE")
@@ -279,7 +299,7 @@ class TrialStore:
         return cls(path)
 
     # -- the optimiser, derived from the history ------------------------------------------
-    def _told(self, conn=None) -> list[tuple[int, list[float], float | None, str]]:
+    def _told(self, conn: sqlite3.Connection | None = None) -> list[tuple[int, list[float], float | None, str]]:
         c = conn or self._conn
         return [
             (r[0], json.loads(r[1]), r[2], r[3])
@@ -293,7 +313,7 @@ class TrialStore:
             return math.inf
         return -value if self.direction == "max" else value
 
-    def optimizer(self, conn=None) -> NelderMead:
+    def optimizer(self, conn: sqlite3.Connection | None = None) -> NelderMead:
         """The Nelder–Mead state, rebuilt by replaying the told trials in order."""
         s = self.settings
         told = self._told(conn)
@@ -307,10 +327,11 @@ class TrialStore:
         )
 
     # -- ask / tell --------------------------------------------------------------------------
-    def _row_to_ask(self, r, reused: bool = False) -> Ask:
+    def _row_to_ask(self, r: Sequence[Any], reused: bool = False) -> Ask:
         return Ask(int(r[0]), json.loads(r[2]), tuple(json.loads(r[3])), r[1], r[4], r[5], reused)
 
     def open_ask(self) -> Ask | None:
+        """The asked trial not told yet, if any."""
         r = self._conn.execute("SELECT id, kind, params_json, unit_json, status, created FROM asks WHERE status = 'open'").fetchone()
         return self._row_to_ask(r, True) if r else None
 
@@ -343,12 +364,22 @@ class TrialStore:
         failed: bool = False,
         metrics: Mapping[str, float] | None = None,
         notes: str = "",
+        reason: Reason | str | None = None,
     ) -> Tell:
         """Record the measurement of an ask (default: the open one).
 
         ``value`` is the objective as measured (not negated). ``failed=True``
-        records a trial that could not be measured (counted as the worst value).
+        records a trial that could not be measured (counted as the worst value), with its
+        cause ``reason`` (a :class:`~aquarom.results.Reason` or its label, default
+        ``model_error``; a simulated trial passes its run's reason). ``reason`` implies a failure
+        unless it is ``success``.
         """
+        why = Reason.parse(reason) if reason is not None else None
+        if why is not None and why is not Reason.SUCCESS:
+            failed = True
+        if failed and why is Reason.SUCCESS:
+            raise ParameterError("a failed trial cannot have reason 'success'")
+        outcome = (why or Reason.MODEL_ERROR) if failed else Reason.SUCCESS
         if not failed:
             if value is None:
                 raise ParameterError(f"tell needs the measured {self.objective} (or failed=True)")
@@ -381,22 +412,35 @@ class TrialStore:
             told = _now()
             status = "failed" if failed else "success"
             c.execute(
-                "INSERT INTO tells (ask_id, value, status, metrics_json, notes, told) VALUES (?, ?, ?, ?, ?, ?)",
-                (int(ask_id), None if failed else value, status, json.dumps(to_jsonable(dict(metrics or {}))), notes, told),
+                "INSERT INTO tells (ask_id, value, status, metrics_json, notes, told, reason) VALUES (?, ?, ?, ?, ?, ?, ?)",
+                (
+                    int(ask_id),
+                    None if failed else value,
+                    status,
+                    json.dumps(to_jsonable(dict(metrics or {}))),
+                    notes,
+                    told,
+                    outcome.label,
+                ),
             )
             c.execute("UPDATE asks SET status = 'told' WHERE id = ?", (int(ask_id),))
-        return Tell(int(ask_id), None if failed else value, status, dict(metrics or {}), notes, told)
+        return Tell(int(ask_id), None if failed else value, status, dict(metrics or {}), notes, told, outcome.label)
 
     # -- reports ------------------------------------------------------------------------------
-    def history(self):
-        """Every ask and its tell, a :class:`pandas.DataFrame` (one row per trial, in order)."""
+    def history(self) -> Any:
+        """Every ask and its tell, a :class:`pandas.DataFrame` (one row per trial, in order).
+
+        Columns: ``trial, kind, <parameters>, value, status, reason, best_so_far, ask_status, asked,
+        told, notes`` and ``metric_<name>`` for extra measured quantities; ``reason`` is the outcome's
+        :class:`~aquarom.results.Reason` label (``""`` while the trial is open).
+        """
         import pandas as pd
 
         rows = []
         best = math.inf
         for r in self._conn.execute(
-            "SELECT a.id, a.kind, a.params_json, a.status, a.created, t.value, t.status, t.metrics_json, t.notes, t.told "
-            "FROM asks a LEFT JOIN tells t ON t.ask_id = a.id ORDER BY a.id"
+            "SELECT a.id, a.kind, a.params_json, a.status, a.created, t.value, t.status, t.metrics_json, t.notes, t.told, "
+            "t.reason FROM asks a LEFT JOIN tells t ON t.ask_id = a.id ORDER BY a.id"
         ).fetchall():
             params = json.loads(r[2])
             row = {"trial": int(r[0]), "kind": r[1], **params, "ask_status": r[3], "asked": r[4]}
@@ -407,6 +451,7 @@ class TrialStore:
                     {
                         "value": r[5] if r[5] is not None else math.nan,
                         "status": r[6],
+                        "reason": r[10] or (Reason.SUCCESS.label if r[6] == "success" else Reason.MODEL_ERROR.label),
                         "best_so_far": (-best if self.direction == "max" else best) if math.isfinite(best) else math.nan,
                         "notes": r[8],
                         "told": r[9],
@@ -415,9 +460,9 @@ class TrialStore:
                 for k, v in json.loads(r[7]).items():
                     row[f"metric_{k}"] = v
             else:
-                row.update({"value": math.nan, "status": "open", "best_so_far": math.nan, "notes": "", "told": ""})
+                row.update({"value": math.nan, "status": "open", "reason": "", "best_so_far": math.nan, "notes": "", "told": ""})
             rows.append(row)
-        cols = ["trial", "kind", *self.space.names, "value", "status", "best_so_far", "ask_status", "asked", "told", "notes"]
+        cols = ["trial", "kind", *self.space.names, "value", "status", "reason", "best_so_far", "ask_status", "asked", "told", "notes"]
         df = pd.DataFrame(rows)
         if df.empty:
             return pd.DataFrame(columns=cols)
@@ -459,6 +504,7 @@ class TrialStore:
                 "settings": self.settings,
                 "trials_told": int(len(told)),
                 "trials_failed": int((told["status"] == "failed").sum()) if len(told) else 0,
+                "failures": _failure_counts(told),
                 "open_ask": oa.to_dict() if oa else None,
                 "best": best,
                 "simplex": simplex,
@@ -473,8 +519,6 @@ class TrialStore:
 
     def export_csv(self, path: str | Path) -> Path:
         """Write the history as CSV (atomically)."""
-        from ..dataio import atomic_path
-
         path = Path(path)
         df = self.history()
         header = f"# aquarom trial store {self.path.name}: study {self.name!r}, objective {self.objective} [{self.objective_unit}] ({self.direction}), parameters in SI\n"
@@ -483,12 +527,18 @@ class TrialStore:
             df.to_csv(fh, index=False)
         return path
 
-    def plot_convergence(self, ax=None, title: str | None = None):
+    def plot_convergence(self, ax: Any = None, title: str | None = None) -> Any:
         """Measured value per trial and the best so far; returns the Axes."""
-        from .driver import plot_convergence
-
         h = self.history()
         h = h[h["ask_status"] == "told"].copy()
         h["eval"] = h["trial"]
         h["start"] = 0
         return plot_convergence(h, metric=self.objective, direction=self.direction, ax=ax, title=title or f"trial store {self.path.name}")
+
+
+def _failure_counts(told: Any) -> dict[str, int]:
+    """Failed told trials counted by cause, most frequent first."""
+    if not len(told):
+        return {}
+    bad = told.loc[told["status"] == "failed", "reason"].value_counts()
+    return {str(k): int(v) for k, v in bad.items()}

@@ -1,13 +1,13 @@
 """Model-agnostic N-D parameter sweeps: grids, executors, durable chunked stores, heat maps.
 
-Any model can be swept: give a *batch evaluator*
-``evaluate(points) -> (metrics, status, message)`` (``points``: ``{name: (n,)}``
-arrays; ``metrics``: ``{metric: (n,)}``; ``status``: True/False or
-"success"/"failed" per point; ``message``: why a point failed), or wrap a
-per-point function with :func:`pointwise`::
+Any model can be swept: give a *batch evaluator* ``evaluate(points) -> BatchResult``
+(``points``: ``{name: (n,)}`` arrays; the result: the core
+:class:`aquarom.results.BatchResult`, ``metrics[name]`` of shape ``(n,)`` and a
+:class:`~aquarom.results.Reason` and a message per point; see
+:mod:`aquarom.optimize.evaluator`), or wrap a per-point function with :func:`pointwise`::
 
     import numpy as np
-    from aquarom.sweeps import Sweep, pointwise
+    from aquarom.sweeps import Sweep, failures, pointwise, save_dataset
 
     def bowl(a, b):                       # any model: a closed form, an AQUA run, ...
         return {"f": (a - 1) ** 2 + (b + 2) ** 2}
@@ -16,11 +16,15 @@ per-point function with :func:`pointwise`::
                   evaluate=pointwise(bowl, ["f"]), metrics=["f"])
     ds = sweep.run("bowl.sweep", executor="threads")   # resumable chunk store
     save_dataset(ds, "bowl.nc")                         # or bowl.zarr
+    failures(ds)                                        # {} here; e.g. {"max_steps": 3} when runs fail
 
 The result is an :class:`xarray.Dataset`: one dimension per axis, one variable
-per metric, a ``status`` (0 pending, 1 success, 2 failed) and a ``message`` per
-point, the inputs in the attributes. Failed points stay in the dataset (NaN
-metrics, status 2) and :func:`heatmap` draws them as failed.
+per metric, a ``reason`` (the :class:`~aquarom.results.Reason` code: ``success``,
+``not_run`` for a pending point, or the cause of a failure), the derived ``status``
+(0 pending, 1 success, 2 failed) and a ``message`` per point, the inputs in the
+attributes. Failed points stay in the dataset (NaN metrics, their reason) and
+:func:`heatmap` draws them as failed; :func:`failures` counts them by cause.
+The older evaluator return value ``(metrics, status, message)`` is still accepted.
 
 Executors (:mod:`aquarom.sweeps.executors`): ``serial``, ``threads``,
 ``processes``, ``dask`` (``scheduler="tcp://host:port"``). Durability
@@ -30,10 +34,32 @@ file; an interrupted sweep resumes where it stopped, recomputing nothing.
 
 from __future__ import annotations
 
-from .engine import BatchResult, Sweep, SweepInterrupted, SweepProgress, normalise_status, pointwise
+from ..optimize.evaluator import BatchEvaluator, as_batch_result
+from ..results import BatchResult, Reason
+from .engine import ChunkResult, Sweep, SweepInterrupted, SweepProgress, normalise_status, pointwise
 from .executors import DaskExecutor, Executor, ProcessExecutor, SerialExecutor, ThreadExecutor, make_executor
-from .grid import Axis, Grid, check_memory, default_memory_limit, estimate_bytes, format_bytes, parse_values, parse_vary
-from .output import check_output_path, counts, dataset_from_store, inputs_of, open_dataset, save_dataset, to_dataset
+from .grid import (
+    Axis,
+    Grid,
+    check_memory,
+    default_memory_limit,
+    estimate_bytes,
+    format_bytes,
+    parse_bytes,
+    parse_values,
+    parse_vary,
+)
+from .output import (
+    check_output_path,
+    counts,
+    dataset_from_store,
+    failures,
+    inputs_of,
+    open_dataset,
+    reasons_of,
+    save_dataset,
+    to_dataset,
+)
 from .plot import heatmap, select_plane
 from .store import STATUS_FAILED, STATUS_PENDING, STATUS_SUCCESS, ChunkStore
 
@@ -44,6 +70,10 @@ __all__ = [
     "SweepProgress",
     "SweepInterrupted",
     "BatchResult",
+    "BatchEvaluator",
+    "Reason",
+    "ChunkResult",
+    "as_batch_result",
     "pointwise",
     "normalise_status",
     "parse_values",
@@ -52,6 +82,7 @@ __all__ = [
     "check_memory",
     "default_memory_limit",
     "format_bytes",
+    "parse_bytes",
     "Executor",
     "SerialExecutor",
     "ThreadExecutor",
@@ -69,6 +100,8 @@ __all__ = [
     "check_output_path",
     "inputs_of",
     "counts",
+    "failures",
+    "reasons_of",
     "heatmap",
     "select_plane",
 ]

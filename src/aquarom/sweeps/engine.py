@@ -1,15 +1,14 @@
 """The sweep driver: evaluate a grid chunk by chunk, store each chunk as it finishes.
 
-A *batch evaluator* is any callable
-
-``evaluate(points: dict[str, ndarray (n,)]) -> (metrics: dict[str, ndarray (n,)], status: ndarray (n,), message: list[str] (n))``
-
-that computes every metric at ``n`` grid points at once (a compiled batch path
-carries whole chunks; a per-point Python function is wrapped by
-:func:`pointwise`). ``status`` is boolean (True = success), or the strings
-``"success"`` / ``"failed"``, or the codes 1 / 2; ``message`` says why a point
-failed (empty on success). A failed point keeps its status and message in the
-result: nothing is dropped.
+A *batch evaluator* is any callable ``evaluate(points) -> BatchResult`` (see
+:mod:`aquarom.optimize.evaluator`): ``points`` maps each axis name to an ``(n,)``
+array, the result is the core :class:`aquarom.results.BatchResult` with every metric
+at the ``n`` points, a :class:`~aquarom.results.Reason` per point and a message per
+point. A compiled batch path carries whole chunks; a per-point Python function is
+wrapped by :func:`pointwise`. The older ``(metrics, status, message)`` tuple is still
+accepted (a plain "failed" becomes :attr:`Reason.MODEL_ERROR
+<aquarom.results.Reason.MODEL_ERROR>`). A failed point keeps its reason and message in
+the result: nothing is dropped.
 
 :class:`Sweep` ties a :class:`~aquarom.sweeps.grid.Grid`, an evaluator and the
 metric names together; :meth:`Sweep.run` estimates the memory (refusing a grid
@@ -17,33 +16,54 @@ that does not fit before anything is written), opens or resumes a
 :class:`~aquarom.sweeps.store.ChunkStore`, evaluates the pending chunks on an
 executor, writes each finished chunk atomically, reports progress, and returns
 an :class:`xarray.Dataset` (see :func:`aquarom.sweeps.output.to_dataset`).
+
+What a worker receives is :meth:`Sweep.chunk_job`: a :func:`functools.partial` of the
+module-level :func:`run_chunk` over the evaluator, the metric names and the axes. It
+pickles to references into this module and the evaluator's own module, so a worker
+process (local or on a Dask cluster) needs nothing but the library to run it.
 """
 
 from __future__ import annotations
 
 import functools
+import pickle
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections import Counter
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..errors import AquaromError, ParameterError
+from ..contract import deprecated
+from ..errors import AquaromError, IntegrationError, ParameterError
+from ..optimize.evaluator import BatchEvaluator, as_batch_result, reasons_from_status, status_codes
+from ..results import BatchResult, Reason
 from .executors import Executor, make_executor
 from .grid import Grid, check_memory, estimate_bytes
-from .store import STATUS_FAILED, STATUS_PENDING, STATUS_SUCCESS, ChunkStore
+from .store import ChunkStore
 
-__all__ = ["Sweep", "SweepProgress", "SweepInterrupted", "pointwise", "normalise_status", "BatchResult"]
+__all__ = [
+    "Sweep",
+    "SweepProgress",
+    "SweepInterrupted",
+    "ChunkResult",
+    "pointwise",
+    "run_chunk",
+    "evaluate_chunk",
+    "normalise_status",
+    "BatchResult",
+]
 
-BatchResult = tuple[Mapping[str, np.ndarray], Any, Sequence[str]]
+#: names a metric may not have (they are variables of every sweep dataset)
+RESERVED = ("status", "reason", "message")
 
 
 class SweepInterrupted(AquaromError):
     """A sweep stopped early (Ctrl-C); what finished is stored. Re-run to resume."""
 
-    def __init__(self, message: str, done: int, total: int, store: Path | None):
+    def __init__(self, message: str, done: int, total: int, store: Path | None) -> None:
         super().__init__(message)
         self.done = done
         self.total = total
@@ -62,6 +82,7 @@ class SweepProgress:
     resumed: points that were already stored when the run started.
     elapsed: seconds since this run started.
     eta: estimated seconds left (from this run's rate; ``nan`` before the first chunk).
+    failures: the failed points counted by cause (``{"max_steps": 3}``, as :meth:`BatchResult.failures`).
     """
 
     done: int
@@ -70,6 +91,7 @@ class SweepProgress:
     resumed: int
     elapsed: float
     eta: float
+    failures: Mapping[str, int] = field(default_factory=dict)
 
     @property
     def rate(self) -> float:
@@ -78,86 +100,92 @@ class SweepProgress:
         return new / self.elapsed if self.elapsed > 0 else float("nan")
 
 
+class ChunkResult(NamedTuple):
+    """What a worker sends back for one chunk: flat arrays over the chunk's points."""
+
+    metrics: dict[str, np.ndarray]
+    reason: np.ndarray
+    message: list[str]
+    seconds: float
+
+
 def normalise_status(status: Any, n: int) -> np.ndarray:
-    """Status codes (1 success, 2 failed) from booleans, strings or codes."""
-    s = np.asarray(status)
-    if s.shape != (n,):
-        raise ValueError(f"the evaluator returned a status of shape {s.shape}, expected ({n},)")
-    if s.dtype == bool:
-        return np.where(s, STATUS_SUCCESS, STATUS_FAILED).astype(np.int8)
-    if s.dtype.kind in "US" or s.dtype == object:
-        txt = np.asarray([str(v) for v in s])
-        bad = ~np.isin(txt, ["success", "failed", "ok"])
-        if bad.any():
-            raise ValueError(f"the evaluator returned status {txt[bad][0]!r}; use 'success' or 'failed'")
-        return np.where(txt == "failed", STATUS_FAILED, STATUS_SUCCESS).astype(np.int8)
-    codes = s.astype(np.int64)
-    if not np.all(np.isin(codes, [STATUS_SUCCESS, STATUS_FAILED])):
-        raise ValueError(f"the evaluator returned status codes {np.unique(codes).tolist()}; use 1 (success) or 2 (failed)")
-    return codes.astype(np.int8)
+    """Deprecated: status codes (1 success, 2 failed) from booleans, strings or codes.
+
+    Use :func:`aquarom.optimize.evaluator.reasons_from_status` (a :class:`Reason` per point).
+    """
+    deprecated("aquarom.sweeps.normalise_status", "aquarom.optimize.evaluator.reasons_from_status")
+    return status_codes(reasons_from_status(status, n))
 
 
-def _point_call(fn: Callable[..., Mapping[str, float]], metrics: Sequence[str], points: Mapping[str, np.ndarray]) -> BatchResult:
+def _point_call(fn: Callable[..., Any], metrics: Sequence[str], points: Mapping[str, np.ndarray]) -> BatchResult:
     names = list(points)
     n = len(points[names[0]]) if names else 0
     out = {m: np.full(n, np.nan) for m in metrics}
-    status = np.ones(n, bool)
+    reason = np.full(n, Reason.SUCCESS, np.int16)
     message = [""] * n
     for i in range(n):
         kwargs = {k: float(points[k][i]) for k in names}
         try:
             res = fn(**kwargs)
-        except Exception as exc:  # a failed point, not a failed sweep
-            status[i] = False
-            message[i] = f"{type(exc).__name__}: {exc}"
+        except IntegrationError as exc:  # a failed run raised for its status: keep its cause
+            reason[i] = int(exc.reason) if isinstance(exc.reason, Reason) else Reason.MODEL_ERROR
+            message[i] = str(exc)
             continue
-        if isinstance(res, tuple) and len(res) == 2 and isinstance(res[1], str):
+        except Exception as exc:  # a failed point, not a failed sweep
+            reason[i] = Reason.MODEL_ERROR
+            message[i] = Reason.MODEL_ERROR.describe(f"{type(exc).__name__}: {exc}")
+            continue
+        if isinstance(res, tuple) and len(res) == 2 and isinstance(res[1], (str, Reason)):
             res, why = res
-            if why:
-                status[i] = False
+            if isinstance(why, Reason):
+                if why is not Reason.SUCCESS:
+                    reason[i] = int(why)
+                    message[i] = why.describe(why.label.replace("_", " "))
+            elif why:
+                reason[i] = Reason.MODEL_ERROR
                 message[i] = why
         for m in metrics:
             if m in res:
                 out[m][i] = float(res[m])
-    return out, status, message
+    return BatchResult(out, reason, tuple(message))
 
 
-def pointwise(fn: Callable[..., Mapping[str, float]], metrics: Sequence[str]) -> Callable[[Mapping[str, np.ndarray]], BatchResult]:
-    """Turn ``fn(**point) -> {metric: value}`` into a batch evaluator.
+def pointwise(fn: Callable[..., Any], metrics: Sequence[str]) -> Callable[[Mapping[str, np.ndarray]], BatchResult]:
+    """Turn ``fn(**point) -> {metric: value}`` into a batch evaluator (returning a :class:`BatchResult`).
 
-    An exception raised at a point marks that point failed with the exception's
-    text (the sweep goes on); ``fn`` may also return ``(metrics, reason)`` with
-    a non-empty reason to report a failure. The result is picklable when ``fn``
-    is (a module-level function), so it works with the process and Dask executors.
+    An exception raised at a point marks that point failed with :attr:`Reason.MODEL_ERROR
+    <aquarom.results.Reason.MODEL_ERROR>` and the exception's text (the sweep goes on); an
+    :class:`~aquarom.errors.IntegrationError` (``result.raise_for_status()``) keeps its own
+    ``reason``. ``fn`` may also return ``(metrics, why)``: a non-empty message (a model error) or a
+    :class:`~aquarom.results.Reason` reports a failure. The result is picklable when ``fn`` is (a
+    module-level function), so it works with the process and Dask executors.
     """
     return functools.partial(_point_call, fn, tuple(metrics))
 
 
-def _evaluate_chunk(evaluate: Callable, metrics: tuple[str, ...], grid_axes: tuple[tuple[str, np.ndarray], ...], start: int, stop: int):
+def evaluate_chunk(
+    evaluate: BatchEvaluator,
+    metrics: tuple[str, ...],
+    grid_axes: tuple[tuple[str, np.ndarray], ...],
+    start: int,
+    stop: int,
+) -> ChunkResult:
     """Runs in the worker: rebuild the chunk's points, evaluate, check the contract."""
     shape = tuple(v.size for _, v in grid_axes)
     idx = np.unravel_index(np.arange(start, stop), shape)
     points = {name: values[i] for (name, values), i in zip(grid_axes, idx)}
     n = stop - start
     t0 = time.perf_counter()
-    res = evaluate(points)
-    if not (isinstance(res, tuple) and len(res) == 3):
-        raise ValueError("a batch evaluator must return (metrics, status, message)")
-    m, status, message = res
-    missing = [k for k in metrics if k not in m]
-    if missing:
-        raise ValueError(f"the evaluator did not return metric(s) {missing}; it returned {sorted(m)}")
-    out = {}
-    for k in metrics:
-        a = np.asarray(m[k], dtype=float).reshape(-1)
-        if a.shape != (n,):
-            raise ValueError(f"the evaluator returned metric {k!r} of shape {np.shape(m[k])}, expected ({n},)")
-        out[k] = a
-    codes = normalise_status(status, n)
-    message = [str(x) for x in message]
-    if len(message) != n:
-        raise ValueError(f"the evaluator returned {len(message)} messages for {n} points")
-    return out, codes, message, time.perf_counter() - t0
+    batch = as_batch_result(evaluate(points), n, metrics=metrics)
+    out = {k: np.asarray(batch.metrics[k], dtype=float) for k in metrics}
+    return ChunkResult(out, batch.reason, list(batch.message), time.perf_counter() - t0)
+
+
+def run_chunk(evaluate_range: Callable[[int, int], ChunkResult], item: tuple[int, int, int]) -> tuple[int, ChunkResult]:
+    """The job a worker runs: ``item = (chunk index, start, stop)`` -> ``(index, ChunkResult)``."""
+    i, start, stop = item
+    return i, evaluate_range(start, stop)
 
 
 @dataclass
@@ -187,7 +215,7 @@ class Sweep:
     """
 
     axes: Any
-    evaluate: Callable[[Mapping[str, np.ndarray]], BatchResult]
+    evaluate: BatchEvaluator
     metrics: Sequence[str]
     metric_units: Mapping[str, str] = field(default_factory=dict)
     units: Mapping[str, str] = field(default_factory=dict)
@@ -206,10 +234,12 @@ class Sweep:
         self.metrics = tuple(self.metrics)
         if not self.metrics:
             raise ParameterError("a sweep needs at least one metric")
-        reserved = {"status", "message"} | set(self.grid.names)
+        reserved = set(RESERVED) | set(self.grid.names)
         clash = [m for m in self.metrics if m in reserved]
         if clash:
-            raise ParameterError(f"metric name {clash[0]!r} clashes with an axis or a reserved name (status, message)")
+            raise ParameterError(
+                f"metric name {clash[0]!r} clashes with an axis or a reserved name ({', '.join(RESERVED)})"
+            )
         if len(set(self.metrics)) != len(self.metrics):
             raise ParameterError("metric names must be unique")
         if int(self.chunk_size) < 1:
@@ -220,11 +250,29 @@ class Sweep:
     # -- sizing ------------------------------------------------------------------------
     @property
     def size(self) -> int:
+        """Points in the grid."""
         return self.grid.size
 
     def estimate_bytes(self) -> int:
         """Memory of the assembled result [bytes] (see :func:`~aquarom.sweeps.grid.estimate_bytes`)."""
         return estimate_bytes(self.grid, len(self.metrics))
+
+    # -- what a worker gets ------------------------------------------------------------------
+    def chunk_job(self) -> Callable[[tuple[int, int, int]], tuple[int, ChunkResult]]:
+        """The picklable job sent to workers: ``job((i, start, stop)) -> (i, ChunkResult)``."""
+        axes_payload = tuple((a.name, a.values) for a in self.grid.axes)
+        evaluate_range = functools.partial(evaluate_chunk, self.evaluate, tuple(self.metrics), axes_payload)
+        return functools.partial(run_chunk, evaluate_range)
+
+    def _preferred_pool(self) -> str:
+        """Local processes for a picklable :func:`pointwise` Python function (it holds the GIL), else threads."""
+        if isinstance(self.evaluate, functools.partial) and self.evaluate.func is _point_call:
+            try:
+                pickle.dumps(self.evaluate)
+            except Exception:
+                return "threads"
+            return "processes"
+        return "threads"
 
     # -- running --------------------------------------------------------------------------
     def run(
@@ -237,7 +285,7 @@ class Sweep:
         progress: Callable[[SweepProgress], None] | None = None,
         memory_limit: int | None = None,
         max_chunks: int | None = None,
-    ):
+    ) -> Any:
         """Evaluate every pending chunk; return the :class:`xarray.Dataset`.
 
         Parameters
@@ -262,6 +310,9 @@ class Sweep:
             :func:`~aquarom.sweeps.grid.default_memory_limit`).
         max_chunks:
             Stop after evaluating this many chunks (tests, budgets); the rest stay pending.
+
+        A stored chunk in which the evaluator left points :attr:`~aquarom.results.Reason.NOT_RUN`
+        is evaluated again on resume.
 
         Raises
         ------
@@ -288,30 +339,28 @@ class Sweep:
             ranges = cs.chunk_ranges()  # the stored chunking wins on resume
         done = cs.done() if cs is not None else set()
         metrics = {k: np.full(n, np.nan) for k in self.metrics}
-        status = np.zeros(n, np.int8)
+        reason = np.full(n, Reason.NOT_RUN, np.int16)
         message = np.full(n, "", dtype=object)
         if cs is not None and done:
-            metrics, status, message = cs.assemble()
-        resumed = int(np.count_nonzero(status != STATUS_PENDING))
+            metrics, reason, message = cs.assemble()
+            for i in sorted(done):  # a chunk with points the evaluator did not run is redone whole
+                start, stop = ranges[i]
+                if np.any(reason[start:stop] == Reason.NOT_RUN):
+                    done.discard(i)
+                    reason[start:stop] = Reason.NOT_RUN
+                    message[start:stop] = ""
+                    for k in self.metrics:
+                        metrics[k][start:stop] = np.nan
+        resumed = int(np.count_nonzero(reason != Reason.NOT_RUN))
         todo = [i for i in range(len(ranges)) if i not in done]
         if max_chunks is not None:
             todo = todo[: max(0, int(max_chunks))]
-        prefer = "threads"
-        if isinstance(self.evaluate, functools.partial) and self.evaluate.func is _point_call:
-            try:
-                import pickle
-
-                pickle.dumps(self.evaluate)
-                prefer = "processes"
-            except Exception:
-                prefer = "threads"
-        ex = make_executor(executor, workers=workers, scheduler=scheduler, prefer=prefer)
+        ex = make_executor(executor, workers=workers, scheduler=scheduler, prefer=self._preferred_pool())
         own = not isinstance(executor, Executor)
-        axes_payload = tuple((a.name, a.values) for a in self.grid.axes)
-        fn = functools.partial(_evaluate_chunk, self.evaluate, self.metrics, axes_payload)
+        job = self.chunk_job()
         t0 = time.perf_counter()
         finished = resumed
-        failed = int(np.count_nonzero(status == STATUS_FAILED))
+        causes: Counter[str] = _failure_counts(reason)
         compute_s = 0.0
         todo_points = sum(ranges[i][1] - ranges[i][0] for i in todo)
 
@@ -322,23 +371,21 @@ class Sweep:
             new = finished - resumed
             remaining = todo_points - new
             eta = (elapsed / new) * remaining if new > 0 else float("nan")
-            progress(SweepProgress(finished, failed, n, resumed, elapsed, eta))
+            progress(SweepProgress(finished, sum(causes.values()), n, resumed, elapsed, eta, dict(causes.most_common())))
 
         report()
         try:
-            for i, res in _dispatch(ex, fn, ranges, todo):
-                m, codes, msg, secs = res
-                compute_s += secs
+            for i, res in _dispatch(ex, job, ranges, todo):
+                compute_s += res.seconds
                 start, stop = ranges[i]
                 if cs is not None:
-                    cs.write_chunk(i, m, codes, msg)
+                    cs.write_chunk(i, res.metrics, res.reason, res.message)
                 for k in self.metrics:
-                    metrics[k][start:stop] = m[k]
-                status[start:stop] = codes
-                message[start:stop] = msg
-                done.add(i)
-                finished += stop - start
-                failed += int(np.count_nonzero(codes == STATUS_FAILED))
+                    metrics[k][start:stop] = res.metrics[k]
+                reason[start:stop] = res.reason
+                message[start:stop] = res.message
+                finished += int(np.count_nonzero(res.reason != Reason.NOT_RUN))
+                causes.update(_failure_counts(res.reason))
                 report()
         except KeyboardInterrupt:
             where = f" in {cs.path}" if cs is not None else " (in memory only: not kept)"
@@ -371,7 +418,7 @@ class Sweep:
         return to_dataset(
             self.grid,
             metrics,
-            status,
+            reason,
             message,
             metric_units=self.metric_units,
             inputs=self.inputs,
@@ -380,13 +427,17 @@ class Sweep:
         )
 
 
-def _chunk_job(fn, rng_pair):
-    i, start, stop = rng_pair
-    return i, fn(start, stop)
+def _failure_counts(reason: np.ndarray) -> Counter[str]:
+    """Failed points counted by cause (neither successes nor pending points)."""
+    r = np.asarray(reason)
+    bad = r[(r != Reason.SUCCESS) & (r != Reason.NOT_RUN)]
+    codes, counts = np.unique(bad, return_counts=True)
+    return Counter({Reason(int(c)).label: int(k) for c, k in zip(codes, counts)})
 
 
-def _dispatch(ex: Executor, fn, ranges, todo):
-    """Submit ``(i, start, stop)`` jobs; yield ``(i, result)``."""
-    job = functools.partial(_chunk_job, fn)
+def _dispatch(
+    ex: Executor, job: Callable[[tuple[int, int, int]], tuple[int, ChunkResult]], ranges: Sequence[tuple[int, int]], todo: Sequence[int]
+) -> Iterator[tuple[int, ChunkResult]]:
+    """Submit ``(i, start, stop)`` jobs; yield ``(i, result)`` as they finish."""
     for _, (i, res) in ex.imap_unordered(job, [(i, *ranges[i]) for i in todo]):
         yield i, res

@@ -5,12 +5,19 @@ Layout of a sweep dataset:
 * one dimension (and coordinate, with ``units``) per axis, in grid order;
 * one float64 variable per metric (``units``, ``long_name``); NaN where a point
   failed or is still pending;
-* ``status`` (int8): 0 pending, 1 success, 2 failed (CF ``flag_values`` /
-  ``flag_meanings``); ``message`` (text): why a point failed;
+* ``reason`` (int16): the :class:`~aquarom.results.Reason` of each point -- ``success``,
+  ``not_run`` (pending) or the cause of a failure (``max_steps``, ``blow_up``,
+  ``model_error``...), with CF ``flag_values`` / ``flag_meanings``;
+* ``status`` (int8): 0 pending, 1 success, 2 failed (derived from ``reason``; CF flags);
+  ``message`` (text): why a point failed, ending with the remedy;
 * attributes: ``title``, ``inputs_json`` (model, parameters, gait... everything
   that defines the numbers), ``axes_json`` (the ``--vary`` specs), ``run_json``
   (executor, timings), ``n_points``, ``n_success``, ``n_failed``, ``n_pending``,
+  ``failures_json`` (the failed points counted by cause, :func:`failures`),
   ``fingerprint``, ``aquarom_version``, ``created``, ``conventions``.
+
+:func:`counts` and :func:`failures` read a dataset (also one saved before reasons were
+stored: its failed points count as ``model_error``).
 
 :func:`save_dataset` writes ``.nc`` (h5netcdf) or ``.zarr`` by suffix, through a
 temporary name and a rename, so the file is never half-written.
@@ -23,19 +30,46 @@ import os
 import shutil
 import tempfile
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..dataio import atomic_path
-from ..errors import ParameterError, StoreError
+from ..errors import ParameterError
 from ..jsonutil import dumps
+from ..optimize.evaluator import status_codes
+from ..results import Reason
 from .grid import Grid
-from .store import STATUS_FAILED, STATUS_MEANINGS, STATUS_PENDING, STATUS_SUCCESS, ChunkStore, fingerprint
+from .store import (
+    STATUS_FAILED,
+    STATUS_MEANINGS,
+    STATUS_PENDING,
+    STATUS_SUCCESS,
+    ChunkStore,
+    _as_reasons,
+    fingerprint,
+    reasons_of_status,
+)
 
-__all__ = ["to_dataset", "save_dataset", "open_dataset", "dataset_from_store", "inputs_of", "counts"]
+__all__ = [
+    "to_dataset",
+    "save_dataset",
+    "open_dataset",
+    "dataset_from_store",
+    "inputs_of",
+    "counts",
+    "failures",
+    "reasons_of",
+    "REASON_FLAGS",
+]
+
+#: the CF flag attributes of a dataset's ``reason`` variable
+REASON_FLAGS: dict[str, Any] = {
+    "flag_values": np.array([int(m) for m in Reason], np.int16),
+    "flag_meanings": " ".join(m.label for m in Reason),
+}
 
 
 def _version() -> str:
@@ -50,16 +84,16 @@ def _version() -> str:
 def to_dataset(
     grid: Grid,
     metrics: Mapping[str, np.ndarray],
-    status: np.ndarray,
-    message: np.ndarray,
+    reason: np.ndarray,
+    message: np.ndarray | Sequence[str],
     *,
     metric_units: Mapping[str, str] | None = None,
     metric_docs: Mapping[str, str] | None = None,
     inputs: Mapping[str, Any] | None = None,
     attrs: Mapping[str, Any] | None = None,
     run: Mapping[str, Any] | None = None,
-):
-    """Build the sweep Dataset from flat (C-order) arrays."""
+) -> Any:
+    """Build the sweep Dataset from flat (C-order) arrays; ``reason``: a Reason code per point."""
     import xarray as xr
 
     metric_units = dict(metric_units or {})
@@ -73,7 +107,13 @@ def to_dataset(
             np.asarray(v, float).reshape(shape),
             {"units": metric_units.get(k, "-"), "long_name": metric_docs.get(k, k)},
         )
-    st = np.asarray(status, np.int8).reshape(shape)
+    rs = _as_reasons(reason, "to_dataset").reshape(shape)
+    data_vars["reason"] = (
+        dims,
+        rs,
+        {"long_name": "why each grid point ended (aquarom.results.Reason)", **REASON_FLAGS},
+    )
+    st = status_codes(rs)
     data_vars["status"] = (
         dims,
         st,
@@ -93,7 +133,10 @@ def to_dataset(
     c = counts(st)
     all_attrs: dict[str, Any] = {
         "title": "aquarom parameter sweep",
-        "conventions": "status: 0 pending, 1 success, 2 failed; failed points are kept, with NaN metrics and a message",
+        "conventions": (
+            "reason: aquarom.results.Reason per point (flag_values/flag_meanings); status: 0 pending (not_run), "
+            "1 success, 2 failed (any other reason); failed points are kept, with NaN metrics, their reason and a message"
+        ),
         "axes_json": json.dumps(grid.to_dict()),
         "metrics": " ".join(metrics),
         "inputs_json": dumps(dict(inputs or {}), indent=None),
@@ -102,6 +145,7 @@ def to_dataset(
         "n_success": c["success"],
         "n_failed": c["failed"],
         "n_pending": c["pending"],
+        "failures_json": json.dumps(failures(rs)),
         "aquarom_version": _version(),
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
@@ -112,13 +156,44 @@ def to_dataset(
     return xr.Dataset(data_vars, coords=coords, attrs=all_attrs)
 
 
-def counts(status) -> dict[str, int]:
-    """``{"pending", "success", "failed"}`` point counts of a status array or dataset."""
-    s = np.asarray(status["status"].values if hasattr(status, "data_vars") else status)
+def reasons_of(data: Any) -> np.ndarray:
+    """Reason codes (int16) of a sweep dataset, or of an array of reasons.
+
+    A dataset saved before reasons were stored has only ``status``: pending points read as
+    ``not_run``, failed ones as ``model_error`` (the cause was not recorded).
+    """
+    if hasattr(data, "data_vars"):
+        if "reason" in data.data_vars:
+            return np.asarray(data["reason"].values, np.int16)
+        return reasons_of_status(np.asarray(data["status"].values))
+    if isinstance(data, (list, tuple)) and data and all(isinstance(v, (Reason, str)) for v in data):
+        return np.asarray([int(Reason.parse(v)) for v in data], np.int16)
+    return np.asarray(data).astype(np.int16)
+
+
+def counts(status: Any) -> dict[str, int]:
+    """``{"pending", "success", "failed"}`` point counts of a dataset or of an array of status codes (0/1/2)."""
+    s = status_codes(reasons_of(status)) if hasattr(status, "data_vars") else np.asarray(status)
     return {name: int(np.count_nonzero(s == code)) for code, name in enumerate(STATUS_MEANINGS)}
 
 
-def inputs_of(ds) -> dict[str, Any]:
+def failures(data: Any, *, pending: bool = False) -> dict[str, int]:
+    """Failed points counted by cause, most frequent first: ``{"max_steps": 3, "blow_up": 1}``.
+
+    ``data`` is a sweep dataset (see :func:`reasons_of`) or an array of Reason codes. Pending
+    points (``not_run``) are left out unless ``pending=True``; empty if nothing failed
+    (the same counts as :meth:`aquarom.results.BatchResult.failures`).
+    """
+    r = reasons_of(data).ravel()
+    keep = r != Reason.SUCCESS
+    if not pending:
+        keep &= r != Reason.NOT_RUN
+    codes, n = np.unique(r[keep], return_counts=True)
+    pairs = sorted(((Reason(int(c)).label, int(k)) for c, k in zip(codes, n)), key=lambda kv: -kv[1])
+    return dict(pairs)
+
+
+def inputs_of(ds: Any) -> dict[str, Any]:
     """The ``inputs`` a sweep dataset was computed with (from ``inputs_json``)."""
     return json.loads(ds.attrs.get("inputs_json", "{}"))
 
@@ -143,7 +218,7 @@ def check_output_path(path: str | Path, overwrite: bool = False) -> Path:
     return p
 
 
-def save_dataset(ds, path: str | Path, *, overwrite: bool = True) -> Path:
+def save_dataset(ds: Any, path: str | Path, *, overwrite: bool = True) -> Path:
     """Write a sweep Dataset to ``.nc`` or ``.zarr`` atomically (temp name + rename)."""
     p = Path(path)
     fmt = _format(p)
@@ -174,7 +249,7 @@ def save_dataset(ds, path: str | Path, *, overwrite: bool = True) -> Path:
     return p
 
 
-def open_dataset(path: str | Path):
+def open_dataset(path: str | Path) -> Any:
     """Open a saved sweep (``.nc`` or ``.zarr``), loaded into memory."""
     import xarray as xr
 
@@ -189,17 +264,14 @@ def open_dataset(path: str | Path):
         return ds.load()
 
 
-def dataset_from_store(path: str | Path):
+def dataset_from_store(path: str | Path) -> Any:
     """Assemble whatever a chunk store holds (finished or not) into a Dataset."""
     cs = ChunkStore.load(path)
-    try:
-        m, s, msg = cs.assemble()
-    except StoreError:
-        raise
+    m, r, msg = cs.assemble()
     return to_dataset(
         cs.grid,
         m,
-        s,
+        r,
         msg,
         metric_units=cs.manifest.get("metric_units", {}),
         inputs=cs.manifest.get("inputs", {}),

@@ -3,14 +3,16 @@
 :func:`heatmap` draws one metric over two axes of a sweep dataset. Failed points
 are never hidden or interpolated over: they are painted in a separate solid
 colour (``failed_color``, default dark grey) with an ``x`` marker and counted in
-the legend; successful points whose metric is not finite (e.g. a settling time
+the legend (by cause, when there is more than one: ``max_steps``, ``blow_up``...); successful points whose metric is not finite (e.g. a settling time
 of ``inf``) are light grey and dotted; pending (not yet computed) points are
 white and hatched. Every category is counted in the legend.
 Other axes are fixed with ``fixed={"axis": value}`` (nearest grid value).
 Optional overlays: ``optimum={"x": .., "y": ..}`` (a star), ``points`` (e.g. the
 simplex members of a pool optimisation, as grey dots), ``contours``.
 
-matplotlib is imported only when a function here is called.
+matplotlib is imported only when a function here is called, and pyplot never: a new
+figure comes from :func:`aquarom.plotting.subplots` (save it with
+:func:`aquarom.plotting.save_figure`).
 """
 
 from __future__ import annotations
@@ -21,12 +23,16 @@ from typing import Any
 import numpy as np
 
 from ..errors import ParameterError
+from ..plotting import subplots
+from .output import failures
 from .store import STATUS_FAILED, STATUS_PENDING
 
 __all__ = ["heatmap", "select_plane"]
 
+_RESERVED = ("status", "reason", "message")
 
-def select_plane(ds, x: str, y: str, fixed: Mapping[str, float] | None = None):
+
+def select_plane(ds: Any, x: str, y: str, fixed: Mapping[str, float] | None = None) -> Any:
     """The 2-D slice ``(y, x)`` of a sweep dataset; other axes at ``fixed`` (nearest) or their only value."""
     dims = [d for d in ds["status"].dims]
     for name in (x, y):
@@ -61,26 +67,26 @@ def _edges(v: np.ndarray) -> np.ndarray:
 
 
 def heatmap(
-    ds,
+    ds: Any,
     metric: str,
     *,
     x: str,
     y: str,
     fixed: Mapping[str, float] | None = None,
-    ax=None,
+    ax: Any = None,
     scale: Mapping[str, float] | None = None,
     labels: Mapping[str, str] | None = None,
     optimum: Mapping[str, float] | None = None,
     optimum_label: str = "optimum",
     points: Sequence[Mapping[str, float]] | None = None,
     points_label: str = "trials",
-    extra_markers: Sequence[dict] | None = None,
+    extra_markers: Sequence[Mapping[str, Any]] | None = None,
     contours: int | Sequence[float] | None = None,
     cmap: str = "viridis",
     failed_color: str = "0.25",
     title: str | None = None,
-):
-    """Draw ``metric`` over ``(x, y)``; returns the matplotlib ``Axes``.
+) -> Any:
+    """Draw ``metric`` over ``(x, y)``; returns the matplotlib ``Axes`` (a new figure's if ``ax`` is None).
 
     Parameters
     ----------
@@ -96,13 +102,12 @@ def heatmap(
     extra_markers: ``[{"x":..,"y":..,"marker":"*","color":..,"label":..}]``.
     contours: number of contour levels, or the levels, drawn over the map.
     """
-    import matplotlib.pyplot as plt
     from matplotlib.colors import ListedColormap
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
-    if metric not in ds.data_vars or metric in ("status", "message"):
-        known = [v for v in ds.data_vars if v not in ("status", "message")]
+    if metric not in ds.data_vars or metric in _RESERVED:
+        known = [v for v in ds.data_vars if v not in _RESERVED]
         raise ParameterError(f"metric {metric!r} is not in the sweep; metrics: {', '.join(known)}")
     plane = select_plane(ds, x, y, fixed)
     scale = dict(scale or {})
@@ -113,7 +118,7 @@ def heatmap(
     z = plane[metric].values.astype(float) * sm
     st = plane["status"].values
     if ax is None:
-        _, ax = plt.subplots(figsize=(6, 4.5))
+        _, ax = subplots(figsize=(6, 4.5))
     good = np.where(st == 1, z, np.nan)
     xe, ye = _edges(xv), _edges(yv)
     mesh = ax.pcolormesh(xe, ye, np.ma.masked_invalid(good), cmap=cmap, shading="flat")
@@ -128,6 +133,10 @@ def heatmap(
         if failed.sum() <= 2500:
             ax.plot(xv[xx], yv[yy], "x", color="red", ms=3, mew=0.6, ls="none")
         handles.append(Patch(facecolor=failed_color, edgecolor="red", label=f"failed ({int(failed.sum())})"))
+        by_cause = failures(plane)
+        if len(by_cause) > 1:
+            for label, count in by_cause.items():
+                handles.append(Patch(facecolor=failed_color, edgecolor="none", label=f"  {label} ({count})"))
     nonfinite = (st == 1) & ~np.isfinite(z)
     if nonfinite.any():
         ax.pcolormesh(

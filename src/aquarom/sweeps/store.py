@@ -5,6 +5,13 @@ A :class:`ChunkStore` is a directory::
     DIR/manifest.json          the grid, the metrics, the inputs, the chunk size, a fingerprint
     DIR/chunks/c0000012.npz    one file per finished chunk (flat points [start, stop))
 
+A chunk file holds one float64 array per metric (``m_<name>``), ``reason`` (int16: the
+:class:`~aquarom.results.Reason` of each point), ``status`` (int8: 1 success, 2 failed;
+kept so that stores stay readable by aquarom 0.1), ``message`` and ``range``. Chunks
+written before reasons were stored have no ``reason``: their failed points read as
+:attr:`Reason.MODEL_ERROR <aquarom.results.Reason.MODEL_ERROR>` (the cause was not
+recorded), so such a store resumes as it is.
+
 Every file is written to a temporary name in the same directory, flushed to disk
 (``fsync``) and renamed into place (``os.replace``, atomic on POSIX), so a crash
 or ``kill -9`` at any moment leaves either a complete chunk or none; leftover
@@ -20,25 +27,63 @@ import hashlib
 import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
+from ..contract import deprecated
 from ..dataio import atomic_path
 from ..errors import StoreError
 from ..jsonutil import to_jsonable, write_json_atomic
+from ..optimize.evaluator import status_codes
+from ..results import Reason
 from .grid import Grid
 
-__all__ = ["ChunkStore", "fingerprint", "STATUS_PENDING", "STATUS_SUCCESS", "STATUS_FAILED", "STATUS_MEANINGS"]
+__all__ = [
+    "ChunkStore",
+    "Assembled",
+    "fingerprint",
+    "reasons_of_status",
+    "STATUS_PENDING",
+    "STATUS_SUCCESS",
+    "STATUS_FAILED",
+    "STATUS_MEANINGS",
+]
 
-#: status codes of a grid point (the ``status`` variable of a sweep dataset)
+#: status codes of a grid point (the ``status`` variable of a sweep dataset, derived from its reason)
 STATUS_PENDING = 0
 STATUS_SUCCESS = 1
 STATUS_FAILED = 2
 STATUS_MEANINGS = ("pending", "success", "failed")
 
 FORMAT = "aquarom-sweep-store"
+#: manifest format version (chunks gained ``reason`` without a manifest change: old readers still read them)
 VERSION = 1
+
+
+class Assembled(NamedTuple):
+    """Flat arrays over a store's whole grid: metrics, a :class:`~aquarom.results.Reason` code and a message per point."""
+
+    metrics: dict[str, np.ndarray]
+    reason: np.ndarray
+    message: np.ndarray
+
+
+def reasons_of_status(status: np.ndarray) -> np.ndarray:
+    """Reason codes (int16) of old status codes: 0 -> not_run, 1 -> success, 2 -> model_error."""
+    s = np.asarray(status)
+    return np.where(
+        s == STATUS_SUCCESS, Reason.SUCCESS, np.where(s == STATUS_PENDING, Reason.NOT_RUN, Reason.MODEL_ERROR)
+    ).astype(np.int16)
+
+
+def _as_reasons(codes: Any, what: str) -> np.ndarray:
+    """Reason codes from ``codes``; an int8 array is the old status code (deprecated)."""
+    a = np.asarray(codes)
+    if a.dtype == np.int8:
+        deprecated(f"{what} with int8 status codes", "Reason codes (int16, aquarom.results.Reason)")
+        return reasons_of_status(a)
+    return a.astype(np.int16)
 
 
 def fingerprint(grid: Grid, metrics: Sequence[str], inputs: Mapping[str, Any]) -> str:
@@ -59,7 +104,7 @@ class ChunkStore:
     time (the sweep's driver); workers return results to it.
     """
 
-    def __init__(self, path: Path, manifest: dict[str, Any]):
+    def __init__(self, path: Path, manifest: dict[str, Any]) -> None:
         self.path = Path(path)
         self.manifest = manifest
         self.chunk_dir = self.path / "chunks"
@@ -93,6 +138,7 @@ class ChunkStore:
                 raise StoreError(f"{mpath}: unreadable sweep manifest ({exc}); remove the directory to start again") from exc
             if manifest.get("format") != FORMAT:
                 raise StoreError(f"{path} is not an aquarom sweep store (manifest format {manifest.get('format')!r})")
+            _check_version(path, manifest)
             if manifest.get("fingerprint") != fp:
                 raise StoreError(
                     f"{path} holds a different sweep ({_describe_difference(manifest, grid, metrics, inputs)}); "
@@ -130,22 +176,27 @@ class ChunkStore:
         manifest = json.loads(mpath.read_text())
         if manifest.get("format") != FORMAT:
             raise StoreError(f"{path} is not an aquarom sweep store")
+        _check_version(path, manifest)
         return cls(path, manifest)
 
     # -- properties --------------------------------------------------------------------
     @property
     def grid(self) -> Grid:
+        """The swept grid."""
         return Grid.from_dict(self.manifest["axes"])
 
     @property
     def metrics(self) -> list[str]:
+        """The stored metrics' names."""
         return list(self.manifest["metrics"])
 
     @property
     def chunk_size(self) -> int:
+        """Points per chunk."""
         return int(self.manifest["chunk_size"])
 
     def chunk_ranges(self) -> list[tuple[int, int]]:
+        """Flat point ranges ``[(start, stop), ...]`` of every chunk."""
         return self.grid.chunks(self.chunk_size)
 
     def _chunk_path(self, i: int) -> Path:
@@ -169,11 +220,13 @@ class ChunkStore:
         return out
 
     # -- chunks ------------------------------------------------------------------------
-    def write_chunk(self, i: int, metrics: Mapping[str, np.ndarray], status: np.ndarray, message: Sequence[str]) -> Path:
-        """Store chunk ``i`` atomically (temp file, fsync, rename)."""
+    def write_chunk(self, i: int, metrics: Mapping[str, np.ndarray], reason: np.ndarray, message: Sequence[str]) -> Path:
+        """Store chunk ``i`` atomically (temp file, fsync, rename); ``reason``: a Reason code per point."""
         start, stop = self.chunk_ranges()[i]
+        codes = _as_reasons(reason, "ChunkStore.write_chunk")
         arrays: dict[str, np.ndarray] = {f"m_{k}": np.asarray(metrics[k], float) for k in self.metrics}
-        arrays["status"] = np.asarray(status, np.int8)
+        arrays["reason"] = codes
+        arrays["status"] = status_codes(codes)
         arrays["message"] = np.asarray([str(m) for m in message], dtype=str) if len(message) else np.zeros(0, dtype="<U1")
         arrays["range"] = np.asarray([start, stop], np.int64)
         final = self._chunk_path(i)
@@ -182,38 +235,44 @@ class ChunkStore:
         return final
 
     def read_chunk(self, i: int) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
-        """``(metrics, status, message)`` of finished chunk ``i``."""
+        """``(metrics, reason, message)`` of finished chunk ``i`` (reasons of an old chunk: from its status)."""
         path = self._chunk_path(i)
         start, stop = self.chunk_ranges()[i]
         try:
             with np.load(path, allow_pickle=False) as z:
                 metrics = {k: z[f"m_{k}"] for k in self.metrics}
-                status = z["status"]
+                reason = z["reason"].astype(np.int16) if "reason" in z.files else reasons_of_status(z["status"])
                 message = z["message"]
                 rng = z["range"]
         except Exception as exc:
             raise StoreError(f"{path}: damaged chunk file ({exc}); delete it and re-run to recompute it") from exc
-        if tuple(int(v) for v in rng) != (start, stop) or status.shape != (stop - start,):
+        if tuple(int(v) for v in rng) != (start, stop) or reason.shape != (stop - start,):
             raise StoreError(f"{path}: chunk holds points {rng.tolist()}, expected [{start}, {stop}); delete it and re-run")
-        return metrics, status, message
+        return metrics, reason, message
 
-    def assemble(self) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
-        """Flat ``(metrics, status, message)`` over the whole grid; pending points have status 0 and NaN."""
+    def assemble(self) -> Assembled:
+        """Flat ``(metrics, reason, message)`` over the whole grid; pending points are ``not_run`` and NaN."""
         n = int(self.manifest["n_points"])
         metrics = {k: np.full(n, np.nan) for k in self.metrics}
-        status = np.zeros(n, np.int8)
+        reason = np.full(n, Reason.NOT_RUN, np.int16)
         message = np.full(n, "", dtype=object)
         ranges = self.chunk_ranges()
         for i in sorted(self.done()):
             if i >= len(ranges):
                 continue
-            m, s, msg = self.read_chunk(i)
+            m, r, msg = self.read_chunk(i)
             start, stop = ranges[i]
             for k in self.metrics:
                 metrics[k][start:stop] = m[k]
-            status[start:stop] = s
+            reason[start:stop] = r
             message[start:stop] = msg.astype(object) if msg.size else ""
-        return metrics, status, message
+        return Assembled(metrics, reason, message)
+
+
+def _check_version(path: Path, manifest: Mapping[str, Any]) -> None:
+    v = manifest.get("version", 1)
+    if not isinstance(v, int) or v > VERSION:
+        raise StoreError(f"{path} was written by a newer aquarom (sweep store version {v}, this one reads <= {VERSION})")
 
 
 def _describe_difference(manifest: Mapping[str, Any], grid: Grid, metrics: Sequence[str], inputs: Mapping[str, Any]) -> str:

@@ -35,7 +35,8 @@ def main() -> None:
 
     import aquarom.swimmer as sw
     from aquarom.sweeps import Axis, Grid, Sweep
-    from aquarom.swimmer.workbench.model import SwimEvaluator, base_gait, base_params, metric_names, resolve
+    from aquarom.swimmer.workbench.evaluators import SwimEvaluator, metric_names
+    from aquarom.swimmer.workbench.model import base_gait, base_params, resolve
 
     gait, params = base_gait("rowing"), base_params("trident")
     periods = np.linspace(0.25, 5.0, args.n)

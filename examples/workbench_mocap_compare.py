@@ -5,7 +5,7 @@ rowing stroke, 4x slower as the robot was, 300 Hz, 0.1 mm / 0.1 deg noise, 1 % d
 a 0.2 s gap);
 ``make_recordings`` rebuilds them. With a real recording:
 
-    aquarom swim compare my_run.csv --model sc --gait rowing --plot strokes.png --json
+    aquarom swimmer compare my_run.csv --model sc --gait rowing --plot strokes.png --json
 
 Run:  python examples/workbench_mocap_compare.py [OUT_DIR]
 """
@@ -15,11 +15,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from aquarom.jsonutil import write_json_atomic
-
-import matplotlib
-
 import aquarom.swimmer as sw
+from aquarom.jsonutil import write_json_atomic
 from aquarom.swimmer.workbench.compare import compare_recording, model_recording
 from aquarom.swimmer.workbench.mocap import load_recording, plot_comparison, synthesize_recording
 
@@ -40,7 +37,6 @@ def main(out: Path) -> dict:
     path = DATA / "workbench_rowing_sc.csv"
     if not path.exists():
         make_recordings()
-    matplotlib.use("Agg")
     rec = load_recording(path)
     results = {}
     for model in ("sc", "pf"):

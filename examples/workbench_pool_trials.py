@@ -4,11 +4,12 @@ In the pool you would run each asked gait for 20 s from rest, measure the net
 forward displacement and tell it, possibly over several days; the SQLite store
 keeps every trial. The shell equivalent:
 
-    aquarom swim trial new --store pool.db
-    aquarom swim trial ask --store pool.db          # -> gait to run
-    aquarom swim trial tell --store pool.db 0.41    # measured displacement [m]
-    aquarom swim trial status --store pool.db --plot convergence.png
-    aquarom swim trial export --store pool.db --out pool.csv
+    aquarom swimmer trial new --store pool.db
+    aquarom swimmer trial ask --store pool.db          # -> gait to run
+    aquarom swimmer trial tell --store pool.db 0.41    # measured displacement [m]
+    aquarom swimmer trial tell --store pool.db --reason fell_over   # or: it could not be measured, and why
+    aquarom swimmer trial status --store pool.db --plot convergence.png
+    aquarom swimmer trial export --store pool.db --out pool.csv
 
 Run:  python examples/workbench_pool_trials.py [OUT_DIR]    (AQUAROM_EXAMPLE_QUICK=1: 12 trials)
 """
@@ -21,7 +22,6 @@ import sys
 from pathlib import Path
 
 from aquarom.jsonutil import write_json_atomic
-
 from aquarom.optimize import TrialStore
 from aquarom.swimmer.workbench import SimulatedPool, paper_space
 
@@ -41,12 +41,12 @@ def main(out: Path) -> dict:
             if r["status"] == "success":
                 store.tell(r["value"], ask_id=ask.id)
             else:
-                store.tell(ask_id=ask.id, failed=True, notes=r["message"])
+                store.tell(ask_id=ask.id, failed=True, reason=r["reason"], notes=r["message"])  # e.g. bad_input
         s = store.status()
         store.export_csv(out / "pool.csv")
     best = s["best"]
-    view = {("%s_deg" % k if k.startswith("theta") else k): (math.degrees(v) if k.startswith("theta") else v) for k, v in best["params"].items()}
-    print(f"{s['trials_told']} trials; best trial #{best['trial']}: {100 * best['value']:.1f} cm in 20 s at {view}")
+    view = {(f"{k}_deg" if k.startswith("theta") else k): (math.degrees(v) if k.startswith("theta") else v) for k, v in best["params"].items()}
+    print(f"{s['trials_told']} trials ({s['trials_failed']} failed: {s['failures']}); best trial #{best['trial']}: {100 * best['value']:.1f} cm in 20 s at {view}")
     write_json_atomic(out / "summary.json", s)
     return s
 

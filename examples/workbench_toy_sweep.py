@@ -3,8 +3,9 @@
 The "model" is a damped oscillator's step response, settled by a numerical
 integration: metrics are its overshoot and its 5 % settling time over a grid of
 stiffness x damping; points where the integration is refused (too stiff for the
-step size) are *failed points*, kept and drawn as failed. Then Nelder-Mead and
-CMA-ES minimise the settling time, and the optimum is drawn on the heat map.
+step size) are *failed points*, kept with their reason (``model_error``: the model
+raised) and drawn as failed. Then Nelder-Mead and CMA-ES minimise the settling time,
+and the optimum is drawn on the heat map.
 
 Run:  python examples/workbench_toy_sweep.py [OUT_DIR]     (AQUAROM_EXAMPLE_QUICK=1 for a small grid)
 """
@@ -15,13 +16,13 @@ import os
 import sys
 from pathlib import Path
 
-from aquarom.jsonutil import write_json_atomic
-
 import numpy as np
 
+from aquarom.jsonutil import write_json_atomic
 from aquarom.metrics import step_metrics
 from aquarom.optimize import Space, optimize
-from aquarom.sweeps import Sweep, heatmap, pointwise, save_dataset
+from aquarom.plotting import save_figure
+from aquarom.sweeps import Sweep, failures, heatmap, pointwise, save_dataset
 
 
 def oscillator(stiffness, damping):
@@ -62,18 +63,13 @@ def main(out: Path) -> dict:
     space = Space.from_bounds({"stiffness": (1.0, 5000.0), "damping": (0.2, 20.0)})
     nm = optimize(pointwise(oscillator, metrics), space, "settling_time_s", direction="min", x0={"stiffness": 100.0, "damping": 5.0}, step=0.05)
     cm = optimize(pointwise(oscillator, metrics), space, "settling_time_s", direction="min", method="cma-es", max_evals=60 if quick else 300, seed=1)
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     ax = heatmap(ds, "settling_time_s", x="damping", y="stiffness", optimum=cm.x, optimum_label="CMA-ES optimum",
                  extra_markers=[{"x": nm.x["damping"], "y": nm.x["stiffness"], "marker": "P", "label": "Nelder-Mead optimum"}])
-    ax.figure.savefig(out / "toy_heatmap.png", dpi=110, bbox_inches="tight")
-    plt.close(ax.figure)
+    save_figure(ax.figure, out / "toy_heatmap.png", dpi=110)
     summary = {
         "points": int(ds.attrs["n_points"]),
         "failed": int(ds.attrs["n_failed"]),
+        "failures": failures(ds),  # by cause: {"model_error": ...}
         "nelder_mead": {"x": nm.x, "settling_time_s": nm.value, "evals": nm.n_evals},
         "cma_es": {"x": cm.x, "settling_time_s": cm.value, "evals": cm.n_evals},
     }

@@ -42,6 +42,7 @@ from ..optimize.evaluator import BatchEvaluator, as_batch_result, reasons_from_s
 from ..results import BatchResult, Reason
 from .executors import Executor, make_executor
 from .grid import Grid, check_memory, estimate_bytes
+from .output import to_dataset
 from .store import ChunkStore
 
 __all__ = [
@@ -320,8 +321,6 @@ class Sweep:
         StoreError: ``store`` holds a different sweep.
         SweepInterrupted: Ctrl-C; finished chunks are stored.
         """
-        from .output import to_dataset
-
         check_memory(self.grid, len(self.metrics), memory_limit)
         ranges = self.grid.chunks(int(self.chunk_size))
         n = self.grid.size

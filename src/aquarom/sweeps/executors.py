@@ -25,6 +25,7 @@ to the store as it arrives: workers never write files.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import multiprocessing
 import os
 import pickle
 import signal
@@ -141,10 +142,8 @@ class ProcessExecutor(_PoolExecutor):
         self.start_method = start_method
 
     def _make_pool(self):
-        import multiprocessing as mp
-
         return cf.ProcessPoolExecutor(
-            max_workers=self.workers, mp_context=mp.get_context(self.start_method), initializer=_ignore_sigint
+            max_workers=self.workers, mp_context=multiprocessing.get_context(self.start_method), initializer=_ignore_sigint
         )
 
     def imap_unordered(self, fn, items):

@@ -31,6 +31,7 @@ import shutil
 import tempfile
 import time
 from collections.abc import Mapping, Sequence
+from importlib.metadata import version
 from pathlib import Path
 from typing import Any
 
@@ -74,8 +75,6 @@ REASON_FLAGS: dict[str, Any] = {
 
 def _version() -> str:
     try:
-        from importlib.metadata import version
-
         return version("aquarom")
     except Exception:  # pragma: no cover
         return "unknown"

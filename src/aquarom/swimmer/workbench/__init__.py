@@ -1,24 +1,29 @@
 """Gait design workbench for the Trident swimmer: sweeps, optimisation, pool trials, mocap comparison.
 
 The generic machinery lives in :mod:`aquarom.sweeps` and :mod:`aquarom.optimize`;
-this subpackage is the swimmer's glue:
+this subpackage is the swimmer's glue, the layer above both:
 
 * :mod:`.model` -- ``--vary``/``--param`` names resolved against the gait's fields,
-  then the robot parameters (``_deg`` names in degrees); :class:`SwimEvaluator`,
-  the picklable batch evaluator over the swimmer's ``simulate_batch``.
+  then the robot parameters (``_deg`` names in degrees), bounds, base gaits.
+* :mod:`.evaluators` -- :class:`SwimEvaluator`, the picklable batch evaluator over the
+  swimmer's ``simulate_batch`` (returns the core :class:`~aquarom.results.BatchResult`,
+  model ids ``swimmer.sc``/``swimmer.pf``, solver options objects).
 * :mod:`.pool` -- :class:`SimulatedPool`: a model plus measurement noise to
   rehearse the hardware-in-the-loop procedure.
 * :mod:`.mocap` -- middle-link pose recordings (CSV/Parquet schema, Vicon-style
   exports), cleaning of gaps and dropouts, gait-clock strokes.
 * :mod:`.compare` -- recordings against the models, stroke by stroke.
-* :mod:`.cli` -- ``aquarom swim trial|sweep|optimize|compare`` (see :func:`.cli.mount`).
-* :mod:`.reproduce` -- the reproduction entries of section IV-B (Fig. 5, the optimum).
+* :mod:`.cli` -- ``aquarom swimmer trial|sweep|optimize|compare`` (see :func:`.cli.mount`; the
+  CLI layer: nothing here imports it).
+* :mod:`.reproduce` -- the claims of section IV-B (Fig. 5, the optimum), a
+  :class:`~aquarom.claims.ClaimRegistry`.
 
-Importing this package imports neither the models nor matplotlib.
+Importing this package compiles nothing and imports neither matplotlib nor xarray.
 """
 
 from __future__ import annotations
 
+from .evaluators import SwimEvaluator, model_id
 from .mocap import (
     RECORDING_SCHEMA,
     Recording,
@@ -31,7 +36,7 @@ from .mocap import (
     segment_strokes,
     synthesize_recording,
 )
-from .model import PAPER_SPACE, SwimEvaluator, Target, paper_space, resolve, valid_names
+from .model import PAPER_SPACE, Target, paper_space, resolve, valid_names
 from .pool import SimulatedPool
 
 __all__ = [
@@ -46,6 +51,7 @@ __all__ = [
     "plot_comparison",
     "synthesize_recording",
     "SwimEvaluator",
+    "model_id",
     "Target",
     "resolve",
     "valid_names",

@@ -1,34 +1,62 @@
-"""The workbench's commands, ready to mount under ``aquarom swim``.
+"""The workbench's commands, mounted under ``aquarom swimmer`` (by :mod:`aquarom.cli`, with :func:`mount`).
 
-Objects (the swimmer's ``cli.py`` mounts them with :func:`mount`, or one by one):
+Objects (this is the CLI layer: nothing in the library imports this module):
 
-* :data:`trial_app` -- ``aquarom swim trial new|ask|tell|status|export|rehearse``
-* :func:`sweep_cmd` -- ``aquarom swim sweep``
-* :func:`optimize_cmd` -- ``aquarom swim optimize``
-* :func:`compare_cmd` -- ``aquarom swim compare``
+* :data:`trial_app` -- ``aquarom swimmer trial new|ask|tell|status|export|rehearse``
+* :func:`sweep_cmd` -- ``aquarom swimmer sweep``
+* :func:`optimize_cmd` -- ``aquarom swimmer optimize``
+* :func:`compare_cmd` -- ``aquarom swimmer compare``
 
-::
+What a sweep or an optimisation sends to its workers (the evaluator, the chunk job) lives in
+the library (:mod:`aquarom.swimmer.workbench.evaluators`, :mod:`aquarom.sweeps.engine`), so a
+worker process or a Dask worker needs only the library.
 
-    from .workbench.cli import mount as _mount_workbench
-    _mount_workbench(app)
-
-Angles are in degrees at this edge (names ending ``_deg``), everything else SI.
+Angles are in degrees at this edge (names ending ``_deg``), everything else SI. Every command
+has ``--json``; failures are counted by cause (:class:`aquarom.results.Reason` labels).
 """
 
 from __future__ import annotations
 
+import json
 import math
 import shutil
 import sys
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
 from ...console import JsonFlag, PlotOption, SetOption, emit_json, err, print_table, progress
 from ...errors import ParameterError
+from ...optimize import Space, TrialStore, optimize
+from ...params import parse_assignment
+from ...plotting import save_figure
+from ...results import Reason
+from ...sweeps import (
+    Axis,
+    Grid,
+    Sweep,
+    SweepInterrupted,
+    SweepProgress,
+    check_memory,
+    check_output_path,
+    failures,
+    heatmap,
+    open_dataset,
+    parse_bytes,
+    parse_vary,
+    save_dataset,
+)
+from .compare import compare_recording
+from .evaluators import SwimEvaluator, metric_names, metric_unit, model_id, short_model
+from .mocap import load_recording, plot_comparison
+from .model import base_gait, base_params, parse_bounds, parse_point, resolve
+from .pool import SimulatedPool
 
 __all__ = ["trial_app", "sweep_cmd", "optimize_cmd", "compare_cmd", "mount"]
+
+#: the paper's four Buehler-clock parameters with Fig. 5's bounds (degrees at the CLI)
+PAPER_PARAMS = ["theta_offset_deg=0:90", "theta_max_deg=0:90", "period=0.25:5", "duty=0.15:0.85"]
 
 GaitOption = Annotated[str, typer.Option("--gait", help="Gait preset (rowing, sinusoid, ...).")]
 GaitSetOption = Annotated[
@@ -39,11 +67,15 @@ RobotOption = Annotated[str, typer.Option("--robot", help="Robot parameter prese
 ModelOption = Annotated[str, typer.Option("--model", help="Fluid model: sc (slender cylinder) or pf (potential flow).")]
 
 
+def _failures_text(by_cause: dict[str, int]) -> str:
+    return f" ({', '.join(f'{k}: {v:,}' for k, v in by_cause.items())})" if by_cause else ""
+
+
 def _deg_view(name: str, unit: str, value: float) -> tuple[str, float]:
     return (f"{name}_deg", math.degrees(value)) if unit == "rad" else (name, value)
 
 
-def _params_view(space, params: dict) -> dict:
+def _params_view(space: Space, params: dict[str, float]) -> dict[str, float]:
     out = {}
     for n, u in zip(space.names, space.units):
         k, v = _deg_view(n, u, params[n])
@@ -83,12 +115,40 @@ def trial_new(
     json_out: JsonFlag = False,
 ) -> None:
     """Create a study: parameters, bounds, objective (nothing is run)."""
-    from ...optimize import TrialStore
-    from .model import base_gait, base_params, parse_bounds, parse_point
+    st = _new_study(
+        store, param or PAPER_PARAMS, x0, objective=objective, unit=unit, direction=direction, step=step, xatol=xatol,
+        fatol=fatol, max_trials=max_trials, gait=gait, name=name, overwrite=overwrite,
+    )
+    info = st.status()
+    st.close()
+    if json_out:
+        emit_json(info)
+    else:
+        err.print(
+            f"created {store}: {len(st.space.names)} parameters, objective {objective} [{unit}] ({direction}); "
+            f"next: aquarom swimmer trial ask --store {store}"
+        )
 
+
+def _new_study(
+    store: Path,
+    specs: list[str],
+    x0: list[str] | None = None,
+    *,
+    objective: str = "forward_displacement_m",
+    unit: str = "m",
+    direction: str = "max",
+    step: float = 0.25,
+    xatol: float = 0.02,
+    fatol: float = 0.01,
+    max_trials: int = 60,
+    gait: str = "rowing",
+    name: str = "",
+    overwrite: bool = False,
+) -> TrialStore:
+    """The trial store of a new study (``trial new``'s defaults are this function's)."""
     g = base_gait(gait)
     p = base_params("trident")
-    specs = param or ["theta_offset_deg=0:90", "theta_max_deg=0:90", "period=0.25:5", "duty=0.15:0.85"]
     space, targets = parse_bounds(specs, g, p)
     bad = [t.given for t in targets if t.where != "gait"]
     if bad:
@@ -96,7 +156,7 @@ def trial_new(
     start = parse_point(x0 or [], g, p) if x0 else None
     if start is not None:
         start = {**dict(zip(space.names, space.centre())), **start}
-    st = TrialStore.create(
+    return TrialStore.create(
         store,
         space,
         objective=objective,
@@ -111,19 +171,11 @@ def trial_new(
         metadata={"gait": g.describe_gait(), "gait_preset": gait, "param_specs": specs, "robot": "trident", "trial_protocol": "run 20 s from rest; measure net forward displacement"},
         overwrite=overwrite,
     )
-    info = st.status()
-    st.close()
-    if json_out:
-        emit_json(info)
-    else:
-        err.print(f"created {store}: {len(space.names)} parameters, objective {objective} [{unit}] ({direction}); next: aquarom swim trial ask --store {store}")
 
 
 @trial_app.command("ask")
 def trial_ask(store: StoreOption, json_out: JsonFlag = False) -> None:
     """The next gait to run in the pool (the same one again until it is told)."""
-    from ...optimize import TrialStore
-
     with TrialStore(store) as st:
         a = st.ask()
         status = st.status()
@@ -140,7 +192,7 @@ def trial_ask(store: StoreOption, json_out: JsonFlag = False) -> None:
         emit_json({"finished": False, "ask": a.to_dict(), "params_display": view, "trial": a.id})
         return
     print_table(f"trial #{a.id} ({a.kind}{', already asked' if a.reused else ''})", ["parameter", "value"], [[k, v] for k, v in view.items()])
-    err.print(f"run it, then: aquarom swim trial tell --store {store} --ask {a.id} VALUE")
+    err.print(f"run it, then: aquarom swimmer trial tell --store {store} --ask {a.id} VALUE")
 
 
 @trial_app.command("tell", context_settings={"ignore_unknown_options": True})  # negative VALUEs
@@ -149,45 +201,49 @@ def trial_tell(
     value: Annotated[float | None, typer.Argument(help="The measured objective (its unit: see 'status'); omit with --failed.")] = None,
     ask: Annotated[int | None, typer.Option("--ask", help="Which trial (default: the open one).")] = None,
     failed: Annotated[bool, typer.Option("--failed", help="The trial could not be measured (counts as the worst value).")] = False,
+    reason: Annotated[
+        str | None,
+        typer.Option("--reason", help=f"Why it failed (implies --failed): {', '.join(m.label for m in Reason if m is not Reason.SUCCESS)}; default model_error.", metavar="REASON"),
+    ] = None,
     metric: Annotated[list[str] | None, typer.Option("--metric", help="Another measured quantity NAME=VALUE (kept, not optimised).", metavar="NAME=VALUE")] = None,
     notes: Annotated[str, typer.Option("--notes", help="Free text kept with the trial.")] = "",
     json_out: JsonFlag = False,
 ) -> None:
-    """Record what a trial measured."""
-    from ...optimize import TrialStore
-    from ...params import parse_assignment
-
+    """Record what a trial measured (or that it failed, and why)."""
     extra = {}
     for m in metric or []:
         k, v = parse_assignment(m)
         if isinstance(v, str):
             raise ParameterError(f"--metric {m!r}: {v!r} is not a number")
         extra[k] = v
+    why = None
+    if reason is not None:
+        try:
+            why = Reason.parse(reason)
+        except ValueError as exc:
+            raise ParameterError(f"--reason {reason!r}: {exc}") from None
+        failed = failed or why is not Reason.SUCCESS
     if failed and value is not None:
-        raise ParameterError("give either a measured VALUE or --failed, not both")
+        raise ParameterError("give either a measured VALUE or --failed/--reason, not both")
     with TrialStore(store) as st:
-        t = st.tell(value, ask_id=ask, failed=failed, metrics=extra, notes=notes)
+        t = st.tell(value, ask_id=ask, failed=failed, metrics=extra, notes=notes, reason=why)
         s = st.status()
     if json_out:
         emit_json({"tell": t.to_dict(), "best": s["best"], "trials_told": s["trials_told"], "finished": s["finished"]})
     else:
-        err.print(f"recorded trial #{t.ask_id}: {t.status} {'' if t.value is None else t.value}; {s['trials_told']} told; best {s['best']['value'] if s['best'] else '-'}")
+        what = f"{t.value}" if t.value is not None else f"({t.reason})"
+        err.print(f"recorded trial #{t.ask_id}: {t.status} {what}; {s['trials_told']} told; best {s['best']['value'] if s['best'] else '-'}")
 
 
 @trial_app.command("status")
 def trial_status(store: StoreOption, plot: PlotOption = None, json_out: JsonFlag = False) -> None:
-    """The simplex, the best trial so far, convergence (and a convergence plot)."""
-    from ...optimize import TrialStore
-
+    """The simplex, the best trial so far, failures by cause, convergence (and a convergence plot)."""
     with TrialStore(store) as st:
         s = st.status()
         space = st.space
         if plot:
-            import matplotlib
-
-            matplotlib.use("Agg")
             ax = st.plot_convergence()
-            ax.figure.savefig(plot, dpi=110, bbox_inches="tight")
+            save_figure(ax.figure, plot, dpi=110)
             s["plot"] = str(plot)
     if json_out:
         emit_json(s)
@@ -197,7 +253,11 @@ def trial_status(store: StoreOption, plot: PlotOption = None, json_out: JsonFlag
         view = _params_view(space, v["params"])
         rows.append([f"vertex {i}", *view.values(), v["value"] if v["value"] is not None else "-"])
     names = list(_params_view(space, dict(zip(space.names, space.lower))).keys())
-    print_table(f"simplex of {store} ({s['trials_told']} trials told, {s['trials_failed']} failed)", ["", *names, s["objective"]], rows)
+    print_table(
+        f"simplex of {store} ({s['trials_told']} trials told, {s['trials_failed']} failed{_failures_text(s['failures'])})",
+        ["", *names, s["objective"]],
+        rows,
+    )
     if s["best"]:
         err.print(f"best: trial #{s['best']['trial']} {s['objective']} = {s['best']['value']:.4g} {s['objective_unit']} at {_params_view(space, s['best']['params'])}")
     err.print(f"finished: {s['finished']} {s['stop_reason']}; open ask: {s['open_ask']['id'] if s['open_ask'] else 'none'}")
@@ -206,8 +266,6 @@ def trial_status(store: StoreOption, plot: PlotOption = None, json_out: JsonFlag
 @trial_app.command("export")
 def trial_export(store: StoreOption, out: Annotated[Path, typer.Option("--out", help="CSV file to write.")], json_out: JsonFlag = False) -> None:
     """Write the full history (every ask and tell) as CSV."""
-    from ...optimize import TrialStore
-
     with TrialStore(store) as st:
         path = st.export_csv(out)
         n = len(st.history())
@@ -229,13 +287,17 @@ def trial_rehearse(
     axis_deg: Annotated[float | None, typer.Option("--axis-deg", help="The pool's forward direction, deg CCW from the middle link (default: where the study's gait preset travels).")] = None,
     json_out: JsonFlag = False,
 ) -> None:
-    """Rehearse the procedure in a simulated pool (a model plus measurement noise)."""
-    from ...optimize import TrialStore
-    from .model import base_gait
-    from .pool import SimulatedPool
+    """Rehearse the procedure in a simulated pool (a model plus measurement noise).
 
+    A store that does not exist yet is created with ``trial new``'s defaults (the paper's four
+    parameters and bounds, 60 trials at most).
+    """
     if trials < 1:
         raise ParameterError(f"--trials {trials} must be >= 1")
+    short_model(model)
+    if not store.exists():
+        _new_study(store, PAPER_PARAMS).close()
+        err.print(f"created {store} with the paper's 4 parameters (as 'aquarom swimmer trial new --store {store}' does)")
     with TrialStore(store) as st:
         g = base_gait(st.metadata.get("gait_preset", "rowing"))
         unknown = [n for n in st.space.names if not hasattr(g, n)]
@@ -250,16 +312,16 @@ def trial_rehearse(
                     break
                 r = pool.run(a.params, trial=a.id)
                 if r["status"] == "success":
-                    st.tell(r["value"], ask_id=a.id, metrics={"model_value": r["model_value"], "noise": r["noise"]}, notes=f"simulated pool ({model})")
+                    st.tell(r["value"], ask_id=a.id, metrics={"model_value": r["model_value"], "noise": r["noise"]}, notes=f"simulated pool ({model_id(model)})")
                 else:
-                    st.tell(ask_id=a.id, failed=True, notes=r["message"][:500])
+                    st.tell(ask_id=a.id, failed=True, reason=r["reason"], notes=r["message"][:500])
                 done += 1
                 advance(1)
         s = st.status()
     if json_out:
         emit_json({"trials_run": done, **s})
     else:
-        err.print(f"ran {done} simulated trials; {s['trials_told']} told; best {s['best']}")
+        err.print(f"ran {done} simulated trials; {s['trials_told']} told, {s['trials_failed']} failed{_failures_text(s['failures'])}; best {s['best']}")
 
 
 # == sweep ===========================================================================================
@@ -287,11 +349,7 @@ def sweep_cmd(
     plot_metric: Annotated[str, typer.Option("--plot-metric", help="Metric of the heat map.")] = "mean_speed_m_s",
     json_out: JsonFlag = False,
 ) -> None:
-    """Sweep a gait/model parameter grid; every metric and a status per point, resumable."""
-    from ...sweeps import Axis, Grid, Sweep, SweepInterrupted, check_memory, check_output_path, parse_vary, save_dataset
-    from ...sweeps.grid import parse_bytes
-    from .model import SwimEvaluator, base_gait, base_params, metric_names, metric_unit, resolve
-
+    """Sweep a gait/model parameter grid; every metric and a failure reason per point, resumable."""
     out = check_output_path(out, overwrite=overwrite)
     g = base_gait(gait, gait_set or [])
     p = base_params(robot, set_ or [])
@@ -313,32 +371,30 @@ def sweep_cmd(
         raise ParameterError(f"--metric {unknown[0]!r} is not a swimmer metric; metrics: {', '.join(all_metrics)}")
     limit = parse_bytes(max_memory) if max_memory else None
     check_memory(grid, len(metrics), limit)
-    if model not in ("sc", "pf"):
-        raise ParameterError(f"--model {model!r} must be sc or pf")
+    short_model(model)
     kind = executor
     if kind == "auto" and not scheduler:
         # chunks on a thread pool, one compiled (GIL-free) batch per chunk and thread: long and
         # short simulations (period 0.25 s vs 5 s) balance dynamically, with no barrier per chunk
         kind = "threads"
     ev = SwimEvaluator(g, p, tuple(targets), model=model, strokes=strokes, threads=workers if kind == "serial" else 1)
-    sub = _SubsetEvaluator(ev, tuple(metrics))
     sw = Sweep(
         grid,
-        evaluate=sub,
+        evaluate=ev,  # the sweep keeps only `metrics` of what it returns
         metrics=metrics,
         metric_units={m: metric_unit(m) for m in metrics},
         inputs=ev.describe(),
-        attrs={"title": f"aquarom swimmer sweep ({model.upper()} model, {strokes} strokes from rest)", "command": "aquarom " + " ".join(sys.argv[1:])},
+        attrs={"title": f"aquarom swimmer sweep ({ev.model_id} model, {strokes} strokes from rest)", "command": "aquarom " + " ".join(sys.argv[1:])},
         chunk_size=chunk_size,
     )
     store = store or out.with_name(out.name + ".parts")
     state = {"done": 0}
     with progress(f"sweep {grid.size:,} points", total=grid.size, enabled=not json_out) as advance:
 
-        def on(pr):
+        def on(pr: SweepProgress) -> None:
             delta = pr.done - state["done"]
             state["done"] = pr.done
-            advance(delta, f"sweep ({pr.failed:,} failed)")
+            advance(delta, f"sweep ({pr.failed:,} failed{_failures_text(dict(pr.failures))})")
 
         try:
             ds = sw.run(store, executor=kind, workers=workers, scheduler=scheduler, progress=on, memory_limit=limit)
@@ -353,41 +409,28 @@ def sweep_cmd(
         "points": int(ds.attrs["n_points"]),
         "success": int(ds.attrs["n_success"]),
         "failed": int(ds.attrs["n_failed"]),
+        "failures": failures(ds),
         "axes": {a.name: {"n": a.size, "min": float(a.values.min()), "max": float(a.values.max()), "unit": a.unit, "vary": a.spec} for a in grid.axes},
         "metrics": metrics,
-        "run": __import__("json").loads(ds.attrs.get("run_json", "{}")),
+        "run": json.loads(ds.attrs.get("run_json", "{}")),
     }
     if plot and len(grid.axes) >= 2:
         _sweep_plot(ds, plot_metric, plot)
         summary["plot"] = str(plot)
     if plot_metric in metrics:
-        v = ds[plot_metric].where(ds["status"] == 1)
+        v = ds[plot_metric].where(ds["reason"] == Reason.SUCCESS)
         if bool(v.notnull().any()):
             idx = v.argmax(...)
             summary["best"] = {"metric": plot_metric, "value": float(v.max()), **{k: float(ds[k].values[i]) for k, i in ((k, int(idx[k])) for k in idx)}}
     if json_out:
         emit_json(summary)
     else:
-        err.print(f"wrote {out}: {summary['points']:,} points, {summary['failed']:,} failed")
+        err.print(f"wrote {out}: {summary['points']:,} points, {summary['failed']:,} failed{_failures_text(summary['failures'])}")
 
 
-class _SubsetEvaluator:
-    """Keep only the chosen metrics of a swimmer evaluation (picklable)."""
-
-    def __init__(self, ev, metrics):
-        self.ev, self.metrics = ev, metrics
-
-    def __call__(self, points):
-        m, ok, msg = self.ev(points)
-        return {k: m[k] for k in self.metrics}, ok, msg
-
-
-def _sweep_plot(ds, metric: str, path, *, optimum: dict | None = None, points: list | None = None):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from ...sweeps import heatmap
-
+def _sweep_plot(
+    ds: Any, metric: str, path: Path | str, *, optimum: dict[str, float] | None = None, points: list[dict[str, float]] | None = None
+) -> None:
     dims = list(ds["status"].dims)
     fixed = {d: float(ds[d].values[ds.sizes[d] // 2]) for d in dims[2:]}
     scale = {d: 180 / math.pi for d in dims if ds[d].attrs.get("units") == "rad"}
@@ -396,10 +439,7 @@ def _sweep_plot(ds, metric: str, path, *, optimum: dict | None = None, points: l
     if metric.endswith("_m_s"):
         labels[metric] = f"{metric} [cm/s]"
     ax = heatmap(ds, metric, x=dims[1], y=dims[0], fixed=fixed, scale=scale, labels=labels, optimum=optimum, points=points)
-    ax.figure.savefig(path, dpi=110, bbox_inches="tight")
-    import matplotlib.pyplot as plt
-
-    plt.close(ax.figure)
+    save_figure(ax.figure, path, dpi=110)
 
 
 # == optimize =========================================================================================
@@ -425,15 +465,12 @@ def optimize_cmd(
     plot: PlotOption = None,
     json_out: JsonFlag = False,
 ) -> None:
-    """Optimise a gait on the model (Nelder-Mead as in the paper, or CMA-ES)."""
-    from ...optimize import optimize
-    from .model import SwimEvaluator, base_gait, base_params, metric_names, parse_bounds, parse_point
-
+    """Optimise a gait on the model (Nelder-Mead as in the paper, or CMA-ES); failed evaluations counted by cause."""
     g = base_gait(gait, gait_set or [])
     p = base_params(robot, set_ or [])
     if metric not in metric_names():
         raise ParameterError(f"--metric {metric!r} is not a swimmer metric; metrics: {', '.join(metric_names())}")
-    specs = param or ["theta_offset_deg=0:90", "theta_max_deg=0:90", "period=0.25:5", "duty=0.15:0.85"]
+    specs = param or PAPER_PARAMS
     space, targets = parse_bounds(specs, g, p)
     start = parse_point(x0 or [], g, p) if x0 else None
     if start is not None:
@@ -447,14 +484,7 @@ def optimize_cmd(
     d = res.to_dict()
     d["x_display"] = _params_view(space, res.x)
     if plot:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
         if sweep is not None:
-            from ...sweeps import open_dataset
-
             ds = open_dataset(sweep)
             dims = list(ds["status"].dims)
             if not set(dims[:2]) <= set(space.names) and metric in ds:
@@ -462,14 +492,18 @@ def optimize_cmd(
             pts = [dict(r) for _, r in res.history[list(space.names)].iterrows()]
             _sweep_plot(ds, metric, plot, optimum=res.x, points=pts)
         else:
-            ax = res.plot_convergence(title=f"{method} on the {model.upper()} model")
-            ax.figure.savefig(plot, dpi=110, bbox_inches="tight")
-            plt.close(ax.figure)
+            ax = res.plot_convergence(title=f"{method} on the {model_id(model)} model")
+            save_figure(ax.figure, plot, dpi=110)
         d["plot"] = str(plot)
     if json_out:
         emit_json(d)
     else:
-        print_table(f"{method}: {metric} ({direction}) = {res.value:.4g} after {res.n_evals} evaluations ({res.stop_reason})", ["parameter", "value"], [[k, v] for k, v in d["x_display"].items()])
+        print_table(
+            f"{method}: {metric} ({direction}) = {res.value:.4g} after {res.n_evals} evaluations ({res.stop_reason}); "
+            f"{sum(d['failures'].values())} failed{_failures_text(d['failures'])}",
+            ["parameter", "value"],
+            [[k, v] for k, v in d["x_display"].items()],
+        )
 
 
 # == compare ===========================================================================================
@@ -491,25 +525,14 @@ def compare_cmd(
     json_out: JsonFlag = False,
 ) -> None:
     """Compare a pool recording with a model stroke by stroke (mean ± σ, yaw, speed ratio, fit)."""
-    from .compare import compare_recording
-    from .mocap import load_recording, plot_comparison
-    from .model import base_gait, base_params
-
-    if model not in ("sc", "pf"):
-        raise ParameterError(f"--model {model!r} must be sc or pf")
+    short_model(model)
     rec = load_recording(recording)
     g = base_gait(gait, gait_set or [])
     p = base_params(robot, set_ or [])
     cmp = compare_recording(rec, p, g, model=model, t0=t0, strokes=strokes, skip=skip, max_gap_s=max_gap_s, axis=None if axis_deg is None else math.radians(axis_deg))
     d = cmp.to_dict()
     if plot:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        fig = plot_comparison(cmp, title=f"{recording.name} vs {model.upper()} model: speed ratio model/robot {cmp.speed_ratio:.2f}", path=plot)
-        plt.close(fig)
+        plot_comparison(cmp, title=f"{recording.name} vs the {model_id(model)} model: speed ratio model/robot {cmp.speed_ratio:.2f}", path=plot)
         d["plot"] = str(plot)
     if json_out:
         emit_json(d)
@@ -524,7 +547,7 @@ def compare_cmd(
 
 
 def mount(app: typer.Typer) -> None:
-    """Add ``trial``, ``sweep``, ``optimize`` and ``compare`` to a Typer app (the swimmer's ``aquarom swim``)."""
+    """Add ``trial``, ``sweep``, ``optimize`` and ``compare`` to a Typer app (the swimmer's ``aquarom swimmer``)."""
     app.add_typer(trial_app, name="trial", help="Hardware-in-the-loop Nelder-Mead in the pool: new, ask, tell, status, export, rehearse.")
     app.command("sweep")(sweep_cmd)
     app.command("optimize")(optimize_cmd)

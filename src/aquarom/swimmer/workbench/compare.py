@@ -15,6 +15,8 @@ from typing import Any
 import numpy as np
 
 from ...errors import ParameterError
+from ...integrate import Dopri5
+from .evaluators import model_id, simulate
 from .mocap import Recording, StrokeComparison, compare_strokes, segment_strokes
 
 __all__ = ["pose_of", "compare_recording", "model_recording"]
@@ -40,20 +42,24 @@ def pose_of(result: Any) -> Recording:
     return Recording(result.t, pick(_X), pick(_Y), pick(_YAW), source=f"model {result.info.get('model', '')}".strip())
 
 
-def model_recording(params, gait, *, model: str = "sc", strokes: int = 10, **options) -> Recording:
-    """Simulate ``strokes`` strokes from rest and return the middle link's pose."""
-    import aquarom.swimmer as sw
+def model_recording(
+    params: Any, gait: Any, *, model: str = "sc", strokes: int = 10, solver: Dopri5 | None = None, **options: Any
+) -> Recording:
+    """Simulate ``strokes`` strokes from rest and return the middle link's pose.
 
-    res = sw.simulate(params, gait, model=model, strokes=int(strokes), **options)
+    ``solver`` is the integrator's options (:class:`~aquarom.integrate.Dopri5`); ``options`` more
+    keywords for the swimmer's ``simulate`` (``samples_per_stroke``).
+    """
+    res = simulate(params, gait, model=model, strokes=int(strokes), solver=solver, **options)
     if getattr(res, "status", "success") != "success":
-        raise ParameterError(f"the {model.upper()} simulation of this gait failed: {getattr(res, 'message', '')}")
+        raise ParameterError(f"the {model_id(model)} simulation of this gait failed: {getattr(res, 'message', '')}")
     return pose_of(res)
 
 
 def compare_recording(
     rec: Recording,
-    params,
-    gait,
+    params: Any,
+    gait: Any,
     *,
     model: str = "sc",
     t0: float | None = None,
@@ -63,7 +69,8 @@ def compare_recording(
     rate_hz: float | None = None,
     phase_points: int = 101,
     axis: float | None = None,
-    options: dict | None = None,
+    options: dict[str, Any] | None = None,
+    solver: Dopri5 | None = None,
 ) -> StrokeComparison:
     """Compare a pool recording with a model's prediction of the same gait.
 
@@ -79,6 +86,8 @@ def compare_recording(
     rate_hz: resampling rate (default the recording's nominal rate).
     axis: forward axis [rad] CCW from the middle link's heading at each stroke's start;
         default: the model's mean direction of travel (the same axis for robot and model).
+    options: more keywords for the swimmer's ``simulate`` (``samples_per_stroke``).
+    solver: the integrator's options (:class:`~aquarom.integrate.Dopri5`).
     """
     if skip < 0:
         raise ParameterError(f"skip = {skip} must be >= 0")
@@ -86,7 +95,7 @@ def compare_recording(
     clean = rec.resample(rate_hz, max_gap_s=max_gap_s)
     robot0 = segment_strokes(clean, period, t0=t0, n_strokes=strokes, phase_points=phase_points)
     n = int(robot0.index.max()) + 1 if robot0.n else 1
-    mrec = model_recording(params, gait, model=model, strokes=n, **(options or {}))
+    mrec = model_recording(params, gait, model=model, strokes=n, solver=solver, **(options or {}))
     mdl0 = segment_strokes(mrec, period, t0=0.0, n_strokes=n, phase_points=phase_points)
     later = [k for k in mdl0.index if k >= skip] or list(mdl0.index)
     model_travel = mdl0.select(later).travel_direction()
@@ -102,7 +111,7 @@ def compare_recording(
         if robot.n == 0:
             raise ParameterError(f"skip = {skip} leaves no stroke to compare")
     info = {
-        "model": model,
+        "model": model_id(model),
         "gait": gait.describe_gait() if hasattr(gait, "describe_gait") else str(gait),
         "recording": rec.source,
         "recording_report": clean.report.to_dict(),

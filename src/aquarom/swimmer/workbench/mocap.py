@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from io import StringIO
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +37,8 @@ import numpy as np
 from ...dataio import Column, TableSchema
 from ...errors import DataFormatError, ParameterError
 from ...jsonutil import to_jsonable
+from ...metrics import fit_metrics, fit_percent
+from ...plotting import save_figure, subplots
 
 __all__ = [
     "RECORDING_SCHEMA",
@@ -190,7 +193,7 @@ class Recording:
         )
         return Recording(tu, xs, ys, ws, self.source, newrep)
 
-    def to_frame(self):
+    def to_frame(self) -> Any:
         """A DataFrame in :data:`RECORDING_SCHEMA` columns (yaw in degrees)."""
         import pandas as pd
 
@@ -254,7 +257,7 @@ def _looks_like_vicon(path: Path) -> bool:
     return first in _VICON_SECTIONS
 
 
-def read_vicon(path: str | Path, *, subject: str | None = None):
+def read_vicon(path: str | Path, *, subject: str | None = None) -> Any:
     """Read a Vicon-style CSV export into a DataFrame in :data:`RECORDING_SCHEMA` columns."""
     import pandas as pd
 
@@ -277,8 +280,6 @@ def read_vicon(path: str | Path, *, subject: str | None = None):
     if missing:
         raise DataFormatError(f"{p}: Vicon-style export is missing column(s) {', '.join(missing)}; header: {', '.join(header)}")
     body = "\n".join(lines[5:])
-    from io import StringIO
-
     df = pd.read_csv(StringIO(body), header=None, names=header, usecols=range(len(header)), skip_blank_lines=True)
     scale = {"mm": 1e-3, "m": 1.0, "cm": 1e-2}
     ang = {"deg": math.pi / 180, "rad": 1.0}
@@ -563,8 +564,6 @@ class StrokeComparison:
 
 def compare_strokes(robot: StrokeSet, model: StrokeSet, info: Mapping[str, Any] | None = None) -> StrokeComparison:
     """Compare mean strokes channel by channel over the strokes both hold."""
-    from ...metrics import fit_metrics
-
     if robot.phase.shape != model.phase.shape:
         raise ParameterError("robot and model strokes must use the same phase grid")
     if not math.isclose(robot.axis, model.axis, abs_tol=1e-12):
@@ -586,8 +585,6 @@ def compare_strokes(robot: StrokeSet, model: StrokeSet, info: Mapping[str, Any] 
         fit[c] = entry
     ra, ma = r.mean("forward"), m.mean("forward")
     if abs(ra[-1]) > 0 and abs(ma[-1]) > 0:
-        from ...metrics import fit_percent
-
         try:
             fit["forward"]["shape_fit_percent"] = fit_percent(ra / ra[-1], ma / ma[-1])
         except ParameterError:
@@ -597,11 +594,13 @@ def compare_strokes(robot: StrokeSet, model: StrokeSet, info: Mapping[str, Any] 
     return StrokeComparison(r, m, float(ratio), fit, {**dict(info or {}), "strokes_compared": common.tolist()})
 
 
-def plot_comparison(cmp: StrokeComparison, *, title: str = "", path: str | Path | None = None):
-    """Three panels (forward, lateral, yaw): robot mean ± σ and strokes, model mean. Returns the Figure."""
-    import matplotlib.pyplot as plt
+def plot_comparison(cmp: StrokeComparison, *, title: str = "", path: str | Path | None = None) -> Any:
+    """Three panels (forward, lateral, yaw): robot mean ± σ and strokes, model mean. Returns the Figure.
 
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
+    The figure comes from :func:`aquarom.plotting.subplots` (no pyplot); with ``path`` it is also
+    saved there (atomically, :func:`aquarom.plotting.save_figure`).
+    """
+    fig, axes = subplots(1, 3, figsize=(12, 3.6))
     pct = cmp.robot.phase * 100
     scale = {"forward": 100.0, "lateral": 100.0, "yaw": 180 / math.pi}
     ylab = {"forward": "forward displacement [cm]", "lateral": "lateral displacement [cm]", "yaw": "yaw change [deg]"}
@@ -619,9 +618,8 @@ def plot_comparison(cmp: StrokeComparison, *, title: str = "", path: str | Path 
         ax.set_ylabel(ylab[c])
     axes[0].legend(fontsize=7)
     fig.suptitle(title or f"model/robot speed ratio {cmp.speed_ratio:.2f}", fontsize=10)
-    fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=110, bbox_inches="tight")
+        save_figure(fig, path, dpi=110)
     return fig
 
 

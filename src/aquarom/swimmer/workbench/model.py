@@ -1,4 +1,4 @@
-"""The swimmer behind the generic workbench: parameter names, batch evaluation.
+"""The swimmer behind the generic workbench: parameter names, bounds, base gaits and parameters.
 
 Names (:func:`resolve`) -- a swept or optimised name is looked up in the gait's
 fields first, then in the robot/fluid parameters (:class:`~aquarom.swimmer.SwimmerParams`);
@@ -7,26 +7,26 @@ means the field without the suffix, given in degrees (the field must be in rad);
 it is converted to SI at once. Unknown names raise
 :class:`~aquarom.errors.ParameterError` listing the valid ones.
 
-Evaluation (:class:`SwimEvaluator`) -- a picklable batch evaluator for
-:class:`~aquarom.sweeps.Sweep` and :func:`~aquarom.optimize.optimize`: for each
-point it builds the gait and parameter copies (``replace``, validated), groups the
-points by parameter set and calls the swimmer's ``simulate_batch`` once per
-group. A combination that is not a valid gait (e.g. a sinusoid beyond the joint
-range) is a *failed point* with the validation message, never skipped.
+The batch evaluator that runs the swimmer over such names is
+:class:`~aquarom.swimmer.workbench.evaluators.SwimEvaluator` (re-exported here with the
+metric helpers, where it used to live).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from ...errors import AquaromError, ParameterError
-from ...params import Params, ParamSpec
+from ... import swimmer as sw
+from ...errors import ParameterError
+from ...optimize import Space
+from ...params import Params, ParamSpec, parse_assignment
+from .evaluators import AXIS_METRIC, MODELS, SwimEvaluator, metric_names, metric_unit
 
 __all__ = [
     "Target",
@@ -37,22 +37,13 @@ __all__ = [
     "metric_unit",
     "base_gait",
     "base_params",
+    "parse_bounds",
+    "parse_point",
     "MODELS",
     "AXIS_METRIC",
     "PAPER_SPACE",
     "paper_space",
 ]
-
-MODELS = ("sc", "pf")
-
-#: the signed speed along a chosen direction (see :class:`SwimEvaluator`)
-AXIS_METRIC = "speed_along_axis_m_s"
-
-
-def _swimmer():
-    import aquarom.swimmer as sw
-
-    return sw
 
 
 @dataclass(frozen=True)
@@ -76,7 +67,8 @@ class Target:
     unit: str
     spec: ParamSpec
 
-    def to_si(self, values):
+    def to_si(self, values: Any) -> np.ndarray:
+        """Values in the user's unit -> SI."""
         return np.asarray(values, float) * self.scale
 
     def check_range(self, lo: float, hi: float, what: str = "--vary") -> None:
@@ -103,7 +95,7 @@ def _numeric_fields(obj: Params) -> dict[str, ParamSpec]:
 def valid_names(gait: Params, params: Params) -> list[str]:
     """Every name :func:`resolve` accepts (``_deg`` forms for angles)."""
     names = []
-    for where, obj in (("gait", gait), ("params", params)):
+    for obj in (gait, params):
         for n, spec in _numeric_fields(obj).items():
             names.append(n)
             if spec.unit == "rad":
@@ -140,36 +132,11 @@ def resolve(name: str, gait: Params, params: Params) -> Target:
     )
 
 
-def metric_names() -> tuple[str, ...]:
-    """The swimmer's metric names (stable keys of ``SwimResult.metrics``)."""
-    sw = _swimmer()
-    for attr in ("METRICS", "METRIC_NAMES"):
-        if hasattr(sw, attr):
-            return tuple(getattr(sw, attr))
-    from aquarom.swimmer import _kernels  # the compiled kernels define the column order
-
-    return tuple(_kernels.METRICS)
-
-
-def metric_unit(name: str) -> str:
-    """Unit of a swimmer metric from its name's suffix."""
-    units = getattr(_swimmer(), "METRIC_UNITS", None)
-    if isinstance(units, Mapping) and name in units:
-        return units[name]
-    for suffix, unit in (("_m_s", "m/s"), ("_rad_s", "rad/s"), ("_n_m", "N m"), ("_rad", "rad"), ("_m", "m"), ("_w", "W"), ("_j", "J"), ("_s", "s")):
-        if name.endswith(suffix):
-            return unit
-    return "-"
-
-
-def base_gait(gait: str | Params | None = "rowing", assignments: Sequence[str] = ()) -> Params:
+def base_gait(gait: str | Params | None = "rowing", assignments: Sequence[str] = ()) -> Any:
     """A gait preset (or object) with ``KEY=VALUE`` changes (``_deg`` names in degrees)."""
-    sw = _swimmer()
     g = sw.as_gait(gait or "rowing")
     if not assignments:
         return g
-    from ...params import parse_assignment
-
     changes = {}
     for a in assignments:
         k, v = parse_assignment(a)
@@ -184,132 +151,10 @@ def base_gait(gait: str | Params | None = "rowing", assignments: Sequence[str] =
         raise ParameterError(f"gait {type(g).__name__} has no parameters to set") from exc
 
 
-def base_params(robot: str | Params | None = "trident", assignments: Sequence[str] = ()) -> Params:
-    sw = _swimmer()
+def base_params(robot: str | Params | None = "trident", assignments: Sequence[str] = ()) -> Any:
+    """A robot parameter preset (or object) with ``KEY=VALUE`` changes."""
     p = robot if isinstance(robot, Params) else sw.ROBOTS[robot or "trident"]
     return p.with_assignments(list(assignments)) if assignments else p
-
-
-def _batch(params, gaits, *, model: str, strokes: int, threads: int | None, options: Mapping[str, Any]):
-    """Call the swimmer's batch API; returns ``(metrics dict of (n,), ok (n,), messages)``."""
-    sw = _swimmer()
-    if not hasattr(sw, "simulate_batch"):
-        raise AquaromError("the swimmer models do not provide simulate_batch yet (aquarom.swimmer)")
-    res = sw.simulate_batch(params, list(gaits), model=model, strokes=strokes, threads=threads, **dict(options))
-    n = len(gaits)
-    metrics = getattr(res, "metrics", None)
-    if metrics is None and isinstance(res, Mapping):
-        metrics = res.get("metrics")
-    status = getattr(res, "status", None)
-    if status is None and isinstance(res, Mapping):
-        status = res.get("status")
-    messages = None
-    for attr in ("message", "messages"):
-        messages = getattr(res, attr, None) if messages is None else messages
-        if messages is None and isinstance(res, Mapping):
-            messages = res.get(attr)
-    status = np.asarray(status)
-    ok = status if status.dtype == bool else np.asarray([str(s) == "success" for s in status.reshape(-1)])
-    msgs = [str(m) for m in messages] if messages is not None else [""] * n
-    return {k: np.asarray(v, float).reshape(-1) for k, v in dict(metrics).items()}, ok, msgs
-
-
-@dataclass(frozen=True)
-class SwimEvaluator:
-    """Batch evaluator of the swimmer over named gait/parameter values (picklable).
-
-    Parameters
-    ----------
-    gait: the base gait (fields not swept keep its values).
-    params: the base robot/fluid parameters.
-    targets: one :class:`Target` per swept name, matching the ``points`` keys by ``Target.name``.
-    model: ``"sc"`` or ``"pf"``.
-    strokes: strokes simulated from rest.
-    threads: threads of the compiled batch (``None``: all cores).
-    options: more keywords for ``simulate_batch``.
-    axis: if given [rad, CCW from the middle link's initial heading], one more metric,
-        ``speed_along_axis_m_s`` = the signed mean speed along that direction
-        (``(forward cos(axis) + lateral sin(axis)) / duration``): unlike ``mean_speed_m_s``
-        (a magnitude) it tells swimming the intended way from swimming backwards.
-    """
-
-    gait: Any
-    params: Any
-    targets: tuple[Target, ...]
-    model: str = "sc"
-    strokes: int = 10
-    threads: int | None = None
-    options: Mapping[str, Any] = field(default_factory=dict)
-    axis: float | None = None
-
-    def __post_init__(self) -> None:
-        if self.axis is not None and not math.isfinite(self.axis):
-            raise ParameterError(f"axis = {self.axis} rad must be finite")
-        if self.model not in MODELS:
-            raise ParameterError(f"model = {self.model!r} must be one of {', '.join(MODELS)}")
-        if int(self.strokes) < 1:
-            raise ParameterError(f"strokes = {self.strokes} must be >= 1")
-
-    def describe(self) -> dict[str, Any]:
-        g = self.gait
-        return {
-            "model": self.model,
-            "strokes": int(self.strokes),
-            "gait_kind": getattr(g, "kind_name", type(g).__name__),
-            "gait": g.to_dict() if hasattr(g, "to_dict") else str(g),
-            "params": self.params.to_dict(),
-            "options": dict(self.options),
-        }
-
-    def __call__(self, points: Mapping[str, np.ndarray]):
-        names = list(points)
-        n = len(points[names[0]]) if names else 0
-        by = {t.name: t for t in self.targets}
-        unknown = [k for k in names if k not in by]
-        if unknown:
-            raise ParameterError(f"the evaluator got point values for {unknown}, which are not its targets")
-        metrics_out: dict[str, np.ndarray] | None = None
-        ok = np.zeros(n, bool)
-        msg = [""] * n
-        groups: dict[Any, list[tuple[int, Any]]] = {}
-        param_objs: dict[Any, Any] = {}
-        for i in range(n):
-            gch = {k: float(points[k][i]) for k in names if by[k].where == "gait"}
-            pch = {k: float(points[k][i]) for k in names if by[k].where == "params"}
-            try:
-                g = self.gait.replace(**gch) if gch else self.gait
-                key = tuple(sorted(pch.items()))
-                if key not in param_objs:
-                    param_objs[key] = self.params.replace(**pch) if pch else self.params
-                p = param_objs[key]
-                if hasattr(g, "check_joints"):
-                    g.check_joints(p.n_joints, p.joint_limit)
-            except ParameterError as exc:
-                msg[i] = f"invalid parameters: {exc}"
-                continue
-            groups.setdefault(key, []).append((i, g))
-        for key, items in groups.items():
-            idx = [i for i, _ in items]
-            m, good, mm = _batch(param_objs[key], [g for _, g in items], model=self.model, strokes=int(self.strokes), threads=self.threads, options=self.options)
-            if metrics_out is None:
-                metrics_out = {k: np.full(n, np.nan) for k in m}
-            for k, v in m.items():
-                metrics_out.setdefault(k, np.full(n, np.nan))[idx] = v
-            ok[idx] = good
-            for j, i in enumerate(idx):
-                msg[i] = "" if good[j] else (mm[j] or "simulation failed")
-        if metrics_out is None:
-            metrics_out = {k: np.full(n, np.nan) for k in metric_names()}
-        if self.axis is not None:
-            c, s_ = math.cos(self.axis), math.sin(self.axis)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                metrics_out[AXIS_METRIC] = (c * metrics_out["forward_displacement_m"] + s_ * metrics_out["lateral_displacement_m"]) / metrics_out["duration_s"]
-        return metrics_out, ok, msg
-
-    @property
-    def metrics(self) -> tuple[str, ...]:
-        """The metric names this evaluator returns."""
-        return metric_names() + ((AXIS_METRIC,) if self.axis is not None else ())
 
 
 # -- the paper's four gait parameters ---------------------------------------------------------------
@@ -324,17 +169,13 @@ PAPER_SPACE = {
 }
 
 
-def paper_space():
+def paper_space() -> Space:
     """The four Buehler-clock parameters with Fig. 5's bounds, as a :class:`~aquarom.optimize.Space`."""
-    from ...optimize import Space
-
     return Space.from_bounds(PAPER_SPACE, units={"theta_offset": "rad", "theta_max": "rad", "period": "s", "duty": "-"})
 
 
-def parse_bounds(specs: Sequence[str], gait: Params, params: Params, *, what: str = "--param"):
+def parse_bounds(specs: Sequence[str], gait: Params, params: Params, *, what: str = "--param") -> tuple[Space, tuple[Target, ...]]:
     """``["theta_max_deg=0:90", "period=0.25:5"]`` -> (Space, targets)."""
-    from ...optimize import Space
-
     names, lo, hi, units, targets = [], [], [], [], []
     for s in specs:
         if "=" not in s:

@@ -20,7 +20,10 @@ sw = pytest.importorskip("aquarom.swimmer")
 if not hasattr(sw, "simulate_batch"):
     pytest.skip("the swimmer models are not available yet", allow_module_level=True)
 
+from aquarom.errors import AquaromDeprecationWarning  # noqa: E402
+from aquarom.integrate import Dopri5  # noqa: E402
 from aquarom.optimize import TrialStore  # noqa: E402
+from aquarom.results import Reason  # noqa: E402
 from aquarom.sweeps import open_dataset  # noqa: E402
 from aquarom.swimmer.workbench import SimulatedPool, SwimEvaluator, resolve  # noqa: E402
 from aquarom.swimmer.workbench.compare import compare_recording, model_recording  # noqa: E402
@@ -37,7 +40,9 @@ def test_sweep_cli_matches_direct_simulations(wb, tmp_path):
     ds = open_dataset(out)
     assert ds["theta_max"].attrs["units"] == "rad"
     np.testing.assert_allclose(ds["theta_max"].values, np.radians([20, 40, 60]))
-    assert json.loads(ds.attrs["inputs_json"])["strokes"] == 3
+    inputs = json.loads(ds.attrs["inputs_json"])
+    assert inputs["strokes"] == 3 and inputs["model"] == "swimmer.sc" and inputs["solver"]["name"] == "dopri5"
+    assert d["failures"] == {} and (ds["reason"].values == Reason.SUCCESS).all()
     assert ds["theta_max"].attrs["vary"] == "theta_max_deg=20:60:3"
     assert not (tmp_path / "s.nc.parts").exists()  # the chunk store is removed after success
     # the fast (batch) path against the slow path: simulate() at two points
@@ -49,8 +54,47 @@ def test_sweep_cli_matches_direct_simulations(wb, tmp_path):
 
 def test_invalid_combinations_are_failed_points_not_gaps():
     ev = SwimEvaluator(sw.GAITS["sinusoid"], sw.TRIDENT, (resolve("theta_offset_deg", sw.GAITS["sinusoid"], sw.TRIDENT),), model="sc", strokes=2)
-    m, ok, msg = ev({"theta_offset": np.radians([0.0, 80.0])})  # 80 + 39 deg > the 90 deg joint range
+    b = ev({"theta_offset": np.radians([0.0, 80.0])})  # 80 + 39 deg > the 90 deg joint range
+    m, ok, msg = b.metrics, b.ok, b.message
     assert ok.tolist() == [True, False] and "invalid parameters" in msg[1] and math.isnan(m["mean_speed_m_s"][1])
+    assert b.reasons == (Reason.SUCCESS, Reason.BAD_INPUT) and b.failures() == {"bad_input": 1}
+    assert b.info["model"] == "swimmer.sc" and b.info["solver"]["name"] == "dopri5"
+
+
+def test_unpacking_the_old_evaluator_tuple_still_works_and_warns():
+    ev = SwimEvaluator(ROWING, sw.TRIDENT, (resolve("period", ROWING, sw.TRIDENT),), model="sc", strokes=2)
+    b = ev({"period": np.array([1.0, 2.0])})
+    with pytest.warns(AquaromDeprecationWarning, match="unpacking SwimEvaluator"):
+        m, ok, msg = b
+    np.testing.assert_array_equal(m["mean_speed_m_s"], b.metrics["mean_speed_m_s"])
+    assert ok.tolist() == [True, True] and msg == ["", ""]
+
+
+def test_loose_solver_options_are_deprecated_for_a_solver_object():
+    t = (resolve("period", ROWING, sw.TRIDENT),)
+    with pytest.warns(AquaromDeprecationWarning, match="solver=Dopri5"):
+        old = SwimEvaluator(ROWING, sw.TRIDENT, t, strokes=2, options={"rtol": 1e-8, "samples_per_stroke": 50})
+    new = SwimEvaluator(ROWING, sw.TRIDENT, t, strokes=2, solver=Dopri5(rtol=1e-8), options={"samples_per_stroke": 50})
+    assert old.solver == new.solver and dict(old.options) == {"samples_per_stroke": 50}
+    assert old.describe() == new.describe() and new.describe()["solver"]["rtol"] == 1e-8
+    pts = {"period": np.array([1.2])}
+    np.testing.assert_array_equal(old(pts).metrics["mean_speed_m_s"], new(pts).metrics["mean_speed_m_s"])
+    # the tolerance reaches the integrator: a looser one gives a (slightly) different number
+    loose = SwimEvaluator(ROWING, sw.TRIDENT, t, strokes=2, solver=Dopri5(rtol=1e-3), options={"samples_per_stroke": 50})
+    assert loose(pts).metrics["mean_speed_m_s"][0] != new(pts).metrics["mean_speed_m_s"][0]
+
+
+def test_sweep_cli_counts_failed_points_by_cause(wb, tmp_path):
+    """A sinusoid whose offset + amplitude leaves the joint range is a bad_input point, counted and kept."""
+    out = tmp_path / "sin.nc"
+    d = wb.json("sweep", "--gait", "sinusoid", "--vary", "theta_offset_deg=0:80:3", "--strokes", "2", "--out", out)
+    ds = open_dataset(out)
+    bad = ds["reason"].values == Reason.BAD_INPUT
+    assert bad.sum() >= 1 and not bad.all()
+    assert d["failures"] == {"bad_input": int(bad.sum())} == json.loads(ds.attrs["failures_json"])
+    assert all("invalid parameters" in m for m in ds["message"].values[bad])
+    code, o, e = wb("sweep", "--gait", "sinusoid", "--vary", "theta_offset_deg=0:80:3", "--strokes", "2", "--out", tmp_path / "b.nc")
+    assert code == 0 and f"bad_input: {int(bad.sum())}" in e
 
 
 @pytest.mark.parametrize(
@@ -105,7 +149,7 @@ def test_whole_pool_optimisation_through_the_cli_killed_and_resumed(wb, tmp_path
     for p in (db, ref):
         wb.json("trial", "new", "--store", p, "--max-trials", "36")
     common = ["--noise-m", "0.01", "--seed", "11", "--speed-factor", "0.3"]
-    proc = subprocess.Popen([sys.executable, str(HERE / "run_cli.py"), "trial", "rehearse", "--store", str(db), "--trials", "36", *common, "--json"],
+    proc = subprocess.Popen([sys.executable, str(HERE / "run_workbench_cli.py"), "trial", "rehearse", "--store", str(db), "--trials", "36", *common, "--json"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     deadline, told = time.time() + 120, 0
     while time.time() < deadline and proc.poll() is None:

@@ -1,4 +1,4 @@
-"""``aquarom swim trial new|ask|tell|status|export``: the pool procedure through the CLI."""
+"""``aquarom swimmer trial new|ask|tell|status|export``: the pool procedure through the CLI."""
 
 from __future__ import annotations
 
@@ -63,3 +63,42 @@ def test_bad_study_definitions(wb, tmp_path, args, match):
     code, out, err = wb("trial", "new", "--store", db, *args)
     assert code == 2 and match in err
     assert not db.exists()
+
+
+def test_a_failed_trial_is_told_with_its_reason(wb, tmp_path):
+    db = tmp_path / "pool.db"
+    wb.json("trial", "new", "--store", db)
+    wb.json("trial", "ask", "--store", db)
+    t = wb.json("trial", "tell", "--store", db, "--reason", "fell_over", "--notes", "capsized")
+    assert t["tell"]["status"] == "failed" and t["tell"]["reason"] == "fell_over"
+    wb.json("trial", "ask", "--store", db)
+    t = wb.json("trial", "tell", "--store", db, "--failed")
+    assert t["tell"]["reason"] == "model_error"  # no cause given
+    wb.json("trial", "ask", "--store", db)
+    code, out, err = wb("trial", "tell", "--store", db, "--reason", "wet")
+    assert code == 2 and "unknown failure reason 'wet'" in err
+    code, out, err = wb("trial", "tell", "--store", db, "--reason", "max_steps", "0.2")
+    assert code == 2 and "not both" in err
+    st = wb.json("trial", "status", "--store", db)
+    assert st["failures"] == {"fell_over": 1, "model_error": 1} and st["trials_failed"] == 2
+    code, out, err = wb("trial", "status", "--store", db)
+    assert code == 0 and "fell_over: 1" in out
+
+
+def test_rehearse_creates_a_missing_store(wb, tmp_path):
+    db = tmp_path / "rehearsal.db"
+    r = wb.json("trial", "rehearse", "--store", db, "--trials", "3", "--seed", "1")
+    assert db.exists() and r["trials_run"] == 3 and r["trials_told"] == 3
+    assert r["parameters"]["names"] == ["theta_offset", "theta_max", "period", "duty"]
+    assert r["failures"] == {}  # every rehearsal trial of the paper's bounds simulates
+    again = wb.json("trial", "rehearse", "--store", db, "--trials", "2", "--seed", "1")
+    assert again["trials_told"] == 5  # the same store, continued
+
+
+def test_the_old_swim_group_still_works_and_says_it_is_deprecated(capsys, tmp_path):
+    from aquarom.cli import main
+
+    code = main(["swim", "trial", "new", "--store", str(tmp_path / "old.db")])
+    c = capsys.readouterr()
+    assert code == 0 and (tmp_path / "old.db").exists()
+    assert "deprecated" in (c.err + c.out).lower()

@@ -1,4 +1,4 @@
-"""Fixtures of the workbench tests: a CLI runner for ``aquarom swim`` workbench commands."""
+"""Fixtures of the workbench tests: a CLI runner for ``aquarom swimmer`` workbench commands."""
 
 from __future__ import annotations
 
@@ -9,13 +9,13 @@ import pytest
 
 @pytest.fixture
 def wb(capsys):
-    """Run ``aquarom swim ...`` workbench commands in-process: ``code, out, err = wb("trial", "ask", ...)``."""
+    """Run ``aquarom swimmer ...`` workbench commands in-process: ``code, out, err = wb("trial", "ask", ...)``."""
     from aquarom.cli import main
 
     class Runner:
         def __call__(self, *args):
             capsys.readouterr()
-            code = main(["swim", *[str(a) for a in args]])
+            code = main(["swimmer", *[str(a) for a in args]])
             c = capsys.readouterr()
             return code, c.out, c.err
 

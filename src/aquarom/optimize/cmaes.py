@@ -16,6 +16,7 @@ evaluations.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import ParameterError
 
@@ -38,7 +39,7 @@ class CMAES:
 
     def __init__(
         self,
-        x0,
+        x0: ArrayLike,
         *,
         sigma0: float = 0.25,
         popsize: int | None = None,
@@ -46,7 +47,7 @@ class CMAES:
         max_evals: int | None = 1000,
         xatol: float = 1e-4,
         fatol: float = 1e-8,
-    ):
+    ) -> None:
         try:
             import cma
         except ImportError as exc:  # pragma: no cover - optional dependency
@@ -82,11 +83,13 @@ class CMAES:
 
     @property
     def done(self) -> bool:
+        """Whether the search has stopped."""
         return bool(self.es.stop()) or (self.max_evals is not None and self.n_evals >= self.max_evals)
 
     @property
     def stop_reason(self) -> str:
-        s = self.es.stop()
+        """Why the search stopped (``cma``'s stop conditions, or ``max_evals``; empty while running)."""
+        s = self.es.stop() or {}
         if not s and self.max_evals is not None and self.n_evals >= self.max_evals:
             return "max_evals"
         if "maxfevals" in s:
@@ -95,7 +98,8 @@ class CMAES:
 
     @property
     def converged(self) -> bool:
-        s = self.es.stop()
+        """Whether it stopped on a tolerance (not on the evaluation budget)."""
+        s = self.es.stop() or {}
         return bool(s) and not ({"maxfevals", "maxiter"} & set(s))
 
     def ask(self) -> np.ndarray | None:
@@ -106,7 +110,7 @@ class CMAES:
         X = np.clip(np.asarray(self._asked, float), 0.0, 1.0)
         return X[:, :1] if self._pad else X
 
-    def tell(self, values) -> None:
+    def tell(self, values: ArrayLike) -> None:
         """Values of the last asked generation (``inf``/NaN marks failures)."""
         if self._asked is None:
             raise ParameterError("tell() without a pending ask()")

@@ -278,7 +278,7 @@ def optimize(
     if starts > 1:
         from scipy.stats import qmc
 
-        lhs = qmc.LatinHypercube(d=space.dim, seed=np.random.default_rng(seed)).random(starts - 1)
+        lhs = qmc.LatinHypercube(d=space.dim, rng=np.random.default_rng(seed)).random(starts - 1)
         starts_u += [np.asarray(r) for r in lhs]
     opts: list[Any] = []
     for k, u in enumerate(starts_u):

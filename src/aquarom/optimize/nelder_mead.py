@@ -31,8 +31,10 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import ParameterError, StoreError
 
@@ -82,15 +84,15 @@ class NelderMead:
 
     def __init__(
         self,
-        x0=None,
+        x0: ArrayLike | None = None,
         *,
         step: float | Sequence[float] = 0.1,
-        simplex=None,
+        simplex: ArrayLike | None = None,
         xatol: float = 1e-4,
         fatol: float = 1e-4,
         max_evals: int | None = None,
         adaptive: bool = False,
-    ):
+    ) -> None:
         if simplex is None:
             if x0 is None:
                 raise ParameterError("give x0 or an initial simplex")
@@ -197,32 +199,36 @@ class NelderMead:
             return "max_evals"
         return ""
 
+    def _asked(self) -> _Eval:
+        if self.done or self._pending is None:
+            raise ParameterError("the optimisation is finished; nothing was asked")
+        return self._pending
+
     def ask(self) -> np.ndarray | None:
         """The next point to evaluate (unit box, shape ``(d,)``), or ``None`` when done."""
         if self.done:
             return None
-        return self._pending.x.copy()
+        return self._asked().x.copy()
 
     @property
     def next_kind(self) -> str | None:
         """What the next point is: initial, reflect, expand, contract_outside, contract_inside, shrink."""
-        return None if self.done else self._pending.kind
+        return None if self.done else self._asked().kind
 
-    def tell(self, value: float, x=None) -> None:
+    def tell(self, value: float, x: np.ndarray | Sequence[float] | None = None) -> None:
         """Give the value at the last asked point (``inf`` or NaN for a failed evaluation)."""
-        if self.done:
-            raise ParameterError("the optimisation is finished; nothing was asked")
-        if x is not None and not np.allclose(np.asarray(x, float), self._pending.x, rtol=0, atol=1e-12):
+        pending = self._asked()
+        if x is not None and not np.allclose(np.asarray(x, float), pending.x, rtol=0, atol=1e-12):
             raise ParameterError("told a value for a point that was not the one asked")
         v = float(value)
         if not np.isfinite(v):
             v = np.inf
-        self.history.append((self._pending.x.copy(), v, self._pending.kind))
+        self.history.append((pending.x.copy(), v, pending.kind))
         self.n_evals += 1
         self._advance(v)
 
     @classmethod
-    def replay(cls, history: Iterable[tuple[Sequence[float], float]], *, atol: float = 1e-9, **kwargs) -> NelderMead:
+    def replay(cls, history: Iterable[tuple[Sequence[float], float]], *, atol: float = 1e-9, **kwargs: Any) -> NelderMead:
         """Rebuild the state from a told history ``[(x_unit, value), ...]``.
 
         Raises :class:`StoreError` if a stored point is not the one the algorithm

@@ -12,6 +12,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import ParameterError
 
@@ -75,15 +76,16 @@ class Space:
     def dim(self) -> int:
         return len(self.names)
 
-    def to_unit(self, x) -> np.ndarray:
+    def to_unit(self, x: ArrayLike) -> np.ndarray:
         """SI -> unit box (``(..., d)`` arrays)."""
         return (np.asarray(x, float) - self.lower) / (self.upper - self.lower)
 
-    def from_unit(self, u) -> np.ndarray:
+    def from_unit(self, u: ArrayLike) -> np.ndarray:
         """Unit box -> SI."""
         return self.lower + np.asarray(u, float) * (self.upper - self.lower)
 
-    def as_dict(self, x) -> dict[str, float]:
+    def as_dict(self, x: ArrayLike) -> dict[str, float]:
+        """A point (SI) as ``{name: value}``."""
         return {n: float(v) for n, v in zip(self.names, np.asarray(x, float).reshape(-1))}
 
     def vector(self, values: Mapping[str, float] | Sequence[float] | np.ndarray, *, what: str = "x0") -> np.ndarray:

@@ -344,7 +344,7 @@ class TrialStore:
             nm = self.optimizer(c)
             kind = nm.next_kind
             u = nm.ask()
-            if u is None:
+            if u is None or kind is None:
                 return None
             x = self.space.from_unit(u)
             params = self.space.as_dict(x)

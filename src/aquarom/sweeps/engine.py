@@ -137,8 +137,9 @@ def _point_call(fn: Callable[..., Any], metrics: Sequence[str], points: Mapping[
             reason[i] = Reason.MODEL_ERROR
             message[i] = Reason.MODEL_ERROR.describe(f"{type(exc).__name__}: {exc}")
             continue
+        values: Mapping[str, Any] = res
         if isinstance(res, tuple) and len(res) == 2 and isinstance(res[1], (str, Reason)):
-            res, why = res
+            values, why = res
             if isinstance(why, Reason):
                 if why is not Reason.SUCCESS:
                     reason[i] = int(why)
@@ -147,8 +148,8 @@ def _point_call(fn: Callable[..., Any], metrics: Sequence[str], points: Mapping[
                 reason[i] = Reason.MODEL_ERROR
                 message[i] = why
         for m in metrics:
-            if m in res:
-                out[m][i] = float(res[m])
+            if m in values:
+                out[m][i] = float(values[m])
     return BatchResult(out, reason, tuple(message))
 
 

@@ -46,18 +46,20 @@ class Executor:
     workers = 1
 
     def imap_unordered(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[tuple[Any, Any]]:
+        """Call ``fn(item)`` for every item; yield ``(item, result)`` as each finishes."""
         raise NotImplementedError
 
     def close(self) -> None:
         """Release workers (idempotent)."""
 
     def describe(self) -> dict[str, Any]:
+        """What ran the chunks (recorded in the dataset's ``run_json``)."""
         return {"executor": self.name, "workers": self.workers}
 
-    def __enter__(self):
+    def __enter__(self) -> Executor:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
 
@@ -66,7 +68,8 @@ class SerialExecutor(Executor):
 
     name = "serial"
 
-    def imap_unordered(self, fn, items):
+    def imap_unordered(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[tuple[Any, Any]]:
+        """Call ``fn(item)`` for every item in order, in this thread."""
         for item in items:
             yield item, fn(item)
 
@@ -74,7 +77,7 @@ class SerialExecutor(Executor):
 class _PoolExecutor(Executor):
     """Shared logic of the concurrent.futures pools: bounded submission, cancel on interrupt."""
 
-    def __init__(self, workers: int | None = None, max_inflight: int | None = None):
+    def __init__(self, workers: int | None = None, max_inflight: int | None = None) -> None:
         self.workers = int(workers or os.cpu_count() or 1)
         if self.workers < 1:
             raise ParameterError(f"workers = {workers} must be >= 1")
@@ -84,7 +87,8 @@ class _PoolExecutor(Executor):
     def _make_pool(self) -> cf.Executor:  # pragma: no cover - abstract
         raise NotImplementedError
 
-    def imap_unordered(self, fn, items):
+    def imap_unordered(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[tuple[Any, Any]]:
+        """Keep at most ``max_inflight`` calls in the pool; yield each as it finishes (cancel the rest on error)."""
         if self._pool is None:
             self._pool = self._make_pool()
         pool = self._pool
@@ -111,6 +115,7 @@ class _PoolExecutor(Executor):
             raise
 
     def close(self, wait: bool = True) -> None:
+        """Shut the pool down (``wait``: for the running calls), cancelling what is queued."""
         if self._pool is not None:
             self._pool.shutdown(wait=wait, cancel_futures=True)
             self._pool = None
@@ -124,7 +129,7 @@ class ThreadExecutor(_PoolExecutor):
 
     name = "threads"
 
-    def _make_pool(self):
+    def _make_pool(self) -> cf.Executor:
         return cf.ThreadPoolExecutor(max_workers=self.workers, thread_name_prefix="aquarom-sweep")
 
 
@@ -137,16 +142,17 @@ class ProcessExecutor(_PoolExecutor):
 
     name = "processes"
 
-    def __init__(self, workers: int | None = None, max_inflight: int | None = None, start_method: str = "forkserver"):
+    def __init__(self, workers: int | None = None, max_inflight: int | None = None, start_method: str = "forkserver") -> None:
         super().__init__(workers, max_inflight)
         self.start_method = start_method
 
-    def _make_pool(self):
+    def _make_pool(self) -> cf.Executor:
         return cf.ProcessPoolExecutor(
             max_workers=self.workers, mp_context=multiprocessing.get_context(self.start_method), initializer=_ignore_sigint
         )
 
-    def imap_unordered(self, fn, items):
+    def imap_unordered(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[tuple[Any, Any]]:
+        """As the thread pool, after checking that ``fn`` can be sent to the workers."""
         try:
             pickle.dumps(fn)
         except Exception as exc:
@@ -174,7 +180,9 @@ class DaskExecutor(Executor):
 
     name = "dask"
 
-    def __init__(self, address: str | None = None, *, client: Any = None, max_inflight: int | None = None, timeout: float = 10.0):
+    def __init__(
+        self, address: str | None = None, *, client: Any = None, max_inflight: int | None = None, timeout: float = 10.0
+    ) -> None:
         try:
             import distributed
         except ImportError as exc:  # pragma: no cover - optional dependency
@@ -196,18 +204,23 @@ class DaskExecutor(Executor):
         self.workers = max(1, int(threads))
         self.max_inflight = int(max_inflight or 2 * self.workers)
 
-    def describe(self):
+    def describe(self) -> dict[str, Any]:
+        """The executor, its threads and the scheduler's address."""
         return {"executor": self.name, "workers": self.workers, "scheduler": str(self.address)}
 
-    def imap_unordered(self, fn, items):
+    def imap_unordered(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[tuple[Any, Any]]:
+        """Submit at most ``max_inflight`` chunks to the cluster; yield each as it completes."""
         import distributed
 
+        client = self.client
+        if client is None:
+            raise ParameterError("this Dask executor is closed; make a new one")
         it = iter(items)
         pending: dict[Any, Any] = {}
         ac = distributed.as_completed()
         try:
             for item in it:
-                fut = self.client.submit(fn, item, pure=False)
+                fut = client.submit(fn, item, pure=False)
                 pending[fut.key] = (fut, item)
                 ac.add(fut)
                 if len(pending) >= self.max_inflight:
@@ -217,7 +230,7 @@ class DaskExecutor(Executor):
                 result = fut.result()
                 nxt = next(it, _END)
                 if nxt is not _END:
-                    nf = self.client.submit(fn, nxt, pure=False)
+                    nf = client.submit(fn, nxt, pure=False)
                     pending[nf.key] = (nf, nxt)
                     ac.add(nf)
                 yield item, result
@@ -228,6 +241,7 @@ class DaskExecutor(Executor):
             raise
 
     def close(self) -> None:
+        """Close the client this executor connected (not one it was given)."""
         if self._owns and self.client is not None:
             try:
                 self.client.close()

@@ -230,8 +230,9 @@ class ChunkStore:
         arrays["message"] = np.asarray([str(m) for m in message], dtype=str) if len(message) else np.zeros(0, dtype="<U1")
         arrays["range"] = np.asarray([start, stop], np.int64)
         final = self._chunk_path(i)
+        savez: Any = np.savez  # (its stub reads **arrays as its own keywords)
         with atomic_path(final) as tmp, open(tmp, "wb") as fh:
-            np.savez(fh, **arrays)
+            savez(fh, **arrays)
         return final
 
     def read_chunk(self, i: int) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:

@@ -28,7 +28,7 @@ _YAW = ("theta", "theta2", "heading", "yaw", "theta_2")
 
 def pose_of(result: Any) -> Recording:
     """The middle link's pose ``(t, x, y, yaw)`` of a swimmer result as a :class:`Recording`."""
-    if hasattr(result, "pose") and callable(result.pose):
+    if callable(getattr(result, "pose", None)):
         t, x, y, yaw = result.pose()
         return Recording(t, x, y, yaw, source=f"model {result.info.get('model', '')}".strip())
     names = tuple(getattr(result, "names", ())) or tuple(result.state_names)
@@ -114,7 +114,7 @@ def compare_recording(
         "model": model_id(model),
         "gait": gait.describe_gait() if hasattr(gait, "describe_gait") else str(gait),
         "recording": rec.source,
-        "recording_report": clean.report.to_dict(),
+        "recording_report": clean.quality.to_dict(),
         "skip": skip,
         "period_s": period,
         "axis_deg": math.degrees(ax),

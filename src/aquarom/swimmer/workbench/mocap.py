@@ -145,7 +145,15 @@ class Recording:
             object.__setattr__(self, "report", _report(arrs[0], arrs[1], arrs[2], arrs[3]))
 
     @property
+    def quality(self) -> RecordingReport:
+        """What loading and cleaning found (:attr:`report`, which is always set)."""
+        if self.report is None:  # pragma: no cover - __post_init__ sets it
+            raise DataFormatError("recording without a report")
+        return self.report
+
+    @property
     def valid(self) -> np.ndarray:
+        """Which samples hold a complete pose."""
         return np.isfinite(self.x) & np.isfinite(self.y) & np.isfinite(self.yaw)
 
     def resample(self, rate_hz: float | None = None, *, max_gap_s: float = 0.1) -> Recording:
@@ -154,7 +162,7 @@ class Recording:
         Yaw is unwrapped over the valid samples before interpolation. Points in
         longer gaps are NaN. The returned recording's report counts both.
         """
-        rep = self.report
+        rep = self.quality
         rate = float(rate_hz) if rate_hz is not None else rep.nominal_rate_hz
         if not (math.isfinite(rate) and rate > 0):
             raise ParameterError(f"resampling rate = {rate_hz} Hz must be positive")
@@ -288,19 +296,19 @@ def read_vicon(path: str | Path, *, subject: str | None = None) -> Any:
         raise DataFormatError(f"{p}: unknown length unit {ux!r}/{uy!r} for TX/TY; expected mm, cm or m")
     if uz not in ang:
         raise DataFormatError(f"{p}: unknown angle unit {uz!r} for RZ; expected deg or rad")
-    frame = pd.to_numeric(df["Frame"], errors="coerce").to_numpy(float)
+    frame = np.asarray(pd.to_numeric(df["Frame"], errors="coerce"), dtype=float)
     if not np.all(np.isfinite(frame)):
         row = int(np.nonzero(~np.isfinite(frame))[0][0])
         raise DataFormatError(f"{p}: column 'Frame' has a non-numeric value at data row {row + 1}")
-    sub = pd.to_numeric(df["Sub Frame"], errors="coerce").fillna(0).to_numpy(float) if "Sub Frame" in df else 0.0
+    sub = np.asarray(pd.to_numeric(df["Sub Frame"], errors="coerce").fillna(0), dtype=float) if "Sub Frame" in df else 0.0
 
-    def num(col):
+    def num(col: str) -> np.ndarray:
         v = pd.to_numeric(df[col], errors="coerce")
         bad = v.isna() & df[col].notna() & (df[col].astype(str).str.strip() != "")
         if bad.any():
             row = int(np.nonzero(bad.to_numpy())[0][0])
             raise DataFormatError(f"{p}: column {col!r} has a non-numeric value {df[col].iloc[row]!r} at data row {row + 1}")
-        return v.to_numpy(float)
+        return np.asarray(v, dtype=float)
 
     out = pd.DataFrame(
         {
@@ -319,7 +327,7 @@ def read_vicon(path: str | Path, *, subject: str | None = None) -> Any:
 def write_vicon(rec: Recording, path: str | Path, *, subject: str = "Trident:middle") -> Path:
     """Write a recording as a Vicon-style export (mm, deg; dropouts as empty cells)."""
     p = Path(path)
-    rate = rec.report.nominal_rate_hz
+    rate = rec.quality.nominal_rate_hz
     frame = np.round((rec.t - rec.t[0]) * rate).astype(int) + 1
     lines = ["Objects", f"{rate:g}", f",,{subject},,,,,", "Frame,Sub Frame,RX,RY,RZ,TX,TY,TZ", ",,deg,deg,deg,mm,mm,mm"]
 
@@ -406,7 +414,7 @@ class StrokeSet:
         c = self.channel(name)
         return np.std(c, axis=0, ddof=1) if c.shape[0] > 1 else np.zeros(c.shape[1])
 
-    def select(self, strokes: Sequence[int]) -> StrokeSet:
+    def select(self, strokes: Sequence[int] | np.ndarray) -> StrokeSet:
         keep = np.isin(self.index, np.asarray(list(strokes), int))
         return StrokeSet(
             self.period, self.t0, self.phase, self.index[keep], self.forward[keep], self.lateral[keep], self.yaw[keep], self.excluded, self.source, self.axis

@@ -190,9 +190,6 @@ def test_saved_file_explains_itself(tmp_path, suffix):
 
 
 def test_heatmap_draws_failed_points():
-    import matplotlib
-
-    matplotlib.use("Agg")
     ds = Sweep(AXES, evaluate=bowl_batch, metrics=["f", "g"]).run()
     ax = heatmap(ds, "f", x="a", y="b", optimum={"a": 1.0, "b": -2.0})
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
@@ -203,9 +200,7 @@ def test_heatmap_draws_failed_points():
         heatmap(ds, "f", x="a", y="c")
     with pytest.raises(ParameterError, match="metrics: f, g"):
         heatmap(ds, "h", x="a", y="b")
-    import matplotlib.pyplot as plt
-
-    plt.close("all")
+    assert ax.figure.canvas.manager is None  # a plain Figure (aquarom.plotting), not one of pyplot's
 
 
 def test_auto_executor_is_processes_for_python_points_and_threads_for_batches():

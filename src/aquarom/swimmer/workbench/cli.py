@@ -67,6 +67,11 @@ RobotOption = Annotated[str, typer.Option("--robot", help="Robot parameter prese
 ModelOption = Annotated[str, typer.Option("--model", help="Fluid model: sc (slender cylinder) or pf (potential flow).")]
 
 
+def _say(message: str) -> None:
+    """A message on stderr, shown literally (units such as ``[m]`` and paths are not markup)."""
+    err.print(message, markup=False)
+
+
 def _failures_text(by_cause: dict[str, int]) -> str:
     return f" ({', '.join(f'{k}: {v:,}' for k, v in by_cause.items())})" if by_cause else ""
 
@@ -124,7 +129,7 @@ def trial_new(
     if json_out:
         emit_json(info)
     else:
-        err.print(
+        _say(
             f"created {store}: {len(st.space.names)} parameters, objective {objective} [{unit}] ({direction}); "
             f"next: aquarom swimmer trial ask --store {store}"
         )
@@ -185,14 +190,14 @@ def trial_ask(store: StoreOption, json_out: JsonFlag = False) -> None:
         if json_out:
             emit_json(out)
         else:
-            err.print(f"the study is finished ({status['stop_reason']}) after {status['trials_told']} trials; best: {status['best']}")
+            _say(f"the study is finished ({status['stop_reason']}) after {status['trials_told']} trials; best: {status['best']}")
         return
     view = _params_view(space, a.params)
     if json_out:
         emit_json({"finished": False, "ask": a.to_dict(), "params_display": view, "trial": a.id})
         return
     print_table(f"trial #{a.id} ({a.kind}{', already asked' if a.reused else ''})", ["parameter", "value"], [[k, v] for k, v in view.items()])
-    err.print(f"run it, then: aquarom swimmer trial tell --store {store} --ask {a.id} VALUE")
+    _say(f"run it, then: aquarom swimmer trial tell --store {store} --ask {a.id} VALUE")
 
 
 @trial_app.command("tell", context_settings={"ignore_unknown_options": True})  # negative VALUEs
@@ -232,7 +237,7 @@ def trial_tell(
         emit_json({"tell": t.to_dict(), "best": s["best"], "trials_told": s["trials_told"], "finished": s["finished"]})
     else:
         what = f"{t.value}" if t.value is not None else f"({t.reason})"
-        err.print(f"recorded trial #{t.ask_id}: {t.status} {what}; {s['trials_told']} told; best {s['best']['value'] if s['best'] else '-'}")
+        _say(f"recorded trial #{t.ask_id}: {t.status} {what}; {s['trials_told']} told; best {s['best']['value'] if s['best'] else '-'}")
 
 
 @trial_app.command("status")
@@ -259,8 +264,8 @@ def trial_status(store: StoreOption, plot: PlotOption = None, json_out: JsonFlag
         rows,
     )
     if s["best"]:
-        err.print(f"best: trial #{s['best']['trial']} {s['objective']} = {s['best']['value']:.4g} {s['objective_unit']} at {_params_view(space, s['best']['params'])}")
-    err.print(f"finished: {s['finished']} {s['stop_reason']}; open ask: {s['open_ask']['id'] if s['open_ask'] else 'none'}")
+        _say(f"best: trial #{s['best']['trial']} {s['objective']} = {s['best']['value']:.4g} {s['objective_unit']} at {_params_view(space, s['best']['params'])}")
+    _say(f"finished: {s['finished']} {s['stop_reason']}; open ask: {s['open_ask']['id'] if s['open_ask'] else 'none'}")
 
 
 @trial_app.command("export")
@@ -272,7 +277,7 @@ def trial_export(store: StoreOption, out: Annotated[Path, typer.Option("--out", 
     if json_out:
         emit_json({"out": str(path), "rows": n})
     else:
-        err.print(f"wrote {n} trials to {path}")
+        _say(f"wrote {n} trials to {path}")
 
 
 @trial_app.command("rehearse")
@@ -297,7 +302,7 @@ def trial_rehearse(
     short_model(model)
     if not store.exists():
         _new_study(store, PAPER_PARAMS).close()
-        err.print(f"created {store} with the paper's 4 parameters (as 'aquarom swimmer trial new --store {store}' does)")
+        _say(f"created {store} with the paper's 4 parameters (as 'aquarom swimmer trial new --store {store}' does)")
     with TrialStore(store) as st:
         g = base_gait(st.metadata.get("gait_preset", "rowing"))
         unknown = [n for n in st.space.names if not hasattr(g, n)]
@@ -321,7 +326,7 @@ def trial_rehearse(
     if json_out:
         emit_json({"trials_run": done, **s})
     else:
-        err.print(f"ran {done} simulated trials; {s['trials_told']} told, {s['trials_failed']} failed{_failures_text(s['failures'])}; best {s['best']}")
+        _say(f"ran {done} simulated trials; {s['trials_told']} told, {s['trials_failed']} failed{_failures_text(s['failures'])}; best {s['best']}")
 
 
 # == sweep ===========================================================================================
@@ -399,7 +404,7 @@ def sweep_cmd(
         try:
             ds = sw.run(store, executor=kind, workers=workers, scheduler=scheduler, progress=on, memory_limit=limit)
         except SweepInterrupted as exc:
-            err.print(str(exc))
+            _say(str(exc))
             raise typer.Exit(130) from None
     save_dataset(ds, out)
     if not keep_store:
@@ -425,7 +430,7 @@ def sweep_cmd(
     if json_out:
         emit_json(summary)
     else:
-        err.print(f"wrote {out}: {summary['points']:,} points, {summary['failed']:,} failed{_failures_text(summary['failures'])}")
+        _say(f"wrote {out}: {summary['points']:,} points, {summary['failed']:,} failed{_failures_text(summary['failures'])}")
 
 
 def _sweep_plot(
@@ -538,7 +543,7 @@ def compare_cmd(
         emit_json(d)
         return
     rep = d["info"]["recording_report"]
-    err.print(
+    _say(
         f"{recording}: {rep['n_samples']} samples at {rep['nominal_rate_hz']:.4g} Hz, {rep['n_dropouts']} dropouts, "
         f"{rep['n_gaps']} gaps ({rep['missing_frames']} frames), {rep['filled']} points filled, {rep['unfilled']} left missing"
     )

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from aquarom.errors import ParameterError, StoreError
+from aquarom.results import Reason
 from aquarom.sweeps import ChunkStore, Sweep, SweepInterrupted, counts, heatmap, open_dataset, pointwise, save_dataset
 
 HERE = Path(__file__).parent
@@ -169,8 +170,8 @@ def test_kill_minus_9_then_resume(tmp_path):
     assert not stored_starts & second_starts  # nothing stored was recomputed
     assert len(second_run) == len(ranges) - len(stored)
     assert len(first_run) >= len(stored)
-    m, s, _ = cs.assemble()
-    assert (s != 0).all()
+    m, reason, _ = cs.assemble()
+    assert (reason != Reason.NOT_RUN).all()  # every point computed (none pending)
 
 
 @pytest.mark.parametrize("suffix", [".nc", ".zarr"])
@@ -189,9 +190,6 @@ def test_saved_file_explains_itself(tmp_path, suffix):
 
 
 def test_heatmap_draws_failed_points():
-    import matplotlib
-
-    matplotlib.use("Agg")
     ds = Sweep(AXES, evaluate=bowl_batch, metrics=["f", "g"]).run()
     ax = heatmap(ds, "f", x="a", y="b", optimum={"a": 1.0, "b": -2.0})
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
@@ -202,9 +200,7 @@ def test_heatmap_draws_failed_points():
         heatmap(ds, "f", x="a", y="c")
     with pytest.raises(ParameterError, match="metrics: f, g"):
         heatmap(ds, "h", x="a", y="b")
-    import matplotlib.pyplot as plt
-
-    plt.close("all")
+    assert ax.figure.canvas.manager is None  # a plain Figure (aquarom.plotting), not one of pyplot's
 
 
 def test_auto_executor_is_processes_for_python_points_and_threads_for_batches():

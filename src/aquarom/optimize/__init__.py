@@ -11,17 +11,23 @@
   trial is asked, run in the pool, and told; the Nelder–Mead state is rebuilt by
   replaying the told history, so it can never disagree with it.
 
-Nothing here knows about a particular robot: give it a batch evaluator.
+* :mod:`.evaluator` -- the batch-evaluator protocol shared with :mod:`aquarom.sweeps`:
+  ``evaluate(points) -> BatchResult`` (the older ``(metrics, status, message)`` is
+  accepted), :func:`as_batch_result`.
+
+Nothing here knows about a particular robot (this package imports no family, no
+sweep and no workbench): give it a batch evaluator.
 """
 
 from __future__ import annotations
 
 from .cmaes import CMAES
 from .driver import METHODS, OptimizationResult, optimize, plot_convergence
+from .evaluator import BatchEvaluator, as_batch_result, reasons_from_status
 from .least_squares import LeastSquaresResult, levenberg_marquardt
 from .nelder_mead import NelderMead, initial_simplex
 from .space import Space
-from .trials import Ask, TrialStore
+from .trials import Ask, Tell, TrialStore
 
 __all__ = [
     "optimize",
@@ -34,4 +40,10 @@ __all__ = [
     "Space",
     "TrialStore",
     "Ask",
+    "Tell",
+    "BatchEvaluator",
+    "as_batch_result",
+    "reasons_from_status",
+    "LeastSquaresResult",
+    "levenberg_marquardt",
 ]

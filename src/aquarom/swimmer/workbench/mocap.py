@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from io import StringIO
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +37,8 @@ import numpy as np
 from ...dataio import Column, TableSchema
 from ...errors import DataFormatError, ParameterError
 from ...jsonutil import to_jsonable
+from ...metrics import fit_metrics, fit_percent
+from ...plotting import save_figure, subplots
 
 __all__ = [
     "RECORDING_SCHEMA",
@@ -142,7 +145,15 @@ class Recording:
             object.__setattr__(self, "report", _report(arrs[0], arrs[1], arrs[2], arrs[3]))
 
     @property
+    def quality(self) -> RecordingReport:
+        """What loading and cleaning found (:attr:`report`, which is always set)."""
+        if self.report is None:  # pragma: no cover - __post_init__ sets it
+            raise DataFormatError("recording without a report")
+        return self.report
+
+    @property
     def valid(self) -> np.ndarray:
+        """Which samples hold a complete pose."""
         return np.isfinite(self.x) & np.isfinite(self.y) & np.isfinite(self.yaw)
 
     def resample(self, rate_hz: float | None = None, *, max_gap_s: float = 0.1) -> Recording:
@@ -151,7 +162,7 @@ class Recording:
         Yaw is unwrapped over the valid samples before interpolation. Points in
         longer gaps are NaN. The returned recording's report counts both.
         """
-        rep = self.report
+        rep = self.quality
         rate = float(rate_hz) if rate_hz is not None else rep.nominal_rate_hz
         if not (math.isfinite(rate) and rate > 0):
             raise ParameterError(f"resampling rate = {rate_hz} Hz must be positive")
@@ -190,7 +201,7 @@ class Recording:
         )
         return Recording(tu, xs, ys, ws, self.source, newrep)
 
-    def to_frame(self):
+    def to_frame(self) -> Any:
         """A DataFrame in :data:`RECORDING_SCHEMA` columns (yaw in degrees)."""
         import pandas as pd
 
@@ -254,7 +265,7 @@ def _looks_like_vicon(path: Path) -> bool:
     return first in _VICON_SECTIONS
 
 
-def read_vicon(path: str | Path, *, subject: str | None = None):
+def read_vicon(path: str | Path, *, subject: str | None = None) -> Any:
     """Read a Vicon-style CSV export into a DataFrame in :data:`RECORDING_SCHEMA` columns."""
     import pandas as pd
 
@@ -277,8 +288,6 @@ def read_vicon(path: str | Path, *, subject: str | None = None):
     if missing:
         raise DataFormatError(f"{p}: Vicon-style export is missing column(s) {', '.join(missing)}; header: {', '.join(header)}")
     body = "\n".join(lines[5:])
-    from io import StringIO
-
     df = pd.read_csv(StringIO(body), header=None, names=header, usecols=range(len(header)), skip_blank_lines=True)
     scale = {"mm": 1e-3, "m": 1.0, "cm": 1e-2}
     ang = {"deg": math.pi / 180, "rad": 1.0}
@@ -287,19 +296,19 @@ def read_vicon(path: str | Path, *, subject: str | None = None):
         raise DataFormatError(f"{p}: unknown length unit {ux!r}/{uy!r} for TX/TY; expected mm, cm or m")
     if uz not in ang:
         raise DataFormatError(f"{p}: unknown angle unit {uz!r} for RZ; expected deg or rad")
-    frame = pd.to_numeric(df["Frame"], errors="coerce").to_numpy(float)
+    frame = np.asarray(pd.to_numeric(df["Frame"], errors="coerce"), dtype=float)
     if not np.all(np.isfinite(frame)):
         row = int(np.nonzero(~np.isfinite(frame))[0][0])
         raise DataFormatError(f"{p}: column 'Frame' has a non-numeric value at data row {row + 1}")
-    sub = pd.to_numeric(df["Sub Frame"], errors="coerce").fillna(0).to_numpy(float) if "Sub Frame" in df else 0.0
+    sub = np.asarray(pd.to_numeric(df["Sub Frame"], errors="coerce").fillna(0), dtype=float) if "Sub Frame" in df else 0.0
 
-    def num(col):
+    def num(col: str) -> np.ndarray:
         v = pd.to_numeric(df[col], errors="coerce")
         bad = v.isna() & df[col].notna() & (df[col].astype(str).str.strip() != "")
         if bad.any():
             row = int(np.nonzero(bad.to_numpy())[0][0])
             raise DataFormatError(f"{p}: column {col!r} has a non-numeric value {df[col].iloc[row]!r} at data row {row + 1}")
-        return v.to_numpy(float)
+        return np.asarray(v, dtype=float)
 
     out = pd.DataFrame(
         {
@@ -318,7 +327,7 @@ def read_vicon(path: str | Path, *, subject: str | None = None):
 def write_vicon(rec: Recording, path: str | Path, *, subject: str = "Trident:middle") -> Path:
     """Write a recording as a Vicon-style export (mm, deg; dropouts as empty cells)."""
     p = Path(path)
-    rate = rec.report.nominal_rate_hz
+    rate = rec.quality.nominal_rate_hz
     frame = np.round((rec.t - rec.t[0]) * rate).astype(int) + 1
     lines = ["Objects", f"{rate:g}", f",,{subject},,,,,", "Frame,Sub Frame,RX,RY,RZ,TX,TY,TZ", ",,deg,deg,deg,mm,mm,mm"]
 
@@ -405,7 +414,7 @@ class StrokeSet:
         c = self.channel(name)
         return np.std(c, axis=0, ddof=1) if c.shape[0] > 1 else np.zeros(c.shape[1])
 
-    def select(self, strokes: Sequence[int]) -> StrokeSet:
+    def select(self, strokes: Sequence[int] | np.ndarray) -> StrokeSet:
         keep = np.isin(self.index, np.asarray(list(strokes), int))
         return StrokeSet(
             self.period, self.t0, self.phase, self.index[keep], self.forward[keep], self.lateral[keep], self.yaw[keep], self.excluded, self.source, self.axis
@@ -563,8 +572,6 @@ class StrokeComparison:
 
 def compare_strokes(robot: StrokeSet, model: StrokeSet, info: Mapping[str, Any] | None = None) -> StrokeComparison:
     """Compare mean strokes channel by channel over the strokes both hold."""
-    from ...metrics import fit_metrics
-
     if robot.phase.shape != model.phase.shape:
         raise ParameterError("robot and model strokes must use the same phase grid")
     if not math.isclose(robot.axis, model.axis, abs_tol=1e-12):
@@ -586,8 +593,6 @@ def compare_strokes(robot: StrokeSet, model: StrokeSet, info: Mapping[str, Any] 
         fit[c] = entry
     ra, ma = r.mean("forward"), m.mean("forward")
     if abs(ra[-1]) > 0 and abs(ma[-1]) > 0:
-        from ...metrics import fit_percent
-
         try:
             fit["forward"]["shape_fit_percent"] = fit_percent(ra / ra[-1], ma / ma[-1])
         except ParameterError:
@@ -597,11 +602,13 @@ def compare_strokes(robot: StrokeSet, model: StrokeSet, info: Mapping[str, Any] 
     return StrokeComparison(r, m, float(ratio), fit, {**dict(info or {}), "strokes_compared": common.tolist()})
 
 
-def plot_comparison(cmp: StrokeComparison, *, title: str = "", path: str | Path | None = None):
-    """Three panels (forward, lateral, yaw): robot mean ± σ and strokes, model mean. Returns the Figure."""
-    import matplotlib.pyplot as plt
+def plot_comparison(cmp: StrokeComparison, *, title: str = "", path: str | Path | None = None) -> Any:
+    """Three panels (forward, lateral, yaw): robot mean ± σ and strokes, model mean. Returns the Figure.
 
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
+    The figure comes from :func:`aquarom.plotting.subplots` (no pyplot); with ``path`` it is also
+    saved there (atomically, :func:`aquarom.plotting.save_figure`).
+    """
+    fig, axes = subplots(1, 3, figsize=(12, 3.6))
     pct = cmp.robot.phase * 100
     scale = {"forward": 100.0, "lateral": 100.0, "yaw": 180 / math.pi}
     ylab = {"forward": "forward displacement [cm]", "lateral": "lateral displacement [cm]", "yaw": "yaw change [deg]"}
@@ -619,9 +626,8 @@ def plot_comparison(cmp: StrokeComparison, *, title: str = "", path: str | Path 
         ax.set_ylabel(ylab[c])
     axes[0].legend(fontsize=7)
     fig.suptitle(title or f"model/robot speed ratio {cmp.speed_ratio:.2f}", fontsize=10)
-    fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=110, bbox_inches="tight")
+        save_figure(fig, path, dpi=110)
     return fig
 
 

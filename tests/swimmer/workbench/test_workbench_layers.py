@@ -24,6 +24,8 @@ SRC = Path(aquarom.__file__).resolve().parent
 FAMILIES = ("aquarom.aqua", "aquarom.swimmer", "aquarom.quadruped")
 #: what may be imported inside a function in these packages (heavy or optional)
 HEAVY = {"matplotlib", "xarray", "dask", "distributed", "zarr", "cma", "pandas", "scipy", "numba", "mujoco"}
+#: aquarom modules whose import is numba's (compiled kernels): deferred for the same reason
+NUMBA_MODULES = {"numba_settings", "dopri5", "fixed_step"}
 PACKAGES = ("optimize", "sweeps", "swimmer/workbench")
 
 
@@ -92,5 +94,9 @@ def test_function_level_imports_are_only_heavy_optional_modules(package):
                     names = ["." * sub.level + (sub.module or "")]
                 else:
                     continue
-                bad += [f"{f.relative_to(SRC)}:{sub.lineno}: {n}" for n in names if n.split(".")[0] not in HEAVY]
+                bad += [
+                    f"{f.relative_to(SRC)}:{sub.lineno}: {n}"
+                    for n in names
+                    if n.split(".")[0] not in HEAVY and n.split(".")[-1] not in NUMBA_MODULES
+                ]
     assert bad == []

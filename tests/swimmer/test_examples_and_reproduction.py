@@ -26,12 +26,20 @@ def test_example_runs(path, tmp_path):
         assert (tmp_path / "q.png").stat().st_size > 10_000
 
 
-def test_reproduction_quick(tmp_path):
-    from aquarom import reproduce as rp
+@pytest.fixture(scope="module")
+def quick_section(tmp_path_factory):
+    """The swimmer registry run once, quick, into a temporary directory: ``(section, out)``."""
+    from aquarom.claims import Context
+    from aquarom.swimmer.reproduce import reproduce
 
-    sections, errors = rp.run(["trident"], tmp_path, quick=True)
-    assert not errors, errors
-    claims = json.loads((tmp_path / "results.json").read_text())
+    out = tmp_path_factory.mktemp("swimmer-repro")
+    return reproduce.run(Context(out, quick=True)), out
+
+
+def test_reproduction_quick(quick_section):
+    section, tmp_path = quick_section
+    assert not section.errors, section.errors
+    claims = [c.to_dict() for c in section.claims]
     ids = [c["id"] for c in claims]
     assert len(ids) == len(set(ids)) >= 12 and all(i.startswith("trident.") for i in ids)
     by_id = {c["id"]: c for c in claims}
@@ -43,17 +51,16 @@ def test_reproduction_quick(tmp_path):
     assert by_id["trident.pf.rowing.no_net_motion"]["status"] == "reproduced"
     assert by_id["trident.reynolds"]["status"] == "reproduced"
     assert by_id["trident.duty_typo"]["status"] == "differs"
-    assert {t["title"][:20] for t in sections[0].tables}  # the convention tables are there
+    assert {t["title"][:20] for t in section.tables}  # the convention tables are there
     assert (tmp_path / "figures" / "trident_turns.png").exists()
+    assert section.key == "swimmer" and section.notes
 
 
-def test_reproduction_rowing_hypotheses(tmp_path):
+def test_reproduction_rowing_hypotheses(quick_section):
     """The speed claim carries every hypothesis' numbers, and the evidence is self-consistent."""
-    from aquarom import reproduce as rp
-
-    sections, errors = rp.run(["trident"], tmp_path, quick=True)
-    assert not errors, errors
-    claims = {c["id"]: c for c in json.loads((tmp_path / "results.json").read_text())}
+    section, tmp_path = quick_section
+    assert not section.errors, section.errors
+    claims = {c.id: c.to_dict() for c in section.claims}
     c = claims["trident.sc.rowing.speed_vs_robot"]
     d = c["details"]
     hyp = d["hypotheses"]
@@ -80,9 +87,23 @@ def test_reproduction_rowing_hypotheses(tmp_path):
     # the commanded sweep is 30 deg; tracking numbers are physical
     for v in d["tracking"].values():
         assert 0 < v["achieved_sweep_deg"] < 60 and 0 <= v["torque_limited_fraction"] <= 1
-    titles = [t["title"] for t in sections[0].tables]
+    titles = [t["title"] for t in section.tables]
     assert any("under each hypothesis" in t for t in titles) and any("Joint tracking" in t for t in titles)
     for word in ("paper's printed added-mass force", "strip theory", "ideal-tracking", "Slender-body",
                  "does not recoil"):
         assert word in c["explanation"]
     assert (tmp_path / "figures" / "trident_rowing_hypotheses.png").exists()
+
+
+def test_the_provider_is_a_registry_and_one_claim_runs_alone(tmp_path):
+    from aquarom import reproduce as rp
+    from aquarom.claims import ClaimRegistry
+    from aquarom.swimmer.reproduce import reproduce
+
+    assert isinstance(reproduce, ClaimRegistry) and reproduce.paper.file == "trident-three-link-swimmer.txt"
+    assert rp.find_claim("trident.reynolds") == "aquarom.swimmer.reproduce:reproduce"
+    sections, errors = rp.run(["trident.reynolds"], tmp_path, quick=True)
+    assert not errors
+    claims = json.loads((tmp_path / "results.json").read_text())
+    assert [c["id"] for c in claims] == ["trident.reynolds"] and claims[0]["status"] == "reproduced"
+    assert not sections[0].tables and not sections[0].figures  # material runs with a whole target only

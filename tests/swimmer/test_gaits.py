@@ -9,8 +9,9 @@ import pytest
 
 from aquarom.errors import ParameterError
 from aquarom.swimmer import GAITS, BuehlerGait, JointTrajectory, SinusoidGait
-from aquarom.swimmer import _kernels as K
-from aquarom.swimmer.models import _gait_tables
+from aquarom.swimmer.kernels import common as compiled
+from aquarom.swimmer.kernels import driver
+from aquarom.swimmer.simulate import _gait_tables
 
 DEG = math.pi / 180
 
@@ -77,9 +78,9 @@ def test_compiled_gait_equals_numpy():
         want = g.evaluate(t, 2)
         for k, tk in enumerate(t):
             for j in range(2):
-                got = K.gait_eval(G[i], ppk[i], ppc[i], j, tk, tk)
+                got = compiled.gait_eval(G[i], ppk[i], ppc[i], j, tk, tk)
                 np.testing.assert_allclose(got, [want[0][k, j], want[1][k, j], want[2][k, j]], rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(K.gait_breakpoints(G[i], ppk[i], 4.0), g.breakpoints(4.0, 2), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(driver.gait_breakpoints(G[i], ppk[i], 4.0), g.breakpoints(4.0, 2), rtol=0, atol=1e-12)
 
 
 def test_trajectory_from_function_and_samples():

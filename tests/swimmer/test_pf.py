@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from aquarom.integrate import Dopri5, ScipyIVP
 from aquarom.swimmer import GAITS, TRIDENT, JointTrajectory, SinusoidGait, SwimmerParams, simulate
 
 
@@ -29,7 +30,7 @@ def test_ellipse_added_masses():
 
 
 def test_reciprocal_gait_gives_no_net_motion():
-    r = simulate(TRIDENT, "rowing", model="pf", strokes=5, rtol=1e-11, atol=1e-14)
+    r = simulate(TRIDENT, "rowing", model="pf", strokes=5, solver=Dopri5(rtol=1e-11, atol=1e-14))
     assert np.ptp(r["y"]) > 1e-3  # it does slide back and forth ...
     assert abs(r.metrics["displacement_m"]) < 1e-9 * np.ptp(r["y"])  # ... but returns (to the tolerance)
     assert abs(r.metrics["heading_change_rad"]) < 1e-12
@@ -40,8 +41,8 @@ def test_reversed_stroke_undoes_the_motion():
     f = lambda t: [0.6 * math.sin(2 * math.pi * t), 0.5 * math.sin(2 * math.pi * t + 1.2)]  # noqa: E731
     fwd = JointTrajectory.from_function(f, period=1.0)
     rev = JointTrajectory.from_function(lambda t: f(-t), period=1.0)
-    a = simulate(TRIDENT, fwd, model="pf", strokes=1, rtol=1e-11, atol=1e-13)
-    b = simulate(TRIDENT, rev, model="pf", strokes=1, rtol=1e-11, atol=1e-13)
+    a = simulate(TRIDENT, fwd, model="pf", strokes=1, solver=Dopri5(rtol=1e-11, atol=1e-13))
+    b = simulate(TRIDENT, rev, model="pf", strokes=1, solver=Dopri5(rtol=1e-11, atol=1e-13))
     dx, dy, dth = a["x"][-1], a["y"][-1], a["theta"][-1]
     # the reversed loop's holonomy is the inverse group element
     c, s = math.cos(dth), math.sin(dth)
@@ -52,8 +53,8 @@ def test_reversed_stroke_undoes_the_motion():
 
 def test_compiled_agrees_with_numpy_impulse_formulation():
     for g in ("sinusoid", "limping-turn", "biased-sinusoid"):
-        a = simulate(TRIDENT, g, model="pf", strokes=2, rtol=1e-11, atol=1e-13)
-        b = simulate(TRIDENT, g, model="pf", strokes=2, solver="scipy:DOP853", rtol=1e-11, atol=1e-13)
+        a = simulate(TRIDENT, g, model="pf", strokes=2, solver=Dopri5(rtol=1e-11, atol=1e-13))
+        b = simulate(TRIDENT, g, model="pf", strokes=2, backend="reference", solver=ScipyIVP(method="DOP853", rtol=1e-11, atol=1e-13))
         np.testing.assert_allclose(a.states, b.states, rtol=0, atol=1e-9)
 
 
@@ -88,8 +89,8 @@ def test_sc_without_drag_and_with_stiff_joints_tends_to_pf():
         stiffness=k, damping=2 * math.sqrt(k * i_joint), motor_model="none",
     )
     g = SinusoidGait(theta_max=0.5, period=2.0, phase=math.pi / 2)
-    pf = simulate(TRIDENT, g, model="pf", strokes=3, rtol=1e-10, atol=1e-12)
-    s = simulate(sc, g, model="sc", strokes=3, rtol=1e-10, atol=1e-12)
+    pf = simulate(TRIDENT, g, model="pf", strokes=3, solver=Dopri5(rtol=1e-10, atol=1e-12))
+    s = simulate(sc, g, model="sc", strokes=3, solver=Dopri5(rtol=1e-10, atol=1e-12))
     err = max(np.max(np.abs(s["x"] - pf["x"])), np.max(np.abs(s["y"] - pf["y"])))
     assert err < 0.02 * np.ptp(pf["x"])
     tracking = np.max(np.abs(s["joint_1"] - s["joint_angle_desired"][:, 0]))

@@ -8,12 +8,13 @@ import math
 import numpy as np
 import pytest
 
+from aquarom.integrate import Dopri5, ScipyIVP
 from aquarom.swimmer import GAITS, TRIDENT, BuehlerGait, SinusoidGait, simulate
-from aquarom.swimmer import _kernels as K
-from aquarom.swimmer.models import _options, _pack, _run
-from aquarom.swimmer.reference import forward_kinematics, impulse, kinetic_energy
+from aquarom.swimmer.kernels.layout import METRIC, N_METRICS, PARAM
+from aquarom.swimmer.reference import forward_kinematics, impulse, joint_reactions, kinetic_energy
+from aquarom.swimmer.simulate import _Item, _pack, _run
 
-TIGHT = dict(rtol=1e-10, atol=1e-12, max_steps=2_000_000)
+TIGHT = dict(solver=Dopri5(rtol=1e-10, atol=1e-12, max_steps=2_000_000))
 
 
 def _q_qd(r):
@@ -71,8 +72,8 @@ def test_centre_of_mass_fixed_without_fluid():
 
 def test_mirrored_gait_gives_mirrored_trajectory():
     g = GAITS["limping-turn"]
-    a = simulate(TRIDENT, g, strokes=3, rtol=1e-10, atol=1e-12)
-    b = simulate(TRIDENT, g.mirrored(), strokes=3, rtol=1e-10, atol=1e-12)
+    a = simulate(TRIDENT, g, strokes=3, solver=Dopri5(rtol=1e-10, atol=1e-12))
+    b = simulate(TRIDENT, g.mirrored(), strokes=3, solver=Dopri5(rtol=1e-10, atol=1e-12))
     np.testing.assert_allclose(b["x"], a["x"], atol=1e-9)
     np.testing.assert_allclose(b["y"], -a["y"], atol=1e-9)
     np.testing.assert_allclose(b["theta"], -a["theta"], atol=1e-9)
@@ -100,9 +101,9 @@ def test_point_symmetric_z_stroke_spins_in_place():
 def test_compiled_agrees_with_numpy_newton_euler():
     """The Lagrange kernels and the numpy Newton-Euler (constraint) formulation agree."""
     for gait in ("rowing", "sinusoid"):
-        a = simulate(TRIDENT, gait, strokes=1, rtol=1e-11, atol=1e-13)
-        b = simulate(TRIDENT, gait, strokes=1, solver="scipy:DOP853", rtol=1e-10, atol=1e-12)
-        assert b.info["solver"] == "scipy:DOP853"
+        a = simulate(TRIDENT, gait, strokes=1, solver=Dopri5(rtol=1e-11, atol=1e-13))
+        b = simulate(TRIDENT, gait, strokes=1, backend="reference", solver=ScipyIVP(method="DOP853", rtol=1e-10, atol=1e-12))
+        assert b.info["solver"]["name"] == "scipy:DOP853" and b.info["backend"] == "reference"
         # (solve_ivp does not locate the motor switches, so its rates are the less accurate)
         np.testing.assert_allclose(a.states[:, :5], b.states[:, :5], rtol=0, atol=2e-8)
         np.testing.assert_allclose(a.states[:, 5:10], b.states[:, 5:10], rtol=0, atol=1e-6)
@@ -114,16 +115,16 @@ def test_compiled_agrees_with_numpy_newton_euler():
 
 
 def test_fast_three_link_path_equals_generic_path():
-    items = [(TRIDENT, GAITS[g], 2 * GAITS[g].period, 2) for g in ("rowing", "sinusoid", "z-turn")]
-    items.append((TRIDENT.replace(center_of_pressure=0.9, motor_model="symmetric"), GAITS["limping-turn"],
-                  2 * 1.38, 2))
-    opts = _options(1e-10, 1e-12, 0, 0, 10**6, 1e6)
+    items = [_Item(TRIDENT, GAITS[g], 2 * GAITS[g].period, 2.0, 101) for g in ("rowing", "sinusoid", "z-turn")]
+    items.append(_Item(TRIDENT.replace(center_of_pressure=0.9, motor_model="symmetric"), GAITS["limping-turn"],
+                       2 * 1.38, 2.0, 101))
+    opts = Dopri5(rtol=1e-10, atol=1e-12, max_steps=10**6)
     pk = _pack("sc", items)
     fast = _run("sc", pk, 50, opts, 1, keep=False)[0]
-    pk.P[:, K.P_GENERIC] = 1.0
+    pk.P[:, PARAM.generic] = 1.0
     generic = _run("sc", pk, 50, opts, 1, keep=False)[0]
-    kinked = [K.M_WPOS, K.M_COT]  # integrals of the kinked positive power: no error control
-    keep = [k for k in range(K.N_METRICS) if k not in kinked]
+    kinked = [METRIC.positive_work_j, METRIC.cost_of_transport]  # integrals of the kinked positive power
+    keep = [k for k in range(N_METRICS) if k not in kinked]
     np.testing.assert_allclose(fast[:, keep], generic[:, keep], rtol=1e-7, atol=1e-10)
     np.testing.assert_allclose(fast[:, kinked], generic[:, kinked], rtol=1e-5)
 
@@ -148,11 +149,11 @@ def test_motor_torque_stays_in_its_envelope():
 
 
 def test_convergence_and_default_accuracy():
-    ref = simulate(TRIDENT, "z-turn", rtol=1e-12, atol=1e-14, max_steps=10**7)
+    ref = simulate(TRIDENT, "z-turn", solver=Dopri5(rtol=1e-12, atol=1e-14, max_steps=10**7))
     d_ref = np.array([ref.metrics["forward_displacement_m"], ref.metrics["lateral_displacement_m"]])
     errs = []
     for rtol in (1e-4, 1e-6, 1e-8):
-        r = simulate(TRIDENT, "z-turn", rtol=rtol, atol=rtol * 1e-3)
+        r = simulate(TRIDENT, "z-turn", solver=Dopri5(rtol=rtol, atol=rtol * 1e-3))
         d = np.array([r.metrics["forward_displacement_m"], r.metrics["lateral_displacement_m"]])
         errs.append(np.linalg.norm(d - d_ref) / np.linalg.norm(d_ref))
     assert errs[0] > errs[1] > errs[2] and errs[2] < 1e-6
@@ -195,8 +196,8 @@ def test_joint_reactions_obey_newton_on_the_head_link():
     """Without fluid forces the only force on the head link is the joint reaction: m a = -lambda_1."""
     p = TRIDENT.replace(drag_axial=0.0, drag_transverse=0.0, added_mass_axial=0.0, added_mass_transverse=0.0,
                         added_inertia=0.0)
-    r = simulate(p, "sinusoid", strokes=1, samples_per_stroke=400, rtol=1e-11, atol=1e-13)
-    lam = r.joint_reactions()
+    r = simulate(p, "sinusoid", strokes=1, samples_per_stroke=400, solver=Dopri5(rtol=1e-11, atol=1e-13))
+    lam = joint_reactions(r)
     assert lam.shape == (r.t.size, 2, 2)
     dt = r.t[1] - r.t[0]
     ax = np.gradient(np.gradient(r["link_x"][:, 0], dt), dt)
@@ -206,3 +207,23 @@ def test_joint_reactions_obey_newton_on_the_head_link():
     assert scale > 1e-3
     np.testing.assert_allclose(p.link_mass * ax[inner], -lam[inner, 0, 0], atol=2e-3 * scale)
     np.testing.assert_allclose(p.link_mass * ay[inner], -lam[inner, 0, 1], atol=2e-3 * scale)
+
+
+def test_reference_backend_carries_the_joint_reactions():
+    """The reference run's joint_reaction output is the Newton-Euler reaction along its own trajectory,
+    the same function of the states as for a compiled run."""
+    r = simulate(TRIDENT, "rowing", strokes=1, samples_per_stroke=20, backend="reference")
+    lam = r["joint_reaction"]
+    assert lam.shape == (r.t.size, 2, 2) and r.unit("joint_reaction") == "N"
+    np.testing.assert_array_equal(lam, joint_reactions(r))
+    assert np.max(np.abs(lam)) > 1e-2
+    assert "joint_reaction" not in simulate(TRIDENT, "rowing", strokes=1, samples_per_stroke=20).outputs
+
+
+def test_joint_reactions_method_is_deprecated():
+    from aquarom.errors import AquaromDeprecationWarning
+
+    r = simulate(TRIDENT, "rowing", strokes=1, samples_per_stroke=10)
+    with pytest.warns(AquaromDeprecationWarning, match="joint_reactions"):
+        lam = r.joint_reactions()
+    np.testing.assert_array_equal(lam, joint_reactions(r))

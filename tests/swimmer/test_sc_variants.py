@@ -9,17 +9,17 @@ coincide.
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
 
 from aquarom.errors import ParameterError
+from aquarom.integrate import Dopri5, ScipyIVP
 from aquarom.swimmer import TRIDENT, BuehlerGait, SinusoidGait, simulate
-from aquarom.swimmer import _kernels as K
-from aquarom.swimmer.models import K_NP
+from aquarom.swimmer.kernels import common as compiled
+from aquarom.swimmer.kernels.layout import N_PARAMS, PARAM, pack_params
 from aquarom.swimmer.reference import impulse, kinetic_energy, paper_form_power, strip_drag
 
-TIGHT = dict(rtol=1e-10, atol=1e-12, max_steps=2_000_000)
+TIGHT = dict(solver=Dopri5(rtol=1e-10, atol=1e-12, max_steps=2_000_000))
 L = TRIDENT.link_length
 
 
@@ -34,7 +34,7 @@ def _trapz(y, t):
 
 # ------------------------------------------------------------------------------ strip integrals
 
-@pytest.mark.parametrize("impl", [strip_drag, K.strip_drag], ids=["numpy", "compiled"])
+@pytest.mark.parametrize("impl", [strip_drag, compiled.strip_drag], ids=["numpy", "compiled"])
 def test_strip_drag_analytic_cases(impl):
     c, h = 45.0, 0.5 * L
     # translation: the point model's force, no moment
@@ -54,7 +54,7 @@ def test_strip_drag_analytic_cases(impl):
     assert d == pytest.approx(c * w**3 * L**3 / 4)
 
 
-@pytest.mark.parametrize("impl", [strip_drag, K.strip_drag], ids=["numpy", "compiled"])
+@pytest.mark.parametrize("impl", [strip_drag, compiled.strip_drag], ids=["numpy", "compiled"])
 def test_strip_drag_matches_fine_quadrature(impl):
     """Exact piecewise Gauss-Legendre against a fine midpoint rule, sign changes inside the link included."""
     rng = np.random.default_rng(3)
@@ -70,14 +70,12 @@ def test_strip_drag_matches_fine_quadrature(impl):
 
 
 def test_parameter_vector_layout():
-    assert K_NP == K.N_P
-    from aquarom.swimmer.models import pack_params
-
     P = pack_params(TRIDENT.replace(added_mass_form="paper", transverse_drag="strip", added_mass_origin="inner_joint"),
                     "sc")
-    assert P[K.P_AMFORM] == 1.0 and P[K.P_DRAG] == 1.0 and P[K.P_AMREF] == 1.0
+    assert P.shape == (N_PARAMS,)
+    assert P[PARAM.added_mass_form] == 1.0 and P[PARAM.transverse_drag] == 1.0 and P[PARAM.added_mass_origin] == 1.0
     P = pack_params(TRIDENT, "sc")
-    assert P[K.P_AMFORM] == 0.0 and P[K.P_DRAG] == 0.0 and P[K.P_AMREF] == 0.0
+    assert P[PARAM.added_mass_form] == 0.0 and P[PARAM.transverse_drag] == 0.0 and P[PARAM.added_mass_origin] == 0.0
 
 
 def test_variant_options_are_validated():
@@ -111,15 +109,15 @@ def test_variant_options_are_validated():
 )
 def test_variants_compiled_agree_with_numpy_newton_euler(params, gait):
     """The variants run on the compiled generic path; the numpy Newton-Euler implements them independently."""
-    a = simulate(params, gait, strokes=1, rtol=1e-11, atol=1e-13)
-    b = simulate(params, gait, strokes=1, solver="scipy:DOP853", rtol=1e-10, atol=1e-12)
+    a = simulate(params, gait, strokes=1, solver=Dopri5(rtol=1e-11, atol=1e-13))
+    b = simulate(params, gait, strokes=1, backend="reference", solver=ScipyIVP(method="DOP853", rtol=1e-10, atol=1e-12))
     n = params.n_links + 2
     np.testing.assert_allclose(a.states[:, :n], b.states[:, :n], rtol=0, atol=1e-7)
     np.testing.assert_allclose(a.states[:, n: 2 * n], b.states[:, n: 2 * n], rtol=0, atol=2e-6)
     for k in ("lateral_displacement_m", "heading_change_rad", "net_work_j", "drag_dissipation_j"):
         assert a.metrics[k] == pytest.approx(b.metrics[k], rel=1e-6, abs=1e-9), k
     # and the variant really changes the motion
-    base = simulate(TRIDENT.replace(n_links=params.n_links), gait, strokes=1, rtol=1e-11, atol=1e-13)
+    base = simulate(TRIDENT.replace(n_links=params.n_links), gait, strokes=1, solver=Dopri5(rtol=1e-11, atol=1e-13))
     assert np.max(np.abs(base.states[:, :n] - a.states[:, :n])) > 1e-4
 
 

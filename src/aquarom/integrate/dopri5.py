@@ -51,17 +51,25 @@ the switching time on the dense output of an accepted step and :func:`cut`\\ s t
 step there; the integration restarts at that time (``wi[RESTART] == 1``).
 
 Status codes (``wi[STATUS]``): :data:`SUCCESS`, :data:`MAX_STEPS`,
-:data:`STEP_UNDERFLOW`, :data:`NON_FINITE`, :data:`BLOW_UP`; :func:`status_message`
-turns one into words.
+:data:`STEP_UNDERFLOW`, :data:`NON_FINITE`, :data:`BLOW_UP` are the values of the
+:class:`aquarom.results.Reason` members of the same names (``Reason(status)`` is the
+failure cause); :func:`status_message` turns one into words ending with the remedy.
+
+Every compiled function here goes through :func:`aquarom.integrate.numba_settings.kernel`
+(no fastmath: a NaN or an overflow must stay visible to be reported).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
-import numba as nb
 import numpy as np
+
+from ..results import Reason
+from .numba_settings import kernel
 
 __all__ = [
     "workspace",
@@ -91,13 +99,13 @@ FINISHED = 0
 NEED_RHS = 1
 STEP = 2
 
-# -- status codes ------------------------------------------------------------------
+# -- status codes: the values of aquarom.results.Reason --------------------------------
 RUNNING = -1
-SUCCESS = 0
-MAX_STEPS = 1
-STEP_UNDERFLOW = 2
-NON_FINITE = 3
-BLOW_UP = 4
+SUCCESS = int(Reason.SUCCESS)
+MAX_STEPS = int(Reason.MAX_STEPS)
+STEP_UNDERFLOW = int(Reason.STEP_UNDERFLOW)
+NON_FINITE = int(Reason.NON_FINITE)
+BLOW_UP = int(Reason.BLOW_UP)
 
 _STATUS_TEXT = {
     RUNNING: "integration did not finish",
@@ -109,12 +117,25 @@ _STATUS_TEXT = {
 }
 
 
-def status_message(code: int, t_reached: float | None = None) -> str:
-    """Human-readable reason for a status code, with the time reached on failure."""
-    text = _STATUS_TEXT.get(int(code), f"unknown status {code}")
-    if code != SUCCESS and t_reached is not None:
+def reason_of(code: int) -> Reason:
+    """The :class:`~aquarom.results.Reason` of a status code (a run that did not finish: solver error)."""
+    code = int(code)
+    return Reason(code) if code in _STATUS_TEXT and code != RUNNING else Reason.SOLVER_ERROR
+
+
+def status_message(code: int, t_reached: float | None = None, *, hint: bool = True) -> str:
+    """What a status code means, with the time reached on failure and (``hint``) the remedy.
+
+    ``status_message(MAX_STEPS, 1.2)`` is ``"maximum number of steps exceeded at t = 1.2 s. Raise
+    the solver's max_steps, or loosen rtol/atol."``; ``status_message(SUCCESS)`` is ``"success"``.
+    """
+    code = int(code)
+    text = _STATUS_TEXT.get(code, f"unknown status {code}")
+    if code == SUCCESS:
+        return text
+    if t_reached is not None:
         text += f" at t = {t_reached:.6g} s"
-    return text
+    return reason_of(code).describe(text) if hint else text
 
 
 # -- rows of the work array W (shape (N_ROWS, n)) ---------------------------------
@@ -195,12 +216,12 @@ _BETA = 0.04
 _EXPO1 = 0.2 - _BETA * 0.75
 _EPS = 2.220446049250313e-16
 
-_jit = nb.njit(cache=True, nogil=True, error_model="numpy")
-# the per-step helpers allocate nothing: compiled without reference counting (see _kernels)
-_leaf = nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False, fastmath={"contract", "arcp", "nsz"})
+# the per-step helpers allocate nothing: compiled without numba's reference counting, which
+# would otherwise add an atomic incref/decref of every array argument to every call
+_leaf = kernel(_nrt=False)
 
 
-@_jit
+@kernel
 def workspace(n):
     """Allocate the work arrays for a system of ``n`` states: ``(W, wf, wi)``."""
     W = np.zeros((N_ROWS, n))
@@ -591,8 +612,8 @@ class Dopri5Solution:
     ----------
     t: output times, shape ``(m,)``.
     y: solution at ``t``, shape ``(m, n)``; rows after a failure are NaN.
-    status: one of the status codes (0 = success).
-    message: the status in words, with the time reached on failure.
+    status: one of the status codes (0 = success), the value of :attr:`reason`.
+    message: the status in words, with the time reached and the remedy on failure.
     t_reached: last time the integrator reached.
     nfev, nstep, naccept, nreject: work counters.
     """
@@ -606,14 +627,21 @@ class Dopri5Solution:
     nstep: int
     naccept: int
     nreject: int
-    info: dict = field(default_factory=dict)
+    info: dict[str, Any] = field(default_factory=dict)
 
     @property
     def success(self) -> bool:
+        """True when the integration reached the end of the span."""
         return self.status == SUCCESS
 
+    @property
+    def reason(self) -> Reason:
+        """Why the integration ended (:attr:`Reason.SUCCESS` when it reached the end)."""
+        return reason_of(self.status)
 
-@nb.njit(nogil=True)
+
+# receives a compiled function as an argument: numba cannot cache it (compiled once per process)
+@kernel(cache=False)
 def _drive(rhs, t0, t_end, y0, args, bp, t_out, rtol, atol, h0, hmax, max_steps, max_abs):
     n = y0.size
     W, wf, wi = workspace(n)
@@ -635,13 +663,13 @@ def _drive(rhs, t0, t_end, y0, args, bp, t_out, rtol, atol, h0, hmax, max_steps,
 
 
 def solve(
-    rhs,
+    rhs: Any,
     t_span: tuple[float, float],
-    y0,
-    args=None,
+    y0: Sequence[float] | np.ndarray,
+    args: Sequence[float] | np.ndarray | None = None,
     *,
-    t_eval=None,
-    breakpoints=(),
+    t_eval: Sequence[float] | np.ndarray | None = None,
+    breakpoints: Sequence[float] | np.ndarray = (),
     rtol: float = 1e-6,
     atol: float | np.ndarray = 1e-9,
     first_step: float = 0.0,

@@ -2,13 +2,22 @@
 
 Paper: "Comparative Model Evaluation with a Symmetric Three-Link Swimming Robot"
 (``shared/papers/trident-three-link-swimmer.txt``).
+
+Modules: :mod:`~.params` and :mod:`~.gaits` (the inputs), :mod:`~.simulate` (one run or many,
+compiled or reference), :mod:`~.results` and :mod:`~.metrics` (what a run returns),
+:mod:`~.kinematics` (the post-processing), :mod:`~.kernels` (the compiled models and their
+derivation), :mod:`~.reference` (the independent numpy implementation), :mod:`~.catalog`
+(the models of the family contract), :mod:`~.plots`, :mod:`~.reproduce`, :mod:`~.cli`.
 """
 
 from __future__ import annotations
 
+from ..results import BatchResult
 from .gaits import GAITS, BuehlerGait, Gait, JointTrajectory, SinusoidGait, as_gait, gait_array
-from .models import METRIC_UNITS, METRICS, BatchResult, SwimResult, simulate, simulate_batch
+from .metrics import METRIC_DOCS, METRIC_UNITS, METRICS
 from .params import ROBOTS, TRIDENT, SwimmerParams
+from .results import SwimResult
+from .simulate import simulate, simulate_batch
 
 __all__ = [
     "GAITS",
@@ -27,4 +36,5 @@ __all__ = [
     "BatchResult",
     "METRICS",
     "METRIC_UNITS",
+    "METRIC_DOCS",
 ]

@@ -1,4 +1,8 @@
-"""``aquarom swim ...`` commands: simulate a swimmer, list gaits and robot parameters."""
+"""``aquarom swimmer ...`` commands: simulate a swimmer, list gaits and robot parameters.
+
+The gait-design workbench (``sweep``, ``optimize``, ``trial``, ``compare``) is mounted into the
+same group by :mod:`aquarom.cli`.
+"""
 
 from __future__ import annotations
 
@@ -10,12 +14,14 @@ import typer
 from ..console import JsonFlag, PlotOption, SetOption, emit_json, err, print_table
 from ..errors import ParameterError
 from ..params import Params, parse_assignment
+from .gaits import Gait
+from .params import SwimmerParams
 
 app = typer.Typer(no_args_is_help=True, help="N-link swimmers (Trident): slender-cylinder and potential-flow models.")
 
 ModelOption = Annotated[str, typer.Option("--model", help="sc (slender cylinder) or pf (potential flow).")]
-GaitOption = Annotated[str, typer.Option("--gait", help="Gait preset (see `aquarom swim gaits`).")]
-RobotOption = Annotated[str, typer.Option("--robot", help="Robot preset (see `aquarom swim params`).")]
+GaitOption = Annotated[str, typer.Option("--gait", help="Gait preset (see `aquarom swimmer gaits`).")]
+RobotOption = Annotated[str, typer.Option("--robot", help="Robot preset (see `aquarom swimmer params`).")]
 
 _ANGLE_METRICS = ("direction_rad", "heading_change_rad", "heading_change_per_stroke_rad", "max_joint_angle_rad")
 
@@ -26,7 +32,7 @@ def _field_names(obj: Params) -> dict[str, str]:
     return {f.name: type(obj).spec(f.name).unit for f in dataclasses.fields(obj) if "aquarom" in f.metadata}
 
 
-def apply_assignments(params, gait, assignments: list[str] | None):
+def apply_assignments(params: SwimmerParams, gait: Gait, assignments: list[str] | None) -> tuple[SwimmerParams, Gait]:
     """Apply ``--set key=value`` to the robot parameters or the gait.
 
     Keys may be prefixed ``robot.`` or ``gait.``; without a prefix the gait's fields are
@@ -74,22 +80,32 @@ def simulate_cmd(
     gait: GaitOption = "rowing",
     robot: RobotOption = "trident",
     set_: SetOption = None,
-    strokes: Annotated[int, typer.Option("--strokes", help="Number of gait periods, from rest.")] = 10,
+    strokes: Annotated[int | None, typer.Option("--strokes", help="Number of gait periods, from rest (default 10).",
+                                                show_default=False)] = None,
+    duration: Annotated[float | None, typer.Option("--duration", help="Run length [s], instead of --strokes.",
+                                                   show_default=False)] = None,
     rtol: Annotated[float, typer.Option("--rtol", help="Relative tolerance of the integrator.")] = 1e-6,
     atol: Annotated[float, typer.Option("--atol", help="Absolute tolerance of the integrator.")] = 1e-9,
+    backend: Annotated[str, typer.Option("--backend", help="compiled (numba kernels) or reference (numpy + "
+                                                           "scipy's solve_ivp, RK45; slow).")] = "compiled",
     json_out: JsonFlag = False,
     plot: PlotOption = None,
     animate: Annotated[str | None, typer.Option("--animate", help="Write an animation of the links (.gif).",
                                                 metavar="FILE.gif")] = None,
 ) -> None:
     """Simulate the swimmer from rest under one gait; print the metrics."""
+    from ..contract import check_backend
+    from ..integrate.options import Dopri5, ScipyIVP
     from . import GAITS, ROBOTS
-    from .models import METRIC_UNITS, simulate
+    from .metrics import METRIC_UNITS
+    from .simulate import simulate
 
     params = ROBOTS[robot]
     g = GAITS[gait]
     params, g = apply_assignments(params, g, set_)
-    r = simulate(params, g, model=model, strokes=strokes, rtol=rtol, atol=atol)
+    check_backend(backend)
+    solver = Dopri5(rtol=rtol, atol=atol) if backend == "compiled" else ScipyIVP(rtol=rtol, atol=atol)
+    r = simulate(params, g, model=model, strokes=strokes, duration=duration, solver=solver, backend=backend)
     if r.ok and plot:
         from .plots import plot_result
 
@@ -108,13 +124,17 @@ def simulate_cmd(
                 "gait_preset": gait,
                 "gait": g.describe_gait(),
                 "params": params.to_dict(),
-                "strokes": strokes,
+                "model_id": r.info["model"],
+                "strokes": r.strokes,
+                "duration_s": r.info["duration_s"],
                 "status": r.status,
+                "reason": r.reason.label,
                 "message": r.message,
                 "metrics": dict(r.metrics),
                 "metric_units": METRIC_UNITS,
-                "solver": {k: r.info.get(k) for k in ("solver", "rtol", "atol", "nfev", "naccept", "nreject", "ncut",
-                                                      "t_reached", "seconds")},
+                "backend": r.info["backend"],
+                "solver": {**r.info["solver"], **{k: r.info[k] for k in ("nfev", "naccept", "nreject", "ncut",
+                                                                         "t_reached", "seconds") if k in r.info}},
                 "plot": plot if (r.ok and plot) else None,
                 "animation": animate if (r.ok and animate) else None,
             }
@@ -129,7 +149,7 @@ def simulate_cmd(
                              100 * v if math.isfinite(v) else v, "cm/s" if k.endswith("_m_s") else "cm"])
             else:
                 rows.append([k, v, METRIC_UNITS[k]])
-        print_table(f"{model.upper()} model, {gait} gait, {strokes} strokes: {r.status}", ["metric", "value", "unit"],
+        print_table(f"{model.upper()} model, {gait} gait, {r.strokes:g} strokes: {r.status}", ["metric", "value", "unit"],
                     rows)
         if not r.ok:
             err.print(f"[red]simulation failed[/]: {r.message}")
@@ -156,7 +176,7 @@ def gaits_cmd(json_out: JsonFlag = False) -> None:
         rows.append([it["name"], d["kind"], math.degrees(d["theta_offset"]), math.degrees(d["theta_max"]), d["period"],
                      d.get("duty", ""), math.degrees(d["phase"]), d["mapping"],
                      ",".join(f"{v:g}" for v in d["joint_scale"]) or "-"])
-    print_table("gait presets (sources: aquarom swim gaits --json)",
+    print_table("gait presets (sources: aquarom swimmer gaits --json)",
                 ["name", "kind", "theta_O [deg]", "theta_max [deg]", "period [s]", "duty", "phase [deg]", "mapping",
                  "joint scale"], rows)
 

@@ -1,31 +1,23 @@
-"""Figures and animations of swimmer runs (matplotlib, imported lazily)."""
+"""Figures and animations of swimmer runs (through :mod:`aquarom.plotting`: no pyplot, no backend switch).
+
+matplotlib is imported when a figure is made, not with this module.
+"""
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from .models import SwimResult
+from ..plotting import save_figure, subplots
+from .results import SwimResult
 
 __all__ = ["plot_result", "animate_result", "draw_links"]
 
 
-def _mpl():
-    import matplotlib
-
-    if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg", "ps"):
-        try:
-            matplotlib.use("Agg")
-        except Exception:  # pragma: no cover - backend already fixed
-            pass
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def draw_links(ax, result: SwimResult, k: int, **kw):
+def draw_links(ax: Any, result: SwimResult, k: int, **kw: Any) -> list[Any]:
     """Draw every link of sample ``k`` as a segment (world frame, cm); returns the line artists."""
     L = result.params.link_length
     x, y, th = result.outputs["link_x"][k], result.outputs["link_y"][k], result.outputs["link_theta"][k]
@@ -39,11 +31,13 @@ def draw_links(ax, result: SwimResult, k: int, **kw):
     return lines
 
 
-def plot_result(result: SwimResult, path: str | Path | None = None):
-    """Path with link snapshots, joint angles (commanded and actual), per-stroke displacement profile."""
-    plt = _mpl()
+def plot_result(result: SwimResult, path: str | Path | None = None) -> Any:
+    """Path with link snapshots, joint angles (commanded and actual), per-stroke displacement profile.
+
+    Returns the :class:`matplotlib.figure.Figure`; with ``path`` it is also saved there (atomically).
+    """
     result.raise_for_status()
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.5))
+    fig, axes = subplots(1, 3, figsize=(15, 4.5))
     ax = axes[0]
     n = result.t.size
     for k in np.linspace(0, n - 1, min(12, n)).astype(int):
@@ -52,7 +46,7 @@ def plot_result(result: SwimResult, path: str | Path | None = None):
     ax.set_aspect("equal")
     ax.set_xlabel("x [cm] (initial body axis, + head)")
     ax.set_ylabel("y [cm]")
-    ax.set_title(f"{result.model.upper()} model, {result.info['gait']['kind']} gait, {result.strokes} strokes")
+    ax.set_title(f"{result.model.upper()} model, {result.info['gait']['kind']} gait, {result.strokes:g} strokes")
     ax = axes[1]
     for j in range(result.params.n_joints):
         (ln,) = ax.plot(result.t, np.degrees(result.outputs["joint_angle"][:, j]), label=f"joint {j + 1}")
@@ -71,16 +65,13 @@ def plot_result(result: SwimResult, path: str | Path | None = None):
     ax.set_xlabel("stroke phase [-]")
     ax.set_ylabel("displacement in the stroke [cm] (body frame at stroke start)")
     ax.legend(fontsize=8)
-    fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        save_figure(fig, path, dpi=110, tight=False)
     return fig
 
 
-def animate_result(result: SwimResult, path: str | Path, *, frames: int = 60, fps: int = 12, dpi: int = 64):
+def animate_result(result: SwimResult, path: str | Path, *, frames: int = 60, fps: int = 12, dpi: int = 64) -> Path:
     """Write an animation of the links over time (GIF by Pillow, or any format matplotlib can write)."""
-    plt = _mpl()
     from matplotlib import animation
 
     result.raise_for_status()
@@ -88,7 +79,7 @@ def animate_result(result: SwimResult, path: str | Path, *, frames: int = 60, fp
     idx = np.linspace(0, n - 1, min(frames, n)).astype(int)
     lx, ly = 100 * result.outputs["link_x"], 100 * result.outputs["link_y"]
     pad = 100 * result.params.link_length
-    fig, ax = plt.subplots(figsize=(5, 5), dpi=dpi)
+    fig, ax = subplots(figsize=(5, 5), dpi=dpi)
     ax.set_xlim(lx.min() - pad, lx.max() + pad)
     ax.set_ylim(ly.min() - pad, ly.max() + pad)
     ax.set_aspect("equal")
@@ -99,7 +90,7 @@ def animate_result(result: SwimResult, path: str | Path, *, frames: int = 60, fp
     title = ax.set_title("")
     L = result.params.link_length
 
-    def update(frame):
+    def update(frame: int) -> list[Any]:
         k = idx[frame]
         x, y, th = result.outputs["link_x"][k], result.outputs["link_y"][k], result.outputs["link_theta"][k]
         for i, ln in enumerate(lines):
@@ -112,8 +103,7 @@ def animate_result(result: SwimResult, path: str | Path, *, frames: int = 60, fp
     anim = animation.FuncAnimation(fig, update, frames=len(idx), blit=False)
     path = Path(path)
     if path.suffix.lower() == ".gif":
-        anim.save(path, writer=animation.PillowWriter(fps=fps), dpi=dpi)
+        anim.save(str(path), writer=animation.PillowWriter(fps=fps), dpi=dpi)
     else:
-        anim.save(path, fps=fps, dpi=dpi)
-    plt.close(fig)
+        anim.save(str(path), fps=fps, dpi=dpi)
     return path

@@ -1,9 +1,12 @@
 """Plain numpy implementation of both swimmer models (the slow, independent path).
 
-Used as the benchmark baseline (with :func:`scipy.integrate.solve_ivp`), as the
-cross-check of the compiled kernels, and for the joint reaction forces.
+``simulate(..., backend="reference")`` runs it under :func:`scipy.integrate.solve_ivp`
+(:func:`integrate_reference`); it is the benchmark baseline, the cross-check of the compiled
+kernels (:mod:`aquarom.swimmer.kernels`), and the source of the joint reaction forces.
 
-It is written independently of :mod:`aquarom.swimmer._kernels`:
+It is written independently of the compiled kernels and of the production post-processing
+(:mod:`aquarom.swimmer.kinematics`), and imports nothing of aquarom but the parameters and
+gaits it reads (and the failure reasons it reports):
 
 * **SC, Newton-Euler with constraints.** Every link is a free rigid body with its
   Kirchhoff added mass: in its own frame, about its centroid, with the 3x3 inertia
@@ -27,11 +30,17 @@ from __future__ import annotations
 import functools
 import math
 import time
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Protocol, overload
 
 import numpy as np
 
+from ..results import Reason
 from .gaits import Gait
 from .params import SwimmerParams
+
+if TYPE_CHECKING:
+    from ..integrate.options import ScipyIVP
 
 __all__ = [
     "forward_kinematics",
@@ -41,7 +50,8 @@ __all__ = [
     "sample_torques",
     "sc_rhs_reference",
     "pf_rhs_reference",
-    "simulate_reference",
+    "integrate_reference",
+    "ReferenceRun",
     "joint_reactions",
     "reference_metrics",
     "strip_drag",
@@ -103,7 +113,7 @@ def _headings(q: np.ndarray, params: SwimmerParams) -> np.ndarray:
     return q[..., 2:3] + q[..., 3:] @ C.T
 
 
-def forward_kinematics(q, params: SwimmerParams):
+def forward_kinematics(q: np.ndarray, params: SwimmerParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Centroids and headings of every link: ``(x, y, theta)``, each ``(..., N)``."""
     q = np.asarray(q, dtype=float)
     N, b, L = params.n_links, params.base_link, params.link_length
@@ -121,7 +131,7 @@ def forward_kinematics(q, params: SwimmerParams):
     return x, y, th
 
 
-def link_velocities(q, qd, params: SwimmerParams):
+def link_velocities(q: np.ndarray, qd: np.ndarray, params: SwimmerParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Centroid velocities ``(vx, vy)`` and angular velocities ``w`` of every link, each ``(..., N)``.
 
     By the velocity recursion along the chain (not by Jacobians).
@@ -145,7 +155,7 @@ def link_velocities(q, qd, params: SwimmerParams):
     return vx, vy, om
 
 
-def kinetic_energy(params: SwimmerParams, q, qd, *, model: str = "sc") -> np.ndarray:
+def kinetic_energy(params: SwimmerParams, q: np.ndarray, qd: np.ndarray, *, model: str = "sc") -> np.ndarray:
     """Kinetic energy of bodies and fluid (added mass) [J], shape ``q.shape[:-1]``."""
     mu, mw, k, J, _ = _tensors(params, model)
     th = _headings(np.asarray(q, dtype=float), params)
@@ -155,7 +165,7 @@ def kinetic_energy(params: SwimmerParams, q, qd, *, model: str = "sc") -> np.nda
     return 0.5 * np.sum(mu * u**2 + mw * w**2 + 2 * k * w * om + J * om**2, axis=-1)
 
 
-def impulse(params: SwimmerParams, q, qd, *, model: str = "sc") -> np.ndarray:
+def impulse(params: SwimmerParams, q: np.ndarray, qd: np.ndarray, *, model: str = "sc") -> np.ndarray:
     """Total impulse of bodies and fluid: ``[Px, Py, H]`` (H about the world origin), shape ``(..., 3)``."""
     mu, mw, k, J, _ = _tensors(params, model)
     x, y, th = forward_kinematics(q, params)
@@ -211,7 +221,7 @@ def strip_drag(w: float, om: float, length: float, c: float) -> tuple[float, flo
     return k * f, k * m, k * d
 
 
-def paper_form_power(params: SwimmerParams, q, qd) -> np.ndarray:
+def paper_form_power(params: SwimmerParams, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
     """Power [W] the paper's added-mass force ``-R M_a R^T p''`` injects, shape ``q.shape[:-1]``.
 
     With ``added_mass_form="paper"`` the kinetic energy (bodies + added mass) obeys
@@ -241,7 +251,8 @@ def _motor_clip(params: SwimmerParams, tau_pd, w):
     return tau_pd
 
 
-def sample_torques(params: SwimmerParams, th_d, thd_d, phi, phid) -> np.ndarray:
+def sample_torques(params: SwimmerParams, th_d: np.ndarray, thd_d: np.ndarray, phi: np.ndarray,
+                   phid: np.ndarray) -> np.ndarray:
     """Motor-limited PD joint torques [N m] from desired and actual joint angles and rates."""
     tau_pd = -params.stiffness * (np.asarray(phi) - th_d) - params.damping * (np.asarray(phid) - thd_d)
     return _motor_clip(params, tau_pd, np.asarray(phid))
@@ -338,7 +349,8 @@ def _desired(gait: Gait, t: float, nj: int, t_piece: float):
     return th[0], thd[0], thdd[0]
 
 
-def sc_rhs_reference(t, y, params: SwimmerParams, gait: Gait, t_piece: float | None = None) -> np.ndarray:
+def sc_rhs_reference(t: float, y: np.ndarray, params: SwimmerParams, gait: Gait,
+                     t_piece: float | None = None) -> np.ndarray:
     """The SC vector field in plain numpy (Newton-Euler + constraints)."""
     N, b = params.n_links, params.base_link
     n = N + 2
@@ -353,7 +365,8 @@ def sc_rhs_reference(t, y, params: SwimmerParams, gait: Gait, t_piece: float | N
     return np.concatenate([qd, qdd, [np.sum(np.maximum(p, 0.0)), np.sum(p), diss]])
 
 
-def pf_rhs_reference(t, y, params: SwimmerParams, gait: Gait, t_piece: float | None = None) -> np.ndarray:
+def pf_rhs_reference(t: float, y: np.ndarray, params: SwimmerParams, gait: Gait,
+                     t_piece: float | None = None) -> np.ndarray:
     """The PF reconstruction in plain numpy: zero total impulse solved for the body velocity."""
     N = params.n_links
     th_d, thd_d, _ = _desired(gait, t, N - 1, t if t_piece is None else t_piece)
@@ -374,66 +387,99 @@ def _segments(bp: np.ndarray, t_end: float) -> list[tuple[float, float]]:
     return list(zip(edges[:-1], edges[1:]))
 
 
-def simulate_reference(params: SwimmerParams, gait: Gait, *, model: str = "sc", strokes: int = 10,
-                       method: str = "RK45", rtol: float = 1e-6, atol: float = 1e-9,
-                       samples_per_stroke: int = 100):
-    """Simulate with the numpy vector field under :func:`scipy.integrate.solve_ivp`, restarting at breakpoints.
+@dataclass(frozen=True)
+class ReferenceRun:
+    """What :func:`integrate_reference` computed.
 
-    Returns a :class:`~aquarom.swimmer.models.SwimResult` (metrics by :func:`reference_metrics`).
+    Attributes
+    ----------
+    t: output times [s], ``(m,)``; only those reached when the run failed.
+    states: the states at ``t``, ``(m, n_states)``.
+    reason: why the run ended (:attr:`Reason.SUCCESS` when it reached ``t_end``).
+    message: what happened and when (no remedy appended), ``""`` on success.
+    t_reached: last time the solver reached [s].
+    nfev: vector-field evaluations.
+    breakpoints: the gait's corners in ``(0, t_end)``, where the solver was restarted.
+    metrics: :func:`reference_metrics` of a successful run (empty otherwise).
+    joint_reaction: SC: :func:`joint_reactions` at ``t``, ``(m, N-1, 2)`` [N]; PF: ``None``.
+    seconds: wall time of the integration.
+    """
+
+    t: np.ndarray
+    states: np.ndarray
+    reason: Reason
+    message: str
+    t_reached: float
+    nfev: int
+    breakpoints: np.ndarray
+    metrics: dict[str, float]
+    joint_reaction: np.ndarray | None
+    seconds: float
+
+
+def integrate_reference(params: SwimmerParams, gait: Gait, *, model: str, t_end: float, n_out: int,
+                        strokes: float, samples_per_stroke: int, solver: ScipyIVP) -> ReferenceRun:
+    """Integrate the numpy vector field under :func:`scipy.integrate.solve_ivp`, restarting at the gait's corners.
+
+    ``n_out`` samples, equally spaced over ``[0, t_end]`` (``samples_per_stroke`` per stroke,
+    ``strokes`` of them), receive the dense output. ``solver`` gives the method, tolerances and
+    step limits (:meth:`~aquarom.integrate.ScipyIVP.ivp_kwargs`), and ``max_abs``: a state beyond
+    it ends the run (:attr:`Reason.BLOW_UP`, located by a terminal event). A non-finite state is
+    :attr:`Reason.NON_FINITE`; any other solver failure :attr:`Reason.SOLVER_ERROR`.
     """
     from scipy.integrate import solve_ivp
 
-    from ..errors import ParameterError
-    from .models import SwimResult, state_names, trajectory_outputs
-
     N = params.n_links
     nj = N - 1
-    t_end = strokes * gait.period
     bp = gait.breakpoints(t_end, nj)
-    t_out = np.linspace(0.0, t_end, strokes * samples_per_stroke + 1)
+    t_out = np.linspace(0.0, t_end, n_out)
     t_out[-1] = t_end
     if model == "sc":
         th0, _, _ = gait.evaluate(np.array([0.0]), nj, t_piece=np.array([_segments(bp, t_end)[0][1] / 2]))
         y = np.concatenate([np.zeros(3), th0[0], np.zeros(N + 2), np.zeros(3)])
         fun = sc_rhs_reference
-    elif model == "pf":
+    else:
         y = np.zeros(3)
         fun = pf_rhs_reference
-    else:
-        raise ParameterError(f"model = {model!r}: must be 'sc' or 'pf'")
+    max_abs = float(solver.max_abs)
+
+    def too_big(t: float, yy: np.ndarray, *_: Any) -> float:
+        return max_abs - float(np.max(np.abs(yy)))
+
+    too_big.terminal = True  # type: ignore[attr-defined]
     Y = np.full((t_out.size, y.size), np.nan)
     Y[0] = y
     nfev = 0
-    status, message = "success", "success"
+    reason, message, t_reached = Reason.SUCCESS, "", 0.0
     t0 = time.perf_counter()
     for lo, hi in _segments(bp, t_end):
         tp = 0.5 * (lo + hi)
-        sol = solve_ivp(lambda t, yy: fun(t, yy, params, gait, tp), (lo, hi), y, method=method, rtol=rtol,
-                        atol=atol, dense_output=True)
+        sol = solve_ivp(lambda t, yy, tp=tp: fun(t, yy, params, gait, tp), (lo, hi), y, dense_output=True,
+                        events=too_big, **solver.ivp_kwargs())
         nfev += sol.nfev
-        if sol.status != 0:
-            status, message = "failed", f"solve_ivp: {sol.message} at t = {sol.t[-1]:.6g} s"
-            break
-        sel = (t_out > lo) & (t_out <= hi)
+        t_reached = float(sol.t[-1])
+        if sol.status == 1:
+            reason, message = Reason.BLOW_UP, f"state blew up (|y| exceeded max_abs) at t = {t_reached:.6g} s"
+        elif sol.status != 0:
+            if not np.all(np.isfinite(sol.y[:, -1])):
+                reason = Reason.NON_FINITE
+            else:
+                reason = Reason.SOLVER_ERROR
+            message = f"solve_ivp: {sol.message} at t = {t_reached:.6g} s"
+        sel = (t_out > lo) & (t_out <= min(hi, t_reached))
         if np.any(sel):
             Y[sel] = sol.sol(t_out[sel]).T
+        if reason is not Reason.SUCCESS:
+            break
         y = sol.y[:, -1]
         Y[np.isclose(t_out, hi, rtol=0, atol=1e-12 * max(1.0, hi))] = y
     seconds = time.perf_counter() - t0
-    names, units = state_names(model, N)
-    info = {"model": f"swimmer-{model}", "solver": f"scipy:{method}", "rtol": rtol, "atol": atol, "nfev": nfev,
-            "seconds": seconds, "samples_per_stroke": samples_per_stroke, "strokes": strokes,
-            "period": gait.period, "breakpoints": bp.tolist(), "gait": gait.describe_gait()}
-    from .models import METRICS
-
-    if status != "success":
-        valid = np.all(np.isfinite(Y), axis=1)
-        return SwimResult(t_out[valid], Y[valid], names, units, params, "failed", message, info=info,
-                          metrics={k: math.nan for k in METRICS}, gait=gait, model=model, strokes=strokes)
+    if reason is not Reason.SUCCESS:
+        valid = np.all(np.isfinite(Y), axis=1) & (t_out <= t_reached)
+        return ReferenceRun(t_out[valid], Y[valid], reason, message, t_reached, nfev, bp, {}, None, seconds)
     mets = reference_metrics(params, gait, model, t_out, Y, bp, strokes, samples_per_stroke)
-    outputs, ounits = trajectory_outputs(params, gait, model, t_out, Y, bp)
-    return SwimResult(t_out, Y, names, units, params, "success", "success", outputs, ounits, info,
-                      metrics=mets, gait=gait, model=model, strokes=strokes)
+    lam = joint_reactions(params, gait, t_out, Y, bp) if model == "sc" else None
+    return ReferenceRun(t_out, Y, reason, message, float(t_end), nfev, bp, mets, lam, seconds)
 
 
 def _right_pieces(bp: np.ndarray, t: np.ndarray, t_end: float) -> np.ndarray:
@@ -442,8 +488,9 @@ def _right_pieces(bp: np.ndarray, t: np.ndarray, t_end: float) -> np.ndarray:
     return 0.5 * (edges[k] + edges[k + 1])
 
 
-def reference_metrics(params: SwimmerParams, gait: Gait, model: str, t, Y, bp, strokes: int, sps: int) -> dict:
-    """The metrics of :data:`~aquarom.swimmer.models.METRICS`, computed in numpy from samples."""
+def reference_metrics(params: SwimmerParams, gait: Gait, model: str, t: np.ndarray, Y: np.ndarray, bp: np.ndarray,
+                      strokes: float, sps: int) -> dict[str, float]:
+    """The metrics of :data:`~aquarom.swimmer.METRICS`, computed in numpy from the samples ``Y`` at ``t``."""
     N = params.n_links
     nj = N - 1
     n = N + 2
@@ -479,13 +526,43 @@ def reference_metrics(params: SwimmerParams, gait: Gait, model: str, t, Y, bp, s
         m["max_joint_angle_rad"] = float(np.max(np.abs(th_d)))
     m["reynolds"] = m["mean_speed_m_s"] * params.total_length / params.kinematic_viscosity
     m["duration_s"] = t_end
-    from .models import METRICS
-
-    return {k: float(m[k]) for k in METRICS}
+    return {k: float(v) for k, v in m.items()}
 
 
-def joint_reactions(params: SwimmerParams, gait: Gait, t, states, bp) -> np.ndarray:
-    """Reaction force [N] exerted by link j on link j+1 at joint j, world frame, shape ``(n, N-1, 2)``."""
+class _Run(Protocol):
+    """What :func:`joint_reactions` reads of a result (a :class:`~aquarom.swimmer.SwimResult`)."""
+
+    @property
+    def params(self) -> Any: ...
+    @property
+    def gait(self) -> Any: ...
+    @property
+    def t(self) -> np.ndarray: ...
+    @property
+    def states(self) -> np.ndarray: ...
+    @property
+    def info(self) -> Any: ...
+
+
+@overload
+def joint_reactions(params: _Run) -> np.ndarray: ...
+@overload
+def joint_reactions(params: SwimmerParams, gait: Gait, t: np.ndarray, states: np.ndarray,
+                    bp: np.ndarray) -> np.ndarray: ...
+def joint_reactions(params: SwimmerParams | _Run, gait: Gait | None = None, t: np.ndarray | None = None,
+                    states: np.ndarray | None = None, bp: np.ndarray | None = None) -> np.ndarray:
+    """Reaction force [N] exerted by link j on link j+1 at joint j, world frame, shape ``(n, N-1, 2)``.
+
+    From the Newton-Euler formulation with the joints as constraints (SC), at the samples ``t`` of
+    the states ``states`` of a run of ``gait`` whose corners are ``bp``; or of a finished SC result
+    given alone (``joint_reactions(result)``).
+    """
+    if not isinstance(params, SwimmerParams):
+        run = params
+        params, gait, t, states = run.params, run.gait, run.t, run.states
+        bp = np.asarray(run.info.get("breakpoints", []), dtype=float)
+    if not isinstance(params, SwimmerParams) or gait is None or t is None or states is None or bp is None:
+        raise TypeError("joint_reactions(params, gait, t, states, breakpoints) or joint_reactions(result)")
     N = params.n_links
     n = N + 2
     t = np.asarray(t, dtype=float)

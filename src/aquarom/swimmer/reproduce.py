@@ -1,4 +1,10 @@
-"""``aquarom reproduce trident``: the Trident paper's model claims beside ours.
+"""``aquarom reproduce swimmer``: the Trident paper's model claims beside ours.
+
+The claims are small functions registered in :data:`reproduce` (an
+:class:`aquarom.claims.ClaimRegistry`, the provider ``aquarom.swimmer.reproduce:reproduce``);
+the runs they share are computed once per reproduction (:meth:`aquarom.claims.Context.memo`).
+``aquarom reproduce trident.sc.rowing.speed_vs_robot`` runs one of them. (The claim ids keep
+their ``trident.`` prefix: they are stable identifiers of results already published.)
 
 Every claim's status is derived from our numbers; where a claim does not follow it says
 ``differs`` with the evidence. The paper leaves several conventions open; the section's
@@ -9,18 +15,39 @@ joint-sign mapping, the centre of pressure, the motor model), run both ways.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
-from ..reproduce import Context, Section, compare_exact, compare_number, compare_range, inconsistent
-from .gaits import GAITS
-from .models import simulate
-from .params import TRIDENT
+from .. import refs
+from ..claims import Claim, ClaimRegistry, Context, compare_exact, compare_number, compare_range, inconsistent
+from ..integrate.options import Dopri5, ScipyIVP
+from ..plotting import subplots
+from .gaits import GAITS, BuehlerGait, Gait, SinusoidGait
+from .params import TRIDENT, SwimmerParams
+from .reference import kinetic_energy, paper_form_power
+from .results import SwimResult
+from .simulate import simulate
 
-PAPER = "trident-three-link-swimmer.txt"
+__all__ = ["reproduce", "CLAIMS"]
+
+PAPER = refs.TRIDENT.file
 ROBOT_ROWING_SPEED = 0.025   # m/s, sec. IV-B: the hardware optimum "traveled at an average of 2.5 cm/s"
 ROBOT_SINUSOID_PEAK = 0.018  # m/s, sec. IV-A: "peak speeds of 1.8cm/s"
 ROBOT_BEST_TURN_DEG = 10.0   # deg/stroke, sec. IV-C: Z-turn "turning up to 10 deg per stroke"
+#: strokes of every run from rest (the paper's runs are 10 strokes)
+STROKES = 10
+P = TRIDENT
+PL = TRIDENT.replace(coefficient_basis="per_link")
+
+#: the provider ``aquarom reproduce swimmer`` runs (its first section)
+reproduce = ClaimRegistry("swimmer", title="Trident three-link swimmer: PF and SC models", paper=refs.TRIDENT)
+CLAIMS = reproduce
+
+
+# ---------------------------------------------------------------------------------------------
+# helpers and the runs the claims share
+# ---------------------------------------------------------------------------------------------
 
 
 def _axis_class(direction: float) -> str:
@@ -33,13 +60,13 @@ def _axis_class(direction: float) -> str:
     return "oblique"
 
 
-def _run(params, gait, model, strokes):
+def _run(params: SwimmerParams, gait: Gait, model: str, strokes: int) -> SwimResult:
     r = simulate(params, gait, model=model, strokes=strokes)
     r.raise_for_status()
     return r
 
 
-def _summary(r) -> dict:
+def _summary(r: SwimResult) -> dict[str, float]:
     m = r.metrics
     return {
         "speed_cm_s": 100 * m["mean_speed_m_s"],
@@ -50,42 +77,159 @@ def _summary(r) -> dict:
     }
 
 
-def reproduce(ctx: Context) -> Section:
-    strokes = 10
-    notes: list[str] = []
-    tables: list[dict] = []
-    claims = []
-    P = TRIDENT
-    PL = TRIDENT.replace(coefficient_basis="per_link")
+def _fmt(r: SwimResult) -> str:
+    s = _summary(r)
+    return (f"forward {s['forward_cm']:.2f} cm, lateral {s['lateral_cm']:.2f} cm, heading "
+            f"{s['heading_deg_per_stroke']:+.2f} deg/stroke")
 
-    # ------------------------------------------------------------------ Table I consistency
-    claims.append(compare_number(
+
+def _sinusoid() -> SinusoidGait:
+    g = GAITS["sinusoid"]
+    assert isinstance(g, SinusoidGait)
+    return g
+
+
+def _rowing() -> BuehlerGait:
+    g = GAITS["rowing"]
+    assert isinstance(g, BuehlerGait)
+    return g
+
+
+def _pf_sinusoid(ctx: Context) -> dict[float, SwimResult]:
+    """The PF model under the sinusoid at 0.5, 1 and 2 Hz."""
+    sin = _sinusoid()
+    return ctx.memo("pf.sinusoid", lambda: {hz: _run(P, sin.replace(period=1.0 / hz), "pf", STROKES)
+                                            for hz in (0.5, 1.0, 2.0)})
+
+
+def _pf_rowing(ctx: Context) -> SwimResult:
+    return ctx.memo("pf.rowing", lambda: _run(P, _rowing(), "pf", STROKES))
+
+
+def _sc_rowing(ctx: Context) -> dict[str, SwimResult]:
+    """The SC model rowing, coefficients as totals and per link."""
+    return ctx.memo("sc.rowing", lambda: {name: _run(p, _rowing(), "sc", STROKES)
+                                          for name, p in (("total", P), ("per_link", PL))})
+
+
+def _hypotheses(ctx: Context) -> dict[str, Any]:
+    return ctx.memo("sc.rowing.hypotheses", lambda: _rowing_hypotheses(P, PL, _rowing(), STROKES))
+
+
+def _tracking_runs(ctx: Context) -> dict[tuple[str, str], dict[str, float]]:
+    return ctx.memo("sc.rowing.tracking", lambda: {
+        (basis, motor): _tracking(p.replace(motor_model=motor), _rowing(), STROKES)
+        for basis, p in (("total", P), ("per_link", PL)) for motor in ("dc", "none")})
+
+
+def _energy_strokes(ctx: Context) -> int:
+    return 3 if ctx.quick else STROKES
+
+
+def _energy(ctx: Context) -> dict[tuple[str, str], dict[str, float]]:
+    e_strokes = _energy_strokes(ctx)
+    return ctx.memo("sc.rowing.energy", lambda: {
+        (form, basis): _energy_defect(p.replace(added_mass_form=form), _rowing(), e_strokes)
+        for form in ("kirchhoff", "paper") for basis, p in (("total", P), ("per_link", PL))})
+
+
+def _within_stroke(ctx: Context) -> dict[str, float]:
+    """The rowing run's lateral oscillation in its last stroke (and, in a full run, the compiled paper
+    form against the numpy Newton-Euler)."""
+
+    def compute() -> dict[str, float]:
+        row = _rowing()
+        sc_osc = _run_sampled(P, row, STROKES, 500)
+        last = slice((STROKES - 1) * 500, STROKES * 500 + 1)
+        osc = {"vy_min_cm_s": 100 * float(sc_osc["vy"][last].min()),
+               "vy_max_cm_s": 100 * float(sc_osc["vy"][last].max()),
+               "lateral_excursion_cm": 100 * float(np.ptp(sc_osc["y"][last])),
+               "max_abs_heading_rad": float(np.max(np.abs(sc_osc["theta"]))),
+               "max_abs_x_m": float(np.max(np.abs(sc_osc["x"])))}
+        if not ctx.quick:
+            # the compiled paper form against the independent numpy Newton-Euler (slow: two strokes)
+            pp = P.replace(added_mass_form="paper")
+            a = simulate(pp, row, strokes=2, solver=Dopri5(rtol=1e-10, atol=1e-12))
+            b = simulate(pp, row, strokes=2, backend="reference", solver=ScipyIVP(method="DOP853", rtol=1e-10,
+                                                                                  atol=1e-12))
+            osc["paper_form_compiled_vs_numpy_m"] = float(np.max(np.abs(a.states[:, :5] - b.states[:, :5])))
+        return osc
+
+    return ctx.memo("sc.rowing.within_stroke", compute)
+
+
+def _sc_sinusoid(ctx: Context) -> dict[str, SwimResult]:
+    return ctx.memo("sc.sinusoid", lambda: {name: _run(p, _sinusoid(), "sc", STROKES)
+                                            for name, p in (("total", P), ("per_link", PL))})
+
+
+def _turns(ctx: Context) -> dict[str, dict[str, SwimResult]]:
+    """Both models under the three turning gaits, 9 strokes."""
+
+    def compute() -> dict[str, dict[str, SwimResult]]:
+        turn = {}
+        for name in ("biased-sinusoid", "limping-turn", "z-turn"):
+            g: Any = GAITS[name]
+            if name == "biased-sinusoid":
+                g = g.replace(period=0.5)  # the 2 Hz test, where the robot turned in the predicted direction
+            turn[name] = {m: _run(P, g, m, 9) for m in ("pf", "sc")}
+        return turn
+
+    return ctx.memo("turns", compute)
+
+
+# ---------------------------------------------------------------------------------------------
+# Table I
+# ---------------------------------------------------------------------------------------------
+
+
+@reproduce.add("trident.table1.robot_mass", tags=("quick",))
+def table1_robot_mass(ctx: Context) -> Claim:
+    """Table I's link masses make the 360 g robot."""
+    return compare_number(
         "trident.table1.robot_mass", paper=PAPER, where="sec. II, Table I",
         claim="Trident is a 360 g robot of three 120 g links", paper_value=0.360, our_value=P.total_mass, unit="kg",
         rel=1e-9, why_tolerance="exact arithmetic on the table's values",
-        if_differs="three links of Table I's mass do not make 360 g"))
-    claims.append(inconsistent(
+        if_differs="three links of Table I's mass do not make 360 g")
+
+
+@reproduce.add("trident.duty_typo", tags=("quick",))
+def duty_typo(ctx: Context) -> Claim:
+    """Sec. IV-B's duty factor contradicts Table I's."""
+    return inconsistent(
         "trident.duty_typo", paper=PAPER, where="sec. IV-B vs Table I",
         claim="the hardware optimum's duty factor", paper_value="0.22 %", our_value="22 %", unit="-",
         explanation="Sec. IV-B prints 'duty=0.22%'; Table I gives 22 % for the same optimum. A 0.22 % duty would "
                     "make the power stroke 3 ms of a 1.38 s period, beyond the motor (no-load speed 22.5 rad/s "
-                    "needs 23 ms for the 30 deg stroke). We use 22 %."))
+                    "needs 23 ms for the 30 deg stroke). We use 22 %.")
 
-    # ------------------------------------------------------------------ PF sinusoid
+
+# ---------------------------------------------------------------------------------------------
+# PF: sinusoid
+# ---------------------------------------------------------------------------------------------
+
+
+@reproduce.material
+def pf_amplitude_table(ctx: Context) -> None:
+    """Table: the PF sinusoid's speed against the amplitude and phase the paper does not give."""
     ctx.step("PF sinusoid")
-    sin = GAITS["sinusoid"]
-    pf = {hz: _run(P, sin.replace(period=1.0 / hz), "pf", strokes) for hz in (0.5, 1.0, 2.0)}
-    pf_speed = {hz: 100 * r.metrics["mean_speed_m_s"] for hz, r in pf.items()}
+    sin = _sinusoid()
     amp_rows = []
     for amp in (20, 30, 39, 45):
         for ph in (45, 90, 135):
             g = sin.replace(theta_max=math.radians(amp), phase=math.radians(ph))
             rr = _run(P, g, "pf", 2)
             amp_rows.append([amp, ph, round(100 * rr.metrics["mean_speed_m_s"], 2)])
-    tables.append({"title": "PF sinusoid at 1 Hz: mean speed [cm/s] against the amplitude and phase the paper "
-                            "does not give", "columns": ["theta_max [deg]", "phi [deg]", "speed [cm/s]"],
-                   "rows": amp_rows})
-    claims.append(compare_number(
+    ctx.add_table("PF sinusoid at 1 Hz: mean speed [cm/s] against the amplitude and phase the paper does not give",
+                  ["theta_max [deg]", "phi [deg]", "speed [cm/s]"], amp_rows)
+
+
+@reproduce.add("trident.pf.sinusoid.speed")
+def pf_sinusoid_speed(ctx: Context) -> Claim:
+    """The PF model's speed under the sinusoid."""
+    pf = _pf_sinusoid(ctx)
+    pf_speed = {hz: 100 * r.metrics["mean_speed_m_s"] for hz, r in pf.items()}
+    return compare_number(
         "trident.pf.sinusoid.speed", paper=PAPER, where="sec. IV-A, Fig. 4b",
         claim="the PF model predicts about 14 cm/s for the sinusoidal gait", paper_value=14.0,
         our_value=pf_speed[1.0], unit="cm/s", rel=0.5,
@@ -94,38 +238,57 @@ def reproduce(ctx: Context) -> Section:
                       "with frequency and amplitude (table), so only the order of magnitude is comparable",
         if_differs=lambda: f"PF speeds at 0.5/1/2 Hz: {pf_speed[0.5]:.1f}/{pf_speed[1.0]:.1f}/{pf_speed[2.0]:.1f} cm/s",
         details={"speed_cm_s_by_hz": pf_speed, "robot_peak_cm_s": 100 * ROBOT_SINUSOID_PEAK,
-                 "ratio_to_robot_peak_by_hz": {hz: v / (100 * ROBOT_SINUSOID_PEAK) for hz, v in pf_speed.items()}}))
+                 "ratio_to_robot_peak_by_hz": {hz: v / (100 * ROBOT_SINUSOID_PEAK) for hz, v in pf_speed.items()}})
+
+
+@reproduce.add("trident.pf.sinusoid.direction")
+def pf_sinusoid_direction(ctx: Context) -> Claim:
+    """The PF model swims along its body axis under the sinusoid."""
+    pf = _pf_sinusoid(ctx)
     d1 = pf[1.0].metrics["direction_rad"]
     cls = _axis_class(d1)
     head_first = math.cos(d1) > 0
-    claims.append(compare_exact(
+    return compare_exact(
         "trident.pf.sinusoid.direction", paper=PAPER, where="sec. III-E, IV-A, Fig. 4a-b",
         claim="under the phase-offset sinusoid the PF model swims undulating along its body axis",
         paper_value="along the body axis", our_value=cls,
         note=f"net displacement {math.degrees(d1):.0f} deg from the initial central-link axis: "
              f"{'head' if head_first else 'tail'} first with phi added to the rear joint; phi -> -phi reverses it",
         if_differs=lambda: f"net displacement {math.degrees(d1):.0f} deg from the initial body axis",
-        details=_summary(pf[1.0])))
-    per_stroke = {hz: 100 * r.metrics["displacement_m"] / strokes for hz, r in pf.items()}
+        details=_summary(pf[1.0]))
+
+
+@reproduce.add("trident.pf.sinusoid.frequency_independent")
+def pf_sinusoid_frequency_independent(ctx: Context) -> Claim:
+    """The PF model's displacement per stroke does not depend on the frequency."""
+    pf = _pf_sinusoid(ctx)
+    per_stroke = {hz: 100 * r.metrics["displacement_m"] / STROKES for hz, r in pf.items()}
     dirs = {hz: math.degrees(r.metrics["direction_rad"]) for hz, r in pf.items()}
     vals = np.array(list(per_stroke.values()))
     # equal to the integration tolerance: 0.01 deg in direction, 1e-4 relative in length
     same = np.ptp(list(dirs.values())) < 0.01 and np.ptp(vals) < 1e-4 * vals.mean()
-    claims.append(compare_exact(
+    return compare_exact(
         "trident.pf.sinusoid.frequency_independent", paper=PAPER, where="sec. IV-A, Fig. 4b-c",
         claim="the PF model predicts one direction at every frequency (the robot moved as predicted at 0.5 Hz, "
               "opposite at 2 Hz, sideways at 1 Hz: 'unmodeled' frequency dependence)",
         paper_value="frequency-independent", our_value="frequency-independent" if same else "frequency-dependent",
         note="the zero-momentum reconstruction is kinematic: displacement per stroke depends on the shape path only",
         if_differs=lambda: f"directions {dirs}, displacement per stroke {per_stroke} cm",
-        details={"direction_deg_by_hz": dirs, "displacement_per_stroke_cm_by_hz": per_stroke}))
+        details={"direction_deg_by_hz": dirs, "displacement_per_stroke_cm_by_hz": per_stroke})
 
-    # ------------------------------------------------------------------ rowing
+
+# ---------------------------------------------------------------------------------------------
+# rowing
+# ---------------------------------------------------------------------------------------------
+
+
+@reproduce.add("trident.pf.rowing.no_net_motion")
+def pf_rowing_no_net_motion(ctx: Context) -> Claim:
+    """The PF model does not move under the reciprocal rowing stroke."""
     ctx.step("rowing, both models")
-    row = GAITS["rowing"]
-    pf_row = _run(P, row, "pf", strokes)
+    pf_row = _pf_rowing(ctx)
     amp = np.ptp(pf_row["y"])
-    claims.append(compare_number(
+    return compare_number(
         "trident.pf.rowing.no_net_motion", paper=PAPER, where="sec. IV-A, Fig. 4f",
         claim="the PF model predicts no net motion for the rowing gait", paper_value=0.0,
         our_value=100 * pf_row.metrics["mean_speed_m_s"], unit="cm/s", abs=0.01,
@@ -133,45 +296,62 @@ def reproduce(ctx: Context) -> Section:
         note=f"the in-phase stroke retraces one line in shape space, so the geometric phase is zero; "
              f"it oscillates {100 * amp:.2f} cm per stroke",
         if_differs="the PF model moves under a reciprocal stroke",
-        details={"oscillation_cm": 100 * amp}))
+        details={"oscillation_cm": 100 * amp})
+
+
+@reproduce.add("trident.pf.rowing.slides_perpendicular")
+def pf_rowing_slides_perpendicular(ctx: Context) -> Claim:
+    """Under rowing the PF model slides back and forth across its central link."""
+    pf_row = _pf_rowing(ctx)
     cov = np.cov(np.vstack([pf_row["x"], pf_row["y"]]))
     w, v = np.linalg.eigh(cov)
     axis = v[:, np.argmax(w)]
     slide = math.degrees(math.acos(min(1.0, abs(axis[0]))))  # angle from the central link's axis
-    claims.append(compare_range(
+    return compare_range(
         "trident.pf.rowing.slides_perpendicular", paper=PAPER, where="sec. III-E",
         claim="with the rowing control the PF model only slides back and forth near perpendicular to its centre",
         paper_value="near 90 deg", our_value=slide, unit="deg", low=60.0, high=90.0,
         why_tolerance="'near perpendicular' read as within 30 deg of it",
-        if_differs=lambda: f"the oscillation's principal axis is {slide:.0f} deg from the central link"))
+        if_differs=lambda: f"the oscillation's principal axis is {slide:.0f} deg from the central link")
 
-    sc_row = {name: _run(p, row, "sc", strokes) for name, p in (("total", P), ("per_link", PL))}
-    prof = sc_row["total"].stroke_profile()
+
+@reproduce.add("trident.sc.rowing.consistent_direction")
+def sc_rowing_consistent_direction(ctx: Context) -> Claim:
+    """Every SC rowing stroke moves the same way."""
+    prof = _sc_rowing(ctx)["total"].stroke_profile()
     lat = prof[1:, -1, 1]
     consistent = bool(np.all(np.sign(lat) == np.sign(lat[0])) and abs(lat[0]) > 0)
-    claims.append(compare_exact(
+    return compare_exact(
         "trident.sc.rowing.consistent_direction", paper=PAPER, where="sec. III-E, IV-A, Fig. 4d-f",
         claim="the SC model rows in a consistent direction", paper_value="consistent",
         our_value="consistent" if consistent else "inconsistent",
         note=f"every stroke after the first moves {'+' if lat[0] > 0 else '-'}y (across the central link, "
              "the stroke being mirror-symmetric about its perpendicular bisector)",
         if_differs=lambda: f"per-stroke lateral displacements {np.round(100 * lat, 3).tolist()} cm",
-        details={"per_stroke_lateral_cm": (100 * lat).tolist()}))
-    ratio = sc_row["total"].metrics["mean_speed_m_s"] / ROBOT_ROWING_SPEED
+        details={"per_stroke_lateral_cm": (100 * lat).tolist()})
+
+
+@reproduce.material
+def sc_rowing_conventions_table(ctx: Context) -> None:
+    """Table: SC rowing under the conventions the paper leaves open."""
     conv_rows = []
     for basis, p in (("total", P), ("per_link", PL)):
         for cp in (0.5, 0.75):
             for motor in ("dc", "none"):
-                rr = _run(p.replace(center_of_pressure=cp, motor_model=motor), row, "sc", strokes)
+                rr = _run(p.replace(center_of_pressure=cp, motor_model=motor), _rowing(), "sc", STROKES)
                 s = _summary(rr)
-                conv_rows.append([basis, cp, motor, round(s["speed_cm_s"], 3), round(s["lateral_cm"] / strokes, 3),
+                conv_rows.append([basis, cp, motor, round(s["speed_cm_s"], 3), round(s["lateral_cm"] / STROKES, 3),
                                   round(s["speed_cm_s"] / (100 * ROBOT_ROWING_SPEED), 3)])
-    tables.append({"title": "SC rowing (Table I gait, 10 strokes from rest) under the open conventions",
-                   "columns": ["coefficients", "centre of pressure", "motor", "speed [cm/s]",
-                               "lateral per stroke [cm]", "speed / robot's 2.5 cm/s"], "rows": conv_rows})
+    ctx.add_table("SC rowing (Table I gait, 10 strokes from rest) under the open conventions",
+                  ["coefficients", "centre of pressure", "motor", "speed [cm/s]", "lateral per stroke [cm]",
+                   "speed / robot's 2.5 cm/s"], conv_rows)
 
+
+@reproduce.material
+def sc_rowing_hypotheses_table(ctx: Context) -> None:
+    """Table: the SC rowing speed under each hypothesis for the paper's faster prediction."""
     ctx.step("rowing speed: hypotheses")
-    hyp = _rowing_hypotheses(P, PL, row, strokes)
+    hyp = _hypotheses(ctx)
     hyp_rows = []
     for cid, h in hyp.items():
         for basis in ("total", "per_link"):
@@ -181,58 +361,66 @@ def reproduce(ctx: Context) -> Section:
             hyp_rows.append([h["hypothesis"], h["variant"], basis if not cid.startswith("no_recoil") else "either",
                              round(v["speed_cm_s"], 3), round(v["lateral_per_stroke_cm"], 3), round(v["ratio"], 3),
                              "yes" if 2.2 <= v["ratio"] <= 6.5 else "no"])
-    tables.append({"title": "SC rowing speed (Table I gait, 10 strokes from rest) under each hypothesis for the "
-                            "paper's 2.2-6.5 x over-prediction; lateral > 0 = towards the convex side of the C "
-                            "(away from the link ends)",
-                   "columns": ["hypothesis", "variant", "coefficients", "speed [cm/s]", "lateral per stroke [cm]",
-                               "speed / robot's 2.5 cm/s", "in 2.2-6.5 x?"], "rows": hyp_rows})
-    track = {(basis, motor): _tracking(p.replace(motor_model=motor), row, strokes)
-             for basis, p in (("total", P), ("per_link", PL)) for motor in ("dc", "none")}
-    tables.append({"title": f"Joint tracking in the last power stroke (commanded: {_SWEEP_DEG:.0f} deg, 9 -> 39 deg, "
-                            f"in {row.duty * row.period:.3f} s)",
-                   "columns": ["coefficients", "motor", "achieved sweep [deg]", "angle at stroke end [deg]",
-                               "peak angle [deg]", "peak after [s]", "torque-limited fraction", "speed [cm/s]"],
-                   "rows": [[b, m, round(v["achieved_sweep_deg"], 2), round(v["angle_at_power_stroke_end_deg"], 2),
-                             round(v["peak_angle_deg"], 2), round(v["peak_after_s"], 3),
-                             round(v["torque_limited_fraction"], 2), round(v["speed_cm_s"], 3)]
-                            for (b, m), v in track.items()]})
-    e_strokes = 3 if ctx.quick else strokes
-    energy = {(form, basis): _energy_defect(p.replace(added_mass_form=form), row, e_strokes)
-              for form in ("kirchhoff", "paper") for basis, p in (("total", P), ("per_link", PL))}
-    tables.append({"title": f"Energy balance of the rowing run ({e_strokes} strokes): residual of net joint work = "
-                            "change of kinetic energy + drag dissipation, and the power the paper's added-mass form "
-                            "injects, integrated",
-                   "columns": ["added-mass form", "coefficients", "residual [J]",
-                               "int sum_i omega_i (m_u - m_w) u_i w_i dt [J] (what the paper form injects)",
-                               "net joint work [J]", "residual / net work"],
-                   "rows": [[f, b, f"{v['residual_j']:.3g}", f"{v['paper_form_energy_j']:.4g}",
-                             f"{v['net_work_j']:.4g}", f"{v['residual_j'] / v['net_work_j']:.2g}"]
-                            for (f, b), v in energy.items()]})
-    sc_osc = _run_sampled(P, row, strokes, 500)
-    last = slice((strokes - 1) * 500, strokes * 500 + 1)
-    osc = {"vy_min_cm_s": 100 * float(sc_osc["vy"][last].min()), "vy_max_cm_s": 100 * float(sc_osc["vy"][last].max()),
-           "lateral_excursion_cm": 100 * float(np.ptp(sc_osc["y"][last])),
-           "max_abs_heading_rad": float(np.max(np.abs(sc_osc["theta"]))),
-           "max_abs_x_m": float(np.max(np.abs(sc_osc["x"])))}
-    if not ctx.quick:
-        # the compiled paper form against the independent numpy Newton-Euler (slow: two strokes)
-        pp = P.replace(added_mass_form="paper")
-        a = simulate(pp, row, strokes=2, rtol=1e-10, atol=1e-12)
-        b = simulate(pp, row, strokes=2, solver="scipy:DOP853", rtol=1e-10, atol=1e-12)
-        osc["paper_form_compiled_vs_numpy_m"] = float(np.max(np.abs(a.states[:, :5] - b.states[:, :5])))
+    ctx.add_table("SC rowing speed (Table I gait, 10 strokes from rest) under each hypothesis for the "
+                  "paper's 2.2-6.5 x over-prediction; lateral > 0 = towards the convex side of the C "
+                  "(away from the link ends)",
+                  ["hypothesis", "variant", "coefficients", "speed [cm/s]", "lateral per stroke [cm]",
+                   "speed / robot's 2.5 cm/s", "in 2.2-6.5 x?"], hyp_rows)
+
+
+@reproduce.material
+def sc_rowing_tracking_table(ctx: Context) -> None:
+    """Table: how the joints track the commanded rowing stroke."""
+    row = _rowing()
+    track = _tracking_runs(ctx)
+    ctx.add_table(f"Joint tracking in the last power stroke (commanded: {_SWEEP_DEG:.0f} deg, 9 -> 39 deg, "
+                  f"in {row.duty * row.period:.3f} s)",
+                  ["coefficients", "motor", "achieved sweep [deg]", "angle at stroke end [deg]",
+                   "peak angle [deg]", "peak after [s]", "torque-limited fraction", "speed [cm/s]"],
+                  [[b, m, round(v["achieved_sweep_deg"], 2), round(v["angle_at_power_stroke_end_deg"], 2),
+                    round(v["peak_angle_deg"], 2), round(v["peak_after_s"], 3),
+                    round(v["torque_limited_fraction"], 2), round(v["speed_cm_s"], 3)]
+                   for (b, m), v in track.items()])
+
+
+@reproduce.material
+def sc_rowing_energy_table(ctx: Context) -> None:
+    """Table: the energy balance of both added-mass forms."""
+    energy = _energy(ctx)
+    e_strokes = _energy_strokes(ctx)
+    ctx.add_table(f"Energy balance of the rowing run ({e_strokes} strokes): residual of net joint work = "
+                  "change of kinetic energy + drag dissipation, and the power the paper's added-mass form "
+                  "injects, integrated",
+                  ["added-mass form", "coefficients", "residual [J]",
+                   "int sum_i omega_i (m_u - m_w) u_i w_i dt [J] (what the paper form injects)",
+                   "net joint work [J]", "residual / net work"],
+                  [[f, b, f"{v['residual_j']:.3g}", f"{v['paper_form_energy_j']:.4g}",
+                    f"{v['net_work_j']:.4g}", f"{v['residual_j'] / v['net_work_j']:.2g}"]
+                   for (f, b), v in energy.items()])
+
+
+@reproduce.add("trident.sc.rowing.speed_vs_robot")
+def sc_rowing_speed_vs_robot(ctx: Context) -> Claim:
+    """The SC model's rowing speed against the robot's, with every hypothesis for the gap."""
+    sc_row = _sc_rowing(ctx)
+    hyp = _hypotheses(ctx)
+    track = _tracking_runs(ctx)
+    energy = _energy(ctx)
+    osc = _within_stroke(ctx)
+    ratio = sc_row["total"].metrics["mean_speed_m_s"] / ROBOT_ROWING_SPEED
     in_range = [f"{h['variant']} ({b})" for cid, h in hyp.items() for b in ("total", "per_link")
                 if 2.2 <= h[b]["ratio"] <= 6.5 and not (cid.startswith("no_recoil") and b == "per_link")]
     best_id, best_basis = max(((cid, b) for cid in hyp if not cid.startswith("no_recoil")
                                for b in ("total", "per_link")), key=lambda cb: hyp[cb[0]][cb[1]]["ratio"])
 
-    def _h(cid, basis="total"):
+    def _h(cid: str, basis: str = "total") -> str:
         v = hyp[cid][basis]
         return f"{v['speed_cm_s']:.3f} cm/s ({v['ratio']:.3f} x, {v['lateral_per_stroke_cm']:+.2f} cm/stroke)"
 
     ek, ep = energy[("kirchhoff", "total")], energy[("paper", "total")]
     tk = track[("total", "dc")]
     tpl = track[("per_link", "dc")]
-    claims.append(compare_range(
+    return compare_range(
         "trident.sc.rowing.speed_vs_robot", paper=PAPER, where="sec. IV-A, Fig. 4f",
         claim="the SC model over-predicts the robot's rowing speed (2.5 cm/s) by 2.2 to 6.5 times",
         paper_value=[2.2, 6.5], our_value=ratio, unit="x robot speed", low=2.2, high=6.5,
@@ -287,13 +475,21 @@ def reproduce(ctx: Context) -> Section:
                  "hypotheses": hyp,
                  "tracking": {f"{b}/{m}": v for (b, m), v in track.items()},
                  "energy_balance": {f"{f}/{b}": v for (f, b), v in energy.items()},
-                 "within_stroke": osc}))
+                 "within_stroke": osc})
 
-    # ------------------------------------------------------------------ SC sinusoid
+
+# ---------------------------------------------------------------------------------------------
+# SC sinusoid, turning, Reynolds number
+# ---------------------------------------------------------------------------------------------
+
+
+@reproduce.add("trident.sc.sinusoid.rotates_sideways")
+def sc_sinusoid_rotates_sideways(ctx: Context) -> Claim:
+    """What the SC model does under the undulating gait."""
     ctx.step("SC sinusoid")
-    sc_sin = {name: _run(p, sin, "sc", strokes) for name, p in (("total", P), ("per_link", PL))}
+    sc_sin = _sc_sinusoid(ctx)
 
-    def rot_side(r):
+    def rot_side(r: SwimResult) -> str:
         m = r.metrics
         rotates = abs(math.degrees(m["heading_change_per_stroke_rad"])) >= 1.0
         sideways = abs(m["lateral_displacement_m"]) > abs(m["forward_displacement_m"])
@@ -301,7 +497,7 @@ def reproduce(ctx: Context) -> Section:
             ("rotates" if rotates else "does not rotate") + ", " + ("sideways" if sideways else "along its axis"))
 
     s_total, s_pl = rot_side(sc_sin["total"]), rot_side(sc_sin["per_link"])
-    claims.append(compare_exact(
+    return compare_exact(
         "trident.sc.sinusoid.rotates_sideways", paper=PAPER, where="sec. III-E",
         claim="under the undulating gait the SC model rotates and translates sideways while turning",
         paper_value="rotates and translates sideways", our_value=s_total,
@@ -310,18 +506,16 @@ def reproduce(ctx: Context) -> Section:
             f"with whole-robot coefficients: {_fmt(sc_sin['total'])}; with per-link coefficients: "
             f"{_fmt(sc_sin['per_link'])} -> {s_pl}. (Rotation counted from 1 deg per stroke, sideways when the "
             f"lateral displacement exceeds the forward one.)"),
-        details={k: _summary(v) for k, v in sc_sin.items()}))
+        details={k: _summary(v) for k, v in sc_sin.items()})
 
-    # ------------------------------------------------------------------ turning
+
+@reproduce.add("trident.turn.pf.magnitude")
+def turn_pf_magnitude(ctx: Context) -> Claim:
+    """The PF model's biased-sinusoid turn against the robot's."""
     ctx.step("turning gaits")
-    turn = {}
-    for name in ("biased-sinusoid", "limping-turn", "z-turn"):
-        g = GAITS[name]
-        if name == "biased-sinusoid":
-            g = g.replace(period=0.5)  # the 2 Hz test, where the robot turned in the predicted direction
-        turn[name] = {m: _run(P, g, m, 9) for m in ("pf", "sc")}
+    turn = _turns(ctx)
     pf_turn = math.degrees(turn["biased-sinusoid"]["pf"].metrics["heading_change_per_stroke_rad"])
-    claims.append(compare_range(
+    return compare_range(
         "trident.turn.pf.magnitude", paper=PAPER, where="sec. IV-C, Fig. 6b",
         claim="the PF biased-sinusoid turn (2 Hz) is two orders of magnitude above the robot's",
         paper_value="~100 x the robot's turn (robot value not given)", our_value=abs(pf_turn), unit="deg/stroke",
@@ -330,41 +524,64 @@ def reproduce(ctx: Context) -> Section:
                       "that is below the robot's sharpest turn (10 deg/stroke, the Z-turn) lies in 1..1000 deg/stroke",
         note=f"PF turns {pf_turn:+.1f} deg/stroke, SC "
              f"{math.degrees(turn['biased-sinusoid']['sc'].metrics['heading_change_per_stroke_rad']):+.2f} deg/stroke",
-        if_differs=lambda: f"PF turns {pf_turn:.3g} deg per stroke"))
-    for name, cid, claim_text in (
-        ("limping-turn", "trident.turn.limping.models_agree",
-         "the limping turn turns the way the models predicted (both models the same way)"),
-        ("z-turn", "trident.turn.z.models_agree",
-         "the Z-turn turns opposite to both models' prediction (both models the same way)"),
-    ):
-        hp = math.degrees(turn[name]["pf"].metrics["heading_change_per_stroke_rad"])
-        hs = math.degrees(turn[name]["sc"].metrics["heading_change_per_stroke_rad"])
-        agree = "same direction" if hp * hs > 0 else "opposite directions"
-        claims.append(compare_exact(
-            cid, paper=PAPER, where="sec. IV-C, Fig. 6c-f", claim=claim_text,
-            paper_value="same direction", our_value=agree,
-            note=f"PF {hp:+.2f}, SC {hs:+.2f} deg/stroke (+ counter-clockwise); gait parameters reconstructed "
-                 "(the paper gives none)",
-            if_differs=lambda hp=hp, hs=hs, name=name: (
-                f"PF {hp:+.3f} deg/stroke, SC {hs:+.3f} deg/stroke for our reconstruction of the {name} "
-                f"({GAITS.info(name).source}); the paper's gait parameters are not given, so the claim cannot be "
-                f"checked against its gait"),
-            details={"pf_deg_per_stroke": hp, "sc_deg_per_stroke": hs}))
+        if_differs=lambda: f"PF turns {pf_turn:.3g} deg per stroke")
 
-    # ------------------------------------------------------------------ Reynolds number
+
+def _models_agree(ctx: Context, name: str, cid: str, claim_text: str) -> Claim:
+    turn = _turns(ctx)
+    hp = math.degrees(turn[name]["pf"].metrics["heading_change_per_stroke_rad"])
+    hs = math.degrees(turn[name]["sc"].metrics["heading_change_per_stroke_rad"])
+    agree = "same direction" if hp * hs > 0 else "opposite directions"
+    return compare_exact(
+        cid, paper=PAPER, where="sec. IV-C, Fig. 6c-f", claim=claim_text,
+        paper_value="same direction", our_value=agree,
+        note=f"PF {hp:+.2f}, SC {hs:+.2f} deg/stroke (+ counter-clockwise); gait parameters reconstructed "
+             "(the paper gives none)",
+        if_differs=lambda: (
+            f"PF {hp:+.3f} deg/stroke, SC {hs:+.3f} deg/stroke for our reconstruction of the {name} "
+            f"({GAITS.info(name).source}); the paper's gait parameters are not given, so the claim cannot be "
+            f"checked against its gait"),
+        details={"pf_deg_per_stroke": hp, "sc_deg_per_stroke": hs})
+
+
+@reproduce.add("trident.turn.limping.models_agree")
+def turn_limping_models_agree(ctx: Context) -> Claim:
+    """Both models turn the same way under the limping turn."""
+    return _models_agree(ctx, "limping-turn", "trident.turn.limping.models_agree",
+                         "the limping turn turns the way the models predicted (both models the same way)")
+
+
+@reproduce.add("trident.turn.z.models_agree")
+def turn_z_models_agree(ctx: Context) -> Claim:
+    """Both models turn the same way under the Z-turn (the robot turned the other way)."""
+    return _models_agree(ctx, "z-turn", "trident.turn.z.models_agree",
+                         "the Z-turn turns opposite to both models' prediction (both models the same way)")
+
+
+@reproduce.add("trident.reynolds", tags=("quick",))
+def reynolds(ctx: Context) -> Claim:
+    """The Reynolds number the paper quotes."""
     re = P.total_length * 0.005 / P.kinematic_viscosity
-    claims.append(compare_number(
+    return compare_number(
         "trident.reynolds", paper=PAPER, where="sec. IV-A",
         claim="swimming at 0.5 cm/s corresponds to a Reynolds number of about 3e3", paper_value=3e3, our_value=re,
         unit="-", rel=0.2, why_tolerance="the paper's one significant figure ('~3x10^3')",
         note=f"with the whole robot's length {P.total_length:.2f} m and water at 25 degC (nu = 0.893e-6 m^2/s); "
              f"one link's length gives {re / 3:.0f}",
-        if_differs="the Reynolds number does not follow from the robot's length"))
+        if_differs="the Reynolds number does not follow from the robot's length")
 
-    # ------------------------------------------------------------------ conventions table
+
+# ---------------------------------------------------------------------------------------------
+# the conventions table, the notes, the figures
+# ---------------------------------------------------------------------------------------------
+
+
+@reproduce.material
+def conventions_table(ctx: Context) -> None:
+    """Table: what the open conventions change, every gait, both models."""
     ctx.step("conventions")
     rows = []
-    cases = [("sinusoid", sin), ("rowing", row), ("limping-turn", GAITS["limping-turn"]), ("z-turn", GAITS["z-turn"])]
+    cases: list[tuple[str, Any]] = [(name, GAITS[name]) for name in ("sinusoid", "rowing", "limping-turn", "z-turn")]
     if ctx.quick:
         cases = cases[:2]
     for gname, g in cases:
@@ -374,54 +591,50 @@ def reproduce(ctx: Context) -> Section:
                 for basis, p in (("total", P), ("per_link", PL)):
                     if model == "pf" and basis == "per_link":
                         continue  # the PF model has no Table I coefficients
-                    s = _summary(_run(p, gg, model, strokes))
+                    s = _summary(_run(p, gg, model, STROKES))
                     rows.append([gname, mapping, model, basis if model == "sc" else "-", round(s["speed_cm_s"], 3),
                                  round(s["direction_deg"], 1), round(s["heading_deg_per_stroke"], 3)])
-    tables.append({"title": "What the open conventions change (10 strokes from rest): joint mapping 'same' = equal "
-                            "commands bend a C, 'mirrored' = a Z; coefficients per whole robot or per link",
-                   "columns": ["gait", "mapping", "model", "coefficients", "speed [cm/s]", "direction [deg]",
-                               "heading [deg/stroke]"], "rows": rows})
-    notes += [
-        "Joint angles: joint_j = heading(link j+1) - heading(link j), counter-clockwise positive, links numbered "
-        "from the head; the paper's theta_1/theta_3 are our joint_1/joint_2. Equal commands on both joints bend "
-        "the body into a C ('same' mapping, our default: the rowing gait is 'biased to one side'); the 'mirrored' "
-        "mapping is the other reading of the paper's joint sign and bends it into a Z.",
-        "Coefficients: Table I's drag and linear added masses were measured by towing the whole robot and are "
-        "labelled 'Total'; by default they are shared by the three links, the per-link reading is shown beside it.",
-        "The SC equations are derived by Lagrange's equations with each link's added mass a constant diagonal "
-        "tensor in its frame (Kirchhoff); the paper's F_A = -R M_a R^T p'' omits the terms in dR/dt. That printed "
-        "form is available as SwimmerParams(added_mass_form='paper') for comparison; it is not energy-consistent "
-        "(energy-balance table).",
-        "SC rowing speed: the hypotheses table runs every reading we could find for the paper's faster SC "
-        "prediction; 'ideal tracking' is a critically damped PD joint without motor limit whose stiffness is "
-        "raised until the speed no longer changes (k = 500 and 5000 N m/rad); the no-recoil rows are a "
-        "quasi-steady estimate (the stroke imposed exactly on a body moving at constant lateral speed), which "
-        "does not depend on the coefficients' scale or on any mass.",
-        "Turning gaits: the paper gives no parameters; the presets are our reconstructions (see their sources), "
-        "so the turning claims check the models against each other, not against the paper's gaits.",
-    ]
+    ctx.add_table("What the open conventions change (10 strokes from rest): joint mapping 'same' = equal "
+                  "commands bend a C, 'mirrored' = a Z; coefficients per whole robot or per link",
+                  ["gait", "mapping", "model", "coefficients", "speed [cm/s]", "direction [deg]",
+                   "heading [deg/stroke]"], rows)
 
-    # ------------------------------------------------------------------ figures
+
+#: the report's notes on the conventions chosen
+NOTES: tuple[str, ...] = (
+    "Joint angles: joint_j = heading(link j+1) - heading(link j), counter-clockwise positive, links numbered "
+    "from the head; the paper's theta_1/theta_3 are our joint_1/joint_2. Equal commands on both joints bend "
+    "the body into a C ('same' mapping, our default: the rowing gait is 'biased to one side'); the 'mirrored' "
+    "mapping is the other reading of the paper's joint sign and bends it into a Z.",
+    "Coefficients: Table I's drag and linear added masses were measured by towing the whole robot and are "
+    "labelled 'Total'; by default they are shared by the three links, the per-link reading is shown beside it.",
+    "The SC equations are derived by Lagrange's equations with each link's added mass a constant diagonal "
+    "tensor in its frame (Kirchhoff); the paper's F_A = -R M_a R^T p'' omits the terms in dR/dt. That printed "
+    "form is available as SwimmerParams(added_mass_form='paper') for comparison; it is not energy-consistent "
+    "(energy-balance table).",
+    "SC rowing speed: the hypotheses table runs every reading we could find for the paper's faster SC "
+    "prediction; 'ideal tracking' is a critically damped PD joint without motor limit whose stiffness is "
+    "raised until the speed no longer changes (k = 500 and 5000 N m/rad); the no-recoil rows are a "
+    "quasi-steady estimate (the stroke imposed exactly on a body moving at constant lateral speed), which "
+    "does not depend on the coefficients' scale or on any mass.",
+    "Turning gaits: the paper gives no parameters; the presets are our reconstructions (see their sources), "
+    "so the turning claims check the models against each other, not against the paper's gaits.",
+)
+
+
+@reproduce.material
+def notes(ctx: Context) -> None:
+    """The conventions chosen where the paper is silent."""
+    for text in NOTES:
+        ctx.add_note(text)
+
+
+@reproduce.material
+def stroke_and_turn_figures(ctx: Context) -> None:
+    """Figures: single-stroke profiles (cf. Fig. 4), yaw under the turning gaits (cf. Fig. 6)."""
     ctx.step("figures")
-    _figures(ctx, pf, pf_row, sc_row, turn)
-    _hypothesis_figure(ctx, hyp)
-    return Section(key="trident", title="Trident three-link swimmer: PF and SC models", paper=PAPER, claims=claims,
-                   notes=notes, tables=tables)
-
-
-def _fmt(r) -> str:
-    s = _summary(r)
-    return (f"forward {s['forward_cm']:.2f} cm, lateral {s['lateral_cm']:.2f} cm, heading "
-            f"{s['heading_deg_per_stroke']:+.2f} deg/stroke")
-
-
-def _figures(ctx, pf, pf_row, sc_row, turn):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    pf, pf_row, sc_row, turn = _pf_sinusoid(ctx), _pf_rowing(ctx), _sc_rowing(ctx), _turns(ctx)
+    fig, ax = subplots(1, 2, figsize=(10, 4))
     prof = pf[1.0].stroke_profile()
     tau = np.linspace(0, 1, prof.shape[1])
     ax[0].plot(tau, 100 * prof[-1, :, 0], label="forward")
@@ -437,9 +650,8 @@ def _figures(ctx, pf, pf_row, sc_row, turn):
     ax[1].set_ylabel("lateral displacement [cm]")
     ax[1].set_title("rowing, last of 10 strokes (cf. Fig. 4f)")
     ax[1].legend()
-    fig.tight_layout()
     ctx.add_figure(fig, "trident_strokes", "Single-stroke displacement profiles: PF sinusoid; rowing in both models.")
-    fig, ax = plt.subplots(1, 3, figsize=(13, 3.8))
+    fig, ax = subplots(1, 3, figsize=(13, 3.8))
     for a, name in zip(ax, ("biased-sinusoid", "limping-turn", "z-turn")):
         for model, r in turn[name].items():
             a.plot(r.t / r.info["period"], np.degrees(r["theta"]), label=model.upper())
@@ -447,8 +659,31 @@ def _figures(ctx, pf, pf_row, sc_row, turn):
         a.set_xlabel("strokes")
         a.set_ylabel("yaw [deg]")
         a.legend()
-    fig.tight_layout()
     ctx.add_figure(fig, "trident_turns", "Yaw of the central link under the turning gaits, both models (cf. Fig. 6).")
+
+
+@reproduce.material
+def hypothesis_figure(ctx: Context) -> None:
+    """Figure: the SC rowing speed under each hypothesis."""
+    hyp = _hypotheses(ctx)
+    ids = list(hyp)
+    fig, ax = subplots(figsize=(11, 0.32 * len(ids) + 1.2))
+    y = np.arange(len(ids))
+    signed = {b: [hyp[c][b]["ratio"] * math.copysign(1.0, hyp[c][b]["lateral_per_stroke_cm"]) for c in ids]
+              for b in ("total", "per_link")}
+    ax.axvspan(2.2, 6.5, color="tab:green", alpha=0.15, label="paper: 2.2-6.5 x")
+    ax.axvspan(-6.5, -2.2, color="tab:green", alpha=0.05)
+    ax.barh(y - 0.2, signed["total"], height=0.4, label="coefficients: totals")
+    ax.barh(y + 0.2, signed["per_link"], height=0.4, label="coefficients: per link")
+    ax.axvline(1.0, color="k", lw=0.8, ls=":")
+    ax.axvline(0.0, color="k", lw=0.8)
+    ax.set_yticks(y, [f"{hyp[c]['hypothesis'].split(' ')[0]} {hyp[c]['variant'][:64]}" for c in ids], fontsize=7)
+    ax.invert_yaxis()
+    ax.set_xlabel("SC rowing speed / robot's 2.5 cm/s (sign: + towards the convex side)")
+    ax.set_xlim(-1.5, 7.0)
+    ax.legend(fontsize=7, loc="lower right")
+    ctx.add_figure(fig, "trident_rowing_hypotheses",
+                   "SC rowing speed under each hypothesis for the paper's 2.2-6.5 x over-prediction (Table I gait).")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -461,18 +696,18 @@ _SWEEP_DEG = 30.0
 _K_IDEAL = 500.0
 
 
-def _pivot_inertia(p) -> float:
+def _pivot_inertia(p: SwimmerParams) -> float:
     """Inertia [kg m^2] of an outer link (body + added mass) about its inner joint, the joint held fixed."""
     mw = p.link_mass + p.per_link("added_mass_transverse")
     return mw * (0.5 * p.link_length) ** 2 + p.link_inertia + p.added_inertia
 
 
-def _ideal_tracking(p, k: float):
+def _ideal_tracking(p: SwimmerParams, k: float) -> SwimmerParams:
     """A stiff, critically damped, unlimited PD joint: the kinematic (ideal-tracking) limit as k grows."""
     return p.replace(stiffness=k, damping=2.0 * math.sqrt(k * _pivot_inertia(p)), motor_model="none")
 
 
-def _slender_added_mass(p):
+def _slender_added_mass(p: SwimmerParams) -> SwimmerParams:
     """Slender-body added mass of a cylinder of Table I's width: rho*pi*(w/2)^2*L across, 0 along,
     rho*pi*(w/2)^2*L^3/12 in rotation (per link), in the params' coefficient basis."""
     ma = p.water_density * math.pi * (0.5 * p.link_width) ** 2 * p.link_length
@@ -481,7 +716,7 @@ def _slender_added_mass(p):
                      added_inertia=ma * p.link_length**2 / 12.0)
 
 
-def _no_recoil_speed(p, gait, n: int = 4000) -> float:
+def _no_recoil_speed(p: SwimmerParams, gait: BuehlerGait, n: int = 4000) -> float:
     """Quasi-steady rowing speed [m/s] of a body that does not recoil: the most favourable drag estimate.
 
     The three-link C stroke (both joints commanded alike, in phase: mirror-symmetric, so the
@@ -507,7 +742,7 @@ def _no_recoil_speed(p, gait, n: int = 4000) -> float:
     cf, cl = p.per_link("drag_axial"), p.per_link("drag_transverse")
     r = L * (np.arange(64) + 0.5) / 64  # midpoint rule for the strip integral (its kink is resolved well enough)
 
-    def mean_force(V):
+    def mean_force(V: float) -> float:
         # the head link's point at r from its joint moves with V y^ - r phi' n, n = (sin phi, cos phi)
         u = -V * np.sin(phi)
         if p.transverse_drag == "strip":
@@ -520,10 +755,11 @@ def _no_recoil_speed(p, gait, n: int = 4000) -> float:
         return float(np.mean(2.0 * fy_end - cl * V * abs(V)))
 
     vmax = 2.0 * L * float(np.max(np.abs(phid)))
-    return brentq(mean_force, -vmax, vmax, xtol=1e-9)
+    root: Any = brentq(mean_force, -vmax, vmax, xtol=1e-9)
+    return float(root)
 
 
-def _tracking(p, gait, strokes: int) -> dict:
+def _tracking(p: SwimmerParams, gait: BuehlerGait, strokes: int) -> dict[str, float]:
     """Achieved against commanded joint motion in the last power stroke."""
     sps = 500  # duty 0.22 * 500 = 110 samples: the power stroke ends on a sample
     r = _run_sampled(p, gait, strokes, sps)
@@ -546,18 +782,16 @@ def _tracking(p, gait, strokes: int) -> dict:
     }
 
 
-def _run_sampled(params, gait, strokes, sps):
+def _run_sampled(params: SwimmerParams, gait: Gait, strokes: int, sps: int) -> SwimResult:
     r = simulate(params, gait, model="sc", strokes=strokes, samples_per_stroke=sps)
     r.raise_for_status()
     return r
 
 
-def _energy_defect(p, gait, strokes: int) -> dict:
+def _energy_defect(p: SwimmerParams, gait: Gait, strokes: int) -> dict[str, float]:
     """Energy balance of a run: residual of ``net work = dT + drag dissipation`` and the paper form's power."""
-    from .reference import kinetic_energy, paper_form_power
-
-    r = simulate(p, gait, model="sc", strokes=strokes, samples_per_stroke=400, rtol=1e-10, atol=1e-12,
-                 max_steps=2_000_000)
+    r = simulate(p, gait, model="sc", strokes=strokes, samples_per_stroke=400,
+                 solver=Dopri5(rtol=1e-10, atol=1e-12, max_steps=2_000_000))
     r.raise_for_status()
     n = p.n_links + 2
     q, qd = r.states[:, :n], r.states[:, n: 2 * n]
@@ -569,7 +803,7 @@ def _energy_defect(p, gait, strokes: int) -> dict:
             "positive_work_j": float(r["positive_work"][-1]), "strokes": strokes}
 
 
-def _rowing_hypotheses(P, PL, row, strokes: int) -> dict:
+def _rowing_hypotheses(P: SwimmerParams, PL: SwimmerParams, row: BuehlerGait, strokes: int) -> dict[str, Any]:
     """Speeds of the Table I rowing stroke under each hypothesis, both coefficient readings."""
     amp_gait = row.replace(theta_offset=row.theta_offset - row.theta_max, theta_max=row.theta_offset + row.theta_max)
     cases = [
@@ -617,9 +851,9 @@ def _rowing_hypotheses(P, PL, row, strokes: int) -> dict:
          lambda p: _ideal_tracking(p.replace(center_of_pressure=1.0, added_mass_origin="inner_joint"), _K_IDEAL),
          row),
     ]
-    out = {}
+    out: dict[str, Any] = {}
     for cid, hyp, variant, fn, g in cases:
-        speeds = {}
+        speeds: dict[str, dict[str, float]] = {}
         for basis, base in (("total", P), ("per_link", PL)):
             r = _run(fn(base), g, "sc", strokes)
             speeds[basis] = {"speed_cm_s": 100 * r.metrics["mean_speed_m_s"],
@@ -637,30 +871,3 @@ def _rowing_hypotheses(P, PL, row, strokes: int) -> dict:
         out[cid] = {"hypothesis": "H7 quasi-steady, no recoil (upper estimate)",
                     "variant": variant + "; ideal tracking, constant body speed", "total": rec, "per_link": rec}
     return out
-
-
-def _hypothesis_figure(ctx, hyp):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    ids = list(hyp)
-    fig, ax = plt.subplots(figsize=(11, 0.32 * len(ids) + 1.2))
-    y = np.arange(len(ids))
-    signed = {b: [hyp[c][b]["ratio"] * math.copysign(1.0, hyp[c][b]["lateral_per_stroke_cm"]) for c in ids]
-              for b in ("total", "per_link")}
-    ax.axvspan(2.2, 6.5, color="tab:green", alpha=0.15, label="paper: 2.2-6.5 x")
-    ax.axvspan(-6.5, -2.2, color="tab:green", alpha=0.05)
-    ax.barh(y - 0.2, signed["total"], height=0.4, label="coefficients: totals")
-    ax.barh(y + 0.2, signed["per_link"], height=0.4, label="coefficients: per link")
-    ax.axvline(1.0, color="k", lw=0.8, ls=":")
-    ax.axvline(0.0, color="k", lw=0.8)
-    ax.set_yticks(y, [f"{hyp[c]['hypothesis'].split(' ')[0]} {hyp[c]['variant'][:64]}" for c in ids], fontsize=7)
-    ax.invert_yaxis()
-    ax.set_xlabel("SC rowing speed / robot's 2.5 cm/s (sign: + towards the convex side)")
-    ax.set_xlim(-1.5, 7.0)
-    ax.legend(fontsize=7, loc="lower right")
-    fig.tight_layout()
-    ctx.add_figure(fig, "trident_rowing_hypotheses",
-                   "SC rowing speed under each hypothesis for the paper's 2.2-6.5 x over-prediction (Table I gait).")

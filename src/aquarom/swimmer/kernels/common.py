@@ -1,0 +1,268 @@
+"""Compiled pieces both fluid models share: the gait as data, the motor-limited PD joint, drag
+integrals, a small LDL^T solver.
+
+"Leaf" functions (:data:`leaf`) allocate nothing; they are compiled without numba's
+reference counting, which otherwise adds an atomic incref/decref of every array argument
+on every call (they are called millions of times).
+"""
+
+from __future__ import annotations
+
+import math
+
+from ...integrate.numba_settings import kernel
+from .layout import GAIT, KIND_BUEHLER, KIND_SINUSOID, MOTOR_DC, MOTOR_SYMMETRIC, PARAM, SOURCE_ID
+
+#: the policy of :func:`~aquarom.integrate.numba_settings.kernel`, without reference counting
+leaf = kernel(_nrt=False)
+
+
+@kernel
+def built_from():
+    """The :data:`~aquarom.swimmer.kernels.layout.SOURCE_ID` this module was compiled with."""
+    return SOURCE_ID
+
+
+# ---------------------------------------------------------------------------------------------
+# gait
+# ---------------------------------------------------------------------------------------------
+
+
+@leaf
+def gait_eval(G, ppk, ppc, j, t, tp):
+    """Desired angle, rate, acceleration of joint ``j`` at ``t`` (piece chosen from ``tp``)."""
+    kind = G[j, GAIT.kind]
+    if kind == KIND_SINUSOID:
+        b = G[j, GAIT.b]
+        w = G[j, GAIT.rate_1]
+        arg = w * t + G[j, GAIT.c]
+        s = math.sin(arg)
+        return G[j, GAIT.a] + b * s, b * w * math.cos(arg), -b * w * w * s
+    if kind == KIND_BUEHLER:
+        T = G[j, GAIT.period]
+        shift = G[j, GAIT.shift]
+        sp = tp * G[j, GAIT.inv_period] + shift
+        k = math.floor(sp)
+        t0 = (k - shift) * T          # start of this stroke's power stroke
+        if sp - k < G[j, GAIT.duty]:
+            r = G[j, GAIT.rate_1]
+            return G[j, GAIT.a] + r * (t - t0), r, 0.0
+        r = G[j, GAIT.rate_2]
+        return G[j, GAIT.b] + r * (t - t0 - G[j, GAIT.duty] * T), r, 0.0
+    # piecewise cubic (spline or linear interpolation of samples): column a is the joint's row in
+    # ppc, duty flags linear pieces
+    jj = int(G[j, GAIT.a])
+    T = G[j, GAIT.period]
+    nk = int(G[j, GAIT.n_knots])
+    tsel = tp if G[j, GAIT.duty] == 1.0 else t   # linear pieces: select by the segment; cubic: by t
+    tt = t
+    if G[j, GAIT.periodic] == 1.0:
+        kk = math.floor(tsel / T)
+        tt = t - kk * T
+        tsel = tsel - kk * T
+    lo = 0
+    hi = nk - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if ppk[mid] <= tsel:
+            lo = mid
+        else:
+            hi = mid
+    dt = tt - ppk[lo]
+    c0 = ppc[jj, lo, 0]
+    c1 = ppc[jj, lo, 1]
+    c2 = ppc[jj, lo, 2]
+    c3 = ppc[jj, lo, 3]
+    return c0 + dt * (c1 + dt * (c2 + dt * c3)), c1 + dt * (2.0 * c2 + 3.0 * c3 * dt), 2.0 * c2 + 6.0 * c3 * dt
+
+
+@leaf
+def segment_lines(G, tp, lines):
+    """For the segment containing ``tp``: Buehler joints follow a straight line ``a + r t``;
+    ``lines[j] = (1, a, r)`` then, ``(0, 0, 0)`` for joints that need :func:`gait_eval`."""
+    for j in range(G.shape[0]):
+        if G[j, GAIT.kind] == KIND_BUEHLER:
+            T = G[j, GAIT.period]
+            shift = G[j, GAIT.shift]
+            sp = tp * G[j, GAIT.inv_period] + shift
+            k = math.floor(sp)
+            t0 = (k - shift) * T
+            if sp - k < G[j, GAIT.duty]:
+                r = G[j, GAIT.rate_1]
+                a = G[j, GAIT.a] - r * t0
+            else:
+                r = G[j, GAIT.rate_2]
+                a = G[j, GAIT.b] - r * (t0 + G[j, GAIT.duty] * T)
+            lines[j, 0] = 1.0
+            lines[j, 1] = a
+            lines[j, 2] = r
+        else:
+            lines[j, 0] = 0.0
+            lines[j, 1] = 0.0
+            lines[j, 2] = 0.0
+
+
+# ---------------------------------------------------------------------------------------------
+# joints: PD law, motor limit
+# ---------------------------------------------------------------------------------------------
+
+
+@leaf
+def motor_torque(tau_pd, w, P):
+    """Clip the PD torque to what the motor can give at joint speed ``w``."""
+    mm = int(P[PARAM.motor])
+    if mm == MOTOR_DC:
+        ts = P[PARAM.stall_torque]
+        r = w / P[PARAM.no_load_speed]
+        hi = ts * (1.0 - r)
+        lo = -ts * (1.0 + r)
+        return min(max(tau_pd, lo), hi)
+    if mm == MOTOR_SYMMETRIC:
+        lim = max(0.0, P[PARAM.stall_torque] * (1.0 - abs(w) / P[PARAM.no_load_speed]))
+        return min(max(tau_pd, -lim), lim)
+    return tau_pd
+
+
+@leaf
+def motor_bounds(P, w):
+    """Lowest and highest torque the motor can give at joint speed ``w``."""
+    mm = int(P[PARAM.motor])
+    ts = P[PARAM.stall_torque]
+    if mm == MOTOR_DC:
+        r = w / P[PARAM.no_load_speed]
+        return -ts * (1.0 + r), ts * (1.0 - r)
+    if mm == MOTOR_SYMMETRIC:
+        lim = max(0.0, ts * (1.0 - abs(w) / P[PARAM.no_load_speed]))
+        return -lim, lim
+    return -math.inf, math.inf
+
+
+@leaf
+def torque_mode(P, tau_pd, w):
+    """Branch of the motor clip: 0 unsaturated, +1 at the upper bound, -1 at the lower bound."""
+    lo, hi = motor_bounds(P, w)
+    if tau_pd > hi:
+        return 1
+    if tau_pd < lo:
+        return -1
+    return 0
+
+
+@leaf
+def mode_torque(P, mode, tau_pd, w):
+    """Torque on a given branch of the clip, extended smoothly beyond it (for the integrator)."""
+    if mode == 0:
+        return tau_pd
+    lo, hi = motor_bounds(P, w)
+    return hi if mode > 0 else lo
+
+
+@leaf
+def pd_torque(P, G, ppk, ppc, j, t, tp, phi, phid):
+    """The unlimited PD torque of joint ``j`` at joint angle ``phi`` and rate ``phid``."""
+    thd, thdd, _ = gait_eval(G, ppk, ppc, j, t, tp)
+    return -P[PARAM.stiffness] * (phi - thd) - P[PARAM.damping] * (phid - thdd)
+
+
+@leaf
+def fast_pd_torque(P, G, ppk, ppc, lines, j, t, tp, phi, phid):
+    """:func:`pd_torque`, reading a Buehler joint's command from :func:`segment_lines`."""
+    if lines[j, 0] == 1.0:
+        r = lines[j, 2]
+        return -P[PARAM.stiffness] * (phi - (lines[j, 1] + r * t)) - P[PARAM.damping] * (phid - r)
+    return pd_torque(P, G, ppk, ppc, j, t, tp, phi, phid)
+
+
+# ---------------------------------------------------------------------------------------------
+# drag
+# ---------------------------------------------------------------------------------------------
+
+
+@leaf
+def cp_offset(P, i):
+    """Signed distance [m] from link i's centroid to its centre of pressure, along the link axis."""
+    b = int(P[PARAM.base_link])
+    f = P[PARAM.center_of_pressure]
+    if i < b:
+        return (f - 0.5) * P[PARAM.link_length]
+    if i > b:
+        return (0.5 - f) * P[PARAM.link_length]
+    return 0.0
+
+
+_GL = 0.5 / math.sqrt(3.0)  # 2-point Gauss-Legendre nodes at the centre +- _GL * length
+
+
+@leaf
+def strip_drag(w, om, length, c):
+    """Strip-theory transverse drag of a link: force, moment about the centroid, dissipation.
+
+    ``-(c/L) int w(s)|w(s)| ds`` over ``s`` in [-L/2, L/2] with ``w(s) = w + om s``, split at the
+    sign change and integrated exactly by 2-point Gauss-Legendre on each piece.
+    """
+    h = 0.5 * length
+    s0 = 0.0
+    split = False
+    if om != 0.0:
+        s0 = -w / om
+        split = -h < s0 < h
+    f = 0.0
+    m = 0.0
+    d = 0.0
+    for piece in range(2 if split else 1):
+        if split:
+            a = -h if piece == 0 else s0
+            b = s0 if piece == 0 else h
+        else:
+            a = -h
+            b = h
+        mid = 0.5 * (a + b)
+        ln = b - a
+        for sg in (-1.0, 1.0):
+            sk = mid + sg * _GL * ln
+            v = w + om * sk
+            av = abs(v)
+            f -= 0.5 * ln * v * av
+            m -= 0.5 * ln * sk * v * av
+            d += 0.5 * ln * av * av * av
+    k = c / length
+    return k * f, k * m, k * d
+
+
+# ---------------------------------------------------------------------------------------------
+# linear algebra
+# ---------------------------------------------------------------------------------------------
+
+
+@leaf
+def ldl_solve(A, L, S, rb, rx, m):
+    """Solve ``A[:m,:m] x = S[rb, :m]`` into ``S[rx]`` by LDL^T, for symmetric positive definite A.
+
+    ``L`` is scratch: below the diagonal the unit factor L, above it L*D, on it 1/D.
+    Returns False if A is not positive definite.
+    """
+    for j in range(m):
+        d = A[j, j]
+        for k in range(j):
+            d -= L[j, k] * L[k, j]
+        if not (d > 0.0):
+            return False
+        inv = 1.0 / d
+        L[j, j] = inv
+        for i in range(j + 1, m):
+            v = A[i, j]
+            for k in range(j):
+                v -= L[i, k] * L[k, j]
+            L[j, i] = v
+            L[i, j] = v * inv
+    for i in range(m):
+        acc = S[rb, i]
+        for k in range(i):
+            acc -= L[i, k] * S[rx, k]
+        S[rx, i] = acc
+    for i in range(m - 1, -1, -1):
+        acc = S[rx, i] * L[i, i]
+        for k in range(i + 1, m):
+            acc -= L[k, i] * S[rx, k]
+        S[rx, i] = acc
+    return True

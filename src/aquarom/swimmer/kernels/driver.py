@@ -1,0 +1,397 @@
+"""The driver loop: integrate simulations of either model with the compiled Dormand-Prince 5(4).
+
+:func:`run_batch` integrates any number of simulations of either model (slender cylinder or
+potential flow) for any gait, reading the gait as data (a per-joint table, see
+:mod:`aquarom.swimmer.gaits`), so that numba compiles it once and caches it on disk. The
+single-simulation path calls it with one simulation and keeps the trajectory; the batch path
+calls it from a thread pool (the GIL is released) over chunks of simulations.
+
+Gait corners are breakpoints of the integrator (it restarts there); the motor limit switching
+on and off is an event (:mod:`aquarom.swimmer.kernels.sc`).
+"""
+
+from __future__ import annotations
+
+import math
+from types import ModuleType
+
+import numpy as np
+
+from ...integrate import dopri5 as dp
+from ...integrate.numba_settings import kernel
+from . import chain, common, pf, sc, sc3
+from .chain import alloc_ws
+from .common import fast_pd_torque, gait_eval, leaf, motor_torque, segment_lines, torque_mode
+from .layout import GAIT, INFO, KIND_BUEHLER, KIND_PPOLY, METRIC, MODEL_SC, MOTOR_NONE, PARAM, SOURCE_ID
+from .pf import pf_rhs
+from .sc import sc_locate_switch, sc_rhs, sc_set_modes
+from .sc3 import sc_rhs3
+
+
+@kernel
+def built_from():
+    """The :data:`~aquarom.swimmer.kernels.layout.SOURCE_ID` this module was compiled with."""
+    return SOURCE_ID
+
+
+@kernel
+def _n_states(model, n_links):
+    """State size: SC ``[q, qdot, W+, W, E_drag]`` = 2(N+2)+3; PF ``[x, y, theta]`` = 3."""
+    return 2 * (n_links + 2) + 3 if model == MODEL_SC else 3
+
+
+@kernel
+def uniform_grid(t_end, n_out):
+    """``n_out`` equally spaced times from 0 to ``t_end`` (the last exactly ``t_end``)."""
+    t = np.empty(n_out)
+    for k in range(n_out):
+        t[k] = t_end * k / (n_out - 1)
+    t[n_out - 1] = t_end
+    return t
+
+
+@leaf
+def initial_state(model, P, G, ppk, ppc, bp, y0):
+    """Start at the origin, heading 0, joints at the commanded angles, at rest."""
+    N = int(P[PARAM.n_links])
+    for k in range(y0.size):
+        y0[k] = 0.0
+    if model == MODEL_SC:
+        tp = 0.5 * (bp[0] if bp.size > 0 and bp[0] < 1e300 else 0.0)
+        for j in range(N - 1):
+            th, _, _ = gait_eval(G, ppk, ppc, j, 0.0, tp)
+            y0[3 + j] = th
+
+
+@kernel
+def run_one(model, P, G, ppk, ppc, t_end, bp, t_out, rtol, atol, h0, hmax, max_steps, max_abs, y_out, info):
+    """Integrate one simulation; fill ``y_out`` at ``t_out``; return the status code.
+
+    SC: the motor clip is handled as events -- between switches every joint stays on one
+    branch of the clip (the vector field is smooth there), a step that crosses a switch is
+    cut at the switching time (located on the dense output) and the integration restarts.
+    """
+    N = int(P[PARAM.n_links])
+    n = N + 2
+    ns = _n_states(model, N)
+    y0 = np.zeros(ns)
+    initial_state(model, P, G, ppk, ppc, bp, y0)
+    W, wf, wi = dp.workspace(ns)
+    atol_arr = np.full(ns, atol)
+    S, M, Lf = alloc_ws(N)
+    modes = np.zeros(max(N - 1, 1), dtype=np.int64)
+    lines = np.zeros((max(N - 1, 1), 3))
+    next_mode = np.zeros(max(N - 1, 1), dtype=np.int64)
+    roots = np.zeros(max(N - 1, 1))
+    last_cut = -math.inf
+    zeno = 0
+    if model == MODEL_SC:
+        # the positive work integrates a kinked power: kept out of the error control
+        atol_arr[2 * n] = math.inf
+        events = int(P[PARAM.motor]) != MOTOR_NONE
+        # the scalar three-link path has the default equations only (Kirchhoff, point drag)
+        fast3 = N == 3 and P[PARAM.generic] == 0.0 and P[PARAM.added_mass_form] == 0.0 and P[PARAM.transverse_drag] == 0.0 and P[PARAM.added_mass_origin] == 0.0
+        dp.start(W, wf, wi, 0.0, t_end, y0, rtol, atol_arr, h0, hmax, max_steps, max_abs)
+        while True:
+            task = dp.prepare(W, wf, wi, bp)
+            if task == dp.NEED_RHS:
+                if wi[dp.SLOT] == dp.K0 and wi[dp.RESTART] == 0:
+                    sc_set_modes(wf[dp.T_EVAL], W, dp.ARG, P, G, ppk, ppc, wf[dp.T_PIECE], modes)
+                    segment_lines(G, wf[dp.T_PIECE], lines)
+                if fast3:
+                    sc_rhs3(wf[dp.T_EVAL], W, dp.ARG, wi[dp.SLOT], P, G, ppk, ppc, wf[dp.T_PIECE], modes, lines)
+                else:
+                    sc_rhs(wf[dp.T_EVAL], W, dp.ARG, wi[dp.SLOT], P, G, ppk, ppc, wf[dp.T_PIECE], S, M, Lf, modes)
+            elif task == dp.STEP:
+                for st in range(1, 7):
+                    dp.stage(W, wf, wi, st)
+                    if fast3:
+                        sc_rhs3(wf[dp.T_EVAL], W, dp.ARG, dp.K0 + st, P, G, ppk, ppc, wf[dp.T_PIECE], modes,
+                                lines)
+                    else:
+                        sc_rhs(wf[dp.T_EVAL], W, dp.ARG, dp.K0 + st, P, G, ppk, ppc, wf[dp.T_PIECE], S, M, Lf,
+                               modes)
+                if not dp.finish(W, wf, wi):
+                    continue
+                if events:
+                    t_new = wf[dp.T_NEW]
+                    t_star = math.inf
+                    n_changed = 0
+                    for j in range(N - 1):
+                        tpd = fast_pd_torque(P, G, ppk, ppc, lines, j, t_new, wf[dp.T_PIECE], W[dp.YNEW, 3 + j],
+                                             W[dp.YNEW, n + 3 + j])
+                        m_new = torque_mode(P, tpd, W[dp.YNEW, n + 3 + j])
+                        roots[j] = math.inf
+                        if m_new != modes[j]:
+                            n_changed += 1
+                            roots[j] = sc_locate_switch(P, G, ppk, ppc, W, wf, j, n, modes[j], m_new)
+                            # a branch is always left towards the unsaturated one
+                            next_mode[j] = m_new if modes[j] == 0 else 0
+                            t_star = min(t_star, roots[j])
+                    if n_changed > 0:
+                        tol_same = 1e-10 * max(1.0, abs(t_star))
+                        if t_star < t_new:
+                            if t_star - last_cut <= tol_same:
+                                zeno += 1
+                            else:
+                                zeno = 0
+                            last_cut = t_star
+                            if zeno > 50:
+                                # switching without progress: leave the kinks to the step-size control
+                                events = False
+                            dp.cut(W, wf, wi, t_star, t_out, y_out)
+                        for j in range(N - 1):
+                            if roots[j] <= t_star + tol_same:
+                                modes[j] = next_mode[j]
+                dp.commit(W, wf, wi, t_out, y_out)
+            else:
+                break
+    else:
+        dp.start(W, wf, wi, 0.0, t_end, y0, rtol, atol_arr, h0, hmax, max_steps, max_abs)
+        while True:
+            task = dp.prepare(W, wf, wi, bp)
+            if task == dp.NEED_RHS:
+                pf_rhs(wf[dp.T_EVAL], W, dp.ARG, wi[dp.SLOT], P, G, ppk, ppc, wf[dp.T_PIECE], S, M, Lf)
+            elif task == dp.STEP:
+                for st in range(1, 7):
+                    dp.stage(W, wf, wi, st)
+                    pf_rhs(wf[dp.T_EVAL], W, dp.ARG, dp.K0 + st, P, G, ppk, ppc, wf[dp.T_PIECE], S, M, Lf)
+                if dp.finish(W, wf, wi):
+                    dp.commit(W, wf, wi, t_out, y_out)
+            else:
+                break
+    info[INFO.t_reached] = wf[dp.T]
+    info[INFO.nfev] = wi[dp.NFEV]
+    info[INFO.nstep] = wi[dp.NSTEP]
+    info[INFO.naccept] = wi[dp.NACCEPT]
+    info[INFO.nreject] = wi[dp.NREJECT]
+    info[INFO.ncut] = wi[dp.N_CUTS]
+    return wi[dp.STATUS]
+
+
+@leaf
+def piece_of(bp, t, t_end, k):
+    """Midpoint of the breakpoint segment that starts at or before ``t`` (pointer ``k`` advances).
+
+    At a breakpoint the segment that *starts* there is chosen (right limit).
+    """
+    while k < bp.size and bp[k] <= t:
+        k += 1
+    lo = bp[k - 1] if k > 0 else 0.0
+    hi = bp[k] if k < bp.size else t_end
+    if hi > t_end or hi <= lo:
+        hi = t_end if t_end > lo else lo + 1.0
+    return 0.5 * (lo + hi), k
+
+
+@kernel
+def metrics(model, P, G, ppk, ppc, t_out, y_out, bp, strokes, sps, out):
+    """Metrics of a finished simulation from its samples, into ``out`` (columns :data:`~.layout.METRIC`)."""
+    N = int(P[PARAM.n_links])
+    n = N + 2
+    m = t_out.size
+    last = m - 1
+    x1 = y_out[last, 0]
+    y1 = y_out[last, 1]
+    th1 = y_out[last, 2]
+    t_end = t_out[last]
+    disp = math.hypot(x1, y1)
+    out[METRIC.forward_displacement_m] = x1
+    out[METRIC.lateral_displacement_m] = y1
+    out[METRIC.displacement_m] = disp
+    out[METRIC.direction_rad] = math.atan2(y1, x1) if disp > 0.0 else 0.0
+    out[METRIC.mean_speed_m_s] = disp / t_end
+    k0 = last - sps
+    if k0 >= 0:
+        dx = x1 - y_out[k0, 0]
+        dyy = y1 - y_out[k0, 1]
+        out[METRIC.last_stroke_speed_m_s] = math.hypot(dx, dyy) / (t_end - t_out[k0])
+    else:
+        out[METRIC.last_stroke_speed_m_s] = math.nan
+    out[METRIC.heading_change_rad] = th1 - y_out[0, 2]
+    out[METRIC.heading_change_per_stroke_rad] = out[METRIC.heading_change_rad] / strokes
+    out[METRIC.reynolds] = out[METRIC.mean_speed_m_s] * P[PARAM.total_length] / P[PARAM.kinematic_viscosity]
+    out[METRIC.duration_s] = t_end
+    if model == MODEL_SC:
+        peak_tau = 0.0
+        peak_pow = 0.0
+        maxj = 0.0
+        k = 0
+        lines = np.zeros((max(N - 1, 1), 3))
+        tp_last = -1.0
+        for s in range(m):
+            tp, k = piece_of(bp, t_out[s], t_end, k)
+            if tp != tp_last:
+                segment_lines(G, tp, lines)
+                tp_last = tp
+            pw = 0.0
+            for j in range(N - 1):
+                phi = y_out[s, 3 + j]
+                phid = y_out[s, n + 3 + j]
+                tj = motor_torque(fast_pd_torque(P, G, ppk, ppc, lines, j, t_out[s], tp, phi, phid), phid, P)
+                peak_tau = max(peak_tau, abs(tj))
+                p = tj * phid
+                if p > 0.0:
+                    pw += p
+                maxj = max(maxj, abs(phi))
+            peak_pow = max(peak_pow, pw)
+        out[METRIC.peak_torque_n_m] = peak_tau
+        out[METRIC.peak_power_w] = peak_pow
+        out[METRIC.positive_work_j] = y_out[last, 2 * n]
+        out[METRIC.net_work_j] = y_out[last, 2 * n + 1]
+        out[METRIC.drag_dissipation_j] = y_out[last, 2 * n + 2]
+        out[METRIC.cost_of_transport] = out[METRIC.positive_work_j] / (P[PARAM.total_mass] * P[PARAM.gravity] * disp) if disp > 0.0 else math.inf
+        out[METRIC.max_joint_angle_rad] = maxj
+    else:
+        out[METRIC.peak_torque_n_m] = math.nan
+        out[METRIC.peak_power_w] = math.nan
+        out[METRIC.positive_work_j] = math.nan
+        out[METRIC.net_work_j] = math.nan
+        out[METRIC.drag_dissipation_j] = math.nan
+        out[METRIC.cost_of_transport] = math.nan
+        maxj = 0.0
+        k = 0
+        for s in range(m):
+            tp, k = piece_of(bp, t_out[s], t_end, k)
+            for j in range(N - 1):
+                th, _, _ = gait_eval(G, ppk, ppc, j, t_out[s], tp)
+                maxj = max(maxj, abs(th))
+        out[METRIC.max_joint_angle_rad] = maxj
+
+
+@kernel
+def gait_breakpoints(G, ppk, t_end):
+    """Sorted times in ``(0, t_end)`` where the gait's commanded rate jumps.
+
+    The Buehler clock's two corners per stroke of every joint that moves, and the
+    samples of a linearly interpolated trajectory; none for sinusoids and splines.
+    (The compiled twin of :meth:`Gait.breakpoints`; tests compare the two.)
+    """
+    nj = G.shape[0]
+    cap = 0
+    for j in range(nj):
+        kind = G[j, GAIT.kind]
+        if kind == KIND_BUEHLER and G[j, GAIT.a] != G[j, GAIT.b]:
+            cap += 2 * (int(t_end * G[j, GAIT.inv_period]) + 4)
+        elif kind == KIND_PPOLY and G[j, GAIT.duty] == 1.0:
+            nk = int(G[j, GAIT.n_knots])
+            reps = int(t_end / G[j, GAIT.period]) + 2 if G[j, GAIT.periodic] == 1.0 else 1
+            cap += nk * reps
+    buf = np.empty(max(cap, 1))
+    m = 0
+    for j in range(nj):
+        kind = G[j, GAIT.kind]
+        if kind == KIND_BUEHLER and G[j, GAIT.a] != G[j, GAIT.b]:
+            T = G[j, GAIT.period]
+            shift = G[j, GAIT.shift]
+            k0 = math.floor(shift) - 1
+            for k in range(int(t_end * G[j, GAIT.inv_period]) + 4):
+                base = (k0 + k - shift) * T
+                for tb in (base, base + G[j, GAIT.duty] * T):
+                    if 0.0 < tb < t_end:
+                        buf[m] = tb
+                        m += 1
+        elif kind == KIND_PPOLY and G[j, GAIT.duty] == 1.0:
+            nk = int(G[j, GAIT.n_knots])
+            if G[j, GAIT.periodic] == 1.0:
+                T = G[j, GAIT.period]
+                for r in range(int(t_end / T) + 2):
+                    for k in range(nk):
+                        tb = ppk[k] + r * T
+                        if 0.0 < tb < t_end:
+                            buf[m] = tb
+                            m += 1
+            else:
+                for k in range(nk):
+                    tb = ppk[k]
+                    if 0.0 < tb < t_end:
+                        buf[m] = tb
+                        m += 1
+    srt = np.sort(buf[:m])
+    out = np.empty(m)
+    c = 0
+    tol = 1e-12 * max(1.0, t_end)
+    for k in range(m):
+        if srt[k] >= t_end - tol or srt[k] <= tol:
+            continue
+        if c == 0 or srt[k] - out[c - 1] > tol:
+            out[c] = srt[k]
+            c += 1
+    return out[:c].copy()
+
+
+@kernel
+def run_batch(lo, hi, model, P_all, G_all, ppk_all, ppc_all, t_end_all, n_out_all, strokes_all, sps,
+              rtol, atol, h0, hmax, max_steps, max_abs, metrics_out, status_out, info_out, y_keep):
+    """Simulations ``lo .. hi-1``: simulation ``i`` runs to ``t_end_all[i]`` with ``n_out_all[i]``
+    output samples (``sps`` per stroke; ``strokes_all[i]`` strokes, maybe fractional).
+
+    ``y_keep`` (``(k, n_out, n_states)``, k = 0 or hi-lo) keeps the trajectories.
+    """
+    keep = y_keep.shape[0] > 0
+    for i in range(lo, hi):
+        P = P_all[i]
+        N = int(P[PARAM.n_links])
+        ns = _n_states(model, N)
+        n_out = n_out_all[i]
+        t_out = uniform_grid(t_end_all[i], n_out)
+        if keep:
+            y_out = y_keep[i - lo]
+        else:
+            y_out = np.empty((n_out, ns))
+        for r in range(n_out):
+            for c in range(ns):
+                y_out[r, c] = math.nan
+        info = info_out[i]
+        bp = gait_breakpoints(G_all[i], ppk_all[i], t_end_all[i])
+        st = run_one(model, P, G_all[i], ppk_all[i], ppc_all[i], t_end_all[i], bp, t_out, rtol, atol,
+                     h0, hmax, max_steps, max_abs, y_out, info)
+        status_out[i] = st
+        mo = metrics_out[i]
+        if st == dp.SUCCESS:
+            metrics(model, P, G_all[i], ppk_all[i], ppc_all[i], t_out, y_out, bp, strokes_all[i], sps, mo)
+        else:
+            for k in range(mo.size):
+                mo[k] = math.nan
+
+
+# ---------------------------------------------------------------------------------------------
+# the on-disk cache: discard what was compiled from other sources
+# ---------------------------------------------------------------------------------------------
+
+#: every module of compiled swimmer kernels, callees first
+MODULES: tuple[ModuleType, ...] = (common, chain, sc, sc3, pf)
+
+
+def _all_modules() -> tuple[ModuleType, ...]:
+    import sys
+
+    return (*MODULES, sys.modules[__name__])
+
+
+def stale_modules() -> list[str]:
+    """The kernel modules whose compiled code (loaded from numba's cache) was built from other
+    sources or layouts than the current ones (:data:`~aquarom.swimmer.kernels.layout.SOURCE_ID`)."""
+    from . import layout
+
+    return [m.__name__ for m in _all_modules() if m.built_from() != layout.SOURCE_ID]
+
+
+def ensure_current() -> list[str]:
+    """Discard the on-disk cache of every kernel module if any of them is stale; returns the stale ones.
+
+    numba invalidates a cached function only when its own source file changes, not when a
+    function it calls from another file, or a constant it imports, does. Called once before the
+    first simulation; the flushed kernels are compiled again on first use (about a minute).
+    """
+    from numba.core.dispatcher import Dispatcher
+
+    stale = stale_modules()
+    if stale:
+        for m in _all_modules():
+            for obj in vars(m).values():
+                if isinstance(obj, Dispatcher) and obj.py_func.__module__ == m.__name__:
+                    obj._cache.flush()
+                    if obj.signatures:
+                        obj.recompile()
+    return stale

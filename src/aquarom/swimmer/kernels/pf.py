@@ -1,0 +1,43 @@
+"""The potential-flow reconstruction, compiled: the body velocity from zero total momentum."""
+
+from __future__ import annotations
+
+import math
+
+from ...integrate.numba_settings import kernel
+from .chain import dynamics
+from .common import gait_eval, ldl_solve, leaf
+from .layout import PARAM, SOURCE_ID, SROW
+
+
+@kernel
+def built_from():
+    """The :data:`~aquarom.swimmer.kernels.layout.SOURCE_ID` this module was compiled with."""
+    return SOURCE_ID
+
+
+@leaf
+def pf_rhs(t, W, ri, ro, P, G, ppk, ppc, tp, S, M, Lf):
+    """Potential-flow model at zero momentum: ``[x, y, theta]' = -M_gg^-1 M_gr r'(t)``."""
+    N = int(P[PARAM.n_links])
+    S[SROW.q, 0] = W[ri, 0]
+    S[SROW.q, 1] = W[ri, 1]
+    S[SROW.q, 2] = W[ri, 2]
+    S[SROW.qd, 0] = 0.0
+    S[SROW.qd, 1] = 0.0
+    S[SROW.qd, 2] = 0.0
+    for j in range(N - 1):
+        th, thd, _ = gait_eval(G, ppk, ppc, j, t, tp)
+        S[SROW.q, 3 + j] = th
+        S[SROW.qd, 3 + j] = thd
+    dynamics(S, M, P, False)
+    for r in range(3):
+        acc = 0.0
+        for j in range(N - 1):
+            acc -= M[r, 3 + j] * S[SROW.qd, 3 + j]
+        S[SROW.rhs, r] = acc
+    ok = ldl_solve(M, Lf, S, SROW.rhs, SROW.qdd, 3)
+    for r in range(3):
+        W[ro, r] = S[SROW.qdd, r] if ok else math.nan
+
+

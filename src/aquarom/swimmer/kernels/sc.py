@@ -1,0 +1,112 @@
+"""The slender-cylinder vector field on the generic N-link path, and the motor-limit events.
+
+The motor clip is piecewise smooth in the state: between switches every joint stays on one
+branch (unsaturated, at the upper or at the lower bound) and the vector field is smooth. The
+driver keeps the branch of every joint in ``modes``, and after each accepted step locates a
+switch on the dense output (:func:`sc_locate_switch`), cuts the step there and restarts.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ...integrate import dopri5 as dp
+from ...integrate.numba_settings import kernel
+from .chain import dynamics
+from .common import ldl_solve, leaf, mode_torque, motor_bounds, pd_torque, torque_mode
+from .layout import PARAM, SOURCE_ID, SROW
+
+
+@kernel
+def built_from():
+    """The :data:`~aquarom.swimmer.kernels.layout.SOURCE_ID` this module was compiled with."""
+    return SOURCE_ID
+
+
+@leaf
+def sc_rhs(t, W, ri, ro, P, G, ppk, ppc, tp, S, M, Lf, modes):
+    """Slender-cylinder model: reads ``y = W[ri] = [q, qdot, W+, W, E_drag]``, writes ``W[ro]``;
+    joint ``j`` on motor branch ``modes[j]``."""
+    N = int(P[PARAM.n_links])
+    n = N + 2
+    for k in range(n):
+        S[SROW.q, k] = W[ri, k]
+        S[SROW.qd, k] = W[ri, n + k]
+    diss = dynamics(S, M, P, True)
+    wpos = 0.0
+    wnet = 0.0
+    for j in range(N - 1):
+        phid = S[SROW.qd, 3 + j]
+        tpd = pd_torque(P, G, ppk, ppc, j, t, tp, S[SROW.q, 3 + j], phid)
+        tj = mode_torque(P, modes[j], tpd, phid)
+        S[SROW.rhs, 3 + j] += tj
+        p = tj * phid
+        wnet += p
+        if p > 0.0:
+            wpos += p
+    ok = ldl_solve(M, Lf, S, SROW.rhs, SROW.qdd, n)
+    for k in range(n):
+        W[ro, k] = S[SROW.qd, k]
+        W[ro, n + k] = S[SROW.qdd, k] if ok else math.nan
+    W[ro, 2 * n] = wpos
+    W[ro, 2 * n + 1] = wnet
+    W[ro, 2 * n + 2] = diss
+
+
+@leaf
+def sc_set_modes(t, W, ri, P, G, ppk, ppc, tp, modes):
+    """Motor branch of every joint at state ``W[ri]``."""
+    N = int(P[PARAM.n_links])
+    n = N + 2
+    for j in range(N - 1):
+        tpd = pd_torque(P, G, ppk, ppc, j, t, tp, W[ri, 3 + j], W[ri, n + 3 + j])
+        modes[j] = torque_mode(P, tpd, W[ri, n + 3 + j])
+
+
+@leaf
+def _switch_fn(P, G, ppk, ppc, W, wf, j, n, t, use_hi):
+    tp = wf[dp.T_PIECE]
+    phi = dp.dense_value(W, wf, 3 + j, t)
+    phid = dp.dense_value(W, wf, n + 3 + j, t)
+    tpd = pd_torque(P, G, ppk, ppc, j, t, tp, phi, phid)
+    lo, hi = motor_bounds(P, phid)
+    return tpd - hi if use_hi else tpd - lo
+
+
+@leaf
+def sc_locate_switch(P, G, ppk, ppc, W, wf, j, n, m_old, m_new):
+    """Time in (T, T_NEW] where joint j leaves branch m_old (Illinois method on the dense output)."""
+    use_hi = m_old == 1 or (m_old == 0 and m_new == 1)
+    a = wf[dp.T]
+    b = wf[dp.T_NEW]
+    ga = _switch_fn(P, G, ppk, ppc, W, wf, j, n, a, use_hi)
+    gb = _switch_fn(P, G, ppk, ppc, W, wf, j, n, b, use_hi)
+    if ga == 0.0 or ga * gb > 0.0:
+        # no clean bracket (the branch was already left at the step's start): switch at once
+        return a
+    side = 0
+    tol = 1e-13 * max(1.0, abs(b))
+    for _ in range(80):
+        if b - a <= tol:
+            break
+        c = b - gb * (b - a) / (gb - ga)
+        if not (a < c < b):
+            c = 0.5 * (a + b)
+        gc = _switch_fn(P, G, ppk, ppc, W, wf, j, n, c, use_hi)
+        if gc * gb > 0.0:
+            b = c
+            gb = gc
+            if side == -1:
+                ga *= 0.5
+            side = -1
+        elif gc * ga > 0.0:
+            a = c
+            ga = gc
+            if side == 1:
+                gb *= 0.5
+            side = 1
+        else:
+            return c
+    return b
+
+

@@ -1,0 +1,136 @@
+"""Chain kinematics, kinetic energy and joint torques of sampled swimmer states (numpy, vectorised).
+
+The post-processing of every run: the link poses, joint torques and kinetic energy that a
+:class:`~aquarom.swimmer.SwimResult` carries as outputs are computed here from its states.
+The functions take arrays of any leading shape ``(...)``: ``q`` is ``(..., N+2)``
+(``x, y, theta`` of the central link, then the joint angles), ``qd`` its rates.
+
+This is a second implementation, written apart from the numpy reference
+(:mod:`aquarom.swimmer.reference`, the independent check of the compiled kernels, which walks
+the chain link by link): positions and velocities here are cumulative sums over the chain,
+for whole trajectories at once. The tests compare the two.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from .params import SwimmerParams
+
+__all__ = ["heading_map", "link_headings", "forward_kinematics", "link_velocities", "kinetic_energy",
+           "joint_torques", "motor_limits"]
+
+
+@functools.lru_cache(maxsize=32)
+def heading_map(n_links: int, base_link: int) -> np.ndarray:
+    """``C`` with ``theta_i = theta_base + (C @ joints)_i``, shape ``(N, N-1)`` (read-only).
+
+    Joint ``j`` joins links ``j`` and ``j+1`` (0-based) and is ``theta_{j+1} - theta_j``: it adds
+    to the heading of every link behind it (``j < i``) when they are behind the base, and
+    subtracts from the links in front (``i <= j``) when they are in front of it.
+    """
+    i = np.arange(n_links)[:, None]
+    j = np.arange(n_links - 1)[None, :]
+    C = np.where((base_link <= j) & (j < i), 1.0, 0.0) - np.where((i <= j) & (j < base_link), 1.0, 0.0)
+    C.setflags(write=False)
+    return C
+
+
+def link_headings(q: np.ndarray, params: SwimmerParams) -> np.ndarray:
+    """Heading [rad] of every link, shape ``(..., N)``; the same map turns joint rates into link rates."""
+    q = np.asarray(q, dtype=float)
+    return q[..., 2:3] + q[..., 3:] @ heading_map(params.n_links, params.base_link).T
+
+
+def _chain_offsets(v: np.ndarray, base: int) -> np.ndarray:
+    """``O_i`` with ``O_base = 0`` and ``O_i - O_{i-1} = v_{i-1} + v_i``: the offset of link i's
+    centroid from the base's, along the chain, in units of half a link (``v`` per link)."""
+    steps = np.cumsum(v[..., :-1] + v[..., 1:], axis=-1)
+    cum = np.concatenate([np.zeros(v.shape[:-1] + (1,)), steps], axis=-1)
+    return cum - cum[..., base: base + 1]
+
+
+def forward_kinematics(q: np.ndarray, params: SwimmerParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Centroid ``x``, ``y`` [m] and heading [rad] of every link, each of shape ``(..., N)``.
+
+    Link ``i`` behind link ``i-1`` (towards the tail) has its centroid half a link behind the
+    joint between them along each: ``c_i = c_{i-1} - L/2 (e_{i-1} + e_i)``.
+    """
+    q = np.asarray(q, dtype=float)
+    th = link_headings(q, params)
+    h, b = 0.5 * params.link_length, params.base_link
+    x = q[..., 0:1] - h * _chain_offsets(np.cos(th), b)
+    y = q[..., 1:2] - h * _chain_offsets(np.sin(th), b)
+    return x, y, th
+
+
+def link_velocities(q: np.ndarray, qd: np.ndarray, params: SwimmerParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Centroid velocities ``vx``, ``vy`` [m/s] and angular velocities [rad/s] of every link, ``(..., N)``.
+
+    The time derivative of :func:`forward_kinematics` (``de/dt = omega n``).
+    """
+    q = np.asarray(q, dtype=float)
+    qd = np.asarray(qd, dtype=float)
+    th = link_headings(q, params)
+    om = link_headings(qd, params)
+    h, b = 0.5 * params.link_length, params.base_link
+    vx = qd[..., 0:1] + h * _chain_offsets(om * np.sin(th), b)
+    vy = qd[..., 1:2] - h * _chain_offsets(om * np.cos(th), b)
+    return vx, vy, om
+
+
+def _link_inertias(params: SwimmerParams, model: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per link, about its centroid on ``(u, w, omega)``: ``m_u``, ``m_w``, the coupling ``k`` and
+    the rotational inertia ``J`` (bodies and added mass; ``k = 0`` unless the added mass of the
+    outer links is referred to their inner joint, a point ``a = -+L/2`` along the axis, where
+    ``k = m_LL a`` and ``J = I + m_theta_theta + m_LL a^2``)."""
+    N, b = params.n_links, params.base_link
+    if model == "sc":
+        m, inertia = params.link_mass, params.link_inertia
+        mu = m + params.per_link("added_mass_axial")
+        m_ll = params.per_link("added_mass_transverse")
+        mw, it = m + m_ll, inertia + params.added_inertia
+    else:
+        e = params.pf_ellipse()
+        mu, mw, it = e["mass"] + e["added_axial"], e["mass"] + e["added_transverse"], e["inertia"] + e["added_rotational"]
+        m_ll = 0.0
+    a = np.zeros(N)
+    if model == "sc" and params.added_mass_origin == "inner_joint":
+        idx = np.arange(N)
+        a = np.where(idx < b, -0.5, np.where(idx > b, 0.5, 0.0)) * params.link_length
+    return np.full(N, mu), np.full(N, mw), m_ll * a, it + m_ll * a * a
+
+
+def kinetic_energy(params: SwimmerParams, q: np.ndarray, qd: np.ndarray, *, model: str = "sc") -> np.ndarray:
+    """Kinetic energy of the bodies and the fluid (added mass) [J], shape ``q.shape[:-1]``."""
+    mu, mw, k, J = _link_inertias(params, model)
+    q = np.asarray(q, dtype=float)
+    th = link_headings(q, params)
+    vx, vy, om = link_velocities(q, qd, params)
+    c, s = np.cos(th), np.sin(th)
+    u = c * vx + s * vy
+    w = c * vy - s * vx
+    return 0.5 * np.sum(mu * u * u + mw * w * w + 2.0 * k * w * om + J * om * om, axis=-1)
+
+
+def motor_limits(params: SwimmerParams, rate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Lowest and highest torque [N m] the joint motors can give at joint speed ``rate`` [rad/s]."""
+    rate = np.asarray(rate, dtype=float)
+    ts, wnl = params.stall_torque, params.no_load_speed
+    if params.motor_model == "dc":
+        return -ts * (1.0 + rate / wnl), ts * (1.0 - rate / wnl)
+    if params.motor_model == "symmetric":
+        lim = np.maximum(0.0, ts * (1.0 - np.abs(rate) / wnl))
+        return -lim, lim
+    return np.full(rate.shape, -np.inf), np.full(rate.shape, np.inf)
+
+
+def joint_torques(params: SwimmerParams, angle_desired: np.ndarray, rate_desired: np.ndarray, angle: np.ndarray,
+                  rate: np.ndarray) -> np.ndarray:
+    """The PD joint torques [N m] limited by the motor, from desired and actual joint angles [rad] and rates [rad/s]."""
+    rate = np.asarray(rate, dtype=float)
+    tau = -params.stiffness * (np.asarray(angle, dtype=float) - angle_desired) - params.damping * (rate - rate_desired)
+    lo, hi = motor_limits(params, rate)
+    return np.minimum(np.maximum(tau, lo), hi)

@@ -9,9 +9,11 @@ Prints medians and ratios:
 
 * a single 10-stroke SC simulation (Table I, rowing gait, default tolerances): the baseline is the
   same model written in plain numpy (``aquarom.swimmer.reference``, Newton-Euler with the joints as
-  constraints) under ``scipy.integrate.solve_ivp`` (RK45, same tolerances, restarted at the gait's
-  corners); the compiled path is ``aquarom.swimmer.simulate`` (end to end, result object included)
-  and its kernel alone;
+  constraints) under ``scipy.integrate.solve_ivp`` (``backend="reference"``: RK45, same tolerances,
+  restarted at the gait's corners); the compiled path is ``aquarom.swimmer.simulate`` (end to end,
+  result object included) and its kernel alone;
+* the three-link SC fast path (``aquarom.swimmer.kernels.sc3``, unrolled) against the generic N-link
+  path on the same simulations (the fast path is kept only while it pays at least 1.3x);
 * a batch of 1000 different Buehler gaits (random theta_O, theta_max, period, duty) per second, 1 and 2 threads;
 * the PF model, single and batch;
 * numba compile time (a cold cache, in a subprocess), reported apart;
@@ -35,8 +37,8 @@ import numpy as np  # noqa: E402
 from _timing import timed  # noqa: E402
 
 
-
 def cold_compile_seconds() -> float:
+    """Seconds to import, compile and run both models once with an empty numba cache (a subprocess)."""
     code = (
         "import time; t=time.perf_counter();"
         "from aquarom.swimmer import simulate, simulate_batch, TRIDENT;"
@@ -49,7 +51,8 @@ def cold_compile_seconds() -> float:
     return float(out.stdout.strip().splitlines()[-1])
 
 
-def random_gaits(n: int, seed: int = 0):
+def random_gaits(n: int, seed: int = 0) -> list:
+    """``n`` random Buehler rowing gaits (theta_O, theta_max, period, duty)."""
     from aquarom.swimmer import BuehlerGait
 
     rng = np.random.default_rng(seed)
@@ -62,15 +65,19 @@ def random_gaits(n: int, seed: int = 0):
     return out
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats and a 3-stroke accuracy reference")
     args = ap.parse_args(argv)
     quick = args.quick
 
+    from aquarom.integrate import Dopri5, ScipyIVP
     from aquarom.swimmer import GAITS, TRIDENT, simulate, simulate_batch
-    from aquarom.swimmer.models import _options, _pack, _run
+    from aquarom.swimmer.kernels.layout import PARAM
     from aquarom.swimmer.reference import kinetic_energy
+    from aquarom.swimmer.simulate import _Item, _pack, _run
+
+    reference = ScipyIVP(method="RK45")
 
     print(f"python {sys.version.split()[0]}, {os.cpu_count()} cores; medians of repeated runs")
     print("numba cold compile (fresh cache, subprocess): ", end="", flush=True)
@@ -82,28 +89,43 @@ def main(argv=None) -> int:
     simulate_batch(TRIDENT, random_gaits(4), threads=2)
 
     print("\n== single 10-stroke SC simulation (Table I, rowing, rtol 1e-6, atol 1e-9) ==")
-    base = timed(lambda: simulate(TRIDENT, "rowing", solver="scipy:RK45"), 1 if quick else 3)[0]
+    base = timed(lambda: simulate(TRIDENT, "rowing", backend="reference", solver=reference), 1 if quick else 3)[0]
     comp = timed(lambda: simulate(TRIDENT, "rowing"), 20 if quick else 100)[0]
-    pk = _pack("sc", [(TRIDENT, GAITS["rowing"], 13.8, 10)])
-    opts = _options(1e-6, 1e-9, 0.0, 0.0, 200_000, 1e6)
+    pk = _pack("sc", [_Item(TRIDENT, GAITS["rowing"], 13.8, 10.0, 1001)])
+    opts = Dopri5()
     kern = timed(lambda: _run("sc", pk, 100, opts, 1, keep=False), 20 if quick else 100)[0]
-    r_base = simulate(TRIDENT, "rowing", solver="scipy:RK45")
+    r_base = simulate(TRIDENT, "rowing", backend="reference", solver=reference)
     r_comp = simulate(TRIDENT, "rowing")
     print(f"baseline numpy + solve_ivp RK45 : {base * 1e3:9.1f} ms   ({r_base.info['nfev']} evaluations)")
     print(f"compiled simulate() end to end  : {comp * 1e3:9.3f} ms   ({r_comp.info['nfev']} evaluations)"
           f"   ratio {base / comp:7.0f}x  (target >= 500x)")
     print(f"compiled kernel alone           : {kern * 1e3:9.3f} ms   ratio {base / kern:7.0f}x")
 
+    print("\n== three-link SC fast path (kernels.sc3) against the generic N-link path (kernels.sc), kernel alone ==")
+    pk_gen = _pack("sc", [_Item(TRIDENT, GAITS["rowing"], 13.8, 10.0, 1001)])
+    pk_gen.P[:, PARAM.generic] = 1.0
+    gen = timed(lambda: _run("sc", pk_gen, 100, opts, 1, keep=False), 20 if quick else 100)[0]
+    print(f"rowing, 10 strokes: fast {kern * 1e3:.3f} ms, generic {gen * 1e3:.3f} ms   ratio {gen / kern:.2f}x"
+          "  (kept while >= 1.3x)")
+    few = random_gaits(100 if quick else 300, seed=1)
+    pk_many = _pack("sc", [_Item(TRIDENT, g, 10 * g.period, 10.0, 1001) for g in few])
+    fast_many = timed(lambda: _run("sc", pk_many, 100, opts, 1, keep=False), 1 if quick else 3)[0]
+    pk_many.P[:, PARAM.generic] = 1.0
+    gen_many = timed(lambda: _run("sc", pk_many, 100, opts, 1, keep=False), 1 if quick else 3)[0]
+    print(f"{len(few)} Buehler gaits, 1 thread: fast {fast_many:.3f} s, generic {gen_many:.3f} s   "
+          f"ratio {gen_many / fast_many:.2f}x")
+
     print("\n== batch: 1000 different Buehler gaits, 10 strokes, SC ==")
     gaits = random_gaits(1000)
     for threads in (1, 2):
-        t = timed(lambda: simulate_batch(TRIDENT, gaits, threads=threads), 1 if quick else 3)[0]
+        t = timed(lambda threads=threads: simulate_batch(TRIDENT, gaits, threads=threads), 1 if quick else 3)[0]
         print(f"threads={threads}: {1000 / t:7.0f} simulations/s   ({t:.2f} s)" + ("   (target >= 1500/s)" if threads == 2
                                                                                else ""))
 
     print("\n== PF model ==")
     pf_single = timed(lambda: simulate(TRIDENT, "sinusoid", model="pf"), 20 if quick else 100)[0]
-    pf_base = timed(lambda: simulate(TRIDENT, "sinusoid", model="pf", solver="scipy:RK45"), 1 if quick else 3)[0]
+    pf_base = timed(lambda: simulate(TRIDENT, "sinusoid", model="pf", backend="reference", solver=reference),
+                    1 if quick else 3)[0]
     print(f"single 10-stroke PF sinusoid: compiled {pf_single * 1e3:.3f} ms, numpy + solve_ivp {pf_base * 1e3:.1f} ms,"
           f" ratio {pf_base / pf_single:.0f}x")
     t = timed(lambda: simulate_batch(TRIDENT, gaits, model="pf", threads=2), 1 if quick else 3)[0]
@@ -112,7 +134,8 @@ def main(argv=None) -> int:
     print("\n== accuracy at the default tolerances vs scipy DOP853 (rtol 1e-12) on the numpy implementation ==")
     strokes = 3 if quick else 10
     for gait in ("rowing", "sinusoid", "z-turn"):
-        ref = simulate(TRIDENT, gait, strokes=strokes, solver="scipy:DOP853", rtol=1e-12, atol=1e-14)
+        ref = simulate(TRIDENT, gait, strokes=strokes, backend="reference",
+                       solver=ScipyIVP(method="DOP853", rtol=1e-12, atol=1e-14))
         got = simulate(TRIDENT, gait, strokes=strokes)
         d0 = np.array([ref.metrics["forward_displacement_m"], ref.metrics["lateral_displacement_m"]])
         d1 = np.array([got.metrics["forward_displacement_m"], got.metrics["lateral_displacement_m"]])
@@ -123,7 +146,7 @@ def main(argv=None) -> int:
     print("\n== energy balance: max |W_joints - dT - E_drag| / W+ over the run ==")
     for gait in ("rowing", "sinusoid", "limping-turn", "z-turn"):
         for rtol, atol in ((1e-6, 1e-9), (1e-10, 1e-12)):
-            r = simulate(TRIDENT, gait, rtol=rtol, atol=atol)
+            r = simulate(TRIDENT, gait, solver=Dopri5(rtol=rtol, atol=atol))
             n = 5
             T = kinetic_energy(TRIDENT, r.states[:, :n], r.states[:, n: 2 * n])
             res = np.max(np.abs(r["net_work"] - (T - T[0]) - r["drag_dissipation"])) / r["positive_work"][-1]

@@ -5,41 +5,45 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 import pytest
 
 from aquarom.integrate import dopri5 as dp
+from aquarom.integrate.numba_settings import kernel
+from aquarom.results import Reason
+
+# the test vector fields are compiled like the library's, without the on-disk cache
+jit = kernel(cache=False)
 
 
-@nb.njit
+@jit
 def quintic(t, y, a, out):
     out[0] = 5.0 * t**4 - 3.0 * t**2 + 1.0
 
 
-@nb.njit
+@jit
 def quartic(t, y, a, out):
     out[0] = 4.0 * t**3 - 3.0 * t**2 + 1.0
 
 
-@nb.njit
+@jit
 def oscillator(t, y, a, out):
     out[0] = y[1]
     out[1] = -a[0] * a[0] * y[0]
 
 
-@nb.njit
+@jit
 def piecewise(t, y, a, out):
     # slope 1 before t = 1, -2 after: a kink in time
     out[0] = 1.0 if t < 1.0 else -2.0
 
 
-@nb.njit
+@jit
 def riccati(t, y, a, out):
     out[0] = y[0] * y[0]  # y = 1/(1 - t): blows up at t = 1
 
 
-@nb.njit
+@jit
 def sqrt_field(t, y, a, out):
     out[0] = math.sqrt(1.0 - t)  # NaN beyond t = 1
 
@@ -91,24 +95,25 @@ def test_breakpoint_restart_is_exact_and_cheaper():
 
 def test_blow_up_fails_with_reason_and_time():
     sol = dp.solve(riccati, (0.0, 3.0), [1.0], max_abs=1e6)
-    assert sol.status == dp.BLOW_UP and not sol.success
+    assert sol.status == dp.BLOW_UP and not sol.success and sol.reason is Reason.BLOW_UP
     assert "blew up" in sol.message and 0.99 < sol.t_reached < 1.0
+    assert sol.message.endswith(Reason.BLOW_UP.hint)
     assert f"{sol.t_reached:.6g}" in sol.message
 
 
 def test_nan_fails_with_reason():
     sol = dp.solve(sqrt_field, (0.0, 3.0), [0.0])
-    assert sol.status == dp.NON_FINITE
+    assert sol.status == dp.NON_FINITE and sol.reason is Reason.NON_FINITE
     assert "NaN" in sol.message and abs(sol.t_reached - 1.0) < 1e-6
 
 
 def test_step_budget():
     sol = dp.solve(oscillator, (0.0, 1000.0), [1.0, 0.0], [1.0], max_steps=50)
-    assert sol.status == dp.MAX_STEPS and sol.nstep == 50
-    assert "maximum number of steps" in sol.message
+    assert sol.status == dp.MAX_STEPS and sol.nstep == 50 and sol.reason is Reason.MAX_STEPS
+    assert "maximum number of steps" in sol.message and Reason.MAX_STEPS.hint in sol.message
 
 
-@nb.njit
+@jit
 def _cut_driver(t_cut, rtol):
     # y' = cos(t): integrate to 2 with an event at t_cut, after which the field changes to y' = 0
     W, wf, wi = dp.workspace(1)
@@ -144,3 +149,29 @@ def test_cut_at_event_restarts_there():
 def test_bad_span_is_refused():
     with pytest.raises(ValueError, match="t_end > t0"):
         dp.solve(oscillator, (1.0, 1.0), [1.0, 0.0], [1.0])
+
+
+def test_status_codes_are_the_reasons():
+    for code, reason in ((dp.SUCCESS, Reason.SUCCESS), (dp.MAX_STEPS, Reason.MAX_STEPS),
+                         (dp.STEP_UNDERFLOW, Reason.STEP_UNDERFLOW), (dp.NON_FINITE, Reason.NON_FINITE),
+                         (dp.BLOW_UP, Reason.BLOW_UP)):
+        assert code == int(reason) and dp.reason_of(code) is reason
+    assert dp.reason_of(dp.RUNNING) is Reason.SOLVER_ERROR
+    assert dp.status_message(dp.SUCCESS, 1.0) == "success"
+    msg = dp.status_message(dp.STEP_UNDERFLOW, 1.25)
+    assert msg.startswith("step size underflow at t = 1.25 s") and msg.endswith(Reason.STEP_UNDERFLOW.hint)
+    assert dp.status_message(dp.STEP_UNDERFLOW, 1.25, hint=False) == "step size underflow at t = 1.25 s"
+
+
+def test_every_compiled_function_follows_the_numba_policy():
+    from numba.core.registry import CPUDispatcher
+
+    from aquarom.integrate.numba_settings import JIT_OPTIONS
+
+    found = [v for v in vars(dp).values() if isinstance(v, CPUDispatcher)]
+    assert len(found) >= 10
+    for f in found:
+        assert not f.targetoptions.get("fastmath"), f
+        assert f.targetoptions.get("nogil") and f.targetoptions.get("error_model") == JIT_OPTIONS["error_model"]
+        if f is not dp._drive:  # it takes a compiled function as an argument: numba cannot cache it
+            assert f._cache.__class__.__name__ == "FunctionCache", f

@@ -222,7 +222,7 @@ _leaf = kernel(_nrt=False)
 
 
 @kernel
-def workspace(n):
+def workspace(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Allocate the work arrays for a system of ``n`` states: ``(W, wf, wi)``."""
     W = np.zeros((N_ROWS, n))
     wf = np.zeros(N_WF)
@@ -231,7 +231,8 @@ def workspace(n):
 
 
 @_leaf
-def start(W, wf, wi, t0, t_end, y0, rtol, atol, h0, hmax, max_steps, max_abs):
+def start(W: np.ndarray, wf: np.ndarray, wi: np.ndarray, t0: float, t_end: float, y0: np.ndarray, rtol: float,
+          atol: np.ndarray, h0: float, hmax: float, max_steps: int, max_abs: float) -> None:
     """Initialise an integration of ``y' = f(t, y)`` from ``(t0, y0)`` to ``t_end``.
 
     ``atol`` is an array of one absolute tolerance per state (``inf`` leaves a state
@@ -264,14 +265,14 @@ def start(W, wf, wi, t0, t_end, y0, rtol, atol, h0, hmax, max_steps, max_abs):
 
 
 @_leaf
-def _nudge(t):
+def _nudge(t: float) -> float:
     # a few units in the last place: moves an evaluation off a breakpoint into the
     # piece being integrated (negligible for a smooth field)
     return 4.0 * _EPS * max(1.0, abs(t))
 
 
 @_leaf
-def _set_segment(wf, wi, bp):
+def _set_segment(wf: np.ndarray, wi: np.ndarray, bp: np.ndarray) -> None:
     """Choose the segment [t, next breakpoint or t_end] starting at wf[T]."""
     t = wf[T]
     k = wi[BP_IDX]
@@ -291,7 +292,7 @@ def _set_segment(wf, wi, bp):
 
 
 @_leaf
-def _fail(wf, wi, code):
+def _fail(wf: np.ndarray, wi: np.ndarray, code: int) -> int:
     wi[STATUS] = code
     wi[PHASE] = _P_DONE
     wi[PENDING] = 0
@@ -299,7 +300,7 @@ def _fail(wf, wi, code):
 
 
 @_leaf
-def prepare(W, wf, wi, bp):
+def prepare(W: np.ndarray, wf: np.ndarray, wi: np.ndarray, bp: np.ndarray) -> int:
     """Set up the next trial step. Returns NEED_RHS (evaluate ``f(T_EVAL, W[ARG])`` into
     ``W[wi[SLOT]]`` and call again), STEP (run :func:`stage` 1..6) or FINISHED."""
     n = W.shape[1]
@@ -377,7 +378,7 @@ def prepare(W, wf, wi, bp):
 
 
 @_leaf
-def stage(W, wf, wi, s):
+def stage(W: np.ndarray, wf: np.ndarray, wi: np.ndarray, s: int) -> None:
     """Put the argument of stage ``s`` (1..6) of the trial step in ``W[ARG]`` and its time
     in ``wf[T_EVAL]``; the caller writes ``f`` into ``W[K0 + s]``. Stage 6 also forms
     the 5th-order solution ``W[YNEW]`` (its derivative is the FSAL ``k7``)."""
@@ -425,7 +426,7 @@ def stage(W, wf, wi, s):
 
 
 @_leaf
-def finish(W, wf, wi):
+def finish(W: np.ndarray, wf: np.ndarray, wi: np.ndarray) -> bool:
     """Error estimate and step-size control of the trial step. True if it was accepted
     (then it awaits :func:`commit` or :func:`cut`), False if rejected (call :func:`prepare`)."""
     n = W.shape[1]
@@ -487,7 +488,7 @@ def finish(W, wf, wi):
 
 
 @_leaf
-def dense_value(W, wf, i, t):
+def dense_value(W: np.ndarray, wf: np.ndarray, i: int, t: float) -> float:
     """Component ``i`` of the dense-output solution of the step awaiting commit, at ``t``."""
     th = (t - wf[T]) / wf[H]
     th1 = 1.0 - th
@@ -495,7 +496,8 @@ def dense_value(W, wf, i, t):
 
 
 @_leaf
-def _write_outputs(W, wf, wi, t_out, y_out, t_hi, exact_end):
+def _write_outputs(W: np.ndarray, wf: np.ndarray, wi: np.ndarray, t_out: np.ndarray, y_out: np.ndarray,
+                   t_hi: float, exact_end: bool) -> None:
     """Fill y_out rows for t_out in (T, t_hi] from the dense output of the pending step."""
     n = W.shape[1]
     j = wi[OUT_IDX]
@@ -517,7 +519,7 @@ def _write_outputs(W, wf, wi, t_out, y_out, t_hi, exact_end):
 
 
 @_leaf
-def commit(W, wf, wi, t_out, y_out):
+def commit(W: np.ndarray, wf: np.ndarray, wi: np.ndarray, t_out: np.ndarray, y_out: np.ndarray) -> None:
     """Accept the pending step (no-op if there is none, e.g. after :func:`cut`)."""
     if wi[PENDING] == 0:
         return
@@ -553,7 +555,7 @@ def commit(W, wf, wi, t_out, y_out):
 
 
 @_leaf
-def _write_initial(W, wf, wi, t_out, y_out):
+def _write_initial(W: np.ndarray, wf: np.ndarray, wi: np.ndarray, t_out: np.ndarray, y_out: np.ndarray) -> None:
     n = W.shape[1]
     j = wi[OUT_IDX]
     tol = 4.0 * _EPS * max(1.0, abs(wf[T0]))
@@ -565,7 +567,7 @@ def _write_initial(W, wf, wi, t_out, y_out):
 
 
 @_leaf
-def cut(W, wf, wi, t_cut, t_out, y_out):
+def cut(W: np.ndarray, wf: np.ndarray, wi: np.ndarray, t_cut: float, t_out: np.ndarray, y_out: np.ndarray) -> None:
     """Accept the pending step only up to ``t_cut`` in ``(T, T_NEW)`` and restart there
     (an event). A ``t_cut`` at or beyond ``T_NEW`` accepts the whole step."""
     if wi[PENDING] == 0:

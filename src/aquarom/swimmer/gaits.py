@@ -120,7 +120,8 @@ class Gait:
         """Largest commanded ``|joint angle|`` [rad] over all time."""
         raise NotImplementedError
 
-    def evaluate(self, t, n_joints: int, t_piece=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def evaluate(self, t: float | np.ndarray | list[float], n_joints: int,
+                 t_piece: float | np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Desired angles, rates and accelerations, each of shape ``(len(t), n_joints)``.
 
         A plain numpy implementation, independent of the compiled one (tests compare them).
@@ -350,7 +351,8 @@ class JointTrajectory(Gait):
 
     # -- constructors -------------------------------------------------------------
     @classmethod
-    def from_samples(cls, t, angles, *, stroke_period: float | None = None, interpolation: str = "cubic",
+    def from_samples(cls, t: np.ndarray | list[float], angles: np.ndarray | list[list[float]], *,
+                     stroke_period: float | None = None, interpolation: str = "cubic",
                      periodic: bool = False) -> JointTrajectory:
         """From sampled joint angles [rad] at times ``t`` [s] (``t[0] = 0``).
 
@@ -590,7 +592,7 @@ GAITS.register(
 )
 
 
-def gait_array(template: Params, **fields) -> list:
+def gait_array(template: Params, **fields: Any) -> list[Any]:
     """Gaits (or any parameter sets) varying some fields of ``template``, for :func:`simulate_batch`.
 
     Each keyword is an array-like of values in SI units; they are broadcast together

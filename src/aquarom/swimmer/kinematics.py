@@ -20,7 +20,7 @@ import numpy as np
 from .params import SwimmerParams
 
 __all__ = ["heading_map", "link_headings", "forward_kinematics", "link_velocities", "kinetic_energy",
-           "joint_torques", "motor_limits"]
+           "chain_outputs", "joint_torques", "motor_limits"]
 
 
 @functools.lru_cache(maxsize=32)
@@ -45,11 +45,39 @@ def link_headings(q: np.ndarray, params: SwimmerParams) -> np.ndarray:
 
 
 def _chain_offsets(v: np.ndarray, base: int) -> np.ndarray:
-    """``O_i`` with ``O_base = 0`` and ``O_i - O_{i-1} = v_{i-1} + v_i``: the offset of link i's
-    centroid from the base's, along the chain, in units of half a link (``v`` per link)."""
-    steps = np.cumsum(v[..., :-1] + v[..., 1:], axis=-1)
-    cum = np.concatenate([np.zeros(v.shape[:-1] + (1,)), steps], axis=-1)
-    return cum - cum[..., base: base + 1]
+    """``O`` with ``O[base] = 0`` and ``O[i] - O[i-1] = v[i-1] + v[i]`` along axis 0 (one row per link):
+    the offset of link i's centroid from the base's, in units of half a link."""
+    out = np.empty_like(v)
+    out[0] = 0.0
+    np.cumsum(v[:-1] + v[1:], axis=0, out=out[1:])
+    out -= out[base]
+    return out
+
+
+class _Chain:
+    """Headings, their cosines and sines, centroids and (given rates) velocities of every link, for
+    states ``q`` of any leading shape, computed once; arrays are ``(N, m)``, one row per link."""
+
+    def __init__(self, q: np.ndarray, params: SwimmerParams, qd: np.ndarray | None = None):
+        q = np.asarray(q, dtype=float)
+        self.lead = q.shape[:-1]
+        Q = q.reshape(-1, q.shape[-1]).T
+        C = heading_map(params.n_links, params.base_link)
+        h, b = 0.5 * params.link_length, params.base_link
+        self.th = Q[2] + C @ Q[3:]
+        self.c, self.s = np.cos(self.th), np.sin(self.th)
+        self.x = Q[0] - h * _chain_offsets(self.c, b)
+        self.y = Q[1] - h * _chain_offsets(self.s, b)
+        if qd is not None:
+            V = np.asarray(qd, dtype=float).reshape(-1, q.shape[-1]).T
+            self.om = V[2] + C @ V[3:]
+            # d/dt e = omega n, n = (-sin, cos)
+            self.vx = V[0] + h * _chain_offsets(self.om * self.s, b)
+            self.vy = V[1] - h * _chain_offsets(self.om * self.c, b)
+
+    def out(self, a: np.ndarray) -> np.ndarray:
+        """``a`` (one row per link) back in the callers' shape ``(..., N)``."""
+        return a.T.reshape(self.lead + (a.shape[0],))
 
 
 def forward_kinematics(q: np.ndarray, params: SwimmerParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -58,12 +86,8 @@ def forward_kinematics(q: np.ndarray, params: SwimmerParams) -> tuple[np.ndarray
     Link ``i`` behind link ``i-1`` (towards the tail) has its centroid half a link behind the
     joint between them along each: ``c_i = c_{i-1} - L/2 (e_{i-1} + e_i)``.
     """
-    q = np.asarray(q, dtype=float)
-    th = link_headings(q, params)
-    h, b = 0.5 * params.link_length, params.base_link
-    x = q[..., 0:1] - h * _chain_offsets(np.cos(th), b)
-    y = q[..., 1:2] - h * _chain_offsets(np.sin(th), b)
-    return x, y, th
+    ch = _Chain(q, params)
+    return ch.out(ch.x), ch.out(ch.y), ch.out(ch.th)
 
 
 def link_velocities(q: np.ndarray, qd: np.ndarray, params: SwimmerParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -71,14 +95,8 @@ def link_velocities(q: np.ndarray, qd: np.ndarray, params: SwimmerParams) -> tup
 
     The time derivative of :func:`forward_kinematics` (``de/dt = omega n``).
     """
-    q = np.asarray(q, dtype=float)
-    qd = np.asarray(qd, dtype=float)
-    th = link_headings(q, params)
-    om = link_headings(qd, params)
-    h, b = 0.5 * params.link_length, params.base_link
-    vx = qd[..., 0:1] + h * _chain_offsets(om * np.sin(th), b)
-    vy = qd[..., 1:2] - h * _chain_offsets(om * np.cos(th), b)
-    return vx, vy, om
+    ch = _Chain(q, params, qd)
+    return ch.out(ch.vx), ch.out(ch.vy), ch.out(ch.om)
 
 
 def _link_inertias(params: SwimmerParams, model: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -105,14 +123,26 @@ def _link_inertias(params: SwimmerParams, model: str) -> tuple[np.ndarray, np.nd
 
 def kinetic_energy(params: SwimmerParams, q: np.ndarray, qd: np.ndarray, *, model: str = "sc") -> np.ndarray:
     """Kinetic energy of the bodies and the fluid (added mass) [J], shape ``q.shape[:-1]``."""
-    mu, mw, k, J = _link_inertias(params, model)
-    q = np.asarray(q, dtype=float)
-    th = link_headings(q, params)
-    vx, vy, om = link_velocities(q, qd, params)
-    c, s = np.cos(th), np.sin(th)
-    u = c * vx + s * vy
-    w = c * vy - s * vx
-    return 0.5 * np.sum(mu * u * u + mw * w * w + 2.0 * k * w * om + J * om * om, axis=-1)
+    return _kinetic_energy(params, _Chain(q, params, qd), model)
+
+
+def _kinetic_energy(params: SwimmerParams, ch: _Chain, model: str) -> np.ndarray:
+    mu, mw, k, J = (a[:, None] for a in _link_inertias(params, model))
+    u = ch.c * ch.vx + ch.s * ch.vy
+    w = ch.c * ch.vy - ch.s * ch.vx
+    T = 0.5 * np.sum(mu * u * u + mw * w * w + 2.0 * k * w * ch.om + J * ch.om * ch.om, axis=0)
+    return T.reshape(ch.lead)
+
+
+def chain_outputs(params: SwimmerParams, q: np.ndarray,
+                  qd: np.ndarray | None = None, *, model: str = "sc") -> dict[str, np.ndarray]:
+    """The link poses ``link_x``, ``link_y``, ``link_theta`` (``(..., N)``) and, given the rates,
+    the ``kinetic_energy`` (``(...)``) of states ``q``: the chain computed once for all of them."""
+    ch = _Chain(q, params, qd)
+    out = {"link_x": ch.out(ch.x), "link_y": ch.out(ch.y), "link_theta": ch.out(ch.th)}
+    if qd is not None:
+        out["kinetic_energy"] = _kinetic_energy(params, ch, model)
+    return out
 
 
 def motor_limits(params: SwimmerParams, rate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -13,7 +13,7 @@ from ..contract import deprecated
 from ..errors import ParameterError
 from ..results import SimResult
 from .gaits import Gait
-from .kinematics import forward_kinematics, joint_torques, kinetic_energy
+from .kinematics import chain_outputs, joint_torques
 from .params import SwimmerParams
 
 __all__ = ["SwimResult", "state_names", "trajectory_outputs", "MODEL_IDS"]
@@ -41,17 +41,20 @@ def trajectory_outputs(params: SwimmerParams, gait: Gait, model: str, t: np.ndar
     kinetic energy at the samples ``t`` of the states ``y``; with their units."""
     nj = params.n_joints
     th_d, thd_d, _ = gait.evaluate(t, nj)
+    n = nj + 3
     if model == "sc":
-        q = y[:, : nj + 3]
+        q, qd = y[:, :n], y[:, n: 2 * n]
         joint = q[:, 3:]
+        chain = chain_outputs(params, q, qd)
     else:
         joint = th_d
-        q = np.concatenate([y[:, :3], joint], axis=1)
-    lx, ly, lth = forward_kinematics(q, params)
+        q, qd = np.concatenate([y[:, :3], joint], axis=1), None
+        chain = chain_outputs(params, q)
+    lx, ly = chain["link_x"], chain["link_y"]
     out = {
         "link_x": lx,
         "link_y": ly,
-        "link_theta": lth,
+        "link_theta": chain["link_theta"],
         "joint_angle": joint,
         "joint_angle_desired": th_d,
         "com_x": lx.mean(axis=1),
@@ -59,13 +62,11 @@ def trajectory_outputs(params: SwimmerParams, gait: Gait, model: str, t: np.ndar
     }
     units = {"link_x": "m", "link_y": "m", "link_theta": "rad", "joint_angle": "rad", "joint_angle_desired": "rad",
              "com_x": "m", "com_y": "m"}
-    if model == "sc":
-        n = nj + 3
-        qd = y[:, n: 2 * n]
+    if qd is not None:
         tau = joint_torques(params, th_d, thd_d, joint, qd[:, 3:])
         out["joint_torque"] = tau
         out["joint_power"] = np.sum(tau * qd[:, 3:], axis=1)
-        out["kinetic_energy"] = kinetic_energy(params, q, qd, model="sc")
+        out["kinetic_energy"] = chain["kinetic_energy"]
         units.update({"joint_torque": "N m", "joint_power": "W", "kinetic_energy": "J"})
     return out, units
 

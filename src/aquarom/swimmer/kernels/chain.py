@@ -18,20 +18,20 @@ from .layout import N_SROWS, PARAM, SOURCE_ID, SROW
 
 
 @kernel
-def built_from():
+def built_from() -> int:
     """The :data:`~aquarom.swimmer.kernels.layout.SOURCE_ID` this module was compiled with."""
     return SOURCE_ID
 
 
 @kernel
-def alloc_ws(N):
+def alloc_ws(N: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Scratch arrays of one simulation: ``(S, M, Lfactor)``."""
     n = N + 2
     return np.zeros((N_SROWS, n)), np.zeros((n, n)), np.zeros((n, n))
 
 
 @leaf
-def chain(S, P):
+def chain(S: np.ndarray, P: np.ndarray) -> None:
     """Headings, their cos/sin, angular velocities, centroids, joints and the
     velocity-product centroid accelerations of every link (rows of ``S``), from the
     generalised coordinates in ``S[SROW.q]`` and velocities in ``S[SROW.qd]``.
@@ -78,7 +78,7 @@ def chain(S, P):
 
 
 @leaf
-def link_jacobian(P, S, i):
+def link_jacobian(P: np.ndarray, S: np.ndarray, i: int) -> tuple[int, int]:
     """Link-frame Jacobian rows of link i (SROW.ju along, SROW.jn across, SROW.jw angular) on its
     active columns ``{0, 1, 2} U [3 + j0, 3 + j0 + cnt)``; returns ``(j0, cnt)``."""
     b = int(P[PARAM.base_link])
@@ -117,7 +117,7 @@ def link_jacobian(P, S, i):
 
 
 @leaf
-def dynamics(S, M, P, with_bias):
+def dynamics(S: np.ndarray, M: np.ndarray, P: np.ndarray, with_bias: bool) -> float:
     """Assemble the mass matrix ``M`` and ``Q - h`` (row SROW.rhs) without joint torques.
 
     Returns the drag dissipation [W]. ``with_bias=False`` assembles ``M`` only.

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ...integrate.numba_settings import kernel
 from .layout import GAIT, KIND_BUEHLER, KIND_SINUSOID, MOTOR_DC, MOTOR_SYMMETRIC, PARAM, SOURCE_ID
 
@@ -18,7 +20,7 @@ leaf = kernel(_nrt=False)
 
 
 @kernel
-def built_from():
+def built_from() -> int:
     """The :data:`~aquarom.swimmer.kernels.layout.SOURCE_ID` this module was compiled with."""
     return SOURCE_ID
 
@@ -29,7 +31,7 @@ def built_from():
 
 
 @leaf
-def gait_eval(G, ppk, ppc, j, t, tp):
+def gait_eval(G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray, j: int, t: float, tp: float) -> tuple[float, float, float]:
     """Desired angle, rate, acceleration of joint ``j`` at ``t`` (piece chosen from ``tp``)."""
     kind = G[j, GAIT.kind]
     if kind == KIND_SINUSOID:
@@ -77,7 +79,7 @@ def gait_eval(G, ppk, ppc, j, t, tp):
 
 
 @leaf
-def segment_lines(G, tp, lines):
+def segment_lines(G: np.ndarray, tp: float, lines: np.ndarray) -> None:
     """For the segment containing ``tp``: Buehler joints follow a straight line ``a + r t``;
     ``lines[j] = (1, a, r)`` then, ``(0, 0, 0)`` for joints that need :func:`gait_eval`."""
     for j in range(G.shape[0]):
@@ -108,7 +110,7 @@ def segment_lines(G, tp, lines):
 
 
 @leaf
-def motor_torque(tau_pd, w, P):
+def motor_torque(tau_pd: float, w: float, P: np.ndarray) -> float:
     """Clip the PD torque to what the motor can give at joint speed ``w``."""
     mm = int(P[PARAM.motor])
     if mm == MOTOR_DC:
@@ -124,7 +126,7 @@ def motor_torque(tau_pd, w, P):
 
 
 @leaf
-def motor_bounds(P, w):
+def motor_bounds(P: np.ndarray, w: float) -> tuple[float, float]:
     """Lowest and highest torque the motor can give at joint speed ``w``."""
     mm = int(P[PARAM.motor])
     ts = P[PARAM.stall_torque]
@@ -138,7 +140,7 @@ def motor_bounds(P, w):
 
 
 @leaf
-def torque_mode(P, tau_pd, w):
+def torque_mode(P: np.ndarray, tau_pd: float, w: float) -> int:
     """Branch of the motor clip: 0 unsaturated, +1 at the upper bound, -1 at the lower bound."""
     lo, hi = motor_bounds(P, w)
     if tau_pd > hi:
@@ -149,7 +151,7 @@ def torque_mode(P, tau_pd, w):
 
 
 @leaf
-def mode_torque(P, mode, tau_pd, w):
+def mode_torque(P: np.ndarray, mode: int, tau_pd: float, w: float) -> float:
     """Torque on a given branch of the clip, extended smoothly beyond it (for the integrator)."""
     if mode == 0:
         return tau_pd
@@ -158,14 +160,16 @@ def mode_torque(P, mode, tau_pd, w):
 
 
 @leaf
-def pd_torque(P, G, ppk, ppc, j, t, tp, phi, phid):
+def pd_torque(P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray, j: int, t: float, tp: float,
+              phi: float, phid: float) -> float:
     """The unlimited PD torque of joint ``j`` at joint angle ``phi`` and rate ``phid``."""
     thd, thdd, _ = gait_eval(G, ppk, ppc, j, t, tp)
     return -P[PARAM.stiffness] * (phi - thd) - P[PARAM.damping] * (phid - thdd)
 
 
 @leaf
-def fast_pd_torque(P, G, ppk, ppc, lines, j, t, tp, phi, phid):
+def fast_pd_torque(P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray, lines: np.ndarray, j: int,
+                   t: float, tp: float, phi: float, phid: float) -> float:
     """:func:`pd_torque`, reading a Buehler joint's command from :func:`segment_lines`."""
     if lines[j, 0] == 1.0:
         r = lines[j, 2]
@@ -179,7 +183,7 @@ def fast_pd_torque(P, G, ppk, ppc, lines, j, t, tp, phi, phid):
 
 
 @leaf
-def cp_offset(P, i):
+def cp_offset(P: np.ndarray, i: int) -> float:
     """Signed distance [m] from link i's centroid to its centre of pressure, along the link axis."""
     b = int(P[PARAM.base_link])
     f = P[PARAM.center_of_pressure]
@@ -194,7 +198,7 @@ _GL = 0.5 / math.sqrt(3.0)  # 2-point Gauss-Legendre nodes at the centre +- _GL 
 
 
 @leaf
-def strip_drag(w, om, length, c):
+def strip_drag(w: float, om: float, length: float, c: float) -> tuple[float, float, float]:
     """Strip-theory transverse drag of a link: force, moment about the centroid, dissipation.
 
     ``-(c/L) int w(s)|w(s)| ds`` over ``s`` in [-L/2, L/2] with ``w(s) = w + om s``, split at the
@@ -235,7 +239,7 @@ def strip_drag(w, om, length, c):
 
 
 @leaf
-def ldl_solve(A, L, S, rb, rx, m):
+def ldl_solve(A: np.ndarray, L: np.ndarray, S: np.ndarray, rb: int, rx: int, m: int) -> bool:
     """Solve ``A[:m,:m] x = S[rb, :m]`` into ``S[rx]`` by LDL^T, for symmetric positive definite A.
 
     ``L`` is scratch: below the diagonal the unit factor L, above it L*D, on it 1/D.

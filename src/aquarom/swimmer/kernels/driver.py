@@ -29,19 +29,19 @@ from .sc3 import sc_rhs3
 
 
 @kernel
-def built_from():
+def built_from() -> int:
     """The :data:`~aquarom.swimmer.kernels.layout.SOURCE_ID` this module was compiled with."""
     return SOURCE_ID
 
 
 @kernel
-def _n_states(model, n_links):
+def _n_states(model: int, n_links: int) -> int:
     """State size: SC ``[q, qdot, W+, W, E_drag]`` = 2(N+2)+3; PF ``[x, y, theta]`` = 3."""
     return 2 * (n_links + 2) + 3 if model == MODEL_SC else 3
 
 
 @kernel
-def uniform_grid(t_end, n_out):
+def uniform_grid(t_end: float, n_out: int) -> np.ndarray:
     """``n_out`` equally spaced times from 0 to ``t_end`` (the last exactly ``t_end``)."""
     t = np.empty(n_out)
     for k in range(n_out):
@@ -51,7 +51,8 @@ def uniform_grid(t_end, n_out):
 
 
 @leaf
-def initial_state(model, P, G, ppk, ppc, bp, y0):
+def initial_state(model: int, P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray, bp: np.ndarray,
+                  y0: np.ndarray) -> None:
     """Start at the origin, heading 0, joints at the commanded angles, at rest."""
     N = int(P[PARAM.n_links])
     for k in range(y0.size):
@@ -64,7 +65,9 @@ def initial_state(model, P, G, ppk, ppc, bp, y0):
 
 
 @kernel
-def run_one(model, P, G, ppk, ppc, t_end, bp, t_out, rtol, atol, h0, hmax, max_steps, max_abs, y_out, info):
+def run_one(model: int, P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray, t_end: float,
+            bp: np.ndarray, t_out: np.ndarray, rtol: float, atol: float, h0: float, hmax: float, max_steps: int,
+            max_abs: float, y_out: np.ndarray, info: np.ndarray) -> int:
     """Integrate one simulation; fill ``y_out`` at ``t_out``; return the status code.
 
     SC: the motor clip is handled as events -- between switches every joint stays on one
@@ -170,7 +173,7 @@ def run_one(model, P, G, ppk, ppc, t_end, bp, t_out, rtol, atol, h0, hmax, max_s
 
 
 @leaf
-def piece_of(bp, t, t_end, k):
+def piece_of(bp: np.ndarray, t: float, t_end: float, k: int) -> tuple[float, int]:
     """Midpoint of the breakpoint segment that starts at or before ``t`` (pointer ``k`` advances).
 
     At a breakpoint the segment that *starts* there is chosen (right limit).
@@ -185,7 +188,8 @@ def piece_of(bp, t, t_end, k):
 
 
 @kernel
-def metrics(model, P, G, ppk, ppc, t_out, y_out, bp, strokes, sps, out):
+def metrics(model: int, P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray, t_out: np.ndarray,
+            y_out: np.ndarray, bp: np.ndarray, strokes: float, sps: int, out: np.ndarray) -> None:
     """Metrics of a finished simulation from its samples, into ``out`` (columns :data:`~.layout.METRIC`)."""
     N = int(P[PARAM.n_links])
     n = N + 2
@@ -260,7 +264,7 @@ def metrics(model, P, G, ppk, ppc, t_out, y_out, bp, strokes, sps, out):
 
 
 @kernel
-def gait_breakpoints(G, ppk, t_end):
+def gait_breakpoints(G: np.ndarray, ppk: np.ndarray, t_end: float) -> np.ndarray:
     """Sorted times in ``(0, t_end)`` where the gait's commanded rate jumps.
 
     The Buehler clock's two corners per stroke of every joint that moves, and the
@@ -321,8 +325,10 @@ def gait_breakpoints(G, ppk, t_end):
 
 
 @kernel
-def run_batch(lo, hi, model, P_all, G_all, ppk_all, ppc_all, t_end_all, n_out_all, strokes_all, sps,
-              rtol, atol, h0, hmax, max_steps, max_abs, metrics_out, status_out, info_out, y_keep):
+def run_batch(lo: int, hi: int, model: int, P_all: np.ndarray, G_all: np.ndarray, ppk_all: np.ndarray,
+              ppc_all: np.ndarray, t_end_all: np.ndarray, n_out_all: np.ndarray, strokes_all: np.ndarray, sps: int,
+              rtol: float, atol: float, h0: float, hmax: float, max_steps: int, max_abs: float,
+              metrics_out: np.ndarray, status_out: np.ndarray, info_out: np.ndarray, y_keep: np.ndarray) -> None:
     """Simulations ``lo .. hi-1``: simulation ``i`` runs to ``t_end_all[i]`` with ``n_out_all[i]``
     output samples (``sps`` per stroke; ``strokes_all[i]`` strokes, maybe fractional).
 

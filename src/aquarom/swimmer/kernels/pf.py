@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ...integrate.numba_settings import kernel
 from .chain import dynamics
 from .common import gait_eval, ldl_solve, leaf
@@ -11,13 +13,14 @@ from .layout import PARAM, SOURCE_ID, SROW
 
 
 @kernel
-def built_from():
+def built_from() -> int:
     """The :data:`~aquarom.swimmer.kernels.layout.SOURCE_ID` this module was compiled with."""
     return SOURCE_ID
 
 
 @leaf
-def pf_rhs(t, W, ri, ro, P, G, ppk, ppc, tp, S, M, Lf):
+def pf_rhs(t: float, W: np.ndarray, ri: int, ro: int, P: np.ndarray, G: np.ndarray, ppk: np.ndarray,
+           ppc: np.ndarray, tp: float, S: np.ndarray, M: np.ndarray, Lf: np.ndarray) -> None:
     """Potential-flow model at zero momentum: ``[x, y, theta]' = -M_gg^-1 M_gr r'(t)``."""
     N = int(P[PARAM.n_links])
     S[SROW.q, 0] = W[ri, 0]

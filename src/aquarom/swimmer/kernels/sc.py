@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ...integrate import dopri5 as dp
 from ...integrate.numba_settings import kernel
 from .chain import dynamics
@@ -18,13 +20,14 @@ from .layout import PARAM, SOURCE_ID, SROW
 
 
 @kernel
-def built_from():
+def built_from() -> int:
     """The :data:`~aquarom.swimmer.kernels.layout.SOURCE_ID` this module was compiled with."""
     return SOURCE_ID
 
 
 @leaf
-def sc_rhs(t, W, ri, ro, P, G, ppk, ppc, tp, S, M, Lf, modes):
+def sc_rhs(t: float, W: np.ndarray, ri: int, ro: int, P: np.ndarray, G: np.ndarray, ppk: np.ndarray,
+           ppc: np.ndarray, tp: float, S: np.ndarray, M: np.ndarray, Lf: np.ndarray, modes: np.ndarray) -> None:
     """Slender-cylinder model: reads ``y = W[ri] = [q, qdot, W+, W, E_drag]``, writes ``W[ro]``;
     joint ``j`` on motor branch ``modes[j]``."""
     N = int(P[PARAM.n_links])
@@ -54,7 +57,8 @@ def sc_rhs(t, W, ri, ro, P, G, ppk, ppc, tp, S, M, Lf, modes):
 
 
 @leaf
-def sc_set_modes(t, W, ri, P, G, ppk, ppc, tp, modes):
+def sc_set_modes(t: float, W: np.ndarray, ri: int, P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray,
+                 tp: float, modes: np.ndarray) -> None:
     """Motor branch of every joint at state ``W[ri]``."""
     N = int(P[PARAM.n_links])
     n = N + 2
@@ -64,7 +68,8 @@ def sc_set_modes(t, W, ri, P, G, ppk, ppc, tp, modes):
 
 
 @leaf
-def _switch_fn(P, G, ppk, ppc, W, wf, j, n, t, use_hi):
+def _switch_fn(P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray, W: np.ndarray, wf: np.ndarray,
+               j: int, n: int, t: float, use_hi: bool) -> float:
     tp = wf[dp.T_PIECE]
     phi = dp.dense_value(W, wf, 3 + j, t)
     phid = dp.dense_value(W, wf, n + 3 + j, t)
@@ -74,7 +79,8 @@ def _switch_fn(P, G, ppk, ppc, W, wf, j, n, t, use_hi):
 
 
 @leaf
-def sc_locate_switch(P, G, ppk, ppc, W, wf, j, n, m_old, m_new):
+def sc_locate_switch(P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray, W: np.ndarray, wf: np.ndarray,
+                     j: int, n: int, m_old: int, m_new: int) -> float:
     """Time in (T, T_NEW] where joint j leaves branch m_old (Illinois method on the dense output)."""
     use_hi = m_old == 1 or (m_old == 0 and m_new == 1)
     a = wf[dp.T]

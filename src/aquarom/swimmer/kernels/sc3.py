@@ -12,19 +12,23 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ...integrate.numba_settings import kernel
 from .common import fast_pd_torque, leaf, mode_torque
 from .layout import PARAM, SOURCE_ID
 
 
 @kernel
-def built_from():
+def built_from() -> int:
     """The :data:`~aquarom.swimmer.kernels.layout.SOURCE_ID` this module was compiled with."""
     return SOURCE_ID
 
 
 @leaf
-def solve3link(m00, m01, m02, m03, m04, m11, m12, m13, m14, m22, m23, m24, m33, m44, b0, b1, b2, b3, b4):
+def solve3link(m00: float, m01: float, m02: float, m03: float, m04: float, m11: float, m12: float, m13: float,
+               m14: float, m22: float, m23: float, m24: float, m33: float, m44: float, b0: float, b1: float,
+               b2: float, b3: float, b4: float) -> tuple[float, float, float, float, float, bool]:
     """Solve the 5x5 SPD system of the three-link swimmer whose joint block is diagonal (m34 = 0).
 
     The joint accelerations are eliminated (Schur complement on the 3x3 group block), which is
@@ -65,7 +69,8 @@ def solve3link(m00, m01, m02, m03, m04, m11, m12, m13, m14, m22, m23, m24, m33, 
 
 
 @leaf
-def sc_rhs3(t, W, ri, ro, P, G, ppk, ppc, tp, modes, lines):
+def sc_rhs3(t: float, W: np.ndarray, ri: int, ro: int, P: np.ndarray, G: np.ndarray, ppk: np.ndarray,
+            ppc: np.ndarray, tp: float, modes: np.ndarray, lines: np.ndarray) -> None:
     """The slender-cylinder vector field for three links in scalar form (the fast path).
 
     The same equations as :func:`aquarom.swimmer.kernels.sc.sc_rhs` (Lagrange with Kirchhoff added mass,

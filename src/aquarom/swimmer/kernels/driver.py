@@ -332,22 +332,26 @@ def run_batch(lo: int, hi: int, model: int, P_all: np.ndarray, G_all: np.ndarray
     """Simulations ``lo .. hi-1``: simulation ``i`` runs to ``t_end_all[i]`` with ``n_out_all[i]``
     output samples (``sps`` per stroke; ``strokes_all[i]`` strokes, maybe fractional).
 
-    ``y_keep`` (``(k, n_out, n_states)``, k = 0 or hi-lo) keeps the trajectories.
+    ``y_keep`` (``(k, n_out, n_states)``, k = 0 or hi-lo) keeps the trajectories, NaN after a
+    failure; without it the samples go to one scratch buffer (the simulations share their number of
+    links) that only the metrics of a successful run read.
     """
     keep = y_keep.shape[0] > 0
+    n_max = 1
+    for i in range(lo, hi):
+        n_max = max(n_max, n_out_all[i])
+    scratch = np.empty((0 if keep else n_max, _n_states(model, int(P_all[lo, PARAM.n_links])) if hi > lo else 1))
     for i in range(lo, hi):
         P = P_all[i]
-        N = int(P[PARAM.n_links])
-        ns = _n_states(model, N)
         n_out = n_out_all[i]
         t_out = uniform_grid(t_end_all[i], n_out)
         if keep:
             y_out = y_keep[i - lo]
+            for r in range(n_out):
+                for c in range(y_out.shape[1]):
+                    y_out[r, c] = math.nan
         else:
-            y_out = np.empty((n_out, ns))
-        for r in range(n_out):
-            for c in range(ns):
-                y_out[r, c] = math.nan
+            y_out = scratch[:n_out]
         info = info_out[i]
         bp = gait_breakpoints(G_all[i], ppk_all[i], t_end_all[i])
         st = run_one(model, P, G_all[i], ppk_all[i], ppc_all[i], t_end_all[i], bp, t_out, rtol, atol,

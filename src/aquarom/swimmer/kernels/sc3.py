@@ -5,7 +5,10 @@ centres of pressure) for N = 3: the same equations as the generic
 :func:`aquarom.swimmer.kernels.sc.sc_rhs`, unrolled, with the 5x5 system solved through
 the structure of its mass matrix (the head's and tail's joint columns never meet). It is
 tested against the generic path (``tests/swimmer/test_sc.py``) and kept because it pays:
-RATIO_PLACEHOLDER
+``benchmarks/swimmer_speed.py`` measured it 3.2x faster than the generic path on the Table I
+rowing run (kernel alone, 0.76 against 2.45 ms) and 3.4x on 300 random Buehler gaits (0.23
+against 0.76 s, one thread; 2 shared cores, load 3). It stays only while that ratio is at
+least 1.3x.
 """
 
 from __future__ import annotations

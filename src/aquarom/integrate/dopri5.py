@@ -51,17 +51,25 @@ the switching time on the dense output of an accepted step and :func:`cut`\\ s t
 step there; the integration restarts at that time (``wi[RESTART] == 1``).
 
 Status codes (``wi[STATUS]``): :data:`SUCCESS`, :data:`MAX_STEPS`,
-:data:`STEP_UNDERFLOW`, :data:`NON_FINITE`, :data:`BLOW_UP`; :func:`status_message`
-turns one into words.
+:data:`STEP_UNDERFLOW`, :data:`NON_FINITE`, :data:`BLOW_UP` are the values of the
+:class:`aquarom.results.Reason` members of the same names (``Reason(status)`` is the
+failure cause); :func:`status_message` turns one into words ending with the remedy.
+
+Every compiled function here goes through :func:`aquarom.integrate.numba_settings.kernel`
+(no fastmath: a NaN or an overflow must stay visible to be reported).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
-import numba as nb
 import numpy as np
+
+from ..results import Reason
+from .numba_settings import kernel
 
 __all__ = [
     "workspace",
@@ -91,13 +99,13 @@ FINISHED = 0
 NEED_RHS = 1
 STEP = 2
 
-# -- status codes ------------------------------------------------------------------
+# -- status codes: the values of aquarom.results.Reason --------------------------------
 RUNNING = -1
-SUCCESS = 0
-MAX_STEPS = 1
-STEP_UNDERFLOW = 2
-NON_FINITE = 3
-BLOW_UP = 4
+SUCCESS = int(Reason.SUCCESS)
+MAX_STEPS = int(Reason.MAX_STEPS)
+STEP_UNDERFLOW = int(Reason.STEP_UNDERFLOW)
+NON_FINITE = int(Reason.NON_FINITE)
+BLOW_UP = int(Reason.BLOW_UP)
 
 _STATUS_TEXT = {
     RUNNING: "integration did not finish",
@@ -109,12 +117,25 @@ _STATUS_TEXT = {
 }
 
 
-def status_message(code: int, t_reached: float | None = None) -> str:
-    """Human-readable reason for a status code, with the time reached on failure."""
-    text = _STATUS_TEXT.get(int(code), f"unknown status {code}")
-    if code != SUCCESS and t_reached is not None:
+def reason_of(code: int) -> Reason:
+    """The :class:`~aquarom.results.Reason` of a status code (a run that did not finish: solver error)."""
+    code = int(code)
+    return Reason(code) if code in _STATUS_TEXT and code != RUNNING else Reason.SOLVER_ERROR
+
+
+def status_message(code: int, t_reached: float | None = None, *, hint: bool = True) -> str:
+    """What a status code means, with the time reached on failure and (``hint``) the remedy.
+
+    ``status_message(MAX_STEPS, 1.2)`` is ``"maximum number of steps exceeded at t = 1.2 s. Raise
+    the solver's max_steps, or loosen rtol/atol."``; ``status_message(SUCCESS)`` is ``"success"``.
+    """
+    code = int(code)
+    text = _STATUS_TEXT.get(code, f"unknown status {code}")
+    if code == SUCCESS:
+        return text
+    if t_reached is not None:
         text += f" at t = {t_reached:.6g} s"
-    return text
+    return reason_of(code).describe(text) if hint else text
 
 
 # -- rows of the work array W (shape (N_ROWS, n)) ---------------------------------
@@ -195,13 +216,13 @@ _BETA = 0.04
 _EXPO1 = 0.2 - _BETA * 0.75
 _EPS = 2.220446049250313e-16
 
-_jit = nb.njit(cache=True, nogil=True, error_model="numpy")
-# the per-step helpers allocate nothing: compiled without reference counting (see _kernels)
-_leaf = nb.njit(cache=True, nogil=True, error_model="numpy", _nrt=False, fastmath={"contract", "arcp", "nsz"})
+# the per-step helpers allocate nothing: compiled without numba's reference counting, which
+# would otherwise add an atomic incref/decref of every array argument to every call
+_leaf = kernel(_nrt=False)
 
 
-@_jit
-def workspace(n):
+@kernel
+def workspace(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Allocate the work arrays for a system of ``n`` states: ``(W, wf, wi)``."""
     W = np.zeros((N_ROWS, n))
     wf = np.zeros(N_WF)
@@ -210,7 +231,8 @@ def workspace(n):
 
 
 @_leaf
-def start(W, wf, wi, t0, t_end, y0, rtol, atol, h0, hmax, max_steps, max_abs):
+def start(W: np.ndarray, wf: np.ndarray, wi: np.ndarray, t0: float, t_end: float, y0: np.ndarray, rtol: float,
+          atol: np.ndarray, h0: float, hmax: float, max_steps: int, max_abs: float) -> None:
     """Initialise an integration of ``y' = f(t, y)`` from ``(t0, y0)`` to ``t_end``.
 
     ``atol`` is an array of one absolute tolerance per state (``inf`` leaves a state
@@ -243,14 +265,14 @@ def start(W, wf, wi, t0, t_end, y0, rtol, atol, h0, hmax, max_steps, max_abs):
 
 
 @_leaf
-def _nudge(t):
+def _nudge(t: float) -> float:
     # a few units in the last place: moves an evaluation off a breakpoint into the
     # piece being integrated (negligible for a smooth field)
     return 4.0 * _EPS * max(1.0, abs(t))
 
 
 @_leaf
-def _set_segment(wf, wi, bp):
+def _set_segment(wf: np.ndarray, wi: np.ndarray, bp: np.ndarray) -> None:
     """Choose the segment [t, next breakpoint or t_end] starting at wf[T]."""
     t = wf[T]
     k = wi[BP_IDX]
@@ -270,7 +292,7 @@ def _set_segment(wf, wi, bp):
 
 
 @_leaf
-def _fail(wf, wi, code):
+def _fail(wf: np.ndarray, wi: np.ndarray, code: int) -> int:
     wi[STATUS] = code
     wi[PHASE] = _P_DONE
     wi[PENDING] = 0
@@ -278,7 +300,7 @@ def _fail(wf, wi, code):
 
 
 @_leaf
-def prepare(W, wf, wi, bp):
+def prepare(W: np.ndarray, wf: np.ndarray, wi: np.ndarray, bp: np.ndarray) -> int:
     """Set up the next trial step. Returns NEED_RHS (evaluate ``f(T_EVAL, W[ARG])`` into
     ``W[wi[SLOT]]`` and call again), STEP (run :func:`stage` 1..6) or FINISHED."""
     n = W.shape[1]
@@ -356,7 +378,7 @@ def prepare(W, wf, wi, bp):
 
 
 @_leaf
-def stage(W, wf, wi, s):
+def stage(W: np.ndarray, wf: np.ndarray, wi: np.ndarray, s: int) -> None:
     """Put the argument of stage ``s`` (1..6) of the trial step in ``W[ARG]`` and its time
     in ``wf[T_EVAL]``; the caller writes ``f`` into ``W[K0 + s]``. Stage 6 also forms
     the 5th-order solution ``W[YNEW]`` (its derivative is the FSAL ``k7``)."""
@@ -404,7 +426,7 @@ def stage(W, wf, wi, s):
 
 
 @_leaf
-def finish(W, wf, wi):
+def finish(W: np.ndarray, wf: np.ndarray, wi: np.ndarray) -> bool:
     """Error estimate and step-size control of the trial step. True if it was accepted
     (then it awaits :func:`commit` or :func:`cut`), False if rejected (call :func:`prepare`)."""
     n = W.shape[1]
@@ -466,7 +488,7 @@ def finish(W, wf, wi):
 
 
 @_leaf
-def dense_value(W, wf, i, t):
+def dense_value(W: np.ndarray, wf: np.ndarray, i: int, t: float) -> float:
     """Component ``i`` of the dense-output solution of the step awaiting commit, at ``t``."""
     th = (t - wf[T]) / wf[H]
     th1 = 1.0 - th
@@ -474,7 +496,8 @@ def dense_value(W, wf, i, t):
 
 
 @_leaf
-def _write_outputs(W, wf, wi, t_out, y_out, t_hi, exact_end):
+def _write_outputs(W: np.ndarray, wf: np.ndarray, wi: np.ndarray, t_out: np.ndarray, y_out: np.ndarray,
+                   t_hi: float, exact_end: bool) -> None:
     """Fill y_out rows for t_out in (T, t_hi] from the dense output of the pending step."""
     n = W.shape[1]
     j = wi[OUT_IDX]
@@ -496,7 +519,7 @@ def _write_outputs(W, wf, wi, t_out, y_out, t_hi, exact_end):
 
 
 @_leaf
-def commit(W, wf, wi, t_out, y_out):
+def commit(W: np.ndarray, wf: np.ndarray, wi: np.ndarray, t_out: np.ndarray, y_out: np.ndarray) -> None:
     """Accept the pending step (no-op if there is none, e.g. after :func:`cut`)."""
     if wi[PENDING] == 0:
         return
@@ -532,7 +555,7 @@ def commit(W, wf, wi, t_out, y_out):
 
 
 @_leaf
-def _write_initial(W, wf, wi, t_out, y_out):
+def _write_initial(W: np.ndarray, wf: np.ndarray, wi: np.ndarray, t_out: np.ndarray, y_out: np.ndarray) -> None:
     n = W.shape[1]
     j = wi[OUT_IDX]
     tol = 4.0 * _EPS * max(1.0, abs(wf[T0]))
@@ -544,7 +567,7 @@ def _write_initial(W, wf, wi, t_out, y_out):
 
 
 @_leaf
-def cut(W, wf, wi, t_cut, t_out, y_out):
+def cut(W: np.ndarray, wf: np.ndarray, wi: np.ndarray, t_cut: float, t_out: np.ndarray, y_out: np.ndarray) -> None:
     """Accept the pending step only up to ``t_cut`` in ``(T, T_NEW)`` and restart there
     (an event). A ``t_cut`` at or beyond ``T_NEW`` accepts the whole step."""
     if wi[PENDING] == 0:
@@ -591,8 +614,8 @@ class Dopri5Solution:
     ----------
     t: output times, shape ``(m,)``.
     y: solution at ``t``, shape ``(m, n)``; rows after a failure are NaN.
-    status: one of the status codes (0 = success).
-    message: the status in words, with the time reached on failure.
+    status: one of the status codes (0 = success), the value of :attr:`reason`.
+    message: the status in words, with the time reached and the remedy on failure.
     t_reached: last time the integrator reached.
     nfev, nstep, naccept, nreject: work counters.
     """
@@ -606,14 +629,21 @@ class Dopri5Solution:
     nstep: int
     naccept: int
     nreject: int
-    info: dict = field(default_factory=dict)
+    info: dict[str, Any] = field(default_factory=dict)
 
     @property
     def success(self) -> bool:
+        """True when the integration reached the end of the span."""
         return self.status == SUCCESS
 
+    @property
+    def reason(self) -> Reason:
+        """Why the integration ended (:attr:`Reason.SUCCESS` when it reached the end)."""
+        return reason_of(self.status)
 
-@nb.njit(nogil=True)
+
+# receives a compiled function as an argument: numba cannot cache it (compiled once per process)
+@kernel(cache=False)
 def _drive(rhs, t0, t_end, y0, args, bp, t_out, rtol, atol, h0, hmax, max_steps, max_abs):
     n = y0.size
     W, wf, wi = workspace(n)
@@ -635,13 +665,13 @@ def _drive(rhs, t0, t_end, y0, args, bp, t_out, rtol, atol, h0, hmax, max_steps,
 
 
 def solve(
-    rhs,
+    rhs: Any,
     t_span: tuple[float, float],
-    y0,
-    args=None,
+    y0: Sequence[float] | np.ndarray,
+    args: Sequence[float] | np.ndarray | None = None,
     *,
-    t_eval=None,
-    breakpoints=(),
+    t_eval: Sequence[float] | np.ndarray | None = None,
+    breakpoints: Sequence[float] | np.ndarray = (),
     rtol: float = 1e-6,
     atol: float | np.ndarray = 1e-9,
     first_step: float = 0.0,

@@ -101,7 +101,7 @@ class Problem:
     bounds of the free parameters) keep the finite-difference steps inside the box.
     """
 
-    def __init__(self, model: AxisModel, free: list[str], exps: list[Experiment], backend: str, fit_rate0: bool):
+    def __init__(self, model: AxisModel, free: list[str], exps: list[Experiment], backend: str, fit_rate0: bool) -> None:
         self.base = model
         self.free = free
         self.exps = exps

@@ -21,7 +21,7 @@ import inspect
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -29,14 +29,12 @@ from ... import swimmer as sw
 from ...contract import deprecated
 from ...errors import ParameterError
 from ...integrate import Dopri5
-from ...params import Params
+from ...params import Params, ParamSpec
 from ...results import BatchResult, Reason
-
-if TYPE_CHECKING:
-    from .model import Target
 
 __all__ = [
     "SwimEvaluator",
+    "Target",
     "MODELS",
     "AXIS_METRIC",
     "model_id",
@@ -47,6 +45,41 @@ __all__ = [
     "simulate_batch",
     "batch_reasons",
 ]
+
+
+@dataclass(frozen=True)
+class Target:
+    """Where a user-facing name lands.
+
+    Attributes
+    ----------
+    name: the SI field name used in results (``theta_max``, ``drag_transverse``).
+    where: ``"gait"`` or ``"params"``.
+    given: the name as the user wrote it (``theta_max_deg``).
+    scale: factor from the user's unit to SI (``pi/180`` for ``_deg``, else 1).
+    unit: the SI unit.
+    spec: the field's :class:`~aquarom.params.ParamSpec` (range, doc).
+    """
+
+    name: str
+    where: str
+    given: str
+    scale: float
+    unit: str
+    spec: ParamSpec
+
+    def to_si(self, values: Any) -> np.ndarray:
+        """Values in the user's unit -> SI."""
+        return np.asarray(values, float) * self.scale
+
+    def check_range(self, lo: float, hi: float, what: str = "--vary") -> None:
+        """Refuse values (SI) that are outside the field's valid range, before computing."""
+        for v in (lo, hi):
+            try:
+                self.spec.check(self.where, self.name, float(v))
+            except ParameterError as exc:
+                shown = f"{v / self.scale:g}" + (" deg" if self.scale != 1 else "")
+                raise ParameterError(f"{what} {self.given}: value {shown} is invalid ({exc})") from None
 
 #: the swimmer's fluid models, by their short name (``model=`` of the swimmer's functions)
 MODELS = ("sc", "pf")

@@ -17,7 +17,6 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -26,7 +25,7 @@ from ... import swimmer as sw
 from ...errors import ParameterError
 from ...optimize import Space
 from ...params import Params, ParamSpec, parse_assignment
-from .evaluators import AXIS_METRIC, MODELS, SwimEvaluator, metric_names, metric_unit
+from .evaluators import AXIS_METRIC, MODELS, SwimEvaluator, Target, metric_names, metric_unit
 
 __all__ = [
     "Target",
@@ -44,41 +43,6 @@ __all__ = [
     "PAPER_SPACE",
     "paper_space",
 ]
-
-
-@dataclass(frozen=True)
-class Target:
-    """Where a user-facing name lands.
-
-    Attributes
-    ----------
-    name: the SI field name used in results (``theta_max``, ``drag_transverse``).
-    where: ``"gait"`` or ``"params"``.
-    given: the name as the user wrote it (``theta_max_deg``).
-    scale: factor from the user's unit to SI (``pi/180`` for ``_deg``, else 1).
-    unit: the SI unit.
-    spec: the field's :class:`~aquarom.params.ParamSpec` (range, doc).
-    """
-
-    name: str
-    where: str
-    given: str
-    scale: float
-    unit: str
-    spec: ParamSpec
-
-    def to_si(self, values: Any) -> np.ndarray:
-        """Values in the user's unit -> SI."""
-        return np.asarray(values, float) * self.scale
-
-    def check_range(self, lo: float, hi: float, what: str = "--vary") -> None:
-        """Refuse values (SI) that are outside the field's valid range, before computing."""
-        for v in (lo, hi):
-            try:
-                self.spec.check(self.where, self.name, float(v))
-            except ParameterError as exc:
-                shown = f"{v / self.scale:g}" + (" deg" if self.scale != 1 else "")
-                raise ParameterError(f"{what} {self.given}: value {shown} is invalid ({exc})") from None
 
 
 def _numeric_fields(obj: Params) -> dict[str, ParamSpec]:

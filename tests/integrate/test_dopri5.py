@@ -171,7 +171,26 @@ def test_every_compiled_function_follows_the_numba_policy():
     found = [v for v in vars(dp).values() if isinstance(v, CPUDispatcher)]
     assert len(found) >= 10
     for f in found:
-        assert not f.targetoptions.get("fastmath"), f
+        # the policy: no fastmath, or fused multiply-add alone (NaN and inf stay meaningful)
+        assert set(f.targetoptions.get("fastmath") or ()) <= {"contract"}, f
         assert f.targetoptions.get("nogil") and f.targetoptions.get("error_model") == JIT_OPTIONS["error_model"]
         if f is not dp._drive:  # it takes a compiled function as an argument: numba cannot cache it
             assert f._cache.__class__.__name__ == "FunctionCache", f
+
+
+def test_contract_kernels_keep_nan_and_inf():
+    """kernel(contract=True) (fused multiply-add) must not let LLVM assume away NaN or inf."""
+    import math
+
+    from aquarom.integrate.numba_settings import kernel
+
+    @kernel(contract=True, cache=False)
+    def detect(x: float, y: float) -> int:
+        z = x * y + 1.0
+        return 1 if z != z else (2 if abs(z) == math.inf else 0)
+
+    assert detect(math.nan, 1.0) == 1
+    assert detect(1e308, 10.0) == 2
+    assert detect(2.0, 3.0) == 0
+    with pytest.raises(ValueError, match="fastmath"):
+        kernel(fastmath=True)

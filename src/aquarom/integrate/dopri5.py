@@ -218,10 +218,10 @@ _EPS = 2.220446049250313e-16
 
 # the per-step helpers allocate nothing: compiled without numba's reference counting, which
 # would otherwise add an atomic incref/decref of every array argument to every call
-_leaf = kernel(_nrt=False)
+_leaf = kernel(_nrt=False, contract=True)
 
 
-@kernel
+@kernel(contract=True)
 def workspace(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Allocate the work arrays for a system of ``n`` states: ``(W, wf, wi)``."""
     W = np.zeros((N_ROWS, n))
@@ -643,7 +643,7 @@ class Dopri5Solution:
 
 
 # receives a compiled function as an argument: numba cannot cache it (compiled once per process)
-@kernel(cache=False)
+@kernel(cache=False, contract=True)
 def _drive(rhs, t0, t_end, y0, args, bp, t_out, rtol, atol, h0, hmax, max_steps, max_abs):
     n = y0.size
     W, wf, wi = workspace(n)

@@ -40,14 +40,24 @@ __all__ = ["JIT_OPTIONS", "ALLOWED_FASTMATH", "kernel"]
 JIT_OPTIONS: dict[str, Any] = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
 
 
-def kernel(func: Callable[..., Any] | None = None, **overrides: Any) -> Any:
+#: The only fastmath flags a kernel may use (``kernel(contract=True)``).
+ALLOWED_FASTMATH: frozenset[str] = frozenset({"contract"})
+
+
+def kernel(func: Callable[..., Any] | None = None, *, contract: bool = False, **overrides: Any) -> Any:
     """``numba.njit`` with :data:`JIT_OPTIONS` (``@kernel`` or ``@kernel(inline="always")``).
 
-    ``fastmath`` cannot be overridden: see the module docstring.
+    ``fastmath`` cannot be overridden; ``contract=True`` allows fused multiply-add and nothing
+    else (see the module docstring).
     """
     if "fastmath" in overrides:
-        raise ValueError("aquarom kernels do not use fastmath (it breaks NaN/inf failure detection)")
+        raise ValueError(
+            "aquarom kernels do not use fastmath (it breaks NaN/inf failure detection); "
+            "kernel(contract=True) allows fused multiply-add only"
+        )
     opts = {**JIT_OPTIONS, **overrides}
+    if contract:
+        opts["fastmath"] = set(ALLOWED_FASTMATH)
     if func is None:
         return lambda f: nb.njit(**opts)(f)
     return nb.njit(**opts)(func)

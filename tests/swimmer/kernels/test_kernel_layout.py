@@ -59,7 +59,8 @@ def test_every_kernel_follows_the_numba_policy():
         for f in vars(m).values():
             if isinstance(f, CPUDispatcher) and f.py_func.__module__ == m.__name__:
                 n += 1
-                assert not f.targetoptions.get("fastmath"), f
+                # the policy: no fastmath, or fused multiply-add alone (NaN and inf stay meaningful)
+                assert set(f.targetoptions.get("fastmath") or ()) <= {"contract"}, f
                 assert f.targetoptions.get("nogil") and f.targetoptions.get("error_model") == "numpy", f
                 assert f._cache.__class__.__name__ == "FunctionCache", f  # cached on disk
                 assert hasattr(m, "built_from")

@@ -17,13 +17,13 @@ from .common import cp_offset, leaf, strip_drag
 from .layout import N_SROWS, PARAM, SOURCE_ID, SROW
 
 
-@kernel
+@kernel(contract=True)
 def built_from() -> int:
     """The :data:`~aquarom.swimmer.kernels.layout.SOURCE_ID` this module was compiled with."""
     return SOURCE_ID
 
 
-@kernel
+@kernel(contract=True)
 def alloc_ws(N: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Scratch arrays of one simulation: ``(S, M, Lfactor)``."""
     n = N + 2

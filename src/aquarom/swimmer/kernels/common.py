@@ -16,10 +16,10 @@ from ...integrate.numba_settings import kernel
 from .layout import GAIT, KIND_BUEHLER, KIND_SINUSOID, MOTOR_DC, MOTOR_SYMMETRIC, PARAM, SOURCE_ID
 
 #: the policy of :func:`~aquarom.integrate.numba_settings.kernel`, without reference counting
-leaf = kernel(_nrt=False)
+leaf = kernel(_nrt=False, contract=True)
 
 
-@kernel
+@kernel(contract=True)
 def built_from() -> int:
     """The :data:`~aquarom.swimmer.kernels.layout.SOURCE_ID` this module was compiled with."""
     return SOURCE_ID

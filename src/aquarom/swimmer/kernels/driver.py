@@ -28,19 +28,19 @@ from .sc import sc_locate_switch, sc_rhs, sc_set_modes
 from .sc3 import sc_rhs3
 
 
-@kernel
+@kernel(contract=True)
 def built_from() -> int:
     """The :data:`~aquarom.swimmer.kernels.layout.SOURCE_ID` this module was compiled with."""
     return SOURCE_ID
 
 
-@kernel
+@kernel(contract=True)
 def _n_states(model: int, n_links: int) -> int:
     """State size: SC ``[q, qdot, W+, W, E_drag]`` = 2(N+2)+3; PF ``[x, y, theta]`` = 3."""
     return 2 * (n_links + 2) + 3 if model == MODEL_SC else 3
 
 
-@kernel
+@kernel(contract=True)
 def uniform_grid(t_end: float, n_out: int) -> np.ndarray:
     """``n_out`` equally spaced times from 0 to ``t_end`` (the last exactly ``t_end``)."""
     t = np.empty(n_out)
@@ -64,7 +64,7 @@ def initial_state(model: int, P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc
             y0[3 + j] = th
 
 
-@kernel
+@kernel(contract=True)
 def run_one(model: int, P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray, t_end: float,
             bp: np.ndarray, t_out: np.ndarray, rtol: float, atol: float, h0: float, hmax: float, max_steps: int,
             max_abs: float, y_out: np.ndarray, info: np.ndarray) -> int:
@@ -187,7 +187,7 @@ def piece_of(bp: np.ndarray, t: float, t_end: float, k: int) -> tuple[float, int
     return 0.5 * (lo + hi), k
 
 
-@kernel
+@kernel(contract=True)
 def metrics(model: int, P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray, t_out: np.ndarray,
             y_out: np.ndarray, bp: np.ndarray, strokes: float, sps: int, out: np.ndarray) -> None:
     """Metrics of a finished simulation from its samples, into ``out`` (columns :data:`~.layout.METRIC`)."""
@@ -263,7 +263,7 @@ def metrics(model: int, P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.n
         out[METRIC.max_joint_angle_rad] = maxj
 
 
-@kernel
+@kernel(contract=True)
 def gait_breakpoints(G: np.ndarray, ppk: np.ndarray, t_end: float) -> np.ndarray:
     """Sorted times in ``(0, t_end)`` where the gait's commanded rate jumps.
 
@@ -324,7 +324,7 @@ def gait_breakpoints(G: np.ndarray, ppk: np.ndarray, t_end: float) -> np.ndarray
     return out[:c].copy()
 
 
-@kernel
+@kernel(contract=True)
 def run_batch(lo: int, hi: int, model: int, P_all: np.ndarray, G_all: np.ndarray, ppk_all: np.ndarray,
               ppc_all: np.ndarray, t_end_all: np.ndarray, n_out_all: np.ndarray, strokes_all: np.ndarray, sps: int,
               rtol: float, atol: float, h0: float, hmax: float, max_steps: int, max_abs: float,

@@ -12,7 +12,7 @@ from .common import gait_eval, ldl_solve, leaf
 from .layout import PARAM, SOURCE_ID, SROW
 
 
-@kernel
+@kernel(contract=True)
 def built_from() -> int:
     """The :data:`~aquarom.swimmer.kernels.layout.SOURCE_ID` this module was compiled with."""
     return SOURCE_ID

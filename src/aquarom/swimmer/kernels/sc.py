@@ -19,7 +19,7 @@ from .common import ldl_solve, leaf, mode_torque, motor_bounds, pd_torque, torqu
 from .layout import PARAM, SOURCE_ID, SROW
 
 
-@kernel
+@kernel(contract=True)
 def built_from() -> int:
     """The :data:`~aquarom.swimmer.kernels.layout.SOURCE_ID` this module was compiled with."""
     return SOURCE_ID

@@ -22,7 +22,7 @@ from .common import fast_pd_torque, leaf, mode_torque
 from .layout import PARAM, SOURCE_ID
 
 
-@kernel
+@kernel(contract=True)
 def built_from() -> int:
     """The :data:`~aquarom.swimmer.kernels.layout.SOURCE_ID` this module was compiled with."""
     return SOURCE_ID

@@ -42,8 +42,10 @@ def main(out: str) -> int:
     if "<table>" not in html:
         problems.append("report.html has no table")
     n_ok = sum(c.get("status") == "reproduced" for c in claims)
-    print(f"results.json: {len(claims)} claims, {n_ok} reproduced, {len(claims) - n_ok} differ, "
-          f"papers: {', '.join(sorted(seen))}")
+    print(
+        f"results.json: {len(claims)} claims, {n_ok} reproduced, {len(claims) - n_ok} differ, "
+        f"papers: {', '.join(sorted(seen))}"
+    )
     for p in problems:
         print("PROBLEM:", p, file=sys.stderr)
     return 1 if problems else 0

@@ -1,6 +1,6 @@
 """Benchmark: simulation throughput of one AQUA axis, compiled kernel against the plain-Python step loop.
 
-    .venv/bin/python benchmarks/aqua_simulate.py
+.venv/bin/python benchmarks/aqua_simulate.py
 """
 
 from __future__ import annotations
@@ -29,8 +29,10 @@ def main() -> None:
     packed = pack(m)
     t_k = timed(lambda: run_compiled(packed, samples, record=False), 21)[0]
     t_kr = timed(lambda: run_reference(m, samples), 3)[0]
-    print(f"  kernel only: compiled {1e3 * t_k:.2f} ms ({1e9 * t_k / n:.1f} ns/step), python step loop "
-          f"{1e3 * t_kr:.1f} ms ({1e9 * t_kr / n:.0f} ns/step), ratio {t_kr / t_k:.0f}x")
+    print(
+        f"  kernel only: compiled {1e3 * t_k:.2f} ms ({1e9 * t_k / n:.1f} ns/step), python step loop "
+        f"{1e3 * t_kr:.1f} ms ({1e9 * t_kr / n:.0f} ns/step), ratio {t_kr / t_k:.0f}x"
+    )
     cmds = np.repeat(np.linspace(5, 100, 64)[:, None], 5000, axis=1)
     t_b = timed(lambda: simulate_batch(m, cmds), 5)[0]
     print(f"batch of 64 step responses x 5 s: median {1e3 * t_b:.1f} ms ({1e9 * t_b / cmds.size:.1f} ns/step)")

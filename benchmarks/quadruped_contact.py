@@ -26,7 +26,9 @@ kern = contact_kernel()
 def loop(pen, rate, vt, k, c, e, d, mus, muk, vth, ratio, law, damp):
     out = np.empty((pen.size, 3))
     for i in range(pen.size):
-        out[i, 0], out[i, 1], out[i, 2] = kern(pen[i], rate[i], vt[i, 0], vt[i, 1], k, c, e, d, mus, muk, vth, ratio, law, damp)
+        out[i, 0], out[i, 1], out[i, 2] = kern(
+            pen[i], rate[i], vt[i, 0], vt[i, 1], k, c, e, d, mus, muk, vth, ratio, law, damp
+        )
     return out
 
 
@@ -39,7 +41,6 @@ def numpy_batch():
     return fn, friction_force(vt, fn, soil)
 
 
-
 loop(pen[:10], rate[:10], vt[:10], *args)  # compile / load cache
 t_k, _, out = timed(lambda: loop(pen, rate, vt, *args), 9)
 m = min(n, 50_000)
@@ -47,5 +48,7 @@ t_py, _, out_py = timed(lambda: python_loop(m), 3)
 t_np, _, (fn, ft) = timed(numpy_batch, 9)
 assert np.allclose(out[:m], out_py) and np.allclose(out[:, 0], fn) and np.allclose(out[:, 1:], ft)
 print(f"numba kernel in a compiled loop : {t_k / n * 1e9:9.1f} ns/contact (median of 9, {n} contacts)")
-print(f"same law called from Python     : {t_py / m * 1e9:9.1f} ns/contact (median of 3, {m} contacts)  ratio {t_py / m / (t_k / n):7.1f} x")
+print(
+    f"same law called from Python     : {t_py / m * 1e9:9.1f} ns/contact (median of 3, {m} contacts)  ratio {t_py / m / (t_k / n):7.1f} x"
+)
 print(f"numpy batch (normal + friction) : {t_np / n * 1e9:9.1f} ns/contact (median of 9)  ratio {t_np / (t_k):7.1f} x")

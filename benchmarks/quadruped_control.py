@@ -6,7 +6,6 @@
 Run: python benchmarks/quadruped_control.py
 """
 
-
 import numpy as np
 from _timing import timed
 
@@ -16,11 +15,15 @@ sp = TABLE6_SETPOINTS["q1"]
 simulate_joint(PAPER_DRIVE, sp, gains="paper-q1", cycles=2)  # compile / load the cache
 t_fast, _, r = timed(lambda: simulate_joint(PAPER_DRIVE, sp, gains="paper-q1", cycles=2), 9)
 t_ref, _, ref = timed(lambda: simulate_joint(PAPER_DRIVE, sp, gains="paper-q1", cycles=2, backend="reference"), 3)
-print(f"PID loop, {r.t.size} steps: compiled {t_fast * 1e3:8.2f} ms, reference (plain Python) {t_ref * 1e3:8.1f} ms, "
-      f"ratio {t_ref / t_fast:6.1f} x, max |d theta| {np.max(np.abs(r['theta'] - ref['theta'])):.1e} rad")
+print(
+    f"PID loop, {r.t.size} steps: compiled {t_fast * 1e3:8.2f} ms, reference (plain Python) {t_ref * 1e3:8.1f} ms, "
+    f"ratio {t_ref / t_fast:6.1f} x, max |d theta| {np.max(np.abs(r['theta'] - ref['theta'])):.1e} rad"
+)
 
 t_e, _, re = timed(lambda: simulate_penetration(duration=3.0, dt=1e-3, solver="expm"), 5)
 t_r, _, rr = timed(lambda: simulate_penetration(duration=3.0, dt=1e-3, solver="radau"), 3)
 dev = np.max(np.abs(re["u"] - rr["u"])) / np.max(np.abs(re["u"]))
-print(f"penetration 3 s (3001 outputs): expm {t_e * 1e3:8.1f} ms, Radau {t_r * 1e3:8.1f} ms, ratio {t_r / t_e:6.1f} x, "
-      f"max rel. deviation {dev:.1e}")
+print(
+    f"penetration 3 s (3001 outputs): expm {t_e * 1e3:8.1f} ms, Radau {t_r * 1e3:8.1f} ms, ratio {t_r / t_e:6.1f} x, "
+    f"max rel. deviation {dev:.1e}"
+)

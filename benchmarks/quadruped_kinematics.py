@@ -24,13 +24,13 @@ p = forward_kinematics(PAPER_LEG, q_true)
 def baseline(points, q0):
     out = np.empty_like(points)
     for i, (pt, g) in enumerate(zip(points, q0)):
+
         def resid(q, pt=pt):
             *_, P, ok = _pose_raw(PAPER_LEG, q[None])
             return P[0] - pt if ok[0] else np.array([1.0, 1.0])
 
         out[i] = fsolve(resid, g, xtol=1e-12)
     return out
-
 
 
 inverse_kinematics(PAPER_LEG, p[:10])  # warm-up
@@ -43,5 +43,7 @@ agree = float(np.mean(err < 1e-8))
 print(f"closed-form batch IK : {t_fast / n * 1e6:9.2f} us/point  (median of 7, {n} points)")
 print(f"fsolve on the FK     : {t_base / m * 1e6:9.2f} us/point  (median of 3, {m} points)")
 print(f"speed ratio          : {t_base / m / (t_fast / n):9.1f} x")
-print(f"agreement |q_fast - q_fsolve| < 1e-8 rad on {100 * agree:.1f} % of the points "
-      f"(median {np.median(err):.1e} rad; the rest: fsolve stopped elsewhere)")
+print(
+    f"agreement |q_fast - q_fsolve| < 1e-8 rad on {100 * agree:.1f} % of the points "
+    f"(median {np.median(err):.1e} rad; the rest: fsolve stopped elsewhere)"
+)

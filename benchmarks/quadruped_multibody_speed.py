@@ -80,7 +80,9 @@ def main() -> None:
 
     # explicit soil force at its stability step (soft clay)
     h0 = build_model(RobotParams(), ServoParams(), StepOptions(), gait.stance_point())
-    lim = check_step(h0, RobotParams(), resolve_soil("soft_clay"), StepOptions(contact="explicit", check_step=False, dt=1e-9))["limits_s"]
+    lim = check_step(
+        h0, RobotParams(), resolve_soil("soft_clay"), StepOptions(contact="explicit", check_step=False, dt=1e-9)
+    )["limits_s"]
     dt_e = 0.5 * min(lim["soil_spring"], lim["soil_damper"], lim["stick_friction"])
     opts_e = StepOptions(dt=dt_e, contact="explicit", log_dt=max(0.01, dt_e), settle_time=0.1)
     dur_e = 0.3
@@ -112,8 +114,10 @@ def main() -> None:
     ours = rows[0][2]
     print(f"ratio aquarom (firm mud, 1 ms) / explicit baseline: {ours / v_e:.1f}x")
     print(f"ratio aquarom (firm mud, 1 ms) / engine only: {ours / rows[-1][2]:.2f}")
-    print(f"target >= 10x real time at dt = 1 ms: {'met' if min(r[2] for r in rows[:2]) >= 10 else 'NOT met'} (median); "
-          f"{'met' if min(r[4] for r in rows[:2]) >= 10 else 'NOT met'} (best repeat)")
+    print(
+        f"target >= 10x real time at dt = 1 ms: {'met' if min(r[2] for r in rows[:2]) >= 10 else 'NOT met'} (median); "
+        f"{'met' if min(r[4] for r in rows[:2]) >= 10 else 'NOT met'} (best repeat)"
+    )
 
 
 if __name__ == "__main__":

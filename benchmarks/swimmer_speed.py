@@ -60,8 +60,14 @@ def random_gaits(n: int, seed: int = 0) -> list:
     for _ in range(n):
         to = rng.uniform(0.0, 30.0)
         tm = rng.uniform(to + 10.0, 80.0)
-        out.append(BuehlerGait(theta_offset=np.radians(to), theta_max=np.radians(tm), period=rng.uniform(0.5, 3.0),
-                               duty=rng.uniform(0.15, 0.85)))
+        out.append(
+            BuehlerGait(
+                theta_offset=np.radians(to),
+                theta_max=np.radians(tm),
+                period=rng.uniform(0.5, 3.0),
+                duty=rng.uniform(0.15, 0.85),
+            )
+        )
     return out
 
 
@@ -97,58 +103,76 @@ def main(argv: list[str] | None = None) -> int:
     r_base = simulate(TRIDENT, "rowing", backend="reference", solver=reference)
     r_comp = simulate(TRIDENT, "rowing")
     print(f"baseline numpy + solve_ivp RK45 : {base * 1e3:9.1f} ms   ({r_base.info['nfev']} evaluations)")
-    print(f"compiled simulate() end to end  : {comp * 1e3:9.3f} ms   ({r_comp.info['nfev']} evaluations)"
-          f"   ratio {base / comp:7.0f}x  (target >= 500x)")
+    print(
+        f"compiled simulate() end to end  : {comp * 1e3:9.3f} ms   ({r_comp.info['nfev']} evaluations)"
+        f"   ratio {base / comp:7.0f}x  (target >= 500x)"
+    )
     print(f"compiled kernel alone           : {kern * 1e3:9.3f} ms   ratio {base / kern:7.0f}x")
 
     print("\n== three-link SC fast path (kernels.sc3) against the generic N-link path (kernels.sc), kernel alone ==")
     pk_gen = _pack("sc", [_Item(TRIDENT, GAITS["rowing"], 13.8, 10.0, 1001)])
     pk_gen.P[:, PARAM.generic] = 1.0
     gen = timed(lambda: _run("sc", pk_gen, 100, opts, 1, keep=False), 20 if quick else 100)[0]
-    print(f"rowing, 10 strokes: fast {kern * 1e3:.3f} ms, generic {gen * 1e3:.3f} ms   ratio {gen / kern:.2f}x"
-          "  (kept while >= 1.3x)")
+    print(
+        f"rowing, 10 strokes: fast {kern * 1e3:.3f} ms, generic {gen * 1e3:.3f} ms   ratio {gen / kern:.2f}x"
+        "  (kept while >= 1.3x)"
+    )
     few = random_gaits(100 if quick else 300, seed=1)
     pk_many = _pack("sc", [_Item(TRIDENT, g, 10 * g.period, 10.0, 1001) for g in few])
     fast_many = timed(lambda: _run("sc", pk_many, 100, opts, 1, keep=False), 1 if quick else 3)[0]
     pk_many.P[:, PARAM.generic] = 1.0
     gen_many = timed(lambda: _run("sc", pk_many, 100, opts, 1, keep=False), 1 if quick else 3)[0]
-    print(f"{len(few)} Buehler gaits, 1 thread: fast {fast_many:.3f} s, generic {gen_many:.3f} s   "
-          f"ratio {gen_many / fast_many:.2f}x")
+    print(
+        f"{len(few)} Buehler gaits, 1 thread: fast {fast_many:.3f} s, generic {gen_many:.3f} s   "
+        f"ratio {gen_many / fast_many:.2f}x"
+    )
 
     print("\n== batch: 1000 different Buehler gaits, 10 strokes, SC ==")
     gaits = random_gaits(1000)
     for threads in (1, 2):
         t = timed(lambda threads=threads: simulate_batch(TRIDENT, gaits, threads=threads), 1 if quick else 3)[0]
-        print(f"threads={threads}: {1000 / t:7.0f} simulations/s   ({t:.2f} s)" + ("   (target >= 1500/s)" if threads == 2
-                                                                               else ""))
+        print(
+            f"threads={threads}: {1000 / t:7.0f} simulations/s   ({t:.2f} s)"
+            + ("   (target >= 1500/s)" if threads == 2 else "")
+        )
 
     print("\n== PF model ==")
     pf_single = timed(lambda: simulate(TRIDENT, "sinusoid", model="pf"), 20 if quick else 100)[0]
-    pf_base = timed(lambda: simulate(TRIDENT, "sinusoid", model="pf", backend="reference", solver=reference),
-                    1 if quick else 3)[0]
-    print(f"single 10-stroke PF sinusoid: compiled {pf_single * 1e3:.3f} ms, numpy + solve_ivp {pf_base * 1e3:.1f} ms,"
-          f" ratio {pf_base / pf_single:.0f}x")
+    pf_base = timed(
+        lambda: simulate(TRIDENT, "sinusoid", model="pf", backend="reference", solver=reference), 1 if quick else 3
+    )[0]
+    print(
+        f"single 10-stroke PF sinusoid: compiled {pf_single * 1e3:.3f} ms, numpy + solve_ivp {pf_base * 1e3:.1f} ms,"
+        f" ratio {pf_base / pf_single:.0f}x"
+    )
     t = timed(lambda: simulate_batch(TRIDENT, gaits, model="pf", threads=2), 1 if quick else 3)[0]
     print(f"batch of 1000 Buehler gaits, 2 threads: {1000 / t:.0f} simulations/s")
 
     print("\n== accuracy at the default tolerances vs scipy DOP853 (rtol 1e-12) on the numpy implementation ==")
     strokes = 3 if quick else 10
     for gait in ("rowing", "sinusoid", "z-turn"):
-        ref = simulate(TRIDENT, gait, strokes=strokes, backend="reference",
-                       solver=ScipyIVP(method="DOP853", rtol=1e-12, atol=1e-14))
+        ref = simulate(
+            TRIDENT,
+            gait,
+            strokes=strokes,
+            backend="reference",
+            solver=ScipyIVP(method="DOP853", rtol=1e-12, atol=1e-14),
+        )
         got = simulate(TRIDENT, gait, strokes=strokes)
         d0 = np.array([ref.metrics["forward_displacement_m"], ref.metrics["lateral_displacement_m"]])
         d1 = np.array([got.metrics["forward_displacement_m"], got.metrics["lateral_displacement_m"]])
         rel = np.linalg.norm(d1 - d0) / np.linalg.norm(d0)
-        print(f"{gait:10s} {strokes} strokes: |d| = {100 * np.linalg.norm(d0):.4f} cm, relative error {rel:.2e}"
-              f"   (target <= 1e-4)")
+        print(
+            f"{gait:10s} {strokes} strokes: |d| = {100 * np.linalg.norm(d0):.4f} cm, relative error {rel:.2e}"
+            f"   (target <= 1e-4)"
+        )
 
     print("\n== energy balance: max |W_joints - dT - E_drag| / W+ over the run ==")
     for gait in ("rowing", "sinusoid", "limping-turn", "z-turn"):
         for rtol, atol in ((1e-6, 1e-9), (1e-10, 1e-12)):
             r = simulate(TRIDENT, gait, solver=Dopri5(rtol=rtol, atol=atol))
             n = 5
-            T = kinetic_energy(TRIDENT, r.states[:, :n], r.states[:, n: 2 * n])
+            T = kinetic_energy(TRIDENT, r.states[:, :n], r.states[:, n : 2 * n])
             res = np.max(np.abs(r["net_work"] - (T - T[0]) - r["drag_dissipation"])) / r["positive_work"][-1]
             print(f"{gait:13s} rtol {rtol:g}: {res:.2e}")
     return 0

@@ -82,13 +82,21 @@ def main() -> None:
     loop_rate = pick.size / (time.perf_counter() - t)
 
     med_sweep, med_batch = statistics.median(sweep_s), statistics.median(batch_s)
-    print(f"grid: {args.n} x {args.n} = {n_points} SC simulations of {args.strokes} strokes (rowing, period 0.25-5 s x duty 0.15-0.85); failed points: {failed}")
+    print(
+        f"grid: {args.n} x {args.n} = {n_points} SC simulations of {args.strokes} strokes (rowing, period 0.25-5 s x duty 0.15-0.85); failed points: {failed}"
+    )
     print(f"compile (first call, excluded): {compile_s:.2f} s")
     for name, ts in timings.items():
         m = statistics.median(ts)
-        print(f"sweep [{name}], durable store: median {m:.2f} s over {args.repeats}: {n_points / m:.0f} sims/s  [target <= 10 s]")
-    print(f"simulate_batch alone              median {med_batch:.2f} s: {n_points / med_batch:.0f} sims/s  (CLI-default sweep / batch: {med_sweep / med_batch:.2f})")
-    print(f"baseline: serial loop over simulate() on {pick.size} random points: {loop_rate:.0f} sims/s -> full grid would take {n_points / loop_rate:.1f} s")
+        print(
+            f"sweep [{name}], durable store: median {m:.2f} s over {args.repeats}: {n_points / m:.0f} sims/s  [target <= 10 s]"
+        )
+    print(
+        f"simulate_batch alone              median {med_batch:.2f} s: {n_points / med_batch:.0f} sims/s  (CLI-default sweep / batch: {med_sweep / med_batch:.2f})"
+    )
+    print(
+        f"baseline: serial loop over simulate() on {pick.size} random points: {loop_rate:.0f} sims/s -> full grid would take {n_points / loop_rate:.1f} s"
+    )
     print(f"ratio sweep / serial loop: {n_points / med_sweep / loop_rate:.2f} x")
 
 

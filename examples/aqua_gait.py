@@ -1,6 +1,6 @@
 """Eq. (1): the six flipper angles of the middle-offset gait under a filtered pitch command.
 
-    .venv/bin/python examples/aqua_gait.py [--plot FILE]
+.venv/bin/python examples/aqua_gait.py [--plot FILE]
 """
 
 from __future__ import annotations

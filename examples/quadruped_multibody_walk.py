@@ -1,7 +1,7 @@
 """Walk the seabed quadruped on the paper's firm mud and read the joint requirements.
 
-    python examples/quadruped_multibody_walk.py            # 4 gait cycles
-    AQUAROM_EXAMPLE_SMALL=1 python examples/quadruped_multibody_walk.py   # 1 cycle (tests)
+python examples/quadruped_multibody_walk.py            # 4 gait cycles
+AQUAROM_EXAMPLE_SMALL=1 python examples/quadruped_multibody_walk.py   # 1 cycle (tests)
 """
 
 from __future__ import annotations
@@ -13,11 +13,11 @@ from pathlib import Path
 from aquarom.quadruped.multibody import StepOptions, gait_from_preset, simulate
 
 small = bool(os.environ.get("AQUAROM_EXAMPLE_SMALL"))
-gait = gait_from_preset("walk_demo")          # Table 3's sine form, 80 mm stride, 40 mm lift
+gait = gait_from_preset("walk_demo")  # Table 3's sine form, 80 mm stride, 40 mm lift
 cycles = 1 if small else 4
 # the paper robot ("paper" preset) on the paper's Table 2 soil; implicit contact, dt = 1 ms
 res = simulate("paper", gait, soil="firm-mud", cycles=cycles, solver=StepOptions(dt=1e-3))
-res.raise_for_status()                        # a failed run says why (res.reason, res.message)
+res.raise_for_status()  # a failed run says why (res.reason, res.message)
 
 s = res.summary()
 print(f"walking speed      {s['walking_speed_m_s']:.4f} m/s")
@@ -32,5 +32,5 @@ env.to_json(out)
 print("requirements:", out)
 print("size the gearbox:", env.actuator_size_command())
 
-df = res.to_pandas()                          # one row per logged instant, SI units in df.attrs["units"]
+df = res.to_pandas()  # one row per logged instant, SI units in df.attrs["units"]
 print(df[["x", "vx", "LF_q2", "LF_q2_rate", "LF_q2_torque", "LF_normal", "LF_stick"]].describe().loc[["min", "max"]])

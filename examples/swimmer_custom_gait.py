@@ -24,8 +24,10 @@ def travelling_wave(t: float) -> list[float]:
 
 # 1) a callable: sampled over one period and repeated (cubic spline)
 r = simulate(TRIDENT, travelling_wave, period=PERIOD, model="pf", strokes=STROKES)
-print(f"PF, callable gait: {100 * r.metrics['mean_speed_m_s']:.2f} cm/s, "
-      f"direction {math.degrees(r.metrics['direction_rad']):.0f} deg")
+print(
+    f"PF, callable gait: {100 * r.metrics['mean_speed_m_s']:.2f} cm/s, "
+    f"direction {math.degrees(r.metrics['direction_rad']):.0f} deg"
+)
 
 # 2) samples, e.g. logged joint angles: here a triangle wave, linearly interpolated
 t = np.linspace(0.0, PERIOD, 9)
@@ -33,6 +35,8 @@ angles = np.c_[np.interp(t, [0, 0.3, 0.9, 1.2], [0, 0.6, -0.6, 0]), np.interp(t,
 traj = JointTrajectory.from_samples(t, angles, interpolation="linear", periodic=True)
 for model in ("sc", "pf"):
     r = simulate(TRIDENT, traj, model=model, strokes=STROKES)
-    print(f"{model.upper()}, sampled gait: {100 * r.metrics['mean_speed_m_s']:.3f} cm/s, "
-          f"heading {math.degrees(r.metrics['heading_change_per_stroke_rad']):+.2f} deg/stroke, "
-          f"{len(r.info['breakpoints'])} breakpoints (every sample is a corner)")
+    print(
+        f"{model.upper()}, sampled gait: {100 * r.metrics['mean_speed_m_s']:.3f} cm/s, "
+        f"heading {math.degrees(r.metrics['heading_change_per_stroke_rad']):+.2f} deg/stroke, "
+        f"{len(r.info['breakpoints'])} breakpoints (every sample is a corner)"
+    )

@@ -26,5 +26,7 @@ speed = res.metrics["mean_speed_m_s"].reshape(n, n)  # (period, duty)
 print(f"{len(gaits)} simulations in {dt:.2f} s ({len(gaits) / dt:.0f}/s), {int(res.ok.sum())} succeeded")
 i, j = np.unravel_index(np.nanargmax(speed), speed.shape)
 print(f"fastest: period {periods[i]:.2f} s, duty {duties[j]:.2f}: {100 * speed[i, j]:.3f} cm/s")
-print(f"Table I optimum (1.38 s, 0.22): "
-      f"{100 * simulate_batch(TRIDENT, [base], strokes=10).metrics['mean_speed_m_s'][0]:.3f} cm/s")
+print(
+    f"Table I optimum (1.38 s, 0.22): "
+    f"{100 * simulate_batch(TRIDENT, [base], strokes=10).metrics['mean_speed_m_s'][0]:.3f} cm/s"
+)

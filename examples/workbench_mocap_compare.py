@@ -27,8 +27,21 @@ def make_recordings(folder: Path = DATA) -> list[Path]:
     """Synthetic pool recordings of the rowing gait (model x 1/4 + noise + dropouts + a 0.2 s gap)."""
     folder.mkdir(parents=True, exist_ok=True)
     m = model_recording(sw.TRIDENT, sw.GAITS["rowing"], model="sc", strokes=10)
-    rec = synthesize_recording(m.t, m.x, m.y, m.yaw, rate_hz=300, scale=0.25, noise_m=1e-4, noise_deg=0.1,
-                               dropout_fraction=0.01, gaps=[(7.0, 0.2)], origin=(0.25, 0.6, -0.4), seed=42, source="synthetic rowing")
+    rec = synthesize_recording(
+        m.t,
+        m.x,
+        m.y,
+        m.yaw,
+        rate_hz=300,
+        scale=0.25,
+        noise_m=1e-4,
+        noise_deg=0.1,
+        dropout_fraction=0.01,
+        gaps=[(7.0, 0.2)],
+        origin=(0.25, 0.6, -0.4),
+        seed=42,
+        source="synthetic rowing",
+    )
     return [rec.save(folder / "workbench_rowing_sc.csv"), rec.save(folder / "workbench_rowing_sc.vicon.csv")]
 
 
@@ -42,7 +55,10 @@ def main(out: Path) -> dict:
     for model in ("sc", "pf"):
         cmp = compare_recording(rec, sw.TRIDENT, sw.GAITS["rowing"], model=model, skip=1)
         plot_comparison(cmp, path=out / f"strokes_{model}.png")
-        results[model] = {"speed_ratio": cmp.speed_ratio, "fit_percent": {c: f.get("fit_percent") for c, f in cmp.fit.items()}}
+        results[model] = {
+            "speed_ratio": cmp.speed_ratio,
+            "fit_percent": {c: f.get("fit_percent") for c, f in cmp.fit.items()},
+        }
     print(results)
     write_json_atomic(out / "summary.json", results)
     return results

@@ -30,7 +30,13 @@ def main(out: Path) -> dict:
     trials = 12 if os.environ.get("AQUAROM_EXAMPLE_QUICK") else 36
     out.mkdir(parents=True, exist_ok=True)
     db = out / "pool.db"
-    store = TrialStore(db) if db.exists() else TrialStore.create(db, paper_space(), objective="forward_displacement_m", objective_unit="m", direction="max", max_trials=60)
+    store = (
+        TrialStore(db)
+        if db.exists()
+        else TrialStore.create(
+            db, paper_space(), objective="forward_displacement_m", objective_unit="m", direction="max", max_trials=60
+        )
+    )
     pool = SimulatedPool(noise_m=0.01, speed_factor=0.3, seed=1)  # the robot is ~3x slower than the SC model
     with store:
         for _ in range(trials):
@@ -45,8 +51,13 @@ def main(out: Path) -> dict:
         s = store.status()
         store.export_csv(out / "pool.csv")
     best = s["best"]
-    view = {(f"{k}_deg" if k.startswith("theta") else k): (math.degrees(v) if k.startswith("theta") else v) for k, v in best["params"].items()}
-    print(f"{s['trials_told']} trials ({s['trials_failed']} failed: {s['failures']}); best trial #{best['trial']}: {100 * best['value']:.1f} cm in 20 s at {view}")
+    view = {
+        (f"{k}_deg" if k.startswith("theta") else k): (math.degrees(v) if k.startswith("theta") else v)
+        for k, v in best["params"].items()
+    }
+    print(
+        f"{s['trials_told']} trials ({s['trials_failed']} failed: {s['failures']}); best trial #{best['trial']}: {100 * best['value']:.1f} cm in 20 s at {view}"
+    )
     write_json_atomic(out / "summary.json", s)
     return s
 

@@ -61,10 +61,32 @@ def main(out: Path) -> dict:
     ds = sweep.run(out / "toy.sweep", executor="processes", workers=2)
     save_dataset(ds, out / "toy_sweep.nc")
     space = Space.from_bounds({"stiffness": (1.0, 5000.0), "damping": (0.2, 20.0)})
-    nm = optimize(pointwise(oscillator, metrics), space, "settling_time_s", direction="min", x0={"stiffness": 100.0, "damping": 5.0}, step=0.05)
-    cm = optimize(pointwise(oscillator, metrics), space, "settling_time_s", direction="min", method="cma-es", max_evals=60 if quick else 300, seed=1)
-    ax = heatmap(ds, "settling_time_s", x="damping", y="stiffness", optimum=cm.x, optimum_label="CMA-ES optimum",
-                 extra_markers=[{"x": nm.x["damping"], "y": nm.x["stiffness"], "marker": "P", "label": "Nelder-Mead optimum"}])
+    nm = optimize(
+        pointwise(oscillator, metrics),
+        space,
+        "settling_time_s",
+        direction="min",
+        x0={"stiffness": 100.0, "damping": 5.0},
+        step=0.05,
+    )
+    cm = optimize(
+        pointwise(oscillator, metrics),
+        space,
+        "settling_time_s",
+        direction="min",
+        method="cma-es",
+        max_evals=60 if quick else 300,
+        seed=1,
+    )
+    ax = heatmap(
+        ds,
+        "settling_time_s",
+        x="damping",
+        y="stiffness",
+        optimum=cm.x,
+        optimum_label="CMA-ES optimum",
+        extra_markers=[{"x": nm.x["damping"], "y": nm.x["stiffness"], "marker": "P", "label": "Nelder-Mead optimum"}],
+    )
     save_figure(ax.figure, out / "toy_heatmap.png", dpi=110)
     summary = {
         "points": int(ds.attrs["n_points"]),

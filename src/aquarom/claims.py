@@ -167,8 +167,20 @@ def compare_number(
     if abs is not None:
         tolerance["abs"] = abs
     tolerance["why"] = why_tolerance
-    return _decided(ok, tolerance=tolerance, if_differs=if_differs, note=note, details=details, id=id, paper=paper,
-                    where=where, claim=claim, paper_value=paper_value, our_value=our_value, unit=unit)
+    return _decided(
+        ok,
+        tolerance=tolerance,
+        if_differs=if_differs,
+        note=note,
+        details=details,
+        id=id,
+        paper=paper,
+        where=where,
+        claim=claim,
+        paper_value=paper_value,
+        our_value=our_value,
+        unit=unit,
+    )
 
 
 def compare_range(
@@ -189,9 +201,20 @@ def compare_range(
 ) -> Claim:
     """Reproduced iff ``low <= ours <= high`` (e.g. "2.2 to 6.5 times", "under 8 deg")."""
     ok = our_value is not None and math.isfinite(our_value) and low <= our_value <= high
-    return _decided(ok, tolerance={"range": [low, high], "why": why_tolerance}, if_differs=if_differs, note=note,
-                    details=details, id=id, paper=paper, where=where, claim=claim, paper_value=paper_value,
-                    our_value=our_value, unit=unit)
+    return _decided(
+        ok,
+        tolerance={"range": [low, high], "why": why_tolerance},
+        if_differs=if_differs,
+        note=note,
+        details=details,
+        id=id,
+        paper=paper,
+        where=where,
+        claim=claim,
+        paper_value=paper_value,
+        our_value=our_value,
+        unit=unit,
+    )
 
 
 def compare_exact(
@@ -208,9 +231,20 @@ def compare_exact(
     details: Mapping[str, Any] | None = None,
 ) -> Claim:
     """Reproduced iff ``ours == paper`` (qualitative claims: a direction, a sign, a label)."""
-    return _decided(our_value == paper_value, tolerance={"match": "exact"}, if_differs=if_differs, note=note,
-                    details=details, id=id, paper=paper, where=where, claim=claim, paper_value=paper_value,
-                    our_value=our_value, unit=unit)
+    return _decided(
+        our_value == paper_value,
+        tolerance={"match": "exact"},
+        if_differs=if_differs,
+        note=note,
+        details=details,
+        id=id,
+        paper=paper,
+        where=where,
+        claim=claim,
+        paper_value=paper_value,
+        our_value=our_value,
+        unit=unit,
+    )
 
 
 def inconsistent(
@@ -370,7 +404,9 @@ class ClaimRegistry:
         self._entries: list[ClaimEntry] = []
 
     # -- registration ------------------------------------------------------------
-    def add(self, *ids: str, tags: Iterable[str] = ()) -> Callable[[Callable[[Context], Any]], Callable[[Context], Any]]:
+    def add(
+        self, *ids: str, tags: Iterable[str] = ()
+    ) -> Callable[[Callable[[Context], Any]], Callable[[Context], Any]]:
         """Register a claim function producing the claims ``ids`` (in that order)."""
         if not ids:
             raise ValueError("ClaimRegistry.add needs at least one claim id")

@@ -39,7 +39,11 @@ PlotOption = Annotated[
 ]
 SetOption = Annotated[
     list[str] | None,
-    typer.Option("--set", help="Override a parameter, key=value in SI units (repeatable; dotted keys for nested).", metavar="KEY=VALUE"),
+    typer.Option(
+        "--set",
+        help="Override a parameter, key=value in SI units (repeatable; dotted keys for nested).",
+        metavar="KEY=VALUE",
+    ),
 ]
 
 

@@ -196,7 +196,6 @@ def read_table(path: str | Path) -> pd.DataFrame:
     raise DataFormatError(f"{p}: unsupported file type {suffix!r}; use .csv or .parquet")
 
 
-
 @contextlib.contextmanager
 def atomic_path(path: str | Path, *, fsync: bool = True) -> Iterator[Path]:
     """Write a file so that it is never seen half-written.

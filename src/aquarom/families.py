@@ -56,10 +56,18 @@ FAMILIES: dict[str, Family] = {
     f.name: f
     for f in (
         Family("aqua", AQUA, "AQUA six-flipper robot: per-axis attitude model, characterisation, fitting to IMU logs"),
-        Family("swimmer", TRIDENT, "Trident N-link swimmer: slender-cylinder and potential-flow models, gaits",
-               deprecated_names=("swim", "trident")),
-        Family("quadruped", QUADRUPED, "Seabed quadruped with 5R legs: kinematics, soil, actuators, joint loop, multibody gait",
-               deprecated_names=("leg", "seabed", "actuator", "joint")),
+        Family(
+            "swimmer",
+            TRIDENT,
+            "Trident N-link swimmer: slender-cylinder and potential-flow models, gaits",
+            deprecated_names=("swim", "trident"),
+        ),
+        Family(
+            "quadruped",
+            QUADRUPED,
+            "Seabed quadruped with 5R legs: kinematics, soil, actuators, joint loop, multibody gait",
+            deprecated_names=("leg", "seabed", "actuator", "joint"),
+        ),
     )
 }
 

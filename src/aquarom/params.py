@@ -128,7 +128,11 @@ class ParamSpec:
 
 
 def _fmt(x: float | None) -> str:
-    return "inf" if x is not None and math.isinf(x) and x > 0 else ("-inf" if x is not None and math.isinf(x) else f"{x:g}")
+    return (
+        "inf"
+        if x is not None and math.isinf(x) and x > 0
+        else ("-inf" if x is not None and math.isinf(x) else f"{x:g}")
+    )
 
 
 def param(
@@ -231,7 +235,9 @@ class Params:
         for head, sub in nested.items():
             child = flat.get(head, getattr(self, head))
             if not isinstance(child, Params):
-                raise ParameterError(f"{type(self).__name__}.{head} is not a parameter set; cannot set {head}.{next(iter(sub))}")
+                raise ParameterError(
+                    f"{type(self).__name__}.{head} is not a parameter set; cannot set {head}.{next(iter(sub))}"
+                )
             flat[head] = child.replace(**sub)
         return dataclasses.replace(self, **flat)
 

@@ -184,9 +184,7 @@ class SimResult:
         if t.ndim != 1:
             raise ValueError(f"SimResult.t must be 1-D, got shape {t.shape}")
         if states.shape != (t.size, len(self.state_names)):
-            raise ValueError(
-                f"SimResult.states has shape {states.shape}, expected ({t.size}, {len(self.state_names)})"
-            )
+            raise ValueError(f"SimResult.states has shape {states.shape}, expected ({t.size}, {len(self.state_names)})")
         if len(self.state_units) != len(self.state_names):
             raise ValueError("SimResult.state_units must have one unit per state")
         if self.status not in ("success", "failed"):
@@ -252,8 +250,9 @@ class SimResult:
             message = reason.describe(message)
         t = np.zeros(0) if t is None else np.asarray(t, dtype=float)
         states = np.zeros((t.size, len(state_names))) if states is None else states
-        return cls(t, states, tuple(state_names), tuple(state_units), params, "failed", message,
-                   info=info or {}, reason=reason)
+        return cls(
+            t, states, tuple(state_names), tuple(state_units), params, "failed", message, info=info or {}, reason=reason
+        )
 
     # -- access ---------------------------------------------------------------
     @property
@@ -496,7 +495,9 @@ class BatchResult:
         signals = {k: np.asarray(v) for k, v in self.signals.items()}
         for k, v in signals.items():
             if t is None or v.shape[:2] != (n, t.size):
-                raise ValueError(f"BatchResult signal {k!r} has shape {v.shape}, expected ({n}, n_t, ...) with a t grid")
+                raise ValueError(
+                    f"BatchResult signal {k!r} has shape {v.shape}, expected ({n}, n_t, ...) with a t grid"
+                )
         for name in ("params", "inputs"):
             seq = tuple(getattr(self, name))
             if seq and len(seq) != n:
@@ -646,8 +647,11 @@ class BatchResult:
         data_vars: dict[str, Any] = {}
         for k, v in self.metrics.items():
             data_vars[k] = ("run", v, {"units": self.metric_units.get(k, "")})
-        data_vars["reason"] = ("run", self.reason, {"flag_values": [int(m) for m in Reason],
-                                                    "flag_meanings": " ".join(m.label for m in Reason)})
+        data_vars["reason"] = (
+            "run",
+            self.reason,
+            {"flag_values": [int(m) for m in Reason], "flag_meanings": " ".join(m.label for m in Reason)},
+        )
         data_vars["message"] = ("run", np.asarray(self.message, dtype=object))
         coords: dict[str, Any] = {"run": np.arange(len(self))}
         if self.t is not None:

@@ -9,8 +9,12 @@ from aquarom.aqua.params import preset
 from aquarom.aqua.synth import synthesize
 
 
-def make_experiment(model, seed, level=100.0, duration=12.0, rate_hz=100.0, kind="doublets", hold=(1.0, 2.0), noise=None):
-    df = synthesize(model, duration=duration, level=level, kind=kind, hold=hold, rate_hz=rate_hz, noise=noise, seed=seed)
+def make_experiment(
+    model, seed, level=100.0, duration=12.0, rate_hz=100.0, kind="doublets", hold=(1.0, 2.0), noise=None
+):
+    df = synthesize(
+        model, duration=duration, level=level, kind=kind, hold=hold, rate_hz=rate_hz, noise=noise, seed=seed
+    )
     return experiment_from_arrays(df.time_s, df.command_pct, df.angle_deg, df.rate_deg_s, name=f"{model.axis}-{seed}")
 
 

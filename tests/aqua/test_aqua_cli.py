@@ -26,18 +26,44 @@ def test_presets_json(cli):
 
 def test_simulate_json_out_and_plot(cli, tmp_path):
     out, png = tmp_path / "traj.csv", tmp_path / "sim.png"
-    d = cli.json("aqua", "simulate", "--axis", "pitch", "--command", "100", "--step-at", "0.5", "--duration", "3",
-                 "--out", out, "--plot", png)
+    d = cli.json(
+        "aqua",
+        "simulate",
+        "--axis",
+        "pitch",
+        "--command",
+        "100",
+        "--step-at",
+        "0.5",
+        "--duration",
+        "3",
+        "--out",
+        out,
+        "--plot",
+        png,
+    )
     s = d["summary"]
     assert s["steady_rate_deg_s"] == pytest.approx(20.0, rel=1e-6)
-    assert s["response_time_s"] == pytest.approx(characterize(preset("pitch"), [100], curve=False).response(100.0).response_time, abs=2e-3)
+    assert s["response_time_s"] == pytest.approx(
+        characterize(preset("pitch"), [100], curve=False).response(100.0).response_time, abs=2e-3
+    )
     df = pd.read_csv(out)
-    assert list(df.columns) == ["time_s", "command_pct", "filter_pct", "surface_deg", "moment_n_m", "angle_deg", "rate_deg_s"]
+    assert list(df.columns) == [
+        "time_s",
+        "command_pct",
+        "filter_pct",
+        "surface_deg",
+        "moment_n_m",
+        "angle_deg",
+        "rate_deg_s",
+    ]
     assert len(df) == d["n_steps"] == 3000
     assert df["angle_deg"].iloc[-1] == pytest.approx(s["final_angle_deg"])
     assert png.stat().st_size > 1000
     # --set overrides (short and dotted names)
-    d2 = cli.json("aqua", "simulate", "--axis", "pitch", "--set", "c1=15.135312690531792", "--set", "flipper.k1=5.045104230177264")
+    d2 = cli.json(
+        "aqua", "simulate", "--axis", "pitch", "--set", "c1=15.135312690531792", "--set", "flipper.k1=5.045104230177264"
+    )
     assert d2["summary"]["steady_rate_deg_s"] == pytest.approx(10.0, rel=1e-6)
 
 
@@ -58,27 +84,104 @@ def synth_logs(tmp_path_factory):
     from aquarom.cli import main
 
     d = tmp_path_factory.mktemp("logs")
-    assert main(["aqua", "synth", "--axis", "pitch", "--out", str(d / "est_{seed}.csv"), "--seed", "1,2", "--duration", "20", "--level", "100"]) == 0
-    assert main(["aqua", "synth", "--axis", "pitch", "--out", str(d / "val.parquet"), "--seed", "3", "--duration", "20",
-                 "--level", "50,100", "--pattern", "levels"]) == 0
+    assert (
+        main(
+            [
+                "aqua",
+                "synth",
+                "--axis",
+                "pitch",
+                "--out",
+                str(d / "est_{seed}.csv"),
+                "--seed",
+                "1,2",
+                "--duration",
+                "20",
+                "--level",
+                "100",
+            ]
+        )
+        == 0
+    )
+    assert (
+        main(
+            [
+                "aqua",
+                "synth",
+                "--axis",
+                "pitch",
+                "--out",
+                str(d / "val.parquet"),
+                "--seed",
+                "3",
+                "--duration",
+                "20",
+                "--level",
+                "50,100",
+                "--pattern",
+                "levels",
+            ]
+        )
+        == 0
+    )
     return d
 
 
 def test_synth_writes_valid_logs(cli, tmp_path):
-    d = cli.json("aqua", "synth", "--axis", "roll", "--out", tmp_path / "r_{seed}.csv", "--seed", "4,5", "--duration", "5", "--hold", "0.3,0.6")
+    d = cli.json(
+        "aqua",
+        "synth",
+        "--axis",
+        "roll",
+        "--out",
+        tmp_path / "r_{seed}.csv",
+        "--seed",
+        "4,5",
+        "--duration",
+        "5",
+        "--hold",
+        "0.3,0.6",
+    )
     assert [f["seed"] for f in d["files"]] == [4, 5]
     for f in d["files"]:
         df = pd.read_csv(f["path"], comment="#")
         assert list(df.columns) == ["time_s", "command_pct", "angle_deg", "rate_deg_s"]
         assert len(df) == f["rows"] == 501
-    again = cli.json("aqua", "synth", "--axis", "roll", "--out", tmp_path / "again.csv", "--seed", "4", "--duration", "5", "--hold", "0.3,0.6")
-    assert pd.read_csv(again["files"][0]["path"], comment="#").equals(pd.read_csv(d["files"][0]["path"], comment="#"))  # seeded
+    again = cli.json(
+        "aqua",
+        "synth",
+        "--axis",
+        "roll",
+        "--out",
+        tmp_path / "again.csv",
+        "--seed",
+        "4",
+        "--duration",
+        "5",
+        "--hold",
+        "0.3,0.6",
+    )
+    assert pd.read_csv(again["files"][0]["path"], comment="#").equals(
+        pd.read_csv(d["files"][0]["path"], comment="#")
+    )  # seeded
 
 
 def test_fit_json(cli, synth_logs, tmp_path):
     out, png = tmp_path / "fit.json", tmp_path / "fit.png"
-    d = cli.json("aqua", "fit", synth_logs / "est_1.csv", synth_logs / "est_2.csv", "--axis", "pitch",
-                 "--validate", synth_logs / "val.parquet", "--out", out, "--plot", png)
+    d = cli.json(
+        "aqua",
+        "fit",
+        synth_logs / "est_1.csv",
+        synth_logs / "est_2.csv",
+        "--axis",
+        "pitch",
+        "--validate",
+        synth_logs / "val.parquet",
+        "--out",
+        out,
+        "--plot",
+        png,
+    )
     p = {x["name"]: x for x in d["parameters"]}
     truth = preset("pitch")
     assert p["k1"]["value"] == pytest.approx(truth.flipper.k1, rel=0.03) and p["k1"]["free"]
@@ -91,7 +194,17 @@ def test_fit_json(cli, synth_logs, tmp_path):
 
 
 def test_fit_compare_damping(cli, synth_logs):
-    d = cli.json("aqua", "fit", synth_logs / "est_1.csv", "--axis", "pitch", "--damping", "compare", "--validate", synth_logs / "val.parquet")
+    d = cli.json(
+        "aqua",
+        "fit",
+        synth_logs / "est_1.csv",
+        "--axis",
+        "pitch",
+        "--damping",
+        "compare",
+        "--validate",
+        synth_logs / "val.parquet",
+    )
     assert [r["damping"] for r in d["rows"]] == ["linear", "linear+quadratic"]
     assert set(d["preferred"]) == {"aic", "bic", "validation"}
     assert d["selected"] in ("linear", "linear+quadratic")
@@ -151,8 +264,10 @@ def test_simulate_solver_and_backend_options(cli):
     # a different integrator: close (1 ms periods), not identical
     assert eul["summary"]["final_angle_deg"] != rk4["summary"]["final_angle_deg"]
     assert eul["summary"]["final_angle_deg"] == pytest.approx(rk4["summary"]["final_angle_deg"], rel=1e-2)
-    for args, fragment in (((*base, "--solver", "rk2"), "--solver 'rk2' is not valid"),
-                           ((*base, "--backend", "gpu"), "backend = 'gpu' is not valid"),
-                           ((*base, "--substeps", "0"), "substeps")):
+    for args, fragment in (
+        ((*base, "--solver", "rk2"), "--solver 'rk2' is not valid"),
+        ((*base, "--backend", "gpu"), "backend = 'gpu' is not valid"),
+        ((*base, "--substeps", "0"), "substeps"),
+    ):
         code, out, err = cli(*args)
         assert code == 2 and out == "" and fragment in " ".join(err.split())

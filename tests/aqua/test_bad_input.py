@@ -16,7 +16,11 @@ from aquarom.errors import DataFormatError, ParameterError
 
 def _log(tmp_path, name="log.csv", **overrides):
     n = 50
-    cols = {"time_s": np.arange(n) * 0.01, "command_pct": np.r_[np.zeros(10), np.full(40, 50.0)], "angle_deg": np.linspace(0, 3, n)}
+    cols = {
+        "time_s": np.arange(n) * 0.01,
+        "command_pct": np.r_[np.zeros(10), np.full(40, 50.0)],
+        "angle_deg": np.linspace(0, 3, n),
+    }
     cols.update(overrides)
     df = pd.DataFrame({k: v for k, v in cols.items() if v is not None})
     p = tmp_path / name
@@ -39,9 +43,18 @@ def test_wrapped_angles_are_unwrapped(tmp_path):
     "overrides, fragment",
     [
         ({"angle_deg": None}, "is missing column(s) 'angle_deg'"),
-        ({"command_pct": np.r_[np.zeros(10), np.full(39, 50.0), [150.0]]}, "column 'command_pct' value 150 % at row 50 is above the valid range [-100, 100]"),
-        ({"angle_deg": np.r_[np.zeros(20), [np.nan], np.zeros(29)]}, "column 'angle_deg' has 1 NaN/inf value(s), first at row 21"),
-        ({"time_s": np.r_[np.arange(30) * 0.01, np.arange(20) * 0.01]}, "column 'time_s' is not strictly increasing at row 31"),
+        (
+            {"command_pct": np.r_[np.zeros(10), np.full(39, 50.0), [150.0]]},
+            "column 'command_pct' value 150 % at row 50 is above the valid range [-100, 100]",
+        ),
+        (
+            {"angle_deg": np.r_[np.zeros(20), [np.nan], np.zeros(29)]},
+            "column 'angle_deg' has 1 NaN/inf value(s), first at row 21",
+        ),
+        (
+            {"time_s": np.r_[np.arange(30) * 0.01, np.arange(20) * 0.01]},
+            "column 'time_s' is not strictly increasing at row 31",
+        ),
     ],
 )
 def test_bad_logs_are_rejected_naming_file_column_row(tmp_path, overrides, fragment):
@@ -59,7 +72,9 @@ def test_unreadable_files(tmp_path):
     with pytest.raises(DataFormatError, match="unsupported file type"):
         load_log(bad)
     text = tmp_path / "t.csv"
-    text.write_text("time_s,command_pct,angle_deg\n0,0,0\n0.1,abc,0\n" + "".join(f"{0.1 * i + 0.1},0,0\n" for i in range(1, 12)))
+    text.write_text(
+        "time_s,command_pct,angle_deg\n0,0,0\n0.1,abc,0\n" + "".join(f"{0.1 * i + 0.1},0,0\n" for i in range(1, 12))
+    )
     with pytest.raises(DataFormatError, match="non-numeric value 'abc' at row 2"):
         load_log(text)
 
@@ -82,8 +97,14 @@ def test_write_log_validates_before_writing(tmp_path):
         (lambda: FlipperMoment(t_sat=0.0), "FlipperMoment.t_sat = 0 N m is outside the valid range (0, inf)"),
         (lambda: FlipperMoment(k2=-1.0), "FlipperMoment.k2 = -1 N m s^2/rad^2 is outside"),
         (lambda: FlipperMoment(form="exact"), "FlipperMoment.form = 'exact' is not valid"),
-        (lambda: FlipperMoment(transient="literal", t_sat=1.0), "transient = 'literal' with saturation = 'feedback' is not supported"),
-        (lambda: AxisModel(surface_angle_max=1.2), "AxisModel.surface_angle_max = 1.2 rad is outside the valid range (0, 0.785398]"),
+        (
+            lambda: FlipperMoment(transient="literal", t_sat=1.0),
+            "transient = 'literal' with saturation = 'feedback' is not supported",
+        ),
+        (
+            lambda: AxisModel(surface_angle_max=1.2),
+            "AxisModel.surface_angle_max = 1.2 rad is outside the valid range (0, 0.785398]",
+        ),
         (lambda: AxisModel(body=Body(c1=900.0)), "body.c1 / body.inertia = 900 1/s"),
         (lambda: AxisModel(axis="heave"), "AxisModel.axis = 'heave' is not valid"),
     ],

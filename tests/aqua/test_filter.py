@@ -24,7 +24,10 @@ def test_step_response_closed_form(tau, period):
 def test_kernel_filter_matches_closed_form_and_initial_state():
     model = AxisModel(flipper=FlipperMoment(k1=0.0))
     cmd = np.r_[np.full(700, 80.0), np.full(500, -30.0)]
-    for out, *_ in (run_compiled(pack(model), cmd, AxisState(filter_pct=20.0)), run_reference(model, cmd, AxisState(filter_pct=20.0))):
+    for out, *_ in (
+        run_compiled(pack(model), cmd, AxisState(filter_pct=20.0)),
+        run_reference(model, cmd, AxisState(filter_pct=20.0)),
+    ):
         y = out[:, 0]
         a = model.filter.alpha
         n1 = np.arange(700)

@@ -18,12 +18,26 @@ TRUE = ("c1", "k1", "k2", "t_sat")
 
 
 def _true(m, name):
-    return {"c1": m.body.c1, "c2": m.body.c2, "k1": m.flipper.k1, "k2": m.flipper.k2, "t_sat": m.flipper.t_sat, "m_off": m.flipper.m_off}[name]
+    return {
+        "c1": m.body.c1,
+        "c2": m.body.c2,
+        "k1": m.flipper.k1,
+        "k2": m.flipper.k2,
+        "t_sat": m.flipper.t_sat,
+        "m_off": m.flipper.m_off,
+    }[name]
 
 
 def _off(m, f=1.25):
-    return m.replace(**{"body.c1": m.body.c1 * f, "flipper.k1": m.flipper.k1 / f, "flipper.k2": m.flipper.k2 * f,
-                        "flipper.t_sat": m.flipper.t_sat * f, "flipper.m_off": 0.0})
+    return m.replace(
+        **{
+            "body.c1": m.body.c1 * f,
+            "flipper.k1": m.flipper.k1 / f,
+            "flipper.k2": m.flipper.k2 * f,
+            "flipper.t_sat": m.flipper.t_sat * f,
+            "flipper.m_off": 0.0,
+        }
+    )
 
 
 def test_recovers_pitch_parameters_from_noisy_logs(pitch_logs):
@@ -54,7 +68,14 @@ def test_recovers_pitch_parameters_from_noisy_logs(pitch_logs):
 def test_recovers_yaw_knee_and_offset_from_a_start_without_saturation():
     m = preset("yaw")
     est = [make_experiment(m, s, lvl, duration=30.0, hold=(2.0, 4.0)) for s, lvl in ((5, 100.0), (6, 50.0))]
-    start = m.replace(**{"flipper.k1": 0.8 * m.flipper.k1, "flipper.t_sat": 1.2 * m.flipper.t_sat, "flipper.m_off": 0.0, "body.c1": 1.1 * m.body.c1})
+    start = m.replace(
+        **{
+            "flipper.k1": 0.8 * m.flipper.k1,
+            "flipper.t_sat": 1.2 * m.flipper.t_sat,
+            "flipper.m_off": 0.0,
+            "body.c1": 1.1 * m.body.c1,
+        }
+    )
     r = fit(est, start, free=("c1", "k1", "t_sat", "m_off"))
     for name in ("c1", "k1", "t_sat", "m_off"):
         assert r.estimate(name).value == pytest.approx(_true(m, name), rel=0.03), name
@@ -98,11 +119,20 @@ def test_damping_comparison_picks_the_true_law():
     quad = preset("pitch-quadratic")
     lin = preset("pitch")
     noise = ImuNoise(angle_noise=math.radians(0.2))
-    on_quad = compare_damping([make_experiment(quad, 31, 100.0, noise=noise), make_experiment(quad, 32, 50.0, noise=noise)], lin,
-                              validate=[make_experiment(quad, 33, [50.0, 100.0], kind="levels", noise=noise)])
-    assert on_quad.preferred() == {"aic": "linear+quadratic", "bic": "linear+quadratic", "validation": "linear+quadratic"}
+    on_quad = compare_damping(
+        [make_experiment(quad, 31, 100.0, noise=noise), make_experiment(quad, 32, 50.0, noise=noise)],
+        lin,
+        validate=[make_experiment(quad, 33, [50.0, 100.0], kind="levels", noise=noise)],
+    )
+    assert on_quad.preferred() == {
+        "aic": "linear+quadratic",
+        "bic": "linear+quadratic",
+        "validation": "linear+quadratic",
+    }
     assert on_quad.quadratic.estimate("c2").value == pytest.approx(quad.body.c2, rel=0.05)
-    on_lin = compare_damping([make_experiment(lin, 34, 100.0, noise=noise), make_experiment(lin, 35, 50.0, noise=noise)], lin)
+    on_lin = compare_damping(
+        [make_experiment(lin, 34, 100.0, noise=noise), make_experiment(lin, 35, 50.0, noise=noise)], lin
+    )
     assert on_lin.quadratic.ssr <= on_lin.linear.ssr * (1 + 1e-9)  # nested: never worse
     assert on_lin.preferred()["bic"] == "linear"  # but the extra parameter does not pay
     rows = on_quad.to_dict()["rows"]
@@ -142,7 +172,10 @@ def test_standard_errors_are_calibrated():
     truth = np.array([m.body.c1, m.flipper.k1, m.flipper.k2, m.flipper.t_sat, m.flipper.m_off])
     d2 = []
     for seed in range(8):
-        est = [make_experiment(m, 100 + seed, 100.0, duration=20.0), make_experiment(m, 200 + seed, 50.0, duration=20.0)]
+        est = [
+            make_experiment(m, 100 + seed, 100.0, duration=20.0),
+            make_experiment(m, 200 + seed, 50.0, duration=20.0),
+        ]
         r = fit(est, m)
         se = np.array([r.estimate(n).se for n in r.free])
         dv = np.array([r.estimate(n).value for n in r.free]) - truth

@@ -22,14 +22,33 @@ CMD = np.r_[np.zeros(50), np.full(600, 100.0), np.full(400, -60.0), np.full(300,
 
 def _model(form, sat, trans, c2, rho, band=0.0):
     return AxisModel(
-        flipper=FlipperMoment(k1=3.0, k2=4.0, t_sat=1.1, m_off=-0.05, retraction_gain=rho, thrust_fraction=0.3,
-                              form=form, saturation=sat, transient=trans, dead_band=band),
+        flipper=FlipperMoment(
+            k1=3.0,
+            k2=4.0,
+            t_sat=1.1,
+            m_off=-0.05,
+            retraction_gain=rho,
+            thrust_fraction=0.3,
+            form=form,
+            saturation=sat,
+            transient=trans,
+            dead_band=band,
+        ),
         body=Body(inertia=0.9, c1=5.0, c2=c2),
     )
 
 
 CASES = [
-    c for c in itertools.product(("small_angle", "full"), ("feedback", "clip"), ("signed", "literal"), (0.0, 2.0), (1.0, 0.5), ("rk4", "euler"), (0.0, 0.03))
+    c
+    for c in itertools.product(
+        ("small_angle", "full"),
+        ("feedback", "clip"),
+        ("signed", "literal"),
+        (0.0, 2.0),
+        (1.0, 0.5),
+        ("rk4", "euler"),
+        (0.0, 0.03),
+    )
     if not (c[2] == "literal" and c[1] == "feedback")
 ]
 
@@ -182,7 +201,11 @@ def test_solver_options_and_info():
     m = preset("pitch-quadratic")
     res = simulate(m, 50.0, duration=0.5)
     assert res.info["model"] == "aqua.axis" and res.info["backend"] == "compiled"
-    assert res.info["solver"] == FixedStep().describe_solver() == {"name": "rk4", "method": "rk4", "substeps": 1, "max_abs": 1e6}
+    assert (
+        res.info["solver"]
+        == FixedStep().describe_solver()
+        == {"name": "rk4", "method": "rk4", "substeps": 1, "max_abs": 1e6}
+    )
     assert simulate("pitch-quadratic", 50.0, duration=0.5).params == m  # a preset name is accepted
     euler = simulate(m, 50.0, duration=0.5, solver="euler")
     assert euler.info["solver"]["method"] == "euler"

@@ -16,27 +16,72 @@ P = "paper.txt"
 
 
 def test_status_is_derived_from_values():
-    ok = compare_number("x.a", paper=P, where="T1", claim="c", paper_value=200.0, our_value=210.0, unit="ms",
-                        rel=0.1, why_tolerance="figure resolution")
+    ok = compare_number(
+        "x.a",
+        paper=P,
+        where="T1",
+        claim="c",
+        paper_value=200.0,
+        our_value=210.0,
+        unit="ms",
+        rel=0.1,
+        why_tolerance="figure resolution",
+    )
     assert ok.status == "reproduced"
-    bad = compare_number("x.b", paper=P, where="T1", claim="c", paper_value=200.0, our_value=260.0, unit="ms",
-                         rel=0.1, why_tolerance="t", if_differs=lambda: "because")
+    bad = compare_number(
+        "x.b",
+        paper=P,
+        where="T1",
+        claim="c",
+        paper_value=200.0,
+        our_value=260.0,
+        unit="ms",
+        rel=0.1,
+        why_tolerance="t",
+        if_differs=lambda: "because",
+    )
     assert bad.status == "differs" and bad.explanation == "because"
-    nan = compare_number("x.c", paper=P, where="T1", claim="c", paper_value=1.0, our_value=math.nan, unit="-",
-                         abs=10.0, why_tolerance="t", if_differs="run failed")
+    nan = compare_number(
+        "x.c",
+        paper=P,
+        where="T1",
+        claim="c",
+        paper_value=1.0,
+        our_value=math.nan,
+        unit="-",
+        abs=10.0,
+        why_tolerance="t",
+        if_differs="run failed",
+    )
     assert nan.status == "differs"
-    assert compare_range("x.d", paper=P, where="s", claim="c", paper_value="2.2-6.5", our_value=3.0, unit="-",
-                         low=2.2, high=6.5, why_tolerance="t").reproduced
-    assert not compare_exact("x.e", paper=P, where="s", claim="c", paper_value="forward", our_value="backward",
-                             if_differs="e").reproduced
-    assert inconsistent("x.f", paper=P, where="s", claim="c", paper_value=1, our_value=2, unit="-",
-                        explanation="arithmetic").status == "differs"
+    assert compare_range(
+        "x.d",
+        paper=P,
+        where="s",
+        claim="c",
+        paper_value="2.2-6.5",
+        our_value=3.0,
+        unit="-",
+        low=2.2,
+        high=6.5,
+        why_tolerance="t",
+    ).reproduced
+    assert not compare_exact(
+        "x.e", paper=P, where="s", claim="c", paper_value="forward", our_value="backward", if_differs="e"
+    ).reproduced
+    assert (
+        inconsistent(
+            "x.f", paper=P, where="s", claim="c", paper_value=1, our_value=2, unit="-", explanation="arithmetic"
+        ).status
+        == "differs"
+    )
 
 
 def test_differs_without_explanation_is_refused():
     with pytest.raises(ValueError, match="no explanation"):
-        compare_number("x.g", paper=P, where="T", claim="c", paper_value=1.0, our_value=2.0, unit="-",
-                       rel=0.01, why_tolerance="t")
+        compare_number(
+            "x.g", paper=P, where="T", claim="c", paper_value=1.0, our_value=2.0, unit="-", rel=0.01, why_tolerance="t"
+        )
 
 
 def _provider_ok(ctx):
@@ -48,8 +93,17 @@ def _provider_ok(ctx):
     fig, ax = plt.subplots()
     ax.plot([0, 1], [0, 1])
     ctx.add_figure(fig, "line", "a line")
-    c = compare_number("fake.one", paper=P, where="T", claim="one", paper_value=1.0, our_value=1.0, unit="-",
-                       abs=0.0, why_tolerance="exact")
+    c = compare_number(
+        "fake.one",
+        paper=P,
+        where="T",
+        claim="one",
+        paper_value=1.0,
+        our_value=1.0,
+        unit="-",
+        abs=0.0,
+        why_tolerance="exact",
+    )
     return rp.Section("fake", "Fake paper", P, claims=[c])
 
 

@@ -23,8 +23,15 @@ SCHEMA = TableSchema(
 
 def _result():
     t = np.linspace(0, 1, 11)
-    return SimResult(t, np.c_[t, 2 * t], ("x", "v"), ("m", "m/s"), outputs={"f": 3 * t, "g": np.c_[t, t]},
-                     output_units={"f": "N"}, info={"model": "toy"})
+    return SimResult(
+        t,
+        np.c_[t, 2 * t],
+        ("x", "v"),
+        ("m", "m/s"),
+        outputs={"f": 3 * t, "g": np.c_[t, t]},
+        output_units={"f": "N"},
+        info={"model": "toy"},
+    )
 
 
 def test_result_access_and_conversion():
@@ -41,7 +48,9 @@ def test_result_access_and_conversion():
 
 
 def test_failed_result_never_gives_numbers():
-    r = SimResult.failed("step size underflow at t=0.3 s", state_names=("x",), state_units=("m",), info={"model": "toy"})
+    r = SimResult.failed(
+        "step size underflow at t=0.3 s", state_names=("x",), state_units=("m",), info={"model": "toy"}
+    )
     assert not r.ok and r.status == "failed"
     with pytest.raises(IntegrationError, match="toy failed: step size underflow"):
         r.final("x")
@@ -73,14 +82,22 @@ def test_load_csv_and_parquet_with_alias(tmp_path):
     "df, fragment",
     [
         (pd.DataFrame({"time_s": [0, 1], "command_pct": [0, 1]}), "missing column(s) 'angle_deg'"),
-        (pd.DataFrame({"time_s": [0, 1, 1], "command_pct": [0, 1, 1], "angle_deg": [0, 1, 2]}),
-         "'time_s' is not strictly increasing at row 3"),
-        (pd.DataFrame({"time_s": [0, 1], "command_pct": [0, 150], "angle_deg": [0, 1]}),
-         "'command_pct' value 150 % at row 2 is above the valid range [-100, 100]"),
-        (pd.DataFrame({"time_s": [0, 1], "command_pct": [0, 1], "angle_deg": [0, np.nan]}),
-         "'angle_deg' has 1 NaN/inf value(s), first at row 2"),
-        (pd.DataFrame({"time_s": [0, 1], "command_pct": [0, "x"], "angle_deg": [0, 1]}),
-         "non-numeric value 'x' at row 2"),
+        (
+            pd.DataFrame({"time_s": [0, 1, 1], "command_pct": [0, 1, 1], "angle_deg": [0, 1, 2]}),
+            "'time_s' is not strictly increasing at row 3",
+        ),
+        (
+            pd.DataFrame({"time_s": [0, 1], "command_pct": [0, 150], "angle_deg": [0, 1]}),
+            "'command_pct' value 150 % at row 2 is above the valid range [-100, 100]",
+        ),
+        (
+            pd.DataFrame({"time_s": [0, 1], "command_pct": [0, 1], "angle_deg": [0, np.nan]}),
+            "'angle_deg' has 1 NaN/inf value(s), first at row 2",
+        ),
+        (
+            pd.DataFrame({"time_s": [0, 1], "command_pct": [0, "x"], "angle_deg": [0, 1]}),
+            "non-numeric value 'x' at row 2",
+        ),
     ],
 )
 def test_bad_logs_named(tmp_path, df, fragment):

@@ -152,9 +152,13 @@ def test_bad_span_is_refused():
 
 
 def test_status_codes_are_the_reasons():
-    for code, reason in ((dp.SUCCESS, Reason.SUCCESS), (dp.MAX_STEPS, Reason.MAX_STEPS),
-                         (dp.STEP_UNDERFLOW, Reason.STEP_UNDERFLOW), (dp.NON_FINITE, Reason.NON_FINITE),
-                         (dp.BLOW_UP, Reason.BLOW_UP)):
+    for code, reason in (
+        (dp.SUCCESS, Reason.SUCCESS),
+        (dp.MAX_STEPS, Reason.MAX_STEPS),
+        (dp.STEP_UNDERFLOW, Reason.STEP_UNDERFLOW),
+        (dp.NON_FINITE, Reason.NON_FINITE),
+        (dp.BLOW_UP, Reason.BLOW_UP),
+    ):
         assert code == int(reason) and dp.reason_of(code) is reason
     assert dp.reason_of(dp.RUNNING) is Reason.SOLVER_ERROR
     assert dp.status_message(dp.SUCCESS, 1.0) == "success"

@@ -17,7 +17,9 @@ def exact(t: float) -> tuple[float, float]:
     return phi, v
 
 
-def integrate(method: int, n: int, t_end: float = 1.0, q: float = 0.0, closed_form: bool = False) -> tuple[float, float]:
+def integrate(
+    method: int, n: int, t_end: float = 1.0, q: float = 0.0, closed_form: bool = False
+) -> tuple[float, float]:
     h = t_end / n
     p1, p2 = fs.rk4_linear_gains(LAM, h)
     return fs.damped_steps(0.0, 0.0, A, LAM, q, h, method, n, closed_form, p1, p2)

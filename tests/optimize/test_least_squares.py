@@ -37,7 +37,9 @@ def test_exact_recovery_on_a_linear_problem():
 def test_linear_least_squares_with_noise_equals_the_normal_equations_solution():
     A, b, _ = _linear_problem(noise=0.5)
     x_ls = np.linalg.lstsq(A, b, rcond=None)[0]
-    res = levenberg_marquardt(lambda x: A @ x - b, np.ones(4), lambda x: A, ftol=1e-14, xtol=1e-14, gtol=1e-14, chi2_tol=0.0)
+    res = levenberg_marquardt(
+        lambda x: A @ x - b, np.ones(4), lambda x: A, ftol=1e-14, xtol=1e-14, gtol=1e-14, chi2_tol=0.0
+    )
     np.testing.assert_allclose(res.x, x_ls, rtol=1e-8)
     np.testing.assert_allclose(res.fun, A @ res.x - b)
     assert res.cost == pytest.approx(0.5 * np.sum((A @ x_ls - b) ** 2), rel=1e-12)
@@ -85,8 +87,12 @@ def test_bounds_hold_and_match_scipy():
     fun, jac = _decay()
     # the unconstrained optimum has p[1] ~ 1.3; cap it at 1.0 and floor the offset at 0.5
     lo, hi = np.array([-10.0, 0.0, 0.5]), np.array([10.0, 1.0, 10.0])
-    ours = levenberg_marquardt(fun, [1.0, 0.5, 0.6], jac, bounds=(lo, hi), ftol=1e-12, xtol=1e-12, gtol=1e-12, chi2_tol=0.0)
-    ref = scipy_least_squares(fun, [1.0, 0.5, 0.6], jac=jac, bounds=(lo, hi), method="trf", ftol=1e-14, xtol=1e-14, gtol=1e-14)
+    ours = levenberg_marquardt(
+        fun, [1.0, 0.5, 0.6], jac, bounds=(lo, hi), ftol=1e-12, xtol=1e-12, gtol=1e-12, chi2_tol=0.0
+    )
+    ref = scipy_least_squares(
+        fun, [1.0, 0.5, 0.6], jac=jac, bounds=(lo, hi), method="trf", ftol=1e-14, xtol=1e-14, gtol=1e-14
+    )
     assert np.all(ours.x >= lo) and np.all(ours.x <= hi)
     assert ours.x[1] == pytest.approx(1.0, abs=1e-12)  # the cap is active
     assert ours.x[2] == pytest.approx(0.5, abs=1e-12)  # and so is the floor (a slower decay wants a lower offset)

@@ -66,7 +66,9 @@ def test_shrink_asks_d_points_and_replay_rebuilds_the_state():
             runs.append(n)
             n = 0
     assert runs and all(r % 3 == 0 for r in runs)
-    rebuilt = NelderMead.replay([(x, v) for x, v, _ in nm.history], x0=[0.2, 0.7, 0.9], step=0.3, xatol=1e-6, fatol=1e-9, max_evals=400)
+    rebuilt = NelderMead.replay(
+        [(x, v) for x, v, _ in nm.history], x0=[0.2, 0.7, 0.9], step=0.3, xatol=1e-6, fatol=1e-9, max_evals=400
+    )
     s1, f1 = nm.simplex()
     s2, f2 = rebuilt.simplex()
     np.testing.assert_array_equal(s1, s2)

@@ -81,7 +81,9 @@ def test_a_journal_written_before_reasons_resumes():
     with tempfile.TemporaryDirectory() as d:
         j = Path(d) / "j.jsonl"
         shutil.copy(src, j)
-        r = optimize(counting, SPACE, "f", direction="min", x0={"a": -2.5, "b": -3.0}, step=0.2, max_evals=40, journal=j)
+        r = optimize(
+            counting, SPACE, "f", direction="min", x0={"a": -2.5, "b": -3.0}, step=0.2, max_evals=40, journal=j
+        )
     assert calls["n"] == 0 and r.info["replayed_evals"] == 40  # everything replayed, nothing re-evaluated
     assert r.failures() == {"model_error": n_failed}
     fresh = optimize(failing_bowl, SPACE, "f", direction="min", x0={"a": -2.5, "b": -3.0}, step=0.2, max_evals=40)
@@ -137,7 +139,9 @@ def test_a_trial_store_written_before_reasons_opens_and_continues(tmp_path):
         assert nxt.id == 8
     with sqlite3.connect(db) as c:
         assert c.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
-        assert c.execute("SELECT ask_id, value, status FROM tells WHERE ask_id <= 6 ORDER BY ask_id").fetchall() == before
+        assert (
+            c.execute("SELECT ask_id, value, status FROM tells WHERE ask_id <= 6 ORDER BY ask_id").fetchall() == before
+        )
         # an older aquarom reads the same columns it wrote: the added column is the only change
         assert c.execute("SELECT value FROM meta WHERE key = 'version'").fetchone()[0] == "1"
     with TrialStore(db) as st:

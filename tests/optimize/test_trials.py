@@ -85,7 +85,9 @@ def test_reopening_between_every_step_changes_nothing(tmp_path):
     for _ in range(25):
         a = ref.ask()
         ref.tell(objective(a.params))
-    pd.testing.assert_frame_equal(days[["trial", "kind", "a", "b", "value"]], ref.history()[["trial", "kind", "a", "b", "value"]])
+    pd.testing.assert_frame_equal(
+        days[["trial", "kind", "a", "b", "value"]], ref.history()[["trial", "kind", "a", "b", "value"]]
+    )
 
 
 def test_kill_minus_9_loses_no_told_trial(tmp_path):
@@ -118,7 +120,9 @@ def test_kill_minus_9_loses_no_told_trial(tmp_path):
         ref.tell(objective(a.params))
     with TrialStore(path) as st:
         got = st.history()
-    pd.testing.assert_frame_equal(got[["trial", "kind", "a", "b", "value"]], ref.history()[["trial", "kind", "a", "b", "value"]])
+    pd.testing.assert_frame_equal(
+        got[["trial", "kind", "a", "b", "value"]], ref.history()[["trial", "kind", "a", "b", "value"]]
+    )
 
 
 def test_two_processes_telling_at_once(tmp_path):
@@ -127,7 +131,11 @@ def test_two_processes_telling_at_once(tmp_path):
         st.ask()
     start = time.time() + 1.0
     procs = [
-        subprocess.Popen([sys.executable, str(HERE / "trial_worker.py"), "tell", str(path), str(v), str(start)], stdout=subprocess.PIPE, text=True)
+        subprocess.Popen(
+            [sys.executable, str(HERE / "trial_worker.py"), "tell", str(path), str(v), str(start)],
+            stdout=subprocess.PIPE,
+            text=True,
+        )
         for v in (-1.0, -2.0)
     ]
     outs = [p.communicate(timeout=60)[0].strip() for p in procs]

@@ -65,7 +65,9 @@ def test_requirement_from_cycle_and_envelope():
     env = check_envelope(tau, w, MOTOR, PAPER_GEARBOX)
     assert env["inside_fraction"] == 1.0
     env2 = check_envelope(2 * tau, w, MOTOR, PAPER_GEARBOX)
-    assert env2["inside_fraction"] < 1.0 and env2["max_torque_ratio"] == pytest.approx(20 / gearbox_output(MOTOR, PAPER_GEARBOX)["torque"], rel=1e-4)
+    assert env2["inside_fraction"] < 1.0 and env2["max_torque_ratio"] == pytest.approx(
+        20 / gearbox_output(MOTOR, PAPER_GEARBOX)["torque"], rel=1e-4
+    )
 
 
 def test_table5_planetary_stage():

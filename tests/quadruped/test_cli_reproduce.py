@@ -40,7 +40,19 @@ def test_leg_workspace_and_trajectory(cli, tmp_path):
 
 
 def test_seabed_commands(cli):
-    d = cli.json("quadruped", "seabed", "contact", "--penetration", "0.001", "--rate", "0.0", "--slip", "0.01", "--load", "47.175")
+    d = cli.json(
+        "quadruped",
+        "seabed",
+        "contact",
+        "--penetration",
+        "0.001",
+        "--rate",
+        "0.0",
+        "--slip",
+        "0.01",
+        "--load",
+        "47.175",
+    )
     assert d["normal_force_n"] == pytest.approx(0.62e-3)
     assert d["friction_force_n"] == pytest.approx(-0.62 * 0.62e-3)
     assert d["bearing_limit_n"] == pytest.approx(26.1972) and d["load_over_limit"] > 1 and d["warnings"]
@@ -87,10 +99,14 @@ def test_old_top_level_spelling_still_works_and_says_it_is_deprecated(cli):
 def test_requirements_file_in_either_spelling(cli, tmp_path):
     from aquarom.quadruped.actuator import REQUIREMENTS_SCHEMA, load_requirements
 
-    new = {"schema": REQUIREMENTS_SCHEMA, "design": {"torque_n_m": 16.02, "speed_rad_s": 0.4524, "rms_torque_n_m": 9.0,
-                                                     "power_w": 5.0}}
-    old = {"schema": REQUIREMENTS_SCHEMA, "design": {"torque_N_m": 16.02, "speed_rad_s": 0.4524, "rms_torque_N_m": 9.0,
-                                                     "power_W": 5.0}}
+    new = {
+        "schema": REQUIREMENTS_SCHEMA,
+        "design": {"torque_n_m": 16.02, "speed_rad_s": 0.4524, "rms_torque_n_m": 9.0, "power_w": 5.0},
+    }
+    old = {
+        "schema": REQUIREMENTS_SCHEMA,
+        "design": {"torque_N_m": 16.02, "speed_rad_s": 0.4524, "rms_torque_N_m": 9.0, "power_W": 5.0},
+    }
     outs = []
     for name, doc in (("new.json", new), ("old.json", old)):
         path = tmp_path / name
@@ -113,9 +129,17 @@ def test_quick_reproduction(tmp_path):
     assert not errors
     claims = json.loads((tmp_path / "results.json").read_text())
     ids = {c["id"]: c for c in claims}
-    for key in ("quadruped.eq7.f_limit", "quadruped.sec31.mud_mass", "quadruped.sec43.gearbox_speed",
-                "quadruped.sec43.gearbox_torque", "quadruped.table1.v_range", "quadruped.table1.depth_paper_method",
-                "quadruped.eq9.value_at_0rpm", "quadruped.fig17.mse_q1", "quadruped.fig18.mse_q2"):
+    for key in (
+        "quadruped.eq7.f_limit",
+        "quadruped.sec31.mud_mass",
+        "quadruped.sec43.gearbox_speed",
+        "quadruped.sec43.gearbox_torque",
+        "quadruped.table1.v_range",
+        "quadruped.table1.depth_paper_method",
+        "quadruped.eq9.value_at_0rpm",
+        "quadruped.fig17.mse_q1",
+        "quadruped.fig18.mse_q2",
+    ):
         assert key in ids
     assert ids["quadruped.eq7.f_limit"]["status"] == "reproduced"
     assert ids["quadruped.table1.depth_integral"]["status"] == "differs"

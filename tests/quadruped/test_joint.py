@@ -115,8 +115,9 @@ def test_dead_band_leaves_a_bounded_steady_error():
 def test_pwm_saturates_inside_the_esc_window():
     drive = PAPER_DRIVE.replace(gear_ratio=1.0, feedforward="off")
     ref = lambda tt: (np.where(tt > 0, 50.0, 0.0), np.zeros_like(tt))  # noqa: E731
-    r = simulate_joint(drive, ref, gains=PIDGains(kp=1e4, ki=1e3, kd=0.0), duration=3.99,
-                       plant_map=table_pwm_map(extrapolate=True))
+    r = simulate_joint(
+        drive, ref, gains=PIDGains(kp=1e4, ki=1e3, kd=0.0), duration=3.99, plant_map=table_pwm_map(extrapolate=True)
+    )
     assert r.ok and r.t.size == 400
     assert r["pwm"].max() == pytest.approx(1900.0) and r["pwm"].min() >= 1100.0
 
@@ -182,7 +183,9 @@ def test_pwm_beyond_the_motor_table_fails_with_motor_limit(backend):
     with pytest.raises(Exception, match="motor_limit"):
         r.raise_for_status()
     # with a table map that continues to the ESC's limits the same run succeeds
-    ok = simulate_joint(PAPER_DRIVE, ref_pulse, duration=1.0, backend=backend, plant_map=table_pwm_map(extrapolate=True))
+    ok = simulate_joint(
+        PAPER_DRIVE, ref_pulse, duration=1.0, backend=backend, plant_map=table_pwm_map(extrapolate=True)
+    )
     assert ok.ok and ok["pwm"].max() > 1580.0
 
 
@@ -198,15 +201,30 @@ def test_unstable_loop_blows_up_with_a_reason():
     drive = JointDriveParams(gear_ratio=1.0, time_constant=0.0, sample_time=0.01, feedforward="off")
     gains = PIDGains(kp=0.0, ki=0.0, kd=5.0, derivative_filter=0.0)
     for backend in ("compiled", "reference"):
-        r = simulate_joint(drive, _jump(1.0), gains=gains, duration=5.0, solver=JointLoop(max_abs=1e3),
-                           command_map=LIN, plant_map=LIN, backend=backend)
+        r = simulate_joint(
+            drive,
+            _jump(1.0),
+            gains=gains,
+            duration=5.0,
+            solver=JointLoop(max_abs=1e3),
+            command_map=LIN,
+            plant_map=LIN,
+            backend=backend,
+        )
         assert not r.ok and r.reason is Reason.BLOW_UP, backend
         assert "max_abs = 1000 rad" in r.message and np.all(np.abs(r["theta"]) <= 1e3)
         # an overflowing plant (1e308 rad/s per us) turns the angle into inf: a non-finite state
         huge = LinearPWMMap(1e308)
         with np.errstate(over="ignore", invalid="ignore"):
-            nan = simulate_joint(drive, _jump(1.0), gains=PIDGains(kp=10.0, ki=0.0, kd=0.0), duration=1.0,
-                                 command_map=huge, plant_map=huge, backend=backend)
+            nan = simulate_joint(
+                drive,
+                _jump(1.0),
+                gains=PIDGains(kp=10.0, ki=0.0, kd=0.0),
+                duration=1.0,
+                command_map=huge,
+                plant_map=huge,
+                backend=backend,
+            )
         assert not nan.ok and nan.reason is Reason.NON_FINITE, backend
         assert np.all(np.isfinite(nan.states)) and 1 <= nan.t.size <= 3
 
@@ -256,4 +274,6 @@ def test_loop_kernel_reads_its_parameters_by_name():
     assert kern.targetoptions["fastmath"] is False
     simulate_joint(PAPER_DRIVE, "q2", cycles=0.05)
     # the parameters reach the kernel as one NamedTuple of floats (a field of another type would compile another one)
-    assert kern.signatures and all(f"LoopParams(float64 x {len(LoopParams._fields)})" in str(sig) for sig in kern.signatures)
+    assert kern.signatures and all(
+        f"LoopParams(float64 x {len(LoopParams._fields)})" in str(sig) for sig in kern.signatures
+    )

@@ -54,8 +54,9 @@ def test_exact_solution_agrees_with_implicit_solvers(params):
     load = SinusoidalLoad(bias=47.175, amplitude=1.0, frequency=4.0, phase=0.3)
     ref = simulate_penetration(params, load, duration=0.2, dt=1e-3, x0=(1e-6, 0.0), solver="expm")
     for method in ("Radau", "LSODA"):
-        r = simulate_penetration(params, load, duration=0.2, dt=1e-3, x0=(1e-6, 0.0),
-                                 solver=ScipyIVP(method=method, rtol=1e-9, atol=1e-18))
+        r = simulate_penetration(
+            params, load, duration=0.2, dt=1e-3, x0=(1e-6, 0.0), solver=ScipyIVP(method=method, rtol=1e-9, atol=1e-18)
+        )
         assert r.info["backend"] == "reference" and r.info["solver"]["name"] == f"scipy:{method}"
         assert r.ok, r.message
         scale = np.max(np.abs(ref["u"]))
@@ -101,7 +102,9 @@ def test_mass_and_bad_input():
 
 def test_old_keywords_still_work_and_warn():
     load = SinusoidalLoad(bias=47.175, amplitude=1.0, frequency=4.0)
-    new = simulate_penetration(CLAY, load, duration=0.1, dt=1e-3, solver=ScipyIVP(method="Radau", rtol=1e-9, atol=1e-18))
+    new = simulate_penetration(
+        CLAY, load, duration=0.1, dt=1e-3, solver=ScipyIVP(method="Radau", rtol=1e-9, atol=1e-18)
+    )
     with pytest.warns(AquaromDeprecationWarning) as rec:
         old = simulate_penetration(CLAY, load, t_end=0.1, dt=1e-3, solver="radau", rtol=1e-9)
     assert {"t_end=" in str(w.message) for w in rec} == {True, False} and all(w.filename == __file__ for w in rec)

@@ -13,12 +13,22 @@ ROOT = Path(__file__).resolve().parents[2]
 
 @pytest.mark.parametrize(
     "script,args",
-    [("quadruped_leg_kinematics.py", ["{tmp}"]), ("quadruped_seabed.py", []), ("quadruped_actuator_control.py", ["0.3"])],
+    [
+        ("quadruped_leg_kinematics.py", ["{tmp}"]),
+        ("quadruped_seabed.py", []),
+        ("quadruped_actuator_control.py", ["0.3"]),
+    ],
 )
 def test_example_runs(script, args, tmp_path):
     argv = [a.format(tmp=tmp_path) for a in args]
-    p = subprocess.run([sys.executable, str(ROOT / "examples" / script), *argv], capture_output=True, text=True, timeout=300,
-                       env={"MPLBACKEND": "Agg", "PATH": "/usr/bin:/bin", "PYTHONPATH": str(ROOT / "src")}, cwd=tmp_path)
+    p = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / script), *argv],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={"MPLBACKEND": "Agg", "PATH": "/usr/bin:/bin", "PYTHONPATH": str(ROOT / "src")},
+        cwd=tmp_path,
+    )
     assert p.returncode == 0, p.stderr
     assert p.stdout.strip()
     if script == "quadruped_leg_kinematics.py":

@@ -33,8 +33,13 @@ CLAY = SOIL_PRESETS["soft-clay"]
 
 @pytest.mark.parametrize("law", ["linear", "nonlinear"])
 def test_mass_settles_at_static_penetration(law):
-    soil = CLAY.replace(force_law=law, exponent=1.5, stiffness=CLAY.stiffness if law == "linear" else 2e7, damping=150.0,
-                        damping_mode="both")
+    soil = CLAY.replace(
+        force_law=law,
+        exponent=1.5,
+        stiffness=CLAY.stiffness if law == "linear" else 2e7,
+        damping=150.0,
+        damping_mode="both",
+    )
     m, W = 1.0, 47.175
 
     def rhs(t, s):

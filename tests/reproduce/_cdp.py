@@ -24,8 +24,15 @@ from typing import Any
 
 __all__ = ["Browser", "Page", "find_chromium"]
 
-_CANDIDATES = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable", "chrome",
-               "chromium-headless-shell", "headless_shell")
+_CANDIDATES = (
+    "chromium",
+    "chromium-browser",
+    "google-chrome",
+    "google-chrome-stable",
+    "chrome",
+    "chromium-headless-shell",
+    "headless_shell",
+)
 
 
 def find_chromium() -> str | None:
@@ -68,16 +75,34 @@ class Browser:
         self._log = open(Path(profile) / "chromium.log", "wb")  # noqa: SIM115 - closed in close()
         self.log_path = Path(profile) / "chromium.log"
         args = [
-            exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--remote-debugging-pipe",
-            f"--user-data-dir={profile}", "--no-first-run", "--no-default-browser-check", "--disable-extensions",
-            "--disable-background-networking", "--disable-component-update", "--disable-sync",
-            "--disable-default-apps", "--mute-audio", "--hide-scrollbars", "--force-color-profile=srgb",
+            exe,
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-dev-shm-usage",
+            "--remote-debugging-pipe",
+            f"--user-data-dir={profile}",
+            "--no-first-run",
+            "--no-default-browser-check",
+            "--disable-extensions",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--disable-default-apps",
+            "--mute-audio",
+            "--hide-scrollbars",
+            "--force-color-profile=srgb",
             "about:blank",
         ]
         # bash (not sh: dash has no multi-digit fds) puts the pipe ends on fds 3 and 4, then execs Chromium.
         script = f'exec "$0" "$@" 3<&{to_chrome_r} 4>&{from_chrome_w} {to_chrome_r}<&- {from_chrome_w}>&-'
-        self.proc = subprocess.Popen(["bash", "-c", script, *args], pass_fds=(to_chrome_r, from_chrome_w),
-                                     stdin=subprocess.DEVNULL, stdout=self._log, stderr=self._log)
+        self.proc = subprocess.Popen(
+            ["bash", "-c", script, *args],
+            pass_fds=(to_chrome_r, from_chrome_w),
+            stdin=subprocess.DEVNULL,
+            stdout=self._log,
+            stderr=self._log,
+        )
         os.close(to_chrome_r)
         os.close(from_chrome_w)
         self._buf = b""
@@ -178,8 +203,9 @@ class Page:
     def resize(self, width: int, height: int = 900) -> None:
         # mobile=True below 800 px: the browser then lays the page out at 980 px unless the
         # page has a viewport meta, as a phone does.
-        self.call("Emulation.setDeviceMetricsOverride", width=width, height=height, deviceScaleFactor=1,
-                  mobile=width < 800)
+        self.call(
+            "Emulation.setDeviceMetricsOverride", width=width, height=height, deviceScaleFactor=1, mobile=width < 800
+        )
 
     def goto(self, url: str) -> None:
         self.b.events[self.session] = []
@@ -246,9 +272,10 @@ class Page:
         params: dict[str, Any] = {"format": "png"}
         if full:
             size = self.call("Page.getLayoutMetrics")["cssContentSize"]
-            params.update(captureBeyondViewport=True,
-                          clip={"x": 0, "y": 0, "width": size["width"], "height": min(size["height"], max_height),
-                                "scale": 1})
+            params.update(
+                captureBeyondViewport=True,
+                clip={"x": 0, "y": 0, "width": size["width"], "height": min(size["height"], max_height), "scale": 1},
+            )
         data = base64.b64decode(self.call("Page.captureScreenshot", **params)["data"])
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)

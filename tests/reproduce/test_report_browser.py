@@ -104,9 +104,11 @@ def test_every_claim_id_and_section_key_is_an_element(browser, report):
         top = page.eval("document.getElementById('aqua.table1.pitch').getBoundingClientRect().top")
         assert 0 <= top < 200
         # and nothing (a sticky bar) covers it
-        assert page.eval("(e => {const r = e.getBoundingClientRect();"
-                         "return document.elementFromPoint(r.left + 20, r.top + 8).closest('.claim') === e;})"
-                         "(document.getElementById('aqua.table1.pitch'))")
+        assert page.eval(
+            "(e => {const r = e.getBoundingClientRect();"
+            "return document.elementFromPoint(r.left + 20, r.top + 8).closest('.claim') === e;})"
+            "(document.getElementById('aqua.table1.pitch'))"
+        )
         assert page.eval("document.querySelector(':target').id") == "aqua.table1.pitch"
     finally:
         page.close()
@@ -142,7 +144,9 @@ def test_status_and_paper_filters_hide_and_show_claims(browser, report, artefact
         shown = page.eval(VISIBLE)
         assert len(shown) == len(claims) - counts["differs"]
         assert not {c.id for c in claims if c.status == "differs"} & set(shown)
-        assert f"Showing {len(shown)} of {len(claims)}" in page.eval("document.getElementById('filter-count').textContent")
+        assert f"Showing {len(shown)} of {len(claims)}" in page.eval(
+            "document.getElementById('filter-count').textContent"
+        )
         page.click("#filters button[data-only='differs']")
         shown = page.eval(VISIBLE)
         assert sorted(shown) == sorted(c.id for c in claims if c.status == "differs")
@@ -154,8 +158,10 @@ def test_status_and_paper_filters_hide_and_show_claims(browser, report, artefact
         page.click("#filter-reset")
         assert len(page.eval(VISIBLE)) == len(claims)
         paper = sections[1].paper
-        page.eval(f"(s => {{s.value = {json.dumps(paper)}; s.dispatchEvent(new Event('change', {{bubbles: true}}));}})"
-                  "(document.getElementById('paper-filter'))")
+        page.eval(
+            f"(s => {{s.value = {json.dumps(paper)}; s.dispatchEvent(new Event('change', {{bubbles: true}}));}})"
+            "(document.getElementById('paper-filter'))"
+        )
         assert sorted(page.eval(VISIBLE)) == sorted(c.id for s in sections if s.paper == paper for c in s.claims)
         # following a link to a claim the filter hides shows everything again
         page.eval("location.hash = '#aqua.table1.pitch'")
@@ -228,8 +234,9 @@ def test_baseline_run_smoke(browser, tmp_path, artefacts):
         page = _open(browser, path, width)
         try:
             _check_clean(page, path)
-            h, scroll, inner = page.eval("[document.documentElement.scrollHeight, "
-                                         "document.documentElement.scrollWidth, innerWidth]")
+            h, scroll, inner = page.eval(
+                "[document.documentElement.scrollHeight, document.documentElement.scrollWidth, innerWidth]"
+            )
             assert scroll <= inner
             assert page.eval("document.querySelectorAll('.claim').length") == sum(len(s.claims) for s in sections)
             artefacts(page, f"report-baseline-{width}px", full=False)
@@ -248,9 +255,11 @@ def test_status_badges_stay_inside_their_cells(browser, report, width):
     path, _ = report
     page = _open(browser, path, width)
     try:
-        out = page.eval("[...document.querySelectorAll('td.status .badge')].filter(b => {"
-                        "const r = b.getBoundingClientRect(), c = b.closest('td').getBoundingClientRect();"
-                        "return r.right > c.right + 0.5 || r.left < c.left - 0.5;}).map(b => b.textContent)")
+        out = page.eval(
+            "[...document.querySelectorAll('td.status .badge')].filter(b => {"
+            "const r = b.getBoundingClientRect(), c = b.closest('td').getBoundingClientRect();"
+            "return r.right > c.right + 0.5 || r.left < c.left - 0.5;}).map(b => b.textContent)"
+        )
         assert out == []
     finally:
         page.close()

@@ -150,8 +150,18 @@ def test_text_is_escaped_and_unknown_status_rendered():
 
     from ._synthetic import FakeClaim
 
-    bad = FakeClaim("x.<b>", "f.txt", "<i>w</i>", "<script>alert(1)</script>", "<v>", 1, "-", {"why": "<u>"},
-                    "odd'status", "<img src=x onerror=alert(1)>")
+    bad = FakeClaim(
+        "x.<b>",
+        "f.txt",
+        "<i>w</i>",
+        "<script>alert(1)</script>",
+        "<v>",
+        1,
+        "-",
+        {"why": "<u>"},
+        "odd'status",
+        "<img src=x onerror=alert(1)>",
+    )
     text = render([Section("k'\"<", "<title>", "f.txt", [bad])], [("<p>", "<tb>")])
     assert "<script>alert(1)</script>" not in text and "<img src=x" not in text and "<b>" not in text
     assert "odd&#x27;status" in text and "st-other" in text
@@ -165,7 +175,7 @@ def test_empty_run_still_renders(tmp_path):
 
 
 def _luminance(hex_colour: str) -> float:
-    rgb = [int(hex_colour.lstrip("#")[i:i + 2], 16) / 255 for i in (0, 2, 4)]
+    rgb = [int(hex_colour.lstrip("#")[i : i + 2], 16) / 255 for i in (0, 2, 4)]
     lin = [c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4 for c in rgb]
     return 0.2126 * lin[0] + 0.7152 * lin[1] + 0.0722 * lin[2]
 

@@ -147,7 +147,9 @@ def test_kill_minus_9_then_resume(tmp_path):
     log = tmp_path / "log.txt"
     env = {**os.environ, "TOY_LOG": str(log), "TOY_SLEEP": "0.15"}
     script = str(HERE / "run_toy_sweep.py")
-    p = subprocess.Popen([sys.executable, script, str(store), "serial"], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    p = subprocess.Popen(
+        [sys.executable, script, str(store), "serial"], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
     deadline = time.time() + 60
     while time.time() < deadline:
         if (store / "chunks").exists() and len(list((store / "chunks").glob("c*.npz"))) >= 5:
@@ -159,7 +161,13 @@ def test_kill_minus_9_then_resume(tmp_path):
     assert 5 <= len(stored) < 33
     first_run = log.read_text().splitlines()
     log.write_text("")
-    r = subprocess.run([sys.executable, script, str(store), "threads"], env={**env, "TOY_SLEEP": "0"}, capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [sys.executable, script, str(store), "threads"],
+        env={**env, "TOY_SLEEP": "0"},
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 0, r.stderr
     second_run = log.read_text().splitlines()
     cs = ChunkStore.load(store)
@@ -176,7 +184,14 @@ def test_kill_minus_9_then_resume(tmp_path):
 
 @pytest.mark.parametrize("suffix", [".nc", ".zarr"])
 def test_saved_file_explains_itself(tmp_path, suffix):
-    sw = Sweep(AXES, evaluate=bowl_batch, metrics=["f", "g"], metric_units={"f": "m"}, units={"a": "s"}, inputs={"model": "bowl", "strokes": 10})
+    sw = Sweep(
+        AXES,
+        evaluate=bowl_batch,
+        metrics=["f", "g"],
+        metric_units={"f": "m"},
+        units={"a": "s"},
+        inputs={"model": "bowl", "strokes": 10},
+    )
     ds = sw.run()
     path = save_dataset(ds, tmp_path / f"out{suffix}")
     back = open_dataset(path)

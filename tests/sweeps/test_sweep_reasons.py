@@ -50,7 +50,9 @@ def test_reasons_are_stored_per_point_and_counted_by_cause(tmp_path):
     np.testing.assert_array_equal(ds["reason"].values, expected)
     # CF flags name every Reason, value for value
     attrs = ds["reason"].attrs
-    assert dict(zip(attrs["flag_meanings"].split(), np.asarray(attrs["flag_values"]).tolist())) == {m.label: int(m) for m in Reason}
+    assert dict(zip(attrs["flag_meanings"].split(), np.asarray(attrs["flag_values"]).tolist())) == {
+        m.label: int(m) for m in Reason
+    }
     # the derived status: failed exactly where the reason is a failure
     np.testing.assert_array_equal(ds["status"].values == 2, blow | steps)
     want = {"blow_up": int(blow.sum()), "max_steps": int(steps.sum())}
@@ -122,7 +124,10 @@ def test_the_older_evaluator_status_forms(status, want):
     assert b.message[1]  # a failure without a message gets its reason's text
 
 
-@pytest.mark.parametrize("status, match", [(np.array([1, 3]), "status codes"), (["success", "broken"], "'broken'"), (np.ones(3, bool), "shape")])
+@pytest.mark.parametrize(
+    "status, match",
+    [(np.array([1, 3]), "status codes"), (["success", "broken"], "'broken'"), (np.ones(3, bool), "shape")],
+)
 def test_bad_status_is_refused(status, match):
     with pytest.raises(ValueError, match=match):
         reasons_from_status(status, 2)
@@ -193,7 +198,9 @@ def test_points_the_evaluator_did_not_run_are_run_on_resume(tmp_path):
     ds = sw.run(tmp_path / "s", executor="serial")
     assert calls == [100]  # the one chunk with points not run, whole
     assert counts(ds)["pending"] == 0
-    np.testing.assert_array_equal(ds["reason"].values, Sweep(AXES, evaluate=bowl_reasons, metrics=["f"]).run()["reason"].values)
+    np.testing.assert_array_equal(
+        ds["reason"].values, Sweep(AXES, evaluate=bowl_reasons, metrics=["f"]).run()["reason"].values
+    )
 
 
 def test_heatmap_legend_counts_failures_by_cause():

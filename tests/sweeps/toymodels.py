@@ -46,7 +46,11 @@ def bowl_reasons(points):
     bad = blow | steps
     reason = np.where(blow, Reason.BLOW_UP, np.where(steps, Reason.MAX_STEPS, Reason.SUCCESS))
     message = [
-        Reason.BLOW_UP.describe("state beyond max_abs") if x else Reason.MAX_STEPS.describe("step budget spent") if y else ""
+        Reason.BLOW_UP.describe("state beyond max_abs")
+        if x
+        else Reason.MAX_STEPS.describe("step budget spent")
+        if y
+        else ""
         for x, y in zip(blow, steps)
     ]
     f = np.where(bad, np.nan, (a - 1) ** 2 + 3 * (b + 2) ** 2)

@@ -64,8 +64,16 @@ def test_reproduction_rowing_hypotheses(quick_section):
     c = claims["trident.sc.rowing.speed_vs_robot"]
     d = c["details"]
     hyp = d["hypotheses"]
-    for key in ("baseline", "paper_form", "cp_1.0", "strip", "ideal_k5000", "slender_added_mass",
-                "no_recoil_cp_0.5", "no_recoil_cp_1.0"):
+    for key in (
+        "baseline",
+        "paper_form",
+        "cp_1.0",
+        "strip",
+        "ideal_k5000",
+        "slender_added_mass",
+        "no_recoil_cp_0.5",
+        "no_recoil_cp_1.0",
+    ):
         assert key in hyp
     for h in hyp.values():
         for basis in ("total", "per_link"):
@@ -75,8 +83,9 @@ def test_reproduction_rowing_hypotheses(quick_section):
     assert c["our_value"] == pytest.approx(hyp["baseline"]["total"]["ratio"])
     # ideal tracking has converged in the PD stiffness (k = 500 vs 5000)
     for basis in ("total", "per_link"):
-        assert hyp["ideal_k500"][basis]["speed_cm_s"] == pytest.approx(hyp["ideal_k5000"][basis]["speed_cm_s"],
-                                                                       rel=0.05)
+        assert hyp["ideal_k500"][basis]["speed_cm_s"] == pytest.approx(
+            hyp["ideal_k5000"][basis]["speed_cm_s"], rel=0.05
+        )
     # energy: Kirchhoff balances, the paper form is off by its documented defect
     e = d["energy_balance"]
     for basis in ("total", "per_link"):
@@ -89,8 +98,13 @@ def test_reproduction_rowing_hypotheses(quick_section):
         assert 0 < v["achieved_sweep_deg"] < 60 and 0 <= v["torque_limited_fraction"] <= 1
     titles = [t["title"] for t in section.tables]
     assert any("under each hypothesis" in t for t in titles) and any("Joint tracking" in t for t in titles)
-    for word in ("paper's printed added-mass force", "strip theory", "ideal-tracking", "Slender-body",
-                 "does not recoil"):
+    for word in (
+        "paper's printed added-mass force",
+        "strip theory",
+        "ideal-tracking",
+        "Slender-body",
+        "does not recoil",
+    ):
         assert word in c["explanation"]
     assert (tmp_path / "figures" / "trident_rowing_hypotheses.png").exists()
 

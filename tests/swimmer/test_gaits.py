@@ -68,10 +68,16 @@ def test_phase_and_joint_scale_and_mirror():
 def test_compiled_gait_equals_numpy():
     rng = np.random.default_rng(3)
     gaits = [GAITS[n] for n in ("sinusoid", "rowing", "limping-turn", "z-turn", "biased-sinusoid")]
-    gaits.append(JointTrajectory.from_function(lambda t: [0.3 * math.sin(2 * math.pi * t), 0.2 * math.cos(2 * math.pi * t)],
-                                               period=1.0))
-    gaits.append(JointTrajectory.from_samples([0, 0.3, 0.8, 1.0], [[0, 0], [0.2, -0.1], [0.5, 0.3], [0, 0]],
-                                              interpolation="linear", periodic=True))
+    gaits.append(
+        JointTrajectory.from_function(
+            lambda t: [0.3 * math.sin(2 * math.pi * t), 0.2 * math.cos(2 * math.pi * t)], period=1.0
+        )
+    )
+    gaits.append(
+        JointTrajectory.from_samples(
+            [0, 0.3, 0.8, 1.0], [[0, 0], [0.2, -0.1], [0.5, 0.3], [0, 0]], interpolation="linear", periodic=True
+        )
+    )
     G, ppk, ppc = _gait_tables(gaits, 2)
     t = np.sort(rng.uniform(0, 4, 50))
     for i, g in enumerate(gaits):
@@ -80,7 +86,9 @@ def test_compiled_gait_equals_numpy():
             for j in range(2):
                 got = compiled.gait_eval(G[i], ppk[i], ppc[i], j, tk, tk)
                 np.testing.assert_allclose(got, [want[0][k, j], want[1][k, j], want[2][k, j]], rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(driver.gait_breakpoints(G[i], ppk[i], 4.0), g.breakpoints(4.0, 2), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(
+            driver.gait_breakpoints(G[i], ppk[i], 4.0), g.breakpoints(4.0, 2), rtol=0, atol=1e-12
+        )
 
 
 def test_trajectory_from_function_and_samples():

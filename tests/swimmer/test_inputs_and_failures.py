@@ -76,8 +76,14 @@ def test_bad_simulation_requests_are_refused(kwargs, match):
         simulate(args.pop("params"), args.pop("gait"), **args)
 
 
-@pytest.mark.parametrize("options, match", [(lambda: Dopri5(rtol=0.0), "rtol"), (lambda: Dopri5(atol=-1.0), "atol"),
-                                            (lambda: ScipyIVP(method="Euler"), "method")])
+@pytest.mark.parametrize(
+    "options, match",
+    [
+        (lambda: Dopri5(rtol=0.0), "rtol"),
+        (lambda: Dopri5(atol=-1.0), "atol"),
+        (lambda: ScipyIVP(method="Euler"), "method"),
+    ],
+)
 def test_bad_solver_options_are_refused(options, match):
     with pytest.raises(ParameterError, match=match):
         simulate(TRIDENT, "rowing", solver=options())
@@ -169,8 +175,14 @@ def test_old_scipy_solver_string_warns_and_runs_the_reference():
     assert any("backend='reference', solver=ScipyIVP(method='DOP853')" in t for t in texts)
     assert any("solver=ScipyIVP(rtol=..., atol=...)" in t for t in texts)
     assert all(w.filename == __file__ for w in caught)  # the warning points at the caller
-    new = simulate(TRIDENT, "sinusoid", model="pf", strokes=1, backend="reference",
-                   solver=ScipyIVP(method="DOP853", rtol=1e-9, atol=1e-11))
+    new = simulate(
+        TRIDENT,
+        "sinusoid",
+        model="pf",
+        strokes=1,
+        backend="reference",
+        solver=ScipyIVP(method="DOP853", rtol=1e-9, atol=1e-11),
+    )
     assert old.info["backend"] == "reference" and old.info["solver"] == new.info["solver"]
     np.testing.assert_array_equal(old.states, new.states)
 

@@ -54,7 +54,14 @@ def test_reversed_stroke_undoes_the_motion():
 def test_compiled_agrees_with_numpy_impulse_formulation():
     for g in ("sinusoid", "limping-turn", "biased-sinusoid"):
         a = simulate(TRIDENT, g, model="pf", strokes=2, solver=Dopri5(rtol=1e-11, atol=1e-13))
-        b = simulate(TRIDENT, g, model="pf", strokes=2, backend="reference", solver=ScipyIVP(method="DOP853", rtol=1e-11, atol=1e-13))
+        b = simulate(
+            TRIDENT,
+            g,
+            model="pf",
+            strokes=2,
+            backend="reference",
+            solver=ScipyIVP(method="DOP853", rtol=1e-11, atol=1e-13),
+        )
         np.testing.assert_allclose(a.states, b.states, rtol=0, atol=1e-9)
 
 
@@ -83,10 +90,17 @@ def test_sc_without_drag_and_with_stiff_joints_tends_to_pf():
     k = 400.0
     i_joint = (m + e["added_transverse"]) * (L / 2) ** 2 + inertia + e["added_rotational"]
     sc = SwimmerParams(
-        link_mass=m, link_inertia_factor=inertia / (m * L * L), coefficient_basis="per_link",
-        added_mass_axial=e["added_axial"], added_mass_transverse=e["added_transverse"],
-        added_inertia=e["added_rotational"], drag_axial=0.0, drag_transverse=0.0,
-        stiffness=k, damping=2 * math.sqrt(k * i_joint), motor_model="none",
+        link_mass=m,
+        link_inertia_factor=inertia / (m * L * L),
+        coefficient_basis="per_link",
+        added_mass_axial=e["added_axial"],
+        added_mass_transverse=e["added_transverse"],
+        added_inertia=e["added_rotational"],
+        drag_axial=0.0,
+        drag_transverse=0.0,
+        stiffness=k,
+        damping=2 * math.sqrt(k * i_joint),
+        motor_model="none",
     )
     g = SinusoidGait(theta_max=0.5, period=2.0, phase=math.pi / 2)
     pf = simulate(TRIDENT, g, model="pf", strokes=3, solver=Dopri5(rtol=1e-10, atol=1e-12))

@@ -19,7 +19,7 @@ TIGHT = dict(solver=Dopri5(rtol=1e-10, atol=1e-12, max_steps=2_000_000))
 
 def _q_qd(r):
     n = r.params.n_links + 2
-    return r.states[:, :n], r.states[:, n: 2 * n]
+    return r.states[:, :n], r.states[:, n : 2 * n]
 
 
 @pytest.mark.parametrize(
@@ -62,8 +62,9 @@ def test_impulse_conserved_without_drag(n_links):
 
 def test_centre_of_mass_fixed_without_fluid():
     """No drag and no added mass: the robot's centre of mass cannot move."""
-    p = TRIDENT.replace(drag_axial=0.0, drag_transverse=0.0, added_mass_axial=0.0, added_mass_transverse=0.0,
-                        added_inertia=0.0)
+    p = TRIDENT.replace(
+        drag_axial=0.0, drag_transverse=0.0, added_mass_axial=0.0, added_mass_transverse=0.0, added_inertia=0.0
+    )
     r = simulate(p, "limping-turn", strokes=2, **TIGHT)
     assert np.max(np.abs(r["com_x"] - r["com_x"][0])) < 1e-9
     assert np.max(np.abs(r["com_y"] - r["com_y"][0])) < 1e-9
@@ -102,13 +103,21 @@ def test_compiled_agrees_with_numpy_newton_euler():
     """The Lagrange kernels and the numpy Newton-Euler (constraint) formulation agree."""
     for gait in ("rowing", "sinusoid"):
         a = simulate(TRIDENT, gait, strokes=1, solver=Dopri5(rtol=1e-11, atol=1e-13))
-        b = simulate(TRIDENT, gait, strokes=1, backend="reference", solver=ScipyIVP(method="DOP853", rtol=1e-10, atol=1e-12))
+        b = simulate(
+            TRIDENT, gait, strokes=1, backend="reference", solver=ScipyIVP(method="DOP853", rtol=1e-10, atol=1e-12)
+        )
         assert b.info["solver"]["name"] == "scipy:DOP853" and b.info["backend"] == "reference"
         # (solve_ivp does not locate the motor switches, so its rates are the less accurate)
         np.testing.assert_allclose(a.states[:, :5], b.states[:, :5], rtol=0, atol=2e-8)
         np.testing.assert_allclose(a.states[:, 5:10], b.states[:, 5:10], rtol=0, atol=1e-6)
-        for k in ("forward_displacement_m", "lateral_displacement_m", "heading_change_rad", "peak_torque_n_m",
-                  "net_work_j", "drag_dissipation_j"):
+        for k in (
+            "forward_displacement_m",
+            "lateral_displacement_m",
+            "heading_change_rad",
+            "peak_torque_n_m",
+            "net_work_j",
+            "drag_dissipation_j",
+        ):
             assert a.metrics[k] == pytest.approx(b.metrics[k], rel=1e-6, abs=1e-9), k
         # the positive work integrates a kinked power and is kept out of the error control
         assert a.metrics["positive_work_j"] == pytest.approx(b.metrics["positive_work_j"], rel=1e-5)
@@ -116,8 +125,11 @@ def test_compiled_agrees_with_numpy_newton_euler():
 
 def test_fast_three_link_path_equals_generic_path():
     items = [_Item(TRIDENT, GAITS[g], 2 * GAITS[g].period, 2.0, 101) for g in ("rowing", "sinusoid", "z-turn")]
-    items.append(_Item(TRIDENT.replace(center_of_pressure=0.9, motor_model="symmetric"), GAITS["limping-turn"],
-                       2 * 1.38, 2.0, 101))
+    items.append(
+        _Item(
+            TRIDENT.replace(center_of_pressure=0.9, motor_model="symmetric"), GAITS["limping-turn"], 2 * 1.38, 2.0, 101
+        )
+    )
     opts = Dopri5(rtol=1e-10, atol=1e-12, max_steps=10**6)
     pk = _pack("sc", items)
     fast = _run("sc", pk, 50, opts, 1, keep=False)[0]
@@ -194,8 +206,9 @@ def test_reynolds_number_uses_robot_length():
 
 def test_joint_reactions_obey_newton_on_the_head_link():
     """Without fluid forces the only force on the head link is the joint reaction: m a = -lambda_1."""
-    p = TRIDENT.replace(drag_axial=0.0, drag_transverse=0.0, added_mass_axial=0.0, added_mass_transverse=0.0,
-                        added_inertia=0.0)
+    p = TRIDENT.replace(
+        drag_axial=0.0, drag_transverse=0.0, added_mass_axial=0.0, added_mass_transverse=0.0, added_inertia=0.0
+    )
     r = simulate(p, "sinusoid", strokes=1, samples_per_stroke=400, solver=Dopri5(rtol=1e-11, atol=1e-13))
     lam = joint_reactions(r)
     assert lam.shape == (r.t.size, 2, 2)

@@ -25,7 +25,7 @@ L = TRIDENT.link_length
 
 def _q_qd(r):
     n = r.params.n_links + 2
-    return r.states[:, :n], r.states[:, n: 2 * n]
+    return r.states[:, :n], r.states[:, n : 2 * n]
 
 
 def _trapz(y, t):
@@ -33,6 +33,7 @@ def _trapz(y, t):
 
 
 # ------------------------------------------------------------------------------ strip integrals
+
 
 @pytest.mark.parametrize("impl", [strip_drag, compiled.strip_drag], ids=["numpy", "compiled"])
 def test_strip_drag_analytic_cases(impl):
@@ -65,13 +66,18 @@ def test_strip_drag_matches_fine_quadrature(impl):
         v = w + om * s
         f, m, d = impl(w, om, L, c)
         k = c / L
-        np.testing.assert_allclose([f, m, d], [-k * np.sum(v * np.abs(v)) * ds, -k * np.sum(s * v * np.abs(v)) * ds,
-                                               k * np.sum(np.abs(v) ** 3) * ds], rtol=1e-6, atol=1e-12)
+        np.testing.assert_allclose(
+            [f, m, d],
+            [-k * np.sum(v * np.abs(v)) * ds, -k * np.sum(s * v * np.abs(v)) * ds, k * np.sum(np.abs(v) ** 3) * ds],
+            rtol=1e-6,
+            atol=1e-12,
+        )
 
 
 def test_parameter_vector_layout():
-    P = pack_params(TRIDENT.replace(added_mass_form="paper", transverse_drag="strip", added_mass_origin="inner_joint"),
-                    "sc")
+    P = pack_params(
+        TRIDENT.replace(added_mass_form="paper", transverse_drag="strip", added_mass_origin="inner_joint"), "sc"
+    )
     assert P.shape == (N_PARAMS,)
     assert P[PARAM.added_mass_form] == 1.0 and P[PARAM.transverse_drag] == 1.0 and P[PARAM.added_mass_origin] == 1.0
     P = pack_params(TRIDENT, "sc")
@@ -91,6 +97,7 @@ def test_variant_options_are_validated():
 
 # ------------------------------------------------------------------------------ compiled vs numpy
 
+
 @pytest.mark.parametrize(
     "params, gait",
     [
@@ -98,13 +105,16 @@ def test_variant_options_are_validated():
         (TRIDENT.replace(added_mass_form="paper", coefficient_basis="per_link"), "sinusoid"),
         (TRIDENT.replace(transverse_drag="strip"), "rowing"),
         (TRIDENT.replace(transverse_drag="strip", added_mass_form="paper", motor_model="symmetric"), "limping-turn"),
-        (TRIDENT.replace(n_links=4, added_mass_form="paper", transverse_drag="strip"),
-         BuehlerGait(theta_offset=0.1, theta_max=0.6, period=1.2, duty=0.3, phase=0.8)),
+        (
+            TRIDENT.replace(n_links=4, added_mass_form="paper", transverse_drag="strip"),
+            BuehlerGait(theta_offset=0.1, theta_max=0.6, period=1.2, duty=0.3, phase=0.8),
+        ),
         (TRIDENT.replace(added_mass_origin="inner_joint"), "rowing"),
-        (TRIDENT.replace(added_mass_origin="inner_joint", added_mass_form="paper", center_of_pressure=0.8),
-         "z-turn"),
-        (TRIDENT.replace(n_links=5, added_mass_origin="inner_joint", coefficient_basis="per_link"),
-         SinusoidGait(theta_max=0.5, period=1.1, phase=1.0)),
+        (TRIDENT.replace(added_mass_origin="inner_joint", added_mass_form="paper", center_of_pressure=0.8), "z-turn"),
+        (
+            TRIDENT.replace(n_links=5, added_mass_origin="inner_joint", coefficient_basis="per_link"),
+            SinusoidGait(theta_max=0.5, period=1.1, phase=1.0),
+        ),
     ],
 )
 def test_variants_compiled_agree_with_numpy_newton_euler(params, gait):
@@ -113,7 +123,7 @@ def test_variants_compiled_agree_with_numpy_newton_euler(params, gait):
     b = simulate(params, gait, strokes=1, backend="reference", solver=ScipyIVP(method="DOP853", rtol=1e-10, atol=1e-12))
     n = params.n_links + 2
     np.testing.assert_allclose(a.states[:, :n], b.states[:, :n], rtol=0, atol=1e-7)
-    np.testing.assert_allclose(a.states[:, n: 2 * n], b.states[:, n: 2 * n], rtol=0, atol=2e-6)
+    np.testing.assert_allclose(a.states[:, n : 2 * n], b.states[:, n : 2 * n], rtol=0, atol=2e-6)
     for k in ("lateral_displacement_m", "heading_change_rad", "net_work_j", "drag_dissipation_j"):
         assert a.metrics[k] == pytest.approx(b.metrics[k], rel=1e-6, abs=1e-9), k
     # and the variant really changes the motion
@@ -123,13 +133,17 @@ def test_variants_compiled_agree_with_numpy_newton_euler(params, gait):
 
 # ------------------------------------------------------------------------------ energy
 
+
 def test_strip_drag_and_joint_referred_added_mass_balance_energy():
-    for p, g in ((TRIDENT.replace(transverse_drag="strip"), "rowing"),
-                 (TRIDENT.replace(transverse_drag="strip", n_links=5), SinusoidGait(theta_max=0.5, period=1.1,
-                                                                                   phase=1.0)),
-                 (TRIDENT.replace(added_mass_origin="inner_joint"), "limping-turn"),
-                 (TRIDENT.replace(added_mass_origin="inner_joint", n_links=4, transverse_drag="strip"),
-                  BuehlerGait(theta_offset=0.1, theta_max=0.6, period=1.2, duty=0.3, phase=0.8))):
+    for p, g in (
+        (TRIDENT.replace(transverse_drag="strip"), "rowing"),
+        (TRIDENT.replace(transverse_drag="strip", n_links=5), SinusoidGait(theta_max=0.5, period=1.1, phase=1.0)),
+        (TRIDENT.replace(added_mass_origin="inner_joint"), "limping-turn"),
+        (
+            TRIDENT.replace(added_mass_origin="inner_joint", n_links=4, transverse_drag="strip"),
+            BuehlerGait(theta_offset=0.1, theta_max=0.6, period=1.2, duty=0.3, phase=0.8),
+        ),
+    ):
         r = simulate(p, g, strokes=2, **TIGHT).raise_for_status()
         q, qd = _q_qd(r)
         T = kinetic_energy(p, q, qd)
@@ -146,8 +160,10 @@ def test_joint_referred_added_mass_conserves_impulse_without_drag():
     assert np.max(np.abs(impulse(p, q, qd))) < 1e-9
     assert np.ptp(r["theta"]) > 1e-2 and np.ptp(r["x"]) > 1e-3
     # kinetic energy of the head link alone turning at 1 rad/s about its (fixed) joint
-    for origin, fluid in (("centroid", p.added_inertia + p.per_link("added_mass_transverse") * (L / 2) ** 2),
-                          ("inner_joint", p.added_inertia)):
+    for origin, fluid in (
+        ("centroid", p.added_inertia + p.per_link("added_mass_transverse") * (L / 2) ** 2),
+        ("inner_joint", p.added_inertia),
+    ):
         pp = p.replace(added_mass_origin=origin)
         qd1 = np.array([0.0, 0.0, 0.0, -1.0, 0.0])  # joint_1 = theta_c - theta_head: head turns at +1 rad/s
         T = float(kinetic_energy(pp, np.zeros(5), qd1))
@@ -203,8 +219,7 @@ def test_paper_form_equals_kirchhoff_for_isotropic_added_mass(origin):
     np.testing.assert_allclose(a["positive_work"], b["positive_work"], rtol=1e-6, atol=1e-12)
     q, qd = _q_qd(a)
     assert np.max(np.abs(paper_form_power(iso, q, qd))) < 1e-15
-    c = simulate(TRIDENT.replace(added_mass_form="paper", added_mass_origin=origin), "limping-turn", strokes=2,
-                 **TIGHT)
+    c = simulate(TRIDENT.replace(added_mass_form="paper", added_mass_origin=origin), "limping-turn", strokes=2, **TIGHT)
     d = simulate(TRIDENT.replace(added_mass_origin=origin), "limping-turn", strokes=2, **TIGHT)
     assert np.max(np.abs(c.states[:, :5] - d.states[:, :5])) > 1e-3
 

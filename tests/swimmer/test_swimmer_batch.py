@@ -20,11 +20,21 @@ def _gaits():
     out = []
     for _ in range(9):
         to = rng.uniform(0, 0.4)
-        out.append(BuehlerGait(theta_offset=to, theta_max=rng.uniform(to + 0.1, 1.2), period=rng.uniform(0.6, 2.0),
-                               duty=rng.uniform(0.15, 0.85), phase=rng.uniform(-1, 1)))
+        out.append(
+            BuehlerGait(
+                theta_offset=to,
+                theta_max=rng.uniform(to + 0.1, 1.2),
+                period=rng.uniform(0.6, 2.0),
+                duty=rng.uniform(0.15, 0.85),
+                phase=rng.uniform(-1, 1),
+            )
+        )
     out += [GAITS["sinusoid"], GAITS["z-turn"], "limping-turn"]
-    out.append(JointTrajectory.from_function(lambda t: [0.4 * math.sin(2 * math.pi * t), 0.3 * math.cos(2 * math.pi * t)],
-                                             period=1.0))
+    out.append(
+        JointTrajectory.from_function(
+            lambda t: [0.4 * math.sin(2 * math.pi * t), 0.3 * math.cos(2 * math.pi * t)], period=1.0
+        )
+    )
     return out
 
 
@@ -80,8 +90,10 @@ def test_threads_do_not_change_results_and_mixed_link_counts():
     for k in METRICS:
         np.testing.assert_array_equal(one.metrics[k], two.metrics[k])
     # a 4-link swimmer is a different machine from a 3-link one
-    assert one.metrics["lateral_displacement_m"][0] != simulate(TRIDENT, g4[0], strokes=2).metrics[
-        "lateral_displacement_m"]
+    assert (
+        one.metrics["lateral_displacement_m"][0]
+        != simulate(TRIDENT, g4[0], strokes=2).metrics["lateral_displacement_m"]
+    )
     df = one.to_pandas()
     assert list(df.columns[: len(METRICS)]) == list(METRICS) and len(df) == 8
 
@@ -118,8 +130,10 @@ def test_gait_array_broadcasts_and_validates():
     assert len(gs) == 6 and gs[4].period == 1.0 and gs[4].duty == 0.5
     b = simulate_batch(TRIDENT, gs, strokes=2)
     speed = b.metrics["mean_speed_m_s"].reshape(2, 3)
-    assert speed[1, 2] == simulate(TRIDENT, GAITS["rowing"].replace(period=1.4, duty=0.5), strokes=2).metrics[
-        "mean_speed_m_s"]
+    assert (
+        speed[1, 2]
+        == simulate(TRIDENT, GAITS["rowing"].replace(period=1.4, duty=0.5), strokes=2).metrics["mean_speed_m_s"]
+    )
     ps = gait_array(TRIDENT, drag_transverse=[50.0, 100.0])
     assert [p.drag_transverse for p in ps] == [50.0, 100.0]
     with pytest.raises(ParameterError, match="gait_array entry 1 .*duty"):
@@ -132,12 +146,19 @@ def test_batch_duration_and_reference_backend():
     np.testing.assert_allclose(b.metrics["duration_s"], [2.76, 2.5], rtol=1e-15)
     one = simulate(TRIDENT, "sinusoid", duration=2.5, samples_per_stroke=20)
     assert b.metrics["mean_speed_m_s"][1] == one.metrics["mean_speed_m_s"]
-    ref = simulate_batch(TRIDENT, gaits, strokes=1, samples_per_stroke=20, backend="reference",
-                         solver=ScipyIVP(method="DOP853", rtol=1e-10, atol=1e-12))
+    ref = simulate_batch(
+        TRIDENT,
+        gaits,
+        strokes=1,
+        samples_per_stroke=20,
+        backend="reference",
+        solver=ScipyIVP(method="DOP853", rtol=1e-10, atol=1e-12),
+    )
     fast = simulate_batch(TRIDENT, gaits, strokes=1, samples_per_stroke=20, solver=Dopri5(rtol=1e-11, atol=1e-13))
     assert ref.info["backend"] == "reference" and ref.ok.all() and np.all(ref.metrics["nfev"] > 0)
-    np.testing.assert_allclose(ref.metrics["lateral_displacement_m"], fast.metrics["lateral_displacement_m"],
-                               rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(
+        ref.metrics["lateral_displacement_m"], fast.metrics["lateral_displacement_m"], rtol=1e-6, atol=1e-9
+    )
     with pytest.raises(ParameterError, match="one run length"):
         simulate_batch(TRIDENT, gaits, strokes=1, duration=2.0)
 

@@ -10,8 +10,20 @@ from aquarom.swimmer import GAITS, METRICS, TRIDENT, simulate
 
 
 def test_simulate_json_matches_api(cli):
-    d = cli.json("swimmer", "simulate", "--model", "pf", "--gait", "sinusoid", "--strokes", "3",
-                 "--set", "theta_max_deg=30", "--set", "period=2")
+    d = cli.json(
+        "swimmer",
+        "simulate",
+        "--model",
+        "pf",
+        "--gait",
+        "sinusoid",
+        "--strokes",
+        "3",
+        "--set",
+        "theta_max_deg=30",
+        "--set",
+        "period=2",
+    )
     assert d["status"] == "success" and set(METRICS) <= set(d["metrics"])
     assert d["gait"]["theta_max"] == pytest.approx(math.radians(30)) and d["gait"]["period"] == 2.0
     want = simulate(TRIDENT, GAITS["sinusoid"].replace(theta_max=math.radians(30), period=2.0), model="pf", strokes=3)
@@ -20,8 +32,22 @@ def test_simulate_json_matches_api(cli):
 
 
 def test_set_routes_robot_and_gait_parameters(cli):
-    d = cli.json("swimmer", "simulate", "--gait", "rowing", "--strokes", "2", "--set", "drag_transverse=100",
-                 "--set", "gait.duty=0.3", "--set", "robot.coefficient_basis=per_link", "--robot", "trident")
+    d = cli.json(
+        "swimmer",
+        "simulate",
+        "--gait",
+        "rowing",
+        "--strokes",
+        "2",
+        "--set",
+        "drag_transverse=100",
+        "--set",
+        "gait.duty=0.3",
+        "--set",
+        "robot.coefficient_basis=per_link",
+        "--robot",
+        "trident",
+    )
     assert d["params"]["drag_transverse"] == 100 and d["params"]["coefficient_basis"] == "per_link"
     assert d["gait"]["duty"] == 0.3
     p = TRIDENT.replace(drag_transverse=100.0, coefficient_basis="per_link")
@@ -66,8 +92,9 @@ def test_user_errors_exit_2_with_one_line(cli, args, match):
 
 
 def test_json_records_the_run_and_the_reference_backend(cli):
-    d = cli.json("swimmer", "simulate", "--model", "pf", "--gait", "sinusoid", "--duration", "1.5",
-                 "--backend", "reference")
+    d = cli.json(
+        "swimmer", "simulate", "--model", "pf", "--gait", "sinusoid", "--duration", "1.5", "--backend", "reference"
+    )
     assert d["model_id"] == "swimmer.pf" and d["backend"] == "reference" and d["reason"] == "success"
     assert d["solver"]["name"] == "scipy:RK45" and d["duration_s"] == 1.5 and d["strokes"] == pytest.approx(1.5)
     want = simulate(TRIDENT, "sinusoid", model="pf", duration=1.5, backend="reference")

@@ -35,13 +35,16 @@ def test_positions_and_velocities_match_the_reference(n_links):
     np.testing.assert_allclose((yp - ym) / (2 * h), vy, rtol=1e-6, atol=1e-8)
 
 
-@pytest.mark.parametrize("params, model", [
-    (TRIDENT, "sc"),
-    (TRIDENT.replace(n_links=4, coefficient_basis="per_link"), "sc"),
-    (TRIDENT.replace(added_mass_origin="inner_joint"), "sc"),
-    (TRIDENT.replace(n_links=5, added_mass_origin="inner_joint"), "sc"),
-    (TRIDENT, "pf"),
-])
+@pytest.mark.parametrize(
+    "params, model",
+    [
+        (TRIDENT, "sc"),
+        (TRIDENT.replace(n_links=4, coefficient_basis="per_link"), "sc"),
+        (TRIDENT.replace(added_mass_origin="inner_joint"), "sc"),
+        (TRIDENT.replace(n_links=5, added_mass_origin="inner_joint"), "sc"),
+        (TRIDENT, "pf"),
+    ],
+)
 def test_kinetic_energy_matches_the_reference(params, model):
     q, qd = _states(params.n_links, seed=1)
     T = kin.kinetic_energy(params, q, qd, model=model)

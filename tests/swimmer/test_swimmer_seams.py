@@ -15,8 +15,13 @@ def graph():
 def test_reference_imports_only_parameters_gaits_and_reasons(graph):
     got = graph.find_modules_directly_imported_by("aquarom.swimmer.reference")
     assert got <= {"aquarom.swimmer.params", "aquarom.swimmer.gaits", "aquarom.results"}, got
-    for fast in ("aquarom.swimmer.kernels.driver", "aquarom.swimmer.simulate", "aquarom.swimmer.kinematics",
-                 "aquarom.swimmer.results", "aquarom.integrate.dopri5"):
+    for fast in (
+        "aquarom.swimmer.kernels.driver",
+        "aquarom.swimmer.simulate",
+        "aquarom.swimmer.kinematics",
+        "aquarom.swimmer.results",
+        "aquarom.integrate.dopri5",
+    ):
         assert not graph.chain_exists("aquarom.swimmer.reference", fast), fast
 
 
@@ -25,15 +30,23 @@ def test_only_the_reference_dispatch_reaches_the_reference(graph):
     # simulate(backend="reference"); the reproduction's energy figures; results only in the deprecated
     # SwimResult.joint_reactions() (removed in 0.3.0)
     assert importers <= {"aquarom.swimmer.simulate", "aquarom.swimmer.reproduce", "aquarom.swimmer.results"}, importers
-    for m in ("aquarom.swimmer.kinematics", "aquarom.swimmer.metrics", "aquarom.swimmer.gaits",
-              "aquarom.swimmer.params") + tuple(sorted(graph.find_descendants("aquarom.swimmer.kernels"))):
+    for m in (
+        "aquarom.swimmer.kinematics",
+        "aquarom.swimmer.metrics",
+        "aquarom.swimmer.gaits",
+        "aquarom.swimmer.params",
+    ) + tuple(sorted(graph.find_descendants("aquarom.swimmer.kernels"))):
         assert not graph.chain_exists(m, "aquarom.swimmer.reference"), m
 
 
 def test_no_import_cycles_in_the_swimmer_package(graph):
     mods = sorted(m for m in graph.modules if m.startswith("aquarom.swimmer") and ".workbench" not in m)
-    cycles = [(a, b) for i, a in enumerate(mods) for b in mods[i + 1:]
-              if graph.chain_exists(a, b) and graph.chain_exists(b, a)]
+    cycles = [
+        (a, b)
+        for i, a in enumerate(mods)
+        for b in mods[i + 1 :]
+        if graph.chain_exists(a, b) and graph.chain_exists(b, a)
+    ]
     assert not cycles, cycles
 
 

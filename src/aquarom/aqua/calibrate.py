@@ -64,7 +64,16 @@ from .params import (
     FlipperMoment,
 )
 
-__all__ = ["CalibrationTarget", "Calibration", "TARGETS", "build_model", "calibrate", "calibrate_all", "write_presets", "check_presets"]
+__all__ = [
+    "CalibrationTarget",
+    "Calibration",
+    "TARGETS",
+    "build_model",
+    "calibrate",
+    "calibrate_all",
+    "write_presets",
+    "check_presets",
+]
 
 
 @dataclass(frozen=True)
@@ -109,38 +118,61 @@ TARGETS: dict[str, CalibrationTarget] = {
     t.name: t
     for t in (
         CalibrationTarget(
-            "pitch", "pitch", 20.0, 0.25,
+            "pitch",
+            "pitch",
+            20.0,
+            0.25,
             description="pitch axis; response time 250 ms (section III text reading), 20 deg/s maximum rate",
             source=f"{_PAPER}: section III ('pitch ... maximum rate ... 20 deg/s ... response time (250 ms)'); "
             "tau = 0.3 s, T = 1 ms (section II-B)",
         ),
         CalibrationTarget(
-            "roll", "roll", 95.0, 0.20,
+            "roll",
+            "roll",
+            95.0,
+            0.20,
             description="roll axis; response time 200 ms (section III text reading), 95 deg/s maximum rate",
             source=f"{_PAPER}: section III ('roll ... maximum rates exceeding 90 deg/s and response time around "
             "200 ms'); 95 deg/s is our reading of 'exceeding 90'; tau = 0.3 s, T = 1 ms",
         ),
         CalibrationTarget(
-            "yaw", "yaw", 12.0, 1.30,
-            response_commands_pct=(25.0, 50.0, 100.0), both_signs=True, spread_commands_pct=(),
-            saturation_knee_pct=75.0, kappa=0.0, m_off=-0.03,
+            "yaw",
+            "yaw",
+            12.0,
+            1.30,
+            response_commands_pct=(25.0, 50.0, 100.0),
+            both_signs=True,
+            spread_commands_pct=(),
+            saturation_knee_pct=75.0,
+            kappa=0.0,
+            m_off=-0.03,
             description="yaw axis; average response time 1300 ms over 25/50/100 %, 12 deg/s maximum rate, "
             "saturation over 75 %, moment offset -0.03",
             source=f"{_PAPER}: Table I and section III (1300 ms average, ~12 deg/s, saturation over 75 %), "
             "section V-F (K2 very small -> 0, M_off = -0.03); tau = 0.3 s, T = 1 ms",
         ),
         CalibrationTarget(
-            "pitch-table1", "pitch", 20.0, 0.20,
+            "pitch-table1",
+            "pitch",
+            20.0,
+            0.20,
             description="pitch axis with Table I's response time (200 ms) instead of the text's 250 ms",
             source=f"{_PAPER}: Table I (pitch 200 ms), section III (20 deg/s)",
         ),
         CalibrationTarget(
-            "roll-table1", "roll", 95.0, 0.25,
+            "roll-table1",
+            "roll",
+            95.0,
+            0.25,
             description="roll axis with Table I's response time (250 ms) instead of the text's 200 ms",
             source=f"{_PAPER}: Table I (roll 250 ms), section III (exceeding 90 deg/s)",
         ),
         CalibrationTarget(
-            "pitch-quadratic", "pitch", 20.0, 0.25, quadratic_share=1.0,
+            "pitch-quadratic",
+            "pitch",
+            20.0,
+            0.25,
+            quadratic_share=1.0,
             description="pitch axis with purely quadratic damping (C1 = 0), the extension of section VI; "
             "same targets as 'pitch'",
             source=f"{_PAPER}: sections III and VI ('the true nature of water damping is more squared than proportional')",
@@ -249,7 +281,12 @@ class Calibration:
                 "kappa": self.kappa,
                 "objective": self.objective,
                 "evaluations": self.evaluations,
-                "fixed": {"tau": PAPER_TAU, "period": PAPER_PERIOD, "inertia": 1.0, "surface_angle_max_deg": math.degrees(DEFAULT_SURFACE_ANGLE_MAX)},
+                "fixed": {
+                    "tau": PAPER_TAU,
+                    "period": PAPER_PERIOD,
+                    "inertia": 1.0,
+                    "surface_angle_max_deg": math.degrees(DEFAULT_SURFACE_ANGLE_MAX),
+                },
             },
             "achieved": self.achieved,
         }
@@ -289,13 +326,17 @@ def calibrate(target: CalibrationTarget | str, *, quick: bool = False) -> Calibr
         s, kappa = target.saturation_knee_pct / 100.0, target.kappa
         sol = _solve_c_eq(target, s, kappa)
         if sol is None:
-            raise AquaromError(f"calibration of {target.name!r}: the response time {target.response_time_s} s is out of reach")
+            raise AquaromError(
+                f"calibration of {target.name!r}: the response time {target.response_time_s} s is out of reach"
+            )
         c_eq = sol[0]
         objective = _spread(target, build_model(target, c_eq, s, kappa))
         n_eval = 1
     else:
         if target.saturation_knee_pct is not None or target.kappa is not None:
-            raise ParameterError(f"calibration target {target.name!r}: fix both saturation_knee_pct and kappa, or neither")
+            raise ParameterError(
+                f"calibration target {target.name!r}: fix both saturation_knee_pct and kappa, or neither"
+            )
         s_grid = (1.0, 1.1, 1.25, 1.5, 2.0, 3.0) if not quick else (1.0, 1.5)
         k_grid = np.geomspace(0.5, 60.0, 22 if not quick else 8)
         best = (math.inf, None)
@@ -309,7 +350,9 @@ def calibrate(target: CalibrationTarget | str, *, quick: bool = False) -> Calibr
                 if spread < best[0]:
                     best = (spread, (s, float(k), sol[0]))
         if best[1] is None:
-            raise AquaromError(f"calibration of {target.name!r}: no (s, kappa) on the grid reaches the response time target")
+            raise AquaromError(
+                f"calibration of {target.name!r}: no (s, kappa) on the grid reaches the response time target"
+            )
         from scipy.optimize import minimize
 
         cache: dict[tuple[float, float], tuple[float, float]] = {}
@@ -321,16 +364,28 @@ def calibrate(target: CalibrationTarget | str, *, quick: bool = False) -> Calibr
             if key not in cache:
                 n_eval += 1
                 sol_ = _solve_c_eq(target, s_, k_)
-                cache[key] = (math.inf, math.nan) if sol_ is None else (_spread(target, build_model(target, sol_[0], s_, k_)), sol_[0])
+                cache[key] = (
+                    (math.inf, math.nan)
+                    if sol_ is None
+                    else (_spread(target, build_model(target, sol_[0], s_, k_)), sol_[0])
+                )
             v = cache[key][0]
             return v if math.isfinite(v) else 1e3
 
         s0, k0, _ = best[1]
         res = minimize(
-            obj, np.array([s0, math.log(k0)]), method="Nelder-Mead",
+            obj,
+            np.array([s0, math.log(k0)]),
+            method="Nelder-Mead",
             bounds=[(1.0, 5.0), (math.log(0.2), math.log(200.0))],
-            options={"xatol": 1e-4, "fatol": 1e-7, "maxfev": 60 if quick else 200,
-                     "initial_simplex": np.array([[s0, math.log(k0)], [min(s0 + 0.1, 5.0), math.log(k0)], [s0, math.log(k0) + 0.15]])},
+            options={
+                "xatol": 1e-4,
+                "fatol": 1e-7,
+                "maxfev": 60 if quick else 200,
+                "initial_simplex": np.array(
+                    [[s0, math.log(k0)], [min(s0 + 0.1, 5.0), math.log(k0)], [s0, math.log(k0) + 0.15]]
+                ),
+            },
         )
         s, kappa = float(res.x[0]), float(math.exp(res.x[1]))
         if obj(res.x) >= best[0]:
@@ -382,8 +437,10 @@ def main(argv: Sequence[str] | None = None) -> int:  # pragma: no cover - mainte
     doc = write_presets()
     for n, e in doc["presets"].items():
         a = e["achieved"]
-        print(f"{n:16s} c_eq={e['calibration']['c_eq']:.4g} s={e['calibration']['s']:.4g} kappa={e['calibration']['kappa']:.4g} "
-              f"max={a['max_rate_deg_s']:.3g} deg/s  t_resp={a['response_time_s']}")
+        print(
+            f"{n:16s} c_eq={e['calibration']['c_eq']:.4g} s={e['calibration']['s']:.4g} kappa={e['calibration']['kappa']:.4g} "
+            f"max={a['max_rate_deg_s']:.3g} deg/s  t_resp={a['response_time_s']}"
+        )
     return 0
 
 

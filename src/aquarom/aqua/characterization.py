@@ -30,7 +30,15 @@ from . import model as _m
 from .params import AxisModel
 from .simulation import simulate_batch
 
-__all__ = ["StepResponse", "Characterization", "step_response", "step_responses", "characterize", "response_time_curve", "default_duration"]
+__all__ = [
+    "StepResponse",
+    "Characterization",
+    "step_response",
+    "step_responses",
+    "characterize",
+    "response_time_curve",
+    "default_duration",
+]
 
 DEFAULT_COMMANDS: tuple[float, ...] = (25.0, 50.0, 75.0, 100.0)
 
@@ -134,8 +142,11 @@ def step_responses(
         ss = _m.steady_state(model, float(c))
         r_ss = ss["rate"]
         r = rates[i]
-        tail = r[-max(2, n // 20):]
-        if abs(tail.mean() - r_ss) > 1e-3 * max(abs(r_ss), 1e-6) + 1e-9 or np.ptp(tail) > 1e-3 * max(abs(r_ss), 1e-6) + 1e-9:
+        tail = r[-max(2, n // 20) :]
+        if (
+            abs(tail.mean() - r_ss) > 1e-3 * max(abs(r_ss), 1e-6) + 1e-9
+            or np.ptp(tail) > 1e-3 * max(abs(r_ss), 1e-6) + 1e-9
+        ):
             raise IntegrationError(
                 f"the rate has not settled after {dur:g} s at {c:g} % (end {tail.mean():.6g} rad/s, steady {r_ss:.6g} rad/s); "
                 "pass a longer duration"
@@ -237,7 +248,9 @@ def saturation_command(model: AxisModel) -> float | None:
     else:
         from scipy.optimize import brentq
 
-        g = lambda th: f.k1 * ((1 - f.thrust_fraction) * math.sin(th) * math.cos(th) + f.thrust_fraction * math.sin(th)) - f.t_sat  # noqa: E731
+        g = lambda th: (
+            f.k1 * ((1 - f.thrust_fraction) * math.sin(th) * math.cos(th) + f.thrust_fraction * math.sin(th)) - f.t_sat
+        )  # noqa: E731
         if g(model.surface_angle_max - f.dead_band) <= 0:
             return None
         theta = float(cast(Any, brentq)(g, 0.0, model.surface_angle_max - f.dead_band)) + f.dead_band
@@ -286,7 +299,14 @@ def as_table(ch: Characterization) -> tuple[list[str], list[list[Any]]]:
     """Columns and rows for a printed table."""
     cols = ["command %", "steady rate deg/s", "response time ms", "rise time ms", "overshoot %", "surface limited"]
     rows = [
-        [r.command_pct, math.degrees(r.steady_rate), 1000 * r.response_time, 1000 * r.rise_time, r.overshoot_pct, r.surface_limited]
+        [
+            r.command_pct,
+            math.degrees(r.steady_rate),
+            1000 * r.response_time,
+            1000 * r.rise_time,
+            r.overshoot_pct,
+            r.surface_limited,
+        ]
         for r in ch.responses
     ]
     return cols, rows

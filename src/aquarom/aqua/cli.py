@@ -21,15 +21,29 @@ app = typer.Typer(no_args_is_help=True, help="AQUA six-flipper robot: per-axis a
 
 AxisOption = Annotated[str, typer.Option("--axis", help="Rotational axis: pitch, roll or yaw.")]
 PresetOption = Annotated[
-    str | None, typer.Option("--preset", help="Preset to start from (default: the axis' own, e.g. 'pitch'). See `aquarom aqua presets`.")
+    str | None,
+    typer.Option(
+        "--preset", help="Preset to start from (default: the axis' own, e.g. 'pitch'). See `aquarom aqua presets`."
+    ),
 ]
 
 # short names accepted by --set (besides dotted AxisModel paths such as flipper.k1)
 _SHORT = {
-    "k1": "flipper.k1", "k2": "flipper.k2", "t_sat": "flipper.t_sat", "m_off": "flipper.m_off",
-    "retraction_gain": "flipper.retraction_gain", "thrust_fraction": "flipper.thrust_fraction", "dead_band": "flipper.dead_band",
-    "form": "flipper.form", "saturation": "flipper.saturation", "transient": "flipper.transient",
-    "c1": "body.c1", "c2": "body.c2", "inertia": "body.inertia", "tau": "filter.tau", "period": "filter.period",
+    "k1": "flipper.k1",
+    "k2": "flipper.k2",
+    "t_sat": "flipper.t_sat",
+    "m_off": "flipper.m_off",
+    "retraction_gain": "flipper.retraction_gain",
+    "thrust_fraction": "flipper.thrust_fraction",
+    "dead_band": "flipper.dead_band",
+    "form": "flipper.form",
+    "saturation": "flipper.saturation",
+    "transient": "flipper.transient",
+    "c1": "body.c1",
+    "c2": "body.c2",
+    "inertia": "body.inertia",
+    "tau": "filter.tau",
+    "period": "filter.period",
 }
 
 
@@ -109,9 +123,16 @@ def presets_cmd(
             ["name", "axis", "C1", "C2", "K1", "K2", "T_sat", "M_off", "max rate deg/s", "t_resp(100 %) ms"],
             [
                 [
-                    d["name"], d["axis"], d["params"]["body"]["c1"], d["params"]["body"]["c2"], d["params"]["flipper"]["k1"],
-                    d["params"]["flipper"]["k2"], d["params"]["flipper"]["t_sat"], d["params"]["flipper"]["m_off"],
-                    d["achieved"]["max_rate_deg_s"], 1000 * d["achieved"]["response_time_s"]["100"],
+                    d["name"],
+                    d["axis"],
+                    d["params"]["body"]["c1"],
+                    d["params"]["body"]["c2"],
+                    d["params"]["flipper"]["k1"],
+                    d["params"]["flipper"]["k2"],
+                    d["params"]["flipper"]["t_sat"],
+                    d["params"]["flipper"]["m_off"],
+                    d["achieved"]["max_rate_deg_s"],
+                    1000 * d["achieved"]["response_time_s"]["100"],
                 ]
                 for d in docs
             ],
@@ -120,11 +141,17 @@ def presets_cmd(
         return
     d = docs[0]
     m = PRESETS[name]
-    print_table(f"{name}: {d['description']}", ["parameter", "value", "unit", "range", "meaning"],
-                [[r["name"], r["value"], r["unit"], r["range"], r["doc"]] for r in m.describe()])
+    print_table(
+        f"{name}: {d['description']}",
+        ["parameter", "value", "unit", "range", "meaning"],
+        [[r["name"], r["value"], r["unit"], r["range"], r["doc"]] for r in m.describe()],
+    )
     a = d["achieved"]
-    print_table("behaviour (calibration targets marked in the source)", ["command %", "steady rate deg/s", "response time ms"],
-                [[k, v, 1000 * a["response_time_s"][k]] for k, v in a["steady_rate_deg_s"].items()])
+    print_table(
+        "behaviour (calibration targets marked in the source)",
+        ["command %", "steady rate deg/s", "response time ms"],
+        [[k, v, 1000 * a["response_time_s"][k]] for k, v in a["steady_rate_deg_s"].items()],
+    )
     err.print(f"source: {escape(d['source'])}")
 
 
@@ -136,11 +163,15 @@ def simulate_cmd(
     command: Annotated[float, typer.Option("--command", help="Step command [%] in [-100, 100].")] = 100.0,
     step_at: Annotated[float, typer.Option("--step-at", help="Time of the step [s].")] = 0.5,
     duration: Annotated[float, typer.Option("--duration", help="Length of the run [s].")] = 4.0,
-    log: Annotated[Path | None, typer.Option("--log", help="Replay the command column of this log instead of a step.")] = None,
+    log: Annotated[
+        Path | None, typer.Option("--log", help="Replay the command column of this log instead of a step.")
+    ] = None,
     out: Annotated[Path | None, typer.Option("--out", help="Write the trajectory (.csv or .parquet, degrees).")] = None,
     solver: Annotated[str, typer.Option("--solver", help="Body integrator over each period: rk4 or euler.")] = "rk4",
     substeps: Annotated[int, typer.Option("--substeps", help="Integrator steps per controller period.")] = 1,
-    backend: Annotated[str, typer.Option("--backend", help="compiled (Numba) or reference (plain Python).")] = "compiled",
+    backend: Annotated[
+        str, typer.Option("--backend", help="compiled (Numba) or reference (plain Python).")
+    ] = "compiled",
     sets: SetOption = None,
     json_out: JsonFlag = False,
     plot: PlotOption = None,
@@ -189,7 +220,6 @@ def simulate_cmd(
         except ParameterError:
             pass
     if out is not None:
-
         df = _trajectory_frame(res)
         _write_frame(out, df)
     if plot:
@@ -259,8 +289,12 @@ def _write_frame(path: Path, df) -> None:
 def characterize_cmd(
     axis: AxisOption = "pitch",
     preset_name: PresetOption = None,
-    commands: Annotated[str, typer.Option("--commands", help="Commands [%], comma-separated; both signs are run.")] = "25,50,75,100",
-    band: Annotated[float, typer.Option("--band", help="Settling band, fraction of the steady rate (paper: 0.1).")] = 0.1,
+    commands: Annotated[
+        str, typer.Option("--commands", help="Commands [%], comma-separated; both signs are run.")
+    ] = "25,50,75,100",
+    band: Annotated[
+        float, typer.Option("--band", help="Settling band, fraction of the steady rate (paper: 0.1).")
+    ] = 0.1,
     sets: SetOption = None,
     json_out: JsonFlag = False,
     plot: PlotOption = None,
@@ -299,11 +333,15 @@ def characterize_cmd(
 # ----------------------------------------------------------------------------- synth
 @app.command("synth")
 def synth_cmd(
-    out: Annotated[str, typer.Option("--out", help="Output log (.csv or .parquet); with several seeds include '{seed}'.")],
+    out: Annotated[
+        str, typer.Option("--out", help="Output log (.csv or .parquet); with several seeds include '{seed}'.")
+    ],
     axis: AxisOption = "pitch",
     preset_name: PresetOption = None,
     level: Annotated[str, typer.Option("--level", help="Command magnitude(s) [%], comma-separated.")] = "100",
-    pattern: Annotated[str, typer.Option("--pattern", help="doublets, steps or levels (random magnitudes from --level).")] = "doublets",
+    pattern: Annotated[
+        str, typer.Option("--pattern", help="doublets, steps or levels (random magnitudes from --level).")
+    ] = "doublets",
     duration: Annotated[float, typer.Option("--duration", help="Length [s].")] = 30.0,
     rate_hz: Annotated[float, typer.Option("--rate-hz", help="IMU sample rate [Hz].")] = 100.0,
     hold: Annotated[str, typer.Option("--hold", help="Hold duration range MIN,MAX [s].")] = "1.0,2.5",
@@ -339,36 +377,73 @@ def synth_cmd(
     for p in paths:
         _check_out(p, (".csv", ".parquet", ".pq"), "--out")
     noise = ImuNoise(
-        angle_noise=math.radians(noise_deg), angle_bias=math.radians(bias_deg), angle_drift=math.radians(drift_deg_s),
-        rate_noise=math.radians(rate_noise_deg_s), rate_bias=math.radians(rate_bias_deg_s),
+        angle_noise=math.radians(noise_deg),
+        angle_bias=math.radians(bias_deg),
+        angle_drift=math.radians(drift_deg_s),
+        rate_noise=math.radians(rate_noise_deg_s),
+        rate_bias=math.radians(rate_bias_deg_s),
     )
     frames = [
-        synthesize(model, duration=duration, level=levels, kind=pattern, hold=(h[0], h[1]), gap=(g[0], g[1]),
-                   rate_hz=rate_hz, noise=noise, seed=s)
+        synthesize(
+            model,
+            duration=duration,
+            level=levels,
+            kind=pattern,
+            hold=(h[0], h[1]),
+            gap=(g[0], g[1]),
+            rate_hz=rate_hz,
+            noise=noise,
+            seed=s,
+        )
         for s in seeds
     ]
     written = []
     for p, df, s in zip(paths, frames, seeds):
         write_log(p, df)
-        written.append({"path": str(p), "seed": s, "rows": int(len(df)), "angle_range_deg": float(df["angle_deg"].max() - df["angle_deg"].min())})
+        written.append(
+            {
+                "path": str(p),
+                "seed": s,
+                "rows": int(len(df)),
+                "angle_range_deg": _span(df["angle_deg"].to_numpy(dtype=float)),
+            }
+        )
     if json_out:
         emit_json({"axis": axis, "preset": name, "params": model.to_dict(), "noise": noise.to_dict(), "files": written})
     else:
-        print_table(f"synthetic AQUA {axis} logs ({name})", ["file", "seed", "rows", "angle range deg"],
-                    [[w["path"], w["seed"], w["rows"], w["angle_range_deg"]] for w in written])
+        print_table(
+            f"synthetic AQUA {axis} logs ({name})",
+            ["file", "seed", "rows", "angle range deg"],
+            [[w["path"], w["seed"], w["rows"], w["angle_range_deg"]] for w in written],
+        )
 
 
 # ----------------------------------------------------------------------------- fit
 @app.command("fit")
 def fit_cmd(
-    logs: Annotated[list[Path], typer.Argument(help="Estimation logs (CSV or Parquet; see the README for the schema).", show_default=False)],
+    logs: Annotated[
+        list[Path],
+        typer.Argument(help="Estimation logs (CSV or Parquet; see the README for the schema).", show_default=False),
+    ],
     axis: AxisOption = "pitch",
     validate: Annotated[list[Path] | None, typer.Option("--validate", help="Validation log (repeatable).")] = None,
     preset_name: PresetOption = None,
-    free: Annotated[str, typer.Option("--free", help="Parameters to fit, comma-separated (c1,c2,k1,k2,t_sat,m_off,retraction_gain,dead_band).")] = "c1,k1,k2,t_sat,m_off",
+    free: Annotated[
+        str,
+        typer.Option(
+            "--free", help="Parameters to fit, comma-separated (c1,c2,k1,k2,t_sat,m_off,retraction_gain,dead_band)."
+        ),
+    ] = "c1,k1,k2,t_sat,m_off",
     bound: Annotated[list[str] | None, typer.Option("--bound", help="NAME=LOW:HIGH in SI units (repeatable).")] = None,
-    damping: Annotated[str, typer.Option("--damping", help="linear, linear+quadratic, or compare (fit both, AIC/BIC/validation).")] = "linear",
-    fit_initial_rate: Annotated[bool, typer.Option("--fit-initial-rate/--no-fit-initial-rate", help="Fit each log's initial rate (or take it from rate_deg_s).")] = True,
+    damping: Annotated[
+        str, typer.Option("--damping", help="linear, linear+quadratic, or compare (fit both, AIC/BIC/validation).")
+    ] = "linear",
+    fit_initial_rate: Annotated[
+        bool,
+        typer.Option(
+            "--fit-initial-rate/--no-fit-initial-rate", help="Fit each log's initial rate (or take it from rate_deg_s)."
+        ),
+    ] = True,
     starts: Annotated[int, typer.Option("--starts", help="Number of starts (extra ones perturbed at random).")] = 1,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the extra starts.")] = 0,
     out: Annotated[Path | None, typer.Option("--out", help="Write the full fit result (JSON) here.")] = None,
@@ -386,7 +461,9 @@ def fit_cmd(
     if out is not None:
         _check_out(out, (".json",), "--out")
     if damping not in ("linear", "linear+quadratic", "quadratic", "compare"):
-        raise ParameterError(f"--damping {damping!r} is not valid: must be linear, linear+quadratic, quadratic or compare")
+        raise ParameterError(
+            f"--damping {damping!r} is not valid: must be linear, linear+quadratic, quadratic or compare"
+        )
     free_l = [f.strip() for f in free.split(",") if f.strip()]
     bounds = {}
     for b in bound or []:
@@ -400,11 +477,17 @@ def fit_cmd(
             raise ParameterError(f"--bound {b!r}: LOW and HIGH must be numbers") from None
     est = load_logs(logs)
     val = load_logs(validate) if validate else []
-    kw: dict[str, Any] = dict(free=free_l, bounds=bounds, validate=val, fit_initial_rate=fit_initial_rate, starts=starts, seed=seed)
+    kw: dict[str, Any] = dict(
+        free=free_l, bounds=bounds, validate=val, fit_initial_rate=fit_initial_rate, starts=starts, seed=seed
+    )
     comparison = None
     if damping == "compare":
         comparison = compare_damping(est, model, **kw)
-        result = comparison.quadratic if comparison.preferred().get("validation", comparison.preferred()["bic"]) == "linear+quadratic" else comparison.linear
+        result = (
+            comparison.quadratic
+            if comparison.preferred().get("validation", comparison.preferred()["bic"]) == "linear+quadratic"
+            else comparison.linear
+        )
         doc = {"axis": axis, "preset": name, "selected": result.damping} | comparison.to_dict()
     else:
         result = fit(est, model, damping=damping, **kw)
@@ -426,8 +509,10 @@ def fit_cmd(
     print_table(
         "agreement (angle)",
         ["log", "role", "fit %", "RMSE deg", "max error deg", "max error % of range"],
-        [[Path(m.name).name, m.role, m.fit_pct, m.rmse_deg, m.max_error_deg, m.max_error_pct_of_range]
-         for m in result.estimation + result.validation],
+        [
+            [Path(m.name).name, m.role, m.fit_pct, m.rmse_deg, m.max_error_deg, m.max_error_pct_of_range]
+            for m in result.estimation + result.validation
+        ],
     )
     if comparison is not None:
         rows = comparison.rows()
@@ -441,3 +526,8 @@ def fit_cmd(
         err.print(f"wrote {out}")
     if plot:
         err.print(f"wrote {plot}")
+
+
+def _span(values: Any) -> float:
+    """max - min of a numeric array (a log's angle range)."""
+    return float(values.max() - values.min())

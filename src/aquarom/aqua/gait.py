@@ -62,12 +62,22 @@ class MiddleOffsetGait(Params):
     ``yaw_amplitude_change_max`` are the flipper changes produced by a 100 % command.
     """
 
-    amplitude: float = param(math.radians(30.0), unit="rad", gt=0, le=math.pi / 2, doc="nominal oscillation amplitude A (paper: 30 deg)")
+    amplitude: float = param(
+        math.radians(30.0), unit="rad", gt=0, le=math.pi / 2, doc="nominal oscillation amplitude A (paper: 30 deg)"
+    )
     frequency: float = param(2.5, unit="Hz", gt=0, le=20, doc="oscillation frequency (assumed; not in the paper)")
-    middle_phase: float = param(math.pi, unit="rad", ge=-2 * math.pi, le=2 * math.pi, doc="phase of the middle pair (paper: pi)")
-    pitch_offset_max: float = param(math.radians(30.0), unit="rad", gt=0, le=math.pi / 4, doc="front/rear offset at 100 % pitch (assumed)")
-    roll_offset_max: float = param(math.radians(30.0), unit="rad", gt=0, le=math.pi / 4, doc="left/right offset at 100 % roll (assumed)")
-    yaw_amplitude_change_max: float = param(math.radians(30.0), unit="rad", gt=0, le=math.pi / 4, doc="amplitude change per side at 100 % yaw (assumed)")
+    middle_phase: float = param(
+        math.pi, unit="rad", ge=-2 * math.pi, le=2 * math.pi, doc="phase of the middle pair (paper: pi)"
+    )
+    pitch_offset_max: float = param(
+        math.radians(30.0), unit="rad", gt=0, le=math.pi / 4, doc="front/rear offset at 100 % pitch (assumed)"
+    )
+    roll_offset_max: float = param(
+        math.radians(30.0), unit="rad", gt=0, le=math.pi / 4, doc="left/right offset at 100 % roll (assumed)"
+    )
+    yaw_amplitude_change_max: float = param(
+        math.radians(30.0), unit="rad", gt=0, le=math.pi / 4, doc="amplitude change per side at 100 % yaw (assumed)"
+    )
 
     def __check_init__(self) -> None:
         if self.yaw_amplitude_change_max > self.amplitude:
@@ -129,7 +139,11 @@ def amplitudes_and_offsets(
 
 
 def flipper_angles(
-    t: ArrayLike, gait: MiddleOffsetGait, pitch_pct: ArrayLike = 0.0, roll_pct: ArrayLike = 0.0, yaw_pct: ArrayLike = 0.0
+    t: ArrayLike,
+    gait: MiddleOffsetGait,
+    pitch_pct: ArrayLike = 0.0,
+    roll_pct: ArrayLike = 0.0,
+    yaw_pct: ArrayLike = 0.0,
 ) -> np.ndarray:
     """Angles of the six flippers [rad], eq. (1), shape ``(n, 6)`` for ``t`` of shape ``(n,)``.
 

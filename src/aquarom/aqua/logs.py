@@ -29,9 +29,27 @@ LOG_SCHEMA = TableSchema(
     name="AQUA IMU log",
     columns=(
         Column("time_s", "s", "sample time, strictly increasing", aliases=("time", "t")),
-        Column("command_pct", "%", "the axis command sent to the robot, in [-100, 100]", ge=-100.0, le=100.0, aliases=("command",)),
-        Column("angle_deg", "deg", "measured body angle of the axis (pitch, roll or yaw); wrapped +-180 deg angles are unwrapped on load", aliases=("angle",)),
-        Column("rate_deg_s", "deg/s", "measured body rate of the axis (optional: the initial rate when it is not fitted, the typical rate for a quadratic-damping start)", required=False, aliases=("rate",)),
+        Column(
+            "command_pct",
+            "%",
+            "the axis command sent to the robot, in [-100, 100]",
+            ge=-100.0,
+            le=100.0,
+            aliases=("command",),
+        ),
+        Column(
+            "angle_deg",
+            "deg",
+            "measured body angle of the axis (pitch, roll or yaw); wrapped +-180 deg angles are unwrapped on load",
+            aliases=("angle",),
+        ),
+        Column(
+            "rate_deg_s",
+            "deg/s",
+            "measured body rate of the axis (optional: the initial rate when it is not fitted, the typical rate for a quadratic-damping start)",
+            required=False,
+            aliases=("rate",),
+        ),
     ),
     time_column="time_s",
     min_rows=10,
@@ -78,7 +96,12 @@ class Experiment:
 
 
 def experiment_from_arrays(
-    t: ArrayLike, command_pct: ArrayLike, angle_deg: ArrayLike, rate_deg_s: ArrayLike | None = None, *, name: str = "<arrays>"
+    t: ArrayLike,
+    command_pct: ArrayLike,
+    angle_deg: ArrayLike,
+    rate_deg_s: ArrayLike | None = None,
+    *,
+    name: str = "<arrays>",
 ) -> Experiment:
     """An :class:`Experiment` from arrays in the log's units, validated like a file."""
     import pandas as pd

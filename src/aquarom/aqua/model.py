@@ -248,7 +248,9 @@ def step(
     return _step(state, command_pct, model, fixed_step(solver))
 
 
-def _step(state: AxisState, command_pct: float, model: AxisModel, opts: FixedStep) -> tuple[AxisState, dict[str, float]]:
+def _step(
+    state: AxisState, command_pct: float, model: AxisModel, opts: FixedStep
+) -> tuple[AxisState, dict[str, float]]:
     a = model.filter.alpha
     y = a * (command_pct - state.filter_pct) + state.filter_pct
     theta_c = y / 100.0 * model.surface_angle_max
@@ -324,7 +326,9 @@ def steady_state(model: AxisModel, command_pct: float) -> dict[str, float]:
             else:
                 from scipy.optimize import brentq
 
-                te = float(cast(Any, brentq)(lambda th: f.k1 * _shape(th, f.thrust_fraction, True)[0] - target, 0.0, theta_e))
+                te = float(
+                    cast(Any, brentq)(lambda th: f.k1 * _shape(th, f.thrust_fraction, True)[0] - target, 0.0, theta_e)
+                )
             theta = _undead(te, theta_c, w)
         m = target
     mt = m + f.m_off
@@ -342,7 +346,9 @@ def steady_state_rate(model: AxisModel, command_pct: float) -> float:
     return steady_state(model, command_pct)["rate"]
 
 
-def filter_commands(commands: Sequence[float] | np.ndarray, tau: float = 0.3, period: float = 0.001, initial: float = 0.0) -> np.ndarray:
+def filter_commands(
+    commands: Sequence[float] | np.ndarray, tau: float = 0.3, period: float = 0.001, initial: float = 0.0
+) -> np.ndarray:
     """Eq. (2) applied to a command sequence [%] sampled at ``period`` [s]; ``initial`` is ``y(-1)``."""
     from scipy.signal import lfilter
 
@@ -443,6 +449,13 @@ def run_compiled(
     if out is None:
         out = np.empty((n, 5 if record else 1))
     n_done, y, th, phi, v = kernel.run(
-        cmd, packed, float(initial.filter_pct), float(initial.surface), float(initial.angle), float(initial.rate), out, record
+        cmd,
+        packed,
+        float(initial.filter_pct),
+        float(initial.surface),
+        float(initial.angle),
+        float(initial.rate),
+        out,
+        record,
     )
     return out, AxisState(y, th, phi, v), int(n_done)

@@ -83,7 +83,9 @@ class CommandFilter(Params):
     """
 
     tau: float = param(PAPER_TAU, unit="s", gt=0, le=100, doc="filter time constant tau")
-    period: float = param(PAPER_PERIOD, unit="s", gt=0, le=0.05, doc="sampling period T (controller and simulation step)")
+    period: float = param(
+        PAPER_PERIOD, unit="s", gt=0, le=0.05, doc="sampling period T (controller and simulation step)"
+    )
 
     @property
     def alpha(self) -> float:
@@ -156,15 +158,35 @@ class FlipperMoment(Params):
     """
 
     k1: float = param(1.0, unit="N m/rad", ge=0, le=1e6, doc="static moment gain K1 (oriented thrust and lift)")
-    k2: float = param(0.0, unit="N m s^2/rad^2", ge=0, le=1e6, doc="transient moment gain K2 (per surface rate squared)")
+    k2: float = param(
+        0.0, unit="N m s^2/rad^2", ge=0, le=1e6, doc="transient moment gain K2 (per surface rate squared)"
+    )
     t_sat: float = param(math.inf, unit="N m", gt=0, finite=False, doc="motor torque saturation T_sat (inf: none)")
-    m_off: float = param(0.0, unit="N m", ge=-1e6, le=1e6, doc="moment offset M_off (twisted flippers, tether, currents)")
-    retraction_gain: float = param(1.0, unit="-", gt=0, le=100, doc="gain of the transient moment while the surface retracts (1: symmetric)")
-    thrust_fraction: float = param(0.5, unit="-", ge=0, le=1, doc="share of K1 from oriented thrust F_t (full form only)")
-    dead_band: float = param(0.0, unit="rad", ge=0, le=0.2, doc="surface dead band: no moment while |theta| < dead_band (0: none)")
-    form: str = param("small_angle", choices=("small_angle", "full"), doc="moment law: eq. (10) small-angle or eq. (8) full")
-    saturation: str = param("feedback", choices=("feedback", "clip"), doc="T_sat reading: moment feedback on the surface (Fig. 4) or a moment clip")
-    transient: str = param("signed", choices=("signed", "literal"), doc="transient term: theta_dot|theta_dot| (signed) or theta_dot^2 (literal)")
+    m_off: float = param(
+        0.0, unit="N m", ge=-1e6, le=1e6, doc="moment offset M_off (twisted flippers, tether, currents)"
+    )
+    retraction_gain: float = param(
+        1.0, unit="-", gt=0, le=100, doc="gain of the transient moment while the surface retracts (1: symmetric)"
+    )
+    thrust_fraction: float = param(
+        0.5, unit="-", ge=0, le=1, doc="share of K1 from oriented thrust F_t (full form only)"
+    )
+    dead_band: float = param(
+        0.0, unit="rad", ge=0, le=0.2, doc="surface dead band: no moment while |theta| < dead_band (0: none)"
+    )
+    form: str = param(
+        "small_angle", choices=("small_angle", "full"), doc="moment law: eq. (10) small-angle or eq. (8) full"
+    )
+    saturation: str = param(
+        "feedback",
+        choices=("feedback", "clip"),
+        doc="T_sat reading: moment feedback on the surface (Fig. 4) or a moment clip",
+    )
+    transient: str = param(
+        "signed",
+        choices=("signed", "literal"),
+        doc="transient term: theta_dot|theta_dot| (signed) or theta_dot^2 (literal)",
+    )
 
     def __check_init__(self) -> None:
         if self.transient == "literal" and self.saturation == "feedback" and math.isfinite(self.t_sat):

@@ -59,7 +59,13 @@ def plot_characterization(ch: Characterization, model: AxisModel | None = None, 
     rates = np.degrees([r.steady_rate for r in ch.responses])
     order = np.argsort(cmds)
     axs[0].plot(cmds[order], rates[order], "o-")
-    axs[0].axhline(math.degrees(ch.offset_rate), color="grey", lw=0.8, ls=":", label=f"offset {math.degrees(ch.offset_rate):.2f} deg/s")
+    axs[0].axhline(
+        math.degrees(ch.offset_rate),
+        color="grey",
+        lw=0.8,
+        ls=":",
+        label=f"offset {math.degrees(ch.offset_rate):.2f} deg/s",
+    )
     if ch.saturation_command_pct is not None:
         for s in (-1, 1):
             axs[0].axvline(s * ch.saturation_command_pct, color="C3", lw=0.8, ls="--")

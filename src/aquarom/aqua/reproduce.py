@@ -73,12 +73,30 @@ def _duration(ctx: Context) -> float:
 
 
 def _exp(
-    model: AxisModel, seed: int, level: float | list[float], duration: float, hold: tuple[float, float],
-    kind: str = "doublets", rate_hz: float = 100.0, noise: ImuNoise | None = None,
+    model: AxisModel,
+    seed: int,
+    level: float | list[float],
+    duration: float,
+    hold: tuple[float, float],
+    kind: str = "doublets",
+    rate_hz: float = 100.0,
+    noise: ImuNoise | None = None,
 ) -> Experiment:
     """A synthetic IMU log of ``model`` (the paper's manoeuvres, IMU noise)."""
-    df = synthesize(model, duration=duration, level=level, kind=kind, hold=hold, gap=(0.5, 1.5), rate_hz=rate_hz, noise=noise, seed=seed)
-    return experiment_from_arrays(df.time_s, df.command_pct, df.angle_deg, df.rate_deg_s, name=f"synthetic-{model.axis}-{seed}")
+    df = synthesize(
+        model,
+        duration=duration,
+        level=level,
+        kind=kind,
+        hold=hold,
+        gap=(0.5, 1.5),
+        rate_hz=rate_hz,
+        noise=noise,
+        seed=seed,
+    )
+    return experiment_from_arrays(
+        df.time_s, df.command_pct, df.angle_deg, df.rate_deg_s, name=f"synthetic-{model.axis}-{seed}"
+    )
 
 
 def _perturbed(model: AxisModel, factor: float = 1.25) -> AxisModel:
@@ -147,21 +165,34 @@ def characterisation_material(ctx: Context) -> None:
         ctx.add_table(
             f"{name} preset: steady rate and response time against command",
             ["command %", "steady rate deg/s", "response time ms", "overshoot %", "surface limited"],
-            [[r.command_pct, math.degrees(r.steady_rate), 1000 * r.response_time, r.overshoot_pct, r.surface_limited] for r in ch.responses],
+            [
+                [r.command_pct, math.degrees(r.steady_rate), 1000 * r.response_time, r.overshoot_pct, r.surface_limited]
+                for r in ch.responses
+            ],
         )
         try:
             fig = plot_characterization(ch, PRESETS[name])
         except ImportError:  # pragma: no cover - matplotlib missing
             continue
-        ctx.add_figure(fig, f"aqua_{name}_characterisation",
-                       f"{name} preset: steady rate against command (cf. Fig. 3), response time against command, step responses")
+        ctx.add_figure(
+            fig,
+            f"aqua_{name}_characterisation",
+            f"{name} preset: steady rate against command (cf. Fig. 3), response time against command, step responses",
+        )
     ctx.add_table(
         "calibrated presets (I = 1 kg m^2, tau = 0.3 s, T = 1 ms, surface angle 30 deg at 100 %)",
         ["preset", "C1", "C2", "K1", "K2", "T_sat", "M_off", "s = T_sat/(K1 theta_max)", "kappa", "targets"],
         [
             [
-                n, m.body.c1, m.body.c2, m.flipper.k1, m.flipper.k2, m.flipper.t_sat, m.flipper.m_off,
-                m.flipper.t_sat / (m.flipper.k1 * m.surface_angle_max), m.flipper.k2 * m.surface_angle_max / (m.flipper.k1 * m.filter.tau**2),
+                n,
+                m.body.c1,
+                m.body.c2,
+                m.flipper.k1,
+                m.flipper.k2,
+                m.flipper.t_sat,
+                m.flipper.m_off,
+                m.flipper.t_sat / (m.flipper.k1 * m.surface_angle_max),
+                m.flipper.k2 * m.surface_angle_max / (m.flipper.k1 * m.filter.tau**2),
                 f"{TARGETS[n].max_rate_deg_s:g} deg/s, {1000 * TARGETS[n].response_time_s:g} ms at {list(TARGETS[n].response_commands_pct)} %",
             ]
             for n, m in ((n, PRESETS[n]) for n in PRESETS)
@@ -178,10 +209,14 @@ def response_time_table_vs_text(ctx: Context) -> Claim:
     """Table I and the text of section III swap the pitch and roll response times."""
     return inconsistent(
         "aqua.response_time.table_vs_text",
-        paper=PAPER, where="Table I vs section III",
+        paper=PAPER,
+        where="Table I vs section III",
         claim="response times of pitch and roll",
         paper_value={"Table I": {"pitch_ms": 200, "roll_ms": 250}, "section III": {"roll_ms": 200, "pitch_ms": 250}},
-        our_value={"pitch_ms (preset 'pitch')": 1000 * _rt(ctx, "pitch", 100.0), "roll_ms (preset 'roll')": 1000 * _rt(ctx, "roll", 100.0)},
+        our_value={
+            "pitch_ms (preset 'pitch')": 1000 * _rt(ctx, "pitch", 100.0),
+            "roll_ms (preset 'roll')": 1000 * _rt(ctx, "roll", 100.0),
+        },
         unit="ms",
         explanation=(
             "The paper contradicts itself: Table I gives pitch 200 ms and roll 250 ms, the text of section III "
@@ -196,8 +231,13 @@ def _table1(ctx: Context, axis: str, table_ms: float, text_ms: float) -> Claim:
     ours = 1000 * _rt(ctx, axis, 100.0)
     return compare_number(
         f"aqua.table1.{axis}",
-        paper=PAPER, where="Table I", claim=f"{axis} response time (to within 10 % of the steady rate)",
-        paper_value=table_ms, our_value=ours, unit="ms", rel=0.05,
+        paper=PAPER,
+        where="Table I",
+        claim=f"{axis} response time (to within 10 % of the steady rate)",
+        paper_value=table_ms,
+        our_value=ours,
+        unit="ms",
+        rel=0.05,
         why_tolerance="5 %: the paper gives round numbers (50 ms steps)",
         if_differs=(
             f"Our '{axis}' preset follows the text's {text_ms:g} ms (the table and the text disagree, see "
@@ -211,8 +251,13 @@ def _table1(ctx: Context, axis: str, table_ms: float, text_ms: float) -> Claim:
 def _text_response_time(ctx: Context, axis: str, text_ms: float) -> Claim:
     return compare_number(
         f"aqua.text.{axis}_response_time",
-        paper=PAPER, where="section III", claim=f"{axis} response time (text)",
-        paper_value=text_ms, our_value=1000 * _rt(ctx, axis, 100.0), unit="ms", rel=0.05,
+        paper=PAPER,
+        where="section III",
+        claim=f"{axis} response time (text)",
+        paper_value=text_ms,
+        our_value=1000 * _rt(ctx, axis, 100.0),
+        unit="ms",
+        rel=0.05,
         why_tolerance="5 %: round numbers in the text",
         note=CAL + "the preset's response time at 100 % command was solved to equal this value.",
         if_differs="the stored preset no longer meets its calibration target; re-run python -m aquarom.aqua.calibrate",
@@ -251,8 +296,13 @@ def table1_yaw(ctx: Context) -> Claim:
     yaw_mean = 1000 * float(np.mean([_rt(ctx, "yaw", c) for c in yaw_cmds]))
     return compare_number(
         "aqua.table1.yaw",
-        paper=PAPER, where="Table I, section III", claim="yaw average response time",
-        paper_value=1300.0, our_value=yaw_mean, unit="ms", rel=0.05,
+        paper=PAPER,
+        where="Table I, section III",
+        claim="yaw average response time",
+        paper_value=1300.0,
+        our_value=yaw_mean,
+        unit="ms",
+        rel=0.05,
         why_tolerance="5 %: round number ('an average response time of 1300 ms')",
         note=CAL + "mean over +-25/50/100 % (the tested commands). Per command it ranges "
         f"{1000 * min(_rt(ctx, 'yaw', c) for c in yaw_cmds):.0f}-{1000 * max(_rt(ctx, 'yaw', c) for c in yaw_cmds):.0f} ms "
@@ -273,9 +323,14 @@ def _all_commands(ctx: Context, axis: str) -> Claim:
     worst = max(per[k] for k in ("25", "50", "100"))
     return compare_range(
         f"aqua.response_time.{axis}_all_commands",
-        paper=PAPER, where="Table I, section III",
+        paper=PAPER,
+        where="Table I, section III",
         claim=f"one {axis} response time ({target:g} ms) for the tested commands 25/50/100 %",
-        paper_value=target, our_value=worst, unit="ms", low=0.8 * target, high=1.2 * target,
+        paper_value=target,
+        our_value=worst,
+        unit="ms",
+        low=0.8 * target,
+        high=1.2 * target,
         why_tolerance="+-20 % around the reported figure for the slowest tested command",
         if_differs=(
             CONS + f"the calibrated preset meets {target:g} ms at 100 % only; at 25/50/75 % it gives "
@@ -284,8 +339,11 @@ def _all_commands(ctx: Context, axis: str) -> Claim:
             "and with it the response time, changes with the command level (see the response-time curve "
             "figure); the paper reports one number per axis."
         ),
-        details={"response_time_ms": per, "curve_command_pct": ch.curve_commands.tolist(),
-                 "curve_response_time_ms": (1000 * ch.curve_response_time).tolist()},
+        details={
+            "response_time_ms": per,
+            "curve_command_pct": ch.curve_commands.tolist(),
+            "curve_response_time_ms": (1000 * ch.curve_response_time).tolist(),
+        },
     )
 
 
@@ -319,15 +377,29 @@ def best_uniform(ctx: Context) -> Claim:
                 except Exception:  # noqa: BLE001 - a candidate that does not settle is not a solution
                     continue
                 if max(rts) < best[0]:
-                    best = (max(rts), {"c_eq": float(c), "s": float(s), "kappa": float(k), "response_time_ms": [1000 * x for x in rts]})
+                    best = (
+                        max(rts),
+                        {
+                            "c_eq": float(c),
+                            "s": float(s),
+                            "kappa": float(k),
+                            "response_time_ms": [1000 * x for x in rts],
+                        },
+                    )
     return compare_range(
         "aqua.response_time.best_uniform",
-        paper=PAPER, where="Table I with Fig. 3",
+        paper=PAPER,
+        where="Table I with Fig. 3",
         claim="a response time <= 250 ms at every tested command (25/50/100 %) with one parameter set per axis, steady rate linear (Fig. 3)",
-        paper_value="<= 250 ms", our_value=1000 * best[0], unit="ms", low=0.0, high=250.0 * 1.2,
+        paper_value="<= 250 ms",
+        our_value=1000 * best[0],
+        unit="ms",
+        low=0.0,
+        high=250.0 * 1.2,
         why_tolerance="the slower of Table I's pitch/roll figures plus 20 %",
         if_differs=(
-            CONS + f"over a grid of {len(c_grid) * len(s_grid) * len(k_grid)} parameter sets (damping, T_sat >= K1 theta_max "
+            CONS
+            + f"over a grid of {len(c_grid) * len(s_grid) * len(k_grid)} parameter sets (damping, T_sat >= K1 theta_max "
             f"so that Fig. 3 stays linear, transient ratio kappa) with tau = 0.3 s, the smallest possible worst-case "
             f"response time over 25/50/100 % is {1000 * best[0]:.0f} ms (at {best[1]}); the response time is "
             "independent of the maximum rate (K1, K2, T_sat scale with it), so this holds for pitch and roll alike. "
@@ -344,9 +416,14 @@ def transient_needed_for_fast_axes(ctx: Context) -> Claim:
     rt0 = step_responses(m0, [100.0])[0].response_time
     return compare_range(
         "aqua.transient.needed_for_fast_axes",
-        paper=PAPER, where="sections V-F and VI",
+        paper=PAPER,
+        where="sections V-F and VI",
         claim="without the transient moment (K2 ~ 0, as for yaw) the response is much slower than the < 300 ms of pitch and roll",
-        paper_value="> 300 ms without K2", our_value=1000 * rt0, unit="ms", low=300.0, high=math.inf,
+        paper_value="> 300 ms without K2",
+        our_value=1000 * rt0,
+        unit="ms",
+        low=300.0,
+        high=math.inf,
         why_tolerance="the paper's 'less than 300 ms' for pitch and roll",
         note=CONS + f"with K2 = 0, T_sat >= K1 theta_max and a body 400 times faster than 1/s, the response time is "
         f"{1000 * rt0:.0f} ms, the filter's own tau ln 10 = {1000 * PAPER_TAU * math.log(10):.0f} ms: "
@@ -364,8 +441,15 @@ def _max_rate(ctx: Context, axis: str, paper_v: float | str, lo: float, hi: floa
     ours = math.degrees(_characterization(ctx, axis).response(100.0).steady_rate)
     return compare_range(
         f"aqua.fig3.{axis}_max_rate",
-        paper=PAPER, where="section III, Fig. 3", claim=f"{axis} maximum rate",
-        paper_value=paper_v, our_value=ours, unit="deg/s", low=lo, high=hi, why_tolerance=why,
+        paper=PAPER,
+        where="section III, Fig. 3",
+        claim=f"{axis} maximum rate",
+        paper_value=paper_v,
+        our_value=ours,
+        unit="deg/s",
+        low=lo,
+        high=hi,
+        why_tolerance=why,
         note=CAL + "K1 is solved from the maximum rate at 100 %.",
         if_differs="the stored preset no longer meets its calibration target",
     )
@@ -376,8 +460,14 @@ def _linear(ctx: Context, axis: str) -> Claim:
     dev = max(abs(v - 1.0) for v in lin.values())
     return compare_range(
         f"aqua.fig3.{axis}_linear",
-        paper=PAPER, where="Fig. 3, section III", claim=f"{axis} steady rate fairly linear in the command",
-        paper_value="fairly linear", our_value=dev, unit="-", low=0.0, high=0.1,
+        paper=PAPER,
+        where="Fig. 3, section III",
+        claim=f"{axis} steady rate fairly linear in the command",
+        paper_value="fairly linear",
+        our_value=dev,
+        unit="-",
+        low=0.0,
+        high=0.1,
         why_tolerance="largest relative deviation of the steady rate from the line through the 25 % point, below 10 %",
         note=CAL + "imposed through T_sat >= K1 theta_max (no steady-state saturation up to 100 %) and linear damping.",
         if_differs="the steady rate is not linear",
@@ -400,7 +490,9 @@ def fig3_pitch_linear(ctx: Context) -> Claim:
 @CLAIMS.add("aqua.fig3.roll_max_rate", tags=("quick", "calibrated"))
 def fig3_roll_max_rate(ctx: Context) -> Claim:
     """Roll maximum rate 'exceeding 90 deg/s': a calibration target."""
-    return _max_rate(ctx, "roll", "exceeding 90", 90.0, 100.0, "'exceeding 90 deg/s' read as 90-100 deg/s (preset target: 95)")
+    return _max_rate(
+        ctx, "roll", "exceeding 90", 90.0, 100.0, "'exceeding 90 deg/s' read as 90-100 deg/s (preset target: 95)"
+    )
 
 
 @CLAIMS.add("aqua.fig3.roll_linear", tags=("quick", "calibrated"))
@@ -412,7 +504,9 @@ def fig3_roll_linear(ctx: Context) -> Claim:
 def _yaw_rates(ctx: Context) -> dict[float, float]:
     """Steady yaw rate [deg/s] per command [%]."""
     yaw = _characterization(ctx, "yaw")
-    return {c: math.degrees(yaw.response(c).steady_rate) for c in (25.0, 50.0, 75.0, 100.0, -25.0, -50.0, -75.0, -100.0)}
+    return {
+        c: math.degrees(yaw.response(c).steady_rate) for c in (25.0, 50.0, 75.0, 100.0, -25.0, -50.0, -75.0, -100.0)
+    }
 
 
 def _yaw_max(ctx: Context) -> float:
@@ -427,9 +521,15 @@ def fig3_yaw_max_rate(ctx: Context) -> Claim:
     r = _yaw_rates(ctx)
     return compare_number(
         "aqua.fig3.yaw_max_rate",
-        paper=PAPER, where="section III, Fig. 3", claim="yaw maximum rate approximately 12 deg/s",
-        paper_value=12.0, our_value=_yaw_max(ctx), unit="deg/s", rel=0.1,
-        why_tolerance="10 %: 'approximately'", note=CAL + f"mean magnitude of +-100 % ({r[100.0]:.2f} and {r[-100.0]:.2f} deg/s; the offset shifts both).",
+        paper=PAPER,
+        where="section III, Fig. 3",
+        claim="yaw maximum rate approximately 12 deg/s",
+        paper_value=12.0,
+        our_value=_yaw_max(ctx),
+        unit="deg/s",
+        rel=0.1,
+        why_tolerance="10 %: 'approximately'",
+        note=CAL + f"mean magnitude of +-100 % ({r[100.0]:.2f} and {r[-100.0]:.2f} deg/s; the offset shifts both).",
         if_differs="the stored preset no longer meets its calibration target",
         details={"steady_rate_deg_s": {f"{k:g}": v for k, v in r.items()}},
     )
@@ -442,8 +542,14 @@ def yaw_saturation_over_75(ctx: Context) -> Claim:
     yaw = _characterization(ctx, "yaw")
     return compare_range(
         "aqua.yaw.saturation_over_75",
-        paper=PAPER, where="section III", claim="yaw saturation for commands over 75 %",
-        paper_value="saturation over 75 %", our_value=(r[100.0] - r[75.0]) / (r[75.0] - r[50.0]), unit="-", low=-0.1, high=0.1,
+        paper=PAPER,
+        where="section III",
+        claim="yaw saturation for commands over 75 %",
+        paper_value="saturation over 75 %",
+        our_value=(r[100.0] - r[75.0]) / (r[75.0] - r[50.0]),
+        unit="-",
+        low=-0.1,
+        high=0.1,
         why_tolerance="rate gain from 75 to 100 % relative to that from 50 to 75 %: ~0 when saturated (1 would be linear)",
         note=CAL + f"T_sat = 0.75 K1 theta_max puts the knee at {yaw.saturation_command_pct:.1f} %.",
         if_differs="the stored preset no longer saturates above 75 %",
@@ -459,11 +565,13 @@ def fig3_yaw_saturation_caption(ctx: Context) -> Claim:
     on_line_75 = abs((r[75.0] - off0) - 1.5 * (r[50.0] - off0)) < 0.05 * abs(r[75.0] - off0)
     return compare_exact(
         "aqua.fig3.yaw_saturation_caption",
-        paper=PAPER, where="Fig. 3 caption vs section III",
+        paper=PAPER,
+        where="Fig. 3 caption vs section III",
         claim="yaw 'shows some saturation past 50 %' (caption) and 'saturation over 75 %' (text)",
         paper_value=True,
         our_value=bool(gain_100_vs_line < 0.9 and on_line_75),
-        note=CONS + f"with a knee at 75 % the paper's test points 25/50/100 % show the 100 % rate at {gain_100_vs_line:.2f} of "
+        note=CONS
+        + f"with a knee at 75 % the paper's test points 25/50/100 % show the 100 % rate at {gain_100_vs_line:.2f} of "
         "the line through 50 %, i.e. 'saturation past 50 %' for the figure, while the 75 % rate is still on the line. "
         "The caption and the text agree once the 75 % test (Fig. 10) is taken into account.",
         if_differs="the yaw preset's saturation does not show between 50 and 100 %",
@@ -481,8 +589,13 @@ def yaw_amplitude_at_knee(ctx: Context) -> Claim:
     amp_knee = math.degrees(float(gait.outer_amplitude(sat)))
     return compare_number(
         "aqua.yaw.amplitude_at_knee",
-        paper=PAPER, where="section III", claim="yaw saturates where the flipper amplitude exceeds ~50 deg (~1.7 x the nominal 30 deg)",
-        paper_value=50.0, our_value=amp_knee, unit="deg", rel=0.1,
+        paper=PAPER,
+        where="section III",
+        claim="yaw saturates where the flipper amplitude exceeds ~50 deg (~1.7 x the nominal 30 deg)",
+        paper_value=50.0,
+        our_value=amp_knee,
+        unit="deg",
+        rel=0.1,
         why_tolerance="10 %: '~1.7 times'",
         note="Depends on an assumption: 100 % yaw changes the amplitude by +-30 deg (not given in the paper); the outer "
         f"amplitude at the 75 % knee is then {amp_knee:.1f} deg ({amp_knee / 30:.2f} x nominal); 50 deg would be reached at "
@@ -499,8 +612,14 @@ def yaw_offset(ctx: Context) -> Claim:
     yaw_model = PRESETS["yaw"]
     return compare_range(
         "aqua.yaw.offset",
-        paper=PAPER, where="section V-F", claim="a small moment offset (-0.03) consistent with the yaw rate offset of Fig. 3",
-        paper_value="M_off = -0.03 (no unit given), 'small'", our_value=off / ymax, unit="offset rate / maximum rate", low=-0.15, high=0.0,
+        paper=PAPER,
+        where="section V-F",
+        claim="a small moment offset (-0.03) consistent with the yaw rate offset of Fig. 3",
+        paper_value="M_off = -0.03 (no unit given), 'small'",
+        our_value=off / ymax,
+        unit="offset rate / maximum rate",
+        low=-0.15,
+        high=0.0,
         why_tolerance="'small': a negative rate offset of at most 15 % of the maximum rate (Fig. 3's values are not in the text)",
         note=(
             f"M_off = -0.03 is the paper's value, kept as is. With I = 1 kg m^2 it is -0.03 N m = -0.03 rad/s^2 and gives a "
@@ -529,8 +648,11 @@ def roll_saturation_delays(ctx: Context) -> Claim:
         t50.append(float(np.interp(0.5, sr.rate / sr.steady_rate, sr.t)))
     return compare_exact(
         "aqua.roll.saturation_delays",
-        paper=PAPER, where="section V-E", claim="an overestimated torque saturation (a lower T_sat) delays the modelled response",
-        paper_value=True, our_value=bool(t50[1] > t50[0]),
+        paper=PAPER,
+        where="section V-E",
+        claim="an overestimated torque saturation (a lower T_sat) delays the modelled response",
+        paper_value=True,
+        our_value=bool(t50[1] > t50[0]),
         note=CONS + f"lowering roll T_sat by 10 % moves the time to half the steady rate from {1000 * t50[0]:.0f} to "
         f"{1000 * t50[1]:.0f} ms at 100 % (and caps the steady rate below 100 %).",
         if_differs="a lower torque limit does not delay the response",
@@ -550,8 +672,11 @@ def fit_figure(ctx: Context) -> None:
         fig = plot_fit(f100, title="pitch +-100 %: synthetic tuning and validation logs, fitted model")
     except ImportError:  # pragma: no cover - matplotlib missing
         return
-    ctx.add_figure(fig, "aqua_fit_pitch_100",
-                   "Section V check: model fitted to a synthetic +-100 % pitch log (tuning) and predicting another (validation)")
+    ctx.add_figure(
+        fig,
+        "aqua_fit_pitch_100",
+        "Section V check: model fitted to a synthetic +-100 % pitch log (tuning) and predicting another (validation)",
+    )
 
 
 def _tuning_error(ctx: Context, level: float) -> Claim:
@@ -560,15 +685,26 @@ def _tuning_error(ctx: Context, level: float) -> Claim:
     dur = _duration(ctx)
     return compare_range(
         f"aqua.fit.pitch{level:.0f}_tuning_error",
-        paper=PAPER, where="section V-E, Fig. 5-6", claim=f"pitch +-{level:.0f} %: match within 3 deg (< 5 % of the test range) on the tuning sequence",
-        paper_value="< 3 deg, < 5 %", our_value=es["max_error_deg"], unit="deg", low=0.0, high=3.0,
+        paper=PAPER,
+        where="section V-E, Fig. 5-6",
+        claim=f"pitch +-{level:.0f} %: match within 3 deg (< 5 % of the test range) on the tuning sequence",
+        paper_value="< 3 deg, < 5 %",
+        our_value=es["max_error_deg"],
+        unit="deg",
+        low=0.0,
+        high=3.0,
         why_tolerance="the paper's bound",
-        note=CONS + f"synthetic {dur:g} s log of the pitch preset with IMU noise (0.3 deg white, 1 deg bias, 100 Hz), fitted "
+        note=CONS
+        + f"synthetic {dur:g} s log of the pitch preset with IMU noise (0.3 deg white, 1 deg bias, 100 Hz), fitted "
         f"from a start 25 % off in every gain: max error {es['max_error_deg']:.2f} deg = {es['max_error_pct_of_range']:.1f} % "
         f"of the range, fit {es['fit_pct_mean']:.1f} %. The model is exact here, so this checks the identification, not "
         "the paper's model against the real robot.",
         if_differs="the fit does not reach the paper's accuracy even on data from the model itself",
-        details={"estimation": es, "estimates": {e.name: e.to_dict() for e in f.estimates if e.free}, "warnings": list(f.warnings)},
+        details={
+            "estimation": es,
+            "estimates": {e.name: e.to_dict() for e in f.estimates if e.free},
+            "warnings": list(f.warnings),
+        },
     )
 
 
@@ -576,8 +712,14 @@ def _validation_error(ctx: Context, level: float) -> Claim:
     vs = _pitch_fits(ctx)[level].summary("validation")
     return compare_range(
         f"aqua.fit.pitch{level:.0f}_validation_error",
-        paper=PAPER, where="section V-E, Fig. 5-6", claim=f"pitch +-{level:.0f} %: less than 8 deg on the validation case",
-        paper_value="< 8 deg", our_value=vs["max_error_deg"], unit="deg", low=0.0, high=8.0,
+        paper=PAPER,
+        where="section V-E, Fig. 5-6",
+        claim=f"pitch +-{level:.0f} %: less than 8 deg on the validation case",
+        paper_value="< 8 deg",
+        our_value=vs["max_error_deg"],
+        unit="deg",
+        low=0.0,
+        high=8.0,
         why_tolerance="the paper's bound",
         note=CONS + f"a second synthetic log (other seed) predicted with the fitted parameters: max error "
         f"{vs['max_error_deg']:.2f} deg, fit {vs['fit_pct_mean']:.1f} %.",
@@ -636,16 +778,26 @@ def pitch_damping_50pct(ctx: Context) -> Claim:
     ss_ratio = math.degrees(ch.response(50.0).steady_rate) / math.degrees(ch.response(100.0).steady_rate)
     return compare_number(
         "aqua.pitch.damping_50pct",
-        paper=PAPER, where="section V-E", claim="for the 50 % case the (linear) damping had to be reduced by about 30 %",
-        paper_value=30.0, our_value=red, unit="%", abs=7.5,
+        paper=PAPER,
+        where="section V-E",
+        claim="for the 50 % case the (linear) damping had to be reduced by about 30 %",
+        paper_value=30.0,
+        our_value=red,
+        unit="%",
+        abs=7.5,
         why_tolerance="'about 30 %': +-7.5 percentage points",
-        note=CONS + f"a robot with purely quadratic damping (preset 'pitch-quadratic', same calibration targets) fitted with the "
+        note=CONS
+        + f"a robot with purely quadratic damping (preset 'pitch-quadratic', same calibration targets) fitted with the "
         f"paper's linear model at 100 %, then with only C refitted at 50 %: C drops by {red:.1f} %. The steady-state argument "
         f"gives 1 - 1/sqrt(2) = 29.3 %. The price: its steady rate at 50 % is {ss_ratio:.3f} of the 100 % rate (sqrt law), "
         "not the 0.5 of a linear Fig. 3; the paper's 30 % damping change with K1 unchanged implies the same 0.71 ratio, "
         "a tension with Fig. 3's 'fairly linear' pitch rates that the text leaves open.",
         if_differs=lambda: f"refitting C at 50 % changed it by {red:.1f} %, not ~30 %",
-        details={"c1_fit_100": f_q100.model.body.c1, "c1_fit_50": f_q50.model.body.c1, "steady_rate_ratio_50_100": ss_ratio},
+        details={
+            "c1_fit_100": f_q100.model.body.c1,
+            "c1_fit_50": f_q50.model.body.c1,
+            "steady_rate_ratio_50_100": ss_ratio,
+        },
     )
 
 
@@ -658,22 +810,32 @@ def pitch_quadratic_one_set(ctx: Context) -> Claim:
     val_both = [_exp(quad, 13, [50.0, 100.0], _duration(ctx), _HOLD, kind="levels")]
     comp: DampingComparison = compare_damping(both, PRESETS["pitch"], validate=val_both)
     rows = comp.rows()
-    ctx.add_table("pitch-quadratic robot, 100 % and 50 % logs fitted jointly: linear vs linear+quadratic damping",
-                  list(rows[0].keys()), [list(x.values()) for x in rows])
+    ctx.add_table(
+        "pitch-quadratic robot, 100 % and 50 % logs fitted jointly: linear vs linear+quadratic damping",
+        list(rows[0].keys()),
+        [list(x.values()) for x in rows],
+    )
     lin_v = comp.linear.summary("validation")["max_error_deg"]
     quad_v = comp.quadratic.summary("validation")["max_error_deg"]
     return compare_exact(
         "aqua.pitch.quadratic_one_set",
-        paper=PAPER, where="section VI",
+        paper=PAPER,
+        where="section VI",
         claim="a mixture of squared and proportional damping gives a closer match across body rates (one parameter set)",
-        paper_value=True, our_value=bool(comp.preferred()["bic"] == "linear+quadratic" and quad_v < lin_v),
-        note=CONS + f"on the quadratic-damping robot's 100 % and 50 % logs fitted together, the linear+quadratic model is "
+        paper_value=True,
+        our_value=bool(comp.preferred()["bic"] == "linear+quadratic" and quad_v < lin_v),
+        note=CONS
+        + f"on the quadratic-damping robot's 100 % and 50 % logs fitted together, the linear+quadratic model is "
         f"preferred by BIC (delta BIC {comp.quadratic.bic - comp.linear.bic:.0f}) and predicts a mixed 50/100 % validation log "
         f"with max error {quad_v:.2f} deg against {lin_v:.2f} deg for the linear model. This illustrates the paper's "
         "suggestion; it is not evidence about the real robot's damping.",
         if_differs="the linear+quadratic model is not better on data with quadratic damping",
-        details={"rows": rows, "preferred": comp.preferred(), "delta_aic": comp.quadratic.aic - comp.linear.aic,
-                 "delta_bic": comp.quadratic.bic - comp.linear.bic},
+        details={
+            "rows": rows,
+            "preferred": comp.preferred(),
+            "delta_aic": comp.quadratic.aic - comp.linear.aic,
+            "delta_bic": comp.quadratic.bic - comp.linear.bic,
+        },
     )
 
 
@@ -717,15 +879,25 @@ def pitch_adjust_25pct_dead_band(ctx: Context) -> Claim:
             )
         return cache[key]
 
-    band = float(cast(Any, brentq)(lambda b: band_ratios(b)[0] - 0.85, math.radians(0.25), math.radians(1.5),
-                                   xtol=math.radians(0.05 if ctx.quick else 0.01)))
+    band = float(
+        cast(Any, brentq)(
+            lambda b: band_ratios(b)[0] - 0.85,
+            math.radians(0.25),
+            math.radians(1.5),
+            xtol=math.radians(0.05 if ctx.quick else 0.01),
+        )
+    )
     k1_ratio, k2_ratio, err25 = band_ratios(band)
     t_exit = -PAPER_TAU * math.log(1.0 - band / (0.25 * pitch.surface_angle_max))
     return compare_number(
         "aqua.pitch.adjust_25pct_dead_band",
-        paper=PAPER, where="section V-E",
+        paper=PAPER,
+        where="section V-E",
         claim="for the 25 % case K1 had to be decreased by 15 % and K2 by 50 %, possibly a dead band of the flexible surface",
-        paper_value=50.0, our_value=100.0 * (1.0 - k2_ratio), unit="% decrease of K2", abs=10.0,
+        paper_value=50.0,
+        our_value=100.0 * (1.0 - k2_ratio),
+        unit="% decrease of K2",
+        abs=10.0,
         why_tolerance="+-10 percentage points around the paper's 50 %",
         note=CONS + "a robot with a surface dead band fitted as the paper did (all gains at 100 %, then K1 and K2 "
         f"refitted at 25 %) needs K2 -{100 * (1 - k2_ratio):.0f} % when K1 -15 %.",
@@ -737,8 +909,13 @@ def pitch_adjust_25pct_dead_band(ctx: Context) -> Claim:
             "weakens at small deflections, for instance); with the paper's adjustment applied to our preset the 25 % "
             f"response time changes from {1000 * p_ch.response_time:.0f} to {1000 * a_ch.response_time:.0f} ms."
         ),
-        details={"dead_band_deg": math.degrees(band), "k1_ratio": k1_ratio, "k2_ratio": k2_ratio,
-                 "max_error_25pct_deg": err25, "evaluations": {f"{math.degrees(k):.4f}": v for k, v in cache.items()}},
+        details={
+            "dead_band_deg": math.degrees(band),
+            "k1_ratio": k1_ratio,
+            "k2_ratio": k2_ratio,
+            "max_error_25pct_deg": err25,
+            "evaluations": {f"{math.degrees(k):.4f}": v for k, v in cache.items()},
+        },
     )
 
 

@@ -96,7 +96,9 @@ class Command:
 
 def step_command(level: float, at: float = 0.0, before: float = 0.0) -> Command:
     """A step from ``before`` to ``level`` [%] at time ``at`` [s]."""
-    return Command(np.array([at - 1.0, at]), np.array([before, level]), description=f"step {before:g}->{level:g} % at {at:g} s")
+    return Command(
+        np.array([at - 1.0, at]), np.array([before, level]), description=f"step {before:g}->{level:g} % at {at:g} s"
+    )
 
 
 def piecewise_command(times: Sequence[float], levels: Sequence[float]) -> Command:
@@ -120,7 +122,9 @@ def _check_levels(v: np.ndarray, what: str) -> None:
         raise ParameterError(f"{what}[{i}] = {v[i]:g} % is outside the valid range [-100, 100] %")
 
 
-def initial_state(model: AxisModel, kind: InitialLike = "rest", command_pct: float = 0.0, **overrides: float) -> _m.AxisState:
+def initial_state(
+    model: AxisModel, kind: InitialLike = "rest", command_pct: float = 0.0, **overrides: float
+) -> _m.AxisState:
     """Build an initial state.
 
     ``kind="rest"``: filter, surface, angle and rate all zero. ``kind="steady"``: the
@@ -133,7 +137,9 @@ def initial_state(model: AxisModel, kind: InitialLike = "rest", command_pct: flo
     elif isinstance(kind, Mapping):
         bad = set(kind) - set(_m.AxisState._fields)
         if bad:
-            raise ParameterError(f"unknown initial-state entries {sorted(bad)}; known: {', '.join(_m.AxisState._fields)}")
+            raise ParameterError(
+                f"unknown initial-state entries {sorted(bad)}; known: {', '.join(_m.AxisState._fields)}"
+            )
         base = _m.AxisState(**{k: float(v) for k, v in kind.items()})
     elif kind in (None, "rest"):
         base = _m.AxisState()
@@ -145,7 +151,9 @@ def initial_state(model: AxisModel, kind: InitialLike = "rest", command_pct: flo
     if overrides:
         bad = set(overrides) - set(_m.AxisState._fields)
         if bad:
-            raise ParameterError(f"unknown initial-state entries {sorted(bad)}; known: {', '.join(_m.AxisState._fields)}")
+            raise ParameterError(
+                f"unknown initial-state entries {sorted(bad)}; known: {', '.join(_m.AxisState._fields)}"
+            )
         base = base._replace(**{k: float(v) for k, v in overrides.items()})
     for k, v in base._asdict().items():
         if not math.isfinite(v):
@@ -153,7 +161,9 @@ def initial_state(model: AxisModel, kind: InitialLike = "rest", command_pct: flo
     return base
 
 
-def _command_samples(command: Any, model: AxisModel, duration: float | None, t0: float) -> tuple[np.ndarray, np.ndarray, str]:
+def _command_samples(
+    command: Any, model: AxisModel, duration: float | None, t0: float
+) -> tuple[np.ndarray, np.ndarray, str]:
     T = model.filter.period
     if isinstance(command, (int, float, np.integer, np.floating)) and not isinstance(command, bool):
         if duration is None:
@@ -319,8 +329,14 @@ def simulate(
     if n_done < cmd.size:
         reason, msg = _failure(final, n_done, float(t[n_done - 1]), opts)
         failed = SimResult.failed(
-            msg, reason=reason, state_names=STATE_NAMES, state_units=STATE_UNITS, t=t[:n_done], states=states[:n_done],
-            params=axis_model, info=info,
+            msg,
+            reason=reason,
+            state_names=STATE_NAMES,
+            state_units=STATE_UNITS,
+            t=t[:n_done],
+            states=states[:n_done],
+            params=axis_model,
+            info=info,
         )
         return failed.with_outputs(units, **{k: v[:n_done] for k, v in outputs.items()})
     return SimResult(t, states, STATE_NAMES, STATE_UNITS, axis_model, outputs=outputs, output_units=units, info=info)

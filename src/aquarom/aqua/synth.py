@@ -34,9 +34,15 @@ class ImuNoise(Params):
     """IMU-like measurement errors (defaults: a MEMS IMU such as the paper's 3DM-GX1)."""
 
     angle_noise: float = param(math.radians(0.3), unit="rad", ge=0, le=1, doc="standard deviation of white angle noise")
-    angle_bias: float = param(math.radians(1.0), unit="rad", ge=-math.pi, le=math.pi, doc="constant angle bias (mounting, heading reference)")
-    angle_drift: float = param(0.0, unit="rad/s", ge=-1, le=1, doc="linear angle drift (e.g. heading drift; not modelled by the fit)")
-    rate_noise: float = param(math.radians(0.5), unit="rad/s", ge=0, le=10, doc="standard deviation of white rate noise")
+    angle_bias: float = param(
+        math.radians(1.0), unit="rad", ge=-math.pi, le=math.pi, doc="constant angle bias (mounting, heading reference)"
+    )
+    angle_drift: float = param(
+        0.0, unit="rad/s", ge=-1, le=1, doc="linear angle drift (e.g. heading drift; not modelled by the fit)"
+    )
+    rate_noise: float = param(
+        math.radians(0.5), unit="rad/s", ge=0, le=10, doc="standard deviation of white rate noise"
+    )
     rate_bias: float = param(math.radians(0.2), unit="rad/s", ge=-10, le=10, doc="constant rate bias")
 
     @classmethod

@@ -38,18 +38,34 @@ from ..swimmer.workbench.cli import mount as _mount_workbench  # noqa: E402
 
 _mount_workbench(_swimmer_app)  # trial, sweep, optimize, compare: the swimmer's gait-design workbench
 
-app.add_typer(_aqua_app, name="aqua", help="AQUA six-flipper robot: per-axis attitude model, characterisation, fitting.")
-app.add_typer(_swimmer_app, name="swimmer", help="N-link swimmers (Trident): slender-cylinder and potential-flow models, gait design.")
-app.add_typer(_quadruped_app, name="quadruped", help="Seabed quadruped with 5R legs: kinematics, soil, actuators, joint control, multibody gait.")
+app.add_typer(
+    _aqua_app, name="aqua", help="AQUA six-flipper robot: per-axis attitude model, characterisation, fitting."
+)
+app.add_typer(
+    _swimmer_app,
+    name="swimmer",
+    help="N-link swimmers (Trident): slender-cylinder and potential-flow models, gait design.",
+)
+app.add_typer(
+    _quadruped_app,
+    name="quadruped",
+    help="Seabed quadruped with 5R legs: kinematics, soil, actuators, joint control, multibody gait.",
+)
 app.add_typer(_swimmer_app, name="swim", hidden=True, deprecated=True, help="Deprecated alias of 'aquarom swimmer'.")
 for _name, (_sub, _help) in _quadruped_subgroups.items():
-    app.add_typer(_sub, name=_name, hidden=True, deprecated=True, help=f"Deprecated alias of 'aquarom quadruped {_name}'.")
+    app.add_typer(
+        _sub, name=_name, hidden=True, deprecated=True, help=f"Deprecated alias of 'aquarom quadruped {_name}'."
+    )
 
 
 @app.command("reproduce")
 def reproduce_cmd(
     targets: Annotated[
-        list[str] | None, typer.Argument(help="What to reproduce: all (default), family targets (aqua, swimmer, quadruped) or claim ids (aqua.table1.pitch).", show_default=False)
+        list[str] | None,
+        typer.Argument(
+            help="What to reproduce: all (default), family targets (aqua, swimmer, quadruped) or claim ids (aqua.table1.pitch).",
+            show_default=False,
+        ),
     ] = None,
     out: Annotated[Path, typer.Option("--out", help="Output directory for results.json and report.html.")] = Path(
         "results"

@@ -139,21 +139,21 @@ def status_message(code: int, t_reached: float | None = None, *, hint: bool = Tr
 
 
 # -- rows of the work array W (shape (N_ROWS, n)) ---------------------------------
-Y = 0        # current state
-YNEW = 1     # 5th-order solution of the trial step
-ARG = 2      # argument of the requested f evaluation
-K0 = 3       # k1 .. k7 in rows K0 .. K0 + 6
-ATOL = 10    # absolute tolerance per component
-R0 = 11      # dense-output coefficients rcont1 .. rcont5 in rows R0 .. R0 + 4
+Y = 0  # current state
+YNEW = 1  # 5th-order solution of the trial step
+ARG = 2  # argument of the requested f evaluation
+K0 = 3  # k1 .. k7 in rows K0 .. K0 + 6
+ATOL = 10  # absolute tolerance per component
+R0 = 11  # dense-output coefficients rcont1 .. rcont5 in rows R0 .. R0 + 4
 N_ROWS = 16
 
 # -- float scalars wf ----------------------------------------------------------------
-T = 0        # current time
-H = 1        # current (trial) step size
+T = 0  # current time
+H = 1  # current (trial) step size
 T_END = 2
 SEG_LO = 3
 SEG_HI = 4
-T_EVAL = 5   # time of the requested evaluation
+T_EVAL = 5  # time of the requested evaluation
 T_PIECE = 6  # midpoint of the current breakpoint segment
 RTOL = 7
 HMAX = 8
@@ -161,13 +161,13 @@ FACOLD = 9
 MAX_ABS = 10
 HINIT_H = 11
 T0 = 12
-T_NEW = 13   # end of the accepted step awaiting commit
+T_NEW = 13  # end of the accepted step awaiting commit
 H_NEXT = 14  # proposed next step size
 N_WF = 16
 
 # -- int scalars wi --------------------------------------------------------------------
 PHASE = 0
-SLOT = 2     # row of W receiving the requested evaluation
+SLOT = 2  # row of W receiving the requested evaluation
 BP_IDX = 3
 OUT_IDX = 4
 NSTEP = 5
@@ -176,11 +176,11 @@ NREJECT = 7
 NFEV = 8
 STATUS = 9
 MAXSTEPS = 10
-LAST = 11    # 1 when the trial step ends the segment
+LAST = 11  # 1 when the trial step ends the segment
 REJECTED = 12
 NONFINITE_REJ = 13
-LO_BP = 14   # 1 when the current segment starts at a breakpoint
-HI_BP = 15   # 1 when the current segment ends at a breakpoint
+LO_BP = 14  # 1 when the current segment starts at a breakpoint
+HI_BP = 15  # 1 when the current segment ends at a breakpoint
 RESTART = 17  # why the last fresh derivative was requested: 0 start/breakpoint, 1 cut (event)
 N_CUTS = 18  # number of steps cut at an event
 PENDING = 19  # 1 while an accepted step awaits commit
@@ -210,8 +210,8 @@ D6 = -1453857185.0 / 822651844.0
 D7 = 69997945.0 / 29380423.0
 
 _SAFE = 0.9
-_FACC1 = 5.0     # 1 / fac1, fac1 = 0.2: at most a 5-fold decrease
-_FACC2 = 0.1     # 1 / fac2, fac2 = 10: at most a 10-fold increase
+_FACC1 = 5.0  # 1 / fac1, fac1 = 0.2: at most a 5-fold decrease
+_FACC2 = 0.1  # 1 / fac2, fac2 = 10: at most a 10-fold increase
 _BETA = 0.04
 _EXPO1 = 0.2 - _BETA * 0.75
 _EPS = 2.220446049250313e-16
@@ -231,8 +231,20 @@ def workspace(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 @_leaf
-def start(W: np.ndarray, wf: np.ndarray, wi: np.ndarray, t0: float, t_end: float, y0: np.ndarray, rtol: float,
-          atol: np.ndarray, h0: float, hmax: float, max_steps: int, max_abs: float) -> None:
+def start(
+    W: np.ndarray,
+    wf: np.ndarray,
+    wi: np.ndarray,
+    t0: float,
+    t_end: float,
+    y0: np.ndarray,
+    rtol: float,
+    atol: np.ndarray,
+    h0: float,
+    hmax: float,
+    max_steps: int,
+    max_abs: float,
+) -> None:
     """Initialise an integration of ``y' = f(t, y)`` from ``(t0, y0)`` to ``t_end``.
 
     ``atol`` is an array of one absolute tolerance per state (``inf`` leaves a state
@@ -399,22 +411,18 @@ def stage(W: np.ndarray, wf: np.ndarray, wi: np.ndarray, s: int) -> None:
         wf[T_EVAL] = t + C4 * h
     elif s == 4:
         for i in range(n):
-            W[ARG, i] = W[Y, i] + h * (
-                A51 * W[K0, i] + A52 * W[K0 + 1, i] + A53 * W[K0 + 2, i] + A54 * W[K0 + 3, i]
-            )
+            W[ARG, i] = W[Y, i] + h * (A51 * W[K0, i] + A52 * W[K0 + 1, i] + A53 * W[K0 + 2, i] + A54 * W[K0 + 3, i])
         wf[T_EVAL] = t + C5 * h
     else:
         if s == 5:
             for i in range(n):
                 W[ARG, i] = W[Y, i] + h * (
-                    A61 * W[K0, i] + A62 * W[K0 + 1, i] + A63 * W[K0 + 2, i] + A64 * W[K0 + 3, i]
-                    + A65 * W[K0 + 4, i]
+                    A61 * W[K0, i] + A62 * W[K0 + 1, i] + A63 * W[K0 + 2, i] + A64 * W[K0 + 3, i] + A65 * W[K0 + 4, i]
                 )
         else:
             for i in range(n):
                 v = W[Y, i] + h * (
-                    A71 * W[K0, i] + A73 * W[K0 + 2, i] + A74 * W[K0 + 3, i] + A75 * W[K0 + 4, i]
-                    + A76 * W[K0 + 5, i]
+                    A71 * W[K0, i] + A73 * W[K0 + 2, i] + A74 * W[K0 + 3, i] + A75 * W[K0 + 4, i] + A76 * W[K0 + 5, i]
                 )
                 W[YNEW, i] = v
                 W[ARG, i] = v
@@ -437,8 +445,12 @@ def finish(W: np.ndarray, wf: np.ndarray, wi: np.ndarray) -> bool:
     err = 0.0
     for i in range(n):
         ei = h * (
-            E1 * W[K0, i] + E3 * W[K0 + 2, i] + E4 * W[K0 + 3, i] + E5 * W[K0 + 4, i]
-            + E6 * W[K0 + 5, i] + E7 * W[K0 + 6, i]
+            E1 * W[K0, i]
+            + E3 * W[K0 + 2, i]
+            + E4 * W[K0 + 3, i]
+            + E5 * W[K0 + 4, i]
+            + E6 * W[K0 + 5, i]
+            + E7 * W[K0 + 6, i]
         )
         sk = W[ATOL, i] + rtol * max(abs(W[Y, i]), abs(W[YNEW, i]))
         err += (ei / sk) ** 2
@@ -451,7 +463,7 @@ def finish(W: np.ndarray, wf: np.ndarray, wi: np.ndarray) -> bool:
         wf[H] = 0.2 * h
         wi[PHASE] = _P_STEP
         return False
-    fac11 = err ** _EXPO1
+    fac11 = err**_EXPO1
     if err > 1.0:
         hnew = h / min(_FACC1, fac11 / _SAFE)
         if wi[NACCEPT] >= 1:
@@ -478,8 +490,12 @@ def finish(W: np.ndarray, wf: np.ndarray, wi: np.ndarray) -> bool:
         W[R0 + 2, i] = bspl
         W[R0 + 3, i] = ydiff - h * W[K0 + 6, i] - bspl
         W[R0 + 4, i] = h * (
-            D1 * W[K0, i] + D3 * W[K0 + 2, i] + D4 * W[K0 + 3, i] + D5 * W[K0 + 4, i]
-            + D6 * W[K0 + 5, i] + D7 * W[K0 + 6, i]
+            D1 * W[K0, i]
+            + D3 * W[K0 + 2, i]
+            + D4 * W[K0 + 3, i]
+            + D5 * W[K0 + 4, i]
+            + D6 * W[K0 + 5, i]
+            + D7 * W[K0 + 6, i]
         )
     wf[T_NEW] = wf[SEG_HI] if wi[LAST] == 1 else t + h
     wf[H_NEXT] = hnew
@@ -496,8 +512,9 @@ def dense_value(W: np.ndarray, wf: np.ndarray, i: int, t: float) -> float:
 
 
 @_leaf
-def _write_outputs(W: np.ndarray, wf: np.ndarray, wi: np.ndarray, t_out: np.ndarray, y_out: np.ndarray,
-                   t_hi: float, exact_end: bool) -> None:
+def _write_outputs(
+    W: np.ndarray, wf: np.ndarray, wi: np.ndarray, t_out: np.ndarray, y_out: np.ndarray, t_hi: float, exact_end: bool
+) -> None:
     """Fill y_out rows for t_out in (T, t_hi] from the dense output of the pending step."""
     n = W.shape[1]
     j = wi[OUT_IDX]
@@ -716,8 +733,21 @@ def solve(
     bp = np.sort(np.asarray(breakpoints, dtype=float).ravel())
     bp = bp[(bp > t0) & (bp < t_end)]
     atol_arr = np.broadcast_to(np.asarray(atol, dtype=float), (n,)).copy()
-    y_out, wi, wf = _drive(rhs, t0, t_end, y0, args, bp, t_out, float(rtol), atol_arr, float(first_step),
-                           float(max_step), int(max_steps), float(max_abs))
+    y_out, wi, wf = _drive(
+        rhs,
+        t0,
+        t_end,
+        y0,
+        args,
+        bp,
+        t_out,
+        float(rtol),
+        atol_arr,
+        float(first_step),
+        float(max_step),
+        int(max_steps),
+        float(max_abs),
+    )
     status = int(wi[STATUS])
     return Dopri5Solution(
         t=t_out,

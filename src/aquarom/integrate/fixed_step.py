@@ -82,7 +82,9 @@ def rk4_linear_gains(lam: float, h: float) -> tuple[float, float]:
 
 
 @kernel
-def damped_linear_step(phi: float, v: float, a: float, lam: float, h: float, p1: float, p2: float) -> tuple[float, float]:
+def damped_linear_step(
+    phi: float, v: float, a: float, lam: float, h: float, p1: float, p2: float
+) -> tuple[float, float]:
     """One RK4 step of ``phi' = v, v' = a - lam v`` in closed form (gains from :func:`rk4_linear_gains`)."""
     f = a - lam * v
     return phi + h * v + p2 * f, v + p1 * f

@@ -56,16 +56,16 @@ class Dopri5(SolverOptions):
 
     kind: ClassVar[str] = "dopri5"
 
-    rtol: float = param(1e-6, unit="-", gt=1e-14, lt=0.1,
-                        doc="relative tolerance of the step-size control")
-    atol: float = param(1e-9, unit="state units", gt=0.0, lt=1.0,
-                        doc="absolute tolerance of the step-size control")
+    rtol: float = param(1e-6, unit="-", gt=1e-14, lt=0.1, doc="relative tolerance of the step-size control")
+    atol: float = param(1e-9, unit="state units", gt=0.0, lt=1.0, doc="absolute tolerance of the step-size control")
     first_step: float = param(0.0, unit="s", ge=0.0, doc="initial step (0 = automatic, Hairer's hinit)")
     max_step: float = param(0.0, unit="s", ge=0.0, doc="largest step (0 = no limit)")
-    max_steps: int = param(200_000, unit="-", ge=1, le=1e9, integer=True,
-                           doc="step budget; exceeding it fails the run (Reason.MAX_STEPS)")
-    max_abs: float = param(1e6, unit="state units", gt=0.0,
-                           doc="a |state| component beyond this fails the run (Reason.BLOW_UP)")
+    max_steps: int = param(
+        200_000, unit="-", ge=1, le=1e9, integer=True, doc="step budget; exceeding it fails the run (Reason.MAX_STEPS)"
+    )
+    max_abs: float = param(
+        1e6, unit="state units", gt=0.0, doc="a |state| component beyond this fails the run (Reason.BLOW_UP)"
+    )
 
 
 @dataclass(frozen=True)
@@ -82,8 +82,9 @@ class ScipyIVP(SolverOptions):
     atol: float = param(1e-9, unit="state units", gt=0.0, lt=1.0, doc="absolute tolerance")
     first_step: float = param(0.0, unit="s", ge=0.0, doc="initial step (0 = automatic)")
     max_step: float = param(0.0, unit="s", ge=0.0, doc="largest step (0 = no limit)")
-    max_abs: float = param(1e6, unit="state units", gt=0.0,
-                           doc="a |state| component beyond this fails the run (Reason.BLOW_UP)")
+    max_abs: float = param(
+        1e6, unit="state units", gt=0.0, doc="a |state| component beyond this fails the run (Reason.BLOW_UP)"
+    )
 
     @property
     def label(self) -> str:
@@ -112,8 +113,9 @@ class FixedStep(SolverOptions):
 
     method: str = param("rk4", choices=("rk4", "euler"), doc="the one-step method")
     substeps: int = param(1, unit="-", ge=1, le=10_000, integer=True, doc="steps per sample period")
-    max_abs: float = param(1e6, unit="state units", gt=0.0,
-                           doc="a |state| component beyond this fails the run (Reason.BLOW_UP)")
+    max_abs: float = param(
+        1e6, unit="state units", gt=0.0, doc="a |state| component beyond this fails the run (Reason.BLOW_UP)"
+    )
 
     @property
     def label(self) -> str:

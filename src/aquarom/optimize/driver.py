@@ -129,10 +129,19 @@ def plot_convergence(
     ok = h["status"].to_numpy() == "success"
     for s in sorted(set(h["start"])):
         m = (h["start"].to_numpy() == s) & ok
-        ax.plot(h["eval"].to_numpy()[m], h["value"].to_numpy()[m], ".", ms=4, alpha=0.6, label=f"start {s}" if len(set(h["start"])) > 1 else "evaluations")
+        ax.plot(
+            h["eval"].to_numpy()[m],
+            h["value"].to_numpy()[m],
+            ".",
+            ms=4,
+            alpha=0.6,
+            label=f"start {s}" if len(set(h["start"])) > 1 else "evaluations",
+        )
     if (~ok).any():
         fy = np.nanmin(h["value"].to_numpy()[ok]) if ok.any() else 0.0
-        ax.plot(h["eval"].to_numpy()[~ok], np.full((~ok).sum(), fy), "x", color="red", label=f"failed ({int((~ok).sum())})")
+        ax.plot(
+            h["eval"].to_numpy()[~ok], np.full((~ok).sum(), fy), "x", color="red", label=f"failed ({int((~ok).sum())})"
+        )
     ax.step(h["eval"], h["best_so_far"], where="post", color="k", lw=1.4, label="best so far")
     ax.set_xlabel("evaluation")
     ax.set_ylabel(f"{metric} ({'maximised' if direction == 'max' else 'minimised'})")
@@ -285,7 +294,17 @@ def optimize(
         if method == "nelder-mead":
             opts.append(NelderMead(u, step=step, xatol=xatol, fatol=fatol, max_evals=int(max_evals)))
         else:
-            opts.append(CMAES(u, sigma0=sigma0, popsize=popsize, seed=int(seed) * 1000 + k + 1, max_evals=int(max_evals), xatol=xatol, fatol=fatol))
+            opts.append(
+                CMAES(
+                    u,
+                    sigma0=sigma0,
+                    popsize=popsize,
+                    seed=int(seed) * 1000 + k + 1,
+                    max_evals=int(max_evals),
+                    xatol=xatol,
+                    fatol=fatol,
+                )
+            )
     settings = {
         "method": method,
         "metric": metric,
@@ -350,7 +369,9 @@ def optimize(
             except ValueError as exc:
                 raise ParameterError(str(exc)) from exc
             if metric not in batch.metrics:
-                raise ParameterError(f"metric {metric!r} is not among the evaluator's metrics: {', '.join(sorted(batch.metrics))}")
+                raise ParameterError(
+                    f"metric {metric!r} is not among the evaluator's metrics: {', '.join(sorted(batch.metrics))}"
+                )
             values = np.asarray(batch.metrics[metric], float).reshape(-1)
             reasons = batch.reason.copy()
             reasons[(reasons == Reason.SUCCESS) & ~np.isfinite(values)] = Reason.NON_FINITE
@@ -396,7 +417,9 @@ def optimize(
                 )
             pos += cnt
         if progress is not None:
-            progress({"round": rnd, "evals": len(rows), "best": sign * best_obj if math.isfinite(best_obj) else math.nan})
+            progress(
+                {"round": rnd, "evals": len(rows), "best": sign * best_obj if math.isfinite(best_obj) else math.nan}
+            )
     import pandas as pd
 
     hist = pd.DataFrame(rows, columns=_history_columns(space))
@@ -448,7 +471,19 @@ def optimize(
 
 
 def _history_columns(space: Space) -> list[str]:
-    return ["eval", "round", "start", "kind", *space.names, "value", "objective", "status", "reason", "message", "best_so_far"]
+    return [
+        "eval",
+        "round",
+        "start",
+        "kind",
+        *space.names,
+        "value",
+        "objective",
+        "status",
+        "reason",
+        "message",
+        "best_so_far",
+    ]
 
 
 def _journal_reasons(rec: Mapping[str, Any], ok: np.ndarray) -> np.ndarray:

@@ -121,7 +121,9 @@ def as_batch_result(
     elif isinstance(res, tuple) and len(res) == 3:
         m, status, message = res
         if not isinstance(m, Mapping):
-            raise ValueError(f"{what} returned metrics of type {type(m).__name__}; expected a mapping name -> (n,) array")
+            raise ValueError(
+                f"{what} returned metrics of type {type(m).__name__}; expected a mapping name -> (n,) array"
+            )
         _check_present(m, metrics, what)
         values: dict[str, np.ndarray] = {}
         for k, v in m.items():
@@ -145,8 +147,15 @@ def as_batch_result(
             for m, ok, r in zip(batch.message, batch.ok, batch.reason)
         )
         batch = BatchResult(
-            batch.metrics, batch.reason, msgs, metric_units=batch.metric_units, t=batch.t, signals=batch.signals,
-            params=batch.params, inputs=batch.inputs, info=batch.info,
+            batch.metrics,
+            batch.reason,
+            msgs,
+            metric_units=batch.metric_units,
+            t=batch.t,
+            signals=batch.signals,
+            params=batch.params,
+            inputs=batch.inputs,
+            info=batch.info,
         )
     return batch
 

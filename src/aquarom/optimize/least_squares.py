@@ -136,7 +136,9 @@ def normal_equations(J: np.ndarray, r: np.ndarray, *, compiled: bool = True) -> 
     J = np.ascontiguousarray(J, dtype=np.float64)
     r = np.ascontiguousarray(r, dtype=np.float64)
     if J.ndim != 2 or r.shape != (J.shape[0],):
-        raise ParameterError(f"normal_equations needs J of shape (N, k) and r of shape (N,), got {J.shape} and {r.shape}")
+        raise ParameterError(
+            f"normal_equations needs J of shape (N, k) and r of shape (N,), got {J.shape} and {r.shape}"
+        )
     if not compiled:
         return J.T @ J, J.T @ r, float(r @ r)
     fn = _COMPILED.get("gram")
@@ -149,7 +151,12 @@ def normal_equations(J: np.ndarray, r: np.ndarray, *, compiled: bool = True) -> 
 
 
 def forward_difference_jacobian(
-    fun: Residuals, x: np.ndarray, r: np.ndarray, lo: np.ndarray, hi: np.ndarray, rel_step: float = 1.4901161193847656e-08
+    fun: Residuals,
+    x: np.ndarray,
+    r: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    rel_step: float = 1.4901161193847656e-08,
 ) -> np.ndarray:
     """One-sided finite-difference Jacobian of ``fun`` at ``x`` (residuals ``r``), staying inside ``[lo, hi]``.
 
@@ -301,7 +308,10 @@ def levenberg_marquardt(
                 if gn_gain < 10.0 * s2:
                     status, msg = CHI2, f"step lowered the sum of squares by less than {chi2_tol:g} residual variances"
                 else:
-                    status, msg = STALLED, f"stalled: Gauss-Newton promises {gn_gain / s2:.3g} residual variances but the steps gain none"
+                    status, msg = (
+                        STALLED,
+                        f"stalled: Gauss-Newton promises {gn_gain / s2:.3g} residual variances but the steps gain none",
+                    )
                 break
             if small_step:
                 status, msg = XTOL, "step below xtol"

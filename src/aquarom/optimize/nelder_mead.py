@@ -228,7 +228,9 @@ class NelderMead:
         self._advance(v)
 
     @classmethod
-    def replay(cls, history: Iterable[tuple[Sequence[float], float]], *, atol: float = 1e-9, **kwargs: Any) -> NelderMead:
+    def replay(
+        cls, history: Iterable[tuple[Sequence[float], float]], *, atol: float = 1e-9, **kwargs: Any
+    ) -> NelderMead:
         """Rebuild the state from a told history ``[(x_unit, value), ...]``.
 
         Raises :class:`StoreError` if a stored point is not the one the algorithm

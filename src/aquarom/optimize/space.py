@@ -93,7 +93,9 @@ class Space:
         if isinstance(values, Mapping):
             unknown = set(values) - set(self.names)
             if unknown:
-                raise ParameterError(f"{what}: unknown parameter {sorted(unknown)[0]!r}; parameters: {', '.join(self.names)}")
+                raise ParameterError(
+                    f"{what}: unknown parameter {sorted(unknown)[0]!r}; parameters: {', '.join(self.names)}"
+                )
             missing = [n for n in self.names if n not in values]
             if missing:
                 raise ParameterError(f"{what}: no value for {', '.join(missing)}")
@@ -120,4 +122,6 @@ class Space:
 
     @classmethod
     def from_dict(cls, d: Mapping) -> Space:
-        return cls(tuple(d["names"]), np.asarray(d["lower"], float), np.asarray(d["upper"], float), tuple(d.get("units", ())))
+        return cls(
+            tuple(d["names"]), np.asarray(d["lower"], float), np.asarray(d["upper"], float), tuple(d.get("units", ()))
+        )

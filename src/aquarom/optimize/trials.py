@@ -116,7 +116,14 @@ class Ask:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready fields."""
-        return {"id": self.id, "params": self.params, "kind": self.kind, "status": self.status, "created": self.created, "reused": self.reused}
+        return {
+            "id": self.id,
+            "params": self.params,
+            "kind": self.kind,
+            "status": self.status,
+            "created": self.created,
+            "reused": self.reused,
+        }
 
 
 @dataclass(frozen=True)
@@ -177,6 +184,7 @@ class TrialStore:
         with self._tx() as c:
             if "reason" not in {r[1] for r in c.execute("PRAGMA table_info(tells)").fetchall()}:
                 c.execute("ALTER TABLE tells ADD COLUMN reason TEXT")
+
     @staticmethod
     def _connect(path: Path) -> sqlite3.Connection:
         conn = sqlite3.connect(str(path), timeout=30.0, isolation_level=None)
@@ -332,13 +340,17 @@ class TrialStore:
 
     def open_ask(self) -> Ask | None:
         """The asked trial not told yet, if any."""
-        r = self._conn.execute("SELECT id, kind, params_json, unit_json, status, created FROM asks WHERE status = 'open'").fetchone()
+        r = self._conn.execute(
+            "SELECT id, kind, params_json, unit_json, status, created FROM asks WHERE status = 'open'"
+        ).fetchone()
         return self._row_to_ask(r, True) if r else None
 
     def ask(self) -> Ask | None:
         """The trial to run next; the open one if there is one. ``None`` when the study is finished."""
         with self._tx() as c:
-            r = c.execute("SELECT id, kind, params_json, unit_json, status, created FROM asks WHERE status = 'open'").fetchone()
+            r = c.execute(
+                "SELECT id, kind, params_json, unit_json, status, created FROM asks WHERE status = 'open'"
+            ).fetchone()
             if r:
                 return self._row_to_ask(r, True)
             nm = self.optimizer(c)
@@ -385,7 +397,9 @@ class TrialStore:
                 raise ParameterError(f"tell needs the measured {self.objective} (or failed=True)")
             value = float(value)
             if not math.isfinite(value):
-                raise ParameterError(f"measured {self.objective} = {value} is not a finite number; tell it as failed instead")
+                raise ParameterError(
+                    f"measured {self.objective} = {value} is not a finite number; tell it as failed instead"
+                )
         with self._tx() as c:
             if ask_id is None:
                 r = c.execute("SELECT id FROM asks WHERE status = 'open'").fetchone()
@@ -452,7 +466,9 @@ class TrialStore:
                         "value": r[5] if r[5] is not None else math.nan,
                         "status": r[6],
                         "reason": r[10] or (Reason.SUCCESS.label if r[6] == "success" else Reason.MODEL_ERROR.label),
-                        "best_so_far": (-best if self.direction == "max" else best) if math.isfinite(best) else math.nan,
+                        "best_so_far": (-best if self.direction == "max" else best)
+                        if math.isfinite(best)
+                        else math.nan,
                         "notes": r[8],
                         "told": r[9],
                     }
@@ -460,9 +476,30 @@ class TrialStore:
                 for k, v in json.loads(r[7]).items():
                     row[f"metric_{k}"] = v
             else:
-                row.update({"value": math.nan, "status": "open", "reason": "", "best_so_far": math.nan, "notes": "", "told": ""})
+                row.update(
+                    {
+                        "value": math.nan,
+                        "status": "open",
+                        "reason": "",
+                        "best_so_far": math.nan,
+                        "notes": "",
+                        "told": "",
+                    }
+                )
             rows.append(row)
-        cols = ["trial", "kind", *self.space.names, "value", "status", "reason", "best_so_far", "ask_status", "asked", "told", "notes"]
+        cols = [
+            "trial",
+            "kind",
+            *self.space.names,
+            "value",
+            "status",
+            "reason",
+            "best_so_far",
+            "ask_status",
+            "asked",
+            "told",
+            "notes",
+        ]
         df = pd.DataFrame(rows)
         if df.empty:
             return pd.DataFrame(columns=cols)
@@ -480,7 +517,11 @@ class TrialStore:
             vals = ok["value"].to_numpy(float)
             i = int(np.argmax(vals) if self.direction == "max" else np.argmin(vals))
             rb = ok.iloc[i]
-            best = {"trial": int(rb["trial"]), "params": {n: float(rb[n]) for n in self.space.names}, "value": float(rb["value"])}
+            best = {
+                "trial": int(rb["trial"]),
+                "params": {n: float(rb[n]) for n in self.space.names},
+                "value": float(rb["value"]),
+            }
         sim, fsim = nm.simplex()
         simplex = []
         for u, f in zip(sim, fsim):
@@ -533,7 +574,9 @@ class TrialStore:
         h = h[h["ask_status"] == "told"].copy()
         h["eval"] = h["trial"]
         h["start"] = 0
-        return plot_convergence(h, metric=self.objective, direction=self.direction, ax=ax, title=title or f"trial store {self.path.name}")
+        return plot_convergence(
+            h, metric=self.objective, direction=self.direction, ax=ax, title=title or f"trial store {self.path.name}"
+        )
 
 
 def _failure_counts(told: Any) -> dict[str, int]:

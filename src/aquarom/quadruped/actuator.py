@@ -117,7 +117,9 @@ class MotorTable:
         sign = np.sign(pwm - neutral_us)
         bad = (sign == 0) & (rpm != 0)
         if bad.any():
-            raise DataFormatError(f"{source}: the neutral pulse {neutral_us:g} us has a nonzero speed {rpm[bad][0]:g} rpm")
+            raise DataFormatError(
+                f"{source}: the neutral pulse {neutral_us:g} us has a nonzero speed {rpm[bad][0]:g} rpm"
+            )
         power = df["power_w"].to_numpy(dtype=float) if "power_w" in df else np.full(pwm.size, np.nan)
         extra = {c: df[c].to_numpy(dtype=float) for c in df.columns if c not in ("pwm_us", "rpm", "power_w")}
         return cls(pwm_us=pwm, speed=sign * rpm * RPM, power=power, source=source, neutral_us=neutral_us, extra=extra)
@@ -237,7 +239,12 @@ PAPER_GEARBOX = GearboxParams()
 def gearbox_output(motor: MotorParams, gearbox: GearboxParams) -> dict[str, float]:
     """Output speed omega_m / i [rad/s] and torque eta P / omega_out [N m] at the rated point."""
     w = motor.rated_speed / gearbox.ratio
-    return {"speed": w, "speed_rpm": w / RPM, "torque": gearbox.efficiency * motor.rated_power / w, "ratio": gearbox.ratio}
+    return {
+        "speed": w,
+        "speed_rpm": w / RPM,
+        "torque": gearbox.efficiency * motor.rated_power / w,
+        "ratio": gearbox.ratio,
+    }
 
 
 @dataclass(frozen=True)
@@ -268,13 +275,21 @@ class JointRequirement:
             raise ParameterError(f"torque and speed must be 1-D of equal length >= 2, got {tau.shape} and {w.shape}")
         if not (np.all(np.isfinite(tau)) and np.all(np.isfinite(w))):
             raise ParameterError("torque or speed contains NaN or inf")
-        return cls(float(np.max(np.abs(tau))), float(np.max(np.abs(w))), float(np.sqrt(np.mean(tau**2))),
-                   float(np.max(np.abs(tau * w))))
+        return cls(
+            float(np.max(np.abs(tau))),
+            float(np.max(np.abs(w))),
+            float(np.sqrt(np.mean(tau**2))),
+            float(np.max(np.abs(tau * w))),
+        )
 
     def to_dict(self) -> dict[str, float]:
         """The four numbers by name (SI)."""
-        return {"peak_torque": self.peak_torque, "peak_speed": self.peak_speed, "rms_torque": self.rms_torque,
-                "peak_power": self.peak_power}
+        return {
+            "peak_torque": self.peak_torque,
+            "peak_speed": self.peak_speed,
+            "rms_torque": self.rms_torque,
+            "peak_power": self.peak_power,
+        }
 
 
 @dataclass(frozen=True)
@@ -325,7 +340,8 @@ class GearboxSizing:
             "basis": self.basis,
             "requirement": self.requirement.to_dict(),
             "candidates": [
-                {"stages": s, "ratio": r, "speed_rpm": w / RPM, "torque_n_m": t, "ok": ok} for s, r, w, t, ok in self.candidates
+                {"stages": s, "ratio": r, "speed_rpm": w / RPM, "torque_n_m": t, "ok": ok}
+                for s, r, w, t, ok in self.candidates
             ],
         }
 
@@ -354,8 +370,10 @@ def _canonical_keys(block: Any, where: str, path: Path) -> Any:
     for old, new in REQUIREMENT_KEY_ALIASES.items():
         if old in block:
             if new in block and block[new] != block[old]:
-                raise DataFormatError(f"{path}: {where}.{new} = {block[new]!r} and its old spelling {where}.{old} = "
-                                      f"{block[old]!r} disagree")
+                raise DataFormatError(
+                    f"{path}: {where}.{new} = {block[new]!r} and its old spelling {where}.{old} = "
+                    f"{block[old]!r} disagree"
+                )
             out.setdefault(new, block[old])
     return out
 
@@ -431,7 +449,7 @@ def size_gearbox(
         o = gearbox_output(motor, g)
         ok = o["speed"] >= wreq and o["torque"] >= treq
         cands.append((n, g.ratio, o["speed"], o["torque"], ok))
-    eta_mid = efficiency_per_stage ** 3  # for the window (depends weakly on the stage count)
+    eta_mid = efficiency_per_stage**3  # for the window (depends weakly on the stage count)
     lo = treq * motor.rated_speed / (eta_mid * motor.rated_power) if treq > 0 else 1.0
     hi = motor.rated_speed / wreq if wreq > 0 else math.inf
 
@@ -443,9 +461,16 @@ def size_gearbox(
     best = max(feas, key=score) if feas else max(cands, key=score)
     g = GearboxParams(stage_ratio=stage_ratio, stages=best[0], efficiency_per_stage=efficiency_per_stage)
     return GearboxSizing(
-        gearbox=g, requirement=requirement, output_speed=best[2], output_torque=best[3],
-        speed_margin=best[2] / wreq if wreq > 0 else math.inf, torque_margin=best[3] / treq if treq > 0 else math.inf,
-        ratio_window=(lo, hi), feasible=bool(best[4]), candidates=cands, basis=basis,
+        gearbox=g,
+        requirement=requirement,
+        output_speed=best[2],
+        output_torque=best[3],
+        speed_margin=best[2] / wreq if wreq > 0 else math.inf,
+        torque_margin=best[3] / treq if treq > 0 else math.inf,
+        ratio_window=(lo, hi),
+        feasible=bool(best[4]),
+        candidates=cands,
+        basis=basis,
     )
 
 
@@ -483,7 +508,9 @@ class PlanetaryStage(Params):
 
     sun_teeth: int = param(12, unit="-", ge=4, integer=True, doc="teeth of the sun gear ('sprocket' in Table 5)")
     ring_teeth: int = param(36, unit="-", ge=8, integer=True, doc="teeth of the ring gear ('crown' in Table 5)")
-    planet_teeth: int = param(0, unit="-", ge=0, integer=True, doc="teeth of each planet (0: from the coaxial condition)")
+    planet_teeth: int = param(
+        0, unit="-", ge=0, integer=True, doc="teeth of each planet (0: from the coaxial condition)"
+    )
     planets: int = param(3, unit="-", ge=1, integer=True, doc="number of planets")
     sun_pitch_diameter: float = param(0.024, unit="m", gt=0, doc="sun pitch diameter")
     ring_pitch_diameter: float = param(0.072, unit="m", gt=0, doc="ring pitch diameter")
@@ -492,7 +519,9 @@ class PlanetaryStage(Params):
 
     def __check_init__(self) -> None:
         if self.ring_teeth <= self.sun_teeth:
-            raise ParameterError(f"PlanetaryStage: ring_teeth = {self.ring_teeth} must exceed sun_teeth = {self.sun_teeth}")
+            raise ParameterError(
+                f"PlanetaryStage: ring_teeth = {self.ring_teeth} must exceed sun_teeth = {self.sun_teeth}"
+            )
 
 
 PAPER_PLANETARY = PlanetaryStage()
@@ -533,7 +562,9 @@ def check_planetary(stage: PlanetaryStage = PAPER_PLANETARY, *, tol: float = 1e-
     }
 
 
-def planetary_for_ratio(ratio: float, *, planets: int = 3, min_teeth: int = 12, max_sun: int = 40) -> list[dict[str, int]]:
+def planetary_for_ratio(
+    ratio: float, *, planets: int = 3, min_teeth: int = 12, max_sun: int = 40
+) -> list[dict[str, int]]:
     """Tooth counts (ring fixed, sun in, carrier out) with exactly ``ratio`` = 1 + Z_r/Z_s,
     integer planets (coaxial), equal planet spacing, planets that fit, every gear >= ``min_teeth``."""
     if not ratio > 2:

@@ -62,7 +62,9 @@ from .soil import SOIL_PRESETS, check_bearing, friction_coefficient, friction_fo
 
 __all__ = ["app", "leg_app", "seabed_app", "actuator_app", "joint_app", "SUBGROUPS"]
 
-leg_app = typer.Typer(no_args_is_help=True, help="5R five-bar leg: inverse/forward kinematics, workspace, foot trajectories.")
+leg_app = typer.Typer(
+    no_args_is_help=True, help="5R five-bar leg: inverse/forward kinematics, workspace, foot trajectories."
+)
 seabed_app = typer.Typer(no_args_is_help=True, help="Seabed soil: sphere-plane contact force and foot penetration.")
 actuator_app = typer.Typer(no_args_is_help=True, help="Joint actuators: gearbox sizing and the PWM speed map.")
 joint_app = typer.Typer(no_args_is_help=True, help="PID joint position control through a speed-controlled motor.")
@@ -108,8 +110,13 @@ def _pose_json(geom: Any, q: Any) -> dict[str, Any]:
         "paper_Q_deg": np.degrees(to_paper_angles(q)).tolist(),
         "pose_m": {k: v for k, v in pose.to_dict().items() if k != "q"},
         "jacobian_m_per_rad": jacobian(geom, q).tolist(),
-        "singularity": {"serial_1": float(s.serial_1), "serial_2": float(s.serial_2), "parallel": float(s.parallel),
-                        "foot": float(s.foot), "kind": str(s.kind)},
+        "singularity": {
+            "serial_1": float(s.serial_1),
+            "serial_2": float(s.serial_2),
+            "parallel": float(s.parallel),
+            "foot": float(s.foot),
+            "kind": str(s.kind),
+        },
     }
 
 
@@ -126,13 +133,21 @@ def leg_ik(
     """Joint angles that put the foot at (x, y); an unreachable or singular target is an error."""
     g = _geom(preset, sets)
     q = inverse_kinematics(g, np.array([x, y]))
-    out = {"target_m": [x, y], **_pose_json(g, q), "force_n": [fx, fy], "torque_n_m": joint_torques(g, q, [fx, fy]).tolist(),
-           "geometry": g.to_dict()}
+    out = {
+        "target_m": [x, y],
+        **_pose_json(g, q),
+        "force_n": [fx, fy],
+        "torque_n_m": joint_torques(g, q, [fx, fy]).tolist(),
+        "geometry": g.to_dict(),
+    }
     if json_out:
         emit_json(out)
     else:
-        print_table("inverse kinematics", ["quantity", "joint 1", "joint 2"],
-                    [["q [deg]", *out["q_deg"]], ["paper Q [deg]", *out["paper_Q_deg"]], ["torque [N m]", *out["torque_n_m"]]])
+        print_table(
+            "inverse kinematics",
+            ["quantity", "joint 1", "joint 2"],
+            [["q [deg]", *out["q_deg"]], ["paper Q [deg]", *out["paper_Q_deg"]], ["torque [N m]", *out["torque_n_m"]]],
+        )
 
 
 @leg_app.command("fk")
@@ -167,28 +182,49 @@ def leg_workspace(
     ws = workspace(g, n)
     home = home_pose(g)
     origin_ok = bool(reachable(g, np.array([-6.8e-4, -1.2e-3])))
-    out = {"geometry": g.to_dict(), **ws.to_dict(), "area_m2": ws.area(), "home_m": home.tolist(),
-           "serial_points": int(ws.serial_points.shape[0]), "parallel_points": int(ws.parallel_points.shape[0]),
-           "table3_bias_about_O_reachable": origin_ok}
+    out = {
+        "geometry": g.to_dict(),
+        **ws.to_dict(),
+        "area_m2": ws.area(),
+        "home_m": home.tolist(),
+        "serial_points": int(ws.serial_points.shape[0]),
+        "parallel_points": int(ws.parallel_points.shape[0]),
+        "table3_bias_about_O_reachable": origin_ok,
+    }
     if plot:
         _save(plot_workspace(ws, targets={"home": home, "Table 3 bias about O": [-6.8e-4, -1.2e-3]}), plot)
     if json_out:
         emit_json(out)
     else:
         b = out["bounds"]
-        print_table("workspace", ["quantity", "value"], [["x range [m]", f"{b['x_min']:.4f} .. {b['x_max']:.4f}"],
-                    ["y range [m]", f"{b['y_min']:.4f} .. {b['y_max']:.4f}"], ["area [m^2]", out["area_m2"]],
-                    ["home [m]", str(np.round(home, 4).tolist())], ["Table 3 about O reachable", origin_ok]])
+        print_table(
+            "workspace",
+            ["quantity", "value"],
+            [
+                ["x range [m]", f"{b['x_min']:.4f} .. {b['x_max']:.4f}"],
+                ["y range [m]", f"{b['y_min']:.4f} .. {b['y_max']:.4f}"],
+                ["area [m^2]", out["area_m2"]],
+                ["home [m]", str(np.round(home, 4).tolist())],
+                ["Table 3 about O reachable", origin_ok],
+            ],
+        )
 
 
 @leg_app.command("trajectory")
 def leg_trajectory(
-    trajectory: Annotated[str, typer.Option("--trajectory", help="Foot trajectory preset (table3, table3-home, walk-demo).")] = "table3-home",
+    trajectory: Annotated[
+        str, typer.Option("--trajectory", help="Foot trajectory preset (table3, table3-home, walk-demo).")
+    ] = "table3-home",
     cycles: Annotated[float, typer.Option("--cycles", help="Number of cycles.", min=0.01)] = 1.0,
-    gait: Annotated[str, typer.Option("--gait", help="Gait for the leg phase offsets (walk, trot, pace, bound, pronk).")] = "walk",
+    gait: Annotated[
+        str, typer.Option("--gait", help="Gait for the leg phase offsets (walk, trot, pace, bound, pronk).")
+    ] = "walk",
     preset: LegPreset = "paper",
     sets: SetOption = None,
-    traj_sets: Annotated[list[str] | None, typer.Option("--traj-set", help="Override a trajectory parameter (x.amplitude=0.03).", metavar="KEY=VALUE")] = None,
+    traj_sets: Annotated[
+        list[str] | None,
+        typer.Option("--traj-set", help="Override a trajectory parameter (x.amplitude=0.03).", metavar="KEY=VALUE"),
+    ] = None,
     plot: PlotOption = None,
     json_out: JsonFlag = False,
 ) -> None:
@@ -204,7 +240,10 @@ def leg_trajectory(
         "q_deg_max": np.degrees(q.max(axis=0)).tolist(),
         "q_amplitude_deg": (0.5 * np.degrees(np.ptp(q, axis=0))).tolist(),
         "omega_peak_rad_s": [float(np.max(np.abs(r["omega1"]))), float(np.max(np.abs(r["omega2"])))],
-        "omega_peak_rpm": [float(np.max(np.abs(r["omega1"]))) * 60 / (2 * math.pi), float(np.max(np.abs(r["omega2"]))) * 60 / (2 * math.pi)],
+        "omega_peak_rpm": [
+            float(np.max(np.abs(r["omega1"]))) * 60 / (2 * math.pi),
+            float(np.max(np.abs(r["omega2"]))) * 60 / (2 * math.pi),
+        ],
         "stride_m": stride_length(tr),
         "implied_speed_m_s": implied_speed(tr),
         "gait": gait,
@@ -215,15 +254,20 @@ def leg_trajectory(
     if json_out:
         emit_json(out)
     else:
-        print_table(f"trajectory {trajectory}", ["quantity", "joint 1", "joint 2"],
-                    [["q amplitude [deg]", *out["q_amplitude_deg"]], ["peak speed [rad/s]", *out["omega_peak_rad_s"]]])
+        print_table(
+            f"trajectory {trajectory}",
+            ["quantity", "joint 1", "joint 2"],
+            [["q amplitude [deg]", *out["q_amplitude_deg"]], ["peak speed [rad/s]", *out["omega_peak_rad_s"]]],
+        )
         err.print(f"stride {out['stride_m']:.4g} m, implied speed {out['implied_speed_m_s']:.4g} m/s")
 
 
 # -----------------------------------------------------------------------------
 # seabed
 # -----------------------------------------------------------------------------
-SoilOption = Annotated[str, typer.Option("--soil", help="Soil preset (firm-mud, soft-clay, silt, loose-sand, dense-sand).")]
+SoilOption = Annotated[
+    str, typer.Option("--soil", help="Soil preset (firm-mud, soft-clay, silt, loose-sand, dense-sand).")
+]
 
 
 @seabed_app.command("contact")
@@ -231,7 +275,9 @@ def seabed_contact(
     penetration: Annotated[float, typer.Option("--penetration", help="Penetration of the foot sphere [m].")] = 1e-3,
     rate: Annotated[float, typer.Option("--rate", help="Penetration rate [m/s] (> 0 pressing in).")] = 0.0,
     slip: Annotated[float, typer.Option("--slip", help="Tangential slip speed [m/s].")] = 0.0,
-    load: Annotated[float | None, typer.Option("--load", help="Foot load [N] to check against the bearing limit.")] = None,
+    load: Annotated[
+        float | None, typer.Option("--load", help="Foot load [N] to check against the bearing limit.")
+    ] = None,
     soil: SoilOption = "firm-mud",
     sets: SetOption = None,
     json_out: JsonFlag = False,
@@ -258,18 +304,26 @@ def seabed_contact(
     if json_out:
         emit_json(out)
     else:
-        print_table(f"contact on {soil}", ["quantity", "value"], [[k, v] for k, v in out.items() if not isinstance(v, (dict, list))])
+        print_table(
+            f"contact on {soil}",
+            ["quantity", "value"],
+            [[k, v] for k, v in out.items() if not isinstance(v, (dict, list))],
+        )
 
 
 @seabed_app.command("penetration")
 def seabed_penetration(
     soil: SoilOption = "firm-mud",
-    duration: Annotated[float, typer.Option("--duration", "--t-end", help="Duration [s] (--t-end: the old name).", min=0.0)] = 3.0,
+    duration: Annotated[
+        float, typer.Option("--duration", "--t-end", help="Duration [s] (--t-end: the old name).", min=0.0)
+    ] = 3.0,
     dt: Annotated[float, typer.Option("--dt", help="Output step [s].", min=0.0)] = 1e-3,
     bias: Annotated[float, typer.Option("--bias", help="Steady leg load W [N].")] = 47.175,
     amplitude: Annotated[float, typer.Option("--amplitude", help="Disturbance amplitude F_e [N].")] = 1.0,
     frequency: Annotated[float, typer.Option("--frequency", help="Disturbance frequency [rad/s].")] = 4.0,
-    friction: Annotated[str, typer.Option("--friction", help="Friction term: applied (Fig. 4), coulomb, none.")] = "applied",
+    friction: Annotated[
+        str, typer.Option("--friction", help="Friction term: applied (Fig. 4), coulomb, none.")
+    ] = "applied",
     solver: Annotated[str, typer.Option("--solver", help="expm (exact, linear), radau, bdf, lsoda.")] = "expm",
     sets: SetOption = None,
     plot: PlotOption = None,
@@ -282,7 +336,13 @@ def seabed_penetration(
         solver = "radau"
     r = simulate_penetration(p, load, duration=duration, dt=dt, solver=solver).raise_for_status()
     m = table1_metrics(r)
-    out = {"params": p.to_dict(), "load": load.to_dict(), "solver": solver, **m.to_dict(), "final_depth_m": float(r["u"][-1])}
+    out = {
+        "params": p.to_dict(),
+        "load": load.to_dict(),
+        "solver": solver,
+        **m.to_dict(),
+        "final_depth_m": float(r["u"][-1]),
+    }
     if plot:
         _save(plot_penetration(r, title=f"penetration into {soil}"), plot)
     if json_out:
@@ -296,13 +356,23 @@ def seabed_penetration(
 # -----------------------------------------------------------------------------
 @actuator_app.command("size")
 def actuator_size(
-    torque: Annotated[float | None, typer.Option("--torque", help="Required joint torque [N m] (default: the paper's T_Q2 = 16.02).")] = None,
-    speed_rpm: Annotated[float | None, typer.Option("--speed-rpm", help="Required joint speed [rpm] (default: the paper's 4.32).")] = None,
+    torque: Annotated[
+        float | None, typer.Option("--torque", help="Required joint torque [N m] (default: the paper's T_Q2 = 16.02).")
+    ] = None,
+    speed_rpm: Annotated[
+        float | None, typer.Option("--speed-rpm", help="Required joint speed [rpm] (default: the paper's 4.32).")
+    ] = None,
     requirements: Annotated[
         Path | None,
-        typer.Option("--requirements", help="Requirements JSON from `aquarom quadruped simulate --envelope` (instead of --torque/--speed-rpm).", metavar="FILE"),
+        typer.Option(
+            "--requirements",
+            help="Requirements JSON from `aquarom quadruped simulate --envelope` (instead of --torque/--speed-rpm).",
+            metavar="FILE",
+        ),
     ] = None,
-    basis: Annotated[str, typer.Option("--basis", help="Size on the peak or the RMS torque (rms needs --requirements).")] = "peak",
+    basis: Annotated[
+        str, typer.Option("--basis", help="Size on the peak or the RMS torque (rms needs --requirements).")
+    ] = "peak",
     stage_ratio: Annotated[float, typer.Option("--stage-ratio", help="Reduction of one stage.")] = 6.0,
     efficiency: Annotated[float, typer.Option("--efficiency", help="Efficiency of one stage (paper: 1).")] = 1.0,
     max_stages: Annotated[int, typer.Option("--max-stages", help="Most stages to consider.", min=1)] = 6,
@@ -323,15 +393,25 @@ def actuator_size(
             raise ParameterError(f"--torque = {torque:g} N m and --speed-rpm = {speed_rpm:g} rpm must be >= 0")
         req = JointRequirement(torque, speed_rpm * RPM)
         design = {"torque_n_m": torque, "speed_rad_s": speed_rpm * RPM, "speed_rpm": speed_rpm}
-    s = size_gearbox(req, m, stage_ratio=stage_ratio, efficiency_per_stage=efficiency, max_stages=max_stages, basis=basis)
-    out = {"motor": m.to_dict(), "design": design, "requirements": str(requirements) if requirements else None,
-           **s.to_dict(), "table5_stage_check": check_planetary(),
-           "tooth_counts_for_stage_ratio": planetary_for_ratio(stage_ratio)[:3] if stage_ratio > 2 else []}
+    s = size_gearbox(
+        req, m, stage_ratio=stage_ratio, efficiency_per_stage=efficiency, max_stages=max_stages, basis=basis
+    )
+    out = {
+        "motor": m.to_dict(),
+        "design": design,
+        "requirements": str(requirements) if requirements else None,
+        **s.to_dict(),
+        "table5_stage_check": check_planetary(),
+        "tooth_counts_for_stage_ratio": planetary_for_ratio(stage_ratio)[:3] if stage_ratio > 2 else [],
+    }
     if json_out:
         emit_json(out)
     else:
-        print_table("gearbox sizing", ["stages", "ratio", "speed [rpm]", "torque [N m]", "meets"],
-                    [[c["stages"], c["ratio"], c["speed_rpm"], c["torque_n_m"], c["ok"]] for c in out["candidates"]])
+        print_table(
+            "gearbox sizing",
+            ["stages", "ratio", "speed [rpm]", "torque [N m]", "meets"],
+            [[c["stages"], c["ratio"], c["speed_rpm"], c["torque_n_m"], c["ok"]] for c in out["candidates"]],
+        )
         err.print(f"chosen: {s.gearbox.stages} x {stage_ratio:g} = {s.gearbox.ratio:g}, feasible: {s.feasible}")
 
 
@@ -340,7 +420,9 @@ def actuator_pwm(
     rpm: Annotated[float | None, typer.Option("--rpm", help="Motor speed [rpm] (negative: reverse) -> PWM.")] = None,
     pwm_us: Annotated[float | None, typer.Option("--pwm-us", help="PWM pulse [us] -> motor speed.")] = None,
     map_name: Annotated[str, typer.Option("--map", help="paper (eq. 9) or table (monotone fit of Table 4).")] = "table",
-    extrapolate: Annotated[bool, typer.Option("--extrapolate", help="Let the table map continue linearly to the ESC limits.")] = False,
+    extrapolate: Annotated[
+        bool, typer.Option("--extrapolate", help="Let the table map continue linearly to the ESC limits.")
+    ] = False,
     plot: PlotOption = None,
     json_out: JsonFlag = False,
 ) -> None:
@@ -359,12 +441,20 @@ def actuator_pwm(
     tab = bluerobotics_table4()
     out["table4_residual_us"] = (np.asarray(maps["paper"].pwm(tab.speed)) - tab.pwm_us).tolist()
     if plot:
-        _save(plot_pwm_maps({"eq. 9 (paper)": maps["paper"], "table fit": table_pwm_map(extrapolate=True)}, table=tab,
-                            motor=maps["table"].motor), plot)
+        _save(
+            plot_pwm_maps(
+                {"eq. 9 (paper)": maps["paper"], "table fit": table_pwm_map(extrapolate=True)},
+                table=tab,
+                motor=maps["table"].motor,
+            ),
+            plot,
+        )
     if json_out:
         emit_json(out)
     else:
-        print_table("PWM map", ["quantity", "value"], [[k, v] for k, v in out.items() if not isinstance(v, (dict, list))])
+        print_table(
+            "PWM map", ["quantity", "value"], [[k, v] for k, v in out.items() if not isinstance(v, (dict, list))]
+        )
 
 
 # -----------------------------------------------------------------------------
@@ -373,9 +463,13 @@ def actuator_pwm(
 @joint_app.command("track")
 def joint_track(
     joint: Annotated[str, typer.Option("--joint", help="q1 or q2 (Table 6 setpoint and the paper's gains).")] = "q1",
-    map_name: Annotated[str, typer.Option("--map", help="Controller's speed->PWM map: paper (eq. 9) or table.")] = "paper",
+    map_name: Annotated[
+        str, typer.Option("--map", help="Controller's speed->PWM map: paper (eq. 9) or table.")
+    ] = "paper",
     cycles: Annotated[float, typer.Option("--cycles", help="Setpoint cycles.", min=0.05)] = 2.0,
-    backlash_deg: Annotated[float, typer.Option("--backlash-deg", help="Gearbox backlash at the joint [deg].", min=0.0)] = 0.0,
+    backlash_deg: Annotated[
+        float, typer.Option("--backlash-deg", help="Gearbox backlash at the joint [deg].", min=0.0)
+    ] = 0.0,
     tune: Annotated[bool, typer.Option("--tune", help="Also tune kp, ki, kd for the lowest MSE.")] = False,
     sets: SetOption = None,
     plot: PlotOption = None,
@@ -391,14 +485,27 @@ def joint_track(
     sp = TABLE6_SETPOINTS[joint]
     gains = PID_PRESETS[f"paper-{joint}"]
     r = simulate_joint(drive, sp, gains=gains, cycles=cycles, command_map=maps[map_name]).raise_for_status()
-    out = {"joint": joint, "setpoint": sp.to_dict(), "gains": gains.to_dict(), "drive": drive.to_dict(), "map": map_name,
-           "mse": {u: tracking_mse(r, unit=u) for u in ("rad", "deg", "rev", "motor_rad")},
-           "max_error_deg": float(abs(r["error"]).max() / DEG), "pwm_range_us": [float(r["pwm"].min()), float(r["pwm"].max())]}
+    out = {
+        "joint": joint,
+        "setpoint": sp.to_dict(),
+        "gains": gains.to_dict(),
+        "drive": drive.to_dict(),
+        "map": map_name,
+        "mse": {u: tracking_mse(r, unit=u) for u in ("rad", "deg", "rev", "motor_rad")},
+        "max_error_deg": float(abs(r["error"]).max() / DEG),
+        "pwm_range_us": [float(r["pwm"].min()), float(r["pwm"].max())],
+    }
     results = {f"PID, {map_name} map": r}
     if tune:
         with_progress = not json_out
-        res = tune_pid(drive, sp, initial=gains, command_map=maps[map_name], cycles=min(cycles, 1.0),
-                       progress=(lambda n, v: err.print(f"tuning {n}: mse {v:.3g}", end="\r")) if with_progress else None)
+        res = tune_pid(
+            drive,
+            sp,
+            initial=gains,
+            command_map=maps[map_name],
+            cycles=min(cycles, 1.0),
+            progress=(lambda n, v: err.print(f"tuning {n}: mse {v:.3g}", end="\r")) if with_progress else None,
+        )
         rt = simulate_joint(drive, sp, gains=res.gains, cycles=cycles, command_map=maps[map_name])
         out["tuned"] = {**res.to_dict(), "mse_rad2_full": tracking_mse(rt)}
         results["tuned PID"] = rt

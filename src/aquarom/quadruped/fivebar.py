@@ -93,9 +93,19 @@ class LegGeometry(Params):
     crank_length: float = param(0.15, unit="m", gt=0, doc="L1: length of each crank (proximal link) A_i-B_i")
     coupler_length: float = param(0.15, unit="m", gt=0, doc="L2: length of each coupler (distal link) B_i-E")
     foot_length: float = param(0.30, unit="m", ge=0, doc="L3: extension of coupler `foot_link` beyond E to the foot P")
-    foot_angle: float = param(0.0, unit="rad", ge=-math.pi, le=math.pi, doc="bend of the foot extension relative to its coupler (0 = straight)")
-    foot_link: int = param(1, unit="-", ge=1, le=2, integer=True, doc="which coupler carries the foot extension (1 or 2)")
-    knees: str = param("in", choices=("in", "out"), doc="working mode: both knees towards the leg's middle ('in') or away ('out')")
+    foot_angle: float = param(
+        0.0,
+        unit="rad",
+        ge=-math.pi,
+        le=math.pi,
+        doc="bend of the foot extension relative to its coupler (0 = straight)",
+    )
+    foot_link: int = param(
+        1, unit="-", ge=1, le=2, integer=True, doc="which coupler carries the foot extension (1 or 2)"
+    )
+    knees: str = param(
+        "in", choices=("in", "out"), doc="working mode: both knees towards the leg's middle ('in') or away ('out')"
+    )
     assembly: str = param("down", choices=("down", "up"), doc="assembly mode: E below ('down') or above the line B1-B2")
     foot_radius: float = param(0.031, unit="m", ge=0, doc="radius R of the spherical foot tip (contact model)")
 
@@ -244,7 +254,9 @@ def leg_pose(geom: LegGeometry, q: Any) -> LegPose:
         )
     A = geom.joints
     shape = q.shape
-    return LegPose(q=q, A1=np.broadcast_to(A[0], shape).copy(), A2=np.broadcast_to(A[1], shape).copy(), B1=B1, B2=B2, E=E, P=P)
+    return LegPose(
+        q=q, A1=np.broadcast_to(A[0], shape).copy(), A2=np.broadcast_to(A[1], shape).copy(), B1=B1, B2=B2, E=E, P=P
+    )
 
 
 def forward_kinematics(geom: LegGeometry, q: Any) -> np.ndarray:
@@ -330,7 +342,9 @@ class Singularity:
 
     def margin(self) -> np.ndarray:
         """The smallest of the absolute measures [-]."""
-        return np.minimum.reduce([np.abs(self.serial_1), np.abs(self.serial_2), np.abs(self.parallel), np.abs(self.foot)])
+        return np.minimum.reduce(
+            [np.abs(self.serial_1), np.abs(self.serial_2), np.abs(self.parallel), np.abs(self.foot)]
+        )
 
 
 def _singularity_raw(geom: LegGeometry, q: np.ndarray):
@@ -355,7 +369,11 @@ def singularity(geom: LegGeometry, q: Any, *, tol: float = DEFAULT_SINGULAR_TOL)
     q = _as_points(q, "q")
     leg_pose(geom, q)  # raises if it cannot be assembled
     s1, s2, par, foot, _ = _singularity_raw(geom, q)
-    kind = np.where(np.abs(par) < tol, "parallel", np.where((np.abs(s1) < tol) | (np.abs(s2) < tol) | (np.abs(foot) < tol), "serial", "none"))
+    kind = np.where(
+        np.abs(par) < tol,
+        "parallel",
+        np.where((np.abs(s1) < tol) | (np.abs(s2) < tol) | (np.abs(foot) < tol), "serial", "none"),
+    )
     return Singularity(s1, s2, par, foot, kind)
 
 
@@ -371,9 +389,10 @@ def _jacobian_raw(geom, q, B1, B2, E):
     det = _cross(r1, r2)
     safe = np.where(det != 0, det, np.inf)
     # inverse of M = 1/det [[r2y, -r1y], [-r2x, r1x]]
-    Minv = np.stack(
-        [np.stack([r2[..., 1], -r1[..., 1]], axis=-1), np.stack([-r2[..., 0], r1[..., 0]], axis=-1)], axis=-2
-    ) / safe[..., None, None]
+    Minv = (
+        np.stack([np.stack([r2[..., 1], -r1[..., 1]], axis=-1), np.stack([-r2[..., 0], r1[..., 0]], axis=-1)], axis=-2)
+        / safe[..., None, None]
+    )
     JE = Minv * np.stack([b1, b2], axis=-1)[..., None, :]
     rho, psi = geom._foot_map
     c, s = math.cos(psi), math.sin(psi)
@@ -503,7 +522,12 @@ class Workspace:
     def bounds(self) -> dict:
         """Bounding box of the reachable foot positions [m]."""
         pts = self.points
-        return {"x_min": float(pts[:, 0].min()), "x_max": float(pts[:, 0].max()), "y_min": float(pts[:, 1].min()), "y_max": float(pts[:, 1].max())}
+        return {
+            "x_min": float(pts[:, 0].min()),
+            "x_max": float(pts[:, 0].max()),
+            "y_min": float(pts[:, 1].min()),
+            "y_max": float(pts[:, 1].max()),
+        }
 
     def area(self) -> float:
         """Area of the reachable foot region [m^2], from the Jacobian over valid grid cells."""
@@ -554,11 +578,13 @@ def _workspace_cached(geom: LegGeometry, n: int) -> Workspace:
     # serial curves: a chain's elbow measure changes sign between a valid node and an assembled node of
     # another working mode (the boundary of this mode), or the foot determinant changes sign inside
     other = assembled & ~valid
-    ser = np.concatenate([
-        _edge_pairs(s1n, qg, valid, other, True),
-        _edge_pairs(s2n, qg, valid, other, True),
-        _edge_pairs(foot, qg, valid, valid, True),
-    ])
+    ser = np.concatenate(
+        [
+            _edge_pairs(s1n, qg, valid, other, True),
+            _edge_pairs(s2n, qg, valid, other, True),
+            _edge_pairs(foot, qg, valid, valid, True),
+        ]
+    )
     # parallel curve: the couplers align where the assembly limit |B1B2| = 2 L2 is reached, the edge between
     # valid and non-assembled nodes; or the coupler measure changes sign between valid nodes
     par_q = np.concatenate([_edge_pairs(par, qg, valid, ~assembled, False), _edge_pairs(par, qg, valid, valid, True)])

@@ -95,14 +95,26 @@ _HILDEBRAND = "Hildebrand 1965, 'Symmetrical gaits of horses', Science 150: 701-
 
 #: leg phase offsets (fraction of the cycle) of symmetrical gaits (Hildebrand 1965)
 GAITS: PresetRegistry[GaitOffsets] = PresetRegistry("gait")
-GAITS.register("walk", GaitOffsets(lh=0.0, lf=0.25, rh=0.5, rf=0.75),
-               source=f"{_HILDEBRAND}: lateral-sequence walk, LH, LF, RH, RF footfalls a quarter cycle apart")
-GAITS.register("trot", GaitOffsets(lf=0.0, rh=0.0, rf=0.5, lh=0.5),
-               source=f"{_HILDEBRAND}: trot, diagonal pairs in phase, half a cycle apart")
-GAITS.register("pace", GaitOffsets(lf=0.0, lh=0.0, rf=0.5, rh=0.5),
-               source=f"{_HILDEBRAND}: pace, lateral pairs in phase, half a cycle apart")
-GAITS.register("bound", GaitOffsets(lf=0.0, rf=0.0, lh=0.5, rh=0.5),
-               source="fore and hind pairs in phase, half a cycle apart (bound)")
+GAITS.register(
+    "walk",
+    GaitOffsets(lh=0.0, lf=0.25, rh=0.5, rf=0.75),
+    source=f"{_HILDEBRAND}: lateral-sequence walk, LH, LF, RH, RF footfalls a quarter cycle apart",
+)
+GAITS.register(
+    "trot",
+    GaitOffsets(lf=0.0, rh=0.0, rf=0.5, lh=0.5),
+    source=f"{_HILDEBRAND}: trot, diagonal pairs in phase, half a cycle apart",
+)
+GAITS.register(
+    "pace",
+    GaitOffsets(lf=0.0, lh=0.0, rf=0.5, rh=0.5),
+    source=f"{_HILDEBRAND}: pace, lateral pairs in phase, half a cycle apart",
+)
+GAITS.register(
+    "bound",
+    GaitOffsets(lf=0.0, rf=0.0, lh=0.5, rh=0.5),
+    source="fore and hind pairs in phase, half a cycle apart (bound)",
+)
 GAITS.register("pronk", GaitOffsets(), source="all four legs in phase (pronk)")
 
 
@@ -185,8 +197,12 @@ class FootTrajectory(Params):
     def scaled(self, factor: float) -> FootTrajectory:
         """A copy with amplitudes and biases multiplied by ``factor`` (same frequency and phases)."""
         return self.replace(
-            **{"x.amplitude": self.x.amplitude * factor, "x.bias": self.x.bias * factor,
-               "y.amplitude": self.y.amplitude * factor, "y.bias": self.y.bias * factor}
+            **{
+                "x.amplitude": self.x.amplitude * factor,
+                "x.bias": self.x.bias * factor,
+                "y.amplitude": self.y.amplitude * factor,
+                "y.bias": self.y.bias * factor,
+            }
         )
 
 
@@ -239,7 +255,9 @@ def implied_speed(traj: FootTrajectory) -> float:
     return stride_length(traj) / traj.period
 
 
-def check_trajectory(geom: LegGeometry, traj: FootTrajectory, t: Any, *, tol: float = DEFAULT_SINGULAR_TOL) -> np.ndarray:
+def check_trajectory(
+    geom: LegGeometry, traj: FootTrajectory, t: Any, *, tol: float = DEFAULT_SINGULAR_TOL
+) -> np.ndarray:
     """Raise :class:`WorkspaceError` at the first sample time whose target is
     unreachable or singular (naming the time, the point and the nearest reachable
     point); returns the joint angles (n, 2) [rad] otherwise."""
@@ -298,13 +316,22 @@ def joint_trajectory(
         state_names=("q1", "q2"),
         state_units=("rad", "rad"),
         params=geom,
-        outputs={"omega1": omega[:, 0], "omega2": omega[:, 1], "x": p[:, 0], "y": p[:, 1], "vx": v[:, 0], "vy": v[:, 1]},
+        outputs={
+            "omega1": omega[:, 0],
+            "omega2": omega[:, 1],
+            "x": p[:, 0],
+            "y": p[:, 1],
+            "vx": v[:, 0],
+            "vy": v[:, 1],
+        },
         output_units={"omega1": "rad/s", "omega2": "rad/s", "x": "m", "y": "m", "vx": "m/s", "vy": "m/s"},
         info={"model": "quadruped.fivebar joint trajectory", "trajectory": desc, "tol": tol},
     )
 
 
-def stance_torques(geom: LegGeometry, result: SimResult, foot_load: float, *, stance_below: float | None = None) -> np.ndarray:
+def stance_torques(
+    geom: LegGeometry, result: SimResult, foot_load: float, *, stance_below: float | None = None
+) -> np.ndarray:
     """Static joint torques (n, 2) [N m] along a joint trajectory when the foot carries
     ``foot_load`` [N] (vertical, F = (0, -W), tau = J^T F) while in stance, 0 in swing.
 

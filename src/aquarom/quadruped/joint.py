@@ -147,7 +147,9 @@ class JointDriveParams(Params):
     time_constant: float = param(0.03, unit="s", ge=0, doc="motor speed lag tau_m (our assumption; 0 = instantaneous)")
     backlash: float = param(0.0, unit="rad", ge=0, doc="total play of the gearbox at the joint (0 = none)")
     sample_time: float = param(0.01, unit="s", gt=0, doc="controller period (Arduino loop): the loop's time step")
-    encoder_counts: int = param(0, unit="1/rev", ge=0, integer=True, doc="encoder counts per motor revolution (0 = ideal)")
+    encoder_counts: int = param(
+        0, unit="1/rev", ge=0, integer=True, doc="encoder counts per motor revolution (0 = ideal)"
+    )
     feedforward: str = param("on", choices=("on", "off"), doc="add the setpoint's speed through the command map")
     motor: MotorParams = field(default=MOTOR_PRESETS["bluerobotics-table4"])
 
@@ -211,10 +213,16 @@ class JointLoop(SolverOptions):
 
     kind: ClassVar[str] = "zoh"
 
-    plant_grid_us: float = param(0.25, unit="us", gt=0.0, le=10.0,
-                                 doc="spacing of the compiled backend's plant-map table (the reference evaluates the map exactly)")
-    max_abs: float = param(1e6, unit="rad", gt=0.0,
-                           doc="a motor angle |theta| beyond this fails the run (Reason.BLOW_UP)")
+    plant_grid_us: float = param(
+        0.25,
+        unit="us",
+        gt=0.0,
+        le=10.0,
+        doc="spacing of the compiled backend's plant-map table (the reference evaluates the map exactly)",
+    )
+    max_abs: float = param(
+        1e6, unit="rad", gt=0.0, doc="a motor angle |theta| beyond this fails the run (Reason.BLOW_UP)"
+    )
 
 
 # -----------------------------------------------------------------------------
@@ -250,9 +258,18 @@ _BLOW_UP = int(Reason.BLOW_UP)
 _MOTOR_LIMIT = int(Reason.MOTOR_LIMIT)
 
 
-def _loop_kernel(theta_ref: np.ndarray, pwm_ff: np.ndarray, p: LoopParams, grid_p: np.ndarray, grid_s: np.ndarray,
-                 theta: np.ndarray, omega: np.ndarray, pwm: np.ndarray, qout: np.ndarray,
-                 meas_out: np.ndarray) -> tuple[int, int]:
+def _loop_kernel(
+    theta_ref: np.ndarray,
+    pwm_ff: np.ndarray,
+    p: LoopParams,
+    grid_p: np.ndarray,
+    grid_s: np.ndarray,
+    theta: np.ndarray,
+    omega: np.ndarray,
+    pwm: np.ndarray,
+    qout: np.ndarray,
+    meas_out: np.ndarray,
+) -> tuple[int, int]:
     """The sampled-data loop (compiled by :func:`_loop_compiled`): fills the output arrays in place.
 
     Returns ``(samples written, code)``; code 0 = ran to the end, else the
@@ -329,7 +346,9 @@ def _loop_compiled() -> Callable[..., tuple[int, int]]:
     return kernel(_loop_kernel)
 
 
-def _loop_reference(theta_ref: np.ndarray, pwm_ff: np.ndarray, p: LoopParams, plant_map: PWMMap) -> tuple[dict[str, list[float]], int]:
+def _loop_reference(
+    theta_ref: np.ndarray, pwm_ff: np.ndarray, p: LoopParams, plant_map: PWMMap
+) -> tuple[dict[str, list[float]], int]:
     """Plain-Python loop evaluating the plant map exactly (no table, no compiler): the slow path.
 
     Written apart from :func:`_loop_kernel` (same equations, its own bookkeeping).
@@ -399,14 +418,17 @@ def _setpoint_signals(setpoint: JointSetpoint | SetpointFunction, t: np.ndarray)
         return setpoint.value(t), setpoint.rate(t)
     q_ref, dq_ref = (np.asarray(a, dtype=float) for a in setpoint(t))
     if q_ref.shape != t.shape or dq_ref.shape != t.shape:
-        raise ParameterError(f"the setpoint function returned shapes {q_ref.shape} and {dq_ref.shape}; expected {t.shape} each")
+        raise ParameterError(
+            f"the setpoint function returned shapes {q_ref.shape} and {dq_ref.shape}; expected {t.shape} each"
+        )
     if not (np.all(np.isfinite(q_ref)) and np.all(np.isfinite(dq_ref))):
         raise ParameterError("the setpoint function returned NaN or inf")
     return q_ref, dq_ref
 
 
-def _time_grid(setpoint: JointSetpoint | SetpointFunction, drive: JointDriveParams, cycles: float | None,
-               duration: float | None) -> np.ndarray:
+def _time_grid(
+    setpoint: JointSetpoint | SetpointFunction, drive: JointDriveParams, cycles: float | None, duration: float | None
+) -> np.ndarray:
     name, value = check_horizon(cycles=cycles, duration=duration)
     T = drive.sample_time
     if name == "cycles":
@@ -491,8 +513,11 @@ def simulate_joint(
         raise TypeError(f"simulate_joint() got unexpected keyword arguments: {', '.join(sorted(legacy_keywords))}")
     old_order = isinstance(params, JointSetpoint) or (callable(params) and not isinstance(params, Params))
     if old_order:
-        deprecated("simulate_joint(setpoint, gains, drive, ...)",
-                   "simulate_joint(drive, setpoint, *, gains=..., cycles=... or duration=...)", stacklevel=4)
+        deprecated(
+            "simulate_joint(setpoint, gains, drive, ...)",
+            "simulate_joint(drive, setpoint, *, gains=..., cycles=... or duration=...)",
+            stacklevel=4,
+        )
         if len(legacy) > 1:
             raise TypeError("simulate_joint(setpoint, gains, drive) takes at most 3 positional arguments")
         sp: Any = params
@@ -503,22 +528,30 @@ def simulate_joint(
             cycles = 2.0  # the old default
     else:
         if legacy:
-            raise TypeError(f"simulate_joint(params, setpoint, *, ...) takes 2 positional arguments, got {2 + len(legacy)}")
+            raise TypeError(
+                f"simulate_joint(params, setpoint, *, ...) takes 2 positional arguments, got {2 + len(legacy)}"
+            )
         if drive_kw is not None:
             raise TypeError("simulate_joint(params, setpoint): the drive is the first argument, not drive=")
         if setpoint is _MISSING:
-            raise ParameterError("simulate_joint(params, setpoint): give the setpoint (a JointSetpoint, 'q1', 'q2' or f(t))")
+            raise ParameterError(
+                "simulate_joint(params, setpoint): give the setpoint (a JointSetpoint, 'q1', 'q2' or f(t))"
+            )
         drive, sp = params, setpoint
     if compiled is not None:
         deprecated("simulate_joint(..., compiled=...)", "backend='compiled' or backend='reference'", stacklevel=4)
         backend = "compiled" if compiled else "reference"
     drive = _resolve(DRIVE_PRESETS, drive)
     if not isinstance(drive, JointDriveParams):
-        raise ParameterError(f"params = {drive!r} is not valid: must be a JointDriveParams or one of {', '.join(DRIVE_PRESETS)}")
+        raise ParameterError(
+            f"params = {drive!r} is not valid: must be a JointDriveParams or one of {', '.join(DRIVE_PRESETS)}"
+        )
     sp = _resolve(TABLE6_SETPOINTS, sp)
     if not (isinstance(sp, JointSetpoint) or callable(sp)):
-        raise ParameterError(f"setpoint = {sp!r} is not valid: must be a JointSetpoint, one of "
-                             f"{', '.join(TABLE6_SETPOINTS)}, or f(t) -> (q_ref, dq_ref)")
+        raise ParameterError(
+            f"setpoint = {sp!r} is not valid: must be a JointSetpoint, one of "
+            f"{', '.join(TABLE6_SETPOINTS)}, or f(t) -> (q_ref, dq_ref)"
+        )
     target = cast("JointSetpoint | SetpointFunction", sp)
     g = _resolve(PID_PRESETS, gains)
     if not isinstance(g, PIDGains):
@@ -527,8 +560,11 @@ def simulate_joint(
     opts = solver_options(solver, default=JointLoop(), allowed=[JointLoop]) if solver != "zoh" else JointLoop()
     assert isinstance(opts, JointLoop)
     if t_grid is not None:
-        deprecated("simulate_joint(..., t=...)", "duration= (or cycles=): the grid is whole controller periods from 0",
-                   stacklevel=4)
+        deprecated(
+            "simulate_joint(..., t=...)",
+            "duration= (or cycles=): the grid is whole controller periods from 0",
+            stacklevel=4,
+        )
         if cycles is not None or duration is not None:
             raise ParameterError("give t or a run length (cycles, duration), not both")
         t = _check_grid(t_grid, drive)
@@ -537,8 +573,16 @@ def simulate_joint(
     return _run(drive, target, g, t, opts, backend, command_map, plant_map)
 
 
-def _run(drive: JointDriveParams, setpoint: JointSetpoint | SetpointFunction, gains: PIDGains, t: np.ndarray,
-         opts: JointLoop, backend: str, command_map: PWMMap, plant_map: PWMMap | None) -> SimResult:
+def _run(
+    drive: JointDriveParams,
+    setpoint: JointSetpoint | SetpointFunction,
+    gains: PIDGains,
+    t: np.ndarray,
+    opts: JointLoop,
+    backend: str,
+    command_map: PWMMap,
+    plant_map: PWMMap | None,
+) -> SimResult:
     if plant_map is None:
         plant_map = table_pwm_map(motor=drive.motor)
     q_ref, dq_ref = _setpoint_signals(setpoint, t)
@@ -557,16 +601,31 @@ def _run(drive: JointDriveParams, setpoint: JointSetpoint | SetpointFunction, ga
     plo, phi = _plant_range(plant_map, drive.motor)
     counts = int(drive.encoder_counts)
     p = LoopParams(
-        sample_time=drive.sample_time, kp=gains.kp, ki=gains.ki, kd=gains.kd, derivative_filter=gains.derivative_filter,
-        integral_clamp=gains.integral_clamp, time_constant=drive.time_constant, gear_ratio=N, backlash=drive.backlash,
-        encoder_step=2.0 * math.pi / counts if counts > 0 else 0.0, pwm_lo=lo, pwm_hi=hi, plant_lo=plo, plant_hi=phi,
+        sample_time=drive.sample_time,
+        kp=gains.kp,
+        ki=gains.ki,
+        kd=gains.kd,
+        derivative_filter=gains.derivative_filter,
+        integral_clamp=gains.integral_clamp,
+        time_constant=drive.time_constant,
+        gear_ratio=N,
+        backlash=drive.backlash,
+        encoder_step=2.0 * math.pi / counts if counts > 0 else 0.0,
+        pwm_lo=lo,
+        pwm_hi=hi,
+        plant_lo=plo,
+        plant_hi=phi,
         lin_slope=float(plant_map.slope) if linear else 0.0,  # type: ignore[attr-defined]
         lin_neutral=float(plant_map.neutral_us) if linear else 0.0,  # type: ignore[attr-defined]
-        theta0=float(N * q_ref[0]), q0=float(q_ref[0]), max_abs=opts.max_abs,
+        theta0=float(N * q_ref[0]),
+        q0=float(q_ref[0]),
+        max_abs=opts.max_abs,
     )
     theta_ref = N * q_ref
     if backend == "compiled":
-        grid_p, grid_s = (np.zeros(2), np.zeros(2)) if linear else _plant_lookup(plant_map, drive.motor, opts.plant_grid_us)
+        grid_p, grid_s = (
+            (np.zeros(2), np.zeros(2)) if linear else _plant_lookup(plant_map, drive.motor, opts.plant_grid_us)
+        )
         arrays = [np.empty(t.size) for _ in range(5)]
         done, code = _loop_compiled()(theta_ref, pwm_ff, p, grid_p, grid_s, *arrays)
         theta, omega, pwm, q, meas = (a[:done] for a in arrays)
@@ -590,9 +649,11 @@ def _run(drive: JointDriveParams, setpoint: JointSetpoint | SetpointFunction, ga
         status = "failed"
         at = f"t = {t[min(done, t.size - 1)]:.4g} s"
         if reason is Reason.MOTOR_LIMIT:
-            what = (f"the PWM command {pwm[-1]:.6g} us at t = {t[done - 1]:.4g} s left the plant map's range "
-                    f"{plo:g}-{phi:g} us (the motor table); refusing to extrapolate: build the plant map with "
-                    f"extrapolate=True or give a wider table")
+            what = (
+                f"the PWM command {pwm[-1]:.6g} us at t = {t[done - 1]:.4g} s left the plant map's range "
+                f"{plo:g}-{phi:g} us (the motor table); refusing to extrapolate: build the plant map with "
+                f"extrapolate=True or give a wider table"
+            )
         elif reason is Reason.BLOW_UP:
             what = f"the motor angle exceeded max_abs = {opts.max_abs:g} rad at {at}: the loop diverged"
         else:
@@ -600,18 +661,35 @@ def _run(drive: JointDriveParams, setpoint: JointSetpoint | SetpointFunction, ga
         message = reason.describe(what)
     tt = t[:done]
     return SimResult(
-        t=tt, states=np.stack([theta, omega, q], axis=-1).reshape(done, 3), state_names=("theta", "omega", "q"),
-        state_units=("rad", "rad/s", "rad"), params=drive, status=status, message=message, reason=reason,  # type: ignore[arg-type]
-        outputs={"q_ref": q_ref[:done], "q_meas": meas / N, "pwm": pwm, "error": q_ref[:done] - meas / N,
-                 "pwm_ff": pwm_ff[:done]},
+        t=tt,
+        states=np.stack([theta, omega, q], axis=-1).reshape(done, 3),
+        state_names=("theta", "omega", "q"),
+        state_units=("rad", "rad/s", "rad"),
+        params=drive,
+        status=status,
+        message=message,
+        reason=reason,  # type: ignore[arg-type]
+        outputs={
+            "q_ref": q_ref[:done],
+            "q_meas": meas / N,
+            "pwm": pwm,
+            "error": q_ref[:done] - meas / N,
+            "pwm_ff": pwm_ff[:done],
+        },
         output_units={"q_ref": "rad", "q_meas": "rad", "pwm": "us", "error": "rad", "pwm_ff": "us"},
         info=info,
     )
 
 
-def _simulate_joint_reference(setpoint: JointSetpoint | SetpointFunction, gains: PIDGains | str = "paper-q1",
-                              drive: JointDriveParams = PAPER_DRIVE, *, t: Any, command_map: PWMMap = PAPER_PWM_MAP,
-                              plant_map: PWMMap | None = None) -> dict[str, np.ndarray]:
+def _simulate_joint_reference(
+    setpoint: JointSetpoint | SetpointFunction,
+    gains: PIDGains | str = "paper-q1",
+    drive: JointDriveParams = PAPER_DRIVE,
+    *,
+    t: Any,
+    command_map: PWMMap = PAPER_PWM_MAP,
+    plant_map: PWMMap | None = None,
+) -> dict[str, np.ndarray]:
     """Deprecated: ``simulate_joint(drive, setpoint, ..., backend="reference")`` returns a SimResult.
 
     The old plain-Python twin of the compiled loop; returns its dict of arrays
@@ -625,20 +703,35 @@ def _simulate_joint_reference(setpoint: JointSetpoint | SetpointFunction, gains:
     return out
 
 
-def simulate_joint_reference(setpoint: JointSetpoint | SetpointFunction, gains: PIDGains | str = "paper-q1",
-                             drive: JointDriveParams = PAPER_DRIVE, *, t: Any, command_map: PWMMap = PAPER_PWM_MAP,
-                             plant_map: PWMMap | None = None) -> dict[str, np.ndarray]:
+def simulate_joint_reference(
+    setpoint: JointSetpoint | SetpointFunction,
+    gains: PIDGains | str = "paper-q1",
+    drive: JointDriveParams = PAPER_DRIVE,
+    *,
+    t: Any,
+    command_map: PWMMap = PAPER_PWM_MAP,
+    plant_map: PWMMap | None = None,
+) -> dict[str, np.ndarray]:
     """Deprecated alias: use ``simulate_joint(drive, setpoint, ..., backend="reference")`` (a SimResult).
 
     Returns what it always returned: a dict of arrays ``t, theta, omega, q, pwm, q_ref``.
     """
-    deprecated("simulate_joint_reference(setpoint, gains, drive, t=...)",
-               "simulate_joint(drive, setpoint, gains=..., duration=..., backend='reference')", stacklevel=4)
+    deprecated(
+        "simulate_joint_reference(setpoint, gains, drive, t=...)",
+        "simulate_joint(drive, setpoint, gains=..., duration=..., backend='reference')",
+        stacklevel=4,
+    )
     return _simulate_joint_reference(setpoint, gains, drive, t=t, command_map=command_map, plant_map=plant_map)
 
 
-def tracking_mse(result: SimResult, *, unit: str = "rad", signal: str = "q_meas", skip_cycles: float = 0.0,
-                 period: float | None = None) -> float:
+def tracking_mse(
+    result: SimResult,
+    *,
+    unit: str = "rad",
+    signal: str = "q_meas",
+    skip_cycles: float = 0.0,
+    period: float | None = None,
+) -> float:
     """MSE of a joint angle against its setpoint, in ``unit``^2 (``"rad"``, ``"deg"``,
     ``"rev"``, or ``"motor_rad"`` for the motor shaft).
 
@@ -672,8 +765,12 @@ class TuningResult:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary (MSEs in rad^2)."""
-        return {"gains": self.gains.to_dict(), "mse_rad2": self.mse, "initial_mse_rad2": self.initial_mse,
-                "evaluations": self.evaluations}
+        return {
+            "gains": self.gains.to_dict(),
+            "mse_rad2": self.mse,
+            "initial_mse_rad2": self.initial_mse,
+            "evaluations": self.evaluations,
+        }
 
 
 def tune_pid(
@@ -701,7 +798,9 @@ def tune_pid(
     drive = _resolve(DRIVE_PRESETS, params)
     sp = _resolve(TABLE6_SETPOINTS, setpoint)
     if not isinstance(drive, JointDriveParams) or not isinstance(sp, JointSetpoint):
-        raise ParameterError("tune_pid(params, setpoint): a JointDriveParams (or preset) and a JointSetpoint (or preset)")
+        raise ParameterError(
+            "tune_pid(params, setpoint): a JointDriveParams (or preset) and a JointSetpoint (or preset)"
+        )
     start = _resolve(PID_PRESETS, initial)
     if plant_map is None:
         plant_map = table_pwm_map(motor=drive.motor)

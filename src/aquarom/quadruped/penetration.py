@@ -104,8 +104,14 @@ class PenetrationParams(Params):
     @classmethod
     def from_soil(cls, soil: SoilParams, *, radius: float = TIP_RADIUS, **kw: Any) -> PenetrationParams:
         """The model for a :class:`SoilParams` (m = rho V_P, k, c, mu = mu_kinetic)."""
-        return cls(mass=soil_mass(soil.density, radius), stiffness=soil.stiffness, damping=soil.damping, mu=soil.mu_kinetic,
-                   velocity_threshold=soil.velocity_threshold, **kw)
+        return cls(
+            mass=soil_mass(soil.density, radius),
+            stiffness=soil.stiffness,
+            damping=soil.damping,
+            mu=soil.mu_kinetic,
+            velocity_threshold=soil.velocity_threshold,
+            **kw,
+        )
 
 
 PENETRATION_PRESETS: PresetRegistry[PenetrationParams] = PresetRegistry("penetration model")
@@ -178,20 +184,29 @@ _STIFF_RTOL, _STIFF_ATOL = 1e-10, 1e-18
 
 def _penetration_solver(solver: str | ScipyIVP, rtol: float | None, atol: float | None) -> str | ScipyIVP:
     if rtol is not None or atol is not None:
-        deprecated("simulate_penetration(..., rtol=, atol=)", "solver=ScipyIVP(method=..., rtol=..., atol=...)", stacklevel=5)
+        deprecated(
+            "simulate_penetration(..., rtol=, atol=)", "solver=ScipyIVP(method=..., rtol=..., atol=...)", stacklevel=5
+        )
     if isinstance(solver, ScipyIVP):
         if rtol is not None or atol is not None:
             raise ParameterError("give the tolerances in the ScipyIVP object, not also as rtol=/atol=")
         if solver.method not in _SCIPY_NAMES.values():
-            raise ParameterError(f"solver = ScipyIVP(method={solver.method!r}) is not valid here: the model is stiff, use one of "
-                                 f"{', '.join(_SCIPY_NAMES.values())}")
+            raise ParameterError(
+                f"solver = ScipyIVP(method={solver.method!r}) is not valid here: the model is stiff, use one of "
+                f"{', '.join(_SCIPY_NAMES.values())}"
+            )
         return solver
     if solver == "expm":
         return solver
     if isinstance(solver, str) and solver.lower() in _SCIPY_NAMES:
-        return ScipyIVP(method=_SCIPY_NAMES[solver.lower()], rtol=_STIFF_RTOL if rtol is None else rtol,
-                        atol=_STIFF_ATOL if atol is None else atol)
-    raise ParameterError(f"solver = {solver!r} must be 'expm', one of {', '.join(_SCIPY_NAMES)}, or a ScipyIVP(method=...)")
+        return ScipyIVP(
+            method=_SCIPY_NAMES[solver.lower()],
+            rtol=_STIFF_RTOL if rtol is None else rtol,
+            atol=_STIFF_ATOL if atol is None else atol,
+        )
+    raise ParameterError(
+        f"solver = {solver!r} must be 'expm', one of {', '.join(_SCIPY_NAMES)}, or a ScipyIVP(method=...)"
+    )
 
 
 def simulate_penetration(
@@ -233,14 +248,19 @@ def simulate_penetration(
     x0a = np.asarray(x0, dtype=float)
     names, units = ("u", "v"), ("m", "m/s")
     info: dict[str, Any] = {
-        "model": "quadruped.penetration", "equation": "M.S.D.F., eq. 8 and Fig. 4",
+        "model": "quadruped.penetration",
+        "equation": "M.S.D.F., eq. 8 and Fig. 4",
         "solver": method if isinstance(method, str) else method.describe_solver(),
-        "backend": "compiled" if method == "expm" else "reference", "dt": dt, "duration": duration,
+        "backend": "compiled" if method == "expm" else "reference",
+        "dt": dt,
+        "duration": duration,
         "load": load.to_dict() if isinstance(load, SinusoidalLoad) else repr(load),
     }
     if isinstance(method, str):
         if params.friction == "coulomb":
-            raise ParameterError("solver 'expm' is exact only for the linear model: friction must be 'applied' or 'none'")
+            raise ParameterError(
+                "solver 'expm' is exact only for the linear model: friction must be 'applied' or 'none'"
+            )
         if not isinstance(load, SinusoidalLoad):
             raise ParameterError("solver 'expm' needs a SinusoidalLoad; use 'radau' for a general load function")
         states = _expm_solution(params, load, t, x0a)
@@ -262,11 +282,25 @@ def simulate_penetration(
         try:
             sol = solve_ivp(f, (0.0, t[-1]), x0a, t_eval=t, **kw)
         except Exception as exc:  # pragma: no cover - defensive
-            return SimResult.failed(f"{method.method} raised {exc!r}", state_names=names, state_units=units, params=params,
-                                    info=info, reason=Reason.SOLVER_ERROR)
+            return SimResult.failed(
+                f"{method.method} raised {exc!r}",
+                state_names=names,
+                state_units=units,
+                params=params,
+                info=info,
+                reason=Reason.SOLVER_ERROR,
+            )
         if not sol.success or sol.y.shape[1] != t.size:
-            return SimResult.failed(f"{method.method} failed: {sol.message}", state_names=names, state_units=units,
-                                    t=sol.t, states=sol.y.T, params=params, info=info, reason=Reason.SOLVER_ERROR)
+            return SimResult.failed(
+                f"{method.method} failed: {sol.message}",
+                state_names=names,
+                state_units=units,
+                t=sol.t,
+                states=sol.y.T,
+                params=params,
+                info=info,
+                reason=Reason.SOLVER_ERROR,
+            )
         states = sol.y.T
         info["nfev"] = int(sol.nfev)
     F = np.asarray(load(t), dtype=float)
@@ -277,9 +311,14 @@ def simulate_penetration(
     else:
         ff = np.zeros_like(F)
     return SimResult(
-        t=t, states=states, state_names=names, state_units=units, params=params,
+        t=t,
+        states=states,
+        state_names=names,
+        state_units=units,
+        params=params,
         outputs={"force": F, "friction": ff, "net_force": F - ff},
-        output_units={"force": "N", "friction": "N", "net_force": "N"}, info=info,
+        output_units={"force": "N", "friction": "N", "net_force": "N"},
+        info=info,
     )
 
 
@@ -288,7 +327,9 @@ def steady_velocity_amplitude(params: PenetrationParams, load: SinusoidalLoad) -
     g F_e omega / |k - m omega^2 + i c omega|, g = 1 - mu ('applied') or 1."""
     g = (1.0 - params.mu) if params.friction == "applied" else 1.0
     if params.friction == "coulomb":
-        raise ParameterError("the steady amplitude is closed-form only for the linear model (friction 'applied' or 'none')")
+        raise ParameterError(
+            "the steady amplitude is closed-form only for the linear model (friction 'applied' or 'none')"
+        )
     w = load.frequency
     z = complex(params.stiffness - params.mass * w * w, params.damping * w)
     return abs(g * load.amplitude * w / z)

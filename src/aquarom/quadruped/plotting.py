@@ -54,18 +54,35 @@ def plot_mechanism(geom: LegGeometry, q: ArrayLike | None = None, *, ax: Any = N
     ax.plot([B1[0], E[0]], [B1[1], E[1]], "C1-", lw=3, label=f"couplers L2 = {geom.coupler_length * 1e3:g} mm")
     ax.plot([B2[0], E[0]], [B2[1], E[1]], "C1-", lw=3)
     if geom.foot_length > 0:
-        ax.plot([E[0], P[0]], [E[1], P[1]], "C2-", lw=3, label=f"foot extension L3 = {geom.foot_length * 1e3:g} mm (rigid with coupler {geom.foot_link})")
+        ax.plot(
+            [E[0], P[0]],
+            [E[1], P[1]],
+            "C2-",
+            lw=3,
+            label=f"foot extension L3 = {geom.foot_length * 1e3:g} mm (rigid with coupler {geom.foot_link})",
+        )
         ax.plot([Bk[0], E[0]], [Bk[1], E[1]], "C2:", lw=1)
     ax.add_patch(Circle((float(P[0]), float(P[1])), geom.foot_radius, fill=False, color="C2"))
-    for name, pt, off in (("A1", A1, (-0.03, 0.015)), ("A2", A2, (0.01, 0.015)), ("B1", B1, (-0.04, 0.0)),
-                          ("B2", B2, (0.01, 0.0)), ("E", E, (0.012, 0.0)), ("P (foot)", P, (0.02, -0.01)), ("O", (0, 0), (0.005, 0.012))):
+    for name, pt, off in (
+        ("A1", A1, (-0.03, 0.015)),
+        ("A2", A2, (0.01, 0.015)),
+        ("B1", B1, (-0.04, 0.0)),
+        ("B2", B2, (0.01, 0.0)),
+        ("E", E, (0.012, 0.0)),
+        ("P (foot)", P, (0.02, -0.01)),
+        ("O", (0, 0), (0.005, 0.012)),
+    ):
         ax.plot(*pt, "ko", ms=4)
         ax.annotate(name, (pt[0] + off[0], pt[1] + off[1]))
     for i, A in enumerate((A1, A2)):
         r = 0.045
         ang = np.linspace(0, float(np.asarray(q)[i]), 30)
         ax.plot(A[0] + r * np.cos(ang), A[1] + r * np.sin(ang), "C0-", lw=0.8)
-        ax.annotate(f"q{i + 1} = {math.degrees(float(np.asarray(q)[i])):.1f} deg", (A[0] - 0.02 + 0.02 * i, A[1] + 0.05 * (1 if i else 1.3)), fontsize=8)
+        ax.annotate(
+            f"q{i + 1} = {math.degrees(float(np.asarray(q)[i])):.1f} deg",
+            (A[0] - 0.02 + 0.02 * i, A[1] + 0.05 * (1 if i else 1.3)),
+            fontsize=8,
+        )
     ax.annotate("", xy=(0.08, 0), xytext=(0, 0), arrowprops=dict(arrowstyle="->"))
     ax.annotate("", xy=(0, 0.08), xytext=(0, 0), arrowprops=dict(arrowstyle="->"))
     ax.annotate("x", (0.085, -0.01))
@@ -79,8 +96,9 @@ def plot_mechanism(geom: LegGeometry, q: ArrayLike | None = None, *, ax: Any = N
     return ax.figure
 
 
-def plot_workspace(ws: Workspace, *, targets: Mapping[str, ArrayLike] | None = None, ax: Any = None,
-                   title: str | None = None) -> Any:
+def plot_workspace(
+    ws: Workspace, *, targets: Mapping[str, ArrayLike] | None = None, ax: Any = None, title: str | None = None
+) -> Any:
     """Reachable foot positions, serial and parallel singular curves, optional marked targets."""
     if ax is None:
         _, ax = subplots(figsize=(6.5, 6))
@@ -89,13 +107,21 @@ def plot_workspace(ws: Workspace, *, targets: Mapping[str, ArrayLike] | None = N
     if ws.serial_points.size:
         ax.scatter(ws.serial_points[:, 0], ws.serial_points[:, 1], s=4, c="C3", label="serial singularities (boundary)")
     if ws.parallel_points.size:
-        ax.scatter(ws.parallel_points[:, 0], ws.parallel_points[:, 1], s=4, c="C0", label="parallel singularities (couplers aligned)")
+        ax.scatter(
+            ws.parallel_points[:, 0],
+            ws.parallel_points[:, 1],
+            s=4,
+            c="C0",
+            label="parallel singularities (couplers aligned)",
+        )
     A = ws.geom.joints
     ax.plot(A[:, 0], A[:, 1], "k-", lw=3)
     ax.plot(A[:, 0], A[:, 1], "ks")
     for i, (name, p) in enumerate((targets or {}).items()):
         p = np.asarray(p, dtype=float).reshape(-1, 2)
-        ax.plot(p[:, 0], p[:, 1], ["C2*", "C4x", "C1+", "C5o"][i % 4] + ("-" if p.shape[0] > 2 else ""), ms=8, label=name)
+        ax.plot(
+            p[:, 0], p[:, 1], ["C2*", "C4x", "C1+", "C5o"][i % 4] + ("-" if p.shape[0] > 2 else ""), ms=8, label=name
+        )
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
@@ -135,8 +161,13 @@ def plot_penetration(result: SimResult, *, title: str | None = None) -> Any:
     return fig
 
 
-def plot_pwm_maps(maps: Mapping[str, Any], *, table: MotorTable | None = None, motor: MotorParams | None = None,
-                  title: str | None = None) -> Any:
+def plot_pwm_maps(
+    maps: Mapping[str, Any],
+    *,
+    table: MotorTable | None = None,
+    motor: MotorParams | None = None,
+    title: str | None = None,
+) -> Any:
     """rpm -> PWM of several maps over the ESC window, with the table points (Fig. 13)."""
     fig, axs = subplots(1, 2, figsize=(11, 4.5))
     for i, (name, m) in enumerate(maps.items()):
@@ -159,7 +190,13 @@ def plot_pwm_maps(maps: Mapping[str, Any], *, table: MotorTable | None = None, m
             a.plot(table.rpm_signed, table.pwm_us, "ks", label="Table 4")
     if motor is not None:
         for a in axs:
-            a.axhspan(motor.pwm_neutral_us - motor.dead_band_us, motor.pwm_neutral_us + motor.dead_band_us, color="C3", alpha=0.15, label="ESC dead band")
+            a.axhspan(
+                motor.pwm_neutral_us - motor.dead_band_us,
+                motor.pwm_neutral_us + motor.dead_band_us,
+                color="C3",
+                alpha=0.15,
+                label="ESC dead band",
+            )
     axs[0].set_title("over the ESC window")
     axs[1].set_title("near zero speed")
     for a in axs:
@@ -191,15 +228,24 @@ def plot_tracking(results: Mapping[str, SimResult], *, title: str | None = None)
     return fig
 
 
-def plot_envelope(torque: ArrayLike, speed: ArrayLike, output_torque: float, output_speed: float, *,
-                  labels: Sequence[str] = ("joint",), title: str | None = None) -> Any:
+def plot_envelope(
+    torque: ArrayLike,
+    speed: ArrayLike,
+    output_torque: float,
+    output_speed: float,
+    *,
+    labels: Sequence[str] = ("joint",),
+    title: str | None = None,
+) -> Any:
     """Torque-speed samples against the geared motor's rated rectangle."""
     fig, ax = subplots(figsize=(6, 4.5))
     torque = np.atleast_2d(torque)
     speed = np.atleast_2d(speed)
     for i in range(torque.shape[0]):
         ax.plot(np.abs(speed[i]), np.abs(torque[i]), f"C{i}.", ms=3, label=labels[i] if i < len(labels) else None)
-    ax.plot([0, output_speed, output_speed], [output_torque, output_torque, 0], "k-", label="geared motor (rated point)")
+    ax.plot(
+        [0, output_speed, output_speed], [output_torque, output_torque, 0], "k-", label="geared motor (rated point)"
+    )
     ax.set_xlabel("|joint speed| [rad/s]")
     ax.set_ylabel("|joint torque| [N m]")
     ax.grid(alpha=0.3)

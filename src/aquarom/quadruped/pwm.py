@@ -34,7 +34,16 @@ __all__ = [
 
 #: eq. 9: p1 ... p10 (highest power first), x in rpm, P in us
 PAPER_PWM_COEFFICIENTS = (
-    -4.873e-31, -5.102e-28, 4.09e-23, 1.817e-20, -9.129e-16, -3.2e-13, 8.641e-09, 1.638e-06, 0.0662, 1501.0,
+    -4.873e-31,
+    -5.102e-28,
+    4.09e-23,
+    1.817e-20,
+    -9.129e-16,
+    -3.2e-13,
+    8.641e-09,
+    1.638e-06,
+    0.0662,
+    1501.0,
 )
 
 
@@ -100,8 +109,14 @@ class PolynomialPWMMap:
 
     def describe(self) -> dict[str, Any]:
         lo, hi = self.speed_range()
-        return {"kind": "polynomial", "degree": len(self.coefficients) - 1, "coefficients": list(self.coefficients),
-                "pwm_at_0_rpm": float(self.poly(0.0)), "speed_range_rpm": [lo / RPM, hi / RPM], "monotone": self.is_monotone()}
+        return {
+            "kind": "polynomial",
+            "degree": len(self.coefficients) - 1,
+            "coefficients": list(self.coefficients),
+            "pwm_at_0_rpm": float(self.poly(0.0)),
+            "speed_range_rpm": [lo / RPM, hi / RPM],
+            "monotone": self.is_monotone(),
+        }
 
 
 @dataclass(frozen=True)
@@ -232,12 +247,20 @@ class TablePWMMap:
 
     def describe(self) -> dict[str, Any]:
         lo, hi = self.speed_range()
-        return {"kind": "table (monotone PCHIP with dead band)", "source": self.table.source, "rows": int(self.table.pwm_us.size),
-                "dead_band_us": self.motor.dead_band_us, "neutral_us": self.motor.pwm_neutral_us,
-                "speed_range_rpm": [lo / RPM, hi / RPM], "extrapolate": self.extrapolate}
+        return {
+            "kind": "table (monotone PCHIP with dead band)",
+            "source": self.table.source,
+            "rows": int(self.table.pwm_us.size),
+            "dead_band_us": self.motor.dead_band_us,
+            "neutral_us": self.motor.pwm_neutral_us,
+            "speed_range_rpm": [lo / RPM, hi / RPM],
+            "extrapolate": self.extrapolate,
+        }
 
 
-def table_pwm_map(table: MotorTable | None = None, motor: MotorParams | None = None, *, extrapolate: bool = False) -> TablePWMMap:
+def table_pwm_map(
+    table: MotorTable | None = None, motor: MotorParams | None = None, *, extrapolate: bool = False
+) -> TablePWMMap:
     """The fitted map for a motor table (default: the paper's Table 4 and its motor preset)."""
     table = bluerobotics_table4() if table is None else table
     motor = MotorParams.from_table(table) if motor is None else motor

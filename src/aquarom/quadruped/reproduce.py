@@ -79,8 +79,7 @@ def _symmetric_points() -> tuple[fb.LegGeometry, np.ndarray]:
 
 
 def _table3_home(ctx: Context) -> SimResult:
-    return ctx.memo("quadruped:r_home",
-                    lambda: gt.joint_trajectory(fb.PAPER_LEG, gt.TRAJECTORY_PRESETS["table3-home"]))
+    return ctx.memo("quadruped:r_home", lambda: gt.joint_trajectory(fb.PAPER_LEG, gt.TRAJECTORY_PRESETS["table3-home"]))
 
 
 def _walk(ctx: Context) -> tuple[SimResult, np.ndarray]:
@@ -123,10 +122,15 @@ def _joint_runs(ctx: Context) -> tuple[dict[str, SimResult], dict[str, dict[str,
             sp = jt.TABLE6_SETPOINTS[j]
             g = jt.PID_PRESETS[f"paper-{j}"]
             runs[j] = jt.simulate_joint(jt.PAPER_DRIVE, sp, gains=g, cycles=cycles, command_map=poly).raise_for_status()
-            runs[j + "_table"] = jt.simulate_joint(jt.PAPER_DRIVE, sp, gains=g, cycles=cycles,
-                                                   command_map=pw.table_pwm_map()).raise_for_status()
+            runs[j + "_table"] = jt.simulate_joint(
+                jt.PAPER_DRIVE, sp, gains=g, cycles=cycles, command_map=pw.table_pwm_map()
+            ).raise_for_status()
             runs[j + "_nodb"] = jt.simulate_joint(
-                no_dead_band, sp, gains=g, cycles=cycles, command_map=poly,
+                no_dead_band,
+                sp,
+                gains=g,
+                cycles=cycles,
+                command_map=poly,
                 plant_map=pw.table_pwm_map(motor=motor.replace(dead_band_us=0.0)),
             ).raise_for_status()
             mses[j] = {u: jt.tracking_mse(runs[j], unit=u) for u in ("rad", "rev", "deg", "motor_rad")}
@@ -170,11 +174,14 @@ def leg_links_close(ctx: Context) -> Claim:
     geom, ws = fb.PAPER_LEG, _workspace(ctx)
     b = ws.bounds()
     return compare_exact(
-        "quadruped.leg.links_close", paper=PAPER, where="section 2.1",
+        "quadruped.leg.links_close",
+        paper=PAPER,
+        where="section 2.1",
         claim="the 5R leg with L1 = L2 = 150 mm and L_B = 380 mm closes (both chains reach a common distal joint E)",
-        paper_value=True, our_value=bool(2 * (geom.crank_length + geom.coupler_length) > geom.base_length),
+        paper_value=True,
+        our_value=bool(2 * (geom.crank_length + geom.coupler_length) > geom.base_length),
         note=f"reach of each chain 0.30 m, half base 0.19 m; the foot workspace spans x {b['x_min']:.3f}..{b['x_max']:.3f} m, "
-             f"y {b['y_min']:.3f}..{b['y_max']:.3f} m, area {ws.area():.4f} m^2",
+        f"y {b['y_min']:.3f}..{b['y_max']:.3f} m, area {ws.area():.4f} m^2",
     )
 
 
@@ -186,13 +193,18 @@ def eq3_6_corrected(ctx: Context) -> Claim:
     corr = fb.paper_printed_ik(pts[:, 0], pts[:, 1], sym, variant="corrected")
     dev = float(np.max(np.abs(np.angle(np.exp(1j * (corr["Q"] - fb.to_paper_angles(qs)))))))
     return compare_number(
-        "quadruped.eq3_6.corrected_match_ik", paper=PAPER, where="eqs. 3-6",
+        "quadruped.eq3_6.corrected_match_ik",
+        paper=PAPER,
+        where="eqs. 3-6",
         claim="eqs. 3-6 with '2 +' read as '2 L1', atan as atan2 and 180 as pi are the inverse kinematics of the five-bar's "
-              "distal joint E (max deviation from our derivation over the workspace)",
-        paper_value=0.0, our_value=dev, unit="rad", abs=1e-9,
+        "distal joint E (max deviation from our derivation over the workspace)",
+        paper_value=0.0,
+        our_value=dev,
+        unit="rad",
+        abs=1e-9,
         why_tolerance="round-off: two closed forms of the same law of cosines",
         note=f"over {pts.shape[0]} workspace points; the paper's Q_i are our q_i measured clockwise (Q = -q mod 2 pi), "
-             "and the '+' in Q1 = -beta1 - alpha1 selects the knees-in working mode",
+        "and the '+' in Q1 = -beta1 - alpha1 selects the knees-in working mode",
     )
 
 
@@ -206,13 +218,19 @@ def eq3_typo(ctx: Context) -> Claim:
     arg_true = (L1**2 + d2 - L2**2) / (2 * L1 * np.sqrt(d2))
     alpha_err = float(np.max(np.abs(np.arccos(arg_printed) - np.arccos(arg_true))))
     return inconsistent(
-        "quadruped.eq3.typo", paper=PAPER, where="eq. 3",
+        "quadruped.eq3.typo",
+        paper=PAPER,
+        where="eq. 3",
         claim="alpha_i = acos((L1^2 + d^2 - L2^2) / (2 + L1 d)) as printed",
-        paper_value="denominator 2 + L1 d", our_value=_f(alpha_err), unit="rad",
-        explanation=(f"the law of cosines needs 2 L1 d; with '2 +' the acos argument stays below {float(arg_printed.max()):.3f} "
-                     f"for every reachable point, so the printed formula always returns an angle, but it is wrong by up to "
-                     f"{alpha_err:.3f} rad ({alpha_err / DEG:.1f} deg) over the workspace; eq. 4 also needs atan2 "
-                     "(plain atan puts E in the wrong quadrant wherever L0 +- E_x < 0) and eq. 6 adds 180 (degrees) to angles in rad"),
+        paper_value="denominator 2 + L1 d",
+        our_value=_f(alpha_err),
+        unit="rad",
+        explanation=(
+            f"the law of cosines needs 2 L1 d; with '2 +' the acos argument stays below {float(arg_printed.max()):.3f} "
+            f"for every reachable point, so the printed formula always returns an angle, but it is wrong by up to "
+            f"{alpha_err:.3f} rad ({alpha_err / DEG:.1f} deg) over the workspace; eq. 4 also needs atan2 "
+            "(plain atan puts E in the wrong quadrant wherever L0 +- E_x < 0) and eq. 6 adds 180 (degrees) to angles in rad"
+        ),
         details={"max_alpha_error_rad": alpha_err, "max_printed_acos_argument": float(arg_printed.max())},
     )
 
@@ -226,15 +244,21 @@ def eq1_2_unreachable(ctx: Context) -> Claim:
     dA1 = float(np.linalg.norm(E - geom.joints[0]))
     dA2 = float(np.linalg.norm(E - geom.joints[1]))
     return inconsistent(
-        "quadruped.eq1_2.E_unreachable", paper=PAPER, where="eqs. 1-2, Table 3",
+        "quadruped.eq1_2.E_unreachable",
+        paper=PAPER,
+        where="eqs. 1-2, Table 3",
         claim="E_x = -0.7 x + 0.517 L3, E_y = -0.7 y - 0.85 L3 gives the distal joint E for the Table 3 foot targets",
-        paper_value="E on both chains", our_value=_f(dA1), unit="m",
-        explanation=(f"at Table 3's bias (x, y) = (-0.68, -1.2) mm eqs. 1-2 give E = ({E[0]:.4f}, {E[1]:.4f}) m, "
-                     f"{dA1:.4f} m from A1 = (-L_B/2, 0), beyond the chain's reach L1 + L2 = 0.30 m (and {dA2:.4f} m from A2); "
-                     "the affine map is not length-preserving (|E - P| changes with P), so it cannot describe a rigid foot "
-                     "link of length L3; (0.517, 0.85) is nearly a unit vector (norm 0.995): L3 times a fixed direction, "
-                     "a linearisation around one pose at best. The printed eq. 3 hides this: its '2 +' keeps the acos "
-                     f"argument in range ({float(e_pr['alpha'][0]):.3f} rad for alpha_1)"),
+        paper_value="E on both chains",
+        our_value=_f(dA1),
+        unit="m",
+        explanation=(
+            f"at Table 3's bias (x, y) = (-0.68, -1.2) mm eqs. 1-2 give E = ({E[0]:.4f}, {E[1]:.4f}) m, "
+            f"{dA1:.4f} m from A1 = (-L_B/2, 0), beyond the chain's reach L1 + L2 = 0.30 m (and {dA2:.4f} m from A2); "
+            "the affine map is not length-preserving (|E - P| changes with P), so it cannot describe a rigid foot "
+            "link of length L3; (0.517, 0.85) is nearly a unit vector (norm 0.995): L3 times a fixed direction, "
+            "a linearisation around one pose at best. The printed eq. 3 hides this: its '2 +' keeps the acos "
+            f"argument in range ({float(e_pr['alpha'][0]):.3f} rad for alpha_1)"
+        ),
         details={"E_m": E.tolist(), "dist_A1_m": dA1, "dist_A2_m": dA2, "printed_Q": np.asarray(e_pr["Q"]).tolist()},
     )
 
@@ -251,17 +275,25 @@ def table3_in_workspace(ctx: Context) -> Claim:
     sym_ok = bool(fb.reachable(sym, t3pts).all())
     sym_knee = fb.leg_pose(sym, fb.inverse_kinematics(sym, t3.position(0.0))).B1 if sym_ok else None
     return compare_exact(
-        "quadruped.table3.in_workspace", paper=PAPER, where="Table 3, section 4.1",
+        "quadruped.table3.in_workspace",
+        paper=PAPER,
+        where="Table 3, section 4.1",
         claim="the Table 3 foot signals about the base origin O stay inside the workspace, away from singular positions",
-        paper_value=True, our_value=bool(reach.all()),
-        if_differs=(f"{int((~reach).sum())} of {reach.size} samples are unreachable: the targets lie within 1.3 mm of O, the "
-                    f"middle of the base link, which the foot of the paper leg (foot {geom.foot_length * 1e3:g} mm beyond E) never "
-                    f"reaches (nearest reachable point ({near[0]:.3f}, {near[1]:.3f}) m, "
-                    f"{np.linalg.norm(near - t3.position(0.0)):.3f} m away). With the foot at E (symmetric five-bar) they "
-                    + (f"are reachable, but only with E on the base line and the knees raised {sym_knee[1] * 1e3:.0f} mm above it"
-                       if sym_knee is not None else "are unreachable too")
-                    + f". We run Table 3's signals about our home stance point ({home[0]:.3f}, {home[1]:.3f}) m instead "
-                      "(preset table3-home)"),
+        paper_value=True,
+        our_value=bool(reach.all()),
+        if_differs=(
+            f"{int((~reach).sum())} of {reach.size} samples are unreachable: the targets lie within 1.3 mm of O, the "
+            f"middle of the base link, which the foot of the paper leg (foot {geom.foot_length * 1e3:g} mm beyond E) never "
+            f"reaches (nearest reachable point ({near[0]:.3f}, {near[1]:.3f}) m, "
+            f"{np.linalg.norm(near - t3.position(0.0)):.3f} m away). With the foot at E (symmetric five-bar) they "
+            + (
+                f"are reachable, but only with E on the base line and the knees raised {sym_knee[1] * 1e3:.0f} mm above it"
+                if sym_knee is not None
+                else "are unreachable too"
+            )
+            + f". We run Table 3's signals about our home stance point ({home[0]:.3f}, {home[1]:.3f}) m instead "
+            "(preset table3-home)"
+        ),
         details={"home_m": home.tolist(), "nearest_m": near.tolist(), "reachable_with_foot_at_E": sym_ok},
     )
 
@@ -271,13 +303,20 @@ def table3_speed(ctx: Context) -> Claim:
     t3 = gt.TABLE3
     v_impl = gt.implied_speed(t3)
     return compare_number(
-        "quadruped.table3.speed", paper=PAPER, where="section 4.1",
+        "quadruped.table3.speed",
+        paper=PAPER,
+        where="section 4.1",
         claim="the Table 3 signals (4 rad/s) give the dog-like gait at V = 0.2 m/s",
-        paper_value=0.2, our_value=v_impl, unit="m/s", rel=0.25,
+        paper_value=0.2,
+        our_value=v_impl,
+        unit="m/s",
+        rel=0.25,
         why_tolerance="the walking speed of a multibody gait; a no-slip stance gives stride/period to within the duty-factor effect",
-        if_differs=(f"the x amplitude 0.42 mm gives a stride of {gt.stride_length(t3) * 1e3:.2f} mm per {t3.period:.3f} s cycle, "
-                    f"{v_impl:.3g} m/s without slip ({0.2 / v_impl:.0f} x short of 0.2 m/s); 0.2 m/s at 4 rad/s needs a "
-                    f"{0.2 * t3.period * 1e3 / 2:.0f} mm x amplitude. Issue #6 (the multibody robot) measures the body speed"),
+        if_differs=(
+            f"the x amplitude 0.42 mm gives a stride of {gt.stride_length(t3) * 1e3:.2f} mm per {t3.period:.3f} s cycle, "
+            f"{v_impl:.3g} m/s without slip ({0.2 / v_impl:.0f} x short of 0.2 m/s); 0.2 m/s at 4 rad/s needs a "
+            f"{0.2 * t3.period * 1e3 / 2:.0f} mm x amplitude. Issue #6 (the multibody robot) measures the body speed"
+        ),
     )
 
 
@@ -306,24 +345,40 @@ def fig8d_omega2(ctx: Context) -> Claim:
         lo, hi = (mid, hi) if ok else (lo, mid)
     scale = 0.5 * (lo + hi)
     return compare_number(
-        "quadruped.fig8d.omega2", paper=PAPER, where="Fig. 8d, section 4.2.1",
+        "quadruped.fig8d.omega2",
+        paper=PAPER,
+        where="Fig. 8d, section 4.2.1",
         claim="maximum amplitude of the joint speed omega_2 along the Table 3 foot trajectory",
-        paper_value=0.4524, our_value=w2_amp, unit="rad/s", rel=0.1,
+        paper_value=0.4524,
+        our_value=w2_amp,
+        unit="rad/s",
+        rel=0.1,
         why_tolerance="read from the paper's text (4 digits); 10 % covers differences in the leg geometry the paper does not give",
-        if_differs=(f"with Table 3's sub-millimetre amplitudes about our home point the joints move by "
-                    f"{0.5 * np.ptp(r_home.states[:, 1]) / DEG:.3f} deg and omega_2 peaks at {w2_amp:.4f} rad/s; Fig. 8d's "
-                    f"0.4524 rad/s needs the amplitudes scaled by {scale:.1f} (with the same biases) -- not a power of ten, "
-                    "so not a plain mm/m slip: the foot signals behind Fig. 8 are not those of Table 3 (or the mechanism differs)"),
-        details={"scale_for_fig8d": scale, "q_amplitude_deg": (0.5 * np.degrees(np.ptp(r_home.states, axis=0))).tolist()},
+        if_differs=(
+            f"with Table 3's sub-millimetre amplitudes about our home point the joints move by "
+            f"{0.5 * np.ptp(r_home.states[:, 1]) / DEG:.3f} deg and omega_2 peaks at {w2_amp:.4f} rad/s; Fig. 8d's "
+            f"0.4524 rad/s needs the amplitudes scaled by {scale:.1f} (with the same biases) -- not a power of ten, "
+            "so not a plain mm/m slip: the foot signals behind Fig. 8 are not those of Table 3 (or the mechanism differs)"
+        ),
+        details={
+            "scale_for_fig8d": scale,
+            "q_amplitude_deg": (0.5 * np.degrees(np.ptp(r_home.states, axis=0))).tolist(),
+        },
     )
 
 
 @CLAIMS.add("quadruped.fig8d.omega2_rpm")
 def fig8d_omega2_rpm(ctx: Context) -> Claim:
     return compare_number(
-        "quadruped.fig8d.omega2_rpm", paper=PAPER, where="section 4.2.1",
-        claim="omega_2 = 0.4524 rad/s is 4.32 rpm", paper_value=4.32, our_value=0.4524 * 60 / (2 * math.pi), unit="rpm",
-        rel=0.001, why_tolerance="unit conversion; the paper gives 3 digits",
+        "quadruped.fig8d.omega2_rpm",
+        paper=PAPER,
+        where="section 4.2.1",
+        claim="omega_2 = 0.4524 rad/s is 4.32 rpm",
+        paper_value=4.32,
+        our_value=0.4524 * 60 / (2 * math.pi),
+        unit="rpm",
+        rel=0.001,
+        why_tolerance="unit conversion; the paper gives 3 digits",
     )
 
 
@@ -334,13 +389,21 @@ def fig9_static_below_peak(ctx: Context) -> Claim:
     _, tau_walk = _walk(ctx)
     tau_home = fb.joint_torques(geom, fb.inverse_kinematics(geom, _home(ctx)), [0.0, -W_LEG])
     return compare_range(
-        "quadruped.fig9.static_below_peak", paper=PAPER, where="Fig. 9b, section 4.2.2",
+        "quadruped.fig9.static_below_peak",
+        paper=PAPER,
+        where="Fig. 9b, section 4.2.2",
         claim="the design torque T_Q2 = 16.02 N m (multibody peak) covers the static torque of one leg carrying W_leg = 47.175 N",
-        paper_value=16.02, our_value=float(np.max(np.abs(tau_walk[:, 1]))), unit="N m", low=0.0, high=16.02,
+        paper_value=16.02,
+        our_value=float(np.max(np.abs(tau_walk[:, 1]))),
+        unit="N m",
+        low=0.0,
+        high=16.02,
         why_tolerance="a dynamic peak must exceed the static stance torque of the same leg",
-        note=(f"static tau = J^T F with F = (0, -W_leg): at home ({tau_home[0]:.2f}, {tau_home[1]:.2f}) N m; over the walk-demo "
-              f"stance up to ({np.max(np.abs(tau_walk[:, 0])):.2f}, {np.max(np.abs(tau_walk[:, 1])):.2f}) N m. Q2 carries the larger "
-              "static torque with the foot on coupler 1 -- the reason we put it there (the paper sizes the gearbox on Q2)"),
+        note=(
+            f"static tau = J^T F with F = (0, -W_leg): at home ({tau_home[0]:.2f}, {tau_home[1]:.2f}) N m; over the walk-demo "
+            f"stance up to ({np.max(np.abs(tau_walk[:, 0])):.2f}, {np.max(np.abs(tau_walk[:, 1])):.2f}) N m. Q2 carries the larger "
+            "static torque with the foot on coupler 1 -- the reason we put it there (the paper sizes the gearbox on Q2)"
+        ),
         if_differs="the static stance torque alone exceeds the published dynamic peak",
     )
 
@@ -355,8 +418,15 @@ def _ik_row(geom: fb.LegGeometry, p: Any) -> list[Any]:
         Ed: Any = [round(float(v), 4) for v in fb.leg_pose(geom, q).E]
     else:
         qd = Qd = Ed = "unreachable"
-    return [[round(float(v), 5) for v in p], [round(float(v), 4) for v in np.asarray(pr["E"])],
-            [round(float(v), 3) for v in np.asarray(pr["Q"])], ok, Ed, qd, Qd]
+    return [
+        [round(float(v), 5) for v in p],
+        [round(float(v), 4) for v in np.asarray(pr["E"])],
+        [round(float(v), 3) for v in np.asarray(pr["Q"])],
+        ok,
+        Ed,
+        qd,
+        Qd,
+    ]
 
 
 @CLAIMS.material
@@ -368,21 +438,46 @@ def leg_material(ctx: Context) -> None:
     walk = gt.TRAJECTORY_PRESETS["walk-demo"]
     ctx.add_table(
         "printed eqs. 1-6 vs our derivation",
-        ["foot target (x, y) [m]", "printed E (eqs. 1-2) [m]", "printed Q (rad, Q2 with '+180')", "ours: reachable",
-         "ours E [m]", "ours q [deg]", "ours Q = -q [deg]"],
+        [
+            "foot target (x, y) [m]",
+            "printed E (eqs. 1-2) [m]",
+            "printed Q (rad, Q2 with '+180')",
+            "ours: reachable",
+            "ours E [m]",
+            "ours q [deg]",
+            "ours Q = -q [deg]",
+        ],
         [_ik_row(geom, p) for p in ([-6.8e-4, -1.2e-3], home.tolist(), (home + [0.04, 0.03]).tolist(), [0.2, -0.3])],
     )
-    ctx.add_figure(plot_mechanism(geom), "quadruped_mechanism",
-                   "Derived 5R leg (paper preset): A1 = (-L_B/2, 0), A2 = (L_B/2, 0), cranks L1, couplers L2 meeting at E, foot P on coupler 1 "
-                   "produced by L3; q_i from +x counter-clockwise; the paper's Q_i = -q_i.")
-    ctx.add_figure(plot_workspace(ws, targets={"home stance point": home, "Table 3 about O": t3pts,
-                                               "walk-demo path": walk.position(np.linspace(0, 1.571, 60))}),
-                   "quadruped_workspace", "Foot workspace with its serial (boundary) and parallel (couplers aligned) singular curves; "
-                   "Table 3's targets about O lie outside.")
-    ctx.add_figure(plot_joint_trajectory(r_walk, title="walk-demo (80 mm stride about home, 4 rad/s)"), "quadruped_fig8_walk",
-                   "Joint angles and speeds along our walk-demo trajectory (cf. Fig. 8).")
-    ctx.add_figure(plot_joint_trajectory(_table3_home(ctx), title="Table 3 signals about the home point"), "quadruped_fig8_table3",
-                   "Joint angles and speeds along Table 3's signals about our home point: sub-degree motion.")
+    ctx.add_figure(
+        plot_mechanism(geom),
+        "quadruped_mechanism",
+        "Derived 5R leg (paper preset): A1 = (-L_B/2, 0), A2 = (L_B/2, 0), cranks L1, couplers L2 meeting at E, foot P on coupler 1 "
+        "produced by L3; q_i from +x counter-clockwise; the paper's Q_i = -q_i.",
+    )
+    ctx.add_figure(
+        plot_workspace(
+            ws,
+            targets={
+                "home stance point": home,
+                "Table 3 about O": t3pts,
+                "walk-demo path": walk.position(np.linspace(0, 1.571, 60)),
+            },
+        ),
+        "quadruped_workspace",
+        "Foot workspace with its serial (boundary) and parallel (couplers aligned) singular curves; "
+        "Table 3's targets about O lie outside.",
+    )
+    ctx.add_figure(
+        plot_joint_trajectory(r_walk, title="walk-demo (80 mm stride about home, 4 rad/s)"),
+        "quadruped_fig8_walk",
+        "Joint angles and speeds along our walk-demo trajectory (cf. Fig. 8).",
+    )
+    ctx.add_figure(
+        plot_joint_trajectory(_table3_home(ctx), title="Table 3 signals about the home point"),
+        "quadruped_fig8_table3",
+        "Joint angles and speeds along Table 3's signals about our home point: sub-degree motion.",
+    )
 
 
 # -----------------------------------------------------------------------------
@@ -391,8 +486,15 @@ def leg_material(ctx: Context) -> None:
 @CLAIMS.add("quadruped.eq7.f_limit")
 def eq7_f_limit(ctx: Context) -> Claim:
     return compare_number(
-        "quadruped.eq7.f_limit", paper=PAPER, where="eq. 7, section 3", claim="F_limit = A_tip P_c",
-        paper_value=26.2, our_value=so.FIRM_MUD.bearing_limit(), unit="N", rel=0.005, why_tolerance="the paper rounds to 3 digits",
+        "quadruped.eq7.f_limit",
+        paper=PAPER,
+        where="eq. 7, section 3",
+        claim="F_limit = A_tip P_c",
+        paper_value=26.2,
+        our_value=so.FIRM_MUD.bearing_limit(),
+        unit="N",
+        rel=0.005,
+        why_tolerance="the paper rounds to 3 digits",
     )
 
 
@@ -400,9 +502,13 @@ def eq7_f_limit(ctx: Context) -> Claim:
 def eq7_load_exceeds_limit(ctx: Context) -> Claim:
     flim = so.FIRM_MUD.bearing_limit()
     return compare_exact(
-        "quadruped.eq7.load_exceeds_limit", paper=PAPER, where="section 3.1",
-        claim="one leg's load F(t) = W_leg + F_e sin exceeds F_limit, so the soil deforms", paper_value=True,
-        our_value=bool(W_LEG - 1.0 > flim), note=f"W_leg - F_e = {W_LEG - 1:.2f} N > {flim:.2f} N at every instant "
+        "quadruped.eq7.load_exceeds_limit",
+        paper=PAPER,
+        where="section 3.1",
+        claim="one leg's load F(t) = W_leg + F_e sin exceeds F_limit, so the soil deforms",
+        paper_value=True,
+        our_value=bool(W_LEG - 1.0 > flim),
+        note=f"W_leg - F_e = {W_LEG - 1:.2f} N > {flim:.2f} N at every instant "
         f"({(W_LEG - 1) / flim:.2f} x); check_bearing warns (PhysicalLimitWarning)",
     )
 
@@ -410,8 +516,14 @@ def eq7_load_exceeds_limit(ctx: Context) -> Claim:
 @CLAIMS.add("quadruped.sec3.tip_area")
 def sec3_tip_area(ctx: Context) -> Claim:
     return compare_number(
-        "quadruped.sec3.tip_area", paper=PAPER, where="section 3", claim="A_tip = 7.6e-4 m^2 'from its geometry'",
-        paper_value=7.6e-4, our_value=math.pi * (so.TIP_RADIUS / 2) ** 2, unit="m^2", rel=0.01,
+        "quadruped.sec3.tip_area",
+        paper=PAPER,
+        where="section 3",
+        claim="A_tip = 7.6e-4 m^2 'from its geometry'",
+        paper_value=7.6e-4,
+        our_value=math.pi * (so.TIP_RADIUS / 2) ** 2,
+        unit="m^2",
+        rel=0.01,
         why_tolerance="the paper gives 2 digits",
         note="our reading: the circle of radius R/2 = 15.5 mm (the plane depth R/2 of section 3.2), pi (R/2)^2",
     )
@@ -420,8 +532,14 @@ def sec3_tip_area(ctx: Context) -> Claim:
 @CLAIMS.add("quadruped.sec31.volume")
 def sec31_volume(ctx: Context) -> Claim:
     return compare_number(
-        "quadruped.sec31.volume", paper=PAPER, where="section 3.1", claim="V_P = 2R x 2R x R for R = 0.031 m",
-        paper_value=1.2e-4, our_value=pen.penetration_volume(), unit="m^3", rel=0.01,
+        "quadruped.sec31.volume",
+        paper=PAPER,
+        where="section 3.1",
+        claim="V_P = 2R x 2R x R for R = 0.031 m",
+        paper_value=1.2e-4,
+        our_value=pen.penetration_volume(),
+        unit="m^3",
+        rel=0.01,
         why_tolerance="the paper gives 2 digits (0.00012)",
     )
 
@@ -430,8 +548,14 @@ def sec31_volume(ctx: Context) -> Claim:
 def sec31_mud_mass(ctx: Context) -> Claim:
     m_mud = pen.soil_mass(1580.0)
     return compare_number(
-        "quadruped.sec31.mud_mass", paper=PAPER, where="section 3.1", claim="firm-mud mass m = rho V_P",
-        paper_value=0.1896, our_value=m_mud, unit="kg", rel=0.01,
+        "quadruped.sec31.mud_mass",
+        paper=PAPER,
+        where="section 3.1",
+        claim="firm-mud mass m = rho V_P",
+        paper_value=0.1896,
+        our_value=m_mud,
+        unit="kg",
+        rel=0.01,
         why_tolerance="the paper multiplies the rounded V_P = 0.00012 m^3 (1580 x 0.00012 = 0.1896); the exact 4R^3 is 0.7 % smaller",
         note=f"1580 kg/m^3 x 4 (0.031 m)^3 = {m_mud:.5f} kg; with V_P rounded to 1.2e-4 m^3: 0.1896 kg",
     )
@@ -440,8 +564,15 @@ def sec31_mud_mass(ctx: Context) -> Claim:
 @CLAIMS.add("quadruped.sec32.stiffness")
 def sec32_stiffness(ctx: Context) -> Claim:
     return compare_number(
-        "quadruped.sec32.stiffness", paper=PAPER, where="section 3.2", claim="k = (k/l) R = 20 N/m^2 x 0.031 m",
-        paper_value=0.62, our_value=20.0 * 0.031, unit="N/m", rel=1e-6, why_tolerance="arithmetic",
+        "quadruped.sec32.stiffness",
+        paper=PAPER,
+        where="section 3.2",
+        claim="k = (k/l) R = 20 N/m^2 x 0.031 m",
+        paper_value=0.62,
+        our_value=20.0 * 0.031,
+        unit="N/m",
+        rel=1e-6,
+        why_tolerance="arithmetic",
     )
 
 
@@ -449,12 +580,19 @@ def sec32_stiffness(ctx: Context) -> Claim:
 def sec32_static_penetration(ctx: Context) -> Claim:
     x_static = so.static_penetration(W_LEG, so.FIRM_MUD)
     return inconsistent(
-        "quadruped.sec32.static_penetration", paper=PAPER, where="sections 3.1-3.2, Table 2",
-        claim="k = 0.62 N/m is the seabed's contact stiffness under one leg", paper_value=0.62, our_value=_f(x_static), unit="m",
-        explanation=(f"one leg's weight W_leg = 47.175 N on k = 0.62 N/m settles at W/k = {x_static:.1f} m, against the "
-                     "soil plane's depth R/2 = 0.0155 m and P_D = 9.78e-8 m; the arithmetic 20 x 0.031 holds, so the unit of "
-                     "(k/l) from the chain-seabed literature is off: with 20 kN/m^2, k = 620 N/m and W/k = 76 mm. The penetration "
-                     "model still gives Table 1's velocities because the damping c dominates (c/k = 1.9e7 s)"),
+        "quadruped.sec32.static_penetration",
+        paper=PAPER,
+        where="sections 3.1-3.2, Table 2",
+        claim="k = 0.62 N/m is the seabed's contact stiffness under one leg",
+        paper_value=0.62,
+        our_value=_f(x_static),
+        unit="m",
+        explanation=(
+            f"one leg's weight W_leg = 47.175 N on k = 0.62 N/m settles at W/k = {x_static:.1f} m, against the "
+            "soil plane's depth R/2 = 0.0155 m and P_D = 9.78e-8 m; the arithmetic 20 x 0.031 holds, so the unit of "
+            "(k/l) from the chain-seabed literature is off: with 20 kN/m^2, k = 620 N/m and W/k = 76 mm. The penetration "
+            "model still gives Table 1's velocities because the damping c dominates (c/k = 1.9e7 s)"
+        ),
         details={"W_over_k_m": x_static, "k_if_kN": 620.0, "W_over_k_if_kN_m": W_LEG / 620.0},
     )
 
@@ -463,13 +601,19 @@ def sec32_static_penetration(ctx: Context) -> Claim:
 def sec32_damping_load(ctx: Context) -> Claim:
     clay = so.SOIL_PRESETS["soft-clay"]
     return inconsistent(
-        "quadruped.sec32.damping_load", paper=PAPER, where="section 3.2, Table 2",
-        claim="C = 1.166e7 N s/m, regressed 'for a leg weight W_leg = 0.047175 N'", paper_value=1.166e7, our_value=_f(clay.damping),
+        "quadruped.sec32.damping_load",
+        paper=PAPER,
+        where="section 3.2, Table 2",
+        claim="C = 1.166e7 N s/m, regressed 'for a leg weight W_leg = 0.047175 N'",
+        paper_value=1.166e7,
+        our_value=_f(clay.damping),
         unit="N s/m",
-        explanation=("section 3.1 gives W_leg = 47.175 N: 0.047175 is the load in kN (the regression's data are 150-600 kN "
-                     "loads), so the text's 'N' is a kN/N slip, and the value extrapolates a regression on 150-600 kN "
-                     "footings down to 0.047 kN. For the 31 mm tip on a soft seabed the half-space radiation damping "
-                     "(Lysmer's analog, our soft-clay literature preset) is ~1e2 N s/m, five orders of magnitude lower"),
+        explanation=(
+            "section 3.1 gives W_leg = 47.175 N: 0.047175 is the load in kN (the regression's data are 150-600 kN "
+            "loads), so the text's 'N' is a kN/N slip, and the value extrapolates a regression on 150-600 kN "
+            "footings down to 0.047 kN. For the 31 mm tip on a soft seabed the half-space radiation damping "
+            "(Lysmer's analog, our soft-clay literature preset) is ~1e2 N s/m, five orders of magnitude lower"
+        ),
         details={"lysmer_soft_clay_n_s_m": clay.damping},
     )
 
@@ -479,9 +623,31 @@ def soil_table(ctx: Context) -> None:
     """The soil presets side by side."""
     ctx.add_table(
         "seabed soil presets (firm-mud from the paper; the others are literature presets, see soil.py)",
-        ["soil", "k [N/m]", "c [N s/m]", "mu_s", "mu_k", "rho [kg/m^3]", "bearing [Pa]", "F_limit (A_tip) [N]", "W_leg/k [m]"],
-        [[n, _f(s.stiffness), _f(s.damping), _f(s.mu_static, 3), _f(s.mu_kinetic, 3), s.density, _f(s.bearing_pressure),
-          _f(s.bearing_limit()), _f(so.static_penetration(W_LEG, s))] for n, s in so.SOIL_PRESETS.items()],
+        [
+            "soil",
+            "k [N/m]",
+            "c [N s/m]",
+            "mu_s",
+            "mu_k",
+            "rho [kg/m^3]",
+            "bearing [Pa]",
+            "F_limit (A_tip) [N]",
+            "W_leg/k [m]",
+        ],
+        [
+            [
+                n,
+                _f(s.stiffness),
+                _f(s.damping),
+                _f(s.mu_static, 3),
+                _f(s.mu_kinetic, 3),
+                s.density,
+                _f(s.bearing_pressure),
+                _f(s.bearing_limit()),
+                _f(so.static_penetration(W_LEG, s)),
+            ]
+            for n, s in so.SOIL_PRESETS.items()
+        ],
     )
 
 
@@ -491,13 +657,24 @@ def soil_table(ctx: Context) -> None:
 @CLAIMS.add("quadruped.table1.v_range")
 def table1_v_range(ctx: Context) -> Claim:
     _, m1 = _penetration(ctx)
-    m_nf = pen.table1_metrics(pen.simulate_penetration(pen.PAPER_PENETRATION.replace(friction="none"), duration=1.0, dt=1e-3))
+    m_nf = pen.table1_metrics(
+        pen.simulate_penetration(pen.PAPER_PENETRATION.replace(friction="none"), duration=1.0, dt=1e-3)
+    )
     return compare_number(
-        "quadruped.table1.v_range", paper=PAPER, where="Table 1, Fig. 4", claim="Vmax - Vmin of the penetration velocity in firm mud",
-        paper_value=6.52e-8, our_value=m1.v_range, unit="m/s", rel=0.005, why_tolerance="the paper gives 3 digits",
-        note=(f"with Fig. 4's friction term mu_d F(t) the net drive is (1 - 0.62) F(t), and the damping dominates: "
-              f"udot ~ 0.38 F(t)/c, whose 1 N ripple spans 2 x 0.38/1.166e7 = 6.52e-8 m/s; the steady 47.175 N adds a drift of "
-              f"{m1.mean_velocity:.3g} m/s. Without the friction term Vmax - Vmin would be {m_nf.v_range:.3g} m/s"),
+        "quadruped.table1.v_range",
+        paper=PAPER,
+        where="Table 1, Fig. 4",
+        claim="Vmax - Vmin of the penetration velocity in firm mud",
+        paper_value=6.52e-8,
+        our_value=m1.v_range,
+        unit="m/s",
+        rel=0.005,
+        why_tolerance="the paper gives 3 digits",
+        note=(
+            f"with Fig. 4's friction term mu_d F(t) the net drive is (1 - 0.62) F(t), and the damping dominates: "
+            f"udot ~ 0.38 F(t)/c, whose 1 N ripple spans 2 x 0.38/1.166e7 = 6.52e-8 m/s; the steady 47.175 N adds a drift of "
+            f"{m1.mean_velocity:.3g} m/s. Without the friction term Vmax - Vmin would be {m_nf.v_range:.3g} m/s"
+        ),
     )
 
 
@@ -505,11 +682,20 @@ def table1_v_range(ctx: Context) -> Claim:
 def table1_t_between(ctx: Context) -> Claim:
     _, m1 = _penetration(ctx)
     return compare_number(
-        "quadruped.table1.t_between", paper=PAPER, where="Table 1", claim="tmax - tmin of the velocity",
-        paper_value=1.5, our_value=m1.t_between, unit="s", rel=0.05, why_tolerance="read from a plot",
-        if_differs=(f"the velocity follows F(t), so its maximum and minimum are half a period apart: pi/omega = {m1.t_between:.3f} s "
-                    "at the 4 rad/s of section 3.2 (the paper gives no frequency for this load); 1.5 s would need omega = "
-                    f"{math.pi / 1.5:.2f} rad/s"),
+        "quadruped.table1.t_between",
+        paper=PAPER,
+        where="Table 1",
+        claim="tmax - tmin of the velocity",
+        paper_value=1.5,
+        our_value=m1.t_between,
+        unit="s",
+        rel=0.05,
+        why_tolerance="read from a plot",
+        if_differs=(
+            f"the velocity follows F(t), so its maximum and minimum are half a period apart: pi/omega = {m1.t_between:.3f} s "
+            "at the 4 rad/s of section 3.2 (the paper gives no frequency for this load); 1.5 s would need omega = "
+            f"{math.pi / 1.5:.2f} rad/s"
+        ),
     )
 
 
@@ -517,9 +703,15 @@ def table1_t_between(ctx: Context) -> Claim:
 def table1_depth_paper_method(ctx: Context) -> Claim:
     _, m1 = _penetration(ctx)
     return compare_number(
-        "quadruped.table1.depth_paper_method", paper=PAPER, where="Table 1, section 3.1",
+        "quadruped.table1.depth_paper_method",
+        paper=PAPER,
+        where="Table 1, section 3.1",
         claim="maximum penetration depth P_D in firm mud, computed as the paper did: (Vmax - Vmin) x (tmax - tmin)",
-        paper_value=9.78e-8, our_value=m1.depth_paper_method, unit="m", rel=0.005, why_tolerance="the paper gives 3 digits",
+        paper_value=9.78e-8,
+        our_value=m1.depth_paper_method,
+        unit="m",
+        rel=0.005,
+        why_tolerance="the paper gives 3 digits",
         note="9.78e-8 m is exactly Table 1's 6.52e-8 m/s times its 1.5 s: the product of the two columns, not an integral of the velocity",
     )
 
@@ -529,13 +721,21 @@ def table1_depth_integral(ctx: Context) -> Claim:
     _, m1 = _penetration(ctx)
     depth15 = float(pen.simulate_penetration(duration=1.5, dt=1e-3)["u"][-1])
     return compare_number(
-        "quadruped.table1.depth_integral", paper=PAPER, where="Table 1, section 3.1",
+        "quadruped.table1.depth_integral",
+        paper=PAPER,
+        where="Table 1, section 3.1",
         claim="P_D = 9.78e-8 m is the depth from integrating the velocity ('with an integrator block')",
-        paper_value=9.78e-8, our_value=depth15, unit="m", rel=0.1, why_tolerance="a 10 % band for an integrated signal read from a plot",
-        if_differs=(f"integrating the velocity over 1.5 s gives {depth15:.3g} m ({depth15 / 9.78e-8:.0f} x): the steady leg load "
-                    f"drives a drift of {m1.mean_velocity:.3g} m/s that the product of Table 1's columns ignores; the oscillating "
-                    f"part alone spans {m1.depth_oscillation:.3g} m peak to peak; the depth keeps growing towards "
-                    f"(1 - mu_d) W/k = {0.38 * W_LEG / 0.62:.1f} m with time constant c/k = {1.166e7 / 0.62:.2g} s"),
+        paper_value=9.78e-8,
+        our_value=depth15,
+        unit="m",
+        rel=0.1,
+        why_tolerance="a 10 % band for an integrated signal read from a plot",
+        if_differs=(
+            f"integrating the velocity over 1.5 s gives {depth15:.3g} m ({depth15 / 9.78e-8:.0f} x): the steady leg load "
+            f"drives a drift of {m1.mean_velocity:.3g} m/s that the product of Table 1's columns ignores; the oscillating "
+            f"part alone spans {m1.depth_oscillation:.3g} m peak to peak; the depth keeps growing towards "
+            f"(1 - mu_d) W/k = {0.38 * W_LEG / 0.62:.1f} m with time constant c/k = {1.166e7 / 0.62:.2g} s"
+        ),
         details=m1.to_dict(),
     )
 
@@ -544,8 +744,11 @@ def table1_depth_integral(ctx: Context) -> Claim:
 def penetration_figure(ctx: Context) -> None:
     """Fig. 4's model under the paper's load."""
     r_pen, _ = _penetration(ctx)
-    ctx.add_figure(plot_penetration(r_pen, title="firm mud, F = 47.175 + sin(4t) N, friction as in Fig. 4"), "quadruped_table1_penetration",
-                   "M.S.D.F. penetration (eq. 8, Fig. 4): a velocity ripple of 6.52e-8 m/s on a 1.54e-6 m/s drift; the depth grows linearly.")
+    ctx.add_figure(
+        plot_penetration(r_pen, title="firm mud, F = 47.175 + sin(4t) N, friction as in Fig. 4"),
+        "quadruped_table1_penetration",
+        "M.S.D.F. penetration (eq. 8, Fig. 4): a velocity ripple of 6.52e-8 m/s on a 1.54e-6 m/s drift; the depth grows linearly.",
+    )
 
 
 # -----------------------------------------------------------------------------
@@ -554,8 +757,15 @@ def penetration_figure(ctx: Context) -> None:
 @CLAIMS.add("quadruped.sec43.gearbox_speed")
 def sec43_gearbox_speed(ctx: Context) -> Claim:
     return compare_number(
-        "quadruped.sec43.gearbox_speed", paper=PAPER, where="section 4.3", claim="omega_gb = 1120 rpm / 6^3",
-        paper_value=5.18, our_value=_gearbox_output()["speed_rpm"], unit="rpm", rel=0.002, why_tolerance="the paper gives 3 digits",
+        "quadruped.sec43.gearbox_speed",
+        paper=PAPER,
+        where="section 4.3",
+        claim="omega_gb = 1120 rpm / 6^3",
+        paper_value=5.18,
+        our_value=_gearbox_output()["speed_rpm"],
+        unit="rpm",
+        rel=0.002,
+        why_tolerance="the paper gives 3 digits",
     )
 
 
@@ -563,8 +773,14 @@ def sec43_gearbox_speed(ctx: Context) -> Claim:
 def sec43_gearbox_torque(ctx: Context) -> Claim:
     lossy = act.gearbox_output(_motor(), act.PAPER_GEARBOX.replace(efficiency_per_stage=0.95))
     return compare_number(
-        "quadruped.sec43.gearbox_torque", paper=PAPER, where="section 4.3", claim="T_gb = P / omega_gb with P = 10 W",
-        paper_value=18.44, our_value=_gearbox_output()["torque"], unit="N m", rel=0.002,
+        "quadruped.sec43.gearbox_torque",
+        paper=PAPER,
+        where="section 4.3",
+        claim="T_gb = P / omega_gb with P = 10 W",
+        paper_value=18.44,
+        our_value=_gearbox_output()["torque"],
+        unit="N m",
+        rel=0.002,
         why_tolerance="the paper divides by the rounded 5.18 rpm (10 W / 0.54245 rad/s = 18.435 N m); exact 1120/216 rpm gives 18.417",
         note=f"no efficiency (as in the paper); with 95 % per stage the box gives {lossy['torque']:.2f} N m < T_Q2 = 16.02 N m",
     )
@@ -574,11 +790,14 @@ def sec43_gearbox_torque(ctx: Context) -> Claim:
 def sec43_three_stages(ctx: Context) -> Claim:
     sizing = act.size_gearbox(act.JointRequirement(16.02, 4.32 * act.RPM), _motor())
     return compare_exact(
-        "quadruped.sec43.three_stages", paper=PAPER, where="section 4.3",
-        claim="three 1/6 stages give the torque (16.02 N m) and speed (4.32 rpm) that Q2 needs", paper_value=3,
+        "quadruped.sec43.three_stages",
+        paper=PAPER,
+        where="section 4.3",
+        claim="three 1/6 stages give the torque (16.02 N m) and speed (4.32 rpm) that Q2 needs",
+        paper_value=3,
         our_value=sizing.gearbox.stages if sizing.feasible else None,
         note=f"feasible total ratios {sizing.ratio_window[0]:.0f}..{sizing.ratio_window[1]:.0f}; 216 leaves margins "
-             f"{sizing.torque_margin:.3f} (torque) and {sizing.speed_margin:.3f} (speed); 36 and 1296 fail",
+        f"{sizing.torque_margin:.3f} (torque) and {sizing.speed_margin:.3f} (speed); 36 and 1296 fail",
         if_differs="no stage count of 1/6 meets both",
     )
 
@@ -587,10 +806,14 @@ def sec43_three_stages(ctx: Context) -> Claim:
 def table5_module(ctx: Context) -> Claim:
     pc = act.check_planetary()
     return compare_exact(
-        "quadruped.table5.module", paper=PAPER, where="Table 5",
-        claim="sun (12 teeth, 24 mm) and ring (36 teeth, 72 mm) share one module", paper_value=True, our_value=bool(pc["module_consistent"]),
+        "quadruped.table5.module",
+        paper=PAPER,
+        where="Table 5",
+        claim="sun (12 teeth, 24 mm) and ring (36 teeth, 72 mm) share one module",
+        paper_value=True,
+        our_value=bool(pc["module_consistent"]),
         note=f"module {pc['module_sun'] * 1e3:g} mm; coaxial planets have (36 - 12)/2 = {pc['planet_teeth']:g} teeth; 3 planets space "
-             "evenly ((12 + 36)/3 = 16)",
+        "evenly ((12 + 36)/3 = 16)",
     )
 
 
@@ -599,13 +822,21 @@ def table5_stage_ratio(ctx: Context) -> Claim:
     pc = act.check_planetary()
     sol6 = act.planetary_for_ratio(6.0)[0]
     return compare_number(
-        "quadruped.table5.stage_ratio", paper=PAPER, where="Table 5, section 4.3",
-        claim="one planetary stage of Table 5 reduces the speed 6:1 (i = 1/6)", paper_value=6.0, our_value=pc["ratio_ring_fixed"],
-        unit="-", rel=1e-9, why_tolerance="gear ratios are exact tooth-count ratios",
-        if_differs=(f"with the ring fixed, sun in and carrier out a stage gives 1 + Z_r/Z_s = 1 + 36/12 = {pc['ratio_ring_fixed']:g}; "
-                    f"the other arrangements give {abs(pc['ratio_carrier_fixed']):g} (carrier fixed) and {pc['ratio_sun_fixed']:.3f} "
-                    f"(sun fixed). Three such stages give 4^3 = 64, i.e. 17.5 rpm and 5.5 N m. 1/6 needs Z_r = 5 Z_s: e.g. "
-                    f"sun {sol6['sun']}, planets {sol6['planet']}, ring {sol6['ring']} (ring pitch diameter {sol6['ring'] * 2} mm at module 2)"),
+        "quadruped.table5.stage_ratio",
+        paper=PAPER,
+        where="Table 5, section 4.3",
+        claim="one planetary stage of Table 5 reduces the speed 6:1 (i = 1/6)",
+        paper_value=6.0,
+        our_value=pc["ratio_ring_fixed"],
+        unit="-",
+        rel=1e-9,
+        why_tolerance="gear ratios are exact tooth-count ratios",
+        if_differs=(
+            f"with the ring fixed, sun in and carrier out a stage gives 1 + Z_r/Z_s = 1 + 36/12 = {pc['ratio_ring_fixed']:g}; "
+            f"the other arrangements give {abs(pc['ratio_carrier_fixed']):g} (carrier fixed) and {pc['ratio_sun_fixed']:.3f} "
+            f"(sun fixed). Three such stages give 4^3 = 64, i.e. 17.5 rpm and 5.5 N m. 1/6 needs Z_r = 5 Z_s: e.g. "
+            f"sun {sol6['sun']}, planets {sol6['planet']}, ring {sol6['ring']} (ring pitch diameter {sol6['ring'] * 2} mm at module 2)"
+        ),
         details={"check": pc, "tooth_counts_for_6": act.planetary_for_ratio(6.0)[:4]},
     )
 
@@ -614,12 +845,18 @@ def table5_stage_ratio(ctx: Context) -> Claim:
 def table5_whole_depth(ctx: Context) -> Claim:
     pc = act.check_planetary()
     return inconsistent(
-        "quadruped.table5.whole_depth", paper=PAPER, where="Table 5",
-        claim="whole depth h = 7.58 mm (ring) and 9.2 mm (sun) for module 2 mm gears", paper_value=[7.58, 9.2],
-        our_value=_f(pc["standard_whole_depth"] * 1e3), unit="mm",
-        explanation=("a standard involute tooth of module m has whole depth 2.25 m = 4.5 mm; Table 5's values are "
-                     f"{pc['whole_depth_ring_over_standard']:.2f} and {pc['whole_depth_sun_over_standard']:.2f} times that -- "
-                     "more like rim thicknesses than tooth depths (the table does not define h)"),
+        "quadruped.table5.whole_depth",
+        paper=PAPER,
+        where="Table 5",
+        claim="whole depth h = 7.58 mm (ring) and 9.2 mm (sun) for module 2 mm gears",
+        paper_value=[7.58, 9.2],
+        our_value=_f(pc["standard_whole_depth"] * 1e3),
+        unit="mm",
+        explanation=(
+            "a standard involute tooth of module m has whole depth 2.25 m = 4.5 mm; Table 5's values are "
+            f"{pc['whole_depth_ring_over_standard']:.2f} and {pc['whole_depth_sun_over_standard']:.2f} times that -- "
+            "more like rim thicknesses than tooth depths (the table does not define h)"
+        ),
     )
 
 
@@ -636,9 +873,18 @@ def actuator_envelope(ctx: Context) -> None:
         f"{100 * env['inside_fraction']:.0f} % of the cycle is inside (worst speed ratio {env['max_speed_ratio']:.2f}). "
         "Issue #6 feeds the multibody torque-speed envelope through the same check (actuator.check_envelope)."
     )
-    ctx.add_figure(plot_envelope(tau_walk.T, w_walk, out["torque"], out["speed"], labels=("Q1", "Q2"),
-                                 title="walk-demo stance torques vs the 6^3 gearbox"), "quadruped_envelope",
-                   "Quasi-static joint torque-speed samples of the walk-demo cycle against the geared motor's rated point.")
+    ctx.add_figure(
+        plot_envelope(
+            tau_walk.T,
+            w_walk,
+            out["torque"],
+            out["speed"],
+            labels=("Q1", "Q2"),
+            title="walk-demo stance torques vs the 6^3 gearbox",
+        ),
+        "quadruped_envelope",
+        "Quasi-static joint torque-speed samples of the walk-demo cycle against the geared motor's rated point.",
+    )
 
 
 # -----------------------------------------------------------------------------
@@ -647,11 +893,19 @@ def actuator_envelope(ctx: Context) -> None:
 @CLAIMS.add("quadruped.eq9.value_at_0rpm")
 def eq9_value_at_0rpm(ctx: Context) -> Claim:
     return compare_number(
-        "quadruped.eq9.value_at_0rpm", paper=PAPER, where="eq. 9, Table 4", claim="eq. 9 maps 0 rpm to the ESC's neutral 1500 us (Table 4)",
-        paper_value=1500.0, our_value=float(pw.PAPER_PWM_MAP.pwm(0.0)), unit="us", abs=0.5,
+        "quadruped.eq9.value_at_0rpm",
+        paper=PAPER,
+        where="eq. 9, Table 4",
+        claim="eq. 9 maps 0 rpm to the ESC's neutral 1500 us (Table 4)",
+        paper_value=1500.0,
+        our_value=float(pw.PAPER_PWM_MAP.pwm(0.0)),
+        unit="us",
+        abs=0.5,
         why_tolerance="half the 1 us resolution of the ESC command",
-        if_differs=("P(0) = p10 = 1501 us: the polynomial misses the neutral by 1 us -- harmless in practice, it lies inside the ESC's "
-                    "dead band, but the fit does not pass through Table 4's zero row"),
+        if_differs=(
+            "P(0) = p10 = 1501 us: the polynomial misses the neutral by 1 us -- harmless in practice, it lies inside the ESC's "
+            "dead band, but the fit does not pass through Table 4's zero row"
+        ),
     )
 
 
@@ -661,12 +915,25 @@ def eq9_mse(ctx: Context) -> Claim:
     resid = np.asarray(pw.PAPER_PWM_MAP.pwm(tab.speed)) - tab.pwm_us
     mse_t4 = float(np.mean(resid**2))
     return compare_number(
-        "quadruped.eq9.mse", paper=PAPER, where="section 4.6", claim="eq. 9 fits the motor's rpm-PWM data with MSE = 4.91",
-        paper_value=4.91, our_value=mse_t4, unit="us^2", rel=0.1, why_tolerance="an MSE over a different sample set can differ by some 10 %",
-        if_differs=(f"on Table 4's three rows eq. 9 is off by {', '.join(f'{r:+.2f}' for r in resid)} us (MSE {mse_t4:.2f} us^2); the "
-                    "paper's 4.91 refers to its regression data (the manufacturer's full table, ref. 30), which the paper does not "
-                    "reproduce, so it cannot be checked; the table fit (monotone, with the dead band) passes through every row"),
-        details={"residuals_us": resid.tolist(), "table_pwm_us": tab.pwm_us.tolist(), "table_rpm": tab.rpm_signed.tolist()},
+        "quadruped.eq9.mse",
+        paper=PAPER,
+        where="section 4.6",
+        claim="eq. 9 fits the motor's rpm-PWM data with MSE = 4.91",
+        paper_value=4.91,
+        our_value=mse_t4,
+        unit="us^2",
+        rel=0.1,
+        why_tolerance="an MSE over a different sample set can differ by some 10 %",
+        if_differs=(
+            f"on Table 4's three rows eq. 9 is off by {', '.join(f'{r:+.2f}' for r in resid)} us (MSE {mse_t4:.2f} us^2); the "
+            "paper's 4.91 refers to its regression data (the manufacturer's full table, ref. 30), which the paper does not "
+            "reproduce, so it cannot be checked; the table fit (monotone, with the dead band) passes through every row"
+        ),
+        details={
+            "residuals_us": resid.tolist(),
+            "table_pwm_us": tab.pwm_us.tolist(),
+            "table_rpm": tab.rpm_signed.tolist(),
+        },
     )
 
 
@@ -675,8 +942,12 @@ def eq9_monotone(ctx: Context) -> Claim:
     poly = pw.PAPER_PWM_MAP
     lo_w, hi_w = poly.speed_range()
     return compare_exact(
-        "quadruped.eq9.monotone", paper=PAPER, where="eq. 9, Fig. 13",
-        claim="the polynomial is an invertible (monotone) speed-to-PWM map over the ESC window", paper_value=True, our_value=poly.is_monotone(),
+        "quadruped.eq9.monotone",
+        paper=PAPER,
+        where="eq. 9, Fig. 13",
+        claim="the polynomial is an invertible (monotone) speed-to-PWM map over the ESC window",
+        paper_value=True,
+        our_value=poly.is_monotone(),
         note=f"P' > 0 from {lo_w / act.RPM:.0f} rpm (1100 us) to {hi_w / act.RPM:.0f} rpm (1900 us); beyond the window it folds back",
     )
 
@@ -685,14 +956,20 @@ def eq9_monotone(ctx: Context) -> Claim:
 def table6_pwm_amplitudes(ctx: Context) -> Claim:
     motor = _motor()
     return inconsistent(
-        "quadruped.table6.pwm_amplitudes", paper=PAPER, where="Table 6",
+        "quadruped.table6.pwm_amplitudes",
+        paper=PAPER,
+        where="Table 6",
         claim="PWM sine signals of amplitude 4729.752 us (Q1) and 1034.004 us (Q2) about 1500 us",
-        paper_value=[4729.752, 1034.004], our_value=[motor.pwm_min_us, motor.pwm_max_us], unit="us",
-        explanation=("the ESC accepts 1100-1900 us (at most 400 us about neutral), and no speed within eq. 9's validity maps "
-                     "to 6229.752 or 2534.004 us. Divided by the 6^3 gear factor the amplitudes are 21.897 deg and 4.787 deg: "
-                     "Table 6 lists 6^3 x the joint-angle amplitude in degrees (the 'angular position multiplied by 6^3' of "
-                     "section 4.6) plus a 1500 bias, not pulse widths. We use 21.897 deg and 4.787 deg at 0.374 rad/s as the "
-                     "joint setpoints of Figs. 17-18"),
+        paper_value=[4729.752, 1034.004],
+        our_value=[motor.pwm_min_us, motor.pwm_max_us],
+        unit="us",
+        explanation=(
+            "the ESC accepts 1100-1900 us (at most 400 us about neutral), and no speed within eq. 9's validity maps "
+            "to 6229.752 or 2534.004 us. Divided by the 6^3 gear factor the amplitudes are 21.897 deg and 4.787 deg: "
+            "Table 6 lists 6^3 x the joint-angle amplitude in degrees (the 'angular position multiplied by 6^3' of "
+            "section 4.6) plus a 1500 bias, not pulse widths. We use 21.897 deg and 4.787 deg at 0.374 rad/s as the "
+            "joint setpoints of Figs. 17-18"
+        ),
         details={"amplitude_over_216_deg": [4729.752 / 216, 1034.004 / 216]},
     )
 
@@ -700,10 +977,16 @@ def table6_pwm_amplitudes(ctx: Context) -> Claim:
 @CLAIMS.material
 def pwm_figure(ctx: Context) -> None:
     """Fig. 13: eq. 9 against the table fit."""
-    ctx.add_figure(plot_pwm_maps({"eq. 9 (paper)": pw.PAPER_PWM_MAP, "table fit": pw.table_pwm_map(extrapolate=True)},
-                                 table=act.bluerobotics_table4(), motor=_motor()),
-                   "quadruped_fig13_pwm", "Speed -> PWM: eq. 9 (no dead band, P(0) = 1501 us) and the monotone fit of Table 4 "
-                   "with the +-25 us dead band (dashed: linear continuation beyond the table, off by default).")
+    ctx.add_figure(
+        plot_pwm_maps(
+            {"eq. 9 (paper)": pw.PAPER_PWM_MAP, "table fit": pw.table_pwm_map(extrapolate=True)},
+            table=act.bluerobotics_table4(),
+            motor=_motor(),
+        ),
+        "quadruped_fig13_pwm",
+        "Speed -> PWM: eq. 9 (no dead band, P(0) = 1501 us) and the monotone fit of Table 4 "
+        "with the +-25 us dead band (dashed: linear continuation beyond the table, off by default).",
+    )
 
 
 # -----------------------------------------------------------------------------
@@ -715,21 +998,36 @@ def _mse_claim(ctx: Context, j: str) -> Claim:
     ours = mses[j]["rev"]
     claim_id = f"quadruped.fig{17 if j == 'q1' else 18}.mse_{j}"
     return compare_range(
-        claim_id, paper=PAPER, where=f"{where}, section 5",
-        claim=f"tracking MSE of {j.upper()} (no unit given)", paper_value=pv, our_value=ours, unit="rev^2 (joint)",
-        low=pv / 10, high=pv * 10,
-        why_tolerance=("order of magnitude: our ESC dead band (25 us), motor lag (0.03 s) and loop period (0.01 s) are assumptions "
-                       "the paper does not give, and the error scales with the dead band squared"),
-        note=(f"ours, eq. 9 feedforward + the paper's PID through an ESC with a +-25 us dead band: "
-              f"{mses[j]['rad']:.3g} rad^2 = {mses[j]['deg']:.3g} deg^2 = {ours:.3g} rev^2 of the joint "
-              f"({mses[j]['motor_rad']:.3g} rad^2 at the motor); only joint rev^2 lands on the paper's order of magnitude, "
-              f"so that is the most likely unit. The error comes from the dead band at the speed reversals: without it "
-              f"{jt.tracking_mse(runs[j + '_nodb'], unit='rev'):.2g} rev^2; with the table map's dead-band-aware feedforward "
-              f"{jt.tracking_mse(runs[j + '_table'], unit='rev'):.2g} rev^2"),
-        if_differs=(f"ours {ours:.3g} rev^2 ({mses[j]['rad']:.3g} rad^2) is outside a factor 10 of the paper's value in every "
-                    "unit we tried"),
-        details={"mse": mses[j], "mse_table_map_rev2": jt.tracking_mse(runs[j + "_table"], unit="rev"),
-                 "mse_no_dead_band_rev2": jt.tracking_mse(runs[j + "_nodb"], unit="rev")},
+        claim_id,
+        paper=PAPER,
+        where=f"{where}, section 5",
+        claim=f"tracking MSE of {j.upper()} (no unit given)",
+        paper_value=pv,
+        our_value=ours,
+        unit="rev^2 (joint)",
+        low=pv / 10,
+        high=pv * 10,
+        why_tolerance=(
+            "order of magnitude: our ESC dead band (25 us), motor lag (0.03 s) and loop period (0.01 s) are assumptions "
+            "the paper does not give, and the error scales with the dead band squared"
+        ),
+        note=(
+            f"ours, eq. 9 feedforward + the paper's PID through an ESC with a +-25 us dead band: "
+            f"{mses[j]['rad']:.3g} rad^2 = {mses[j]['deg']:.3g} deg^2 = {ours:.3g} rev^2 of the joint "
+            f"({mses[j]['motor_rad']:.3g} rad^2 at the motor); only joint rev^2 lands on the paper's order of magnitude, "
+            f"so that is the most likely unit. The error comes from the dead band at the speed reversals: without it "
+            f"{jt.tracking_mse(runs[j + '_nodb'], unit='rev'):.2g} rev^2; with the table map's dead-band-aware feedforward "
+            f"{jt.tracking_mse(runs[j + '_table'], unit='rev'):.2g} rev^2"
+        ),
+        if_differs=(
+            f"ours {ours:.3g} rev^2 ({mses[j]['rad']:.3g} rad^2) is outside a factor 10 of the paper's value in every "
+            "unit we tried"
+        ),
+        details={
+            "mse": mses[j],
+            "mse_table_map_rev2": jt.tracking_mse(runs[j + "_table"], unit="rev"),
+            "mse_no_dead_band_rev2": jt.tracking_mse(runs[j + "_nodb"], unit="rev"),
+        },
     )
 
 
@@ -746,16 +1044,27 @@ def fig18_mse_q2(ctx: Context) -> Claim:
 @CLAIMS.add("quadruped.sec62.q2_error_larger")
 def sec62_q2_error_larger(ctx: Context) -> Claim:
     _, mses = _joint_runs(ctx)
-    bl = jt.simulate_joint(jt.PAPER_DRIVE.replace(backlash=0.5 * DEG), jt.TABLE6_SETPOINTS["q2"], gains="paper-q2",
-                           cycles=1.0 if ctx.quick else 2.0, command_map=pw.PAPER_PWM_MAP)
+    bl = jt.simulate_joint(
+        jt.PAPER_DRIVE.replace(backlash=0.5 * DEG),
+        jt.TABLE6_SETPOINTS["q2"],
+        gains="paper-q2",
+        cycles=1.0 if ctx.quick else 2.0,
+        command_map=pw.PAPER_PWM_MAP,
+    )
     return compare_exact(
-        "quadruped.sec62.q2_error_larger", paper=PAPER, where="section 6.2",
-        claim="Q2's tracking error is larger than Q1's (MSE_Q2 > MSE_Q1)", paper_value=True, our_value=bool(mses["q2"]["rad"] > mses["q1"]["rad"]),
-        if_differs=(f"in our loop MSE_Q1 = {mses['q1']['rad']:.3g} and MSE_Q2 = {mses['q2']['rad']:.3g} rad^2: the dead band "
-                    "error at the reversals depends little on the amplitude. The paper suspects gearbox backlash at touch-down; a "
-                    "motor-side encoder (as on the testbed) cannot see backlash: with 0.5 deg of play the encoder's MSE is "
-                    f"{jt.tracking_mse(bl, unit='rad'):.3g} rad^2 while the true joint's is {jt.tracking_mse(bl, unit='rad', signal='q'):.3g} rad^2 "
-                    "-- so Q2's larger error needs another cause in the motor loop (e.g. the touch-down load, not modelled here)"),
+        "quadruped.sec62.q2_error_larger",
+        paper=PAPER,
+        where="section 6.2",
+        claim="Q2's tracking error is larger than Q1's (MSE_Q2 > MSE_Q1)",
+        paper_value=True,
+        our_value=bool(mses["q2"]["rad"] > mses["q1"]["rad"]),
+        if_differs=(
+            f"in our loop MSE_Q1 = {mses['q1']['rad']:.3g} and MSE_Q2 = {mses['q2']['rad']:.3g} rad^2: the dead band "
+            "error at the reversals depends little on the amplitude. The paper suspects gearbox backlash at touch-down; a "
+            "motor-side encoder (as on the testbed) cannot see backlash: with 0.5 deg of play the encoder's MSE is "
+            f"{jt.tracking_mse(bl, unit='rad'):.3g} rad^2 while the true joint's is {jt.tracking_mse(bl, unit='rad', signal='q'):.3g} rad^2 "
+            "-- so Q2's larger error needs another cause in the motor loop (e.g. the touch-down load, not modelled here)"
+        ),
     )
 
 
@@ -763,10 +1072,22 @@ def sec62_q2_error_larger(ctx: Context) -> Claim:
 def tracking_figures(ctx: Context) -> None:
     """Figs. 17-18: the setpoints tracked with the eq. 9 and the table feedforward."""
     runs, _ = _joint_runs(ctx)
-    ctx.add_figure(plot_tracking({"Q1, eq. 9 map": runs["q1"], "Q1, table map": runs["q1_table"]}, title="Q1: Table 6 setpoint (21.9 deg, 0.374 rad/s)"),
-                   "quadruped_fig17_q1", "PID tracking of Q1 (cf. Fig. 17): the eq. 9 feedforward ignores the ESC dead band, errors at the reversals.")
-    ctx.add_figure(plot_tracking({"Q2, eq. 9 map": runs["q2"], "Q2, table map": runs["q2_table"]}, title="Q2: Table 6 setpoint (4.79 deg, 0.374 rad/s)"),
-                   "quadruped_fig18_q2", "PID tracking of Q2 (cf. Fig. 18).")
+    ctx.add_figure(
+        plot_tracking(
+            {"Q1, eq. 9 map": runs["q1"], "Q1, table map": runs["q1_table"]},
+            title="Q1: Table 6 setpoint (21.9 deg, 0.374 rad/s)",
+        ),
+        "quadruped_fig17_q1",
+        "PID tracking of Q1 (cf. Fig. 17): the eq. 9 feedforward ignores the ESC dead band, errors at the reversals.",
+    )
+    ctx.add_figure(
+        plot_tracking(
+            {"Q2, eq. 9 map": runs["q2"], "Q2, table map": runs["q2_table"]},
+            title="Q2: Table 6 setpoint (4.79 deg, 0.374 rad/s)",
+        ),
+        "quadruped_fig18_q2",
+        "PID tracking of Q2 (cf. Fig. 18).",
+    )
 
 
 @CLAIMS.material

@@ -127,10 +127,14 @@ class SoilParams(Params):
     transition_ratio: float = param(1.5, unit="-", gt=1, doc="mu reaches mu_k at transition_ratio * v_th")
     force_law: str = param("linear", choices=("linear", "nonlinear"), doc="normal force law")
     exponent: float = param(1.5, unit="-", gt=0, doc="exponent e of the nonlinear law (1.5: Hertzian sphere)")
-    full_damping_depth: float = param(1e-3, unit="m", gt=0, doc="penetration d at which the nonlinear law's damping is full")
+    full_damping_depth: float = param(
+        1e-3, unit="m", gt=0, doc="penetration d at which the nonlinear law's damping is full"
+    )
     damping_mode: str = param("in", choices=("in", "both"), doc="damping only while pressing in, or both ways")
     density: float = param(1580.0, unit="kg/m^3", gt=0, doc="bulk (saturated) density of the soil")
-    bearing_pressure: float = param(34.47e3, unit="Pa", gt=0, doc="pressure the soil bears without irrecoverable deformation")
+    bearing_pressure: float = param(
+        34.47e3, unit="Pa", gt=0, doc="pressure the soil bears without irrecoverable deformation"
+    )
     name: str = field(default="custom")
 
     def __check_init__(self) -> None:
@@ -215,15 +219,17 @@ def friction_force_1d(velocity: ArrayLike, normal: ArrayLike, soil: SoilParams) 
     return -friction_coefficient(v, soil) * np.asarray(normal, dtype=float) * np.sign(v)
 
 
-def contact_force(penetration: ArrayLike, penetration_rate: ArrayLike, tangential_velocity: ArrayLike,
-                  soil: SoilParams) -> tuple[np.ndarray, np.ndarray]:
+def contact_force(
+    penetration: ArrayLike, penetration_rate: ArrayLike, tangential_velocity: ArrayLike, soil: SoilParams
+) -> tuple[np.ndarray, np.ndarray]:
     """(F_n, F_t): normal force (...) and friction force (..., d) [N] of one contact."""
     fn = normal_force(penetration, penetration_rate, soil)
     return fn, friction_force(tangential_velocity, fn, soil)
 
 
-def sphere_plane_force(center: ArrayLike, velocity: ArrayLike, soil: SoilParams, *, radius: float = TIP_RADIUS,
-                       plane: float = 0.0) -> np.ndarray:
+def sphere_plane_force(
+    center: ArrayLike, velocity: ArrayLike, soil: SoilParams, *, radius: float = TIP_RADIUS, plane: float = 0.0
+) -> np.ndarray:
     """Contact force on a sphere from the seabed plane (the last coordinate is the height).
 
     ``center`` and ``velocity`` (..., d) [m, m/s], d = 2 (x, y) or 3 (x, y, z); the
@@ -233,7 +239,9 @@ def sphere_plane_force(center: ArrayLike, velocity: ArrayLike, soil: SoilParams,
     c = np.asarray(center, dtype=float)
     v = np.asarray(velocity, dtype=float)
     if c.shape != v.shape or c.shape[-1] not in (2, 3):
-        raise ParameterError(f"center and velocity must both have shape (..., 2) or (..., 3), got {c.shape} and {v.shape}")
+        raise ParameterError(
+            f"center and velocity must both have shape (..., 2) or (..., 3), got {c.shape} and {v.shape}"
+        )
     pen = radius - (c[..., -1] - plane)
     fn = normal_force(pen, -v[..., -1], soil)
     ft = friction_force(v[..., :-1], fn, soil)
@@ -367,7 +375,13 @@ def _literature_presets() -> None:
     specs = [
         (
             "soft-clay",
-            dict(young=5e6, poisson=0.45, density=1650.0, friction_angle=rad(22.0), bearing_pressure=bearing_capacity_clay(15e3)),
+            dict(
+                young=5e6,
+                poisson=0.45,
+                density=1650.0,
+                friction_angle=rad(22.0),
+                bearing_pressure=bearing_capacity_clay(15e3),
+            ),
             "LITERATURE PRESET (not from the paper). Soft marine clay: E = 5 MPa (Bowles 1996, Foundation Analysis "
             "and Design, 5th ed., Table 2-7: soft clay 5-25 MPa), nu = 0.45 (ibid., saturated clay 0.4-0.5), "
             "rho = 1650 kg/m^3, phi' = 22 deg, s_u = 15 kPa (Terzaghi, Peck & Mesri 1996, soft clay 12-25 kPa); "
@@ -375,24 +389,39 @@ def _literature_presets() -> None:
         ),
         (
             "silt",
-            dict(young=10e6, poisson=0.35, density=1850.0, friction_angle=rad(28.0),
-                 bearing_pressure=bearing_capacity_sand(rad(28.0), (1850.0 - dw) * G, tip_d)),
+            dict(
+                young=10e6,
+                poisson=0.35,
+                density=1850.0,
+                friction_angle=rad(28.0),
+                bearing_pressure=bearing_capacity_sand(rad(28.0), (1850.0 - dw) * G, tip_d),
+            ),
             "LITERATURE PRESET (not from the paper). Silt: E = 10 MPa (Bowles 1996, Table 2-7: silt 2-20 MPa), "
             "nu = 0.35 (ibid. 0.3-0.35), rho = 1850 kg/m^3, phi' = 28 deg (Terzaghi, Peck & Mesri 1996, silts 26-30 deg); "
             "drained bearing of the tip at the surface, 0.3 gamma' B N_gamma (Vesic 1973)",
         ),
         (
             "loose-sand",
-            dict(young=15e6, poisson=0.3, density=1900.0, friction_angle=rad(30.0),
-                 bearing_pressure=bearing_capacity_sand(rad(30.0), (1900.0 - dw) * G, tip_d)),
+            dict(
+                young=15e6,
+                poisson=0.3,
+                density=1900.0,
+                friction_angle=rad(30.0),
+                bearing_pressure=bearing_capacity_sand(rad(30.0), (1900.0 - dw) * G, tip_d),
+            ),
             "LITERATURE PRESET (not from the paper). Loose sand: E = 15 MPa (Bowles 1996, Table 2-7: loose sand "
             "10-25 MPa), nu = 0.3 (ibid. 0.2-0.4), rho = 1900 kg/m^3, phi' = 30 deg (Terzaghi, Peck & Mesri 1996, "
             "loose sand 28-34 deg); drained bearing of the tip at the surface, 0.3 gamma' B N_gamma (Vesic 1973)",
         ),
         (
             "dense-sand",
-            dict(young=60e6, poisson=0.3, density=2050.0, friction_angle=rad(40.0),
-                 bearing_pressure=bearing_capacity_sand(rad(40.0), (2050.0 - dw) * G, tip_d)),
+            dict(
+                young=60e6,
+                poisson=0.3,
+                density=2050.0,
+                friction_angle=rad(40.0),
+                bearing_pressure=bearing_capacity_sand(rad(40.0), (2050.0 - dw) * G, tip_d),
+            ),
             "LITERATURE PRESET (not from the paper). Dense sand: E = 60 MPa (Bowles 1996, Table 2-7: dense sand "
             "50-81 MPa), nu = 0.3, rho = 2050 kg/m^3, phi' = 40 deg (Terzaghi, Peck & Mesri 1996, dense sand 38-46 deg); "
             "drained bearing of the tip at the surface, 0.3 gamma' B N_gamma (Vesic 1973)",
@@ -417,8 +446,22 @@ _literature_presets()
 # -----------------------------------------------------------------------------
 # scalar kernel (numba)
 # -----------------------------------------------------------------------------
-def contact_force_py(pen: float, pen_rate: float, vt1: float, vt2: float, k: float, c: float, e: float, d: float,
-                     mu_s: float, mu_k: float, vth: float, ratio: float, law: float, damp: float) -> tuple[float, float, float]:
+def contact_force_py(
+    pen: float,
+    pen_rate: float,
+    vt1: float,
+    vt2: float,
+    k: float,
+    c: float,
+    e: float,
+    d: float,
+    mu_s: float,
+    mu_k: float,
+    vth: float,
+    ratio: float,
+    law: float,
+    damp: float,
+) -> tuple[float, float, float]:
     """Scalar contact law: returns ``(F_n, F_t1, F_t2)`` [N].
 
     ``pen`` penetration [m] (> 0 in contact), ``pen_rate`` its rate [m/s] (> 0

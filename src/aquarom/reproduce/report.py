@@ -43,18 +43,43 @@ __all__ = ["write_report", "STATUS_STYLE", "status_label"]
 #: status -> (symbol, text colour, background, accent, what it means). Text on background
 #: is at least 7:1 (WCAG AAA); the accent (borders) at least 3:1 against white.
 STATUS_STYLE: dict[str, tuple[str, str, str, str, str]] = {
-    "reproduced": ("\u2713", "#0f5323", "#dff3e4", "#2e7d32",
-                   "our implementation gives the published value within the stated tolerance"),
-    "calibrated": ("\u25ce", "#0b4a7d", "#e0ecfa", "#1f6fb2",
-                   "a parameter was fitted to this published value, so agreement is by construction "
-                   "(checked, but not independent evidence)"),
-    "illustrated": ("\u25c7", "#4f2d7f", "#efe7f9", "#7b52b3",
-                    "shown beside the paper's figure; there is no number to check"),
-    "differs": ("\u2717", "#8a1c00", "#fde4d9", "#c2410c",
-                "our implementation of the paper's method, with the paper's stated parameters, does not "
-                "give the published value within the stated tolerance; the explanation says why"),
-    "not_checkable": ("\u2298", "#3a3a3a", "#ececec", "#707070",
-                      "the paper does not give what is needed to check this claim"),
+    "reproduced": (
+        "\u2713",
+        "#0f5323",
+        "#dff3e4",
+        "#2e7d32",
+        "our implementation gives the published value within the stated tolerance",
+    ),
+    "calibrated": (
+        "\u25ce",
+        "#0b4a7d",
+        "#e0ecfa",
+        "#1f6fb2",
+        "a parameter was fitted to this published value, so agreement is by construction "
+        "(checked, but not independent evidence)",
+    ),
+    "illustrated": (
+        "\u25c7",
+        "#4f2d7f",
+        "#efe7f9",
+        "#7b52b3",
+        "shown beside the paper's figure; there is no number to check",
+    ),
+    "differs": (
+        "\u2717",
+        "#8a1c00",
+        "#fde4d9",
+        "#c2410c",
+        "our implementation of the paper's method, with the paper's stated parameters, does not "
+        "give the published value within the stated tolerance; the explanation says why",
+    ),
+    "not_checkable": (
+        "\u2298",
+        "#3a3a3a",
+        "#ececec",
+        "#707070",
+        "the paper does not give what is needed to check this claim",
+    ),
 }
 #: style of a status outside :data:`STATUS_STYLE`
 OTHER_STYLE = ("\u2022", "#222222", "#ffffff", "#6b6b6b", "")
@@ -85,8 +110,10 @@ def _badge(status: str, count: int | None = None) -> str:
     tip = (STATUS_STYLE.get(status) or OTHER_STYLE)[4]
     title = f" title='{_e(tip)}'" if tip else ""
     n = f" <span class='n'>{count}</span>" if count is not None else ""
-    return (f"<span class='badge {_status_class(status)}'{title}><span class='sym' aria-hidden='true'>{sym}</span> "
-            f"<span class='word'>{_e(status_label(status))}</span>{n}</span>")
+    return (
+        f"<span class='badge {_status_class(status)}'{title}><span class='sym' aria-hidden='true'>{sym}</span> "
+        f"<span class='word'>{_e(status_label(status))}</span>{n}</span>"
+    )
 
 
 # -- values ---------------------------------------------------------------------------------------
@@ -115,8 +142,10 @@ def _fmt(v: Any) -> str:
     if v is None:
         return "<span class='muted'>none</span>"
     if isinstance(v, dict):
-        return "".join(f"<span class='kv'><span class='k'>{_e(k)}:</span> {_e(_plain(x))}</span>"
-                       for k, x in v.items()) or "{}"
+        return (
+            "".join(f"<span class='kv'><span class='k'>{_e(k)}:</span> {_e(_plain(x))}</span>" for k, x in v.items())
+            or "{}"
+        )
     return _e(_plain(v))
 
 
@@ -353,8 +382,10 @@ def _figure(f: Any, key: str) -> str:
     try:
         data = Path(f.path).read_bytes()
     except OSError as exc:
-        return (f"<figure class='fig missing'><p class='muted'>figure file {_e(f.path)} could not be read "
-                f"({_e(exc.strerror or exc)})</p><figcaption>{caption}</figcaption></figure>")
+        return (
+            f"<figure class='fig missing'><p class='muted'>figure file {_e(f.path)} could not be read "
+            f"({_e(exc.strerror or exc)})</p><figcaption>{caption}</figcaption></figure>"
+        )
     size = _png_size(data)
     dims = f" width='{size[0]}' height='{size[1]}'" if size else ""
     basis = f" style='flex-basis:{size[0]}px'" if size else ""
@@ -375,7 +406,9 @@ def _section(s: Any) -> str:
     out = [
         f"<section class='paper' id='{key}' data-paper='{_e(s.paper)}'>",
         f"<h2><a href='#{key}' class='cid'>{_e(s.title)}</a></h2>",
-        f"<p class='sec-meta'>Paper: <code>{_e(s.paper)}</code>" + (f" \u2014 {cite}" if cite else ".") + "<br>"
+        f"<p class='sec-meta'>Paper: <code>{_e(s.paper)}</code>"
+        + (f" \u2014 {cite}" if cite else ".")
+        + "<br>"
         + f"Section <code>{key}</code>, {len(s.claims)} claim{'s' if len(s.claims) != 1 else ''}"
         + (": " + " ".join(_badge(st, counts[st]) for st in _statuses(counts)) if counts else "")
         + f"; ran {s.seconds:.1f} s.</p>",
@@ -410,33 +443,50 @@ def _summary(sections: list[Section], totals: Counter, statuses: list[str], n_er
     head = "".join(f"<th scope='col' class='num'>{_badge(st)}</th>" for st in statuses)
     out = ["<section id='summary'><h2>Summary</h2>"]
     if statuses:
-        out.append("<ul class='legend'>" + "".join(
-            f"<li>{_badge(st)} {_e((STATUS_STYLE.get(st) or OTHER_STYLE)[4] or 'a status this report does not know')}"
-            "</li>" for st in statuses) + "</ul>")
-    out.append(f"<div class='scroll'><table><thead><tr><th scope='col'>Section</th>"
-               f"<th scope='col' class='num'>Claims</th>{head}</tr></thead>")
+        out.append(
+            "<ul class='legend'>"
+            + "".join(
+                f"<li>{_badge(st)} {_e((STATUS_STYLE.get(st) or OTHER_STYLE)[4] or 'a status this report does not know')}"
+                "</li>"
+                for st in statuses
+            )
+            + "</ul>"
+        )
+    out.append(
+        f"<div class='scroll'><table><thead><tr><th scope='col'>Section</th>"
+        f"<th scope='col' class='num'>Claims</th>{head}</tr></thead>"
+    )
     papers: dict[str, list[Any]] = {}
     for s in sections:
         papers.setdefault(s.paper, []).append(s)
     for paper, secs in papers.items():
         cite = _citation(paper)
-        out.append(f"<tbody><tr><th colspan='{2 + len(statuses)}' scope='rowgroup' class='paper'>"
-                   f"{cite + ' ' if cite else ''}<code>{_e(paper)}</code></th></tr>")
+        out.append(
+            f"<tbody><tr><th colspan='{2 + len(statuses)}' scope='rowgroup' class='paper'>"
+            f"{cite + ' ' if cite else ''}<code>{_e(paper)}</code></th></tr>"
+        )
         for s in secs:
             c = Counter(x.status for x in s.claims)
             cells = "".join(
                 f"<td class='num{' zero' if not c[st] else ''}' data-label='{_e(status_label(st))}'>{c[st]}</td>"
-                for st in statuses)
-            out.append(f"<tr><td data-label='Section'><a href='#{_e(s.key)}'>{_e(s.title)}</a> "
-                       f"<code class='muted'>{_e(s.key)}</code></td>"
-                       f"<td class='num' data-label='Claims'>{len(s.claims)}</td>{cells}</tr>")
+                for st in statuses
+            )
+            out.append(
+                f"<tr><td data-label='Section'><a href='#{_e(s.key)}'>{_e(s.title)}</a> "
+                f"<code class='muted'>{_e(s.key)}</code></td>"
+                f"<td class='num' data-label='Claims'>{len(s.claims)}</td>{cells}</tr>"
+            )
         out.append("</tbody>")
     cells = "".join(f"<td class='num' data-label='{_e(status_label(st))}'>{totals[st]}</td>" for st in statuses)
-    out.append(f"<tfoot><tr><th scope='row' data-label='All'>All sections</th>"
-               f"<td class='num' data-label='Claims'>{sum(totals.values())}</td>{cells}</tr></tfoot></table></div>")
+    out.append(
+        f"<tfoot><tr><th scope='row' data-label='All'>All sections</th>"
+        f"<td class='num' data-label='Claims'>{sum(totals.values())}</td>{cells}</tr></tfoot></table></div>"
+    )
     if n_errors:
-        out.append(f"<p><a href='#errors'>{n_errors} provider{'s' if n_errors != 1 else ''} failed</a>; "
-                   "their claims are absent.</p>")
+        out.append(
+            f"<p><a href='#errors'>{n_errors} provider{'s' if n_errors != 1 else ''} failed</a>; "
+            "their claims are absent.</p>"
+        )
     out.append("</section>")
     return "\n".join(out)
 
@@ -449,10 +499,13 @@ def _contents(sections: list[Section], n_errors: int) -> str:
         out.append(f"<li><a href='#{_e(s.key)}'>{_e(s.title)}</a>")
         if s.claims:
             out.append(f"<details><summary>{len(s.claims)} claim{'s' if len(s.claims) != 1 else ''}</summary><ol>")
-            out.extend(f"<li><a href='#{_e(c.id)}'>{_e(c.id)}</a> "
-                       f"<span class='sym {_status_class(c.status)}' title='{_e(status_label(c.status))}' "
-                       f"aria-hidden='true'>{(STATUS_STYLE.get(c.status) or OTHER_STYLE)[0]}</span>"
-                       f"<span class='vh'> ({_e(status_label(c.status))})</span></li>" for c in s.claims)
+            out.extend(
+                f"<li><a href='#{_e(c.id)}'>{_e(c.id)}</a> "
+                f"<span class='sym {_status_class(c.status)}' title='{_e(status_label(c.status))}' "
+                f"aria-hidden='true'>{(STATUS_STYLE.get(c.status) or OTHER_STYLE)[0]}</span>"
+                f"<span class='vh'> ({_e(status_label(c.status))})</span></li>"
+                for c in s.claims
+            )
             out.append("</ol></details>")
         out.append("</li>")
     out.append("</ol></nav>")
@@ -460,33 +513,42 @@ def _contents(sections: list[Section], n_errors: int) -> str:
 
 
 def _filters(sections: list[Section], totals: Counter, statuses: list[str]) -> str:
-    boxes = "".join(f"<label><input type='checkbox' name='status' value='{_e(st)}' checked> {_badge(st, totals[st])}"
-                    "</label>" for st in statuses)
+    boxes = "".join(
+        f"<label><input type='checkbox' name='status' value='{_e(st)}' checked> {_badge(st, totals[st])}</label>"
+        for st in statuses
+    )
     papers = list(dict.fromkeys(s.paper for s in sections))
-    opts = "".join(f"<option value='{_e(p)}'>{_e(_short(p) + ': ' if _short(p) else '')}{_e(p)}</option>"
-                   for p in papers)
+    opts = "".join(
+        f"<option value='{_e(p)}'>{_e(_short(p) + ': ' if _short(p) else '')}{_e(p)}</option>" for p in papers
+    )
     only = "<button type='button' data-only='differs'>only differs</button>" if "differs" in statuses else ""
-    return (f"<div id='filters' role='search' aria-label='Filter the claims' hidden>"
-            f"<fieldset><legend>Status</legend>{boxes}</fieldset>"
-            f"<label class='paper'>Paper <select id='paper-filter'><option value=''>all papers</option>{opts}</select></label>"
-            f"{only}<button type='button' id='filter-reset'>show all</button>"
-            f"<output id='filter-count' aria-live='polite'></output></div>")
+    return (
+        f"<div id='filters' role='search' aria-label='Filter the claims' hidden>"
+        f"<fieldset><legend>Status</legend>{boxes}</fieldset>"
+        f"<label class='paper'>Paper <select id='paper-filter'><option value=''>all papers</option>{opts}</select></label>"
+        f"{only}<button type='button' id='filter-reset'>show all</button>"
+        f"<output id='filter-count' aria-live='polite'></output></div>"
+    )
 
 
 def _errors(errors: list[tuple[str, str]]) -> str:
-    out = ["<section id='errors' class='errors'><h2>Errors</h2>",
-           f"<p>{len(errors)} provider{'s' if len(errors) != 1 else ''} or claim function"
-           f"{'s' if len(errors) != 1 else ''} raised; their claims are absent from the report.</p>"]
+    out = [
+        "<section id='errors' class='errors'><h2>Errors</h2>",
+        f"<p>{len(errors)} provider{'s' if len(errors) != 1 else ''} or claim function"
+        f"{'s' if len(errors) != 1 else ''} raised; their claims are absent from the report.</p>",
+    ]
     for p, tb in errors:
         last = next((ln for ln in reversed(tb.strip().splitlines()) if ln.strip()), "")
-        out.append(f"<details open><summary><code>{_e(p)}</code> raised: {_e(last)}</summary><pre>{_e(tb)}</pre>"
-                   "</details>")
+        out.append(
+            f"<details open><summary><code>{_e(p)}</code> raised: {_e(last)}</summary><pre>{_e(tb)}</pre></details>"
+        )
     out.append("</section>")
     return "\n".join(out)
 
 
-def render(sections: list[Section], errors: list[tuple[str, str]], *, quick: bool = False,
-           now: str | None = None) -> str:
+def render(
+    sections: list[Section], errors: list[tuple[str, str]], *, quick: bool = False, now: str | None = None
+) -> str:
     """The report's HTML (what :func:`write_report` writes)."""
     totals: Counter = Counter(c.status for s in sections for c in s.claims)
     statuses = _statuses(totals)

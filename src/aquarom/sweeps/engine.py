@@ -371,7 +371,9 @@ class Sweep:
             new = finished - resumed
             remaining = todo_points - new
             eta = (elapsed / new) * remaining if new > 0 else float("nan")
-            progress(SweepProgress(finished, sum(causes.values()), n, resumed, elapsed, eta, dict(causes.most_common())))
+            progress(
+                SweepProgress(finished, sum(causes.values()), n, resumed, elapsed, eta, dict(causes.most_common()))
+            )
 
         report()
         try:
@@ -436,7 +438,10 @@ def _failure_counts(reason: np.ndarray) -> Counter[str]:
 
 
 def _dispatch(
-    ex: Executor, job: Callable[[tuple[int, int, int]], tuple[int, ChunkResult]], ranges: Sequence[tuple[int, int]], todo: Sequence[int]
+    ex: Executor,
+    job: Callable[[tuple[int, int, int]], tuple[int, ChunkResult]],
+    ranges: Sequence[tuple[int, int]],
+    todo: Sequence[int],
 ) -> Iterator[tuple[int, ChunkResult]]:
     """Submit ``(i, start, stop)`` jobs; yield ``(i, result)`` as they finish."""
     for _, (i, res) in ex.imap_unordered(job, [(i, *ranges[i]) for i in todo]):

@@ -34,7 +34,15 @@ from typing import Any
 
 from ..errors import ParameterError
 
-__all__ = ["Executor", "SerialExecutor", "ThreadExecutor", "ProcessExecutor", "DaskExecutor", "make_executor", "EXECUTORS"]
+__all__ = [
+    "Executor",
+    "SerialExecutor",
+    "ThreadExecutor",
+    "ProcessExecutor",
+    "DaskExecutor",
+    "make_executor",
+    "EXECUTORS",
+]
 
 EXECUTORS = ("auto", "serial", "threads", "processes", "dask")
 
@@ -142,13 +150,17 @@ class ProcessExecutor(_PoolExecutor):
 
     name = "processes"
 
-    def __init__(self, workers: int | None = None, max_inflight: int | None = None, start_method: str = "forkserver") -> None:
+    def __init__(
+        self, workers: int | None = None, max_inflight: int | None = None, start_method: str = "forkserver"
+    ) -> None:
         super().__init__(workers, max_inflight)
         self.start_method = start_method
 
     def _make_pool(self) -> cf.Executor:
         return cf.ProcessPoolExecutor(
-            max_workers=self.workers, mp_context=multiprocessing.get_context(self.start_method), initializer=_ignore_sigint
+            max_workers=self.workers,
+            mp_context=multiprocessing.get_context(self.start_method),
+            initializer=_ignore_sigint,
         )
 
     def imap_unordered(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[tuple[Any, Any]]:
@@ -188,7 +200,9 @@ class DaskExecutor(Executor):
         except ImportError as exc:  # pragma: no cover - optional dependency
             raise ParameterError("the dask executor needs 'distributed': pip install 'aquarom[sweeps]'") from exc
         if client is None and address is None:
-            raise ParameterError("the dask executor needs a scheduler address (--scheduler tcp://host:port) or a client")
+            raise ParameterError(
+                "the dask executor needs a scheduler address (--scheduler tcp://host:port) or a client"
+            )
         self._owns = client is None
         if client is None:
             try:
@@ -249,7 +263,13 @@ class DaskExecutor(Executor):
                 self.client = None
 
 
-def make_executor(kind: str | Executor | None = "auto", *, workers: int | None = None, scheduler: str | None = None, prefer: str = "threads") -> Executor:
+def make_executor(
+    kind: str | Executor | None = "auto",
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    prefer: str = "threads",
+) -> Executor:
     """An executor by name.
 
     ``"auto"`` (default): the Dask executor when ``scheduler`` is given, else a
@@ -272,4 +292,6 @@ def make_executor(kind: str | Executor | None = "auto", *, workers: int | None =
         return ProcessExecutor(workers)
     if kind == "dask":
         return DaskExecutor(scheduler)
-    raise ParameterError(f"executor = {kind!r} is not valid: must be one of {', '.join(EXECUTORS)} or a tcp:// scheduler address")
+    raise ParameterError(
+        f"executor = {kind!r} is not valid: must be one of {', '.join(EXECUTORS)} or a tcp:// scheduler address"
+    )

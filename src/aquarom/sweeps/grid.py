@@ -90,7 +90,14 @@ class Axis:
 
     @classmethod
     def from_dict(cls, d: Mapping) -> Axis:
-        return cls(d["name"], np.asarray(d["values"], float), d.get("unit", "-"), d.get("doc", ""), d.get("label", ""), d.get("spec", ""))
+        return cls(
+            d["name"],
+            np.asarray(d["values"], float),
+            d.get("unit", "-"),
+            d.get("doc", ""),
+            d.get("label", ""),
+            d.get("spec", ""),
+        )
 
     def display_label(self) -> str:
         return self.label or (f"{self.name} [{self.unit}]" if self.unit and self.unit != "-" else self.name)
@@ -113,7 +120,9 @@ class Grid:
         object.__setattr__(self, "axes", axes)
 
     @classmethod
-    def from_mapping(cls, axes: Mapping[str, Sequence[float] | np.ndarray | Axis], units: Mapping[str, str] | None = None) -> Grid:
+    def from_mapping(
+        cls, axes: Mapping[str, Sequence[float] | np.ndarray | Axis], units: Mapping[str, str] | None = None
+    ) -> Grid:
         """``Grid.from_mapping({"period": np.linspace(0.25, 5, 100), ...})``."""
         units = dict(units or {})
         out = []
@@ -202,7 +211,9 @@ def parse_values(text: str, name: str = "axis") -> np.ndarray:
         if n > 1 and lo == hi:
             raise ParameterError(f"{what}: empty range (LO = HI = {lo:g}) with N = {n} points")
         if n == 1 and lo != hi:
-            raise ParameterError(f"{what}: N = 1 point cannot span LO = {lo:g} to HI = {hi:g}; use N >= 2 or a single value")
+            raise ParameterError(
+                f"{what}: N = 1 point cannot span LO = {lo:g} to HI = {hi:g}; use N >= 2 or a single value"
+            )
         if log:
             if lo <= 0:
                 raise ParameterError(f"{what}: a log range needs LO > 0, got {lo:g}")

@@ -203,7 +203,9 @@ def _format(path: Path) -> str:
         return "netcdf"
     if s == ".zarr":
         return "zarr"
-    raise ParameterError(f"sweep output {str(path)!r}: unknown format {s or '(no suffix)'!r}; use .nc (NetCDF) or .zarr")
+    raise ParameterError(
+        f"sweep output {str(path)!r}: unknown format {s or '(no suffix)'!r}; use .nc (NetCDF) or .zarr"
+    )
 
 
 def check_output_path(path: str | Path, overwrite: bool = False) -> Path:

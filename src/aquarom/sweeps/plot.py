@@ -50,7 +50,9 @@ def select_plane(ds: Any, x: str, y: str, fixed: Mapping[str, float] | None = No
         elif ds.sizes[d] == 1:
             sel[d] = float(ds[d].values[0])
         else:
-            raise ParameterError(f"the sweep has a third axis {d!r} ({ds.sizes[d]} values): fix it with fixed={{{d!r}: value}}")
+            raise ParameterError(
+                f"the sweep has a third axis {d!r} ({ds.sizes[d]} values): fix it with fixed={{{d!r}: value}}"
+            )
     unknown = set(fixed) - set(dims)
     if unknown:
         raise ParameterError(f"fixed axis {sorted(unknown)[0]!r} is not a sweep axis; axes: {', '.join(dims)}")
@@ -128,7 +130,9 @@ def heatmap(
     pending = st == STATUS_PENDING
     handles = []
     if failed.any():
-        ax.pcolormesh(xe, ye, np.ma.masked_where(~failed, np.ones_like(z)), cmap=ListedColormap([failed_color]), shading="flat")
+        ax.pcolormesh(
+            xe, ye, np.ma.masked_where(~failed, np.ones_like(z)), cmap=ListedColormap([failed_color]), shading="flat"
+        )
         yy, xx = np.nonzero(failed)
         if failed.sum() <= 2500:
             ax.plot(xv[xx], yv[yy], "x", color="red", ms=3, mew=0.6, ls="none")
@@ -140,14 +144,28 @@ def heatmap(
     nonfinite = (st == 1) & ~np.isfinite(z)
     if nonfinite.any():
         ax.pcolormesh(
-            xe, ye, np.ma.masked_where(~nonfinite, np.ones_like(z)), cmap=ListedColormap(["0.85"]), hatch="..", shading="flat"
+            xe,
+            ye,
+            np.ma.masked_where(~nonfinite, np.ones_like(z)),
+            cmap=ListedColormap(["0.85"]),
+            hatch="..",
+            shading="flat",
         )
-        handles.append(Patch(facecolor="0.85", hatch="..", edgecolor="0.4", label=f"no finite value ({int(nonfinite.sum())})"))
+        handles.append(
+            Patch(facecolor="0.85", hatch="..", edgecolor="0.4", label=f"no finite value ({int(nonfinite.sum())})")
+        )
     if pending.any():
         ax.pcolormesh(
-            xe, ye, np.ma.masked_where(~pending, np.ones_like(z)), cmap=ListedColormap(["white"]), hatch="//", shading="flat"
+            xe,
+            ye,
+            np.ma.masked_where(~pending, np.ones_like(z)),
+            cmap=ListedColormap(["white"]),
+            hatch="//",
+            shading="flat",
         )
-        handles.append(Patch(facecolor="white", hatch="//", edgecolor="0.5", label=f"not computed ({int(pending.sum())})"))
+        handles.append(
+            Patch(facecolor="white", hatch="//", edgecolor="0.5", label=f"not computed ({int(pending.sum())})")
+        )
     if contours is not None and np.isfinite(good).sum() > 4:
         cs = ax.contour(xv, yv, good, levels=contours, colors="w", linewidths=0.6, alpha=0.8)
         ax.clabel(cs, fontsize=6, fmt="%.3g")
@@ -155,10 +173,30 @@ def heatmap(
         px = [p[x] * sx for p in points]
         py = [p[y] * sy for p in points]
         ax.plot(px, py, "o", color="0.6", mec="k", mew=0.3, ms=4, ls="none")
-        handles.append(Line2D([], [], marker="o", color="0.6", mec="k", ls="none", label=f"{points_label} ({len(points)})"))
+        handles.append(
+            Line2D([], [], marker="o", color="0.6", mec="k", ls="none", label=f"{points_label} ({len(points)})")
+        )
     for m in extra_markers or []:
-        ax.plot(m["x"] * sx, m["y"] * sy, m.get("marker", "P"), color=m.get("color", "w"), mec="k", ms=m.get("ms", 10), ls="none")
-        handles.append(Line2D([], [], marker=m.get("marker", "P"), color=m.get("color", "w"), mec="k", ls="none", label=m.get("label", "")))
+        ax.plot(
+            m["x"] * sx,
+            m["y"] * sy,
+            m.get("marker", "P"),
+            color=m.get("color", "w"),
+            mec="k",
+            ms=m.get("ms", 10),
+            ls="none",
+        )
+        handles.append(
+            Line2D(
+                [],
+                [],
+                marker=m.get("marker", "P"),
+                color=m.get("color", "w"),
+                mec="k",
+                ls="none",
+                label=m.get("label", ""),
+            )
+        )
     if optimum:
         ax.plot(optimum[x] * sx, optimum[y] * sy, "*", color="k", mec="w", ms=14, ls="none")
         handles.append(Line2D([], [], marker="*", color="k", mec="w", ms=10, ls="none", label=optimum_label))

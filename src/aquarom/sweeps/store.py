@@ -135,7 +135,9 @@ class ChunkStore:
             try:
                 manifest = json.loads(mpath.read_text())
             except (OSError, ValueError) as exc:
-                raise StoreError(f"{mpath}: unreadable sweep manifest ({exc}); remove the directory to start again") from exc
+                raise StoreError(
+                    f"{mpath}: unreadable sweep manifest ({exc}); remove the directory to start again"
+                ) from exc
             if manifest.get("format") != FORMAT:
                 raise StoreError(f"{path} is not an aquarom sweep store (manifest format {manifest.get('format')!r})")
             _check_version(path, manifest)
@@ -220,14 +222,18 @@ class ChunkStore:
         return out
 
     # -- chunks ------------------------------------------------------------------------
-    def write_chunk(self, i: int, metrics: Mapping[str, np.ndarray], reason: np.ndarray, message: Sequence[str]) -> Path:
+    def write_chunk(
+        self, i: int, metrics: Mapping[str, np.ndarray], reason: np.ndarray, message: Sequence[str]
+    ) -> Path:
         """Store chunk ``i`` atomically (temp file, fsync, rename); ``reason``: a Reason code per point."""
         start, stop = self.chunk_ranges()[i]
         codes = _as_reasons(reason, "ChunkStore.write_chunk")
         arrays: dict[str, np.ndarray] = {f"m_{k}": np.asarray(metrics[k], float) for k in self.metrics}
         arrays["reason"] = codes
         arrays["status"] = status_codes(codes)
-        arrays["message"] = np.asarray([str(m) for m in message], dtype=str) if len(message) else np.zeros(0, dtype="<U1")
+        arrays["message"] = (
+            np.asarray([str(m) for m in message], dtype=str) if len(message) else np.zeros(0, dtype="<U1")
+        )
         arrays["range"] = np.asarray([start, stop], np.int64)
         final = self._chunk_path(i)
         savez: Any = np.savez  # (its stub reads **arrays as its own keywords)
@@ -248,7 +254,9 @@ class ChunkStore:
         except Exception as exc:
             raise StoreError(f"{path}: damaged chunk file ({exc}); delete it and re-run to recompute it") from exc
         if tuple(int(v) for v in rng) != (start, stop) or reason.shape != (stop - start,):
-            raise StoreError(f"{path}: chunk holds points {rng.tolist()}, expected [{start}, {stop}); delete it and re-run")
+            raise StoreError(
+                f"{path}: chunk holds points {rng.tolist()}, expected [{start}, {stop}); delete it and re-run"
+            )
         return metrics, reason, message
 
     def assemble(self) -> Assembled:
@@ -273,10 +281,14 @@ class ChunkStore:
 def _check_version(path: Path, manifest: Mapping[str, Any]) -> None:
     v = manifest.get("version", 1)
     if not isinstance(v, int) or v > VERSION:
-        raise StoreError(f"{path} was written by a newer aquarom (sweep store version {v}, this one reads <= {VERSION})")
+        raise StoreError(
+            f"{path} was written by a newer aquarom (sweep store version {v}, this one reads <= {VERSION})"
+        )
 
 
-def _describe_difference(manifest: Mapping[str, Any], grid: Grid, metrics: Sequence[str], inputs: Mapping[str, Any]) -> str:
+def _describe_difference(
+    manifest: Mapping[str, Any], grid: Grid, metrics: Sequence[str], inputs: Mapping[str, Any]
+) -> str:
     old_axes = {a["name"]: a for a in manifest.get("axes", [])}
     parts = []
     new_names = [a.name for a in grid.axes]

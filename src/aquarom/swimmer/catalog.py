@@ -38,9 +38,16 @@ def _spec(model: str) -> ModelSpec:
     def bad_backend() -> SwimResult:
         return simulate(TRIDENT, gait, model=model, strokes=1, backend="gpu")
 
-    return ModelSpec(id=f"swimmer.{model}", simulate=simulate, example=example, failing=failing,
-                     failing_reason="max_steps", reference=reference, description=_DESCRIPTION[model],
-                     extra={"bad_backend": bad_backend})
+    return ModelSpec(
+        id=f"swimmer.{model}",
+        simulate=simulate,
+        example=example,
+        failing=failing,
+        failing_reason="max_steps",
+        reference=reference,
+        description=_DESCRIPTION[model],
+        extra={"bad_backend": bad_backend},
+    )
 
 
 MODELS: dict[str, ModelSpec] = {spec.id: spec for spec in (_spec("sc"), _spec("pf"))}

@@ -80,18 +80,26 @@ def simulate_cmd(
     gait: GaitOption = "rowing",
     robot: RobotOption = "trident",
     set_: SetOption = None,
-    strokes: Annotated[int | None, typer.Option("--strokes", help="Number of gait periods, from rest (default 10).",
-                                                show_default=False)] = None,
-    duration: Annotated[float | None, typer.Option("--duration", help="Run length [s], instead of --strokes.",
-                                                   show_default=False)] = None,
+    strokes: Annotated[
+        int | None,
+        typer.Option("--strokes", help="Number of gait periods, from rest (default 10).", show_default=False),
+    ] = None,
+    duration: Annotated[
+        float | None, typer.Option("--duration", help="Run length [s], instead of --strokes.", show_default=False)
+    ] = None,
     rtol: Annotated[float, typer.Option("--rtol", help="Relative tolerance of the integrator.")] = 1e-6,
     atol: Annotated[float, typer.Option("--atol", help="Absolute tolerance of the integrator.")] = 1e-9,
-    backend: Annotated[str, typer.Option("--backend", help="compiled (numba kernels) or reference (numpy + "
-                                                           "scipy's solve_ivp, RK45; slow).")] = "compiled",
+    backend: Annotated[
+        str,
+        typer.Option(
+            "--backend", help="compiled (numba kernels) or reference (numpy + scipy's solve_ivp, RK45; slow)."
+        ),
+    ] = "compiled",
     json_out: JsonFlag = False,
     plot: PlotOption = None,
-    animate: Annotated[str | None, typer.Option("--animate", help="Write an animation of the links (.gif).",
-                                                metavar="FILE.gif")] = None,
+    animate: Annotated[
+        str | None, typer.Option("--animate", help="Write an animation of the links (.gif).", metavar="FILE.gif")
+    ] = None,
 ) -> None:
     """Simulate the swimmer from rest under one gait; print the metrics."""
     from ..contract import check_backend
@@ -133,8 +141,14 @@ def simulate_cmd(
                 "metrics": dict(r.metrics),
                 "metric_units": METRIC_UNITS,
                 "backend": r.info["backend"],
-                "solver": {**r.info["solver"], **{k: r.info[k] for k in ("nfev", "naccept", "nreject", "ncut",
-                                                                         "t_reached", "seconds") if k in r.info}},
+                "solver": {
+                    **r.info["solver"],
+                    **{
+                        k: r.info[k]
+                        for k in ("nfev", "naccept", "nreject", "ncut", "t_reached", "seconds")
+                        if k in r.info
+                    },
+                },
                 "plot": plot if (r.ok and plot) else None,
                 "animation": animate if (r.ok and animate) else None,
             }
@@ -145,12 +159,18 @@ def simulate_cmd(
             if k in _ANGLE_METRICS:
                 rows.append([k.replace("_rad", "_deg"), math.degrees(v) if math.isfinite(v) else v, "deg"])
             elif k.endswith("displacement_m") or k.endswith("_m_s"):
-                rows.append([k.replace("_m_s", "_cm_s") if k.endswith("_m_s") else k.replace("_m", "_cm"),
-                             100 * v if math.isfinite(v) else v, "cm/s" if k.endswith("_m_s") else "cm"])
+                rows.append(
+                    [
+                        k.replace("_m_s", "_cm_s") if k.endswith("_m_s") else k.replace("_m", "_cm"),
+                        100 * v if math.isfinite(v) else v,
+                        "cm/s" if k.endswith("_m_s") else "cm",
+                    ]
+                )
             else:
                 rows.append([k, v, METRIC_UNITS[k]])
-        print_table(f"{model.upper()} model, {gait} gait, {r.strokes:g} strokes: {r.status}", ["metric", "value", "unit"],
-                    rows)
+        print_table(
+            f"{model.upper()} model, {gait} gait, {r.strokes:g} strokes: {r.status}", ["metric", "value", "unit"], rows
+        )
         if not r.ok:
             err.print(f"[red]simulation failed[/]: {r.message}")
     if not r.ok:
@@ -173,12 +193,34 @@ def gaits_cmd(json_out: JsonFlag = False) -> None:
     rows = []
     for it in items:
         d = it["gait"]
-        rows.append([it["name"], d["kind"], math.degrees(d["theta_offset"]), math.degrees(d["theta_max"]), d["period"],
-                     d.get("duty", ""), math.degrees(d["phase"]), d["mapping"],
-                     ",".join(f"{v:g}" for v in d["joint_scale"]) or "-"])
-    print_table("gait presets (sources: aquarom swimmer gaits --json)",
-                ["name", "kind", "theta_O [deg]", "theta_max [deg]", "period [s]", "duty", "phase [deg]", "mapping",
-                 "joint scale"], rows)
+        rows.append(
+            [
+                it["name"],
+                d["kind"],
+                math.degrees(d["theta_offset"]),
+                math.degrees(d["theta_max"]),
+                d["period"],
+                d.get("duty", ""),
+                math.degrees(d["phase"]),
+                d["mapping"],
+                ",".join(f"{v:g}" for v in d["joint_scale"]) or "-",
+            ]
+        )
+    print_table(
+        "gait presets (sources: aquarom swimmer gaits --json)",
+        [
+            "name",
+            "kind",
+            "theta_O [deg]",
+            "theta_max [deg]",
+            "period [s]",
+            "duty",
+            "phase [deg]",
+            "mapping",
+            "joint scale",
+        ],
+        rows,
+    )
 
 
 @app.command("params")
@@ -186,11 +228,15 @@ def params_cmd(robot: RobotOption = "trident", set_: SetOption = None, json_out:
     """Describe a robot preset's parameters (SI units)."""
     from . import GAITS, ROBOTS
 
-    params, _ = apply_assignments(ROBOTS[robot], GAITS["rowing"], [s for s in (set_ or []) if not s.startswith("gait.")])
+    params, _ = apply_assignments(
+        ROBOTS[robot], GAITS["rowing"], [s for s in (set_ or []) if not s.startswith("gait.")]
+    )
     rows = params.describe()
     if json_out:
         emit_json({"robot": robot, "source": ROBOTS.info(robot).source, "params": rows})
         return
-    print_table(f"robot {robot}: {ROBOTS.info(robot).source}", ["name", "value", "unit", "range", "doc"],
-                [[r["name"], r["value"], r["unit"], r["range"], r["doc"]] for r in rows])
-
+    print_table(
+        f"robot {robot}: {ROBOTS.info(robot).source}",
+        ["name", "value", "unit", "range", "doc"],
+        [[r["name"], r["value"], r["unit"], r["range"], r["doc"]] for r in rows],
+    )

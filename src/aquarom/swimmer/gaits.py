@@ -62,8 +62,20 @@ KIND_PPOLY = 2
 
 #: columns of :meth:`Gait.joint_table` (one row per joint); the last four are derived
 #: (precomputed for the compiled kernels by :func:`_derived_columns`)
-TABLE_COLUMNS = ("kind", "a", "b", "c", "period", "duty", "n_knots", "periodic",
-                 "inv_period", "shift", "rate_1", "rate_2")
+TABLE_COLUMNS = (
+    "kind",
+    "a",
+    "b",
+    "c",
+    "period",
+    "duty",
+    "n_knots",
+    "periodic",
+    "inv_period",
+    "shift",
+    "rate_1",
+    "rate_2",
+)
 TABLE_WIDTH = len(TABLE_COLUMNS)
 
 
@@ -80,6 +92,7 @@ def _derived_columns(tab: np.ndarray) -> np.ndarray:
         tab[:, 10] = np.where(buehler, span / (tab[:, 5] * T), np.where(sinus, 2 * math.pi / T, 0.0))
         tab[:, 11] = np.where(buehler, -span / ((1.0 - tab[:, 5]) * T), 0.0)
     return tab
+
 
 _HALF_PI = math.pi / 2
 _ANGLE_TOL = 1e-12
@@ -120,8 +133,9 @@ class Gait:
         """Largest commanded ``|joint angle|`` [rad] over all time."""
         raise NotImplementedError
 
-    def evaluate(self, t: float | np.ndarray | list[float], n_joints: int,
-                 t_piece: float | np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def evaluate(
+        self, t: float | np.ndarray | list[float], n_joints: int, t_piece: float | np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Desired angles, rates and accelerations, each of shape ``(len(t), n_joints)``.
 
         A plain numpy implementation, independent of the compiled one (tests compare them).
@@ -173,13 +187,17 @@ class SinusoidGait(Params, Gait):
     smooth: ClassVar[bool] = True
 
     theta_offset: float = param(0.0, unit="rad", ge=-_HALF_PI, le=_HALF_PI, doc="offset theta_O of every joint")
-    theta_max: float = param(_deg(39.0), unit="rad", ge=-_HALF_PI, le=_HALF_PI,
-                             doc="amplitude theta_max about the offset (negative inverts)")
+    theta_max: float = param(
+        _deg(39.0), unit="rad", ge=-_HALF_PI, le=_HALF_PI, doc="amplitude theta_max about the offset (negative inverts)"
+    )
     period: float = param(1.0, unit="s", gt=0, doc="stroke period tau_P")
-    phase: float = param(_deg(90.0), unit="rad", ge=-2 * math.pi, le=2 * math.pi,
-                         doc="phase phi added to each successive joint")
+    phase: float = param(
+        _deg(90.0), unit="rad", ge=-2 * math.pi, le=2 * math.pi, doc="phase phi added to each successive joint"
+    )
     mapping: str = param("same", choices=("same", "mirrored"), doc="sign of the command on every second joint")
-    joint_scale: tuple = param(unit="-", default_factory=tuple, doc="per-joint factor on offset and amplitude (empty: all 1)")
+    joint_scale: tuple = param(
+        unit="-", default_factory=tuple, doc="per-joint factor on offset and amplitude (empty: all 1)"
+    )
 
     def __check_init__(self) -> None:
         peak = abs(self.theta_offset) + abs(self.theta_max)
@@ -225,14 +243,21 @@ class BuehlerGait(Params, Gait):
     kind_name: ClassVar[str] = "buehler"
     smooth: ClassVar[bool] = False
 
-    theta_offset: float = param(_deg(9.0), unit="rad", ge=-_HALF_PI, le=_HALF_PI,
-                                doc="start angle theta_O of the power stroke")
-    theta_max: float = param(_deg(39.0), unit="rad", ge=-_HALF_PI, le=_HALF_PI,
-                             doc="end angle theta_max of the power stroke")
+    theta_offset: float = param(
+        _deg(9.0), unit="rad", ge=-_HALF_PI, le=_HALF_PI, doc="start angle theta_O of the power stroke"
+    )
+    theta_max: float = param(
+        _deg(39.0), unit="rad", ge=-_HALF_PI, le=_HALF_PI, doc="end angle theta_max of the power stroke"
+    )
     period: float = param(1.38, unit="s", gt=0, doc="stroke period tau_P")
     duty: float = param(0.22, unit="-", gt=0, lt=1, doc="fraction of the period in the power stroke")
-    phase: float = param(0.0, unit="rad", ge=-2 * math.pi, le=2 * math.pi,
-                         doc="clock phase added to each successive joint (2*pi = one period)")
+    phase: float = param(
+        0.0,
+        unit="rad",
+        ge=-2 * math.pi,
+        le=2 * math.pi,
+        doc="clock phase added to each successive joint (2*pi = one period)",
+    )
     mapping: str = param("same", choices=("same", "mirrored"), doc="sign of the command on every second joint")
     joint_scale: tuple = param(unit="-", default_factory=tuple, doc="per-joint factor on both angles (empty: all 1)")
 
@@ -329,8 +354,9 @@ class JointTrajectory(Gait):
             raise ParameterError(f"JointTrajectory.t must start at 0 s, got t[0] = {t[0]:g} s")
         if np.any(np.diff(t) <= 0):
             k = int(np.argmax(np.diff(t) <= 0))
-            raise ParameterError(f"JointTrajectory.t must be strictly increasing; t[{k + 1}] = {t[k + 1]:g} s "
-                                 f"<= t[{k}] = {t[k]:g} s")
+            raise ParameterError(
+                f"JointTrajectory.t must be strictly increasing; t[{k + 1}] = {t[k + 1]:g} s <= t[{k}] = {t[k]:g} s"
+            )
         if not (math.isfinite(self.stroke_period) and self.stroke_period > 0):
             raise ParameterError(f"JointTrajectory.stroke_period = {self.stroke_period} s must be > 0")
         if self.interpolation not in ("cubic", "linear"):
@@ -338,11 +364,15 @@ class JointTrajectory(Gait):
         peak = float(np.max(np.abs(a)))
         if peak > _HALF_PI + _ANGLE_TOL:
             k, j = np.unravel_index(int(np.argmax(np.abs(a))), a.shape)
-            raise ParameterError(f"JointTrajectory.angles[{k}, {j}] = {math.degrees(a[k, j]):.4g} deg is beyond "
-                                 f"the robot's joint range of +-90 deg")
+            raise ParameterError(
+                f"JointTrajectory.angles[{k}, {j}] = {math.degrees(a[k, j]):.4g} deg is beyond "
+                f"the robot's joint range of +-90 deg"
+            )
         if self.periodic and not np.allclose(a[0], a[-1], atol=1e-9):
-            raise ParameterError("JointTrajectory with periodic=True: the last sample must equal the first "
-                                 f"(got {a[0].tolist()} and {a[-1].tolist()} rad)")
+            raise ParameterError(
+                "JointTrajectory with periodic=True: the last sample must equal the first "
+                f"(got {a[0].tolist()} and {a[-1].tolist()} rad)"
+            )
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "angles", a)
         knots, coefs = _piecewise_cubic(t, a, self.interpolation, self.periodic)
@@ -351,9 +381,15 @@ class JointTrajectory(Gait):
 
     # -- constructors -------------------------------------------------------------
     @classmethod
-    def from_samples(cls, t: np.ndarray | list[float], angles: np.ndarray | list[list[float]], *,
-                     stroke_period: float | None = None, interpolation: str = "cubic",
-                     periodic: bool = False) -> JointTrajectory:
+    def from_samples(
+        cls,
+        t: np.ndarray | list[float],
+        angles: np.ndarray | list[list[float]],
+        *,
+        stroke_period: float | None = None,
+        interpolation: str = "cubic",
+        periodic: bool = False,
+    ) -> JointTrajectory:
         """From sampled joint angles [rad] at times ``t`` [s] (``t[0] = 0``).
 
         ``stroke_period`` defaults to ``t[-1]`` (one stroke).
@@ -363,8 +399,15 @@ class JointTrajectory(Gait):
         return cls(t, np.asarray(angles, dtype=float), period, interpolation, periodic)
 
     @classmethod
-    def from_function(cls, f: Callable[[float], Any], *, period: float, duration: float | None = None,
-                      samples_per_period: int = 256, n_joints: int | None = None) -> JointTrajectory:
+    def from_function(
+        cls,
+        f: Callable[[float], Any],
+        *,
+        period: float,
+        duration: float | None = None,
+        samples_per_period: int = 256,
+        n_joints: int | None = None,
+    ) -> JointTrajectory:
         """Sample a callable ``f(t) -> joint angles [rad]`` and interpolate it by a cubic spline.
 
         With ``duration=None`` ``f`` is taken as periodic with ``period`` and one
@@ -404,8 +447,9 @@ class JointTrajectory(Gait):
 
     def _check_n(self, n_joints: int) -> None:
         if n_joints != self.n_joints:
-            raise ParameterError(f"JointTrajectory has {self.n_joints} joint columns but the swimmer has "
-                                 f"{n_joints} joints")
+            raise ParameterError(
+                f"JointTrajectory has {self.n_joints} joint columns but the swimmer has {n_joints} joints"
+            )
 
     def joint_table(self, n_joints: int) -> np.ndarray:
         self._check_n(n_joints)
@@ -533,8 +577,9 @@ def as_gait(gait: Any, *, period: float | None = None, duration: float | None = 
         if period is None:
             raise ParameterError("a gait given as a function of time needs period= (the stroke period in s)")
         return JointTrajectory.from_function(gait, period=period, duration=duration)
-    raise ParameterError(f"gait must be a Gait, a preset name ({', '.join(GAITS)}) or a callable, got "
-                         f"{type(gait).__name__}")
+    raise ParameterError(
+        f"gait must be a Gait, a preset name ({', '.join(GAITS)}) or a callable, got {type(gait).__name__}"
+    )
 
 
 # -- named presets ----------------------------------------------------------------------------
@@ -559,23 +604,25 @@ GAITS.register(
     "biased-sinusoid",
     SinusoidGait(theta_offset=_deg(20.0), theta_max=_deg(39.0), period=1.0, phase=_deg(90.0)),
     source=f"{_PAPER} sec. IV-C, Fig. 6a-b: the sinusoid with a fixed angular offset (offset value is ours: "
-           "the paper gives none)",
+    "the paper gives none)",
     description="PF-suggested turn: the sinusoid with a 20 deg offset on both joints",
 )
 GAITS.register(
     "limping-turn",
-    BuehlerGait(theta_offset=0.0, theta_max=_deg(60.0), period=1.38, duty=0.22, phase=_deg(90.0),
-                joint_scale=(1.0, 0.5)),
+    BuehlerGait(
+        theta_offset=0.0, theta_max=_deg(60.0), period=1.38, duty=0.22, phase=_deg(90.0), joint_scale=(1.0, 0.5)
+    ),
     source=f"{_PAPER} sec. IV-C, Fig. 6c-d ('60 deg link strokes'); the asymmetry (rear joint half stroke, "
-           "a quarter period late) is our reconstruction: the paper gives no parameters",
+    "a quarter period late) is our reconstruction: the paper gives no parameters",
     description="asymmetric Buehler clock: full 60 deg front stroke, half stroke on the rear joint, 90 deg late",
 )
 GAITS.register(
     "z-turn",
-    BuehlerGait(theta_offset=_deg(9.0), theta_max=_deg(39.0), period=1.38, duty=0.22, phase=_deg(90.0),
-                mapping="mirrored"),
+    BuehlerGait(
+        theta_offset=_deg(9.0), theta_max=_deg(39.0), period=1.38, duty=0.22, phase=_deg(90.0), mapping="mirrored"
+    ),
     source=f"{_PAPER} sec. IV-C, Fig. 6e-f; Z-shaped (mirrored) Buehler clock with Table I angles and a "
-           "90 deg phase lag (our reconstruction: the paper gives no parameters)",
+    "90 deg phase lag (our reconstruction: the paper gives no parameters)",
     description="Z-shaped rowing: the joints bend to opposite sides, rear joint a quarter period late",
 )
 GAITS.register(

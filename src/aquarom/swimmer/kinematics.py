@@ -19,8 +19,16 @@ import numpy as np
 
 from .params import SwimmerParams
 
-__all__ = ["heading_map", "link_headings", "forward_kinematics", "link_velocities", "kinetic_energy",
-           "chain_outputs", "joint_torques", "motor_limits"]
+__all__ = [
+    "heading_map",
+    "link_headings",
+    "forward_kinematics",
+    "link_velocities",
+    "kinetic_energy",
+    "chain_outputs",
+    "joint_torques",
+    "motor_limits",
+]
 
 
 @functools.lru_cache(maxsize=32)
@@ -112,7 +120,11 @@ def _link_inertias(params: SwimmerParams, model: str) -> tuple[np.ndarray, np.nd
         mw, it = m + m_ll, inertia + params.added_inertia
     else:
         e = params.pf_ellipse()
-        mu, mw, it = e["mass"] + e["added_axial"], e["mass"] + e["added_transverse"], e["inertia"] + e["added_rotational"]
+        mu, mw, it = (
+            e["mass"] + e["added_axial"],
+            e["mass"] + e["added_transverse"],
+            e["inertia"] + e["added_rotational"],
+        )
         m_ll = 0.0
     a = np.zeros(N)
     if model == "sc" and params.added_mass_origin == "inner_joint":
@@ -134,8 +146,9 @@ def _kinetic_energy(params: SwimmerParams, ch: _Chain, model: str) -> np.ndarray
     return T.reshape(ch.lead)
 
 
-def chain_outputs(params: SwimmerParams, q: np.ndarray,
-                  qd: np.ndarray | None = None, *, model: str = "sc") -> dict[str, np.ndarray]:
+def chain_outputs(
+    params: SwimmerParams, q: np.ndarray, qd: np.ndarray | None = None, *, model: str = "sc"
+) -> dict[str, np.ndarray]:
     """The link poses ``link_x``, ``link_y``, ``link_theta`` (``(..., N)``) and, given the rates,
     the ``kinetic_energy`` (``(...)``) of states ``q``: the chain computed once for all of them."""
     ch = _Chain(q, params, qd)
@@ -157,8 +170,9 @@ def motor_limits(params: SwimmerParams, rate: np.ndarray) -> tuple[np.ndarray, n
     return np.full(rate.shape, -np.inf), np.full(rate.shape, np.inf)
 
 
-def joint_torques(params: SwimmerParams, angle_desired: np.ndarray, rate_desired: np.ndarray, angle: np.ndarray,
-                  rate: np.ndarray) -> np.ndarray:
+def joint_torques(
+    params: SwimmerParams, angle_desired: np.ndarray, rate_desired: np.ndarray, angle: np.ndarray, rate: np.ndarray
+) -> np.ndarray:
     """The PD joint torques [N m] limited by the motor, from desired and actual joint angles [rad] and rates [rad/s]."""
     rate = np.asarray(rate, dtype=float)
     tau = -params.stiffness * (np.asarray(angle, dtype=float) - angle_desired) - params.damping * (rate - rate_desired)

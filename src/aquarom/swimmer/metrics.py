@@ -10,8 +10,11 @@ from __future__ import annotations
 __all__ = ["METRIC_UNITS", "METRIC_DOCS", "METRICS", "BATCH_EXTRA_UNITS"]
 
 _TABLE: tuple[tuple[str, str, str], ...] = (
-    ("forward_displacement_m", "m",
-     "net displacement of the central link's centroid along the initial body axis (+ towards the head)"),
+    (
+        "forward_displacement_m",
+        "m",
+        "net displacement of the central link's centroid along the initial body axis (+ towards the head)",
+    ),
     ("lateral_displacement_m", "m", "net displacement across the initial body axis (+ to the left)"),
     ("displacement_m", "m", "length of the net displacement"),
     ("direction_rad", "rad", "direction of the net displacement from the initial body axis, atan2(lateral, forward)"),

@@ -105,19 +105,31 @@ class SwimmerParams(Params):
     added_mass_axial: float = param(2.27, unit="kg", ge=0, doc="front (along-link) added mass m_ff")
     added_mass_transverse: float = param(4.945, unit="kg", ge=0, doc="length (transverse) added mass m_LL")
     added_inertia: float = param(0.00766, unit="kg m^2", ge=0, doc="rotational added mass m_theta_theta, per link")
-    coefficient_basis: str = param("total", choices=("total", "per_link"),
-                                   doc="C_df, C_dL, m_ff, m_LL are whole-robot ('total') or per-link values")
-    center_of_pressure: float = param(0.5, unit="-", ge=0, le=1,
-                                      doc="transverse-drag point of outer links, fraction of L from the inner joint")
-    transverse_drag: str = param("point", choices=("point", "strip"),
-                                 doc="SC transverse drag: eq. 1 at the centre of pressure ('point') or "
-                                     "integrated along the link ('strip')")
-    added_mass_form: str = param("kirchhoff", choices=("kirchhoff", "paper"),
-                                 doc="SC added-mass force: energy-consistent Kirchhoff form, or sec. III-B's "
-                                     "printed -R M_a R^T p'' ('paper', NOT energy-consistent)")
-    added_mass_origin: str = param("centroid", choices=("centroid", "inner_joint"),
-                                   doc="SC: point of the outer links about which diag(m_ff, m_LL, m_theta_theta) "
-                                       "is given: their centroid, or their inner joint")
+    coefficient_basis: str = param(
+        "total",
+        choices=("total", "per_link"),
+        doc="C_df, C_dL, m_ff, m_LL are whole-robot ('total') or per-link values",
+    )
+    center_of_pressure: float = param(
+        0.5, unit="-", ge=0, le=1, doc="transverse-drag point of outer links, fraction of L from the inner joint"
+    )
+    transverse_drag: str = param(
+        "point",
+        choices=("point", "strip"),
+        doc="SC transverse drag: eq. 1 at the centre of pressure ('point') or integrated along the link ('strip')",
+    )
+    added_mass_form: str = param(
+        "kirchhoff",
+        choices=("kirchhoff", "paper"),
+        doc="SC added-mass force: energy-consistent Kirchhoff form, or sec. III-B's "
+        "printed -R M_a R^T p'' ('paper', NOT energy-consistent)",
+    )
+    added_mass_origin: str = param(
+        "centroid",
+        choices=("centroid", "inner_joint"),
+        doc="SC: point of the outer links about which diag(m_ff, m_LL, m_theta_theta) "
+        "is given: their centroid, or their inner joint",
+    )
     stiffness: float = param(5.0, unit="N m/rad", ge=0, doc="joint PD stiffness k")
     damping: float = param(0.25, unit="N m s/rad", ge=0, doc="joint PD damping b")
     stall_torque: float = param(0.25496, unit="N m", gt=0, doc="motor stall torque tau_S (output shaft)")
@@ -203,8 +215,15 @@ class SwimmerParams(Params):
 TRIDENT = SwimmerParams()
 
 ROBOTS: PresetRegistry[SwimmerParams] = PresetRegistry("robot")
-ROBOTS.register("trident", TRIDENT, source=f"{_PAPER} Table I (coefficients read as whole-robot totals)",
-                description="Trident, 3 links, Table I")
-ROBOTS.register("trident-per-link", TRIDENT.replace(coefficient_basis="per_link"),
-                source=f"{_PAPER} Table I (coefficients read as per-link values)",
-                description="Trident with Table I's drag and added masses applied to every link")
+ROBOTS.register(
+    "trident",
+    TRIDENT,
+    source=f"{_PAPER} Table I (coefficients read as whole-robot totals)",
+    description="Trident, 3 links, Table I",
+)
+ROBOTS.register(
+    "trident-per-link",
+    TRIDENT.replace(coefficient_basis="per_link"),
+    source=f"{_PAPER} Table I (coefficients read as per-link values)",
+    description="Trident with Table I's drag and added masses applied to every link",
+)

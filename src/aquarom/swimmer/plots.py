@@ -24,9 +24,14 @@ def draw_links(ax: Any, result: SwimResult, k: int, **kw: Any) -> list[Any]:
     lines = []
     for i in range(x.size):
         hx, hy = 0.5 * L * math.cos(th[i]), 0.5 * L * math.sin(th[i])
-        (ln,) = ax.plot([100 * (x[i] - hx), 100 * (x[i] + hx)], [100 * (y[i] - hy), 100 * (y[i] + hy)],
-                        color=kw.get("color", "C0" if i != result.params.base_link else "C3"),
-                        lw=kw.get("lw", 3), alpha=kw.get("alpha", 1.0), solid_capstyle="round")
+        (ln,) = ax.plot(
+            [100 * (x[i] - hx), 100 * (x[i] + hx)],
+            [100 * (y[i] - hy), 100 * (y[i] + hy)],
+            color=kw.get("color", "C0" if i != result.params.base_link else "C3"),
+            lw=kw.get("lw", 3),
+            alpha=kw.get("alpha", 1.0),
+            solid_capstyle="round",
+        )
         lines.append(ln)
     return lines
 

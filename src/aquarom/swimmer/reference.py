@@ -64,8 +64,11 @@ def _inertias(params: SwimmerParams, model: str) -> tuple[float, float, float]:
     its added mass referred to the centroid."""
     if model == "sc":
         m = params.link_mass
-        return (m + params.per_link("added_mass_axial"), m + params.per_link("added_mass_transverse"),
-                params.link_inertia + params.added_inertia)
+        return (
+            m + params.per_link("added_mass_axial"),
+            m + params.per_link("added_mass_transverse"),
+            params.link_inertia + params.added_inertia,
+        )
     e = params.pf_ellipse()
     return e["mass"] + e["added_axial"], e["mass"] + e["added_transverse"], e["inertia"] + e["added_rotational"]
 
@@ -77,7 +80,7 @@ def _am_offsets(params: SwimmerParams, model: str) -> np.ndarray:
     a = np.zeros(N)
     if model == "sc" and params.added_mass_origin == "inner_joint":
         a[:b] = -h
-        a[b + 1:] = h
+        a[b + 1 :] = h
     return a
 
 
@@ -147,11 +150,19 @@ def link_velocities(q: np.ndarray, qd: np.ndarray, params: SwimmerParams) -> tup
     vy[..., b] = qd[..., 1]
     # d/dt e = w n, n = (-sin, cos)
     for i in range(b + 1, N):
-        vx[..., i] = vx[..., i - 1] + 0.5 * L * (om[..., i - 1] * np.sin(th[..., i - 1]) + om[..., i] * np.sin(th[..., i]))
-        vy[..., i] = vy[..., i - 1] - 0.5 * L * (om[..., i - 1] * np.cos(th[..., i - 1]) + om[..., i] * np.cos(th[..., i]))
+        vx[..., i] = vx[..., i - 1] + 0.5 * L * (
+            om[..., i - 1] * np.sin(th[..., i - 1]) + om[..., i] * np.sin(th[..., i])
+        )
+        vy[..., i] = vy[..., i - 1] - 0.5 * L * (
+            om[..., i - 1] * np.cos(th[..., i - 1]) + om[..., i] * np.cos(th[..., i])
+        )
     for i in range(b - 1, -1, -1):
-        vx[..., i] = vx[..., i + 1] - 0.5 * L * (om[..., i + 1] * np.sin(th[..., i + 1]) + om[..., i] * np.sin(th[..., i]))
-        vy[..., i] = vy[..., i + 1] + 0.5 * L * (om[..., i + 1] * np.cos(th[..., i + 1]) + om[..., i] * np.cos(th[..., i]))
+        vx[..., i] = vx[..., i + 1] - 0.5 * L * (
+            om[..., i + 1] * np.sin(th[..., i + 1]) + om[..., i] * np.sin(th[..., i])
+        )
+        vy[..., i] = vy[..., i + 1] + 0.5 * L * (
+            om[..., i + 1] * np.cos(th[..., i + 1]) + om[..., i] * np.cos(th[..., i])
+        )
     return vx, vy, om
 
 
@@ -251,8 +262,9 @@ def _motor_clip(params: SwimmerParams, tau_pd, w):
     return tau_pd
 
 
-def sample_torques(params: SwimmerParams, th_d: np.ndarray, thd_d: np.ndarray, phi: np.ndarray,
-                   phid: np.ndarray) -> np.ndarray:
+def sample_torques(
+    params: SwimmerParams, th_d: np.ndarray, thd_d: np.ndarray, phi: np.ndarray, phid: np.ndarray
+) -> np.ndarray:
     """Motor-limited PD joint torques [N m] from desired and actual joint angles and rates."""
     tau_pd = -params.stiffness * (np.asarray(phi) - th_d) - params.damping * (np.asarray(phid) - thd_d)
     return _motor_clip(params, tau_pd, np.asarray(phid))
@@ -300,7 +312,8 @@ def _ne_solve(params: SwimmerParams, q, qd, tau):
         if kirchhoff:
             Pb = Mb @ nu
             V = Mb @ np.array([om[i] * w[i], -om[i] * u[i], 0.0]) + np.array(
-                [-om[i] * Pb[1], om[i] * Pb[0], u[i] * Pb[1] - w[i] * Pb[0]])
+                [-om[i] * Pb[1], om[i] * Pb[0], u[i] * Pb[1] - w[i] * Pb[0]]
+            )
         else:
             # the paper form (sec. III-B): added mass times the absolute acceleration of the point it is
             # referred to, rotated into the link frame; no dR/dt terms, no Munk moment. Only the
@@ -312,7 +325,7 @@ def _ne_solve(params: SwimmerParams, q, qd, tau):
         if i <= N - 2:
             moment -= tau[i]
         rows = slice(3 * i, 3 * i + 3)
-        A[rows, 3 * i: 3 * i + 3] = Mb @ T
+        A[rows, 3 * i : 3 * i + 3] = Mb @ T
         rhs[rows] = np.array([fu[i], fn[i], moment]) - V
         # reactions: lambda_j acts on link j+1 (+) and link j (-), at its front (+h e) and rear (-h e)
         # end; both give the moment h n.lambda about the centroid
@@ -349,12 +362,13 @@ def _desired(gait: Gait, t: float, nj: int, t_piece: float):
     return th[0], thd[0], thdd[0]
 
 
-def sc_rhs_reference(t: float, y: np.ndarray, params: SwimmerParams, gait: Gait,
-                     t_piece: float | None = None) -> np.ndarray:
+def sc_rhs_reference(
+    t: float, y: np.ndarray, params: SwimmerParams, gait: Gait, t_piece: float | None = None
+) -> np.ndarray:
     """The SC vector field in plain numpy (Newton-Euler + constraints)."""
     N, b = params.n_links, params.base_link
     n = N + 2
-    q, qd = y[:n], y[n: 2 * n]
+    q, qd = y[:n], y[n : 2 * n]
     th_d, thd_d, _ = _desired(gait, t, N - 1, t if t_piece is None else t_piece)
     tau = sample_torques(params, th_d, thd_d, q[3:], qd[3:])
     acc, _, diss = _ne_solve(params, q, qd, tau)
@@ -365,8 +379,9 @@ def sc_rhs_reference(t: float, y: np.ndarray, params: SwimmerParams, gait: Gait,
     return np.concatenate([qd, qdd, [np.sum(np.maximum(p, 0.0)), np.sum(p), diss]])
 
 
-def pf_rhs_reference(t: float, y: np.ndarray, params: SwimmerParams, gait: Gait,
-                     t_piece: float | None = None) -> np.ndarray:
+def pf_rhs_reference(
+    t: float, y: np.ndarray, params: SwimmerParams, gait: Gait, t_piece: float | None = None
+) -> np.ndarray:
     """The PF reconstruction in plain numpy: zero total impulse solved for the body velocity."""
     N = params.n_links
     th_d, thd_d, _ = _desired(gait, t, N - 1, t if t_piece is None else t_piece)
@@ -417,8 +432,17 @@ class ReferenceRun:
     seconds: float
 
 
-def integrate_reference(params: SwimmerParams, gait: Gait, *, model: str, t_end: float, n_out: int,
-                        strokes: float, samples_per_stroke: int, solver: ScipyIVP) -> ReferenceRun:
+def integrate_reference(
+    params: SwimmerParams,
+    gait: Gait,
+    *,
+    model: str,
+    t_end: float,
+    n_out: int,
+    strokes: float,
+    samples_per_stroke: int,
+    solver: ScipyIVP,
+) -> ReferenceRun:
     """Integrate the numpy vector field under :func:`scipy.integrate.solve_ivp`, restarting at the gait's corners.
 
     ``n_out`` samples, equally spaced over ``[0, t_end]`` (``samples_per_stroke`` per stroke,
@@ -454,8 +478,14 @@ def integrate_reference(params: SwimmerParams, gait: Gait, *, model: str, t_end:
     t0 = time.perf_counter()
     for lo, hi in _segments(bp, t_end):
         tp = 0.5 * (lo + hi)
-        sol = solve_ivp(lambda t, yy, tp=tp: fun(t, yy, params, gait, tp), (lo, hi), y, dense_output=True,
-                        events=too_big, **solver.ivp_kwargs())
+        sol = solve_ivp(
+            lambda t, yy, tp=tp: fun(t, yy, params, gait, tp),
+            (lo, hi),
+            y,
+            dense_output=True,
+            events=too_big,
+            **solver.ivp_kwargs(),
+        )
         nfev += sol.nfev
         t_reached = float(sol.t[-1])
         if sol.status == 1:
@@ -488,8 +518,16 @@ def _right_pieces(bp: np.ndarray, t: np.ndarray, t_end: float) -> np.ndarray:
     return 0.5 * (edges[k] + edges[k + 1])
 
 
-def reference_metrics(params: SwimmerParams, gait: Gait, model: str, t: np.ndarray, Y: np.ndarray, bp: np.ndarray,
-                      strokes: float, sps: int) -> dict[str, float]:
+def reference_metrics(
+    params: SwimmerParams,
+    gait: Gait,
+    model: str,
+    t: np.ndarray,
+    Y: np.ndarray,
+    bp: np.ndarray,
+    strokes: float,
+    sps: int,
+) -> dict[str, float]:
     """The metrics of :data:`~aquarom.swimmer.METRICS`, computed in numpy from the samples ``Y`` at ``t``."""
     N = params.n_links
     nj = N - 1
@@ -510,8 +548,8 @@ def reference_metrics(params: SwimmerParams, gait: Gait, model: str, t: np.ndarr
     tp = _right_pieces(np.asarray(bp), t, t_end)
     th_d, thd_d, _ = gait.evaluate(t, nj, t_piece=tp)
     if model == "sc":
-        tau = sample_torques(params, th_d, thd_d, Y[:, 3:n], Y[:, n + 3: 2 * n])
-        p = tau * Y[:, n + 3: 2 * n]
+        tau = sample_torques(params, th_d, thd_d, Y[:, 3:n], Y[:, n + 3 : 2 * n])
+        p = tau * Y[:, n + 3 : 2 * n]
         m["peak_torque_n_m"] = float(np.max(np.abs(tau)))
         m["peak_power_w"] = float(np.max(np.sum(np.maximum(p, 0.0), axis=1)))
         m["positive_work_j"] = Y[-1, 2 * n]
@@ -520,8 +558,14 @@ def reference_metrics(params: SwimmerParams, gait: Gait, model: str, t: np.ndarr
         m["cost_of_transport"] = Y[-1, 2 * n] / (params.total_mass * params.gravity * disp) if disp > 0 else math.inf
         m["max_joint_angle_rad"] = float(np.max(np.abs(Y[:, 3:n])))
     else:
-        for k in ("peak_torque_n_m", "peak_power_w", "positive_work_j", "net_work_j", "drag_dissipation_j",
-                  "cost_of_transport"):
+        for k in (
+            "peak_torque_n_m",
+            "peak_power_w",
+            "positive_work_j",
+            "net_work_j",
+            "drag_dissipation_j",
+            "cost_of_transport",
+        ):
             m[k] = math.nan
         m["max_joint_angle_rad"] = float(np.max(np.abs(th_d)))
     m["reynolds"] = m["mean_speed_m_s"] * params.total_length / params.kinematic_viscosity
@@ -547,10 +591,16 @@ class _Run(Protocol):
 @overload
 def joint_reactions(params: _Run) -> np.ndarray: ...
 @overload
-def joint_reactions(params: SwimmerParams, gait: Gait, t: np.ndarray, states: np.ndarray,
-                    bp: np.ndarray) -> np.ndarray: ...
-def joint_reactions(params: SwimmerParams | _Run, gait: Gait | None = None, t: np.ndarray | None = None,
-                    states: np.ndarray | None = None, bp: np.ndarray | None = None) -> np.ndarray:
+def joint_reactions(
+    params: SwimmerParams, gait: Gait, t: np.ndarray, states: np.ndarray, bp: np.ndarray
+) -> np.ndarray: ...
+def joint_reactions(
+    params: SwimmerParams | _Run,
+    gait: Gait | None = None,
+    t: np.ndarray | None = None,
+    states: np.ndarray | None = None,
+    bp: np.ndarray | None = None,
+) -> np.ndarray:
     """Reaction force [N] exerted by link j on link j+1 at joint j, world frame, shape ``(n, N-1, 2)``.
 
     From the Newton-Euler formulation with the joints as constraints (SC), at the samples ``t`` of
@@ -570,7 +620,7 @@ def joint_reactions(params: SwimmerParams | _Run, gait: Gait | None = None, t: n
     th_d, thd_d, _ = gait.evaluate(t, N - 1, t_piece=tp)
     out = np.zeros((t.size, N - 1, 2))
     for k in range(t.size):
-        q, qd = states[k, :n], states[k, n: 2 * n]
+        q, qd = states[k, :n], states[k, n : 2 * n]
         tau = sample_torques(params, th_d[k], thd_d[k], q[3:], qd[3:])
         _, lam, _ = _ne_solve(params, q, qd, tau)
         out[k] = lam

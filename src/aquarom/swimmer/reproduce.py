@@ -32,9 +32,9 @@ from .simulate import simulate
 __all__ = ["reproduce", "CLAIMS"]
 
 PAPER = refs.TRIDENT.file
-ROBOT_ROWING_SPEED = 0.025   # m/s, sec. IV-B: the hardware optimum "traveled at an average of 2.5 cm/s"
+ROBOT_ROWING_SPEED = 0.025  # m/s, sec. IV-B: the hardware optimum "traveled at an average of 2.5 cm/s"
 ROBOT_SINUSOID_PEAK = 0.018  # m/s, sec. IV-A: "peak speeds of 1.8cm/s"
-ROBOT_BEST_TURN_DEG = 10.0   # deg/stroke, sec. IV-C: Z-turn "turning up to 10 deg per stroke"
+ROBOT_BEST_TURN_DEG = 10.0  # deg/stroke, sec. IV-C: Z-turn "turning up to 10 deg per stroke"
 #: strokes of every run from rest (the paper's runs are 10 strokes)
 STROKES = 10
 P = TRIDENT
@@ -79,8 +79,10 @@ def _summary(r: SwimResult) -> dict[str, float]:
 
 def _fmt(r: SwimResult) -> str:
     s = _summary(r)
-    return (f"forward {s['forward_cm']:.2f} cm, lateral {s['lateral_cm']:.2f} cm, heading "
-            f"{s['heading_deg_per_stroke']:+.2f} deg/stroke")
+    return (
+        f"forward {s['forward_cm']:.2f} cm, lateral {s['lateral_cm']:.2f} cm, heading "
+        f"{s['heading_deg_per_stroke']:+.2f} deg/stroke"
+    )
 
 
 def _sinusoid() -> SinusoidGait:
@@ -98,8 +100,9 @@ def _rowing() -> BuehlerGait:
 def _pf_sinusoid(ctx: Context) -> dict[float, SwimResult]:
     """The PF model under the sinusoid at 0.5, 1 and 2 Hz."""
     sin = _sinusoid()
-    return ctx.memo("pf.sinusoid", lambda: {hz: _run(P, sin.replace(period=1.0 / hz), "pf", STROKES)
-                                            for hz in (0.5, 1.0, 2.0)})
+    return ctx.memo(
+        "pf.sinusoid", lambda: {hz: _run(P, sin.replace(period=1.0 / hz), "pf", STROKES) for hz in (0.5, 1.0, 2.0)}
+    )
 
 
 def _pf_rowing(ctx: Context) -> SwimResult:
@@ -108,8 +111,9 @@ def _pf_rowing(ctx: Context) -> SwimResult:
 
 def _sc_rowing(ctx: Context) -> dict[str, SwimResult]:
     """The SC model rowing, coefficients as totals and per link."""
-    return ctx.memo("sc.rowing", lambda: {name: _run(p, _rowing(), "sc", STROKES)
-                                          for name, p in (("total", P), ("per_link", PL))})
+    return ctx.memo(
+        "sc.rowing", lambda: {name: _run(p, _rowing(), "sc", STROKES) for name, p in (("total", P), ("per_link", PL))}
+    )
 
 
 def _hypotheses(ctx: Context) -> dict[str, Any]:
@@ -117,9 +121,14 @@ def _hypotheses(ctx: Context) -> dict[str, Any]:
 
 
 def _tracking_runs(ctx: Context) -> dict[tuple[str, str], dict[str, float]]:
-    return ctx.memo("sc.rowing.tracking", lambda: {
-        (basis, motor): _tracking(p.replace(motor_model=motor), _rowing(), STROKES)
-        for basis, p in (("total", P), ("per_link", PL)) for motor in ("dc", "none")})
+    return ctx.memo(
+        "sc.rowing.tracking",
+        lambda: {
+            (basis, motor): _tracking(p.replace(motor_model=motor), _rowing(), STROKES)
+            for basis, p in (("total", P), ("per_link", PL))
+            for motor in ("dc", "none")
+        },
+    )
 
 
 def _energy_strokes(ctx: Context) -> int:
@@ -128,9 +137,14 @@ def _energy_strokes(ctx: Context) -> int:
 
 def _energy(ctx: Context) -> dict[tuple[str, str], dict[str, float]]:
     e_strokes = _energy_strokes(ctx)
-    return ctx.memo("sc.rowing.energy", lambda: {
-        (form, basis): _energy_defect(p.replace(added_mass_form=form), _rowing(), e_strokes)
-        for form in ("kirchhoff", "paper") for basis, p in (("total", P), ("per_link", PL))})
+    return ctx.memo(
+        "sc.rowing.energy",
+        lambda: {
+            (form, basis): _energy_defect(p.replace(added_mass_form=form), _rowing(), e_strokes)
+            for form in ("kirchhoff", "paper")
+            for basis, p in (("total", P), ("per_link", PL))
+        },
+    )
 
 
 def _within_stroke(ctx: Context) -> dict[str, float]:
@@ -141,17 +155,20 @@ def _within_stroke(ctx: Context) -> dict[str, float]:
         row = _rowing()
         sc_osc = _run_sampled(P, row, STROKES, 500)
         last = slice((STROKES - 1) * 500, STROKES * 500 + 1)
-        osc = {"vy_min_cm_s": 100 * float(sc_osc["vy"][last].min()),
-               "vy_max_cm_s": 100 * float(sc_osc["vy"][last].max()),
-               "lateral_excursion_cm": 100 * float(np.ptp(sc_osc["y"][last])),
-               "max_abs_heading_rad": float(np.max(np.abs(sc_osc["theta"]))),
-               "max_abs_x_m": float(np.max(np.abs(sc_osc["x"])))}
+        osc = {
+            "vy_min_cm_s": 100 * float(sc_osc["vy"][last].min()),
+            "vy_max_cm_s": 100 * float(sc_osc["vy"][last].max()),
+            "lateral_excursion_cm": 100 * float(np.ptp(sc_osc["y"][last])),
+            "max_abs_heading_rad": float(np.max(np.abs(sc_osc["theta"]))),
+            "max_abs_x_m": float(np.max(np.abs(sc_osc["x"]))),
+        }
         if not ctx.quick:
             # the compiled paper form against the independent numpy Newton-Euler (slow: two strokes)
             pp = P.replace(added_mass_form="paper")
             a = simulate(pp, row, strokes=2, solver=Dopri5(rtol=1e-10, atol=1e-12))
-            b = simulate(pp, row, strokes=2, backend="reference", solver=ScipyIVP(method="DOP853", rtol=1e-10,
-                                                                                  atol=1e-12))
+            b = simulate(
+                pp, row, strokes=2, backend="reference", solver=ScipyIVP(method="DOP853", rtol=1e-10, atol=1e-12)
+            )
             osc["paper_form_compiled_vs_numpy_m"] = float(np.max(np.abs(a.states[:, :5] - b.states[:, :5])))
         return osc
 
@@ -159,8 +176,10 @@ def _within_stroke(ctx: Context) -> dict[str, float]:
 
 
 def _sc_sinusoid(ctx: Context) -> dict[str, SwimResult]:
-    return ctx.memo("sc.sinusoid", lambda: {name: _run(p, _sinusoid(), "sc", STROKES)
-                                            for name, p in (("total", P), ("per_link", PL))})
+    return ctx.memo(
+        "sc.sinusoid",
+        lambda: {name: _run(p, _sinusoid(), "sc", STROKES) for name, p in (("total", P), ("per_link", PL))},
+    )
 
 
 def _turns(ctx: Context) -> dict[str, dict[str, SwimResult]]:
@@ -187,21 +206,34 @@ def _turns(ctx: Context) -> dict[str, dict[str, SwimResult]]:
 def table1_robot_mass(ctx: Context) -> Claim:
     """Table I's link masses make the 360 g robot."""
     return compare_number(
-        "trident.table1.robot_mass", paper=PAPER, where="sec. II, Table I",
-        claim="Trident is a 360 g robot of three 120 g links", paper_value=0.360, our_value=P.total_mass, unit="kg",
-        rel=1e-9, why_tolerance="exact arithmetic on the table's values",
-        if_differs="three links of Table I's mass do not make 360 g")
+        "trident.table1.robot_mass",
+        paper=PAPER,
+        where="sec. II, Table I",
+        claim="Trident is a 360 g robot of three 120 g links",
+        paper_value=0.360,
+        our_value=P.total_mass,
+        unit="kg",
+        rel=1e-9,
+        why_tolerance="exact arithmetic on the table's values",
+        if_differs="three links of Table I's mass do not make 360 g",
+    )
 
 
 @reproduce.add("trident.duty_typo", tags=("quick",))
 def duty_typo(ctx: Context) -> Claim:
     """Sec. IV-B's duty factor contradicts Table I's."""
     return inconsistent(
-        "trident.duty_typo", paper=PAPER, where="sec. IV-B vs Table I",
-        claim="the hardware optimum's duty factor", paper_value="0.22 %", our_value="22 %", unit="-",
+        "trident.duty_typo",
+        paper=PAPER,
+        where="sec. IV-B vs Table I",
+        claim="the hardware optimum's duty factor",
+        paper_value="0.22 %",
+        our_value="22 %",
+        unit="-",
         explanation="Sec. IV-B prints 'duty=0.22%'; Table I gives 22 % for the same optimum. A 0.22 % duty would "
-                    "make the power stroke 3 ms of a 1.38 s period, beyond the motor (no-load speed 22.5 rad/s "
-                    "needs 23 ms for the 30 deg stroke). We use 22 %.")
+        "make the power stroke 3 ms of a 1.38 s period, beyond the motor (no-load speed 22.5 rad/s "
+        "needs 23 ms for the 30 deg stroke). We use 22 %.",
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -220,8 +252,11 @@ def pf_amplitude_table(ctx: Context) -> None:
             g = sin.replace(theta_max=math.radians(amp), phase=math.radians(ph))
             rr = _run(P, g, "pf", 2)
             amp_rows.append([amp, ph, round(100 * rr.metrics["mean_speed_m_s"], 2)])
-    ctx.add_table("PF sinusoid at 1 Hz: mean speed [cm/s] against the amplitude and phase the paper does not give",
-                  ["theta_max [deg]", "phi [deg]", "speed [cm/s]"], amp_rows)
+    ctx.add_table(
+        "PF sinusoid at 1 Hz: mean speed [cm/s] against the amplitude and phase the paper does not give",
+        ["theta_max [deg]", "phi [deg]", "speed [cm/s]"],
+        amp_rows,
+    )
 
 
 @reproduce.add("trident.pf.sinusoid.speed")
@@ -230,15 +265,24 @@ def pf_sinusoid_speed(ctx: Context) -> Claim:
     pf = _pf_sinusoid(ctx)
     pf_speed = {hz: 100 * r.metrics["mean_speed_m_s"] for hz, r in pf.items()}
     return compare_number(
-        "trident.pf.sinusoid.speed", paper=PAPER, where="sec. IV-A, Fig. 4b",
-        claim="the PF model predicts about 14 cm/s for the sinusoidal gait", paper_value=14.0,
-        our_value=pf_speed[1.0], unit="cm/s", rel=0.5,
+        "trident.pf.sinusoid.speed",
+        paper=PAPER,
+        where="sec. IV-A, Fig. 4b",
+        claim="the PF model predicts about 14 cm/s for the sinusoidal gait",
+        paper_value=14.0,
+        our_value=pf_speed[1.0],
+        unit="cm/s",
+        rel=0.5,
         why_tolerance="the paper gives neither the sinusoid's amplitude and phase nor the frequency of its 14 cm/s; "
-                      "we use Table I's 39 deg, phi = 90 deg, 1 Hz (the middle test frequency); the PF speed scales "
-                      "with frequency and amplitude (table), so only the order of magnitude is comparable",
+        "we use Table I's 39 deg, phi = 90 deg, 1 Hz (the middle test frequency); the PF speed scales "
+        "with frequency and amplitude (table), so only the order of magnitude is comparable",
         if_differs=lambda: f"PF speeds at 0.5/1/2 Hz: {pf_speed[0.5]:.1f}/{pf_speed[1.0]:.1f}/{pf_speed[2.0]:.1f} cm/s",
-        details={"speed_cm_s_by_hz": pf_speed, "robot_peak_cm_s": 100 * ROBOT_SINUSOID_PEAK,
-                 "ratio_to_robot_peak_by_hz": {hz: v / (100 * ROBOT_SINUSOID_PEAK) for hz, v in pf_speed.items()}})
+        details={
+            "speed_cm_s_by_hz": pf_speed,
+            "robot_peak_cm_s": 100 * ROBOT_SINUSOID_PEAK,
+            "ratio_to_robot_peak_by_hz": {hz: v / (100 * ROBOT_SINUSOID_PEAK) for hz, v in pf_speed.items()},
+        },
+    )
 
 
 @reproduce.add("trident.pf.sinusoid.direction")
@@ -249,13 +293,17 @@ def pf_sinusoid_direction(ctx: Context) -> Claim:
     cls = _axis_class(d1)
     head_first = math.cos(d1) > 0
     return compare_exact(
-        "trident.pf.sinusoid.direction", paper=PAPER, where="sec. III-E, IV-A, Fig. 4a-b",
+        "trident.pf.sinusoid.direction",
+        paper=PAPER,
+        where="sec. III-E, IV-A, Fig. 4a-b",
         claim="under the phase-offset sinusoid the PF model swims undulating along its body axis",
-        paper_value="along the body axis", our_value=cls,
+        paper_value="along the body axis",
+        our_value=cls,
         note=f"net displacement {math.degrees(d1):.0f} deg from the initial central-link axis: "
-             f"{'head' if head_first else 'tail'} first with phi added to the rear joint; phi -> -phi reverses it",
+        f"{'head' if head_first else 'tail'} first with phi added to the rear joint; phi -> -phi reverses it",
         if_differs=lambda: f"net displacement {math.degrees(d1):.0f} deg from the initial body axis",
-        details=_summary(pf[1.0]))
+        details=_summary(pf[1.0]),
+    )
 
 
 @reproduce.add("trident.pf.sinusoid.frequency_independent")
@@ -268,13 +316,17 @@ def pf_sinusoid_frequency_independent(ctx: Context) -> Claim:
     # equal to the integration tolerance: 0.01 deg in direction, 1e-4 relative in length
     same = np.ptp(list(dirs.values())) < 0.01 and np.ptp(vals) < 1e-4 * vals.mean()
     return compare_exact(
-        "trident.pf.sinusoid.frequency_independent", paper=PAPER, where="sec. IV-A, Fig. 4b-c",
+        "trident.pf.sinusoid.frequency_independent",
+        paper=PAPER,
+        where="sec. IV-A, Fig. 4b-c",
         claim="the PF model predicts one direction at every frequency (the robot moved as predicted at 0.5 Hz, "
-              "opposite at 2 Hz, sideways at 1 Hz: 'unmodeled' frequency dependence)",
-        paper_value="frequency-independent", our_value="frequency-independent" if same else "frequency-dependent",
+        "opposite at 2 Hz, sideways at 1 Hz: 'unmodeled' frequency dependence)",
+        paper_value="frequency-independent",
+        our_value="frequency-independent" if same else "frequency-dependent",
         note="the zero-momentum reconstruction is kinematic: displacement per stroke depends on the shape path only",
         if_differs=lambda: f"directions {dirs}, displacement per stroke {per_stroke} cm",
-        details={"direction_deg_by_hz": dirs, "displacement_per_stroke_cm_by_hz": per_stroke})
+        details={"direction_deg_by_hz": dirs, "displacement_per_stroke_cm_by_hz": per_stroke},
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -289,14 +341,20 @@ def pf_rowing_no_net_motion(ctx: Context) -> Claim:
     pf_row = _pf_rowing(ctx)
     amp = np.ptp(pf_row["y"])
     return compare_number(
-        "trident.pf.rowing.no_net_motion", paper=PAPER, where="sec. IV-A, Fig. 4f",
-        claim="the PF model predicts no net motion for the rowing gait", paper_value=0.0,
-        our_value=100 * pf_row.metrics["mean_speed_m_s"], unit="cm/s", abs=0.01,
+        "trident.pf.rowing.no_net_motion",
+        paper=PAPER,
+        where="sec. IV-A, Fig. 4f",
+        claim="the PF model predicts no net motion for the rowing gait",
+        paper_value=0.0,
+        our_value=100 * pf_row.metrics["mean_speed_m_s"],
+        unit="cm/s",
+        abs=0.01,
         why_tolerance="'no net motion': below 1/250 of the robot's 2.5 cm/s",
         note=f"the in-phase stroke retraces one line in shape space, so the geometric phase is zero; "
-             f"it oscillates {100 * amp:.2f} cm per stroke",
+        f"it oscillates {100 * amp:.2f} cm per stroke",
         if_differs="the PF model moves under a reciprocal stroke",
-        details={"oscillation_cm": 100 * amp})
+        details={"oscillation_cm": 100 * amp},
+    )
 
 
 @reproduce.add("trident.pf.rowing.slides_perpendicular")
@@ -308,11 +366,18 @@ def pf_rowing_slides_perpendicular(ctx: Context) -> Claim:
     axis = v[:, np.argmax(w)]
     slide = math.degrees(math.acos(min(1.0, abs(axis[0]))))  # angle from the central link's axis
     return compare_range(
-        "trident.pf.rowing.slides_perpendicular", paper=PAPER, where="sec. III-E",
+        "trident.pf.rowing.slides_perpendicular",
+        paper=PAPER,
+        where="sec. III-E",
         claim="with the rowing control the PF model only slides back and forth near perpendicular to its centre",
-        paper_value="near 90 deg", our_value=slide, unit="deg", low=60.0, high=90.0,
+        paper_value="near 90 deg",
+        our_value=slide,
+        unit="deg",
+        low=60.0,
+        high=90.0,
         why_tolerance="'near perpendicular' read as within 30 deg of it",
-        if_differs=lambda: f"the oscillation's principal axis is {slide:.0f} deg from the central link")
+        if_differs=lambda: f"the oscillation's principal axis is {slide:.0f} deg from the central link",
+    )
 
 
 @reproduce.add("trident.sc.rowing.consistent_direction")
@@ -322,13 +387,17 @@ def sc_rowing_consistent_direction(ctx: Context) -> Claim:
     lat = prof[1:, -1, 1]
     consistent = bool(np.all(np.sign(lat) == np.sign(lat[0])) and abs(lat[0]) > 0)
     return compare_exact(
-        "trident.sc.rowing.consistent_direction", paper=PAPER, where="sec. III-E, IV-A, Fig. 4d-f",
-        claim="the SC model rows in a consistent direction", paper_value="consistent",
+        "trident.sc.rowing.consistent_direction",
+        paper=PAPER,
+        where="sec. III-E, IV-A, Fig. 4d-f",
+        claim="the SC model rows in a consistent direction",
+        paper_value="consistent",
         our_value="consistent" if consistent else "inconsistent",
         note=f"every stroke after the first moves {'+' if lat[0] > 0 else '-'}y (across the central link, "
-             "the stroke being mirror-symmetric about its perpendicular bisector)",
+        "the stroke being mirror-symmetric about its perpendicular bisector)",
         if_differs=lambda: f"per-stroke lateral displacements {np.round(100 * lat, 3).tolist()} cm",
-        details={"per_stroke_lateral_cm": (100 * lat).tolist()})
+        details={"per_stroke_lateral_cm": (100 * lat).tolist()},
+    )
 
 
 @reproduce.material
@@ -340,11 +409,28 @@ def sc_rowing_conventions_table(ctx: Context) -> None:
             for motor in ("dc", "none"):
                 rr = _run(p.replace(center_of_pressure=cp, motor_model=motor), _rowing(), "sc", STROKES)
                 s = _summary(rr)
-                conv_rows.append([basis, cp, motor, round(s["speed_cm_s"], 3), round(s["lateral_cm"] / STROKES, 3),
-                                  round(s["speed_cm_s"] / (100 * ROBOT_ROWING_SPEED), 3)])
-    ctx.add_table("SC rowing (Table I gait, 10 strokes from rest) under the open conventions",
-                  ["coefficients", "centre of pressure", "motor", "speed [cm/s]", "lateral per stroke [cm]",
-                   "speed / robot's 2.5 cm/s"], conv_rows)
+                conv_rows.append(
+                    [
+                        basis,
+                        cp,
+                        motor,
+                        round(s["speed_cm_s"], 3),
+                        round(s["lateral_cm"] / STROKES, 3),
+                        round(s["speed_cm_s"] / (100 * ROBOT_ROWING_SPEED), 3),
+                    ]
+                )
+    ctx.add_table(
+        "SC rowing (Table I gait, 10 strokes from rest) under the open conventions",
+        [
+            "coefficients",
+            "centre of pressure",
+            "motor",
+            "speed [cm/s]",
+            "lateral per stroke [cm]",
+            "speed / robot's 2.5 cm/s",
+        ],
+        conv_rows,
+    )
 
 
 @reproduce.material
@@ -358,14 +444,32 @@ def sc_rowing_hypotheses_table(ctx: Context) -> None:
             if cid.startswith("no_recoil") and basis == "per_link":
                 continue  # independent of the coefficients' scale
             v = h[basis]
-            hyp_rows.append([h["hypothesis"], h["variant"], basis if not cid.startswith("no_recoil") else "either",
-                             round(v["speed_cm_s"], 3), round(v["lateral_per_stroke_cm"], 3), round(v["ratio"], 3),
-                             "yes" if 2.2 <= v["ratio"] <= 6.5 else "no"])
-    ctx.add_table("SC rowing speed (Table I gait, 10 strokes from rest) under each hypothesis for the "
-                  "paper's 2.2-6.5 x over-prediction; lateral > 0 = towards the convex side of the C "
-                  "(away from the link ends)",
-                  ["hypothesis", "variant", "coefficients", "speed [cm/s]", "lateral per stroke [cm]",
-                   "speed / robot's 2.5 cm/s", "in 2.2-6.5 x?"], hyp_rows)
+            hyp_rows.append(
+                [
+                    h["hypothesis"],
+                    h["variant"],
+                    basis if not cid.startswith("no_recoil") else "either",
+                    round(v["speed_cm_s"], 3),
+                    round(v["lateral_per_stroke_cm"], 3),
+                    round(v["ratio"], 3),
+                    "yes" if 2.2 <= v["ratio"] <= 6.5 else "no",
+                ]
+            )
+    ctx.add_table(
+        "SC rowing speed (Table I gait, 10 strokes from rest) under each hypothesis for the "
+        "paper's 2.2-6.5 x over-prediction; lateral > 0 = towards the convex side of the C "
+        "(away from the link ends)",
+        [
+            "hypothesis",
+            "variant",
+            "coefficients",
+            "speed [cm/s]",
+            "lateral per stroke [cm]",
+            "speed / robot's 2.5 cm/s",
+            "in 2.2-6.5 x?",
+        ],
+        hyp_rows,
+    )
 
 
 @reproduce.material
@@ -373,14 +477,33 @@ def sc_rowing_tracking_table(ctx: Context) -> None:
     """Table: how the joints track the commanded rowing stroke."""
     row = _rowing()
     track = _tracking_runs(ctx)
-    ctx.add_table(f"Joint tracking in the last power stroke (commanded: {_SWEEP_DEG:.0f} deg, 9 -> 39 deg, "
-                  f"in {row.duty * row.period:.3f} s)",
-                  ["coefficients", "motor", "achieved sweep [deg]", "angle at stroke end [deg]",
-                   "peak angle [deg]", "peak after [s]", "torque-limited fraction", "speed [cm/s]"],
-                  [[b, m, round(v["achieved_sweep_deg"], 2), round(v["angle_at_power_stroke_end_deg"], 2),
-                    round(v["peak_angle_deg"], 2), round(v["peak_after_s"], 3),
-                    round(v["torque_limited_fraction"], 2), round(v["speed_cm_s"], 3)]
-                   for (b, m), v in track.items()])
+    ctx.add_table(
+        f"Joint tracking in the last power stroke (commanded: {_SWEEP_DEG:.0f} deg, 9 -> 39 deg, "
+        f"in {row.duty * row.period:.3f} s)",
+        [
+            "coefficients",
+            "motor",
+            "achieved sweep [deg]",
+            "angle at stroke end [deg]",
+            "peak angle [deg]",
+            "peak after [s]",
+            "torque-limited fraction",
+            "speed [cm/s]",
+        ],
+        [
+            [
+                b,
+                m,
+                round(v["achieved_sweep_deg"], 2),
+                round(v["angle_at_power_stroke_end_deg"], 2),
+                round(v["peak_angle_deg"], 2),
+                round(v["peak_after_s"], 3),
+                round(v["torque_limited_fraction"], 2),
+                round(v["speed_cm_s"], 3),
+            ]
+            for (b, m), v in track.items()
+        ],
+    )
 
 
 @reproduce.material
@@ -388,15 +511,30 @@ def sc_rowing_energy_table(ctx: Context) -> None:
     """Table: the energy balance of both added-mass forms."""
     energy = _energy(ctx)
     e_strokes = _energy_strokes(ctx)
-    ctx.add_table(f"Energy balance of the rowing run ({e_strokes} strokes): residual of net joint work = "
-                  "change of kinetic energy + drag dissipation, and the power the paper's added-mass form "
-                  "injects, integrated",
-                  ["added-mass form", "coefficients", "residual [J]",
-                   "int sum_i omega_i (m_u - m_w) u_i w_i dt [J] (what the paper form injects)",
-                   "net joint work [J]", "residual / net work"],
-                  [[f, b, f"{v['residual_j']:.3g}", f"{v['paper_form_energy_j']:.4g}",
-                    f"{v['net_work_j']:.4g}", f"{v['residual_j'] / v['net_work_j']:.2g}"]
-                   for (f, b), v in energy.items()])
+    ctx.add_table(
+        f"Energy balance of the rowing run ({e_strokes} strokes): residual of net joint work = "
+        "change of kinetic energy + drag dissipation, and the power the paper's added-mass form "
+        "injects, integrated",
+        [
+            "added-mass form",
+            "coefficients",
+            "residual [J]",
+            "int sum_i omega_i (m_u - m_w) u_i w_i dt [J] (what the paper form injects)",
+            "net joint work [J]",
+            "residual / net work",
+        ],
+        [
+            [
+                f,
+                b,
+                f"{v['residual_j']:.3g}",
+                f"{v['paper_form_energy_j']:.4g}",
+                f"{v['net_work_j']:.4g}",
+                f"{v['residual_j'] / v['net_work_j']:.2g}",
+            ]
+            for (f, b), v in energy.items()
+        ],
+    )
 
 
 @reproduce.add("trident.sc.rowing.speed_vs_robot")
@@ -408,10 +546,16 @@ def sc_rowing_speed_vs_robot(ctx: Context) -> Claim:
     energy = _energy(ctx)
     osc = _within_stroke(ctx)
     ratio = sc_row["total"].metrics["mean_speed_m_s"] / ROBOT_ROWING_SPEED
-    in_range = [f"{h['variant']} ({b})" for cid, h in hyp.items() for b in ("total", "per_link")
-                if 2.2 <= h[b]["ratio"] <= 6.5 and not (cid.startswith("no_recoil") and b == "per_link")]
-    best_id, best_basis = max(((cid, b) for cid in hyp if not cid.startswith("no_recoil")
-                               for b in ("total", "per_link")), key=lambda cb: hyp[cb[0]][cb[1]]["ratio"])
+    in_range = [
+        f"{h['variant']} ({b})"
+        for cid, h in hyp.items()
+        for b in ("total", "per_link")
+        if 2.2 <= h[b]["ratio"] <= 6.5 and not (cid.startswith("no_recoil") and b == "per_link")
+    ]
+    best_id, best_basis = max(
+        ((cid, b) for cid in hyp if not cid.startswith("no_recoil") for b in ("total", "per_link")),
+        key=lambda cb: hyp[cb[0]][cb[1]]["ratio"],
+    )
 
     def _h(cid: str, basis: str = "total") -> str:
         v = hyp[cid][basis]
@@ -421,9 +565,15 @@ def sc_rowing_speed_vs_robot(ctx: Context) -> Claim:
     tk = track[("total", "dc")]
     tpl = track[("per_link", "dc")]
     return compare_range(
-        "trident.sc.rowing.speed_vs_robot", paper=PAPER, where="sec. IV-A, Fig. 4f",
+        "trident.sc.rowing.speed_vs_robot",
+        paper=PAPER,
+        where="sec. IV-A, Fig. 4f",
         claim="the SC model over-predicts the robot's rowing speed (2.5 cm/s) by 2.2 to 6.5 times",
-        paper_value=[2.2, 6.5], our_value=ratio, unit="x robot speed", low=2.2, high=6.5,
+        paper_value=[2.2, 6.5],
+        our_value=ratio,
+        unit="x robot speed",
+        low=2.2,
+        high=6.5,
         why_tolerance="the paper's own range",
         if_differs=lambda: (
             f"With Table I (coefficients as whole-robot totals, drag at the centroid, DC motor limit) the SC model "
@@ -434,9 +584,13 @@ def sc_rowing_speed_vs_robot(ctx: Context) -> Claim:
             f"{ep['strokes']} strokes it injects {ep['paper_form_energy_j']:.4f} J "
             f"({100 * ep['paper_form_energy_j'] / ep['net_work_j']:.1f} % of the net joint work; the balance "
             f"residual is {ep['residual_j']:.4f} J against {ek['residual_j']:.1e} J for the Kirchhoff form"
-            + (f"; compiled and numpy Newton-Euler paper-form runs agree to "
-               f"{osc['paper_form_compiled_vs_numpy_m']:.0e} m over 2 strokes" if "paper_form_compiled_vs_numpy_m"
-               in osc else "") + "). "
+            + (
+                f"; compiled and numpy Newton-Euler paper-form runs agree to "
+                f"{osc['paper_form_compiled_vs_numpy_m']:.0e} m over 2 strokes"
+                if "paper_form_compiled_vs_numpy_m" in osc
+                else ""
+            )
+            + "). "
             f"(2) Where drag acts: centre of pressure at 3/4 {_h('cp_0.75')}, at the outer end {_h('cp_1.0')}, "
             f"strip theory {_h('strip')}. (3) Torque path: with Table I's PD and motor limit the joints sweep "
             f"{tk['achieved_sweep_deg']:.1f} of the commanded {_SWEEP_DEG:.0f} deg in the 0.30 s power stroke with "
@@ -466,16 +620,23 @@ def sc_rowing_speed_vs_robot(ctx: Context) -> Claim:
             f"at the centroid, {hyp['no_recoil_strip']['total']['speed_cm_s']:.2f} cm/s with strip theory and "
             f"{hyp['no_recoil_cp_1.0']['total']['speed_cm_s']:.2f} cm/s "
             f"({hyp['no_recoil_cp_1.0']['total']['ratio']:.2f} x) with the drag at the outer end, below 2.2 x. "
-            + ("Within 2.2-6.5 x: " + "; ".join(in_range) + ". " if in_range else
-               "No hypothesis reproduces 2.2-6.5 x. ")
+            + (
+                "Within 2.2-6.5 x: " + "; ".join(in_range) + ". "
+                if in_range
+                else "No hypothesis reproduces 2.2-6.5 x. "
+            )
             + "The paper's SC speed does not follow from Table I's coefficients and stroke under eq. 1 with any "
-              "centre of pressure; the 2.5 cm/s it is compared with is the sec. IV-B optimum (another pool), the "
-              "robot speed of Fig. 4f itself is not given."),
-        details={"speed_cm_s": {k: 100 * v.metrics["mean_speed_m_s"] for k, v in sc_row.items()},
-                 "hypotheses": hyp,
-                 "tracking": {f"{b}/{m}": v for (b, m), v in track.items()},
-                 "energy_balance": {f"{f}/{b}": v for (f, b), v in energy.items()},
-                 "within_stroke": osc})
+            "centre of pressure; the 2.5 cm/s it is compared with is the sec. IV-B optimum (another pool), the "
+            "robot speed of Fig. 4f itself is not given."
+        ),
+        details={
+            "speed_cm_s": {k: 100 * v.metrics["mean_speed_m_s"] for k, v in sc_row.items()},
+            "hypotheses": hyp,
+            "tracking": {f"{b}/{m}": v for (b, m), v in track.items()},
+            "energy_balance": {f"{f}/{b}": v for (f, b), v in energy.items()},
+            "within_stroke": osc,
+        },
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -493,20 +654,28 @@ def sc_sinusoid_rotates_sideways(ctx: Context) -> Claim:
         m = r.metrics
         rotates = abs(math.degrees(m["heading_change_per_stroke_rad"])) >= 1.0
         sideways = abs(m["lateral_displacement_m"]) > abs(m["forward_displacement_m"])
-        return "rotates and translates sideways" if (rotates and sideways) else (
-            ("rotates" if rotates else "does not rotate") + ", " + ("sideways" if sideways else "along its axis"))
+        return (
+            "rotates and translates sideways"
+            if (rotates and sideways)
+            else (("rotates" if rotates else "does not rotate") + ", " + ("sideways" if sideways else "along its axis"))
+        )
 
     s_total, s_pl = rot_side(sc_sin["total"]), rot_side(sc_sin["per_link"])
     return compare_exact(
-        "trident.sc.sinusoid.rotates_sideways", paper=PAPER, where="sec. III-E",
+        "trident.sc.sinusoid.rotates_sideways",
+        paper=PAPER,
+        where="sec. III-E",
         claim="under the undulating gait the SC model rotates and translates sideways while turning",
-        paper_value="rotates and translates sideways", our_value=s_total,
+        paper_value="rotates and translates sideways",
+        our_value=s_total,
         note=f"per-link reading: {s_pl}",
         if_differs=lambda: (
             f"with whole-robot coefficients: {_fmt(sc_sin['total'])}; with per-link coefficients: "
             f"{_fmt(sc_sin['per_link'])} -> {s_pl}. (Rotation counted from 1 deg per stroke, sideways when the "
-            f"lateral displacement exceeds the forward one.)"),
-        details={k: _summary(v) for k, v in sc_sin.items()})
+            f"lateral displacement exceeds the forward one.)"
+        ),
+        details={k: _summary(v) for k, v in sc_sin.items()},
+    )
 
 
 @reproduce.add("trident.turn.pf.magnitude")
@@ -516,15 +685,21 @@ def turn_pf_magnitude(ctx: Context) -> Claim:
     turn = _turns(ctx)
     pf_turn = math.degrees(turn["biased-sinusoid"]["pf"].metrics["heading_change_per_stroke_rad"])
     return compare_range(
-        "trident.turn.pf.magnitude", paper=PAPER, where="sec. IV-C, Fig. 6b",
+        "trident.turn.pf.magnitude",
+        paper=PAPER,
+        where="sec. IV-C, Fig. 6b",
         claim="the PF biased-sinusoid turn (2 Hz) is two orders of magnitude above the robot's",
-        paper_value="~100 x the robot's turn (robot value not given)", our_value=abs(pf_turn), unit="deg/stroke",
-        low=1.0, high=1000.0,
+        paper_value="~100 x the robot's turn (robot value not given)",
+        our_value=abs(pf_turn),
+        unit="deg/stroke",
+        low=1.0,
+        high=1000.0,
         why_tolerance="the paper gives no number: 100 x a robot turn that Vicon resolves (>= 0.01 deg/stroke) and "
-                      "that is below the robot's sharpest turn (10 deg/stroke, the Z-turn) lies in 1..1000 deg/stroke",
+        "that is below the robot's sharpest turn (10 deg/stroke, the Z-turn) lies in 1..1000 deg/stroke",
         note=f"PF turns {pf_turn:+.1f} deg/stroke, SC "
-             f"{math.degrees(turn['biased-sinusoid']['sc'].metrics['heading_change_per_stroke_rad']):+.2f} deg/stroke",
-        if_differs=lambda: f"PF turns {pf_turn:.3g} deg per stroke")
+        f"{math.degrees(turn['biased-sinusoid']['sc'].metrics['heading_change_per_stroke_rad']):+.2f} deg/stroke",
+        if_differs=lambda: f"PF turns {pf_turn:.3g} deg per stroke",
+    )
 
 
 def _models_agree(ctx: Context, name: str, cid: str, claim_text: str) -> Claim:
@@ -533,29 +708,43 @@ def _models_agree(ctx: Context, name: str, cid: str, claim_text: str) -> Claim:
     hs = math.degrees(turn[name]["sc"].metrics["heading_change_per_stroke_rad"])
     agree = "same direction" if hp * hs > 0 else "opposite directions"
     return compare_exact(
-        cid, paper=PAPER, where="sec. IV-C, Fig. 6c-f", claim=claim_text,
-        paper_value="same direction", our_value=agree,
+        cid,
+        paper=PAPER,
+        where="sec. IV-C, Fig. 6c-f",
+        claim=claim_text,
+        paper_value="same direction",
+        our_value=agree,
         note=f"PF {hp:+.2f}, SC {hs:+.2f} deg/stroke (+ counter-clockwise); gait parameters reconstructed "
-             "(the paper gives none)",
+        "(the paper gives none)",
         if_differs=lambda: (
             f"PF {hp:+.3f} deg/stroke, SC {hs:+.3f} deg/stroke for our reconstruction of the {name} "
             f"({GAITS.info(name).source}); the paper's gait parameters are not given, so the claim cannot be "
-            f"checked against its gait"),
-        details={"pf_deg_per_stroke": hp, "sc_deg_per_stroke": hs})
+            f"checked against its gait"
+        ),
+        details={"pf_deg_per_stroke": hp, "sc_deg_per_stroke": hs},
+    )
 
 
 @reproduce.add("trident.turn.limping.models_agree")
 def turn_limping_models_agree(ctx: Context) -> Claim:
     """Both models turn the same way under the limping turn."""
-    return _models_agree(ctx, "limping-turn", "trident.turn.limping.models_agree",
-                         "the limping turn turns the way the models predicted (both models the same way)")
+    return _models_agree(
+        ctx,
+        "limping-turn",
+        "trident.turn.limping.models_agree",
+        "the limping turn turns the way the models predicted (both models the same way)",
+    )
 
 
 @reproduce.add("trident.turn.z.models_agree")
 def turn_z_models_agree(ctx: Context) -> Claim:
     """Both models turn the same way under the Z-turn (the robot turned the other way)."""
-    return _models_agree(ctx, "z-turn", "trident.turn.z.models_agree",
-                         "the Z-turn turns opposite to both models' prediction (both models the same way)")
+    return _models_agree(
+        ctx,
+        "z-turn",
+        "trident.turn.z.models_agree",
+        "the Z-turn turns opposite to both models' prediction (both models the same way)",
+    )
 
 
 @reproduce.add("trident.reynolds", tags=("quick",))
@@ -563,12 +752,19 @@ def reynolds(ctx: Context) -> Claim:
     """The Reynolds number the paper quotes."""
     re = P.total_length * 0.005 / P.kinematic_viscosity
     return compare_number(
-        "trident.reynolds", paper=PAPER, where="sec. IV-A",
-        claim="swimming at 0.5 cm/s corresponds to a Reynolds number of about 3e3", paper_value=3e3, our_value=re,
-        unit="-", rel=0.2, why_tolerance="the paper's one significant figure ('~3x10^3')",
+        "trident.reynolds",
+        paper=PAPER,
+        where="sec. IV-A",
+        claim="swimming at 0.5 cm/s corresponds to a Reynolds number of about 3e3",
+        paper_value=3e3,
+        our_value=re,
+        unit="-",
+        rel=0.2,
+        why_tolerance="the paper's one significant figure ('~3x10^3')",
         note=f"with the whole robot's length {P.total_length:.2f} m and water at 25 degC (nu = 0.893e-6 m^2/s); "
-             f"one link's length gives {re / 3:.0f}",
-        if_differs="the Reynolds number does not follow from the robot's length")
+        f"one link's length gives {re / 3:.0f}",
+        if_differs="the Reynolds number does not follow from the robot's length",
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -592,12 +788,23 @@ def conventions_table(ctx: Context) -> None:
                     if model == "pf" and basis == "per_link":
                         continue  # the PF model has no Table I coefficients
                     s = _summary(_run(p, gg, model, STROKES))
-                    rows.append([gname, mapping, model, basis if model == "sc" else "-", round(s["speed_cm_s"], 3),
-                                 round(s["direction_deg"], 1), round(s["heading_deg_per_stroke"], 3)])
-    ctx.add_table("What the open conventions change (10 strokes from rest): joint mapping 'same' = equal "
-                  "commands bend a C, 'mirrored' = a Z; coefficients per whole robot or per link",
-                  ["gait", "mapping", "model", "coefficients", "speed [cm/s]", "direction [deg]",
-                   "heading [deg/stroke]"], rows)
+                    rows.append(
+                        [
+                            gname,
+                            mapping,
+                            model,
+                            basis if model == "sc" else "-",
+                            round(s["speed_cm_s"], 3),
+                            round(s["direction_deg"], 1),
+                            round(s["heading_deg_per_stroke"], 3),
+                        ]
+                    )
+    ctx.add_table(
+        "What the open conventions change (10 strokes from rest): joint mapping 'same' = equal "
+        "commands bend a C, 'mirrored' = a Z; coefficients per whole robot or per link",
+        ["gait", "mapping", "model", "coefficients", "speed [cm/s]", "direction [deg]", "heading [deg/stroke]"],
+        rows,
+    )
 
 
 #: the report's notes on the conventions chosen
@@ -669,8 +876,10 @@ def hypothesis_figure(ctx: Context) -> None:
     ids = list(hyp)
     fig, ax = subplots(figsize=(11, 0.32 * len(ids) + 1.2))
     y = np.arange(len(ids))
-    signed = {b: [hyp[c][b]["ratio"] * math.copysign(1.0, hyp[c][b]["lateral_per_stroke_cm"]) for c in ids]
-              for b in ("total", "per_link")}
+    signed = {
+        b: [hyp[c][b]["ratio"] * math.copysign(1.0, hyp[c][b]["lateral_per_stroke_cm"]) for c in ids]
+        for b in ("total", "per_link")
+    }
     ax.axvspan(2.2, 6.5, color="tab:green", alpha=0.15, label="paper: 2.2-6.5 x")
     ax.axvspan(-6.5, -2.2, color="tab:green", alpha=0.05)
     ax.barh(y - 0.2, signed["total"], height=0.4, label="coefficients: totals")
@@ -682,8 +891,11 @@ def hypothesis_figure(ctx: Context) -> None:
     ax.set_xlabel("SC rowing speed / robot's 2.5 cm/s (sign: + towards the convex side)")
     ax.set_xlim(-1.5, 7.0)
     ax.legend(fontsize=7, loc="lower right")
-    ctx.add_figure(fig, "trident_rowing_hypotheses",
-                   "SC rowing speed under each hypothesis for the paper's 2.2-6.5 x over-prediction (Table I gait).")
+    ctx.add_figure(
+        fig,
+        "trident_rowing_hypotheses",
+        "SC rowing speed under each hypothesis for the paper's 2.2-6.5 x over-prediction (Table I gait).",
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -712,8 +924,7 @@ def _slender_added_mass(p: SwimmerParams) -> SwimmerParams:
     rho*pi*(w/2)^2*L^3/12 in rotation (per link), in the params' coefficient basis."""
     ma = p.water_density * math.pi * (0.5 * p.link_width) ** 2 * p.link_length
     scale = p.n_links if p.coefficient_basis == "total" else 1
-    return p.replace(added_mass_transverse=scale * ma, added_mass_axial=0.0,
-                     added_inertia=ma * p.link_length**2 / 12.0)
+    return p.replace(added_mass_transverse=scale * ma, added_mass_axial=0.0, added_inertia=ma * p.link_length**2 / 12.0)
 
 
 def _no_recoil_speed(p: SwimmerParams, gait: BuehlerGait, n: int = 4000) -> float:
@@ -790,17 +1001,28 @@ def _run_sampled(params: SwimmerParams, gait: Gait, strokes: int, sps: int) -> S
 
 def _energy_defect(p: SwimmerParams, gait: Gait, strokes: int) -> dict[str, float]:
     """Energy balance of a run: residual of ``net work = dT + drag dissipation`` and the paper form's power."""
-    r = simulate(p, gait, model="sc", strokes=strokes, samples_per_stroke=400,
-                 solver=Dopri5(rtol=1e-10, atol=1e-12, max_steps=2_000_000))
+    r = simulate(
+        p,
+        gait,
+        model="sc",
+        strokes=strokes,
+        samples_per_stroke=400,
+        solver=Dopri5(rtol=1e-10, atol=1e-12, max_steps=2_000_000),
+    )
     r.raise_for_status()
     n = p.n_links + 2
-    q, qd = r.states[:, :n], r.states[:, n: 2 * n]
+    q, qd = r.states[:, :n], r.states[:, n : 2 * n]
     T = kinetic_energy(p, q, qd)
     resid = (T[-1] - T[0]) + r["drag_dissipation"][-1] - r["net_work"][-1]
     psp = paper_form_power(p, q, qd)
     e_sp = float(np.sum(0.5 * (psp[1:] + psp[:-1]) * np.diff(r.t)))
-    return {"residual_j": float(resid), "paper_form_energy_j": e_sp, "net_work_j": float(r["net_work"][-1]),
-            "positive_work_j": float(r["positive_work"][-1]), "strokes": strokes}
+    return {
+        "residual_j": float(resid),
+        "paper_form_energy_j": e_sp,
+        "net_work_j": float(r["net_work"][-1]),
+        "positive_work_j": float(r["positive_work"][-1]),
+        "strokes": strokes,
+    }
 
 
 def _rowing_hypotheses(P: SwimmerParams, PL: SwimmerParams, row: BuehlerGait, strokes: int) -> dict[str, Any]:
@@ -809,65 +1031,163 @@ def _rowing_hypotheses(P: SwimmerParams, PL: SwimmerParams, row: BuehlerGait, st
     cases = [
         # (id, hypothesis, variant, params transform, gait)
         ("baseline", "H0 as built", "Kirchhoff added mass, drag at the centroid, DC motor", lambda p: p, row),
-        ("paper_form", "H1 paper's added-mass force", "F_A = -R M_a R^T p'' (no dR/dt terms)",
-         lambda p: p.replace(added_mass_form="paper"), row),
-        ("paper_form_ideal", "H1 paper's added-mass force", "... with ideal tracking",
-         lambda p: _ideal_tracking(p.replace(added_mass_form="paper"), _K_IDEAL), row),
-        ("cp_0.75", "H2 where drag acts", "centre of pressure at 3/4 of the link",
-         lambda p: p.replace(center_of_pressure=0.75), row),
-        ("cp_1.0", "H2 where drag acts", "centre of pressure at the outer end",
-         lambda p: p.replace(center_of_pressure=1.0), row),
-        ("strip", "H2 where drag acts", "strip theory along the link",
-         lambda p: p.replace(transverse_drag="strip"), row),
-        ("strip_paper", "H2 where drag acts", "strip theory + paper's added-mass force",
-         lambda p: p.replace(transverse_drag="strip", added_mass_form="paper"), row),
-        ("no_motor_limit", "H3 torque path", "PD without the motor limit",
-         lambda p: p.replace(motor_model="none"), row),
-        ("ideal_k500", "H3 torque path", "ideal tracking (critically damped PD, k = 500 N m/rad)",
-         lambda p: _ideal_tracking(p, 500.0), row),
-        ("ideal_k5000", "H3 torque path", "ideal tracking (k = 5000 N m/rad)",
-         lambda p: _ideal_tracking(p, 5000.0), row),
-        ("slender_added_mass", "H4 added-mass magnitude", "slender-body added mass rho pi (w/2)^2 L",
-         _slender_added_mass, row),
-        ("slender_added_mass_cp_1.0", "H4 added-mass magnitude", "... with the centre of pressure at the outer end",
-         lambda p: _slender_added_mass(p).replace(center_of_pressure=1.0), row),
-        ("am_inner_joint", "H4 added-mass origin", "outer links' added mass about their inner joint "
-         "(m_theta_theta = the spin-down value about the joint)",
-         lambda p: p.replace(added_mass_origin="inner_joint"), row),
-        ("am_inner_joint_parallel_axis", "H4 added-mass origin", "... and m_theta_theta + m_LL (L/2)^2 about it",
-         lambda p: p.replace(added_mass_origin="inner_joint",
-                             added_inertia=p.added_inertia + p.per_link("added_mass_transverse")
-                             * (0.5 * p.link_length) ** 2), row),
-        ("am_inner_joint_strip", "H4 added-mass origin", "... about the inner joint, with strip theory",
-         lambda p: p.replace(added_mass_origin="inner_joint", transverse_drag="strip"), row),
-        ("amplitude_reading", "H5 gait reading", "theta_max as an amplitude about theta_O: -30 .. 48 deg",
-         lambda p: p, amp_gait),
-        ("favourable_centroid", "H6 most favourable combination", "outer-end drag + ideal tracking",
-         lambda p: _ideal_tracking(p.replace(center_of_pressure=1.0), _K_IDEAL), row),
-        ("favourable_paper", "H6 most favourable combination", "outer-end drag + ideal tracking + paper form",
-         lambda p: _ideal_tracking(p.replace(center_of_pressure=1.0, added_mass_form="paper"), _K_IDEAL), row),
-        ("favourable", "H6 most favourable combination",
-         "outer-end drag + ideal tracking + added mass about the inner joint",
-         lambda p: _ideal_tracking(p.replace(center_of_pressure=1.0, added_mass_origin="inner_joint"), _K_IDEAL),
-         row),
+        (
+            "paper_form",
+            "H1 paper's added-mass force",
+            "F_A = -R M_a R^T p'' (no dR/dt terms)",
+            lambda p: p.replace(added_mass_form="paper"),
+            row,
+        ),
+        (
+            "paper_form_ideal",
+            "H1 paper's added-mass force",
+            "... with ideal tracking",
+            lambda p: _ideal_tracking(p.replace(added_mass_form="paper"), _K_IDEAL),
+            row,
+        ),
+        (
+            "cp_0.75",
+            "H2 where drag acts",
+            "centre of pressure at 3/4 of the link",
+            lambda p: p.replace(center_of_pressure=0.75),
+            row,
+        ),
+        (
+            "cp_1.0",
+            "H2 where drag acts",
+            "centre of pressure at the outer end",
+            lambda p: p.replace(center_of_pressure=1.0),
+            row,
+        ),
+        (
+            "strip",
+            "H2 where drag acts",
+            "strip theory along the link",
+            lambda p: p.replace(transverse_drag="strip"),
+            row,
+        ),
+        (
+            "strip_paper",
+            "H2 where drag acts",
+            "strip theory + paper's added-mass force",
+            lambda p: p.replace(transverse_drag="strip", added_mass_form="paper"),
+            row,
+        ),
+        (
+            "no_motor_limit",
+            "H3 torque path",
+            "PD without the motor limit",
+            lambda p: p.replace(motor_model="none"),
+            row,
+        ),
+        (
+            "ideal_k500",
+            "H3 torque path",
+            "ideal tracking (critically damped PD, k = 500 N m/rad)",
+            lambda p: _ideal_tracking(p, 500.0),
+            row,
+        ),
+        (
+            "ideal_k5000",
+            "H3 torque path",
+            "ideal tracking (k = 5000 N m/rad)",
+            lambda p: _ideal_tracking(p, 5000.0),
+            row,
+        ),
+        (
+            "slender_added_mass",
+            "H4 added-mass magnitude",
+            "slender-body added mass rho pi (w/2)^2 L",
+            _slender_added_mass,
+            row,
+        ),
+        (
+            "slender_added_mass_cp_1.0",
+            "H4 added-mass magnitude",
+            "... with the centre of pressure at the outer end",
+            lambda p: _slender_added_mass(p).replace(center_of_pressure=1.0),
+            row,
+        ),
+        (
+            "am_inner_joint",
+            "H4 added-mass origin",
+            "outer links' added mass about their inner joint (m_theta_theta = the spin-down value about the joint)",
+            lambda p: p.replace(added_mass_origin="inner_joint"),
+            row,
+        ),
+        (
+            "am_inner_joint_parallel_axis",
+            "H4 added-mass origin",
+            "... and m_theta_theta + m_LL (L/2)^2 about it",
+            lambda p: p.replace(
+                added_mass_origin="inner_joint",
+                added_inertia=p.added_inertia + p.per_link("added_mass_transverse") * (0.5 * p.link_length) ** 2,
+            ),
+            row,
+        ),
+        (
+            "am_inner_joint_strip",
+            "H4 added-mass origin",
+            "... about the inner joint, with strip theory",
+            lambda p: p.replace(added_mass_origin="inner_joint", transverse_drag="strip"),
+            row,
+        ),
+        (
+            "amplitude_reading",
+            "H5 gait reading",
+            "theta_max as an amplitude about theta_O: -30 .. 48 deg",
+            lambda p: p,
+            amp_gait,
+        ),
+        (
+            "favourable_centroid",
+            "H6 most favourable combination",
+            "outer-end drag + ideal tracking",
+            lambda p: _ideal_tracking(p.replace(center_of_pressure=1.0), _K_IDEAL),
+            row,
+        ),
+        (
+            "favourable_paper",
+            "H6 most favourable combination",
+            "outer-end drag + ideal tracking + paper form",
+            lambda p: _ideal_tracking(p.replace(center_of_pressure=1.0, added_mass_form="paper"), _K_IDEAL),
+            row,
+        ),
+        (
+            "favourable",
+            "H6 most favourable combination",
+            "outer-end drag + ideal tracking + added mass about the inner joint",
+            lambda p: _ideal_tracking(p.replace(center_of_pressure=1.0, added_mass_origin="inner_joint"), _K_IDEAL),
+            row,
+        ),
     ]
     out: dict[str, Any] = {}
     for cid, hyp, variant, fn, g in cases:
         speeds: dict[str, dict[str, float]] = {}
         for basis, base in (("total", P), ("per_link", PL)):
             r = _run(fn(base), g, "sc", strokes)
-            speeds[basis] = {"speed_cm_s": 100 * r.metrics["mean_speed_m_s"],
-                             "lateral_per_stroke_cm": 100 * r.metrics["lateral_displacement_m"] / strokes,
-                             "ratio": r.metrics["mean_speed_m_s"] / ROBOT_ROWING_SPEED}
+            speeds[basis] = {
+                "speed_cm_s": 100 * r.metrics["mean_speed_m_s"],
+                "lateral_per_stroke_cm": 100 * r.metrics["lateral_displacement_m"] / strokes,
+                "ratio": r.metrics["mean_speed_m_s"] / ROBOT_ROWING_SPEED,
+            }
         out[cid] = {"hypothesis": hyp, "variant": variant, **speeds}
-    for cid, variant, p in (("no_recoil_cp_0.5", "drag at the centroid", P),
-                            ("no_recoil_cp_0.75", "centre of pressure at 3/4", P.replace(center_of_pressure=0.75)),
-                            ("no_recoil_cp_1.0", "centre of pressure at the outer end",
-                             P.replace(center_of_pressure=1.0)),
-                            ("no_recoil_strip", "strip theory", P.replace(transverse_drag="strip"))):
+    for cid, variant, p in (
+        ("no_recoil_cp_0.5", "drag at the centroid", P),
+        ("no_recoil_cp_0.75", "centre of pressure at 3/4", P.replace(center_of_pressure=0.75)),
+        ("no_recoil_cp_1.0", "centre of pressure at the outer end", P.replace(center_of_pressure=1.0)),
+        ("no_recoil_strip", "strip theory", P.replace(transverse_drag="strip")),
+    ):
         v = _no_recoil_speed(p, row)
-        rec = {"speed_cm_s": 100 * abs(v), "lateral_per_stroke_cm": 100 * v * row.period,
-               "ratio": abs(v) / ROBOT_ROWING_SPEED}
-        out[cid] = {"hypothesis": "H7 quasi-steady, no recoil (upper estimate)",
-                    "variant": variant + "; ideal tracking, constant body speed", "total": rec, "per_link": rec}
+        rec = {
+            "speed_cm_s": 100 * abs(v),
+            "lateral_per_stroke_cm": 100 * v * row.period,
+            "ratio": abs(v) / ROBOT_ROWING_SPEED,
+        }
+        out[cid] = {
+            "hypothesis": "H7 quasi-steady, no recoil (upper estimate)",
+            "variant": variant + "; ideal tracking, constant body speed",
+            "total": rec,
+            "per_link": rec,
+        }
     return out

@@ -31,19 +31,19 @@ def state_names(model: str, n_links: int) -> tuple[tuple[str, ...], tuple[str, .
         return ("x", "y", "theta"), ("m", "m", "rad")
     rates = ["vx", "vy", "omega", *[f"{j}_rate" for j in joints]]
     ru = ["m/s", "m/s", "rad/s", *["rad/s"] * len(joints)]
-    return (tuple(q + rates + ["positive_work", "net_work", "drag_dissipation"]),
-            tuple(qu + ru + ["J", "J", "J"]))
+    return (tuple(q + rates + ["positive_work", "net_work", "drag_dissipation"]), tuple(qu + ru + ["J", "J", "J"]))
 
 
-def trajectory_outputs(params: SwimmerParams, gait: Gait, model: str, t: np.ndarray,
-                       y: np.ndarray) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+def trajectory_outputs(
+    params: SwimmerParams, gait: Gait, model: str, t: np.ndarray, y: np.ndarray
+) -> tuple[dict[str, np.ndarray], dict[str, str]]:
     """Link poses, joint angles (actual and commanded) and, for SC, joint torques, power and
     kinetic energy at the samples ``t`` of the states ``y``; with their units."""
     nj = params.n_joints
     th_d, thd_d, _ = gait.evaluate(t, nj)
     n = nj + 3
     if model == "sc":
-        q, qd = y[:, :n], y[:, n: 2 * n]
+        q, qd = y[:, :n], y[:, n : 2 * n]
         joint = q[:, 3:]
         chain = chain_outputs(params, q, qd)
     else:
@@ -60,8 +60,15 @@ def trajectory_outputs(params: SwimmerParams, gait: Gait, model: str, t: np.ndar
         "com_x": lx.mean(axis=1),
         "com_y": ly.mean(axis=1),
     }
-    units = {"link_x": "m", "link_y": "m", "link_theta": "rad", "joint_angle": "rad", "joint_angle_desired": "rad",
-             "com_x": "m", "com_y": "m"}
+    units = {
+        "link_x": "m",
+        "link_y": "m",
+        "link_theta": "rad",
+        "joint_angle": "rad",
+        "joint_angle_desired": "rad",
+        "com_x": "m",
+        "com_y": "m",
+    }
     if qd is not None:
         tau = joint_torques(params, th_d, thd_d, joint, qd[:, 3:])
         out["joint_torque"] = tau
@@ -139,9 +146,11 @@ class SwimResult(SimResult):
         Use the ``joint_reaction`` output of a ``backend="reference"`` run, or
         :func:`aquarom.swimmer.reference.joint_reactions` of this result.
         """
-        deprecated("SwimResult.joint_reactions()",
-                   "aquarom.swimmer.reference.joint_reactions(result), or the 'joint_reaction' output of "
-                   "simulate(..., backend='reference')")
+        deprecated(
+            "SwimResult.joint_reactions()",
+            "aquarom.swimmer.reference.joint_reactions(result), or the 'joint_reaction' output of "
+            "simulate(..., backend='reference')",
+        )
         self.raise_for_status()
         if self.model != "sc":
             raise ParameterError("joint reactions exist for the slender-cylinder model only (model='sc')")

@@ -63,25 +63,32 @@ _LEGACY_SOLVER_KEYWORDS = ("rtol", "atol", "first_step", "max_step", "max_steps"
 
 def _check_model(model: str) -> str:
     if model not in MODEL_IDS:
-        raise ParameterError(f"model = {model!r} is not valid: must be 'sc' (slender cylinder) or 'pf' (potential flow)")
+        raise ParameterError(
+            f"model = {model!r} is not valid: must be 'sc' (slender cylinder) or 'pf' (potential flow)"
+        )
     return model
 
 
 def _check_samples(samples_per_stroke: Any) -> int:
     if isinstance(samples_per_stroke, bool) or not (
-            isinstance(samples_per_stroke, (int, np.integer)) and samples_per_stroke >= 2):
+        isinstance(samples_per_stroke, (int, np.integer)) and samples_per_stroke >= 2
+    ):
         raise ParameterError(f"samples_per_stroke = {samples_per_stroke!r} must be an integer >= 2")
     return int(samples_per_stroke)
 
 
-def _solver(solver: SolverOptions | str | None, backend: str, legacy: dict[str, Any],
-            where: str = "simulate") -> tuple[Dopri5 | ScipyIVP, str]:
+def _solver(
+    solver: SolverOptions | str | None, backend: str, legacy: dict[str, Any], where: str = "simulate"
+) -> tuple[Dopri5 | ScipyIVP, str]:
     """The solver options object and the backend, with the deprecated spellings folded in."""
     backend = check_backend(backend)
     if isinstance(solver, str) and solver.strip().startswith("scipy") and backend == "compiled":
         method = solver.partition(":")[2] or "RK45"
-        deprecated(f"{where}(solver={solver!r})", f"{where}(backend='reference', solver=ScipyIVP(method={method!r}))",
-                   stacklevel=5)
+        deprecated(
+            f"{where}(solver={solver!r})",
+            f"{where}(backend='reference', solver=ScipyIVP(method={method!r}))",
+            stacklevel=5,
+        )
         backend = "reference"
     if backend == "compiled":
         opts = solver_options(solver, default=Dopri5(), allowed=[Dopri5])
@@ -89,8 +96,11 @@ def _solver(solver: SolverOptions | str | None, backend: str, legacy: dict[str, 
         opts = solver_options(solver, default=ScipyIVP(), allowed=[ScipyIVP])
     given = {k: v for k, v in legacy.items() if v is not None}
     if given:
-        deprecated(f"{where}({', '.join(f'{k}=' for k in given)})",
-                   f"{where}(solver={type(opts).__name__}({', '.join(f'{k}=...' for k in given)}))", stacklevel=5)
+        deprecated(
+            f"{where}({', '.join(f'{k}=' for k in given)})",
+            f"{where}(solver={type(opts).__name__}({', '.join(f'{k}=...' for k in given)}))",
+            stacklevel=5,
+        )
         known = {f.name for f in dataclasses.fields(opts)}
         fields = {k: v for k, v in given.items() if k in known}  # ScipyIVP has no max_steps (never had)
         opts = opts.replace(**fields) if fields else opts
@@ -101,8 +111,9 @@ def _solver(solver: SolverOptions | str | None, backend: str, legacy: dict[str, 
 def _horizon(strokes: float | None, duration: float | None, period: float) -> tuple[float, float]:
     """``(t_end [s], strokes)``: ``strokes`` is whole when the run is whole strokes (a ``duration``
     within 1e-9 of a whole number of periods counts as one), else ``duration / period``."""
-    name, value = check_horizon(default=("strokes", DEFAULT_STROKES), integer={"strokes": True},
-                                strokes=strokes, duration=duration)
+    name, value = check_horizon(
+        default=("strokes", DEFAULT_STROKES), integer={"strokes": True}, strokes=strokes, duration=duration
+    )
     if name == "strokes":
         return value * period, float(value)
     count = value / period
@@ -216,9 +227,15 @@ def _pack(model: str, items: Sequence[_Item]) -> _Packed:
             pcache[key] = pack_params(it.params, model)
         P[i] = pcache[key]
     G, ppk, ppc = _gait_tables([it.gait for it in items], nj)
-    return _Packed(P, G, ppk, ppc, np.array([it.t_end for it in items], dtype=float),
-                   np.array([it.n_out for it in items], dtype=np.int64),
-                   np.array([it.strokes for it in items], dtype=float))
+    return _Packed(
+        P,
+        G,
+        ppk,
+        ppc,
+        np.array([it.t_end for it in items], dtype=float),
+        np.array([it.n_out for it in items], dtype=np.int64),
+        np.array([it.strokes for it in items], dtype=float),
+    )
 
 
 _DRIVER: ModuleType | None = None
@@ -235,8 +252,9 @@ def _driver() -> ModuleType:
     return _DRIVER
 
 
-def _run(model: str, pk: _Packed, sps: int, opts: Dopri5, threads: int | None,
-         keep: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _run(
+    model: str, pk: _Packed, sps: int, opts: Dopri5, threads: int | None, keep: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Run the packed simulations: ``(metrics (n, N_METRICS), status (n,), info (n, N_INFO), y_keep)``."""
     K = _driver()
     n = pk.P.shape[0]
@@ -245,8 +263,27 @@ def _run(model: str, pk: _Packed, sps: int, opts: Dopri5, threads: int | None,
     info = np.zeros((n, N_INFO))
     ns = n_states(model, int(pk.P[0, PARAM.n_links]))
     y_keep = np.empty((n, int(pk.n_out[0]), ns)) if keep else np.empty((0, 1, ns))
-    args = (MODEL_CODES[model], pk.P, pk.G, pk.ppk, pk.ppc, pk.t_end, pk.n_out, pk.strokes, sps, opts.rtol, opts.atol,
-            opts.first_step, opts.max_step, opts.max_steps, opts.max_abs, metrics, status, info, y_keep)
+    args = (
+        MODEL_CODES[model],
+        pk.P,
+        pk.G,
+        pk.ppk,
+        pk.ppc,
+        pk.t_end,
+        pk.n_out,
+        pk.strokes,
+        sps,
+        opts.rtol,
+        opts.atol,
+        opts.first_step,
+        opts.max_step,
+        opts.max_steps,
+        opts.max_abs,
+        metrics,
+        status,
+        info,
+        y_keep,
+    )
     workers = max(1, int(threads) if threads else (os.cpu_count() or 1))
     if keep or workers == 1 or n < 2:
         K.run_batch(0, n, *args)
@@ -263,8 +300,9 @@ def _run(model: str, pk: _Packed, sps: int, opts: Dopri5, threads: int | None,
 # ---------------------------------------------------------------------------------------------
 
 
-def _info(model: str, g: Gait, it: _Item, sps: int, opts: SolverOptions, backend: str, bp: np.ndarray,
-          **run: Any) -> dict[str, Any]:
+def _info(
+    model: str, g: Gait, it: _Item, sps: int, opts: SolverOptions, backend: str, bp: np.ndarray, **run: Any
+) -> dict[str, Any]:
     return {
         "model": MODEL_IDS[model],
         "solver": opts.describe_solver(),
@@ -279,25 +317,62 @@ def _info(model: str, g: Gait, it: _Item, sps: int, opts: SolverOptions, backend
     }
 
 
-def _result(params: SwimmerParams, g: Gait, model: str, it: _Item, t: np.ndarray, y: np.ndarray, reason: Reason,
-            message: str, metrics: dict[str, float], info: dict[str, Any],
-            extra_outputs: dict[str, tuple[np.ndarray, str]] | None = None) -> SwimResult:
+def _result(
+    params: SwimmerParams,
+    g: Gait,
+    model: str,
+    it: _Item,
+    t: np.ndarray,
+    y: np.ndarray,
+    reason: Reason,
+    message: str,
+    metrics: dict[str, float],
+    info: dict[str, Any],
+    extra_outputs: dict[str, tuple[np.ndarray, str]] | None = None,
+) -> SwimResult:
     names, units = state_names(model, params.n_links)
     strokes = int(it.strokes) if it.strokes == int(it.strokes) else it.strokes
     if reason is not Reason.SUCCESS:
-        return SwimResult(t, y, names, units, params, "failed", reason.describe(message), info=info,
-                          metrics={k: math.nan for k in METRICS}, gait=g, model=model, strokes=strokes,
-                          reason=reason)
+        return SwimResult(
+            t,
+            y,
+            names,
+            units,
+            params,
+            "failed",
+            reason.describe(message),
+            info=info,
+            metrics={k: math.nan for k in METRICS},
+            gait=g,
+            model=model,
+            strokes=strokes,
+            reason=reason,
+        )
     outputs, ounits = trajectory_outputs(params, g, model, t, y)
     for k, (v, u) in (extra_outputs or {}).items():
         outputs[k] = v
         ounits[k] = u
-    return SwimResult(t, y, names, units, params, "success", "", outputs, ounits, info,
-                      metrics={k: float(metrics[k]) for k in METRICS}, gait=g, model=model, strokes=strokes)
+    return SwimResult(
+        t,
+        y,
+        names,
+        units,
+        params,
+        "success",
+        "",
+        outputs,
+        ounits,
+        info,
+        metrics={k: float(metrics[k]) for k in METRICS},
+        gait=g,
+        model=model,
+        strokes=strokes,
+    )
 
 
-def _compiled_result(params: SwimmerParams, g: Gait, model: str, it: _Item, sps: int, opts: Dopri5,
-                     pk: _Packed) -> SwimResult:
+def _compiled_result(
+    params: SwimmerParams, g: Gait, model: str, it: _Item, sps: int, opts: Dopri5, pk: _Packed
+) -> SwimResult:
     t0 = time.perf_counter()
     metrics, status, info_rows, y_keep = _run(model, pk, sps, opts, 1, keep=True)
     seconds = time.perf_counter() - t0
@@ -305,10 +380,22 @@ def _compiled_result(params: SwimmerParams, g: Gait, model: str, it: _Item, sps:
     t = np.linspace(0.0, it.t_end, it.n_out)
     t[-1] = it.t_end
     t_reached = float(row[INFO.t_reached])
-    info = _info(model, g, it, sps, opts, "compiled", g.breakpoints(it.t_end, params.n_joints),
-                 t_reached=t_reached, nfev=int(row[INFO.nfev]), nstep=int(row[INFO.nstep]),
-                 naccept=int(row[INFO.naccept]), nreject=int(row[INFO.nreject]), ncut=int(row[INFO.ncut]),
-                 seconds=seconds)
+    info = _info(
+        model,
+        g,
+        it,
+        sps,
+        opts,
+        "compiled",
+        g.breakpoints(it.t_end, params.n_joints),
+        t_reached=t_reached,
+        nfev=int(row[INFO.nfev]),
+        nstep=int(row[INFO.nstep]),
+        naccept=int(row[INFO.naccept]),
+        nreject=int(row[INFO.nreject]),
+        ncut=int(row[INFO.ncut]),
+        seconds=seconds,
+    )
     reason = _reason(code)
     if reason is not Reason.SUCCESS:
         valid = np.all(np.isfinite(y), axis=1)
@@ -330,10 +417,21 @@ def _status_text(code: int, t_reached: float) -> str:
 
 
 def _reference_result(params: SwimmerParams, g: Gait, model: str, it: _Item, sps: int, opts: ScipyIVP) -> SwimResult:
-    run = reference.integrate_reference(params, g, model=model, t_end=it.t_end, n_out=it.n_out, strokes=it.strokes,
-                                        samples_per_stroke=sps, solver=opts)
-    info = _info(model, g, it, sps, opts, "reference", run.breakpoints, t_reached=run.t_reached, nfev=run.nfev,
-                 seconds=run.seconds)
+    run = reference.integrate_reference(
+        params, g, model=model, t_end=it.t_end, n_out=it.n_out, strokes=it.strokes, samples_per_stroke=sps, solver=opts
+    )
+    info = _info(
+        model,
+        g,
+        it,
+        sps,
+        opts,
+        "reference",
+        run.breakpoints,
+        t_reached=run.t_reached,
+        nfev=run.nfev,
+        seconds=run.seconds,
+    )
     extra = {"joint_reaction": (run.joint_reaction, "N")} if run.joint_reaction is not None else None
     return _result(params, g, model, it, run.t, run.states, run.reason, run.message, run.metrics, info, extra)
 
@@ -400,13 +498,17 @@ def simulate(
     """
     _check_model(model)
     sps = _check_samples(samples_per_stroke)
-    opts, backend = _solver(solver, backend, dict(rtol=rtol, atol=atol, first_step=first_step, max_step=max_step,
-                                                  max_steps=max_steps, max_abs=max_abs))
+    opts, backend = _solver(
+        solver,
+        backend,
+        dict(rtol=rtol, atol=atol, first_step=first_step, max_step=max_step, max_steps=max_steps, max_abs=max_abs),
+    )
     if callable(gait) and not isinstance(gait, (Gait, str)):
         gait = as_gait(gait, period=period)
     elif period is not None:
-        raise ParameterError("period= is the stroke period of a gait given as a function of time; "
-                             f"the gait {gait!r} has its own")
+        raise ParameterError(
+            f"period= is the stroke period of a gait given as a function of time; the gait {gait!r} has its own"
+        )
     params, g = _resolve(params, gait)
     t_end, count = _horizon(strokes, duration, g.period)
     _check_coverage(g, t_end)
@@ -424,8 +526,9 @@ def _as_list(value: Any, scalar_types: tuple[type, ...]) -> list[Any] | None:
     return [value] if isinstance(value, scalar_types) else list(value)
 
 
-def _resolve_batch(plist: list[Any], glist: list[Any], slist: list[Any] | None, dlist: list[Any] | None, n: int,
-                   sps: int) -> list[_Item]:
+def _resolve_batch(
+    plist: list[Any], glist: list[Any], slist: list[Any] | None, dlist: list[Any] | None, n: int, sps: int
+) -> list[_Item]:
     """Validate and broadcast the batch inputs into ``n`` items."""
     gobjs = [GAITS[g] if isinstance(g, str) else g for g in glist]
     for k, p in enumerate(plist):
@@ -459,8 +562,11 @@ def _resolve_batch(plist: list[Any], glist: list[Any], slist: list[Any] | None, 
                 m = max((abs(v) for v in sc), default=1.0) if sc else 1.0
                 if sc and len(sc) != p.n_joints:
                     g.joint_table(p.n_joints)  # raises the standard message
-                peak = m * (abs(g.theta_offset) + abs(g.theta_max) if isinstance(g, SinusoidGait)
-                            else max(abs(g.theta_offset), abs(g.theta_max)))
+                peak = m * (
+                    abs(g.theta_offset) + abs(g.theta_max)
+                    if isinstance(g, SinusoidGait)
+                    else max(abs(g.theta_offset), abs(g.theta_max))
+                )
                 if peak > p.joint_limit + 1e-12:
                     try:
                         g.check_joints(p.n_joints, p.joint_limit)
@@ -534,10 +640,13 @@ def simulate_batch(
     """
     _check_model(model)
     sps = _check_samples(samples_per_stroke)
-    opts, backend = _solver(solver, backend, dict(rtol=rtol, atol=atol, first_step=first_step, max_step=max_step,
-                                                  max_steps=max_steps, max_abs=max_abs), where="simulate_batch")
-    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, (int, np.integer))
-                                or threads < 1):
+    opts, backend = _solver(
+        solver,
+        backend,
+        dict(rtol=rtol, atol=atol, first_step=first_step, max_step=max_step, max_steps=max_steps, max_abs=max_abs),
+        where="simulate_batch",
+    )
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1):
         raise ParameterError(f"threads = {threads!r} must be a positive integer or None")
     plist = [params] if isinstance(params, SwimmerParams) else list(params)
     glist = [gaits] if isinstance(gaits, (Gait, str)) else list(gaits)
@@ -545,8 +654,9 @@ def simulate_batch(
     dlist = _as_list(duration, (int, np.integer, float))
     if slist is not None and dlist is not None:
         raise ParameterError("give one run length, not strokes and duration")
-    lists = [("params", plist), ("gaits", glist)] + [(k, v) for k, v in (("strokes", slist), ("duration", dlist))
-                                                      if v is not None]
+    lists = [("params", plist), ("gaits", glist)] + [
+        (k, v) for k, v in (("strokes", slist), ("duration", dlist)) if v is not None
+    ]
     n = max(len(lst) for _, lst in lists)
     for name, lst in lists:
         if len(lst) == 0:
@@ -554,16 +664,22 @@ def simulate_batch(
         if len(lst) not in (1, n):
             raise ParameterError(f"simulate_batch: {name} has {len(lst)} entries, expected 1 or {n}")
     items = _resolve_batch(plist, glist, slist, dlist, n, sps)
-    info: dict[str, Any] = {"model": MODEL_IDS[model], "solver": opts.describe_solver(), "backend": backend,
-                            "samples_per_stroke": sps, "threads": threads}
+    info: dict[str, Any] = {
+        "model": MODEL_IDS[model],
+        "solver": opts.describe_solver(),
+        "backend": backend,
+        "samples_per_stroke": sps,
+        "threads": threads,
+    }
     units = {**METRIC_UNITS, **BATCH_EXTRA_UNITS}
     t0 = time.perf_counter()
     if backend == "reference":
         assert isinstance(opts, ScipyIVP)
         runs = [_reference_result(it.params, it.gait, model, it, sps, opts) for it in items]
         info["seconds"] = time.perf_counter() - t0
-        out = BatchResult.from_results(runs, batch_metric_functions(), metric_units=units,
-                                       inputs=[it.gait for it in items], info=info)
+        out = BatchResult.from_results(
+            runs, batch_metric_functions(), metric_units=units, inputs=[it.gait for it in items], info=info
+        )
         for k in BATCH_EXTRA_UNITS:  # the solver figures of a failed run are meaningful too
             out.metrics[k][:] = [_extra(r, k) for r in runs]
         return out
@@ -582,13 +698,22 @@ def simulate_batch(
     info["seconds"] = time.perf_counter() - t0
     reasons = [_reason(int(c)) for c in status_code]
     t_reached = info_rows[:, INFO.t_reached]
-    message = tuple("" if r is Reason.SUCCESS else r.describe(_status_text(int(c), float(t_reached[i])))
-                    for i, (r, c) in enumerate(zip(reasons, status_code)))
+    message = tuple(
+        "" if r is Reason.SUCCESS else r.describe(_status_text(int(c), float(t_reached[i])))
+        for i, (r, c) in enumerate(zip(reasons, status_code))
+    )
     values = {k: metrics[:, j].copy() for j, k in enumerate(METRICS)}
     values["t_reached_s"] = t_reached.copy()
     values["nfev"] = info_rows[:, INFO.nfev].copy()
-    return BatchResult(values, np.array([int(r) for r in reasons], dtype=np.int16), message, metric_units=units,
-                       params=tuple(it.params for it in items), inputs=tuple(it.gait for it in items), info=info)
+    return BatchResult(
+        values,
+        np.array([int(r) for r in reasons], dtype=np.int16),
+        message,
+        metric_units=units,
+        params=tuple(it.params for it in items),
+        inputs=tuple(it.gait for it in items),
+        info=info,
+    )
 
 
 def _extra(r: SwimResult, name: str) -> float:

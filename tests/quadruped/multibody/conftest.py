@@ -36,8 +36,14 @@ def standing_runs(still_gait):
 
     out = {}
     for soil in ("firm_mud", "soft_clay"):
-        r = simulate("paper", still_gait, soil=soil, duration=1.0, solver=StepOptions(dt=1e-3, log_dt=0.01, settle_time=4.0),
-                     ramp_time=0.0)
+        r = simulate(
+            "paper",
+            still_gait,
+            soil=soil,
+            duration=1.0,
+            solver=StepOptions(dt=1e-3, log_dt=0.01, settle_time=4.0),
+            ramp_time=0.0,
+        )
         r.raise_for_status()
         out[soil] = r
     return out

@@ -12,12 +12,29 @@ pytest.importorskip("mujoco")
 
 def test_cli_simulate_json(cli, tmp_path):
     env = tmp_path / "req.json"
-    out = cli.json("quadruped", "simulate", "--soil", "soft-clay", "--duration", "3.3", "--envelope", str(env),
-                   "--out", str(tmp_path / "ts.csv"))
+    out = cli.json(
+        "quadruped",
+        "simulate",
+        "--soil",
+        "soft-clay",
+        "--duration",
+        "3.3",
+        "--envelope",
+        str(env),
+        "--out",
+        str(tmp_path / "ts.csv"),
+    )
     assert out["soil"] == "soft_clay"
     s = out["summary"]
-    for k in ("walking_speed_m_s", "peak_joint_speed_rad_s", "peak_joint_torque_n_m", "max_penetration_m",
-              "max_closure_error_m", "real_time_factor", "underwater_weight_n"):
+    for k in (
+        "walking_speed_m_s",
+        "peak_joint_speed_rad_s",
+        "peak_joint_torque_n_m",
+        "max_penetration_m",
+        "max_closure_error_m",
+        "real_time_factor",
+        "underwater_weight_n",
+    ):
         assert isinstance(s[k], float)
     assert s["max_penetration_m"] < s["plane_depth_m"]
     assert out["design"]["torque_n_m"] == pytest.approx(max(j["peak_torque_n_m"] for j in out["joints"].values()))
@@ -75,8 +92,13 @@ def test_reproduce_quick(tmp_path):
     from aquarom.refs import QUADRUPED
 
     assert isinstance(reproduce, ClaimRegistry) and reproduce.paper is QUADRUPED
-    assert reproduce.ids() == ["quadruped.mb.speed.table3", "quadruped.mb.speed.stride_for_0.2", "quadruped.mb.omega2",
-                               "quadruped.mb.torque_q2", "quadruped.mb.max_penetration"]
+    assert reproduce.ids() == [
+        "quadruped.mb.speed.table3",
+        "quadruped.mb.speed.stride_for_0.2",
+        "quadruped.mb.omega2",
+        "quadruped.mb.torque_q2",
+        "quadruped.mb.max_penetration",
+    ]
     sec = reproduce(Context(tmp_path, quick=True))
     assert not sec.errors, sec.errors
     assert sec.key == "quadruped.multibody" and sec.paper == QUADRUPED.file
@@ -106,7 +128,10 @@ def test_reproduce_one_claim_runs_only_what_it_needs(tmp_path):
     sec = reproduce.run(ctx, only=["quadruped.mb.omega2"])
     assert [c.id for c in sec.claims] == ["quadruped.mb.omega2"] and not sec.errors
     assert sorted(k for k in ctx._memo if k.startswith("quadruped.mb:run")) == [
-        "quadruped.mb:run:firm_mud:speed", "quadruped.mb:run:firm_mud:table3", "quadruped.mb:run:soft_clay:speed"]
+        "quadruped.mb:run:firm_mud:speed",
+        "quadruped.mb:run:firm_mud:table3",
+        "quadruped.mb:run:soft_clay:speed",
+    ]
     assert "quadruped.mb:standing" not in ctx._memo and not sec.figures
 
 
@@ -121,8 +146,16 @@ def test_cli_size_reads_requirements(cli, tmp_path):
     doc = json.loads(env.read_text())
     assert torque(out["design"]) == pytest.approx(doc["design"]["torque_n_m"])
     # same answer as the seabed-legs sizing command given the design point
-    code, o, e = cli("quadruped", "actuator", "size", "--torque", str(doc["design"]["torque_n_m"]), "--speed-rpm",
-                     str(doc["design"]["speed_rpm"]), "--json")
+    code, o, e = cli(
+        "quadruped",
+        "actuator",
+        "size",
+        "--torque",
+        str(doc["design"]["torque_n_m"]),
+        "--speed-rpm",
+        str(doc["design"]["speed_rpm"]),
+        "--json",
+    )
     assert code == 0
     assert json.loads(o)["stages"] == out["stages"]
     bad = tmp_path / "bad.json"

@@ -49,17 +49,45 @@ def _kernel_inputs(soil, pos, vel, *, implicit=0.0):
     act_vel = np.zeros(nu)
     act_len[:12] = pos.ravel()
     act_vel[:12] = vel.ravel()
-    kp = KernelParams(**dict(zip(SOIL_FIELDS, soil.kernel_args())), radius=0.031, implicit=implicit, kp=100.0, kd=1.0,
-                      ki=0.0, ff=1.0, dt=1e-3, torque_limit=1e300, drag_on=0.0,
-                      **{f"{g}_{a}": 0.0 for g in ("lin", "quad", "ang_lin", "ang_quad") for a in "xyz"})
+    kp = KernelParams(
+        **dict(zip(SOIL_FIELDS, soil.kernel_args())),
+        radius=0.031,
+        implicit=implicit,
+        kp=100.0,
+        kd=1.0,
+        ki=0.0,
+        ff=1.0,
+        dt=1e-3,
+        torque_limit=1e300,
+        drag_on=0.0,
+        **{f"{g}_{a}": 0.0 for g in ("lin", "quad", "ang_lin", "ang_quad") for a in "xyz"},
+    )
     arrays = LoopArrays(
-        qpos=np.zeros(nq), qvel=np.zeros(nq), act_len=act_len, act_vel=act_vel, act_force=np.zeros(nu), ctrl=np.zeros(nu),
-        xfrc_trunk=np.zeros(6), xmat_trunk=np.eye(3).ravel(), moment=np.zeros(1), moment_rowadr=np.zeros(nu, dtype=np.int32),
-        moment_rownnz=np.zeros(nu, dtype=np.int32), moment_colind=np.zeros(1, dtype=np.int32), mfull=np.zeros((nq, nq)),
-        soil_act=np.arange(12, dtype=np.int64).reshape(4, 3), servo_act=np.arange(12, 20, dtype=np.int64).reshape(4, 2),
-        active_qpos=np.zeros((4, 2), dtype=np.int64), active_dof=np.zeros((4, 2), dtype=np.int64),
-        q_ref=np.zeros((1, 8)), qd_ref=np.zeros((1, 8)), integ=np.zeros(8), f_prev=np.zeros((4, 3)),
-        in_contact=np.zeros(4, dtype=np.bool_), n_prev=np.zeros(4), tau=np.zeros(8), qpos_old=np.zeros(nq),
+        qpos=np.zeros(nq),
+        qvel=np.zeros(nq),
+        act_len=act_len,
+        act_vel=act_vel,
+        act_force=np.zeros(nu),
+        ctrl=np.zeros(nu),
+        xfrc_trunk=np.zeros(6),
+        xmat_trunk=np.eye(3).ravel(),
+        moment=np.zeros(1),
+        moment_rowadr=np.zeros(nu, dtype=np.int32),
+        moment_rownnz=np.zeros(nu, dtype=np.int32),
+        moment_colind=np.zeros(1, dtype=np.int32),
+        mfull=np.zeros((nq, nq)),
+        soil_act=np.arange(12, dtype=np.int64).reshape(4, 3),
+        servo_act=np.arange(12, 20, dtype=np.int64).reshape(4, 2),
+        active_qpos=np.zeros((4, 2), dtype=np.int64),
+        active_dof=np.zeros((4, 2), dtype=np.int64),
+        q_ref=np.zeros((1, 8)),
+        qd_ref=np.zeros((1, 8)),
+        integ=np.zeros(8),
+        f_prev=np.zeros((4, 3)),
+        in_contact=np.zeros(4, dtype=np.bool_),
+        n_prev=np.zeros(4),
+        tau=np.zeros(8),
+        qpos_old=np.zeros(nq),
     )
     return kp, arrays
 
@@ -90,7 +118,11 @@ def test_kernel_layout_is_read_by_name():
     assert K.SOIL_FIELDS == K.KernelParams._fields[:10]
     assert len(SOIL_PRESETS["soft_clay"].kernel_args()) == len(K.SOIL_FIELDS)
     for layout, prefix in ((K.KernelParams, "P_"), (K.LoopArrays, "A_")):  # one constant per field, at its position
-        consts = {k[len(prefix):].lower(): v for k, v in vars(K).items() if k.startswith(prefix) and k[len(prefix):].isupper()}
+        consts = {
+            k[len(prefix) :].lower(): v
+            for k, v in vars(K).items()
+            if k.startswith(prefix) and k[len(prefix) :].isupper()
+        }
         assert consts == {name: i for i, name in enumerate(layout._fields)}
     soil = SOIL_PRESETS["soft_clay"]
     pos = np.tile([0.0, 0.0, 0.031 - 1e-3], (4, 1))

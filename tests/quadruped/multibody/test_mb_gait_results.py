@@ -69,7 +69,18 @@ def test_setpoints_standing_phase_and_ramp():
 def test_result_to_pandas_and_summary(walking_run):
     r = walking_run
     df = r.to_pandas()
-    for c in ("x", "vx", "LF_q1", "LF_q2_rate", "RH_q2_torque", "LH_penetration", "RF_normal", "LF_stick", "LF_closure", "speed"):
+    for c in (
+        "x",
+        "vx",
+        "LF_q1",
+        "LF_q2_rate",
+        "RH_q2_torque",
+        "LH_penetration",
+        "RF_normal",
+        "LF_stick",
+        "LF_closure",
+        "speed",
+    ):
         assert c in df.columns
     assert df.attrs["units"]["LF_q1_torque"] == "N m"
     for name in r.names:
@@ -103,8 +114,13 @@ def test_envelope_consistent_with_time_series(walking_run, tmp_path):
     assert doc["schema"] == "aquarom.quadruped.requirements/1"
     assert set(doc["joints"]) == set(JOINT_NAMES)
     assert doc["design"]["torque_n_m"] == pytest.approx(d["torque_n_m"])
-    assert set(doc["joints"]["LF_q2"]) == {"peak_torque_n_m", "rms_torque_n_m", "peak_speed_rad_s", "rms_speed_rad_s",
-                                           "peak_power_w"}
+    assert set(doc["joints"]["LF_q2"]) == {
+        "peak_torque_n_m",
+        "rms_torque_n_m",
+        "peak_speed_rad_s",
+        "rms_speed_rad_s",
+        "peak_power_w",
+    }
     # the old spellings stay in the file's design block for one release (readers of either spelling)
     for old, new in (("torque_N_m", "torque_n_m"), ("rms_torque_N_m", "rms_torque_n_m"), ("power_W", "power_w")):
         assert doc["design"][old] == doc["design"][new]
@@ -166,8 +182,13 @@ def test_bad_parameters():
 def test_blow_up_is_a_failed_result(still_gait):
     """The paper's damper explicitly at 1e4 x its stability step (the refusal overridden): the run blows up, and says so."""
     with pytest.warns(Warning, match="stability limit"):
-        r = simulate("paper", still_gait, soil="firm_mud", duration=0.1,
-                     solver=StepOptions(dt=1e-4, contact="explicit", log_dt=1e-4, settle_time=0.0, check_step=False))
+        r = simulate(
+            "paper",
+            still_gait,
+            soil="firm_mud",
+            duration=0.1,
+            solver=StepOptions(dt=1e-4, contact="explicit", log_dt=1e-4, settle_time=0.0, check_step=False),
+        )
     assert r.status == "failed" and r.reason is Reason.BLOW_UP
     assert "blew up" in r.message and Reason.BLOW_UP.hint in r.message
     with pytest.raises(Exception, match="blow_up"):
@@ -178,8 +199,13 @@ def test_closure_drift_is_detected(walking_run, walk_gait):
     """A loop closure that drifts beyond StepOptions.max_closure_error ends the run as constraint_violated."""
     err = walking_run.max_closure_error()
     assert 0 < err < 1e-4  # the default run: far inside the default tolerance (1 mm)
-    r = simulate("paper", walk_gait, soil="soft_clay", duration=2.0,
-                 solver=StepOptions(dt=1e-3, log_dt=0.005, max_closure_error=err / 10))
+    r = simulate(
+        "paper",
+        walk_gait,
+        soil="soft_clay",
+        duration=2.0,
+        solver=StepOptions(dt=1e-3, log_dt=0.005, max_closure_error=err / 10),
+    )
     assert r.status == "failed" and r.reason is Reason.CONSTRAINT_VIOLATED
     assert "loop closure of leg" in r.message and Reason.CONSTRAINT_VIOLATED.hint in r.message
     assert r.foot_array("closure").max() > err / 10  # it stopped at the first sample over the tolerance

@@ -36,7 +36,9 @@ def test_masses_and_underwater_weight(handle):
     w = float(np.sum(m.body_mass * (1 - m.body_gravcomp))) * robot.gravity
     assert w == pytest.approx(robot.underwater_weight(), rel=1e-10)
     # and it is the in-air weight less rho_w g V
-    assert robot.underwater_weight() == pytest.approx(robot.weight() - robot.water_density * robot.gravity * robot.displaced_volume())
+    assert robot.underwater_weight() == pytest.approx(
+        robot.weight() - robot.water_density * robot.gravity * robot.displaced_volume()
+    )
 
 
 def test_no_native_contact_and_closures(handle):

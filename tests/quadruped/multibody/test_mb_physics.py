@@ -59,8 +59,14 @@ def test_quasi_static_torques_equal_jacobian_transpose(still_gait):
     """Held still, each leg's servo torques equal tau = J^T F (F: the force the foot applies to the soil)."""
     # neutrally buoyant legs: their own weight puts no torque on the joints
     robot = RobotParams(link_density=1025.0, foot_density=1025.0)
-    r = simulate(robot, still_gait, soil="soft_clay", duration=0.5, solver=StepOptions(dt=1e-3, log_dt=0.01, settle_time=4.0),
-                 ramp_time=0.0)
+    r = simulate(
+        robot,
+        still_gait,
+        soil="soft_clay",
+        duration=0.5,
+        solver=StepOptions(dt=1e-3, log_dt=0.01, settle_time=4.0),
+        ramp_time=0.0,
+    )
     r.raise_for_status()
     k = -1
     q = r.joint_array("angle")[k].reshape(4, 2)
@@ -100,7 +106,9 @@ def test_loop_closure_error_bounds(walk_gait, standing_runs):
     assert standing_runs["soft_clay"].max_closure_error() < 1e-6
     errs = []
     for dt in (5e-4, 1e-3, 2e-3):
-        r = simulate("paper", walk_gait, soil="firm_mud", duration=2.5, solver=StepOptions(dt=dt, log_dt=max(dt, 0.005)))
+        r = simulate(
+            "paper", walk_gait, soil="firm_mud", duration=2.5, solver=StepOptions(dt=dt, log_dt=max(dt, 0.005))
+        )
         r.raise_for_status()
         errs.append(r.max_closure_error())
     assert max(errs) < 1e-4
@@ -110,7 +118,9 @@ def test_loop_closure_error_bounds(walk_gait, standing_runs):
 
 def test_implicit_matches_explicit_at_small_step(still_gait):
     """The implicit soil/servo solve at 1 ms agrees with the explicit law at a step inside its stability limit."""
-    soil = SoilParams(stiffness=2e4, damping=30.0, mu_static=0.05, mu_kinetic=0.03, velocity_threshold=0.01, name="soft")
+    soil = SoilParams(
+        stiffness=2e4, damping=30.0, mu_static=0.05, mu_kinetic=0.03, velocity_threshold=0.01, name="soft"
+    )
     opts_e = StepOptions(dt=2e-5, contact="explicit", log_dt=0.01, settle_time=0.0)
     opts_i = StepOptions(dt=1e-3, log_dt=0.01, settle_time=0.0)
     re = simulate("paper", still_gait, soil=soil, duration=0.6, solver=opts_e, ramp_time=0.0)
@@ -126,11 +136,13 @@ def test_implicit_matches_explicit_at_small_step(still_gait):
 
 def _quat_to_mat(q):
     w, x, y, z = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def test_drag_changes_momentum_by_its_impulse(walk_gait):
@@ -171,8 +183,13 @@ def test_explicit_step_rule_separates_stable_from_chattering(walk_gait):
     assert dt_lim == pytest.approx(2 * m_t * 0.01 / (0.1 * robot.underwater_weight() / 2))
 
     def chatter(dt):
-        r = simulate("paper", walk_gait, soil=soil, duration=0.6,
-                     solver=StepOptions(dt=dt, contact="explicit", log_dt=dt, settle_time=0.3, check_step=False))
+        r = simulate(
+            "paper",
+            walk_gait,
+            soil=soil,
+            duration=0.6,
+            solver=StepOptions(dt=dt, contact="explicit", log_dt=dt, settle_time=0.3, check_step=False),
+        )
         if not r.ok:
             return 1.0
         fx = r.foot_array("contact")
@@ -213,11 +230,15 @@ def test_step_accuracy_band(walk_gait):
     [
         ("soft_clay", StepOptions(dt=1e-3, log_dt=0.005, settle_time=0.05), {}),
         # drag and a torque limit low enough to saturate: the kernels' other branches
-        ("soft_clay", StepOptions(dt=1e-3, log_dt=0.005, settle_time=0.05),
-         {"servo": ServoParams(torque_limit=3.0)}),
+        ("soft_clay", StepOptions(dt=1e-3, log_dt=0.005, settle_time=0.05), {"servo": ServoParams(torque_limit=3.0)}),
         ("firm_mud", StepOptions(dt=1e-3, log_dt=0.005, settle_time=0.05), {"drag": "on"}),
-        (SoilParams(stiffness=2e4, damping=30.0, mu_static=0.05, mu_kinetic=0.03, velocity_threshold=0.01, name="soft"),
-         StepOptions(dt=2e-5, contact="explicit", log_dt=2e-4, settle_time=0.0), {}),
+        (
+            SoilParams(
+                stiffness=2e4, damping=30.0, mu_static=0.05, mu_kinetic=0.03, velocity_threshold=0.01, name="soft"
+            ),
+            StepOptions(dt=2e-5, contact="explicit", log_dt=2e-4, settle_time=0.0),
+            {},
+        ),
     ],
     ids=["implicit", "saturated", "drag", "explicit"],
 )
@@ -229,8 +250,10 @@ def test_reference_backend_agrees_with_compiled(walk_gait, soil, solver, kw: dic
     if kw.get("drag") == "on":
         kw["drag"] = DragParams(enabled=True, lin=(20.0, 20.0, 20.0), quad=(200.0, 200.0, 200.0))
     duration = 0.15 if solver.contact == "implicit" else 0.004
-    runs = {b: simulate("paper", walk_gait, soil=soil, duration=duration, solver=solver, backend=b, ramp_time=0.05, **kw)
-            for b in ("compiled", "reference")}
+    runs = {
+        b: simulate("paper", walk_gait, soil=soil, duration=duration, solver=solver, backend=b, ramp_time=0.05, **kw)
+        for b in ("compiled", "reference")
+    }
     c, r = runs["compiled"], runs["reference"]
     assert c.ok and r.ok, (c.message, r.message)
     assert r.info["backend"] == "reference" and c.info["backend"] == "compiled"

@@ -43,7 +43,9 @@ def main() -> None:
     db = opt / "trials_v1.db"
     for suffix in ("", "-wal", "-shm"):
         Path(str(db) + suffix).unlink(missing_ok=True)
-    with TrialStore.create(db, SPACE, objective="f", direction="max", step=0.25, xatol=0.01, fatol=0.0, max_trials=40) as st:
+    with TrialStore.create(
+        db, SPACE, objective="f", direction="max", step=0.25, xatol=0.01, fatol=0.0, max_trials=40
+    ) as st:
         for k in range(6):
             a = st.ask()
             if k == 3:
@@ -64,7 +66,9 @@ def main() -> None:
         bad = points["a"] < -2.0
         return {"f": np.where(bad, np.nan, m["f"])}, ok & ~bad, ["diverged" if x else y for x, y in zip(bad, msg)]
 
-    optimize(failing_bowl, SPACE, "f", direction="min", x0={"a": -2.5, "b": -3.0}, step=0.2, max_evals=40, journal=journal)
+    optimize(
+        failing_bowl, SPACE, "f", direction="min", x0={"a": -2.5, "b": -3.0}, step=0.2, max_evals=40, journal=journal
+    )
 
 
 if __name__ == "__main__":

@@ -53,7 +53,13 @@ def test_sweep_cli_matches_direct_simulations(wb, tmp_path):
 
 
 def test_invalid_combinations_are_failed_points_not_gaps():
-    ev = SwimEvaluator(sw.GAITS["sinusoid"], sw.TRIDENT, (resolve("theta_offset_deg", sw.GAITS["sinusoid"], sw.TRIDENT),), model="sc", strokes=2)
+    ev = SwimEvaluator(
+        sw.GAITS["sinusoid"],
+        sw.TRIDENT,
+        (resolve("theta_offset_deg", sw.GAITS["sinusoid"], sw.TRIDENT),),
+        model="sc",
+        strokes=2,
+    )
     b = ev({"theta_offset": np.radians([0.0, 80.0])})  # 80 + 39 deg > the 90 deg joint range
     m, ok, msg = b.metrics, b.ok, b.message
     assert ok.tolist() == [True, False] and "invalid parameters" in msg[1] and math.isnan(m["mean_speed_m_s"][1])
@@ -80,7 +86,9 @@ def test_loose_solver_options_are_deprecated_for_a_solver_object():
     pts = {"period": np.array([1.2])}
     np.testing.assert_array_equal(old(pts).metrics["mean_speed_m_s"], new(pts).metrics["mean_speed_m_s"])
     # the tolerance reaches the integrator: a looser one gives a (slightly) different number
-    loose = SwimEvaluator(ROWING, sw.TRIDENT, t, strokes=2, solver=Dopri5(rtol=1e-3), options={"samples_per_stroke": 50})
+    loose = SwimEvaluator(
+        ROWING, sw.TRIDENT, t, strokes=2, solver=Dopri5(rtol=1e-3), options={"samples_per_stroke": 50}
+    )
     assert loose(pts).metrics["mean_speed_m_s"][0] != new(pts).metrics["mean_speed_m_s"][0]
 
 
@@ -93,7 +101,9 @@ def test_sweep_cli_counts_failed_points_by_cause(wb, tmp_path):
     assert bad.sum() >= 1 and not bad.all()
     assert d["failures"] == {"bad_input": int(bad.sum())} == json.loads(ds.attrs["failures_json"])
     assert all("invalid parameters" in m for m in ds["message"].values[bad])
-    code, o, e = wb("sweep", "--gait", "sinusoid", "--vary", "theta_offset_deg=0:80:3", "--strokes", "2", "--out", tmp_path / "b.nc")
+    code, o, e = wb(
+        "sweep", "--gait", "sinusoid", "--vary", "theta_offset_deg=0:80:3", "--strokes", "2", "--out", tmp_path / "b.nc"
+    )
     assert code == 0 and f"bad_input: {int(bad.sum())}" in e
 
 
@@ -104,7 +114,10 @@ def test_sweep_cli_counts_failed_points_by_cause(wb, tmp_path):
         (["--vary", "period=2:1:3"], "inverted"),
         (["--vary", "duty=0.2:0.2:4"], "empty range"),
         (["--vary", "duty=0:0.5:3"], "duty"),
-        (["--vary", "period=0.5:5:40000", "--vary", "duty=0.15:0.85:40000", "--max-memory", "1G"], "1,600,000,000 points"),
+        (
+            ["--vary", "period=0.5:5:40000", "--vary", "duty=0.15:0.85:40000", "--max-memory", "1G"],
+            "1,600,000,000 points",
+        ),
         (["--vary", "period=1:2:3", "--metric", "speed"], "not a swimmer metric"),
     ],
 )
@@ -117,8 +130,19 @@ def test_sweep_bad_input_writes_nothing(wb, tmp_path, args, match):
 
 def test_optimize_cli_on_the_model(wb, tmp_path):
     d = wb.json(
-        "optimize", "--param", "period=0.5:3", "--param", "duty=0.15:0.85", "--metric", "mean_speed_m_s",
-        "--strokes", "4", "--max-evals", "40", "--plot", tmp_path / "c.png",
+        "optimize",
+        "--param",
+        "period=0.5:3",
+        "--param",
+        "duty=0.15:0.85",
+        "--metric",
+        "mean_speed_m_s",
+        "--strokes",
+        "4",
+        "--max-evals",
+        "40",
+        "--plot",
+        tmp_path / "c.png",
     )
     x = d["x"]
     assert 0.5 <= x["period"] <= 3 and 0.15 <= x["duty"] <= 0.85 and d["n_evals"] <= 40
@@ -149,8 +173,22 @@ def test_whole_pool_optimisation_through_the_cli_killed_and_resumed(wb, tmp_path
     for p in (db, ref):
         wb.json("trial", "new", "--store", p, "--max-trials", "36")
     common = ["--noise-m", "0.01", "--seed", "11", "--speed-factor", "0.3"]
-    proc = subprocess.Popen([sys.executable, str(HERE / "run_workbench_cli.py"), "trial", "rehearse", "--store", str(db), "--trials", "36", *common, "--json"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            str(HERE / "run_workbench_cli.py"),
+            "trial",
+            "rehearse",
+            "--store",
+            str(db),
+            "--trials",
+            "36",
+            *common,
+            "--json",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
     deadline, told = time.time() + 120, 0
     while time.time() < deadline and proc.poll() is None:
         try:
@@ -181,7 +219,19 @@ def test_whole_pool_optimisation_through_the_cli_killed_and_resumed(wb, tmp_path
 def test_compare_recovers_the_speed_ratio_of_a_synthetic_recording(wb, tmp_path):
     g = ROWING
     m = model_recording(sw.TRIDENT, g, model="sc", strokes=10)
-    rec = synthesize_recording(m.t, m.x, m.y, m.yaw, rate_hz=300, scale=1 / 4.0, noise_m=3e-4, noise_deg=0.2, dropout_fraction=0.02, gaps=[(5.0, 0.03)], seed=2)
+    rec = synthesize_recording(
+        m.t,
+        m.x,
+        m.y,
+        m.yaw,
+        rate_hz=300,
+        scale=1 / 4.0,
+        noise_m=3e-4,
+        noise_deg=0.2,
+        dropout_fraction=0.02,
+        gaps=[(5.0, 0.03)],
+        seed=2,
+    )
     path = rec.save(tmp_path / "rowing.csv")
     cmp = compare_recording(load_recording(path), sw.TRIDENT, g, model="sc", skip=1)
     assert cmp.speed_ratio == pytest.approx(4.0, rel=0.05)
@@ -198,7 +248,20 @@ def test_sweep_cli_on_a_dask_cluster_resumes_a_local_run(wb, tmp_path):
     """--scheduler tcp://...: the Dask path through the CLI, resuming chunks stored by a local run."""
     distributed = pytest.importorskip("distributed")
     out, store = tmp_path / "d.zarr", tmp_path / "parts"
-    args = ["sweep", "--vary", "period=0.5:2:4", "--vary", "duty=0.2:0.6:3", "--strokes", "2", "--chunk-size", "3", "--store", store, "--keep-store"]
+    args = [
+        "sweep",
+        "--vary",
+        "period=0.5:2:4",
+        "--vary",
+        "duty=0.2:0.6:3",
+        "--strokes",
+        "2",
+        "--chunk-size",
+        "3",
+        "--store",
+        store,
+        "--keep-store",
+    ]
     local = wb.json(*args, "--out", tmp_path / "local.nc", "--executor", "serial")
     import shutil
 
@@ -207,7 +270,9 @@ def test_sweep_cli_on_a_dask_cluster_resumes_a_local_run(wb, tmp_path):
     cs = ChunkStore.load(store)
     for i in sorted(cs.done())[2:]:  # keep two chunks, as if the local run had been killed
         (store / "chunks" / f"c{i:07d}.npz").unlink()
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, protocol="tcp", dashboard_address=None) as cluster:
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=2, processes=False, protocol="tcp", dashboard_address=None
+    ) as cluster:
         d = wb.json(*args, "--out", out, "--scheduler", cluster.scheduler_address)
     assert d["run"]["executor"] == "dask" and d["run"]["points_resumed"] == 6 and d["run"]["points_this_run"] == 6
     a, b = open_dataset(tmp_path / "local.nc"), open_dataset(out)

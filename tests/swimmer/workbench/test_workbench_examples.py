@@ -16,7 +16,9 @@ EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
 
 def run(name, out: Path) -> dict:
     env = {**os.environ, "AQUAROM_EXAMPLE_QUICK": "1", "MPLBACKEND": "Agg"}
-    r = subprocess.run([sys.executable, str(EXAMPLES / f"{name}.py"), str(out)], env=env, capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [sys.executable, str(EXAMPLES / f"{name}.py"), str(out)], env=env, capture_output=True, text=True, timeout=300
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     return json.loads((out / "summary.json").read_text())
 

@@ -36,7 +36,12 @@ def graph():
 
 def imported_by(graph, package: str) -> set[str]:
     mods = graph.find_descendants(package) | {package}
-    return {i for m in mods for i in graph.find_modules_directly_imported_by(m) if not (i == package or i.startswith(package + "."))}
+    return {
+        i
+        for m in mods
+        for i in graph.find_modules_directly_imported_by(m)
+        if not (i == package or i.startswith(package + "."))
+    }
 
 
 def under(modules: set[str], prefixes: tuple[str, ...]) -> set[str]:

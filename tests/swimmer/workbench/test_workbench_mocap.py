@@ -47,7 +47,9 @@ def test_strokes_of_a_known_signal_match_the_closed_form():
 def test_rotated_and_offset_recording_gives_the_same_strokes():
     t, x, y, yaw = signal()
     base = segment_strokes(Recording(t, x, y, yaw), T)
-    rec = synthesize_recording(t, x, y, yaw, rate_hz=300, noise_m=0, noise_deg=0, dropout_fraction=0, origin=(0.4, -0.3, 2.0))
+    rec = synthesize_recording(
+        t, x, y, yaw, rate_hz=300, noise_m=0, noise_deg=0, dropout_fraction=0, origin=(0.4, -0.3, 2.0)
+    )
     s = segment_strokes(rec, T)
     np.testing.assert_allclose(s.mean("forward"), base.mean("forward"), atol=2e-5)
     np.testing.assert_allclose(s.mean("lateral"), 0, atol=2e-5)
@@ -87,7 +89,9 @@ def test_resampling_to_another_rate():
 def test_comparison_recovers_a_known_speed_ratio_and_perfect_shape():
     t, x, y, yaw = signal()
     model = segment_strokes(Recording(t, x, y, yaw), T)
-    robot_rec = synthesize_recording(t, x, y, yaw, rate_hz=300, scale=1 / 3.0, noise_m=2e-4, noise_deg=0.1, dropout_fraction=0.01, seed=4)
+    robot_rec = synthesize_recording(
+        t, x, y, yaw, rate_hz=300, scale=1 / 3.0, noise_m=2e-4, noise_deg=0.1, dropout_fraction=0.01, seed=4
+    )
     robot = segment_strokes(robot_rec.resample(), T)
     cmp = compare_strokes(robot, model)
     assert cmp.speed_ratio == pytest.approx(3.0, rel=0.02)
@@ -116,8 +120,16 @@ def test_vicon_style_columns_and_units(tmp_path):
     "frame, match",
     [
         (pd.DataFrame({"time_s": np.arange(20.0), "x_m": 0.0, "y_m": 0.0}), "missing column"),
-        (pd.DataFrame({"time_s": np.r_[np.arange(10.0), 5.0, np.arange(11.0, 20.0)], "x_m": 0.0, "y_m": 0.0, "yaw_deg": 0.0}), "not strictly increasing at row 11"),
-        (pd.DataFrame({"time_s": np.arange(20.0), "x_m": ["a"] + [0.0] * 19, "y_m": 0.0, "yaw_deg": 0.0}), "non-numeric"),
+        (
+            pd.DataFrame(
+                {"time_s": np.r_[np.arange(10.0), 5.0, np.arange(11.0, 20.0)], "x_m": 0.0, "y_m": 0.0, "yaw_deg": 0.0}
+            ),
+            "not strictly increasing at row 11",
+        ),
+        (
+            pd.DataFrame({"time_s": np.arange(20.0), "x_m": ["a"] + [0.0] * 19, "y_m": 0.0, "yaw_deg": 0.0}),
+            "non-numeric",
+        ),
     ],
 )
 def test_bad_recordings_name_file_column_row(tmp_path, frame, match):

@@ -47,7 +47,14 @@ def run_fresh(tmp_path: Path, fn, arg):
     src.write_bytes(pickle.dumps((fn, arg)))
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONSTARTUP")}
     env["PYTHONPATH"] = str(SRC)
-    r = subprocess.run([sys.executable, "-c", WORKER, str(src), str(dst)], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [sys.executable, "-c", WORKER, str(src), str(dst)],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     return pickle.loads(dst.read_bytes())
 
@@ -60,13 +67,25 @@ def swim_period_duty(**kw):
 def swim_angles_pf():
     g = sw.GAITS["rowing"]
     t = (resolve("theta_offset_deg", g, sw.TRIDENT), resolve("theta_max_deg", g, sw.TRIDENT))
-    return SwimEvaluator(g, sw.TRIDENT, t, model="swimmer.pf", strokes=2, threads=1, axis=-math.pi / 2,
-                         solver=Dopri5(rtol=1e-7), options={"samples_per_stroke": 40})
+    return SwimEvaluator(
+        g,
+        sw.TRIDENT,
+        t,
+        model="swimmer.pf",
+        strokes=2,
+        threads=1,
+        axis=-math.pi / 2,
+        solver=Dopri5(rtol=1e-7),
+        options={"samples_per_stroke": 40},
+    )
 
 
 EVALUATORS = {
     "SwimEvaluator (sc)": (swim_period_duty, {"period": (0.5, 3.0), "duty": (0.15, 0.85)}),
-    "SwimEvaluator (pf, axis, solver, options)": (swim_angles_pf, {"theta_offset": (0.0, 1.4), "theta_max": (0.1, 1.5)}),
+    "SwimEvaluator (pf, axis, solver, options)": (
+        swim_angles_pf,
+        {"theta_offset": (0.0, 1.4), "theta_max": (0.1, 1.5)},
+    ),
 }
 
 

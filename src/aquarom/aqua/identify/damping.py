@@ -75,10 +75,25 @@ def compare_damping(
 ) -> DampingComparison:
     """Fit with linear and with linear-plus-quadratic damping and compare (AIC, BIC, validation fit)."""
     free = [f for f in free if f != "c2"]
-    lin = fit(experiments, model.replace(**{"body.c2": 0.0}) if model.body.c2 else model, free=free, validate=validate, damping="linear", **kwargs)
+    lin = fit(
+        experiments,
+        model.replace(**{"body.c2": 0.0}) if model.body.c2 else model,
+        free=free,
+        validate=validate,
+        damping="linear",
+        **kwargs,
+    )
     # the richer model from two starts: the linear optimum itself (c2 = 0, so it cannot end worse) and a damping split
     quads = [
-        fit(experiments, lin.model, free=free, validate=validate, damping="linear+quadratic", split_damping=split, **kwargs)
+        fit(
+            experiments,
+            lin.model,
+            free=free,
+            validate=validate,
+            damping="linear+quadratic",
+            split_damping=split,
+            **kwargs,
+        )
         for split in (False, True)
     ]
     quad = min(quads, key=lambda r: r.ssr)

@@ -49,8 +49,15 @@ def _unknowns(g: np.ndarray, a0: np.ndarray, r0: np.ndarray, fit_rate0: bool) ->
 
 
 def _choose_start(
-    prob: Problem, model: AxisModel, exps: list[Experiment], free: list[str], box: _Box, a0: np.ndarray, r0: np.ndarray,
-    fit_rate0: bool, notes: list[str],
+    prob: Problem,
+    model: AxisModel,
+    exps: list[Experiment],
+    free: list[str],
+    box: _Box,
+    a0: np.ndarray,
+    r0: np.ndarray,
+    fit_rate0: bool,
+    notes: list[str],
 ) -> np.ndarray:
     """The scaled start of the free parameters: the model's, or K1/T_sat/M_off from the settled rates, T_sat from a scan."""
     lo, hi = box.lo, box.hi
@@ -96,8 +103,18 @@ def _choose_start(
 
 
 def _optimise(
-    prob: Problem, g0: np.ndarray, a0: np.ndarray, r0: np.ndarray, box: _Box, *, starts: int, seed: int, solver: str,
-    ftol: float, max_nfev: int, fit_rate0: bool,
+    prob: Problem,
+    g0: np.ndarray,
+    a0: np.ndarray,
+    r0: np.ndarray,
+    box: _Box,
+    *,
+    starts: int,
+    seed: int,
+    solver: str,
+    ftol: float,
+    max_nfev: int,
+    fit_rate0: bool,
 ) -> Any:
     """The best of ``starts`` least-squares runs (the first from ``g0``, the others perturbed)."""
     from scipy.optimize import least_squares as scipy_least_squares
@@ -109,19 +126,46 @@ def _optimise(
         g = g0 if k == 0 else np.clip(g0 * np.exp(rng.uniform(-math.log(3), math.log(3), g0.size)), lo, hi)
         x0 = np.clip(_unknowns(g, a0, r0, fit_rate0), x_lo, x_hi)
         if solver == "lm":
-            res: Any = levenberg_marquardt(prob.residuals, x0, prob.jacobian, bounds=(x_lo, x_hi), ftol=ftol, xtol=ftol, gtol=ftol,
-                                     max_nfev=max_nfev)
-            if res.status in (MAX_NFEV, STALLED):  # stalled in a curved valley or out of evaluations: finish with scipy's trf
+            res: Any = levenberg_marquardt(
+                prob.residuals,
+                x0,
+                prob.jacobian,
+                bounds=(x_lo, x_hi),
+                ftol=ftol,
+                xtol=ftol,
+                gtol=ftol,
+                max_nfev=max_nfev,
+            )
+            if res.status in (
+                MAX_NFEV,
+                STALLED,
+            ):  # stalled in a curved valley or out of evaluations: finish with scipy's trf
                 lm_msg = res.message
                 res = scipy_least_squares(
-                    prob.residuals, res.x, jac=cast(Any, prob.jacobian), bounds=(x_lo, x_hi), method="trf", x_scale="jac",
-                    ftol=ftol, xtol=ftol, gtol=ftol, max_nfev=max(4 * max_nfev, 50),
+                    prob.residuals,
+                    res.x,
+                    jac=cast(Any, prob.jacobian),
+                    bounds=(x_lo, x_hi),
+                    method="trf",
+                    x_scale="jac",
+                    ftol=ftol,
+                    xtol=ftol,
+                    gtol=ftol,
+                    max_nfev=max(4 * max_nfev, 50),
                 )
                 res.message = f"lm: {lm_msg}; then scipy trf: {res.message}"
         else:
             res = scipy_least_squares(
-                prob.residuals, x0, jac=cast(Any, prob.jacobian), bounds=(x_lo, x_hi), method="trf", x_scale="jac",
-                ftol=ftol, xtol=ftol, gtol=ftol, max_nfev=max_nfev,
+                prob.residuals,
+                x0,
+                jac=cast(Any, prob.jacobian),
+                bounds=(x_lo, x_hi),
+                method="trf",
+                x_scale="jac",
+                ftol=ftol,
+                xtol=ftol,
+                gtol=ftol,
+                max_nfev=max_nfev,
             )
         if best is None or res.cost < best.cost:
             best = res
@@ -171,7 +215,11 @@ def _uncertainty(prob: Problem, x: np.ndarray, resid: np.ndarray, ssr: float) ->
 
 
 def _estimates(
-    fitted: AxisModel, free: list[str], g: np.ndarray, bnds: Mapping[str, tuple[float, float]], unc: _Uncertainty,
+    fitted: AxisModel,
+    free: list[str],
+    g: np.ndarray,
+    bnds: Mapping[str, tuple[float, float]],
+    unc: _Uncertainty,
     warnings: list[str],
 ) -> list[ParamEstimate]:
     """Every fittable parameter (free ones with SE and 95 % interval); warnings for bounds and poor determination."""
@@ -183,19 +231,27 @@ def _estimates(
             i = free.index(name)
             v = float(g[i])
             lo_b, hi_b = bnds[name]
-            at_b = bool(math.isclose(v, lo_b, rel_tol=1e-6, abs_tol=1e-12) or math.isclose(v, hi_b, rel_tol=1e-6, abs_tol=1e-12))
+            at_b = bool(
+                math.isclose(v, lo_b, rel_tol=1e-6, abs_tol=1e-12) or math.isclose(v, hi_b, rel_tol=1e-6, abs_tol=1e-12)
+            )
             if at_b:
-                warnings.append(f"{name} = {v:.6g} {unit} is at its bound [{lo_b:g}, {hi_b:g}]; its standard error is not meaningful")
+                warnings.append(
+                    f"{name} = {v:.6g} {unit} is at its bound [{lo_b:g}, {hi_b:g}]; its standard error is not meaningful"
+                )
             se = float(se_g[i])
             estimates.append(ParamEstimate(name, v, unit, True, se, v - _Z95 * se, v + _Z95 * se, at_b))
             if v != 0 and math.isfinite(se) and se > abs(v):
-                warnings.append(f"{name} is poorly determined: standard error {se:.3g} exceeds the value {v:.3g} {unit}")
+                warnings.append(
+                    f"{name} is poorly determined: standard error {se:.3g} exceeds the value {v:.3g} {unit}"
+                )
         else:
             estimates.append(ParamEstimate(name, get_value(fitted, name), unit, False))
     return estimates
 
 
-def fit_initial_only(model: AxisModel, exps: list[Experiment], backend: str, fit_rate0: bool) -> list[tuple[float, float]]:
+def fit_initial_only(
+    model: AxisModel, exps: list[Experiment], backend: str, fit_rate0: bool
+) -> list[tuple[float, float]]:
     """Initial angle [rad] and rate [rad/s] of each (validation) log with the model fixed."""
     from scipy.optimize import least_squares as scipy_least_squares
 
@@ -203,8 +259,17 @@ def fit_initial_only(model: AxisModel, exps: list[Experiment], backend: str, fit
     for e in exps:
         prob = Problem(model, [], [e], backend, fit_rate0)
         x0 = np.array([e.angle[0]] + ([rate_guess(e)] if fit_rate0 else []))
-        res = scipy_least_squares(prob.residuals, x0, jac=cast(Any, prob.jacobian), method="trf", x_scale="jac", ftol=1e-12, xtol=1e-12,
-                                  gtol=1e-12, max_nfev=100)
+        res = scipy_least_squares(
+            prob.residuals,
+            x0,
+            jac=cast(Any, prob.jacobian),
+            method="trf",
+            x_scale="jac",
+            ftol=1e-12,
+            xtol=1e-12,
+            gtol=1e-12,
+            max_nfev=100,
+        )
         _, a0, r0 = prob.split(res.x)
         out.append((float(a0[0]), float(r0[0])))
     return out
@@ -295,13 +360,25 @@ def fit(
     a0 = np.array([e.angle[0] for e in exps])
     r0 = prob.rate0_fixed.copy()
     box = _Box(
-        lo, hi,
+        lo,
+        hi,
         np.concatenate([lo, np.full(prob.ne, -np.inf)] + ([np.full(prob.ne, -50.0)] if fit_initial_rate else [])),
         np.concatenate([hi, np.full(prob.ne, np.inf)] + ([np.full(prob.ne, 50.0)] if fit_initial_rate else [])),
     )
     g0 = _choose_start(prob, model, exps, free_l, box, a0, r0, fit_initial_rate, start_notes)
-    best = _optimise(prob, g0, a0, r0, box, starts=starts, seed=seed, solver=solver, ftol=ftol, max_nfev=max_nfev,
-                     fit_rate0=fit_initial_rate)
+    best = _optimise(
+        prob,
+        g0,
+        a0,
+        r0,
+        box,
+        starts=starts,
+        seed=seed,
+        solver=solver,
+        ftol=ftol,
+        max_nfev=max_nfev,
+        fit_rate0=fit_initial_rate,
+    )
     x = best.x
     g, a0f, r0f = prob.split(x)
     fitted = prob.model_for(g)
@@ -325,8 +402,12 @@ def fit(
         names_u = [free_l[i] for i in range(prob.ng) if unc.undetermined[i]]
         warnings.append(
             f"the Jacobian is rank-deficient by {unc.deficient}: "
-            + (f"{', '.join(names_u)} not determined by these logs (no influence on the angle, e.g. a torque limit that never acts); "
-               "fix them or use logs that excite them" if names_u else "some combinations of the initial states are not determined")
+            + (
+                f"{', '.join(names_u)} not determined by these logs (no influence on the angle, e.g. a torque limit that never acts); "
+                "fix them or use logs that excite them"
+                if names_u
+                else "some combinations of the initial states are not determined"
+            )
         )
     estimates = _estimates(fitted, free_l, g, bnds, unc, warnings)
     corr = unc.corr
@@ -352,15 +433,22 @@ def fit(
             f"residuals are strongly autocorrelated (lag-1 up to {max(lag):.2f}): model error or coloured noise; "
             "the standard errors and intervals are then too optimistic"
         )
-    predictions = {e.name: {"t": e.t, "measured_deg": np.degrees(e.angle), "model_deg": np.degrees(p), "role": "estimation"}
-                   for e, p in zip(exps, preds)}
+    predictions = {
+        e.name: {"t": e.t, "measured_deg": np.degrees(e.angle), "model_deg": np.degrees(p), "role": "estimation"}
+        for e, p in zip(exps, preds)
+    }
     val_metrics: list[LogMetrics] = []
     if vals:
         inits = fit_initial_only(fitted, vals, backend, fit_initial_rate)
         for e, (a, r) in zip(vals, inits):
             p = simulate_experiment(fitted, e, a, r, backend=backend)
             val_metrics.append(log_metrics(e.name, "validation", e.angle, p, a, r))
-            predictions[e.name] = {"t": e.t, "measured_deg": np.degrees(e.angle), "model_deg": np.degrees(p), "role": "validation"}
+            predictions[e.name] = {
+                "t": e.t,
+                "measured_deg": np.degrees(e.angle),
+                "model_deg": np.degrees(p),
+                "role": "validation",
+            }
     lnL = N * math.log(ssr / N) if ssr > 0 else -math.inf
     for e in exps + vals:
         for note in e.notes:

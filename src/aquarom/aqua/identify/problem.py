@@ -103,7 +103,9 @@ def check_free_and_bounds(
         if not (lo < hi) or math.isnan(lo) or math.isnan(hi):
             raise ParameterError(f"bounds for {name} = ({lo:g}, {hi:g}) {FITTABLE[name][1]}: low must be below high")
         if lo < dlo or hi > dhi:
-            raise ParameterError(f"bounds for {name} = ({lo:g}, {hi:g}) {FITTABLE[name][1]} leave the valid range [{dlo:g}, {dhi:g}]")
+            raise ParameterError(
+                f"bounds for {name} = ({lo:g}, {hi:g}) {FITTABLE[name][1]} leave the valid range [{dlo:g}, {dhi:g}]"
+            )
         if name in b:
             b[name] = (lo, hi)
     return model, free, b
@@ -120,7 +122,11 @@ def abs_rate(e: Experiment, window: float = 0.1) -> np.ndarray:
 
 
 def starting_values(
-    model: AxisModel, free: list[str], bnds: Mapping[str, tuple[float, float]], exps: list[Experiment], split_damping: bool = True
+    model: AxisModel,
+    free: list[str],
+    bnds: Mapping[str, tuple[float, float]],
+    exps: list[Experiment],
+    split_damping: bool = True,
 ) -> tuple[AxisModel, list[str]]:
     """The starting model (a torque limit where there was none, a damping split) and notes saying what was chosen."""
     notes = []
@@ -139,7 +145,9 @@ def starting_values(
             c1 = model.body.c1
             v = 0.5 * c1 / r_typ
             changes["c1"] = 0.5 * c1 if "c1" in free else c1
-            notes.append(f"linear+quadratic damping starts from C1/2 = {0.5 * c1:.4g} and C2 = C1/(2 r90) = {v:.4g} (r90 = {r_typ:.3g} rad/s)")
+            notes.append(
+                f"linear+quadratic damping starts from C1/2 = {0.5 * c1:.4g} and C2 = C1/(2 r90) = {v:.4g} (r90 = {r_typ:.3g} rad/s)"
+            )
         lo, hi = bnds[name]
         if not lo <= v <= hi:
             raise ParameterError(
@@ -175,7 +183,11 @@ def steady_start(model: AxisModel, exps: list[Experiment], free: list[str]) -> d
     """
     if model.body.c2 != 0.0 or not ({"k1", "t_sat", "m_off"} & set(free)):
         return None
-    pairs = steady_pairs(exps, model.filter.tau, min_hold=max(1.0, 3.0 * model.filter.tau + 4.0 * model.body.inertia / max(model.body.c1, 1e-9)))
+    pairs = steady_pairs(
+        exps,
+        model.filter.tau,
+        min_hold=max(1.0, 3.0 * model.filter.tau + 4.0 * model.body.inertia / max(model.body.c1, 1e-9)),
+    )
     if pairs.shape[0] < 3 or np.unique(np.abs(pairs[pairs[:, 0] != 0, 0])).size < 2:
         return None
     theta = pairs[:, 0] / 100.0 * model.surface_angle_max
@@ -229,4 +241,3 @@ def rate_guess(e: Experiment) -> float:
         k = min(e.n, 5)
         return float(np.mean(e.rate[:k]))
     return 0.0
-

@@ -55,7 +55,9 @@ def prepare(exp: Experiment, model: AxisModel) -> Prepared:
         k = int(idx[1] - idx[0])
         if k > 0 and np.array_equal(idx, np.arange(idx.size) * k):
             stride = k
-    return Prepared(exp, np.ascontiguousarray(cmd), idx, w, float(exp.command_pct[0]), float(exp.command_pct[0]), stride)
+    return Prepared(
+        exp, np.ascontiguousarray(cmd), idx, w, float(exp.command_pct[0]), float(exp.command_pct[0]), stride
+    )
 
 
 def initial_state_for(model: AxisModel, prep: Prepared, angle0: float, rate0: float) -> _m.AxisState:
@@ -101,7 +103,9 @@ class Problem:
     bounds of the free parameters) keep the finite-difference steps inside the box.
     """
 
-    def __init__(self, model: AxisModel, free: list[str], exps: list[Experiment], backend: str, fit_rate0: bool) -> None:
+    def __init__(
+        self, model: AxisModel, free: list[str], exps: list[Experiment], backend: str, fit_rate0: bool
+    ) -> None:
         self.base = model
         self.free = free
         self.exps = exps
@@ -192,5 +196,3 @@ class Problem:
                 sl = slice(self.offsets[j], self.offsets[j + 1])
                 J[sl, cols[j]] = d[sl]
         return J
-
-

@@ -30,8 +30,13 @@ class ParamEstimate:
 
     def to_dict(self) -> dict[str, Any]:
         return {
-            "name": self.name, "value": self.value, "unit": self.unit, "free": self.free, "se": self.se,
-            "ci95": [self.ci_low, self.ci_high], "rel_se": self.se / abs(self.value) if self.free and self.value else math.nan,
+            "name": self.name,
+            "value": self.value,
+            "unit": self.unit,
+            "free": self.free,
+            "se": self.se,
+            "ci95": [self.ci_low, self.ci_high],
+            "rel_se": self.se / abs(self.value) if self.free and self.value else math.nan,
             "at_bound": self.at_bound,
         }
 
@@ -182,9 +187,20 @@ def log_metrics(name: str, role: str, meas: np.ndarray, pred: np.ndarray, a0: fl
     ym, yp = np.degrees(meas), np.degrees(pred)
     if not np.all(np.isfinite(yp)):
         nan = math.nan
-        return LogMetrics(name, role, nan, nan, nan, float(np.ptp(ym)), nan, int(ym.size), math.degrees(a0), math.degrees(r0), nan)
+        return LogMetrics(
+            name, role, nan, nan, nan, float(np.ptp(ym)), nan, int(ym.size), math.degrees(a0), math.degrees(r0), nan
+        )
     m = fit_metrics(ym, yp)
     return LogMetrics(
-        name, role, m.fit_percent, m.rmse, m.max_error, m.range, m.max_error_percent_of_range, m.n,
-        math.degrees(a0), math.degrees(r0), lag1(yp - ym),
+        name,
+        role,
+        m.fit_percent,
+        m.rmse,
+        m.max_error,
+        m.range,
+        m.max_error_percent_of_range,
+        m.n,
+        math.degrees(a0),
+        math.degrees(r0),
+        lag1(yp - ym),
     )

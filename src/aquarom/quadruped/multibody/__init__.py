@@ -101,7 +101,10 @@ __all__ = [
 
 def __getattr__(name: str) -> Any:
     if name == "SimOptions":  # the old name of StepOptions, for one release
-        deprecated("aquarom.quadruped.multibody.SimOptions", "aquarom.quadruped.multibody.StepOptions (solver=...)",
-                   stacklevel=4)
+        deprecated(
+            "aquarom.quadruped.multibody.SimOptions",
+            "aquarom.quadruped.multibody.StepOptions (solver=...)",
+            stacklevel=4,
+        )
         return StepOptions
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -42,7 +42,16 @@ import numpy as np
 from ...integrate.numba_settings import kernel
 from ..soil import contact_force_py, contact_kernel
 
-__all__ = ["KernelParams", "LoopArrays", "SOIL_FIELDS", "PRE_FIELDS", "N_PRE", "step_kernels", "pre_kernel", "post_kernel"]
+__all__ = [
+    "KernelParams",
+    "LoopArrays",
+    "SOIL_FIELDS",
+    "PRE_FIELDS",
+    "N_PRE",
+    "step_kernels",
+    "pre_kernel",
+    "post_kernel",
+]
 
 _ck = contact_kernel()
 
@@ -150,7 +159,13 @@ def _a(name: str) -> int:
 P_K, P_C, P_E, P_D = _p("k"), _p("c"), _p("e"), _p("d")
 P_MU_S, P_MU_K, P_V_TH, P_RATIO, P_LAW, P_DAMP = _p("mu_s"), _p("mu_k"), _p("v_th"), _p("ratio"), _p("law"), _p("damp")
 P_RADIUS, P_IMPLICIT, P_KP, P_KD, P_KI, P_FF, P_DT = (
-    _p("radius"), _p("implicit"), _p("kp"), _p("kd"), _p("ki"), _p("ff"), _p("dt")
+    _p("radius"),
+    _p("implicit"),
+    _p("kp"),
+    _p("kd"),
+    _p("ki"),
+    _p("ff"),
+    _p("dt"),
 )
 P_TORQUE_LIMIT, P_DRAG_ON = _p("torque_limit"), _p("drag_on")
 P_LIN_X, P_LIN_Y, P_LIN_Z = _p("lin_x"), _p("lin_y"), _p("lin_z")
@@ -159,23 +174,43 @@ P_ANG_LIN_X, P_ANG_LIN_Y, P_ANG_LIN_Z = _p("ang_lin_x"), _p("ang_lin_y"), _p("an
 P_ANG_QUAD_X, P_ANG_QUAD_Y, P_ANG_QUAD_Z = _p("ang_quad_x"), _p("ang_quad_y"), _p("ang_quad_z")
 
 A_QPOS, A_QVEL, A_ACT_LEN, A_ACT_VEL, A_ACT_FORCE, A_CTRL = (
-    _a("qpos"), _a("qvel"), _a("act_len"), _a("act_vel"), _a("act_force"), _a("ctrl")
+    _a("qpos"),
+    _a("qvel"),
+    _a("act_len"),
+    _a("act_vel"),
+    _a("act_force"),
+    _a("ctrl"),
 )
 A_XFRC_TRUNK, A_XMAT_TRUNK = _a("xfrc_trunk"), _a("xmat_trunk")
 A_MOMENT, A_MOMENT_ROWADR, A_MOMENT_ROWNNZ, A_MOMENT_COLIND, A_MFULL = (
-    _a("moment"), _a("moment_rowadr"), _a("moment_rownnz"), _a("moment_colind"), _a("mfull")
+    _a("moment"),
+    _a("moment_rowadr"),
+    _a("moment_rownnz"),
+    _a("moment_colind"),
+    _a("mfull"),
 )
-A_SOIL_ACT, A_SERVO_ACT, A_ACTIVE_QPOS, A_ACTIVE_DOF = _a("soil_act"), _a("servo_act"), _a("active_qpos"), _a("active_dof")
+A_SOIL_ACT, A_SERVO_ACT, A_ACTIVE_QPOS, A_ACTIVE_DOF = (
+    _a("soil_act"),
+    _a("servo_act"),
+    _a("active_qpos"),
+    _a("active_dof"),
+)
 A_Q_REF, A_QD_REF, A_INTEG = _a("q_ref"), _a("qd_ref"), _a("integ")
 A_F_PREV, A_IN_CONTACT, A_N_PREV, A_TAU, A_QPOS_OLD = (
-    _a("f_prev"), _a("in_contact"), _a("n_prev"), _a("tau"), _a("qpos_old")
+    _a("f_prev"),
+    _a("in_contact"),
+    _a("n_prev"),
+    _a("tau"),
+    _a("qpos_old"),
 )
 
 
 @kernel
 def _mu(s, fc):
     """Friction coefficient of the soil law at slip speed s (>0) [-]."""
-    fn, ft1, ft2 = _ck(1.0, 0.0, s, 0.0, 1.0, 0.0, 1.0, fc[P_D], fc[P_MU_S], fc[P_MU_K], fc[P_V_TH], fc[P_RATIO], 0.0, 0.0)
+    fn, ft1, ft2 = _ck(
+        1.0, 0.0, s, 0.0, 1.0, 0.0, 1.0, fc[P_D], fc[P_MU_S], fc[P_MU_K], fc[P_V_TH], fc[P_RATIO], 0.0, 0.0
+    )
     return -ft1
 
 
@@ -252,9 +287,22 @@ def pre_kernel(i: int, fc: np.ndarray, arrays: tuple[Any, ...]) -> None:
                 ctrl[ay] = 0.0
                 ctrl[az] = _spring(delta, fc)[0]
             continue
-        fn, ftx, fty = _ck(delta, -act_vel[az], act_vel[ax], act_vel[ay],
-                           fc[P_K], fc[P_C], fc[P_E], fc[P_D], fc[P_MU_S], fc[P_MU_K], fc[P_V_TH], fc[P_RATIO],
-                           fc[P_LAW], fc[P_DAMP])
+        fn, ftx, fty = _ck(
+            delta,
+            -act_vel[az],
+            act_vel[ax],
+            act_vel[ay],
+            fc[P_K],
+            fc[P_C],
+            fc[P_E],
+            fc[P_D],
+            fc[P_MU_S],
+            fc[P_MU_K],
+            fc[P_V_TH],
+            fc[P_RATIO],
+            fc[P_LAW],
+            fc[P_DAMP],
+        )
         ctrl[ax] = ftx
         ctrl[ay] = fty
         ctrl[az] = fn
@@ -631,7 +679,15 @@ def post_kernel(fc: np.ndarray, arrays: tuple[Any, ...], efc_J: np.ndarray, efc_
 
 
 #: every compiled function of this module (the reference twins replace each of them)
-_KERNELS: tuple[str, ...] = ("_mu", "_spring", "_damping", "pre_kernel", "_chol_rows_inplace", "_gauss_solve", "post_kernel")
+_KERNELS: tuple[str, ...] = (
+    "_mu",
+    "_spring",
+    "_damping",
+    "pre_kernel",
+    "_chol_rows_inplace",
+    "_gauss_solve",
+    "post_kernel",
+)
 
 StepKernel = Callable[..., Any]
 

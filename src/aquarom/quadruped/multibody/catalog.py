@@ -25,14 +25,20 @@ def _example() -> QuadrupedResult:
 
 
 def _reference() -> QuadrupedResult:
-    return simulate("paper", gait_from_preset("walk_demo"), soil="soft-clay", duration=0.1, solver=_SHORT,
-                    backend="reference")
+    return simulate(
+        "paper", gait_from_preset("walk_demo"), soil="soft-clay", duration=0.1, solver=_SHORT, backend="reference"
+    )
 
 
 def _failing() -> QuadrupedResult:
     # the paper's firm mud has c = 1.166e7 N s/m: explicitly, dt must stay below ~1e-8 s
-    return simulate("paper", gait_from_preset("walk_demo"), soil="firm-mud", duration=0.1,
-                    solver=StepOptions(dt=1e-3, contact="explicit"))
+    return simulate(
+        "paper",
+        gait_from_preset("walk_demo"),
+        soil="firm-mud",
+        duration=0.1,
+        solver=StepOptions(dt=1e-3, contact="explicit"),
+    )
 
 
 def _bad_backend() -> QuadrupedResult:

@@ -24,28 +24,52 @@ __all__ = ["simulate_cmd"]
 
 
 def simulate_cmd(
-    soil: Annotated[str, typer.Option("--soil", help="Soil preset: firm-mud (the paper's Table 2), soft-clay, silt, loose-sand, dense-sand.")] = "firm-mud",
-    duration: Annotated[float, typer.Option("--duration", help="Walking time [s] (after the standing phase).", min=0.0)] = 6.0,
-    trajectory: Annotated[str, typer.Option("--trajectory", help="Foot-trajectory preset (walk_demo, table3_home, table3).")] = "walk_demo",
+    soil: Annotated[
+        str,
+        typer.Option(
+            "--soil", help="Soil preset: firm-mud (the paper's Table 2), soft-clay, silt, loose-sand, dense-sand."
+        ),
+    ] = "firm-mud",
+    duration: Annotated[
+        float, typer.Option("--duration", help="Walking time [s] (after the standing phase).", min=0.0)
+    ] = 6.0,
+    trajectory: Annotated[
+        str, typer.Option("--trajectory", help="Foot-trajectory preset (walk_demo, table3_home, table3).")
+    ] = "walk_demo",
     gait: Annotated[str, typer.Option("--gait", help="Leg phasing: walk, trot, pace, bound, pronk.")] = "walk",
     speed: Annotated[
         float | None,
-        typer.Option("--speed", help="Set the stride amplitude for this body speed [m/s] (no-slip kinematics, duty 0.5)."),
+        typer.Option(
+            "--speed", help="Set the stride amplitude for this body speed [m/s] (no-slip kinematics, duty 0.5)."
+        ),
     ] = None,
     dt: Annotated[float, typer.Option("--dt", help="Time step [s] (at most 2e-3; validated 5e-4 to 2e-3).")] = 1e-3,
-    contact: Annotated[str, typer.Option("--contact", help="Soil force integration: implicit or explicit.")] = "implicit",
+    contact: Annotated[
+        str, typer.Option("--contact", help="Soil force integration: implicit or explicit.")
+    ] = "implicit",
     drag: Annotated[bool, typer.Option("--drag/--no-drag", help="Fossen linear+quadratic drag on the trunk.")] = False,
     kp: Annotated[float | None, typer.Option("--kp", help="Servo proportional gain [N m/rad].")] = None,
     kd: Annotated[float | None, typer.Option("--kd", help="Servo derivative gain [N m s/rad].")] = None,
-    video: Annotated[Path | None, typer.Option("--video", help="Write the gait as a .gif (or .mp4 with ffmpeg).", metavar="FILE")] = None,
+    video: Annotated[
+        Path | None, typer.Option("--video", help="Write the gait as a .gif (or .mp4 with ffmpeg).", metavar="FILE")
+    ] = None,
     envelope: Annotated[
         Path | None,
-        typer.Option("--envelope", help="Write the torque-speed requirements JSON (for `aquarom quadruped actuator size`).",
-                     metavar="FILE"),
+        typer.Option(
+            "--envelope",
+            help="Write the torque-speed requirements JSON (for `aquarom quadruped actuator size`).",
+            metavar="FILE",
+        ),
     ] = None,
-    plot: Annotated[Path | None, typer.Option("--plot", help="Write the torque-speed envelope figure.", metavar="FILE")] = None,
-    out: Annotated[Path | None, typer.Option("--out", help="Write the time series (.csv or .parquet).", metavar="FILE")] = None,
-    save_xml: Annotated[Path | None, typer.Option("--save-xml", help="Write the generated MJCF model.", metavar="FILE")] = None,
+    plot: Annotated[
+        Path | None, typer.Option("--plot", help="Write the torque-speed envelope figure.", metavar="FILE")
+    ] = None,
+    out: Annotated[
+        Path | None, typer.Option("--out", help="Write the time series (.csv or .parquet).", metavar="FILE")
+    ] = None,
+    save_xml: Annotated[
+        Path | None, typer.Option("--save-xml", help="Write the generated MJCF model.", metavar="FILE")
+    ] = None,
     set_: SetOption = None,
     json_out: JsonFlag = False,
 ) -> None:
@@ -86,8 +110,16 @@ def simulate_cmd(
             advance(n - last[0])
             last[0] = n
 
-        res = simulate(robot, qgait, soil=soil_p, duration=duration, solver=options, servo=servo,
-                       drag=DragParams(enabled=drag), progress=prog)
+        res = simulate(
+            robot,
+            qgait,
+            soil=soil_p,
+            duration=duration,
+            solver=options,
+            servo=servo,
+            drag=DragParams(enabled=drag),
+            progress=prog,
+        )
     res.raise_for_status()  # a failed run is one clear error line (IntegrationError), never numbers
     summary = res.summary()
     env = res.envelope()

@@ -50,7 +50,9 @@ def resolve_soil(soil: SoilParams | str) -> SoilParams:
         return soil
     if isinstance(soil, str):
         return SOIL_PRESETS[soil]
-    raise ParameterError(f"soil must be a SoilParams or a preset name ({', '.join(SOIL_PRESETS.names())}), got {type(soil).__name__}")
+    raise ParameterError(
+        f"soil must be a SoilParams or a preset name ({', '.join(SOIL_PRESETS.names())}), got {type(soil).__name__}"
+    )
 
 
 def plane_depth(radius: float) -> float:

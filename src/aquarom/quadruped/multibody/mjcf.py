@@ -125,9 +125,13 @@ def build_mjcf(
     )
     a('    <flag contact="disable"/>')
     a("  </option>")
-    a('  <visual><global offwidth="1280" offheight="720"/><quality shadowsize="2048"/><headlight ambient="0.45 0.45 0.45" diffuse="0.6 0.6 0.6"/></visual>')
+    a(
+        '  <visual><global offwidth="1280" offheight="720"/><quality shadowsize="2048"/><headlight ambient="0.45 0.45 0.45" diffuse="0.6 0.6 0.6"/></visual>'
+    )
     a("  <asset>")
-    a('    <texture name="grid" type="2d" builtin="checker" rgb1="0.42 0.36 0.26" rgb2="0.38 0.32 0.23" width="256" height="256"/>')
+    a(
+        '    <texture name="grid" type="2d" builtin="checker" rgb1="0.42 0.36 0.26" rgb2="0.38 0.32 0.23" width="256" height="256"/>'
+    )
     a('    <material name="mud" texture="grid" texrepeat="40 10" reflectance="0"/>')
     a("  </asset>")
     a("  <worldbody>")
@@ -146,8 +150,12 @@ def build_mjcf(
         for i in (1, 2):
             A, B, E, P = pose[f"A{i}"], pose[f"B{i}"], pose["E"], pose["P"]
             gc = gc_footlink if i == k else gc_link
-            a(f'      <body name="{leg}_crank{i}" pos="{_v(*(o + np.array(_plane_to_3d(A))))}" gravcomp="{_f(gc_link)}">')
-            a(f'        <joint name="{leg}_q{i}" type="hinge" axis="0 -1 0" ref="{_f(q0[i - 1])}" armature="{_f(robot.armature)}"/>')
+            a(
+                f'      <body name="{leg}_crank{i}" pos="{_v(*(o + np.array(_plane_to_3d(A))))}" gravcomp="{_f(gc_link)}">'
+            )
+            a(
+                f'        <joint name="{leg}_q{i}" type="hinge" axis="0 -1 0" ref="{_f(q0[i - 1])}" armature="{_f(robot.armature)}"/>'
+            )
             a("        " + _link_geom(f"{leg}_crank{i}", np.zeros(2), B - A, robot, "0.2 0.4 0.8 1"))
             a(f'        <body name="{leg}_coupler{i}" pos="{_v(*_plane_to_3d(B - A))}" gravcomp="{_f(gc)}">')
             a(f'          <joint name="{leg}_p{i}" type="hinge" axis="0 -1 0" ref="{_f(ph[i - 1] - q0[i - 1])}"/>')
@@ -247,7 +255,14 @@ class ModelHandle:
         """Every element name of ``kind``, in index order."""
         mujoco = mujoco_module()
         obj = _obj(mujoco, kind)
-        count = {"body": "nbody", "joint": "njnt", "actuator": "nu", "site": "nsite", "geom": "ngeom", "equality": "neq"}[kind]
+        count = {
+            "body": "nbody",
+            "joint": "njnt",
+            "actuator": "nu",
+            "site": "nsite",
+            "geom": "ngeom",
+            "equality": "neq",
+        }[kind]
         return [mujoco.mj_id2name(self.model, obj, i) or "" for i in range(int(getattr(self.model, count)))]
 
 
@@ -265,7 +280,9 @@ def _name2id(model: Any, kind: str, name: str) -> int:
     return i
 
 
-def build_model(robot: RobotParams, servo: ServoParams, options: StepOptions, stance_point: Any, **kw: Any) -> ModelHandle:
+def build_model(
+    robot: RobotParams, servo: ServoParams, options: StepOptions, stance_point: Any, **kw: Any
+) -> ModelHandle:
     """Compile :func:`build_mjcf` (``kw`` go to it) and collect the index maps."""
     mujoco = mujoco_module()
     xml = build_mjcf(robot, servo, options, stance_point, **kw)

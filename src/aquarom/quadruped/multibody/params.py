@@ -96,14 +96,20 @@ class RobotParams(Params):
     trunk_width: float = param(0.40, unit="m", gt=0, le=10.0, doc="trunk box width along y (assumed)")
     trunk_height: float = param(0.12, unit="m", gt=0, le=10.0, doc="trunk box height along z (assumed)")
     total_mass: float = param(
-        4 * PAPER_LEG_WEIGHT_N / G0, unit="kg", gt=0, le=1e4, doc="in-air mass of the whole robot (paper: 4 x 47.175 N / g)"
+        4 * PAPER_LEG_WEIGHT_N / G0,
+        unit="kg",
+        gt=0,
+        le=1e4,
+        doc="in-air mass of the whole robot (paper: 4 x 47.175 N / g)",
     )
     trunk_density: float = param(
         2700.0, unit="kg/m^3", gt=0, le=30000.0, doc="mean density of the trunk assembly, sets its displaced volume"
     )
     water_density: float = param(1025.0, unit="kg/m^3", ge=0, le=2000.0, doc="water density (0: robot in air)")
     gravity: float = param(G0, unit="m/s^2", ge=0, le=100.0, doc="gravitational acceleration")
-    hip_x: float = param(0.20, unit="m", ge=0, le=10.0, doc="fore/hind stance feet (centre_feet) or leg origins O at +-hip_x")
+    hip_x: float = param(
+        0.20, unit="m", ge=0, le=10.0, doc="fore/hind stance feet (centre_feet) or leg origins O at +-hip_x"
+    )
     hip_y: float = param(0.25, unit="m", ge=0, le=10.0, doc="leg plane offset +-y from the trunk centre")
     hip_z: float = param(-0.06, unit="m", ge=-10.0, le=10.0, doc="leg-plane origin O, z in the trunk frame")
     centre_feet: bool = True
@@ -185,7 +191,9 @@ class ServoParams(Params):
     kd: float = param(20.0, unit="N m s/rad", ge=0, le=1e6, doc="derivative gain")
     ki: float = param(0.0, unit="N m/(rad s)", ge=0, le=1e8, doc="integral gain (0: PD)")
     torque_limit: float = param(float("inf"), unit="N m", gt=0, finite=False, doc="torque saturation (inf: none)")
-    velocity_feedforward: float = param(1.0, unit="-", ge=0, le=1, doc="1: the derivative term tracks qd_ref; 0: damps qd")
+    velocity_feedforward: float = param(
+        1.0, unit="-", ge=0, le=1, doc="1: the derivative term tracks qd_ref; 0: damps qd"
+    )
 
 
 @dataclass(frozen=True)
@@ -201,9 +209,16 @@ class DragParams(Params):
 
     enabled: bool = False
     lin: tuple[float, ...] = param((2.0, 4.0, 8.0), unit="N s/m", ge=0, doc="linear damping surge, sway, heave")
-    quad: tuple[float, ...] = param((24.6, 49.2, 164.0), unit="N s^2/m^2", ge=0, doc="quadratic damping surge, sway, heave (0.5 rho C_D A of the 0.80 x 0.40 x 0.12 m trunk, C_D = 1)")
+    quad: tuple[float, ...] = param(
+        (24.6, 49.2, 164.0),
+        unit="N s^2/m^2",
+        ge=0,
+        doc="quadratic damping surge, sway, heave (0.5 rho C_D A of the 0.80 x 0.40 x 0.12 m trunk, C_D = 1)",
+    )
     ang_lin: tuple[float, ...] = param((0.2, 0.5, 0.5), unit="N m s/rad", ge=0, doc="linear damping roll, pitch, yaw")
-    ang_quad: tuple[float, ...] = param((0.5, 2.0, 2.0), unit="N m s^2/rad^2", ge=0, doc="quadratic damping roll, pitch, yaw")
+    ang_quad: tuple[float, ...] = param(
+        (0.5, 2.0, 2.0), unit="N m s^2/rad^2", ge=0, doc="quadratic damping roll, pitch, yaw"
+    )
 
     def __check_init__(self) -> None:
         for name in ("lin", "quad", "ang_lin", "ang_quad"):
@@ -251,18 +266,28 @@ class StepOptions(SolverOptions):
 
     kind: ClassVar[str] = "multibody-step"
 
-    dt: float = param(1e-3, unit="s", gt=0, le=DT_LIMIT, doc="time step (implicit contact: at most 2 ms, validated 0.5-2 ms)")
+    dt: float = param(
+        1e-3, unit="s", gt=0, le=DT_LIMIT, doc="time step (implicit contact: at most 2 ms, validated 0.5-2 ms)"
+    )
     contact: str = param("implicit", choices=("implicit", "explicit"), doc="how the soil force is integrated")
     log_dt: float = param(0.01, unit="s", gt=0, le=10.0, doc="logging interval (rounded to whole steps)")
-    settle_time: float = param(0.5, unit="s", ge=0, le=100.0, doc="standing time at the gait's start pose before walking")
+    settle_time: float = param(
+        0.5, unit="s", ge=0, le=100.0, doc="standing time at the gait's start pose before walking"
+    )
     closure_timeconst: float = param(0.0, unit="s", ge=0, le=1.0, doc="loop-closure constraint time constant (0: 2 dt)")
     solver_iterations: int = param(100, unit="-", ge=1, le=10000, integer=True, doc="constraint solver iterations")
     solver_tolerance: float = param(1e-12, unit="-", gt=0, le=1e-2, doc="constraint solver tolerance")
-    step_safety: float = param(0.5, unit="-", gt=0, le=1.0, doc="fraction of the stability limit an explicit step may use")
-    max_tilt_deg: float = param(45.0, unit="deg", gt=0, le=180.0, doc="trunk roll or pitch beyond which the robot has fallen (run fails)")
+    step_safety: float = param(
+        0.5, unit="-", gt=0, le=1.0, doc="fraction of the stability limit an explicit step may use"
+    )
+    max_tilt_deg: float = param(
+        45.0, unit="deg", gt=0, le=180.0, doc="trunk roll or pitch beyond which the robot has fallen (run fails)"
+    )
     max_abs: float = param(
-        100.0, unit="m/s, rad/s", gt=0,
-        doc="a generalized velocity vector (trunk and joint speeds) longer than this fails the run (blow_up)"
+        100.0,
+        unit="m/s, rad/s",
+        gt=0,
+        doc="a generalized velocity vector (trunk and joint speeds) longer than this fails the run (blow_up)",
     )
     max_closure_error: float = param(
         1e-3, unit="m", gt=0, le=0.1, doc="loop-closure error (gap at the closing joint E) beyond which the run fails"
@@ -295,7 +320,11 @@ class StepOptions(SolverOptions):
 
 def __getattr__(name: str) -> Any:
     if name == "SimOptions":  # the old name, for one release
-        deprecated("aquarom.quadruped.multibody.SimOptions", "aquarom.quadruped.multibody.StepOptions (solver=...)", stacklevel=4)
+        deprecated(
+            "aquarom.quadruped.multibody.SimOptions",
+            "aquarom.quadruped.multibody.StepOptions (solver=...)",
+            stacklevel=4,
+        )
         return StepOptions
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 

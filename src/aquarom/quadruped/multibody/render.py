@@ -36,7 +36,9 @@ def check_video_path(path: str | Path) -> Path:
     if ext not in (".gif", ".mp4"):
         raise ParameterError(f"video file {str(p)!r}: the extension must be .gif or .mp4, got {ext or '(none)'!r}")
     if ext == ".mp4" and shutil.which("ffmpeg") is None:
-        raise ParameterError(f"video file {str(p)!r}: writing .mp4 needs ffmpeg, which is not installed; use a .gif name")
+        raise ParameterError(
+            f"video file {str(p)!r}: writing .mp4 needs ffmpeg, which is not installed; use a .gif name"
+        )
     if not p.parent.exists():
         raise ParameterError(f"video file {str(p)!r}: the directory {str(p.parent)!r} does not exist")
     return p
@@ -145,8 +147,16 @@ def _side_view(p: np.ndarray, x: float, z: float, pitch: float) -> tuple[np.ndar
     return x + c * p[..., 0] + s * p[..., 1], z - s * p[..., 0] + c * p[..., 1]
 
 
-def write_video(result: QuadrupedResult, path: str | Path, *, fps: float = 25.0, width: int = 640, height: int = 360,
-                backend: str = "auto", max_frames: int | None = None) -> dict[str, Any]:
+def write_video(
+    result: QuadrupedResult,
+    path: str | Path,
+    *,
+    fps: float = 25.0,
+    width: int = 640,
+    height: int = 360,
+    backend: str = "auto",
+    max_frames: int | None = None,
+) -> dict[str, Any]:
     """Write the gait of ``result`` to ``path`` (.gif, or .mp4 with ffmpeg).
 
     ``backend``: ``"mujoco"`` (offscreen OpenGL), ``"matplotlib"`` (no OpenGL) or
@@ -185,8 +195,27 @@ def _write_frames(frames: list[np.ndarray], p: Path, fps: float) -> None:
         imgs[0].save(p, save_all=True, append_images=imgs[1:], duration=int(round(1000 / fps)), loop=0, optimize=False)
         return
     h, w = frames[0].shape[:2]
-    cmd = ["ffmpeg", "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{w}x{h}", "-r", f"{fps:g}",
-           "-i", "-", "-pix_fmt", "yuv420p", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", str(p)]
+    cmd = [
+        "ffmpeg",
+        "-y",
+        "-loglevel",
+        "error",
+        "-f",
+        "rawvideo",
+        "-pix_fmt",
+        "rgb24",
+        "-s",
+        f"{w}x{h}",
+        "-r",
+        f"{fps:g}",
+        "-i",
+        "-",
+        "-pix_fmt",
+        "yuv420p",
+        "-vf",
+        "pad=ceil(iw/2)*2:ceil(ih/2)*2",
+        str(p),
+    ]
     proc = subprocess.run(cmd, input=b"".join(np.ascontiguousarray(f).tobytes() for f in frames), capture_output=True)
     if proc.returncode != 0:
         raise ParameterError(f"ffmpeg failed writing {str(p)!r}: {proc.stderr.decode(errors='replace')[:300]}")

@@ -109,14 +109,21 @@ def _standing(ctx: Context) -> dict[str, dict[str, float]]:
     def make() -> dict[str, dict[str, float]]:
         ctx.step("quadruped multibody: standing checks")
         s = _setup(ctx)
-        still = QuadrupedGait(TRAJECTORY_PRESETS["table3_home"].replace(**{"x.amplitude": 0.0, "y.amplitude": 0.0}),
-                              "walk", "stand")
+        still = QuadrupedGait(
+            TRAJECTORY_PRESETS["table3_home"].replace(**{"x.amplitude": 0.0, "y.amplitude": 0.0}), "walk", "stand"
+        )
         W = s.robot.underwater_weight()
         out: dict[str, dict[str, float]] = {}
         for sname in SOILS:
             soil = _soil(sname)
-            res = simulate(s.robot, still, soil=soil, duration=1.0 if ctx.quick else 3.0,
-                           solver=StepOptions(dt=1e-3, log_dt=0.01, settle_time=4.0), ramp_time=0.0)
+            res = simulate(
+                s.robot,
+                still,
+                soil=soil,
+                duration=1.0 if ctx.quick else 3.0,
+                solver=StepOptions(dt=1e-3, log_dt=0.01, settle_time=4.0),
+                ramp_time=0.0,
+            )
             res.raise_for_status()
             k = res.t >= 4.0
             tn = res["total_normal"][k]
@@ -294,7 +301,9 @@ def _fig_joints(runs: dict[str, QuadrupedResult], title: str) -> Any:
     for col, (label, res) in enumerate(runs.items()):
         w = res.walking_window()
         t = res.t[w] - res.t[w][0]
-        for j, (name, unit, suffix) in enumerate((("angle", "rad", ""), ("speed", "rad/s", "_rate"), ("torque", "N m", "_torque"))):
+        for j, (name, unit, suffix) in enumerate(
+            (("angle", "rad", ""), ("speed", "rad/s", "_rate"), ("torque", "N m", "_torque"))
+        ):
             ax = axes[j, col]
             for q, ls in (("q1", "-"), ("q2", "--")):
                 ax.plot(t, res[f"LF_{q}{suffix}"][w], ls, label=f"LF {q}")
@@ -311,13 +320,22 @@ def _fig_joints(runs: dict[str, QuadrupedResult], title: str) -> Any:
 def figures(ctx: Context) -> None:
     """The joints of the front-left leg (cf. Figs. 8-9), the torque-speed envelope and its requirements file."""
     t3, sp_sc = _run(ctx, "firm_mud", "table3"), _run(ctx, "soft_clay", "speed")
-    fig = _fig_joints({"Table 3 gait, firm mud": t3, "0.2 m/s stride, soft clay": sp_sc},
-                      "front-left leg: Q1, Q2 angle, speed, torque (cf. Figs. 8-9)")
-    ctx.add_figure(fig, "quadruped_mb_joints", "Front-left leg active joints over the analysed cycles: angle, speed and "
-                   "torque (cf. the paper's Figs. 8 and 9).")
+    fig = _fig_joints(
+        {"Table 3 gait, firm mud": t3, "0.2 m/s stride, soft clay": sp_sc},
+        "front-left leg: Q1, Q2 angle, speed, torque (cf. Figs. 8-9)",
+    )
+    ctx.add_figure(
+        fig,
+        "quadruped_mb_joints",
+        "Front-left leg active joints over the analysed cycles: angle, speed and "
+        "torque (cf. the paper's Figs. 8 and 9).",
+    )
     env = sp_sc.envelope()
-    ctx.add_figure(env.figure("torque-speed requirement, 0.2 m/s stride on soft clay"), "quadruped_mb_envelope",
-                   "Torque-speed requirement envelope of the eight active joints (peak box, RMS dots).")
+    ctx.add_figure(
+        env.figure("torque-speed requirement, 0.2 m/s stride on soft clay"),
+        "quadruped_mb_envelope",
+        "Torque-speed requirement envelope of the eight active joints (peak box, RMS dots).",
+    )
     env.to_json(ctx.out / "quadruped_mb_requirements.json")
 
 
@@ -329,32 +347,87 @@ def tables(ctx: Context) -> None:
         for gname in ("table3", "speed"):
             res = _run(ctx, sname, gname)
             s = res.summary()
-            rows.append([sname, gname, s["walking_speed_m_s"], _peak(res, "q1", "rate"), _peak(res, "q2", "rate"),
-                         _peak(res, "q1", "torque"), _peak(res, "q2", "torque"), s["max_penetration_m"],
-                         s["max_closure_error_m"], s["stick_fraction"], s["duty_factor"]])
-    ctx.add_table("multibody runs (dt = 1 ms, implicit soil and servo forces)",
-                  ["soil", "gait", "speed m/s", "peak w1 rad/s", "peak w2 rad/s", "peak T1 N m", "peak T2 N m",
-                   "max penetration m", "max closure error m", "stick fraction", "duty factor"], rows)
+            rows.append(
+                [
+                    sname,
+                    gname,
+                    s["walking_speed_m_s"],
+                    _peak(res, "q1", "rate"),
+                    _peak(res, "q2", "rate"),
+                    _peak(res, "q1", "torque"),
+                    _peak(res, "q2", "torque"),
+                    s["max_penetration_m"],
+                    s["max_closure_error_m"],
+                    s["stick_fraction"],
+                    s["duty_factor"],
+                ]
+            )
+    ctx.add_table(
+        "multibody runs (dt = 1 ms, implicit soil and servo forces)",
+        [
+            "soil",
+            "gait",
+            "speed m/s",
+            "peak w1 rad/s",
+            "peak w2 rad/s",
+            "peak T1 N m",
+            "peak T2 N m",
+            "max penetration m",
+            "max closure error m",
+            "stick fraction",
+            "duty factor",
+        ],
+        rows,
+    )
     stand = _standing(ctx)
-    ctx.add_table("standing on the soil: normal forces vs underwater weight, penetration, creep",
-                  ["soil", "sum of normal forces N", "underwater weight N", "rel. residual", "penetration m", "W/(4k) m",
-                   "sink rate m/s", "W/(4c) m/s"],
-                  [[k, v["sum_normal_n"], v["underwater_weight_n"], v["residual"], v["penetration_m"],
-                    v["static_penetration_m"], v["sink_rate_m_s"], v["creep_rate_W_over_4c_m_s"]] for k, v in stand.items()])
+    ctx.add_table(
+        "standing on the soil: normal forces vs underwater weight, penetration, creep",
+        [
+            "soil",
+            "sum of normal forces N",
+            "underwater weight N",
+            "rel. residual",
+            "penetration m",
+            "W/(4k) m",
+            "sink rate m/s",
+            "W/(4c) m/s",
+        ],
+        [
+            [
+                k,
+                v["sum_normal_n"],
+                v["underwater_weight_n"],
+                v["residual"],
+                v["penetration_m"],
+                v["static_penetration_m"],
+                v["sink_rate_m_s"],
+                v["creep_rate_W_over_4c_m_s"],
+            ]
+            for k, v in stand.items()
+        ],
+    )
     if ctx.quick:
         return
     ctx.step("quadruped multibody: step-size convergence")
     s = _setup(ctx)
     conv: list[list[Any]] = []
     for dt in (5e-4, 1e-3, 2e-3):
-        r = simulate(s.robot, s.fast, soil=_soil("firm_mud"), duration=s.duration,
-                     solver=StepOptions(dt=dt, log_dt=max(dt, 0.005)))
+        r = simulate(
+            s.robot,
+            s.fast,
+            soil=_soil("firm_mud"),
+            duration=s.duration,
+            solver=StepOptions(dt=dt, log_dt=max(dt, 0.005)),
+        )
         if not r.ok:
             conv.append([dt, r.message, None, None, None])
             continue
         conv.append([dt, r.walking_speed(), _peak(r, "q2", "rate"), _peak(r, "q2", "torque"), r.max_closure_error()])
-    ctx.add_table("step-size convergence: 0.2 m/s stride on firm mud",
-                  ["dt s", "speed m/s", "peak w2 rad/s", "peak T2 N m", "max closure error m"], conv)
+    ctx.add_table(
+        "step-size convergence: 0.2 m/s stride on firm mud",
+        ["dt s", "speed m/s", "peak w2 rad/s", "peak T2 N m", "max closure error m"],
+        conv,
+    )
 
 
 @CLAIMS.material

@@ -88,7 +88,12 @@ class QuadrupedGait:
         return QuadrupedGait(self.trajectory.replace(**ch), self.gait, self.name)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"name": self.name, "gait": self.gait, "offsets": self.offsets.tolist(), "trajectory": self.trajectory.to_dict()}
+        return {
+            "name": self.name,
+            "gait": self.gait,
+            "offsets": self.offsets.tolist(),
+            "trajectory": self.trajectory.to_dict(),
+        }
 
 
 def gait_from_preset(name: str = "walk_demo", gait: str = "walk") -> QuadrupedGait:

@@ -133,8 +133,20 @@ def simulate(
         raise ParameterError(f"ramp_time = {ramp_time!r} s must be a finite number >= 0")
     name, value = check_horizon(duration=duration, cycles=cycles, integer={"cycles": True})
     walk = value if name == "duration" else ramp + value * period + opts.log_dt
-    return _simulate(robot_p, gait, law, walk, opts, backend, servo or ServoParams(), drag or DragParams(),
-                     ramp, period, ik, progress)
+    return _simulate(
+        robot_p,
+        gait,
+        law,
+        walk,
+        opts,
+        backend,
+        servo or ServoParams(),
+        drag or DragParams(),
+        ramp,
+        period,
+        ik,
+        progress,
+    )
 
 
 def _legacy_call(
@@ -230,8 +242,9 @@ def _simulate(
 
     # the controller first: a gait outside the workspace is a failed run before anything is built
     try:
-        controller = ServoController.from_gait(gait, robot.leg, servo, t_grid, settle_time=options.settle_time,
-                                               ramp_time=ramp, ik=ik)
+        controller = ServoController.from_gait(
+            gait, robot.leg, servo, t_grid, settle_time=options.settle_time, ramp_time=ramp, ik=ik
+        )
     except WorkspaceError as exc:
         return fail(f"gait leaves the leg's workspace: {exc}", Reason.LEFT_WORKSPACE)
     stance = gait.stance_point() if hasattr(gait, "stance_point") else controller.feet[0, 0]
@@ -247,8 +260,16 @@ def _simulate(
         return fail(limit["refused"], Reason.STEP_TOO_LARGE)
 
     physics.stand(controller.start, law)
-    out = run_loop(physics, controller, _kernel_params(law, robot, controller, drag, options), options,
-                   n_steps=n_steps, log_every=log_every, backend=backend, progress=progress)
+    out = run_loop(
+        physics,
+        controller,
+        _kernel_params(law, robot, controller, drag, options),
+        options,
+        n_steps=n_steps,
+        log_every=log_every,
+        backend=backend,
+        progress=progress,
+    )
     info["wall_time_s"] = out.wall_time
     info["steps"] = out.steps
     info["real_time_factor"] = out.steps * dt / out.wall_time if out.wall_time > 0 else float("inf")
@@ -268,8 +289,9 @@ def _simulate(
     return res
 
 
-def _kernel_params(law: SoilParams, robot: RobotParams, controller: ServoController, drag: DragParams,
-                   options: StepOptions) -> Any:
+def _kernel_params(
+    law: SoilParams, robot: RobotParams, controller: ServoController, drag: DragParams, options: StepOptions
+) -> Any:
     """The :class:`~._kernels.KernelParams` of a run, every number by its name."""
     from ._kernels import SOIL_FIELDS, KernelParams
 
@@ -277,9 +299,16 @@ def _kernel_params(law: SoilParams, robot: RobotParams, controller: ServoControl
     if len(args) != len(SOIL_FIELDS):  # the soil kernel's argument list changed: the layout must follow
         raise RuntimeError(f"SoilParams.kernel_args() gives {len(args)} numbers, the kernels expect {SOIL_FIELDS}")
     soil = dict(zip(SOIL_FIELDS, args))
-    drag_terms = {f"{group}_{axis}": float(v)
-                  for group, vals in (("lin", drag.lin), ("quad", drag.quad), ("ang_lin", drag.ang_lin), ("ang_quad", drag.ang_quad))
-                  for axis, v in zip("xyz", vals)}
+    drag_terms = {
+        f"{group}_{axis}": float(v)
+        for group, vals in (
+            ("lin", drag.lin),
+            ("quad", drag.quad),
+            ("ang_lin", drag.ang_lin),
+            ("ang_quad", drag.ang_quad),
+        )
+        for axis, v in zip("xyz", vals)
+    }
     return KernelParams(
         **soil,
         radius=robot.leg.foot_radius,
@@ -330,8 +359,9 @@ class Recorder:
         gap = site_x.take(e1, axis=0) - site_x.take(e2, axis=0)  # Physics.closure_gaps, inlined
         self.closure[k] = np.sqrt((gap * gap).sum(axis=1))
 
-    def to_result(self, t: np.ndarray, n: int, law: SoilParams, robot: RobotParams, info: dict[str, Any],
-                  q_ref: np.ndarray) -> QuadrupedResult:
+    def to_result(
+        self, t: np.ndarray, n: int, law: SoilParams, robot: RobotParams, info: dict[str, Any], q_ref: np.ndarray
+    ) -> QuadrupedResult:
         """The first ``n`` samples as a :class:`~.results.QuadrupedResult` on the time grid ``t``."""
         sl = slice(0, n)
         forces = foot_forces(law, robot.leg.foot_radius, self.foot_pos[sl], self.foot_vel[sl])
@@ -436,9 +466,15 @@ def run_loop(
     m, d = physics.model, physics.data
     pre, post = step_kernels(backend)
     fc = kparams.pack()
-    arrays = LoopArrays(**physics.kernel_views(), **controller.kernel_arrays(), f_prev=np.zeros((4, 3)),
-                        in_contact=np.zeros(4, dtype=np.bool_), n_prev=np.zeros(4), tau=np.zeros(8),
-                        qpos_old=np.zeros(m.nq))
+    arrays = LoopArrays(
+        **physics.kernel_views(),
+        **controller.kernel_arrays(),
+        f_prev=np.zeros((4, 3)),
+        in_contact=np.zeros(4, dtype=np.bool_),
+        n_prev=np.zeros(4),
+        tau=np.zeros(8),
+        qpos_old=np.zeros(m.nq),
+    )
     packed = tuple(arrays)  # a plain tuple: what the kernels index by their A_* constants
     packed_pre = packed[:N_PRE]  # the leading fields, all the pre-step kernel reads
     f_prev, tau, mfull, qpos, qvel = arrays.f_prev, arrays.tau, arrays.mfull, arrays.qpos, arrays.qvel

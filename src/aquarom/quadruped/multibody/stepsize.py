@@ -79,7 +79,9 @@ def apparent_masses(handle: ModelHandle, qpos: np.ndarray | None = None) -> dict
     return {"foot_normal": float(mz), "foot_tangential": float(mt), "joint": float(inertia)}
 
 
-def explicit_step_limit(masses: Mapping[str, float], law: SoilParams, kp: float, normal_load: float) -> dict[str, float]:
+def explicit_step_limit(
+    masses: Mapping[str, float], law: SoilParams, kp: float, normal_load: float
+) -> dict[str, float]:
     """Stability limits [s] of each explicitly integrated element (``inf`` where absent).
 
     ``masses`` as :func:`apparent_masses` gives them, ``kp`` the servo gain [N m/rad],
@@ -118,8 +120,13 @@ def check_step(handle: ModelHandle, robot: RobotParams, law: SoilParams, options
     smallest = min(lim[k] for k in applicable)
     which = min(applicable, key=lambda k: lim[k])
     allowed = options.step_safety * smallest
-    out: dict[str, Any] = {"limits_s": lim, "masses": masses, "applicable": applicable, "allowed_dt": allowed,
-                           "binding": which}
+    out: dict[str, Any] = {
+        "limits_s": lim,
+        "masses": masses,
+        "applicable": applicable,
+        "allowed_dt": allowed,
+        "binding": which,
+    }
     if options.dt > allowed:
         msg = (
             f"time step dt = {options.dt:g} s exceeds {options.step_safety:g} x the {which.replace('_', ' ')} "

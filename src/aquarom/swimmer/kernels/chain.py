@@ -166,7 +166,11 @@ def dynamics(S: np.ndarray, M: np.ndarray, P: np.ndarray, with_bias: bool) -> fl
                 off_p, mu, mw, it = 0.0, P[PARAM.link_mass], P[PARAM.link_mass], P[PARAM.link_inertia]
             elif split:
                 off_p = 0.5 * P[PARAM.link_length] if i > b else -0.5 * P[PARAM.link_length]
-                mu, mw, it = P[PARAM.mass_axial] - P[PARAM.link_mass], P[PARAM.mass_transverse] - P[PARAM.link_mass], P[PARAM.inertia_rot] - P[PARAM.link_inertia]
+                mu, mw, it = (
+                    P[PARAM.mass_axial] - P[PARAM.link_mass],
+                    P[PARAM.mass_transverse] - P[PARAM.link_mass],
+                    P[PARAM.inertia_rot] - P[PARAM.link_inertia],
+                )
             else:
                 off_p, mu, mw, it = 0.0, P[PARAM.mass_axial], P[PARAM.mass_transverse], P[PARAM.inertia_rot]
             for a in range(na):
@@ -176,7 +180,9 @@ def dynamics(S: np.ndarray, M: np.ndarray, P: np.ndarray, with_bias: bool) -> fl
                 wr = it * S[SROW.jw, r]
                 for bb in range(a, na):
                     cc = bb if bb < 3 else j0 + bb
-                    M[r, cc] += ur * S[SROW.ju, cc] + nr * (S[SROW.jn, cc] + off_p * S[SROW.jw, cc]) + wr * S[SROW.jw, cc]
+                    M[r, cc] += (
+                        ur * S[SROW.ju, cc] + nr * (S[SROW.jn, cc] + off_p * S[SROW.jw, cc]) + wr * S[SROW.jw, cc]
+                    )
             if with_bias:
                 wp = w + off_p * wz
                 a0up = a0u - off_p * wz * wz
@@ -217,5 +223,3 @@ def dynamics(S: np.ndarray, M: np.ndarray, P: np.ndarray, with_bias: bool) -> fl
         for cc in range(r):
             M[r, cc] = M[cc, r]
     return diss
-
-

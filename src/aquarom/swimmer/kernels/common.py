@@ -31,7 +31,9 @@ def built_from() -> int:
 
 
 @leaf
-def gait_eval(G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray, j: int, t: float, tp: float) -> tuple[float, float, float]:
+def gait_eval(
+    G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray, j: int, t: float, tp: float
+) -> tuple[float, float, float]:
     """Desired angle, rate, acceleration of joint ``j`` at ``t`` (piece chosen from ``tp``)."""
     kind = G[j, GAIT.kind]
     if kind == KIND_SINUSOID:
@@ -45,7 +47,7 @@ def gait_eval(G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray, j: int, t: float,
         shift = G[j, GAIT.shift]
         sp = tp * G[j, GAIT.inv_period] + shift
         k = math.floor(sp)
-        t0 = (k - shift) * T          # start of this stroke's power stroke
+        t0 = (k - shift) * T  # start of this stroke's power stroke
         if sp - k < G[j, GAIT.duty]:
             r = G[j, GAIT.rate_1]
             return G[j, GAIT.a] + r * (t - t0), r, 0.0
@@ -56,7 +58,7 @@ def gait_eval(G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray, j: int, t: float,
     jj = int(G[j, GAIT.a])
     T = G[j, GAIT.period]
     nk = int(G[j, GAIT.n_knots])
-    tsel = tp if G[j, GAIT.duty] == 1.0 else t   # linear pieces: select by the segment; cubic: by t
+    tsel = tp if G[j, GAIT.duty] == 1.0 else t  # linear pieces: select by the segment; cubic: by t
     tt = t
     if G[j, GAIT.periodic] == 1.0:
         kk = math.floor(tsel / T)
@@ -160,16 +162,27 @@ def mode_torque(P: np.ndarray, mode: int, tau_pd: float, w: float) -> float:
 
 
 @leaf
-def pd_torque(P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray, j: int, t: float, tp: float,
-              phi: float, phid: float) -> float:
+def pd_torque(
+    P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray, j: int, t: float, tp: float, phi: float, phid: float
+) -> float:
     """The unlimited PD torque of joint ``j`` at joint angle ``phi`` and rate ``phid``."""
     thd, thdd, _ = gait_eval(G, ppk, ppc, j, t, tp)
     return -P[PARAM.stiffness] * (phi - thd) - P[PARAM.damping] * (phid - thdd)
 
 
 @leaf
-def fast_pd_torque(P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray, lines: np.ndarray, j: int,
-                   t: float, tp: float, phi: float, phid: float) -> float:
+def fast_pd_torque(
+    P: np.ndarray,
+    G: np.ndarray,
+    ppk: np.ndarray,
+    ppc: np.ndarray,
+    lines: np.ndarray,
+    j: int,
+    t: float,
+    tp: float,
+    phi: float,
+    phid: float,
+) -> float:
     """:func:`pd_torque`, reading a Buehler joint's command from :func:`segment_lines`."""
     if lines[j, 0] == 1.0:
         r = lines[j, 2]

@@ -51,8 +51,9 @@ def uniform_grid(t_end: float, n_out: int) -> np.ndarray:
 
 
 @leaf
-def initial_state(model: int, P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray, bp: np.ndarray,
-                  y0: np.ndarray) -> None:
+def initial_state(
+    model: int, P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray, bp: np.ndarray, y0: np.ndarray
+) -> None:
     """Start at the origin, heading 0, joints at the commanded angles, at rest."""
     N = int(P[PARAM.n_links])
     for k in range(y0.size):
@@ -65,9 +66,24 @@ def initial_state(model: int, P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc
 
 
 @kernel(contract=True)
-def run_one(model: int, P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray, t_end: float,
-            bp: np.ndarray, t_out: np.ndarray, rtol: float, atol: float, h0: float, hmax: float, max_steps: int,
-            max_abs: float, y_out: np.ndarray, info: np.ndarray) -> int:
+def run_one(
+    model: int,
+    P: np.ndarray,
+    G: np.ndarray,
+    ppk: np.ndarray,
+    ppc: np.ndarray,
+    t_end: float,
+    bp: np.ndarray,
+    t_out: np.ndarray,
+    rtol: float,
+    atol: float,
+    h0: float,
+    hmax: float,
+    max_steps: int,
+    max_abs: float,
+    y_out: np.ndarray,
+    info: np.ndarray,
+) -> int:
     """Integrate one simulation; fill ``y_out`` at ``t_out``; return the status code.
 
     SC: the motor clip is handled as events -- between switches every joint stays on one
@@ -93,7 +109,13 @@ def run_one(model: int, P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.n
         atol_arr[2 * n] = math.inf
         events = int(P[PARAM.motor]) != MOTOR_NONE
         # the scalar three-link path has the default equations only (Kirchhoff, point drag)
-        fast3 = N == 3 and P[PARAM.generic] == 0.0 and P[PARAM.added_mass_form] == 0.0 and P[PARAM.transverse_drag] == 0.0 and P[PARAM.added_mass_origin] == 0.0
+        fast3 = (
+            N == 3
+            and P[PARAM.generic] == 0.0
+            and P[PARAM.added_mass_form] == 0.0
+            and P[PARAM.transverse_drag] == 0.0
+            and P[PARAM.added_mass_origin] == 0.0
+        )
         dp.start(W, wf, wi, 0.0, t_end, y0, rtol, atol_arr, h0, hmax, max_steps, max_abs)
         while True:
             task = dp.prepare(W, wf, wi, bp)
@@ -109,11 +131,9 @@ def run_one(model: int, P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.n
                 for st in range(1, 7):
                     dp.stage(W, wf, wi, st)
                     if fast3:
-                        sc_rhs3(wf[dp.T_EVAL], W, dp.ARG, dp.K0 + st, P, G, ppk, ppc, wf[dp.T_PIECE], modes,
-                                lines)
+                        sc_rhs3(wf[dp.T_EVAL], W, dp.ARG, dp.K0 + st, P, G, ppk, ppc, wf[dp.T_PIECE], modes, lines)
                     else:
-                        sc_rhs(wf[dp.T_EVAL], W, dp.ARG, dp.K0 + st, P, G, ppk, ppc, wf[dp.T_PIECE], S, M, Lf,
-                               modes)
+                        sc_rhs(wf[dp.T_EVAL], W, dp.ARG, dp.K0 + st, P, G, ppk, ppc, wf[dp.T_PIECE], S, M, Lf, modes)
                 if not dp.finish(W, wf, wi):
                     continue
                 if events:
@@ -121,8 +141,9 @@ def run_one(model: int, P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.n
                     t_star = math.inf
                     n_changed = 0
                     for j in range(N - 1):
-                        tpd = fast_pd_torque(P, G, ppk, ppc, lines, j, t_new, wf[dp.T_PIECE], W[dp.YNEW, 3 + j],
-                                             W[dp.YNEW, n + 3 + j])
+                        tpd = fast_pd_torque(
+                            P, G, ppk, ppc, lines, j, t_new, wf[dp.T_PIECE], W[dp.YNEW, 3 + j], W[dp.YNEW, n + 3 + j]
+                        )
                         m_new = torque_mode(P, tpd, W[dp.YNEW, n + 3 + j])
                         roots[j] = math.inf
                         if m_new != modes[j]:
@@ -188,8 +209,19 @@ def piece_of(bp: np.ndarray, t: float, t_end: float, k: int) -> tuple[float, int
 
 
 @kernel(contract=True)
-def metrics(model: int, P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray, t_out: np.ndarray,
-            y_out: np.ndarray, bp: np.ndarray, strokes: float, sps: int, out: np.ndarray) -> None:
+def metrics(
+    model: int,
+    P: np.ndarray,
+    G: np.ndarray,
+    ppk: np.ndarray,
+    ppc: np.ndarray,
+    t_out: np.ndarray,
+    y_out: np.ndarray,
+    bp: np.ndarray,
+    strokes: float,
+    sps: int,
+    out: np.ndarray,
+) -> None:
     """Metrics of a finished simulation from its samples, into ``out`` (columns :data:`~.layout.METRIC`)."""
     N = int(P[PARAM.n_links])
     n = N + 2
@@ -244,7 +276,9 @@ def metrics(model: int, P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.n
         out[METRIC.positive_work_j] = y_out[last, 2 * n]
         out[METRIC.net_work_j] = y_out[last, 2 * n + 1]
         out[METRIC.drag_dissipation_j] = y_out[last, 2 * n + 2]
-        out[METRIC.cost_of_transport] = out[METRIC.positive_work_j] / (P[PARAM.total_mass] * P[PARAM.gravity] * disp) if disp > 0.0 else math.inf
+        out[METRIC.cost_of_transport] = (
+            out[METRIC.positive_work_j] / (P[PARAM.total_mass] * P[PARAM.gravity] * disp) if disp > 0.0 else math.inf
+        )
         out[METRIC.max_joint_angle_rad] = maxj
     else:
         out[METRIC.peak_torque_n_m] = math.nan
@@ -325,10 +359,29 @@ def gait_breakpoints(G: np.ndarray, ppk: np.ndarray, t_end: float) -> np.ndarray
 
 
 @kernel(contract=True)
-def run_batch(lo: int, hi: int, model: int, P_all: np.ndarray, G_all: np.ndarray, ppk_all: np.ndarray,
-              ppc_all: np.ndarray, t_end_all: np.ndarray, n_out_all: np.ndarray, strokes_all: np.ndarray, sps: int,
-              rtol: float, atol: float, h0: float, hmax: float, max_steps: int, max_abs: float,
-              metrics_out: np.ndarray, status_out: np.ndarray, info_out: np.ndarray, y_keep: np.ndarray) -> None:
+def run_batch(
+    lo: int,
+    hi: int,
+    model: int,
+    P_all: np.ndarray,
+    G_all: np.ndarray,
+    ppk_all: np.ndarray,
+    ppc_all: np.ndarray,
+    t_end_all: np.ndarray,
+    n_out_all: np.ndarray,
+    strokes_all: np.ndarray,
+    sps: int,
+    rtol: float,
+    atol: float,
+    h0: float,
+    hmax: float,
+    max_steps: int,
+    max_abs: float,
+    metrics_out: np.ndarray,
+    status_out: np.ndarray,
+    info_out: np.ndarray,
+    y_keep: np.ndarray,
+) -> None:
     """Simulations ``lo .. hi-1``: simulation ``i`` runs to ``t_end_all[i]`` with ``n_out_all[i]``
     output samples (``sps`` per stroke; ``strokes_all[i]`` strokes, maybe fractional).
 
@@ -354,8 +407,24 @@ def run_batch(lo: int, hi: int, model: int, P_all: np.ndarray, G_all: np.ndarray
             y_out = scratch[:n_out]
         info = info_out[i]
         bp = gait_breakpoints(G_all[i], ppk_all[i], t_end_all[i])
-        st = run_one(model, P, G_all[i], ppk_all[i], ppc_all[i], t_end_all[i], bp, t_out, rtol, atol,
-                     h0, hmax, max_steps, max_abs, y_out, info)
+        st = run_one(
+            model,
+            P,
+            G_all[i],
+            ppk_all[i],
+            ppc_all[i],
+            t_end_all[i],
+            bp,
+            t_out,
+            rtol,
+            atol,
+            h0,
+            hmax,
+            max_steps,
+            max_abs,
+            y_out,
+            info,
+        )
         status_out[i] = st
         mo = metrics_out[i]
         if st == dp.SUCCESS:

@@ -67,30 +67,30 @@ __all__ = [
 class ParamIndex(NamedTuple):
     """Positions in the parameter vector ``P`` of one simulation (units: SI)."""
 
-    n_links: int             # number of links N
-    base_link: int           # index of the base (central) link, 0-based from the head
-    link_mass: int           # link body mass [kg]
-    link_inertia: int        # link body inertia about the centroid [kg m^2]
-    mass_axial: int          # axial inertia of a link: body + added [kg]
-    mass_transverse: int     # transverse inertia: body + added [kg]
-    inertia_rot: int         # rotational inertia: body + added [kg m^2]
-    link_length: int         # link length [m]
-    drag_axial: int          # axial drag coefficient per link [kg/m]
-    drag_transverse: int     # transverse drag coefficient per link [kg/m]
+    n_links: int  # number of links N
+    base_link: int  # index of the base (central) link, 0-based from the head
+    link_mass: int  # link body mass [kg]
+    link_inertia: int  # link body inertia about the centroid [kg m^2]
+    mass_axial: int  # axial inertia of a link: body + added [kg]
+    mass_transverse: int  # transverse inertia: body + added [kg]
+    inertia_rot: int  # rotational inertia: body + added [kg m^2]
+    link_length: int  # link length [m]
+    drag_axial: int  # axial drag coefficient per link [kg/m]
+    drag_transverse: int  # transverse drag coefficient per link [kg/m]
     center_of_pressure: int  # centre of pressure, fraction of L from the inner joint
-    stiffness: int           # PD stiffness [N m/rad]
-    damping: int             # PD damping [N m s/rad]
-    stall_torque: int        # stall torque [N m]
-    no_load_speed: int       # no-load speed [rad/s]
-    motor: int               # MOTOR_NONE, MOTOR_DC or MOTOR_SYMMETRIC
-    total_mass: int          # robot mass for the cost of transport [kg]
-    total_length: int        # robot length for the Reynolds number [m]
+    stiffness: int  # PD stiffness [N m/rad]
+    damping: int  # PD damping [N m s/rad]
+    stall_torque: int  # stall torque [N m]
+    no_load_speed: int  # no-load speed [rad/s]
+    motor: int  # MOTOR_NONE, MOTOR_DC or MOTOR_SYMMETRIC
+    total_mass: int  # robot mass for the cost of transport [kg]
+    total_length: int  # robot length for the Reynolds number [m]
     kinematic_viscosity: int  # [m^2/s]
-    gravity: int             # [m/s^2]
-    generic: int             # 1: force the generic N-link path even for N = 3 (tests, benchmark)
-    added_mass_form: int     # SC added-mass force: 0 Kirchhoff, 1 the paper's -R M_a R^T p''
-    transverse_drag: int     # SC transverse drag: 0 at the centre of pressure, 1 strip theory
-    added_mass_origin: int   # SC added mass of the outer links about: 0 their centroid, 1 their inner joint
+    gravity: int  # [m/s^2]
+    generic: int  # 1: force the generic N-link path even for N = 3 (tests, benchmark)
+    added_mass_form: int  # SC added-mass force: 0 Kirchhoff, 1 the paper's -R M_a R^T p''
+    transverse_drag: int  # SC transverse drag: 0 at the centre of pressure, 1 strip theory
+    added_mass_origin: int  # SC added mass of the outer links about: 0 their centroid, 1 their inner joint
 
 
 PARAM = ParamIndex(*range(len(ParamIndex._fields)))
@@ -105,12 +105,12 @@ N_METRICS = len(METRICS)
 class InfoIndex(NamedTuple):
     """Positions in the per-simulation info array the kernels fill."""
 
-    t_reached: int   # time reached [s]
-    nfev: int        # vector-field evaluations
-    nstep: int       # trial steps
-    naccept: int     # accepted steps
-    nreject: int     # rejected steps
-    ncut: int        # steps cut at a motor-limit switch (events)
+    t_reached: int  # time reached [s]
+    nfev: int  # vector-field evaluations
+    nstep: int  # trial steps
+    naccept: int  # accepted steps
+    nreject: int  # rejected steps
+    ncut: int  # steps cut at a motor-limit switch (events)
 
 
 INFO = InfoIndex(*range(len(InfoIndex._fields)))
@@ -124,23 +124,23 @@ GAIT = GaitColumn(*range(len(TABLE_COLUMNS)))
 class ScratchRow(NamedTuple):
     """Rows of the generic path's scratch array ``S`` (width N + 2)."""
 
-    th: int    # link headings
-    om: int    # link angular velocities
-    ct: int    # cos(heading)
-    st: int    # sin(heading)
-    cx: int    # centroids x
-    cy: int    # centroids y
-    px: int    # joints x
-    py: int    # joints y
-    ax: int    # velocity-product centroid accelerations x
-    ay: int    # ... y
-    ju: int    # Jacobian row along the link
-    jn: int    # Jacobian row across the link
-    jw: int    # angular Jacobian row
-    rhs: int   # Q - h
-    q: int     # generalised coordinates
-    qd: int    # generalised velocities
-    qdd: int   # generalised accelerations (solution)
+    th: int  # link headings
+    om: int  # link angular velocities
+    ct: int  # cos(heading)
+    st: int  # sin(heading)
+    cx: int  # centroids x
+    cy: int  # centroids y
+    px: int  # joints x
+    py: int  # joints y
+    ax: int  # velocity-product centroid accelerations x
+    ay: int  # ... y
+    ju: int  # Jacobian row along the link
+    jn: int  # Jacobian row across the link
+    jw: int  # angular Jacobian row
+    rhs: int  # Q - h
+    q: int  # generalised coordinates
+    qd: int  # generalised velocities
+    qdd: int  # generalised accelerations (solution)
 
 
 SROW = ScratchRow(*range(len(ScratchRow._fields)))
@@ -211,8 +211,14 @@ def _source_id() -> int:
     crc = 0
     for f in files:
         crc = zlib.crc32(f.read_bytes(), crc)
-    layouts = (ParamIndex._fields, METRICS, InfoIndex._fields, TABLE_COLUMNS, ScratchRow._fields,
-               (MODEL_SC, MODEL_PF, MOTOR_NONE, MOTOR_DC, MOTOR_SYMMETRIC, KIND_SINUSOID, KIND_BUEHLER, KIND_PPOLY))
+    layouts = (
+        ParamIndex._fields,
+        METRICS,
+        InfoIndex._fields,
+        TABLE_COLUMNS,
+        ScratchRow._fields,
+        (MODEL_SC, MODEL_PF, MOTOR_NONE, MOTOR_DC, MOTOR_SYMMETRIC, KIND_SINUSOID, KIND_BUEHLER, KIND_PPOLY),
+    )
     return zlib.crc32(repr(layouts).encode(), crc) & 0x7FFFFFFF
 
 

@@ -19,8 +19,20 @@ def built_from() -> int:
 
 
 @leaf
-def pf_rhs(t: float, W: np.ndarray, ri: int, ro: int, P: np.ndarray, G: np.ndarray, ppk: np.ndarray,
-           ppc: np.ndarray, tp: float, S: np.ndarray, M: np.ndarray, Lf: np.ndarray) -> None:
+def pf_rhs(
+    t: float,
+    W: np.ndarray,
+    ri: int,
+    ro: int,
+    P: np.ndarray,
+    G: np.ndarray,
+    ppk: np.ndarray,
+    ppc: np.ndarray,
+    tp: float,
+    S: np.ndarray,
+    M: np.ndarray,
+    Lf: np.ndarray,
+) -> None:
     """Potential-flow model at zero momentum: ``[x, y, theta]' = -M_gg^-1 M_gr r'(t)``."""
     N = int(P[PARAM.n_links])
     S[SROW.q, 0] = W[ri, 0]
@@ -42,5 +54,3 @@ def pf_rhs(t: float, W: np.ndarray, ri: int, ro: int, P: np.ndarray, G: np.ndarr
     ok = ldl_solve(M, Lf, S, SROW.rhs, SROW.qdd, 3)
     for r in range(3):
         W[ro, r] = S[SROW.qdd, r] if ok else math.nan
-
-

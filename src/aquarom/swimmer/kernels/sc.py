@@ -26,8 +26,21 @@ def built_from() -> int:
 
 
 @leaf
-def sc_rhs(t: float, W: np.ndarray, ri: int, ro: int, P: np.ndarray, G: np.ndarray, ppk: np.ndarray,
-           ppc: np.ndarray, tp: float, S: np.ndarray, M: np.ndarray, Lf: np.ndarray, modes: np.ndarray) -> None:
+def sc_rhs(
+    t: float,
+    W: np.ndarray,
+    ri: int,
+    ro: int,
+    P: np.ndarray,
+    G: np.ndarray,
+    ppk: np.ndarray,
+    ppc: np.ndarray,
+    tp: float,
+    S: np.ndarray,
+    M: np.ndarray,
+    Lf: np.ndarray,
+    modes: np.ndarray,
+) -> None:
     """Slender-cylinder model: reads ``y = W[ri] = [q, qdot, W+, W, E_drag]``, writes ``W[ro]``;
     joint ``j`` on motor branch ``modes[j]``."""
     N = int(P[PARAM.n_links])
@@ -57,8 +70,17 @@ def sc_rhs(t: float, W: np.ndarray, ri: int, ro: int, P: np.ndarray, G: np.ndarr
 
 
 @leaf
-def sc_set_modes(t: float, W: np.ndarray, ri: int, P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray,
-                 tp: float, modes: np.ndarray) -> None:
+def sc_set_modes(
+    t: float,
+    W: np.ndarray,
+    ri: int,
+    P: np.ndarray,
+    G: np.ndarray,
+    ppk: np.ndarray,
+    ppc: np.ndarray,
+    tp: float,
+    modes: np.ndarray,
+) -> None:
     """Motor branch of every joint at state ``W[ri]``."""
     N = int(P[PARAM.n_links])
     n = N + 2
@@ -68,8 +90,18 @@ def sc_set_modes(t: float, W: np.ndarray, ri: int, P: np.ndarray, G: np.ndarray,
 
 
 @leaf
-def _switch_fn(P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray, W: np.ndarray, wf: np.ndarray,
-               j: int, n: int, t: float, use_hi: bool) -> float:
+def _switch_fn(
+    P: np.ndarray,
+    G: np.ndarray,
+    ppk: np.ndarray,
+    ppc: np.ndarray,
+    W: np.ndarray,
+    wf: np.ndarray,
+    j: int,
+    n: int,
+    t: float,
+    use_hi: bool,
+) -> float:
     tp = wf[dp.T_PIECE]
     phi = dp.dense_value(W, wf, 3 + j, t)
     phid = dp.dense_value(W, wf, n + 3 + j, t)
@@ -79,8 +111,18 @@ def _switch_fn(P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray, W
 
 
 @leaf
-def sc_locate_switch(P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray, W: np.ndarray, wf: np.ndarray,
-                     j: int, n: int, m_old: int, m_new: int) -> float:
+def sc_locate_switch(
+    P: np.ndarray,
+    G: np.ndarray,
+    ppk: np.ndarray,
+    ppc: np.ndarray,
+    W: np.ndarray,
+    wf: np.ndarray,
+    j: int,
+    n: int,
+    m_old: int,
+    m_new: int,
+) -> float:
     """Time in (T, T_NEW] where joint j leaves branch m_old (Illinois method on the dense output)."""
     use_hi = m_old == 1 or (m_old == 0 and m_new == 1)
     a = wf[dp.T]
@@ -114,5 +156,3 @@ def sc_locate_switch(P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.ndar
         else:
             return c
     return b
-
-

@@ -29,9 +29,27 @@ def built_from() -> int:
 
 
 @leaf
-def solve3link(m00: float, m01: float, m02: float, m03: float, m04: float, m11: float, m12: float, m13: float,
-               m14: float, m22: float, m23: float, m24: float, m33: float, m44: float, b0: float, b1: float,
-               b2: float, b3: float, b4: float) -> tuple[float, float, float, float, float, bool]:
+def solve3link(
+    m00: float,
+    m01: float,
+    m02: float,
+    m03: float,
+    m04: float,
+    m11: float,
+    m12: float,
+    m13: float,
+    m14: float,
+    m22: float,
+    m23: float,
+    m24: float,
+    m33: float,
+    m44: float,
+    b0: float,
+    b1: float,
+    b2: float,
+    b3: float,
+    b4: float,
+) -> tuple[float, float, float, float, float, bool]:
     """Solve the 5x5 SPD system of the three-link swimmer whose joint block is diagonal (m34 = 0).
 
     The joint accelerations are eliminated (Schur complement on the 3x3 group block), which is
@@ -72,8 +90,19 @@ def solve3link(m00: float, m01: float, m02: float, m03: float, m04: float, m11: 
 
 
 @leaf
-def sc_rhs3(t: float, W: np.ndarray, ri: int, ro: int, P: np.ndarray, G: np.ndarray, ppk: np.ndarray,
-            ppc: np.ndarray, tp: float, modes: np.ndarray, lines: np.ndarray) -> None:
+def sc_rhs3(
+    t: float,
+    W: np.ndarray,
+    ri: int,
+    ro: int,
+    P: np.ndarray,
+    G: np.ndarray,
+    ppk: np.ndarray,
+    ppc: np.ndarray,
+    tp: float,
+    modes: np.ndarray,
+    lines: np.ndarray,
+) -> None:
     """The slender-cylinder vector field for three links in scalar form (the fast path).
 
     The same equations as :func:`aquarom.swimmer.kernels.sc.sc_rhs` (Lagrange with Kirchhoff added mass,
@@ -104,10 +133,10 @@ def sc_rhs3(t: float, W: np.ndarray, ri: int, ro: int, P: np.ndarray, G: np.ndar
     s0 = math.sin(th - p1)
     c2 = math.cos(th + p2)
     s2 = math.sin(th + p2)
-    cp1 = c1 * c0 + s1 * s0      # cos(joint_1)
-    sp1 = s1 * c0 - c1 * s0      # sin(joint_1)
-    cp2 = c2 * c1 + s2 * s1      # cos(joint_2)
-    sp2 = s2 * c1 - c2 * s1      # sin(joint_2)
+    cp1 = c1 * c0 + s1 * s0  # cos(joint_1)
+    sp1 = s1 * c0 - c1 * s0  # sin(joint_1)
+    cp2 = c2 * c1 + s2 * s1  # cos(joint_2)
+    sp2 = s2 * c1 - c2 * s1  # sin(joint_2)
     w0z = om - pd1
     w2z = om + pd2
     # link-frame Jacobians (columns x, y, theta, joint): U along the link, N across it
@@ -188,8 +217,9 @@ def sc_rhs3(t: float, W: np.ndarray, ri: int, ro: int, P: np.ndarray, G: np.ndar
     b2 = gu0 * u0t + gn0 * n0t + gw0 + gw1 + gu2 * u2t + gn2 * n2t + gw2
     b3 = gn0 * n0j - gw0 + tau1
     b4 = gn2 * n2j + gw2 + tau2
-    x0, x1, x2, x3, x4, ok = solve3link(m00, m01, m02, m03, m04, m11, m12, m13, m14, m22, m23, m24, m33, m44,
-                                        b0, b1, b2, b3, b4)
+    x0, x1, x2, x3, x4, ok = solve3link(
+        m00, m01, m02, m03, m04, m11, m12, m13, m14, m22, m23, m24, m33, m44, b0, b1, b2, b3, b4
+    )
     W[ro, 0] = vx
     W[ro, 1] = vy
     W[ro, 2] = om
@@ -209,5 +239,3 @@ def sc_rhs3(t: float, W: np.ndarray, ri: int, ro: int, P: np.ndarray, G: np.ndar
     W[ro, 10] = max(p, 0.0) + max(q, 0.0)
     W[ro, 11] = p + q
     W[ro, 12] = diss
-
-

@@ -61,7 +61,11 @@ PAPER_PARAMS = ["theta_offset_deg=0:90", "theta_max_deg=0:90", "period=0.25:5", 
 GaitOption = Annotated[str, typer.Option("--gait", help="Gait preset (rowing, sinusoid, ...).")]
 GaitSetOption = Annotated[
     list[str] | None,
-    typer.Option("--gait-set", help="Change a gait field, KEY=VALUE (SI; names ending _deg in degrees). Repeatable.", metavar="KEY=VALUE"),
+    typer.Option(
+        "--gait-set",
+        help="Change a gait field, KEY=VALUE (SI; names ending _deg in degrees). Repeatable.",
+        metavar="KEY=VALUE",
+    ),
 ]
 RobotOption = Annotated[str, typer.Option("--robot", help="Robot parameter preset.")]
 ModelOption = Annotated[str, typer.Option("--model", help="Fluid model: sc (slender cylinder) or pf (potential flow).")]
@@ -103,16 +107,29 @@ def trial_new(
     store: StoreOption,
     param: Annotated[
         list[str] | None,
-        typer.Option("--param", help="Optimised gait parameter NAME=LO:HI (SI; _deg names in degrees). Default: the paper's four "
-                     "(theta_offset_deg=0:90, theta_max_deg=0:90, period=0.25:5, duty=0.15:0.85).", metavar="NAME=LO:HI"),
+        typer.Option(
+            "--param",
+            help="Optimised gait parameter NAME=LO:HI (SI; _deg names in degrees). Default: the paper's four "
+            "(theta_offset_deg=0:90, theta_max_deg=0:90, period=0.25:5, duty=0.15:0.85).",
+            metavar="NAME=LO:HI",
+        ),
     ] = None,
-    x0: Annotated[list[str] | None, typer.Option("--x0", help="First trial NAME=VALUE (default the centre of the bounds).", metavar="NAME=VALUE")] = None,
-    objective: Annotated[str, typer.Option("--objective", help="What is measured after each trial.")] = "forward_displacement_m",
+    x0: Annotated[
+        list[str] | None,
+        typer.Option("--x0", help="First trial NAME=VALUE (default the centre of the bounds).", metavar="NAME=VALUE"),
+    ] = None,
+    objective: Annotated[
+        str, typer.Option("--objective", help="What is measured after each trial.")
+    ] = "forward_displacement_m",
     unit: Annotated[str, typer.Option("--unit", help="Unit of the measured objective.")] = "m",
     direction: Annotated[str, typer.Option("--direction", help="max or min.")] = "max",
     step: Annotated[float, typer.Option("--step", help="Initial simplex edge, fraction of each range.")] = 0.25,
-    xatol: Annotated[float, typer.Option("--xatol", help="Converged when the simplex is smaller than this (fraction of each range).")] = 0.02,
-    fatol: Annotated[float, typer.Option("--fatol", help="... and its values differ by less than this (objective unit).")] = 0.01,
+    xatol: Annotated[
+        float, typer.Option("--xatol", help="Converged when the simplex is smaller than this (fraction of each range).")
+    ] = 0.02,
+    fatol: Annotated[
+        float, typer.Option("--fatol", help="... and its values differ by less than this (objective unit).")
+    ] = 0.01,
     max_trials: Annotated[int, typer.Option("--max-trials", help="Stop after this many trials.")] = 60,
     gait: GaitOption = "rowing",
     name: Annotated[str, typer.Option("--name", help="Name of the study.")] = "",
@@ -121,8 +138,19 @@ def trial_new(
 ) -> None:
     """Create a study: parameters, bounds, objective (nothing is run)."""
     st = _new_study(
-        store, param or PAPER_PARAMS, x0, objective=objective, unit=unit, direction=direction, step=step, xatol=xatol,
-        fatol=fatol, max_trials=max_trials, gait=gait, name=name, overwrite=overwrite,
+        store,
+        param or PAPER_PARAMS,
+        x0,
+        objective=objective,
+        unit=unit,
+        direction=direction,
+        step=step,
+        xatol=xatol,
+        fatol=fatol,
+        max_trials=max_trials,
+        gait=gait,
+        name=name,
+        overwrite=overwrite,
     )
     info = st.status()
     st.close()
@@ -173,7 +201,13 @@ def _new_study(
         fatol=fatol,
         max_trials=max_trials,
         name=name,
-        metadata={"gait": g.describe_gait(), "gait_preset": gait, "param_specs": specs, "robot": "trident", "trial_protocol": "run 20 s from rest; measure net forward displacement"},
+        metadata={
+            "gait": g.describe_gait(),
+            "gait_preset": gait,
+            "param_specs": specs,
+            "robot": "trident",
+            "trial_protocol": "run 20 s from rest; measure net forward displacement",
+        },
         overwrite=overwrite,
     )
 
@@ -186,31 +220,55 @@ def trial_ask(store: StoreOption, json_out: JsonFlag = False) -> None:
         status = st.status()
         space = st.space
     if a is None:
-        out = {"finished": True, "stop_reason": status["stop_reason"], "best": status["best"], "trials_told": status["trials_told"]}
+        out = {
+            "finished": True,
+            "stop_reason": status["stop_reason"],
+            "best": status["best"],
+            "trials_told": status["trials_told"],
+        }
         if json_out:
             emit_json(out)
         else:
-            _say(f"the study is finished ({status['stop_reason']}) after {status['trials_told']} trials; best: {status['best']}")
+            _say(
+                f"the study is finished ({status['stop_reason']}) after {status['trials_told']} trials; best: {status['best']}"
+            )
         return
     view = _params_view(space, a.params)
     if json_out:
         emit_json({"finished": False, "ask": a.to_dict(), "params_display": view, "trial": a.id})
         return
-    print_table(f"trial #{a.id} ({a.kind}{', already asked' if a.reused else ''})", ["parameter", "value"], [[k, v] for k, v in view.items()])
+    print_table(
+        f"trial #{a.id} ({a.kind}{', already asked' if a.reused else ''})",
+        ["parameter", "value"],
+        [[k, v] for k, v in view.items()],
+    )
     _say(f"run it, then: aquarom swimmer trial tell --store {store} --ask {a.id} VALUE")
 
 
 @trial_app.command("tell", context_settings={"ignore_unknown_options": True})  # negative VALUEs
 def trial_tell(
     store: StoreOption,
-    value: Annotated[float | None, typer.Argument(help="The measured objective (its unit: see 'status'); omit with --failed.")] = None,
+    value: Annotated[
+        float | None, typer.Argument(help="The measured objective (its unit: see 'status'); omit with --failed.")
+    ] = None,
     ask: Annotated[int | None, typer.Option("--ask", help="Which trial (default: the open one).")] = None,
-    failed: Annotated[bool, typer.Option("--failed", help="The trial could not be measured (counts as the worst value).")] = False,
+    failed: Annotated[
+        bool, typer.Option("--failed", help="The trial could not be measured (counts as the worst value).")
+    ] = False,
     reason: Annotated[
         str | None,
-        typer.Option("--reason", help=f"Why it failed (implies --failed): {', '.join(m.label for m in Reason if m is not Reason.SUCCESS)}; default model_error.", metavar="REASON"),
+        typer.Option(
+            "--reason",
+            help=f"Why it failed (implies --failed): {', '.join(m.label for m in Reason if m is not Reason.SUCCESS)}; default model_error.",
+            metavar="REASON",
+        ),
     ] = None,
-    metric: Annotated[list[str] | None, typer.Option("--metric", help="Another measured quantity NAME=VALUE (kept, not optimised).", metavar="NAME=VALUE")] = None,
+    metric: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--metric", help="Another measured quantity NAME=VALUE (kept, not optimised).", metavar="NAME=VALUE"
+        ),
+    ] = None,
     notes: Annotated[str, typer.Option("--notes", help="Free text kept with the trial.")] = "",
     json_out: JsonFlag = False,
 ) -> None:
@@ -237,7 +295,9 @@ def trial_tell(
         emit_json({"tell": t.to_dict(), "best": s["best"], "trials_told": s["trials_told"], "finished": s["finished"]})
     else:
         what = f"{t.value}" if t.value is not None else f"({t.reason})"
-        _say(f"recorded trial #{t.ask_id}: {t.status} {what}; {s['trials_told']} told; best {s['best']['value'] if s['best'] else '-'}")
+        _say(
+            f"recorded trial #{t.ask_id}: {t.status} {what}; {s['trials_told']} told; best {s['best']['value'] if s['best'] else '-'}"
+        )
 
 
 @trial_app.command("status")
@@ -264,12 +324,18 @@ def trial_status(store: StoreOption, plot: PlotOption = None, json_out: JsonFlag
         rows,
     )
     if s["best"]:
-        _say(f"best: trial #{s['best']['trial']} {s['objective']} = {s['best']['value']:.4g} {s['objective_unit']} at {_params_view(space, s['best']['params'])}")
+        _say(
+            f"best: trial #{s['best']['trial']} {s['objective']} = {s['best']['value']:.4g} {s['objective_unit']} at {_params_view(space, s['best']['params'])}"
+        )
     _say(f"finished: {s['finished']} {s['stop_reason']}; open ask: {s['open_ask']['id'] if s['open_ask'] else 'none'}")
 
 
 @trial_app.command("export")
-def trial_export(store: StoreOption, out: Annotated[Path, typer.Option("--out", help="CSV file to write.")], json_out: JsonFlag = False) -> None:
+def trial_export(
+    store: StoreOption,
+    out: Annotated[Path, typer.Option("--out", help="CSV file to write.")],
+    json_out: JsonFlag = False,
+) -> None:
     """Write the full history (every ask and tell) as CSV."""
     with TrialStore(store) as st:
         path = st.export_csv(out)
@@ -289,7 +355,13 @@ def trial_rehearse(
     speed_factor: Annotated[float, typer.Option("--speed-factor", help="Robot / model displacement.")] = 1.0,
     duration_s: Annotated[float, typer.Option("--duration-s", help="Length of each trial from rest [s].")] = 20.0,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the measurement noise.")] = 0,
-    axis_deg: Annotated[float | None, typer.Option("--axis-deg", help="The pool's forward direction, deg CCW from the middle link (default: where the study's gait preset travels).")] = None,
+    axis_deg: Annotated[
+        float | None,
+        typer.Option(
+            "--axis-deg",
+            help="The pool's forward direction, deg CCW from the middle link (default: where the study's gait preset travels).",
+        ),
+    ] = None,
     json_out: JsonFlag = False,
 ) -> None:
     """Rehearse the procedure in a simulated pool (a model plus measurement noise).
@@ -307,8 +379,18 @@ def trial_rehearse(
         g = base_gait(st.metadata.get("gait_preset", "rowing"))
         unknown = [n for n in st.space.names if not hasattr(g, n)]
         if unknown:
-            raise ParameterError(f"{store}: the study's parameter {unknown[0]!r} is not a field of the gait {type(g).__name__}")
-        pool = SimulatedPool(gait=g, model=model, duration_s=duration_s, noise_m=noise_m, speed_factor=speed_factor, seed=seed, axis_deg=axis_deg)
+            raise ParameterError(
+                f"{store}: the study's parameter {unknown[0]!r} is not a field of the gait {type(g).__name__}"
+            )
+        pool = SimulatedPool(
+            gait=g,
+            model=model,
+            duration_s=duration_s,
+            noise_m=noise_m,
+            speed_factor=speed_factor,
+            seed=seed,
+            axis_deg=axis_deg,
+        )
         done = 0
         with progress("pool trials", total=trials, enabled=not json_out) as advance:
             for _ in range(trials):
@@ -317,7 +399,12 @@ def trial_rehearse(
                     break
                 r = pool.run(a.params, trial=a.id)
                 if r["status"] == "success":
-                    st.tell(r["value"], ask_id=a.id, metrics={"model_value": r["model_value"], "noise": r["noise"]}, notes=f"simulated pool ({model_id(model)})")
+                    st.tell(
+                        r["value"],
+                        ask_id=a.id,
+                        metrics={"model_value": r["model_value"], "noise": r["noise"]},
+                        notes=f"simulated pool ({model_id(model)})",
+                    )
                 else:
                     st.tell(ask_id=a.id, failed=True, reason=r["reason"], notes=r["message"][:500])
                 done += 1
@@ -326,14 +413,23 @@ def trial_rehearse(
     if json_out:
         emit_json({"trials_run": done, **s})
     else:
-        _say(f"ran {done} simulated trials; {s['trials_told']} told, {s['trials_failed']} failed{_failures_text(s['failures'])}; best {s['best']}")
+        _say(
+            f"ran {done} simulated trials; {s['trials_told']} told, {s['trials_failed']} failed{_failures_text(s['failures'])}; best {s['best']}"
+        )
 
 
 # == sweep ===========================================================================================
 
 
 def sweep_cmd(
-    vary: Annotated[list[str], typer.Option("--vary", help="NAME=LO:HI:N, NAME=log:LO:HI:N or NAME=A,B,C (gait fields, then robot parameters; _deg names in degrees). Repeatable.", metavar="NAME=VALUES")],
+    vary: Annotated[
+        list[str],
+        typer.Option(
+            "--vary",
+            help="NAME=LO:HI:N, NAME=log:LO:HI:N or NAME=A,B,C (gait fields, then robot parameters; _deg names in degrees). Repeatable.",
+            metavar="NAME=VALUES",
+        ),
+    ],
     out: Annotated[Path, typer.Option("--out", help="Result file: .nc (NetCDF) or .zarr.")],
     gait: GaitOption = "rowing",
     gait_set: GaitSetOption = None,
@@ -342,12 +438,20 @@ def sweep_cmd(
     model: ModelOption = "sc",
     strokes: Annotated[int, typer.Option("--strokes", help="Strokes simulated from rest per point.")] = 10,
     metric: Annotated[list[str] | None, typer.Option("--metric", help="Metrics to keep (default: all).")] = None,
-    store: Annotated[Path | None, typer.Option("--store", help="Chunk directory for resuming (default OUT.parts).")] = None,
+    store: Annotated[
+        Path | None, typer.Option("--store", help="Chunk directory for resuming (default OUT.parts).")
+    ] = None,
     executor: Annotated[str, typer.Option("--executor", help="auto, serial, threads, processes, dask.")] = "auto",
-    workers: Annotated[int | None, typer.Option("--workers", help="Local workers / threads (default: all cores).")] = None,
-    scheduler: Annotated[str | None, typer.Option("--scheduler", help="Dask scheduler address tcp://host:port.")] = None,
+    workers: Annotated[
+        int | None, typer.Option("--workers", help="Local workers / threads (default: all cores).")
+    ] = None,
+    scheduler: Annotated[
+        str | None, typer.Option("--scheduler", help="Dask scheduler address tcp://host:port.")
+    ] = None,
     chunk_size: Annotated[int, typer.Option("--chunk-size", help="Points per stored chunk.")] = 200,
-    max_memory: Annotated[str | None, typer.Option("--max-memory", help="Refuse grids whose result needs more (e.g. 2G).")] = None,
+    max_memory: Annotated[
+        str | None, typer.Option("--max-memory", help="Refuse grids whose result needs more (e.g. 2G).")
+    ] = None,
     overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace OUT if it exists.")] = False,
     keep_store: Annotated[bool, typer.Option("--keep-store", help="Keep the chunk directory after success.")] = False,
     plot: PlotOption = None,
@@ -389,7 +493,10 @@ def sweep_cmd(
         metrics=metrics,
         metric_units={m: metric_unit(m) for m in metrics},
         inputs=ev.describe(),
-        attrs={"title": f"aquarom swimmer sweep ({ev.model_id} model, {strokes} strokes from rest)", "command": "aquarom " + " ".join(sys.argv[1:])},
+        attrs={
+            "title": f"aquarom swimmer sweep ({ev.model_id} model, {strokes} strokes from rest)",
+            "command": "aquarom " + " ".join(sys.argv[1:]),
+        },
         chunk_size=chunk_size,
     )
     store = store or out.with_name(out.name + ".parts")
@@ -415,7 +522,16 @@ def sweep_cmd(
         "success": int(ds.attrs["n_success"]),
         "failed": int(ds.attrs["n_failed"]),
         "failures": failures(ds),
-        "axes": {a.name: {"n": a.size, "min": float(a.values.min()), "max": float(a.values.max()), "unit": a.unit, "vary": a.spec} for a in grid.axes},
+        "axes": {
+            a.name: {
+                "n": a.size,
+                "min": float(a.values.min()),
+                "max": float(a.values.max()),
+                "unit": a.unit,
+                "vary": a.spec,
+            }
+            for a in grid.axes
+        },
         "metrics": metrics,
         "run": json.loads(ds.attrs.get("run_json", "{}")),
     }
@@ -426,24 +542,39 @@ def sweep_cmd(
         v = ds[plot_metric].where(ds["reason"] == Reason.SUCCESS)
         if bool(v.notnull().any()):
             idx = v.argmax(...)
-            summary["best"] = {"metric": plot_metric, "value": float(v.max()), **{k: float(ds[k].values[i]) for k, i in ((k, int(idx[k])) for k in idx)}}
+            summary["best"] = {
+                "metric": plot_metric,
+                "value": float(v.max()),
+                **{k: float(ds[k].values[i]) for k, i in ((k, int(idx[k])) for k in idx)},
+            }
     if json_out:
         emit_json(summary)
     else:
-        _say(f"wrote {out}: {summary['points']:,} points, {summary['failed']:,} failed{_failures_text(summary['failures'])}")
+        _say(
+            f"wrote {out}: {summary['points']:,} points, {summary['failed']:,} failed{_failures_text(summary['failures'])}"
+        )
 
 
 def _sweep_plot(
-    ds: Any, metric: str, path: Path | str, *, optimum: dict[str, float] | None = None, points: list[dict[str, float]] | None = None
+    ds: Any,
+    metric: str,
+    path: Path | str,
+    *,
+    optimum: dict[str, float] | None = None,
+    points: list[dict[str, float]] | None = None,
 ) -> None:
     dims = list(ds["status"].dims)
     fixed = {d: float(ds[d].values[ds.sizes[d] // 2]) for d in dims[2:]}
     scale = {d: 180 / math.pi for d in dims if ds[d].attrs.get("units") == "rad"}
     scale[metric] = 100.0 if metric.endswith("_m_s") else 1.0
-    labels = {d: (f"{d} [deg]" if d in scale and d != metric else f"{d} [{ds[d].attrs.get('units', '-')}]") for d in dims}
+    labels = {
+        d: (f"{d} [deg]" if d in scale and d != metric else f"{d} [{ds[d].attrs.get('units', '-')}]") for d in dims
+    }
     if metric.endswith("_m_s"):
         labels[metric] = f"{metric} [cm/s]"
-    ax = heatmap(ds, metric, x=dims[1], y=dims[0], fixed=fixed, scale=scale, labels=labels, optimum=optimum, points=points)
+    ax = heatmap(
+        ds, metric, x=dims[1], y=dims[0], fixed=fixed, scale=scale, labels=labels, optimum=optimum, points=points
+    )
     save_figure(ax.figure, path, dpi=110)
 
 
@@ -451,12 +582,27 @@ def _sweep_plot(
 
 
 def optimize_cmd(
-    param: Annotated[list[str] | None, typer.Option("--param", help="Optimised NAME=LO:HI (default the paper's four Buehler parameters with Fig. 5's bounds).", metavar="NAME=LO:HI")] = None,
-    metric: Annotated[str, typer.Option("--metric", help="Metric to optimise (forward_displacement_m, mean_speed_m_s, heading_change_rad, cost_of_transport, ...).")] = "mean_speed_m_s",
+    param: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--param",
+            help="Optimised NAME=LO:HI (default the paper's four Buehler parameters with Fig. 5's bounds).",
+            metavar="NAME=LO:HI",
+        ),
+    ] = None,
+    metric: Annotated[
+        str,
+        typer.Option(
+            "--metric",
+            help="Metric to optimise (forward_displacement_m, mean_speed_m_s, heading_change_rad, cost_of_transport, ...).",
+        ),
+    ] = "mean_speed_m_s",
     direction: Annotated[str, typer.Option("--direction", help="max or min.")] = "max",
     method: Annotated[str, typer.Option("--method", help="nelder-mead or cma-es.")] = "nelder-mead",
     starts: Annotated[int, typer.Option("--starts", help="Number of starts (multi-start).")] = 1,
-    x0: Annotated[list[str] | None, typer.Option("--x0", help="Start NAME=VALUE (default the centre).", metavar="NAME=VALUE")] = None,
+    x0: Annotated[
+        list[str] | None, typer.Option("--x0", help="Start NAME=VALUE (default the centre).", metavar="NAME=VALUE")
+    ] = None,
     max_evals: Annotated[int, typer.Option("--max-evals", help="Most evaluations per start.")] = 400,
     seed: Annotated[int, typer.Option("--seed", help="Seed (multi-start sample, CMA-ES).")] = 0,
     gait: GaitOption = "rowing",
@@ -465,8 +611,15 @@ def optimize_cmd(
     set_: SetOption = None,
     model: ModelOption = "sc",
     strokes: Annotated[int, typer.Option("--strokes", help="Strokes simulated from rest per evaluation.")] = 10,
-    journal: Annotated[Path | None, typer.Option("--journal", help="JSON-lines file recording every round (resumable).")] = None,
-    sweep: Annotated[Path | None, typer.Option("--sweep", help="A sweep file (.nc/.zarr) to overlay the optimum and the history on (with --plot).")] = None,
+    journal: Annotated[
+        Path | None, typer.Option("--journal", help="JSON-lines file recording every round (resumable).")
+    ] = None,
+    sweep: Annotated[
+        Path | None,
+        typer.Option(
+            "--sweep", help="A sweep file (.nc/.zarr) to overlay the optimum and the history on (with --plot)."
+        ),
+    ] = None,
     plot: PlotOption = None,
     json_out: JsonFlag = False,
 ) -> None:
@@ -483,7 +636,16 @@ def optimize_cmd(
     ev = SwimEvaluator(g, p, targets, model=model, strokes=strokes)
     with progress("optimise", total=None, enabled=not json_out) as advance:
         res = optimize(
-            ev, space, metric, direction=direction, method=method, x0=start, starts=starts, seed=seed, max_evals=max_evals, journal=journal,
+            ev,
+            space,
+            metric,
+            direction=direction,
+            method=method,
+            x0=start,
+            starts=starts,
+            seed=seed,
+            max_evals=max_evals,
+            journal=journal,
             progress=lambda d: advance(0, f"optimise: {d['evals']} evals, best {d['best']:.4g}"),
         )
     d = res.to_dict()
@@ -493,7 +655,9 @@ def optimize_cmd(
             ds = open_dataset(sweep)
             dims = list(ds["status"].dims)
             if not set(dims[:2]) <= set(space.names) and metric in ds:
-                raise ParameterError(f"--sweep {sweep}: its axes {dims} are not optimised parameters {list(space.names)}")
+                raise ParameterError(
+                    f"--sweep {sweep}: its axes {dims} are not optimised parameters {list(space.names)}"
+                )
             pts = [dict(r) for _, r in res.history[list(space.names)].iterrows()]
             _sweep_plot(ds, metric, plot, optimum=res.x, points=pts)
         else:
@@ -515,17 +679,30 @@ def optimize_cmd(
 
 
 def compare_cmd(
-    recording: Annotated[Path, typer.Argument(help="Pose recording of the middle link (CSV, Parquet or a Vicon-style CSV export).")],
+    recording: Annotated[
+        Path, typer.Argument(help="Pose recording of the middle link (CSV, Parquet or a Vicon-style CSV export).")
+    ],
     model: ModelOption = "sc",
     gait: GaitOption = "rowing",
     gait_set: GaitSetOption = None,
     robot: RobotOption = "trident",
     set_: SetOption = None,
-    t0: Annotated[float | None, typer.Option("--t0", help="When the gait started in the recording [s] (default its first sample).")] = None,
-    strokes: Annotated[int | None, typer.Option("--strokes", help="Strokes to compare (default all complete ones).")] = None,
+    t0: Annotated[
+        float | None,
+        typer.Option("--t0", help="When the gait started in the recording [s] (default its first sample)."),
+    ] = None,
+    strokes: Annotated[
+        int | None, typer.Option("--strokes", help="Strokes to compare (default all complete ones).")
+    ] = None,
     skip: Annotated[int, typer.Option("--skip", help="Leave out the first SKIP strokes (start-up).")] = 0,
     max_gap_s: Annotated[float, typer.Option("--max-gap-s", help="Fill gaps and dropouts up to this long [s].")] = 0.1,
-    axis_deg: Annotated[float | None, typer.Option("--axis-deg", help="Forward axis, deg CCW from the middle link at each stroke's start (default: the model's direction of travel).")] = None,
+    axis_deg: Annotated[
+        float | None,
+        typer.Option(
+            "--axis-deg",
+            help="Forward axis, deg CCW from the middle link at each stroke's start (default: the model's direction of travel).",
+        ),
+    ] = None,
     plot: PlotOption = None,
     json_out: JsonFlag = False,
 ) -> None:
@@ -534,10 +711,24 @@ def compare_cmd(
     rec = load_recording(recording)
     g = base_gait(gait, gait_set or [])
     p = base_params(robot, set_ or [])
-    cmp = compare_recording(rec, p, g, model=model, t0=t0, strokes=strokes, skip=skip, max_gap_s=max_gap_s, axis=None if axis_deg is None else math.radians(axis_deg))
+    cmp = compare_recording(
+        rec,
+        p,
+        g,
+        model=model,
+        t0=t0,
+        strokes=strokes,
+        skip=skip,
+        max_gap_s=max_gap_s,
+        axis=None if axis_deg is None else math.radians(axis_deg),
+    )
     d = cmp.to_dict()
     if plot:
-        plot_comparison(cmp, title=f"{recording.name} vs the {model_id(model)} model: speed ratio model/robot {cmp.speed_ratio:.2f}", path=plot)
+        plot_comparison(
+            cmp,
+            title=f"{recording.name} vs the {model_id(model)} model: speed ratio model/robot {cmp.speed_ratio:.2f}",
+            path=plot,
+        )
         d["plot"] = str(plot)
     if json_out:
         emit_json(d)
@@ -547,13 +738,24 @@ def compare_cmd(
         f"{recording}: {rep['n_samples']} samples at {rep['nominal_rate_hz']:.4g} Hz, {rep['n_dropouts']} dropouts, "
         f"{rep['n_gaps']} gaps ({rep['missing_frames']} frames), {rep['filled']} points filled, {rep['unfilled']} left missing"
     )
-    rows = [[c, f.get("fit_percent"), f.get("rmse"), f.get("robot_net_mean"), f.get("model_net_mean"), f.get("unit")] for c, f in cmp.fit.items()]
-    print_table(f"strokes {d['info']['strokes_compared']}: speed ratio model/robot {cmp.speed_ratio:.3g}", ["channel", "fit %", "rmse", "robot net/stroke", "model net/stroke", "unit"], rows)
+    rows = [
+        [c, f.get("fit_percent"), f.get("rmse"), f.get("robot_net_mean"), f.get("model_net_mean"), f.get("unit")]
+        for c, f in cmp.fit.items()
+    ]
+    print_table(
+        f"strokes {d['info']['strokes_compared']}: speed ratio model/robot {cmp.speed_ratio:.3g}",
+        ["channel", "fit %", "rmse", "robot net/stroke", "model net/stroke", "unit"],
+        rows,
+    )
 
 
 def mount(app: typer.Typer) -> None:
     """Add ``trial``, ``sweep``, ``optimize`` and ``compare`` to a Typer app (the swimmer's ``aquarom swimmer``)."""
-    app.add_typer(trial_app, name="trial", help="Hardware-in-the-loop Nelder-Mead in the pool: new, ask, tell, status, export, rehearse.")
+    app.add_typer(
+        trial_app,
+        name="trial",
+        help="Hardware-in-the-loop Nelder-Mead in the pool: new, ask, tell, status, export, rehearse.",
+    )
     app.command("sweep")(sweep_cmd)
     app.command("optimize")(optimize_cmd)
     app.command("compare")(compare_cmd)

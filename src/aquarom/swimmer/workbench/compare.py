@@ -37,7 +37,9 @@ def pose_of(result: Any) -> Recording:
         for c in cands:
             if c in names:
                 return np.asarray(result[c], float)
-        raise ParameterError(f"the swimmer result has no middle-link pose signal among {cands}; signals: {', '.join(names)}")
+        raise ParameterError(
+            f"the swimmer result has no middle-link pose signal among {cands}; signals: {', '.join(names)}"
+        )
 
     return Recording(result.t, pick(_X), pick(_Y), pick(_YAW), source=f"model {result.info.get('model', '')}".strip())
 

@@ -81,6 +81,7 @@ class Target:
                 shown = f"{v / self.scale:g}" + (" deg" if self.scale != 1 else "")
                 raise ParameterError(f"{what} {self.given}: value {shown} is invalid ({exc})") from None
 
+
 #: the swimmer's fluid models, by their short name (``model=`` of the swimmer's functions)
 MODELS = ("sc", "pf")
 
@@ -116,7 +117,16 @@ def metric_unit(name: str) -> str:
         return sw.METRIC_UNITS[name]
     if name == AXIS_METRIC:
         return "m/s"
-    for suffix, unit in (("_m_s", "m/s"), ("_rad_s", "rad/s"), ("_n_m", "N m"), ("_rad", "rad"), ("_m", "m"), ("_w", "W"), ("_j", "J"), ("_s", "s")):
+    for suffix, unit in (
+        ("_m_s", "m/s"),
+        ("_rad_s", "rad/s"),
+        ("_n_m", "N m"),
+        ("_rad", "rad"),
+        ("_m", "m"),
+        ("_w", "W"),
+        ("_j", "J"),
+        ("_s", "s"),
+    ):
         if name.endswith(suffix):
             return unit
     return "-"
@@ -138,7 +148,9 @@ def simulate(
     params: Any, gait: Any, *, model: str = "sc", strokes: int = 10, solver: Dopri5 | None = None, **options: Any
 ) -> Any:
     """``aquarom.swimmer.simulate`` with a solver options object (default :class:`~aquarom.integrate.Dopri5`)."""
-    return sw.simulate(params, gait, model=short_model(model), strokes=int(strokes), **_solver_kwargs(solver or Dopri5()), **options)
+    return sw.simulate(
+        params, gait, model=short_model(model), strokes=int(strokes), **_solver_kwargs(solver or Dopri5()), **options
+    )
 
 
 def simulate_batch(
@@ -153,7 +165,13 @@ def simulate_batch(
 ) -> Any:
     """``aquarom.swimmer.simulate_batch`` with a solver options object (default :class:`~aquarom.integrate.Dopri5`)."""
     return sw.simulate_batch(
-        params, list(gaits), model=short_model(model), strokes=int(strokes), threads=threads, **_solver_kwargs(solver or Dopri5()), **options
+        params,
+        list(gaits),
+        model=short_model(model),
+        strokes=int(strokes),
+        threads=threads,
+        **_solver_kwargs(solver or Dopri5()),
+        **options,
     )
 
 
@@ -221,10 +239,14 @@ class SwimEvaluator:
         if int(self.strokes) < 1:
             raise ParameterError(f"strokes = {self.strokes} must be >= 1")
         if not isinstance(self.solver, Dopri5):
-            raise ParameterError(f"solver = {self.solver!r} must be an aquarom.integrate.Dopri5 (the swimmer's compiled integrator)")
+            raise ParameterError(
+                f"solver = {self.solver!r} must be an aquarom.integrate.Dopri5 (the swimmer's compiled integrator)"
+            )
         loose = {k: v for k, v in self.options.items() if k in _SOLVER_KEYWORDS}
         if loose:
-            deprecated(f"SwimEvaluator(options={{{', '.join(map(repr, loose))}: ...}})", "SwimEvaluator(solver=Dopri5(...))")
+            deprecated(
+                f"SwimEvaluator(options={{{', '.join(map(repr, loose))}: ...}})", "SwimEvaluator(solver=Dopri5(...))"
+            )
             object.__setattr__(self, "solver", self.solver.replace(**loose))
             object.__setattr__(self, "options", {k: v for k, v in self.options.items() if k not in loose})
 
@@ -283,8 +305,13 @@ class SwimEvaluator:
         for key, items in groups.items():
             idx = np.asarray([i for i, _ in items])
             res = simulate_batch(
-                param_objs[key], [g for _, g in items], model=short, strokes=int(self.strokes), threads=self.threads,
-                solver=self.solver, **dict(self.options),
+                param_objs[key],
+                [g for _, g in items],
+                model=short,
+                strokes=int(self.strokes),
+                threads=self.threads,
+                solver=self.solver,
+                **dict(self.options),
             )
             for k, v in dict(res.metrics).items():
                 metrics_out.setdefault(k, np.full(n, np.nan))[idx] = np.asarray(v, float).reshape(-1)

@@ -58,9 +58,15 @@ __all__ = [
 RECORDING_SCHEMA = TableSchema(
     name="middle-link pose recording",
     columns=(
-        Column("time_s", "s", "time since the start of the recording (strictly increasing)", aliases=("time", "t", "Time")),
-        Column("x_m", "m", "x of the middle link's centre, pool frame; empty/NaN = dropout", allow_nan=True, aliases=("x",)),
-        Column("y_m", "m", "y of the middle link's centre, pool frame; empty/NaN = dropout", allow_nan=True, aliases=("y",)),
+        Column(
+            "time_s", "s", "time since the start of the recording (strictly increasing)", aliases=("time", "t", "Time")
+        ),
+        Column(
+            "x_m", "m", "x of the middle link's centre, pool frame; empty/NaN = dropout", allow_nan=True, aliases=("x",)
+        ),
+        Column(
+            "y_m", "m", "y of the middle link's centre, pool frame; empty/NaN = dropout", allow_nan=True, aliases=("y",)
+        ),
         Column(
             "yaw_deg",
             "deg",
@@ -273,11 +279,15 @@ def read_vicon(path: str | Path, *, subject: str | None = None) -> Any:
     with open(p, encoding="utf-8-sig") as fh:
         lines = [ln.rstrip("\n").rstrip("\r") for ln in fh]
     if len(lines) < 6:
-        raise DataFormatError(f"{p}: a Vicon-style export needs a section line, the rate, a subject line, a header and a units row")
+        raise DataFormatError(
+            f"{p}: a Vicon-style export needs a section line, the rate, a subject line, a header and a units row"
+        )
     try:
         rate = float(lines[1].split(",")[0])
     except ValueError:
-        raise DataFormatError(f"{p}: line 2 of a Vicon-style export must be the frame rate in Hz, got {lines[1]!r}") from None
+        raise DataFormatError(
+            f"{p}: line 2 of a Vicon-style export must be the frame rate in Hz, got {lines[1]!r}"
+        ) from None
     if not rate > 0:
         raise DataFormatError(f"{p}: frame rate {rate} Hz must be positive")
     header = [h.strip() for h in lines[3].split(",")]
@@ -286,7 +296,9 @@ def read_vicon(path: str | Path, *, subject: str | None = None) -> Any:
     need = ["Frame", "TX", "TY", "RZ"]
     missing = [c for c in need if c not in header]
     if missing:
-        raise DataFormatError(f"{p}: Vicon-style export is missing column(s) {', '.join(missing)}; header: {', '.join(header)}")
+        raise DataFormatError(
+            f"{p}: Vicon-style export is missing column(s) {', '.join(missing)}; header: {', '.join(header)}"
+        )
     body = "\n".join(lines[5:])
     df = pd.read_csv(StringIO(body), header=None, names=header, usecols=range(len(header)), skip_blank_lines=True)
     scale = {"mm": 1e-3, "m": 1.0, "cm": 1e-2}
@@ -300,14 +312,18 @@ def read_vicon(path: str | Path, *, subject: str | None = None) -> Any:
     if not np.all(np.isfinite(frame)):
         row = int(np.nonzero(~np.isfinite(frame))[0][0])
         raise DataFormatError(f"{p}: column 'Frame' has a non-numeric value at data row {row + 1}")
-    sub = np.asarray(pd.to_numeric(df["Sub Frame"], errors="coerce").fillna(0), dtype=float) if "Sub Frame" in df else 0.0
+    sub = (
+        np.asarray(pd.to_numeric(df["Sub Frame"], errors="coerce").fillna(0), dtype=float) if "Sub Frame" in df else 0.0
+    )
 
     def num(col: str) -> np.ndarray:
         v = pd.to_numeric(df[col], errors="coerce")
         bad = v.isna() & df[col].notna() & (df[col].astype(str).str.strip() != "")
         if bad.any():
             row = int(np.nonzero(bad.to_numpy())[0][0])
-            raise DataFormatError(f"{p}: column {col!r} has a non-numeric value {df[col].iloc[row]!r} at data row {row + 1}")
+            raise DataFormatError(
+                f"{p}: column {col!r} has a non-numeric value {df[col].iloc[row]!r} at data row {row + 1}"
+            )
         return np.asarray(v, dtype=float)
 
     out = pd.DataFrame(
@@ -417,7 +433,16 @@ class StrokeSet:
     def select(self, strokes: Sequence[int] | np.ndarray) -> StrokeSet:
         keep = np.isin(self.index, np.asarray(list(strokes), int))
         return StrokeSet(
-            self.period, self.t0, self.phase, self.index[keep], self.forward[keep], self.lateral[keep], self.yaw[keep], self.excluded, self.source, self.axis
+            self.period,
+            self.t0,
+            self.phase,
+            self.index[keep],
+            self.forward[keep],
+            self.lateral[keep],
+            self.yaw[keep],
+            self.excluded,
+            self.source,
+            self.axis,
         )
 
     def travel_direction(self) -> float:
@@ -449,7 +474,10 @@ class StrokeSet:
                 "axis_deg": math.degrees(self.axis),
                 "travel_direction_deg": math.degrees(self.travel_direction()) if self.n else None,
                 "mean_speed_m_s": self.mean_speed(),
-                "net_forward_per_stroke_m": {"mean": float(np.mean(self.net_forward)) if self.n else None, "std": float(np.std(self.net_forward, ddof=1)) if self.n > 1 else None},
+                "net_forward_per_stroke_m": {
+                    "mean": float(np.mean(self.net_forward)) if self.n else None,
+                    "std": float(np.std(self.net_forward, ddof=1)) if self.n > 1 else None,
+                },
                 "yaw_change_per_stroke_deg": {
                     "mean": float(np.degrees(np.mean(self.yaw_change))) if self.n else None,
                     "std": float(np.degrees(np.std(self.yaw_change, ddof=1))) if self.n > 1 else None,
@@ -492,7 +520,9 @@ def segment_strokes(
         if n_strokes < 1:
             raise ParameterError(f"n_strokes = {n_strokes} must be >= 1")
         if n_strokes > complete:
-            raise ParameterError(f"n_strokes = {n_strokes} but the recording holds {complete} complete stroke(s) of {period:g} s after t0 = {t0:g} s")
+            raise ParameterError(
+                f"n_strokes = {n_strokes} but the recording holds {complete} complete stroke(s) of {period:g} s after t0 = {t0:g} s"
+            )
         complete = n_strokes
     if complete < 1:
         raise DataFormatError(f"{rec.source or 'recording'}: no complete stroke of {period:g} s after t0 = {t0:g} s")
@@ -519,8 +549,21 @@ def segment_strokes(
         lat.append(-s * dx + c * dy)
         yw.append(ws - ws[0])
     if not keep:
-        raise DataFormatError(f"{rec.source or 'recording'}: every stroke has missing samples ({len(excluded)} excluded)")
-    return StrokeSet(float(period), t0, phase, np.asarray(keep, int), np.asarray(fw), np.asarray(lat), np.asarray(yw), tuple(excluded), rec.source, float(axis))
+        raise DataFormatError(
+            f"{rec.source or 'recording'}: every stroke has missing samples ({len(excluded)} excluded)"
+        )
+    return StrokeSet(
+        float(period),
+        t0,
+        phase,
+        np.asarray(keep, int),
+        np.asarray(fw),
+        np.asarray(lat),
+        np.asarray(yw),
+        tuple(excluded),
+        rec.source,
+        float(axis),
+    )
 
 
 # -- comparison ------------------------------------------------------------------------------------
@@ -578,7 +621,9 @@ def compare_strokes(robot: StrokeSet, model: StrokeSet, info: Mapping[str, Any] 
         raise ParameterError("robot and model strokes must use the same forward axis")
     common = np.intersect1d(robot.index, model.index)
     if common.size == 0:
-        raise ParameterError(f"robot strokes {robot.index.tolist()} and model strokes {model.index.tolist()} have none in common")
+        raise ParameterError(
+            f"robot strokes {robot.index.tolist()} and model strokes {model.index.tolist()} have none in common"
+        )
     r, m = robot.select(common), model.select(common)
     fit: dict[str, dict[str, Any]] = {}
     for c in CHANNELS:

@@ -138,7 +138,9 @@ def paper_space() -> Space:
     return Space.from_bounds(PAPER_SPACE, units={"theta_offset": "rad", "theta_max": "rad", "period": "s", "duty": "-"})
 
 
-def parse_bounds(specs: Sequence[str], gait: Params, params: Params, *, what: str = "--param") -> tuple[Space, tuple[Target, ...]]:
+def parse_bounds(
+    specs: Sequence[str], gait: Params, params: Params, *, what: str = "--param"
+) -> tuple[Space, tuple[Target, ...]]:
     """``["theta_max_deg=0:90", "period=0.25:5"]`` -> (Space, targets)."""
     names, lo, hi, units, targets = [], [], [], [], []
     for s in specs:

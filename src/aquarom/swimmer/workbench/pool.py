@@ -51,7 +51,9 @@ def travel_axis(params: Any, gait: Any, model: str, duration_s: float, solver: D
     strokes = int(math.ceil(duration_s / gait.period - 1e-9))
     res = simulate(params, gait, model=model, strokes=strokes, solver=solver)
     if getattr(res, "status", "success") != "success":
-        raise ParameterError(f"cannot find the direction of travel: the reference gait's simulation failed ({res.message})")
+        raise ParameterError(
+            f"cannot find the direction of travel: the reference gait's simulation failed ({res.message})"
+        )
     rec = pose_of(res)
     x = np.interp(duration_s, rec.t, rec.x) - rec.x[0]
     y = np.interp(duration_s, rec.t, rec.y) - rec.y[0]
@@ -120,7 +122,9 @@ class SimulatedPool:
         res = simulate(params, gait, model=self.model, strokes=strokes, solver=self.solver, **dict(self.options))
         if getattr(res, "status", "success") != "success":
             why = getattr(res, "reason", None)
-            return _failed(why if isinstance(why, Reason) else Reason.MODEL_ERROR, str(getattr(res, "message", "")), self.model)
+            return _failed(
+                why if isinstance(why, Reason) else Reason.MODEL_ERROR, str(getattr(res, "message", "")), self.model
+            )
         d = forward_displacement_at(res, self.duration_s, axis)
         rng = np.random.default_rng([int(self.seed), int(trial)])
         noise = float(rng.normal(0.0, self.noise_m)) if self.noise_m > 0 else 0.0

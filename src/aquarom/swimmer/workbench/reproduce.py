@@ -114,7 +114,14 @@ def _sweep(ctx: Context, name: str, axes: dict[str, np.ndarray], fixed: dict[str
         targets = tuple(resolve(k, gait, params) for k in axes)
         grid = Grid(tuple(Axis(k, v, t.unit, t.spec.doc) for (k, v), t in zip(axes.items(), targets)))
         ev = SwimEvaluator(gait, params, targets, model="sc", strokes=STROKES, threads=1, axis=axis)
-        sweep = Sweep(grid, evaluate=ev, metrics=[METRIC, MAG], metric_units={METRIC: "m/s", MAG: "m/s"}, inputs={**ev.describe(), "axis_rad": axis}, chunk_size=200)
+        sweep = Sweep(
+            grid,
+            evaluate=ev,
+            metrics=[METRIC, MAG],
+            metric_units={METRIC: "m/s", MAG: "m/s"},
+            inputs={**ev.describe(), "axis_rad": axis},
+            chunk_size=200,
+        )
         t0 = time.perf_counter()
         ds = sweep.run(executor="threads")
         return _SweepResult(ds, time.perf_counter() - t0)
@@ -125,7 +132,9 @@ def _sweep(ctx: Context, name: str, axes: dict[str, np.ndarray], fixed: dict[str
 def _timing(ctx: Context) -> _SweepResult:
     n = _grid_n(ctx)
     return _sweep(
-        ctx, "timing", {"period": np.linspace(0.25, 5.0, n), "duty": np.linspace(0.15, 0.85, n)},
+        ctx,
+        "timing",
+        {"period": np.linspace(0.25, 5.0, n), "duty": np.linspace(0.15, 0.85, n)},
         {"theta_offset": HW["theta_offset"], "theta_max": HW["theta_max"]},
     )
 
@@ -133,7 +142,9 @@ def _timing(ctx: Context) -> _SweepResult:
 def _angles(ctx: Context) -> _SweepResult:
     n = _grid_n(ctx)
     return _sweep(
-        ctx, "angle", {"theta_offset": np.linspace(0.0, math.pi / 2, n), "theta_max": np.linspace(0.0, math.pi / 2, n)},
+        ctx,
+        "angle",
+        {"theta_offset": np.linspace(0.0, math.pi / 2, n), "theta_max": np.linspace(0.0, math.pi / 2, n)},
         {"period": HW["period"], "duty": HW["duty"]},
     )
 
@@ -151,8 +162,18 @@ def _optimum(ctx: Context) -> _Optimum:
         targets = tuple(resolve(k, gait, params) for k in space.names)
         ev = SwimEvaluator(gait, params, targets, model="sc", strokes=STROKES, axis=_axis(ctx))
         opt = optimize(
-            ev, space, METRIC, direction="max", method="nelder-mead", x0=HW, starts=4 if ctx.quick else 12, seed=1,
-            max_evals=300 if ctx.quick else 600, step=0.1, xatol=2e-3, fatol=1e-6,
+            ev,
+            space,
+            METRIC,
+            direction="max",
+            method="nelder-mead",
+            x0=HW,
+            starts=4 if ctx.quick else 12,
+            seed=1,
+            max_evals=300 if ctx.quick else 600,
+            step=0.1,
+            xatol=2e-3,
+            fatol=1e-6,
         )
         at_hw = ev({k: np.array([v]) for k, v in HW.items()})
         return _Optimum(opt, float(at_hw.metrics[METRIC][0]))
@@ -217,9 +238,13 @@ def timing_region(ctx: Context) -> Claim:
         ),
         note=f"{why} The hardware optimum is faster than {100 * (1 - r['pct']):.1f} % of the grid.",
         details={
-            "speed_at_hw_optimum_m_s": r["v"], "band": r["band"], "fraction_of_grid_faster": r["pct"],
-            "band_by_speed_magnitude": r["band_mag"], "quintile_edges_m_s": _q_edges(timing),
-            "failed_points": int(timing.attrs["n_failed"]), "grid": [n, n],
+            "speed_at_hw_optimum_m_s": r["v"],
+            "band": r["band"],
+            "fraction_of_grid_faster": r["pct"],
+            "band_by_speed_magnitude": r["band_mag"],
+            "quintile_edges_m_s": _q_edges(timing),
+            "failed_points": int(timing.attrs["n_failed"]),
+            "grid": [n, n],
         },
     )
 
@@ -244,9 +269,13 @@ def angle_region(ctx: Context) -> Claim:
         ),
         note=f"{why} The hardware optimum is faster than {100 * (1 - r['pct']):.1f} % of the grid.",
         details={
-            "speed_at_hw_optimum_m_s": r["v"], "band": r["band"], "fraction_of_grid_faster": r["pct"],
-            "band_by_speed_magnitude": r["band_mag"], "quintile_edges_m_s": _q_edges(angles),
-            "failed_points": int(angles.attrs["n_failed"]), "grid": [n, n],
+            "speed_at_hw_optimum_m_s": r["v"],
+            "band": r["band"],
+            "fraction_of_grid_faster": r["pct"],
+            "band_by_speed_magnitude": r["band_mag"],
+            "quintile_edges_m_s": _q_edges(angles),
+            "failed_points": int(angles.attrs["n_failed"]),
+            "grid": [n, n],
         },
     )
 
@@ -267,8 +296,22 @@ def near_model_optimum(ctx: Context) -> Claim:
         ["", "theta_O [deg]", "theta_max [deg]", "period [s]", "duty [%]", "model speed [cm/s]"],
         [
             ["hardware optimum (paper)", 9.0, 39.0, 1.38, 22.0, round(100 * v_hw, 4)],
-            ["SC model optimum (ours)", round(math.degrees(opt.x["theta_offset"]), 2), round(math.degrees(opt.x["theta_max"]), 2), round(opt.x["period"], 3), round(100 * opt.x["duty"], 2), round(100 * v_opt, 4)],
-            ["difference", round(dist["theta_offset_deg"], 2), round(dist["theta_max_deg"], 2), round(dist["period_s"], 3), round(100 * dist["duty"], 2), round(100 * (v_opt - v_hw), 4)],
+            [
+                "SC model optimum (ours)",
+                round(math.degrees(opt.x["theta_offset"]), 2),
+                round(math.degrees(opt.x["theta_max"]), 2),
+                round(opt.x["period"], 3),
+                round(100 * opt.x["duty"], 2),
+                round(100 * v_opt, 4),
+            ],
+            [
+                "difference",
+                round(dist["theta_offset_deg"], 2),
+                round(dist["theta_max_deg"], 2),
+                round(dist["period_s"], 3),
+                round(100 * dist["duty"], 2),
+                round(100 * (v_opt - v_hw), 4),
+            ],
         ],
     )
     frac = v_hw / v_opt if v_opt > 0 else math.nan
@@ -289,8 +332,12 @@ def near_model_optimum(ctx: Context) -> Claim:
             f"at {100 * v_opt:.3g} cm/s; at the hardware optimum the model swims {100 * v_hw:.3g} cm/s ({100 * frac:.3g} % of it)"
         ),
         details={
-            "model_optimum": opt.x, "model_optimum_speed_m_s": v_opt, "hardware_optimum_model_speed_m_s": v_hw,
-            "difference": dist, "evaluations": opt.n_evals, "starts": len(opt.starts),
+            "model_optimum": opt.x,
+            "model_optimum_speed_m_s": v_opt,
+            "hardware_optimum_model_speed_m_s": v_hw,
+            "difference": dist,
+            "evaluations": opt.n_evals,
+            "starts": len(opt.starts),
             "failed_evaluations": opt.failures(),
         },
     )
@@ -313,7 +360,17 @@ def _rehearsal(ctx: Context) -> _Rehearsal:
         ctx.step("hardware-in-the-loop rehearsal (simulated pool)")
         gait, params, space = base_gait("rowing"), base_params("trident"), paper_space()
         with tempfile.TemporaryDirectory() as d:
-            st = TrialStore.create(Path(d) / "pool.db", space, objective="forward_displacement_m", objective_unit="m", direction="max", step=0.25, xatol=0.02, fatol=0.01, max_trials=60)
+            st = TrialStore.create(
+                Path(d) / "pool.db",
+                space,
+                objective="forward_displacement_m",
+                objective_unit="m",
+                direction="max",
+                step=0.25,
+                xatol=0.02,
+                fatol=0.01,
+                max_trials=60,
+            )
             d_hw = abs(_optimum(ctx).v_hw) * 20.0
             noise = 0.05 * d_hw if d_hw > 0 else 0.01
             pool = SimulatedPool(gait=gait, params=params, model="sc", noise_m=noise, seed=7)
@@ -343,7 +400,8 @@ def section_material(ctx: Context) -> None:
         per_robot[rname] = float(r.metrics[MAG]) if r.ok else math.nan
     ctx.add_note(
         f"Model speed at the hardware optimum: {100 * v_hw:.3g} cm/s along its direction of travel, {v_hw / HW_SPEED:.3g} x the robot's "
-        f"2.5 cm/s (robot presets, speed magnitude: " + ", ".join(f"{k}: {100 * v:.3g} cm/s" for k, v in per_robot.items())
+        f"2.5 cm/s (robot presets, speed magnitude: "
+        + ", ".join(f"{k}: {100 * v:.3g} cm/s" for k, v in per_robot.items())
         + "). The paper's 'SC over-predicts by 2.2-6.5 times' is the swimmer family's claim trident.sc.rowing.speed_vs_robot "
         "(same gait: Table I's default is the hardware optimum), not repeated here."
     )
@@ -365,17 +423,56 @@ def section_material(ctx: Context) -> None:
     band_a = _region(angles.ds, "theta_offset", "theta_max")["band"]
     fig, axes = subplots(1, 2, figsize=(12, 4.6))
     deg = 180 / math.pi
-    heatmap(timing.ds, METRIC, x="period", y="duty", ax=axes[0], scale={METRIC: 100.0, "duty": 100.0}, labels={METRIC: "speed along the optimum's travel [cm/s]", "duty": "duty [%]", "period": "period [s]"},
-            optimum=HW, optimum_label="hardware optimum", points=pts, points_label="rehearsal trials",
-            extra_markers=[{"x": opt.x["period"], "y": opt.x["duty"], "marker": "P", "color": "w", "label": "SC optimum (4-D)"}],
-            title=f"timing sweep (theta_O 9, theta_max 39 deg); band {band_t}")
-    heatmap(angles.ds, METRIC, x="theta_offset", y="theta_max", ax=axes[1], scale={METRIC: 100.0, "theta_offset": deg, "theta_max": deg},
-            labels={METRIC: "speed along the optimum's travel [cm/s]", "theta_offset": "theta_O [deg]", "theta_max": "theta_max [deg]"},
-            optimum=HW, optimum_label="hardware optimum", points=pts, points_label="rehearsal trials",
-            extra_markers=[{"x": opt.x["theta_offset"], "y": opt.x["theta_max"], "marker": "P", "color": "w", "label": "SC optimum (4-D)"}],
-            title=f"angle sweep (period 1.38 s, duty 22 %); band {band_a}")
+    heatmap(
+        timing.ds,
+        METRIC,
+        x="period",
+        y="duty",
+        ax=axes[0],
+        scale={METRIC: 100.0, "duty": 100.0},
+        labels={METRIC: "speed along the optimum's travel [cm/s]", "duty": "duty [%]", "period": "period [s]"},
+        optimum=HW,
+        optimum_label="hardware optimum",
+        points=pts,
+        points_label="rehearsal trials",
+        extra_markers=[
+            {"x": opt.x["period"], "y": opt.x["duty"], "marker": "P", "color": "w", "label": "SC optimum (4-D)"}
+        ],
+        title=f"timing sweep (theta_O 9, theta_max 39 deg); band {band_t}",
+    )
+    heatmap(
+        angles.ds,
+        METRIC,
+        x="theta_offset",
+        y="theta_max",
+        ax=axes[1],
+        scale={METRIC: 100.0, "theta_offset": deg, "theta_max": deg},
+        labels={
+            METRIC: "speed along the optimum's travel [cm/s]",
+            "theta_offset": "theta_O [deg]",
+            "theta_max": "theta_max [deg]",
+        },
+        optimum=HW,
+        optimum_label="hardware optimum",
+        points=pts,
+        points_label="rehearsal trials",
+        extra_markers=[
+            {
+                "x": opt.x["theta_offset"],
+                "y": opt.x["theta_max"],
+                "marker": "P",
+                "color": "w",
+                "label": "SC optimum (4-D)",
+            }
+        ],
+        title=f"angle sweep (period 1.38 s, duty 22 %); band {band_a}",
+    )
     n_failed_t, n_failed_a = int(timing.ds.attrs["n_failed"]), int(angles.ds.attrs["n_failed"])
-    ctx.add_figure(fig, "trident_workbench_fig5", f"Fig. 5 reproduced: SC mean speed over 10 strokes from rest ({n}x{n} each); failed points drawn as failed (timing {n_failed_t}, angles {n_failed_a}); star: hardware optimum; plus: the SC model's 4-D optimum; dots: simulated-pool trials.")
+    ctx.add_figure(
+        fig,
+        "trident_workbench_fig5",
+        f"Fig. 5 reproduced: SC mean speed over 10 strokes from rest ({n}x{n} each); failed points drawn as failed (timing {n_failed_t}, angles {n_failed_a}); star: hardware optimum; plus: the SC model's 4-D optimum; dots: simulated-pool trials.",
+    )
     fig2, ax2 = subplots(figsize=(6, 3.5))
     opt.plot_convergence(ax=ax2, title="SC model optimum: multi-start Nelder-Mead")
     ctx.add_figure(fig2, "trident_workbench_convergence", "Convergence of the model-based optimisation (all starts).")

@@ -248,9 +248,12 @@ def saturation_command(model: AxisModel) -> float | None:
     else:
         from scipy.optimize import brentq
 
-        g = lambda th: (
-            f.k1 * ((1 - f.thrust_fraction) * math.sin(th) * math.cos(th) + f.thrust_fraction * math.sin(th)) - f.t_sat
-        )  # noqa: E731
+        def g(th: float) -> float:
+            return (
+                f.k1 * ((1 - f.thrust_fraction) * math.sin(th) * math.cos(th) + f.thrust_fraction * math.sin(th))
+                - f.t_sat
+            )
+
         if g(model.surface_angle_max - f.dead_band) <= 0:
             return None
         theta = float(cast(Any, brentq)(g, 0.0, model.surface_angle_max - f.dead_band)) + f.dead_band

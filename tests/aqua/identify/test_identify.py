@@ -12,7 +12,7 @@ from aquarom.aqua.params import preset
 from aquarom.aqua.synth import ImuNoise
 from aquarom.errors import ParameterError
 
-from .conftest import make_experiment
+from ..conftest import make_experiment
 
 TRUE = ("c1", "k1", "k2", "t_sat")
 

@@ -175,6 +175,23 @@ def test_cli_worker_killed_mid_sweep(cluster, cli_ref, tmp_path):
     assert_same(xr.load_dataset(out), cli_ref)
 
 
+def test_api_worker_joining_mid_sweep_gets_chunks(local_ref, tmp_path):
+    with ProcessCluster(1, timeout=60) as cluster, distributed.Client(cluster.address, timeout="30s") as client:
+        ex = DaskExecutor(client=client, refresh_s=0.0)
+        assert ex.max_inflight == 2
+
+        def on(pr) -> None:
+            if pr.done > pr.resumed and len(cluster.workers) == 1:
+                cluster.add_worker("late")
+                client.wait_for_workers(2, timeout=60)
+
+        with distributed.get_task_stream(client) as ts:
+            ds = api_sweep().run(tmp_path / "s", executor=ex, progress=on)
+        assert ex.max_inflight == 4 and ex.describe()["workers"] == 2  # the executor followed the cluster
+        assert len({t["worker"] for t in ts.data}) == 2  # and the late worker ran chunks
+    assert_same(ds, local_ref)
+
+
 # -- (c) local <-> cluster resumption --------------------------------------------------------------------
 
 

@@ -29,6 +29,7 @@ import multiprocessing
 import os
 import pickle
 import signal
+import time
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
@@ -185,15 +186,29 @@ class DaskExecutor(Executor):
     client:
         An existing ``distributed.Client`` (e.g. of a ``LocalCluster``); not closed by :meth:`close`.
     max_inflight:
-        Most chunks submitted at once (default 2 x the cluster's threads).
+        Most chunks submitted at once (default 2 x the cluster's threads, followed as workers come
+        and go: re-read from the scheduler at most every ``refresh_s`` seconds while chunks finish).
     timeout:
         Seconds to wait for the scheduler.
+    refresh_s:
+        Least interval [s] between two looks at the cluster's thread count (default 0.5).
+
+    Workers may join or leave mid-sweep: a joining worker gets chunks (the number in flight grows
+    with the cluster), and the chunks a lost worker held are run again elsewhere by the scheduler.
+    A cluster with no worker left keeps the sweep waiting until one joins (Ctrl-C keeps what is
+    stored). Workers never write files: results come back to the client, which stores them.
     """
 
     name = "dask"
 
     def __init__(
-        self, address: str | None = None, *, client: Any = None, max_inflight: int | None = None, timeout: float = 10.0
+        self,
+        address: str | None = None,
+        *,
+        client: Any = None,
+        max_inflight: int | None = None,
+        timeout: float = 10.0,
+        refresh_s: float = 0.5,
     ) -> None:
         try:
             import distributed
@@ -211,12 +226,27 @@ class DaskExecutor(Executor):
                 raise ParameterError(f"cannot connect to the Dask scheduler {address!r}: {exc}") from exc
         self.client = client
         self.address = address or getattr(client.scheduler, "address", "?")
-        try:
-            threads = sum(client.nthreads().values())
-        except Exception:  # pragma: no cover
-            threads = 1
-        self.workers = max(1, int(threads))
-        self.max_inflight = int(max_inflight or 2 * self.workers)
+        self._fixed_inflight = max_inflight is not None
+        self.refresh_s = float(refresh_s)
+        self._looked = float("-inf")
+        self.workers = 1
+        self.max_inflight = int(max_inflight or 2)
+        self._inflight()
+
+    def _inflight(self) -> int:
+        """How many chunks may be out now: ``max_inflight`` as given, else 2 x the cluster's threads now."""
+        now = time.monotonic()
+        if now - self._looked >= self.refresh_s and self.client is not None:
+            self._looked = now
+            try:
+                threads = int(sum(self.client.nthreads().values()))
+            except Exception:  # pragma: no cover - a scheduler gone away: keep the last count
+                threads = 0
+            if threads > 0:  # no worker now: keep the last count (the chunks wait for one to join)
+                self.workers = threads
+                if not self._fixed_inflight:
+                    self.max_inflight = 2 * threads
+        return self.max_inflight
 
     def describe(self) -> dict[str, Any]:
         """The executor, its threads and the scheduler's address."""
@@ -237,13 +267,17 @@ class DaskExecutor(Executor):
                 fut = client.submit(fn, item, pure=False)
                 pending[fut.key] = (fut, item)
                 ac.add(fut)
-                if len(pending) >= self.max_inflight:
+                if len(pending) >= self._inflight():
                     break
+            exhausted = False
             for fut in ac:
                 _, item = pending.pop(fut.key)
                 result = fut.result()
-                nxt = next(it, _END)
-                if nxt is not _END:
+                while not exhausted and len(pending) < self._inflight():  # top up: workers may have joined
+                    nxt = next(it, _END)
+                    if nxt is _END:
+                        exhausted = True
+                        break
                     nf = client.submit(fn, nxt, pure=False)
                     pending[nf.key] = (nf, nxt)
                     ac.add(nf)

@@ -14,7 +14,7 @@ warm-up sweep per cluster (each worker process loads the compiled kernels from n
 its first chunk). Targets from the issue on the 2-core machine: ``x2/x1 >= 1.7`` and
 ``x2/threads >= 0.85``.
 
-Usage: python benchmarks/sweep_dask.py [--n 40] [--strokes 10] [--chunk-size 50] [--repeats 3]
+Usage: python benchmarks/sweep_dask.py [--n 40] [--strokes 10] [--chunk-size 100] [--repeats 3]
 (run with the library on PYTHONPATH; the workers get the same PYTHONPATH).
 """
 
@@ -74,7 +74,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=40, help="grid points per axis")
     ap.add_argument("--strokes", type=int, default=10)
-    ap.add_argument("--chunk-size", type=int, default=50)
+    ap.add_argument("--chunk-size", type=int, default=100, help="points per chunk (16 chunks at 40 x 40)")
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
     cores = os.cpu_count() or 1

@@ -11,7 +11,9 @@ Every run writes its chunks to a fresh temporary store, as the CLI does. Each co
 timed ``--repeats`` times and the median is reported (points/s, and the speed-ups ``x2/x1`` and
 ``x2/threads``). Excluded and stated: starting the cluster, connecting the client, and one small
 warm-up sweep per cluster (each worker process loads the compiled kernels from numba's cache on
-its first chunk). Targets from the issue on the 2-core machine: ``x2/x1 >= 1.7`` and
+its first chunk). Also printed: how much of the time each slot (thread or worker) had a chunk in
+progress, and the chunks' summed wall time (against the workers' CPU seconds it shows how much of
+a core each got: the machine is shared). Targets from the issue on the 2-core machine: ``x2/x1 >= 1.7`` and
 ``x2/threads >= 0.85``.
 
 Usage: python benchmarks/sweep_dask.py [--n 40] [--strokes 10] [--chunk-size 100] [--repeats 3]
@@ -21,7 +23,9 @@ Usage: python benchmarks/sweep_dask.py [--n 40] [--strokes 10] [--chunk-size 100
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -85,19 +89,35 @@ def main() -> None:
     print(f"       ({n_chunks} chunks), {args.repeats} repeats, median; {cores} cores; {uptime()}")
     make_sweep(2, args.strokes, 2).run(executor="serial")  # compile / load numba's cache in this process
 
+    chunk_s: list[float] = []  # per run: seconds the chunks took inside the workers, summed
+
     def run_with(executor: Any) -> Any:
         with tempfile.TemporaryDirectory() as d:
-            return sweep.run(Path(d) / "s", executor=executor)
+            ds = sweep.run(Path(d) / "s", executor=executor)
+        chunk_s.append(float(json.loads(ds.attrs["run_json"])["evaluator_s"]))
+        return ds
 
-    def report(name: str, med: float, times: list[float], cpu: str) -> None:
+    def report(name: str, med: float, times: list[float], cpu: str, slots: int) -> None:
+        busy = statistics.median(chunk_s) / (slots * med)
         print(f"{name:<28}: {n_points / med:6.0f} points/s  median {med:.3f} s of {[round(t, 3) for t in times]}")
         print(f"{'':<28}  CPU per run: {cpu}; load {os.getloadavg()[0]:.2f}")
+        print(
+            f"{'':<28}  chunks in progress {busy:.0%} of the time per slot; chunk wall time, summed "
+            f"{statistics.median(chunk_s):.2f} s"
+        )
+        chunk_s.clear()
 
     results: dict[str, float] = {}
     c0 = time.process_time()
     med, times, _ = timed(lambda: run_with(ThreadExecutor(cores)), args.repeats)
     results["threads"] = med
-    report(f"threads ({cores} threads)", med, times, f"this process {(time.process_time() - c0) / args.repeats:.2f} s")
+    report(
+        f"threads ({cores} threads)",
+        med,
+        times,
+        f"this process {(time.process_time() - c0) / args.repeats:.2f} s",
+        cores,
+    )
     for k in (1, 2):
         with ProcessCluster(k, timeout=120) as cluster, distributed.Client(cluster.address, timeout="60s") as client:
             ex = DaskExecutor(client=client)
@@ -117,6 +137,7 @@ def main() -> None:
                 med,
                 times,
                 f"workers {w:.2f} s, scheduler {sc:.2f} s, client {c:.2f} s (max in flight {ex.max_inflight})",
+                k,
             )
     s21 = results["dask x1"] / results["dask x2"]
     s2t = results["threads"] / results["dask x2"]

@@ -6,7 +6,21 @@ import json
 import sys
 from pathlib import Path
 
-REQUIRED = {"id", "paper", "where", "claim", "paper_value", "our_value", "unit", "tolerance", "status"}
+REQUIRED = {
+    "id",
+    "paper",
+    "where",
+    "claim",
+    "paper_value",
+    "our_value",
+    "unit",
+    "tolerance",
+    "status",
+    "basis",
+    "inputs",
+}
+VERDICTS = ("reproduced", "calibrated", "illustrated", "differs", "not_checkable")
+AGREES = {"paper": "reproduced", "calibrated": "calibrated", "illustration": "illustrated"}
 PAPERS = {
     "aqua-flipper-rotational-model.txt",
     "trident-three-link-swimmer.txt",
@@ -28,10 +42,22 @@ def main(out: str) -> int:
         missing = REQUIRED - set(c)
         if missing:
             problems.append(f"{c.get('id')}: missing keys {sorted(missing)}")
-        if c.get("status") not in ("reproduced", "differs"):
-            problems.append(f"{c.get('id')}: bad status {c.get('status')!r}")
-        if c.get("status") == "differs" and not c.get("explanation"):
-            problems.append(f"{c.get('id')}: differs without explanation")
+        cid, st = c.get("id"), c.get("status")
+        if st not in VERDICTS:
+            problems.append(f"{cid}: bad status {st!r}")
+        if st in ("differs", "not_checkable") and not c.get("explanation"):
+            problems.append(f"{cid}: {st} without explanation")
+        if st == "not_checkable" and not c.get("needs"):
+            problems.append(f"{cid}: not_checkable without 'needs' (the data that would decide it)")
+        cal = (c.get("inputs") or {}).get("calibrated") or []
+        if st == "calibrated" and not cal:
+            problems.append(f"{cid}: calibrated without its calibration record (inputs.calibrated)")
+        if c.get("basis") not in AGREES:
+            problems.append(f"{cid}: bad basis {c.get('basis')!r}")
+        elif st in AGREES.values() and st != AGREES[c["basis"]]:
+            problems.append(f"{cid}: status {st!r} does not follow from basis {c['basis']!r}")
+        if st == "reproduced" and any(cid in k.get("to", ()) or k.get("figure") == c.get("where") for k in cal):
+            problems.append(f"{cid}: reproduced, but rests on a parameter calibrated to this figure")
     seen = {c.get("paper") for c in claims}
     for p in sorted(PAPERS - seen):
         problems.append(f"no claims from {p}")
@@ -41,11 +67,8 @@ def main(out: str) -> int:
     html = (d / "report.html").read_text()
     if "<table>" not in html:
         problems.append("report.html has no table")
-    n_ok = sum(c.get("status") == "reproduced" for c in claims)
-    print(
-        f"results.json: {len(claims)} claims, {n_ok} reproduced, {len(claims) - n_ok} differ, "
-        f"papers: {', '.join(sorted(seen))}"
-    )
+    counts = ", ".join(f"{sum(c.get('status') == v for c in claims)} {v}" for v in VERDICTS)
+    print(f"results.json: {len(claims)} claims, {counts}, papers: {', '.join(sorted(seen))}")
     for p in problems:
         print("PROBLEM:", p, file=sys.stderr)
     return 1 if problems else 0

@@ -16,12 +16,39 @@ parametrise over :meth:`ClaimRegistry.entries`. Figures, tables and notes that b
 the paper's section but are no claim are registered with :meth:`ClaimRegistry.material`.
 This module is core (it imports no model), so every family can register its claims.
 
-A :class:`Claim` is one row of ``results.json``. Its ``status`` is never typed in
-by hand: the constructors :func:`compare_number`, :func:`compare_range` and
-:func:`compare_exact` derive it from the values and the tolerance, and a claim
-that comes out ``differs`` must carry an ``explanation`` with the evidence (the
-constructors raise if none was given). :func:`inconsistent` records a published
-figure that contradicts the paper's own numbers: it is always ``differs``.
+A :class:`Claim` is one row of ``results.json``. Its ``status`` (the *verdict*) is never
+typed in by hand: the constructors :func:`compare_number`, :func:`compare_range` and
+:func:`compare_exact` decide agreement from the values and the tolerance, and the claim's
+``basis`` (how its inputs were obtained) turns agreement into a verdict:
+
+==================  =====================================================================
+verdict             meaning
+==================  =====================================================================
+``reproduced``      agrees; follows from the paper's stated inputs (``basis="paper"``), no
+                    parameter was tuned to this figure
+``calibrated``      agrees; a parameter was fitted to this figure (``basis="calibrated"``,
+                    with a :class:`Calibrated` record: which parameter, to which figure),
+                    so what is checked is the consistency of the calibration
+``illustrated``     agrees; a demonstration on synthetic data made by the model itself,
+                    or a reconstruction the paper gives no numbers for
+                    (``basis="illustration"``)
+``differs``         disagrees, whatever the basis; ``explanation`` gives the evidence
+``not_checkable``   the paper's data are not available (:func:`not_checkable`, ``needs``
+                    says which data would decide it)
+==================  =====================================================================
+
+A claim that comes out ``differs`` must carry an ``explanation`` with the evidence (the
+constructors raise if none was given). :func:`inconsistent` records a published figure that
+contradicts the paper's own numbers: it is always ``differs``.
+
+Every claim also states its inputs' provenance (``inputs``): which inputs come from the
+paper, which are our :class:`Assumption` s (with the README/docs section that states them),
+and which were :class:`Calibrated` (parameter, target figure or claim, source). A claim that
+is ``reproduced`` may not rest on a parameter calibrated to that same figure: :class:`Claim`
+raises. Where a verdict hinges on an assumption, ``sensitivity`` lists the assumption's
+documented alternatives and the verdict under each (:func:`sensitivity`). Provenance can be
+given to the constructors or declared once per claim in :meth:`ClaimRegistry.add` (static,
+so tests can check it without running the claim).
 """
 
 from __future__ import annotations
@@ -30,9 +57,9 @@ import math
 import time
 import traceback
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
 from .errors import AquaromError
 from .jsonutil import to_jsonable
@@ -44,6 +71,14 @@ __all__ = [
     "compare_range",
     "compare_exact",
     "inconsistent",
+    "not_checkable",
+    "sensitivity",
+    "verdict",
+    "Assumption",
+    "Calibrated",
+    "Sensitivity",
+    "Basis",
+    "VERDICTS",
     "ClaimStatus",
     "ClaimRegistry",
     "ClaimEntry",
@@ -52,9 +87,110 @@ __all__ = [
     "Figure",
 ]
 
-ClaimStatus = Literal["reproduced", "differs"]
+ClaimStatus = Literal["reproduced", "calibrated", "illustrated", "differs", "not_checkable"]
+#: How a claim's inputs were obtained: from the paper, calibrated to a published figure, or an illustration.
+Basis = Literal["paper", "calibrated", "illustration"]
+
+#: The verdicts, in report order.
+VERDICTS: tuple[str, ...] = ("reproduced", "calibrated", "illustrated", "differs", "not_checkable")
+#: verdict of an agreeing claim, by basis
+_AGREES = {"paper": "reproduced", "calibrated": "calibrated", "illustration": "illustrated"}
 
 Explanation = str | Callable[[], str] | None
+
+
+def verdict(agrees: bool, basis: str = "paper") -> str:
+    """The verdict of a claim: by ``basis`` when it agrees, ``differs`` when it does not."""
+    if basis not in _AGREES:
+        raise ValueError(f"basis must be one of {', '.join(_AGREES)}, got {basis!r}")
+    return _AGREES[basis] if agrees else "differs"
+
+
+@dataclass(frozen=True)
+class Assumption:
+    """An input of ours where the paper is silent or ambiguous.
+
+    ``name``: what is assumed (with its value); ``doc``: the README/docs section that states it;
+    ``alternatives``: the documented other readings (see :class:`Sensitivity`).
+    """
+
+    name: str
+    doc: str
+    alternatives: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {"name": self.name, "doc": self.doc}
+        if self.alternatives:
+            d["alternatives"] = list(self.alternatives)
+        return d
+
+
+@dataclass(frozen=True)
+class Calibrated:
+    """A parameter fitted to a published figure, so agreement with that figure is by construction.
+
+    ``parameter``: what was fitted (``"pitch preset c_eq"``); ``to``: the claim ids whose published
+    values it was fitted to; ``figure``: the paper's figure/table/section holding those values;
+    ``source``: where the calibration is done and documented.
+    """
+
+    parameter: str
+    to: tuple[str, ...]
+    figure: str
+    source: str
+
+    def __post_init__(self) -> None:
+        if isinstance(self.to, str):
+            object.__setattr__(self, "to", (self.to,))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"parameter": self.parameter, "to": list(self.to), "figure": self.figure, "source": self.source}
+
+
+@dataclass(frozen=True)
+class Sensitivity:
+    """The verdict under a documented alternative to one of our assumptions."""
+
+    assumption: str
+    alternative: str
+    verdict: str
+    our_value: Any = None
+    note: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        d = {"assumption": self.assumption, "alternative": self.alternative, "verdict": self.verdict}
+        if self.our_value is not None:
+            d["our_value"] = self.our_value
+        if self.note:
+            d["note"] = self.note
+        return to_jsonable(d)
+
+
+def sensitivity(
+    assumption: str, alternative: str, *, agrees: bool, basis: str = "paper", our_value: Any = None, note: str = ""
+) -> Sensitivity:
+    """A :class:`Sensitivity` entry whose verdict is derived like a claim's (agreement and basis)."""
+    return Sensitivity(assumption, alternative, verdict(agrees, basis), our_value, note)
+
+
+def _inputs(
+    paper_inputs: Iterable[str] = (),
+    assumptions: Iterable[Assumption] = (),
+    calibrated: Iterable[Calibrated] = (),
+) -> dict[str, Any]:
+    return {
+        "paper": list(paper_inputs),
+        "assumptions": [a.to_dict() if isinstance(a, Assumption) else dict(a) for a in assumptions],
+        "calibrated": [c.to_dict() if isinstance(c, Calibrated) else dict(c) for c in calibrated],
+    }
+
+
+def _merge(a: list[Any], b: Iterable[Any]) -> list[Any]:
+    out = list(a)
+    for x in b:
+        if x not in out:
+            out.append(x)
+    return out
 
 
 @dataclass(frozen=True)
@@ -70,11 +206,17 @@ class Claim:
     paper_value: the published value (number, ``[lo, hi]`` range, or text).
     our_value: what aquarom computes.
     unit: unit of both values (``"-"`` when dimensionless or qualitative).
-    tolerance: how close counts as reproduced, e.g. ``{"rel": 0.1}``, ``{"abs": 0.02}``,
+    tolerance: how close counts as agreement, e.g. ``{"rel": 0.1}``, ``{"abs": 0.02}``,
         ``{"range": [lo, hi]}``, ``{"match": "exact"}``, with a ``why`` entry justifying it.
-    status: ``"reproduced"`` or ``"differs"``, derived from the values.
-    explanation: for ``differs``: why, with the evidence; optional otherwise.
+    status: the verdict (:data:`VERDICTS`), derived from agreement and ``basis``.
+    explanation: for ``differs`` / ``not_checkable``: why, with the evidence; optional otherwise.
     details: supporting numbers (JSON-serialisable).
+    basis: ``"paper"``, ``"calibrated"`` or ``"illustration"`` (see the module docstring).
+    inputs: provenance: ``{"paper": [...], "assumptions": [{name, doc}], "calibrated":
+        [{parameter, to, figure, source}]}``.
+    sensitivity: the verdict under documented alternatives to our assumptions (dicts of
+        :class:`Sensitivity`).
+    needs: for ``not_checkable``: the data that would decide the claim.
     """
 
     id: str
@@ -88,21 +230,76 @@ class Claim:
     status: ClaimStatus
     explanation: str | None = None
     details: Mapping[str, Any] = field(default_factory=dict)
+    basis: Basis = "paper"
+    inputs: Mapping[str, Any] = field(default_factory=_inputs)
+    sensitivity: Sequence[Mapping[str, Any]] = ()
+    needs: str | None = None
 
     def __post_init__(self) -> None:
-        if self.status not in ("reproduced", "differs"):
-            raise ValueError(f"claim {self.id}: status must be 'reproduced' or 'differs', got {self.status!r}")
-        if self.status == "differs" and not (self.explanation and self.explanation.strip()):
-            raise ValueError(f"claim {self.id} differs from the paper but has no explanation")
+        if self.status not in VERDICTS:
+            raise ValueError(f"claim {self.id}: status must be one of {', '.join(VERDICTS)}, got {self.status!r}")
+        if self.basis not in _AGREES:
+            raise ValueError(f"claim {self.id}: basis must be one of {', '.join(_AGREES)}, got {self.basis!r}")
+        inputs = _inputs()
+        inputs.update({k: list(v) for k, v in self.inputs.items()})
+        object.__setattr__(self, "inputs", inputs)
+        object.__setattr__(self, "sensitivity", [dict(x) for x in self.sensitivity])
+        if self.status in ("differs", "not_checkable") and not (self.explanation and self.explanation.strip()):
+            raise ValueError(f"claim {self.id} is {self.status} but has no explanation")
+        if self.status == "not_checkable" and not (self.needs and self.needs.strip()):
+            raise ValueError(f"claim {self.id} is not_checkable but does not say which data would decide it (needs=)")
+        if self.status in _AGREES.values() and self.status != _AGREES[self.basis]:
+            raise ValueError(f"claim {self.id}: status {self.status!r} does not follow from basis {self.basis!r}")
+        cal = inputs["calibrated"]
+        if self.basis == "calibrated" and not cal:
+            raise ValueError(f"claim {self.id} has basis 'calibrated' but no calibration record (calibrated=)")
+        if self.status == "reproduced":
+            for c in cal:
+                if self.id in c.get("to", ()) or c.get("figure") == self.where:
+                    raise ValueError(
+                        f"claim {self.id} is 'reproduced' but rests on {c.get('parameter')!r}, calibrated to this "
+                        f"very figure ({c.get('figure')}): its basis is 'calibrated'"
+                    )
 
     @property
     def reproduced(self) -> bool:
+        """Reproduced in the strict sense: agrees, from the paper's stated inputs."""
         return self.status == "reproduced"
+
+    @property
+    def agrees(self) -> bool:
+        """Our value agrees with the paper's (reproduced, calibrated or illustrated)."""
+        return self.status in _AGREES.values()
+
+    def with_provenance(
+        self,
+        *,
+        basis: str | None = None,
+        paper_inputs: Iterable[str] = (),
+        assumptions: Iterable[Assumption] = (),
+        calibrated: Iterable[Calibrated] = (),
+        sensitivity: Iterable[Sensitivity] = (),
+    ) -> Claim:
+        """This claim with more provenance and, if given, its basis; the verdict is derived again."""
+        if basis is not None and basis != self.basis and self.basis != "paper":
+            raise ValueError(f"claim {self.id}: basis {basis!r} conflicts with {self.basis!r}")
+        new_basis = basis or self.basis
+        extra = _inputs(paper_inputs, assumptions, calibrated)
+        inputs = {k: _merge(list(self.inputs.get(k, ())), v) for k, v in extra.items()}
+        status = self.status if self.status == "not_checkable" else verdict(self.agrees, new_basis)
+        sens = _merge([dict(x) for x in self.sensitivity], (s.to_dict() for s in sensitivity))
+        return replace(
+            self, basis=cast(Basis, new_basis), status=cast(ClaimStatus, status), inputs=inputs, sensitivity=sens
+        )
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         if d["explanation"] is None:
             d.pop("explanation")
+        if d["needs"] is None:
+            d.pop("needs")
+        if not d["sensitivity"]:
+            d.pop("sensitivity")
         return to_jsonable(d)
 
 
@@ -122,15 +319,23 @@ def _decided(
     if_differs: Explanation,
     note: str | None,
     details: Mapping[str, Any] | None,
+    basis: str = "paper",
+    paper_inputs: Iterable[str] = (),
+    assumptions: Iterable[Assumption] = (),
+    calibrated: Iterable[Calibrated] = (),
+    sensitivity: Iterable[Sensitivity] = (),
     **fields: Any,
 ) -> Claim:
-    """A claim whose status is ``ok``; the explanation is the evidence when it differs."""
+    """A claim that agrees iff ``ok``; its verdict follows from ``basis``; the explanation is the evidence when it differs."""
     return Claim(
         **fields,
         tolerance=tolerance,
-        status="reproduced" if ok else "differs",
+        status=cast(ClaimStatus, verdict(ok, basis)),
         explanation=note if ok else _explain(if_differs, fields["id"]),
         details=dict(details or {}),
+        basis=cast(Basis, basis),
+        inputs=_inputs(paper_inputs, assumptions, calibrated),
+        sensitivity=[x.to_dict() for x in sensitivity],
     )
 
 
@@ -149,6 +354,11 @@ def compare_number(
     if_differs: Explanation = None,
     note: str | None = None,
     details: Mapping[str, Any] | None = None,
+    basis: Basis = "paper",
+    paper_inputs: Iterable[str] = (),
+    assumptions: Iterable[Assumption] = (),
+    calibrated: Iterable[Calibrated] = (),
+    sensitivity: Iterable[Sensitivity] = (),
 ) -> Claim:
     """Reproduced iff ``|ours - paper| <= max(abs, rel * |paper|)``.
 
@@ -173,6 +383,11 @@ def compare_number(
         if_differs=if_differs,
         note=note,
         details=details,
+        basis=basis,
+        paper_inputs=paper_inputs,
+        assumptions=assumptions,
+        calibrated=calibrated,
+        sensitivity=sensitivity,
         id=id,
         paper=paper,
         where=where,
@@ -198,6 +413,11 @@ def compare_range(
     if_differs: Explanation = None,
     note: str | None = None,
     details: Mapping[str, Any] | None = None,
+    basis: Basis = "paper",
+    paper_inputs: Iterable[str] = (),
+    assumptions: Iterable[Assumption] = (),
+    calibrated: Iterable[Calibrated] = (),
+    sensitivity: Iterable[Sensitivity] = (),
 ) -> Claim:
     """Reproduced iff ``low <= ours <= high`` (e.g. "2.2 to 6.5 times", "under 8 deg")."""
     ok = our_value is not None and math.isfinite(our_value) and low <= our_value <= high
@@ -207,6 +427,11 @@ def compare_range(
         if_differs=if_differs,
         note=note,
         details=details,
+        basis=basis,
+        paper_inputs=paper_inputs,
+        assumptions=assumptions,
+        calibrated=calibrated,
+        sensitivity=sensitivity,
         id=id,
         paper=paper,
         where=where,
@@ -229,6 +454,11 @@ def compare_exact(
     if_differs: Explanation = None,
     note: str | None = None,
     details: Mapping[str, Any] | None = None,
+    basis: Basis = "paper",
+    paper_inputs: Iterable[str] = (),
+    assumptions: Iterable[Assumption] = (),
+    calibrated: Iterable[Calibrated] = (),
+    sensitivity: Iterable[Sensitivity] = (),
 ) -> Claim:
     """Reproduced iff ``ours == paper`` (qualitative claims: a direction, a sign, a label)."""
     return _decided(
@@ -237,6 +467,11 @@ def compare_exact(
         if_differs=if_differs,
         note=note,
         details=details,
+        basis=basis,
+        paper_inputs=paper_inputs,
+        assumptions=assumptions,
+        calibrated=calibrated,
+        sensitivity=sensitivity,
         id=id,
         paper=paper,
         where=where,
@@ -258,6 +493,11 @@ def inconsistent(
     unit: str,
     explanation: str,
     details: Mapping[str, Any] | None = None,
+    basis: Basis = "paper",
+    paper_inputs: Iterable[str] = (),
+    assumptions: Iterable[Assumption] = (),
+    calibrated: Iterable[Calibrated] = (),
+    sensitivity: Iterable[Sensitivity] = (),
 ) -> Claim:
     """A published value that does not follow from the paper's own data: always ``differs``.
 
@@ -276,6 +516,50 @@ def inconsistent(
         status="differs",
         explanation=explanation,
         details=dict(details or {}),
+        basis=basis,
+        inputs=_inputs(paper_inputs, assumptions, calibrated),
+        sensitivity=[x.to_dict() for x in sensitivity],
+    )
+
+
+def not_checkable(
+    id: str,
+    *,
+    paper: str,
+    where: str,
+    claim: str,
+    paper_value: Any,
+    unit: str,
+    needs: str,
+    explanation: str,
+    our_value: Any = None,
+    details: Mapping[str, Any] | None = None,
+    basis: Basis = "paper",
+    paper_inputs: Iterable[str] = (),
+    assumptions: Iterable[Assumption] = (),
+    calibrated: Iterable[Calibrated] = (),
+) -> Claim:
+    """A claim the paper's available data cannot decide: always ``not_checkable``.
+
+    ``needs`` names the data that would decide it (the raw logs of Fig. 5, ...);
+    ``explanation`` says why what is published is not enough; ``our_value`` is what we
+    compute, if anything.
+    """
+    return Claim(
+        id=id,
+        paper=paper,
+        where=where,
+        claim=claim,
+        paper_value=paper_value,
+        our_value=our_value,
+        unit=unit,
+        tolerance={"match": "not checkable with the published data"},
+        status="not_checkable",
+        explanation=explanation,
+        details=dict(details or {}),
+        basis=basis,
+        inputs=_inputs(paper_inputs, assumptions, calibrated),
+        needs=needs,
     )
 
 
@@ -381,10 +665,25 @@ class ClaimEntry:
     func: Callable[[Context], Any]
     ids: tuple[str, ...]
     tags: tuple[str, ...] = ()
+    basis: Basis | None = None
+    paper_inputs: tuple[str, ...] = ()
+    assumptions: tuple[Assumption, ...] = ()
+    calibrated: tuple[Calibrated, ...] = ()
 
     @property
     def is_material(self) -> bool:
         return not self.ids
+
+    def apply(self, claim: Claim) -> Claim:
+        """``claim`` with this entry's declared basis and provenance (verdict derived again)."""
+        if self.basis is None and not (self.paper_inputs or self.assumptions or self.calibrated):
+            return claim
+        return claim.with_provenance(
+            basis=self.basis,
+            paper_inputs=self.paper_inputs,
+            assumptions=self.assumptions,
+            calibrated=self.calibrated,
+        )
 
 
 class ClaimRegistry:
@@ -405,18 +704,44 @@ class ClaimRegistry:
 
     # -- registration ------------------------------------------------------------
     def add(
-        self, *ids: str, tags: Iterable[str] = ()
+        self,
+        *ids: str,
+        tags: Iterable[str] = (),
+        basis: Basis | None = None,
+        inputs: Iterable[str] = (),
+        assumptions: Iterable[Assumption] = (),
+        calibrated: Iterable[Calibrated] = (),
     ) -> Callable[[Callable[[Context], Any]], Callable[[Context], Any]]:
-        """Register a claim function producing the claims ``ids`` (in that order)."""
+        """Register a claim function producing the claims ``ids`` (in that order).
+
+        ``basis`` (default: what the function's claims say, ``"paper"`` unless given there),
+        ``inputs`` (the paper's inputs used), ``assumptions`` and ``calibrated`` declare the
+        claims' provenance statically; they are applied to every claim the function returns,
+        and the verdict is derived from them (see the module docstring).
+        """
         if not ids:
             raise ValueError("ClaimRegistry.add needs at least one claim id")
+        cal = tuple(calibrated)
+        if basis == "calibrated" and not cal:
+            raise ValueError(f"claims {ids}: basis 'calibrated' needs a calibration record (calibrated=)")
         known = set(self.ids())
         for i in ids:
             if i in known:
                 raise ValueError(f"claim id {i!r} registered twice in {self.key}")
 
         def deco(func: Callable[[Context], Any]) -> Callable[[Context], Any]:
-            self._entries.append(ClaimEntry(func.__name__, func, tuple(ids), tuple(tags)))
+            self._entries.append(
+                ClaimEntry(
+                    func.__name__,
+                    func,
+                    tuple(ids),
+                    tuple(tags),
+                    basis=basis,
+                    paper_inputs=tuple(inputs),
+                    assumptions=tuple(assumptions),
+                    calibrated=cal,
+                )
+            )
             return func
 
         return deco
@@ -450,7 +775,7 @@ class ClaimRegistry:
         out = entry.func(ctx)
         if entry.is_material:
             return []
-        claims = [out] if isinstance(out, Claim) else list(out)
+        claims = [entry.apply(c) for c in ([out] if isinstance(out, Claim) else list(out))]
         got = [c.id for c in claims]
         if got != list(entry.ids):
             raise AquaromError(f"claim function {self.key}:{entry.name} returned {got}, declared {list(entry.ids)}")

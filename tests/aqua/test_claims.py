@@ -40,10 +40,13 @@ def test_quick_claim(entry, ctx):
     for c in claims:
         assert isinstance(c, Claim) and c.paper == refs.AQUA.file
         json.dumps(c.to_dict(), allow_nan=False)  # one row of results.json
-        assert c.reproduced or c.explanation  # a difference always carries its evidence
-        # a calibration target is true by construction of the stored presets: it must reproduce
+        assert c.agrees or c.explanation  # a difference always carries its evidence
+        # a calibration target is true by construction of the stored presets: it must agree, as 'calibrated'
         if "calibrated" in entry.tags:
-            assert c.reproduced, f"{c.id}: the stored preset no longer meets its calibration target: {c.explanation}"
+            assert c.status == "calibrated", (
+                f"{c.id}: the stored preset no longer meets its calibration target: {c.explanation}"
+            )
+            assert c.inputs["calibrated"], c.id
             assert (c.explanation or "").startswith(rp.CAL)
 
 
@@ -51,4 +54,4 @@ def test_one_claim_runs_alone(tmp_path):
     section = rp.CLAIMS.run(Context(tmp_path, quick=True), only={"aqua.text.roll_response_time"})
     assert not section.errors
     assert [c.id for c in section.claims] == ["aqua.text.roll_response_time"]
-    assert section.claims[0].reproduced and not section.figures  # no material without asking
+    assert section.claims[0].status == "calibrated" and not section.figures  # no material without asking

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+from aquarom.claims import VERDICTS
+
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = sorted((ROOT / "examples").glob("swimmer_*.py"))
 
@@ -44,7 +46,7 @@ def test_reproduction_quick(quick_section):
     assert len(ids) == len(set(ids)) >= 12 and all(i.startswith("trident.") for i in ids)
     by_id = {c["id"]: c for c in claims}
     for c in claims:
-        assert c["paper"] == "trident-three-link-swimmer.txt" and c["status"] in ("reproduced", "differs")
+        assert c["paper"] == "trident-three-link-swimmer.txt" and c["status"] in VERDICTS
         if c["status"] == "differs":
             assert c["explanation"]
     # claims that follow from geometry and arithmetic alone

@@ -25,7 +25,18 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .. import refs
-from ..claims import Claim, ClaimRegistry, Context, compare_exact, compare_number, compare_range, inconsistent
+from ..claims import (
+    Assumption,
+    Calibrated,
+    Claim,
+    ClaimRegistry,
+    Context,
+    compare_exact,
+    compare_number,
+    compare_range,
+    inconsistent,
+    sensitivity,
+)
 from .calibrate import TARGETS, build_model
 from .characterization import Characterization, StepResponse, characterize, step_responses
 from .gait import MiddleOffsetGait
@@ -48,6 +59,90 @@ CLAIMS = ClaimRegistry(
 )
 #: The provider ``aquarom reproduce aqua`` runs (the registry itself).
 reproduce = CLAIMS
+
+# -- provenance: what each preset was calibrated to, and our assumptions ----------------------------
+_CAL_SRC = "aquarom.aqua.calibrate.TARGETS (python -m aquarom.aqua.calibrate); README.md, AQUA flipper robot: Presets"
+_README = "README.md, AQUA flipper robot"
+
+
+def _cal(parameter: str, to: str, figure: str) -> Calibrated:
+    return Calibrated(parameter, (to,), figure, _CAL_SRC)
+
+
+CAL_PITCH_RT = _cal(
+    "pitch preset: damping c_eq (and s, kappa) solved for the 100 % response time",
+    "aqua.text.pitch_response_time",
+    "section III (pitch response time 250 ms)",
+)
+CAL_ROLL_RT = _cal(
+    "roll preset: damping c_eq (and s, kappa) solved for the 100 % response time",
+    "aqua.text.roll_response_time",
+    "section III (roll response time around 200 ms)",
+)
+CAL_YAW_RT = _cal(
+    "yaw preset: damping c_eq solved for the mean response time over +-25/50/100 %",
+    "aqua.table1.yaw",
+    "Table I, section III (yaw average response time 1300 ms)",
+)
+CAL_PITCH_K1 = _cal(
+    "pitch preset: K1 from the maximum rate at 100 %",
+    "aqua.fig3.pitch_max_rate",
+    "section III, Fig. 3 (pitch 20 deg/s)",
+)
+CAL_ROLL_K1 = _cal(
+    "roll preset: K1 from the maximum rate at 100 %",
+    "aqua.fig3.roll_max_rate",
+    "section III, Fig. 3 (roll exceeding 90 deg/s)",
+)
+CAL_YAW_K1 = _cal(
+    "yaw preset: K1 from the maximum rate at 100 %", "aqua.fig3.yaw_max_rate", "section III, Fig. 3 (yaw ~12 deg/s)"
+)
+CAL_PITCH_LIN = _cal(
+    "pitch preset: s = T_sat / (K1 theta_max) >= 1 imposed", "aqua.fig3.pitch_linear", "Fig. 3 (pitch fairly linear)"
+)
+CAL_ROLL_LIN = _cal(
+    "roll preset: s = T_sat / (K1 theta_max) >= 1 imposed", "aqua.fig3.roll_linear", "Fig. 3 (roll fairly linear)"
+)
+CAL_YAW_KNEE = _cal(
+    "yaw preset: s = T_sat / (K1 theta_max) = 0.75",
+    "aqua.yaw.saturation_over_75",
+    "section III (yaw saturation over 75 %)",
+)
+PITCH_PRESET = (CAL_PITCH_RT, CAL_PITCH_K1, CAL_PITCH_LIN)
+ROLL_PRESET = (CAL_ROLL_RT, CAL_ROLL_K1, CAL_ROLL_LIN)
+YAW_PRESET = (CAL_YAW_RT, CAL_YAW_K1, CAL_YAW_KNEE)
+#: the pitch-quadratic preset has the pitch preset's targets
+QUAD_PRESET = tuple(
+    Calibrated("pitch-quadratic " + c.parameter[len("pitch ") :], c.to, c.figure, c.source) for c in PITCH_PRESET
+)
+
+PAPER_FILTER = "tau = 0.3 s, T = 1 ms (section II-B)"
+TEXT_READING = Assumption(
+    "response times follow the text of section III (pitch 250 ms, roll 200 ms), not Table I (which swaps them)",
+    _README + ": Presets; claim aqua.response_time.table_vs_text",
+    ("Table I reading: presets 'pitch-table1' (200 ms) and 'roll-table1' (250 ms)",),
+)
+SURFACE_ANGLE = Assumption("100 % command = 30 deg surface angle", _README + ": Assumed gait values")
+ROLL_RATE = Assumption(
+    "roll maximum rate 95 deg/s (our reading of 'exceeding 90 deg/s')", "aquarom.aqua.calibrate.TARGETS['roll']"
+)
+YAW_K2 = Assumption("yaw K2 = 0 ('K2 will be very small', section V-F)", "aquarom.aqua.calibrate (procedure, step 3)")
+INERTIA = Assumption(
+    "I = 1 kg m^2, so M_off = -0.03 is read in N m (rad/s^2)",
+    _README + ": Scale",
+    ("M_off read in deg/s^2",),
+)
+YAW_AMPLITUDE = Assumption(
+    "100 % yaw changes the flipper amplitude by +-30 deg around the nominal 30 deg", _README + ": Assumed gait values"
+)
+SYNTHETIC = Assumption(
+    "synthetic logs of our own preset with IMU noise (0.3 deg white, 1 deg bias, 100 Hz) stand in for the robot's logs",
+    _README + ": fit; the paper's logs are not published",
+)
+QUADRATIC = Assumption(
+    "a robot with purely quadratic damping (preset 'pitch-quadratic') stands for section VI's 'more squared' damping",
+    _README + ": Extensions",
+)
 
 _CHARACTERISED = ("pitch", "roll", "yaw", "pitch-table1", "roll-table1", "pitch-quadratic")
 _HOLD = (1.0, 2.0)
@@ -204,7 +299,12 @@ def characterisation_material(ctx: Context) -> None:
 # Table I and section III: response times
 
 
-@CLAIMS.add("aqua.response_time.table_vs_text", tags=("quick",))
+@CLAIMS.add(
+    "aqua.response_time.table_vs_text",
+    tags=("quick",),
+    inputs=("Table I response times", "section III response times"),
+    calibrated=(CAL_PITCH_RT, CAL_ROLL_RT),
+)
 def response_time_table_vs_text(ctx: Context) -> Claim:
     """Table I and the text of section III swap the pitch and roll response times."""
     return inconsistent(
@@ -245,6 +345,25 @@ def _table1(ctx: Context, axis: str, table_ms: float, text_ms: float) -> Claim:
             f"{1000 * _rt(ctx, axis + '-table1', 100.0):.1f} ms at 100 %."
         ),
         details={"preset": axis, "command_pct": 100, f"{axis}-table1_ms": 1000 * _rt(ctx, axis + "-table1", 100.0)},
+        sensitivity=[_table1_reading(ctx, axis, table_ms, basis="calibrated")],
+    )
+
+
+def _table1_reading(ctx: Context, axis: str, paper_ms: float, *, basis: str) -> Any:
+    """The verdict against ``paper_ms`` (5 %) of preset ``<axis>-table1``, calibrated to Table I's response time."""
+    t1 = 1000 * _rt(ctx, axis + "-table1", 100.0)
+    return sensitivity(
+        TEXT_READING.name,
+        TEXT_READING.alternatives[0],
+        agrees=abs(t1 - paper_ms) <= 0.05 * paper_ms,
+        basis=basis,
+        our_value=t1,
+        note=f"preset '{axis}-table1' at 100 % [ms]"
+        + (
+            "; it is calibrated to this figure"
+            if basis == "calibrated"
+            else "; calibrated to Table I, not to this figure"
+        ),
     )
 
 
@@ -262,34 +381,70 @@ def _text_response_time(ctx: Context, axis: str, text_ms: float) -> Claim:
         note=CAL + "the preset's response time at 100 % command was solved to equal this value.",
         if_differs="the stored preset no longer meets its calibration target; re-run python -m aquarom.aqua.calibrate",
         details={"command_pct": 100},
+        sensitivity=[_table1_reading(ctx, axis, text_ms, basis="paper")],
     )
 
 
-@CLAIMS.add("aqua.table1.pitch", tags=("quick",))
+@CLAIMS.add(
+    "aqua.table1.pitch",
+    tags=("quick",),
+    basis="calibrated",
+    inputs=("Table I pitch 200 ms", PAPER_FILTER),
+    calibrated=PITCH_PRESET,
+    assumptions=(TEXT_READING, SURFACE_ANGLE),
+)
 def table1_pitch(ctx: Context) -> Claim:
     """Table I's pitch response time (200 ms) against the 'pitch' preset (the text's 250 ms)."""
     return _table1(ctx, "pitch", table_ms=200.0, text_ms=250.0)
 
 
-@CLAIMS.add("aqua.text.pitch_response_time", tags=("quick", "calibrated"))
+@CLAIMS.add(
+    "aqua.text.pitch_response_time",
+    tags=("quick", "calibrated"),
+    basis="calibrated",
+    inputs=(PAPER_FILTER,),
+    calibrated=PITCH_PRESET,
+    assumptions=(TEXT_READING, SURFACE_ANGLE),
+)
 def text_pitch_response_time(ctx: Context) -> Claim:
     """Section III's pitch response time (250 ms): a calibration target."""
     return _text_response_time(ctx, "pitch", text_ms=250.0)
 
 
-@CLAIMS.add("aqua.table1.roll", tags=("quick",))
+@CLAIMS.add(
+    "aqua.table1.roll",
+    tags=("quick",),
+    basis="calibrated",
+    inputs=("Table I roll 250 ms", PAPER_FILTER),
+    calibrated=ROLL_PRESET,
+    assumptions=(TEXT_READING, SURFACE_ANGLE, ROLL_RATE),
+)
 def table1_roll(ctx: Context) -> Claim:
     """Table I's roll response time (250 ms) against the 'roll' preset (the text's 200 ms)."""
     return _table1(ctx, "roll", table_ms=250.0, text_ms=200.0)
 
 
-@CLAIMS.add("aqua.text.roll_response_time", tags=("quick", "calibrated"))
+@CLAIMS.add(
+    "aqua.text.roll_response_time",
+    tags=("quick", "calibrated"),
+    basis="calibrated",
+    inputs=(PAPER_FILTER,),
+    calibrated=ROLL_PRESET,
+    assumptions=(TEXT_READING, SURFACE_ANGLE, ROLL_RATE),
+)
 def text_roll_response_time(ctx: Context) -> Claim:
     """Section III's roll response time (200 ms): a calibration target."""
     return _text_response_time(ctx, "roll", text_ms=200.0)
 
 
-@CLAIMS.add("aqua.table1.yaw", tags=("quick", "calibrated"))
+@CLAIMS.add(
+    "aqua.table1.yaw",
+    tags=("quick", "calibrated"),
+    basis="calibrated",
+    inputs=(PAPER_FILTER, "M_off = -0.03 (section V-F)"),
+    calibrated=YAW_PRESET,
+    assumptions=(YAW_K2, SURFACE_ANGLE),
+)
 def table1_yaw(ctx: Context) -> Claim:
     """The yaw average response time of 1300 ms over the tested commands: a calibration target."""
     yaw_cmds = [25.0, 50.0, 100.0, -25.0, -50.0, -100.0]
@@ -321,6 +476,8 @@ def _all_commands(ctx: Context, axis: str) -> Claim:
     target = 1000 * TARGETS[axis].response_time_s
     per = {f"{c:g}": 1000 * _rt(ctx, axis, c) for c in (25.0, 50.0, 75.0, 100.0)}
     worst = max(per[k] for k in ("25", "50", "100"))
+    t1_target = 1000 * TARGETS[axis + "-table1"].response_time_s
+    t1_worst = max(1000 * _rt(ctx, axis + "-table1", c) for c in (25.0, 50.0, 100.0))
     return compare_range(
         f"aqua.response_time.{axis}_all_commands",
         paper=PAPER,
@@ -344,22 +501,48 @@ def _all_commands(ctx: Context, axis: str) -> Claim:
             "curve_command_pct": ch.curve_commands.tolist(),
             "curve_response_time_ms": (1000 * ch.curve_response_time).tolist(),
         },
+        sensitivity=[
+            sensitivity(
+                TEXT_READING.name,
+                TEXT_READING.alternatives[0],
+                agrees=0.8 * t1_target <= t1_worst <= 1.2 * t1_target,
+                our_value=t1_worst,
+                note=f"slowest of 25/50/100 % of preset '{axis}-table1' [ms] against Table I's {t1_target:g} ms +-20 %",
+            )
+        ],
     )
 
 
-@CLAIMS.add("aqua.response_time.pitch_all_commands", tags=("quick",))
+@CLAIMS.add(
+    "aqua.response_time.pitch_all_commands",
+    tags=("quick",),
+    inputs=(PAPER_FILTER, "tested commands 25/50/100 % (section III)"),
+    calibrated=PITCH_PRESET,
+    assumptions=(TEXT_READING, SURFACE_ANGLE),
+)
 def pitch_all_commands(ctx: Context) -> Claim:
     """One pitch response time for every tested command? (the preset meets it at 100 % only)"""
     return _all_commands(ctx, "pitch")
 
 
-@CLAIMS.add("aqua.response_time.roll_all_commands", tags=("quick",))
+@CLAIMS.add(
+    "aqua.response_time.roll_all_commands",
+    tags=("quick",),
+    inputs=(PAPER_FILTER, "tested commands 25/50/100 % (section III)"),
+    calibrated=ROLL_PRESET,
+    assumptions=(TEXT_READING, SURFACE_ANGLE, ROLL_RATE),
+)
 def roll_all_commands(ctx: Context) -> Claim:
     """One roll response time for every tested command? (the preset meets it at 100 % only)"""
     return _all_commands(ctx, "roll")
 
 
-@CLAIMS.add("aqua.response_time.best_uniform", tags=("slow",))
+@CLAIMS.add(
+    "aqua.response_time.best_uniform",
+    tags=("slow",),
+    inputs=(PAPER_FILTER, "Fig. 3 linear steady rates", "tested commands 25/50/100 %"),
+    assumptions=(SURFACE_ANGLE,),
+)
 def best_uniform(ctx: Context) -> Claim:
     """The smallest worst-case response time over 25/50/100 % that any parameter set on a grid achieves."""
     ctx.step("aqua: searching the parameter space for a command-independent response time")
@@ -409,7 +592,7 @@ def best_uniform(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("aqua.transient.needed_for_fast_axes", tags=("quick",))
+@CLAIMS.add("aqua.transient.needed_for_fast_axes", tags=("quick",), inputs=(PAPER_FILTER, "K2 ~ 0 (section V-F)"))
 def transient_needed_for_fast_axes(ctx: Context) -> Claim:
     """With K2 = 0 the response is the filter's own, far slower than 300 ms."""
     m0 = build_model(TARGETS["pitch"], 400.0, 1.0, 0.0)
@@ -475,19 +658,31 @@ def _linear(ctx: Context, axis: str) -> Claim:
     )
 
 
-@CLAIMS.add("aqua.fig3.pitch_max_rate", tags=("quick", "calibrated"))
+@CLAIMS.add(
+    "aqua.fig3.pitch_max_rate",
+    tags=("quick", "calibrated"),
+    basis="calibrated",
+    calibrated=(CAL_PITCH_K1,),
+    assumptions=(SURFACE_ANGLE,),
+)
 def fig3_pitch_max_rate(ctx: Context) -> Claim:
     """Pitch maximum rate 20 deg/s: a calibration target."""
     return _max_rate(ctx, "pitch", 20.0, 19.0, 21.0, "+-5 %: 'stood at 20 deg/s'")
 
 
-@CLAIMS.add("aqua.fig3.pitch_linear", tags=("quick", "calibrated"))
+@CLAIMS.add("aqua.fig3.pitch_linear", tags=("quick", "calibrated"), basis="calibrated", calibrated=(CAL_PITCH_LIN,))
 def fig3_pitch_linear(ctx: Context) -> Claim:
     """The pitch steady rate is linear in the command (Fig. 3)."""
     return _linear(ctx, "pitch")
 
 
-@CLAIMS.add("aqua.fig3.roll_max_rate", tags=("quick", "calibrated"))
+@CLAIMS.add(
+    "aqua.fig3.roll_max_rate",
+    tags=("quick", "calibrated"),
+    basis="calibrated",
+    calibrated=(CAL_ROLL_K1,),
+    assumptions=(SURFACE_ANGLE, ROLL_RATE),
+)
 def fig3_roll_max_rate(ctx: Context) -> Claim:
     """Roll maximum rate 'exceeding 90 deg/s': a calibration target."""
     return _max_rate(
@@ -495,7 +690,7 @@ def fig3_roll_max_rate(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("aqua.fig3.roll_linear", tags=("quick", "calibrated"))
+@CLAIMS.add("aqua.fig3.roll_linear", tags=("quick", "calibrated"), basis="calibrated", calibrated=(CAL_ROLL_LIN,))
 def fig3_roll_linear(ctx: Context) -> Claim:
     """The roll steady rate is linear in the command (Fig. 3)."""
     return _linear(ctx, "roll")
@@ -515,7 +710,14 @@ def _yaw_max(ctx: Context) -> float:
     return 0.5 * (abs(r[100.0]) + abs(r[-100.0]))
 
 
-@CLAIMS.add("aqua.fig3.yaw_max_rate", tags=("quick", "calibrated"))
+@CLAIMS.add(
+    "aqua.fig3.yaw_max_rate",
+    tags=("quick", "calibrated"),
+    basis="calibrated",
+    inputs=("M_off = -0.03 (section V-F)",),
+    calibrated=(CAL_YAW_K1,),
+    assumptions=(SURFACE_ANGLE, INERTIA),
+)
 def fig3_yaw_max_rate(ctx: Context) -> Claim:
     """Yaw maximum rate approximately 12 deg/s: a calibration target."""
     r = _yaw_rates(ctx)
@@ -535,7 +737,7 @@ def fig3_yaw_max_rate(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("aqua.yaw.saturation_over_75", tags=("quick", "calibrated"))
+@CLAIMS.add("aqua.yaw.saturation_over_75", tags=("quick", "calibrated"), basis="calibrated", calibrated=(CAL_YAW_KNEE,))
 def yaw_saturation_over_75(ctx: Context) -> Claim:
     """The yaw rate saturates above 75 %: a calibration target."""
     r = _yaw_rates(ctx)
@@ -556,7 +758,12 @@ def yaw_saturation_over_75(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("aqua.fig3.yaw_saturation_caption", tags=("quick",))
+@CLAIMS.add(
+    "aqua.fig3.yaw_saturation_caption",
+    tags=("quick",),
+    inputs=("tested commands 25/50/100 %", "Fig. 3 caption"),
+    calibrated=YAW_PRESET,
+)
 def fig3_yaw_saturation_caption(ctx: Context) -> Claim:
     """Fig. 3's caption ('past 50 %') and the text ('over 75 %') agree once the 75 % test is counted."""
     r = _yaw_rates(ctx)
@@ -579,7 +786,7 @@ def fig3_yaw_saturation_caption(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("aqua.yaw.amplitude_at_knee", tags=("quick",))
+@CLAIMS.add("aqua.yaw.amplitude_at_knee", tags=("quick",), calibrated=(CAL_YAW_KNEE,), assumptions=(YAW_AMPLITUDE,))
 def yaw_amplitude_at_knee(ctx: Context) -> Claim:
     """The flipper amplitude at the yaw knee is near the paper's ~50 deg (an assumed amplitude change per 100 %)."""
     yaw = _characterization(ctx, "yaw")
@@ -604,12 +811,19 @@ def yaw_amplitude_at_knee(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("aqua.yaw.offset", tags=("quick",))
+@CLAIMS.add(
+    "aqua.yaw.offset",
+    tags=("quick",),
+    inputs=("M_off = -0.03 (section V-F)",),
+    calibrated=YAW_PRESET,
+    assumptions=(INERTIA, YAW_K2),
+)
 def yaw_offset(ctx: Context) -> Claim:
     """The paper's M_off = -0.03 gives a small negative yaw rate offset."""
     ymax = _yaw_max(ctx)
     off = math.degrees(_characterization(ctx, "yaw").offset_rate)
     yaw_model = PRESETS["yaw"]
+    deg_reading = yaw_model.flipper.m_off / yaw_model.body.c1
     return compare_range(
         "aqua.yaw.offset",
         paper=PAPER,
@@ -629,6 +843,15 @@ def yaw_offset(ctx: Context) -> Claim:
         ),
         if_differs="the offset is not small or has the wrong sign",
         details={"offset_rate_deg_s": off, "m_off_n_m": yaw_model.flipper.m_off, "c1": yaw_model.body.c1},
+        sensitivity=[
+            sensitivity(
+                INERTIA.name,
+                INERTIA.alternatives[0],
+                agrees=-0.15 <= deg_reading / ymax <= 0.0,
+                our_value=deg_reading / ymax,
+                note="offset rate / maximum rate; in range but invisible in a Fig. 3-like plot",
+            )
+        ],
     )
 
 
@@ -636,7 +859,12 @@ def yaw_offset(ctx: Context) -> Claim:
 # torque limit and delay (roll, section V-E)
 
 
-@CLAIMS.add("aqua.roll.saturation_delays", tags=("quick",))
+@CLAIMS.add(
+    "aqua.roll.saturation_delays",
+    tags=("quick",),
+    calibrated=ROLL_PRESET,
+    assumptions=(TEXT_READING, SURFACE_ANGLE, ROLL_RATE),
+)
 def roll_saturation_delays(ctx: Context) -> Claim:
     """A lower torque limit delays the modelled roll response."""
     roll = PRESETS["roll"]
@@ -728,25 +956,53 @@ def _validation_error(ctx: Context, level: float) -> Claim:
     )
 
 
-@CLAIMS.add("aqua.fit.pitch100_tuning_error", tags=("fit",))
+@CLAIMS.add(
+    "aqua.fit.pitch100_tuning_error",
+    tags=("fit",),
+    basis="illustration",
+    inputs=("eq. 1-7 model structure", PAPER_FILTER),
+    calibrated=PITCH_PRESET,
+    assumptions=(SYNTHETIC,),
+)
 def fit_pitch100_tuning_error(ctx: Context) -> Claim:
     """Section V-E: within 3 deg on the +-100 % tuning log."""
     return _tuning_error(ctx, 100.0)
 
 
-@CLAIMS.add("aqua.fit.pitch100_validation_error", tags=("fit",))
+@CLAIMS.add(
+    "aqua.fit.pitch100_validation_error",
+    tags=("fit",),
+    basis="illustration",
+    inputs=("eq. 1-7 model structure", PAPER_FILTER),
+    calibrated=PITCH_PRESET,
+    assumptions=(SYNTHETIC,),
+)
 def fit_pitch100_validation_error(ctx: Context) -> Claim:
     """Section V-E: within 8 deg on a +-100 % validation log."""
     return _validation_error(ctx, 100.0)
 
 
-@CLAIMS.add("aqua.fit.pitch50_tuning_error", tags=("fit",))
+@CLAIMS.add(
+    "aqua.fit.pitch50_tuning_error",
+    tags=("fit",),
+    basis="illustration",
+    inputs=("eq. 1-7 model structure", PAPER_FILTER),
+    calibrated=PITCH_PRESET,
+    assumptions=(SYNTHETIC,),
+)
 def fit_pitch50_tuning_error(ctx: Context) -> Claim:
     """Section V-E: within 3 deg on the +-50 % tuning log."""
     return _tuning_error(ctx, 50.0)
 
 
-@CLAIMS.add("aqua.fit.pitch50_validation_error", tags=("fit",))
+@CLAIMS.add(
+    "aqua.fit.pitch50_validation_error",
+    tags=("fit",),
+    basis="illustration",
+    inputs=("eq. 1-7 model structure", PAPER_FILTER),
+    calibrated=PITCH_PRESET,
+    assumptions=(SYNTHETIC,),
+)
 def fit_pitch50_validation_error(ctx: Context) -> Claim:
     """Section V-E: within 8 deg on a +-50 % validation log."""
     return _validation_error(ctx, 50.0)
@@ -767,7 +1023,13 @@ def _quadratic_fit_100(ctx: Context) -> FitResult:
     return ctx.memo("aqua:fit:pitch-quadratic-100", compute)
 
 
-@CLAIMS.add("aqua.pitch.damping_50pct", tags=("fit",))
+@CLAIMS.add(
+    "aqua.pitch.damping_50pct",
+    tags=("fit",),
+    basis="illustration",
+    calibrated=QUAD_PRESET,
+    assumptions=(SYNTHETIC, QUADRATIC),
+)
 def pitch_damping_50pct(ctx: Context) -> Claim:
     """Refitting the linear damping at 50 % on a quadratic-damping robot lowers it by about 30 %."""
     _, q50 = _quadratic_logs(ctx)
@@ -801,7 +1063,13 @@ def pitch_damping_50pct(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("aqua.pitch.quadratic_one_set", tags=("fit",))
+@CLAIMS.add(
+    "aqua.pitch.quadratic_one_set",
+    tags=("fit",),
+    basis="illustration",
+    calibrated=QUAD_PRESET,
+    assumptions=(SYNTHETIC, QUADRATIC),
+)
 def pitch_quadratic_one_set(ctx: Context) -> Claim:
     """Linear plus quadratic damping, one parameter set over both levels, beats the linear model on such a robot."""
     q100, q50 = _quadratic_logs(ctx)
@@ -857,7 +1125,22 @@ def adjustment_25_table(ctx: Context) -> None:
     )
 
 
-@CLAIMS.add("aqua.pitch.adjust_25pct_dead_band", tags=("fit", "slow"))
+@CLAIMS.add(
+    "aqua.pitch.adjust_25pct_dead_band",
+    tags=("fit", "slow"),
+    basis="illustration",
+    inputs=("the 25 % adjustment: K1 -15 %, K2 -50 % (section V-E)",),
+    calibrated=PITCH_PRESET
+    + (
+        Calibrated(
+            "dead band of the synthetic robot, chosen so that the refitted K1 drops by 14.5 %",
+            ("aqua.pitch.adjust_25pct_dead_band",),
+            "section V-E (K1 decreased by 15 % for the 25 % case)",
+            "aquarom.aqua.reproduce.pitch_adjust_25pct_dead_band",
+        ),
+    ),
+    assumptions=(SYNTHETIC,),
+)
 def pitch_adjust_25pct_dead_band(ctx: Context) -> Claim:
     """The paper's dead-band explanation of its 25 % adjustment, tested on a robot with a dead band."""
     ctx.step("aqua: testing the dead-band explanation of the 25 % case")

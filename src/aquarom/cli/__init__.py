@@ -81,6 +81,8 @@ def reproduce_cmd(
         sections, errors = rp.run(targets or ["all"], out, quick=quick, progress=lambda m: advance(0, m))
         advance(len(providers))
     claims = [c for s in sections for c in s.claims]
+    counts = rp.verdict_counts(claims)
+    summary = f"{len(claims)} claims: " + ", ".join(f"{n} {v.replace('_', ' ')}" for v, n in counts.items())
     if json_out:
         emit_json(
             {
@@ -88,8 +90,10 @@ def reproduce_cmd(
                 "results": str(out / "results.json"),
                 "report": str(out / "report.html"),
                 "claims": len(claims),
-                "reproduced": sum(c.reproduced for c in claims),
-                "differs": sum(not c.reproduced for c in claims),
+                "reproduced": counts["reproduced"],
+                "differs": counts["differs"],
+                "verdicts": counts,
+                "summary": summary,
                 "errors": [p for p, _ in errors],
             }
         )
@@ -99,6 +103,7 @@ def reproduce_cmd(
             ["id", "paper", "ours", "unit", "status"],
             [[c.id, c.paper_value, c.our_value, c.unit, c.status] for c in claims],
         )
+        err.print(summary + " (reproduced = from the paper's stated inputs alone)")
         err.print(f"wrote {out / 'results.json'} and {out / 'report.html'}")
     if errors:
         for p, tb in errors:

@@ -22,7 +22,18 @@ from typing import Any
 import numpy as np
 
 from .. import refs
-from ..claims import Claim, ClaimRegistry, Context, compare_exact, compare_number, compare_range, inconsistent
+from ..claims import (
+    Assumption,
+    Calibrated,
+    Claim,
+    ClaimRegistry,
+    Context,
+    compare_exact,
+    compare_number,
+    compare_range,
+    inconsistent,
+    sensitivity,
+)
 from ..results import SimResult
 from . import actuator as act
 from . import fivebar as fb
@@ -166,10 +177,46 @@ def conventions_notes(ctx: Context) -> None:
     )
 
 
+# -- provenance: our readings where the paper is silent ----------------------------------------
+_README = "README.md, Seabed quadruped legs"
+LEG = Assumption(
+    "foot P on coupler 1 produced beyond E by L3 = 300 mm (our reading of 'one link L3'), knees in, L0 = L_B/2",
+    _README + ": Mechanism",
+)
+HOME = Assumption(
+    "Table 3's signals run about our home stance point (about O they lie outside the workspace)", _README + ": Gait"
+)
+WALK_DEMO = Assumption("our walk-demo trajectory (80 mm stride) for the stance loads", _README + ": Gait")
+TIP = Assumption(
+    "the tip area is the circle of radius R/2 (the plane depth R/2 of section 3.2)", "claim quadruped.sec3.tip_area"
+)
+LOAD_FREQUENCY = Assumption(
+    "the load of Table 1 varies at the 4 rad/s of section 3.2", "claim quadruped.table1.t_between"
+)
+ESC = Assumption(
+    "ESC 1100-1900 us with a +-25 us dead band, a 0.03 s motor speed lag, a 0.01 s loop period",
+    _README + ": Actuators, PID loop",
+    ("no dead band", "the table map's dead-band-aware feedforward"),
+)
+MSE_UNIT = "quadruped MSE unit: rev^2 of the joint (of rad^2, deg^2, rev^2 of the joint, rad^2 at the motor)"
+TABLE2 = "Table 2 (firm mud: k, c, friction)"
+#: the MSE's unit is chosen as the one that lands on the paper's order of magnitude: a calibration to that figure
+CAL_MSE = {
+    j: Calibrated(
+        MSE_UNIT,
+        (f"quadruped.fig{fig}.mse_{j}",),
+        f"Fig. {fig}, section 5 (MSE {pv:g}, no unit given)",
+        "aquarom.quadruped.reproduce._mse_claim: the unit that lands on the paper's order of magnitude",
+    )
+    for j, fig, pv in (("q1", 17, 1.743e-7), ("q2", 18, 5.4184e-7))
+}
+GEOMETRY = "section 2.1 link lengths (L1 = L2 = 150 mm, L3 = 300 mm, L_B)"
+
+
 # -----------------------------------------------------------------------------
 # the leg (section 2, Table 3, Figs. 8-9)
 # -----------------------------------------------------------------------------
-@CLAIMS.add("quadruped.leg.links_close")
+@CLAIMS.add("quadruped.leg.links_close", inputs=(GEOMETRY,), assumptions=(LEG,))
 def leg_links_close(ctx: Context) -> Claim:
     geom, ws = fb.PAPER_LEG, _workspace(ctx)
     b = ws.bounds()
@@ -185,7 +232,7 @@ def leg_links_close(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.eq3_6.corrected_match_ik")
+@CLAIMS.add("quadruped.eq3_6.corrected_match_ik", inputs=("eqs. 3-6", GEOMETRY), assumptions=(LEG,))
 def eq3_6_corrected(ctx: Context) -> Claim:
     # eqs. 3-6 corrected == our IK of the symmetric five-bar (foot at E), Q = -q
     sym, pts = _symmetric_points()
@@ -208,7 +255,7 @@ def eq3_6_corrected(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.eq3.typo")
+@CLAIMS.add("quadruped.eq3.typo", inputs=("eq. 3", GEOMETRY))
 def eq3_typo(ctx: Context) -> Claim:
     # the printed eq. 3 ("2 +") evaluated alone (on the corrected E, i.e. without eqs. 1-2)
     sym, pts = _symmetric_points()
@@ -235,7 +282,7 @@ def eq3_typo(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.eq1_2.E_unreachable")
+@CLAIMS.add("quadruped.eq1_2.E_unreachable", inputs=("eqs. 1-2", "Table 3 bias", GEOMETRY))
 def eq1_2_unreachable(ctx: Context) -> Claim:
     # eqs. 1-2 at Table 3's bias
     geom = fb.PAPER_LEG
@@ -263,7 +310,7 @@ def eq1_2_unreachable(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.table3.in_workspace")
+@CLAIMS.add("quadruped.table3.in_workspace", inputs=("Table 3", GEOMETRY), assumptions=(LEG,))
 def table3_in_workspace(ctx: Context) -> Claim:
     # Table 3 targets about O
     geom, home = fb.PAPER_LEG, _home(ctx)
@@ -298,7 +345,9 @@ def table3_in_workspace(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.table3.speed")
+@CLAIMS.add(
+    "quadruped.table3.speed", inputs=("Table 3 x amplitude", "section 3.2 omega = 4 rad/s", "section 4.1 0.2 m/s")
+)
 def table3_speed(ctx: Context) -> Claim:
     t3 = gt.TABLE3
     v_impl = gt.implied_speed(t3)
@@ -330,7 +379,7 @@ def _omega2_amplitude(scale: float, home: np.ndarray) -> float:
     return 0.5 * float(np.ptp(rr["omega2"]))
 
 
-@CLAIMS.add("quadruped.fig8d.omega2")
+@CLAIMS.add("quadruped.fig8d.omega2", inputs=("Table 3", GEOMETRY), assumptions=(LEG, HOME))
 def fig8d_omega2(ctx: Context) -> Claim:
     # Fig. 8 joint speeds along Table 3 about home, and the scale of its amplitudes that would give Fig. 8d's 0.4524 rad/s
     r_home, home = _table3_home(ctx), _home(ctx)
@@ -367,7 +416,7 @@ def fig8d_omega2(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.fig8d.omega2_rpm")
+@CLAIMS.add("quadruped.fig8d.omega2_rpm", inputs=("section 4.2.1 omega_2 in rad/s and rpm",))
 def fig8d_omega2_rpm(ctx: Context) -> Claim:
     return compare_number(
         "quadruped.fig8d.omega2_rpm",
@@ -382,7 +431,7 @@ def fig8d_omega2_rpm(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.fig9.static_below_peak")
+@CLAIMS.add("quadruped.fig9.static_below_peak", inputs=("section 3.1 W_leg", GEOMETRY), assumptions=(LEG, WALK_DEMO))
 def fig9_static_below_peak(ctx: Context) -> Claim:
     # static torques along the walking demo (stance carries W_leg)
     geom = fb.PAPER_LEG
@@ -483,7 +532,7 @@ def leg_material(ctx: Context) -> None:
 # -----------------------------------------------------------------------------
 # the seabed (section 3, eq. 7, Table 2)
 # -----------------------------------------------------------------------------
-@CLAIMS.add("quadruped.eq7.f_limit")
+@CLAIMS.add("quadruped.eq7.f_limit", inputs=("eq. 7", "section 3 soil and foot values"))
 def eq7_f_limit(ctx: Context) -> Claim:
     return compare_number(
         "quadruped.eq7.f_limit",
@@ -498,7 +547,7 @@ def eq7_f_limit(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.eq7.load_exceeds_limit")
+@CLAIMS.add("quadruped.eq7.load_exceeds_limit", inputs=("eq. 7", "section 3.1 W_leg, F_e"))
 def eq7_load_exceeds_limit(ctx: Context) -> Claim:
     flim = so.FIRM_MUD.bearing_limit()
     return compare_exact(
@@ -513,7 +562,7 @@ def eq7_load_exceeds_limit(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.sec3.tip_area")
+@CLAIMS.add("quadruped.sec3.tip_area", inputs=("section 3 foot radius R = 31 mm",), assumptions=(TIP,))
 def sec3_tip_area(ctx: Context) -> Claim:
     return compare_number(
         "quadruped.sec3.tip_area",
@@ -529,7 +578,7 @@ def sec3_tip_area(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.sec31.volume")
+@CLAIMS.add("quadruped.sec31.volume", inputs=("section 3.1 V_P",))
 def sec31_volume(ctx: Context) -> Claim:
     return compare_number(
         "quadruped.sec31.volume",
@@ -544,7 +593,7 @@ def sec31_volume(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.sec31.mud_mass")
+@CLAIMS.add("quadruped.sec31.mud_mass", inputs=("section 3.1 mud density, V_P",))
 def sec31_mud_mass(ctx: Context) -> Claim:
     m_mud = pen.soil_mass(1580.0)
     return compare_number(
@@ -561,7 +610,7 @@ def sec31_mud_mass(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.sec32.stiffness")
+@CLAIMS.add("quadruped.sec32.stiffness", inputs=("section 3.2 stiffness", TABLE2))
 def sec32_stiffness(ctx: Context) -> Claim:
     return compare_number(
         "quadruped.sec32.stiffness",
@@ -576,7 +625,7 @@ def sec32_stiffness(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.sec32.static_penetration")
+@CLAIMS.add("quadruped.sec32.static_penetration", inputs=("section 3.1 W_leg", TABLE2, "section 3.2 P_D"))
 def sec32_static_penetration(ctx: Context) -> Claim:
     x_static = so.static_penetration(W_LEG, so.FIRM_MUD)
     return inconsistent(
@@ -597,7 +646,7 @@ def sec32_static_penetration(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.sec32.damping_load")
+@CLAIMS.add("quadruped.sec32.damping_load", inputs=("section 3.1 W_leg", "section 3.2 damping regression"))
 def sec32_damping_load(ctx: Context) -> Claim:
     clay = so.SOIL_PRESETS["soft-clay"]
     return inconsistent(
@@ -654,7 +703,7 @@ def soil_table(ctx: Context) -> None:
 # -----------------------------------------------------------------------------
 # penetration (Table 1, eq. 8, Fig. 4)
 # -----------------------------------------------------------------------------
-@CLAIMS.add("quadruped.table1.v_range")
+@CLAIMS.add("quadruped.table1.v_range", inputs=("Table 1", "Fig. 4 Simulink model", TABLE2))
 def table1_v_range(ctx: Context) -> Claim:
     _, m1 = _penetration(ctx)
     m_nf = pen.table1_metrics(
@@ -678,7 +727,7 @@ def table1_v_range(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.table1.t_between")
+@CLAIMS.add("quadruped.table1.t_between", inputs=("Table 1",), assumptions=(LOAD_FREQUENCY,))
 def table1_t_between(ctx: Context) -> Claim:
     _, m1 = _penetration(ctx)
     return compare_number(
@@ -699,7 +748,7 @@ def table1_t_between(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.table1.depth_paper_method")
+@CLAIMS.add("quadruped.table1.depth_paper_method", inputs=("Table 1", "section 3.1"))
 def table1_depth_paper_method(ctx: Context) -> Claim:
     _, m1 = _penetration(ctx)
     return compare_number(
@@ -716,7 +765,7 @@ def table1_depth_paper_method(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.table1.depth_integral")
+@CLAIMS.add("quadruped.table1.depth_integral", inputs=("Table 1", "Fig. 4 Simulink model", TABLE2))
 def table1_depth_integral(ctx: Context) -> Claim:
     _, m1 = _penetration(ctx)
     depth15 = float(pen.simulate_penetration(duration=1.5, dt=1e-3)["u"][-1])
@@ -754,7 +803,7 @@ def penetration_figure(ctx: Context) -> None:
 # -----------------------------------------------------------------------------
 # actuators (section 4.3, Table 5)
 # -----------------------------------------------------------------------------
-@CLAIMS.add("quadruped.sec43.gearbox_speed")
+@CLAIMS.add("quadruped.sec43.gearbox_speed", inputs=("section 4.3 motor and joint speeds, ratio 216",))
 def sec43_gearbox_speed(ctx: Context) -> Claim:
     return compare_number(
         "quadruped.sec43.gearbox_speed",
@@ -769,7 +818,7 @@ def sec43_gearbox_speed(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.sec43.gearbox_torque")
+@CLAIMS.add("quadruped.sec43.gearbox_torque", inputs=("section 4.3 motor torque, ratio 216, T_Q2",))
 def sec43_gearbox_torque(ctx: Context) -> Claim:
     lossy = act.gearbox_output(_motor(), act.PAPER_GEARBOX.replace(efficiency_per_stage=0.95))
     return compare_number(
@@ -786,7 +835,7 @@ def sec43_gearbox_torque(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.sec43.three_stages")
+@CLAIMS.add("quadruped.sec43.three_stages", inputs=("section 4.3", "Table 5"))
 def sec43_three_stages(ctx: Context) -> Claim:
     sizing = act.size_gearbox(act.JointRequirement(16.02, 4.32 * act.RPM), _motor())
     return compare_exact(
@@ -802,7 +851,7 @@ def sec43_three_stages(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.table5.module")
+@CLAIMS.add("quadruped.table5.module", inputs=("Table 5",))
 def table5_module(ctx: Context) -> Claim:
     pc = act.check_planetary()
     return compare_exact(
@@ -817,7 +866,7 @@ def table5_module(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.table5.stage_ratio")
+@CLAIMS.add("quadruped.table5.stage_ratio", inputs=("Table 5", "section 4.3"))
 def table5_stage_ratio(ctx: Context) -> Claim:
     pc = act.check_planetary()
     sol6 = act.planetary_for_ratio(6.0)[0]
@@ -841,7 +890,7 @@ def table5_stage_ratio(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.table5.whole_depth")
+@CLAIMS.add("quadruped.table5.whole_depth", inputs=("Table 5",))
 def table5_whole_depth(ctx: Context) -> Claim:
     pc = act.check_planetary()
     return inconsistent(
@@ -890,7 +939,7 @@ def actuator_envelope(ctx: Context) -> None:
 # -----------------------------------------------------------------------------
 # the PWM map (eq. 9, Tables 4 and 6, Fig. 13)
 # -----------------------------------------------------------------------------
-@CLAIMS.add("quadruped.eq9.value_at_0rpm")
+@CLAIMS.add("quadruped.eq9.value_at_0rpm", inputs=("eq. 9", "Table 4"))
 def eq9_value_at_0rpm(ctx: Context) -> Claim:
     return compare_number(
         "quadruped.eq9.value_at_0rpm",
@@ -909,7 +958,7 @@ def eq9_value_at_0rpm(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.eq9.mse")
+@CLAIMS.add("quadruped.eq9.mse", inputs=("eq. 9", "Table 4", "section 4.6 MSE"))
 def eq9_mse(ctx: Context) -> Claim:
     tab = act.bluerobotics_table4()
     resid = np.asarray(pw.PAPER_PWM_MAP.pwm(tab.speed)) - tab.pwm_us
@@ -937,7 +986,7 @@ def eq9_mse(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.eq9.monotone")
+@CLAIMS.add("quadruped.eq9.monotone", inputs=("eq. 9",))
 def eq9_monotone(ctx: Context) -> Claim:
     poly = pw.PAPER_PWM_MAP
     lo_w, hi_w = poly.speed_range()
@@ -952,7 +1001,7 @@ def eq9_monotone(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.table6.pwm_amplitudes")
+@CLAIMS.add("quadruped.table6.pwm_amplitudes", inputs=("Table 6", "eq. 9", "ESC range 1100-1900 us"))
 def table6_pwm_amplitudes(ctx: Context) -> Claim:
     motor = _motor()
     return inconsistent(
@@ -1023,6 +1072,36 @@ def _mse_claim(ctx: Context, j: str) -> Claim:
             f"ours {ours:.3g} rev^2 ({mses[j]['rad']:.3g} rad^2) is outside a factor 10 of the paper's value in every "
             "unit we tried"
         ),
+        basis="calibrated",
+        calibrated=[CAL_MSE[j]],
+        sensitivity=[
+            sensitivity(
+                "the MSE's unit (the paper gives none)",
+                f"read in {u}",
+                agrees=pv / 10 <= v <= pv * 10,
+                basis="paper",
+                our_value=v,
+            )
+            for u, v in (
+                ("rad^2", mses[j]["rad"]),
+                ("deg^2", mses[j]["deg"]),
+                ("rad^2 at the motor", mses[j]["motor_rad"]),
+            )
+        ]
+        + [
+            sensitivity(
+                ESC.name,
+                alt,
+                agrees=pv / 10 <= v <= pv * 10,
+                basis="calibrated",
+                our_value=v,
+                note="rev^2 of the joint",
+            )
+            for alt, v in (
+                (ESC.alternatives[0], jt.tracking_mse(runs[j + "_nodb"], unit="rev")),
+                (ESC.alternatives[1], jt.tracking_mse(runs[j + "_table"], unit="rev")),
+            )
+        ],
         details={
             "mse": mses[j],
             "mse_table_map_rev2": jt.tracking_mse(runs[j + "_table"], unit="rev"),
@@ -1031,17 +1110,31 @@ def _mse_claim(ctx: Context, j: str) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.fig17.mse_q1")
+@CLAIMS.add(
+    "quadruped.fig17.mse_q1",
+    basis="calibrated",
+    calibrated=(CAL_MSE["q1"],),
+    inputs=("eq. 9", "Table 6 set points", "section 5 PID gains"),
+    assumptions=(ESC,),
+)
 def fig17_mse_q1(ctx: Context) -> Claim:
     return _mse_claim(ctx, "q1")
 
 
-@CLAIMS.add("quadruped.fig18.mse_q2")
+@CLAIMS.add(
+    "quadruped.fig18.mse_q2",
+    basis="calibrated",
+    calibrated=(CAL_MSE["q2"],),
+    inputs=("eq. 9", "Table 6 set points", "section 5 PID gains"),
+    assumptions=(ESC,),
+)
 def fig18_mse_q2(ctx: Context) -> Claim:
     return _mse_claim(ctx, "q2")
 
 
-@CLAIMS.add("quadruped.sec62.q2_error_larger")
+@CLAIMS.add(
+    "quadruped.sec62.q2_error_larger", inputs=("eq. 9", "Table 6 set points", "section 5 PID gains"), assumptions=(ESC,)
+)
 def sec62_q2_error_larger(ctx: Context) -> Claim:
     _, mses = _joint_runs(ctx)
     bl = jt.simulate_joint(

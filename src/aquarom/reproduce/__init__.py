@@ -21,6 +21,9 @@ from pathlib import Path
 from typing import Any
 
 from ..claims import (
+    VERDICTS,
+    Assumption,
+    Calibrated,
     Claim,
     ClaimRegistry,
     Context,
@@ -30,6 +33,8 @@ from ..claims import (
     compare_number,
     compare_range,
     inconsistent,
+    not_checkable,
+    sensitivity,
 )
 from ..contract import deprecated
 from ..errors import AquaromError
@@ -50,6 +55,12 @@ __all__ = [
     "compare_range",
     "compare_exact",
     "inconsistent",
+    "not_checkable",
+    "sensitivity",
+    "Assumption",
+    "Calibrated",
+    "VERDICTS",
+    "verdict_counts",
 ]
 
 #: target name (= family name) -> providers, in report order. A provider is ``"module:NAME"``
@@ -181,6 +192,14 @@ def run(
     return sections, errors
 
 
+def verdict_counts(claims: Iterable[Claim]) -> dict[str, int]:
+    """Claims per verdict, every verdict of :data:`~aquarom.claims.VERDICTS` present (zeros included)."""
+    counts = dict.fromkeys(VERDICTS, 0)
+    for c in claims:
+        counts[c.status] = counts.get(c.status, 0) + 1
+    return counts
+
+
 def _write(out: Path, sections: list[Section], errors: list[tuple[str, str]], quick: bool) -> None:
     claims = [c.to_dict() for s in sections for c in s.claims]
     ids = [c["id"] for c in claims]
@@ -198,6 +217,7 @@ def _write(out: Path, sections: list[Section], errors: list[tuple[str, str]], qu
                     "paper": s.paper,
                     "claims": len(s.claims),
                     "reproduced": sum(c.reproduced for c in s.claims),
+                    "verdicts": verdict_counts(s.claims),
                     "seconds": round(s.seconds, 3),
                 }
                 for s in sections

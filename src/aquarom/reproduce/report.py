@@ -48,37 +48,39 @@ STATUS_STYLE: dict[str, tuple[str, str, str, str, str]] = {
         "#0f5323",
         "#dff3e4",
         "#2e7d32",
-        "our implementation gives the published value within the stated tolerance",
+        "our implementation gives the published value within the stated tolerance, from the paper's stated "
+        "inputs alone: no parameter was tuned to this figure",
     ),
     "calibrated": (
         "\u25ce",
         "#0b4a7d",
         "#e0ecfa",
         "#1f6fb2",
-        "a parameter was fitted to this published value, so agreement is by construction "
-        "(checked, but not independent evidence)",
+        "a parameter was fitted to this published value (the claim names the parameter and the figure), so "
+        "agreement is by construction: what is checked is the consistency of the calibration, not independent evidence",
     ),
     "illustrated": (
         "\u25c7",
         "#4f2d7f",
         "#efe7f9",
         "#7b52b3",
-        "shown beside the paper's figure; there is no number to check",
+        "a demonstration on synthetic data made by the model itself, or a reconstruction the paper gives no "
+        "numbers for: it shows the behaviour, it is no evidence of the paper's value",
     ),
     "differs": (
         "\u2717",
         "#8a1c00",
         "#fde4d9",
         "#c2410c",
-        "our implementation of the paper's method, with the paper's stated parameters, does not "
-        "give the published value within the stated tolerance; the explanation says why",
+        "our value does not agree with the published one within the stated tolerance (whatever the inputs' "
+        "basis); the explanation gives the evidence",
     ),
     "not_checkable": (
         "\u2298",
         "#3a3a3a",
         "#ececec",
         "#707070",
-        "the paper does not give what is needed to check this claim",
+        "the paper's data are not available: the claim says which data would decide it",
     ),
 }
 #: style of a status outside :data:`STATUS_STYLE`
@@ -246,6 +248,7 @@ thead th{background:#f1f1f3} td.num,th.num{text-align:right;font-variant-numeric
 #summary table th.paper{background:#fafafa;font-weight:normal}
 #summary table td:first-child{min-width:12em} #summary table thead .badge{white-space:normal} #summary table thead th.num{vertical-align:bottom}
 #summary table td.zero{color:#6a6a6a}
+#summary tr.paper-total td,#summary tr.paper-total th{font-weight:600}
 #summary table tfoot td,#summary table tfoot th{font-weight:700;background:#f6f6f6}
 #filters{background:#fff;border:1px solid #d8d8d8;border-radius:6px;
  padding:.45rem .7rem;margin:1rem 0;display:flex;flex-wrap:wrap;gap:.4rem .9rem;align-items:center;font-size:.9rem}
@@ -353,6 +356,35 @@ apply();reveal();
 # -- the page -------------------------------------------------------------------------------------------
 
 
+def _provenance(c: Any) -> list[str]:
+    """Paragraphs for a claim's needs, calibrated inputs, assumptions and sensitivity (if any)."""
+    out = []
+    if getattr(c, "needs", None):
+        out.append(f"<p class='why'><span class='lbl'>Would decide it.</span> {_e(c.needs)}</p>")
+    inputs = dict(getattr(c, "inputs", None) or {})
+    cal = inputs.get("calibrated") or []
+    if cal:
+        items = "; ".join(
+            f"{_e(k.get('parameter'))}, calibrated to {_e(k.get('figure'))} ({_e(', '.join(k.get('to') or ()))}) "
+            f"in {_e(k.get('source'))}"
+            for k in cal
+        )
+        out.append(f"<p class='why'><span class='lbl'>Calibrated inputs.</span> {items}</p>")
+    assumptions = inputs.get("assumptions") or []
+    if assumptions:
+        items = "; ".join(f"{_e(a.get('name'))} ({_e(a.get('doc'))})" for a in assumptions)
+        out.append(f"<p class='why'><span class='lbl'>Our assumptions.</span> {items}</p>")
+    sens = list(getattr(c, "sensitivity", None) or [])
+    if sens:
+        items = "; ".join(
+            f"{_e(x.get('alternative'))}: {_e(status_label(x.get('verdict', '')))}"
+            + (f" ({_e(_plain(x['our_value']))})" if x.get("our_value") is not None else "")
+            for x in sens
+        )
+        out.append(f"<p class='why'><span class='lbl'>Sensitivity.</span> {items}</p>")
+    return out
+
+
 def _claim_rows(c: Any) -> str:
     cid = _e(c.id)
     cls = _status_class(c.status)
@@ -371,6 +403,7 @@ def _claim_rows(c: Any) -> str:
         extra.append(f"<p class='explanation'><span class='lbl'>Explanation.</span> {_e(c.explanation)}</p>")
     if tol.get("why"):
         extra.append(f"<p class='why'><span class='lbl'>Tolerance.</span> {_e(tol['why'])}</p>")
+    extra.extend(_provenance(c))
     if extra:
         row += f"<tr class='expl'><td colspan='7'>{''.join(extra)}</td></tr>"
     return row + "</tbody>"
@@ -475,6 +508,16 @@ def _summary(sections: list[Section], totals: Counter, statuses: list[str], n_er
                 f"<tr><td data-label='Section'><a href='#{_e(s.key)}'>{_e(s.title)}</a> "
                 f"<code class='muted'>{_e(s.key)}</code></td>"
                 f"<td class='num' data-label='Claims'>{len(s.claims)}</td>{cells}</tr>"
+            )
+        if len(secs) > 1:
+            c = Counter(x.status for s in secs for x in s.claims)
+            cells = "".join(
+                f"<td class='num{' zero' if not c[st] else ''}' data-label='{_e(status_label(st))}'>{c[st]}</td>"
+                for st in statuses
+            )
+            out.append(
+                f"<tr class='paper-total'><th scope='row' data-label='Paper'>Paper total</th>"
+                f"<td class='num' data-label='Claims'>{sum(c.values())}</td>{cells}</tr>"
             )
         out.append("</tbody>")
     cells = "".join(f"<td class='num' data-label='{_e(status_label(st))}'>{totals[st]}</td>" for st in statuses)

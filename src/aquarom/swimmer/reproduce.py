@@ -20,7 +20,17 @@ from typing import Any
 import numpy as np
 
 from .. import refs
-from ..claims import Claim, ClaimRegistry, Context, compare_exact, compare_number, compare_range, inconsistent
+from ..claims import (
+    Assumption,
+    Claim,
+    ClaimRegistry,
+    Context,
+    compare_exact,
+    compare_number,
+    compare_range,
+    inconsistent,
+    sensitivity,
+)
 from ..integrate.options import Dopri5, ScipyIVP
 from ..plotting import subplots
 from .gaits import GAITS, BuehlerGait, Gait, SinusoidGait
@@ -39,6 +49,34 @@ ROBOT_BEST_TURN_DEG = 10.0  # deg/stroke, sec. IV-C: Z-turn "turning up to 10 de
 STROKES = 10
 P = TRIDENT
 PL = TRIDENT.replace(coefficient_basis="per_link")
+
+_README = "README.md, Trident N-link swimmer"
+#: our assumptions where the paper is silent or ambiguous (the provenance of the claims)
+COEFFICIENTS = Assumption(
+    "Table I's C_dL, C_df, m_LL, m_ff are whole-robot totals, 1/N per link (coefficient_basis='total')",
+    _README + ": Per-link vs total coefficients",
+    ("per-link reading (every link the full value)",),
+)
+CENTRE_OF_PRESSURE = Assumption(
+    "drag acts at the link centroid (center_of_pressure = 0.5)",
+    _README + "; the section's conventions table",
+    ("centre of pressure at 3/4", "at the outer end", "strip theory"),
+)
+MOTOR = Assumption(
+    "Table I's PD gains with a DC motor limit", _README + "; the section's conventions table", ("ideal tracking",)
+)
+SINUSOID = Assumption(
+    "sinusoid at Table I's theta_max = 39 deg with phi = 90 deg, 1 Hz for the paper's 14 cm/s",
+    "aquarom.swimmer.gaits.GAITS['sinusoid']; the section's amplitude table",
+    ("0.5 Hz", "2 Hz"),
+)
+DUTY = Assumption("sec. IV-B's 'duty=0.22%' read as Table I's 22 %", "claim trident.duty_typo")
+TURN_GAITS = Assumption(
+    "the turning gaits (biased-sinusoid offset, limping-turn asymmetry, z-turn phase lag) are our reconstructions",
+    _README + ": gait presets (the paper gives no parameters)",
+)
+WATER = Assumption("water at 25 degC (nu = 0.893e-6 m^2/s)", "aquarom.swimmer.params.TRIDENT")
+TABLE1 = "Table I (link masses, lengths, drag and added-mass coefficients, PD gains, motor)"
 
 #: the provider ``aquarom reproduce swimmer`` runs (its first section)
 reproduce = ClaimRegistry("swimmer", title="Trident three-link swimmer: PF and SC models", paper=refs.TRIDENT)
@@ -202,7 +240,7 @@ def _turns(ctx: Context) -> dict[str, dict[str, SwimResult]]:
 # ---------------------------------------------------------------------------------------------
 
 
-@reproduce.add("trident.table1.robot_mass", tags=("quick",))
+@reproduce.add("trident.table1.robot_mass", tags=("quick",), inputs=("Table I link masses",))
 def table1_robot_mass(ctx: Context) -> Claim:
     """Table I's link masses make the 360 g robot."""
     return compare_number(
@@ -219,7 +257,7 @@ def table1_robot_mass(ctx: Context) -> Claim:
     )
 
 
-@reproduce.add("trident.duty_typo", tags=("quick",))
+@reproduce.add("trident.duty_typo", tags=("quick",), inputs=("sec. IV-B duty", "Table I duty", "Table I motor"))
 def duty_typo(ctx: Context) -> Claim:
     """Sec. IV-B's duty factor contradicts Table I's."""
     return inconsistent(
@@ -259,7 +297,7 @@ def pf_amplitude_table(ctx: Context) -> None:
     )
 
 
-@reproduce.add("trident.pf.sinusoid.speed")
+@reproduce.add("trident.pf.sinusoid.speed", inputs=(TABLE1, "sec. III-D sinusoid form"), assumptions=(SINUSOID,))
 def pf_sinusoid_speed(ctx: Context) -> Claim:
     """The PF model's speed under the sinusoid."""
     pf = _pf_sinusoid(ctx)
@@ -277,6 +315,16 @@ def pf_sinusoid_speed(ctx: Context) -> Claim:
         "we use Table I's 39 deg, phi = 90 deg, 1 Hz (the middle test frequency); the PF speed scales "
         "with frequency and amplitude (table), so only the order of magnitude is comparable",
         if_differs=lambda: f"PF speeds at 0.5/1/2 Hz: {pf_speed[0.5]:.1f}/{pf_speed[1.0]:.1f}/{pf_speed[2.0]:.1f} cm/s",
+        sensitivity=[
+            sensitivity(
+                SINUSOID.name,
+                f"the 14 cm/s at {hz:g} Hz",
+                agrees=abs(pf_speed[hz] - 14.0) <= 0.5 * 14.0,
+                our_value=pf_speed[hz],
+                note="PF speed [cm/s]",
+            )
+            for hz in (0.5, 2.0)
+        ],
         details={
             "speed_cm_s_by_hz": pf_speed,
             "robot_peak_cm_s": 100 * ROBOT_SINUSOID_PEAK,
@@ -285,7 +333,7 @@ def pf_sinusoid_speed(ctx: Context) -> Claim:
     )
 
 
-@reproduce.add("trident.pf.sinusoid.direction")
+@reproduce.add("trident.pf.sinusoid.direction", inputs=(TABLE1, "sec. III-D sinusoid form"), assumptions=(SINUSOID,))
 def pf_sinusoid_direction(ctx: Context) -> Claim:
     """The PF model swims along its body axis under the sinusoid."""
     pf = _pf_sinusoid(ctx)
@@ -306,7 +354,9 @@ def pf_sinusoid_direction(ctx: Context) -> Claim:
     )
 
 
-@reproduce.add("trident.pf.sinusoid.frequency_independent")
+@reproduce.add(
+    "trident.pf.sinusoid.frequency_independent", inputs=(TABLE1, "sec. III-D sinusoid form"), assumptions=(SINUSOID,)
+)
 def pf_sinusoid_frequency_independent(ctx: Context) -> Claim:
     """The PF model's displacement per stroke does not depend on the frequency."""
     pf = _pf_sinusoid(ctx)
@@ -334,7 +384,7 @@ def pf_sinusoid_frequency_independent(ctx: Context) -> Claim:
 # ---------------------------------------------------------------------------------------------
 
 
-@reproduce.add("trident.pf.rowing.no_net_motion")
+@reproduce.add("trident.pf.rowing.no_net_motion", inputs=(TABLE1, "sec. IV-B rowing optimum"), assumptions=(DUTY,))
 def pf_rowing_no_net_motion(ctx: Context) -> Claim:
     """The PF model does not move under the reciprocal rowing stroke."""
     ctx.step("rowing, both models")
@@ -357,7 +407,9 @@ def pf_rowing_no_net_motion(ctx: Context) -> Claim:
     )
 
 
-@reproduce.add("trident.pf.rowing.slides_perpendicular")
+@reproduce.add(
+    "trident.pf.rowing.slides_perpendicular", inputs=(TABLE1, "sec. IV-B rowing optimum"), assumptions=(DUTY,)
+)
 def pf_rowing_slides_perpendicular(ctx: Context) -> Claim:
     """Under rowing the PF model slides back and forth across its central link."""
     pf_row = _pf_rowing(ctx)
@@ -380,12 +432,20 @@ def pf_rowing_slides_perpendicular(ctx: Context) -> Claim:
     )
 
 
-@reproduce.add("trident.sc.rowing.consistent_direction")
+@reproduce.add(
+    "trident.sc.rowing.consistent_direction",
+    inputs=(TABLE1, "sec. IV-B rowing optimum", "eq. 1"),
+    assumptions=(COEFFICIENTS, CENTRE_OF_PRESSURE, MOTOR, DUTY),
+)
 def sc_rowing_consistent_direction(ctx: Context) -> Claim:
     """Every SC rowing stroke moves the same way."""
-    prof = _sc_rowing(ctx)["total"].stroke_profile()
-    lat = prof[1:, -1, 1]
-    consistent = bool(np.all(np.sign(lat) == np.sign(lat[0])) and abs(lat[0]) > 0)
+
+    def _consistent(basis: str) -> tuple[bool, np.ndarray]:
+        lat = _sc_rowing(ctx)[basis].stroke_profile()[1:, -1, 1]
+        return bool(np.all(np.sign(lat) == np.sign(lat[0])) and abs(lat[0]) > 0), lat
+
+    consistent, lat = _consistent("total")
+    consistent_pl, _ = _consistent("per_link")
     return compare_exact(
         "trident.sc.rowing.consistent_direction",
         paper=PAPER,
@@ -397,6 +457,14 @@ def sc_rowing_consistent_direction(ctx: Context) -> Claim:
         "the stroke being mirror-symmetric about its perpendicular bisector)",
         if_differs=lambda: f"per-stroke lateral displacements {np.round(100 * lat, 3).tolist()} cm",
         details={"per_stroke_lateral_cm": (100 * lat).tolist()},
+        sensitivity=[
+            sensitivity(
+                COEFFICIENTS.name,
+                COEFFICIENTS.alternatives[0],
+                agrees=consistent_pl,
+                our_value="consistent" if consistent_pl else "inconsistent",
+            )
+        ],
     )
 
 
@@ -537,7 +605,11 @@ def sc_rowing_energy_table(ctx: Context) -> None:
     )
 
 
-@reproduce.add("trident.sc.rowing.speed_vs_robot")
+@reproduce.add(
+    "trident.sc.rowing.speed_vs_robot",
+    inputs=(TABLE1, "sec. IV-B rowing optimum and its 2.5 cm/s", "eq. 1"),
+    assumptions=(COEFFICIENTS, CENTRE_OF_PRESSURE, MOTOR, DUTY),
+)
 def sc_rowing_speed_vs_robot(ctx: Context) -> Claim:
     """The SC model's rowing speed against the robot's, with every hypothesis for the gap."""
     sc_row = _sc_rowing(ctx)
@@ -629,6 +701,18 @@ def sc_rowing_speed_vs_robot(ctx: Context) -> Claim:
             "centre of pressure; the 2.5 cm/s it is compared with is the sec. IV-B optimum (another pool), the "
             "robot speed of Fig. 4f itself is not given."
         ),
+        sensitivity=[
+            sensitivity(
+                f"{COEFFICIENTS.name}; {CENTRE_OF_PRESSURE.name}; {MOTOR.name}; the Kirchhoff added-mass form",
+                f"{h['variant']} ({'per-link coefficients' if b == 'per_link' else 'whole-robot coefficients'})",
+                agrees=2.2 <= h[b]["ratio"] <= 6.5,
+                our_value=h[b]["ratio"],
+                note=f"{h[b]['speed_cm_s']:.3f} cm/s; x robot speed",
+            )
+            for cid, h in hyp.items()
+            for b in ("total", "per_link")
+            if not (cid.startswith("no_recoil") and b == "per_link")
+        ],
         details={
             "speed_cm_s": {k: 100 * v.metrics["mean_speed_m_s"] for k, v in sc_row.items()},
             "hypotheses": hyp,
@@ -644,7 +728,11 @@ def sc_rowing_speed_vs_robot(ctx: Context) -> Claim:
 # ---------------------------------------------------------------------------------------------
 
 
-@reproduce.add("trident.sc.sinusoid.rotates_sideways")
+@reproduce.add(
+    "trident.sc.sinusoid.rotates_sideways",
+    inputs=(TABLE1, "sec. III-D sinusoid form", "eq. 1"),
+    assumptions=(COEFFICIENTS, SINUSOID, CENTRE_OF_PRESSURE, MOTOR),
+)
 def sc_sinusoid_rotates_sideways(ctx: Context) -> Claim:
     """What the SC model does under the undulating gait."""
     ctx.step("SC sinusoid")
@@ -669,6 +757,14 @@ def sc_sinusoid_rotates_sideways(ctx: Context) -> Claim:
         paper_value="rotates and translates sideways",
         our_value=s_total,
         note=f"per-link reading: {s_pl}",
+        sensitivity=[
+            sensitivity(
+                COEFFICIENTS.name,
+                COEFFICIENTS.alternatives[0],
+                agrees=s_pl == "rotates and translates sideways",
+                our_value=s_pl,
+            )
+        ],
         if_differs=lambda: (
             f"with whole-robot coefficients: {_fmt(sc_sin['total'])}; with per-link coefficients: "
             f"{_fmt(sc_sin['per_link'])} -> {s_pl}. (Rotation counted from 1 deg per stroke, sideways when the "
@@ -678,7 +774,12 @@ def sc_sinusoid_rotates_sideways(ctx: Context) -> Claim:
     )
 
 
-@reproduce.add("trident.turn.pf.magnitude")
+@reproduce.add(
+    "trident.turn.pf.magnitude",
+    basis="illustration",
+    inputs=(TABLE1, "sec. IV-C biased sinusoid at 2 Hz"),
+    assumptions=(TURN_GAITS,),
+)
 def turn_pf_magnitude(ctx: Context) -> Claim:
     """The PF model's biased-sinusoid turn against the robot's."""
     ctx.step("turning gaits")
@@ -725,7 +826,12 @@ def _models_agree(ctx: Context, name: str, cid: str, claim_text: str) -> Claim:
     )
 
 
-@reproduce.add("trident.turn.limping.models_agree")
+@reproduce.add(
+    "trident.turn.limping.models_agree",
+    basis="illustration",
+    inputs=(TABLE1, "sec. IV-C 60 deg link strokes"),
+    assumptions=(TURN_GAITS, COEFFICIENTS),
+)
 def turn_limping_models_agree(ctx: Context) -> Claim:
     """Both models turn the same way under the limping turn."""
     return _models_agree(
@@ -736,7 +842,9 @@ def turn_limping_models_agree(ctx: Context) -> Claim:
     )
 
 
-@reproduce.add("trident.turn.z.models_agree")
+@reproduce.add(
+    "trident.turn.z.models_agree", basis="illustration", inputs=(TABLE1,), assumptions=(TURN_GAITS, COEFFICIENTS)
+)
 def turn_z_models_agree(ctx: Context) -> Claim:
     """Both models turn the same way under the Z-turn (the robot turned the other way)."""
     return _models_agree(
@@ -747,7 +855,9 @@ def turn_z_models_agree(ctx: Context) -> Claim:
     )
 
 
-@reproduce.add("trident.reynolds", tags=("quick",))
+@reproduce.add(
+    "trident.reynolds", tags=("quick",), inputs=("sec. II robot length", "sec. IV-A 0.5 cm/s"), assumptions=(WATER,)
+)
 def reynolds(ctx: Context) -> Claim:
     """The Reynolds number the paper quotes."""
     re = P.total_length * 0.005 / P.kinematic_viscosity

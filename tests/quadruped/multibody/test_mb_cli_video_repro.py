@@ -7,6 +7,8 @@ import json
 import numpy as np
 import pytest
 
+from aquarom.claims import VERDICTS
+
 pytest.importorskip("mujoco")
 
 
@@ -111,7 +113,7 @@ def test_reproduce_quick(tmp_path):
     assert abs(by["quadruped.mb.speed.table3"].our_value) < 0.01
     assert by["quadruped.mb.max_penetration"].status == "reproduced"
     for c in sec.claims:
-        assert c.status in ("reproduced", "differs")
+        assert c.status in VERDICTS
         if c.status == "differs":
             assert c.explanation
     assert (tmp_path / "quadruped_mb_requirements.json").exists()

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from ... import refs
-from ...claims import Claim, ClaimRegistry, Context, compare_number, compare_range
+from ...claims import Assumption, Claim, ClaimRegistry, Context, compare_number, compare_range
 from ...plotting import subplots
 from ..gait import TRAJECTORY_PRESETS, implied_speed
 from ..soil import SoilParams
@@ -150,8 +150,20 @@ def _peak(res: QuadrupedResult, joint: str, kind: str) -> float:
     return float(max(np.max(np.abs(res[f"{L}_{joint}{suffix}"][w])) for L in LEG_NAMES))
 
 
+#: the multibody model's assumptions (:data:`~aquarom.quadruped.multibody.params.ASSUMPTIONS`)
+ROBOT = Assumption(
+    "trunk box, mass split, buoyancy, leg placement and link sections where the paper is silent",
+    "README.md, Quadruped multibody (assumptions); aquarom.quadruped.multibody.params.ASSUMPTIONS",
+)
+STRIDE = Assumption(
+    "stride amplitude A_x = v pi / (2 omega) with the stance over the lower half of the ellipse, 20 mm lift",
+    "README.md, Quadruped multibody: Gait",
+)
+_INPUTS = ("Table 3 gait", "Table 2 firm mud", "section 2.1 leg geometry", "section 3.1 W_leg")
+
+
 # -- the claims --------------------------------------------------------------------------
-@CLAIMS.add("quadruped.mb.speed.table3", tags=("quick",))
+@CLAIMS.add("quadruped.mb.speed.table3", tags=("quick",), inputs=_INPUTS, assumptions=(ROBOT,))
 def speed_table3(ctx: Context) -> Claim:
     s = _setup(ctx)
     t3, t3_sc = _run(ctx, "firm_mud", "table3"), _run(ctx, "soft_clay", "table3")
@@ -180,7 +192,12 @@ def speed_table3(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.mb.speed.stride_for_0.2", tags=("quick",))
+@CLAIMS.add(
+    "quadruped.mb.speed.stride_for_0.2",
+    tags=("quick",),
+    inputs=_INPUTS + ("section 4.1 0.2 m/s",),
+    assumptions=(ROBOT, STRIDE),
+)
 def speed_stride(ctx: Context) -> Claim:
     s = _setup(ctx)
     sp_fm, sp_sc = _run(ctx, "firm_mud", "speed"), _run(ctx, "soft_clay", "speed")
@@ -209,7 +226,7 @@ def speed_stride(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.mb.omega2", tags=("quick",))
+@CLAIMS.add("quadruped.mb.omega2", tags=("quick",), inputs=_INPUTS, assumptions=(ROBOT,))
 def omega2(ctx: Context) -> Claim:
     t3 = _run(ctx, "firm_mud", "table3")
     sp_fm, sp_sc = _run(ctx, "firm_mud", "speed"), _run(ctx, "soft_clay", "speed")
@@ -236,7 +253,7 @@ def omega2(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.mb.torque_q2", tags=("quick",))
+@CLAIMS.add("quadruped.mb.torque_q2", tags=("quick",), inputs=_INPUTS, assumptions=(ROBOT,))
 def torque_q2(ctx: Context) -> Claim:
     s = _setup(ctx)
     t3 = _run(ctx, "firm_mud", "table3")
@@ -264,7 +281,12 @@ def torque_q2(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("quadruped.mb.max_penetration", tags=("quick",))
+@CLAIMS.add(
+    "quadruped.mb.max_penetration",
+    tags=("quick",),
+    inputs=_INPUTS + ("section 3.2 maximum penetration",),
+    assumptions=(ROBOT,),
+)
 def max_penetration(ctx: Context) -> Claim:
     s = _setup(ctx)
     depth = plane_depth(s.robot.leg.foot_radius)

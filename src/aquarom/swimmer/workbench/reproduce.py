@@ -43,11 +43,12 @@ import numpy as np
 
 from ... import refs
 from ... import swimmer as sw
-from ...claims import Claim, ClaimRegistry, Context, compare_exact, compare_range
+from ...claims import Assumption, Claim, ClaimRegistry, Context, Sensitivity, compare_exact, compare_range, sensitivity
 from ...optimize import OptimizationResult, TrialStore, optimize
 from ...plotting import subplots
 from ...results import Reason
 from ...sweeps import Axis, Grid, Sweep, failures, heatmap
+from ..reproduce import COEFFICIENTS, DUTY, MOTOR, TABLE1
 from .evaluators import SwimEvaluator
 from .model import base_gait, base_params, paper_space, resolve
 from .pool import SimulatedPool, travel_axis
@@ -205,6 +206,25 @@ def _q_edges(ds: Any) -> list[float]:
     return [float(x) for x in np.quantile(v, [0.2, 0.4, 0.6, 0.8])] if v.size else []
 
 
+#: our definition of the paper's undefined "region" of Fig. 5
+REGIONS = Assumption(
+    "a 'region' of Fig. 5 is one of five equal-count speed bands (quintiles) of the signed speed along the "
+    "hardware optimum's direction of travel",
+    "module docstring of aquarom.swimmer.workbench.reproduce; README.md, Gait design workbench",
+    ("bands of the speed magnitude", "three equal-count bands (tertiles)"),
+)
+HW_OPTIMUM = "sec. IV-B hardware optimum (theta_O 9 deg, theta_max 39 deg, period 1.38 s, duty 22 %)"
+
+
+def _region_sensitivity(ds: Any, r: dict[str, Any], paper_band: int) -> list[Sensitivity]:
+    """The verdict under the other readings of 'region' (:data:`REGIONS`)."""
+    tert = _band(_good(ds, METRIC).values.ravel(), r["v"], 3)
+    return [
+        sensitivity(REGIONS.name, REGIONS.alternatives[0], agrees=r["band_mag"] == paper_band, our_value=r["band_mag"]),
+        sensitivity(REGIONS.name, REGIONS.alternatives[1], agrees=tert == paper_band, our_value=tert),
+    ]
+
+
 def _region(ds: Any, x: str, y: str) -> dict[str, Any]:
     """The hardware optimum's speed, band (signed and by magnitude) and the fraction of the grid faster."""
     v_hw = _interp2(ds, METRIC, x, y, HW[x], HW[y])
@@ -216,7 +236,12 @@ def _region(ds: Any, x: str, y: str) -> dict[str, Any]:
 # -- the claims ---------------------------------------------------------------------------------------
 
 
-@CLAIMS.add("trident.workbench.fig5.timing_region", tags=("sweep",))
+@CLAIMS.add(
+    "trident.workbench.fig5.timing_region",
+    tags=("sweep",),
+    inputs=(TABLE1, HW_OPTIMUM, "Fig. 5 sweep ranges"),
+    assumptions=(REGIONS, COEFFICIENTS, MOTOR, DUTY),
+)
 def timing_region(ctx: Context) -> Claim:
     """Sec. IV-B: the hardware optimum lies in the highest-speed region of the timing sweep."""
     timing = _timing(ctx).ds
@@ -237,6 +262,7 @@ def timing_region(ctx: Context) -> Claim:
             f"the model's fastest timing is at period {best_period:.3g} s"
         ),
         note=f"{why} The hardware optimum is faster than {100 * (1 - r['pct']):.1f} % of the grid.",
+        sensitivity=_region_sensitivity(timing, r, 1),
         details={
             "speed_at_hw_optimum_m_s": r["v"],
             "band": r["band"],
@@ -249,7 +275,12 @@ def timing_region(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("trident.workbench.fig5.angle_region", tags=("sweep",))
+@CLAIMS.add(
+    "trident.workbench.fig5.angle_region",
+    tags=("sweep",),
+    inputs=(TABLE1, HW_OPTIMUM, "Fig. 5 sweep ranges"),
+    assumptions=(REGIONS, COEFFICIENTS, MOTOR, DUTY),
+)
 def angle_region(ctx: Context) -> Claim:
     """Sec. IV-B: the hardware optimum lies in the second-highest speed region of the angle sweep."""
     angles = _angles(ctx).ds
@@ -268,6 +299,7 @@ def angle_region(ctx: Context) -> Claim:
             f"(quintile edges {[round(100 * e, 3) for e in _q_edges(angles)]} cm/s; {why})"
         ),
         note=f"{why} The hardware optimum is faster than {100 * (1 - r['pct']):.1f} % of the grid.",
+        sensitivity=_region_sensitivity(angles, r, 2),
         details={
             "speed_at_hw_optimum_m_s": r["v"],
             "band": r["band"],
@@ -280,7 +312,12 @@ def angle_region(ctx: Context) -> Claim:
     )
 
 
-@CLAIMS.add("trident.workbench.optimum.near_model_optimum", tags=("optimize",))
+@CLAIMS.add(
+    "trident.workbench.optimum.near_model_optimum",
+    tags=("optimize",),
+    inputs=(TABLE1, HW_OPTIMUM, "Fig. 5 bounds"),
+    assumptions=(COEFFICIENTS, MOTOR, DUTY),
+)
 def near_model_optimum(ctx: Context) -> Claim:
     """Sec. IV-B and V: the hardware optimum is near-optimal in the SC model (within 20 % of its best speed)."""
     o = _optimum(ctx)

@@ -29,7 +29,7 @@ LONG = (
 
 @dataclass(frozen=True)
 class FakeClaim:
-    """A claim with any status string (``Claim`` accepts only reproduced/differs today; the report reads fields)."""
+    """A claim with any status string (``Claim`` refuses one outside its vocabulary; the report reads fields)."""
 
     id: str
     paper: str

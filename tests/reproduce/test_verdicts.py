@@ -191,3 +191,73 @@ def test_quick_claims_carry_their_verdict(key, entry, ctx):
                 assert c.id not in cal["to"] and cal["figure"] != c.where
         for s in d.get("sensitivity", ()):
             assert s["verdict"] in VERDICTS and s["assumption"] and s["alternative"]
+
+
+# -- outputs: run.json, the report, .ci/check_results.py ----------------------------------------------
+
+
+def _provider(ctx):
+    cal = Calibrated("K1", "v.cal", "Fig. 3 (the max rate)", "calibrate.py")
+    a = Assumption("our reading", "README.md, X", ("the other reading",))
+    claims = [
+        _num(),
+        compare_number(
+            "v.cal",
+            paper=P,
+            where="Fig. 3",
+            claim="c",
+            paper_value=1.0,
+            our_value=1.0,
+            unit="-",
+            rel=0.1,
+            why_tolerance="w",
+            basis="calibrated",
+            calibrated=[cal],
+            assumptions=[a],
+            sensitivity=[sensitivity(a.name, a.alternatives[0], agrees=False, our_value=2.0)],
+        ),
+        _num(basis="illustration").with_provenance(paper_inputs=("tau",)),
+        not_checkable(
+            "v.nc",
+            paper=P,
+            where="Fig. 5",
+            claim="c",
+            paper_value="?",
+            unit="-",
+            needs="the logs",
+            explanation="not published",
+        ),
+    ]
+    claims[2] = Claim(**{**claims[2].to_dict(), "id": "v.ill"})
+    return rp.Section("v", "Verdicts", P, claims=claims)
+
+
+def test_outputs_count_per_verdict(tmp_path, monkeypatch):
+    import importlib.util
+    from pathlib import Path
+
+    monkeypatch.setitem(rp.TARGETS, "v", (f"{__name__}:_provider",))
+    rp.run(["v"], tmp_path)
+    run = json.loads((tmp_path / "run.json").read_text())
+    assert run["sections"][0]["verdicts"] == {
+        "reproduced": 1,
+        "calibrated": 1,
+        "illustrated": 1,
+        "differs": 0,
+        "not_checkable": 1,
+    }
+    assert run["sections"][0]["reproduced"] == 1
+    html = (tmp_path / "report.html").read_text()
+    assert "Calibrated inputs." in html and "Sensitivity." in html and "Would decide it." in html
+    spec = importlib.util.spec_from_file_location(
+        "check_results", Path(__file__).parents[2] / ".ci" / "check_results.py"
+    )
+    assert spec and spec.loader
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    mod.PAPERS = {P}
+    assert mod.main(str(tmp_path)) == 0
+    rows = json.loads((tmp_path / "results.json").read_text())
+    rows[1]["inputs"]["calibrated"] = []
+    (tmp_path / "results.json").write_text(json.dumps(rows))
+    assert mod.main(str(tmp_path)) == 1  # calibrated without its calibration record

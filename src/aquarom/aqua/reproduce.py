@@ -13,7 +13,10 @@ runs one claim. Computations that several claims share (the characterisation of 
 preset, the synthetic fits) go through :meth:`Context.memo <aquarom.claims.Context.memo>`.
 Claims tagged ``quick`` need only the presets' characterisation (seconds); the others fit
 synthetic logs (``fit``) or search a parameter grid (``slow``). Claims tagged ``calibrated``
-are true by construction of the stored presets (a calibration target, checked).
+are true by construction of the stored presets (a calibration target, checked): their verdict is
+``calibrated``, and every claim names the preset calibrations it rests on (:data:`PITCH_PRESET`,
+:data:`ROLL_PRESET`, :data:`YAW_PRESET`) and our assumptions (:data:`TEXT_READING`, ...), so that a
+calibrated value is never counted as reproduced. Claims on synthetic logs are ``illustrated``.
 """
 
 from __future__ import annotations

@@ -63,6 +63,7 @@ from typing import Any, Literal, cast
 
 from .errors import AquaromError
 from .jsonutil import to_jsonable
+from .plotting import save_figure
 from .refs import Paper
 
 __all__ = [
@@ -634,7 +635,6 @@ class Context:
 
     def add_figure(self, fig: Any, name: str, caption: str) -> Figure:
         """Save a matplotlib figure as ``figures/<name>.png`` (atomically) and close it."""
-        from .plotting import save_figure
 
         path = save_figure(fig, self.figures_dir / f"{name}.png", dpi=110)
         f = Figure(name, caption, path)

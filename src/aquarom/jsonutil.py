@@ -11,6 +11,8 @@ from typing import Any
 
 import numpy as np
 
+from .dataio import atomic_path
+
 __all__ = ["to_jsonable", "dumps", "write_json_atomic"]
 
 
@@ -53,7 +55,6 @@ def dumps(obj: Any, indent: int | None = 2) -> str:
 
 def write_json_atomic(path: str | Path, obj: Any) -> Path:
     """Write JSON to ``path`` atomically (temp file, fsync, rename): never half-written."""
-    from .dataio import atomic_path
 
     text = dumps(obj) + "\n"  # serialise first: a failure leaves nothing behind
     with atomic_path(path) as tmp:

@@ -15,6 +15,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from .dataio import atomic_path
+
 if TYPE_CHECKING:  # pragma: no cover - annotations only; matplotlib is imported when a figure is made
     from matplotlib.figure import Figure
 
@@ -48,7 +50,6 @@ def save_figure(fig: Any, path: str | Path, *, dpi: int = FIGURE_DPI, tight: boo
     A figure made with :mod:`matplotlib.pyplot` is closed after saving, so loops that make
     many figures do not accumulate them.
     """
-    from .dataio import atomic_path
 
     path = Path(path)
     with atomic_path(path) as tmp:

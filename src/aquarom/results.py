@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 
 from .errors import IntegrationError
+from .jsonutil import to_jsonable
 
 if TYPE_CHECKING:  # pragma: no cover - annotations only; both are imported by the methods that need them
     import pandas as pd
@@ -344,7 +345,6 @@ class SimResult:
         :meth:`~aquarom.params.Params.to_dict` with the class's import path, so the
         round trip rebuilds (and re-validates) the same parameter object.
         """
-        from .jsonutil import to_jsonable
 
         params: Any = None
         if self.params is not None and hasattr(self.params, "to_dict"):

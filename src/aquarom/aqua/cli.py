@@ -15,7 +15,20 @@ import typer
 from rich.markup import escape
 
 from ..console import JsonFlag, PlotOption, SetOption, emit_json, err, print_table
+from ..dataio import atomic_path
 from ..errors import ParameterError
+from ..integrate import FixedStep
+from ..jsonutil import write_json_atomic
+from ..metrics import step_metrics
+from ..params import parse_assignment
+from .characterization import as_table, characterize
+from .identify import compare_damping, fit
+from .logs import load_log, load_logs, write_log
+from .model import steady_state
+from .params import AXES, PRESETS, preset_info
+from .plots import plot_characterization, plot_fit, plot_simulation, save
+from .simulation import sampled_command, simulate, step_command
+from .synth import ImuNoise, synthesize
 
 app = typer.Typer(no_args_is_help=True, help="AQUA six-flipper robot: per-axis attitude model.")
 
@@ -48,8 +61,6 @@ _SHORT = {
 
 
 def _model(axis: str, preset_name: str | None, sets: list[str] | None):
-    from ..params import parse_assignment
-    from .params import AXES, PRESETS
 
     if axis not in AXES:
         raise ParameterError(f"--axis {axis!r} is not valid: must be one of {', '.join(AXES)}")
@@ -94,7 +105,6 @@ def presets_cmd(
     json_out: JsonFlag = False,
 ) -> None:
     """List the calibrated presets and what each was calibrated to."""
-    from .params import PRESETS, preset_info
 
     names = [name] if name else PRESETS.names()
     docs = []
@@ -177,11 +187,6 @@ def simulate_cmd(
     plot: PlotOption = None,
 ) -> None:
     """Simulate one axis for a command step (or a logged command) and summarise the response."""
-    from ..integrate import FixedStep
-    from ..metrics import step_metrics
-    from .logs import load_log
-    from .model import steady_state
-    from .simulation import sampled_command, simulate, step_command
 
     model, name = _model(axis, preset_name, sets)
     _check_plot(plot)
@@ -223,8 +228,6 @@ def simulate_cmd(
         df = _trajectory_frame(res)
         _write_frame(out, df)
     if plot:
-        from .plots import plot_simulation, save
-
         save(plot_simulation(res, title=f"AQUA {axis} ({name}): {what}"), plot)
     if json_out:
         k = max(1, res.t.size // 2000)
@@ -275,7 +278,6 @@ def _trajectory_frame(res):
 
 
 def _write_frame(path: Path, df) -> None:
-    from ..dataio import atomic_path
 
     with atomic_path(path) as tmp:
         if path.suffix.lower() == ".csv":
@@ -300,7 +302,6 @@ def characterize_cmd(
     plot: PlotOption = None,
 ) -> None:
     """Steady-state rate and response time against command (Fig. 3, Table I)."""
-    from .characterization import as_table, characterize
 
     model, name = _model(axis, preset_name, sets)
     _check_plot(plot)
@@ -312,8 +313,6 @@ def characterize_cmd(
         raise ParameterError(f"--band {band:g} is outside the valid range (0, 1)")
     ch = characterize(model, cmds, band=band)
     if plot:
-        from .plots import plot_characterization, save
-
         save(plot_characterization(ch, model, title=f"AQUA {axis} ({name}) characterisation"), plot)
     doc = {"axis": axis, "preset": name, "params": model.to_dict()} | ch.to_dict()
     if json_out:
@@ -356,8 +355,6 @@ def synth_cmd(
     json_out: JsonFlag = False,
 ) -> None:
     """Write synthetic IMU logs of a preset (the log schema of `aquarom aqua fit`)."""
-    from .logs import write_log
-    from .synth import ImuNoise, synthesize
 
     model, name = _model(axis, preset_name, sets)
     levels = _floats(level, "--level")
@@ -452,9 +449,6 @@ def fit_cmd(
     plot: PlotOption = None,
 ) -> None:
     """Fit the axis model jointly to IMU logs; report uncertainty and validation."""
-    from ..jsonutil import write_json_atomic
-    from .identify import compare_damping, fit
-    from .logs import load_logs
 
     model, name = _model(axis, preset_name, sets)
     _check_plot(plot)
@@ -495,8 +489,6 @@ def fit_cmd(
     if out is not None:
         write_json_atomic(out, doc)
     if plot:
-        from .plots import plot_fit, save
-
         save(plot_fit(result), plot)
     if json_out:
         emit_json(doc)

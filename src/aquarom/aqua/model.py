@@ -423,6 +423,19 @@ def pack(model: AxisModel, solver: SolverSpec = None) -> KernelParams:
     )
 
 
+_KERNEL_MODULE: Any = None
+
+
+def _kernel_module() -> Any:
+    """:mod:`aquarom.aqua.kernel`, imported on the first compiled run (it imports numba)."""
+    global _KERNEL_MODULE
+    if _KERNEL_MODULE is None:
+        from . import kernel
+
+        _KERNEL_MODULE = kernel
+    return _KERNEL_MODULE
+
+
 def run_compiled(
     packed: KernelParams,
     commands: Sequence[float] | np.ndarray,
@@ -438,12 +451,12 @@ def run_compiled(
     if ``record`` else ``(n, 1)`` (angle only); rows after a failure (``n_done < n``) are NaN.
     The old order ``run_compiled(commands, packed, ...)`` works, with a deprecation warning.
     """
-    from . import kernel  # numba: imported when a compiled run is asked for
-
-    if _old_order(packed, commands, "run_compiled"):
-        packed, commands = commands, packed  # type: ignore[assignment]
-    if not isinstance(packed, KernelParams):
-        raise ParameterError(f"packed must be pack(model, solver), got {type(packed).__name__}")
+    kernel = _kernel_module()
+    if type(packed) is not KernelParams:  # the checks cost microseconds: a batch calls this per run
+        if _old_order(packed, commands, "run_compiled"):
+            packed, commands = commands, packed  # type: ignore[assignment]
+        if not isinstance(packed, KernelParams):
+            raise ParameterError(f"packed must be pack(model, solver), got {type(packed).__name__}")
     cmd = np.ascontiguousarray(commands, dtype=np.float64)
     n = cmd.size
     if out is None:

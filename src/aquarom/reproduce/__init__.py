@@ -39,6 +39,7 @@ from ..claims import (
 from ..contract import deprecated
 from ..errors import AquaromError
 from ..jsonutil import write_json_atomic
+from .report import write_report
 
 __all__ = [
     "TARGETS",
@@ -161,7 +162,6 @@ def run(
     Returns ``(sections, errors)``; ``errors`` lists ``(provider, traceback)`` of
     providers that raised (their claims are absent, the others are kept).
     """
-    from .report import write_report
 
     out = Path(out)
     steps = plan(targets)

@@ -33,6 +33,8 @@ from collections import Counter
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from .. import refs
+from ..dataio import atomic_path
 from ..jsonutil import to_jsonable
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -163,7 +165,6 @@ def _tol(t: dict) -> str:
 
 def _citation(file: str) -> str:
     """The paper's citation from :mod:`aquarom.refs` (empty if it has no record)."""
-    from .. import refs
 
     try:
         p = refs.by_file(file)
@@ -182,7 +183,6 @@ def _citation(file: str) -> str:
 
 
 def _short(file: str) -> str:
-    from .. import refs
 
     try:
         return refs.by_file(file).short()
@@ -626,7 +626,6 @@ def render(
 
 def write_report(out: Path, sections: list[Section], errors: list[tuple[str, str]], *, quick: bool = False) -> Path:
     """Write ``out/report.html`` (atomically); returns its path."""
-    from ..dataio import atomic_path
 
     path = Path(out) / "report.html"
     text = render(sections, errors, quick=quick)

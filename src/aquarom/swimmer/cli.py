@@ -12,10 +12,16 @@ from typing import Annotated, Any
 import typer
 
 from ..console import JsonFlag, PlotOption, SetOption, emit_json, err, print_table
+from ..contract import check_backend
 from ..errors import ParameterError
+from ..integrate.options import Dopri5, ScipyIVP
 from ..params import Params, parse_assignment
+from . import GAITS, ROBOTS
 from .gaits import Gait
+from .metrics import METRIC_UNITS
 from .params import SwimmerParams
+from .plots import animate_result, plot_result
+from .simulate import simulate
 
 app = typer.Typer(no_args_is_help=True, help="N-link swimmers (Trident): slender-cylinder and potential-flow models.")
 
@@ -102,11 +108,6 @@ def simulate_cmd(
     ] = None,
 ) -> None:
     """Simulate the swimmer from rest under one gait; print the metrics."""
-    from ..contract import check_backend
-    from ..integrate.options import Dopri5, ScipyIVP
-    from . import GAITS, ROBOTS
-    from .metrics import METRIC_UNITS
-    from .simulate import simulate
 
     params = ROBOTS[robot]
     g = GAITS[gait]
@@ -115,13 +116,9 @@ def simulate_cmd(
     solver = Dopri5(rtol=rtol, atol=atol) if backend == "compiled" else ScipyIVP(rtol=rtol, atol=atol)
     r = simulate(params, g, model=model, strokes=strokes, duration=duration, solver=solver, backend=backend)
     if r.ok and plot:
-        from .plots import plot_result
-
         plot_result(r, plot)
         err.print(f"wrote {plot}")
     if r.ok and animate:
-        from .plots import animate_result
-
         animate_result(r, animate)
         err.print(f"wrote {animate}")
     if json_out:
@@ -180,7 +177,6 @@ def simulate_cmd(
 @app.command("gaits")
 def gaits_cmd(json_out: JsonFlag = False) -> None:
     """List the gait presets (angles in degrees)."""
-    from . import GAITS
 
     items = []
     for name in GAITS:
@@ -226,7 +222,6 @@ def gaits_cmd(json_out: JsonFlag = False) -> None:
 @app.command("params")
 def params_cmd(robot: RobotOption = "trident", set_: SetOption = None, json_out: JsonFlag = False) -> None:
     """Describe a robot preset's parameters (SI units)."""
-    from . import GAITS, ROBOTS
 
     params, _ = apply_assignments(
         ROBOTS[robot], GAITS["rowing"], [s for s in (set_ or []) if not s.startswith("gait.")]

@@ -116,12 +116,9 @@ def test_reference_backend(model_id):
 @pytest.mark.parametrize("model_id", IDS)
 def test_unknown_backend_refused(model_id):
     spec = MODELS[model_id]
-    sig = inspect.signature(spec.simulate)
-    if "bad_backend" in spec.extra:
-        with pytest.raises(ParameterError, match="backend"):
-            spec.extra["bad_backend"]()
-    else:
-        assert sig.parameters["backend"].default in BACKENDS
+    assert "bad_backend" in spec.extra, f"{model_id}: the catalog gives no run with an unknown backend"
+    with pytest.raises(ParameterError, match="backend"):
+        spec.extra["bad_backend"]()
 
 
 def _registries():

@@ -141,3 +141,57 @@ def test_preset_names_follow_one_scheme():
         for name in reg.names():
             assert PRESET_NAME.match(name), f"{where}: preset {name!r}"
             assert name.replace("-", "_") in reg  # the snake_case spelling finds it too
+
+
+# -- the shared argument guards (aquarom.contract) ---------------------------------------------
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf"), "3", True, None])
+def test_check_number_refuses_non_finite_and_non_numbers_naming_the_parameter(bad):
+    from aquarom.contract import check_number
+
+    with pytest.raises(ParameterError, match=r"^load = .* is not valid: must be a finite number >= 0 N"):
+        check_number("load", bad, "N", ge=0)
+
+
+def test_check_number_ranges_and_pass_through():
+    from aquarom.contract import check_number
+
+    assert check_number("x", np.float32(2.5), gt=0, lt=3) == 2.5
+    for kw, v in (({"gt": 0}, 0.0), ({"ge": 0}, -1e-300), ({"le": 1}, 1.5), ({"lt": 1}, 1.0)):
+        with pytest.raises(ParameterError, match="x = "):
+            check_number("x", v, **kw)
+
+
+def test_check_array_names_the_first_bad_element():
+    from aquarom.contract import check_array
+
+    a = check_array("q", [[0.0, 1.0], [2.0, 3.0]], "rad")
+    assert a.shape == (2, 2) and a.dtype == float
+    with pytest.raises(ParameterError, match=r"q\[1, 0\] = nan rad is not valid: must be finite"):
+        check_array("q", [[0.0, 1.0], [float("nan"), 3.0]], "rad")
+    with pytest.raises(ParameterError, match=r"load\[1\] = -2.0 N .* >= 0 N"):
+        check_array("load", [1.0, -2.0], "N", ge=0)
+    with pytest.raises(ParameterError, match="t = "):
+        check_array("t", float("inf"), "s")
+
+
+def test_check_memory_refuses_above_the_limit_with_the_remedy():
+    from aquarom.contract import MEMORY_LIMIT, check_memory
+
+    assert MEMORY_LIMIT == 2 * 1024**3
+    assert check_memory(1e6, what="a run", remedy="shorter") == 1e6
+    with pytest.raises(
+        ParameterError, match=r"a run would record about 7\.28 TiB, more than the limit of 2 GiB per run; run less"
+    ):
+        check_memory(8e12, what="a run", remedy="run less")
+    with pytest.raises(ParameterError):
+        check_memory(float("nan"), what="a run", remedy="x")
+    with pytest.raises(ParameterError, match="limit of 1 MiB"):
+        check_memory(2 * 1024**2, what="a run", remedy="x", limit=1024**2)
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), 0.0, -1.0, "x"])
+def test_check_horizon_refuses_naming_the_run_length(bad):
+    from aquarom.contract import check_horizon
+
+    with pytest.raises(ParameterError, match=r"^strokes = "):
+        check_horizon(strokes=bad, duration=None)

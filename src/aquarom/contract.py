@@ -6,6 +6,11 @@ This module holds the small pieces every family uses to keep that promise:
   or ``"reference"`` (the plain, independent implementation it is tested against);
 * :func:`check_horizon` -- the run length, ``duration`` [s] or a family-natural count
   (``strokes``, ``cycles``), exactly one of them, validated;
+* :func:`check_number` and :func:`check_array` -- a public function's numeric argument refused
+  (NaN, inf, out of range) with a :class:`~aquarom.errors.ParameterError` naming the parameter,
+  its value and the valid range, before anything is computed;
+* :func:`check_memory` and :data:`MEMORY_LIMIT` -- the guard every ``simulate`` calls with its
+  estimate of the recorded arrays' size before it allocates them;
 * :class:`ModelSpec` -- one entry of a family's ``MODELS`` registry: the model id
   (``family.model``), its ``simulate``, and a small example run the conformance test
   (``tests/test_contract.py``) drives, plus one deliberately failing run;
@@ -21,6 +26,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal, TypeVar
 
+import numpy as np
+
 from .errors import AquaromDeprecationWarning, ParameterError
 
 __all__ = [
@@ -28,6 +35,10 @@ __all__ = [
     "BACKENDS",
     "check_backend",
     "check_horizon",
+    "check_memory",
+    "check_number",
+    "check_array",
+    "MEMORY_LIMIT",
     "ModelSpec",
     "deprecated",
     "deprecated_alias",
@@ -86,6 +97,113 @@ def check_horizon(
     if cap is not None and v > cap:
         raise ParameterError(f"{name} = {value!r} is too long: at most {cap:g}")
     return name, v
+
+
+def _range_text(ge: float | None, gt: float | None, le: float | None, lt: float | None) -> str:
+    lo = f">= {ge:g}" if ge is not None else (f"> {gt:g}" if gt is not None else "")
+    hi = f"<= {le:g}" if le is not None else (f"< {lt:g}" if lt is not None else "")
+    return " and ".join(x for x in (lo, hi) if x)
+
+
+def _in_range(v: np.ndarray, ge: float | None, gt: float | None, le: float | None, lt: float | None) -> np.ndarray:
+    ok = np.isfinite(v)
+    if ge is not None:
+        ok &= v >= ge
+    if gt is not None:
+        ok &= v > gt
+    if le is not None:
+        ok &= v <= le
+    if lt is not None:
+        ok &= v < lt
+    return ok
+
+
+def check_number(
+    name: str,
+    value: Any,
+    unit: str = "",
+    *,
+    ge: float | None = None,
+    gt: float | None = None,
+    le: float | None = None,
+    lt: float | None = None,
+) -> float:
+    """``value`` as a float if it is a finite real number in range, else a :class:`ParameterError`.
+
+    The message names the parameter, its value (with ``unit``) and the valid range
+    (``ge``/``gt``/``le``/``lt`` bounds; finite always). Booleans and strings are refused.
+    """
+    u = f" {unit}" if unit else ""
+    rng = _range_text(ge, gt, le, lt)
+    want = "a finite number" + (f" {rng}{u}" if rng else "")
+    if isinstance(value, (bool, str, bytes)):
+        raise ParameterError(f"{name} = {value!r} is not valid: must be {want}")
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} = {value!r} is not valid: must be {want}") from None
+    if not bool(_in_range(np.asarray(v), ge, gt, le, lt)):
+        raise ParameterError(f"{name} = {v!r}{u} is not valid: must be {want}")
+    return v
+
+
+def check_array(
+    name: str,
+    value: Any,
+    unit: str = "",
+    *,
+    ge: float | None = None,
+    gt: float | None = None,
+    le: float | None = None,
+    lt: float | None = None,
+) -> np.ndarray:
+    """``value`` as a float array if every element is finite and in range, else a :class:`ParameterError`.
+
+    The message names the parameter, the first offending element (its index and value) and the
+    valid range. Scalars are accepted (a 0-d array is returned).
+    """
+    u = f" {unit}" if unit else ""
+    rng = _range_text(ge, gt, le, lt)
+    want = "finite numbers" + (f" {rng}{u}" if rng else "")
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} = {value!r} is not valid: must be {want}") from None
+    ok = _in_range(a, ge, gt, le, lt)
+    if not bool(np.all(ok)):
+        idx = tuple(int(i) for i in np.argwhere(~ok)[0]) if a.ndim else ()
+        bad = a[idx] if a.ndim else a
+        where = f"[{', '.join(map(str, idx))}]" if idx else ""
+        raise ParameterError(f"{name}{where} = {float(bad)!r}{u} is not valid: must be {want}")
+    return a
+
+
+#: The most memory [bytes] the recorded arrays of one run may take (2 GiB): a larger run is refused
+#: before anything is allocated, with the remedy (a shorter run, a coarser output step).
+MEMORY_LIMIT = 2 * 1024**3
+
+
+def check_memory(n_bytes: float, *, what: str, remedy: str, limit: float | None = None) -> float:
+    """``n_bytes`` if the recorded arrays of a run fit, else a :class:`ParameterError`.
+
+    ``n_bytes`` is the caller's estimate [bytes] of what the run records (time grid, states,
+    outputs, the setpoint tables on the step grid), made from the horizon and the output step
+    before anything is allocated; ``what`` names the run (``"duration = 1e+09 s at dt = 0.001 s"``),
+    ``remedy`` says how to make it fit. ``limit`` [bytes] defaults to :data:`MEMORY_LIMIT`.
+    """
+    cap = MEMORY_LIMIT if limit is None else float(limit)
+    if not (n_bytes <= cap):  # NaN refuses too
+        raise ParameterError(
+            f"{what} would record about {_size(n_bytes)}, more than the limit of {_size(cap)} per run; {remedy}"
+        )
+    return float(n_bytes)
+
+
+def _size(n: float) -> str:
+    for unit, scale in (("TiB", 1024.0**4), ("GiB", 1024.0**3), ("MiB", 1024.0**2)):
+        if n >= scale:
+            return f"{n / scale:.3g} {unit}"
+    return f"{n:.3g} bytes"
 
 
 @dataclass(frozen=True)

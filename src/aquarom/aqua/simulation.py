@@ -30,7 +30,7 @@ from typing import Any, cast
 
 import numpy as np
 
-from ..contract import BACKENDS, check_backend, check_horizon, deprecated
+from ..contract import BACKENDS, check_backend, check_horizon, check_memory, deprecated
 from ..errors import ParameterError
 from ..integrate.options import FixedStep
 from ..results import BatchResult as _CoreBatchResult
@@ -206,7 +206,17 @@ def _n_steps(duration: float, T: float) -> int:
         raise ParameterError(f"duration = {duration:g} s is shorter than one period T = {T:g} s")
     if n > 50_000_000:
         raise ParameterError(f"duration = {duration:g} s is {n} steps of {T:g} s; the limit is 5e7 steps per run")
+    check_memory(
+        n * SAMPLE_BYTES,
+        what=f"duration = {duration:g} s ({n} steps of {T:g} s)",
+        remedy="give a shorter duration (a command of fewer samples)",
+    )
     return n
+
+
+#: estimated bytes per step of an AQUA run (the command and time grid, the recorded states and
+#: signals, the result's copies): the memory guard's figure
+SAMPLE_BYTES = 16 * 8
 
 
 def _run(
@@ -374,6 +384,8 @@ def simulate_batch(
         params, commands = commands, params  # type: ignore[assignment]
     if commands is None:
         raise ParameterError("simulate_batch needs commands [%] of shape (n_runs, n_steps)")
+    if isinstance(t0, bool) or not (isinstance(t0, (int, float, np.integer, np.floating)) and math.isfinite(t0)):
+        raise ParameterError(f"t0 = {t0!r} s is not valid: must be a finite number")
     if isinstance(params, (str, AxisModel)):
         models: tuple[AxisModel, ...] = (_resolve_model(params),)
     else:
@@ -388,6 +400,11 @@ def simulate_batch(
     if cmds.ndim != 2 or cmds.shape[1] == 0:
         raise ParameterError(f"commands must have shape (n_runs, n_steps), got {cmds.shape}")
     n_runs, n = cmds.shape
+    check_memory(
+        float(n_runs) * n * SAMPLE_BYTES,
+        what=f"simulate_batch of {n_runs} runs x {n} steps",
+        remedy="split the batch or give shorter commands",
+    )
     if len(models) == 1:
         models = models * n_runs
     if len(models) != n_runs:

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from ..contract import check_backend, check_horizon, deprecated
+from ..contract import check_backend, check_horizon, check_memory, deprecated
 from ..errors import ParameterError
 from ..integrate.options import Dopri5, ScipyIVP, SolverOptions, solver_options
 from ..results import BatchResult, Reason
@@ -126,6 +126,23 @@ def _horizon(strokes: float | None, duration: float | None, period: float) -> tu
 def _n_out(strokes: float, samples_per_stroke: int) -> int:
     """Output samples of a run of ``strokes`` strokes (whole: ``strokes * sps + 1``)."""
     return max(2, int(math.ceil(strokes * samples_per_stroke - 1e-9)) + 1)
+
+
+def _check_size(model: str, params: SwimmerParams, strokes: Any, duration: Any, count: float, sps: int) -> None:
+    """Refuse, before integrating, a run whose recorded output would not fit in memory.
+
+    Per output sample: the states, the derived trajectory outputs (joint angles, rates and
+    torques, positions) and the dense-output copies, estimated as ``2 (n_states + 3 n_joints + 10)``
+    floats.
+    """
+    n = _n_out(count, sps)
+    per = 2 * (n_states(model, params.n_links) + 3 * params.n_joints + 10) * 8
+    given = f"strokes = {strokes!r}" if strokes is not None else f"duration = {duration!r} s"
+    check_memory(
+        float(n) * per,
+        what=f"{given} ({n:.3g} output samples at samples_per_stroke = {sps})",
+        remedy="give fewer strokes (or a shorter duration), or a smaller samples_per_stroke",
+    )
 
 
 def _resolve(params: Any, gait: Any) -> tuple[SwimmerParams, Gait]:
@@ -511,6 +528,7 @@ def simulate(
         )
     params, g = _resolve(params, gait)
     t_end, count = _horizon(strokes, duration, g.period)
+    _check_size(model, params, strokes, duration, count, sps)
     _check_coverage(g, t_end)
     it = _Item(params, g, t_end, count, _n_out(count, sps))
     if backend == "reference":

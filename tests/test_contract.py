@@ -170,7 +170,7 @@ def test_check_array_names_the_first_bad_element():
         check_array("q", [[0.0, 1.0], [float("nan"), 3.0]], "rad")
     with pytest.raises(ParameterError, match=r"load\[1\] = -2.0 N .* >= 0 N"):
         check_array("load", [1.0, -2.0], "N", ge=0)
-    with pytest.raises(ParameterError, match="t = "):
+    with pytest.raises(ParameterError, match="^t = inf s is not valid: must be a finite number$"):
         check_array("t", float("inf"), "s")
 
 

@@ -169,6 +169,8 @@ def check_array(
         a = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise ParameterError(f"{name} = {value!r} is not valid: must be {want}") from None
+    if a.ndim == 0:
+        want = "a finite number" + (f" {rng}{u}" if rng else "")
     ok = _in_range(a, ge, gt, le, lt)
     if not bool(np.all(ok)):
         idx = tuple(int(i) for i in np.argwhere(~ok)[0]) if a.ndim else ()

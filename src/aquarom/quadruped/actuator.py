@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..contract import check_array, check_number
 from ..dataio import Column, TableSchema
 from ..errors import DataFormatError, ParameterError
 from ..params import Params, PresetRegistry, param
@@ -163,7 +164,7 @@ class MotorParams(Params):
 
     def check_speed(self, speed: ArrayLike, what: str = "motor speed") -> None:
         """Raise :class:`ParameterError` if any |speed| [rad/s] exceeds the rated speed."""
-        s = np.abs(np.asarray(speed, dtype=float))
+        s = np.abs(check_array(what, speed, "rad/s"))
         if s.size and float(s.max()) > self.rated_speed * (1 + 1e-12):
             raise ParameterError(
                 f"{what} {float(s.max()) / RPM:.6g} rpm is beyond the motor's rated {self.rated_speed / RPM:.6g} rpm"
@@ -171,7 +172,7 @@ class MotorParams(Params):
 
     def check_pwm(self, pwm_us: ArrayLike, what: str = "PWM") -> None:
         """Raise :class:`ParameterError` if any pulse is outside the ESC's [pwm_min_us, pwm_max_us]."""
-        p = np.asarray(pwm_us, dtype=float)
+        p = check_array(what, pwm_us, "us")
         eps = 1e-9  # round-off at the window's ends
         if p.size and (float(p.min()) < self.pwm_min_us - eps or float(p.max()) > self.pwm_max_us + eps):
             bad = float(p.min()) if float(p.min()) < self.pwm_min_us else float(p.max())
@@ -434,6 +435,10 @@ def size_gearbox(
     ``"rms"``: RMS torque over the cycle, the thermal view). Among the feasible
     stage counts the one with the largest smaller margin is chosen.
     """
+    stage_ratio = check_number("stage_ratio", stage_ratio, gt=1)
+    efficiency_per_stage = check_number("efficiency_per_stage", efficiency_per_stage, gt=0, le=1)
+    if isinstance(max_stages, bool) or not isinstance(max_stages, (int, np.integer)) or not 1 <= max_stages <= 64:
+        raise ParameterError(f"max_stages = {max_stages!r} is not valid: must be a whole number in [1, 64]")
     if basis not in ("peak", "rms"):
         raise ParameterError(f"basis = {basis!r} must be 'peak' or 'rms'")
     treq = requirement.peak_torque if basis == "peak" else requirement.rms_torque
@@ -481,8 +486,8 @@ def check_envelope(torque: ArrayLike, speed: ArrayLike, motor: MotorParams, gear
     returns the fraction of samples inside, the worst speed and torque ratios and
     the index of the worst sample.
     """
-    tau = np.abs(np.asarray(torque, dtype=float))
-    w = np.abs(np.asarray(speed, dtype=float))
+    tau = np.abs(check_array("torque", torque, "N m"))
+    w = np.abs(check_array("speed", speed, "rad/s"))
     if tau.shape != w.shape:
         raise ParameterError(f"torque and speed have different shapes {tau.shape} and {w.shape}")
     o = gearbox_output(motor, gearbox)
@@ -537,6 +542,7 @@ def check_planetary(stage: PlanetaryStage = PAPER_PLANETARY, *, tol: float = 1e-
     carrier: 1 + Z_r/Z_s; carrier fixed, sun -> ring: -Z_r/Z_s; sun fixed,
     ring -> carrier: 1 + Z_s/Z_r.
     """
+    tol = check_number("tol", tol, gt=0)
     zs, zr = stage.sun_teeth, stage.ring_teeth
     m_s = stage.sun_pitch_diameter / zs
     m_r = stage.ring_pitch_diameter / zr
@@ -567,8 +573,7 @@ def planetary_for_ratio(
 ) -> list[dict[str, int]]:
     """Tooth counts (ring fixed, sun in, carrier out) with exactly ``ratio`` = 1 + Z_r/Z_s,
     integer planets (coaxial), equal planet spacing, planets that fit, every gear >= ``min_teeth``."""
-    if not ratio > 2:
-        raise ParameterError(f"ratio = {ratio!r} must exceed 2 for a ring-fixed planetary stage")
+    ratio = check_number("ratio", ratio, gt=2, le=1e6)  # > 2: a ring-fixed planetary stage
     out = []
     for zs in range(min_teeth, max_sun + 1):
         zr = (ratio - 1.0) * zs

@@ -50,6 +50,7 @@ from typing import Any
 
 import numpy as np
 
+from ..contract import check_number
 from ..errors import ParameterError, WorkspaceError
 from ..params import Params, PresetRegistry, param
 
@@ -180,6 +181,13 @@ def _as_points(p: Any, name: str = "point") -> np.ndarray:
         raise ParameterError(f"{name} must have shape (..., 2) (x, y in m), got {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ParameterError(f"{name} contains NaN or inf: {arr.tolist() if arr.size <= 8 else '...'}")
+    return arr
+
+
+def _finite(v: Any, name: str) -> np.ndarray:
+    arr = np.asarray(v, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(f"{name} contains NaN or inf: {arr.tolist() if arr.size <= 8 else '...'} (must be finite)")
     return arr
 
 
@@ -366,6 +374,7 @@ def _singularity_raw(geom: LegGeometry, q: np.ndarray):
 
 def singularity(geom: LegGeometry, q: Any, *, tol: float = DEFAULT_SINGULAR_TOL) -> Singularity:
     """Singularity measures and classification at joint angles ``q`` (..., 2) [rad]."""
+    tol = check_number("tol", tol, ge=0)
     q = _as_points(q, "q")
     leg_pose(geom, q)  # raises if it cannot be assembled
     s1, s2, par, foot, _ = _singularity_raw(geom, q)
@@ -421,6 +430,7 @@ def jacobian(geom: LegGeometry, q: Any) -> np.ndarray:
 def reachable(geom: LegGeometry, p: Any, *, tol: float = DEFAULT_SINGULAR_TOL) -> np.ndarray:
     """Boolean mask (...): foot targets ``p`` (..., 2) [m] reachable in the leg's
     working and assembly mode, with every singularity measure above ``tol``."""
+    tol = check_number("tol", tol, ge=0)
     p = _as_points(p, "p")
     q, ok = _ik_raw(geom, p)
     s1, s2, par, foot, okc = _singularity_raw(geom, q)
@@ -435,6 +445,7 @@ def inverse_kinematics(geom: LegGeometry, p: Any, *, tol: float = DEFAULT_SINGUL
     of a singularity, and the nearest reachable, non-singular point. Never
     returns NaN.
     """
+    tol = check_number("tol", tol, ge=0)
     p = _as_points(p, "p")
     q, ok = _ik_raw(geom, p)
     s1, s2, par, foot, okc = _singularity_raw(geom, q)
@@ -609,6 +620,7 @@ def workspace(geom: LegGeometry, n: int = 241) -> Workspace:
 def nearest_reachable(geom: LegGeometry, p: Any, *, tol: float = DEFAULT_SINGULAR_TOL, n: int = 241) -> np.ndarray:
     """The reachable foot point (2,) [m] nearest to ``p`` (2,), with every singularity
     measure at least ``2 tol`` (so it passes :func:`inverse_kinematics`)."""
+    tol = check_number("tol", tol, ge=0)
     p = _as_points(p, "p").reshape(2)
     if bool(reachable(geom, p, tol=tol)):
         return p.copy()
@@ -703,8 +715,8 @@ def paper_printed_ik(x: Any, y: Any, geom: LegGeometry = PAPER_LEG, *, variant: 
     (acos argument within [-1, 1]); values where the acos argument is outside
     [-1, 1] are returned as NaN on purpose: that is what the printed equations give.
     """
-    x = np.asarray(x, dtype=float)
-    y = np.asarray(y, dtype=float)
+    x = _finite(x, "x")
+    y = _finite(y, "y")
     L1, L2, L3 = geom.crank_length, geom.coupler_length, geom.foot_length
     L0 = 0.5 * geom.base_length
     if variant == "printed":
@@ -742,10 +754,10 @@ def to_paper_angles(q: Any) -> np.ndarray:
 
     The paper's angles are measured clockwise: Q_i = -q_i (mod 2 pi).
     """
-    q = np.asarray(q, dtype=float)
+    q = _finite(q, "q")
     return np.mod(-q, 2 * np.pi)
 
 
 def from_paper_angles(Q: Any) -> np.ndarray:
     """The paper's Q1, Q2 [rad] -> our q (..., 2) [rad] in (-pi, pi]."""
-    return _wrap(-np.asarray(Q, dtype=float))
+    return _wrap(-_finite(Q, "Q"))

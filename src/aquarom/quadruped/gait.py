@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..contract import check_array, check_number
 from ..errors import ParameterError, WorkspaceError
 from ..params import Params, PresetRegistry, param
 from ..results import SimResult
@@ -129,15 +130,15 @@ class SineSignal(Params):
 
     def value(self, t: ArrayLike) -> np.ndarray:
         """s(t) [m]."""
-        return self.amplitude * np.sin(self.frequency * np.asarray(t, dtype=float) + self.phase) + self.bias
+        return self.amplitude * np.sin(self.frequency * check_array("t", t, "s") + self.phase) + self.bias
 
     def rate(self, t: ArrayLike) -> np.ndarray:
         """ds/dt [m/s]."""
-        return self.amplitude * self.frequency * np.cos(self.frequency * np.asarray(t, dtype=float) + self.phase)
+        return self.amplitude * self.frequency * np.cos(self.frequency * check_array("t", t, "s") + self.phase)
 
     def accel(self, t: ArrayLike) -> np.ndarray:
         """d2s/dt2 [m/s^2]."""
-        return -self.amplitude * self.frequency**2 * np.sin(self.frequency * np.asarray(t, dtype=float) + self.phase)
+        return -self.amplitude * self.frequency**2 * np.sin(self.frequency * check_array("t", t, "s") + self.phase)
 
 
 @dataclass(frozen=True)
@@ -170,32 +171,36 @@ class FootTrajectory(Params):
 
     def position(self, t: ArrayLike) -> np.ndarray:
         """p(t) (..., 2) [m]."""
-        tt = np.asarray(t, dtype=float) - self.delay
+        tt = check_array("t", t, "s") - self.delay
         return np.stack([self.origin_x + self.x.value(tt), self.origin_y + self.y.value(tt)], axis=-1)
 
     def velocity(self, t: ArrayLike) -> np.ndarray:
         """dp/dt (..., 2) [m/s]."""
-        tt = np.asarray(t, dtype=float) - self.delay
+        tt = check_array("t", t, "s") - self.delay
         return np.stack([self.x.rate(tt), self.y.rate(tt)], axis=-1)
 
     def acceleration(self, t: ArrayLike) -> np.ndarray:
         """d2p/dt2 (..., 2) [m/s^2]."""
-        tt = np.asarray(t, dtype=float) - self.delay
+        tt = check_array("t", t, "s") - self.delay
         return np.stack([self.x.accel(tt), self.y.accel(tt)], axis=-1)
 
     def times(self, cycles: float = 1.0, *, dt: float | None = None) -> np.ndarray:
         """Sample times over ``cycles`` periods at ``dt`` (default: the sample time) [s]."""
-        dt = self.sample_time if dt is None else dt
+        cycles = check_number("cycles", cycles, gt=0)
+        dt = self.sample_time if dt is None else check_number("dt", dt, "s", gt=0)
         n = int(round(cycles * self.period / dt))
         return np.arange(n + 1) * dt
 
     def about(self, origin: ArrayLike) -> FootTrajectory:
         """A copy with the signals added to ``origin`` (2,) [m]."""
-        o = np.asarray(origin, dtype=float)
+        o = check_array("origin", origin, "m")
+        if o.shape != (2,):
+            raise ParameterError(f"origin must have shape (2,) (x, y in m), got {o.shape}")
         return self.replace(origin_x=float(o[0]), origin_y=float(o[1]))
 
     def scaled(self, factor: float) -> FootTrajectory:
         """A copy with amplitudes and biases multiplied by ``factor`` (same frequency and phases)."""
+        factor = check_number("factor", factor)
         return self.replace(
             **{
                 "x.amplitude": self.x.amplitude * factor,
@@ -339,6 +344,9 @@ def stance_torques(
     middle of its vertical range -- the lower half of the ellipse). Quasi-static:
     no inertia, no soil dynamics (the multibody model adds those).
     """
+    foot_load = check_number("foot_load", foot_load, "N", ge=0)
+    if stance_below is not None:
+        stance_below = check_number("stance_below", stance_below, "m")
     y = result["y"]
     level = 0.5 * (float(y.min()) + float(y.max())) if stance_below is None else stance_below
     stance = y <= level + 1e-12

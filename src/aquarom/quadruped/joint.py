@@ -49,7 +49,7 @@ from typing import Any, ClassVar, NamedTuple, Protocol, cast
 
 import numpy as np
 
-from ..contract import check_backend, check_horizon, deprecated
+from ..contract import check_array, check_backend, check_horizon, check_memory, check_number, deprecated
 from ..errors import ParameterError
 from ..integrate.options import SolverOptions, solver_options
 from ..metrics import mse
@@ -128,11 +128,11 @@ class LinearPWMMap:
 
     def speed(self, pwm_us: Any) -> np.ndarray:
         """Motor speed [rad/s] at PWM [us]."""
-        return self.slope * (np.asarray(pwm_us, dtype=float) - self.neutral_us)
+        return self.slope * (check_array("pwm_us", pwm_us, "us") - self.neutral_us)
 
     def pwm(self, speed: Any) -> np.ndarray:
         """PWM [us] for motor speed [rad/s]."""
-        return self.neutral_us + np.asarray(speed, dtype=float) / self.slope
+        return self.neutral_us + check_array("speed", speed, "rad/s") / self.slope
 
     def describe(self) -> dict[str, Any]:
         """What ``info["plant_map"]`` / ``info["command_map"]`` record."""
@@ -174,11 +174,11 @@ class JointSetpoint(Params):
 
     def value(self, t: Any) -> np.ndarray:
         """q_ref(t) [rad] at times ``t`` [s]."""
-        return self.offset + self.amplitude * np.sin(self.frequency * np.asarray(t, dtype=float) + self.phase)
+        return self.offset + self.amplitude * np.sin(self.frequency * check_array("t", t, "s") + self.phase)
 
     def rate(self, t: Any) -> np.ndarray:
         """dq_ref/dt [rad/s] at times ``t`` [s]."""
-        return self.amplitude * self.frequency * np.cos(self.frequency * np.asarray(t, dtype=float) + self.phase)
+        return self.amplitude * self.frequency * np.cos(self.frequency * check_array("t", t, "s") + self.phase)
 
     @property
     def period(self) -> float:
@@ -438,7 +438,17 @@ def _time_grid(
     n = max(1, int(round(value / T)))
     if n > 50_000_000:
         raise ParameterError(f"{name} = {value:g} is too long: {n} controller periods of {T:g} s (at most 5e7)")
+    check_memory(
+        (n + 1) * SAMPLE_BYTES,
+        what=f"{name} = {value:g} ({n + 1} controller periods of {T:g} s)",
+        remedy="give a shorter duration or fewer cycles",
+    )
     return np.arange(n + 1) * T
+
+
+#: estimated bytes per controller period of a joint-loop run (the time grid, setpoint and feedforward
+#: signals, the loop's five recorded arrays, the result's states and outputs): the memory guard's figure
+SAMPLE_BYTES = 20 * 8
 
 
 def _check_grid(t: Any, drive: JointDriveParams) -> np.ndarray:
@@ -738,6 +748,9 @@ def tracking_mse(
     ``signal="q_meas"``: the motor encoder's reading / N (what the paper's testbed
     measured; it cannot see gearbox backlash); ``"q"``: the true joint angle.
     """
+    skip_cycles = check_number("skip_cycles", skip_cycles, ge=0)
+    if period is not None:
+        period = check_number("period", period, "s", gt=0)
     if signal not in ("q_meas", "q"):
         raise ParameterError(f"signal = {signal!r} must be 'q_meas' or 'q'")
     result.raise_for_status()
@@ -790,6 +803,9 @@ def tune_pid(
     a failed or unstable loop scores +inf. Every evaluation is recorded in ``history``
     as (kp, ki, kd, mse). The old order ``tune_pid(setpoint, drive)`` still works (deprecated).
     """
+    cycles = check_number("cycles", cycles, gt=0, le=1e4)
+    if isinstance(max_evaluations, bool) or not isinstance(max_evaluations, (int, np.integer)) or max_evaluations < 1:
+        raise ParameterError(f"max_evaluations = {max_evaluations!r} is not valid: must be a whole number >= 1")
     from scipy.optimize import minimize
 
     if isinstance(params, JointSetpoint) or (isinstance(params, str) and params in TABLE6_SETPOINTS):

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..contract import check_array
 from ..errors import DataFormatError, ParameterError
 from .actuator import MOTOR_PRESETS, RPM, MotorParams, MotorTable, bluerobotics_table4
 
@@ -81,7 +82,7 @@ class PolynomialPWMMap:
 
     def pwm(self, speed: ArrayLike) -> np.ndarray:
         """PWM [us] for signed motor speed [rad/s]; refuses speeds outside :meth:`speed_range`."""
-        s = np.asarray(speed, dtype=float)
+        s = check_array("speed", speed, "rad/s")
         lo, hi = self.speed_range()
         if s.size and (float(s.min()) < lo * (1 + 1e-12) - 1e-12 or float(s.max()) > hi * (1 + 1e-12) + 1e-12):
             bad = float(s.min()) if float(s.min()) < lo else float(s.max())
@@ -218,7 +219,7 @@ class TablePWMMap:
 
     def pwm(self, speed: ArrayLike) -> np.ndarray:
         """PWM [us] for signed speed [rad/s]: the dead-band edge for speeds -> 0, neutral at 0."""
-        s = np.asarray(speed, dtype=float)
+        s = check_array("speed", speed, "rad/s")
         lo, hi = self.speed_range()
         if s.size and (float(s.min()) < lo - 1e-12 or float(s.max()) > hi + 1e-12):
             bad = float(s.min()) if float(s.min()) < lo else float(s.max())

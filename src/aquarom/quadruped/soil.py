@@ -51,6 +51,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..contract import check_array, check_number
 from ..errors import ParameterError, PhysicalLimitWarning
 from ..params import Params, PresetRegistry, param
 
@@ -169,14 +170,18 @@ class SoilParams(Params):
 # -----------------------------------------------------------------------------
 def smooth_step(x: ArrayLike, x0: float, x1: float) -> np.ndarray:
     """Cubic smooth step: 0 for x <= x0, 1 for x >= x1, 3u^2 - 2u^3 between [-]."""
-    u = np.clip((np.asarray(x, dtype=float) - x0) / (x1 - x0), 0.0, 1.0)
+    x0 = check_number("x0", x0)
+    x1 = check_number("x1", x1)
+    if not x1 > x0:
+        raise ParameterError(f"x1 = {x1!r} is not valid: must be > x0 = {x0!r}")
+    u = np.clip((check_array("x", x) - x0) / (x1 - x0), 0.0, 1.0)
     return u * u * (3.0 - 2.0 * u)
 
 
 def normal_force(penetration: ArrayLike, penetration_rate: ArrayLike, soil: SoilParams) -> np.ndarray:
     """Normal contact force F_n >= 0 [N] for penetration x [m] and its rate [m/s] (arrays broadcast)."""
-    x = np.asarray(penetration, dtype=float)
-    xd = np.asarray(penetration_rate, dtype=float)
+    x = check_array("penetration", penetration, "m")
+    xd = check_array("penetration_rate", penetration_rate, "m/s")
     xp = np.maximum(x, 0.0)
     rate = xd if soil.damping_mode == "both" else np.maximum(xd, 0.0)
     if soil.force_law == "linear":
@@ -188,7 +193,7 @@ def normal_force(penetration: ArrayLike, penetration_rate: ArrayLike, soil: Soil
 
 def friction_coefficient(speed: ArrayLike, soil: SoilParams) -> np.ndarray:
     """mu(|v|) of the continuous stick-slip law [-] for slip speed |v| [m/s]."""
-    v = np.abs(np.asarray(speed, dtype=float))
+    v = np.abs(check_array("speed", speed, "m/s"))
     vth = soil.velocity_threshold
     v2 = soil.transition_ratio * vth
     mu_s, mu_k = soil.mu_static, soil.mu_kinetic
@@ -203,20 +208,21 @@ def friction_force(tangential_velocity: ArrayLike, normal: ArrayLike, soil: Soil
 
     For signed scalar velocities along one axis use :func:`friction_force_1d`.
     """
-    v = np.asarray(tangential_velocity, dtype=float)
+    v = check_array("tangential_velocity", tangential_velocity, "m/s")
     if v.ndim == 0:
         raise ParameterError("tangential_velocity must have shape (..., d); use friction_force_1d for scalars")
     speed = np.linalg.norm(v, axis=-1)
     mu = friction_coefficient(speed, soil)
-    N = np.asarray(normal, dtype=float)
+    N = check_array("normal", normal, "N", ge=0)
     scale = np.where(speed > 0, mu * N / np.where(speed > 0, speed, 1.0), 0.0)
     return -scale[..., None] * v
 
 
 def friction_force_1d(velocity: ArrayLike, normal: ArrayLike, soil: SoilParams) -> np.ndarray:
     """Friction force [N] for signed slip velocities along one axis [m/s]: -mu(|v|) F_n sign(v)."""
-    v = np.asarray(velocity, dtype=float)
-    return -friction_coefficient(v, soil) * np.asarray(normal, dtype=float) * np.sign(v)
+    v = check_array("velocity", velocity, "m/s")
+    N = check_array("normal", normal, "N", ge=0)
+    return -friction_coefficient(v, soil) * N * np.sign(v)
 
 
 def contact_force(
@@ -236,8 +242,10 @@ def sphere_plane_force(
     plane is ``height = plane`` [m] with the soil below. Returns the force on the
     sphere (..., d) [N]: friction along the plane, the normal force up.
     """
-    c = np.asarray(center, dtype=float)
-    v = np.asarray(velocity, dtype=float)
+    c = check_array("center", center, "m")
+    v = check_array("velocity", velocity, "m/s")
+    radius = check_number("radius", radius, "m", gt=0)
+    plane = check_number("plane", plane, "m")
     if c.shape != v.shape or c.shape[-1] not in (2, 3):
         raise ParameterError(
             f"center and velocity must both have shape (..., 2) or (..., 3), got {c.shape} and {v.shape}"
@@ -250,8 +258,7 @@ def sphere_plane_force(
 
 def static_penetration(load: float, soil: SoilParams) -> float:
     """Static penetration [m] under a steady vertical load [N]: W/k (linear), (W/k)^(1/e) (nonlinear)."""
-    if load < 0:
-        raise ParameterError(f"load = {load:g} N must be >= 0")
+    load = check_number("load", load, "N", ge=0)
     if soil.stiffness == 0:
         return math.inf
     w = load / soil.stiffness
@@ -263,10 +270,8 @@ def static_penetration(load: float, soil: SoilParams) -> float:
 # -----------------------------------------------------------------------------
 def bearing_limit(area: float, pressure: float) -> float:
     """Eq. 7: F_limit = A_tip P_c [N] for tip area [m^2] and limit pressure [Pa]."""
-    if not area > 0:
-        raise ParameterError(f"area = {area!r} m^2 must be > 0")
-    if not pressure > 0:
-        raise ParameterError(f"pressure = {pressure!r} Pa must be > 0")
+    area = check_number("area", area, "m^2", gt=0)
+    pressure = check_number("pressure", pressure, "Pa", gt=0)
     return float(area * pressure)
 
 
@@ -276,7 +281,10 @@ def check_bearing(load: ArrayLike, soil: SoilParams, *, area: float = TIP_AREA, 
     ``load`` may be an array of foot loads [N] (e.g. over a gait); the largest is checked.
     """
     lim = bearing_limit(area, soil.bearing_pressure)
-    peak = float(np.max(np.asarray(load, dtype=float)))
+    loads = check_array("load", load, "N", ge=0)
+    if loads.size == 0:
+        raise ParameterError("load = [] is not valid: give at least one foot load [N]")
+    peak = float(np.max(loads))
     ratio = peak / lim
     if ratio > 1:
         warnings.warn(
@@ -291,8 +299,8 @@ def check_bearing(load: ArrayLike, soil: SoilParams, *, area: float = TIP_AREA, 
 def bearing_capacity_clay(undrained_shear_strength: float, *, nc: float = 6.0) -> float:
     """Ultimate bearing pressure of a circular surface footing on clay, undrained:
     q_u = N_c s_u [Pa] (N_c = 6.0 for a circle, Skempton 1951)."""
-    if not undrained_shear_strength > 0:
-        raise ParameterError(f"undrained_shear_strength = {undrained_shear_strength!r} Pa must be > 0")
+    undrained_shear_strength = check_number("undrained_shear_strength", undrained_shear_strength, "Pa", gt=0)
+    nc = check_number("nc", nc, gt=0)
     return nc * undrained_shear_strength
 
 
@@ -301,8 +309,9 @@ def bearing_capacity_sand(friction_angle: float, buoyant_unit_weight: float, dia
     surcharge: q_u = 0.3 gamma' B N_gamma [Pa] (Terzaghi's circular-footing factor
     0.3 = 0.5 x 0.6), N_gamma = 2 (N_q + 1) tan(phi), N_q = e^(pi tan phi) tan^2(45 deg + phi/2)
     (Vesic 1973). ``friction_angle`` [rad], ``buoyant_unit_weight`` [N/m^3], ``diameter`` [m]."""
-    if not 0 < friction_angle < math.pi / 2:
-        raise ParameterError(f"friction_angle = {friction_angle!r} rad must be in (0, pi/2)")
+    friction_angle = check_number("friction_angle", friction_angle, "rad", gt=0, lt=math.pi / 2)
+    buoyant_unit_weight = check_number("buoyant_unit_weight", buoyant_unit_weight, "N/m^3", ge=0)
+    diameter = check_number("diameter", diameter, "m", gt=0)
     t = math.tan(friction_angle)
     nq = math.exp(math.pi * t) * math.tan(math.pi / 4 + friction_angle / 2) ** 2
     ng = 2.0 * (nq + 1.0) * t
@@ -312,14 +321,25 @@ def bearing_capacity_sand(friction_angle: float, buoyant_unit_weight: float, dia
 def halfspace_stiffness(young: float, poisson: float, radius: float) -> float:
     """Vertical static stiffness of a rigid circular contact of ``radius`` [m] on an
     elastic half-space: K = 2 E a / (1 - nu^2) = 4 G a / (1 - nu) [N/m] (Boussinesq, Sneddon 1965)."""
+    young, poisson, radius = _elastic(young, poisson, radius)
     return 2.0 * young * radius / (1.0 - poisson**2)
 
 
 def halfspace_damping(young: float, poisson: float, density: float, radius: float) -> float:
     """Vertical radiation damping of a rigid circular footing: C = 3.4 a^2 sqrt(G rho)/(1 - nu)
     [N s/m] (Lysmer's analog, Lysmer & Richart 1966)."""
+    young, poisson, radius = _elastic(young, poisson, radius)
+    density = check_number("density", density, "kg/m^3", gt=0)
     shear = young / (2.0 * (1.0 + poisson))
     return 3.4 * radius**2 * math.sqrt(shear * density) / (1.0 - poisson)
+
+
+def _elastic(young: float, poisson: float, radius: float) -> tuple[float, float, float]:
+    return (
+        check_number("young", young, "Pa", gt=0),
+        check_number("poisson", poisson, gt=-1, le=0.5),
+        check_number("radius", radius, "m", gt=0),
+    )
 
 
 def soil_from_elastic(
@@ -341,6 +361,8 @@ def soil_from_elastic(
     mu_s = tan(phi) and mu_k = tan(interface_ratio phi) (interface friction angle
     delta = 2/3 phi, a common foot/pile-soil value, Potyondy 1961).
     """
+    interface_ratio = check_number("interface_ratio", interface_ratio, gt=0, le=1)
+    friction_angle = check_number("friction_angle", friction_angle, "rad", gt=0, lt=math.pi / 2)
     return SoilParams(
         stiffness=halfspace_stiffness(young, poisson, contact_radius),
         damping=halfspace_damping(young, poisson, density, contact_radius),

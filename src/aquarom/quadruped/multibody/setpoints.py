@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from ...contract import check_array, check_number
 from ...errors import ParameterError
 from ..fivebar import LegGeometry, inverse_kinematics
 from ..gait import GAITS, TRAJECTORY_PRESETS, FootTrajectory, leg_phase_offsets
@@ -65,8 +66,8 @@ class QuadrupedGait:
 
     def foot_positions(self, t: Any, scale: Any = 1.0) -> np.ndarray:
         """Foot targets [m], shape ``(n, 4, 2)``; ``scale`` (scalar or ``(n,)``) multiplies the amplitudes only."""
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        s = np.broadcast_to(np.asarray(scale, dtype=float), t.shape)[:, None]
+        t = np.atleast_1d(check_array("t", t, "s"))
+        s = np.broadcast_to(check_array("scale", scale), t.shape)[:, None]
         tr = self.trajectory
         tt = t[:, None] - tr.delay - self.offsets[None, :] * tr.period
         x = tr.origin_x + tr.x.bias + s * tr.x.amplitude * np.sin(tr.x.frequency * tt + tr.x.phase)
@@ -82,9 +83,9 @@ class QuadrupedGait:
         """A copy with new x / y amplitudes [m]."""
         ch = {}
         if amp_x is not None:
-            ch["x.amplitude"] = amp_x
+            ch["x.amplitude"] = check_number("amp_x", amp_x, "m")
         if amp_y is not None:
-            ch["y.amplitude"] = amp_y
+            ch["y.amplitude"] = check_number("amp_y", amp_y, "m")
         return QuadrupedGait(self.trajectory.replace(**ch), self.gait, self.name)
 
     def to_dict(self) -> dict[str, Any]:
@@ -110,10 +111,9 @@ def stride_amplitude_for_speed(speed: float, omega: float, duty: float = 0.5) ->
     ``A = speed * duty * T / (2 sin(pi duty))`` with ``T = 2 pi / omega``
     (``duty = 0.5``: ``A = speed pi / (2 omega)``... the lower half of the ellipse).
     """
-    if not (0 < duty < 1):
-        raise ParameterError(f"duty = {duty!r} must be in (0, 1)")
-    if not (speed >= 0 and math.isfinite(speed)) or not omega > 0:
-        raise ParameterError(f"speed = {speed!r} m/s must be >= 0 and omega = {omega!r} rad/s > 0")
+    duty = check_number("duty", duty, gt=0, lt=1)
+    speed = check_number("speed", speed, "m/s", ge=0)
+    omega = check_number("omega", omega, "rad/s", gt=0)
     T = 2 * math.pi / omega
     return speed * duty * T / (2 * math.sin(math.pi * duty))
 

@@ -31,19 +31,20 @@ short names ``"radau"``, ``"bdf"``, ``"lsoda"`` -- :func:`scipy.integrate.solve_
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..contract import check_horizon, deprecated
-from ..errors import ParameterError
+from ..contract import check_array, check_horizon, check_number, deprecated
+from ..errors import ParameterError, PhysicalLimitWarning
 from ..integrate.options import ScipyIVP
 from ..params import Params, PresetRegistry, param
 from ..results import Reason, SimResult
-from .soil import FIRM_MUD, TIP_RADIUS, SoilParams
+from .soil import FIRM_MUD, TIP_AREA, TIP_RADIUS, SoilParams
 
 __all__ = [
     "PenetrationParams",
@@ -63,15 +64,13 @@ __all__ = [
 
 def penetration_volume(radius: float = TIP_RADIUS) -> float:
     """V_P = 2R x 2R x R = 4 R^3 [m^3] (paper section 3)."""
-    if not radius > 0:
-        raise ParameterError(f"radius = {radius!r} m must be > 0")
+    radius = check_number("radius", radius, "m", gt=0)
     return 4.0 * radius**3
 
 
 def soil_mass(density: float, radius: float = TIP_RADIUS) -> float:
     """Soil mass in the penetration volume, rho V_P [kg]."""
-    if not density > 0:
-        raise ParameterError(f"density = {density!r} kg/m^3 must be > 0")
+    density = check_number("density", density, "kg/m^3", gt=0)
     return density * penetration_volume(radius)
 
 
@@ -100,6 +99,13 @@ class PenetrationParams(Params):
     friction: str = param("applied", choices=("applied", "coulomb", "none"), doc="friction term (see module doc)")
     normal_force: float = param(47.175, unit="N", ge=0, doc="normal force N of the 'coulomb' friction term")
     velocity_threshold: float = param(1e-3, unit="m/s", gt=0, doc="smoothing velocity of the 'coulomb' term")
+    bearing_limit: float = param(
+        TIP_AREA * FIRM_MUD.bearing_pressure,
+        unit="N",
+        gt=0,
+        doc="F_limit = A_tip P_c (eq. 7): an applied load above it warns (the soil deforms irrecoverably)",
+    )
+    soil_name: str = field(default="firm_mud")
 
     @classmethod
     def from_soil(cls, soil: SoilParams, *, radius: float = TIP_RADIUS, **kw: Any) -> PenetrationParams:
@@ -110,7 +116,7 @@ class PenetrationParams(Params):
             damping=soil.damping,
             mu=soil.mu_kinetic,
             velocity_threshold=soil.velocity_threshold,
-            **kw,
+            **{"bearing_limit": soil.bearing_limit(), "soil_name": soil.name, **kw},
         )
 
 
@@ -228,7 +234,10 @@ def simulate_penetration(
     model only), a :class:`~aquarom.integrate.ScipyIVP` (Radau, BDF or LSODA), or
     ``"radau"``, ``"bdf"``, ``"lsoda"`` (those with rtol 1e-10, atol 1e-18). Returns a
     :class:`SimResult` with states ``u`` [m], ``v`` [m/s] and outputs ``force``
-    (F(t)), ``friction`` and ``net_force`` [N]. A solver failure gives
+    (F(t)), ``friction`` and ``net_force`` [N]; ``info["bearing_limit_ratio_max"]`` is the peak load
+    over ``params.bearing_limit`` (F_limit, eq. 7), and a peak above it warns
+    (:class:`~aquarom.errors.PhysicalLimitWarning`: the paper's own load, 48.2 N on firm mud's
+    26.2 N, does). A solver failure gives
     ``status="failed"`` with :attr:`~aquarom.results.Reason.SOLVER_ERROR`.
     The old keywords ``t_end=``, ``rtol=``, ``atol=`` still work (deprecated).
     """
@@ -240,12 +249,13 @@ def simulate_penetration(
             raise ParameterError(f"t_end = {t_end!r} s must be > 0")
         duration = t_end
     _, duration = check_horizon(duration=duration, default=("duration", 3.0))
-    if not 0 < dt <= duration:
-        raise ParameterError(f"dt = {dt!r} s must be in (0, duration = {duration:g}]")
+    dt = check_number("dt", dt, "s", gt=0, le=duration)
+    x0a = check_array("x0", x0, "m, m/s").reshape(-1)
+    if x0a.size != 2:
+        raise ParameterError(f"x0 = {x0!r} is not valid: must be (u [m], udot [m/s])")
     method = _penetration_solver(solver, rtol, atol)
     n = int(round(duration / dt))
     t = np.linspace(0.0, n * dt, n + 1)
-    x0a = np.asarray(x0, dtype=float)
     names, units = ("u", "v"), ("m", "m/s")
     info: dict[str, Any] = {
         "model": "quadruped.penetration",
@@ -304,6 +314,7 @@ def simulate_penetration(
         states = sol.y.T
         info["nfev"] = int(sol.nfev)
     F = np.asarray(load(t), dtype=float)
+    _warn_bearing(F, params, info)
     if params.friction == "applied":
         ff = params.mu * F
     elif params.friction == "coulomb":
@@ -320,6 +331,22 @@ def simulate_penetration(
         output_units={"force": "N", "friction": "N", "net_force": "N"},
         info=info,
     )
+
+
+def _warn_bearing(force: np.ndarray, params: PenetrationParams, info: dict[str, Any]) -> None:
+    """``info["bearing_limit_ratio_max"]`` (peak load / F_limit); a :class:`PhysicalLimitWarning` above 1."""
+    peak = float(np.max(force)) if force.size else math.nan
+    ratio = peak / params.bearing_limit
+    info["bearing_limit_n"] = params.bearing_limit
+    info["bearing_limit_ratio_max"] = ratio
+    if ratio > 1:
+        warnings.warn(
+            f"the applied foot load peaks at {peak:.4g} N, above the bearing limit F_limit = "
+            f"{params.bearing_limit:.4g} N of soil {params.soil_name!r} ({ratio:.2f} x): the soil deforms "
+            "irrecoverably and the foot sinks further than the elastic M.S.D.F. model says",
+            PhysicalLimitWarning,
+            stacklevel=3,
+        )
 
 
 def steady_velocity_amplitude(params: PenetrationParams, load: SinusoidalLoad) -> float:
@@ -371,6 +398,9 @@ def table1_metrics(result: SimResult, *, t0: float | None = None, dt_published: 
     Table 1's "tmax - tmin" (1.5 s), used for the paper's depth arithmetic.
     """
     result.raise_for_status()
+    dt_published = check_number("dt_published", dt_published, "s", gt=0)
+    if t0 is not None:
+        t0 = check_number("t0", t0, "s")
     t, u, v = result.t, result["u"], result["v"]
     if t0 is None:
         p = result.params

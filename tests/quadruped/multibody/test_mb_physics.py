@@ -204,25 +204,49 @@ def test_explicit_step_rule_separates_stable_from_chattering(walk_gait):
 
 
 def test_step_accuracy_band(walk_gait):
-    """Over the validated band (0.5 to 2 ms) the walking speed and the peak joint speed agree within 10%
-    (StepOptions' docstring and the README); above it the step is refused."""
-    from aquarom.errors import ParameterError
-    from aquarom.quadruped.multibody import DT_LIMIT, DT_MAX, DT_VALIDATED
+    """Over the measured band (0.5 to 2 ms) the walking speed and the peak joint speed agree within the
+    stated figures (DT_ACCURACY); above it the step warns with the figure, above the resolution limit
+    simulate refuses, and no StepOptions goes above DT_LIMIT."""
+    import warnings
+
+    from aquarom.errors import AquaromWarning, ParameterError
+    from aquarom.quadruped.multibody import DT_ACCURACY, DT_ACCURATE, DT_LIMIT, DT_VALIDATED
 
     speed, peak = {}, {}
     for dt in (DT_VALIDATED[0], 1e-3, DT_VALIDATED[1]):
-        r = simulate("paper", walk_gait, soil="soft-clay", cycles=2, solver=StepOptions(dt=dt, log_dt=0.005))
+        with warnings.catch_warnings():
+            warnings.filterwarnings("error", message=".*accuracy band")  # inside the band: no accuracy warning
+            r = simulate("paper", walk_gait, soil="soft-clay", cycles=2, solver=StepOptions(dt=dt, log_dt=0.005))
         r.raise_for_status()
         speed[dt], peak[dt] = r.walking_speed(), r.envelope().design_speed
     assert speed[1e-3] > 0.01  # it walks: the comparison is not between zeros
+    band = DT_ACCURACY["band"]
     for dt in speed:
-        assert speed[dt] == pytest.approx(speed[1e-3], rel=0.10)
-        assert peak[dt] == pytest.approx(peak[1e-3], rel=0.10)
-    with pytest.raises(ParameterError, match="too large for the implicit contact"):
-        StepOptions(dt=1.5 * DT_MAX)
+        assert speed[dt] == pytest.approx(speed[1e-3], rel=max(0.10, band["speed_pct"] / 100))
+        assert peak[dt] == pytest.approx(peak[1e-3], rel=max(0.10, band["peak_joint_speed_pct"] / 100))
+    with pytest.warns(AquaromWarning, match=r"above the accuracy band.*up to \d+%"):
+        r = simulate("paper", walk_gait, soil="soft-clay", duration=0.1, solver=StepOptions(dt=1.5 * DT_ACCURATE))
+    assert r.ok
+    with pytest.raises(ParameterError, match=r"dt = 0.005 s is too large for this model: at most 0.00\d+ s.*pi sqrt"):
+        simulate("paper", walk_gait, soil="soft-clay", duration=0.1, solver=StepOptions(dt=5e-3))
     with pytest.raises(ParameterError, match="dt"):
         StepOptions(dt=1.5 * DT_LIMIT, contact="explicit")
-    assert StepOptions(dt=1.5 * DT_MAX, contact="explicit", check_step=False).dt == 1.5 * DT_MAX
+    assert StepOptions(dt=1.5 * DT_ACCURATE, contact="explicit", check_step=False).dt == 1.5 * DT_ACCURATE
+
+
+def test_resolution_limit_is_half_the_fastest_natural_period(walk_gait):
+    """The hard step limit is pi sqrt(m/k) of the servo mode or the soil spring, whichever is faster:
+    the servo on the paper's robot (firm mud's k = 0.62 N/m is far slower), the spring on dense sand."""
+    import math
+
+    r = simulate("paper", walk_gait, soil="firm-mud", duration=0.05)
+    lim = r.info["step_limits"]
+    inertia = lim["masses"]["joint"]
+    assert lim["resolution_element"] == "servo"
+    assert lim["resolution_dt"] == pytest.approx(math.pi * math.sqrt(inertia / 2000.0), rel=1e-9)
+    dense = simulate("paper", walk_gait, soil="dense-sand", duration=0.05).info["step_limits"]
+    assert dense["resolution_element"] == "soil_spring"
+    assert 1e-3 < dense["resolution_dt"] < lim["resolution_dt"]  # the default 1 ms still runs on dense sand
 
 
 @pytest.mark.parametrize(

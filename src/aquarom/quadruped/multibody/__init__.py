@@ -41,6 +41,8 @@ from .envelope import Envelope, requirement_envelope
 from .mjcf import ModelHandle, build_mjcf, build_model, nominal_pose
 from .params import (
     ASSUMPTIONS,
+    DT_ACCURACY,
+    DT_ACCURATE,
     DT_LIMIT,
     DT_MAX,
     DT_VALIDATED,
@@ -62,6 +64,8 @@ from .stepsize import apparent_masses, check_step, explicit_step_limit
 __all__ = [
     "ASSUMPTIONS",
     "DEFAULT_SOIL",
+    "DT_ACCURACY",
+    "DT_ACCURATE",
     "DT_LIMIT",
     "DT_MAX",
     "DT_VALIDATED",

@@ -103,9 +103,12 @@ def simulate_cmd(
             raise ParameterError(f"{p}: the extension must be one of {', '.join(exts)}")
 
     with progress("simulate", total=100, enabled=not json_out) as advance:
-        last = [0]
+        last = [-1]
 
         def prog(frac: float) -> None:
+            if last[0] < 0:  # the loop has started: say how to stop it without losing the run
+                err.print("walking (Ctrl-C stops and keeps what was computed)", highlight=False)
+                last[0] = 0
             n = int(frac * 100)
             advance(n - last[0])
             last[0] = n
@@ -120,6 +123,14 @@ def simulate_cmd(
             drag=DragParams(enabled=drag),
             progress=prog,
         )
+    if res.reason is Reason.INTERRUPTED:  # Ctrl-C: the samples so far go where the full run would have
+        t_end = float(res.t[-1]) if len(res.t) else 0.0
+        where = "no --out given, nothing written"
+        if out is not None and len(res.t):
+            _write_timeseries(res, out)
+            where = f"partial result written to {out}"
+        err.print(f"interrupted at t = {t_end:.4g} s; {where}", highlight=False, soft_wrap=True)
+        raise typer.Exit(130)
     res.raise_for_status()  # a failed run is one clear error line (IntegrationError), never numbers
     summary = res.summary()
     env = res.envelope()
@@ -148,12 +159,7 @@ def simulate_cmd(
         save_figure(env.figure(), plot, dpi=110)
         payload["files"]["plot"] = str(plot)
     if out is not None:
-        df = res.to_pandas()
-        if out.suffix.lower() == ".csv":
-            df.to_csv(out)
-        else:
-            df.attrs = {}
-            df.to_parquet(out)
+        _write_timeseries(res, out)
         payload["files"]["timeseries"] = str(out)
     if save_xml is not None:
         save_xml.write_text(build_mjcf(robot, servo, options, res.info["stance_point"]))
@@ -180,3 +186,13 @@ def simulate_cmd(
     )
     for k, v in payload["files"].items():
         err.print(f"wrote {k}: {v if isinstance(v, str) else v['path']}")
+
+
+def _write_timeseries(res: Any, out: Path) -> None:
+    """The run's time series to ``out`` (.csv or .parquet, the extension checked before the run)."""
+    df = res.to_pandas()
+    if out.suffix.lower() == ".csv":
+        df.to_csv(out)
+    else:
+        df.attrs = {}
+        df.to_parquet(out)

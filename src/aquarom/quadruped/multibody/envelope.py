@@ -66,6 +66,11 @@ class Envelope:
     cycles: number of gait cycles analysed; ``period`` [s].
     samples: the (speed [rad/s], torque [N m]) samples per joint, for the figure.
     source: what was run (gait, soil, step).
+    bearing: the feet's peak loads against the soil's bearing limit over the run
+        (:meth:`~.results.QuadrupedResult.bearing`: ``peak_load_n`` per foot, ``bearing_limit_n``,
+        ``ratio_max``, ``foot``, ``soil``; ``exceeded`` when a foot load is above F_limit, which
+        :func:`~aquarom.quadruped.multibody.simulate` has then warned about): torques sized on a run
+        whose feet exceed the bearing limit assume a soil that holds them.
     """
 
     joints: dict[str, dict[str, float]]
@@ -73,6 +78,7 @@ class Envelope:
     period: float
     samples: dict[str, tuple[np.ndarray, np.ndarray]] = field(repr=False, default_factory=dict)
     source: dict[str, Any] = field(default_factory=dict)
+    bearing: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         joints = {k: RenamedKeys(v, f"Envelope.joints[{k!r}]") for k, v in self.joints.items()}
@@ -129,6 +135,7 @@ class Envelope:
             "cycles": self.cycles,
             "period_s": self.period,
             "source": self.source,
+            "bearing": self.bearing,
             "actuator_size_command": self.actuator_size_command(),
         }
 
@@ -183,4 +190,8 @@ def requirement_envelope(result: GaitRun, cycles: int | None = None) -> Envelope
         }
         samples[name] = (om[:, c], tau[:, c])
     src = {k: result.info.get(k) for k in ("gait", "soil", "dt", "contact", "servo")}
-    return Envelope(joints=joints, cycles=n_cycles, period=T, samples=samples, source=src)
+    bearing_of = getattr(result, "bearing", None)
+    bearing = dict(bearing_of()) if callable(bearing_of) else {}
+    if bearing:
+        bearing["exceeded"] = bool(bearing["ratio_max"] > 1)
+    return Envelope(joints=joints, cycles=n_cycles, period=T, samples=samples, source=src, bearing=bearing)

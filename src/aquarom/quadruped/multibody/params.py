@@ -42,9 +42,11 @@ __all__ = [
     "StepOptions",
     "ROBOTS",
     "JOINT_NAMES",
+    "DT_ACCURATE",
     "DT_MAX",
     "DT_LIMIT",
     "DT_VALIDATED",
+    "DT_ACCURACY",
     "ASSUMPTIONS",
     "G0",
 ]
@@ -227,13 +229,25 @@ class DragParams(Params):
                 raise ParameterError(f"DragParams.{name} must have 3 values (x, y, z), got {len(v)}")
 
 
-#: the largest time step [s] of the implicit contact (the default): the top of the validated accuracy band
-DT_MAX = 2e-3
-#: the largest time step [s] at all (explicit contact with ``check_step=False``, its stability rule overridden)
+#: the top [s] of the measured accuracy band of the implicit contact (the default); a larger step warns
+#: with the measured error (``benchmarks/quadruped_multibody_dt_accuracy.py``)
+DT_ACCURATE = 2e-3
+#: the old name of :data:`DT_ACCURATE` (until 0.2 a larger implicit step was refused outright; the refusal
+#: is now the model's own resolution limit, :func:`~aquarom.quadruped.multibody.stepsize.resolution_limit`)
+DT_MAX = DT_ACCURATE
+#: the largest time step [s] at all, whatever the model (the loop closures drift past 1 mm near 50 ms)
 DT_LIMIT = 1e-2
-#: the step range [s] over which the walking speed and the peak joint speeds are validated to agree
-#: within 10% (implicit contact, the paper's firm mud and soft clay; ``tests/quadruped/multibody``)
+#: the step range [s] measured against a dt = 0.25 ms reference (implicit contact, firm mud and soft clay,
+#: the 0.2 m/s stride and walk_demo, 4 gait cycles): :data:`DT_ACCURACY` holds the figures
 DT_VALIDATED: tuple[float, float] = (5e-4, 2e-3)
+#: measured errors [%] against the 0.25 ms reference: ``band`` the largest over dt in :data:`DT_VALIDATED`,
+#: ``above`` the largest at 3 and 5 ms (above the band), ``fine_spread`` the largest difference between the
+#: fine steps 0.125, 0.2, 0.3 ms and 0.25 ms (the gait's own sensitivity: the floor no step goes below)
+DT_ACCURACY: dict[str, dict[str, float]] = {
+    "band": {"speed_pct": 15.3, "peak_torque_pct": 24.8, "peak_joint_speed_pct": 5.9},
+    "above": {"speed_pct": 30.3, "peak_torque_pct": 33.9, "peak_joint_speed_pct": 28.3},
+    "fine_spread": {"speed_pct": 21.7, "peak_torque_pct": 32.5, "peak_joint_speed_pct": 43.6},
+}
 
 
 @dataclass(frozen=True)
@@ -245,11 +259,22 @@ class StepOptions(SolverOptions):
     stick-regime friction slope, and the servos, implicitly (one linearised,
     constrained solve per step, see :mod:`~aquarom.quadruped.multibody.contact`),
     so the paper's huge contact damping and the 1 mm/s stick threshold do not
-    limit the step; ``dt`` is then chosen for accuracy: from 0.5 to 2 ms
-    (:data:`DT_VALIDATED`) the walking speed and the peak joint speeds agree
-    within 10% (the peak torques, set by foot impacts, within 30%); a larger
-    implicit step is refused (:data:`DT_MAX`: at 3 ms the walking speed on firm
-    mud already halves). ``contact="explicit"`` applies the soil force as a plain
+    limit the step; ``dt`` is then chosen for accuracy. Measured against a
+    dt = 0.25 ms reference (firm mud and soft clay, the 0.2 m/s stride and the
+    ``walk_demo`` gait, ``benchmarks/quadruped_multibody_dt_accuracy.py``): from
+    0.5 to 2 ms (:data:`DT_VALIDATED`) the walking speed agrees within 15%, the
+    peak joint torque within 25% and the peak joint speed within 6%; the fine
+    steps 0.125 to 0.3 ms themselves differ from 0.25 ms by up to 22% (speed) and
+    33% (torque) on the 0.2 m/s stride (the stick-slip walk is sensitive: these
+    are spreads, not truncation errors; on ``walk_demo`` over firm mud they are
+    below 2%). Above :data:`DT_ACCURATE` (2 ms) :func:`~.sim.simulate` warns with
+    the measured error (at 3 and 5 ms: speed up to 30%, torque up to 34%, joint
+    speed up to 28% off), and it refuses a step above the model's resolution
+    limit, half the natural period ``pi sqrt(m/k)`` of its fastest mode (the
+    servo on the joint inertia, the soil spring on the foot's apparent mass:
+    about 4.6 ms for the paper's robot on firm mud, 1.3 ms on dense sand;
+    :func:`~aquarom.quadruped.multibody.stepsize.resolution_limit`).
+    ``contact="explicit"`` applies the soil force as a plain
     external force evaluated at the start of each step; its step must satisfy the
     limits of :func:`aquarom.quadruped.multibody.stepsize.explicit_step_limit`
     (micro- to nanoseconds), and a larger step is refused (a failed result,
@@ -267,7 +292,11 @@ class StepOptions(SolverOptions):
     kind: ClassVar[str] = "multibody-step"
 
     dt: float = param(
-        1e-3, unit="s", gt=0, le=DT_LIMIT, doc="time step (implicit contact: at most 2 ms, validated 0.5-2 ms)"
+        1e-3,
+        unit="s",
+        gt=0,
+        le=DT_LIMIT,
+        doc="time step (implicit contact: accurate up to 2 ms, refused above the model's resolution limit)",
     )
     contact: str = param("implicit", choices=("implicit", "explicit"), doc="how the soil force is integrated")
     log_dt: float = param(0.01, unit="s", gt=0, le=10.0, doc="logging interval (rounded to whole steps)")
@@ -304,12 +333,6 @@ class StepOptions(SolverOptions):
         return self.closure_timeconst if self.closure_timeconst > 0 else 2.0 * self.dt
 
     def __check_init__(self) -> None:
-        if self.contact == "implicit" and self.dt > DT_MAX:
-            raise ParameterError(
-                f"StepOptions.dt = {self.dt:g} s is too large for the implicit contact: at most {DT_MAX:g} s "
-                f"(the walking speed and the peak joint speeds are validated for dt = {DT_VALIDATED[0]:g} to "
-                f"{DT_VALIDATED[1]:g} s)"
-            )
         if self.closure_timeconst and self.closure_timeconst < 2 * self.dt:
             raise ParameterError(
                 f"StepOptions.closure_timeconst = {self.closure_timeconst:g} s must be >= 2 dt = {2 * self.dt:g} s"

@@ -26,6 +26,7 @@ import numpy as np
 
 from ...errors import ParameterError
 from ...results import Reason, SimResult
+from ..soil import TIP_AREA
 from ._compat import RenamedKeys
 from .envelope import Envelope, requirement_envelope
 from .params import JOINT_NAMES, LEG_NAMES, RobotParams
@@ -178,6 +179,26 @@ class QuadrupedResult(SimResult):
         c = self.foot_array("closure")
         return float(np.max(c)) if c.size else float("nan")
 
+    def bearing(self) -> dict[str, Any]:
+        """The feet's loads against the soil's bearing limit (eq. 7, F_limit = A_tip P_c, the paper's tip area).
+
+        ``peak_load_n`` per foot (the largest normal force over the run) [N], ``bearing_limit_n`` [N],
+        ``ratio_max`` (the largest peak over F_limit), ``foot`` (the foot that sets it), ``soil``.
+        """
+        soil = self.info.get("soil", {})
+        pressure = float(soil.get("bearing_pressure", math.nan))
+        limit = TIP_AREA * pressure
+        normal = self.foot_array("normal")
+        peaks = {L: float(np.max(normal[:, f])) if normal.size else math.nan for f, L in enumerate(LEG_NAMES)}
+        worst = max(peaks, key=lambda k: peaks[k]) if normal.size else LEG_NAMES[0]
+        return {
+            "peak_load_n": peaks,
+            "bearing_limit_n": limit,
+            "ratio_max": peaks[worst] / limit,
+            "foot": worst,
+            "soil": str(soil.get("name", "?")),
+        }
+
     def envelope(self, cycles: int | None = None) -> Envelope:
         """The torque-speed requirement envelope over the last gait cycles (see :mod:`.envelope`)."""
         return requirement_envelope(self, cycles=cycles)
@@ -198,6 +219,10 @@ class QuadrupedResult(SimResult):
             "dt_s": float(self.info["dt"]),
             "real_time_factor": float(self.info.get("real_time_factor", float("nan"))),
         }
+        b = self.bearing()
+        d["bearing_limit_n"] = b["bearing_limit_n"]
+        d["peak_foot_load_n"] = b["peak_load_n"][b["foot"]]
+        d["bearing_limit_ratio_max"] = b["ratio_max"]
         try:
             w = self.walking_window()
             d["walking_speed_m_s"] = self.walking_speed()

@@ -31,15 +31,15 @@ from typing import Any
 
 import numpy as np
 
-from ...contract import check_backend, check_horizon, deprecated
-from ...errors import ParameterError, PhysicalLimitWarning, WorkspaceError
+from ...contract import check_backend, check_horizon, check_memory, deprecated
+from ...errors import AquaromWarning, ParameterError, PhysicalLimitWarning, WorkspaceError
 from ...integrate.options import SolverOptions, solver_options
 from ...results import Reason
 from ..soil import SoilParams
 from ._mujoco import mujoco_module
 from .contact import DEFAULT_SOIL, foot_forces, plane_depth, resolve_soil
 from .controller import ServoController
-from .params import LEG_NAMES, ROBOTS, DragParams, RobotParams, ServoParams, StepOptions
+from .params import DT_ACCURACY, DT_ACCURATE, LEG_NAMES, ROBOTS, DragParams, RobotParams, ServoParams, StepOptions
 from .physics import Physics, initial_state
 from .results import QuadrupedResult, state_layout
 from .stepsize import check_step
@@ -133,6 +133,7 @@ def simulate(
         raise ParameterError(f"ramp_time = {ramp_time!r} s must be a finite number >= 0")
     name, value = check_horizon(duration=duration, cycles=cycles, integer={"cycles": True})
     walk = value if name == "duration" else ramp + value * period + opts.log_dt
+    _check_run_size(name, value, walk, opts)
     return _simulate(
         robot_p,
         gait,
@@ -146,6 +147,29 @@ def simulate(
         period,
         ik,
         progress,
+    )
+
+
+#: estimated bytes per step of the step-grid tables (time grid, joint setpoints and rates, foot targets,
+#: with the inverse kinematics' temporaries) and per logged sample (the recorder, the result's states and
+#: outputs, the soil-law re-evaluation): what :func:`simulate` checks against the memory limit
+STEP_BYTES = 400
+SAMPLE_BYTES = 2048
+
+
+def _check_run_size(name: str, value: float, walk: float, opts: StepOptions) -> None:
+    """Refuse, before anything is built, a run too short to log or too large to record."""
+    if walk < opts.log_dt:
+        raise ParameterError(
+            f"{name} = {value:g} is too short: the walking time {walk:g} s must be at least one logging "
+            f"interval log_dt = {opts.log_dt:g} s"
+        )
+    n_steps = (opts.settle_time + walk) / opts.dt
+    n_samples = n_steps / max(1, round(opts.log_dt / opts.dt))
+    check_memory(
+        n_steps * STEP_BYTES + n_samples * SAMPLE_BYTES,
+        what=f"{name} = {value:g} ({n_steps:.3g} steps of dt = {opts.dt:g} s, {n_samples:.3g} samples)",
+        remedy="give a shorter duration (or fewer cycles), or a larger solver log_dt for fewer samples",
     )
 
 
@@ -258,6 +282,7 @@ def _simulate(
     info["step_limits"] = limit
     if limit.get("refused"):
         return fail(limit["refused"], Reason.STEP_TOO_LARGE)
+    _check_accuracy(dt, limit, law, options)
 
     physics.stand(controller.start, law)
     out = run_loop(
@@ -278,6 +303,15 @@ def _simulate(
     res = out.recorder.to_result(t, k, law, robot, info, q_ref=controller.q_ref[::log_every][:k])
     if out.reason is not Reason.SUCCESS:
         return dataclasses.replace(res, status="failed", reason=out.reason, message=out.reason.describe(out.message))
+    b = res.bearing()
+    if b["ratio_max"] > 1:
+        warnings.warn(
+            f"foot {b['foot']}'s load peaks at {b['peak_load_n'][b['foot']]:.4g} N, {b['ratio_max']:.2f} x the bearing "
+            f"limit F_limit = {b['bearing_limit_n']:.4g} N of soil {b['soil']!r} (eq. 7, the paper's tip area): "
+            "the soil would deform irrecoverably, which the elastic soil law does not describe",
+            PhysicalLimitWarning,
+            stacklevel=3,
+        )
     pen = res.max_penetration()
     if pen > depth:
         warnings.warn(
@@ -287,6 +321,32 @@ def _simulate(
             stacklevel=3,
         )
     return res
+
+
+def _check_accuracy(dt: float, limit: dict[str, Any], law: SoilParams, options: StepOptions) -> None:
+    """Refuse a step above the model's resolution limit; warn above the measured accuracy band."""
+    res_dt, element = float(limit["resolution_dt"]), str(limit["resolution_element"])
+    what = "the servo on the joint inertia" if element == "servo" else f"the soil spring of {law.name!r}"
+    if dt > res_dt:
+        msg = (
+            f"dt = {dt:g} s is too large for this model: at most {res_dt:.3g} s, half the natural period "
+            f"pi sqrt(m/k) of its fastest mode ({what}); a larger step no longer resolves it "
+            f"(measured at 5 ms: the peak joint speed {DT_ACCURACY['above']['peak_joint_speed_pct']:.0f}% off). "
+            f"Use dt <= {DT_ACCURATE:g} s (the accuracy band)"
+        )
+        if options.check_step:
+            raise ParameterError(msg)
+        warnings.warn(msg, AquaromWarning, stacklevel=4)
+    elif dt > DT_ACCURATE:
+        band, above = DT_ACCURACY["band"], DT_ACCURACY["above"]
+        warnings.warn(
+            f"dt = {dt:g} s is above the accuracy band dt <= {DT_ACCURATE:g} s (there the walking speed stays "
+            f"within {band['speed_pct']:.0f}% and the peak joint torque within {band['peak_torque_pct']:.0f}% of a "
+            f"0.25 ms reference); measured at 3 and 5 ms: walking speed up to {above['speed_pct']:.0f}%, peak torque "
+            f"up to {above['peak_torque_pct']:.0f}%, peak joint speed up to {above['peak_joint_speed_pct']:.0f}% off",
+            AquaromWarning,
+            stacklevel=4,
+        )
 
 
 def _kernel_params(
@@ -487,26 +547,32 @@ def run_loop(
     k = 0
     i = -1
     wall0 = time.perf_counter()
-    for i in range(n_steps + 1):
-        step1(m, d)
-        pre(i, fc, packed_pre)
-        if i % log_every == 0:
-            recorder.record(k, f_prev, tau)
-            k += 1
-            why = stop.check(i * dt, i, f_prev, recorder.closure[k - 1])
-            if why is not None:
-                reason, message = why
+    try:
+        for i in range(n_steps + 1):
+            step1(m, d)
+            pre(i, fc, packed_pre)
+            if i % log_every == 0:
+                recorder.record(k, f_prev, tau)
+                k += 1  # only a whole sample counts: an interrupt inside record() drops the row
+                why = stop.check(i * dt, i, f_prev, recorder.closure[k - 1])
+                if why is not None:
+                    reason, message = why
+                    break
+            if i == n_steps:
                 break
-        if i == n_steps:
-            break
-        step2(m, d)
-        full_m(m, d, mfull)
-        if not post(fc, packed, d.efc_J, d.efc_D, d.nefc):
-            reason = Reason.BLOW_UP
-            message = f"the effective inertia lost positive definiteness at t = {i * dt:.4g} s"
-            break
-        integrate(m, qpos, qvel, dt)
-        if progress is not None and i % tick == 0:
-            progress(i / n_steps)
+            step2(m, d)
+            full_m(m, d, mfull)
+            if not post(fc, packed, d.efc_J, d.efc_D, d.nefc):
+                reason = Reason.BLOW_UP
+                message = f"the effective inertia lost positive definiteness at t = {i * dt:.4g} s"
+                break
+            integrate(m, qpos, qvel, dt)
+            if progress is not None and i % tick == 0:
+                progress(i / n_steps)
+    except KeyboardInterrupt:
+        # Ctrl-C: keep what was computed (the samples logged so far), as a failed run that says so
+        t_last = (k - 1) * log_every * dt if k else 0.0
+        reason = Reason.INTERRUPTED
+        message = f"interrupted at t = {t_last:.4g} s (step {max(i, 0)} of {n_steps}); {k} logged samples kept"
     wall = time.perf_counter() - wall0
     return LoopOutcome(recorder, k, i, wall, reason, message)

@@ -22,7 +22,15 @@ With ``contact="explicit"`` the three soil limits apply; with
 slope are integrated implicitly like the servos, and no stability limit
 remains: the step is then chosen for accuracy. The loop-closure constraints'
 time constant is ``2 dt`` (MuJoCo's smallest safe value); their error stays
-below 1e-5 m while walking for dt from 0.5 to 2 ms. A step above ``step_safety`` times the smallest
+below 1e-5 m while walking for dt from 0.5 to 2 ms. Implicit integration is stable at any step, but it resolves a mode only while
+the step is below half the mode's natural period, ``pi sqrt(m/k)`` (Nyquist;
+beyond it the mode is aliased and the implicit scheme merely damps it out):
+:func:`resolution_limit` is that bound for the servo mode and the soil spring,
+``pi/2`` times their ``2 sqrt(m/k)`` limits above, and
+:func:`~aquarom.quadruped.multibody.simulate` refuses a larger step (about
+4.6 ms for the paper's robot; measured: at 5 ms the peak joint speed is already
+28% off a 0.25 ms reference, ``benchmarks/quadruped_multibody_dt_accuracy.py``).
+A step above ``step_safety`` times the smallest
 applicable limit is refused (``check_step=False`` turns the refusal into a
 warning). For the paper's Table 2 soil (``c = 1.166e7 N s/m``) the explicit
 damper limit is about 1e-8 s: only the implicit mode can run it.
@@ -43,7 +51,7 @@ from ._mujoco import mujoco_module
 from .mjcf import ModelHandle
 from .params import RobotParams, StepOptions
 
-__all__ = ["apparent_masses", "explicit_step_limit", "check_step"]
+__all__ = ["apparent_masses", "explicit_step_limit", "resolution_limit", "check_step"]
 
 
 def apparent_masses(handle: ModelHandle, qpos: np.ndarray | None = None) -> dict[str, float]:
@@ -103,20 +111,41 @@ def explicit_step_limit(
     return lim
 
 
+def resolution_limit(limits: Mapping[str, float]) -> tuple[float, str]:
+    """``(dt [s], element)``: the largest step that still resolves the fastest stiff mode.
+
+    ``limits`` as :func:`explicit_step_limit` gives them; the bound is half the natural
+    period ``pi sqrt(m/k)`` of the servo mode and of the soil spring (``pi/2`` times their
+    ``2 sqrt(m/k)`` stability limits), the smaller of the two, with the element that sets it.
+    """
+    which = min(("servo", "soil_spring"), key=lambda k: limits[k])
+    return 0.5 * math.pi * limits[which], which
+
+
 def check_step(handle: ModelHandle, robot: RobotParams, law: SoilParams, options: StepOptions) -> dict[str, Any]:
     """Limits for this model and ``options.dt``; ``refused`` holds the reason when the step is too large.
 
     Returns ``limits_s`` (every element's limit, :func:`explicit_step_limit`), ``masses``,
     ``applicable`` (the limits the contact mode must respect), ``allowed_dt`` [s] and ``binding``
-    (the smallest applicable limit's name), plus ``refused`` or ``warning`` (with
+    (the smallest applicable limit's name), ``resolution_dt`` [s] and ``resolution_element``
+    (:func:`resolution_limit`), plus ``refused`` or ``warning`` (with
     ``check_step=False``) when ``options.dt`` exceeds ``allowed_dt``. The servo gain is the model's.
     """
     masses = apparent_masses(handle)
     kp = float(handle.model.actuator_gainprm[handle.servo_act[0, 0], 0])
     lim = explicit_step_limit(masses, law, kp, max(robot.underwater_weight(), 0.0) / 2.0)
     applicable = ["soil_spring", "soil_damper", "stick_friction"] if options.contact == "explicit" else []
+    resolution, resolved_by = resolution_limit(lim)
     if not applicable:
-        return {"limits_s": lim, "masses": masses, "applicable": [], "allowed_dt": math.inf, "binding": "none"}
+        return {
+            "limits_s": lim,
+            "masses": masses,
+            "applicable": [],
+            "allowed_dt": math.inf,
+            "binding": "none",
+            "resolution_dt": resolution,
+            "resolution_element": resolved_by,
+        }
     smallest = min(lim[k] for k in applicable)
     which = min(applicable, key=lambda k: lim[k])
     allowed = options.step_safety * smallest
@@ -126,6 +155,8 @@ def check_step(handle: ModelHandle, robot: RobotParams, law: SoilParams, options
         "applicable": applicable,
         "allowed_dt": allowed,
         "binding": which,
+        "resolution_dt": resolution,
+        "resolution_element": resolved_by,
     }
     if options.dt > allowed:
         msg = (

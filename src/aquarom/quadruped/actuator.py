@@ -18,6 +18,7 @@ from __future__ import annotations
 import functools
 import json
 import math
+import warnings
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -28,7 +29,7 @@ from numpy.typing import ArrayLike
 
 from ..contract import check_array, check_number
 from ..dataio import Column, TableSchema
-from ..errors import DataFormatError, ParameterError
+from ..errors import DataFormatError, ParameterError, PhysicalLimitWarning
 from ..params import Params, PresetRegistry, param
 
 __all__ = [
@@ -405,7 +406,25 @@ def load_requirements(path: str | Path) -> dict[str, Any]:
         v = doc["design"].get(k) if isinstance(doc["design"], dict) else None
         if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
             raise DataFormatError(f"{p}: design.{k} = {v!r} must be a finite number >= 0")
+    _warn_bearing(doc.get("bearing"), p)
     return doc
+
+
+def _warn_bearing(bearing: Any, path: Path) -> None:
+    """Warn when the requirements come from a run whose feet exceeded the soil's bearing limit."""
+    if not isinstance(bearing, dict):
+        return
+    ratio = bearing.get("ratio_max")
+    if isinstance(ratio, (int, float)) and ratio > 1:
+        foot = bearing.get("foot", "?")
+        peak = (bearing.get("peak_load_n") or {}).get(foot, float("nan"))
+        warnings.warn(
+            f"{path}: these requirements come from a run whose foot {foot} loaded soil {bearing.get('soil', '?')!r} "
+            f"with {peak:.4g} N, {ratio:.2f} x its bearing limit F_limit = {bearing.get('bearing_limit_n', float('nan')):.4g} N: "
+            "the torques assume a soil that holds the feet",
+            PhysicalLimitWarning,
+            stacklevel=3,
+        )
 
 
 def requirement_from_file(path: str | Path) -> JointRequirement:

@@ -153,3 +153,15 @@ def test_interrupted_result_keeps_its_reason_in_json(walk_gait):
 
     back = SimResult.from_json_dict(r.to_json_dict())
     assert back.reason is Reason.INTERRUPTED and len(back.t) == len(r.t)
+
+
+def test_requirements_from_a_run_beyond_the_bearing_limit_warn_when_read(walking_run, tmp_path):
+    """The envelope file carries the bearing block; sizing an actuator from it says the soil did not hold."""
+    from aquarom.quadruped.actuator import load_requirements
+
+    path = walking_run.envelope().to_json(tmp_path / "req.json")
+    b = walking_run.bearing()
+    assert b["ratio_max"] > 1  # soft clay under the walking robot: the case this test is about
+    with pytest.warns(PhysicalLimitWarning, match=rf"foot {b['foot']} loaded soil 'soft_clay' .* x its bearing limit"):
+        doc = load_requirements(path)
+    assert doc["bearing"]["exceeded"] is True

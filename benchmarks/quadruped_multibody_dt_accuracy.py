@@ -11,10 +11,28 @@ at dt in {0.25, 0.5, 1, 2, 3, 5, 10, 20, 50} ms and reports, against the dt = 0.
 * the peak joint speed's relative error [%],
 * the largest loop-closure error [m], and the run's status.
 
-Steps above the library's hard limit are run by bypassing ``StepOptions``' validation
-(``object.__setattr__``): this script measures what the limit protects against. The
-contact time scale ``2 sqrt(m_z / k_eff)`` of the stiffest soil (the physical basis of the
-hard limit, see :mod:`aquarom.quadruped.multibody.stepsize`) is printed for each soil.
+Steps above the library's limits are run by bypassing ``StepOptions``' validation
+(``object.__setattr__``, and ``check_step=False``, which turns the resolution-limit refusal of
+``simulate`` into a warning): this script measures what the limits protect against. The
+explicit limits ``2 sqrt(m/k)`` of the soil spring and the servo (``pi/2`` times the smaller is
+the resolution limit above which ``simulate`` refuses, see :mod:`aquarom.quadruped.multibody.stepsize`)
+are printed for each soil.
+
+Measured (aquarom 0.2 dev, one core; largest relative error over the two soils and two gaits,
+``--cycles 4`` and ``--cycles 12``; ``--dts 0.25,0.2,0.3,0.125`` for the fine steps):
+
+=============  ============  ===========  ================
+dt [ms]        speed [%]     torque [%]   joint speed [%]
+=============  ============  ===========  ================
+0.125-0.3      21.7          32.5         43.6             (the gait's own sensitivity)
+0.5-2          30.9          24.8         10.7             (the accuracy band, DT_ACCURACY)
+3-5            42.3          33.9         28.3             (warned)
+10             132           17.0         19.5             (refused: above 4.6 ms)
+20             36.7          19.3         27.8
+50             --            --           --               (constraint_violated)
+=============  ============  ===========  ================
+
+Closure error at 1 ms 1.8e-6 m, 3 ms 1.5e-5 m, 10 ms 1.8e-4 m (about dt^2).
 """
 
 from __future__ import annotations
@@ -56,6 +74,7 @@ def main() -> None:
         o = StepOptions(dt=1e-3, log_dt=0.01)
         object.__setattr__(o, "dt", dt)  # bypass the hard limit on purpose: this measures it
         object.__setattr__(o, "log_dt", max(0.01, dt))
+        object.__setattr__(o, "check_step", False)  # the resolution limit only warns: this measures past it
         return o
 
     rows = []

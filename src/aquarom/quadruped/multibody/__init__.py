@@ -27,6 +27,19 @@ What is here:
   :class:`Envelope`, JSON for ``aquarom quadruped actuator size``).
 * :func:`write_video` -- GIF/MP4 of the gait (MuJoCo offscreen or matplotlib).
 
+Step size and accuracy (:class:`StepOptions`, measured with
+``benchmarks/quadruped_multibody_dt_accuracy.py`` against dt = 0.25 ms on firm mud and
+soft clay): up to 2 ms (:data:`DT_ACCURATE`) the walking speed agrees within 31%, the
+peak joint torque within 25% and the peak joint speed within 11% (:data:`DT_ACCURACY`),
+no more than the fine steps 0.125-0.3 ms differ among themselves (the stick-slip walk is
+sensitive: one run gives its speed to some 30%). Above 2 ms :func:`simulate` warns with
+the measured error (3-5 ms: up to 42% in speed); above the model's resolution limit,
+half the natural period ``pi sqrt(m/k)`` of the servo mode or the soil spring (4.6 ms for
+the paper's robot, 1.3 ms on dense sand), it raises :class:`~aquarom.errors.ParameterError`.
+Runs whose recorded arrays would exceed 2 GiB are refused before they start; Ctrl-C keeps
+the samples computed so far (``reason = interrupted``); a foot load above the soil's
+bearing limit warns (:class:`~aquarom.errors.PhysicalLimitWarning`).
+
 Importing this package imports neither mujoco nor numba; both load on first use.
 """
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 from pathlib import Path
 from typing import Annotated, Any
@@ -102,16 +103,17 @@ def simulate_cmd(
         if p is not None and p.suffix.lower() not in exts:
             raise ParameterError(f"{p}: the extension must be one of {', '.join(exts)}")
 
-    with progress("simulate", total=100, enabled=not json_out) as advance:
-        last = [-1]
+    # the bar opens when the loop starts: an argument refused inside simulate() prints only its error line
+    with contextlib.ExitStack() as bar:
+        state: dict[str, Any] = {"advance": None, "last": 0}
 
         def prog(frac: float) -> None:
-            if last[0] < 0:  # the loop has started: say how to stop it without losing the run
+            if state["advance"] is None:  # the loop has started: say how to stop it without losing the run
                 err.print("walking (Ctrl-C stops and keeps what was computed)", highlight=False)
-                last[0] = 0
+                state["advance"] = bar.enter_context(progress("simulate", total=100, enabled=not json_out))
             n = int(frac * 100)
-            advance(n - last[0])
-            last[0] = n
+            state["advance"](n - state["last"])
+            state["last"] = n
 
         res = simulate(
             robot,

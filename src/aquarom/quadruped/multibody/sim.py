@@ -91,6 +91,10 @@ def simulate(
     solver:
         The step options, :class:`~.params.StepOptions` (default: dt = 1 ms, implicit
         contact); ``"implicit"`` / ``"explicit"`` are shorthands for the default step.
+        A step above :data:`~.params.DT_ACCURATE` (2 ms) warns with the measured error
+        (:data:`~.params.DT_ACCURACY`); one above the model's resolution limit (half the
+        natural period of the servo mode or the soil spring,
+        :func:`~.stepsize.resolution_limit`) raises :class:`~aquarom.errors.ParameterError`.
     backend:
         ``"compiled"`` (numba kernels) or ``"reference"`` (the same kernels run by the
         Python interpreter, about 50x slower: the check of the compiled ones).
@@ -103,7 +107,7 @@ def simulate(
         Inverse kinematics ``ik(geometry, p (..., 2)) -> (..., 2)`` (default: the
         model's own five-bar IK).
     progress:
-        Called with the fraction done, about 100 times.
+        Called with the fraction done, about 100 times (the first call: the loop has started).
     robot, options:
         Deprecated spellings of ``params`` and ``solver`` (as is the old call
         ``simulate(gait, soil, duration=..., robot=..., options=...)``): they warn.
@@ -115,8 +119,14 @@ def simulate(
         message) if the gait leaves the workspace (``left_workspace``), the explicit
         contact's step is too large (``step_too_large``), the integration blows up
         (``blow_up``), the robot falls over (``fell_over``) or a loop closure drifts
-        (``constraint_violated``). Bad arguments raise
-        :class:`~aquarom.errors.ParameterError` before anything is computed.
+        (``constraint_violated``). Ctrl-C (``KeyboardInterrupt``) during the loop ends the
+        run with ``reason = interrupted``, keeping every sample logged so far. After the run,
+        a foot load above the soil's bearing limit (eq. 7) warns
+        (:class:`~aquarom.errors.PhysicalLimitWarning`; ``summary()["bearing_limit_ratio_max"]``).
+        Bad arguments raise :class:`~aquarom.errors.ParameterError` before anything is
+        computed, among them a run whose recorded arrays would exceed
+        :data:`aquarom.contract.MEMORY_LIMIT` (2 GiB; estimated from the horizon, ``dt`` and
+        ``log_dt``) and one shorter than ``log_dt``.
     """
     params, gait, soil, solver = _legacy_call(params, gait, soil, solver, robot, options)
     check_backend(backend)
@@ -341,9 +351,10 @@ def _check_accuracy(dt: float, limit: dict[str, Any], law: SoilParams, options: 
         band, above = DT_ACCURACY["band"], DT_ACCURACY["above"]
         warnings.warn(
             f"dt = {dt:g} s is above the accuracy band dt <= {DT_ACCURATE:g} s (there the walking speed stays "
-            f"within {band['speed_pct']:.0f}% and the peak joint torque within {band['peak_torque_pct']:.0f}% of a "
-            f"0.25 ms reference); measured at 3 and 5 ms: walking speed up to {above['speed_pct']:.0f}%, peak torque "
-            f"up to {above['peak_torque_pct']:.0f}%, peak joint speed up to {above['peak_joint_speed_pct']:.0f}% off",
+            f"within {band['speed_pct']:.0f}%, the peak joint torque within {band['peak_torque_pct']:.0f}% and the peak "
+            f"joint speed within {band['peak_joint_speed_pct']:.0f}% of a 0.25 ms reference); measured at 3 and 5 ms: "
+            f"walking speed up to {above['speed_pct']:.0f}%, peak torque up to {above['peak_torque_pct']:.0f}%, peak "
+            f"joint speed up to {above['peak_joint_speed_pct']:.0f}% off",
             AquaromWarning,
             stacklevel=4,
         )

@@ -191,7 +191,8 @@ def requirement_envelope(result: GaitRun, cycles: int | None = None) -> Envelope
         samples[name] = (om[:, c], tau[:, c])
     src = {k: result.info.get(k) for k in ("gait", "soil", "dt", "contact", "servo")}
     bearing_of = getattr(result, "bearing", None)
-    bearing = dict(bearing_of()) if callable(bearing_of) else {}
+    got: Any = bearing_of() if callable(bearing_of) else {}
+    bearing: dict[str, Any] = dict(got)
     if bearing:
         bearing["exceeded"] = bool(bearing["ratio_max"] > 1)
     return Envelope(joints=joints, cycles=n_cycles, period=T, samples=samples, source=src, bearing=bearing)

@@ -165,3 +165,20 @@ def test_requirements_from_a_run_beyond_the_bearing_limit_warn_when_read(walking
     with pytest.warns(PhysicalLimitWarning, match=rf"foot {b['foot']} loaded soil 'soft_clay' .* x its bearing limit"):
         doc = load_requirements(path)
     assert doc["bearing"]["exceeded"] is True
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf")])
+def test_a_gait_returning_non_finite_targets_is_bad_input_not_a_failed_run(walk_gait, value):
+    class Broken:
+        period = walk_gait.period
+
+        def foot_positions(self, t, scale=1.0):
+            p = walk_gait.foot_positions(t, scale)
+            p[-1, 2, 1] = value
+            return p
+
+        def stance_point(self):
+            return walk_gait.stance_point()
+
+    with pytest.raises(ParameterError, match=r"gait.foot_positions\(t\) returned NaN or inf at gait time t = [\d.]+ s"):
+        simulate("paper", Broken(), duration=0.2)

@@ -153,6 +153,17 @@ def joint_setpoints(
         feet = gait.foot_positions(tg, scale)
     except TypeError:
         feet = gait.foot_positions(tg)
+    feet = np.asarray(feet, dtype=float)
+    if feet.shape != (t.size, 4, 2):
+        raise ParameterError(
+            f"gait.foot_positions(t) returned shape {feet.shape}: must be (n, 4, 2) foot targets [m] for n = {t.size} times"
+        )
+    bad = ~np.isfinite(feet)
+    if bad.any():
+        i = int(np.argwhere(bad)[0][0])
+        raise ParameterError(
+            f"gait.foot_positions(t) returned NaN or inf at gait time t = {tg[i]:.4g} s: foot targets [m] must be finite"
+        )
     q = np.asarray(ik(geom, feet), dtype=float).reshape(t.size, 8)
     q = np.unwrap(q, axis=0)
     qd = np.asarray(np.gradient(q, t, axis=0)) if t.size > 1 else np.zeros_like(q)

@@ -110,3 +110,29 @@ def test_old_keywords_still_work_and_warn():
     assert {"t_end=" in str(w.message) for w in rec} == {True, False} and all(w.filename == __file__ for w in rec)
     np.testing.assert_array_equal(old.states, new.states)
     assert simulate_penetration(duration=0.2).info["model"] == "quadruped.penetration"
+
+
+def test_the_papers_load_exceeds_the_bearing_limit_and_warns():
+    """The paper's W_leg + F_e (48.2 N peak) on firm mud's F_limit = A_tip P_c = 26.2 N (eq. 7): 1.84 x."""
+    import warnings
+
+    from aquarom.errors import PhysicalLimitWarning
+    from aquarom.quadruped.penetration import PAPER_LOAD, PAPER_PENETRATION, SinusoidalLoad, simulate_penetration
+    from aquarom.quadruped.soil import FIRM_MUD, SOIL_PRESETS, TIP_AREA
+
+    assert PAPER_PENETRATION.bearing_limit == pytest.approx(TIP_AREA * FIRM_MUD.bearing_pressure)
+    with pytest.warns(
+        PhysicalLimitWarning, match=r"peaks at 48.1\d N, above the bearing limit F_limit = 26.2 N of soil 'firm_mud'"
+    ):
+        r = simulate_penetration(duration=2.0, dt=1e-3)
+    peak = float(np.max(r["force"]))
+    assert r.info["bearing_limit_ratio_max"] == pytest.approx(peak / PAPER_PENETRATION.bearing_limit)
+    assert peak == pytest.approx(PAPER_LOAD.bias + PAPER_LOAD.amplitude, rel=1e-4)
+    light = SinusoidalLoad(bias=10.0, amplitude=1.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", PhysicalLimitWarning)
+        r2 = simulate_penetration(PAPER_PENETRATION, light, duration=1.0)
+    assert r2.info["bearing_limit_ratio_max"] < 1
+    # another soil's limit comes with it
+    clay = PAPER_PENETRATION.from_soil(SOIL_PRESETS["soft-clay"])
+    assert clay.soil_name == "soft_clay" and clay.bearing_limit > 60

@@ -18,6 +18,7 @@ from __future__ import annotations
 import functools
 import json
 import math
+import warnings
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -26,8 +27,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..contract import check_array, check_number
 from ..dataio import Column, TableSchema
-from ..errors import DataFormatError, ParameterError
+from ..errors import DataFormatError, ParameterError, PhysicalLimitWarning
 from ..params import Params, PresetRegistry, param
 
 __all__ = [
@@ -163,7 +165,7 @@ class MotorParams(Params):
 
     def check_speed(self, speed: ArrayLike, what: str = "motor speed") -> None:
         """Raise :class:`ParameterError` if any |speed| [rad/s] exceeds the rated speed."""
-        s = np.abs(np.asarray(speed, dtype=float))
+        s = np.abs(check_array(what, speed, "rad/s"))
         if s.size and float(s.max()) > self.rated_speed * (1 + 1e-12):
             raise ParameterError(
                 f"{what} {float(s.max()) / RPM:.6g} rpm is beyond the motor's rated {self.rated_speed / RPM:.6g} rpm"
@@ -171,7 +173,7 @@ class MotorParams(Params):
 
     def check_pwm(self, pwm_us: ArrayLike, what: str = "PWM") -> None:
         """Raise :class:`ParameterError` if any pulse is outside the ESC's [pwm_min_us, pwm_max_us]."""
-        p = np.asarray(pwm_us, dtype=float)
+        p = check_array(what, pwm_us, "us")
         eps = 1e-9  # round-off at the window's ends
         if p.size and (float(p.min()) < self.pwm_min_us - eps or float(p.max()) > self.pwm_max_us + eps):
             bad = float(p.min()) if float(p.min()) < self.pwm_min_us else float(p.max())
@@ -404,7 +406,25 @@ def load_requirements(path: str | Path) -> dict[str, Any]:
         v = doc["design"].get(k) if isinstance(doc["design"], dict) else None
         if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
             raise DataFormatError(f"{p}: design.{k} = {v!r} must be a finite number >= 0")
+    _warn_bearing(doc.get("bearing"), p)
     return doc
+
+
+def _warn_bearing(bearing: Any, path: Path) -> None:
+    """Warn when the requirements come from a run whose feet exceeded the soil's bearing limit."""
+    if not isinstance(bearing, dict):
+        return
+    ratio = bearing.get("ratio_max")
+    if isinstance(ratio, (int, float)) and ratio > 1:
+        foot = bearing.get("foot", "?")
+        peak = (bearing.get("peak_load_n") or {}).get(foot, float("nan"))
+        warnings.warn(
+            f"{path}: these requirements come from a run whose foot {foot} loaded soil {bearing.get('soil', '?')!r} "
+            f"with {peak:.4g} N, {ratio:.2f} x its bearing limit F_limit = {bearing.get('bearing_limit_n', float('nan')):.4g} N: "
+            "the torques assume a soil that holds the feet",
+            PhysicalLimitWarning,
+            stacklevel=3,
+        )
 
 
 def requirement_from_file(path: str | Path) -> JointRequirement:
@@ -434,6 +454,10 @@ def size_gearbox(
     ``"rms"``: RMS torque over the cycle, the thermal view). Among the feasible
     stage counts the one with the largest smaller margin is chosen.
     """
+    stage_ratio = check_number("stage_ratio", stage_ratio, gt=1)
+    efficiency_per_stage = check_number("efficiency_per_stage", efficiency_per_stage, gt=0, le=1)
+    if isinstance(max_stages, bool) or not isinstance(max_stages, (int, np.integer)) or not 1 <= max_stages <= 64:
+        raise ParameterError(f"max_stages = {max_stages!r} is not valid: must be a whole number in [1, 64]")
     if basis not in ("peak", "rms"):
         raise ParameterError(f"basis = {basis!r} must be 'peak' or 'rms'")
     treq = requirement.peak_torque if basis == "peak" else requirement.rms_torque
@@ -481,8 +505,8 @@ def check_envelope(torque: ArrayLike, speed: ArrayLike, motor: MotorParams, gear
     returns the fraction of samples inside, the worst speed and torque ratios and
     the index of the worst sample.
     """
-    tau = np.abs(np.asarray(torque, dtype=float))
-    w = np.abs(np.asarray(speed, dtype=float))
+    tau = np.abs(check_array("torque", torque, "N m"))
+    w = np.abs(check_array("speed", speed, "rad/s"))
     if tau.shape != w.shape:
         raise ParameterError(f"torque and speed have different shapes {tau.shape} and {w.shape}")
     o = gearbox_output(motor, gearbox)
@@ -537,6 +561,7 @@ def check_planetary(stage: PlanetaryStage = PAPER_PLANETARY, *, tol: float = 1e-
     carrier: 1 + Z_r/Z_s; carrier fixed, sun -> ring: -Z_r/Z_s; sun fixed,
     ring -> carrier: 1 + Z_s/Z_r.
     """
+    tol = check_number("tol", tol, gt=0)
     zs, zr = stage.sun_teeth, stage.ring_teeth
     m_s = stage.sun_pitch_diameter / zs
     m_r = stage.ring_pitch_diameter / zr
@@ -567,8 +592,7 @@ def planetary_for_ratio(
 ) -> list[dict[str, int]]:
     """Tooth counts (ring fixed, sun in, carrier out) with exactly ``ratio`` = 1 + Z_r/Z_s,
     integer planets (coaxial), equal planet spacing, planets that fit, every gear >= ``min_teeth``."""
-    if not ratio > 2:
-        raise ParameterError(f"ratio = {ratio!r} must exceed 2 for a ring-fixed planetary stage")
+    ratio = check_number("ratio", ratio, gt=2, le=1e6)  # > 2: a ring-fixed planetary stage
     out = []
     for zs in range(min_teeth, max_sun + 1):
         zr = (ratio - 1.0) * zs

@@ -28,7 +28,7 @@ from .errors import DataFormatError
 if TYPE_CHECKING:  # pragma: no cover - annotations only; pandas is imported when a table is read
     import pandas as pd
 
-__all__ = ["Column", "TableSchema", "read_table", "atomic_path"]
+__all__ = ["Column", "TableSchema", "read_table", "atomic_path", "describe_file"]
 
 
 @dataclass(frozen=True)
@@ -174,6 +174,55 @@ class TableSchema:
 
 def _f(x: float | None) -> str:
     return "inf" if x is None else f"{x:g}"
+
+#: leading bytes of the file formats a user may hand aquarom by mistake, and what they are
+_MAGIC: tuple[tuple[bytes, str], ...] = (
+    (b"SQLite format 3\x00", "an SQLite database"),
+    (b"\x89HDF\r\n\x1a\n", "an HDF5/NetCDF-4 file"),
+    (b"CDF\x01", "a classic NetCDF file"),
+    (b"CDF\x02", "a 64-bit-offset NetCDF file"),
+    (b"PAR1", "a Parquet file"),
+    (b"\x89PNG\r\n\x1a\n", "a PNG image"),
+    (b"%PDF", "a PDF document"),
+    (b"PK\x03\x04", "a ZIP archive"),
+    (b"\x1f\x8b", "a gzip file"),
+    (b"\xff\xd8\xff", "a JPEG image"),
+    (b"GIF8", "a GIF image"),
+    (b"\x7fELF", "an executable (ELF)"),
+)
+
+
+def describe_file(path: str | Path) -> str:
+    """What a file looks like from its first bytes, for error messages (reads, never writes).
+
+    ``"empty (0 bytes)"``, ``"a PNG image"``, ``"an SQLite database"``, ``"an HDF5/NetCDF-4 file"``,
+    ``"a directory"``, ``"text"``, ``"binary data"``, ...; ``"missing"`` if there is nothing there.
+    """
+    p = Path(path)
+    if not p.exists():
+        return "missing"
+    if p.is_dir():
+        return "a Zarr store (directory)" if (p / ".zgroup").exists() or (p / "zarr.json").exists() else "a directory"
+    try:
+        with open(p, "rb") as fh:
+            head = fh.read(4096)
+    except OSError as exc:
+        return f"unreadable ({exc.strerror})"
+    if not head:
+        return "empty (0 bytes)"
+    for magic, what in _MAGIC:
+        if head.startswith(magic):
+            return what
+    try:
+        text = head.decode("utf-8")
+    except UnicodeDecodeError:
+        if b"\x00" in head or sum(b < 9 or 13 < b < 32 for b in head) > len(head) // 20:
+            return "binary data"
+        return "text (not UTF-8)"
+    stripped = text.lstrip()
+    if stripped.startswith(("{", "[")):
+        return "JSON text"
+    return "text"
 
 
 def read_table(path: str | Path) -> pd.DataFrame:

@@ -17,6 +17,7 @@ __all__ = [
     "WorkspaceError",
     "IntegrationError",
     "StoreError",
+    "ForeignFileError",
     "AquaromWarning",
     "AquaromDeprecationWarning",
     "PhysicalLimitWarning",
@@ -91,3 +92,11 @@ class AquaromDeprecationWarning(AquaromWarning, DeprecationWarning):
 
 class PhysicalLimitWarning(AquaromWarning):
     """A computed load or speed exceeds a physical limit (bearing capacity, motor rating)."""
+
+
+class ForeignFileError(StoreError, DataFormatError):
+    """A file is not the kind aquarom expected there (empty, truncated, another program's, a newer format).
+
+    The message names the file, what it is, what was expected and the remedy; the file was only read,
+    never written. Both a :class:`StoreError` and a :class:`DataFormatError`, so either ``except`` catches it.
+    """

@@ -142,7 +142,10 @@ def test_a_trial_store_written_before_reasons_opens_and_continues(tmp_path):
         assert (
             c.execute("SELECT ask_id, value, status FROM tells WHERE ask_id <= 6 ORDER BY ask_id").fetchall() == before
         )
-        # an older aquarom reads the same columns it wrote: the added column is the only change
-        assert c.execute("SELECT value FROM meta WHERE key = 'version'").fetchone()[0] == "1"
+        # migrated to version 2 (corrections): identified by application_id and user_version; an older
+        # aquarom refuses it as written by a newer one instead of misreading corrected values
+        assert c.execute("SELECT value FROM meta WHERE key = 'version'").fetchone()[0] == "2"
+        assert c.execute("PRAGMA application_id").fetchone()[0] == 0x41515453
+        assert c.execute("PRAGMA user_version").fetchone()[0] == 2
     with TrialStore(db) as st:
         assert st.status()["failures"] == {"model_error": 1, "left_workspace": 1}

@@ -47,11 +47,12 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+from urllib.parse import quote
 
 import numpy as np
 
-from ..dataio import atomic_path
-from ..errors import ParameterError, StoreError
+from ..dataio import atomic_path, describe_file
+from ..errors import ForeignFileError, ParameterError, StoreError
 from ..jsonutil import to_jsonable
 from ..results import Reason
 from .driver import plot_convergence
@@ -61,7 +62,15 @@ from .space import Space
 __all__ = ["TrialStore", "Ask", "Tell"]
 
 FORMAT = "aquarom-trial-store"
-VERSION = 1
+#: the schema version, also in ``PRAGMA user_version`` (1: before corrections; 2: corrections, withdrawn asks)
+VERSION = 2
+#: ``PRAGMA application_id`` of every trial store: the bytes ``AQTS`` (aquarom trial store)
+APPLICATION_ID = 0x41515453
+#: a told value is plausible within this many spreads of the earlier values (see :meth:`TrialStore.plausible_range`)
+PLAUSIBLE_FACTOR = 10.0
+#: with no earlier value to compare with, a told value is plausible within +-this (objective unit)
+PLAUSIBLE_ABS = 1e6
+_SQLITE_MAGIC = b"SQLite format 3\x00"
 
 _SCHEMA = """
 CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -82,7 +91,7 @@ CREATE TABLE asks (
     kind TEXT NOT NULL,
     params_json TEXT NOT NULL,
     unit_json TEXT NOT NULL,
-    status TEXT NOT NULL CHECK (status IN ('open', 'told')),
+    status TEXT NOT NULL CHECK (status IN ('open', 'told', 'withdrawn')),
     created TEXT NOT NULL
 );
 CREATE TABLE tells (
@@ -92,10 +101,53 @@ CREATE TABLE tells (
     metrics_json TEXT NOT NULL,
     notes TEXT NOT NULL,
     told TEXT NOT NULL,
-    reason TEXT
+    reason TEXT,
+    forced INTEGER NOT NULL DEFAULT 0
 );
 CREATE UNIQUE INDEX one_open_ask ON asks (status) WHERE status = 'open';
+CREATE TABLE corrections (
+    id INTEGER PRIMARY KEY,
+    ask_id INTEGER NOT NULL REFERENCES asks (id),
+    action TEXT NOT NULL CHECK (action IN ('amend', 'retract', 'withdraw')),
+    value REAL,
+    status TEXT,
+    outcome TEXT,
+    forced INTEGER NOT NULL DEFAULT 0,
+    why TEXT NOT NULL,
+    made TEXT NOT NULL
+);
 """
+
+#: version 1 -> 2: asks may be 'withdrawn' (rebuilt: SQLite cannot change a CHECK), tells get 'forced',
+#: the corrections table appears. Run with foreign keys off, in one transaction.
+_MIGRATE_1_2 = """
+CREATE TABLE asks_v2 (
+    id INTEGER PRIMARY KEY,
+    kind TEXT NOT NULL,
+    params_json TEXT NOT NULL,
+    unit_json TEXT NOT NULL,
+    status TEXT NOT NULL CHECK (status IN ('open', 'told', 'withdrawn')),
+    created TEXT NOT NULL
+);
+INSERT INTO asks_v2 (id, kind, params_json, unit_json, status, created)
+    SELECT id, kind, params_json, unit_json, status, created FROM asks;
+DROP TABLE asks;
+ALTER TABLE asks_v2 RENAME TO asks;
+CREATE UNIQUE INDEX one_open_ask ON asks (status) WHERE status = 'open';
+ALTER TABLE tells ADD COLUMN forced INTEGER NOT NULL DEFAULT 0;
+CREATE TABLE corrections (
+    id INTEGER PRIMARY KEY,
+    ask_id INTEGER NOT NULL REFERENCES asks (id),
+    action TEXT NOT NULL CHECK (action IN ('amend', 'retract', 'withdraw')),
+    value REAL,
+    status TEXT,
+    outcome TEXT,
+    forced INTEGER NOT NULL DEFAULT 0,
+    why TEXT NOT NULL,
+    made TEXT NOT NULL
+);
+"""
+
 
 
 def _now() -> str:
@@ -143,47 +195,156 @@ class Tell:
         return to_jsonable(self.__dict__)
 
 
+@dataclass(frozen=True)
+class _Trial:
+    """One ask as the store sees it now: its latest told value (after amendments), or retracted."""
+
+    id: int
+    unit: list[float]
+    ask_status: str
+    value: float | None
+    status: str | None
+    outcome: str | None
+    forced: bool
+    retracted: bool
+    corrections: int
+
+
+def _truncated(path: Path, size: int, expected: int | None) -> ForeignFileError:
+    of = f" ({size:,} of {expected:,} bytes)" if expected else f" ({size:,} bytes)"
+    return ForeignFileError(
+        f"{path} is a truncated SQLite database{of}, not a usable aquarom trial store; "
+        "restore it from a backup or copy it again (nothing was written to it)"
+    )
+
+
+def _identify(path: Path) -> int:
+    """Check, reading only, that ``path`` is an aquarom trial store; return its schema version.
+
+    Refused (:class:`~aquarom.errors.ForeignFileError`, the file untouched): a directory, an empty or
+    truncated file, a file that is not SQLite, another program's SQLite database (another
+    ``application_id``, or none and no aquarom ``meta`` table), a damaged database, a newer schema.
+    A store made before stores had an ``application_id`` (version 1) is recognised by its ``meta``
+    table and tables, and migrated by the read-write open that follows.
+    """
+    expected = "expected an aquarom trial store (an SQLite database made by 'aquarom swimmer trial new')"
+    remedy = "check the --store path, or create a study with 'aquarom swimmer trial new'"
+    if not path.exists():
+        raise StoreError(f"{path}: no such trial store; create it with 'aquarom swimmer trial new --store {path}'")
+    if path.is_dir():
+        raise ForeignFileError(f"{path} is a directory, not an aquarom trial store; {expected}")
+    size = path.stat().st_size
+    if size == 0:
+        raise ForeignFileError(f"{path} is empty (0 bytes), not an aquarom trial store; {expected}; {remedy}")
+    with open(path, "rb") as fh:
+        head = fh.read(100)
+    if not head.startswith(_SQLITE_MAGIC):
+        raise ForeignFileError(f"{path} is {describe_file(path)}, not an aquarom trial store; {expected}; {remedy}")
+    if len(head) < 100:
+        raise _truncated(path, size, None)
+    page_size = int.from_bytes(head[16:18], "big")
+    page_size = 65536 if page_size == 1 else page_size
+    n_pages = int.from_bytes(head[28:32], "big")
+    if page_size < 512 or size % page_size:
+        raise _truncated(path, size, None)
+    if n_pages and head[24:28] == head[92:96] and size < page_size * n_pages:
+        raise _truncated(path, size, page_size * n_pages)
+    uri = "file:" + quote(str(path.resolve())) + "?mode=ro"
+    try:
+        conn = sqlite3.connect(uri, uri=True, timeout=30.0)
+    except sqlite3.Error as exc:  # pragma: no cover - unreadable (permissions): say so
+        raise ForeignFileError(f"{path}: cannot be opened read-only to check what it is ({exc})") from exc
+    try:
+        conn.execute("PRAGMA busy_timeout = 30000")
+        app_id = int(conn.execute("PRAGMA application_id").fetchone()[0])
+        user_version = int(conn.execute("PRAGMA user_version").fetchone()[0])
+        tables = sorted(r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'"))
+        check = conn.execute("PRAGMA quick_check").fetchone()[0]
+        meta: dict[str, str] = {}
+        if "meta" in tables:
+            try:
+                meta = dict(conn.execute("SELECT key, value FROM meta").fetchall())
+            except (sqlite3.DatabaseError, ValueError):
+                meta = {}
+    except sqlite3.DatabaseError as exc:
+        raise ForeignFileError(
+            f"{path} is a damaged SQLite database ({exc}), not a usable aquarom trial store; restore it from a backup"
+        ) from exc
+    finally:
+        conn.close()
+    listed = ", ".join(tables[:8]) + (", ..." if len(tables) > 8 else "") or "none"
+    if app_id not in (0, APPLICATION_ID):
+        raise ForeignFileError(
+            f"{path} is the SQLite database of another program (application_id {app_id:#010x}, tables: {listed}), "
+            f"not an aquarom trial store (application_id {APPLICATION_ID:#010x}); {remedy}"
+        )
+    if meta.get("format") != FORMAT or not {"meta", "study", "asks", "tells"} <= set(tables):
+        raise ForeignFileError(
+            f"{path} is an SQLite database (tables: {listed}) but not an aquarom trial store; {expected}; {remedy}"
+        )
+    try:
+        version = user_version if app_id == APPLICATION_ID else int(meta.get("version", "0"))
+    except ValueError:
+        version = 0
+    if version > VERSION:
+        raise ForeignFileError(
+            f"{path} was written by a newer aquarom (trial store version {version}; this aquarom reads up to "
+            f"{VERSION}); upgrade aquarom to open it"
+        )
+    if version < 1:
+        raise ForeignFileError(f"{path}: trial store version {meta.get('version')!r} is not valid; {expected}")
+    if check != "ok":
+        raise ForeignFileError(
+            f"{path} is a damaged aquarom trial store (SQLite quick_check: {check}); restore it from a backup"
+        )
+    return version
+
+
 class TrialStore:
     """A hardware-in-the-loop study in an SQLite file (see the module docstring)."""
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
-        if not self.path.exists():
-            raise StoreError(f"{self.path}: no such trial store; create it with 'trial new' (TrialStore.create)")
+        version = _identify(self.path)  # read-only: a file that is not a store is refused untouched
         try:
             self._conn = self._connect(self.path)
+            if version < VERSION:
+                self._migrate()
+            row = self._conn.execute(
+                "SELECT name, created, algorithm, objective, objective_unit, direction, space_json, settings_json, "
+                "metadata_json FROM study"
+            ).fetchone()
         except sqlite3.DatabaseError as exc:
-            raise StoreError(f"{self.path} is not an aquarom trial store ({exc})") from exc
-        try:
-            meta = dict(self._conn.execute("SELECT key, value FROM meta").fetchall())
-        except sqlite3.DatabaseError as exc:
-            self._conn.close()
-            raise StoreError(f"{self.path} is not an aquarom trial store ({exc})") from exc
-        if meta.get("format") != FORMAT:
-            self._conn.close()
-            raise StoreError(f"{self.path} is not an aquarom trial store")
-        if int(meta.get("version", 0)) > VERSION:
-            self._conn.close()
-            raise StoreError(f"{self.path} was written by a newer aquarom (store version {meta['version']})")
-        row = self._conn.execute(
-            "SELECT name, created, algorithm, objective, objective_unit, direction, space_json, settings_json, metadata_json FROM study"
-        ).fetchone()
+            raise StoreError(f"{self.path}: the trial store cannot be read ({exc})") from exc
         if row is None:
+            self._conn.close()
             raise StoreError(f"{self.path}: the study row is missing")
         self.name, self.created, self.algorithm, self.objective, self.objective_unit, self.direction = row[:6]
         self.space = Space.from_dict(json.loads(row[6]))
         self.settings: dict[str, Any] = json.loads(row[7])
         self.metadata: dict[str, Any] = json.loads(row[8])
-        self._add_reason_column()
 
-    def _add_reason_column(self) -> None:
-        """Give a store made before outcome reasons were recorded its (nullable) ``reason`` column."""
-        cols = {r[1] for r in self._conn.execute("PRAGMA table_info(tells)").fetchall()}
-        if "reason" in cols:
-            return
-        with self._tx() as c:
-            if "reason" not in {r[1] for r in c.execute("PRAGMA table_info(tells)").fetchall()}:
-                c.execute("ALTER TABLE tells ADD COLUMN reason TEXT")
+    def _migrate(self) -> None:
+        """Bring a version-1 store to version 2 in one transaction (another process may have done it already)."""
+        c = self._conn
+        c.execute("PRAGMA foreign_keys = OFF")  # the asks table is rebuilt under the tells that refer to it
+        try:
+            with self._tx():
+                if int(c.execute("PRAGMA user_version").fetchone()[0]) >= VERSION:
+                    return
+                if "reason" not in {r[1] for r in c.execute("PRAGMA table_info(tells)").fetchall()}:
+                    c.execute("ALTER TABLE tells ADD COLUMN reason TEXT")
+                for stmt in _MIGRATE_1_2.strip().split(";"):
+                    if stmt.strip():
+                        c.execute(stmt)
+                c.execute("UPDATE meta SET value = ? WHERE key = 'version'", (str(VERSION),))
+                c.execute(f"PRAGMA application_id = {APPLICATION_ID}")
+                c.execute(f"PRAGMA user_version = {VERSION}")
+                bad = c.execute("PRAGMA foreign_key_check").fetchall()
+                if bad:  # pragma: no cover - a v1 store always has a tell's ask
+                    raise StoreError(f"{self.path}: migration found tells without their ask: {bad[:3]}")
+        finally:
+            c.execute("PRAGMA foreign_keys = ON")
 
     @staticmethod
     def _connect(path: Path) -> sqlite3.Connection:
@@ -272,6 +433,8 @@ class TrialStore:
         conn = sqlite3.connect(str(tmp), isolation_level=None)
         try:
             conn.execute("BEGIN")
+            conn.execute(f"PRAGMA application_id = {APPLICATION_ID}")
+            conn.execute(f"PRAGMA user_version = {VERSION}")
             for stmt in _SCHEMA.strip().split(";"):
                 if stmt.strip():
                     conn.execute(stmt)
@@ -306,33 +469,84 @@ class TrialStore:
         tmp.replace(path)  # the study appears complete or not at all
         return cls(path)
 
-    # -- the optimiser, derived from the history ------------------------------------------
-    def _told(self, conn: sqlite3.Connection | None = None) -> list[tuple[int, list[float], float | None, str]]:
+    # -- the optimiser, derived from the (corrected) history -------------------------------------
+    def _trials(self, conn: sqlite3.Connection | None = None) -> list[_Trial]:
+        """Every ask in order, with its latest told value (amendments applied) or retracted."""
         c = conn or self._conn
-        return [
-            (r[0], json.loads(r[1]), r[2], r[3])
-            for r in c.execute(
-                "SELECT a.id, a.unit_json, t.value, t.status FROM asks a JOIN tells t ON t.ask_id = a.id ORDER BY a.id"
-            ).fetchall()
-        ]
+        latest: dict[int, tuple[Any, ...]] = {}
+        count: dict[int, int] = {}
+        for ask_id, action, value, status, outcome, forced in c.execute(
+            "SELECT ask_id, action, value, status, outcome, forced FROM corrections ORDER BY id"
+        ).fetchall():
+            if action == "withdraw":
+                continue
+            latest[int(ask_id)] = (action, value, status, outcome, forced)
+            count[int(ask_id)] = count.get(int(ask_id), 0) + 1
+        out = []
+        for r in c.execute(
+            "SELECT a.id, a.unit_json, a.status, t.value, t.status, t.reason, t.forced "
+            "FROM asks a LEFT JOIN tells t ON t.ask_id = a.id ORDER BY a.id"
+        ).fetchall():
+            i = int(r[0])
+            value, status, outcome, forced, retracted = r[3], r[4], r[5], bool(r[6]), False
+            if status is not None and not outcome:
+                outcome = Reason.SUCCESS.label if status == "success" else Reason.MODEL_ERROR.label
+            if i in latest:
+                action, cv, cs, co, cf = latest[i]
+                if action == "retract":
+                    retracted = True
+                else:
+                    value, status, outcome, forced = cv, cs, co, bool(cf)
+            out.append(_Trial(i, json.loads(r[1]), r[2], value, status, outcome, forced, retracted, count.get(i, 0)))
+        return out
 
-    def _objective(self, value: float | None, status: str) -> float:
+    def _objective(self, value: float | None, status: str | None) -> float:
         if status != "success" or value is None or not math.isfinite(value):
             return math.inf
         return -value if self.direction == "max" else value
 
-    def optimizer(self, conn: sqlite3.Connection | None = None) -> NelderMead:
-        """The Nelder–Mead state, rebuilt by replaying the told trials in order."""
+    def _replay(self, conn: sqlite3.Connection | None = None) -> tuple[NelderMead, set[int], list[_Trial]]:
+        """Replay the corrected history: the optimiser, the trials it used, and every trial.
+
+        The told trials are replayed in order with their latest value (a retracted one is left
+        out). Up to the first corrected trial each must be the point Nelder-Mead asks (else the
+        history was edited: :class:`StoreError`); from there on, the first trial that is no longer
+        the point asked ends the replay -- it and the later ones stay in the history (and count
+        for the best trial) but are *superseded*: the optimiser goes on from the corrected values.
+        """
         s = self.settings
-        told = self._told(conn)
-        return NelderMead.replay(
-            [(u, self._objective(v, st)) for _, u, v, st in told],
-            x0=np.asarray(s["x0_unit"], float),
-            step=s["step"],
-            xatol=s["xatol"],
-            fatol=s["fatol"],
-            max_evals=s["max_trials"],
+        trials = self._trials(conn)
+        corrected = [t.id for t in trials if t.corrections]
+        first = min(corrected) if corrected else None
+        nm = NelderMead(
+            np.asarray(s["x0_unit"], float), step=s["step"], xatol=s["xatol"], fatol=s["fatol"], max_evals=s["max_trials"]
         )
+        used: set[int] = set()
+        told = [t for t in trials if t.ask_status == "told"]
+        for i, t in enumerate(told, 1):
+            if t.retracted:
+                continue
+            want = nm.ask()
+            fits = want is not None and np.allclose(np.asarray(t.unit, float), want, rtol=0, atol=1e-9)
+            if not fits:
+                if first is not None and t.id >= first:
+                    break  # superseded by a correction
+                if want is None:
+                    raise StoreError(
+                        f"{self.path}: history entry {i} comes after the optimisation finished ({nm.stop_reason})"
+                    )
+                raise StoreError(
+                    f"{self.path}: history entry {i} is at {np.round(np.asarray(t.unit, float), 6).tolist()} but "
+                    f"Nelder-Mead asks {np.round(want, 6).tolist()} there: the history was made with other settings "
+                    "or was edited"
+                )
+            nm.tell(self._objective(t.value, t.status))
+            used.add(t.id)
+        return nm, used, trials
+
+    def optimizer(self, conn: sqlite3.Connection | None = None) -> NelderMead:
+        """The Nelder–Mead state, rebuilt by replaying the corrected told history in order (see :meth:`_replay`)."""
+        return self._replay(conn)[0]
 
     # -- ask / tell --------------------------------------------------------------------------
     def _row_to_ask(self, r: Sequence[Any], reused: bool = False) -> Ask:
@@ -368,6 +582,57 @@ class TrialStore:
             )
             return Ask(int(next_id), params, tuple(float(v) for v in u), kind, "open", created, False)
 
+    def plausible_range(
+        self, *, exclude: int | None = None, conn: sqlite3.Connection | None = None
+    ) -> tuple[float, float, str]:
+        """The range of objective values taken as plausible for the next told value: ``(lo, hi, basis)``.
+
+        The rule: with earlier successful trials (told, not retracted, not stored with ``force``;
+        ``exclude``: leave out that trial, the one being amended) spanning ``[vmin, vmax]``,
+        ``w = max(vmax - vmin, |vmin|, |vmax|)`` and the range is
+        ``[vmin - F w, vmax + F w]`` with ``F =`` :data:`PLAUSIBLE_FACTOR` (10): a value more than ten
+        spreads (or ten magnitudes) from everything measured so far, such as a length in cm told as m
+        (100x) or an overflow (``1e308``), is refused unless forced. With no earlier value (or all zero),
+        ``|value| <=`` :data:`PLAUSIBLE_ABS` (``1e6`` in the objective's unit). ``basis`` says which.
+        """
+        vals = [
+            float(t.value)
+            for t in self._trials(conn)
+            if t.ask_status == "told"
+            and not t.retracted
+            and t.status == "success"
+            and not t.forced
+            and t.id != exclude
+            and t.value is not None
+            and math.isfinite(t.value)
+        ]
+        if vals:
+            vmin, vmax = min(vals), max(vals)
+            w = max(vmax - vmin, abs(vmin), abs(vmax))
+            if w > 0:
+                return (
+                    vmin - PLAUSIBLE_FACTOR * w,
+                    vmax + PLAUSIBLE_FACTOR * w,
+                    f"{PLAUSIBLE_FACTOR:g} spreads around the {len(vals)} earlier successful trial(s), "
+                    f"{vmin:.4g} .. {vmax:.4g} {self.objective_unit}",
+                )
+        return -PLAUSIBLE_ABS, PLAUSIBLE_ABS, "no earlier trial to compare with: |value| <= 1e6"
+
+    def _check_value(self, value: float, *, force: bool, conn: sqlite3.Connection, exclude: int | None = None) -> None:
+        if not math.isfinite(value):
+            raise ParameterError(
+                f"measured {self.objective} = {value} is not a finite number; tell it as failed instead"
+            )
+        if force:
+            return
+        lo, hi, basis = self.plausible_range(exclude=exclude, conn=conn)
+        if not lo <= value <= hi:
+            raise ParameterError(
+                f"measured {self.objective} = {value:g} {self.objective_unit} is far outside the plausible range "
+                f"[{lo:.4g}, {hi:.4g}] {self.objective_unit} ({basis}); check its unit (cm typed as m?), or pass "
+                "--force (force=True) to store it, flagged"
+            )
+
     def tell(
         self,
         value: float | None = None,
@@ -377,14 +642,16 @@ class TrialStore:
         metrics: Mapping[str, float] | None = None,
         notes: str = "",
         reason: Reason | str | None = None,
+        force: bool = False,
     ) -> Tell:
         """Record the measurement of an ask (default: the open one).
 
-        ``value`` is the objective as measured (not negated). ``failed=True``
-        records a trial that could not be measured (counted as the worst value), with its
-        cause ``reason`` (a :class:`~aquarom.results.Reason` or its label, default
+        ``value`` is the objective as measured (not negated); it must be finite and, unless
+        ``force=True`` (then it is stored flagged ``forced``), inside :meth:`plausible_range`.
+        ``failed=True`` records a trial that could not be measured (counted as the worst value),
+        with its cause ``reason`` (a :class:`~aquarom.results.Reason` or its label, default
         ``model_error``; a simulated trial passes its run's reason). ``reason`` implies a failure
-        unless it is ``success``.
+        unless it is ``success``. A told value is corrected with :meth:`amend` or :meth:`retract`.
         """
         why = Reason.parse(reason) if reason is not None else None
         if why is not None and why is not Reason.SUCCESS:
@@ -421,12 +688,25 @@ class TrialStore:
                 prev = c.execute("SELECT value, status, told FROM tells WHERE ask_id = ?", (int(ask_id),)).fetchone()
                 raise StoreError(
                     f"{self.path}: ask #{ask_id} was already told ({prev[1]}, {self.objective} = {prev[0]} at {prev[2]}); "
-                    "a trial is told once"
+                    f"a trial is told once (correct it with 'trial amend {ask_id} VALUE --reason TEXT')"
                 )
+            if r[1] == "withdrawn":
+                w = c.execute(
+                    "SELECT why, made FROM corrections WHERE ask_id = ? AND action = 'withdraw' ORDER BY id DESC",
+                    (int(ask_id),),
+                ).fetchone()
+                raise StoreError(
+                    f"{self.path}: ask #{ask_id} was withdrawn ({w[0] if w else '-'}, at {w[1] if w else '-'}); "
+                    "run 'ask' for the trial to run now"
+                )
+            if not failed:
+                assert value is not None
+                self._check_value(value, force=force, conn=c)
             told = _now()
             status = "failed" if failed else "success"
             c.execute(
-                "INSERT INTO tells (ask_id, value, status, metrics_json, notes, told, reason) VALUES (?, ?, ?, ?, ?, ?, ?)",
+                "INSERT INTO tells (ask_id, value, status, metrics_json, notes, told, reason, forced) "
+                "VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
                 (
                     int(ask_id),
                     None if failed else value,
@@ -435,57 +715,205 @@ class TrialStore:
                     notes,
                     told,
                     outcome.label,
+                    int(bool(force) and not failed),
                 ),
             )
             c.execute("UPDATE asks SET status = 'told' WHERE id = ?", (int(ask_id),))
         return Tell(int(ask_id), None if failed else value, status, dict(metrics or {}), notes, told, outcome.label)
 
-    # -- reports ------------------------------------------------------------------------------
-    def history(self) -> Any:
-        """Every ask and its tell, a :class:`pandas.DataFrame` (one row per trial, in order).
+    # -- corrections (never deleting) ---------------------------------------------------------
+    def _told_ask(self, c: sqlite3.Connection, ask_id: int, what: str) -> str:
+        r = c.execute("SELECT status FROM asks WHERE id = ?", (int(ask_id),)).fetchone()
+        if r is None:
+            hi = c.execute("SELECT MAX(id) FROM asks").fetchone()[0]
+            raise StoreError(f"{self.path}: {what} trial #{ask_id}: no such trial (trials are #1..#{hi or 0})")
+        return str(r[0])
 
-        Columns: ``trial, kind, <parameters>, value, status, reason, best_so_far, ask_status, asked,
-        told, notes`` and ``metric_<name>`` for extra measured quantities; ``reason`` is the outcome's
-        :class:`~aquarom.results.Reason` label (``""`` while the trial is open).
+    def _withdraw_stale(self, c: sqlite3.Connection, why: str) -> int | None:
+        """Withdraw the open ask if the corrected optimiser no longer asks its point; its id, or ``None``."""
+        r = c.execute("SELECT id, unit_json FROM asks WHERE status = 'open'").fetchone()
+        if r is None:
+            return None
+        want = self.optimizer(c).ask()
+        if want is not None and np.allclose(np.asarray(json.loads(r[1]), float), want, rtol=0, atol=1e-9):
+            return None
+        c.execute("UPDATE asks SET status = 'withdrawn' WHERE id = ?", (int(r[0]),))
+        c.execute(
+            "INSERT INTO corrections (ask_id, action, forced, why, made) VALUES (?, 'withdraw', 0, ?, ?)",
+            (int(r[0]), why, _now()),
+        )
+        return int(r[0])
+
+    def amend(self, ask_id: int, value: float, *, reason: str, force: bool = False) -> dict[str, Any]:
+        """Correct the measured value of told trial ``ask_id`` (a successful measurement ``value``).
+
+        Nothing is deleted: the told value and every earlier correction stay in :meth:`log`, with
+        their times and reasons; queries and the optimiser use the latest value. ``reason``
+        (required) says why. ``value`` is checked as in :meth:`tell` (finite; plausible, judged
+        against the other trials, unless ``force``). The optimiser is replayed from the corrected
+        history; an open ask it would no longer make is withdrawn (see :meth:`_replay`). A
+        retracted trial amended is back in the history. Returns ``{"trial", "value", "withdrawn"}``.
+        """
+        if not str(reason).strip():
+            raise ParameterError("amend needs --reason TEXT: why the told value is wrong")
+        value = float(value)
+        with self._tx() as c:
+            st = self._told_ask(c, ask_id, "amend")
+            if st != "told":
+                raise StoreError(
+                    f"{self.path}: trial #{ask_id} is {st}, not told; only a told value can be amended "
+                    f"(tell it with 'trial tell --ask {ask_id} VALUE')"
+                )
+            self._check_value(value, force=force, conn=c, exclude=int(ask_id))
+            c.execute(
+                "INSERT INTO corrections (ask_id, action, value, status, outcome, forced, why, made) "
+                "VALUES (?, 'amend', ?, 'success', ?, ?, ?, ?)",
+                (int(ask_id), value, Reason.SUCCESS.label, int(bool(force)), str(reason), _now()),
+            )
+            gone = self._withdraw_stale(c, f"superseded: trial #{ask_id} was amended")
+        return {"trial": int(ask_id), "value": value, "forced": bool(force), "withdrawn": gone}
+
+    def retract(self, ask_id: int, *, reason: str) -> dict[str, Any]:
+        """Take told trial ``ask_id`` out of the study (or withdraw it, if it is the open ask).
+
+        Nothing is deleted: the trial and its values stay in :meth:`history` (status
+        ``retracted``) and :meth:`log`; queries (the best trial) and the optimiser leave it out,
+        so Nelder-Mead asks its point again (re-measure it) unless a correction changed the path.
+        Returns ``{"trial", "withdrawn"}``.
+        """
+        if not str(reason).strip():
+            raise ParameterError("retract needs --reason TEXT: why the trial does not count")
+        with self._tx() as c:
+            st = self._told_ask(c, ask_id, "retract")
+            if st == "open":
+                c.execute("UPDATE asks SET status = 'withdrawn' WHERE id = ?", (int(ask_id),))
+                c.execute(
+                    "INSERT INTO corrections (ask_id, action, forced, why, made) VALUES (?, 'withdraw', 0, ?, ?)",
+                    (int(ask_id), str(reason), _now()),
+                )
+                return {"trial": int(ask_id), "withdrawn": int(ask_id)}
+            if st == "withdrawn":
+                raise StoreError(f"{self.path}: trial #{ask_id} was already withdrawn")
+            last = c.execute(
+                "SELECT action FROM corrections WHERE ask_id = ? AND action != 'withdraw' ORDER BY id DESC",
+                (int(ask_id),),
+            ).fetchone()
+            if last and last[0] == "retract":
+                raise StoreError(
+                    f"{self.path}: trial #{ask_id} is already retracted (amend it to bring it back with a value)"
+                )
+            c.execute(
+                "INSERT INTO corrections (ask_id, action, forced, why, made) VALUES (?, 'retract', 0, ?, ?)",
+                (int(ask_id), str(reason), _now()),
+            )
+            gone = self._withdraw_stale(c, f"superseded: trial #{ask_id} was retracted")
+        return {"trial": int(ask_id), "withdrawn": gone}
+
+    def log(self) -> Any:
+        """Every told value and correction in the order made, a :class:`pandas.DataFrame`.
+
+        Columns ``trial, action (tell, amend, retract, withdraw), value, status, outcome, forced,
+        note, at``: ``note`` is the tell's notes or the correction's reason.
         """
         import pandas as pd
 
+        rows = [
+            {
+                "trial": int(r[0]),
+                "action": "tell",
+                "value": r[1] if r[1] is not None else math.nan,
+                "status": r[2],
+                "outcome": r[3] or (Reason.SUCCESS.label if r[2] == "success" else Reason.MODEL_ERROR.label),
+                "forced": bool(r[4]),
+                "note": r[5],
+                "at": r[6],
+                "_order": (r[6], 0, int(r[0])),
+            }
+            for r in self._conn.execute(
+                "SELECT ask_id, value, status, reason, forced, notes, told FROM tells ORDER BY ask_id"
+            ).fetchall()
+        ]
+        for r in self._conn.execute(
+            "SELECT id, ask_id, action, value, status, outcome, forced, why, made FROM corrections ORDER BY id"
+        ).fetchall():
+            rows.append(
+                {
+                    "trial": int(r[1]),
+                    "action": r[2],
+                    "value": r[3] if r[3] is not None else math.nan,
+                    "status": r[4] or ("retracted" if r[2] == "retract" else "withdrawn"),
+                    "outcome": r[5] or "",
+                    "forced": bool(r[6]),
+                    "note": r[7],
+                    "at": r[8],
+                    "_order": (r[8], 1, int(r[0])),
+                }
+            )
+        cols = ["trial", "action", "value", "status", "outcome", "forced", "note", "at"]
+        if not rows:
+            return pd.DataFrame(columns=cols)
+        rows.sort(key=lambda d: d["_order"])
+        return pd.DataFrame(rows)[cols]
+
+    # -- reports ------------------------------------------------------------------------------
+    def history(self) -> Any:
+        """Every ask and its latest told value, a :class:`pandas.DataFrame` (one row per trial, in order).
+
+        Columns: ``trial, kind, <parameters>, value, status, reason, best_so_far, ask_status, asked,
+        told, notes, forced, corrections, replayed`` and ``metric_<name>`` for extra measured
+        quantities. ``value``/``status``/``reason`` are the latest (amended) ones; a retracted trial
+        has status ``retracted`` and no value, a withdrawn ask ``withdrawn``; ``reason`` is the
+        outcome's :class:`~aquarom.results.Reason` label (``""`` while open); ``forced``: stored
+        with ``force`` (outside the plausible range); ``corrections``: how many amendments or
+        retractions; ``replayed``: whether the optimiser uses it (``False``: superseded by a
+        correction, or retracted). Every told value: :meth:`log`.
+        """
+        import pandas as pd
+
+        _, used, trials = self._replay()
+        by_id = {t.id: t for t in trials}
         rows = []
         best = math.inf
         for r in self._conn.execute(
-            "SELECT a.id, a.kind, a.params_json, a.status, a.created, t.value, t.status, t.metrics_json, t.notes, t.told, "
-            "t.reason FROM asks a LEFT JOIN tells t ON t.ask_id = a.id ORDER BY a.id"
+            "SELECT a.id, a.kind, a.params_json, a.status, a.created, t.metrics_json, t.notes, t.told "
+            "FROM asks a LEFT JOIN tells t ON t.ask_id = a.id ORDER BY a.id"
         ).fetchall():
+            t = by_id[int(r[0])]
             params = json.loads(r[2])
             row = {"trial": int(r[0]), "kind": r[1], **params, "ask_status": r[3], "asked": r[4]}
             if r[3] == "told":
-                obj = self._objective(r[5], r[6])
-                best = min(best, obj)
+                if t.retracted:
+                    value, status, reason = math.nan, "retracted", t.outcome or ""
+                else:
+                    best = min(best, self._objective(t.value, t.status))
+                    value = t.value if t.value is not None else math.nan
+                    status, reason = t.status, t.outcome or ""
                 row.update(
                     {
-                        "value": r[5] if r[5] is not None else math.nan,
-                        "status": r[6],
-                        "reason": r[10] or (Reason.SUCCESS.label if r[6] == "success" else Reason.MODEL_ERROR.label),
+                        "value": value,
+                        "status": status,
+                        "reason": reason,
                         "best_so_far": (-best if self.direction == "max" else best)
                         if math.isfinite(best)
                         else math.nan,
-                        "notes": r[8],
-                        "told": r[9],
+                        "notes": r[6],
+                        "told": r[7],
                     }
                 )
-                for k, v in json.loads(r[7]).items():
+                for k, v in json.loads(r[5]).items():
                     row[f"metric_{k}"] = v
             else:
                 row.update(
                     {
                         "value": math.nan,
-                        "status": "open",
+                        "status": "open" if r[3] == "open" else "withdrawn",
                         "reason": "",
                         "best_so_far": math.nan,
                         "notes": "",
                         "told": "",
                     }
                 )
+            row.update({"forced": t.forced, "corrections": t.corrections, "replayed": t.id in used})
             rows.append(row)
         cols = [
             "trial",
@@ -499,6 +927,9 @@ class TrialStore:
             "asked",
             "told",
             "notes",
+            "forced",
+            "corrections",
+            "replayed",
         ]
         df = pd.DataFrame(rows)
         if df.empty:
@@ -545,6 +976,12 @@ class TrialStore:
                 "settings": self.settings,
                 "trials_told": int(len(told)),
                 "trials_failed": int((told["status"] == "failed").sum()) if len(told) else 0,
+                "trials_retracted": int((told["status"] == "retracted").sum()) if len(told) else 0,
+                "trials_superseded": int(((told["status"] != "retracted") & ~told["replayed"].astype(bool)).sum())
+                if len(told)
+                else 0,
+                "trials_forced": int(told["forced"].astype(bool).sum()) if len(told) else 0,
+                "corrections": int(self._conn.execute("SELECT COUNT(*) FROM corrections").fetchone()[0]),
                 "failures": _failure_counts(told),
                 "open_ask": oa.to_dict() if oa else None,
                 "best": best,

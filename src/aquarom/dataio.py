@@ -175,6 +175,7 @@ class TableSchema:
 def _f(x: float | None) -> str:
     return "inf" if x is None else f"{x:g}"
 
+
 #: leading bytes of the file formats a user may hand aquarom by mistake, and what they are
 _MAGIC: tuple[tuple[bytes, str], ...] = (
     (b"SQLite format 3\x00", "an SQLite database"),

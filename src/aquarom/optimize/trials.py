@@ -149,7 +149,6 @@ CREATE TABLE corrections (
 """
 
 
-
 def _now() -> str:
     return time.strftime("%Y-%m-%dT%H:%M:%S%z")
 
@@ -510,16 +509,21 @@ class TrialStore:
 
         The told trials are replayed in order with their latest value (a retracted one is left
         out). Up to the first corrected trial each must be the point Nelder-Mead asks (else the
-        history was edited: :class:`StoreError`); from there on, the first trial that is no longer
-        the point asked ends the replay -- it and the later ones stay in the history (and count
-        for the best trial) but are *superseded*: the optimiser goes on from the corrected values.
+        history was edited: :class:`StoreError`); from there on, a trial that is not the point the
+        corrected optimiser asks is *superseded*: skipped by the replay (it stays in the history and
+        counts for the best trial), while the trials asked after the correction, which are, are
+        replayed. So the next ask is the one a fresh store told only the replayed values would make.
         """
         s = self.settings
         trials = self._trials(conn)
         corrected = [t.id for t in trials if t.corrections]
         first = min(corrected) if corrected else None
         nm = NelderMead(
-            np.asarray(s["x0_unit"], float), step=s["step"], xatol=s["xatol"], fatol=s["fatol"], max_evals=s["max_trials"]
+            np.asarray(s["x0_unit"], float),
+            step=s["step"],
+            xatol=s["xatol"],
+            fatol=s["fatol"],
+            max_evals=s["max_trials"],
         )
         used: set[int] = set()
         told = [t for t in trials if t.ask_status == "told"]
@@ -530,7 +534,7 @@ class TrialStore:
             fits = want is not None and np.allclose(np.asarray(t.unit, float), want, rtol=0, atol=1e-9)
             if not fits:
                 if first is not None and t.id >= first:
-                    break  # superseded by a correction
+                    continue  # superseded by a correction: not a point the corrected optimiser asks
                 if want is None:
                     raise StoreError(
                         f"{self.path}: history entry {i} comes after the optimisation finished ({nm.stop_reason})"

@@ -2,7 +2,7 @@
 
 Objects (this is the CLI layer: nothing in the library imports this module):
 
-* :data:`trial_app` -- ``aquarom swimmer trial new|ask|tell|status|export|rehearse``
+* :data:`trial_app` -- ``aquarom swimmer trial new|ask|tell|amend|retract|history|status|export|rehearse``
 * :func:`sweep_cmd` -- ``aquarom swimmer sweep``
 * :func:`optimize_cmd` -- ``aquarom swimmer optimize``
 * :func:`compare_cmd` -- ``aquarom swimmer compare``
@@ -245,6 +245,16 @@ def trial_ask(store: StoreOption, json_out: JsonFlag = False) -> None:
     _say(f"run it, then: aquarom swimmer trial tell --store {store} --ask {a.id} VALUE")
 
 
+ForceOption = Annotated[
+    bool,
+    typer.Option(
+        "--force",
+        help="Store a value far outside the plausible range (ten spreads of the earlier trials), flagged 'forced'.",
+    ),
+]
+CorrectionReason = Annotated[str, typer.Option("--reason", help="Why the told value is wrong (kept in the history).")]
+
+
 @trial_app.command("tell", context_settings={"ignore_unknown_options": True})  # negative VALUEs
 def trial_tell(
     store: StoreOption,
@@ -270,6 +280,7 @@ def trial_tell(
         ),
     ] = None,
     notes: Annotated[str, typer.Option("--notes", help="Free text kept with the trial.")] = "",
+    force: ForceOption = False,
     json_out: JsonFlag = False,
 ) -> None:
     """Record what a trial measured (or that it failed, and why)."""
@@ -289,7 +300,7 @@ def trial_tell(
     if failed and value is not None:
         raise ParameterError("give either a measured VALUE or --failed/--reason, not both")
     with TrialStore(store) as st:
-        t = st.tell(value, ask_id=ask, failed=failed, metrics=extra, notes=notes, reason=why)
+        t = st.tell(value, ask_id=ask, failed=failed, metrics=extra, notes=notes, reason=why, force=force)
         s = st.status()
     if json_out:
         emit_json({"tell": t.to_dict(), "best": s["best"], "trials_told": s["trials_told"], "finished": s["finished"]})
@@ -328,6 +339,77 @@ def trial_status(store: StoreOption, plot: PlotOption = None, json_out: JsonFlag
             f"best: trial #{s['best']['trial']} {s['objective']} = {s['best']['value']:.4g} {s['objective_unit']} at {_params_view(space, s['best']['params'])}"
         )
     _say(f"finished: {s['finished']} {s['stop_reason']}; open ask: {s['open_ask']['id'] if s['open_ask'] else 'none'}")
+
+
+@trial_app.command("amend", context_settings={"ignore_unknown_options": True})  # negative VALUEs
+def trial_amend(
+    trial: Annotated[int, typer.Argument(help="The told trial to correct (its number, as in 'status').")],
+    value: Annotated[float, typer.Argument(help="The corrected measured objective (its unit: see 'status').")],
+    store: StoreOption,
+    reason: CorrectionReason,
+    force: ForceOption = False,
+    json_out: JsonFlag = False,
+) -> None:
+    """Correct a told value (nothing is deleted: 'trial history' keeps every value, time and reason)."""
+    with TrialStore(store) as st:
+        out = st.amend(trial, value, reason=reason, force=force)
+        s = st.status()
+    _corrected(store, out, s, f"amended trial #{trial} to {value:g}", json_out)
+
+
+@trial_app.command("retract")
+def trial_retract(
+    trial: Annotated[int, typer.Argument(help="The trial that does not count (its number, as in 'status').")],
+    store: StoreOption,
+    reason: CorrectionReason,
+    json_out: JsonFlag = False,
+) -> None:
+    """Take a told trial out of the study (kept in 'trial history'); an open ask is withdrawn."""
+    with TrialStore(store) as st:
+        out = st.retract(trial, reason=reason)
+        s = st.status()
+    what = f"withdrew ask #{trial}" if out["withdrawn"] == trial else f"retracted trial #{trial}"
+    _corrected(store, out, s, what, json_out)
+
+
+def _corrected(store: Path, out: dict[str, Any], s: dict[str, Any], what: str, json_out: bool) -> None:
+    if json_out:
+        emit_json({**out, "best": s["best"], "trials_told": s["trials_told"], "next_kind": s["next_kind"]})
+        return
+    gone = out.get("withdrawn")
+    extra = f"; open ask #{gone} withdrawn (the optimiser now asks elsewhere)" if gone and gone != out["trial"] else ""
+    _say(
+        f"{what}{extra}; best {s['best']['value'] if s['best'] else '-'}; "
+        f"next: aquarom swimmer trial ask --store {store}"
+    )
+
+
+@trial_app.command("history")
+def trial_history(store: StoreOption, json_out: JsonFlag = False) -> None:
+    """Every told value and every correction (amend, retract, withdraw), with its time and reason."""
+    with TrialStore(store) as st:
+        log = st.log()
+    rows = log.to_dict(orient="records")
+    if json_out:
+        emit_json({"store": str(store), "log": rows})
+        return
+    print_table(
+        f"history of {store} ({len(rows)} entries)",
+        ["trial", "action", "value", "status", "outcome", "forced", "at", "note / reason"],
+        [
+            [
+                r["trial"],
+                r["action"],
+                "-" if r["value"] != r["value"] else r["value"],
+                r["status"],
+                r["outcome"],
+                "yes" if r["forced"] else "",
+                r["at"],
+                r["note"],
+            ]
+            for r in rows
+        ],
+    )
 
 
 @trial_app.command("export")

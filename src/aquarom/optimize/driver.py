@@ -36,7 +36,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ParameterError, StoreError
+from ..dataio import describe_file
+from ..errors import ForeignFileError, ParameterError, StoreError
 from ..jsonutil import to_jsonable
 from ..plotting import subplots
 from ..results import Reason
@@ -151,6 +152,11 @@ def plot_convergence(
     return ax
 
 
+#: the first line of every optimisation journal says ``{"format": JOURNAL_FORMAT, "version": ..., "settings": ...}``
+JOURNAL_FORMAT = "aquarom-optimize-journal"
+JOURNAL_VERSION = 1
+
+
 class _Journal:
     """Append-only JSON-lines record of evaluation rounds (fsync'd), replayed on resume."""
 
@@ -158,12 +164,31 @@ class _Journal:
         self.path = Path(path)
         self.rounds: list[dict[str, Any]] = []
         header = to_jsonable(header)
+        expected = (
+            f'expected an optimisation journal (JSON lines, first line {{"format": "{JOURNAL_FORMAT}", ...}}, '
+            "written by optimize(journal=...) / 'swimmer optimize --journal')"
+        )
+        if self.path.is_dir():
+            raise ForeignFileError(f"{self.path} is a directory, not an optimisation journal; {expected}")
         if self.path.exists() and self.path.stat().st_size > 0:
-            lines = self.path.read_text().splitlines()
+            what = describe_file(self.path)
             try:
+                lines = self.path.read_text(encoding="utf-8").splitlines()
                 first = json.loads(lines[0])
-            except ValueError as exc:
-                raise StoreError(f"{self.path}: not an optimisation journal") from exc
+            except (UnicodeDecodeError, ValueError, IndexError) as exc:
+                raise ForeignFileError(
+                    f"{self.path} is {what}, not an optimisation journal; {expected}; use another --journal file"
+                ) from exc
+            if not isinstance(first, dict) or first.get("format") != JOURNAL_FORMAT or "settings" not in first:
+                raise ForeignFileError(
+                    f"{self.path} is {what} but not an optimisation journal (its first line is not the journal "
+                    f"header); {expected}; use another --journal file"
+                )
+            if int(first.get("version", 1)) > JOURNAL_VERSION:
+                raise ForeignFileError(
+                    f"{self.path} was written by a newer aquarom (journal version {first['version']}; this aquarom "
+                    f"reads up to {JOURNAL_VERSION}); upgrade aquarom or use another --journal file"
+                )
             if first.get("settings") != header:
                 raise StoreError(
                     f"{self.path} is the journal of a different optimisation (other settings, parameters or bounds); "
@@ -172,11 +197,20 @@ class _Journal:
             good = 0
             for line in lines[1:]:
                 try:
-                    self.rounds.append(json.loads(line))
-                    good += 1
+                    rec = json.loads(line)
                 except ValueError:
                     break  # a torn last line from a crash: recompute that round
+                if not isinstance(rec, dict) or not {"points", "values", "status", "message"} <= set(rec):
+                    break  # not a whole round record: recompute from here
+                self.rounds.append(rec)
+                good += 1
             if good < len(lines) - 1:
+                bad = len(lines) - 1 - good
+                if bad > 1:  # a crash tears at most the last line: more is not ours to cut
+                    raise ForeignFileError(
+                        f"{self.path}: journal line {good + 2} is not a round record and {bad - 1} more line(s) "
+                        "follow it: the journal was edited or appended to by something else; use another --journal file"
+                    )
                 with open(self.path, "w") as fh:
                     fh.write("\n".join(lines[: good + 1]) + "\n")
                     fh.flush()
@@ -184,7 +218,7 @@ class _Journal:
         else:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             with open(self.path, "w") as fh:
-                fh.write(json.dumps({"format": "aquarom-optimize-journal", "settings": header}) + "\n")
+                fh.write(json.dumps({"format": JOURNAL_FORMAT, "version": JOURNAL_VERSION, "settings": header}) + "\n")
                 fh.flush()
                 os.fsync(fh.fileno())
         self._next = 0

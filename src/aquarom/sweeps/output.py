@@ -14,7 +14,14 @@ Layout of a sweep dataset:
   that defines the numbers), ``axes_json`` (the ``--vary`` specs), ``run_json``
   (executor, timings), ``n_points``, ``n_success``, ``n_failed``, ``n_pending``,
   ``failures_json`` (the failed points counted by cause, :func:`failures`),
-  ``fingerprint``, ``aquarom_version``, ``created``, ``conventions``.
+  ``fingerprint``, ``aquarom_version``, ``created``, ``conventions``, and the identity
+  ``aquarom_kind = "sweep"``, ``aquarom_sweep_format`` (:data:`SWEEP_FORMAT`).
+
+:func:`open_dataset` checks that identity before handing the data over: an empty, truncated or
+damaged file, another format under a sweep's suffix, a NetCDF/Zarr without our attributes or of a
+newer format is refused with :class:`~aquarom.errors.ForeignFileError`, naming the file, what it
+is and what was expected (the file is only read). A sweep saved before the identity attributes
+existed is recognised by its ``fingerprint`` and ``axes_json`` attributes and ``status`` variable.
 
 :func:`counts` and :func:`failures` read a dataset (also one saved before reasons were
 stored: its failed points count as ``model_error``).
@@ -37,8 +44,8 @@ from typing import Any
 
 import numpy as np
 
-from ..dataio import atomic_path
-from ..errors import ParameterError
+from ..dataio import atomic_path, describe_file
+from ..errors import ForeignFileError, ParameterError
 from ..jsonutil import dumps
 from ..optimize.evaluator import status_codes
 from ..results import Reason
@@ -64,7 +71,11 @@ __all__ = [
     "failures",
     "reasons_of",
     "REASON_FLAGS",
+    "SWEEP_FORMAT",
 ]
+
+#: format version of a saved sweep (attribute ``aquarom_sweep_format``; 1: the first with the identity)
+SWEEP_FORMAT = 1
 
 #: the CF flag attributes of a dataset's ``reason`` variable
 REASON_FLAGS: dict[str, Any] = {
@@ -132,6 +143,8 @@ def to_dataset(
     c = counts(st)
     all_attrs: dict[str, Any] = {
         "title": "aquarom parameter sweep",
+        "aquarom_kind": "sweep",
+        "aquarom_sweep_format": SWEEP_FORMAT,
         "conventions": (
             "reason: aquarom.results.Reason per point (flag_values/flag_meanings); status: 0 pending (not_run), "
             "1 success, 2 failed (any other reason); failed points are kept, with NaN metrics, their reason and a message"
@@ -251,18 +264,66 @@ def save_dataset(ds: Any, path: str | Path, *, overwrite: bool = True) -> Path:
 
 
 def open_dataset(path: str | Path) -> Any:
-    """Open a saved sweep (``.nc`` or ``.zarr``), loaded into memory."""
+    """Open a saved sweep (``.nc`` or ``.zarr``), loaded into memory, after checking it is one.
+
+    Raises :class:`~aquarom.errors.ForeignFileError` (the file untouched) for anything that is
+    not an aquarom sweep (see the module docstring).
+    """
     import xarray as xr
 
     p = Path(path)
     if not p.exists():
         raise ParameterError(f"sweep file {str(p)!r} does not exist")
     fmt = _format(p)
+    expected = "expected a sweep saved by 'aquarom swimmer sweep --out' (aquarom.sweeps.save_dataset)"
+    what = describe_file(p)
     if fmt == "netcdf":
-        with xr.open_dataset(p, engine="h5netcdf") as ds:
+        if p.is_dir():
+            raise ForeignFileError(f"{p} is a directory, not a NetCDF sweep file; {expected}")
+        if what != "an HDF5/NetCDF-4 file":
+            hint = " (aquarom sweeps are NetCDF-4)" if "NetCDF" in what else ""
+            raise ForeignFileError(f"{p} is {what}{hint}, not an aquarom sweep; {expected}")
+        opener: Any = lambda: xr.open_dataset(p, engine="h5netcdf")  # noqa: E731
+    else:
+        if not p.is_dir():
+            raise ForeignFileError(f"{p} is {what}, not a Zarr sweep (a directory); {expected}")
+        opener = lambda: xr.open_zarr(p, consolidated=False)  # noqa: E731
+    try:
+        with opener() as ds:
+            _check_sweep(p, ds, expected)
             return ds.load()
-    with xr.open_zarr(p, consolidated=False) as ds:
-        return ds.load()
+    except ForeignFileError:
+        raise
+    except Exception as exc:  # h5py/zarr/xarray errors of a truncated or damaged file: one clear line
+        raise ForeignFileError(
+            f"{p} cannot be read as a sweep ({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else '-'}): "
+            f"{what}, truncated or damaged; {expected}, or re-run the sweep"
+        ) from exc
+
+
+def _check_sweep(p: Path, ds: Any, expected: str) -> None:
+    """Refuse a dataset that is not an aquarom sweep of a format this aquarom reads."""
+    kind = ds.attrs.get("aquarom_kind")
+    legacy = kind is None and "fingerprint" in ds.attrs and "axes_json" in ds.attrs and "status" in ds.data_vars
+    if kind is None and not legacy:
+        names = ", ".join(list(map(str, ds.data_vars))[:6]) or "none"
+        raise ForeignFileError(
+            f"{p} is a {'Zarr store' if p.is_dir() else 'NetCDF file'} but not an aquarom sweep "
+            f"(no aquarom_kind = 'sweep' attribute; variables: {names}); {expected}"
+        )
+    if kind is not None and kind != "sweep":
+        raise ForeignFileError(f"{p} is an aquarom {kind!s} file, not a sweep; {expected}")
+    try:
+        version = int(ds.attrs.get("aquarom_sweep_format", SWEEP_FORMAT))
+    except (TypeError, ValueError):
+        version = -1
+    if version > SWEEP_FORMAT:
+        raise ForeignFileError(
+            f"{p} was written by a newer aquarom (sweep format {version}; this aquarom reads up to "
+            f"{SWEEP_FORMAT}); upgrade aquarom to open it"
+        )
+    if version < 1 or "status" not in ds.data_vars:
+        raise ForeignFileError(f"{p}: an aquarom sweep without its 'status' variable or a valid format; {expected}")
 
 
 def dataset_from_store(path: str | Path) -> Any:

@@ -32,8 +32,8 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ..contract import deprecated
-from ..dataio import atomic_path
-from ..errors import StoreError
+from ..dataio import atomic_path, describe_file
+from ..errors import ForeignFileError, StoreError
 from ..jsonutil import to_jsonable, write_json_atomic
 from ..optimize.evaluator import status_codes
 from ..results import Reason
@@ -131,6 +131,10 @@ class ChunkStore:
         inputs = dict(inputs or {})
         fp = fingerprint(grid, metrics, inputs)
         mpath = path / "manifest.json"
+        if path.exists() and not path.is_dir():
+            raise ForeignFileError(
+                f"{path} is {describe_file(path)}, not a sweep chunk store (a directory); choose another --store path"
+            )
         if mpath.exists():
             try:
                 manifest = json.loads(mpath.read_text())
@@ -138,8 +142,9 @@ class ChunkStore:
                 raise StoreError(
                     f"{mpath}: unreadable sweep manifest ({exc}); remove the directory to start again"
                 ) from exc
-            if manifest.get("format") != FORMAT:
-                raise StoreError(f"{path} is not an aquarom sweep store (manifest format {manifest.get('format')!r})")
+            if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
+                got = manifest.get("format") if isinstance(manifest, dict) else type(manifest).__name__
+                raise StoreError(f"{path} is not an aquarom sweep store (manifest format {got!r})")
             _check_version(path, manifest)
             if manifest.get("fingerprint") != fp:
                 raise StoreError(
@@ -175,8 +180,11 @@ class ChunkStore:
         mpath = path / "manifest.json"
         if not mpath.exists():
             raise StoreError(f"{path} is not an aquarom sweep store (no manifest.json)")
-        manifest = json.loads(mpath.read_text())
-        if manifest.get("format") != FORMAT:
+        try:
+            manifest = json.loads(mpath.read_text())
+        except (OSError, ValueError) as exc:
+            raise ForeignFileError(f"{mpath}: unreadable sweep manifest ({exc}); not an aquarom sweep store") from exc
+        if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
             raise StoreError(f"{path} is not an aquarom sweep store")
         _check_version(path, manifest)
         return cls(path, manifest)

@@ -86,7 +86,7 @@ class TableSchema:
         The frame has the canonical column names (aliases renamed), float dtype,
         and ``df.attrs["source"]`` set to the path.
         """
-        df = read_table(path)
+        df = read_table(path, what=f"a {self.name}")
         return self.validate(df, source=str(path))
 
     def validate(self, df: pd.DataFrame, source: str = "<table>") -> pd.DataFrame:
@@ -226,24 +226,59 @@ def describe_file(path: str | Path) -> str:
     return "text"
 
 
-def read_table(path: str | Path) -> pd.DataFrame:
-    """Read a ``.csv`` / ``.txt`` (``#`` comments allowed) or ``.parquet`` / ``.pq`` file."""
+def read_table(path: str | Path, what: str = "table") -> pd.DataFrame:
+    """Read a ``.csv`` / ``.txt`` (``#`` comments allowed) or ``.parquet`` / ``.pq`` file.
+
+    The file is identified first (:func:`describe_file`): an empty file, a binary file given as CSV,
+    or a file that is not Parquet given as ``.parquet`` is a :class:`DataFormatError` naming the
+    file, what it is and ``what`` was expected; so is a file the parser cannot read (truncated).
+    """
     import pandas as pd
 
     p = Path(path)
     if not p.exists():
         raise DataFormatError(f"{p}: no such file")
     suffix = p.suffix.lower()
+    if suffix not in (".parquet", ".pq", ".csv", ".txt", ".tsv"):
+        raise DataFormatError(f"{p}: unsupported file type {suffix!r}; use .csv or .parquet")
+    kind = "Parquet" if suffix in (".parquet", ".pq") else "CSV"
+    found = describe_file(p)
+    if kind == "Parquet" and found != "a Parquet file" or kind == "CSV" and not found.startswith(("text", "JSON")):
+        raise DataFormatError(f"{p} is {found}, not a {kind} file; expected {what} ({kind}, by its suffix {suffix})")
     try:
-        if suffix in (".parquet", ".pq"):
+        if kind == "Parquet":
             return pd.read_parquet(p)
-        if suffix in (".csv", ".txt", ".tsv"):
-            return pd.read_csv(p, comment="#", sep="\t" if suffix == ".tsv" else ",")
+        sep = "\t" if suffix == ".tsv" else ","
+        df = pd.read_csv(p, comment="#", sep=sep)
+        _check_not_torn(p, sep, len(df.columns), what)
+        return df
     except DataFormatError:
         raise
-    except Exception as exc:  # parser errors: say which file
-        raise DataFormatError(f"{p}: cannot be read as {suffix[1:]}: {exc}") from exc
-    raise DataFormatError(f"{p}: unsupported file type {suffix!r}; use .csv or .parquet")
+    except Exception as exc:  # parser errors (a truncated or damaged file): say which file, in one line
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise DataFormatError(
+            f"{p}: cannot be read as {suffix[1:]} ({first}); expected {what}: truncated or damaged?"
+        ) from exc
+
+
+def _check_not_torn(p: Path, sep: str, n_columns: int, what: str) -> None:
+    """A CSV whose last line has fewer fields than the header and no newline was cut mid-row (truncated)."""
+    with open(p, "rb") as fh:
+        fh.seek(0, os.SEEK_END)
+        size = fh.tell()
+        fh.seek(max(0, size - 65536))
+        tail = fh.read()
+    if not tail or tail.endswith((b"\n", b"\r")):
+        return
+    last = tail.splitlines()[-1].decode("utf-8", "replace")
+    if last.lstrip().startswith("#"):
+        return
+    fields = last.count(sep) + 1
+    if fields < n_columns:
+        raise DataFormatError(
+            f"{p}: the last line ends mid-row ({fields} of {n_columns} fields, no newline after it): "
+            f"the file is truncated; expected {what}: copy it again"
+        )
 
 
 @contextlib.contextmanager

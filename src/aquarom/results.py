@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from .errors import IntegrationError
+from .errors import DataFormatError, IntegrationError
 from .jsonutil import to_jsonable
 
 if TYPE_CHECKING:  # pragma: no cover - annotations only; both are imported by the methods that need them
@@ -369,12 +369,35 @@ class SimResult:
 
     @classmethod
     def from_json_dict(cls, data: Mapping[str, Any]) -> SimResult:
-        """Rebuild a :class:`SimResult` from :meth:`to_json_dict` output (``json.loads`` of it)."""
+        """Rebuild a :class:`SimResult` from :meth:`to_json_dict` output (``json.loads`` of it).
+
+        Anything else (another JSON document, a result missing ``t``/``states``/``status``, a
+        parameter class outside ``aquarom``) is a :class:`~aquarom.errors.DataFormatError`.
+        """
+        if not isinstance(data, Mapping):
+            raise DataFormatError(f"a SimResult JSON document is an object, not {type(data).__name__}")
+        missing = [k for k in ("t", "state_names", "state_units", "states", "status") if k not in data]
+        if missing:
+            raise DataFormatError(
+                f"not a SimResult JSON document (missing {', '.join(missing)}; keys: "
+                f"{', '.join(map(str, list(data)[:8])) or 'none'}); expected SimResult.to_json_dict() output"
+            )
+        try:
+            return cls._from_json_dict(data)
+        except DataFormatError:
+            raise
+        except (KeyError, TypeError, ValueError, AttributeError, ImportError) as exc:
+            raise DataFormatError(f"damaged SimResult JSON document ({type(exc).__name__}: {exc})") from exc
+
+    @classmethod
+    def _from_json_dict(cls, data: Mapping[str, Any]) -> SimResult:
         params = data.get("params")
         if isinstance(params, Mapping) and "class" in params:
             import importlib
 
             module, _, qual = str(params["class"]).partition(":")
+            if module.split(".")[0] != "aquarom":  # never import what a file names, outside aquarom
+                raise DataFormatError(f"SimResult JSON: parameter class {params['class']!r} is not an aquarom class")
             obj: Any = importlib.import_module(module)
             for part in qual.split("."):
                 obj = getattr(obj, part)

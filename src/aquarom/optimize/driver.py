@@ -46,7 +46,7 @@ from .evaluator import BatchEvaluator, as_batch_result
 from .nelder_mead import NelderMead
 from .space import Space
 
-__all__ = ["optimize", "OptimizationResult", "METHODS", "plot_convergence"]
+__all__ = ["optimize", "OptimizationResult", "METHODS", "plot_convergence", "check_journal"]
 
 METHODS = ("nelder-mead", "cma-es")
 
@@ -157,6 +157,44 @@ JOURNAL_FORMAT = "aquarom-optimize-journal"
 JOURNAL_VERSION = 1
 
 
+def check_journal(path: str | Path) -> tuple[dict[str, Any] | None, list[str]]:
+    """Identify an optimisation journal, reading only: ``(header, lines)``, or ``(None, [])`` for a new one.
+
+    A missing or empty file is a new journal. Anything else must start with the journal header
+    line (``{"format": "aquarom-optimize-journal", ...}``) of a version this aquarom reads: a binary
+    file, another JSON document or a torn header is a :class:`~aquarom.errors.ForeignFileError`
+    naming the file (left unchanged).
+    """
+    path = Path(path)
+    expected = (
+        f'expected an optimisation journal (JSON lines, first line {{"format": "{JOURNAL_FORMAT}", ...}}, '
+        "written by optimize(journal=...) / 'swimmer optimize --journal')"
+    )
+    if path.is_dir():
+        raise ForeignFileError(f"{path} is a directory, not an optimisation journal; {expected}")
+    if not path.exists() or path.stat().st_size == 0:
+        return None, []
+    what = describe_file(path)
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+        first = json.loads(lines[0])
+    except (UnicodeDecodeError, ValueError, IndexError) as exc:
+        raise ForeignFileError(
+            f"{path} is {what}, not an optimisation journal; {expected}; use another --journal file"
+        ) from exc
+    if not isinstance(first, dict) or first.get("format") != JOURNAL_FORMAT or "settings" not in first:
+        raise ForeignFileError(
+            f"{path} is {what} but not an optimisation journal (its first line is not the journal "
+            f"header); {expected}; use another --journal file"
+        )
+    if int(first.get("version", 1)) > JOURNAL_VERSION:
+        raise ForeignFileError(
+            f"{path} was written by a newer aquarom (journal version {first['version']}; this aquarom "
+            f"reads up to {JOURNAL_VERSION}); upgrade aquarom or use another --journal file"
+        )
+    return first, lines
+
+
 class _Journal:
     """Append-only JSON-lines record of evaluation rounds (fsync'd), replayed on resume."""
 
@@ -164,31 +202,8 @@ class _Journal:
         self.path = Path(path)
         self.rounds: list[dict[str, Any]] = []
         header = to_jsonable(header)
-        expected = (
-            f'expected an optimisation journal (JSON lines, first line {{"format": "{JOURNAL_FORMAT}", ...}}, '
-            "written by optimize(journal=...) / 'swimmer optimize --journal')"
-        )
-        if self.path.is_dir():
-            raise ForeignFileError(f"{self.path} is a directory, not an optimisation journal; {expected}")
-        if self.path.exists() and self.path.stat().st_size > 0:
-            what = describe_file(self.path)
-            try:
-                lines = self.path.read_text(encoding="utf-8").splitlines()
-                first = json.loads(lines[0])
-            except (UnicodeDecodeError, ValueError, IndexError) as exc:
-                raise ForeignFileError(
-                    f"{self.path} is {what}, not an optimisation journal; {expected}; use another --journal file"
-                ) from exc
-            if not isinstance(first, dict) or first.get("format") != JOURNAL_FORMAT or "settings" not in first:
-                raise ForeignFileError(
-                    f"{self.path} is {what} but not an optimisation journal (its first line is not the journal "
-                    f"header); {expected}; use another --journal file"
-                )
-            if int(first.get("version", 1)) > JOURNAL_VERSION:
-                raise ForeignFileError(
-                    f"{self.path} was written by a newer aquarom (journal version {first['version']}; this aquarom "
-                    f"reads up to {JOURNAL_VERSION}); upgrade aquarom or use another --journal file"
-                )
+        first, lines = check_journal(self.path)
+        if first is not None:
             if first.get("settings") != header:
                 raise StoreError(
                     f"{self.path} is the journal of a different optimisation (other settings, parameters or bounds); "

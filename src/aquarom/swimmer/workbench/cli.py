@@ -29,6 +29,7 @@ import typer
 from ...console import JsonFlag, PlotOption, SetOption, emit_json, err, print_table, progress
 from ...errors import ParameterError
 from ...optimize import Space, TrialStore, optimize
+from ...optimize.driver import check_journal
 from ...params import parse_assignment
 from ...plotting import save_figure
 from ...results import Reason
@@ -715,6 +716,9 @@ def optimize_cmd(
     start = parse_point(x0 or [], g, p) if x0 else None
     if start is not None:
         start = {**dict(zip(space.names, space.centre())), **start}
+    ds = open_dataset(sweep) if sweep is not None else None  # identified before anything is computed
+    if journal is not None:
+        check_journal(journal)
     ev = SwimEvaluator(g, p, targets, model=model, strokes=strokes)
     with progress("optimise", total=None, enabled=not json_out) as advance:
         res = optimize(
@@ -733,8 +737,7 @@ def optimize_cmd(
     d = res.to_dict()
     d["x_display"] = _params_view(space, res.x)
     if plot:
-        if sweep is not None:
-            ds = open_dataset(sweep)
+        if ds is not None:
             dims = list(ds["status"].dims)
             if not set(dims[:2]) <= set(space.names) and metric in ds:
                 raise ParameterError(

@@ -179,3 +179,74 @@ def test_a_told_value_far_outside_the_plausible_range_is_refused_unless_forced(t
     st.amend(t.ask_id, -1.5, reason="cm typed as m")
     s = st.status()
     assert s["best"]["value"] != 1e308 and not st.history().set_index("trial").loc[t.ask_id, "forced"]
+
+
+def _acks(lines: list[str]) -> tuple[dict[int, float], list[tuple[int, float]], list[int]]:
+    tells: dict[int, float] = {}
+    amends: list[tuple[int, float]] = []
+    retracts: list[int] = []
+    for ln in lines:
+        parts = ln.split()
+        if len(parts) == 3 and parts[0] == "tell":
+            tells[int(parts[1])] = float(parts[2])
+        elif len(parts) == 3 and parts[0] == "amend":
+            amends.append((int(parts[1]), float(parts[2])))
+        elif len(parts) == 2 and parts[0] == "retract":
+            retracts.append(int(parts[1]))
+    return tells, amends, retracts
+
+
+def test_kill_minus_9_at_random_moments_of_tells_and_corrections_loses_nothing_acknowledged(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import threading
+    import time
+
+    path = tmp_path / "churn.db"
+    TrialStore.create(path, SPACE, **{**KW, "max_trials": 400}).close()
+    rng = np.random.default_rng(20261217)
+    acked: list[str] = []
+    kills = 0
+    for round_ in range(8):
+        p = subprocess.Popen(
+            [sys.executable, str(HERE / "trial_worker.py"), "churn", str(path), str(round_)],
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        got: list[str] = []
+        reader = threading.Thread(target=lambda: got.extend(iter(p.stdout.readline, "")), daemon=True)
+        reader.start()
+        # a random moment: after the first acknowledgement (the interpreter is up), 0..0.6 s later
+        deadline = time.time() + 60
+        while not got and time.time() < deadline and p.poll() is None:
+            time.sleep(0.005)
+        time.sleep(float(rng.uniform(0.0, 0.6)))
+        if p.poll() is None:
+            os.kill(p.pid, signal.SIGKILL)
+            kills += 1
+        p.wait()
+        reader.join(timeout=10)
+        acked += [ln.strip() for ln in got]
+        # after every kill: the store opens, is intact, and holds everything acknowledged
+        with sqlite3.connect(path) as c:
+            assert c.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+            told = c.execute("SELECT COUNT(*) FROM asks WHERE status = 'told'").fetchone()[0]
+            n_tells = c.execute("SELECT COUNT(*) FROM tells").fetchone()[0]
+            opened = c.execute("SELECT COUNT(*) FROM asks WHERE status = 'open'").fetchone()[0]
+            stored_tells = dict(c.execute("SELECT ask_id, value FROM tells").fetchall())
+            stored_amends = c.execute(
+                "SELECT ask_id, value FROM corrections WHERE action = 'amend' ORDER BY id"
+            ).fetchall()
+            stored_retracts = [r[0] for r in c.execute("SELECT ask_id FROM corrections WHERE action = 'retract'")]
+        c.close()
+        assert told == n_tells and opened <= 1  # no half-written trial
+        tells, amends, retracts = _acks(acked)
+        for k, v in tells.items():
+            assert stored_tells[k] == v
+        assert stored_amends[: len(amends)] == amends and len(stored_amends) - len(amends) <= 1
+        assert stored_retracts[: len(retracts)] == retracts and len(stored_retracts) - len(retracts) <= 1
+        with TrialStore(path) as st:  # opens, replays, can go on
+            st.status()
+            st.history()
+    assert kills >= 6 and len(_acks(acked)[0]) >= 8

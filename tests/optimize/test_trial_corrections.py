@@ -215,7 +215,12 @@ def test_kill_minus_9_at_random_moments_of_tells_and_corrections_loses_nothing_a
             text=True,
         )
         got: list[str] = []
-        reader = threading.Thread(target=lambda: got.extend(iter(p.stdout.readline, "")), daemon=True)
+
+        def read(out=p.stdout, got=got) -> None:
+            for line in out:
+                got.append(line)
+
+        reader = threading.Thread(target=read, daemon=True)
         reader.start()
         # a random moment: after the first acknowledgement (the interpreter is up), 0..0.6 s later
         deadline = time.time() + 60
@@ -249,4 +254,6 @@ def test_kill_minus_9_at_random_moments_of_tells_and_corrections_loses_nothing_a
         with TrialStore(path) as st:  # opens, replays, can go on
             st.status()
             st.history()
-    assert kills >= 6 and len(_acks(acked)[0]) >= 8
+    t, am, re = _acks(acked)
+    print(f"trial churn: {kills} kills, {len(t)} tells, {len(am)} amends, {len(re)} retracts acknowledged and kept")
+    assert kills >= 6 and len(t) >= 8

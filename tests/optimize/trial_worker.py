@@ -27,6 +27,8 @@ if __name__ == "__main__":
     elif mode == "churn":
         # tell, amend and retract in a loop (seeded), printing an acknowledgement after each commit;
         # the parent kills this process with SIGKILL at a random moment and checks every ack is kept
+        import pandas  # noqa: F401  (imported before the loop: the kill should land in the loop, not in an import)
+
         rng = random.Random(int(sys.argv[3]))
         while True:
             with TrialStore(path) as st:

@@ -1,7 +1,7 @@
 """Foreign, empty and truncated files of every format aquarom reads, through the CLI in subprocesses.
 
 For each format (the trial store, a sweep NetCDF/Zarr, an optimisation journal, an AQUA log as
-CSV/Parquet, a swimmer recording/mocap CSV) the command that reads it is given: a 0-byte file, a
+CSV/Parquet, a swimmer recording/mocap CSV, a quadruped requirements JSON) the command that reads it is given: a 0-byte file, a
 truncated real file, and files of other formats (PNG bytes, random binary, another program's SQLite,
 a NetCDF without aquarom's attributes, ...). Each must end with one ``error:`` line on stderr naming
 the file and what was expected, exit status 2, no traceback, and the file's bytes and mtime
@@ -133,6 +133,8 @@ def _cases() -> list[tuple[str, str, str, str]]:
         out.append(("aqua_log_parquet", variant, "log.parquet", "log"))
     for variant in ("empty", "truncated", "png", "random", "sqlite"):
         out.append(("recording_csv", variant, "rec.csv", "recording"))
+    for variant in ("empty", "truncated", "png", "random", "sqlite", "json_other"):
+        out.append(("requirements_json", variant, "req.json", "requirements"))
     return out
 
 
@@ -184,6 +186,9 @@ def _make(fmt: str, variant: str, path: Path, tmp: Path) -> None:
         elif fmt == "recording_csv":
             _recording_csv(real)
             path.write_bytes(_torn_csv(real.read_bytes()))
+        elif fmt == "requirements_json":
+            doc = {"schema": "aquarom.quadruped.requirements/1", "design": {"torque_n_m": 16.0, "speed_rad_s": 0.45}}
+            path.write_bytes(_truncate(json.dumps(doc).encode()))
     else:  # pragma: no cover
         raise AssertionError(variant)
 
@@ -199,6 +204,8 @@ def _command(fmt: str, path: Path) -> list[str]:
         return ["aqua", "simulate", "--log", str(path)]
     if fmt == "recording_csv":
         return ["swimmer", "compare", str(path)]
+    if fmt == "requirements_json":
+        return ["quadruped", "actuator", "size", "--requirements", str(path)]
     raise AssertionError(fmt)  # pragma: no cover
 
 
@@ -306,3 +313,15 @@ def test_simresult_json_never_imports_a_class_outside_aquarom():
     }
     with pytest.raises(DataFormatError, match="not an aquarom class"):
         SimResult.from_json_dict(doc)
+
+
+@pytest.mark.parametrize("variant", ["png", "foreign_sqlite", "empty"])
+def test_trial_new_overwrite_never_replaces_a_file_that_is_not_a_store(tmp_path, variant):
+    path = tmp_path / "study.db"
+    _make("trial_store", variant, path, tmp_path)
+    before = _fingerprint(path)
+    r = _cli("swimmer", "trial", "new", "--store", str(path), "--overwrite", cwd=tmp_path)
+    lines = [ln for ln in r.stderr.strip().splitlines() if ln.strip()]
+    assert r.returncode == 2 and len(lines) == 1 and lines[0].startswith("error:"), r.stderr
+    assert "overwrite replaces only an aquarom trial store" in lines[0] and "study.db" in lines[0]
+    assert _fingerprint(path) == before

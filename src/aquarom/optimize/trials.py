@@ -11,11 +11,26 @@ time, possibly over days and from several terminals::
 
 Tables: ``meta`` (format, version), ``study`` (one row: parameter names, bounds,
 units, objective, direction, algorithm and its settings), ``asks`` (id, kind,
-parameters in SI and in the unit box, status ``open``/``told``, time) and
+parameters in SI and in the unit box, status ``open``/``told``/``withdrawn``, time),
 ``tells`` (ask id, value, status ``success``/``failed``, the outcome's
-:class:`~aquarom.results.Reason` label, extra metrics, notes, time). A store made
-before the ``reason`` column existed gets it when opened (its earlier failed trials
-read as ``model_error``; the change is additive, so older aquarom still reads the file).
+:class:`~aquarom.results.Reason` label, extra metrics, notes, time, ``forced``) and
+``corrections`` (every ``amend``/``retract``/``withdraw``, with its value, reason and time;
+nothing is ever deleted or overwritten).
+
+Identity: ``PRAGMA application_id`` = :data:`APPLICATION_ID` (``AQTS``) and ``PRAGMA
+user_version`` = :data:`VERSION`, set on creation. Opening a path first opens it read-only
+(``file:...?mode=ro``) and checks the SQLite header (and the file size against the header's page
+count), the application id, the tables, ``quick_check`` and the version; only then is it opened
+read-write (WAL). An empty, truncated or damaged file, a non-SQLite file, another program's SQLite
+database or a newer store is a :class:`~aquarom.errors.ForeignFileError` with the file untouched.
+A version-1 store (written before stores had an application id, recognised by its ``meta`` table;
+one made before the ``reason`` column too) is migrated on its first open, in one transaction.
+
+Corrections: :meth:`TrialStore.amend` and :meth:`TrialStore.retract` (CLI ``trial amend``,
+``trial retract``; ``trial history`` lists :meth:`TrialStore.log`). Queries use the latest
+non-retracted value, and the Nelder-Mead state is replayed from the corrected history
+(:meth:`TrialStore._replay`). A told value must be finite and inside
+:meth:`TrialStore.plausible_range` (ten spreads of the earlier trials) unless ``force``.
 
 Guarantees:
 
@@ -24,12 +39,12 @@ Guarantees:
   trial and never leaves a half-written one;
 * concurrent writers are serialised by SQLite's lock (busy timeout 30 s): two
   processes telling the same ask at once give one success and one clear error;
-* the Nelder–Mead state is never stored: it is *derived* by replaying the told
+* the Nelder–Mead state is never stored: it is *derived* by replaying the (corrected) told
   history in order (deterministic), so it can never be out of sync with it; a
-  history that the algorithm would not have produced is refused;
+  history that the algorithm would not have produced (before any correction) is refused;
 * ``ask`` while a trial is open returns that same open trial; ``tell`` for an
-  unknown ask, or a second ``tell`` of the same ask, is a clear
-  :class:`~aquarom.errors.StoreError`.
+  unknown or withdrawn ask, or a second ``tell`` of the same ask, is a clear
+  :class:`~aquarom.errors.StoreError` (a told value is corrected with ``amend``).
 
 A failed trial (``failed=True``: the robot hit the wall, a motor stalled) is
 recorded with its cause (``reason=``, a :class:`~aquarom.results.Reason`; default
@@ -410,6 +425,7 @@ class TrialStore:
         fatol: ... and every vertex's value within this of the best (objective unit).
         max_trials: stop after this many told trials.
         metadata: free JSON-friendly description (robot, model, pool, ...).
+        overwrite: replace an existing trial store at ``path`` (a file that is not one is refused, kept).
         """
         path = Path(path)
         if direction not in ("max", "min"):
@@ -423,6 +439,13 @@ class TrialStore:
         if path.exists():
             if not overwrite:
                 raise StoreError(f"{path} already exists; choose another file (or pass overwrite)")
+            try:
+                _identify(path)  # overwrite replaces a trial store, never another program's file
+            except ForeignFileError as exc:
+                raise ForeignFileError(
+                    f"overwrite replaces only an aquarom trial store, so {path} is kept: {exc}; delete it yourself "
+                    "if it is meant to go"
+                ) from None
             for suffix in ("", "-wal", "-shm"):
                 Path(str(path) + suffix).unlink(missing_ok=True)
         path.parent.mkdir(parents=True, exist_ok=True)

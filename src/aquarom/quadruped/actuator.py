@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..dataio import Column, TableSchema
+from ..dataio import Column, TableSchema, describe_file
 from ..errors import DataFormatError, ParameterError
 from ..params import Params, PresetRegistry, param
 
@@ -393,7 +393,10 @@ def load_requirements(path: str | Path) -> dict[str, Any]:
     try:
         doc = json.loads(p.read_text())
     except (OSError, ValueError) as exc:
-        raise DataFormatError(f"{p}: cannot read a requirements JSON file: {exc}") from None
+        raise DataFormatError(
+            f"{p} is {describe_file(p)}, not a requirements JSON file (schema {REQUIREMENTS_SCHEMA!r}, written by "
+            f"'aquarom quadruped simulate --envelope'): {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"
+        ) from None
     if not isinstance(doc, dict) or doc.get("schema") != REQUIREMENTS_SCHEMA:
         got = doc.get("schema") if isinstance(doc, dict) else type(doc).__name__
         raise DataFormatError(f"{p}: not a requirements file (schema {REQUIREMENTS_SCHEMA!r} expected, got {got!r})")

@@ -125,6 +125,8 @@ def _cases() -> list[tuple[str, str, str, str]]:
         out.append(("trial_store", variant, "study.db", "trial store"))
     for variant in ("empty", "truncated", "png", "random", "sqlite", "netcdf_plain", "classic_netcdf", "csv"):
         out.append(("sweep_nc", variant, "sweep.nc", "sweep"))
+    for variant in ("png", "zarr_plain", "empty_dir", "damaged_zarr"):
+        out.append(("sweep_zarr", variant, "sweep.zarr", "sweep"))
     for variant in ("png", "random", "sqlite", "json_other", "truncated_header", "garbage_rounds"):
         out.append(("journal", variant, "run.jsonl", "journal"))
     for variant in ("empty", "truncated", "png", "random", "sqlite", "netcdf_plain"):
@@ -151,6 +153,15 @@ def _make(fmt: str, variant: str, path: Path, tmp: Path) -> None:
         _plain_sqlite(path)
     elif variant in ("netcdf", "netcdf_plain"):
         _plain_netcdf(path)
+    elif variant == "zarr_plain":
+        import xarray as xr
+
+        xr.Dataset({"v": (("x",), np.arange(3.0))}).to_zarr(path, consolidated=False)
+    elif variant == "empty_dir":
+        path.mkdir()
+    elif variant == "damaged_zarr":
+        path.mkdir()
+        (path / ".zgroup").write_bytes(_random(64))
     elif variant == "classic_netcdf":
         path.write_bytes(b"CDF\x01" + _random(256))
     elif variant == "text":
@@ -196,7 +207,7 @@ def _make(fmt: str, variant: str, path: Path, tmp: Path) -> None:
 def _command(fmt: str, path: Path) -> list[str]:
     if fmt == "trial_store":
         return ["swimmer", "trial", "status", "--store", str(path)]
-    if fmt == "sweep_nc":
+    if fmt in ("sweep_nc", "sweep_zarr"):
         return ["swimmer", "optimize", "--sweep", str(path), "--plot", str(path.parent / "o.png"), "--max-evals", "5"]
     if fmt == "journal":
         return ["swimmer", "optimize", "--journal", str(path), "--max-evals", "5", "--strokes", "1"]
@@ -325,3 +336,26 @@ def test_trial_new_overwrite_never_replaces_a_file_that_is_not_a_store(tmp_path,
     assert r.returncode == 2 and len(lines) == 1 and lines[0].startswith("error:"), r.stderr
     assert "overwrite replaces only an aquarom trial store" in lines[0] and "study.db" in lines[0]
     assert _fingerprint(path) == before
+
+
+def test_a_sweep_chunk_store_path_that_is_a_file_or_holds_a_foreign_manifest_is_refused(tmp_path):
+    from aquarom.sweeps import Grid
+    from aquarom.sweeps.store import ChunkStore
+
+    grid = Grid.from_mapping({"a": np.linspace(0, 1, 3)})
+    f = tmp_path / "parts"
+    f.write_bytes(PNG)
+    before = _fingerprint(f)
+    with pytest.raises(ForeignFileError, match="a PNG image, not a sweep chunk store"):
+        ChunkStore.open(f, grid, ["m"], chunk_size=2)
+    assert _fingerprint(f) == before
+    d = tmp_path / "d"
+    d.mkdir()
+    (d / "manifest.json").write_text("[1, 2, 3]")
+    with pytest.raises(StoreError, match="not an aquarom sweep store"):
+        ChunkStore.open(d, grid, ["m"], chunk_size=2)
+    with pytest.raises(StoreError, match="not an aquarom sweep store"):
+        ChunkStore.load(d)
+    (d / "manifest.json").write_bytes(_random(100))
+    with pytest.raises(StoreError, match="manifest"):
+        ChunkStore.load(d)

@@ -127,6 +127,7 @@ def _cases() -> list[tuple[str, str, str, str]]:
         out.append(("sweep_nc", variant, "sweep.nc", "sweep"))
     for variant in ("png", "zarr_plain", "empty_dir", "damaged_zarr"):
         out.append(("sweep_zarr", variant, "sweep.zarr", "sweep"))
+    out.append(("sweep_nc", "csv", "sweep.csv", "use .nc (netcdf) or .zarr"))
     for variant in ("png", "random", "sqlite", "json_other", "truncated_header", "garbage_rounds"):
         out.append(("journal", variant, "run.jsonl", "journal"))
     for variant in ("empty", "truncated", "png", "random", "sqlite", "netcdf_plain"):

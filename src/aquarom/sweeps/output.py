@@ -210,14 +210,14 @@ def inputs_of(ds: Any) -> dict[str, Any]:
     return json.loads(ds.attrs.get("inputs_json", "{}"))
 
 
-def _format(path: Path) -> str:
+def _format(path: Path, role: str = "sweep output") -> str:
     s = path.suffix.lower()
     if s in (".nc", ".nc4", ".netcdf", ".h5"):
         return "netcdf"
     if s == ".zarr":
         return "zarr"
     raise ParameterError(
-        f"sweep output {str(path)!r}: unknown format {s or '(no suffix)'!r}; use .nc (NetCDF) or .zarr"
+        f"{role} {str(path)!r}: unknown format {s or '(no suffix)'!r}; use .nc (NetCDF) or .zarr"
     )
 
 
@@ -274,7 +274,7 @@ def open_dataset(path: str | Path) -> Any:
     p = Path(path)
     if not p.exists():
         raise ParameterError(f"sweep file {str(p)!r} does not exist")
-    fmt = _format(p)
+    fmt = _format(p, "sweep file")
     expected = "expected a sweep saved by 'aquarom swimmer sweep --out' (aquarom.sweeps.save_dataset)"
     what = describe_file(p)
     if fmt == "netcdf":

@@ -360,3 +360,19 @@ def test_a_sweep_chunk_store_path_that_is_a_file_or_holds_a_foreign_manifest_is_
     (d / "manifest.json").write_bytes(_random(100))
     with pytest.raises(StoreError, match="manifest"):
         ChunkStore.load(d)
+
+
+@pytest.mark.parametrize("variant", ["png", "text", "foreign_dir"])
+def test_swimmer_sweep_store_that_is_not_a_chunk_store_is_refused_before_the_sweep(tmp_path, variant):
+    store = tmp_path / "parts"
+    if variant == "foreign_dir":
+        store.mkdir()
+        (store / "photo.png").write_bytes(PNG)
+    else:
+        _make("sweep_store", variant, store, tmp_path)
+    before = _fingerprint(store)
+    r = _cli("swimmer", "sweep", "--vary", "period=0.5:3:3", "--out", tmp_path / "x.nc", "--store", store, cwd=tmp_path)
+    lines = [ln for ln in r.stderr.strip().splitlines() if ln.strip()]
+    assert r.returncode == 2 and len(lines) == 1 and lines[0].startswith("error:"), r.stderr
+    assert "parts" in lines[0] and "sweep" in lines[0]
+    assert _fingerprint(store) == before and not (tmp_path / "x.nc").exists()

@@ -27,7 +27,8 @@ from typing import Annotated, Any
 import typer
 
 from ...console import JsonFlag, PlotOption, SetOption, emit_json, err, print_table, progress
-from ...errors import ParameterError
+from ...dataio import describe_file
+from ...errors import ForeignFileError, ParameterError, StoreError
 from ...optimize import Space, TrialStore, optimize
 from ...optimize.driver import check_journal
 from ...params import parse_assignment
@@ -583,6 +584,12 @@ def sweep_cmd(
         chunk_size=chunk_size,
     )
     store = store or out.with_name(out.name + ".parts")
+    if store.exists() and not store.is_dir():  # identified before the sweep starts (and its progress bar)
+        raise ForeignFileError(
+            f"--store {store} is {describe_file(store)}, not a sweep chunk store (a directory); choose another --store path"
+        )
+    if store.is_dir() and any(store.iterdir()) and not (store / "manifest.json").exists():
+        raise StoreError(f"--store {store} exists, is not empty and is not a sweep store; choose another directory")
     state = {"done": 0}
     with progress(f"sweep {grid.size:,} points", total=grid.size, enabled=not json_out) as advance:
 

@@ -216,9 +216,7 @@ def _format(path: Path, role: str = "sweep output") -> str:
         return "netcdf"
     if s == ".zarr":
         return "zarr"
-    raise ParameterError(
-        f"{role} {str(path)!r}: unknown format {s or '(no suffix)'!r}; use .nc (NetCDF) or .zarr"
-    )
+    raise ParameterError(f"{role} {str(path)!r}: unknown format {s or '(no suffix)'!r}; use .nc (NetCDF) or .zarr")
 
 
 def check_output_path(path: str | Path, overwrite: bool = False) -> Path:

@@ -36,7 +36,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ParameterError, StoreError
+from ..dataio import describe_file
+from ..errors import ForeignFileError, ParameterError, StoreError
 from ..jsonutil import to_jsonable
 from ..plotting import subplots
 from ..results import Reason
@@ -45,7 +46,7 @@ from .evaluator import BatchEvaluator, as_batch_result
 from .nelder_mead import NelderMead
 from .space import Space
 
-__all__ = ["optimize", "OptimizationResult", "METHODS", "plot_convergence"]
+__all__ = ["optimize", "OptimizationResult", "METHODS", "plot_convergence", "check_journal"]
 
 METHODS = ("nelder-mead", "cma-es")
 
@@ -151,6 +152,49 @@ def plot_convergence(
     return ax
 
 
+#: the first line of every optimisation journal says ``{"format": JOURNAL_FORMAT, "version": ..., "settings": ...}``
+JOURNAL_FORMAT = "aquarom-optimize-journal"
+JOURNAL_VERSION = 1
+
+
+def check_journal(path: str | Path) -> tuple[dict[str, Any] | None, list[str]]:
+    """Identify an optimisation journal, reading only: ``(header, lines)``, or ``(None, [])`` for a new one.
+
+    A missing or empty file is a new journal. Anything else must start with the journal header
+    line (``{"format": "aquarom-optimize-journal", ...}``) of a version this aquarom reads: a binary
+    file, another JSON document or a torn header is a :class:`~aquarom.errors.ForeignFileError`
+    naming the file (left unchanged).
+    """
+    path = Path(path)
+    expected = (
+        f'expected an optimisation journal (JSON lines, first line {{"format": "{JOURNAL_FORMAT}", ...}}, '
+        "written by optimize(journal=...) / 'swimmer optimize --journal')"
+    )
+    if path.is_dir():
+        raise ForeignFileError(f"{path} is a directory, not an optimisation journal; {expected}")
+    if not path.exists() or path.stat().st_size == 0:
+        return None, []
+    what = describe_file(path)
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+        first = json.loads(lines[0])
+    except (UnicodeDecodeError, ValueError, IndexError) as exc:
+        raise ForeignFileError(
+            f"{path} is {what}, not an optimisation journal; {expected}; use another --journal file"
+        ) from exc
+    if not isinstance(first, dict) or first.get("format") != JOURNAL_FORMAT or "settings" not in first:
+        raise ForeignFileError(
+            f"{path} is {what} but not an optimisation journal (its first line is not the journal "
+            f"header); {expected}; use another --journal file"
+        )
+    if int(first.get("version", 1)) > JOURNAL_VERSION:
+        raise ForeignFileError(
+            f"{path} was written by a newer aquarom (journal version {first['version']}; this aquarom "
+            f"reads up to {JOURNAL_VERSION}); upgrade aquarom or use another --journal file"
+        )
+    return first, lines
+
+
 class _Journal:
     """Append-only JSON-lines record of evaluation rounds (fsync'd), replayed on resume."""
 
@@ -158,12 +202,8 @@ class _Journal:
         self.path = Path(path)
         self.rounds: list[dict[str, Any]] = []
         header = to_jsonable(header)
-        if self.path.exists() and self.path.stat().st_size > 0:
-            lines = self.path.read_text().splitlines()
-            try:
-                first = json.loads(lines[0])
-            except ValueError as exc:
-                raise StoreError(f"{self.path}: not an optimisation journal") from exc
+        first, lines = check_journal(self.path)
+        if first is not None:
             if first.get("settings") != header:
                 raise StoreError(
                     f"{self.path} is the journal of a different optimisation (other settings, parameters or bounds); "
@@ -172,11 +212,20 @@ class _Journal:
             good = 0
             for line in lines[1:]:
                 try:
-                    self.rounds.append(json.loads(line))
-                    good += 1
+                    rec = json.loads(line)
                 except ValueError:
                     break  # a torn last line from a crash: recompute that round
+                if not isinstance(rec, dict) or not {"points", "values", "status", "message"} <= set(rec):
+                    break  # not a whole round record: recompute from here
+                self.rounds.append(rec)
+                good += 1
             if good < len(lines) - 1:
+                bad = len(lines) - 1 - good
+                if bad > 1:  # a crash tears at most the last line: more is not ours to cut
+                    raise ForeignFileError(
+                        f"{self.path}: journal line {good + 2} is not a round record and {bad - 1} more line(s) "
+                        "follow it: the journal was edited or appended to by something else; use another --journal file"
+                    )
                 with open(self.path, "w") as fh:
                     fh.write("\n".join(lines[: good + 1]) + "\n")
                     fh.flush()
@@ -184,7 +233,7 @@ class _Journal:
         else:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             with open(self.path, "w") as fh:
-                fh.write(json.dumps({"format": "aquarom-optimize-journal", "settings": header}) + "\n")
+                fh.write(json.dumps({"format": JOURNAL_FORMAT, "version": JOURNAL_VERSION, "settings": header}) + "\n")
                 fh.flush()
                 os.fsync(fh.fileno())
         self._next = 0

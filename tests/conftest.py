@@ -28,3 +28,22 @@ def cli(capsys):
             return json.loads(out)
 
     return Runner()
+
+
+@pytest.fixture(scope="session")
+def built_docs():
+    """``docs/_build/html`` of this checkout, built once per session with warnings as errors.
+
+    Reuses an up-to-date build (``aquarom docs``' staleness rule: newer than every page, extension,
+    library module and example); skips when Sphinx (the ``docs`` extra) is not installed. The first
+    build runs the example gallery: a few minutes.
+    """
+    pytest.importorskip("sphinx", reason="the docs tests need Sphinx: pip install -e '.[docs]'")
+    pytest.importorskip("myst_parser", reason="the docs tests need myst-parser: pip install -e '.[docs]'")
+    from aquarom.cli.docs import docs_dir, ensure_built
+
+    docs = docs_dir()
+    if docs is None:
+        pytest.skip("not a source checkout: no docs/ next to src/aquarom")
+    index = ensure_built(strict=True)
+    return index.parent

@@ -1,4 +1,7 @@
-"""The README's examples work as written.
+"""The examples of the README and of the docs' Markdown pages work as written.
+
+The pages checked: ``README.md`` and every ``docs/**/*.md`` written by hand (not the generated
+``docs/api``, ``docs/gallery``, nor ``docs/_build``). Block ids are ``PAGE:LINE``.
 
 * Every ```python block runs, as it stands, in a fresh interpreter whose working directory is an
   empty temporary directory (so a block that reads a file must make it first). A block may be
@@ -22,7 +25,17 @@ from typing import Any
 
 import pytest
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+GENERATED = ("_build", "api", "gallery")  # docs/ folders written by the docs build
+
+
+def pages() -> list[Path]:
+    """README.md and the docs' hand-written Markdown pages."""
+    docs = sorted(p for p in (ROOT / "docs").rglob("*.md") if p.relative_to(ROOT / "docs").parts[0] not in GENERATED)
+    return [README, *docs]
+
+
 SKIP = re.compile(r"^\s*<!--\s*readme-test:\s*skip\b\s*(.*?)\s*-->\s*$")
 TIMEOUT_S = 120
 
@@ -33,9 +46,14 @@ class Block:
     line: int  # 1-based line of the opening fence
     code: str
     skip: str | None  # the reason, when marked to be skipped
+    page: str = "README.md"  # the page, relative to the repository root
+
+    @property
+    def where(self) -> str:
+        return f"{self.page}:{self.line}"
 
 
-def blocks(text: str) -> list[Block]:
+def blocks(text: str, page: str = "README.md") -> list[Block]:
     """The fenced code blocks of a markdown text, with the skip marker right before each."""
     out: list[Block] = []
     lines = text.splitlines()
@@ -51,22 +69,23 @@ def blocks(text: str) -> list[Block]:
             j += 1
         skip = SKIP.match(lines[start - 1]) if start > 0 else None
         reason = (skip.group(1) or "no reason given") if skip else None
-        out.append(Block(lang, start + 1, "\n".join(lines[start + 1 : j]) + "\n", reason))
+        out.append(Block(lang, start + 1, "\n".join(lines[start + 1 : j]) + "\n", reason, page))
         i = j + 1
     return out
 
 
-ALL_BLOCKS = blocks(README.read_text(encoding="utf-8"))
+README_BLOCKS = blocks(README.read_text(encoding="utf-8"))
+ALL_BLOCKS = [b for p in pages() for b in blocks(p.read_text(encoding="utf-8"), p.relative_to(ROOT).as_posix())]
 PYTHON = [b for b in ALL_BLOCKS if b.lang in ("python", "py")]
 BASH = [b for b in ALL_BLOCKS if b.lang in ("bash", "sh", "shell", "console")]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("block", PYTHON, ids=[f"README.md:{b.line}" for b in PYTHON])
+@pytest.mark.parametrize("block", PYTHON, ids=[b.where for b in PYTHON])
 def test_python_block_runs(block: Block, tmp_path: Path) -> None:
     if block.skip is not None:
-        print(f"README.md:{block.line}: skipped: {block.skip}")
-        pytest.skip(f"README.md:{block.line}: {block.skip}")
+        print(f"{block.where}: skipped: {block.skip}")
+        pytest.skip(f"{block.where}: {block.skip}")
     script = tmp_path / "readme_block.py"
     script.write_text(block.code, encoding="utf-8")
     env = dict(os.environ, MPLBACKEND="Agg", PYTHONDONTWRITEBYTECODE="1")
@@ -75,11 +94,11 @@ def test_python_block_runs(block: Block, tmp_path: Path) -> None:
             [sys.executable, script.name], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=TIMEOUT_S
         )
     except subprocess.TimeoutExpired:
-        pytest.fail(f"README.md:{block.line}: the python block ran past {TIMEOUT_S} s", pytrace=False)
+        pytest.fail(f"{block.where}: the python block ran past {TIMEOUT_S} s", pytrace=False)
     if proc.returncode != 0:
         tail = "\n".join(proc.stderr.strip().splitlines()[-15:])
         pytest.fail(
-            f"README.md:{block.line}: the python block exits with status {proc.returncode} "
+            f"{block.where}: the python block exits with status {proc.returncode} "
             f"(run in an empty temporary directory):\n{tail}",
             pytrace=False,
         )
@@ -90,8 +109,9 @@ def test_python_block_runs(block: Block, tmp_path: Path) -> None:
 
 @dataclass(frozen=True)
 class Invocation:
-    line: int  # README line
+    line: int  # line in the page
     words: tuple[str, ...]  # what follows "aquarom"
+    page: str = "README.md"
 
 
 def invocations(block: Block) -> list[Invocation]:
@@ -114,7 +134,7 @@ def invocations(block: Block) -> list[Invocation]:
         for tok in [*tokens, "&&"]:
             if tok in ("&&", "||", ";", "|"):
                 if command and (command[0] == "aquarom" or command[0].endswith("/aquarom")):
-                    out.append(Invocation(block.line + 1 + first, tuple(command[1:])))
+                    out.append(Invocation(block.line + 1 + first, tuple(command[1:]), block.page))
                 command = []
             else:
                 command.append(tok)
@@ -187,29 +207,39 @@ def _check_targets(cmd: Any, args: list[str], problems: list[str], deprecated: l
 def test_readme_has_blocks_to_check() -> None:
     # the two tests below would pass vacuously if the extraction broke
     assert len(PYTHON) >= 3 and len(BASH) >= 3 and len(INVOCATIONS) >= 10
+    # the README's quick starts: one python block per family, each run above
+    readme_py = [b.code for b in README_BLOCKS if b.lang == "python"]
+    for family in ("aquarom.aqua", "aquarom.swimmer", "aquarom.quadruped"):
+        assert any(family in code for code in readme_py), f"the README has no quick start of {family}"
+    # the docs' family guides are checked too
+    assert {b.page for b in PYTHON} >= {"README.md", "docs/guides/aqua.md", "docs/guides/swimmer.md"}
 
 
 def test_bash_commands_exist() -> None:
     problems = [
-        f"README.md:{inv.line}: aquarom {' '.join(inv.words)}\n      {p}"
+        f"{inv.page}:{inv.line}: aquarom {' '.join(inv.words)}\n      {p}"
         for inv in INVOCATIONS
         for p in resolve(inv.words)[2]
     ]
     if problems:
         pytest.fail(
-            f"{len(problems)} problem(s) in the README's aquarom commands:\n  " + "\n  ".join(problems), pytrace=False
+            f"{len(problems)} problem(s) in the aquarom commands of the README and the docs:\n  "
+            + "\n  ".join(problems),
+            pytrace=False,
         )
 
 
 def test_bash_commands_use_no_deprecated_alias() -> None:
     used = [
-        f"README.md:{inv.line}: aquarom {' '.join(inv.words)}  (deprecated: {', '.join(d)})"
+        f"{inv.page}:{inv.line}: aquarom {' '.join(inv.words)}  (deprecated: {', '.join(d)})"
         for inv in INVOCATIONS
         if (d := resolve(inv.words)[3])
     ]
     if used:
         pytest.fail(
-            f"{len(used)} README command(s) go through a deprecated CLI alias:\n  " + "\n  ".join(used), pytrace=False
+            f"{len(used)} command(s) of the README and the docs go through a deprecated CLI alias:\n  "
+            + "\n  ".join(used),
+            pytrace=False,
         )
 
 

@@ -26,6 +26,8 @@ Shared machinery beside them:
 * :mod:`aquarom.sweeps` -- N-D parameter sweeps of any model: executors, resumable stores, heat maps.
 * :mod:`aquarom.optimize` -- Nelder-Mead / CMA-ES on any model's metric; the hardware-in-the-loop trial store.
 
+To cite aquarom and the papers: :func:`citation` (``aquarom cite``).
+
 Importing :mod:`aquarom` imports no model, no plotting and no compiler.
 """
 
@@ -35,6 +37,7 @@ from importlib.metadata import PackageNotFoundError, version
 
 from .errors import AquaromError, DataFormatError, IntegrationError, ParameterError, WorkspaceError
 from .params import Params, param
+from .refs import citation
 from .results import BatchResult, Reason, SimResult
 
 try:
@@ -54,4 +57,5 @@ __all__ = [
     "SimResult",
     "BatchResult",
     "Reason",
+    "citation",
 ]

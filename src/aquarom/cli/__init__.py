@@ -119,6 +119,12 @@ def version_cmd() -> None:
     typer.echo(version("aquarom"))
 
 
+# -- cite, docs (aquarom.cli.docs) ----------------------------------------------------------------
+from .docs import register as _register_docs  # noqa: E402
+
+_register_docs(app)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Console-script entry point. Returns the exit status.
 

@@ -33,6 +33,7 @@ side).
 
 Singularities. Writing r_i = E - B_i and n_i = (-sin q_i, cos q_i), the loop
 closure gives  [r1^T; r2^T] dE = diag(L1 r1.n1, L1 r2.n2) dq.
+
 * serial (type I, workspace boundary): r_i . n_i = 0, crank i and coupler i
   aligned (chain fully stretched or folded), or the foot map dP/dq loses rank;
 * parallel (type II, the foot loses stiffness): r1 x r2 = 0, the couplers

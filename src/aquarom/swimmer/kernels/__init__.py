@@ -37,7 +37,7 @@ A point r of link i moves with :math:`\dot r = \dot c_b + \dot\theta_b\,S(r - c_
 -1 in front of it, 0 otherwise), which gives the Jacobian columns.
 
 Slender-cylinder model (section III-B), derived by Lagrange's equations
-=====================================================================
+=======================================================================
 Each link carries its body inertia (m, I) and a *constant diagonal added-mass
 tensor in its own frame* (per-link :math:`m_{ff}` along the link, :math:`m_{LL}` across
 it, :math:`m_{\theta\theta}` in rotation, see :class:`SwimmerParams` for the per-link /

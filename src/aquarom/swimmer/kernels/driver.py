@@ -382,7 +382,7 @@ def run_batch(
     info_out: np.ndarray,
     y_keep: np.ndarray,
 ) -> None:
-    """Simulations ``lo .. hi-1``: simulation ``i`` runs to ``t_end_all[i]`` with ``n_out_all[i]``
+    """Simulations ``lo`` to ``hi - 1``: simulation ``i`` runs to ``t_end_all[i]`` with ``n_out_all[i]``
     output samples (``sps`` per stroke; ``strokes_all[i]`` strokes, maybe fractional).
 
     ``y_keep`` (``(k, n_out, n_states)``, k = 0 or hi-lo) keeps the trajectories, NaN after a

@@ -230,6 +230,16 @@ def test_docs_build_has_every_public_name(built_docs: Path) -> None:
     assert len(pages) == len(plan)
 
 
+def _text(html_page: str) -> str:
+    """The words of an HTML page: tags removed, entities and Sphinx's smart quotes undone, spaces joined."""
+    import html
+
+    text = html.unescape(re.sub(r"<[^>]+>", " ", html_page))
+    text = text.replace("\u2019", "'").replace("\u2018", "'").replace("\u201c", '"').replace("\u201d", '"')
+    text = text.replace("\u2013", "--").replace("\u2014", "---")
+    return " ".join(text.split())
+
+
 @pytest.mark.slow
 def test_generated_tables_follow_the_code(built_docs: Path) -> None:
     from aquarom.aqua.logs import LOG_SCHEMA
@@ -243,7 +253,9 @@ def test_generated_tables_follow_the_code(built_docs: Path) -> None:
     swimmer = (built_docs / "guides" / "swimmer.html").read_text(encoding="utf-8")
     assert all(m in swimmer for m in METRICS)
     tables = (built_docs / "tables.html").read_text(encoding="utf-8")
-    assert all(r.label in tables and r.hint.split(".")[0][:30] in tables.replace("&#39;", "'") for r in Reason)
+    text = _text(tables)
+    for r in Reason:  # every member, its value and the start of its remedy
+        assert r.label in text and (not r.hint or " ".join(r.hint.split())[:30] in text), r
     import aquarom_tables
 
     for where, _ in aquarom_tables.public_objects(Params):

@@ -127,7 +127,9 @@ def test_citation_paper_file_and_errors(page):
     text, p, sections, errors, _ = page
     summary = p.ids["summary"][0]["text"]
     assert "Characterization and Modeling of Rotational Responses" in summary  # aquarom.refs
-    assert "Sensors 22, 8462" in summary and "no-such-paper.txt" in summary
+    # the quadruped's record: its authors as the text spells them (no venue: the text states none)
+    assert "Pérez Bayas" in summary and "Method to Develop Legs for Underwater Robots" in summary
+    assert "no-such-paper.txt" in summary
     err = p.ids["errors"][0]["text"]
     assert errors[0][0] in err and "RuntimeError: boom" in err
     assert "quick mode" in text

@@ -31,7 +31,6 @@ extensions = [
     "sphinx.ext.napoleon",
     "sphinx.ext.mathjax",
     "sphinx-mathjax-offline",  # MathJax served from _static: the pages request nothing outside the site
-    "sphinx.ext.viewcode",
     "aquarom_api",
     "aquarom_gallery",
     "aquarom_tables",

@@ -210,6 +210,7 @@ def _inventory(html: Path) -> set[str]:
 
 
 @pytest.mark.slow
+@pytest.mark.docs
 def test_docs_build_has_every_public_name(built_docs: Path) -> None:
     import aquarom_api  # docs/_ext (the fixture below puts it on sys.path)
 
@@ -241,6 +242,7 @@ def _text(html_page: str) -> str:
 
 
 @pytest.mark.slow
+@pytest.mark.docs
 def test_generated_tables_follow_the_code(built_docs: Path) -> None:
     from aquarom.aqua.logs import LOG_SCHEMA
     from aquarom.params import Params, PresetRegistry
@@ -266,6 +268,7 @@ def test_generated_tables_follow_the_code(built_docs: Path) -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.docs
 def test_gallery_has_every_example_and_its_figures(built_docs: Path) -> None:
     root = Path(__file__).resolve().parents[1]
     examples = sorted((root / "examples").glob("*.py"))

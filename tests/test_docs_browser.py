@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 from reproduce._cdp import Browser, find_chromium
 
-pytestmark = [pytest.mark.browser, pytest.mark.slow]
+pytestmark = [pytest.mark.browser, pytest.mark.slow, pytest.mark.docs]
 
 WIDTHS = (400, 1400)
 PAGES = {

@@ -357,6 +357,14 @@ def _short(v: Any, n: int = 160) -> str:
     return text if len(text) <= n else text[: n - 1] + "…"
 
 
+def md_text(x: Any) -> str:
+    """Free text (a claim, an explanation) as literal Markdown: no emphasis, links or raw HTML."""
+    text = str(x)
+    for ch in "\\`*_[]<>#$":
+        text = text.replace(ch, "\\" + ch)
+    return text
+
+
 def reproduction_lines() -> list[str]:
     import json
     from collections import Counter
@@ -399,12 +407,12 @@ def reproduction_lines() -> list[str]:
         rows = [
             [
                 f"`{c.get('id', '?')}`",
-                c.get("where", ""),
-                c.get("claim", ""),
-                _short(c.get("paper_value")),
-                _short(c.get("our_value")),
+                md_text(c.get("where", "")),
+                md_text(c.get("claim", "")),
+                md_text(_short(c.get("paper_value"))),
+                md_text(_short(c.get("our_value"))),
                 f"**{status(c)}**",
-                c.get("explanation", ""),
+                md_text(c.get("explanation", "")),
             ]
             for c in cs
         ]

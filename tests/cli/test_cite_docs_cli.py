@@ -83,6 +83,7 @@ def test_records_hold_only_what_the_texts_state() -> None:
             assert p.venue.split()[0] in text
 
 
+@pytest.mark.docs
 def test_docs_print_path_does_not_open_or_hang(built_docs: Path) -> None:
     # the docs are up to date (the fixture built them): nothing to build, the path printed
     env = dict(os.environ, CI="1")

@@ -254,6 +254,10 @@ def test_generated_tables_follow_the_code(built_docs: Path) -> None:
         assert c.name in aqua
     swimmer = (built_docs / "guides" / "swimmer.html").read_text(encoding="utf-8")
     assert all(m in swimmer for m in METRICS)
+    from aquarom.families import models
+
+    conventions = _text((built_docs / "conventions.html").read_text(encoding="utf-8"))
+    assert all(m in conventions for m in models())  # the families table lists every model id
     tables = (built_docs / "tables.html").read_text(encoding="utf-8")
     text = _text(tables)
     for r in Reason:  # every member, its value and the start of its remedy

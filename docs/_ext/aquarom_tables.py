@@ -434,6 +434,45 @@ class ReproductionDirective(_Markdown):
 DIRECTIVES["aquarom-reproduction"] = ReproductionDirective
 
 
+def families_table() -> list[str]:
+    """One row per family of :data:`aquarom.families.FAMILIES`: package, CLI group, target, model ids."""
+    from aquarom import reproduce
+    from aquarom.families import FAMILIES
+
+    rows = []
+    for fam in FAMILIES.values():
+        target = f"`{fam.name}`" if fam.name in reproduce.TARGETS else ""
+        rows.append(
+            [
+                fam.description,
+                fam.paper.short(),
+                f"`{fam.package}`",
+                f"`aquarom {fam.name}`",
+                target,
+                ", ".join(f"`{m}`" for m in fam.models()),
+            ]
+        )
+    return table(["family", "paper", "package", "CLI group", "reproduction target", "model ids"], rows)
+
+
+class FamiliesDirective(_Markdown):
+    def lines(self) -> list[str]:
+        return families_table()
+
+
+class ListDirective(_Markdown):
+    """``{aquarom-list} dotted.path``: a sequence of strings as a bullet list (literal text)."""
+
+    required_arguments = 1
+
+    def lines(self) -> list[str]:
+        return [f"* {md_text(item)}" for item in resolve(self.arguments[0])]
+
+
+DIRECTIVES["aquarom-families"] = FamiliesDirective
+DIRECTIVES["aquarom-list"] = ListDirective
+
+
 # -- docstrings: bars are absolute values, not substitutions -----------------------------------------
 
 _SPANS = __import__("re").compile(r"(:[\w:.-]+:`[^`]*`|``[^`]*``|`[^`]*`_?)")

@@ -1,6 +1,6 @@
 """The built docs in a real browser: headless Chromium over the DevTools protocol (``reproduce/_cdp.py``).
 
-The front page, a family guide, the modelling page (MathJax) and an API page load at 400 px and
+The front page, a family guide, the modelling page (MathJax), an API page and the gallery load at 400 px and
 1400 px with no console error, no failed request, no request leaving the site (MathJax is served
 from ``_static``), and nothing wider than the window. Screenshots of each go to a temporary
 directory and, when ``AQUAROM_ARTEFACTS`` is set, to ``$AQUAROM_ARTEFACTS/docs/`` too (``.ci/run``
@@ -25,6 +25,7 @@ PAGES = {
     "guide-aqua": "guides/aqua.html",
     "modelling": "modelling.html",
     "api-results": "api/aquarom.results.html",
+    "gallery": "gallery/index.html",
 }
 
 
@@ -84,6 +85,11 @@ def test_page_loads_cleanly_and_fits(browser, built_docs, shots, name, width):
         assert inner == width
         assert scroll <= inner, f"{PAGES[name]} overflows horizontally at {width} px: {scroll} > {inner}"
         assert page.eval("document.querySelector('h1') !== null")
+        # every image loaded (the gallery's figures are files next to the page)
+        broken = page.eval("[...document.images].filter(i => !(i.complete && i.naturalWidth > 0)).map(i => i.src)")
+        assert broken == []
+        if name == "gallery":
+            assert page.eval("document.images.length") >= 5
         shots(page, f"docs-{name}-{width}px")
     finally:
         page.close()

@@ -132,3 +132,16 @@ def test_can_open_browser_is_false_without_a_terminal_or_in_ci(monkeypatch: pyte
     monkeypatch.delenv("AQUAROM_NO_BROWSER", raising=False)
     monkeypatch.setattr(sys.stdout, "isatty", lambda: False, raising=False)
     assert not d.can_open_browser()
+
+
+def test_docs_without_sources_is_one_error_line(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # an installed wheel has no docs/: a clear error, not a traceback (through main, as the CLI runs it)
+    from aquarom.cli import docs as d
+    from aquarom.cli import main
+
+    monkeypatch.setattr(d, "docs_dir", lambda: None)
+    assert main(["docs", "--print-path"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.startswith("error: ") and "no docs sources" in err and "Traceback" not in err

@@ -140,6 +140,15 @@ def current_failures() -> set[str]:
     return failures
 
 
+HEADER = """\
+# Public objects and numeric parameters documented without a docstring or a unit, when the rule came in
+# (tests/test_docs.py). Do not add lines: document the object (a unit per numeric parameter, e.g.
+# "duration: run length [s]") and delete its line; the test fails while a listed entry passes.
+# After a rename or a move, `python tests/test_docs.py --rewrite` (from the root, PYTHONPATH=src) rewrites
+# the list from the code: check in its diff that it only renames entries.
+"""
+
+
 def _debt() -> set[str]:
     return {line.strip() for line in DEBT.read_text(encoding="utf-8").splitlines() if line.strip() and line[0] != "#"}
 
@@ -293,3 +302,13 @@ def _ext_on_path() -> Any:
     sys.path.insert(0, ext)
     yield
     sys.path.remove(ext)
+
+
+if __name__ == "__main__":  # python tests/test_docs.py --rewrite
+    import sys
+
+    if sys.argv[1:] != ["--rewrite"]:
+        sys.exit("usage: python tests/test_docs.py --rewrite   (rewrites tests/docs_debt.txt from the code)")
+    entries = sorted(current_failures())
+    DEBT.write_text(HEADER + "\n".join(entries) + "\n", encoding="utf-8")
+    print(f"{DEBT}: {len(entries)} entries")

@@ -8,7 +8,7 @@ does not strictly increase are reported as :class:`~aquarom.errors.DataFormatErr
 naming the file, the column and the first offending row.
 
 Each family defines its own schema (``aquarom.aqua.LOG_SCHEMA`` for IMU logs,
-for example) and :meth:`TableSchema.markdown` renders it for the README.
+for example) and :meth:`TableSchema.markdown` renders it as Markdown (the docs build their tables from the schema itself).
 """
 
 from __future__ import annotations
@@ -159,7 +159,7 @@ class TableSchema:
         return out
 
     def markdown(self) -> str:
-        """The schema as a Markdown table (for the README and ``--help``)."""
+        """The schema as a Markdown table (for ``--help`` and plain-text docs)."""
         lines = [
             "| column | unit | required | description |",
             "| --- | --- | --- | --- |",

@@ -420,7 +420,7 @@ def synth_cmd(
 def fit_cmd(
     logs: Annotated[
         list[Path],
-        typer.Argument(help="Estimation logs (CSV or Parquet; see the README for the schema).", show_default=False),
+        typer.Argument(help="Estimation logs (CSV or Parquet; schema: docs/guides/aqua.md).", show_default=False),
     ],
     axis: AxisOption = "pitch",
     validate: Annotated[list[Path] | None, typer.Option("--validate", help="Validation log (repeatable).")] = None,

@@ -1,7 +1,7 @@
 """IMU logs of single-axis experiments: the schema, loading, writing.
 
 A log is a CSV (``#`` comment lines allowed) or Parquet table with one row per IMU
-sample; see :data:`LOG_SCHEMA` (rendered in the README). Loading validates the file
+sample; see :data:`LOG_SCHEMA` (rendered in the AQUA guide of the docs). Loading validates the file
 before anything is computed: missing columns, NaN, non-numeric cells, commands
 outside [-100, 100] % and a time column that does not strictly increase are
 reported naming the file, the column, the row and the value.

@@ -64,8 +64,8 @@ CLAIMS = ClaimRegistry(
 reproduce = CLAIMS
 
 # -- provenance: what each preset was calibrated to, and our assumptions ----------------------------
-_CAL_SRC = "aquarom.aqua.calibrate.TARGETS (python -m aquarom.aqua.calibrate); README.md, AQUA flipper robot: Presets"
-_README = "README.md, AQUA flipper robot"
+_CAL_SRC = "aquarom.aqua.calibrate.TARGETS (python -m aquarom.aqua.calibrate); docs/guides/aqua.md: Presets"
+_README = "docs/guides/aqua.md"
 
 
 def _cal(parameter: str, to: str, figure: str) -> Calibrated:

@@ -178,7 +178,7 @@ def conventions_notes(ctx: Context) -> None:
 
 
 # -- provenance: our readings where the paper is silent ----------------------------------------
-_README = "README.md, Seabed quadruped legs"
+_README = "docs/guides/quadruped.md"
 LEG = Assumption(
     "foot P on coupler 1 produced beyond E by L3 = 300 mm (our reading of 'one link L3'), knees in, L0 = L_B/2",
     _README + ": Mechanism",

@@ -35,7 +35,7 @@ _TABLE: tuple[tuple[str, str, str], ...] = (
 
 #: metric name -> unit, in the order of the kernels' metric columns
 METRIC_UNITS: dict[str, str] = {name: unit for name, unit, _ in _TABLE}
-#: metric name -> what it means (README, CLI help)
+#: metric name -> what it means (the docs' metrics table, CLI help)
 METRIC_DOCS: dict[str, str] = {name: doc for name, _, doc in _TABLE}
 #: the metric names, in column order
 METRICS: tuple[str, ...] = tuple(METRIC_UNITS)

@@ -4,7 +4,7 @@ One frozen, self-validating :class:`SwimmerParams` holds everything both fluid
 models need, in SI units. :data:`TRIDENT` is Table I; :data:`ROBOTS` holds it and
 its per-link reading under names for the CLI.
 
-Choices where the paper is silent (documented again in the README):
+Choices where the paper is silent (summarised again in the swimmer guide of the docs):
 
 * **Coefficient basis.** Table I's drag coefficients are labelled "Total" and,
   like the linear added masses, were measured by towing the *whole* robot. With

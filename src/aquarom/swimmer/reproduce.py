@@ -50,7 +50,7 @@ STROKES = 10
 P = TRIDENT
 PL = TRIDENT.replace(coefficient_basis="per_link")
 
-_README = "README.md, Trident N-link swimmer"
+_README = "docs/guides/swimmer.md"
 #: our assumptions where the paper is silent or ambiguous (the provenance of the claims)
 COEFFICIENTS = Assumption(
     "Table I's C_dL, C_df, m_LL, m_ff are whole-robot totals, 1/N per link (coefficient_basis='total')",

@@ -6,7 +6,7 @@
 * :class:`StepOptions` -- step size, contact integration, logging, constraint solver, failure checks
   (the ``solver=`` of :func:`~aquarom.quadruped.multibody.simulate`; ``SimOptions`` is its old name).
 
-Frames (see the README): world ``x`` forward (walking direction), ``y`` left,
+Frames (see docs/guides/multibody.md): world ``x`` forward (walking direction), ``y`` left,
 ``z`` up; the soil surface is the plane ``z = 0``. The trunk frame is the
 trunk box's centre with the same axes at rest. Each leg's plane is parallel to
 the trunk's x-z plane at ``y = +-hip_y``; its leg-plane origin O (middle of the

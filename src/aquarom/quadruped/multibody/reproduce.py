@@ -153,11 +153,11 @@ def _peak(res: QuadrupedResult, joint: str, kind: str) -> float:
 #: the multibody model's assumptions (:data:`~aquarom.quadruped.multibody.params.ASSUMPTIONS`)
 ROBOT = Assumption(
     "trunk box, mass split, buoyancy, leg placement and link sections where the paper is silent",
-    "README.md, Quadruped multibody (assumptions); aquarom.quadruped.multibody.params.ASSUMPTIONS",
+    "docs/guides/multibody.md (assumptions); aquarom.quadruped.multibody.params.ASSUMPTIONS",
 )
 STRIDE = Assumption(
     "stride amplitude A_x = v pi / (2 omega) with the stance over the lower half of the ellipse, 20 mm lift",
-    "README.md, Quadruped multibody: Gait",
+    "docs/guides/multibody.md: Gait",
 )
 _INPUTS = ("Table 3 gait", "Table 2 firm mud", "section 2.1 leg geometry", "section 3.1 W_leg")
 

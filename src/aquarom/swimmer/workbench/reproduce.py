@@ -210,7 +210,7 @@ def _q_edges(ds: Any) -> list[float]:
 REGIONS = Assumption(
     "a 'region' of Fig. 5 is one of five equal-count speed bands (quintiles) of the signed speed along the "
     "hardware optimum's direction of travel",
-    "module docstring of aquarom.swimmer.workbench.reproduce; README.md, Gait design workbench",
+    "module docstring of aquarom.swimmer.workbench.reproduce; docs/guides/workbench.md",
     ("bands of the speed magnitude", "three equal-count bands (tertiles)"),
 )
 HW_OPTIMUM = "sec. IV-B hardware optimum (theta_O 9 deg, theta_max 39 deg, period 1.38 s, duty 22 %)"

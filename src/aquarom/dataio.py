@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import stat
 import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -28,7 +29,7 @@ from .errors import DataFormatError
 if TYPE_CHECKING:  # pragma: no cover - annotations only; pandas is imported when a table is read
     import pandas as pd
 
-__all__ = ["Column", "TableSchema", "read_table", "atomic_path"]
+__all__ = ["Column", "TableSchema", "read_table", "atomic_path", "file_mode"]
 
 
 @dataclass(frozen=True)
@@ -214,8 +215,13 @@ def atomic_path(path: str | Path, *, fsync: bool = True) -> Iterator[Path]:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f".tmp{path.suffix}", dir=path.parent)
-    os.close(fd)
     tmp = Path(name)
+    try:
+        # mkstemp makes the file 0600; give it the mode a plain open() would (0666 & ~umask),
+        # or the mode of the file it replaces
+        os.fchmod(fd, file_mode(path))
+    finally:
+        os.close(fd)
     try:
         yield tmp
         if fsync:
@@ -227,6 +233,32 @@ def atomic_path(path: str | Path, *, fsync: bool = True) -> Iterator[Path]:
         raise
     if fsync:
         _fsync_dir(path.parent)
+
+
+def file_mode(path: str | Path) -> int:
+    """The permission bits a file written at ``path`` should get.
+
+    The mode of the file already there (overwriting keeps it), else what
+    ``open(path, "w")`` would create: ``0o666`` less the process umask.
+    """
+    try:
+        return stat.S_IMODE(os.stat(path).st_mode)
+    except OSError:
+        return 0o666 & ~_umask()
+
+
+def _umask() -> int:
+    """The process umask, read without changing it where the platform allows."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    old = os.umask(0o022)  # pragma: no cover - no /proc: set and restore
+    os.umask(old)  # pragma: no cover
+    return old  # pragma: no cover
 
 
 def _fsync_dir(path: Path) -> None:

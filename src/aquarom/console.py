@@ -15,8 +15,12 @@ Conventions (all commands follow them):
 from __future__ import annotations
 
 import contextlib
+import os
+import shutil
 import sys
-from collections.abc import Iterator, Sequence
+import tempfile
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
 from typing import Annotated, Any
 
 import typer
@@ -24,9 +28,25 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
+from .errors import ParameterError
 from .jsonutil import dumps
 
-__all__ = ["JsonFlag", "PlotOption", "SetOption", "emit_json", "print_table", "progress", "err", "out"]
+__all__ = [
+    "JsonFlag",
+    "PlotOption",
+    "SetOption",
+    "PLOT_SUFFIXES",
+    "TABLE_SUFFIXES",
+    "VIDEO_SUFFIXES",
+    "check_output",
+    "output_option",
+    "video_suffixes",
+    "emit_json",
+    "print_table",
+    "progress",
+    "err",
+    "out",
+]
 
 #: stderr console (progress, messages, errors)
 err = Console(stderr=True)
@@ -34,8 +54,145 @@ err = Console(stderr=True)
 out = Console()
 
 JsonFlag = Annotated[bool, typer.Option("--json", help="Print machine-readable JSON to stdout (stable keys).")]
+
+# -- output paths: one policy for every command ------------------------------------------------
+
+#: figure formats every ``--plot`` writes (matplotlib, no extra dependency)
+PLOT_SUFFIXES = (".png", ".pdf", ".svg")
+#: tables (pandas): CSV always, Parquet with pyarrow
+TABLE_SUFFIXES = (".csv", ".parquet", ".pq")
+#: animations: GIF (Pillow) always; these need ffmpeg on PATH
+VIDEO_SUFFIXES = (".mp4", ".webm", ".mkv", ".mov", ".avi")
+
+
+def video_suffixes() -> tuple[str, ...]:
+    """The animation formats that can be written here: ``.gif``, plus the ffmpeg ones if ffmpeg is installed."""
+    return (".gif", *VIDEO_SUFFIXES) if shutil.which("ffmpeg") else (".gif",)
+
+
+def _show(path: Path | str) -> str:
+    return f"'{path}'"
+
+
+def _probe_writable(directory: Path) -> str | None:
+    """None if a file can be created in ``directory``, else why not (a real probe: os.access says yes to root)."""
+    if not os.access(directory, os.W_OK | os.X_OK):
+        return "permission denied"
+    try:
+        fd, name = tempfile.mkstemp(prefix=".aquarom-write-probe.", dir=directory)
+    except OSError as exc:
+        return f"a file cannot be created there: {(exc.strerror or type(exc).__name__).lower()}"
+    os.close(fd)
+    with contextlib.suppress(OSError):
+        os.unlink(name)
+    return None
+
+
+def check_output(
+    value: str | Path,
+    *,
+    option: str,
+    suffixes: Sequence[str] | Callable[[], Sequence[str]] | None = None,
+    kind: str = "file",
+    directory_suffixes: Sequence[str] = (),
+) -> Path:
+    """Check an output path before any computation; return it as a :class:`~pathlib.Path`.
+
+    The policy every command follows (``option`` is the flag named in the error):
+
+    * ``kind="file"``: the parent directory must exist (it is never created), be a directory and be
+      writable (a real probe, so paths under ``/proc`` or on a read-only mount fail even for root);
+      an existing directory at the path is refused, except for ``directory_suffixes`` (e.g. ``.zarr``,
+      a store that is a directory); an existing file must be writable.
+    * ``kind="dir"``: an output directory; it may exist (then it must be a writable directory) or be
+      created as the leaf of an existing, writable parent directory.
+    * ``suffixes``: the extensions the command can write (case-insensitive), or a function giving
+      them (e.g. :func:`video_suffixes`, which depends on ffmpeg being installed); None for any name.
+
+    Raises :class:`~aquarom.errors.ParameterError` naming the option, its value and what is valid.
+    """
+    text = str(value)
+    if not text.strip():
+        raise ParameterError(f"{option} is empty: give a file name")
+    p = Path(text).expanduser()
+    if suffixes is not None:
+        valid = tuple(s.lower() for s in (suffixes() if callable(suffixes) else suffixes))
+        if p.suffix.lower() not in valid:
+            got = f"extension {p.suffix!r}" if p.suffix else "no extension"
+            extra = ""
+            if set(VIDEO_SUFFIXES) & {p.suffix.lower()} and not shutil.which("ffmpeg"):
+                extra = f" ({p.suffix} needs ffmpeg, which is not installed)"
+            raise ParameterError(f"{option} {_show(p)} has {got}{extra}; valid: {', '.join(valid)}")
+    parent = p.parent
+    if kind == "dir":
+        if p.exists():
+            if not p.is_dir():
+                raise ParameterError(f"{option} {_show(p)} is an existing file; valid: a directory")
+            why = _probe_writable(p)
+            if why:
+                raise ParameterError(f"{option} {_show(p)}: cannot write in this directory ({why})")
+            return p
+    elif p.is_dir() and p.suffix.lower() not in {s.lower() for s in directory_suffixes}:
+        raise ParameterError(f"{option} {_show(p)} is an existing directory; valid: a file name")
+    if not parent.exists():
+        # never create parent directories: a typo must not leave a tree behind
+        raise ParameterError(
+            f"{option} {_show(p)}: the directory {_show(parent)} does not exist; valid: a path in an existing directory"
+        )
+    if not parent.is_dir():
+        raise ParameterError(f"{option} {_show(p)}: {_show(parent)} is not a directory")
+    why = _probe_writable(parent)
+    if why:
+        raise ParameterError(f"{option} {_show(p)}: cannot write in the directory {_show(parent)} ({why})")
+    if p.is_file() and not os.access(p, os.W_OK):
+        raise ParameterError(f"{option} {_show(p)}: the existing file is not writable")
+    return p
+
+
+def _option_name(param: Any) -> str:
+    opts = [o for o in getattr(param, "opts", ()) if o.startswith("--")] or list(getattr(param, "opts", ()))
+    return max(opts, key=len) if opts else str(getattr(param, "name", "?")).upper()
+
+
+def output_option(
+    *decls: str,
+    help: str,
+    suffixes: Sequence[str] | Callable[[], Sequence[str]] | None = None,
+    kind: str = "file",
+    directory_suffixes: Sequence[str] = (),
+    template: dict[str, str] | None = None,
+    metavar: str | None = None,
+    **kw: Any,
+) -> Any:
+    """A ``typer.Option`` for an output path, checked by :func:`check_output` while the command line is parsed.
+
+    So a bad output path fails before any computation, with one ``error:`` line. ``template``: the value
+    is a ``str.format`` pattern (e.g. ``{"seed": "0"}`` for ``log-{seed}.csv``), checked as formatted.
+    """
+
+    def callback(ctx: Any, param: Any, value: Any) -> Any:
+        if value is None or getattr(ctx, "resilient_parsing", False):
+            return value
+        name = _option_name(param)
+        for v in value if isinstance(value, (list, tuple)) else [value]:
+            text = str(v)
+            if template:
+                try:
+                    text = text.format(**template)
+                except (KeyError, IndexError, ValueError):
+                    raise ParameterError(
+                        f"{name} {_show(v)}: braces may only hold {', '.join('{' + k + '}' for k in template)}"
+                    ) from None
+            check_output(text, option=name, suffixes=suffixes, kind=kind, directory_suffixes=directory_suffixes)
+        return value
+
+    return typer.Option(
+        *decls, help=help, callback=callback, metavar=metavar or ("DIR" if kind == "dir" else "FILE"), **kw
+    )
+
+
 PlotOption = Annotated[
-    str | None, typer.Option("--plot", help="Write a figure to this file (.png, .pdf, .svg).", metavar="FILE")
+    str | None, output_option("--plot", help="Write a figure to this file (.png, .pdf, .svg).", suffixes=PLOT_SUFFIXES)
 ]
 SetOption = Annotated[
     list[str] | None,
@@ -54,19 +211,30 @@ def emit_json(obj: Any) -> None:
     sys.stdout.flush()
 
 
-def print_table(title: str, columns: Sequence[str], rows: Sequence[Sequence[Any]]) -> None:
+def print_table(
+    title: str, columns: Sequence[str], rows: Sequence[Sequence[Any]], *, keep: Sequence[int] = (0,)
+) -> None:
     """A Rich table on stdout; floats shown with 4 significant digits.
 
-    Cell text is shown literally (square brackets such as units ``[deg]`` are not markup).
+    Cell text is shown literally (square brackets such as units ``[deg]`` are not markup). Nothing
+    is ever cut with an ellipsis: on a narrow terminal long cells fold onto the next line, and the
+    ``keep`` columns (default the first, which holds the names a user types: presets, gaits,
+    parameters) are never folded or cut at all.
     """
     from rich.markup import escape
 
+    cells = [[f"{v:.4g}" if isinstance(v, float) else str(v) for v in row] for row in rows]
     table = Table(title=escape(title))
-    for c in columns:
-        table.add_column(escape(str(c)))
-    for row in rows:
-        table.add_row(*[escape(f"{v:.4g}" if isinstance(v, float) else str(v)) for v in row])
-    out.print(table)
+    for i, c in enumerate(columns):
+        col = [r[i] for r in cells if i < len(r)]
+        if i in keep:  # a name: whole, on one line
+            table.add_column(escape(str(c)), no_wrap=True, overflow="ignore", min_width=max(map(len, col), default=1))
+        else:  # wrap at spaces, but never split a word (a number, a unit)
+            words = [w for v in col for w in v.split()]
+            table.add_column(escape(str(c)), overflow="fold", min_width=max(map(len, words), default=1))
+    for row in cells:
+        table.add_row(*[escape(v) for v in row])
+    out.print(table, crop=False)
 
 
 @contextlib.contextmanager

@@ -14,7 +14,7 @@ from typing import Annotated, Any
 import typer
 from rich.markup import escape
 
-from ..console import JsonFlag, PlotOption, SetOption, emit_json, err, print_table
+from ..console import TABLE_SUFFIXES, JsonFlag, PlotOption, SetOption, emit_json, err, output_option, print_table
 from ..dataio import atomic_path
 from ..errors import ParameterError
 from ..integrate import FixedStep
@@ -80,6 +80,8 @@ def _floats(text: str, what: str) -> list[float]:
         vals = [float(x) for x in text.replace(" ", "").split(",") if x]
     except ValueError:
         raise ParameterError(f"{what} = {text!r} must be comma-separated numbers") from None
+    if not all(math.isfinite(v) for v in vals):
+        raise ParameterError(f"{what} = {text!r} must be finite numbers (nan and inf are refused)")
     if not vals:
         raise ParameterError(f"{what} is empty")
     return vals
@@ -176,7 +178,10 @@ def simulate_cmd(
     log: Annotated[
         Path | None, typer.Option("--log", help="Replay the command column of this log instead of a step.")
     ] = None,
-    out: Annotated[Path | None, typer.Option("--out", help="Write the trajectory (.csv or .parquet, degrees).")] = None,
+    out: Annotated[
+        Path | None,
+        output_option("--out", help="Write the trajectory (.csv or .parquet, degrees).", suffixes=TABLE_SUFFIXES),
+    ] = None,
     solver: Annotated[str, typer.Option("--solver", help="Body integrator over each period: rk4 or euler.")] = "rk4",
     substeps: Annotated[int, typer.Option("--substeps", help="Integrator steps per controller period.")] = 1,
     backend: Annotated[
@@ -333,7 +338,13 @@ def characterize_cmd(
 @app.command("synth")
 def synth_cmd(
     out: Annotated[
-        str, typer.Option("--out", help="Output log (.csv or .parquet); with several seeds include '{seed}'.")
+        str,
+        output_option(
+            "--out",
+            help="Output log (.csv or .parquet); with several seeds include '{seed}'.",
+            suffixes=TABLE_SUFFIXES,
+            template={"seed": "0"},
+        ),
     ],
     axis: AxisOption = "pitch",
     preset_name: PresetOption = None,
@@ -443,7 +454,9 @@ def fit_cmd(
     ] = True,
     starts: Annotated[int, typer.Option("--starts", help="Number of starts (extra ones perturbed at random).")] = 1,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the extra starts.")] = 0,
-    out: Annotated[Path | None, typer.Option("--out", help="Write the full fit result (JSON) here.")] = None,
+    out: Annotated[
+        Path | None, output_option("--out", help="Write the full fit result (JSON) here.", suffixes=(".json",))
+    ] = None,
     sets: SetOption = None,
     json_out: JsonFlag = False,
     plot: PlotOption = None,
@@ -469,6 +482,8 @@ def fit_cmd(
             bounds[key.strip()] = (float(lo), float(hi))
         except ValueError:
             raise ParameterError(f"--bound {b!r}: LOW and HIGH must be numbers") from None
+        if not all(math.isfinite(v) for v in bounds[key.strip()]):
+            raise ParameterError(f"--bound {b!r}: LOW and HIGH must be finite numbers")
     est = load_logs(logs)
     val = load_logs(validate) if validate else []
     kw: dict[str, Any] = dict(

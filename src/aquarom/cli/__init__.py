@@ -7,17 +7,19 @@ line on stderr and a non-zero exit status.
 
 from __future__ import annotations
 
+import math
 import sys
+import warnings
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any, get_args, get_origin
 
 import typer
 from rich.markup import escape
 
-from ..errors import AquaromError
-from ._common import JsonFlag, emit_json, err, print_table, progress
+from ..errors import AquaromError, AquaromWarning
+from ._common import JsonFlag, emit_json, err, output_option, print_table, progress
 
-__all__ = ["app", "main"]
+__all__ = ["app", "command", "main", "NONFINITE_OK"]
 
 app = typer.Typer(
     name="aquarom",
@@ -67,9 +69,14 @@ def reproduce_cmd(
             show_default=False,
         ),
     ] = None,
-    out: Annotated[Path, typer.Option("--out", help="Output directory for results.json and report.html.")] = Path(
-        "results"
-    ),
+    out: Annotated[
+        Path,
+        output_option(
+            "--out",
+            help="Output directory for results.json and report.html (created; its parent must exist).",
+            kind="dir",
+        ),
+    ] = Path("results"),
     quick: Annotated[bool, typer.Option("--quick", help="Fewer samples, shorter fits (for CI).")] = False,
     json_out: JsonFlag = False,
 ) -> None:
@@ -119,24 +126,181 @@ def version_cmd() -> None:
     typer.echo(version("aquarom"))
 
 
+# -- the hardened command tree ------------------------------------------------------------------
+
+#: numeric options that document that they accept nan or inf: {(command path, option)}; none so far
+NONFINITE_OK: frozenset[tuple[str, str]] = frozenset()
+
+_NUMERIC = (float, int)
+
+
+def _numeric_kind(param: Any) -> type | None:
+    """float or int when the parameter takes numbers (also list[float], tuples of numbers), else None."""
+    desc = getattr(param, "type_descriptor", None)
+    ann = getattr(desc, "annotation", None)
+    if ann is bool:
+        return None
+    if ann in _NUMERIC:
+        return ann
+    if get_origin(ann) in (list, tuple):
+        args = [a for a in get_args(ann) if a is not Ellipsis]
+        if args and all(a in _NUMERIC for a in args):
+            return float if float in args else int
+    return None
+
+
+def _flag(param: Any) -> str:
+    opts = [o for o in getattr(param, "opts", ()) if o.startswith("--")]
+    if opts:
+        return max(opts, key=len)
+    return str(getattr(param, "name", "?")).upper()
+
+
+def _harden_param(path: str, param: Any) -> None:
+    """Numbers: one message for a non-number and refusal of nan/inf (unless listed in NONFINITE_OK)."""
+    kind = _numeric_kind(param)
+    if kind is None:
+        return
+    from typer._click.exceptions import BadParameter
+
+    allow = (path, _flag(param)) in NONFINITE_OK
+    orig = param.process_value
+    what = "an integer" if kind is int else "a number"
+
+    def process_value(ctx: Any, value: Any) -> Any:
+        try:
+            result = orig(ctx, value)
+        except BadParameter as exc:
+            if getattr(exc, "param", None) is param and value is not None:
+                shown = (
+                    value
+                    if isinstance(value, str)
+                    else " ".join(map(str, value))
+                    if isinstance(value, (list, tuple))
+                    else value
+                )
+                raise BadParameter(f"{shown!r} is not {what}", ctx=ctx, param=param) from None
+            raise
+        if not allow and result is not None:
+            for v in result if isinstance(result, (list, tuple)) else [result]:
+                if isinstance(v, float) and not math.isfinite(v):
+                    raise BadParameter(f"{v!r} is not a finite number (nan and inf are refused)", ctx=ctx, param=param)
+        return result
+
+    param.process_value = process_value
+
+
+def _harden(cmd: Any, path: str = "aquarom") -> Any:
+    """Walk the click tree: escape Rich markup in help texts (units in brackets survive), harden numbers."""
+    for attr in ("help", "short_help", "epilog"):
+        text = getattr(cmd, attr, None)
+        if isinstance(text, str):
+            setattr(cmd, attr, escape(text))
+    for param in getattr(cmd, "params", ()):
+        if isinstance(getattr(param, "help", None), str):
+            param.help = escape(param.help)
+        _harden_param(path, param)
+    for name, sub in (getattr(cmd, "commands", None) or {}).items():
+        _harden(sub, f"{path} {name}")
+    return cmd
+
+
+_COMMAND: Any = None
+
+
+def command() -> Any:
+    """The click command tree of :data:`app`, as :func:`main` runs it (help escaped, numbers checked)."""
+    global _COMMAND
+    if _COMMAND is None:
+        _COMMAND = _harden(typer.main.get_command(app))
+    return _COMMAND
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def _tidy(text: str) -> str:
+    """One line, lower-case start, no final full stop (a hint follows)."""
+    msg = _one_line(text).rstrip(".")
+    return msg[:1].lower() + msg[1:]
+
+
+def usage_message(exc: Any) -> str:
+    """A click usage error as one line (without the ``error:`` prefix)."""
+    from typer._click.exceptions import BadParameter, MissingParameter, NoSuchOption
+
+    param = getattr(exc, "param", None)
+    ctx = getattr(exc, "ctx", None)
+    where = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
+    if isinstance(exc, MissingParameter) and param is not None:
+        what = (
+            "option"
+            if getattr(param, "param_type_name", "") == "option" or _flag(param).startswith("-")
+            else "argument"
+        )
+        return f"missing {what} {_flag(param)}{where}"
+    if isinstance(exc, BadParameter):
+        hint = _flag(param) if param is not None else (exc.param_hint if isinstance(exc.param_hint, str) else None)
+        return (f"{hint}: {_one_line(exc.message).rstrip('.')}" if hint else _tidy(exc.format_message())) + where
+    if isinstance(exc, NoSuchOption):
+        return _tidy(exc.format_message()).replace("(Possible options", "(possible options") + where
+    return _tidy(exc.format_message()) + where
+
+
+def _show_warning(message: Any, category: Any, filename: Any, lineno: Any, file: Any = None, line: Any = None) -> None:
+    """``warnings.showwarning`` for the CLI: an aquarom warning is one line ``warning: ...`` on stderr."""
+    if isinstance(category, type) and issubclass(category, AquaromWarning):
+        err.print(f"[yellow]warning:[/] {escape(_one_line(str(message)))}", highlight=False, soft_wrap=True)
+    else:
+        _ORIG_SHOWWARNING(message, category, filename, lineno, file, line)
+
+
+_ORIG_SHOWWARNING = warnings.showwarning
+
+
 def main(argv: list[str] | None = None) -> int:
     """Console-script entry point. Returns the exit status.
 
-    Usage errors are reported by Typer (exit 2); an :class:`AquaromError` becomes
-    one line ``error: ...`` on stderr and exit status 2, never a traceback.
+    Every user error is one line ``error: ...`` on stderr and exit status 2, never a traceback or a
+    box: an :class:`AquaromError` raised by a command or by an option's check, and click's usage
+    errors (a non-number, a missing argument, an unknown option). ``--help`` exits 0; so does a
+    group run without a sub-command (it prints its help). An :class:`~aquarom.errors.AquaromWarning`
+    is one line ``warning: ...``.
     """
-    try:
-        app(args=argv, prog_name="aquarom", standalone_mode=True)
-    except SystemExit as exc:
-        code = exc.code
-        return code if isinstance(code, int) else (0 if code is None else 1)
-    except KeyboardInterrupt:
-        err.print("interrupted")
-        return 130
-    except AquaromError as exc:
-        err.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False, soft_wrap=True)
-        return 2
-    return 0
+    from typer._click.exceptions import ClickException, NoArgsIsHelpError, UsageError
+    from typer.exceptions import Abort
+
+    global _ORIG_SHOWWARNING
+    cmd = command()
+    with warnings.catch_warnings():
+        _ORIG_SHOWWARNING = warnings.showwarning
+        warnings.showwarning = _show_warning
+        try:
+            rv = cmd.main(args=argv, prog_name="aquarom", standalone_mode=False)
+        except NoArgsIsHelpError as exc:
+            if exc.ctx is not None:
+                typer.echo(exc.ctx.get_help())
+            return 0
+        except UsageError as exc:
+            err.print(f"[bold red]error:[/] {escape(usage_message(exc))}", highlight=False, soft_wrap=True)
+            return 2
+        except ClickException as exc:
+            err.print(f"[bold red]error:[/] {escape(_one_line(exc.format_message()))}", highlight=False, soft_wrap=True)
+            return 1
+        except Abort:
+            err.print("aborted")
+            return 1
+        except SystemExit as exc:
+            code = exc.code
+            return code if isinstance(code, int) else (0 if code is None else 1)
+        except KeyboardInterrupt:
+            err.print("interrupted")
+            return 130
+        except AquaromError as exc:
+            err.print(f"[bold red]error:[/] {escape(_one_line(str(exc)))}", highlight=False, soft_wrap=True)
+            return 2
+    return rv if isinstance(rv, int) and not isinstance(rv, bool) else 0
 
 
 if __name__ == "__main__":  # pragma: no cover

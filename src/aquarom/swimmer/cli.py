@@ -11,7 +11,7 @@ from typing import Annotated, Any
 
 import typer
 
-from ..console import JsonFlag, PlotOption, SetOption, emit_json, err, print_table
+from ..console import JsonFlag, PlotOption, SetOption, emit_json, err, output_option, print_table, video_suffixes
 from ..contract import check_backend
 from ..errors import ParameterError
 from ..integrate.options import Dopri5, ScipyIVP
@@ -104,7 +104,13 @@ def simulate_cmd(
     json_out: JsonFlag = False,
     plot: PlotOption = None,
     animate: Annotated[
-        str | None, typer.Option("--animate", help="Write an animation of the links (.gif).", metavar="FILE.gif")
+        str | None,
+        output_option(
+            "--animate",
+            help="Write an animation of the links (.gif; .mp4, .webm, ... with ffmpeg installed).",
+            suffixes=video_suffixes,
+            metavar="FILE.gif",
+        ),
     ] = None,
 ) -> None:
     """Simulate the swimmer from rest under one gait; print the metrics."""

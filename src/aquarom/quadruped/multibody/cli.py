@@ -8,7 +8,17 @@ from typing import Annotated, Any
 
 import typer
 
-from ...console import JsonFlag, SetOption, emit_json, err, print_table, progress
+from ...console import (
+    PLOT_SUFFIXES,
+    JsonFlag,
+    SetOption,
+    emit_json,
+    err,
+    output_option,
+    print_table,
+    progress,
+    video_suffixes,
+)
 from ...errors import ParameterError
 from ...plotting import save_figure
 from ...results import Reason
@@ -21,6 +31,11 @@ from .setpoints import QuadrupedGait, stride_amplitude_for_speed
 from .sim import simulate
 
 __all__ = ["simulate_cmd"]
+
+
+def _video_suffixes() -> tuple[str, ...]:
+    """What write_video can write here: .gif, and .mp4 when ffmpeg is installed (as check_video_path says)."""
+    return tuple(s for s in video_suffixes() if s in (".gif", ".mp4"))
 
 
 def simulate_cmd(
@@ -51,24 +66,29 @@ def simulate_cmd(
     kp: Annotated[float | None, typer.Option("--kp", help="Servo proportional gain [N m/rad].")] = None,
     kd: Annotated[float | None, typer.Option("--kd", help="Servo derivative gain [N m s/rad].")] = None,
     video: Annotated[
-        Path | None, typer.Option("--video", help="Write the gait as a .gif (or .mp4 with ffmpeg).", metavar="FILE")
+        Path | None,
+        output_option("--video", help="Write the gait as a .gif (or .mp4 with ffmpeg).", suffixes=_video_suffixes),
     ] = None,
     envelope: Annotated[
         Path | None,
-        typer.Option(
+        output_option(
             "--envelope",
             help="Write the torque-speed requirements JSON (for `aquarom quadruped actuator size`).",
-            metavar="FILE",
+            suffixes=(".json",),
         ),
     ] = None,
     plot: Annotated[
-        Path | None, typer.Option("--plot", help="Write the torque-speed envelope figure.", metavar="FILE")
+        Path | None,
+        output_option(
+            "--plot", help="Write the torque-speed envelope figure (.png, .pdf, .svg).", suffixes=PLOT_SUFFIXES
+        ),
     ] = None,
     out: Annotated[
-        Path | None, typer.Option("--out", help="Write the time series (.csv or .parquet).", metavar="FILE")
+        Path | None,
+        output_option("--out", help="Write the time series (.csv or .parquet).", suffixes=(".csv", ".parquet")),
     ] = None,
     save_xml: Annotated[
-        Path | None, typer.Option("--save-xml", help="Write the generated MJCF model.", metavar="FILE")
+        Path | None, output_option("--save-xml", help="Write the generated MJCF model (.xml).", suffixes=(".xml",))
     ] = None,
     set_: SetOption = None,
     json_out: JsonFlag = False,

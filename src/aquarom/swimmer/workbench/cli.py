@@ -26,7 +26,7 @@ from typing import Annotated, Any
 
 import typer
 
-from ...console import JsonFlag, PlotOption, SetOption, emit_json, err, print_table, progress
+from ...console import JsonFlag, PlotOption, SetOption, emit_json, err, output_option, print_table, progress
 from ...errors import ParameterError
 from ...optimize import Space, TrialStore, optimize
 from ...params import parse_assignment
@@ -100,11 +100,13 @@ trial_app = typer.Typer(
 )
 
 StoreOption = Annotated[Path, typer.Option("--store", help="The study's SQLite file (FILE.db).")]
+NewStoreOption = Annotated[Path, output_option("--store", help="The study's SQLite file to create (FILE.db).")]
+SWEEP_SUFFIXES = (".nc", ".zarr")
 
 
 @trial_app.command("new")
 def trial_new(
-    store: StoreOption,
+    store: NewStoreOption,
     param: Annotated[
         list[str] | None,
         typer.Option(
@@ -333,7 +335,7 @@ def trial_status(store: StoreOption, plot: PlotOption = None, json_out: JsonFlag
 @trial_app.command("export")
 def trial_export(
     store: StoreOption,
-    out: Annotated[Path, typer.Option("--out", help="CSV file to write.")],
+    out: Annotated[Path, output_option("--out", help="CSV file to write.", suffixes=(".csv",))],
     json_out: JsonFlag = False,
 ) -> None:
     """Write the full history (every ask and tell) as CSV."""
@@ -430,7 +432,12 @@ def sweep_cmd(
             metavar="NAME=VALUES",
         ),
     ],
-    out: Annotated[Path, typer.Option("--out", help="Result file: .nc (NetCDF) or .zarr.")],
+    out: Annotated[
+        Path,
+        output_option(
+            "--out", help="Result file: .nc (NetCDF) or .zarr.", suffixes=SWEEP_SUFFIXES, directory_suffixes=(".zarr",)
+        ),
+    ],
     gait: GaitOption = "rowing",
     gait_set: GaitSetOption = None,
     robot: RobotOption = "trident",
@@ -439,7 +446,8 @@ def sweep_cmd(
     strokes: Annotated[int, typer.Option("--strokes", help="Strokes simulated from rest per point.")] = 10,
     metric: Annotated[list[str] | None, typer.Option("--metric", help="Metrics to keep (default: all).")] = None,
     store: Annotated[
-        Path | None, typer.Option("--store", help="Chunk directory for resuming (default OUT.parts).")
+        Path | None,
+        output_option("--store", help="Chunk directory for resuming (default OUT.parts; created).", kind="dir"),
     ] = None,
     executor: Annotated[str, typer.Option("--executor", help="auto, serial, threads, processes, dask.")] = "auto",
     workers: Annotated[
@@ -612,7 +620,7 @@ def optimize_cmd(
     model: ModelOption = "sc",
     strokes: Annotated[int, typer.Option("--strokes", help="Strokes simulated from rest per evaluation.")] = 10,
     journal: Annotated[
-        Path | None, typer.Option("--journal", help="JSON-lines file recording every round (resumable).")
+        Path | None, output_option("--journal", help="JSON-lines file recording every round (resumable).")
     ] = None,
     sweep: Annotated[
         Path | None,

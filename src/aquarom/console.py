@@ -186,6 +186,13 @@ def output_option(
             check_output(text, option=name, suffixes=suffixes, kind=kind, directory_suffixes=directory_suffixes)
         return value
 
+    # what the tests of the command tree read (typer's callback wrapper copies __dict__)
+    callback.aquarom_output = {  # type: ignore[attr-defined]
+        "suffixes": suffixes,
+        "kind": kind,
+        "directory_suffixes": tuple(directory_suffixes),
+        "template": dict(template or {}),
+    }
     return typer.Option(
         *decls, help=help, callback=callback, metavar=metavar or ("DIR" if kind == "dir" else "FILE"), **kw
     )

@@ -229,7 +229,7 @@ def test_bad_log_is_rejected_and_nothing_written(cli, tmp_path, synth_logs):
         (("aqua", "simulate", "--axis", "pitch", "--preset", "nope"), "unknown AQUA axis preset 'nope'"),
         (("aqua", "simulate", "--command", "120"), "--command 120 % is outside the valid range"),
         (("aqua", "characterize", "--commands", "25,0"), "must be non-zero"),
-        (("aqua", "synth", "--out", "x.txt"), "must end in .csv"),
+        (("aqua", "synth", "--out", "x.txt"), "--out 'x.txt' has extension '.txt'; valid: .csv"),
         (("aqua", "synth", "--out", "a.csv", "--seed", "1,2"), "must contain '{seed}'"),
         (("aqua", "fit", "nolog.csv", "--axis", "pitch"), "no such file"),
         (("aqua", "fit", "nolog.csv", "--bound", "k1=3"), "NAME=LOW:HIGH"),

@@ -131,7 +131,9 @@ def test_unknown_target(cli):
 
 def test_cli_usage_error_exit_code(cli):
     code, _, err = cli("reproduce", "--no-such-option")
-    assert code == 2 and err.startswith("error: no such option: --no-such-option") and len(err.strip().splitlines()) == 1
+    assert (
+        code == 2 and err.startswith("error: no such option: --no-such-option") and len(err.strip().splitlines()) == 1
+    )
 
 
 def test_version(cli):

@@ -149,7 +149,9 @@ class TrialStore:
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         if not self.path.exists():
-            raise StoreError(f"{self.path}: no such trial store; create it with 'trial new' (TrialStore.create)")
+            raise StoreError(
+                f"{self.path}: no such trial store; create it with 'aquarom swimmer trial new --store {self.path}'"
+            )
         try:
             self._conn = self._connect(self.path)
         except sqlite3.DatabaseError as exc:

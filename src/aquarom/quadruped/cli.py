@@ -387,6 +387,11 @@ def actuator_size(
         req = requirement_from_file(requirements)
         design = load_requirements(requirements)["design"]  # the file's block, canonical keys added
     else:
+        if basis == "rms":
+            raise ParameterError(
+                "--basis rms needs the torque over a whole gait cycle: give --requirements FILE "
+                "(written by 'aquarom quadruped simulate --envelope FILE')"
+            )
         torque = 16.02 if torque is None else torque
         speed_rpm = 4.32 if speed_rpm is None else speed_rpm
         if speed_rpm < 0 or torque < 0:

@@ -218,6 +218,28 @@ def emit_json(obj: Any) -> None:
     sys.stdout.flush()
 
 
+def _cell(v: Any) -> str:
+    """A table cell as a person reads it: 4 significant digits, a range as 'a to b', no Python reprs."""
+    if isinstance(v, bool) or v is None:
+        return str(v)
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    if isinstance(v, tuple) and len(v) == 2 and all(isinstance(x, (int, float)) for x in v):
+        return f"{_cell(v[0])} to {_cell(v[1])}"
+    if isinstance(v, (list, tuple)):
+        return ", ".join(_cell(x) for x in v)
+    if isinstance(v, dict):
+        return ", ".join(f"{k} {_cell(x)}" for k, x in v.items())
+    try:  # numpy scalars
+        import numbers
+
+        if isinstance(v, numbers.Real) and not isinstance(v, numbers.Integral):
+            return f"{float(v):.4g}"
+    except Exception:  # pragma: no cover
+        pass
+    return str(v)
+
+
 def print_table(
     title: str, columns: Sequence[str], rows: Sequence[Sequence[Any]], *, keep: Sequence[int] = (0,)
 ) -> None:
@@ -230,7 +252,7 @@ def print_table(
     """
     from rich.markup import escape
 
-    cells = [[f"{v:.4g}" if isinstance(v, float) else str(v) for v in row] for row in rows]
+    cells = [[_cell(v) for v in row] for row in rows]
     table = Table(title=escape(title))
     for i, c in enumerate(columns):
         col = [r[i] for r in cells if i < len(r)]

@@ -8,6 +8,7 @@ The cases are generated from the click tree that :func:`aquarom.cli.main` runs
   cannot be written (``/proc``), a file used as a parent directory, a missing parent
   (``/nonexistent/sub/...``), an existing directory where a file is expected (or a file where a
   directory is expected), and an unsupported extension;
+* (a') ``1.5`` for every integer option;
 * (c) a few usage errors (a non-number, a non-integer, a missing argument, an unknown option or command).
 
 Each case asserts: exit status 2, stderr exactly one non-empty line starting with ``error:`` that names
@@ -141,6 +142,16 @@ def _cases() -> list[dict[str, Any]]:
                             "name": name,
                         }
                     )
+            if kind is int:
+                cases.append(
+                    {
+                        "cls": "nonint",
+                        "cmd": path,
+                        "id": f"{path} {name} 1.5",
+                        "argv": _argv(path, cmd, p, ["1.5"] * n),
+                        "name": name,
+                    }
+                )
             info = _output_info(p)
             if info is not None:
                 sfx = _suffixes(info)
@@ -187,6 +198,8 @@ def _cases() -> list[dict[str, Any]]:
         (["quadruped", "leg", "ik", "--x", "0.1"], "--y"),
         (["aqua", "simulate", "--command"], "--command"),
         (["aqua", "simulate", "--axis", "heave"], "--axis"),
+        (["quadruped", "seabed", "penetration", "--dt", "-1"], "--dt"),  # a typer range (min=0)
+        (["quadruped", "actuator", "size", "--max-stages", "0"], "--max-stages"),
         # numbers inside text options: refused as well
         (["aqua", "characterize", "--commands", "25,nan"], "--commands"),
         (["aqua", "synth", "--out", "x.csv", "--level", "inf"], "--level"),
@@ -327,7 +340,7 @@ def test_every_output_option_uses_the_policy() -> None:
     assert _output_info(next(p for p in dict(_commands())["swimmer trial new"].params if p.name == "store"))
 
 
-@pytest.mark.parametrize("cls", ["nonfinite", "output", "usage"])
+@pytest.mark.parametrize("cls", ["nonfinite", "nonint", "output", "usage"])
 def test_one_real_subprocess_per_class(tmp_path: Path, cls: str) -> None:
     """The first case of each class through ``python -m aquarom.cli`` (a real process, a real exit status)."""
     case = next(c for c in CASES if c["cls"] == cls)

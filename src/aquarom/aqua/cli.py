@@ -524,7 +524,7 @@ def fit_cmd(
     if comparison is not None:
         rows = comparison.rows()
         print_table("damping models", list(rows[0].keys()), [list(r.values()) for r in rows])
-        err.print(escape(f"preferred: {comparison.preferred()}"))
+        err.print(escape("preferred: " + ", ".join(f"by {k} {v}" for k, v in comparison.preferred().items())))
     for n in result.notes:
         err.print(f"note: {escape(n)}")
     for w in result.warnings:

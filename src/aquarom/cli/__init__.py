@@ -156,6 +156,20 @@ def _flag(param: Any) -> str:
     return str(getattr(param, "name", "?")).upper()
 
 
+def _parses(value: Any, kind: type) -> bool:
+    """Whether every item of a raw command-line value converts to ``kind`` (else: 'is not a number')."""
+    items = value if isinstance(value, (list, tuple)) else [value]
+    try:
+        for v in items:
+            if kind is int and isinstance(v, str):
+                int(v, 10)
+            else:
+                kind(v)
+    except (TypeError, ValueError):
+        return False
+    return True
+
+
 def _harden_param(path: str, param: Any) -> None:
     """Numbers: one message for a non-number and refusal of nan/inf (unless listed in NONFINITE_OK)."""
     kind = _numeric_kind(param)
@@ -171,15 +185,15 @@ def _harden_param(path: str, param: Any) -> None:
         try:
             result = orig(ctx, value)
         except BadParameter as exc:
-            if getattr(exc, "param", None) is param and value is not None:
-                shown = (
-                    value
-                    if isinstance(value, str)
-                    else " ".join(map(str, value))
-                    if isinstance(value, (list, tuple))
-                    else value
-                )
+            if getattr(exc, "param", None) is not param or value is None:
+                raise
+            shown = " ".join(map(str, value)) if isinstance(value, (list, tuple)) else str(value)
+            if not _parses(value, kind):
                 raise BadParameter(f"{shown!r} is not {what}", ctx=ctx, param=param) from None
+            msg = str(getattr(exc, "message", ""))
+            if msg.startswith("Input should be "):  # a range (min=/max=): say the value and the bound
+                bound = msg[len("Input should be ") :].rstrip(".")
+                raise BadParameter(f"{shown!r} is not valid: must be {bound}", ctx=ctx, param=param) from None
             raise
         if not allow and result is not None:
             for v in result if isinstance(result, (list, tuple)) else [result]:
@@ -299,6 +313,11 @@ def main(argv: list[str] | None = None) -> int:
             return 130
         except AquaromError as exc:
             err.print(f"[bold red]error:[/] {escape(_one_line(str(exc)))}", highlight=False, soft_wrap=True)
+            return 2
+        except (FileNotFoundError, PermissionError, IsADirectoryError, NotADirectoryError) as exc:
+            # the file system refused a path the user gave (checked up front, but it can change under us)
+            where = f"{exc.filename}: " if exc.filename else ""
+            err.print(f"[bold red]error:[/] {escape(where + (exc.strerror or str(exc)).lower())}", highlight=False)
             return 2
     return rv if isinstance(rv, int) and not isinstance(rv, bool) else 0
 

@@ -161,7 +161,14 @@ def leg_fk(
     """Foot position (and every joint) at the given crank angles."""
     g = _geom(preset, sets)
     q = np.array([q1_deg, q2_deg]) * DEG
-    out = _pose_json(g, q)
+    try:
+        out = _pose_json(g, q)
+    except ParameterError as exc:  # say it in the user's degrees, not the library's radians tuple
+        msg = str(exc)
+        why = msg.split("cannot be assembled: ", 1)[1] if "cannot be assembled: " in msg else msg
+        raise ParameterError(
+            f"--q1-deg {q1_deg:g}, --q2-deg {q2_deg:g}: the leg cannot be assembled at these crank angles: {why}"
+        ) from None
     out["foot_m"] = out["pose_m"]["P"]
     if json_out:
         emit_json(out)

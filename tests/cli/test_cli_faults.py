@@ -198,6 +198,10 @@ def _cases() -> list[dict[str, Any]]:
         (["quadruped", "leg", "ik", "--x", "0.1"], "--y"),
         (["aqua", "simulate", "--command"], "--command"),
         (["aqua", "simulate", "--axis", "heave"], "--axis"),
+        (["aqua", "synth", "--out", "x.csv", "--pattern", "bogus"], "--pattern"),
+        (["quadruped", "seabed", "penetration", "--friction", "bogus"], "--friction"),
+        (["quadruped", "seabed", "penetration", "--solver", "bogus"], "--solver"),
+        (["quadruped", "leg", "fk", "--q1-deg", "10", "--q2-deg", "20"], "--q1-deg"),
         (["quadruped", "seabed", "penetration", "--dt", "-1"], "--dt"),  # a typer range (min=0)
         (["quadruped", "actuator", "size", "--max-stages", "0"], "--max-stages"),
         # numbers inside text options: refused as well
@@ -218,8 +222,13 @@ CASES = _cases()
 
 # run in one interpreter: main() per case, stdout/stderr captured, the working directory snapshot per case
 DRIVER = r"""
-import contextlib, io, json, os, sys, traceback
+import contextlib, io, json, os, signal, sys, traceback
 from aquarom.cli import main
+
+def too_long(signum, frame):  # a fault that slipped through starts computing: stop it, report it
+    raise TimeoutError("the command ran past 30 s instead of failing at once")
+
+signal.signal(signal.SIGALRM, too_long)
 
 def snap():
     out = {}
@@ -237,10 +246,13 @@ for c in cases:
     o, e = io.StringIO(), io.StringIO()
     exc = None
     with contextlib.redirect_stdout(o), contextlib.redirect_stderr(e):
+        signal.alarm(30)
         try:
             code = main(c["argv"])
         except BaseException:
             code, exc = None, traceback.format_exc()
+        finally:
+            signal.alarm(0)
     after = snap()
     changed = sorted(k for k in set(before) | set(after) if before.get(k) != after.get(k))
     results.append({"code": code, "out": o.getvalue(), "err": e.getvalue(), "exc": exc, "changed": changed})
@@ -293,6 +305,9 @@ def _check(case: dict[str, Any], code: Any, err: str, exc: str | None, changed: 
 
 @pytest.fixture(scope="module")
 def driver_results(tmp_path_factory) -> dict[str, dict[str, Any]]:
+    assert not Path("/nonexistent").exists(), (
+        "/nonexistent exists before the run: remove it (a fault case needs it missing)"
+    )
     tmp = tmp_path_factory.mktemp("faults")
     wd = _workdir(tmp)
     (tmp / "cases.json").write_text(json.dumps(CASES))

@@ -368,6 +368,8 @@ def synth_cmd(
     """Write synthetic IMU logs of a preset (the log schema of `aquarom aqua fit`)."""
 
     model, name = _model(axis, preset_name, sets)
+    if pattern not in ("doublets", "steps", "levels"):
+        raise ParameterError(f"--pattern {pattern!r} is not valid: must be doublets, steps or levels")
     levels = _floats(level, "--level")
     h = _floats(hold, "--hold")
     g = _floats(gap, "--gap")

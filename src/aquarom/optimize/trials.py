@@ -264,7 +264,9 @@ class TrialStore:
         NelderMead(u0, step=step, xatol=xatol, fatol=fatol, max_evals=max_trials)  # validates the settings
         if path.exists():
             if not overwrite:
-                raise StoreError(f"{path} already exists; choose another file (or pass overwrite)")
+                raise StoreError(
+                    f"{path} already exists; choose another file, or replace it (--overwrite; in Python overwrite=True)"
+                )
             for suffix in ("", "-wal", "-shm"):
                 Path(str(path) + suffix).unlink(missing_ok=True)
         path.parent.mkdir(parents=True, exist_ok=True)

@@ -134,6 +134,15 @@ NONFINITE_OK: frozenset[tuple[str, str]] = frozenset()
 _NUMERIC = (float, int)
 
 
+def _click_exceptions() -> Any:
+    """The exceptions module of the click that typer runs on (typer >= 0.29 vendors its own)."""
+    try:
+        from typer._click import exceptions
+    except ImportError:  # pragma: no cover - older typer on click itself
+        from click import exceptions  # type: ignore[no-redef]
+    return exceptions
+
+
 def _numeric_kind(param: Any) -> type | None:
     """float or int when the parameter takes numbers (also list[float], tuples of numbers), else None."""
     desc = getattr(param, "type_descriptor", None)
@@ -175,7 +184,7 @@ def _harden_param(path: str, param: Any) -> None:
     kind = _numeric_kind(param)
     if kind is None:
         return
-    from typer._click.exceptions import BadParameter
+    BadParameter = _click_exceptions().BadParameter
 
     allow = (path, _flag(param)) in NONFINITE_OK
     orig = param.process_value
@@ -242,7 +251,8 @@ def _tidy(text: str) -> str:
 
 def usage_message(exc: Any) -> str:
     """A click usage error as one line (without the ``error:`` prefix)."""
-    from typer._click.exceptions import BadParameter, MissingParameter, NoSuchOption
+    ce = _click_exceptions()
+    BadParameter, MissingParameter, NoSuchOption = ce.BadParameter, ce.MissingParameter, ce.NoSuchOption
 
     param = getattr(exc, "param", None)
     ctx = getattr(exc, "ctx", None)
@@ -282,8 +292,9 @@ def main(argv: list[str] | None = None) -> int:
     group run without a sub-command (it prints its help). An :class:`~aquarom.errors.AquaromWarning`
     is one line ``warning: ...``.
     """
-    from typer._click.exceptions import ClickException, NoArgsIsHelpError, UsageError
-    from typer.exceptions import Abort
+    ce = _click_exceptions()
+    ClickException, UsageError, Abort = ce.ClickException, ce.UsageError, typer.Abort
+    NoArgsIsHelpError = getattr(ce, "NoArgsIsHelpError", ())  # click >= 8.2 / typer's own click
 
     global _ORIG_SHOWWARNING
     cmd = command()

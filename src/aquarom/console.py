@@ -49,7 +49,7 @@ __all__ = [
 ]
 
 #: stderr console (progress, messages, errors)
-err = Console(stderr=True)
+err = Console(stderr=True, soft_wrap=True)  # a message is one line (the terminal wraps it), never cut into several
 #: stdout console (human-readable tables)
 out = Console()
 

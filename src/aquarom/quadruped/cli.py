@@ -339,7 +339,7 @@ def seabed_penetration(
     """The M.S.D.F. penetration model (eq. 8) under a sinusoidal leg load: Table 1's quantities."""
     if friction not in ("applied", "coulomb", "none"):
         raise ParameterError(f"--friction {friction!r} is not valid: must be applied, coulomb or none")
-    if solver not in ("expm", "radau", "bdf", "lsoda"):
+    if solver.lower() not in ("expm", "radau", "bdf", "lsoda"):
         raise ParameterError(f"--solver {solver!r} is not valid: must be expm, radau, bdf or lsoda")
     p = PenetrationParams.from_soil(SOIL_PRESETS[soil], friction=friction).with_assignments(sets or [])
     load = SinusoidalLoad(bias=bias, amplitude=amplitude, frequency=frequency)

@@ -183,7 +183,10 @@ def output_option(
                     raise ParameterError(
                         f"{name} {_show(v)}: braces may only hold {', '.join('{' + k + '}' for k in template)}"
                     ) from None
-            check_output(text, option=name, suffixes=suffixes, kind=kind, directory_suffixes=directory_suffixes)
+            try:
+                check_output(text, option=name, suffixes=suffixes, kind=kind, directory_suffixes=directory_suffixes)
+            except ParameterError as exc:  # show what the user typed, not the formatted pattern
+                raise ParameterError(str(exc).replace(_show(text), _show(v), 1)) from None
         return value
 
     # what the tests of the command tree read (typer's callback wrapper copies __dict__)

@@ -438,7 +438,9 @@ class TrialStore:
         NelderMead(u0, step=step, xatol=xatol, fatol=fatol, max_evals=max_trials)  # validates the settings
         if path.exists():
             if not overwrite:
-                raise StoreError(f"{path} already exists; choose another file (or pass overwrite)")
+                raise StoreError(
+                    f"{path} already exists; choose another file, or replace it (--overwrite; in Python overwrite=True)"
+                )
             try:
                 _identify(path)  # overwrite replaces a trial store, never another program's file
             except ForeignFileError as exc:

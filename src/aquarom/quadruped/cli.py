@@ -161,7 +161,14 @@ def leg_fk(
     """Foot position (and every joint) at the given crank angles."""
     g = _geom(preset, sets)
     q = np.array([q1_deg, q2_deg]) * DEG
-    out = _pose_json(g, q)
+    try:
+        out = _pose_json(g, q)
+    except ParameterError as exc:  # say it in the user's degrees, not the library's radians tuple
+        msg = str(exc)
+        why = msg.split("cannot be assembled: ", 1)[1] if "cannot be assembled: " in msg else msg
+        raise ParameterError(
+            f"--q1-deg {q1_deg:g}, --q2-deg {q2_deg:g}: the leg cannot be assembled at these crank angles: {why}"
+        ) from None
     out["foot_m"] = out["pose_m"]["P"]
     if json_out:
         emit_json(out)
@@ -330,6 +337,10 @@ def seabed_penetration(
     json_out: JsonFlag = False,
 ) -> None:
     """The M.S.D.F. penetration model (eq. 8) under a sinusoidal leg load: Table 1's quantities."""
+    if friction not in ("applied", "coulomb", "none"):
+        raise ParameterError(f"--friction {friction!r} is not valid: must be applied, coulomb or none")
+    if solver.lower() not in ("expm", "radau", "bdf", "lsoda"):
+        raise ParameterError(f"--solver {solver!r} is not valid: must be expm, radau, bdf or lsoda")
     p = PenetrationParams.from_soil(SOIL_PRESETS[soil], friction=friction).with_assignments(sets or [])
     load = SinusoidalLoad(bias=bias, amplitude=amplitude, frequency=frequency)
     if friction == "coulomb" and solver == "expm":
@@ -387,6 +398,11 @@ def actuator_size(
         req = requirement_from_file(requirements)
         design = load_requirements(requirements)["design"]  # the file's block, canonical keys added
     else:
+        if basis == "rms":
+            raise ParameterError(
+                "--basis rms needs the torque over a whole gait cycle: give --requirements FILE "
+                "(written by 'aquarom quadruped simulate --envelope FILE')"
+            )
         torque = 16.02 if torque is None else torque
         speed_rpm = 4.32 if speed_rpm is None else speed_rpm
         if speed_rpm < 0 or torque < 0:

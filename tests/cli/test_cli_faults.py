@@ -118,7 +118,9 @@ def _argv(path: str, cmd: Any, fault: Any, fault_values: list[str]) -> list[str]
             opts += vals
         else:
             args += vals
-    return [*path.split(), *opts, *args]
+    # a positional value that looks like an option ('-inf') needs '--' before it, as on a shell
+    sep = ["--"] if any(a.startswith("-") for a in args) else []
+    return [*path.split(), *opts, *sep, *args]
 
 
 def _cases() -> list[dict[str, Any]]:

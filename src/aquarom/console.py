@@ -79,12 +79,15 @@ def _probe_writable(directory: Path) -> str | None:
     if not os.access(directory, os.W_OK | os.X_OK):
         return "permission denied"
     try:
+        before = directory.stat()
         fd, name = tempfile.mkstemp(prefix=".aquarom-write-probe.", dir=directory)
     except OSError as exc:
         return f"a file cannot be created there: {(exc.strerror or type(exc).__name__).lower()}"
     os.close(fd)
     with contextlib.suppress(OSError):
         os.unlink(name)
+        # the probe leaves no trace: the directory's times are put back (a refused command changes nothing)
+        os.utime(directory, ns=(before.st_atime_ns, before.st_mtime_ns))
     return None
 
 

@@ -24,17 +24,33 @@ Use :func:`kernel` for every compiled function::
     @kernel(contract=True)      # fused multiply-add allowed, nothing else
     def hot_loop(...): ...
 
+Every kernel made by :func:`kernel` is listed in :data:`KERNELS` (``aquarom warmup`` reports
+how many it compiled or loaded). The first time in a process that an aquarom kernel is
+*compiled* (numba found no cached copy: a cold cache, or changed code) :data:`COMPILE_NOTICE`
+is passed to :data:`compile_notice` (by default: one line on stderr); loading from the cache
+says nothing. :func:`compiled_count` counts the compilations so far.
+
 Importing this module imports numba.
 """
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable
 from typing import Any
 
 import numba as nb
+from numba.core import event as _event
 
-__all__ = ["JIT_OPTIONS", "ALLOWED_FASTMATH", "kernel"]
+__all__ = [
+    "JIT_OPTIONS",
+    "ALLOWED_FASTMATH",
+    "kernel",
+    "KERNELS",
+    "COMPILE_NOTICE",
+    "compile_notice",
+    "compiled_count",
+]
 
 #: The keyword arguments every aquarom kernel is compiled with.
 JIT_OPTIONS: dict[str, Any] = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
@@ -58,6 +74,57 @@ def kernel(func: Callable[..., Any] | None = None, *, contract: bool = False, **
     opts = {**JIT_OPTIONS, **overrides}
     if contract:
         opts["fastmath"] = set(ALLOWED_FASTMATH)
+
+    def make(f: Callable[..., Any]) -> Any:
+        dispatcher = nb.njit(**opts)(f)
+        KERNELS.append(dispatcher)
+        return dispatcher
+
     if func is None:
-        return lambda f: nb.njit(**opts)(f)
-    return nb.njit(**opts)(func)
+        return make
+    return make(func)
+
+
+#: Every dispatcher :func:`kernel` made so far, in creation order (kernels built in a factory appear
+#: when it runs).
+KERNELS: list[Any] = []
+
+#: What is said, once per process, when the first aquarom kernel is compiled rather than loaded.
+COMPILE_NOTICE = (
+    "aquarom: compiling numba kernels (first run, about 40 s; cached afterwards; "
+    "'aquarom warmup' compiles them all ahead)"
+)
+
+
+def _to_stderr(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
+
+
+#: Called with :data:`COMPILE_NOTICE` on the process's first compilation; ``None`` silences it.
+compile_notice: Callable[[str], None] | None = _to_stderr
+
+_compiled = [0]
+
+
+def compiled_count() -> int:
+    """How many aquarom kernel compilations (one per kernel and signature) this process has done."""
+    return _compiled[0]
+
+
+class _CompileListener(_event.Listener):
+    """Counts aquarom kernels' compilations (numba fires ``numba:compile`` only on a cache miss)."""
+
+    def on_start(self, event: Any) -> None:
+        dispatcher = (event.data or {}).get("dispatcher")
+        module = getattr(getattr(dispatcher, "py_func", None), "__module__", "") or ""
+        if module.split(".")[0] != "aquarom":
+            return
+        _compiled[0] += 1
+        if _compiled[0] == 1 and compile_notice is not None:
+            compile_notice(COMPILE_NOTICE)
+
+    def on_end(self, event: Any) -> None:
+        return None
+
+
+_event.register("numba:compile", _CompileListener())

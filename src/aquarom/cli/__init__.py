@@ -67,19 +67,60 @@ def reproduce_cmd(
             show_default=False,
         ),
     ] = None,
-    out: Annotated[Path, typer.Option("--out", help="Output directory for results.json and report.html.")] = Path(
-        "results"
-    ),
+    out: Annotated[
+        Path,
+        typer.Option(
+            "--out",
+            help="Output directory for results.json, report.html, figures/ and run.json. An existing one is "
+            "merged into: the targets and claims run here are updated, all others kept.",
+        ),
+    ] = Path("results"),
     quick: Annotated[bool, typer.Option("--quick", help="Fewer samples, shorter fits (for CI).")] = False,
+    resume: Annotated[
+        bool,
+        typer.Option(
+            "--resume",
+            help="Keep the claims OUT already holds from the same code and --quick mode (e.g. after an "
+            "interrupted run) and compute only the rest.",
+        ),
+    ] = False,
     json_out: JsonFlag = False,
 ) -> None:
-    """Reproduce the papers' results: writes OUT/results.json and OUT/report.html."""
-    from .. import reproduce as rp
+    """Reproduce the papers' results: writes OUT/results.json and OUT/report.html.
 
-    providers = rp.resolve(targets or ["all"])
-    with progress("reproduce", total=len(providers)) as advance:
-        sections, errors = rp.run(targets or ["all"], out, quick=quick, progress=lambda m: advance(0, m))
-        advance(len(providers))
+    OUT is merged into, never silently replaced: a run of some targets or claim ids updates those
+    claims and keeps every other target's; the report and results.json are rebuilt from the merged
+    results (OUT/run.json) and figures no claim's section uses any more are removed. A directory
+    holding another program's results.json/report.html, or another aquarom layout, is refused.
+    Each claim function's result is saved as it completes: after Ctrl-C or a crash, OUT keeps
+    every finished claim, and --resume skips them. Details: docs/reproduction.md.
+    """
+    from .. import reproduce as rp
+    from ..reproduce import runner
+
+    steps = rp.plan(targets or ["all"])
+    runner.check_out(out)  # refuse a foreign directory before anything runs
+    n_functions = sum(len(_functions(p, only)) for p, only in steps)
+    try:
+        with progress("reproduce", total=n_functions) as advance:
+            outcome = runner.run_steps(
+                steps,
+                out,
+                quick=quick,
+                resume=resume,
+                progress=lambda m: advance(0, m),
+                on_function=lambda: advance(1),
+            )
+    except runner.Interrupted as exc:
+        err.print(
+            f"interrupted: {escape(str(exc.out))} keeps {exc.claims} claims ({exc.functions} claim functions "
+            f"finished in this run) in {escape(str(exc.out / runner.RESULTS))} and "
+            f"{escape(str(exc.out / runner.REPORT))}; rerun with --resume to compute only the rest",
+            highlight=False,
+            soft_wrap=True,
+        )
+        raise typer.Exit(130) from None
+    sections, errors = outcome.sections, outcome.errors
     claims = [c for s in sections for c in s.claims]
     counts = rp.verdict_counts(claims)
     summary = f"{len(claims)} claims: " + ", ".join(f"{n} {v.replace('_', ' ')}" for v, n in counts.items())
@@ -95,6 +136,9 @@ def reproduce_cmd(
                 "verdicts": counts,
                 "summary": summary,
                 "errors": [p for p, _ in errors],
+                "resumed": outcome.resumed,
+                "out_claims": outcome.total_claims,
+                "out_sections": outcome.total_sections,
             }
         )
     else:
@@ -104,10 +148,66 @@ def reproduce_cmd(
             [[c.id, c.paper_value, c.our_value, c.unit, c.status] for c in claims],
         )
         err.print(summary + " (reproduced = from the paper's stated inputs alone)")
-        err.print(f"wrote {out / 'results.json'} and {out / 'report.html'}")
+        if outcome.resumed:
+            err.print(f"kept {len(outcome.resumed)} claim functions' results from an earlier run (--resume)")
+        err.print(
+            f"wrote {escape(str(out / 'results.json'))} and {escape(str(out / 'report.html'))}: "
+            f"{outcome.total_claims} claims, sections {', '.join(outcome.total_sections)}",
+            highlight=False,
+            soft_wrap=True,
+        )
     if errors:
         for p, tb in errors:
-            err.print(f"[red]provider {p} failed[/]:\n{tb}")
+            err.print(f"[red]provider {escape(p)} failed[/]:\n{escape(tb)}")
+        raise typer.Exit(1)
+
+
+def _functions(provider: str, only: frozenset[str] | None) -> list[str]:
+    """The claim functions a reproduction step runs (one for a provider that is a plain function)."""
+    from .. import reproduce as rp
+
+    try:
+        obj = rp._load(provider)
+    except Exception:  # reported by the run itself
+        return [provider]
+    if not isinstance(obj, rp.ClaimRegistry):
+        return [provider]
+    return [e.name for e in obj.entries() if (only is None) or (not e.is_material and bool(only & set(e.ids)))]
+
+
+@app.command("warmup")
+def warmup_cmd(
+    json_out: JsonFlag = False,
+) -> None:
+    """Compile (and cache) every family's numba kernels now, so that no later run waits for them.
+
+    A cold first run compiles for about 40 s; afterwards the kernels load from numba's cache in
+    well under a second. Cheap when already warm. Prints how long it took.
+    """
+    from ..reproduce.warmup import warmup, warmup_runs
+
+    total = len(warmup_runs())
+    with progress("warmup", total=total) as advance:
+        done = [0]
+
+        def step(n: int, _total: int, name: str) -> None:
+            advance(n - done[0], f"warmup: {name}")
+            done[0] = n
+
+        report = warmup(progress=step)
+    if json_out:
+        emit_json(report)
+    else:
+        state = "compiled" if report["compiled"] else "already cached"
+        err.print(
+            f"warmup: {report['runs']} model runs, {report['compiled']} kernels compiled ({state}) "
+            f"in {report['seconds']:.1f} s; numba cache: {escape(str(report['cache']))}",
+            highlight=False,
+            soft_wrap=True,
+        )
+    if report["errors"]:
+        for name, msg in report["errors"]:
+            err.print(f"[red]warmup of {escape(name)} failed[/]: {escape(msg)}")
         raise typer.Exit(1)
 
 

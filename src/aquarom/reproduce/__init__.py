@@ -7,15 +7,15 @@ figures through :meth:`Context.add_figure`, and returns a :class:`Section`.
 
 :func:`run` writes ``out/results.json`` (a list of claims, see
 :class:`~aquarom.reproduce.claims.Claim`), ``out/report.html`` (self-contained,
-figures embedded) and ``out/figures/*.png``. Sections are written as they finish,
-atomically, so an interrupted run keeps what it completed.
+figures embedded), ``out/figures/*.png`` and ``out/run.json`` (the state they are built
+from). Each claim function's result is committed as it completes; a run merges into what
+``out`` holds (other targets and claims are kept, stale figures removed) and refuses a
+directory it did not write. The policy: :mod:`aquarom.reproduce.runner`.
 """
 
 from __future__ import annotations
 
 import importlib
-import time
-import traceback
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
@@ -38,8 +38,6 @@ from ..claims import (
 )
 from ..contract import deprecated
 from ..errors import AquaromError
-from ..jsonutil import write_json_atomic
-from .report import write_report
 
 __all__ = [
     "TARGETS",
@@ -155,41 +153,21 @@ def run(
     out: str | Path,
     *,
     quick: bool = False,
+    resume: bool = False,
     progress: Callable[[str], None] | None = None,
 ) -> tuple[list[Section], list[tuple[str, str]]]:
-    """Run the providers of ``targets``, writing results as each section finishes.
+    """Run the providers of ``targets`` into ``out``, merging with what ``out`` already holds.
 
-    Returns ``(sections, errors)``; ``errors`` lists ``(provider, traceback)`` of
-    providers that raised (their claims are absent, the others are kept).
+    Returns this run's ``(sections, errors)``; ``errors`` lists ``(provider or claim function,
+    traceback)`` of what raised (their claims are absent, the others are kept). Each claim
+    function's result is committed to ``out`` as it completes; a run of some targets or claim ids
+    keeps every other section and claim in ``out``; ``resume=True`` skips the claim functions
+    ``out`` already holds from the same code and mode. The policy in full: :mod:`aquarom.reproduce.runner`.
     """
+    from .runner import run_steps
 
-    out = Path(out)
-    steps = plan(targets)
-    out.mkdir(parents=True, exist_ok=True)
-    sections: list[Section] = []
-    errors: list[tuple[str, str]] = []
-    for path, only in steps:
-        ctx = Context(out, quick=quick, progress=progress)
-        ctx.step(f"{path}")
-        t0 = time.perf_counter()
-        try:
-            provider = _load(path)
-            if isinstance(provider, ClaimRegistry):
-                section = provider.run(ctx, only=only)
-            else:
-                section = provider(ctx)
-                section.figures.extend(ctx.take_figures())
-                if only is not None:
-                    section.claims = [c for c in section.claims if c.id in only]
-                section.seconds = time.perf_counter() - t0
-        except Exception:
-            errors.append((path, traceback.format_exc()))
-        else:
-            errors.extend(section.errors)
-            sections.append(section)
-        _write(out, sections, errors, quick)
-    write_report(out, sections, errors, quick=quick)
-    return sections, errors
+    outcome = run_steps(plan(targets), out, quick=quick, resume=resume, progress=progress)
+    return outcome.sections, outcome.errors
 
 
 def verdict_counts(claims: Iterable[Claim]) -> dict[str, int]:
@@ -198,30 +176,3 @@ def verdict_counts(claims: Iterable[Claim]) -> dict[str, int]:
     for c in claims:
         counts[c.status] = counts.get(c.status, 0) + 1
     return counts
-
-
-def _write(out: Path, sections: list[Section], errors: list[tuple[str, str]], quick: bool) -> None:
-    claims = [c.to_dict() for s in sections for c in s.claims]
-    ids = [c["id"] for c in claims]
-    dup = {i for i in ids if ids.count(i) > 1}
-    if dup:
-        raise AquaromError(f"duplicate claim ids: {', '.join(sorted(dup))}")
-    write_json_atomic(out / "results.json", claims)
-    write_json_atomic(
-        out / "run.json",
-        {
-            "quick": quick,
-            "sections": [
-                {
-                    "key": s.key,
-                    "paper": s.paper,
-                    "claims": len(s.claims),
-                    "reproduced": sum(c.reproduced for c in s.claims),
-                    "verdicts": verdict_counts(s.claims),
-                    "seconds": round(s.seconds, 3),
-                }
-                for s in sections
-            ],
-            "errors": [{"provider": p, "traceback": tb} for p, tb in errors],
-        },
-    )

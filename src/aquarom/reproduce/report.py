@@ -590,9 +590,19 @@ def _errors(errors: list[tuple[str, str]]) -> str:
 
 
 def render(
-    sections: list[Section], errors: list[tuple[str, str]], *, quick: bool = False, now: str | None = None
+    sections: list[Section],
+    errors: list[tuple[str, str]],
+    *,
+    quick: bool | str = False,
+    now: str | None = None,
+    results_sha256: str | None = None,
 ) -> str:
-    """The report's HTML (what :func:`write_report` writes)."""
+    """The report's HTML (what :func:`write_report` writes).
+
+    ``quick``: the run's mode (``"mixed"`` when the sections of a merged directory ran in both);
+    ``results_sha256``: the SHA-256 of the ``results.json`` this report shows, named in a
+    ``<meta name='aquarom-results-sha256'>`` so that a reader (or the next run) can check they match.
+    """
     totals: Counter = Counter(c.status for s in sections for c in s.claims)
     statuses = _statuses(totals)
     n = sum(totals.values())
@@ -603,12 +613,17 @@ def render(
         "<!doctype html>",
         "<html lang='en'><head><meta charset='utf-8'>",
         "<meta name='viewport' content='width=device-width, initial-scale=1'>",
+        f"<meta name='aquarom-results-sha256' content='{results_sha256}'>" if results_sha256 else "",
         f"<title>aquarom reproduction report: {n} claims{' (' + counts_text + ')' if counts_text else ''}</title>",
         f"<style>{_CSS}{_status_css()}</style></head><body>",
         "<header id='top'><h1>aquarom: reproduction of the published models</h1>",
         f"<p class='meta'>{n} claims in {len(sections)} section{'s' if len(sections) != 1 else ''} from {n_papers} "
         f"paper{'s' if n_papers != 1 else ''}{': ' + _e(counts_text) if counts_text else ''}. Generated {_e(now)}"
-        + (" <span class='quick'>quick mode</span>" if quick else "")
+        + (
+            " <span class='quick'>quick mode (some sections)</span>"
+            if quick == "mixed"
+            else (" <span class='quick'>quick mode</span>" if quick else "")
+        )
         + ". Each claim gives its evidence; a claim that differs says why.</p></header>",
         "<div class='layout'>",
         _contents(sections, len(errors)),

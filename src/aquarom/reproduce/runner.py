@@ -1,0 +1,639 @@
+"""Running reproduction providers into an output directory that nothing can lose or leave stale.
+
+The output directory ``OUT`` holds:
+
+``run.json``
+    the *state*: every section, and in it every claim function's record (its claims,
+    figures, notes, tables, the code fingerprint and mode it ran with). It is the single
+    source of truth; identified by ``"program": "aquarom reproduce"`` and ``"layout"``.
+``results.json``
+    the claims (a list, in report order), derived from the state.
+``report.html``
+    the report, derived from the state; it names the SHA-256 of the ``results.json`` it
+    matches (``<meta name="aquarom-results-sha256">``).
+``figures/*.png``
+    every figure some record of the state references, and no other.
+
+**Merge policy.** A run of some targets or claim ids into an existing ``OUT`` updates the
+sections and claims it ran and keeps every other one; the report and ``results.json`` are
+rebuilt from the merged state, and figures no record references are removed. A directory
+holding another program's ``results.json``/``report.html``, another aquarom layout, or a
+``figures`` folder of unknown files is refused before anything runs.
+
+**Nothing lost.** After each claim function completes, the state, ``results.json`` and
+``report.html`` are written again (each to a temporary file, synced, then renamed one after
+the other), so a run killed at any moment leaves the previous complete output, plus every
+claim function finished before the kill. A new figure is written to ``OUT/.reproduce-staging``
+and moved into ``figures`` only when its function's record is committed. Leftovers of a killed
+run (the staging folder, ``.*.tmp*`` files of interrupted atomic writes) are removed by the next
+run, which also repairs a ``results.json``/``report.html`` left one step behind by a kill
+between two renames.
+
+**Resume.** Every record carries the code fingerprint (:func:`code_key`: the aquarom version
+and a hash of its source files) and ``quick``. With ``resume=True`` a claim function whose
+record in ``OUT`` has the current fingerprint and mode (and every wanted claim) is not run
+again; anything else is computed.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import json
+import os
+import re
+import shutil
+import tempfile
+import time
+import traceback
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+from ..claims import Claim, ClaimRegistry, Context, Figure, Section
+from ..errors import AquaromError
+from ..jsonutil import dumps, to_jsonable
+from .report import render
+
+__all__ = [
+    "PROGRAM",
+    "LAYOUT",
+    "STATE",
+    "RESULTS",
+    "REPORT",
+    "FIGURES",
+    "STAGING",
+    "Interrupted",
+    "RunOutcome",
+    "code_key",
+    "check_out",
+    "load_state",
+    "sections_from_state",
+    "run_steps",
+]
+
+PROGRAM = "aquarom reproduce"
+#: The output layout this aquarom writes and merges into (a different one is refused).
+LAYOUT = 1
+STATE = "run.json"
+RESULTS = "results.json"
+REPORT = "report.html"
+FIGURES = "figures"
+STAGING = ".reproduce-staging"
+
+#: Temporary names of :func:`aquarom.dataio.atomic_path` and of :func:`_commit`: ``.<name>.<random>.tmp<suffix>``.
+_TMP = re.compile(r"\..+\.[A-Za-z0-9_]+\.tmp(\.[A-Za-z0-9]+)?")
+_META = re.compile(r"<meta name='aquarom-results-sha256' content='([0-9a-f]{64})'>")
+
+
+class Interrupted(KeyboardInterrupt):  # noqa: N818 - it is a KeyboardInterrupt
+    """Ctrl-C during a run: what was committed before it is kept (``claims``, ``functions``, ``out``)."""
+
+    def __init__(self, out: Path, claims: int, functions: int) -> None:
+        super().__init__(f"interrupted; {out} keeps {claims} claims")
+        self.out = out
+        self.claims = claims
+        self.functions = functions
+
+
+@dataclass
+class RunOutcome:
+    """What :func:`run_steps` did: this run's sections and errors, what was skipped, what ``OUT`` holds."""
+
+    sections: list[Section]
+    errors: list[tuple[str, str]]
+    resumed: list[str] = field(default_factory=list)
+    total_claims: int = 0
+    total_sections: list[str] = field(default_factory=list)
+
+
+# -- identity -----------------------------------------------------------------------------------------
+
+_CODE_KEY: str | None = None
+
+
+def code_key() -> str:
+    """``<version>+<12 hex digits>``: the aquarom version and a SHA-256 over its source files.
+
+    Claims depend on the code that computed them; a journaled record is reused only under the
+    same key.
+    """
+    global _CODE_KEY
+    if _CODE_KEY is None:
+        from .. import __version__
+
+        root = Path(__file__).resolve().parents[1]
+        h = hashlib.sha256()
+        for p in sorted(root.rglob("*.py")):
+            if "__pycache__" in p.parts:
+                continue
+            h.update(p.relative_to(root).as_posix().encode() + b"\0")
+            h.update(p.read_bytes() + b"\0")
+        _CODE_KEY = f"{__version__}+{h.hexdigest()[:12]}"
+    return _CODE_KEY
+
+
+def _sha(text: str) -> str:
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+# -- checking and loading an output directory ----------------------------------------------------------
+
+
+def load_state(out: Path) -> dict[str, Any] | None:
+    """The state of ``out`` (``None`` for a new or empty directory); refuses what is not ours.
+
+    Raises :class:`~aquarom.errors.AquaromError` (before anything is computed or written) when
+    ``out`` is not a directory, holds a ``results.json``/``report.html`` without an aquarom
+    state, a state of another program or layout, or a ``figures`` folder this program did not write.
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise AquaromError(f"--out {out}: exists and is not a directory (reproduce writes a directory)")
+    if not out.exists():
+        return None
+    state_path = out / STATE
+    remedy = "choose another --out directory, or move that one away"
+    if not state_path.exists():
+        for name in (RESULTS, REPORT):
+            if (out / name).exists():
+                raise AquaromError(
+                    f"--out {out}: holds {name} but no {STATE}, so it was not written by this aquarom's "
+                    f"'reproduce' and would be overwritten; {remedy}"
+                )
+        figs = out / FIGURES
+        if figs.is_dir() and any(p for p in figs.iterdir() if not _TMP.fullmatch(p.name)):
+            raise AquaromError(
+                f"--out {out}: has a {FIGURES}/ folder but no {STATE}; reproduce removes figures it did not "
+                f"write there, so it refuses; {remedy}"
+            )
+        return None
+    try:
+        state = json.loads(state_path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise AquaromError(f"--out {out}: {STATE} is not readable JSON ({exc}); {remedy}") from None
+    if not isinstance(state, dict) or state.get("program") != PROGRAM:
+        old = isinstance(state, dict) and "sections" in state and "program" not in state
+        what = "an older aquarom's layout (0)" if old else "not an aquarom reproduction state"
+        raise AquaromError(
+            f"--out {out}: {STATE} is {what}; this aquarom merges only into layout {LAYOUT} and does not "
+            f"overwrite it; {remedy}"
+        )
+    if state.get("layout") != LAYOUT:
+        raise AquaromError(
+            f"--out {out}: {STATE} has layout {state.get('layout')!r} (aquarom {state.get('aquarom', '?')}); "
+            f"this aquarom writes layout {LAYOUT} and does not overwrite another; {remedy}"
+        )
+    if not isinstance(state.get("sections"), list):
+        raise AquaromError(f"--out {out}: {STATE} has no list of sections; {remedy}")
+    return state
+
+
+def check_out(out: str | Path) -> None:
+    """Refuse an output directory :func:`run_steps` would not merge into (see :func:`load_state`)."""
+    load_state(Path(out))
+
+
+def _cleanup(out: Path, state: dict[str, Any] | None) -> None:
+    """Remove a killed run's leftovers: the staging folder, temporary files, unreferenced figures."""
+    shutil.rmtree(out / STAGING, ignore_errors=True)
+    for d in (out, out / FIGURES):
+        if d.is_dir():
+            for p in d.iterdir():
+                if p.is_file() and _TMP.fullmatch(p.name):
+                    p.unlink(missing_ok=True)
+    if state is not None:
+        _remove_stale_figures(out, state)
+
+
+def _referenced(state: dict[str, Any]) -> set[str]:
+    return {f["file"] for s in state["sections"] for r in s.get("records", ()) for f in r.get("figures", ())}
+
+
+def _remove_stale_figures(out: Path, state: dict[str, Any]) -> list[str]:
+    figs = out / FIGURES
+    keep = _referenced(state)
+    removed = []
+    if figs.is_dir():
+        for p in sorted(figs.iterdir()):
+            if p.is_file() and p.suffix == ".png" and f"{FIGURES}/{p.name}" not in keep:
+                p.unlink(missing_ok=True)
+                removed.append(p.name)
+    return removed
+
+
+# -- the state -> sections, results, report --------------------------------------------------------------
+
+
+def _claim(d: dict[str, Any]) -> Any:
+    try:
+        return Claim(**d)
+    except (TypeError, ValueError):  # a record of other code: render its fields as they are
+        return SimpleNamespace(
+            **{
+                "explanation": None,
+                "details": {},
+                "basis": "paper",
+                "inputs": {},
+                "sensitivity": (),
+                "needs": None,
+                **d,
+            }
+        )
+
+
+def sections_from_state(out: Path, state: dict[str, Any], pending: dict[str, Path] | None = None) -> list[Section]:
+    """The report's sections, rebuilt from the state (claims in record order, figures from ``out``,
+    or from ``pending[file]`` for a figure not yet moved out of the staging folder)."""
+    pending = pending or {}
+    sections = []
+    for s in state["sections"]:
+        sec = Section(s["key"], s["title"], s["paper"])
+        for r in s.get("records", ()):
+            sec.claims.extend(_claim(c) for c in r.get("claims", ()))
+            sec.figures.extend(
+                Figure(f["name"], f["caption"], pending.get(f["file"], Path(out) / f["file"]))
+                for f in r.get("figures", ())
+            )
+            sec.notes.extend(r.get("notes", ()))
+            sec.tables.extend(r.get("tables", ()))
+            sec.seconds += float(r.get("seconds", 0.0))
+        sections.append(sec)
+    return sections
+
+
+def _errors(state: dict[str, Any]) -> list[tuple[str, str]]:
+    return [(e["provider"], e["traceback"]) for e in state.get("errors", ())]
+
+
+def _quick(state: dict[str, Any]) -> bool | str:
+    modes = {bool(r.get("quick")) for s in state["sections"] for r in s.get("records", ())}
+    return "mixed" if len(modes) > 1 else (modes == {True})
+
+
+def _summaries(state: dict[str, Any]) -> None:
+    from . import verdict_counts
+
+    for s in state["sections"]:
+        claims = [c for r in s.get("records", ()) for c in r.get("claims", ())]
+        s["claims"] = len(claims)
+        s["reproduced"] = sum(c.get("status") == "reproduced" for c in claims)
+        s["verdicts"] = verdict_counts(SimpleNamespace(status=c.get("status")) for c in claims)  # type: ignore[arg-type]
+        s["seconds"] = round(sum(float(r.get("seconds", 0.0)) for r in s.get("records", ())), 3)
+
+
+def _texts(out: Path, state: dict[str, Any], pending: dict[str, Path] | None = None) -> dict[str, str]:
+    """``{file name: text}`` of the state, results.json and report.html (all serialised before anything is written)."""
+    claims = [c for s in state["sections"] for r in s.get("records", ()) for c in r.get("claims", ())]
+    ids = [c["id"] for c in claims]
+    dup = sorted({i for i in ids if ids.count(i) > 1})
+    if dup:
+        raise AquaromError(f"duplicate claim ids: {', '.join(dup)}")
+    _summaries(state)
+    quick = _quick(state)
+    state["quick"] = quick
+    results = dumps(claims) + "\n"
+    sha = _sha(results)
+    state["results_sha256"] = sha
+    report = render(sections_from_state(out, state, pending), _errors(state), quick=quick, results_sha256=sha)
+    return {STATE: dumps(state) + "\n", RESULTS: results, REPORT: report}
+
+
+def _mode(path: Path) -> int:
+    try:
+        return path.stat().st_mode & 0o777
+    except OSError:
+        mask = os.umask(0)
+        os.umask(mask)
+        return 0o666 & ~mask
+
+
+def _commit(out: Path, texts: dict[str, str], moves: dict[str, Path] | None = None) -> None:
+    """Write every file to a synced temporary first, then move the new figures (``moves``: ``{file:
+    staged path}``) into place and rename the files, one right after the other."""
+    tmps: list[tuple[Path, Path]] = []
+    try:
+        for name, text in texts.items():
+            path = out / name
+            fd, tmpname = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f".tmp{path.suffix}", dir=out)
+            tmp = Path(tmpname)
+            tmps.append((tmp, path))
+            with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                fh.write(text)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.chmod(tmp, _mode(path))
+        for file, src in (moves or {}).items():
+            os.replace(src, out / file)
+        for tmp, path in tmps:
+            os.replace(tmp, path)
+    except BaseException:
+        for tmp, _ in tmps:
+            tmp.unlink(missing_ok=True)
+        raise
+    try:
+        fd = os.open(out, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+    except OSError:  # pragma: no cover - platforms without directory fds
+        pass
+
+
+def _consistent(out: Path, state: dict[str, Any]) -> bool:
+    try:
+        results = (out / RESULTS).read_text(encoding="utf-8")
+        m = _META.search((out / REPORT).read_text(encoding="utf-8"))
+    except OSError:
+        return False
+    sha = _sha(results)
+    return sha == state.get("results_sha256") and m is not None and m.group(1) == sha
+
+
+# -- running ----------------------------------------------------------------------------------------------
+
+
+def _load(path: str) -> Any:
+    from . import _load as load
+
+    return load(path)
+
+
+def _new_state() -> dict[str, Any]:
+    from .. import __version__
+
+    return {"program": PROGRAM, "layout": LAYOUT, "aquarom": __version__, "sections": [], "errors": []}
+
+
+def _section_state(state: dict[str, Any], provider: str, key: str, title: str, paper: str) -> dict[str, Any]:
+    from . import TARGETS
+
+    for s in state["sections"]:
+        if s.get("provider") == provider:
+            s.update(key=key, title=title, paper=paper)
+            return s
+    s = {"provider": provider, "key": key, "title": title, "paper": paper, "records": []}
+    order = [p for ps in TARGETS.values() for p in ps]
+    rank = {p: i for i, p in enumerate(order)}
+    state["sections"].append(s)
+    state["sections"].sort(key=lambda x: rank.get(x.get("provider", ""), len(rank)))
+    return s
+
+
+def _record_done(record: dict[str, Any] | None, wanted: Sequence[str], code: str, quick: bool) -> bool:
+    if record is None:
+        return False
+    runs = record.get("runs", {})
+    if not wanted:  # material: the function's own run
+        return record.get("code") == code and record.get("quick") == quick
+    return all(runs.get(i, {}).get("code") == code and runs.get(i, {}).get("quick") == quick for i in wanted)
+
+
+def _figures_present(out: Path, record: dict[str, Any]) -> bool:
+    return all((out / f["file"]).is_file() for f in record.get("figures", ()))
+
+
+@dataclass
+class _Step:
+    """One claim function to run (or a whole function provider)."""
+
+    name: str
+    ids: tuple[str, ...]
+    call: Callable[[Context], tuple[list[Claim], list[Figure], list[str], list[dict[str, Any]]]]
+
+
+def _registry_steps(reg: ClaimRegistry, only: frozenset[str] | None) -> list[_Step]:
+    steps = []
+    for e in reg.entries():
+        if e.is_material and only is not None:
+            continue
+        if not e.is_material and only is not None and not only & set(e.ids):
+            continue
+
+        def call(ctx: Context, e: Any = e) -> tuple[list[Claim], list[Figure], list[str], list[dict[str, Any]]]:
+            n_notes, n_tables = len(ctx.notes), len(ctx.tables)
+            try:
+                claims = reg.run_entry(e, ctx)
+            finally:
+                notes, tables = ctx.notes[n_notes:], ctx.tables[n_tables:]
+                del ctx.notes[n_notes:], ctx.tables[n_tables:]
+            return claims, ctx.take_figures(), notes, tables
+
+        steps.append(_Step(e.name, tuple(e.ids), call))
+    return steps
+
+
+def _function_step(provider: Callable[[Context], Section], holder: dict[str, Any]) -> _Step:
+    def call(ctx: Context) -> tuple[list[Claim], list[Figure], list[str], list[dict[str, Any]]]:
+        section = provider(ctx)
+        holder["section"] = section
+        figs = list(section.figures) + ctx.take_figures()
+        return list(section.claims), figs, list(section.notes) + ctx.notes, list(section.tables) + ctx.tables
+
+    return _Step("(provider)", (), call)
+
+
+def run_steps(
+    steps: Sequence[tuple[str, frozenset[str] | None]],
+    out: str | Path,
+    *,
+    quick: bool = False,
+    resume: bool = False,
+    progress: Callable[[str], None] | None = None,
+    on_function: Callable[[], None] | None = None,
+) -> RunOutcome:
+    """Run ``steps`` (``(provider, claim ids or None)`` from :func:`aquarom.reproduce.plan`) into ``out``.
+
+    See the module docstring for the merge, journal and resume policy. ``on_function`` is
+    called after each claim function (for a progress display). Ctrl-C raises
+    :class:`Interrupted` after removing the unfinished function's files.
+    """
+    out = Path(out)
+    state = load_state(out)  # refuses a foreign directory before anything runs
+    out.mkdir(parents=True, exist_ok=True)
+    _cleanup(out, state)
+    if state is not None and not _consistent(out, state):
+        _commit(out, _texts(out, state))  # a kill between two renames left one file behind: repair
+    state = state if state is not None else _new_state()
+    code = code_key()
+    staging = out / STAGING
+    outcome = RunOutcome([], [])
+    committed = 0
+    try:
+        for provider_path, only in steps:
+            ctx = Context(out, quick=quick, progress=progress)
+            ctx.figures_dir = staging
+            ctx.step(provider_path)
+            try:
+                provider = _load(provider_path)
+            except Exception:
+                tb = traceback.format_exc()
+                _set_error(state, provider_path, None, tb)
+                outcome.errors.append((provider_path, tb))
+                _commit(out, _texts(out, state))
+                continue
+            holder: dict[str, Any] = {}
+            if isinstance(provider, ClaimRegistry):
+                key, title, paper = provider.key, provider.title, provider.paper.file
+                steps_ = _registry_steps(provider, only)
+                registered = [e.name for e in provider.entries()]
+            else:
+                key, title, paper = provider_path, provider_path, ""
+                steps_ = [_function_step(provider, holder)]
+                registered = ["(provider)"]
+            sec_state: dict[str, Any] | None = None
+            if isinstance(provider, ClaimRegistry):
+                sec_state = _section_state(state, provider_path, key, title, paper)
+            else:
+                sec_state = next((s for s in state["sections"] if s.get("provider") == provider_path), None)
+                if sec_state is not None:
+                    key, title, paper = sec_state["key"], sec_state["title"], sec_state["paper"]
+            this = Section(key, title, paper)
+            t_section = time.perf_counter()
+            for step in steps_:
+                wanted = [i for i in step.ids if only is None or i in only]
+                old = None
+                if sec_state is not None:
+                    old = next((r for r in sec_state["records"] if r["entry"] == step.name), None)
+                if resume and old is not None and _record_done(old, wanted, code, quick) and _figures_present(out, old):
+                    outcome.resumed.append(f"{key}:{step.name}")
+                    this.claims.extend(_claim(c) for c in old["claims"] if not wanted or c["id"] in wanted)
+                    ctx.step(f"{key}: {step.name} (kept from {out / STATE})")
+                    if on_function:
+                        on_function()
+                    continue
+                ctx.step(f"{key}: {wanted[0] if wanted else step.name}")
+                t0 = time.perf_counter()
+                try:
+                    claims, figs, notes, tables = step.call(ctx)
+                except Exception:
+                    ctx.take_figures()
+                    shutil.rmtree(staging, ignore_errors=True)
+                    tb = traceback.format_exc()
+                    label = f"{key}:{step.name}" if isinstance(provider, ClaimRegistry) else provider_path
+                    outcome.errors.append((label, tb))
+                    if sec_state is not None:
+                        sec_state["records"] = [r for r in sec_state["records"] if r["entry"] != step.name]
+                    _set_error(state, provider_path, step.name, tb, label=label)
+                    _commit(out, _texts(out, state))
+                    if on_function:
+                        on_function()
+                    continue
+                seconds = time.perf_counter() - t0
+                if sec_state is None:  # a function provider: its section names itself
+                    section = holder["section"]
+                    key, title, paper = section.key, section.title, section.paper
+                    this.key, this.title, this.paper = key, title, paper
+                    sec_state = _section_state(state, provider_path, key, title, paper)
+                if only is not None:
+                    claims = [c for c in claims if c.id in only]
+                this.claims.extend(claims)
+                this.figures.extend(figs)
+                this.notes.extend(notes)
+                this.tables.extend(tables)
+                record, moves = _record(out, step, claims, figs, notes, tables, seconds, code, quick, old)
+                this.figures[len(this.figures) - len(figs) :] = [
+                    Figure(f["name"], f["caption"], out / f["file"]) for f in record["figures"]
+                ]
+                _put_record(sec_state, record, registered)
+                if only is None:  # a full run: what the provider no longer registers goes
+                    sec_state["records"] = [r for r in sec_state["records"] if r["entry"] in registered]
+                _set_error(state, provider_path, step.name, None)
+                if not isinstance(provider, ClaimRegistry):
+                    _set_error(state, provider_path, None, None)
+                _commit(out, _texts(out, state, moves), moves)
+                _remove_stale_figures(out, state)
+                committed += 1
+                if on_function:
+                    on_function()
+            if isinstance(provider, ClaimRegistry):
+                _set_error(state, provider_path, None, None)
+                if only is None and sec_state is not None:
+                    sec_state["records"] = [r for r in sec_state["records"] if r["entry"] in registered]
+                    _commit(out, _texts(out, state))
+                    _remove_stale_figures(out, state)
+            this.seconds = time.perf_counter() - t_section
+            outcome.sections.append(this)
+    except KeyboardInterrupt:
+        shutil.rmtree(staging, ignore_errors=True)
+        n = sum(len(r.get("claims", ())) for s in state["sections"] for r in s.get("records", ()))
+        raise Interrupted(out, n, committed) from None
+    shutil.rmtree(staging, ignore_errors=True)
+    outcome.total_claims = sum(len(r.get("claims", ())) for s in state["sections"] for r in s.get("records", ()))
+    outcome.total_sections = [s["key"] for s in state["sections"]]
+    if not (out / REPORT).exists():  # nothing ran (e.g. every step failed to load): still a report
+        _commit(out, _texts(out, state))
+    return outcome
+
+
+def _record(
+    out: Path,
+    step: _Step,
+    claims: list[Claim],
+    figs: list[Figure],
+    notes: list[str],
+    tables: list[dict[str, Any]],
+    seconds: float,
+    code: str,
+    quick: bool,
+    old: dict[str, Any] | None,
+) -> tuple[dict[str, Any], dict[str, Path]]:
+    """The journal record of a finished function, and ``{file: staged path}`` of its figures (moved
+    into ``figures`` by :func:`_commit`)."""
+    now = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+    figures = []
+    fig_dir = out / FIGURES
+    fig_dir.mkdir(exist_ok=True)
+    mode = _mode(fig_dir / ".none")
+    moves: dict[str, Path] = {}
+    for f in figs:
+        src = Path(f.path)
+        file = f"{FIGURES}/{src.name}"
+        os.chmod(src, mode)
+        if src.resolve() != (out / file).resolve():
+            moves[file] = src
+        figures.append({"name": f.name, "caption": f.caption, "file": file})
+    new = [c.to_dict() for c in claims]
+    runs = {c["id"]: {"code": code, "quick": quick, "finished": now} for c in new}
+    if old is not None and step.ids:  # a run of some of its claims keeps the function's others
+        got = {c["id"] for c in new}
+        kept = {c["id"]: c for c in old.get("claims", ()) if c["id"] not in got}
+        by_id = {**kept, **{c["id"]: c for c in new}}
+        new = [by_id[i] for i in step.ids if i in by_id]
+        runs = {**{i: v for i, v in old.get("runs", {}).items() if i in kept}, **runs}
+    record = to_jsonable(
+        {
+            "entry": step.name,
+            "ids": list(step.ids),
+            "claims": new,
+            "runs": runs,
+            "figures": figures,
+            "notes": list(notes),
+            "tables": list(tables),
+            "seconds": round(seconds, 3),
+            "code": code,
+            "quick": quick,
+            "finished": now,
+        }
+    )
+    return record, moves
+
+
+def _put_record(sec_state: dict[str, Any], record: dict[str, Any], registered: Iterable[str]) -> None:
+    records = [r for r in sec_state["records"] if r["entry"] != record["entry"]]
+    records.append(record)
+    rank = {name: i for i, name in enumerate(registered)}
+    records.sort(key=lambda r: rank.get(r["entry"], len(rank)))
+    sec_state["records"] = records
+
+
+def _set_error(
+    state: dict[str, Any], provider: str, entry: str | None, tb: str | None, *, label: str | None = None
+) -> None:
+    errs = [e for e in state.get("errors", ()) if not (e.get("source") == provider and e.get("entry") == entry)]
+    if tb is not None:
+        errs.append({"provider": label or provider, "source": provider, "entry": entry, "traceback": tb})
+    state["errors"] = errs

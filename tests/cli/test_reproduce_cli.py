@@ -147,3 +147,38 @@ def test_core_import_pulls_no_plotting_or_compiler():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
     assert out == ""
+
+
+def _aquarom(*args: str, env: dict | None = None) -> subprocess.CompletedProcess:
+    import os
+    from pathlib import Path
+
+    e = dict(os.environ if env is None else env)
+    src = str(Path(__file__).resolve().parents[2] / "src")
+    e["PYTHONPATH"] = os.pathsep.join([src, e.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    argv = [sys.executable, "-c", "import sys; from aquarom.cli import main; sys.exit(main())", *args]
+    return subprocess.run(argv, capture_output=True, text=True, env=e, timeout=1200)
+
+
+def test_reproduce_help_states_the_merge_and_resume_policy():
+    r = _aquarom("reproduce", "--help")
+    text = " ".join(r.stdout.split())
+    assert r.returncode == 0
+    assert "merged into" in text and "--resume" in text and "refused" in text and "docs/reproduction.md" in text
+
+
+@pytest.mark.slow
+def test_warmup_compiles_once_then_is_cached():
+    first = _aquarom("warmup", "--json")
+    assert first.returncode == 0, first.stderr
+    a = json.loads(first.stdout)
+    assert a["runs"] >= 5 and not a["errors"] and a["kernels_ready"] > 0
+    assert set(a["models"]) >= {"aqua.axis example", "swimmer.sc example", "quadruped.multibody example"}
+    second = _aquarom("warmup", "--json")
+    assert second.returncode == 0, second.stderr
+    b = json.loads(second.stdout)
+    assert b["compiled"] == 0  # everything came from numba's cache
+    assert "compiling numba kernels" not in second.stderr
+    assert "Traceback" not in first.stderr + second.stderr
+    human = _aquarom("warmup")
+    assert human.returncode == 0 and "0 kernel compilations" in human.stderr and "already cached" in human.stderr

@@ -198,10 +198,11 @@ def warmup_cmd(
     if json_out:
         emit_json(report)
     else:
-        state = "compiled" if report["compiled"] else "already cached"
+        state = "compiled now, cached for later runs" if report["compiled"] else "already cached"
         err.print(
-            f"warmup: {report['runs']} model runs, {report['compiled']} kernels compiled ({state}) "
-            f"in {report['seconds']:.1f} s; numba cache: {escape(str(report['cache']))}",
+            f"warmup: {report['runs']} runs, {report['compiled']} kernel compilations ({state}); "
+            f"{report['kernels_ready']} of {report['kernels']} kernels ready; took {report['seconds']:.1f} s; "
+            f"numba cache: {escape(str(report['cache']))}",
             highlight=False,
             soft_wrap=True,
         )

@@ -36,7 +36,8 @@ def check(out: Path, *, killed: bool = False) -> list[dict]:
     state = json.loads((out / "run.json").read_text())
     assert state["program"] == "aquarom reproduce" and state["layout"] == 1
     in_state = [c for s in state["sections"] for r in s["records"] for c in r["claims"]]
-    assert in_state == claims
+    if not (killed and state.get("pending")):  # a killed run's journal may be ahead of its last report
+        assert in_state == claims and not state.get("pending")
     assert [s["claims"] for s in state["sections"]] == [
         sum(len(r["claims"]) for r in s["records"]) for s in state["sections"]
     ]

@@ -20,14 +20,17 @@ rebuilt from the merged state, and figures no record references are removed. A d
 holding another program's ``results.json``/``report.html``, another aquarom layout, or a
 ``figures`` folder of unknown files is refused before anything runs.
 
-**Nothing lost.** After each claim function completes, the state, ``results.json`` and
-``report.html`` are written again (each to a temporary file, synced, then renamed one after
-the other), so a run killed at any moment leaves the previous complete output, plus every
-claim function finished before the kill. A new figure is written to ``OUT/.reproduce-staging``
-and moved into ``figures`` only when its function's record is committed. Leftovers of a killed
-run (the staging folder, ``.*.tmp*`` files of interrupted atomic writes) are removed by the next
-run, which also repairs a ``results.json``/``report.html`` left one step behind by a kill
-between two renames.
+**Nothing lost.** After each claim function completes, its record is committed to the state
+(``run.json``, written to a synced temporary file and renamed: the journal); ``"pending": true``
+says it is ahead of ``results.json`` and the report. At the end of each section (and on Ctrl-C)
+``results.json`` and ``report.html`` are rebuilt from it (each written to a synced temporary,
+then renamed one right after the other, with the state). So a run killed at any moment leaves
+``results.json`` and ``report.html`` whole and matching each other (the previous complete
+output, or a later one), and the state holds every claim function finished before the kill. A
+new figure is written to ``OUT/.reproduce-staging`` and moved into ``figures`` when its function's
+record is committed. The next run removes a killed run's leftovers (the staging folder,
+``.*.tmp*`` files of interrupted atomic writes) and first rebuilds ``results.json`` and the
+report from a pending state.
 
 **Resume.** Every record carries the code fingerprint (:func:`code_key`: the aquarom version
 and a hash of its source files) and ``quick``. With ``resume=True`` a claim function whose
@@ -294,11 +297,20 @@ def _texts(out: Path, state: dict[str, Any], pending: dict[str, Path] | None = N
     _summaries(state)
     quick = _quick(state)
     state["quick"] = quick
+    state["pending"] = False
     results = dumps(claims) + "\n"
     sha = _sha(results)
     state["results_sha256"] = sha
     report = render(sections_from_state(out, state, pending), _errors(state), quick=quick, results_sha256=sha)
     return {STATE: dumps(state) + "\n", RESULTS: results, REPORT: report}
+
+
+def _journal(out: Path, state: dict[str, Any], moves: dict[str, Path] | None = None) -> None:
+    """Commit the state alone (a claim function finished): ``pending`` until the section's end
+    rebuilds ``results.json`` and the report (cheap: the report is not rendered for every function)."""
+    _summaries(state)
+    state["pending"] = True
+    _commit(out, {STATE: dumps(state) + "\n"}, moves)
 
 
 def _mode(path: Path) -> int:
@@ -455,8 +467,8 @@ def run_steps(
     state = load_state(out)  # refuses a foreign directory before anything runs
     out.mkdir(parents=True, exist_ok=True)
     _cleanup(out, state)
-    if state is not None and not _consistent(out, state):
-        _commit(out, _texts(out, state))  # a kill between two renames left one file behind: repair
+    if state is not None and (state.get("pending") or not _consistent(out, state)):
+        _commit(out, _texts(out, state))  # a killed run journaled more than its last report showed: rebuild
     state = state if state is not None else _new_state()
     code = code_key()
     staging = out / STAGING
@@ -473,7 +485,7 @@ def run_steps(
                 tb = traceback.format_exc()
                 _set_error(state, provider_path, None, tb)
                 outcome.errors.append((provider_path, tb))
-                _commit(out, _texts(out, state))
+                _journal(out, state)
                 continue
             holder: dict[str, Any] = {}
             if isinstance(provider, ClaimRegistry):
@@ -518,7 +530,7 @@ def run_steps(
                     if sec_state is not None:
                         sec_state["records"] = [r for r in sec_state["records"] if r["entry"] != step.name]
                     _set_error(state, provider_path, step.name, tb, label=label)
-                    _commit(out, _texts(out, state))
+                    _journal(out, state)
                     if on_function:
                         on_function()
                     continue
@@ -544,7 +556,7 @@ def run_steps(
                 _set_error(state, provider_path, step.name, None)
                 if not isinstance(provider, ClaimRegistry):
                     _set_error(state, provider_path, None, None)
-                _commit(out, _texts(out, state, moves), moves)
+                _journal(out, state, moves)
                 _remove_stale_figures(out, state)
                 committed += 1
                 if on_function:
@@ -553,18 +565,20 @@ def run_steps(
                 _set_error(state, provider_path, None, None)
                 if only is None and sec_state is not None:
                     sec_state["records"] = [r for r in sec_state["records"] if r["entry"] in registered]
-                    _commit(out, _texts(out, state))
-                    _remove_stale_figures(out, state)
+            _commit(out, _texts(out, state))  # a section done: results.json and the report catch up
+            _remove_stale_figures(out, state)
             this.seconds = time.perf_counter() - t_section
             outcome.sections.append(this)
     except KeyboardInterrupt:
         shutil.rmtree(staging, ignore_errors=True)
+        if state.get("pending"):
+            _commit(out, _texts(out, state))
         n = sum(len(r.get("claims", ())) for s in state["sections"] for r in s.get("records", ()))
         raise Interrupted(out, n, committed) from None
     shutil.rmtree(staging, ignore_errors=True)
     outcome.total_claims = sum(len(r.get("claims", ())) for s in state["sections"] for r in s.get("records", ()))
     outcome.total_sections = [s["key"] for s in state["sections"]]
-    if not (out / REPORT).exists():  # nothing ran (e.g. every step failed to load): still a report
+    if state.get("pending") or not (out / REPORT).exists():  # still a report when nothing ran
         _commit(out, _texts(out, state))
     return outcome
 

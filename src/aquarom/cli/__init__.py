@@ -98,9 +98,13 @@ def reproduce_cmd(
     from .. import reproduce as rp
     from ..reproduce import runner
 
-    steps = rp.plan(targets or ["all"])
-    runner.check_out(out)  # refuse a foreign directory before anything runs
-    n_functions = sum(len(_functions(p, only)) for p, only in steps)
+    try:
+        steps = rp.plan(targets or ["all"])
+        runner.check_out(out)  # refuse a foreign directory before anything runs
+        n_functions = sum(len(_functions(p, only)) for p, only in steps)
+    except KeyboardInterrupt:
+        err.print("interrupted before the run started; nothing was written")
+        raise typer.Exit(130) from None
     try:
         with progress("reproduce", total=n_functions) as advance:
             outcome = runner.run_steps(
@@ -194,7 +198,13 @@ def warmup_cmd(
             advance(n - done[0], f"warmup: {name}")
             done[0] = n
 
-        report = warmup(progress=step)
+        try:
+            report = warmup(progress=step)
+        except KeyboardInterrupt:
+            report = None
+    if report is None:
+        err.print("interrupted; the kernels compiled so far stay cached")
+        raise typer.Exit(130)
     if json_out:
         emit_json(report)
     else:

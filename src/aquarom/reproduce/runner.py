@@ -250,14 +250,14 @@ def _claim(d: dict[str, Any]) -> Any:
 def sections_from_state(out: Path, state: dict[str, Any], pending: dict[str, Path] | None = None) -> list[Section]:
     """The report's sections, rebuilt from the state (claims in record order, figures from ``out``,
     or from ``pending[file]`` for a figure not yet moved out of the staging folder)."""
-    pending = pending or {}
+    staged: dict[str, Path] = dict(pending or {})
     sections = []
     for s in state["sections"]:
         sec = Section(s["key"], s["title"], s["paper"])
         for r in s.get("records", ()):
             sec.claims.extend(_claim(c) for c in r.get("claims", ()))
             sec.figures.extend(
-                Figure(f["name"], f["caption"], pending.get(f["file"], Path(out) / f["file"]))
+                Figure(f["name"], f["caption"], staged.get(f["file"]) or Path(out) / f["file"])
                 for f in r.get("figures", ())
             )
             sec.notes.extend(r.get("notes", ()))

@@ -215,3 +215,29 @@ def test_other_files_in_out_are_left_alone(targets, tmp_path):
     rp.run(["fake"], out)
     assert (out / "notes.txt").read_text() == "mine"
     check(out)
+
+
+def _layout0(out) -> bytes:
+    """A directory as aquarom 0.1.0 wrote it: results.json a list of claims, report.html, figures/, no run.json."""
+    (out / "figures").mkdir(parents=True)
+    (out / "figures" / "old_fig.png").write_bytes(b"\x89PNG old")
+    claims = [{"id": "fake.a", "paper": "A", "paper_value": 1.0, "our_value": 1.0, "status": "reproduced"}]
+    (out / "results.json").write_text(json.dumps(claims))
+    (out / "report.html").write_text("<html>0.1.0</html>")
+    return (out / "results.json").read_bytes()
+
+
+def test_an_aquarom_010_directory_is_taken_over_by_a_complete_run_only(targets, tmp_path):
+    out = tmp_path / "results"
+    before = _layout0(out)
+    # a partial run would keep only its own claims: refused, with the remedy, nothing changed
+    with pytest.raises(AquaromError, match=r"aquarom 0\.1\.0.*reproduce all --out"):
+        rp.run(["fake"], out)
+    assert (out / "results.json").read_bytes() == before and (out / "figures" / "old_fig.png").exists()
+    assert not (out / runner.STATE).exists()
+    # a run of every target recomputes every claim: it converts the directory, the old figure goes
+    rp.run(["all"], out)
+    ids = _ids(out)
+    assert "fake.a" in ids and "other.x" in ids
+    assert not (out / "figures" / "old_fig.png").exists()
+    assert json.loads((out / runner.STATE).read_text())["layout"] == runner.LAYOUT

@@ -104,7 +104,8 @@ def reproduce_cmd(
 
     try:
         steps = rp.plan(targets or ["all"])
-        runner.check_out(out)  # refuse a foreign directory before anything runs
+        complete = rp.is_complete(steps)
+        runner.check_out(out, complete=complete)  # refuse a foreign directory before anything runs
         n_functions = sum(len(_functions(p, only)) for p, only in steps)
     except KeyboardInterrupt:
         err.print("interrupted before the run started; nothing was written")
@@ -118,6 +119,7 @@ def reproduce_cmd(
                 resume=resume,
                 progress=lambda m: advance(0, m),
                 on_function=lambda: advance(1),
+                complete=complete,
             )
     except runner.Interrupted as exc:
         err.print(

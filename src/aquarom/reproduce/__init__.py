@@ -50,6 +50,7 @@ __all__ = [
     "Context",
     "Figure",
     "run",
+    "is_complete",
     "compare_number",
     "compare_range",
     "compare_exact",
@@ -77,6 +78,12 @@ TARGET_ALIASES: dict[str, str] = {"trident": "swimmer"}
 def resolve(targets: Iterable[str]) -> list[str]:
     """Providers for target names (``all`` = every target). Claim ids: see :func:`plan`."""
     return [p for p, _ in plan(targets)]
+
+
+def is_complete(steps: Iterable[tuple[str, frozenset[str] | None]]) -> bool:
+    """True when ``steps`` (from :func:`plan`) run every claim function of every target."""
+    whole = {p for p, only in steps if only is None}
+    return all(p in whole for ps in TARGETS.values() for p in ps)
 
 
 def plan(targets: Iterable[str]) -> list[tuple[str, frozenset[str] | None]]:
@@ -166,7 +173,8 @@ def run(
     """
     from .runner import run_steps
 
-    outcome = run_steps(plan(targets), out, quick=quick, resume=resume, progress=progress)
+    steps = plan(targets)
+    outcome = run_steps(steps, out, quick=quick, resume=resume, progress=progress, complete=is_complete(steps))
     return outcome.sections, outcome.errors
 
 

@@ -145,12 +145,26 @@ def _sha(text: str) -> str:
 # -- checking and loading an output directory ----------------------------------------------------------
 
 
-def load_state(out: Path) -> dict[str, Any] | None:
+def _is_layout0(out: Path) -> bool:
+    """True when ``out`` is an aquarom 0.1.0 output: a ``results.json`` that is a list of claim objects."""
+    try:
+        data = json.loads((out / RESULTS).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError):
+        return False
+    keys = {"id", "paper", "our_value", "status"}
+    return isinstance(data, list) and bool(data) and all(isinstance(d, dict) and keys <= set(d) for d in data)
+
+
+def load_state(out: Path, *, complete: bool = False) -> dict[str, Any] | None:
     """The state of ``out`` (``None`` for a new or empty directory); refuses what is not ours.
 
     Raises :class:`~aquarom.errors.AquaromError` (before anything is computed or written) when
     ``out`` is not a directory, holds a ``results.json``/``report.html`` without an aquarom
     state, a state of another program or layout, or a ``figures`` folder this program did not write.
+    ``complete``: the run covers every target. Then a directory written by aquarom 0.1.0 (layout 0:
+    ``results.json`` a list of claims, no ``run.json``) is taken over, since every claim in it is
+    recomputed (its figures, all named as 0.1.0 named them, are replaced or removed as stale); a
+    partial run into one is refused with that remedy.
     """
     out = Path(out)
     if out.exists() and not out.is_dir():
@@ -159,6 +173,14 @@ def load_state(out: Path) -> dict[str, Any] | None:
         return None
     state_path = out / STATE
     remedy = "choose another --out directory, or move that one away"
+    if not state_path.exists() and _is_layout0(out):
+        if complete:
+            return None
+        raise AquaromError(
+            f"--out {out}: was written by aquarom 0.1.0 (no {STATE}); a partial run would lose its other claims, "
+            f"so run 'aquarom reproduce all --out {out}' once to convert it (every claim is recomputed), or "
+            "choose another --out directory"
+        )
     if not state_path.exists():
         for name in (RESULTS, REPORT):
             if (out / name).exists():
@@ -194,9 +216,12 @@ def load_state(out: Path) -> dict[str, Any] | None:
     return state
 
 
-def check_out(out: str | Path) -> None:
-    """Refuse an output directory :func:`run_steps` would not merge into (see :func:`load_state`)."""
-    load_state(Path(out))
+def check_out(out: str | Path, *, complete: bool = False) -> None:
+    """Refuse an output directory :func:`run_steps` would not merge into (see :func:`load_state`).
+
+    ``complete``: the run covers every target (see :func:`load_state`).
+    """
+    load_state(Path(out), complete=complete)
 
 
 def _cleanup(out: Path, state: dict[str, Any] | None) -> None:
@@ -456,15 +481,18 @@ def run_steps(
     resume: bool = False,
     progress: Callable[[str], None] | None = None,
     on_function: Callable[[], None] | None = None,
+    complete: bool = False,
 ) -> RunOutcome:
     """Run ``steps`` (``(provider, claim ids or None)`` from :func:`aquarom.reproduce.plan`) into ``out``.
 
     See the module docstring for the merge, journal and resume policy. ``on_function`` is
     called after each claim function (for a progress display). Ctrl-C raises
-    :class:`Interrupted` after removing the unfinished function's files.
+    :class:`Interrupted` after removing the unfinished function's files. ``complete``: the steps
+    cover every target (:func:`aquarom.reproduce.is_complete`), so an aquarom 0.1.0 directory is
+    taken over (see :func:`load_state`).
     """
     out = Path(out)
-    state = load_state(out)  # refuses a foreign directory before anything runs
+    state = load_state(out, complete=complete)  # refuses a foreign directory before anything runs
     out.mkdir(parents=True, exist_ok=True)
     _cleanup(out, state)
     if state is not None and (state.get("pending") or not _consistent(out, state)):

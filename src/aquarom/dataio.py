@@ -3,8 +3,8 @@
 A :class:`TableSchema` lists the columns a file must (or may) have, their units
 and valid ranges. :meth:`TableSchema.load` reads a ``.csv`` (``#`` comment lines
 allowed) or ``.parquet`` file and checks it before anything is computed: missing
-columns, non-numeric or NaN values, values out of range and a time column that
-does not strictly increase are reported as :class:`~aquarom.errors.DataFormatError`
+columns, duplicated columns, non-numeric or NaN values, values out of range and a
+time column that does not strictly increase are reported as :class:`~aquarom.errors.DataFormatError`
 naming the file, the column and the first offending row.
 
 Each family defines its own schema (``aquarom.aqua.LOG_SCHEMA`` for IMU logs,
@@ -95,6 +95,7 @@ class TableSchema:
 
         df = df.copy()
         df.columns = [str(c).strip() for c in df.columns]
+        self._check_duplicates([str(c) for c in df.columns], source)
         rename: dict[str, str] = {}
         for c in self.columns:
             if c.name in df.columns:
@@ -157,6 +158,24 @@ class TableSchema:
         out = cast("pd.DataFrame", df[keep]).reset_index(drop=True)
         out.attrs["source"] = source
         return out
+
+    def _check_duplicates(self, names: list[str], source: str) -> None:
+        """Refuse a schema column (or alias) given twice: verbatim, or as pandas renames a CSV's repeat (``x.1``)."""
+        known = {c.name for c in self.columns} | {a for c in self.columns for a in c.aliases}
+        seen: set[str] = set()
+        for n in names:
+            if n in seen and n in known:
+                raise DataFormatError(
+                    f"{source}: column {n!r} appears more than once; keep one (which copy is meant is not known)"
+                )
+            seen.add(n)
+        for n in names:
+            base, dot, num = n.rpartition(".")
+            if dot and num.isdigit() and base in known and base in seen:
+                raise DataFormatError(
+                    f"{source}: column {base!r} appears more than once (the CSV reader renamed the repeat to {n!r}); "
+                    "keep one (which copy is meant is not known)"
+                )
 
     def markdown(self) -> str:
         """The schema as a Markdown table (for the README and ``--help``)."""

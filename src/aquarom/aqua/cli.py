@@ -8,6 +8,7 @@ the commands, so ``aquarom --help`` stays fast.
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -16,13 +17,14 @@ from rich.markup import escape
 
 from ..console import JsonFlag, PlotOption, SetOption, emit_json, err, print_table
 from ..dataio import atomic_path
-from ..errors import ParameterError
+from ..errors import AquaromWarning, ParameterError
 from ..integrate import FixedStep
 from ..jsonutil import write_json_atomic
 from ..metrics import step_metrics
 from ..params import parse_assignment
 from .characterization import as_table, characterize
 from .identify import compare_damping, fit
+from .identify.damping import RULE as DAMPING_RULE
 from .logs import load_log, load_logs, write_log
 from .model import steady_state
 from .params import AXES, PRESETS, preset_info
@@ -37,6 +39,16 @@ PresetOption = Annotated[
     str | None,
     typer.Option(
         "--preset", help="Preset to start from (default: the axis' own, e.g. 'pitch'). See `aquarom aqua presets`."
+    ),
+]
+
+PlausibilityFlag = Annotated[
+    bool,
+    typer.Option(
+        "--no-plausibility-checks",
+        help="Accept logs that look like other units than the schema's (a command within [-1, 1] instead of "
+        "percent, an angle in radians, a rate in rad/s, a time in milliseconds); by default such a log is refused "
+        "with the evidence.",
     ),
 ]
 
@@ -182,6 +194,7 @@ def simulate_cmd(
     backend: Annotated[
         str, typer.Option("--backend", help="compiled (Numba) or reference (plain Python).")
     ] = "compiled",
+    no_plausibility: PlausibilityFlag = False,
     sets: SetOption = None,
     json_out: JsonFlag = False,
     plot: PlotOption = None,
@@ -197,7 +210,7 @@ def simulate_cmd(
     opts = FixedStep(method=solver, substeps=substeps)
     run: dict[str, Any] = {"solver": opts, "backend": backend}
     if log is not None:
-        exp = load_log(log)
+        exp = load_log(log, plausibility=not no_plausibility)
         cmd = sampled_command(exp.t - exp.t[0], exp.command_pct)
         duration = exp.duration + model.filter.period
         res = simulate(model, cmd, duration=duration, initial="steady", **run)
@@ -433,7 +446,13 @@ def fit_cmd(
     ] = "c1,k1,k2,t_sat,m_off",
     bound: Annotated[list[str] | None, typer.Option("--bound", help="NAME=LOW:HIGH in SI units (repeatable).")] = None,
     damping: Annotated[
-        str, typer.Option("--damping", help="linear, linear+quadratic, or compare (fit both, AIC/BIC/validation).")
+        str,
+        typer.Option(
+            "--damping",
+            help="linear, linear+quadratic, or compare (fit both; selects linear+quadratic only if it lowers BIC "
+            "by more than 2 and, with --validate, raises the validation fit by more than 0.1 points; otherwise "
+            "the simpler linear law).",
+        ),
     ] = "linear",
     fit_initial_rate: Annotated[
         bool,
@@ -443,7 +462,17 @@ def fit_cmd(
     ] = True,
     starts: Annotated[int, typer.Option("--starts", help="Number of starts (extra ones perturbed at random).")] = 1,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the extra starts.")] = 0,
+    multistart: Annotated[
+        bool,
+        typer.Option(
+            "--multistart/--single-start",
+            help="Also start from structurally different points (K2 = 0, weak and strong transient, body time "
+            "constant halved and doubled), keep the lowest cost and warn when distinct minima fit equally well "
+            "(the fit is then not identifiable from these logs).",
+        ),
+    ] = True,
     out: Annotated[Path | None, typer.Option("--out", help="Write the full fit result (JSON) here.")] = None,
+    no_plausibility: PlausibilityFlag = False,
     sets: SetOption = None,
     json_out: JsonFlag = False,
     plot: PlotOption = None,
@@ -469,23 +498,27 @@ def fit_cmd(
             bounds[key.strip()] = (float(lo), float(hi))
         except ValueError:
             raise ParameterError(f"--bound {b!r}: LOW and HIGH must be numbers") from None
-    est = load_logs(logs)
-    val = load_logs(validate) if validate else []
+    est = load_logs(logs, plausibility=not no_plausibility)
+    val = load_logs(validate, plausibility=not no_plausibility) if validate else []
     kw: dict[str, Any] = dict(
-        free=free_l, bounds=bounds, validate=val, fit_initial_rate=fit_initial_rate, starts=starts, seed=seed
+        free=free_l,
+        bounds=bounds,
+        validate=val,
+        fit_initial_rate=fit_initial_rate,
+        starts=starts,
+        seed=seed,
+        multistart=multistart,
     )
     comparison = None
-    if damping == "compare":
-        comparison = compare_damping(est, model, **kw)
-        result = (
-            comparison.quadratic
-            if comparison.preferred().get("validation", comparison.preferred()["bic"]) == "linear+quadratic"
-            else comparison.linear
-        )
-        doc = {"axis": axis, "preset": name, "selected": result.damping} | comparison.to_dict()
-    else:
-        result = fit(est, model, damping=damping, **kw)
-        doc = {"axis": axis, "preset": name} | result.to_dict()
+    with warnings.catch_warnings():  # the fit's warnings are in result.warnings, printed below once
+        warnings.simplefilter("ignore", AquaromWarning)
+        if damping == "compare":
+            comparison = compare_damping(est, model, **kw)
+            result = comparison.selected_result()
+            doc = {"axis": axis, "preset": name} | comparison.to_dict()
+        else:
+            result = fit(est, model, damping=damping, **kw)
+            doc = {"axis": axis, "preset": name} | result.to_dict()
     if out is not None:
         write_json_atomic(out, doc)
     if plot:
@@ -509,7 +542,7 @@ def fit_cmd(
     if comparison is not None:
         rows = comparison.rows()
         print_table("damping models", list(rows[0].keys()), [list(r.values()) for r in rows])
-        err.print(escape(f"preferred: {comparison.preferred()}"))
+        err.print(escape(f"preferred: {comparison.preferred()}; selected: {comparison.selected()} ({DAMPING_RULE})"))
     for n in result.notes:
         err.print(f"note: {escape(n)}")
     for w in result.warnings:

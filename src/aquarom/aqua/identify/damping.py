@@ -1,4 +1,19 @@
-"""Comparing damping laws: linear against linear-plus-quadratic, fitted to the same logs (section VI)."""
+"""Comparing damping laws: linear against linear-plus-quadratic, fitted to the same logs (section VI).
+
+The selection rule (:meth:`DampingComparison.selected`, what ``aquarom aqua fit --damping
+compare`` reports and uses): the richer linear+quadratic law is chosen only when it is
+*clearly* better, otherwise the simpler linear law is kept:
+
+* on the estimation logs, its BIC (``N ln(SSR/N) + k ln N``) must be lower than the linear
+  law's by more than :data:`MIN_BIC_GAIN` (= 2, "positive evidence" on the usual scale
+  of Kass and Raftery); and
+* when validation logs are given, its mean validation fit must also be higher by more
+  than :data:`MIN_VALIDATION_GAIN_PCT` (= 0.1 points of fit %).
+
+A tie (for example ``C2`` fitted to 0, so both laws give the same residuals) therefore
+selects the linear law. :meth:`DampingComparison.preferred` applies the same margins to
+each criterion on its own (AIC with :data:`MIN_AIC_GAIN`).
+"""
 
 from __future__ import annotations
 
@@ -13,7 +28,19 @@ from .driver import fit
 from .problem import DEFAULT_FREE
 from .results import FitResult
 
-__all__ = ["DampingComparison", "compare_damping"]
+__all__ = ["DampingComparison", "compare_damping", "MIN_AIC_GAIN", "MIN_BIC_GAIN", "MIN_VALIDATION_GAIN_PCT", "RULE"]
+
+#: The richer law is preferred by AIC only if it lowers AIC by more than this.
+MIN_AIC_GAIN: float = 2.0
+#: The richer law is preferred by BIC only if it lowers BIC by more than this.
+MIN_BIC_GAIN: float = 2.0
+#: The richer law is preferred on validation only if it raises the mean validation fit by more than this [% points].
+MIN_VALIDATION_GAIN_PCT: float = 0.1
+#: The selection rule in words.
+RULE: str = (
+    f"linear+quadratic only if it lowers BIC by more than {MIN_BIC_GAIN:g} and, with validation logs, raises the "
+    f"mean validation fit by more than {MIN_VALIDATION_GAIN_PCT:g} points; otherwise linear (the simpler law wins ties)"
+)
 
 
 @dataclass(frozen=True)
@@ -40,19 +67,34 @@ class DampingComparison:
             )
         return out
 
+    def _val_gain(self) -> float | None:
+        lin, quad = self.linear, self.quadratic
+        if not (lin.validation and quad.validation):
+            return None
+        return float(quad.summary("validation")["fit_pct_mean"] - lin.summary("validation")["fit_pct_mean"])
+
     def preferred(self) -> dict[str, str]:
+        """The law each criterion prefers, the richer one only beyond its margin (AIC, BIC; validation if given)."""
         lin, quad = self.linear, self.quadratic
         pref = {
-            "aic": "linear+quadratic" if quad.aic < lin.aic else "linear",
-            "bic": "linear+quadratic" if quad.bic < lin.bic else "linear",
+            "aic": "linear+quadratic" if quad.aic < lin.aic - MIN_AIC_GAIN else "linear",
+            "bic": "linear+quadratic" if quad.bic < lin.bic - MIN_BIC_GAIN else "linear",
         }
-        if lin.validation and quad.validation:
-            pref["validation"] = (
-                "linear+quadratic"
-                if quad.summary("validation")["fit_pct_mean"] > lin.summary("validation")["fit_pct_mean"]
-                else "linear"
-            )
+        gain = self._val_gain()
+        if gain is not None:
+            pref["validation"] = "linear+quadratic" if gain > MIN_VALIDATION_GAIN_PCT else "linear"
         return pref
+
+    def selected(self) -> str:
+        """The law to use (see the module docstring, :data:`RULE`): linear unless linear+quadratic is clearly better."""
+        pref = self.preferred()
+        if pref["bic"] != "linear+quadratic":
+            return "linear"
+        return "linear+quadratic" if pref.get("validation", "linear+quadratic") == "linear+quadratic" else "linear"
+
+    def selected_result(self) -> FitResult:
+        """The fit of the :meth:`selected` law."""
+        return self.quadratic if self.selected() == "linear+quadratic" else self.linear
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -60,6 +102,8 @@ class DampingComparison:
             "delta_aic": self.quadratic.aic - self.linear.aic,
             "delta_bic": self.quadratic.bic - self.linear.bic,
             "preferred": self.preferred(),
+            "selected": self.selected(),
+            "rule": RULE,
             "linear": self.linear.to_dict(),
             "linear+quadratic": self.quadratic.to_dict(),
         }
@@ -73,7 +117,13 @@ def compare_damping(
     free: Iterable[str] = DEFAULT_FREE,
     **kwargs: Any,
 ) -> DampingComparison:
-    """Fit with linear and with linear-plus-quadratic damping and compare (AIC, BIC, validation fit)."""
+    """Fit with linear and with linear-plus-quadratic damping and compare (AIC, BIC, validation fit).
+
+    :meth:`DampingComparison.selected` keeps the simpler linear law unless the richer one
+    lowers BIC by more than :data:`MIN_BIC_GAIN` and (with ``validate`` logs) raises the
+    mean validation fit by more than :data:`MIN_VALIDATION_GAIN_PCT` points.
+    ``kwargs`` go to :func:`~aquarom.aqua.identify.fit`.
+    """
     free = [f for f in free if f != "c2"]
     lin = fit(
         experiments,

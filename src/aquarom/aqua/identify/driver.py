@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings as _warnings
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, cast
@@ -17,10 +18,21 @@ from typing import Any, cast
 import numpy as np
 
 from ...contract import check_backend
-from ...errors import ParameterError
+from ...errors import AquaromWarning, ParameterError
 from ...optimize.least_squares import MAX_NFEV, STALLED, levenberg_marquardt, normal_equations
 from ..logs import Experiment
 from ..params import AxisModel
+from .multistart import (
+    MAX_POLISH,
+    POLISH_RATIO,
+    REMEDY,
+    SCREEN_NFEV,
+    describe_rivals,
+    chi2_95,
+    near_equal_minima,
+    same_basin,
+    structured_starts,
+)
 from .problem import DEFAULT_FREE, FITTABLE, check_free_and_bounds, get_value, rate_guess, starting_values, steady_start
 from .residuals import Problem, simulate_experiment
 from .results import FitResult, LogMetrics, ParamEstimate, log_metrics
@@ -102,6 +114,56 @@ def _choose_start(
     return g0
 
 
+def _solve(
+    prob: Problem, x0: np.ndarray, box: _Box, *, solver: str, ftol: float, max_nfev: int, finish: bool = True
+) -> Any:
+    """One least-squares run from ``x0`` (LM, finished by SciPy's trf if it stalls and ``finish``; or trf alone)."""
+    from scipy.optimize import least_squares as scipy_least_squares
+
+    x_lo, x_hi = box.x_lo, box.x_hi
+    x0 = np.clip(x0, x_lo, x_hi)
+    if solver == "lm":
+        res: Any = levenberg_marquardt(
+            prob.residuals,
+            x0,
+            prob.jacobian,
+            bounds=(x_lo, x_hi),
+            ftol=ftol,
+            xtol=ftol,
+            gtol=ftol,
+            max_nfev=max_nfev,
+        )
+        if finish and res.status in (MAX_NFEV, STALLED):
+            # stalled in a curved valley or out of evaluations: finish with scipy's trf
+            lm_msg = res.message
+            res = scipy_least_squares(
+                prob.residuals,
+                res.x,
+                jac=cast(Any, prob.jacobian),
+                bounds=(x_lo, x_hi),
+                method="trf",
+                x_scale="jac",
+                ftol=ftol,
+                xtol=ftol,
+                gtol=ftol,
+                max_nfev=max(4 * max_nfev, 50),
+            )
+            res.message = f"lm: {lm_msg}; then scipy trf: {res.message}"
+        return res
+    return scipy_least_squares(
+        prob.residuals,
+        x0,
+        jac=cast(Any, prob.jacobian),
+        bounds=(x_lo, x_hi),
+        method="trf",
+        x_scale="jac",
+        ftol=ftol,
+        xtol=ftol,
+        gtol=ftol,
+        max_nfev=max_nfev,
+    )
+
+
 def _optimise(
     prob: Problem,
     g0: np.ndarray,
@@ -117,60 +179,74 @@ def _optimise(
     fit_rate0: bool,
 ) -> Any:
     """The best of ``starts`` least-squares runs (the first from ``g0``, the others perturbed)."""
-    from scipy.optimize import least_squares as scipy_least_squares
-
-    lo, hi, x_lo, x_hi = box.lo, box.hi, box.x_lo, box.x_hi
+    lo, hi = box.lo, box.hi
     rng = np.random.default_rng(seed)
     best: Any = None
     for k in range(starts):
         g = g0 if k == 0 else np.clip(g0 * np.exp(rng.uniform(-math.log(3), math.log(3), g0.size)), lo, hi)
-        x0 = np.clip(_unknowns(g, a0, r0, fit_rate0), x_lo, x_hi)
-        if solver == "lm":
-            res: Any = levenberg_marquardt(
-                prob.residuals,
-                x0,
-                prob.jacobian,
-                bounds=(x_lo, x_hi),
-                ftol=ftol,
-                xtol=ftol,
-                gtol=ftol,
-                max_nfev=max_nfev,
-            )
-            if res.status in (
-                MAX_NFEV,
-                STALLED,
-            ):  # stalled in a curved valley or out of evaluations: finish with scipy's trf
-                lm_msg = res.message
-                res = scipy_least_squares(
-                    prob.residuals,
-                    res.x,
-                    jac=cast(Any, prob.jacobian),
-                    bounds=(x_lo, x_hi),
-                    method="trf",
-                    x_scale="jac",
-                    ftol=ftol,
-                    xtol=ftol,
-                    gtol=ftol,
-                    max_nfev=max(4 * max_nfev, 50),
-                )
-                res.message = f"lm: {lm_msg}; then scipy trf: {res.message}"
-        else:
-            res = scipy_least_squares(
-                prob.residuals,
-                x0,
-                jac=cast(Any, prob.jacobian),
-                bounds=(x_lo, x_hi),
-                method="trf",
-                x_scale="jac",
-                ftol=ftol,
-                xtol=ftol,
-                gtol=ftol,
-                max_nfev=max_nfev,
-            )
+        res = _solve(prob, _unknowns(g, a0, r0, fit_rate0), box, solver=solver, ftol=ftol, max_nfev=max_nfev)
         if best is None or res.cost < best.cost:
             best = res
     assert best is not None
     return best
+
+
+def _multistart(
+    prob: Problem,
+    best: Any,
+    model: AxisModel,
+    exps: list[Experiment],
+    free: list[str],
+    g0: np.ndarray,
+    a0: np.ndarray,
+    r0: np.ndarray,
+    box: _Box,
+    *,
+    solver: str,
+    ftol: float,
+    max_nfev: int,
+    fit_rate0: bool,
+) -> tuple[Any, str, list[tuple[str, Any]], list[dict[str, Any]]]:
+    """Screen the structured extra starts, run the promising ones to convergence, keep the lowest cost.
+
+    Returns ``(best run, its start's label, every converged run as (label, run), a record per start)``.
+    """
+    ng = prob.ng
+    label_best = "chosen start"
+    runs: list[tuple[str, Any]] = [(label_best, best)]
+    record: list[dict[str, Any]] = [
+        {"start": label_best, "screen_ssr_deg2": None, "ssr_deg2": 2.0 * float(best.cost), "polished": True}
+    ]
+    screened = []
+    for st in structured_starts(g0, free, prob.scale, box.lo, box.hi, model, exps):
+        res = _solve(
+            prob, _unknowns(st.g, a0, r0, fit_rate0), box, solver="lm", ftol=ftol, max_nfev=SCREEN_NFEV, finish=False
+        )
+        screened.append((st.label, res))
+        record.append(
+            {"start": st.label, "screen_ssr_deg2": 2.0 * float(res.cost), "ssr_deg2": None, "polished": False}
+        )
+    order = sorted(range(len(screened)), key=lambda j: float(screened[j][1].cost))
+    polished_x: list[np.ndarray] = [best.x[:ng]]
+    n_pol = 0
+    for j in order:
+        label, res = screened[j]
+        if n_pol >= MAX_POLISH or not float(res.cost) < POLISH_RATIO * float(best.cost):
+            break
+        if any(same_basin(res.x[:ng], x, tol=2e-3) for x in polished_x):
+            continue
+        full = _solve(prob, res.x, box, solver=solver, ftol=ftol, max_nfev=max_nfev)
+        n_pol += 1
+        polished_x.append(full.x[:ng])
+        runs.append((label, full))
+        record[j + 1].update(ssr_deg2=2.0 * float(full.cost), polished=True)
+    winner = min(runs, key=lambda lr: float(lr[1].cost))
+    # a minimum lower than the chosen start's by less than the noise (chi2_0.95(k) s^2) is a tie: keep the chosen one
+    dof = max(prob.nres - best.x.size, 1)
+    tol = chi2_95(ng) * 2.0 * float(winner[1].cost) / dof
+    if 2.0 * (float(best.cost) - float(winner[1].cost)) <= tol:
+        winner = runs[0]
+    return winner[1], winner[0], runs, record
 
 
 @dataclass(frozen=True)
@@ -303,6 +379,7 @@ def fit(
     ftol: float = 1e-8,
     solver: str = "lm",
     split_damping: bool = True,
+    multistart: bool = True,
 ) -> FitResult:
     """Joint least-squares fit of ``model``'s free parameters to ``experiments``.
 
@@ -339,6 +416,13 @@ def fit(
         With ``damping="linear+quadratic"`` and a start without quadratic damping, start
         from half the linear damping plus an equal quadratic share at the 90th-percentile
         rate (default), or from ``c2 = 0`` exactly (``False``).
+    multistart:
+        Also start from structurally different points (``K2 = 0``, a weak and a strong
+        transient, the body time constant halved and doubled, the linear-damping start;
+        see :mod:`aquarom.aqua.identify.multistart`), keep the lowest cost, and report
+        when distinct minima fit the logs equally well (``FitResult.identifiable``,
+        ``FitResult.minima``, an :class:`~aquarom.errors.AquaromWarning`). Default on;
+        ``False`` gives the single-start fit of earlier versions.
     solver:
         ``"lm"`` (default: the bounded Levenberg-Marquardt of
         :func:`aquarom.optimize.least_squares.levenberg_marquardt`, fast for many samples, handing
@@ -379,6 +463,31 @@ def fit(
         max_nfev=max_nfev,
         fit_rate0=fit_initial_rate,
     )
+    runs: list[tuple[str, Any]] = [("chosen start", best)]
+    ms_record: list[dict[str, Any]] = []
+    best_label = "chosen start"
+    if multistart:
+        best0 = best
+        best, best_label, runs, ms_record = _multistart(
+            prob,
+            best,
+            model,
+            exps,
+            free_l,
+            g0,
+            a0,
+            r0,
+            box,
+            solver=solver,
+            ftol=ftol,
+            max_nfev=max_nfev,
+            fit_rate0=fit_initial_rate,
+        )
+        if best is not best0:
+            start_notes.append(
+                f"multi-start: the start '{best_label}' reached a lower sum of squares ({2 * best.cost:.6g} deg^2) "
+                f"than the chosen start ({2 * best0.cost:.6g} deg^2); its minimum is reported"
+            )
     x = best.x
     g, a0f, r0f = prob.split(x)
     fitted = prob.model_for(g)
@@ -410,6 +519,21 @@ def fit(
             )
         )
     estimates = _estimates(fitted, free_l, g, bnds, unc, warnings)
+    rivals: list[dict[str, Any]] = []
+    tol_ssr = math.nan
+    if multistart:
+        others = [(lab, prob.split(r.x)[0], 2.0 * float(r.cost), int(r.status) > 0) for lab, r in runs if r is not best]
+        tol_ssr, rivals = near_equal_minima(g, ssr, unc.se[: prob.ng], unc.s2, free_l, others)
+    if rivals:
+        msg = (
+            "the fit is not identifiable from these logs: distinct minima fit them equally well "
+            f"(sum of squares within chi2_0.95(k) s^2 = {tol_ssr:.3g} deg^2 of the best, from the start '{best_label}'): "
+            + describe_rivals(g, free_l, rivals)
+            + "; the reported values are one of several and their intervals are too narrow. Remedy: "
+            + REMEDY
+        )
+        warnings.append(msg)
+        _warnings.warn(msg, AquaromWarning, stacklevel=2)
     corr = unc.corr
     pairs = [
         f"{free_l[i]}-{free_l[j]} ({corr[i, j]:+.3f})"
@@ -469,12 +593,20 @@ def fit(
         damping=damping,
         warnings=tuple(warnings),
         notes=tuple(notes),
+        identifiable=not rivals,
+        minima=tuple(rivals),
         optimizer={
             "success": bool(best.success),
             "status": int(best.status),
             "message": str(best.message),
             "nfev": int(prob.nfev),
             "starts": starts,
+            "multistart": {
+                "enabled": multistart,
+                "best_start": best_label,
+                "ssr_tolerance_deg2": tol_ssr,
+                "starts": ms_record,
+            },
             "solver": solver,
             "backend": backend,
             "seconds": time.perf_counter() - t_start,

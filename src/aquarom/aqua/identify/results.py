@@ -104,6 +104,10 @@ class FitResult:
     warnings, notes: what the user must know (correlations, bounds, identifiability).
     optimizer: status, message, evaluations, seconds.
     predictions: measured and model angle per log [deg] (for plots; not in JSON).
+    identifiable: ``False`` when the multi-start found distinct minima that fit the logs as
+    well as the reported one (within ``chi2_0.95(k) s^2``); the values are then one of several.
+    minima: those rival minima (start, SSR [deg^2], its excess over the best, values [SI], the
+    parameters that differ); empty when identifiable.
     """
 
     model: AxisModel
@@ -123,6 +127,8 @@ class FitResult:
     notes: tuple[str, ...]
     optimizer: dict[str, Any]
     predictions: dict[str, dict[str, np.ndarray]] = field(default_factory=dict, repr=False)
+    identifiable: bool = True
+    minima: tuple[dict[str, Any], ...] = ()
 
     @property
     def ok(self) -> bool:
@@ -164,6 +170,8 @@ class FitResult:
             "aic": self.aic,
             "bic": self.bic,
             "sigma_deg": self.sigma_deg,
+            "identifiable": self.identifiable,
+            "minima": list(self.minima),
             "warnings": list(self.warnings),
             "notes": list(self.notes),
             "optimizer": self.optimizer,

@@ -218,6 +218,7 @@ def optimize(
     method: str = "nelder-mead",
     x0: Mapping[str, float] | Sequence[float] | None = None,
     starts: int = 1,
+    extra_starts: Sequence[Mapping[str, float]] | None = None,
     seed: int = 0,
     max_evals: int = 400,
     step: float = 0.1,
@@ -246,6 +247,10 @@ def optimize(
         Start of the first start (SI), default the centre of the box.
     starts:
         Number of starts (the others: a seeded Latin hypercube sample of the box).
+    extra_starts:
+        More starts (SI, ``{name: value}``; names not given take ``x0``'s or the centre's
+        value), run after the first and before the sampled ones, e.g. the best point of a
+        sweep (:func:`aquarom.swimmer.workbench.optimize_from_sweep`).
     max_evals:
         Most evaluations per start.
     step:
@@ -284,6 +289,13 @@ def optimize(
     sign = -1.0 if direction == "max" else 1.0
     u0 = space.to_unit(space.vector(x0) if x0 is not None else space.centre())
     starts_u = [u0]
+    base_x = space.from_unit(u0[None, :])[0]
+    for extra in extra_starts or ():
+        unknown = sorted(set(extra) - set(space.names))
+        if unknown:
+            raise ParameterError(f"extra start names {unknown[0]!r}, not a parameter of the space: {list(space.names)}")
+        xs = np.array([float(extra.get(n, base_x[i])) for i, n in enumerate(space.names)])
+        starts_u.append(space.to_unit(space.vector(dict(zip(space.names, xs)), what="extra start")))
     if starts > 1:
         from scipy.stats import qmc
 

@@ -50,6 +50,7 @@ from .grid import (
     parse_vary,
 )
 from .output import (
+    best_point,
     check_output_path,
     counts,
     dataset_from_store,
@@ -101,6 +102,7 @@ __all__ = [
     "inputs_of",
     "counts",
     "failures",
+    "best_point",
     "reasons_of",
     "heatmap",
     "select_plane",

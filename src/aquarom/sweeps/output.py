@@ -192,6 +192,28 @@ def failures(data: Any, *, pending: bool = False) -> dict[str, int]:
     return dict(pairs)
 
 
+def best_point(ds: Any, metric: str, direction: str = "max") -> tuple[dict[str, float], float]:
+    """The best successful grid point of a sweep: ``({axis: value (SI)}, metric value)``.
+
+    ``direction`` is ``"max"`` or ``"min"``; only points whose status is success and whose
+    ``metric`` is finite count. Raises :class:`~aquarom.errors.ParameterError` if the metric
+    is not in the sweep or no point qualifies.
+    """
+    if direction not in ("max", "min"):
+        raise ParameterError(f"direction = {direction!r} must be 'max' or 'min'")
+    if metric not in ds.data_vars:
+        known = [v for v in ds.data_vars if v not in ("status", "reason", "message")]
+        raise ParameterError(f"metric {metric!r} is not in the sweep; metrics: {', '.join(map(str, known))}")
+    dims = list(ds["status"].dims)
+    z = np.asarray(ds[metric].transpose(*dims).values, dtype=float)
+    ok = (np.asarray(ds["status"].values) == 1) & np.isfinite(z)
+    if not ok.any():
+        raise ParameterError(f"the sweep has no successful point with a finite {metric}")
+    score = np.where(ok, z if direction == "max" else -z, -np.inf)
+    idx = np.unravel_index(int(np.argmax(score)), z.shape)
+    return {d: float(ds[d].values[i]) for d, i in zip(dims, idx)}, float(z[idx])
+
+
 def inputs_of(ds: Any) -> dict[str, Any]:
     """The ``inputs`` a sweep dataset was computed with (from ``inputs_json``)."""
     return json.loads(ds.attrs.get("inputs_json", "{}"))

@@ -78,7 +78,7 @@ def heatmap(
     ax: Any = None,
     scale: Mapping[str, float] | None = None,
     labels: Mapping[str, str] | None = None,
-    optimum: Mapping[str, float] | None = None,
+    optimum: Mapping[str, float] | Any | None = None,
     optimum_label: str = "optimum",
     points: Sequence[Mapping[str, float]] | None = None,
     points_label: str = "trials",
@@ -99,7 +99,11 @@ def heatmap(
     scale: display factors per name (e.g. ``{"theta_max": 180/pi, "mean_speed_m_s": 100}``) applied to
         coordinates, overlays and the metric.
     labels: display labels per name (defaults: ``name [units]``).
-    optimum: ``{x: .., y: ..}`` drawn as a black star (SI units, like the axes).
+    optimum: ``{x: .., y: ..}`` drawn as a black star (SI units, like the axes), or an
+        :class:`~aquarom.optimize.OptimizationResult` of this metric: then the sweep's best
+        point of the plotted plane is marked too (a white star, "sweep best"), and the
+        optimiser's point is labelled ``optimum_label`` only if it is at least as good as
+        the sweep's best, otherwise "optimiser result (worse than the sweep best)".
     points: more points drawn as grey dots (e.g. trials of a pool optimisation).
     extra_markers: ``[{"x":..,"y":..,"marker":"*","color":..,"label":..}]``.
     contours: number of contour levels, or the levels, drawn over the map.
@@ -197,6 +201,22 @@ def heatmap(
                 label=m.get("label", ""),
             )
         )
+    if optimum is not None and hasattr(optimum, "x") and hasattr(optimum, "direction"):
+        opt_x = dict(optimum.x)
+        if getattr(optimum, "metric", metric) == metric and np.isfinite(good).any():
+            sign = 1.0 if optimum.direction == "max" else -1.0
+            k = np.unravel_index(int(np.nanargmax(sign * good)), good.shape)
+            best_val = float(good[k]) / sm
+            ax.plot(xv[k[1]], yv[k[0]], "*", color="w", mec="k", ms=13, ls="none")
+            handles.append(
+                Line2D(
+                    [], [], marker="*", color="w", mec="k", ms=10, ls="none", label=f"sweep best ({best_val * sm:.4g})"
+                )
+            )
+            if sign * float(optimum.value) < sign * best_val:
+                optimum_label = "optimiser result (worse than the sweep best)"
+            optimum_label = f"{optimum_label} ({float(optimum.value) * sm:.4g})"
+        optimum = opt_x
     if optimum:
         ax.plot(optimum[x] * sx, optimum[y] * sy, "*", color="k", mec="w", ms=14, ls="none")
         handles.append(Line2D([], [], marker="*", color="k", mec="w", ms=10, ls="none", label=optimum_label))

@@ -27,8 +27,8 @@ from .multistart import (
     POLISH_RATIO,
     REMEDY,
     SCREEN_NFEV,
-    describe_rivals,
     chi2_95,
+    describe_rivals,
     near_equal_minima,
     same_basin,
     structured_starts,
@@ -233,6 +233,10 @@ def _multistart(
         label, res = screened[j]
         if n_pol >= MAX_POLISH or not float(res.cost) < POLISH_RATIO * float(best.cost):
             break
+        if float(res.cost) >= float(best.cost) * (1.0 - 1e-3) and (
+            float(res.cost) <= float(best.cost) * (1.0 + 1e-3) and same_basin(res.x[:ng], best.x[:ng])
+        ):
+            continue  # already at the chosen start's optimum
         if any(same_basin(res.x[:ng], x, tol=2e-3) for x in polished_x):
             continue
         full = _solve(prob, res.x, box, solver=solver, ftol=ftol, max_nfev=max_nfev)

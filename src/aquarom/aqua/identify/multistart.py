@@ -9,15 +9,17 @@ also starts from points that differ in *structure*, not only in scale:
 * ``K2 = 0`` (no transient moment; the basin of the plain first-order response),
 * ``K2`` at ``kappa = K2 theta_max / (K1 tau^2) = 1`` and ``= 8`` (a weak and a strong
   transient; the presets have ``kappa`` of 0 to 8),
-* ``C1`` and ``K1`` both doubled and both halved (the same settled rate ``K1 theta / C1``
-  with a body time constant ``I/C1`` halved or doubled),
+* ``C1`` and ``K1`` both doubled (the same settled rate ``K1 theta / C1`` with the body
+  time constant ``I/C1`` halved; halving them instead never won in the measurements of
+  ``benchmarks/aqua_fit_multistart.py`` and was dropped),
 * with ``damping="linear+quadratic"``: the linear-damping start (``C2 = 0`` and the
   whole damping in ``C1``).
 
 Each extra start is first *screened*: a Levenberg-Marquardt run with a small budget
 (:data:`SCREEN_NFEV` evaluations). The most promising screened points (at most
-:data:`MAX_POLISH`, only those not already at the chosen start's optimum and whose cost
-is below :data:`POLISH_RATIO` times it) are then run to convergence, and the lowest cost
+:data:`MAX_POLISH`, only those whose cost is below :data:`POLISH_RATIO` times the chosen
+start's optimum and that have not already reached it: within 2 % in every parameter and
+0.1 % in cost) are then run to convergence, and the lowest cost
 wins, unless it is lower than the chosen start's optimum by less than the noise
 (``chi2_0.95(k) s^2``, see below): such a tie keeps the chosen start's optimum (and is
 reported as a disagreement).
@@ -60,7 +62,7 @@ __all__ = [
 ]
 
 #: Evaluation budget of a screening run from an extra start.
-SCREEN_NFEV: int = 10
+SCREEN_NFEV: int = 8
 #: At most this many extra starts are run to convergence.
 MAX_POLISH: int = 2
 #: An extra start is run to convergence only if its screened cost is below this multiple of the chosen start's optimum.
@@ -113,7 +115,7 @@ def structured_starts(
         out.append(Start("kappa = 1", _set(g0, free, scale, lo, hi, k2=kappa_unit)))
         out.append(Start("kappa = 8", _set(g0, free, scale, lo, hi, k2=8.0 * kappa_unit)))
     if "c1" in free and "k1" in free:
-        for f, label in ((2.0, "C1, K1 x 2"), (0.5, "C1, K1 / 2")):
+        for f, label in ((2.0, "C1, K1 x 2"),):
             vals = {"c1": f * c1, "k1": f * k1}
             if "t_sat" in free:
                 vals["t_sat"] = f * val["t_sat"]

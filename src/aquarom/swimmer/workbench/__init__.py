@@ -13,6 +13,8 @@ this subpackage is the swimmer's glue, the layer above both:
 * :mod:`.mocap` -- middle-link pose recordings (CSV/Parquet schema, Vicon-style
   exports), cleaning of gaps and dropouts, gait-clock strokes.
 * :mod:`.compare` -- recordings against the models, stroke by stroke.
+* :mod:`.polish` -- :func:`optimize_from_sweep`: an optimisation that also starts from a
+  sweep's best grid point, so it never ends worse than the sweep.
 * :mod:`.cli` -- ``aquarom swimmer trial|sweep|optimize|compare`` (see :func:`.cli.mount`; the
   CLI layer: nothing here imports it).
 * :mod:`.reproduce` -- the claims of section IV-B (Fig. 5, the optimum), a
@@ -37,6 +39,7 @@ from .mocap import (
     synthesize_recording,
 )
 from .model import PAPER_SPACE, Target, paper_space, resolve, valid_names
+from .polish import optimize_from_sweep, sweep_start
 from .pool import SimulatedPool
 
 __all__ = [
@@ -58,4 +61,6 @@ __all__ = [
     "PAPER_SPACE",
     "paper_space",
     "SimulatedPool",
+    "optimize_from_sweep",
+    "sweep_start",
 ]

@@ -51,6 +51,7 @@ from .compare import compare_recording
 from .evaluators import SwimEvaluator, metric_names, metric_unit, model_id, short_model
 from .mocap import load_recording, plot_comparison
 from .model import base_gait, base_params, parse_bounds, parse_point, resolve
+from .polish import sweep_start
 from .pool import SimulatedPool
 
 __all__ = ["trial_app", "sweep_cmd", "optimize_cmd", "compare_cmd", "mount"]
@@ -560,7 +561,7 @@ def _sweep_plot(
     metric: str,
     path: Path | str,
     *,
-    optimum: dict[str, float] | None = None,
+    optimum: Any = None,
     points: list[dict[str, float]] | None = None,
 ) -> None:
     dims = list(ds["status"].dims)
@@ -617,7 +618,10 @@ def optimize_cmd(
     sweep: Annotated[
         Path | None,
         typer.Option(
-            "--sweep", help="A sweep file (.nc/.zarr) to overlay the optimum and the history on (with --plot)."
+            "--sweep",
+            help="A sweep file (.nc/.zarr) of these parameters: its best grid point is added as a start (so the "
+            "result is never worse than the sweep), and with --plot the optimiser's point, the sweep best and the "
+            "history are drawn on it.",
         ),
     ] = None,
     plot: PlotOption = None,
@@ -634,6 +638,19 @@ def optimize_cmd(
     if start is not None:
         start = {**dict(zip(space.names, space.centre())), **start}
     ev = SwimEvaluator(g, p, targets, model=model, strokes=strokes)
+    extra_starts: list[dict[str, float]] = []
+    sweep_best: dict[str, Any] | None = None
+    ds = None
+    if sweep is not None:  # read and checked before anything is computed
+        ds = open_dataset(sweep)
+        if metric not in ds.data_vars:
+            raise ParameterError(f"--sweep {sweep}: it has no metric {metric!r} (the --metric to optimise)")
+        try:
+            x_sw, v_sw = sweep_start(ds, space, metric, direction)
+        except ParameterError as exc:
+            raise ParameterError(f"--sweep {sweep}: {exc}") from None
+        extra_starts.append(x_sw)
+        sweep_best = {"x": x_sw, "value": v_sw}
     with progress("optimise", total=None, enabled=not json_out) as advance:
         res = optimize(
             ev,
@@ -643,6 +660,7 @@ def optimize_cmd(
             method=method,
             x0=start,
             starts=starts,
+            extra_starts=extra_starts,
             seed=seed,
             max_evals=max_evals,
             journal=journal,
@@ -650,16 +668,12 @@ def optimize_cmd(
         )
     d = res.to_dict()
     d["x_display"] = _params_view(space, res.x)
+    if sweep_best is not None:
+        d["sweep_best"] = sweep_best
     if plot:
-        if sweep is not None:
-            ds = open_dataset(sweep)
-            dims = list(ds["status"].dims)
-            if not set(dims[:2]) <= set(space.names) and metric in ds:
-                raise ParameterError(
-                    f"--sweep {sweep}: its axes {dims} are not optimised parameters {list(space.names)}"
-                )
+        if ds is not None:
             pts = [dict(r) for _, r in res.history[list(space.names)].iterrows()]
-            _sweep_plot(ds, metric, plot, optimum=res.x, points=pts)
+            _sweep_plot(ds, metric, plot, optimum=res, points=pts)
         else:
             ax = res.plot_convergence(title=f"{method} on the {model_id(model)} model")
             save_figure(ax.figure, plot, dpi=110)

@@ -12,6 +12,8 @@ also starts from points that differ in *structure*, not only in scale:
 * ``C1`` and ``K1`` both doubled (the same settled rate ``K1 theta / C1`` with the body
   time constant ``I/C1`` halved; halving them instead never won in the measurements of
   ``benchmarks/aqua_fit_multistart.py`` and was dropped),
+* ``T_sat = 3 K1 theta_max`` (a torque limit that never acts; the basin of the
+  unsaturated response),
 * with ``damping="linear+quadratic"``: the linear-damping start (``C2 = 0`` and the
   whole damping in ``C1``).
 
@@ -26,8 +28,9 @@ reported as a disagreement).
 
 Disagreement
     Two converged minima are *distinct* when some free parameter differs by more than
-    :data:`DISTINCT_SE` standard errors (of the best minimum) and by more than 1 % of its
-    magnitude. A distinct minimum whose sum of squares exceeds the best one's by less than
+    :data:`DISTINCT_SE` standard errors (of the best minimum; for a parameter the logs do
+    not determine at all, an infinite standard error, any difference counts) and by more
+    than 1 % of its magnitude. A distinct minimum whose sum of squares exceeds the best one's by less than
     ``chi2_0.95(k) s^2`` (``k`` free model parameters, ``s^2`` the residual variance; the
     likelihood-ratio test at 95 %) cannot be told apart from it by these logs: the fit is
     then reported as *not identifiable* (``FitResult.identifiable = False``, the minima in
@@ -122,6 +125,9 @@ def structured_starts(
             if "m_off" in free:
                 vals["m_off"] = f * val["m_off"]
             out.append(Start(label, _set(g0, free, scale, lo, hi, **vals)))
+    if "t_sat" in free:
+        theta_max = model.surface_angle_max
+        out.append(Start("T_sat never acting", _set(g0, free, scale, lo, hi, t_sat=3.0 * k1 * theta_max)))
     if "c2" in free and val.get("c2", 0.0) > 0.0:
         rates = np.concatenate([abs_rate(e) for e in exps]) if exps else np.array([1.0])
         r90 = max(float(np.percentile(rates, 90)) if rates.size else 1.0, 1e-3)
@@ -167,7 +173,8 @@ def near_equal_minima(
         for i, name in enumerate(free):
             d = abs(float(g[i]) - float(best_g[i]))
             mag = max(abs(float(best_g[i])), abs(float(g[i])))
-            se_i = float(se[i]) if math.isfinite(float(se[i])) else math.inf
+            # an undetermined parameter (infinite SE) differs wherever it differs by more than 1 %
+            se_i = float(se[i]) if math.isfinite(float(se[i])) else 0.0
             if d > DISTINCT_SE * se_i and d > 0.01 * mag:
                 diff.append(name)
         if diff and ssr - best_ssr <= tol:
@@ -191,5 +198,7 @@ def describe_rivals(best_g: np.ndarray, free: Sequence[str], rivals: Sequence[di
             f"{n} {r['values'][n]:.4g} vs {float(best_g[list(free).index(n)]):.4g} {FITTABLE[n][1]}"
             for n in r["differs_in"]
         )
-        parts.append(f"from the start '{r['start']}': {vs} (SSR {r['delta_ssr_deg2']:+.3g} deg^2 against the reported one)")
+        parts.append(
+            f"from the start '{r['start']}': {vs} (SSR {r['delta_ssr_deg2']:+.3g} deg^2 against the reported one)"
+        )
     return "; ".join(parts)

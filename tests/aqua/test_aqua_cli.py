@@ -207,7 +207,8 @@ def test_fit_compare_damping(cli, synth_logs):
     )
     assert [r["damping"] for r in d["rows"]] == ["linear", "linear+quadratic"]
     assert set(d["preferred"]) == {"aic", "bic", "validation"}
-    assert d["selected"] in ("linear", "linear+quadratic")
+    assert d["selected"] == "linear"  # the logs were made with linear damping: the simpler law is kept
+    assert "BIC by more than 2" in d["rule"]
 
 
 def test_bad_log_is_rejected_and_nothing_written(cli, tmp_path, synth_logs):

@@ -129,12 +129,14 @@ def test_damping_comparison_picks_the_true_law():
         "bic": "linear+quadratic",
         "validation": "linear+quadratic",
     }
+    assert on_quad.selected() == "linear+quadratic" and on_quad.selected_result() is on_quad.quadratic
     assert on_quad.quadratic.estimate("c2").value == pytest.approx(quad.body.c2, rel=0.05)
     on_lin = compare_damping(
         [make_experiment(lin, 34, 100.0, noise=noise), make_experiment(lin, 35, 50.0, noise=noise)], lin
     )
     assert on_lin.quadratic.ssr <= on_lin.linear.ssr * (1 + 1e-9)  # nested: never worse
     assert on_lin.preferred()["bic"] == "linear"  # but the extra parameter does not pay
+    assert on_lin.selected() == "linear" and on_lin.selected_result() is on_lin.linear
     rows = on_quad.to_dict()["rows"]
     assert [x["damping"] for x in rows] == ["linear", "linear+quadratic"]
 

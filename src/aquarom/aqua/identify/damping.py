@@ -122,7 +122,9 @@ def compare_damping(
     :meth:`DampingComparison.selected` keeps the simpler linear law unless the richer one
     lowers BIC by more than :data:`MIN_BIC_GAIN` and (with ``validate`` logs) raises the
     mean validation fit by more than :data:`MIN_VALIDATION_GAIN_PCT` points.
-    ``kwargs`` go to :func:`~aquarom.aqua.identify.fit`.
+    ``kwargs`` go to :func:`~aquarom.aqua.identify.fit`; ``multistart`` applies to the linear
+    fit, and the linear+quadratic law is fitted from two starts (the linear optimum and a
+    damping split).
     """
     free = [f for f in free if f != "c2"]
     lin = fit(
@@ -133,7 +135,9 @@ def compare_damping(
         damping="linear",
         **kwargs,
     )
-    # the richer model from two starts: the linear optimum itself (c2 = 0, so it cannot end worse) and a damping split
+    # the richer model from two starts: the linear optimum itself (c2 = 0, so it cannot end worse; multi-started
+    # above) and a damping split; these two are its multi-start
+    kw_quad = {**kwargs, "multistart": False}
     quads = [
         fit(
             experiments,
@@ -142,7 +146,7 @@ def compare_damping(
             validate=validate,
             damping="linear+quadratic",
             split_damping=split,
-            **kwargs,
+            **kw_quad,
         )
         for split in (False, True)
     ]

@@ -717,12 +717,20 @@ def compare_cmd(
             help="Forward axis, deg CCW from the middle link at each stroke's start (default: the model's direction of travel).",
         ),
     ] = None,
+    no_plausibility: Annotated[
+        bool,
+        typer.Option(
+            "--no-plausibility-checks",
+            help="Accept a recording whose time looks like milliseconds or positions like millimetres (refused by "
+            "default, with the evidence).",
+        ),
+    ] = False,
     plot: PlotOption = None,
     json_out: JsonFlag = False,
 ) -> None:
     """Compare a pool recording with a model stroke by stroke (mean ± σ, yaw, speed ratio, fit)."""
     short_model(model)
-    rec = load_recording(recording)
+    rec = load_recording(recording, plausibility=not no_plausibility)
     g = base_gait(gait, gait_set or [])
     p = base_params(robot, set_ or [])
     cmp = compare_recording(

@@ -46,6 +46,7 @@ __all__ = [
     "RecordingReport",
     "StrokeSet",
     "load_recording",
+    "check_recording_plausible",
     "read_vicon",
     "write_vicon",
     "segment_strokes",
@@ -357,11 +358,46 @@ def write_vicon(rec: Recording, path: str | Path, *, subject: str = "Trident:mid
     return p
 
 
-def load_recording(path: str | Path, *, format: str = "auto") -> Recording:
+#: A median sample interval above this [s] is taken as a time column in milliseconds (a capture below 2 Hz).
+MAX_SAMPLE_INTERVAL_S = 0.5
+#: A position farther than this [m] from the origin is taken as millimetres (no capture volume is that large).
+MAX_POSITION_M = 100.0
+
+
+def check_recording_plausible(df: Any, source: str) -> None:
+    """Refuse a validated recording frame whose time looks like milliseconds or positions like millimetres.
+
+    Raises :class:`DataFormatError` naming the column, the evidence and the remedy;
+    ``plausibility=False`` on :func:`load_recording` (``--no-plausibility-checks``) skips it.
+    """
+    override = "or pass --no-plausibility-checks (plausibility=False) if the values really are so"
+    t = df["time_s"].to_numpy(float)
+    if t.size > 1:
+        dt = float(np.median(np.diff(t)))
+        if dt > MAX_SAMPLE_INTERVAL_S:
+            raise DataFormatError(
+                f"{source}: column 'time_s' has a median sample interval of {dt:g} s ({1.0 / dt:.3g} Hz; the "
+                f"recording lasts {t[-1] - t[0]:.6g} s = {(t[-1] - t[0]) / 3600.0:.3g} h), implausible for motion "
+                f"capture: it looks like milliseconds. Remedy: give the time in seconds (time_s = time_ms / 1000), {override}"
+            )
+    for col in ("x_m", "y_m"):
+        v = df[col].to_numpy(float)
+        v = v[np.isfinite(v)]
+        if v.size and float(np.max(np.abs(v))) > MAX_POSITION_M:
+            raise DataFormatError(
+                f"{source}: column {col!r} reaches {float(np.max(np.abs(v))):.6g} m from the origin, farther than "
+                f"any capture volume ({MAX_POSITION_M:g} m): it looks like millimetres. Remedy: give positions in "
+                f"metres ({col} = value_mm / 1000), {override}"
+            )
+
+
+def load_recording(path: str | Path, *, format: str = "auto", plausibility: bool = True) -> Recording:
     """Load a pose recording (schema CSV/Parquet, or a Vicon-style export) and check it.
 
     Raises :class:`DataFormatError` naming the file, the column and the row for a
-    missing column, a non-numeric value or a time that does not strictly increase.
+    missing column, a non-numeric value or a time that does not strictly increase, and
+    (``plausibility``, default on; see :func:`check_recording_plausible`) for a time
+    column that looks like milliseconds or positions that look like millimetres.
     """
     p = Path(path)
     if not p.exists():
@@ -375,6 +411,8 @@ def load_recording(path: str | Path, *, format: str = "auto") -> Recording:
         df = RECORDING_SCHEMA.load(p)
     else:
         raise ParameterError(f"recording format = {format!r} must be auto, table or vicon")
+    if plausibility:
+        check_recording_plausible(df, str(p))
     t = df["time_s"].to_numpy(float)
     yaw_deg = df["yaw_deg"].to_numpy(float)
     yaw = np.full_like(yaw_deg, np.nan)

@@ -202,9 +202,10 @@ def heatmap(
             )
         )
     if optimum is not None and hasattr(optimum, "x") and hasattr(optimum, "direction"):
-        opt_x = dict(optimum.x)
-        if getattr(optimum, "metric", metric) == metric and np.isfinite(good).any():
-            sign = 1.0 if optimum.direction == "max" else -1.0
+        res: Any = optimum  # an OptimizationResult (duck-typed: sweeps sit above optimize, but need not import it)
+        opt_x = dict(res.x)
+        if getattr(res, "metric", metric) == metric and np.isfinite(good).any():
+            sign = 1.0 if res.direction == "max" else -1.0
             k = np.unravel_index(int(np.nanargmax(sign * good)), good.shape)
             best_val = float(good[k]) / sm
             ax.plot(xv[k[1]], yv[k[0]], "*", color="w", mec="k", ms=13, ls="none")
@@ -213,9 +214,9 @@ def heatmap(
                     [], [], marker="*", color="w", mec="k", ms=10, ls="none", label=f"sweep best ({best_val * sm:.4g})"
                 )
             )
-            if sign * float(optimum.value) < sign * best_val:
+            if sign * float(res.value) < sign * best_val:
                 optimum_label = "optimiser result (worse than the sweep best)"
-            optimum_label = f"{optimum_label} ({float(optimum.value) * sm:.4g})"
+            optimum_label = f"{optimum_label} ({float(res.value) * sm:.4g})"
         optimum = opt_x
     if optimum:
         ax.plot(optimum[x] * sx, optimum[y] * sy, "*", color="k", mec="w", ms=14, ls="none")

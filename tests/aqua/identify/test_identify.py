@@ -10,7 +10,7 @@ import pytest
 from aquarom.aqua.identify import compare_damping, fit, simulate_experiment
 from aquarom.aqua.params import preset
 from aquarom.aqua.synth import ImuNoise
-from aquarom.errors import ParameterError
+from aquarom.errors import AquaromWarning, ParameterError
 
 from ..conftest import make_experiment
 
@@ -95,7 +95,9 @@ def test_undetermined_parameter_is_flagged():
     # a log in which the torque limit never acts cannot determine it: T_sat free -> flagged, SE infinite
     m = preset("pitch").replace(**{"flipper.t_sat": 50.0})
     est = [make_experiment(m, 9, 30.0)]
-    r = fit(est, m, free=("c1", "k1", "t_sat"))
+    with pytest.warns(AquaromWarning, match="not identifiable"):  # the multi-start's minima differ in t_sat
+        r = fit(est, m, free=("c1", "k1", "t_sat"))
+    assert not r.identifiable and all(x["differs_in"] == ["t_sat"] for x in r.minima)
     assert any("t_sat not determined" in w for w in r.warnings)
     assert r.estimate("t_sat").se == math.inf
     assert math.isfinite(r.estimate("k1").se) and r.estimate("k1").value == pytest.approx(m.flipper.k1, rel=0.03)

@@ -16,6 +16,7 @@ from typing import Any
 from ...errors import ParameterError
 from ...optimize import OptimizationResult, Space, optimize
 from ...optimize.evaluator import BatchEvaluator
+from ...sweeps.output import best_point
 
 __all__ = ["sweep_start", "optimize_from_sweep"]
 
@@ -27,8 +28,6 @@ def sweep_start(ds: Any, space: Space, metric: str, direction: str = "max") -> t
     :class:`~aquarom.errors.ParameterError` naming them otherwise); a point outside the
     bounds of ``space`` is clipped into them.
     """
-    from ...sweeps import best_point
-
     dims = [str(d) for d in ds["status"].dims]
     missing = [d for d in dims if d not in space.names]
     if missing:

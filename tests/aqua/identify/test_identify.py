@@ -10,7 +10,7 @@ import pytest
 from aquarom.aqua.identify import compare_damping, fit, simulate_experiment
 from aquarom.aqua.params import preset
 from aquarom.aqua.synth import ImuNoise
-from aquarom.errors import ParameterError
+from aquarom.errors import AquaromWarning, ParameterError
 
 from ..conftest import make_experiment
 
@@ -95,7 +95,9 @@ def test_undetermined_parameter_is_flagged():
     # a log in which the torque limit never acts cannot determine it: T_sat free -> flagged, SE infinite
     m = preset("pitch").replace(**{"flipper.t_sat": 50.0})
     est = [make_experiment(m, 9, 30.0)]
-    r = fit(est, m, free=("c1", "k1", "t_sat"))
+    with pytest.warns(AquaromWarning, match="not identifiable"):  # the multi-start's minima differ in t_sat
+        r = fit(est, m, free=("c1", "k1", "t_sat"))
+    assert not r.identifiable and all(x["differs_in"] == ["t_sat"] for x in r.minima)
     assert any("t_sat not determined" in w for w in r.warnings)
     assert r.estimate("t_sat").se == math.inf
     assert math.isfinite(r.estimate("k1").se) and r.estimate("k1").value == pytest.approx(m.flipper.k1, rel=0.03)
@@ -129,12 +131,14 @@ def test_damping_comparison_picks_the_true_law():
         "bic": "linear+quadratic",
         "validation": "linear+quadratic",
     }
+    assert on_quad.selected() == "linear+quadratic" and on_quad.selected_result() is on_quad.quadratic
     assert on_quad.quadratic.estimate("c2").value == pytest.approx(quad.body.c2, rel=0.05)
     on_lin = compare_damping(
         [make_experiment(lin, 34, 100.0, noise=noise), make_experiment(lin, 35, 50.0, noise=noise)], lin
     )
     assert on_lin.quadratic.ssr <= on_lin.linear.ssr * (1 + 1e-9)  # nested: never worse
     assert on_lin.preferred()["bic"] == "linear"  # but the extra parameter does not pay
+    assert on_lin.selected() == "linear" and on_lin.selected_result() is on_lin.linear
     rows = on_quad.to_dict()["rows"]
     assert [x["damping"] for x in rows] == ["linear", "linear+quadratic"]
 

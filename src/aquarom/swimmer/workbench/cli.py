@@ -53,6 +53,7 @@ from .compare import compare_recording
 from .evaluators import SwimEvaluator, metric_names, metric_unit, model_id, short_model
 from .mocap import load_recording, plot_comparison
 from .model import base_gait, base_params, parse_bounds, parse_point, resolve
+from .polish import sweep_start
 from .pool import SimulatedPool
 
 __all__ = ["trial_app", "sweep_cmd", "optimize_cmd", "compare_cmd", "mount"]
@@ -658,7 +659,7 @@ def _sweep_plot(
     metric: str,
     path: Path | str,
     *,
-    optimum: dict[str, float] | None = None,
+    optimum: Any = None,
     points: list[dict[str, float]] | None = None,
 ) -> None:
     dims = list(ds["status"].dims)
@@ -715,7 +716,10 @@ def optimize_cmd(
     sweep: Annotated[
         Path | None,
         typer.Option(
-            "--sweep", help="A sweep file (.nc/.zarr) to overlay the optimum and the history on (with --plot)."
+            "--sweep",
+            help="A sweep file (.nc/.zarr) of these parameters: its best grid point is added as a start (so the "
+            "result is never worse than the sweep), and with --plot the optimiser's point, the sweep best and the "
+            "history are drawn on it.",
         ),
     ] = None,
     plot: PlotOption = None,
@@ -731,10 +735,22 @@ def optimize_cmd(
     start = parse_point(x0 or [], g, p) if x0 else None
     if start is not None:
         start = {**dict(zip(space.names, space.centre())), **start}
-    ds = open_dataset(sweep) if sweep is not None else None  # identified before anything is computed
     if journal is not None:
         check_journal(journal)
     ev = SwimEvaluator(g, p, targets, model=model, strokes=strokes)
+    extra_starts: list[dict[str, float]] = []
+    sweep_best: dict[str, Any] | None = None
+    ds = None
+    if sweep is not None:  # read and checked before anything is computed
+        ds = open_dataset(sweep)
+        if metric not in ds.data_vars:
+            raise ParameterError(f"--sweep {sweep}: it has no metric {metric!r} (the --metric to optimise)")
+        try:
+            x_sw, v_sw = sweep_start(ds, space, metric, direction)
+        except ParameterError as exc:
+            raise ParameterError(f"--sweep {sweep}: {exc}") from None
+        extra_starts.append(x_sw)
+        sweep_best = {"x": x_sw, "value": v_sw}
     with progress("optimise", total=None, enabled=not json_out) as advance:
         res = optimize(
             ev,
@@ -744,6 +760,7 @@ def optimize_cmd(
             method=method,
             x0=start,
             starts=starts,
+            extra_starts=extra_starts,
             seed=seed,
             max_evals=max_evals,
             journal=journal,
@@ -751,15 +768,12 @@ def optimize_cmd(
         )
     d = res.to_dict()
     d["x_display"] = _params_view(space, res.x)
+    if sweep_best is not None:
+        d["sweep_best"] = sweep_best
     if plot:
         if ds is not None:
-            dims = list(ds["status"].dims)
-            if not set(dims[:2]) <= set(space.names) and metric in ds:
-                raise ParameterError(
-                    f"--sweep {sweep}: its axes {dims} are not optimised parameters {list(space.names)}"
-                )
             pts = [dict(r) for _, r in res.history[list(space.names)].iterrows()]
-            _sweep_plot(ds, metric, plot, optimum=res.x, points=pts)
+            _sweep_plot(ds, metric, plot, optimum=res, points=pts)
         else:
             ax = res.plot_convergence(title=f"{method} on the {model_id(model)} model")
             save_figure(ax.figure, plot, dpi=110)
@@ -803,12 +817,20 @@ def compare_cmd(
             help="Forward axis, deg CCW from the middle link at each stroke's start (default: the model's direction of travel).",
         ),
     ] = None,
+    no_plausibility: Annotated[
+        bool,
+        typer.Option(
+            "--no-plausibility-checks",
+            help="Accept a recording whose time looks like milliseconds or positions like millimetres (refused by "
+            "default, with the evidence).",
+        ),
+    ] = False,
     plot: PlotOption = None,
     json_out: JsonFlag = False,
 ) -> None:
     """Compare a pool recording with a model stroke by stroke (mean ± σ, yaw, speed ratio, fit)."""
     short_model(model)
-    rec = load_recording(recording)
+    rec = load_recording(recording, plausibility=not no_plausibility)
     g = base_gait(gait, gait_set or [])
     p = base_params(robot, set_ or [])
     cmp = compare_recording(

@@ -25,7 +25,13 @@ def built_from() -> int:
 
 @kernel(contract=True)
 def alloc_ws(N: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Scratch arrays of one simulation: ``(S, M, Lfactor)``."""
+    """Scratch arrays of one simulation: ``(S, M, Lfactor)``.
+
+    Parameters
+    ----------
+    N:
+        Number of links [-].
+    """
     n = N + 2
     return np.zeros((N_SROWS, n)), np.zeros((n, n)), np.zeros((n, n))
 
@@ -38,6 +44,15 @@ def chain(S: np.ndarray, P: np.ndarray) -> None:
 
     Generalised coordinates ``q = [x, y, theta_b, joint_1 .. joint_{N-1}]`` ((x, y) the base
     link's centroid, theta_b its heading); ``joint_j = theta_{j+1} - theta_j``.
+
+    Parameters
+    ----------
+    S:
+        Scratch rows :data:`~.layout.SROW`: reads ``q`` [m, m, rad, rad, ...] and ``qd`` [m/s,
+        rad/s], writes headings [rad], angular velocities [rad/s], centroids and joints [m] and the
+        velocity-product accelerations [m/s^2].
+    P:
+        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
     """
     N = int(P[PARAM.n_links])
     b = int(P[PARAM.base_link])
@@ -80,7 +95,19 @@ def chain(S: np.ndarray, P: np.ndarray) -> None:
 @leaf
 def link_jacobian(P: np.ndarray, S: np.ndarray, i: int) -> tuple[int, int]:
     """Link-frame Jacobian rows of link i (SROW.ju along, SROW.jn across, SROW.jw angular) on its
-    active columns ``{0, 1, 2} U [3 + j0, 3 + j0 + cnt)``; returns ``(j0, cnt)``."""
+    active columns ``{0, 1, 2} U [3 + j0, 3 + j0 + cnt)``; returns ``(j0, cnt)``.
+
+    Parameters
+    ----------
+    P:
+        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+    S:
+        Scratch rows :data:`~.layout.SROW` after :func:`chain`; the rows written hold the centroid
+        velocity per generalised velocity, [-] in the x, y columns and [m] (m/s per rad/s) in the
+        angle columns, and the angular velocity per generalised velocity ([-], 0 or +-1).
+    i:
+        Link index, 0-based from the head.
+    """
     b = int(P[PARAM.base_link])
     c = S[SROW.ct, i]
     s = S[SROW.st, i]
@@ -128,6 +155,18 @@ def dynamics(S: np.ndarray, M: np.ndarray, P: np.ndarray, with_bias: bool) -> fl
     links' inner joints (``PARAM.added_mass_origin``), the body at the centroid and the added mass at the joint.
     A part at ``p = c + a e`` moves with ``u_p = u``, ``w_p = w + a omega``, and its
     velocity-product acceleration is ``a0 - a omega^2 e``.
+
+    Parameters
+    ----------
+    S:
+        Scratch rows :data:`~.layout.SROW`: reads ``q`` and ``qd`` (SI: m, rad, m/s, rad/s), writes
+        the kinematics and ``Q - h`` [N, N m] in row ``SROW.rhs``.
+    M:
+        Output: the mass matrix [kg, kg m, kg m^2 by block].
+    P:
+        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+    with_bias:
+        Also assemble ``Q - h`` and the drag (otherwise ``M`` only).
     """
     chain(S, P)
     N = int(P[PARAM.n_links])

@@ -34,7 +34,25 @@ def built_from() -> int:
 def gait_eval(
     G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray, j: int, t: float, tp: float
 ) -> tuple[float, float, float]:
-    """Desired angle, rate, acceleration of joint ``j`` at ``t`` (piece chosen from ``tp``)."""
+    """Desired angle [rad], rate [rad/s], acceleration [rad/s^2] of joint ``j`` at ``t`` (piece chosen from ``tp``).
+
+    Parameters
+    ----------
+    G:
+        The gait's joint table, one row per joint, columns :data:`~.layout.GAIT` (angles [rad], rates
+        [rad/s], period [s], duty and phase shift as fractions of a period [-]).
+    ppk:
+        Knot times of the piecewise-cubic gaits [s].
+    ppc:
+        Local cubic coefficients per joint row and piece, ``(rows, pieces, 4)``, of the angle [rad] in
+        the time since the piece's knot [s] (units rad, rad/s, rad/s^2, rad/s^3).
+    j:
+        Joint index, 0-based from the head.
+    t:
+        Time [s].
+    tp:
+        Time [s] that selects the smooth piece (the midpoint of the integrator's current segment).
+    """
     kind = G[j, GAIT.kind]
     if kind == KIND_SINUSOID:
         b = G[j, GAIT.b]
@@ -83,7 +101,17 @@ def gait_eval(
 @leaf
 def segment_lines(G: np.ndarray, tp: float, lines: np.ndarray) -> None:
     """For the segment containing ``tp``: Buehler joints follow a straight line ``a + r t``;
-    ``lines[j] = (1, a, r)`` then, ``(0, 0, 0)`` for joints that need :func:`gait_eval`."""
+    ``lines[j] = (1, a, r)`` then, ``(0, 0, 0)`` for joints that need :func:`gait_eval`.
+
+    Parameters
+    ----------
+    G:
+        The gait's joint table (see :func:`gait_eval`; mixed units, SI).
+    tp:
+        Time [s] inside the segment (its midpoint).
+    lines:
+        Output ``(n_joints, 3)``: a flag [-], the intercept ``a`` [rad] and the rate ``r`` [rad/s].
+    """
     for j in range(G.shape[0]):
         if G[j, GAIT.kind] == KIND_BUEHLER:
             T = G[j, GAIT.period]
@@ -113,7 +141,19 @@ def segment_lines(G: np.ndarray, tp: float, lines: np.ndarray) -> None:
 
 @leaf
 def motor_torque(tau_pd: float, w: float, P: np.ndarray) -> float:
-    """Clip the PD torque to what the motor can give at joint speed ``w``."""
+    """Clip the PD torque to what the motor can give at joint speed ``w``.
+
+    Parameters
+    ----------
+    tau_pd:
+        The unlimited PD torque [N m].
+    w:
+        Joint speed [rad/s].
+    P:
+        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+
+    Returns the torque [N m].
+    """
     mm = int(P[PARAM.motor])
     if mm == MOTOR_DC:
         ts = P[PARAM.stall_torque]
@@ -129,7 +169,15 @@ def motor_torque(tau_pd: float, w: float, P: np.ndarray) -> float:
 
 @leaf
 def motor_bounds(P: np.ndarray, w: float) -> tuple[float, float]:
-    """Lowest and highest torque the motor can give at joint speed ``w``."""
+    """Lowest and highest torque [N m] the motor can give at joint speed ``w``.
+
+    Parameters
+    ----------
+    P:
+        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+    w:
+        Joint speed [rad/s].
+    """
     mm = int(P[PARAM.motor])
     ts = P[PARAM.stall_torque]
     if mm == MOTOR_DC:
@@ -143,7 +191,17 @@ def motor_bounds(P: np.ndarray, w: float) -> tuple[float, float]:
 
 @leaf
 def torque_mode(P: np.ndarray, tau_pd: float, w: float) -> int:
-    """Branch of the motor clip: 0 unsaturated, +1 at the upper bound, -1 at the lower bound."""
+    """Branch of the motor clip: 0 unsaturated, +1 at the upper bound, -1 at the lower bound.
+
+    Parameters
+    ----------
+    P:
+        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+    tau_pd:
+        The unlimited PD torque [N m].
+    w:
+        Joint speed [rad/s].
+    """
     lo, hi = motor_bounds(P, w)
     if tau_pd > hi:
         return 1
@@ -154,7 +212,19 @@ def torque_mode(P: np.ndarray, tau_pd: float, w: float) -> int:
 
 @leaf
 def mode_torque(P: np.ndarray, mode: int, tau_pd: float, w: float) -> float:
-    """Torque on a given branch of the clip, extended smoothly beyond it (for the integrator)."""
+    """Torque [N m] on a given branch of the clip, extended smoothly beyond it (for the integrator).
+
+    Parameters
+    ----------
+    P:
+        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+    mode:
+        Branch [-]: 0 unsaturated, +1 upper bound, -1 lower bound (:func:`torque_mode`).
+    tau_pd:
+        The unlimited PD torque [N m].
+    w:
+        Joint speed [rad/s].
+    """
     if mode == 0:
         return tau_pd
     lo, hi = motor_bounds(P, w)
@@ -165,7 +235,26 @@ def mode_torque(P: np.ndarray, mode: int, tau_pd: float, w: float) -> float:
 def pd_torque(
     P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray, j: int, t: float, tp: float, phi: float, phid: float
 ) -> float:
-    """The unlimited PD torque of joint ``j`` at joint angle ``phi`` and rate ``phid``."""
+    """The unlimited PD torque [N m] of joint ``j`` at joint angle ``phi`` and rate ``phid``.
+
+    Parameters
+    ----------
+    P:
+        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+    G, ppk, ppc:
+        The gait as data (see :func:`gait_eval`): joint table (SI), knot times [s], cubic
+        coefficients [rad, rad/s, rad/s^2, rad/s^3].
+    j:
+        Joint index, 0-based from the head.
+    t:
+        Time [s].
+    tp:
+        Time [s] that selects the gait's smooth piece.
+    phi:
+        Joint angle [rad].
+    phid:
+        Joint rate [rad/s].
+    """
     thd, thdd, _ = gait_eval(G, ppk, ppc, j, t, tp)
     return -P[PARAM.stiffness] * (phi - thd) - P[PARAM.damping] * (phid - thdd)
 
@@ -183,7 +272,29 @@ def fast_pd_torque(
     phi: float,
     phid: float,
 ) -> float:
-    """:func:`pd_torque`, reading a Buehler joint's command from :func:`segment_lines`."""
+    """:func:`pd_torque` [N m], reading a Buehler joint's command from :func:`segment_lines`.
+
+    Parameters
+    ----------
+    P:
+        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+    G, ppk, ppc:
+        The gait as data (see :func:`gait_eval`): joint table (SI), knot times [s], cubic
+        coefficients [rad, rad/s, rad/s^2, rad/s^3].
+    lines:
+        The segment's straight-line commands from :func:`segment_lines` (flag [-], intercept [rad],
+        rate [rad/s]).
+    j:
+        Joint index, 0-based from the head.
+    t:
+        Time [s].
+    tp:
+        Time [s] that selects the gait's smooth piece.
+    phi:
+        Joint angle [rad].
+    phid:
+        Joint rate [rad/s].
+    """
     if lines[j, 0] == 1.0:
         r = lines[j, 2]
         return -P[PARAM.stiffness] * (phi - (lines[j, 1] + r * t)) - P[PARAM.damping] * (phid - r)
@@ -197,7 +308,15 @@ def fast_pd_torque(
 
 @leaf
 def cp_offset(P: np.ndarray, i: int) -> float:
-    """Signed distance [m] from link i's centroid to its centre of pressure, along the link axis."""
+    """Signed distance [m] from link i's centroid to its centre of pressure, along the link axis.
+
+    Parameters
+    ----------
+    P:
+        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+    i:
+        Link index, 0-based from the head.
+    """
     b = int(P[PARAM.base_link])
     f = P[PARAM.center_of_pressure]
     if i < b:
@@ -216,6 +335,19 @@ def strip_drag(w: float, om: float, length: float, c: float) -> tuple[float, flo
 
     ``-(c/L) int w(s)|w(s)| ds`` over ``s`` in [-L/2, L/2] with ``w(s) = w + om s``, split at the
     sign change and integrated exactly by 2-point Gauss-Legendre on each piece.
+
+    Parameters
+    ----------
+    w:
+        Transverse velocity of the centroid [m/s].
+    om:
+        Angular velocity of the link [rad/s].
+    length:
+        Link length L [m].
+    c:
+        Transverse drag coefficient of the whole link [kg/m].
+
+    Returns the force [N], the moment [N m] and the dissipated power [W].
     """
     h = 0.5 * length
     s0 = 0.0
@@ -257,6 +389,21 @@ def ldl_solve(A: np.ndarray, L: np.ndarray, S: np.ndarray, rb: int, rx: int, m: 
 
     ``L`` is scratch: below the diagonal the unit factor L, above it L*D, on it 1/D.
     Returns False if A is not positive definite.
+
+    Parameters
+    ----------
+    A:
+        The matrix (the mass matrix, mixed SI units: kg, kg m, kg m^2).
+    L:
+        Scratch of A's shape.
+    S:
+        Scratch rows holding the right-hand side and the solution (the units of ``A x``).
+    rb:
+        Row of ``S`` holding the right-hand side (index).
+    rx:
+        Row of ``S`` receiving the solution (index).
+    m:
+        Size of the system [-].
     """
     for j in range(m):
         d = A[j, j]

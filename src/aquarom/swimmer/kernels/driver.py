@@ -42,7 +42,15 @@ def _n_states(model: int, n_links: int) -> int:
 
 @kernel(contract=True)
 def uniform_grid(t_end: float, n_out: int) -> np.ndarray:
-    """``n_out`` equally spaced times from 0 to ``t_end`` (the last exactly ``t_end``)."""
+    """``n_out`` equally spaced times [s] from 0 to ``t_end`` (the last exactly ``t_end``).
+
+    Parameters
+    ----------
+    t_end:
+        End of the simulation [s].
+    n_out:
+        Number of samples [-] (at least 2).
+    """
     t = np.empty(n_out)
     for k in range(n_out):
         t[k] = t_end * k / (n_out - 1)
@@ -54,7 +62,22 @@ def uniform_grid(t_end: float, n_out: int) -> np.ndarray:
 def initial_state(
     model: int, P: np.ndarray, G: np.ndarray, ppk: np.ndarray, ppc: np.ndarray, bp: np.ndarray, y0: np.ndarray
 ) -> None:
-    """Start at the origin, heading 0, joints at the commanded angles, at rest."""
+    """Start at the origin, heading 0, joints at the commanded angles, at rest.
+
+    Parameters
+    ----------
+    model:
+        Model code [-]: :data:`~.layout.MODEL_SC` or :data:`~.layout.MODEL_PF`.
+    P:
+        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+    G, ppk, ppc:
+        The gait as data (see :func:`~.common.gait_eval`): joint table (SI), knot times [s], cubic
+        coefficients [rad, rad/s, rad/s^2, rad/s^3].
+    bp:
+        The gait's breakpoints [s] (:func:`gait_breakpoints`).
+    y0:
+        Output: the initial state (SI: m, rad, m/s, rad/s, J), overwritten.
+    """
     N = int(P[PARAM.n_links])
     for k in range(y0.size):
         y0[k] = 0.0
@@ -89,6 +112,39 @@ def run_one(
     SC: the motor clip is handled as events -- between switches every joint stays on one
     branch of the clip (the vector field is smooth there), a step that crosses a switch is
     cut at the switching time (located on the dense output) and the integration restarts.
+
+    Parameters
+    ----------
+    model:
+        Model code [-]: :data:`~.layout.MODEL_SC` or :data:`~.layout.MODEL_PF`.
+    P:
+        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+    G, ppk, ppc:
+        The gait as data (see :func:`~.common.gait_eval`): joint table (SI), knot times [s], cubic
+        coefficients [rad, rad/s, rad/s^2, rad/s^3].
+    t_end:
+        End of the simulation [s].
+    bp:
+        The gait's breakpoints [s] (:func:`gait_breakpoints`).
+    t_out:
+        Sorted output times [s] in ``[0, t_end]``.
+    rtol:
+        Relative tolerance [-].
+    atol:
+        Absolute tolerance, the same for every state, in each state's own SI unit (m, rad, m/s,
+        rad/s, J); the positive work is left out of the error control.
+    h0:
+        First step [s] (``<= 0``: chosen automatically).
+    hmax:
+        Largest step [s] (``<= 0``: no limit).
+    max_steps:
+        Step budget [-].
+    max_abs:
+        Blow-up threshold on ``max |y_i|`` [SI units of the state].
+    y_out:
+        Output ``(len(t_out), n_states)``: the state at ``t_out`` (SI: m, rad, m/s, rad/s, J).
+    info:
+        Output: the solver counters, :data:`~.layout.INFO` (time reached [s], counts).
     """
     N = int(P[PARAM.n_links])
     n = N + 2
@@ -195,9 +251,20 @@ def run_one(
 
 @leaf
 def piece_of(bp: np.ndarray, t: float, t_end: float, k: int) -> tuple[float, int]:
-    """Midpoint of the breakpoint segment that starts at or before ``t`` (pointer ``k`` advances).
+    """Midpoint [s] of the breakpoint segment that starts at or before ``t`` (pointer ``k`` advances).
 
     At a breakpoint the segment that *starts* there is chosen (right limit).
+
+    Parameters
+    ----------
+    bp:
+        Sorted breakpoints [s].
+    t:
+        Time [s].
+    t_end:
+        End of the simulation [s].
+    k:
+        Index into ``bp`` to search from; the advanced index is returned with the midpoint.
     """
     while k < bp.size and bp[k] <= t:
         k += 1
@@ -222,7 +289,32 @@ def metrics(
     sps: int,
     out: np.ndarray,
 ) -> None:
-    """Metrics of a finished simulation from its samples, into ``out`` (columns :data:`~.layout.METRIC`)."""
+    """Metrics of a finished simulation from its samples, into ``out`` (columns :data:`~.layout.METRIC`).
+
+    Parameters
+    ----------
+    model:
+        Model code [-]: :data:`~.layout.MODEL_SC` or :data:`~.layout.MODEL_PF`.
+    P:
+        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+    G, ppk, ppc:
+        The gait as data (see :func:`~.common.gait_eval`): joint table (SI), knot times [s], cubic
+        coefficients [rad, rad/s, rad/s^2, rad/s^3].
+    t_out:
+        Sample times [s], from 0 to the end of the run.
+    y_out:
+        The state at ``t_out`` (SI: m, rad, m/s, rad/s, J).
+    bp:
+        The gait's breakpoints [s].
+    strokes:
+        Number of strokes the run lasted [-] (may be fractional).
+    sps:
+        Samples per stroke [-].
+    out:
+        Output: one value per :data:`~.layout.METRIC` column [SI], each in the unit its name ends
+        with (``_m``, ``_s``, ``_rad``, ``_j``, ...; the Reynolds number and cost of transport are
+        dimensionless).
+    """
     N = int(P[PARAM.n_links])
     n = N + 2
     m = t_out.size
@@ -299,11 +391,20 @@ def metrics(
 
 @kernel(contract=True)
 def gait_breakpoints(G: np.ndarray, ppk: np.ndarray, t_end: float) -> np.ndarray:
-    """Sorted times in ``(0, t_end)`` where the gait's commanded rate jumps.
+    """Sorted times [s] in ``(0, t_end)`` where the gait's commanded rate jumps.
 
     The Buehler clock's two corners per stroke of every joint that moves, and the
     samples of a linearly interpolated trajectory; none for sinusoids and splines.
     (The compiled twin of :meth:`Gait.breakpoints`; tests compare the two.)
+
+    Parameters
+    ----------
+    G:
+        The gait's joint table (see :func:`~.common.gait_eval`; SI).
+    ppk:
+        Knot times of a piecewise-cubic gait [s].
+    t_end:
+        End of the simulation [s].
     """
     nj = G.shape[0]
     cap = 0
@@ -388,6 +489,48 @@ def run_batch(
     ``y_keep`` (``(k, n_out, n_states)``, k = 0 or hi-lo) keeps the trajectories, NaN after a
     failure; without it the samples go to one scratch buffer (the simulations share their number of
     links) that only the metrics of a successful run read.
+
+    Parameters
+    ----------
+    lo, hi:
+        The range of simulations to run (indices).
+    model:
+        Model code [-]: :data:`~.layout.MODEL_SC` or :data:`~.layout.MODEL_PF`.
+    P_all:
+        One parameter vector :data:`~.layout.PARAM` per simulation (SI, each slot in its own unit).
+    G_all, ppk_all, ppc_all:
+        One gait per simulation (see :func:`~.common.gait_eval`): joint tables (SI), knot times [s],
+        cubic coefficients [rad, rad/s, rad/s^2, rad/s^3].
+    t_end_all:
+        End of each simulation [s].
+    n_out_all:
+        Output samples of each simulation [-].
+    strokes_all:
+        Strokes of each simulation [-] (may be fractional).
+    sps:
+        Samples per stroke [-].
+    rtol:
+        Relative tolerance [-].
+    atol:
+        Absolute tolerance, in each state's own SI unit (m, rad, m/s, rad/s, J).
+    h0:
+        First step [s] (``<= 0``: chosen automatically).
+    hmax:
+        Largest step [s] (``<= 0``: no limit).
+    max_steps:
+        Step budget per simulation [-].
+    max_abs:
+        Blow-up threshold on ``max |y_i|`` [SI units of the state].
+    metrics_out:
+        Output: one row of :data:`~.layout.METRIC` columns per simulation [SI, each in the unit its
+        name ends with], NaN after a failure.
+    status_out:
+        Output: the status code of each simulation [-] (:class:`~aquarom.results.Reason` values).
+    info_out:
+        Output: one row of solver counters :data:`~.layout.INFO` per simulation (time reached [s],
+        counts).
+    y_keep:
+        Output trajectories (SI: m, rad, m/s, rad/s, J), or an empty ``(0, ...)`` array to keep none.
     """
     keep = y_keep.shape[0] > 0
     n_max = 1

@@ -33,7 +33,33 @@ def pf_rhs(
     M: np.ndarray,
     Lf: np.ndarray,
 ) -> None:
-    """Potential-flow model at zero momentum: ``[x, y, theta]' = -M_gg^-1 M_gr r'(t)``."""
+    """Potential-flow model at zero momentum: ``[x, y, theta]' = -M_gg^-1 M_gr r'(t)``.
+
+    The state is ``[x, y, theta]`` [m, m, rad]; the shape follows the gait exactly.
+
+    Parameters
+    ----------
+    t:
+        Time [s].
+    W:
+        The integrator's work array: row ``ri`` holds the state [m, m, rad], row
+        ``ro`` receives its time derivative (the same units per s).
+    ri, ro:
+        Rows of ``W`` read and written (indices).
+    P:
+        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+    G, ppk, ppc:
+        The gait as data (see :func:`~.common.gait_eval`): joint table (SI), knot times [s], cubic
+        coefficients [rad, rad/s, rad/s^2, rad/s^3].
+    tp:
+        Time [s] that selects the gait's smooth piece (the integrator's segment midpoint).
+    S:
+        Scratch rows :data:`~.layout.SROW` (SI: headings [rad], positions [m], velocities, ...).
+    M:
+        Scratch for the mass matrix [kg, kg m, kg m^2 by block].
+    Lf:
+        Scratch for its LDL^T factor (shape of ``M``; entries in the units of ``M``: kg, kg m, kg m^2).
+    """
     N = int(P[PARAM.n_links])
     S[SROW.q, 0] = W[ri, 0]
     S[SROW.q, 1] = W[ri, 1]

@@ -42,7 +42,33 @@ def sc_rhs(
     modes: np.ndarray,
 ) -> None:
     """Slender-cylinder model: reads ``y = W[ri] = [q, qdot, W+, W, E_drag]``, writes ``W[ro]``;
-    joint ``j`` on motor branch ``modes[j]``."""
+    joint ``j`` on motor branch ``modes[j]``.
+
+    Parameters
+    ----------
+    t:
+        Time [s].
+    W:
+        The integrator's work array: row ``ri`` holds the state (SI: m, rad, m/s, rad/s, J), row
+        ``ro`` receives its time derivative (the same units per s).
+    ri, ro:
+        Rows of ``W`` read and written (indices).
+    P:
+        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+    G, ppk, ppc:
+        The gait as data (see :func:`~.common.gait_eval`): joint table (SI), knot times [s], cubic
+        coefficients [rad, rad/s, rad/s^2, rad/s^3].
+    tp:
+        Time [s] that selects the gait's smooth piece (the integrator's segment midpoint).
+    S:
+        Scratch rows :data:`~.layout.SROW` (SI: headings [rad], positions [m], velocities, ...).
+    M:
+        Scratch for the mass matrix [kg, kg m, kg m^2 by block].
+    Lf:
+        Scratch for its LDL^T factor (shape of ``M``; entries in the units of ``M``: kg, kg m, kg m^2).
+    modes:
+        Motor branch of each joint [-] (0 unsaturated, +-1 at a bound; :func:`~.common.torque_mode`).
+    """
     N = int(P[PARAM.n_links])
     n = N + 2
     for k in range(n):
@@ -81,7 +107,26 @@ def sc_set_modes(
     tp: float,
     modes: np.ndarray,
 ) -> None:
-    """Motor branch of every joint at state ``W[ri]``."""
+    """Motor branch of every joint at state ``W[ri]``.
+
+    Parameters
+    ----------
+    t:
+        Time [s].
+    W:
+        The integrator's work array; row ``ri`` holds the state (SI: m, rad, m/s, rad/s, J).
+    ri:
+        Row of ``W`` read (index).
+    P:
+        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+    G, ppk, ppc:
+        The gait as data (see :func:`~.common.gait_eval`): joint table (SI), knot times [s], cubic
+        coefficients [rad, rad/s, rad/s^2, rad/s^3].
+    tp:
+        Time [s] that selects the gait's smooth piece (the integrator's segment midpoint).
+    modes:
+        Output: the motor branch of each joint [-] (0 unsaturated, +-1 at a bound).
+    """
     N = int(P[PARAM.n_links])
     n = N + 2
     for j in range(N - 1):
@@ -123,7 +168,25 @@ def sc_locate_switch(
     m_old: int,
     m_new: int,
 ) -> float:
-    """Time in (T, T_NEW] where joint j leaves branch m_old (Illinois method on the dense output)."""
+    """Time [s] in (T, T_NEW] where joint j leaves branch m_old (Illinois method on the dense output).
+
+    Parameters
+    ----------
+    P:
+        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+    G, ppk, ppc:
+        The gait as data (see :func:`~.common.gait_eval`): joint table (SI), knot times [s], cubic
+        coefficients [rad, rad/s, rad/s^2, rad/s^3].
+    W, wf:
+        The integrator's work arrays after an accepted step (its dense output; state in SI, times
+        [s]).
+    j:
+        Joint index, 0-based from the head.
+    n:
+        Number of generalised coordinates, N + 2 [-].
+    m_old, m_new:
+        The joint's motor branch [-] at the start and at the end of the step (0, +1 or -1).
+    """
     use_hi = m_old == 1 or (m_old == 0 and m_new == 1)
     a = wf[dp.T]
     b = wf[dp.T_NEW]

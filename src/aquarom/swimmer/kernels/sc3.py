@@ -54,6 +54,23 @@ def solve3link(
 
     The joint accelerations are eliminated (Schur complement on the 3x3 group block), which is
     solved by its adjugate: three divisions, two of them independent.
+
+    The system is ``M qdd = b`` in the generalised coordinates ``q = [x, y, theta, joint_1,
+    joint_2]``; returns ``qdd`` ([m/s^2, m/s^2, rad/s^2, rad/s^2, rad/s^2]) and False when ``M`` is
+    not positive definite.
+
+    Parameters
+    ----------
+    m00, m01, m11:
+        Mass-matrix entries of the translations [kg].
+    m02, m03, m04, m12, m13, m14:
+        Translation-rotation coupling entries [kg m].
+    m22, m23, m24, m33, m44:
+        Rotational entries [kg m^2].
+    b0, b1:
+        Right-hand side of the translations, Q - h [N].
+    b2, b3, b4:
+        Right-hand side of the heading and the two joints [N m].
     """
     if not (m33 > 0.0 and m44 > 0.0):
         return 0.0, 0.0, 0.0, 0.0, 0.0, False
@@ -109,6 +126,28 @@ def sc_rhs3(
     drag at the centres of pressure, motor-limited PD joints), written out for
     N = 3 with the central link as base: link 0 (head) has heading theta - joint_1,
     link 2 (tail) theta + joint_2. Tested against the generic path.
+
+    Parameters
+    ----------
+    t:
+        Time [s].
+    W:
+        The integrator's work array: row ``ri`` holds the state (SI: m, rad, m/s, rad/s, J), row
+        ``ro`` receives its time derivative (the same units per s).
+    ri, ro:
+        Rows of ``W`` read and written (indices).
+    P:
+        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+    G, ppk, ppc:
+        The gait as data (see :func:`~.common.gait_eval`): joint table (SI), knot times [s], cubic
+        coefficients [rad, rad/s, rad/s^2, rad/s^3].
+    tp:
+        Time [s] that selects the gait's smooth piece (the integrator's segment midpoint).
+    modes:
+        Motor branch of each joint [-] (0 unsaturated, +-1 at a bound; :func:`~.common.torque_mode`).
+    lines:
+        The segment's straight-line joint commands from :func:`~.common.segment_lines` (flag [-],
+        intercept [rad], rate [rad/s]).
     """
     mu = P[PARAM.mass_axial]
     mw = P[PARAM.mass_transverse]

@@ -128,6 +128,15 @@ def status_message(code: int, t_reached: float | None = None, *, hint: bool = Tr
 
     ``status_message(MAX_STEPS, 1.2)`` is ``"maximum number of steps exceeded at t = 1.2 s. Raise
     the solver's max_steps, or loosen rtol/atol."``; ``status_message(SUCCESS)`` is ``"success"``.
+
+    Parameters
+    ----------
+    code:
+        A status code (:data:`SUCCESS`, :data:`MAX_STEPS`, ...).
+    t_reached:
+        Time the integration reached [s] (printed with the unit s), or None to leave it out.
+    hint:
+        End the message with the remedy.
     """
     code = int(code)
     text = _STATUS_TEXT.get(code, f"unknown status {code}")
@@ -251,6 +260,36 @@ def start(
     out of the error control); ``h0 <= 0`` chooses the first step automatically
     (Hairer's ``hinit``); ``hmax <= 0`` means no limit; ``max_abs`` is the blow-up
     threshold on ``max |y_i|``.
+
+    The integrator is unit-agnostic: times are in the problem's time unit (s for every aquarom
+    model) and states in their own units.
+
+    Parameters
+    ----------
+    W:
+        The float work array of :func:`workspace`, ``(N_ROWS, n)``: state, trial solution, stages
+        and dense-output coefficients [units of the state ``y``, and of ``y`` per unit time].
+    wf:
+        The float scalars of :func:`workspace` (times and step sizes [units of ``t``], tolerances
+        [-]).
+    wi:
+        The integer scalars of :func:`workspace` (phase, counters, status) [-].
+    t0, t_end:
+        Start and end of the span [units of ``t``, s in aquarom's models].
+    y0:
+        Initial state, shape ``(n,)`` [units of the state].
+    rtol:
+        Relative tolerance [-].
+    atol:
+        Absolute tolerance per state [units of each state component].
+    h0:
+        First step [units of ``t``]; ``<= 0``: automatic.
+    hmax:
+        Largest step [units of ``t``]; ``<= 0``: no limit.
+    max_steps:
+        Step budget [-].
+    max_abs:
+        Blow-up threshold on ``max |y_i|`` [units of the state].
     """
     n = y0.size
     for i in range(n):
@@ -314,7 +353,22 @@ def _fail(wf: np.ndarray, wi: np.ndarray, code: int) -> int:
 @_leaf
 def prepare(W: np.ndarray, wf: np.ndarray, wi: np.ndarray, bp: np.ndarray) -> int:
     """Set up the next trial step. Returns NEED_RHS (evaluate ``f(T_EVAL, W[ARG])`` into
-    ``W[wi[SLOT]]`` and call again), STEP (run :func:`stage` 1..6) or FINISHED."""
+    ``W[wi[SLOT]]`` and call again), STEP (run :func:`stage` 1..6) or FINISHED.
+
+    Parameters
+    ----------
+    W:
+        The float work array of :func:`workspace`, ``(N_ROWS, n)``: state, trial solution, stages
+        and dense-output coefficients [units of the state ``y``, and of ``y`` per unit time].
+    wf:
+        The float scalars of :func:`workspace` (times and step sizes [units of ``t``], tolerances
+        [-]).
+    wi:
+        The integer scalars of :func:`workspace` (phase, counters, status) [-].
+    bp:
+        Sorted breakpoints inside the span [units of ``t``]; the integrator lands on and restarts
+        at each.
+    """
     n = W.shape[1]
     while True:
         phase = wi[PHASE]
@@ -392,8 +446,22 @@ def prepare(W: np.ndarray, wf: np.ndarray, wi: np.ndarray, bp: np.ndarray) -> in
 @_leaf
 def stage(W: np.ndarray, wf: np.ndarray, wi: np.ndarray, s: int) -> None:
     """Put the argument of stage ``s`` (1..6) of the trial step in ``W[ARG]`` and its time
-    in ``wf[T_EVAL]``; the caller writes ``f`` into ``W[K0 + s]``. Stage 6 also forms
-    the 5th-order solution ``W[YNEW]`` (its derivative is the FSAL ``k7``)."""
+    in ``wf[T_EVAL]`` (evaluate ``f`` into ``W[K0 + s]`` next); after stage 6 ``W[ARG]`` is
+    the 5th-order solution ``W[YNEW]`` (its derivative is the FSAL ``k7``).
+
+    Parameters
+    ----------
+    W:
+        The float work array of :func:`workspace`, ``(N_ROWS, n)``: state, trial solution, stages
+        and dense-output coefficients [units of the state ``y``, and of ``y`` per unit time].
+    wf:
+        The float scalars of :func:`workspace` (times and step sizes [units of ``t``], tolerances
+        [-]).
+    wi:
+        The integer scalars of :func:`workspace` (phase, counters, status) [-].
+    s:
+        Stage number, 1 to 6 [-].
+    """
     n = W.shape[1]
     t = wf[T]
     h = wf[H]
@@ -436,7 +504,19 @@ def stage(W: np.ndarray, wf: np.ndarray, wi: np.ndarray, s: int) -> None:
 @_leaf
 def finish(W: np.ndarray, wf: np.ndarray, wi: np.ndarray) -> bool:
     """Error estimate and step-size control of the trial step. True if it was accepted
-    (then it awaits :func:`commit` or :func:`cut`), False if rejected (call :func:`prepare`)."""
+    (then it awaits :func:`commit` or :func:`cut`), False if rejected (call :func:`prepare`).
+
+    Parameters
+    ----------
+    W:
+        The float work array of :func:`workspace`, ``(N_ROWS, n)``: state, trial solution, stages
+        and dense-output coefficients [units of the state ``y``, and of ``y`` per unit time].
+    wf:
+        The float scalars of :func:`workspace` (times and step sizes [units of ``t``], tolerances
+        [-]).
+    wi:
+        The integer scalars of :func:`workspace` (phase, counters, status) [-].
+    """
     n = W.shape[1]
     wi[NFEV] += 6
     h = wf[H]
@@ -505,7 +585,18 @@ def finish(W: np.ndarray, wf: np.ndarray, wi: np.ndarray) -> bool:
 
 @_leaf
 def dense_value(W: np.ndarray, wf: np.ndarray, i: int, t: float) -> float:
-    """Component ``i`` of the dense-output solution of the step awaiting commit, at ``t``."""
+    """Component ``i`` of the dense-output solution of the step awaiting commit, at ``t``.
+
+    Parameters
+    ----------
+    W, wf:
+        The work arrays of :func:`workspace` after an accepted step (state rows [units of the
+        state], times [units of ``t``]).
+    i:
+        State component (index).
+    t:
+        Time inside the pending step [units of ``t``, s in aquarom's models].
+    """
     th = (t - wf[T]) / wf[H]
     th1 = 1.0 - th
     return W[R0, i] + th * (W[R0 + 1, i] + th1 * (W[R0 + 2, i] + th * (W[R0 + 3, i] + th1 * W[R0 + 4, i])))
@@ -537,7 +628,23 @@ def _write_outputs(
 
 @_leaf
 def commit(W: np.ndarray, wf: np.ndarray, wi: np.ndarray, t_out: np.ndarray, y_out: np.ndarray) -> None:
-    """Accept the pending step (no-op if there is none, e.g. after :func:`cut`)."""
+    """Accept the pending step (no-op if there is none, e.g. after :func:`cut`).
+
+    Parameters
+    ----------
+    W:
+        The float work array of :func:`workspace`, ``(N_ROWS, n)``: state, trial solution, stages
+        and dense-output coefficients [units of the state ``y``, and of ``y`` per unit time].
+    wf:
+        The float scalars of :func:`workspace` (times and step sizes [units of ``t``], tolerances
+        [-]).
+    wi:
+        The integer scalars of :func:`workspace` (phase, counters, status) [-].
+    t_out:
+        Sorted output times [units of ``t``]; those inside the step are filled.
+    y_out:
+        Output ``(len(t_out), n)``: the dense-output solution at ``t_out`` [units of the state].
+    """
     if wi[PENDING] == 0:
         return
     wi[PENDING] = 0
@@ -586,7 +693,25 @@ def _write_initial(W: np.ndarray, wf: np.ndarray, wi: np.ndarray, t_out: np.ndar
 @_leaf
 def cut(W: np.ndarray, wf: np.ndarray, wi: np.ndarray, t_cut: float, t_out: np.ndarray, y_out: np.ndarray) -> None:
     """Accept the pending step only up to ``t_cut`` in ``(T, T_NEW)`` and restart there
-    (an event). A ``t_cut`` at or beyond ``T_NEW`` accepts the whole step."""
+    (an event). A ``t_cut`` at or beyond ``T_NEW`` accepts the whole step.
+
+    Parameters
+    ----------
+    W:
+        The float work array of :func:`workspace`, ``(N_ROWS, n)``: state, trial solution, stages
+        and dense-output coefficients [units of the state ``y``, and of ``y`` per unit time].
+    wf:
+        The float scalars of :func:`workspace` (times and step sizes [units of ``t``], tolerances
+        [-]).
+    wi:
+        The integer scalars of :func:`workspace` (phase, counters, status) [-].
+    t_cut:
+        Time of the event [units of ``t``].
+    t_out:
+        Sorted output times [units of ``t``]; those up to ``t_cut`` are filled.
+    y_out:
+        Output ``(len(t_out), n)``: the dense-output solution at ``t_out`` [units of the state].
+    """
     if wi[PENDING] == 0:
         return
     t = wf[T]
@@ -705,21 +830,24 @@ def solve(
     t_span:
         ``(t0, t_end)`` in the problem's time unit, ``t_end > t0``.
     y0:
-        Initial state, shape ``(n,)``.
+        Initial state, shape ``(n,)`` [the problem's units].
     args:
         A float64 array passed to ``rhs`` unchanged (default: empty).
     t_eval:
         Sorted output times in ``[t0, t_end]`` (default: ``[t0, t_end]``).
     breakpoints:
-        Times where ``rhs`` is not smooth in ``t``; the integrator stops and restarts there.
-    rtol, atol:
-        Relative and absolute (scalar or per-state) tolerances.
+        Times where ``rhs`` is not smooth in ``t`` [time unit of ``t_span``]; the integrator stops
+        and restarts there.
+    rtol:
+        Relative tolerance [-].
+    atol:
+        Absolute tolerance, scalar or one per state [units of the state].
     first_step, max_step:
-        Initial and largest step (0 = automatic / unlimited).
+        Initial and largest step [time unit of ``t_span``] (0 = automatic / unlimited).
     max_steps:
         Step budget; exceeding it fails the run.
     max_abs:
-        A state component beyond this magnitude fails the run (blow-up).
+        A state component beyond this magnitude fails the run (blow-up) [units of the state].
     """
     t0, t_end = float(t_span[0]), float(t_span[1])
     if not t_end > t0:

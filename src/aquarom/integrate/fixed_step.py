@@ -74,6 +74,13 @@ def rk4_linear_gains(lam: float, h: float) -> tuple[float, float]:
     One classical RK4 step of length ``h`` of the linear system is exactly
     ``v+ = v + p1 (a - lam v)`` and ``phi+ = phi + h v + p2 (a - lam v)``, with ``z = lam h``,
     ``p1 = h (1 - z/2 + z^2/6 - z^3/24)`` and ``p2 = h^2 (1/2 - z/6 + z^2/24)``.
+
+    Parameters
+    ----------
+    lam:
+        Linear damping over inertia ``C1 / I`` [1/s].
+    h:
+        Step length [s].
     """
     z = lam * h
     p1 = h * (1.0 - z / 2.0 + z * z / 6.0 - z * z * z / 24.0)
@@ -85,20 +92,74 @@ def rk4_linear_gains(lam: float, h: float) -> tuple[float, float]:
 def damped_linear_step(
     phi: float, v: float, a: float, lam: float, h: float, p1: float, p2: float
 ) -> tuple[float, float]:
-    """One RK4 step of ``phi' = v, v' = a - lam v`` in closed form (gains from :func:`rk4_linear_gains`)."""
+    """One RK4 step of ``phi' = v, v' = a - lam v`` in closed form (gains from :func:`rk4_linear_gains`).
+
+    Returns the new ``(phi, v)`` [rad, rad/s].
+
+    Parameters
+    ----------
+    phi:
+        Angle [rad].
+    v:
+        Angular rate [rad/s].
+    a:
+        Held angular acceleration, moment over inertia ``M / I`` [rad/s^2].
+    lam:
+        Linear damping over inertia ``C1 / I`` [1/s].
+    h:
+        Step length [s].
+    p1, p2:
+        The gains of :func:`rk4_linear_gains` for ``(lam, h)`` [s, s^2].
+    """
     f = a - lam * v
     return phi + h * v + p2 * f, v + p1 * f
 
 
 @kernel
 def damped_euler_step(phi: float, v: float, a: float, lam: float, q: float, h: float) -> tuple[float, float]:
-    """One forward-Euler step of ``phi' = v, v' = a - lam v - q v|v|``."""
+    """One forward-Euler step of ``phi' = v, v' = a - lam v - q v|v|``.
+
+    Returns the new ``(phi, v)`` [rad, rad/s].
+
+    Parameters
+    ----------
+    phi:
+        Angle [rad].
+    v:
+        Angular rate [rad/s].
+    a:
+        Held angular acceleration, moment over inertia ``M / I`` [rad/s^2].
+    lam:
+        Linear damping over inertia ``C1 / I`` [1/s].
+    q:
+        Quadratic damping over inertia ``C2 / I`` [1/rad].
+    h:
+        Step length [s].
+    """
     return phi + h * v, v + h * (a - lam * v - q * v * abs(v))
 
 
 @kernel
 def damped_rk4_step(phi: float, v: float, a: float, lam: float, q: float, h: float) -> tuple[float, float]:
-    """One classical Runge-Kutta step of ``phi' = v, v' = a - lam v - q v|v|`` (``a`` held)."""
+    """One classical Runge-Kutta step of ``phi' = v, v' = a - lam v - q v|v|`` (``a`` held).
+
+    Returns the new ``(phi, v)`` [rad, rad/s].
+
+    Parameters
+    ----------
+    phi:
+        Angle [rad].
+    v:
+        Angular rate [rad/s].
+    a:
+        Held angular acceleration, moment over inertia ``M / I`` [rad/s^2].
+    lam:
+        Linear damping over inertia ``C1 / I`` [1/s].
+    q:
+        Quadratic damping over inertia ``C2 / I`` [1/rad].
+    h:
+        Step length [s].
+    """
     a1 = a - lam * v - q * v * abs(v)
     v2 = v + 0.5 * h * a1
     a2 = a - lam * v2 - q * v2 * abs(v2)
@@ -117,7 +178,28 @@ def damped_step(
 
     ``method`` is :data:`RK4` or :data:`EULER`. ``linear`` (``q == 0`` and RK4) selects the
     closed-form RK4 step with the gains ``p1, p2`` of :func:`rk4_linear_gains` ``(lam, h)``
-    (ignored otherwise). Returns the new ``(phi, v)``.
+    (ignored otherwise). Returns the new ``(phi, v)`` [rad, rad/s].
+
+    Parameters
+    ----------
+    phi:
+        Angle [rad].
+    v:
+        Angular rate [rad/s].
+    a:
+        Held angular acceleration, moment over inertia ``M / I`` [rad/s^2].
+    lam:
+        Linear damping over inertia ``C1 / I`` [1/s].
+    q:
+        Quadratic damping over inertia ``C2 / I`` [1/rad].
+    h:
+        Step length [s].
+    method:
+        Method code [-]: :data:`RK4` or :data:`EULER` (:func:`method_code`).
+    linear:
+        Use the closed-form RK4 step (valid when ``q == 0`` and ``method == RK4``).
+    p1, p2:
+        The gains of :func:`rk4_linear_gains` for ``(lam, h)`` [s, s^2].
     """
     if linear:
         return damped_linear_step(phi, v, a, lam, h, p1, p2)
@@ -144,6 +226,29 @@ def damped_steps(
 
     A caller's hot loop should call :func:`damped_step` directly when ``substeps == 1``:
     the loop here, even of one pass, costs about 10 % of AQUA's 25 ns per period.
+
+    Parameters
+    ----------
+    phi:
+        Angle [rad].
+    v:
+        Angular rate [rad/s].
+    a:
+        Held angular acceleration, moment over inertia ``M / I`` [rad/s^2].
+    lam:
+        Linear damping over inertia ``C1 / I`` [1/s].
+    q:
+        Quadratic damping over inertia ``C2 / I`` [1/rad].
+    h:
+        Length of each step [s].
+    method:
+        Method code [-]: :data:`RK4` or :data:`EULER` (:func:`method_code`).
+    substeps:
+        Number of steps [-].
+    linear:
+        Use the closed-form RK4 step (valid when ``q == 0`` and ``method == RK4``).
+    p1, p2:
+        The gains of :func:`rk4_linear_gains` for ``(lam, h)`` [s, s^2].
     """
     for _ in range(substeps):
         phi, v = damped_step(phi, v, a, lam, q, h, method, linear, p1, p2)

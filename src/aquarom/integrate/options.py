@@ -88,6 +88,7 @@ class ScipyIVP(SolverOptions):
 
     @property
     def label(self) -> str:
+        """Short name: ``"scipy:"`` and the method, e.g. ``"scipy:DOP853"``."""
         return f"scipy:{self.method}"
 
     def ivp_kwargs(self) -> dict[str, Any]:
@@ -119,6 +120,7 @@ class FixedStep(SolverOptions):
 
     @property
     def label(self) -> str:
+        """Short name: the method, ``"rk4"`` or ``"euler"``."""
         return self.method
 
 

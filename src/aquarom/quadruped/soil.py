@@ -179,7 +179,17 @@ def smooth_step(x: ArrayLike, x0: float, x1: float) -> np.ndarray:
 
 
 def normal_force(penetration: ArrayLike, penetration_rate: ArrayLike, soil: SoilParams) -> np.ndarray:
-    """Normal contact force F_n >= 0 [N] for penetration x [m] and its rate [m/s] (arrays broadcast)."""
+    """Normal contact force F_n >= 0 [N] for penetration x [m] and its rate [m/s] (arrays broadcast).
+
+    Parameters
+    ----------
+    penetration:
+        Penetration x of the foot into the soil [m] (> 0 in contact).
+    penetration_rate:
+        Its rate [m/s] (> 0 pressing in).
+    soil:
+        The soil's contact law.
+    """
     x = check_array("penetration", penetration, "m")
     xd = check_array("penetration_rate", penetration_rate, "m/s")
     xp = np.maximum(x, 0.0)
@@ -207,6 +217,15 @@ def friction_force(tangential_velocity: ArrayLike, normal: ArrayLike, soil: Soil
     under normal force ``normal`` (...) [N]: F_t = -mu(|v|) F_n v/|v| (0 at v = 0).
 
     For signed scalar velocities along one axis use :func:`friction_force_1d`.
+
+    Parameters
+    ----------
+    tangential_velocity:
+        Slip velocity along the plane, shape (..., d) [m/s].
+    normal:
+        Normal force, shape (...) [N], >= 0.
+    soil:
+        The soil's friction law.
     """
     v = check_array("tangential_velocity", tangential_velocity, "m/s")
     if v.ndim == 0:
@@ -219,7 +238,17 @@ def friction_force(tangential_velocity: ArrayLike, normal: ArrayLike, soil: Soil
 
 
 def friction_force_1d(velocity: ArrayLike, normal: ArrayLike, soil: SoilParams) -> np.ndarray:
-    """Friction force [N] for signed slip velocities along one axis [m/s]: -mu(|v|) F_n sign(v)."""
+    """Friction force [N] for signed slip velocities along one axis [m/s]: -mu(|v|) F_n sign(v).
+
+    Parameters
+    ----------
+    velocity:
+        Signed slip velocity along the axis [m/s].
+    normal:
+        Normal force [N], >= 0 (broadcast against ``velocity``).
+    soil:
+        The soil's friction law.
+    """
     v = check_array("velocity", velocity, "m/s")
     N = check_array("normal", normal, "N", ge=0)
     return -friction_coefficient(v, soil) * N * np.sign(v)
@@ -228,7 +257,19 @@ def friction_force_1d(velocity: ArrayLike, normal: ArrayLike, soil: SoilParams) 
 def contact_force(
     penetration: ArrayLike, penetration_rate: ArrayLike, tangential_velocity: ArrayLike, soil: SoilParams
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(F_n, F_t): normal force (...) and friction force (..., d) [N] of one contact."""
+    """(F_n, F_t): normal force (...) and friction force (..., d) [N] of one contact.
+
+    Parameters
+    ----------
+    penetration:
+        Penetration of the foot into the soil, shape (...) [m] (> 0 in contact).
+    penetration_rate:
+        Its rate, shape (...) [m/s] (> 0 pressing in).
+    tangential_velocity:
+        Slip velocity along the plane, shape (..., d) [m/s].
+    soil:
+        The soil's contact and friction laws.
+    """
     fn = normal_force(penetration, penetration_rate, soil)
     return fn, friction_force(tangential_velocity, fn, soil)
 
@@ -241,6 +282,19 @@ def sphere_plane_force(
     ``center`` and ``velocity`` (..., d) [m, m/s], d = 2 (x, y) or 3 (x, y, z); the
     plane is ``height = plane`` [m] with the soil below. Returns the force on the
     sphere (..., d) [N]: friction along the plane, the normal force up.
+
+    Parameters
+    ----------
+    center:
+        Centre of the sphere, shape (..., d) [m].
+    velocity:
+        Its velocity, shape (..., d) [m/s].
+    soil:
+        The soil's contact and friction laws.
+    radius:
+        Radius of the sphere [m] (default: the leg tip's, :data:`TIP_RADIUS`).
+    plane:
+        Height of the seabed plane [m].
     """
     c = check_array("center", center, "m")
     v = check_array("velocity", velocity, "m/s")
@@ -276,9 +330,20 @@ def bearing_limit(area: float, pressure: float) -> float:
 
 
 def check_bearing(load: ArrayLike, soil: SoilParams, *, area: float = TIP_AREA, what: str = "foot load") -> float:
-    """Ratio load / F_limit; warns (:class:`PhysicalLimitWarning`) when a load exceeds the limit.
+    """Ratio load / F_limit [-]; warns (:class:`PhysicalLimitWarning`) when a load exceeds the limit.
 
     ``load`` may be an array of foot loads [N] (e.g. over a gait); the largest is checked.
+
+    Parameters
+    ----------
+    load:
+        Foot load(s) [N], >= 0.
+    soil:
+        The soil; its ``bearing_pressure`` [Pa] sets the limit.
+    area:
+        Contact area of the foot [m^2] (default: the paper's tip area, :data:`TIP_AREA`).
+    what:
+        What the load is, for the warning's text.
     """
     lim = bearing_limit(area, soil.bearing_pressure)
     loads = check_array("load", load, "N", ge=0)
@@ -298,7 +363,15 @@ def check_bearing(load: ArrayLike, soil: SoilParams, *, area: float = TIP_AREA, 
 
 def bearing_capacity_clay(undrained_shear_strength: float, *, nc: float = 6.0) -> float:
     """Ultimate bearing pressure of a circular surface footing on clay, undrained:
-    q_u = N_c s_u [Pa] (N_c = 6.0 for a circle, Skempton 1951)."""
+    q_u = N_c s_u [Pa] (N_c = 6.0 for a circle, Skempton 1951).
+
+    Parameters
+    ----------
+    undrained_shear_strength:
+        Undrained shear strength s_u of the clay [Pa].
+    nc:
+        Bearing capacity factor N_c [-] (6.0 for a circular surface footing).
+    """
     undrained_shear_strength = check_number("undrained_shear_strength", undrained_shear_strength, "Pa", gt=0)
     nc = check_number("nc", nc, gt=0)
     return nc * undrained_shear_strength
@@ -320,14 +393,36 @@ def bearing_capacity_sand(friction_angle: float, buoyant_unit_weight: float, dia
 
 def halfspace_stiffness(young: float, poisson: float, radius: float) -> float:
     """Vertical static stiffness of a rigid circular contact of ``radius`` [m] on an
-    elastic half-space: K = 2 E a / (1 - nu^2) = 4 G a / (1 - nu) [N/m] (Boussinesq, Sneddon 1965)."""
+    elastic half-space: K = 2 E a / (1 - nu^2) = 4 G a / (1 - nu) [N/m] (Boussinesq, Sneddon 1965).
+
+    Parameters
+    ----------
+    young:
+        Young's modulus E of the soil [Pa].
+    poisson:
+        Poisson's ratio nu of the soil [-], in (-1, 0.5].
+    radius:
+        Radius a of the contact [m].
+    """
     young, poisson, radius = _elastic(young, poisson, radius)
     return 2.0 * young * radius / (1.0 - poisson**2)
 
 
 def halfspace_damping(young: float, poisson: float, density: float, radius: float) -> float:
     """Vertical radiation damping of a rigid circular footing: C = 3.4 a^2 sqrt(G rho)/(1 - nu)
-    [N s/m] (Lysmer's analog, Lysmer & Richart 1966)."""
+    [N s/m] (Lysmer's analog, Lysmer & Richart 1966).
+
+    Parameters
+    ----------
+    young:
+        Young's modulus E of the soil [Pa] (G = E / (2 (1 + nu))).
+    poisson:
+        Poisson's ratio nu of the soil [-], in (-1, 0.5].
+    density:
+        Bulk density rho of the soil [kg/m^3].
+    radius:
+        Radius a of the footing [m].
+    """
     young, poisson, radius = _elastic(young, poisson, radius)
     density = check_number("density", density, "kg/m^3", gt=0)
     shear = young / (2.0 * (1.0 + poisson))
@@ -360,6 +455,27 @@ def soil_from_elastic(
     ``contact_radius`` (default: the circle of the paper's tip area, 15.6 mm);
     mu_s = tan(phi) and mu_k = tan(interface_ratio phi) (interface friction angle
     delta = 2/3 phi, a common foot/pile-soil value, Potyondy 1961).
+
+    Parameters
+    ----------
+    name:
+        The soil's label.
+    young:
+        Young's modulus E [Pa].
+    poisson:
+        Poisson's ratio nu [-].
+    density:
+        Bulk (saturated) density [kg/m^3].
+    friction_angle:
+        Friction angle phi [rad], in (0, pi/2).
+    bearing_pressure:
+        Pressure the soil bears without irrecoverable deformation [Pa].
+    contact_radius:
+        Radius of the rigid contact circle for k and c [m].
+    interface_ratio:
+        Interface friction angle over phi [-], in (0, 1].
+    velocity_threshold:
+        Stick-slip velocity threshold v_th [m/s].
     """
     interface_ratio = check_number("interface_ratio", interface_ratio, gt=0, le=1)
     friction_angle = check_number("friction_angle", friction_angle, "rad", gt=0, lt=math.pi / 2)
@@ -490,6 +606,35 @@ def contact_force_py(
     pressing in), ``vt1, vt2`` tangential slip velocity components [m/s] (pass
     vt2 = 0 in 2-D); the rest is :class:`ContactArgs` (:meth:`SoilParams.kernel_args`),
     same names, same order. The numba-compiled twin is :func:`contact_kernel`.
+
+    Parameters
+    ----------
+    pen:
+        Penetration [m] (> 0 in contact).
+    pen_rate:
+        Its rate [m/s] (> 0 pressing in).
+    vt1, vt2:
+        Tangential slip velocity components [m/s].
+    k:
+        Contact stiffness [N/m, or N/m^e for the nonlinear law].
+    c:
+        Contact damping [N s/m].
+    e:
+        Exponent of the nonlinear law [-].
+    d:
+        Penetration at which the nonlinear law's damping is full [m].
+    mu_s:
+        Static friction coefficient [-].
+    mu_k:
+        Kinetic friction coefficient [-].
+    vth:
+        Stick-slip velocity threshold [m/s].
+    ratio:
+        mu reaches mu_k at ``ratio * vth`` [-].
+    law:
+        Force law code [-]: 0 linear, 1 nonlinear (:data:`LAW_CODES`).
+    damp:
+        Damping mode code [-]: 0 only while pressing in, 1 both ways.
     """
     if pen <= 0.0:
         return 0.0, 0.0, 0.0

@@ -117,7 +117,16 @@ def _headings(q: np.ndarray, params: SwimmerParams) -> np.ndarray:
 
 
 def forward_kinematics(q: np.ndarray, params: SwimmerParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Centroids and headings of every link: ``(x, y, theta)``, each ``(..., N)``."""
+    """Centroids [m] and headings [rad] of every link: ``(x, y, theta)``, each ``(..., N)``.
+
+    Parameters
+    ----------
+    q:
+        Generalised coordinates ``[x, y, theta_b, joint_1 .. joint_{N-1}]``, shape ``(..., N+2)``
+        [m, m, rad, rad, ...].
+    params:
+        The swimmer (number of links, base link, link length).
+    """
     q = np.asarray(q, dtype=float)
     N, b, L = params.n_links, params.base_link, params.link_length
     th = _headings(q, params)
@@ -135,9 +144,18 @@ def forward_kinematics(q: np.ndarray, params: SwimmerParams) -> tuple[np.ndarray
 
 
 def link_velocities(q: np.ndarray, qd: np.ndarray, params: SwimmerParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Centroid velocities ``(vx, vy)`` and angular velocities ``w`` of every link, each ``(..., N)``.
+    """Centroid velocities ``(vx, vy)`` [m/s] and angular velocities ``w`` [rad/s] of every link, each ``(..., N)``.
 
     By the velocity recursion along the chain (not by Jacobians).
+
+    Parameters
+    ----------
+    q:
+        Generalised coordinates, shape ``(..., N+2)`` [m, m, rad, rad, ...].
+    qd:
+        Generalised velocities, same shape [m/s, m/s, rad/s, rad/s, ...].
+    params:
+        The swimmer (number of links, base link, link length).
     """
     q = np.asarray(q, dtype=float)
     qd = np.asarray(qd, dtype=float)
@@ -167,7 +185,19 @@ def link_velocities(q: np.ndarray, qd: np.ndarray, params: SwimmerParams) -> tup
 
 
 def kinetic_energy(params: SwimmerParams, q: np.ndarray, qd: np.ndarray, *, model: str = "sc") -> np.ndarray:
-    """Kinetic energy of bodies and fluid (added mass) [J], shape ``q.shape[:-1]``."""
+    """Kinetic energy of bodies and fluid (added mass) [J], shape ``q.shape[:-1]``.
+
+    Parameters
+    ----------
+    params:
+        The swimmer (masses, added masses, geometry).
+    q:
+        Generalised coordinates, shape ``(..., N+2)`` [m, m, rad, rad, ...].
+    qd:
+        Generalised velocities, same shape [m/s, m/s, rad/s, rad/s, ...].
+    model:
+        ``"sc"`` (slender cylinders) or ``"pf"`` (potential-flow ellipses): whose inertias.
+    """
     mu, mw, k, J, _ = _tensors(params, model)
     th = _headings(np.asarray(q, dtype=float), params)
     vx, vy, om = link_velocities(q, qd, params)
@@ -177,7 +207,20 @@ def kinetic_energy(params: SwimmerParams, q: np.ndarray, qd: np.ndarray, *, mode
 
 
 def impulse(params: SwimmerParams, q: np.ndarray, qd: np.ndarray, *, model: str = "sc") -> np.ndarray:
-    """Total impulse of bodies and fluid: ``[Px, Py, H]`` (H about the world origin), shape ``(..., 3)``."""
+    """Total impulse of bodies and fluid: ``[Px, Py, H]`` (H about the world origin), shape ``(..., 3)``
+    [kg m/s, kg m/s, kg m^2/s].
+
+    Parameters
+    ----------
+    params:
+        The swimmer (masses, added masses, geometry).
+    q:
+        Generalised coordinates, shape ``(..., N+2)`` [m, m, rad, rad, ...].
+    qd:
+        Generalised velocities, same shape [m/s, m/s, rad/s, rad/s, ...].
+    model:
+        ``"sc"`` (slender cylinders) or ``"pf"`` (potential-flow ellipses): whose inertias.
+    """
     mu, mw, k, J, _ = _tensors(params, model)
     x, y, th = forward_kinematics(q, params)
     vx, vy, om = link_velocities(q, qd, params)
@@ -242,6 +285,15 @@ def paper_form_power(params: SwimmerParams, q: np.ndarray, qd: np.ndarray) -> np
     to -- the centroid, or the inner joint with ``added_mass_origin="inner_joint"`` --
     ``omega_i`` the link's rate). The Kirchhoff form (default) balances exactly: this
     is the size of the paper form's defect, whatever form ``params`` selects.
+
+    Parameters
+    ----------
+    params:
+        The swimmer (SC inertias and geometry).
+    q:
+        Generalised coordinates, shape ``(..., N+2)`` [m, m, rad, rad, ...].
+    qd:
+        Generalised velocities, same shape [m/s, m/s, rad/s, rad/s, ...].
     """
     mu, mw, _, _, a = _tensors(params, "sc")
     th = _headings(np.asarray(q, dtype=float), params)
@@ -265,7 +317,21 @@ def _motor_clip(params: SwimmerParams, tau_pd, w):
 def sample_torques(
     params: SwimmerParams, th_d: np.ndarray, thd_d: np.ndarray, phi: np.ndarray, phid: np.ndarray
 ) -> np.ndarray:
-    """Motor-limited PD joint torques [N m] from desired and actual joint angles and rates."""
+    """Motor-limited PD joint torques [N m] from desired and actual joint angles and rates.
+
+    Parameters
+    ----------
+    params:
+        The swimmer (PD gains, motor model).
+    th_d:
+        Desired joint angles [rad].
+    thd_d:
+        Desired joint rates [rad/s].
+    phi:
+        Joint angles [rad].
+    phid:
+        Joint rates [rad/s].
+    """
     tau_pd = -params.stiffness * (np.asarray(phi) - th_d) - params.damping * (np.asarray(phid) - thd_d)
     return _motor_clip(params, tau_pd, np.asarray(phid))
 
@@ -365,7 +431,23 @@ def _desired(gait: Gait, t: float, nj: int, t_piece: float):
 def sc_rhs_reference(
     t: float, y: np.ndarray, params: SwimmerParams, gait: Gait, t_piece: float | None = None
 ) -> np.ndarray:
-    """The SC vector field in plain numpy (Newton-Euler + constraints)."""
+    """The SC vector field in plain numpy (Newton-Euler + constraints).
+
+    Returns ``y'`` for the state ``y = [q, qd, W+, W, E_drag]``.
+
+    Parameters
+    ----------
+    t:
+        Time [s].
+    y:
+        State ``[q, qd, W+, W, E_drag]``, length ``2(N+2) + 3`` [m, rad, m/s, rad/s, J].
+    params:
+        The swimmer.
+    gait:
+        The commanded gait.
+    t_piece:
+        Time [s] that selects the gait's smooth piece (default: ``t``).
+    """
     N, b = params.n_links, params.base_link
     n = N + 2
     q, qd = y[:n], y[n : 2 * n]
@@ -382,7 +464,23 @@ def sc_rhs_reference(
 def pf_rhs_reference(
     t: float, y: np.ndarray, params: SwimmerParams, gait: Gait, t_piece: float | None = None
 ) -> np.ndarray:
-    """The PF reconstruction in plain numpy: zero total impulse solved for the body velocity."""
+    """The PF reconstruction in plain numpy: zero total impulse solved for the body velocity.
+
+    Returns ``[x', y', theta']`` [m/s, m/s, rad/s].
+
+    Parameters
+    ----------
+    t:
+        Time [s].
+    y:
+        State ``[x, y, theta]`` [m, m, rad].
+    params:
+        The swimmer.
+    gait:
+        The commanded gait (the shape follows it exactly).
+    t_piece:
+        Time [s] that selects the gait's smooth piece (default: ``t``).
+    """
     N = params.n_links
     th_d, thd_d, _ = _desired(gait, t, N - 1, t if t_piece is None else t_piece)
     q = np.concatenate([y[:3], th_d])
@@ -528,7 +626,27 @@ def reference_metrics(
     strokes: float,
     sps: int,
 ) -> dict[str, float]:
-    """The metrics of :data:`~aquarom.swimmer.METRICS`, computed in numpy from the samples ``Y`` at ``t``."""
+    """The metrics of :data:`~aquarom.swimmer.METRICS`, computed in numpy from the samples ``Y`` at ``t``.
+
+    Parameters
+    ----------
+    params:
+        The swimmer.
+    gait:
+        The commanded gait.
+    model:
+        ``"sc"`` or ``"pf"``.
+    t:
+        Sample times [s], from 0 to the end of the run.
+    Y:
+        The state at ``t``, one row per sample (SI: m, rad, m/s, rad/s, J).
+    bp:
+        The gait's breakpoints [s].
+    strokes:
+        Number of strokes the run lasted [-] (may be fractional).
+    sps:
+        Samples per stroke [-].
+    """
     N = params.n_links
     nj = N - 1
     n = N + 2
@@ -606,6 +724,19 @@ def joint_reactions(
     From the Newton-Euler formulation with the joints as constraints (SC), at the samples ``t`` of
     the states ``states`` of a run of ``gait`` whose corners are ``bp``; or of a finished SC result
     given alone (``joint_reactions(result)``).
+
+    Parameters
+    ----------
+    params:
+        The swimmer, or a finished SC result (then give nothing else).
+    gait:
+        The commanded gait.
+    t:
+        Sample times [s].
+    states:
+        The SC state at ``t``, one row per sample (SI: m, rad, m/s, rad/s, J).
+    bp:
+        The gait's breakpoints [s].
     """
     if not isinstance(params, SwimmerParams):
         run = params

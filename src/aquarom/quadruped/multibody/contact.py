@@ -56,7 +56,13 @@ def resolve_soil(soil: SoilParams | str) -> SoilParams:
 
 
 def plane_depth(radius: float) -> float:
-    """Thickness of the paper's soil reference plane, R/2 [m] (section 3.2)."""
+    """Thickness of the paper's soil reference plane, R/2 [m] (section 3.2).
+
+    Parameters
+    ----------
+    radius:
+        Radius R of the spherical foot [m].
+    """
     return 0.5 * radius
 
 
@@ -66,6 +72,17 @@ def foot_forces(soil: SoilParams, radius: float, pos: Any, vel: Any) -> dict[str
     Returns ``force (..., 3)`` [N] on the foot, ``penetration (...)`` [m],
     ``normal (...)`` [N], ``stick (...)`` (bool: in contact and sliding slower
     than the threshold) and ``contact (...)`` (bool).
+
+    Parameters
+    ----------
+    soil:
+        The soil's contact law.
+    radius:
+        Radius of the spherical foot [m].
+    pos:
+        Foot centres, world frame, shape ``(..., 3)`` [m].
+    vel:
+        Foot velocities, world frame, shape ``(..., 3)`` [m/s].
     """
     pos = np.asarray(pos, dtype=float)
     vel = np.asarray(vel, dtype=float)

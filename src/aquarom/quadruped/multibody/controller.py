@@ -59,6 +59,23 @@ class ServoController:
         """Setpoints of ``gait`` on the step grid ``t`` [s] (see :func:`~.setpoints.joint_setpoints`).
 
         Raises :class:`~aquarom.errors.WorkspaceError` if a foot target is outside the leg's workspace.
+
+        Parameters
+        ----------
+        gait:
+            The gait (foot trajectories).
+        leg:
+            The five-bar leg geometry.
+        servo:
+            The servo parameters.
+        t:
+            The step grid [s].
+        settle_time:
+            Time the robot stands at the gait's initial pose before the gait starts [s].
+        ramp_time:
+            Time over which the gait's amplitudes ramp from 0 to 1 [s].
+        ik:
+            Inverse kinematics ``ik(geom, p)`` (default: the five-bar's).
         """
         sp = joint_setpoints(gait, leg, t, settle_time=settle_time, ramp_time=ramp_time, ik=ik)
         return cls(servo, np.ascontiguousarray(sp["q"]), np.ascontiguousarray(sp["qd"]), sp["feet"])

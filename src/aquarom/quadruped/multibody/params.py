@@ -171,6 +171,13 @@ class RobotParams(Params):
         With ``centre_feet`` (default) the origin is shifted by ``-stance_x`` (the
         stance foot's x in the leg plane), so that the stance feet lie at
         ``x = +-hip_x``: the robot stands balanced over its feet.
+
+        Parameters
+        ----------
+        leg:
+            Leg name (``"LF"``, ``"RF"``, ``"LH"``, ``"RH"``).
+        stance_x:
+            The stance foot's x in the leg plane [m].
         """
         if leg not in LEG_NAMES:
             raise ParameterError(f"unknown leg {leg!r}; legs: {', '.join(LEG_NAMES)}")

@@ -162,6 +162,21 @@ def write_video(
     ``backend``: ``"mujoco"`` (offscreen OpenGL), ``"matplotlib"`` (no OpenGL) or
     ``"auto"`` (MuJoCo, falling back to matplotlib when no GL context can be made).
     Returns ``{"path", "backend", "frames", "fallback_reason"}``.
+
+    Parameters
+    ----------
+    result:
+        The finished run.
+    path:
+        Output file (.gif or .mp4).
+    fps:
+        Frames per second of simulated time [Hz] (> 0).
+    width, height:
+        Frame size [pixels].
+    backend:
+        ``"auto"``, ``"mujoco"`` or ``"matplotlib"``.
+    max_frames:
+        At most this many frames (None: no limit).
     """
     p = check_video_path(path)
     if backend not in ("auto", "mujoco", "matplotlib"):

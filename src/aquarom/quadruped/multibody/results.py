@@ -85,7 +85,34 @@ class QuadrupedResult(SimResult):
     ) -> QuadrupedResult:
         """A result from the logged arrays: ``trunk (n, 13)`` (position, quaternion, world linear velocity,
         body angular velocity), ``q, qd, tau, q_ref (n, 8)``, ``foot_pos, foot_vel (n, 4, 3)``, the soil
-        law's ``forces`` (:func:`~.contact.foot_forces`), ``closure (n, 4)`` [m], ``momentum (n, 3)`` [kg m/s]."""
+        law's ``forces`` (:func:`~.contact.foot_forces`), ``closure (n, 4)`` [m], ``momentum (n, 3)`` [kg m/s].
+
+        Parameters
+        ----------
+        t:
+            Sample times [s], shape ``(n,)``.
+        trunk:
+            Trunk position [m], quaternion [-], world linear velocity [m/s], body angular velocity
+            [rad/s], shape ``(n, 13)``.
+        q, qd:
+            Active joint angles [rad] and rates [rad/s], shape ``(n, 8)``.
+        tau:
+            Servo torques [N m], shape ``(n, 8)``.
+        q_ref:
+            Joint setpoints [rad], shape ``(n, 8)``.
+        foot_pos, foot_vel:
+            Foot centres [m] and velocities [m/s], world frame, shape ``(n, 4, 3)``.
+        forces:
+            The soil law's outputs (:func:`~.contact.foot_forces`: forces [N], penetrations [m], flags).
+        closure:
+            Loop-closure gap of each leg [m], shape ``(n, 4)``.
+        params:
+            The robot.
+        info:
+            Run information (solver, timings, ...).
+        momentum:
+            Total linear momentum [kg m/s], shape ``(n, 3)``.
+        """
         names, units = state_layout()
         states = np.concatenate([trunk, q, qd], axis=1)
         out: dict[str, np.ndarray] = {}

@@ -80,7 +80,15 @@ class QuadrupedGait:
         return np.array([tr.origin_x + tr.x.bias, tr.origin_y + tr.y.bias])
 
     def with_amplitude(self, amp_x: float | None = None, amp_y: float | None = None) -> QuadrupedGait:
-        """A copy with new x / y amplitudes [m]."""
+        """A copy with new x / y amplitudes [m].
+
+        Parameters
+        ----------
+        amp_x:
+            New amplitude of the foot trajectory along x [m] (None: keep).
+        amp_y:
+            New amplitude of the foot trajectory along y [m] (None: keep).
+        """
         ch = {}
         if amp_x is not None:
             ch["x.amplitude"] = check_number("amp_x", amp_x, "m")
@@ -89,6 +97,7 @@ class QuadrupedGait:
         return QuadrupedGait(self.trajectory.replace(**ch), self.gait, self.name)
 
     def to_dict(self) -> dict[str, Any]:
+        """The gait as JSON-ready data: its name, gait type, per-leg phase offsets and foot trajectory."""
         return {
             "name": self.name,
             "gait": self.gait,
@@ -144,6 +153,21 @@ def joint_setpoints(
 
     Returns ``q (n, 8)`` [rad], ``qd (n, 8)`` [rad/s] (columns LF_q1, LF_q2,
     RF_q1, ...), ``feet (n, 4, 2)`` [m] and ``gait_time (n,)`` [s].
+
+    Parameters
+    ----------
+    gait:
+        The gait (foot trajectories).
+    geom:
+        The five-bar leg geometry.
+    t:
+        The time grid [s].
+    settle_time:
+        Time the robot stands at the gait's initial pose before the gait starts [s].
+    ramp_time:
+        Time over which the gait's amplitudes ramp from 0 to 1 [s].
+    ik:
+        Inverse kinematics ``ik(geom, p)`` (default: the five-bar's).
     """
     ik = ik or inverse_kinematics
     t = np.asarray(t, dtype=float)

@@ -414,7 +414,17 @@ class Recorder:
         self._model, self._data = physics.model, d
 
     def record(self, k: int, f_applied: np.ndarray, tau_applied: np.ndarray) -> None:
-        """Log sample ``k``: the state now, the forces and torques applied over the step that ended now."""
+        """Log sample ``k``: the state now, the forces and torques applied over the step that ended now.
+
+        Parameters
+        ----------
+        k:
+            Sample index.
+        f_applied:
+            Soil force applied on each foot, world frame, shape ``(4, 3)`` [N].
+        tau_applied:
+            Servo torques applied at the active joints, shape ``(8,)`` [N m].
+        """
         qpos, qvel, act_len, act_vel, sub_linvel, site_x = self._views
         aq, adof, sa, e1, e2 = self._index
         self._subtree_vel(self._model, self._data)
@@ -433,7 +443,23 @@ class Recorder:
     def to_result(
         self, t: np.ndarray, n: int, law: SoilParams, robot: RobotParams, info: dict[str, Any], q_ref: np.ndarray
     ) -> QuadrupedResult:
-        """The first ``n`` samples as a :class:`~.results.QuadrupedResult` on the time grid ``t``."""
+        """The first ``n`` samples as a :class:`~.results.QuadrupedResult` on the time grid ``t``.
+
+        Parameters
+        ----------
+        t:
+            Sample times [s].
+        n:
+            Number of samples to keep.
+        law:
+            The soil (its law is re-evaluated for the logged forces' flags).
+        robot:
+            The robot.
+        info:
+            Run information for the result.
+        q_ref:
+            Joint setpoints at the samples [rad], shape ``(n, 8)``.
+        """
         sl = slice(0, n)
         forces = foot_forces(law, robot.leg.foot_radius, self.foot_pos[sl], self.foot_vel[sl])
         # the forces actually applied (implicit: the law at the step's end velocity)
@@ -476,7 +502,19 @@ class Termination:
         self._max_abs2 = options.max_abs**2
 
     def check(self, t: float, step: int, f_applied: np.ndarray, closure: np.ndarray) -> tuple[Reason, str] | None:
-        """``(reason, what happened)`` if the run must stop at time ``t`` [s] (step ``step``), else ``None``."""
+        """``(reason, what happened)`` if the run must stop at time ``t`` [s] (step ``step``), else ``None``.
+
+        Parameters
+        ----------
+        t:
+            Simulated time [s].
+        step:
+            Step number.
+        f_applied:
+            Soil forces on the feet over the last step [N] (checked for NaN and blow-up).
+        closure:
+            Loop-closure gap of each leg [m].
+        """
         o = self.options
         q, v = self._qpos, self._qvel
         qq, vv, ff = float(q @ q), float(v @ v), float(np.vdot(f_applied, f_applied))  # NaN and inf propagate
@@ -530,6 +568,25 @@ def run_loop(
     ``kparams`` is the run's :class:`~._kernels.KernelParams`; ``backend`` picks the kernels
     (:func:`~._kernels.step_kernels`). Stops early (with the reason) when a
     :class:`Termination` check fires.
+
+    Parameters
+    ----------
+    physics:
+        The MuJoCo model and data.
+    controller:
+        The servo controller (setpoint table).
+    kparams:
+        The run's kernel parameters.
+    options:
+        Step size and termination limits.
+    n_steps:
+        Number of steps.
+    log_every:
+        Log a sample every this many steps.
+    backend:
+        ``"compiled"`` (numba) or ``"reference"`` (the same kernels run by the interpreter).
+    progress:
+        Called now and then with the fraction of the steps done [-] (0 to 1).
     """
     from ._kernels import N_PRE, LoopArrays, step_kernels
 

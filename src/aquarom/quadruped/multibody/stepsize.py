@@ -61,6 +61,14 @@ def apparent_masses(handle: ModelHandle, qpos: np.ndarray | None = None) -> dict
     ``(M + Je^T D Je)^-1`` the solver uses) at the assembled pose; the joint value
     is the inertia of the fastest servo mode, ``1 / lambda_max`` of the active
     joints' block.
+
+    Parameters
+    ----------
+    handle:
+        The compiled MuJoCo model.
+    qpos:
+        MuJoCo generalised positions to evaluate at (free joint [m] and quaternion [-], hinges
+        [rad]); default: the model's assembled pose ``qpos0``.
     """
     mujoco = mujoco_module()
     m = handle.model

@@ -65,6 +65,19 @@ class SweepInterrupted(AquaromError):
     """A sweep stopped early (Ctrl-C); what finished is stored. Re-run to resume."""
 
     def __init__(self, message: str, done: int, total: int, store: Path | None) -> None:
+        """The interruption, with how far the sweep got.
+
+        Parameters
+        ----------
+        message:
+            What happened.
+        done:
+            Chunks stored so far [-].
+        total:
+            Chunks of the whole sweep [-].
+        store:
+            The chunk store that keeps them (None: in memory only).
+        """
         super().__init__(message)
         self.done = done
         self.total = total
@@ -173,7 +186,21 @@ def evaluate_chunk(
     start: int,
     stop: int,
 ) -> ChunkResult:
-    """Runs in the worker: rebuild the chunk's points, evaluate, check the contract."""
+    """Runs in the worker: rebuild the chunk's points, evaluate, check the contract.
+
+    Parameters
+    ----------
+    evaluate:
+        The batch evaluator.
+    metrics:
+        The metric names it must return.
+    grid_axes:
+        ``((name, values), ...)`` of the grid, values in each axis's unit [SI].
+    start:
+        First flat index of the chunk [-].
+    stop:
+        One past its last flat index [-].
+    """
     shape = tuple(v.size for _, v in grid_axes)
     idx = np.unravel_index(np.arange(start, stop), shape)
     points = {name: values[i] for (name, values), i in zip(grid_axes, idx)}
@@ -185,7 +212,15 @@ def evaluate_chunk(
 
 
 def run_chunk(evaluate_range: Callable[[int, int], ChunkResult], item: tuple[int, int, int]) -> tuple[int, ChunkResult]:
-    """The job a worker runs: ``item = (chunk index, start, stop)`` -> ``(index, ChunkResult)``."""
+    """The job a worker runs: ``item = (chunk index, start, stop)`` -> ``(index, ChunkResult)``.
+
+    Parameters
+    ----------
+    evaluate_range:
+        ``evaluate_range(start, stop)``: the chunk's results from its flat index range [-].
+    item:
+        ``(chunk index, start, stop)`` [-].
+    """
     i, start, stop = item
     return i, evaluate_range(start, stop)
 
@@ -308,10 +343,10 @@ class Sweep:
         progress:
             Called with a :class:`SweepProgress` after each stored chunk (and once at the start).
         memory_limit:
-            Refuse grids whose result exceeds this many bytes (default
+            Refuse grids whose result exceeds this size [bytes] (default
             :func:`~aquarom.sweeps.grid.default_memory_limit`).
         max_chunks:
-            Stop after evaluating this many chunks (tests, budgets); the rest stay pending.
+            Stop after evaluating this many chunks [-] (tests, budgets); the rest stay pending.
 
         A stored chunk in which the evaluator left points :attr:`~aquarom.results.Reason.NOT_RUN`
         is evaluated again on resume.

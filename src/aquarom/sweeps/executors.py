@@ -147,7 +147,17 @@ def _ignore_sigint() -> None:  # pragma: no cover - runs in workers
 
 
 class ProcessExecutor(_PoolExecutor):
-    """Local worker processes (``forkserver`` start method; picklable evaluators only)."""
+    """Local worker processes (``forkserver`` start method; picklable evaluators only).
+
+    Parameters
+    ----------
+    workers:
+        Worker processes [-] (default: the number of CPUs).
+    max_inflight:
+        Most chunks submitted at once [-] (default: 2 x ``workers``).
+    start_method:
+        The :mod:`multiprocessing` start method.
+    """
 
     name = "processes"
 
@@ -189,7 +199,7 @@ class DaskExecutor(Executor):
         Most chunks submitted at once (default 2 x the cluster's threads, followed as workers come
         and go: re-read from the scheduler at most every ``refresh_s`` seconds while chunks finish).
     timeout:
-        Seconds to wait for the scheduler.
+        How long to wait for the scheduler [s].
     refresh_s:
         Least interval [s] between two looks at the cluster's thread count (default 0.5).
 

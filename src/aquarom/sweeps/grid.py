@@ -76,9 +76,11 @@ class Axis:
 
     @property
     def size(self) -> int:
+        """Number of values on the axis."""
         return int(self.values.size)
 
     def to_dict(self) -> dict:
+        """The axis as JSON-ready data (name, values, unit, doc, label, spec), as the store's manifest keeps it."""
         return {
             "name": self.name,
             "values": [float(x) for x in self.values],
@@ -90,6 +92,7 @@ class Axis:
 
     @classmethod
     def from_dict(cls, d: Mapping) -> Axis:
+        """The axis :meth:`to_dict` wrote (a missing unit reads as ``"-"``)."""
         return cls(
             d["name"],
             np.asarray(d["values"], float),
@@ -100,6 +103,7 @@ class Axis:
         )
 
     def display_label(self) -> str:
+        """The axis's label for plots and tables: ``label``, else ``"name [unit]"``, else the bare name."""
         return self.label or (f"{self.name} [{self.unit}]" if self.unit and self.unit != "-" else self.name)
 
 
@@ -123,7 +127,15 @@ class Grid:
     def from_mapping(
         cls, axes: Mapping[str, Sequence[float] | np.ndarray | Axis], units: Mapping[str, str] | None = None
     ) -> Grid:
-        """``Grid.from_mapping({"period": np.linspace(0.25, 5, 100), ...})``."""
+        """``Grid.from_mapping({"period": np.linspace(0.25, 5, 100), ...})``.
+
+        Parameters
+        ----------
+        axes:
+            ``{name: values}`` [each axis in its own unit, SI], or ``{name: Axis}``.
+        units:
+            ``{name: unit}`` of the plain value axes (default ``"-"``, dimensionless).
+        """
         units = dict(units or {})
         out = []
         for name, v in axes.items():
@@ -132,14 +144,17 @@ class Grid:
 
     @property
     def names(self) -> tuple[str, ...]:
+        """The axis names, in grid order."""
         return tuple(a.name for a in self.axes)
 
     @property
     def shape(self) -> tuple[int, ...]:
+        """The number of values on each axis, in grid order."""
         return tuple(a.size for a in self.axes)
 
     @property
     def size(self) -> int:
+        """The number of grid points (the product of :attr:`shape`)."""
         return int(math.prod(self.shape))
 
     def __getitem__(self, name: str) -> Axis:
@@ -149,7 +164,15 @@ class Grid:
         raise KeyError(name)
 
     def points(self, start: int = 0, stop: int | None = None) -> dict[str, np.ndarray]:
-        """Values of every axis at flat indices ``start .. stop-1``: ``name -> (n,)``."""
+        """Values of every axis at flat indices ``start .. stop-1``: ``name -> (n,)``.
+
+        Parameters
+        ----------
+        start:
+            First flat index (C order) [-].
+        stop:
+            One past the last flat index [-] (default: the grid's size).
+        """
         stop = self.size if stop is None else stop
         if not 0 <= start <= stop <= self.size:
             raise IndexError(f"point range [{start}, {stop}) outside the grid of {self.size} points")
@@ -163,10 +186,12 @@ class Grid:
         return [(s, min(s + chunk_size, self.size)) for s in range(0, self.size, chunk_size)]
 
     def to_dict(self) -> list[dict]:
+        """The axes as JSON-ready data, one :meth:`Axis.to_dict` each."""
         return [a.to_dict() for a in self.axes]
 
     @classmethod
     def from_dict(cls, data: Iterable[Mapping]) -> Grid:
+        """The grid :meth:`to_dict` wrote."""
         return cls(tuple(Axis.from_dict(d) for d in data))
 
 
@@ -253,6 +278,13 @@ def estimate_bytes(grid: Grid | Sequence[int] | int, n_metrics: int) -> int:
     (Metrics are float64, the status an int8 code and the message an object
     pointer; both are counted as 8-byte slots to leave room for the copy made
     while assembling.)
+
+    Parameters
+    ----------
+    grid:
+        The grid, its shape, or its number of points [-].
+    n_metrics:
+        Number of metrics per point [-].
     """
     if isinstance(grid, Grid):
         n = grid.size
@@ -305,6 +337,13 @@ def parse_bytes(text: str) -> int:
 
 
 def format_bytes(n: float) -> str:
+    """A byte count in words, in binary units: ``"512 B"``, ``"1.5 KiB"``, ``"2.0 GiB"``, ...
+
+    Parameters
+    ----------
+    n:
+        The number of bytes [bytes].
+    """
     for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
         if abs(n) < 1024 or unit == "PiB":
             return f"{n:.1f} {unit}" if unit != "B" else f"{int(n)} B"

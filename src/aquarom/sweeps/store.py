@@ -70,7 +70,13 @@ class Assembled(NamedTuple):
 
 
 def reasons_of_status(status: np.ndarray) -> np.ndarray:
-    """Reason codes (int16) of old status codes: 0 -> not_run, 1 -> success, 2 -> model_error."""
+    """Reason codes (int16) of old status codes: 0 -> not_run, 1 -> success, 2 -> model_error.
+
+    Parameters
+    ----------
+    status:
+        Status codes of a store written before the :class:`~aquarom.results.Reason` codes [-].
+    """
     s = np.asarray(status)
     return np.where(
         s == STATUS_SUCCESS, Reason.SUCCESS, np.where(s == STATUS_PENDING, Reason.NOT_RUN, Reason.MODEL_ERROR)
@@ -233,7 +239,20 @@ class ChunkStore:
     def write_chunk(
         self, i: int, metrics: Mapping[str, np.ndarray], reason: np.ndarray, message: Sequence[str]
     ) -> Path:
-        """Store chunk ``i`` atomically (temp file, fsync, rename); ``reason``: a Reason code per point."""
+        """Store chunk ``i`` atomically (temp file, fsync, rename); ``reason``: a Reason code per point.
+
+        Parameters
+        ----------
+        i:
+            Chunk index.
+        metrics:
+            ``{metric: values}``, one value per point of the chunk, each metric in the unit its name
+            ends with [SI].
+        reason:
+            One :class:`~aquarom.results.Reason` code per point [-].
+        message:
+            One message per point (empty on success).
+        """
         start, stop = self.chunk_ranges()[i]
         codes = _as_reasons(reason, "ChunkStore.write_chunk")
         arrays: dict[str, np.ndarray] = {f"m_{k}": np.asarray(metrics[k], float) for k in self.metrics}

@@ -115,6 +115,7 @@ class Gait:
 
     @property
     def period(self) -> float:  # pragma: no cover - overridden
+        """The stroke period [s]."""
         raise NotImplementedError
 
     def joint_table(self, n_joints: int) -> np.ndarray:  # pragma: no cover - overridden
@@ -126,7 +127,15 @@ class Gait:
         return np.full(1, np.inf), np.zeros((n_joints, 1, 4))
 
     def breakpoints(self, t_end: float, n_joints: int) -> np.ndarray:
-        """Times in ``(0, t_end)`` where the desired rate jumps (sorted, unique)."""
+        """Times [s] in ``(0, t_end)`` where the desired rate jumps (sorted, unique).
+
+        Parameters
+        ----------
+        t_end:
+            End of the simulation [s].
+        n_joints:
+            Number of joints.
+        """
         return np.zeros(0)
 
     def max_abs_angle(self, n_joints: int) -> float:  # pragma: no cover - overridden
@@ -148,7 +157,15 @@ class Gait:
         return _evaluate_table(t, self.joint_table(n_joints), *self.pp_arrays(n_joints), t_piece=tp)
 
     def check_joints(self, n_joints: int, joint_limit: float = _HALF_PI) -> None:
-        """Raise :class:`ParameterError` if the gait does not fit ``n_joints`` or the joint range."""
+        """Raise :class:`ParameterError` if the gait does not fit ``n_joints`` or the joint range.
+
+        Parameters
+        ----------
+        n_joints:
+            Number of joints.
+        joint_limit:
+            Largest allowed ``|joint angle|`` [rad] (default pi/2; the swimmer's ``joint_limit``).
+        """
         peak = self.max_abs_angle(n_joints)
         if peak > joint_limit + _ANGLE_TOL:
             raise ParameterError(
@@ -413,6 +430,19 @@ class JointTrajectory(Gait):
         With ``duration=None`` ``f`` is taken as periodic with ``period`` and one
         period is sampled; otherwise ``[0, duration]`` is sampled. The sampling
         step is ``period / samples_per_period``.
+
+        Parameters
+        ----------
+        f:
+            ``f(t)`` of time [s]: the joint angles [rad].
+        period:
+            Stroke period [s].
+        duration:
+            Length of a non-periodic trajectory [s] (None: periodic).
+        samples_per_period:
+            Samples per period [-] (at least 8).
+        n_joints:
+            Number of joints ``f`` must return (None: not checked).
         """
         if not (math.isfinite(period) and period > 0):
             raise ParameterError(f"JointTrajectory.from_function: period = {period} s must be > 0")
@@ -435,14 +465,17 @@ class JointTrajectory(Gait):
     # -- Gait interface -------------------------------------------------------------
     @property
     def period(self) -> float:
+        """The stroke period [s] (``stroke_period``)."""
         return self.stroke_period
 
     @property
     def smooth(self) -> bool:  # type: ignore[override]
+        """True for cubic-spline interpolation (continuous rates), False for linear."""
         return self.interpolation == "cubic"
 
     @property
     def n_joints(self) -> int:
+        """The number of joints (columns of ``angles``)."""
         return int(self.angles.shape[1])
 
     def _check_n(self, n_joints: int) -> None:
@@ -467,6 +500,13 @@ class JointTrajectory(Gait):
         return self._knots, self._coefs
 
     def covers(self, t_end: float) -> bool:
+        """Whether the trajectory defines the joints up to ``t_end``: always when periodic.
+
+        Parameters
+        ----------
+        t_end:
+            End of the simulation [s].
+        """
         return self.periodic or t_end <= self.t[-1] * (1 + 1e-12)
 
     def breakpoints(self, t_end: float, n_joints: int) -> np.ndarray:
@@ -502,6 +542,7 @@ class JointTrajectory(Gait):
         }
 
     def to_dict(self) -> dict[str, Any]:
+        """The trajectory as JSON-ready data: its description, sample times [s] and angles [rad]."""
         return {**self.describe_gait(), "t": self.t.tolist(), "angles": self.angles.tolist()}
 
 
@@ -568,6 +609,15 @@ def as_gait(gait: Any, *, period: float | None = None, duration: float | None = 
 
     A callable ``f(t) -> angles`` needs ``period`` (the stroke period [s]); it is
     sampled by :meth:`JointTrajectory.from_function` over ``duration`` (or as periodic).
+
+    Parameters
+    ----------
+    gait:
+        The gait, a preset name, a trajectory or a callable ``f(t) -> angles [rad]``.
+    period:
+        Stroke period of a callable [s].
+    duration:
+        Sampled length of a non-periodic callable [s] (None: periodic).
     """
     if isinstance(gait, Gait):
         return gait

@@ -47,7 +47,17 @@ def heading_map(n_links: int, base_link: int) -> np.ndarray:
 
 
 def link_headings(q: np.ndarray, params: SwimmerParams) -> np.ndarray:
-    """Heading [rad] of every link, shape ``(..., N)``; the same map turns joint rates into link rates."""
+    """Heading [rad] of every link, shape ``(..., N)``; the same map turns joint rates into link rates.
+
+    Parameters
+    ----------
+    q:
+        Generalised coordinates ``[x, y, theta_b, joint_1 .. joint_{N-1}]``, shape ``(..., N+2)``
+        [m, m, rad, rad, ...].
+        Given generalised velocities [m/s, rad/s], the result is the link rates [rad/s].
+    params:
+        The swimmer (number of links, base link).
+    """
     q = np.asarray(q, dtype=float)
     return q[..., 2:3] + q[..., 3:] @ heading_map(params.n_links, params.base_link).T
 
@@ -93,6 +103,14 @@ def forward_kinematics(q: np.ndarray, params: SwimmerParams) -> tuple[np.ndarray
 
     Link ``i`` behind link ``i-1`` (towards the tail) has its centroid half a link behind the
     joint between them along each: ``c_i = c_{i-1} - L/2 (e_{i-1} + e_i)``.
+
+    Parameters
+    ----------
+    q:
+        Generalised coordinates ``[x, y, theta_b, joint_1 .. joint_{N-1}]``, shape ``(..., N+2)``
+        [m, m, rad, rad, ...].
+    params:
+        The swimmer (number of links, base link, link length).
     """
     ch = _Chain(q, params)
     return ch.out(ch.x), ch.out(ch.y), ch.out(ch.th)
@@ -102,6 +120,16 @@ def link_velocities(q: np.ndarray, qd: np.ndarray, params: SwimmerParams) -> tup
     """Centroid velocities ``vx``, ``vy`` [m/s] and angular velocities [rad/s] of every link, ``(..., N)``.
 
     The time derivative of :func:`forward_kinematics` (``de/dt = omega n``).
+
+    Parameters
+    ----------
+    q:
+        Generalised coordinates ``[x, y, theta_b, joint_1 .. joint_{N-1}]``, shape ``(..., N+2)``
+        [m, m, rad, rad, ...].
+    qd:
+        Generalised velocities, same shape [m/s, m/s, rad/s, rad/s, ...].
+    params:
+        The swimmer (number of links, base link, link length).
     """
     ch = _Chain(q, params, qd)
     return ch.out(ch.vx), ch.out(ch.vy), ch.out(ch.om)
@@ -134,7 +162,20 @@ def _link_inertias(params: SwimmerParams, model: str) -> tuple[np.ndarray, np.nd
 
 
 def kinetic_energy(params: SwimmerParams, q: np.ndarray, qd: np.ndarray, *, model: str = "sc") -> np.ndarray:
-    """Kinetic energy of the bodies and the fluid (added mass) [J], shape ``q.shape[:-1]``."""
+    """Kinetic energy of the bodies and the fluid (added mass) [J], shape ``q.shape[:-1]``.
+
+    Parameters
+    ----------
+    params:
+        The swimmer (masses, added masses, geometry).
+    q:
+        Generalised coordinates ``[x, y, theta_b, joint_1 .. joint_{N-1}]``, shape ``(..., N+2)``
+        [m, m, rad, rad, ...].
+    qd:
+        Generalised velocities, same shape [m/s, m/s, rad/s, rad/s, ...].
+    model:
+        ``"sc"`` (slender cylinders) or ``"pf"`` (potential-flow ellipses): whose inertias.
+    """
     return _kinetic_energy(params, _Chain(q, params, qd), model)
 
 
@@ -149,8 +190,22 @@ def _kinetic_energy(params: SwimmerParams, ch: _Chain, model: str) -> np.ndarray
 def chain_outputs(
     params: SwimmerParams, q: np.ndarray, qd: np.ndarray | None = None, *, model: str = "sc"
 ) -> dict[str, np.ndarray]:
-    """The link poses ``link_x``, ``link_y``, ``link_theta`` (``(..., N)``) and, given the rates,
-    the ``kinetic_energy`` (``(...)``) of states ``q``: the chain computed once for all of them."""
+    """The link poses ``link_x``, ``link_y`` [m], ``link_theta`` [rad] (``(..., N)``) and, given the
+    rates, the ``kinetic_energy`` [J] (``(...)``) of states ``q``: the chain computed once for all of them.
+
+    Parameters
+    ----------
+    params:
+        The swimmer.
+    q:
+        Generalised coordinates ``[x, y, theta_b, joint_1 .. joint_{N-1}]``, shape ``(..., N+2)``
+        [m, m, rad, rad, ...].
+    qd:
+        Generalised velocities, same shape [m/s, m/s, rad/s, rad/s, ...].
+        None: no kinetic energy.
+    model:
+        ``"sc"`` or ``"pf"``: whose inertias the kinetic energy uses.
+    """
     ch = _Chain(q, params, qd)
     out = {"link_x": ch.out(ch.x), "link_y": ch.out(ch.y), "link_theta": ch.out(ch.th)}
     if qd is not None:
@@ -173,7 +228,21 @@ def motor_limits(params: SwimmerParams, rate: np.ndarray) -> tuple[np.ndarray, n
 def joint_torques(
     params: SwimmerParams, angle_desired: np.ndarray, rate_desired: np.ndarray, angle: np.ndarray, rate: np.ndarray
 ) -> np.ndarray:
-    """The PD joint torques [N m] limited by the motor, from desired and actual joint angles [rad] and rates [rad/s]."""
+    """The PD joint torques [N m] limited by the motor, from desired and actual joint angles [rad] and rates [rad/s].
+
+    Parameters
+    ----------
+    params:
+        The swimmer (PD gains, motor model).
+    angle_desired:
+        Commanded joint angles [rad].
+    rate_desired:
+        Commanded joint rates [rad/s].
+    angle:
+        Joint angles [rad].
+    rate:
+        Joint rates [rad/s].
+    """
     rate = np.asarray(rate, dtype=float)
     tau = -params.stiffness * (np.asarray(angle, dtype=float) - angle_desired) - params.damping * (rate - rate_desired)
     lo, hi = motor_limits(params, rate)

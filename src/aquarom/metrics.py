@@ -46,6 +46,13 @@ def fit_percent(y: ArrayLike, yhat: ArrayLike) -> float:
     100 is a perfect fit, 0 is no better than the mean of ``y``, and it is
     negative for a prediction worse than the mean. For 2-D inputs the norm is
     taken over all entries.
+
+    Parameters
+    ----------
+    y:
+        The measured signal [any unit].
+    yhat:
+        The prediction, same shape [the unit of ``y``].
     """
     a, b = _pair(y, yhat)
     den = float(np.linalg.norm(a - a.mean()))
@@ -55,18 +62,42 @@ def fit_percent(y: ArrayLike, yhat: ArrayLike) -> float:
 
 
 def mse(y: ArrayLike, yhat: ArrayLike) -> float:
-    """Mean squared error, in the square of the signal's unit."""
+    """Mean squared error, in the square of the signal's unit.
+
+    Parameters
+    ----------
+    y:
+        The measured signal [any unit].
+    yhat:
+        The prediction, same shape [the unit of ``y``].
+    """
     a, b = _pair(y, yhat)
     return float(np.mean((a - b) ** 2))
 
 
 def rmse(y: ArrayLike, yhat: ArrayLike) -> float:
-    """Root-mean-square error, in the signal's unit."""
+    """Root-mean-square error, in the signal's unit.
+
+    Parameters
+    ----------
+    y:
+        The measured signal [any unit].
+    yhat:
+        The prediction, same shape [the unit of ``y``].
+    """
     return math.sqrt(mse(y, yhat))
 
 
 def max_abs_error(y: ArrayLike, yhat: ArrayLike) -> float:
-    """Largest absolute error, in the signal's unit."""
+    """Largest absolute error, in the signal's unit.
+
+    Parameters
+    ----------
+    y:
+        The measured signal [any unit].
+    yhat:
+        The prediction, same shape [the unit of ``y``].
+    """
     a, b = _pair(y, yhat)
     return float(np.max(np.abs(a - b)))
 
@@ -93,11 +124,20 @@ class FitMetrics:
     n: int
 
     def to_dict(self) -> dict[str, Any]:
+        """The metrics as a plain ``{field: value}`` dict."""
         return asdict(self)
 
 
 def fit_metrics(y: ArrayLike, yhat: ArrayLike) -> FitMetrics:
-    """All fit metrics of ``yhat`` against ``y`` at once."""
+    """All fit metrics of ``yhat`` against ``y`` at once.
+
+    Parameters
+    ----------
+    y:
+        The measured signal [any unit].
+    yhat:
+        The prediction, same shape [the unit of ``y``].
+    """
     a, b = _pair(y, yhat)
     rng = float(np.ptp(a))
     me = max_abs_error(a, b)
@@ -142,6 +182,7 @@ class StepMetrics:
     peak: float
 
     def to_dict(self) -> dict[str, Any]:
+        """The metrics as a plain ``{field: value}`` dict."""
         return asdict(self)
 
 
@@ -166,9 +207,9 @@ def step_metrics(
     band:
         Settling band as a fraction of the step size (0.1 = within 10 %).
     initial:
-        Value before the step; default ``y`` at ``t0``.
+        Value before the step [the unit of ``y``]; default ``y`` at ``t0``.
     final:
-        Steady-state value; default the mean of the last ``final_window``
+        Steady-state value [the unit of ``y``]; default the mean of the last ``final_window``
         fraction of the samples.
     t0:
         Time the step is applied [s]; default ``t[0]``.

@@ -32,9 +32,9 @@ class CMAES:
     sigma0: initial step size (fraction of each parameter's range), in (0, 1].
     popsize: points per generation (default ``4 + 3 ln d``).
     seed: random seed (reproducible runs).
-    max_evals: most evaluations.
-    xatol: stop when the search distribution is narrower than this (unit box).
-    fatol: stop when the values of recent generations differ by less than this.
+    max_evals: most evaluations [-] (``None``: no limit).
+    xatol: stop when the search distribution is narrower than this [-] (unit box).
+    fatol: stop when the values of recent generations differ by less than this [objective units].
     """
 
     def __init__(
@@ -111,7 +111,13 @@ class CMAES:
         return X[:, :1] if self._pad else X
 
     def tell(self, values: ArrayLike) -> None:
-        """Values of the last asked generation (``inf``/NaN marks failures)."""
+        """Values of the last asked generation (``inf``/NaN marks failures).
+
+        Parameters
+        ----------
+        values:
+            One objective value per asked point, in the objective's units [objective units].
+        """
         if self._asked is None:
             raise ParameterError("tell() without a pending ask()")
         f = np.asarray(values, float).reshape(-1)

@@ -40,7 +40,15 @@ _LEGACY_FAILED = 2
 class BatchEvaluator(Protocol):
     """``evaluate(points) -> BatchResult`` (or the older ``(metrics, status, message)``)."""
 
-    def __call__(self, points: Mapping[str, np.ndarray]) -> BatchResult | LegacyBatch: ...
+    def __call__(self, points: Mapping[str, np.ndarray]) -> BatchResult | LegacyBatch:
+        """Evaluate a batch of points.
+
+        Parameters
+        ----------
+        points:
+            ``{name: values}``, one array of the same length per varied parameter, each in the
+            parameter's unit [SI].
+        """
 
 
 def reasons_from_status(status: Any, n: int) -> np.ndarray:

@@ -162,6 +162,19 @@ def forward_difference_jacobian(
 
     The step of component ``i`` is ``rel_step * max(|x_i|, 1)`` (default ``sqrt(eps)``), taken
     backwards where a forward step would leave the box.
+
+    Parameters
+    ----------
+    fun:
+        ``fun(x) -> r``, the residuals.
+    x:
+        The point [parameter units], shape ``(k,)``.
+    r:
+        The residuals at ``x`` [residual units].
+    lo, hi:
+        The box [parameter units].
+    rel_step:
+        Relative step [-].
     """
     J = np.empty((r.size, x.size))
     for i in range(x.size):
@@ -211,15 +224,16 @@ def levenberg_marquardt(
     fun:
         ``fun(x) -> r``, the ``N`` residuals (``N >= 1``) at ``x`` (``k`` parameters).
     x0:
-        Start; clipped into the bounds.
+        Start [parameter units]; clipped into the bounds.
     jac:
         ``jac(x) -> J`` of shape ``(N, k)``; default: one-sided finite differences
         (:func:`forward_difference_jacobian`).
     bounds:
         ``(lo, hi)``, scalars or arrays of length ``k``; ``+-inf`` for none.
     ftol, xtol, gtol, chi2_tol:
-        Stopping tolerances (see the module docstring); ``chi2_tol = 0`` switches the
-        statistical criterion off.
+        Stopping tolerances, all relative [-] (see the module docstring): cost reduction,
+        step length, projected gradient, and the gain in residual variances; ``chi2_tol = 0``
+        switches the statistical criterion off.
     max_nfev:
         Budget of ``fun`` evaluations (the finite-difference Jacobian's not counted).
     compiled:

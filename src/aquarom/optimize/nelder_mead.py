@@ -43,7 +43,15 @@ __all__ = ["NelderMead", "initial_simplex"]
 
 def initial_simplex(x0: np.ndarray, step: float | Sequence[float] = 0.1) -> np.ndarray:
     """``x0`` plus one vertex per axis at ``x0 + step e_k`` (unit box), stepping
-    backwards where a forward step would leave the box. Shape ``(d + 1, d)``."""
+    backwards where a forward step would leave the box. Shape ``(d + 1, d)``.
+
+    Parameters
+    ----------
+    x0:
+        The first vertex, in the unit box [-], shape ``(d,)``.
+    step:
+        Edge length as a fraction of each parameter's range [-], a scalar or one per axis.
+    """
     x0 = np.asarray(x0, float).reshape(-1)
     d = x0.size
     steps = np.broadcast_to(np.asarray(step, float), (d,))
@@ -69,15 +77,17 @@ class NelderMead:
     Parameters
     ----------
     x0:
-        Start point in the unit box, shape ``(d,)`` (ignored if ``simplex`` is given).
+        Start point in the unit box [-], shape ``(d,)`` (ignored if ``simplex`` is given).
     step:
-        Initial simplex edge as a fraction of each parameter's range (scalar or per axis).
+        Initial simplex edge as a fraction of each parameter's range [-] (scalar or per axis).
     simplex:
         An explicit initial simplex ``(d + 1, d)`` (unit box).
-    xatol, fatol:
-        Convergence tolerances: simplex size (unit box) and value spread (objective units).
+    xatol:
+        Convergence tolerance on the simplex size [-] (unit box).
+    fatol:
+        Convergence tolerance on the spread of the values [objective units].
     max_evals:
-        Most evaluations (``None``: unlimited).
+        Most evaluations [-] (``None``: unlimited).
     adaptive:
         Dimension-dependent coefficients (Gao & Han 2012) instead of the classic ones.
     """
@@ -193,6 +203,7 @@ class NelderMead:
 
     @property
     def stop_reason(self) -> str:
+        """Why the search stopped: ``"converged"``, ``"max_evals"``, or ``""`` while it goes on."""
         if self.converged:
             return "converged"
         if self.max_evals is not None and self.n_evals >= self.max_evals:
@@ -216,7 +227,15 @@ class NelderMead:
         return None if self.done else self._asked().kind
 
     def tell(self, value: float, x: np.ndarray | Sequence[float] | None = None) -> None:
-        """Give the value at the last asked point (``inf`` or NaN for a failed evaluation)."""
+        """Give the value at the last asked point (``inf`` or NaN for a failed evaluation).
+
+        Parameters
+        ----------
+        value:
+            The objective value [objective units].
+        x:
+            The point it was evaluated at, in the unit box [-] (checked against the asked one).
+        """
         pending = self._asked()
         if x is not None and not np.allclose(np.asarray(x, float), pending.x, rtol=0, atol=1e-12):
             raise ParameterError("told a value for a point that was not the one asked")
@@ -235,6 +254,15 @@ class NelderMead:
 
         Raises :class:`StoreError` if a stored point is not the one the algorithm
         asks at that step (a history made with other settings or edited by hand).
+
+        Parameters
+        ----------
+        history:
+            The told points in the unit box [-] and their values [objective units].
+        atol:
+            Largest difference between a stored and an asked point [-] (unit box).
+        kwargs:
+            The settings the history was made with (as for :class:`NelderMead`).
         """
         nm = cls(**kwargs)
         for i, (x, v) in enumerate(history):

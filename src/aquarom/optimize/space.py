@@ -62,7 +62,15 @@ class Space:
 
     @classmethod
     def from_bounds(cls, bounds: Mapping[str, tuple[float, float]], units: Mapping[str, str] | None = None) -> Space:
-        """``Space.from_bounds({"period": (0.25, 5), "duty": (0.15, 0.85)})``."""
+        """``Space.from_bounds({"period": (0.25, 5), "duty": (0.15, 0.85)})``.
+
+        Parameters
+        ----------
+        bounds:
+            ``{name: (lower, upper)}`` [SI, each in the parameter's unit].
+        units:
+            ``{name: unit}`` (default ``"-"``, dimensionless).
+        """
         units = dict(units or {})
         names = tuple(bounds)
         return cls(
@@ -74,22 +82,49 @@ class Space:
 
     @property
     def dim(self) -> int:
+        """The number of parameters."""
         return len(self.names)
 
     def to_unit(self, x: ArrayLike) -> np.ndarray:
-        """SI -> unit box (``(..., d)`` arrays)."""
+        """SI -> unit box (``(..., d)`` arrays).
+
+        Parameters
+        ----------
+        x:
+            Points, shape ``(..., d)`` [SI, each parameter in its unit].
+        """
         return (np.asarray(x, float) - self.lower) / (self.upper - self.lower)
 
     def from_unit(self, u: ArrayLike) -> np.ndarray:
-        """Unit box -> SI."""
+        """Unit box -> SI.
+
+        Parameters
+        ----------
+        u:
+            Points in the unit box [-], shape ``(..., d)``.
+        """
         return self.lower + np.asarray(u, float) * (self.upper - self.lower)
 
     def as_dict(self, x: ArrayLike) -> dict[str, float]:
-        """A point (SI) as ``{name: value}``."""
+        """A point (SI) as ``{name: value}``.
+
+        Parameters
+        ----------
+        x:
+            The point, shape ``(d,)`` [SI, each parameter in its unit].
+        """
         return {n: float(v) for n, v in zip(self.names, np.asarray(x, float).reshape(-1))}
 
     def vector(self, values: Mapping[str, float] | Sequence[float] | np.ndarray, *, what: str = "x0") -> np.ndarray:
-        """A point (SI) from a mapping or a sequence; checked against the bounds."""
+        """A point (SI) from a mapping or a sequence; checked against the bounds.
+
+        Parameters
+        ----------
+        values:
+            ``{name: value}`` or ``d`` values in order [SI, each parameter in its unit].
+        what:
+            What the point is, for the error message.
+        """
         if isinstance(values, Mapping):
             unknown = set(values) - set(self.names)
             if unknown:
@@ -110,9 +145,11 @@ class Space:
         return x
 
     def centre(self) -> np.ndarray:
+        """The centre of the box [SI, each parameter in its unit], shape ``(d,)``."""
         return 0.5 * (self.lower + self.upper)
 
     def to_dict(self) -> dict:
+        """The space as JSON-ready data: names, bounds and units."""
         return {
             "names": list(self.names),
             "lower": [float(v) for v in self.lower],
@@ -122,6 +159,7 @@ class Space:
 
     @classmethod
     def from_dict(cls, d: Mapping) -> Space:
+        """The space :meth:`to_dict` wrote."""
         return cls(
             tuple(d["names"]), np.asarray(d["lower"], float), np.asarray(d["upper"], float), tuple(d.get("units", ()))
         )

@@ -159,6 +159,7 @@ class SwimmerParams(Params):
     # -- derived quantities ---------------------------------------------------------
     @property
     def n_joints(self) -> int:
+        """The number of joints, ``n_links - 1``."""
         return self.n_links - 1
 
     @property

@@ -76,7 +76,21 @@ def plot_result(result: SwimResult, path: str | Path | None = None) -> Any:
 
 
 def animate_result(result: SwimResult, path: str | Path, *, frames: int = 60, fps: int = 12, dpi: int = 64) -> Path:
-    """Write an animation of the links over time (GIF by Pillow, or any format matplotlib can write)."""
+    """Write an animation of the links over time (GIF by Pillow, or any format matplotlib can write).
+
+    Parameters
+    ----------
+    result:
+        A successful run.
+    path:
+        Output file; its suffix picks the format.
+    frames:
+        Number of frames, evenly spaced over the run.
+    fps:
+        Playback rate of the file [Hz] (frames per second; not tied to the simulated time).
+    dpi:
+        Resolution of the frames [dots per inch].
+    """
     from matplotlib import animation
 
     result.raise_for_status()

@@ -38,7 +38,22 @@ def trajectory_outputs(
     params: SwimmerParams, gait: Gait, model: str, t: np.ndarray, y: np.ndarray
 ) -> tuple[dict[str, np.ndarray], dict[str, str]]:
     """Link poses, joint angles (actual and commanded) and, for SC, joint torques, power and
-    kinetic energy at the samples ``t`` of the states ``y``; with their units."""
+    kinetic energy at the samples ``t`` of the states ``y``; with their units.
+
+    Parameters
+    ----------
+    params:
+        The swimmer.
+    gait:
+        The commanded gait.
+    model:
+        ``"sc"`` or ``"pf"``.
+    t:
+        Sample times [s].
+    y:
+        The states at ``t``, one row per sample: SC ``[q, qd, W+, W, E_drag]`` [m, rad, m/s,
+        rad/s, J], PF ``[x, y, theta]`` [m, m, rad].
+    """
     nj = params.n_joints
     th_d, thd_d, _ = gait.evaluate(t, nj)
     n = nj + 3

@@ -501,7 +501,8 @@ def simulate(
         ``"compiled"`` (the numba kernels) or ``"reference"`` (the plain numpy implementation
         of :mod:`aquarom.swimmer.reference` under :func:`scipy.integrate.solve_ivp`).
     samples_per_stroke:
-        Output samples per stroke (dense output; the metrics' peak values are taken over them).
+        Output samples per stroke [-] (dense output; the metrics' peak values are taken over them;
+        at least 2).
     period:
         The stroke period [s] of a gait given as a function of time.
     rtol, atol, first_step, max_step, max_steps, max_abs:
@@ -639,9 +640,11 @@ def simulate_batch(
     model:
         ``"sc"`` or ``"pf"`` (one model per call).
     strokes, duration:
-        The run length, one value or ``n`` of them, as for :func:`simulate` (default 10 strokes).
+        The run length, one value or ``n`` of them, as for :func:`simulate`: whole strokes, or a
+        time [s] (default 10 strokes).
     solver, backend, samples_per_stroke:
-        As for :func:`simulate`; the same options give the same numbers as :func:`simulate`.
+        As for :func:`simulate` (``samples_per_stroke`` [-] output samples per stroke); the same
+        options give the same numbers as :func:`simulate`.
         ``backend="reference"`` runs :func:`simulate` once per simulation (slow).
     threads:
         Worker threads (default: all cores). Results do not depend on it.

@@ -456,6 +456,21 @@ def size_gearbox(
     eta P i / omega_m the required torque (``basis="peak"``: peak torque;
     ``"rms"``: RMS torque over the cycle, the thermal view). Among the feasible
     stage counts the one with the largest smaller margin is chosen.
+
+    Parameters
+    ----------
+    requirement:
+        What the joint needs (torque [N m], speed [rad/s]).
+    motor:
+        The motor (rated power [W] and speed [rad/s]).
+    stage_ratio:
+        Reduction ratio of one stage [-] (> 1).
+    efficiency_per_stage:
+        Efficiency of one stage [-], in (0, 1].
+    max_stages:
+        Most stages to consider [-].
+    basis:
+        ``"peak"`` or ``"rms"``: which torque requirement must be met.
     """
     stage_ratio = check_number("stage_ratio", stage_ratio, gt=1)
     efficiency_per_stage = check_number("efficiency_per_stage", efficiency_per_stage, gt=0, le=1)
@@ -563,6 +578,13 @@ def check_planetary(stage: PlanetaryStage = PAPER_PLANETARY, *, tol: float = 1e-
     depth against the standard 2.25 m. Ratios (input/output): ring fixed, sun ->
     carrier: 1 + Z_r/Z_s; carrier fixed, sun -> ring: -Z_r/Z_s; sun fixed,
     ring -> carrier: 1 + Z_s/Z_r.
+
+    Parameters
+    ----------
+    stage:
+        The stage (tooth counts [-], pitch diameters and whole depths [m]).
+    tol:
+        Relative tolerance of the geometric checks [-].
     """
     tol = check_number("tol", tol, gt=0)
     zs, zr = stage.sun_teeth, stage.ring_teeth
@@ -594,7 +616,19 @@ def planetary_for_ratio(
     ratio: float, *, planets: int = 3, min_teeth: int = 12, max_sun: int = 40
 ) -> list[dict[str, int]]:
     """Tooth counts (ring fixed, sun in, carrier out) with exactly ``ratio`` = 1 + Z_r/Z_s,
-    integer planets (coaxial), equal planet spacing, planets that fit, every gear >= ``min_teeth``."""
+    integer planets (coaxial), equal planet spacing, planets that fit, every gear >= ``min_teeth``.
+
+    Parameters
+    ----------
+    ratio:
+        The stage's reduction ratio [-] (> 2).
+    planets:
+        Number of planets [-].
+    min_teeth:
+        Fewest teeth of any gear [-].
+    max_sun:
+        Most teeth of the sun [-] (the search range).
+    """
     ratio = check_number("ratio", ratio, gt=2, le=1e6)  # > 2: a ring-fixed planetary stage
     out = []
     for zs in range(min_teeth, max_sun + 1):

@@ -231,6 +231,7 @@ class LegPose:
     P: np.ndarray
 
     def to_dict(self) -> dict:
+        """The pose as JSON-ready lists: joint angles ``q`` [rad] and the points ``A1, A2, B1, B2, E, P`` [m]."""
         return {k: np.asarray(getattr(self, k)).tolist() for k in ("q", "A1", "A2", "B1", "B2", "E", "P")}
 
 
@@ -374,7 +375,18 @@ def _singularity_raw(geom: LegGeometry, q: np.ndarray):
 
 
 def singularity(geom: LegGeometry, q: Any, *, tol: float = DEFAULT_SINGULAR_TOL) -> Singularity:
-    """Singularity measures and classification at joint angles ``q`` (..., 2) [rad]."""
+    """Singularity measures and classification at joint angles ``q`` (..., 2) [rad].
+
+    Parameters
+    ----------
+    geom:
+        The leg geometry.
+    q:
+        Crank angles (..., 2) [rad].
+    tol:
+        Least singularity measure counted as regular [-] (the measures are sines and a
+        normalised determinant, see :class:`Singularity`).
+    """
     tol = check_number("tol", tol, ge=0)
     q = _as_points(q, "q")
     leg_pose(geom, q)  # raises if it cannot be assembled
@@ -430,7 +442,18 @@ def jacobian(geom: LegGeometry, q: Any) -> np.ndarray:
 
 def reachable(geom: LegGeometry, p: Any, *, tol: float = DEFAULT_SINGULAR_TOL) -> np.ndarray:
     """Boolean mask (...): foot targets ``p`` (..., 2) [m] reachable in the leg's
-    working and assembly mode, with every singularity measure above ``tol``."""
+    working and assembly mode, with every singularity measure above ``tol``.
+
+    Parameters
+    ----------
+    geom:
+        The leg geometry.
+    p:
+        Foot targets (..., 2) [m], leg plane.
+    tol:
+        Least singularity measure counted as regular [-] (the measures are sines and a
+        normalised determinant, see :class:`Singularity`).
+    """
     tol = check_number("tol", tol, ge=0)
     p = _as_points(p, "p")
     q, ok = _ik_raw(geom, p)
@@ -548,6 +571,7 @@ class Workspace:
         return float(np.sum(np.abs(np.linalg.det(J))) * dq)
 
     def to_dict(self) -> dict:
+        """A summary: the reachable region's bounds [m] and how many grid points are reachable."""
         return {"bounds": self.bounds(), "n_valid": int(self.valid.sum()), "n_grid": int(self.valid.size)}
 
 
@@ -620,7 +644,20 @@ def workspace(geom: LegGeometry, n: int = 241) -> Workspace:
 
 def nearest_reachable(geom: LegGeometry, p: Any, *, tol: float = DEFAULT_SINGULAR_TOL, n: int = 241) -> np.ndarray:
     """The reachable foot point (2,) [m] nearest to ``p`` (2,), with every singularity
-    measure at least ``2 tol`` (so it passes :func:`inverse_kinematics`)."""
+    measure at least ``2 tol`` (so it passes :func:`inverse_kinematics`).
+
+    Parameters
+    ----------
+    geom:
+        The leg geometry.
+    p:
+        The target (2,) [m], leg plane.
+    tol:
+        Least singularity measure counted as regular [-] (the measures are sines and a
+        normalised determinant, see :class:`Singularity`).
+    n:
+        Size of the workspace's n x n grid of joint angles searched [-] (:func:`workspace`).
+    """
     tol = check_number("tol", tol, ge=0)
     p = _as_points(p, "p").reshape(2)
     if bool(reachable(geom, p, tol=tol)):

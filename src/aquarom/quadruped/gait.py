@@ -133,11 +133,23 @@ class SineSignal(Params):
         return self.amplitude * np.sin(self.frequency * check_array("t", t, "s") + self.phase) + self.bias
 
     def rate(self, t: ArrayLike) -> np.ndarray:
-        """ds/dt [m/s]."""
+        """ds/dt [m/s].
+
+        Parameters
+        ----------
+        t:
+            Time [s].
+        """
         return self.amplitude * self.frequency * np.cos(self.frequency * check_array("t", t, "s") + self.phase)
 
     def accel(self, t: ArrayLike) -> np.ndarray:
-        """d2s/dt2 [m/s^2]."""
+        """d2s/dt2 [m/s^2].
+
+        Parameters
+        ----------
+        t:
+            Time [s].
+        """
         return -self.amplitude * self.frequency**2 * np.sin(self.frequency * check_array("t", t, "s") + self.phase)
 
 
@@ -175,12 +187,24 @@ class FootTrajectory(Params):
         return np.stack([self.origin_x + self.x.value(tt), self.origin_y + self.y.value(tt)], axis=-1)
 
     def velocity(self, t: ArrayLike) -> np.ndarray:
-        """dp/dt (..., 2) [m/s]."""
+        """dp/dt (..., 2) [m/s].
+
+        Parameters
+        ----------
+        t:
+            Time [s].
+        """
         tt = check_array("t", t, "s") - self.delay
         return np.stack([self.x.rate(tt), self.y.rate(tt)], axis=-1)
 
     def acceleration(self, t: ArrayLike) -> np.ndarray:
-        """d2p/dt2 (..., 2) [m/s^2]."""
+        """d2p/dt2 (..., 2) [m/s^2].
+
+        Parameters
+        ----------
+        t:
+            Time [s].
+        """
         tt = check_array("t", t, "s") - self.delay
         return np.stack([self.x.accel(tt), self.y.accel(tt)], axis=-1)
 
@@ -265,7 +289,20 @@ def check_trajectory(
 ) -> np.ndarray:
     """Raise :class:`WorkspaceError` at the first sample time whose target is
     unreachable or singular (naming the time, the point and the nearest reachable
-    point); returns the joint angles (n, 2) [rad] otherwise."""
+    point); returns the joint angles (n, 2) [rad] otherwise.
+
+    Parameters
+    ----------
+    geom:
+        The leg geometry.
+    traj:
+        The foot trajectory.
+    t:
+        Sample times [s].
+    tol:
+        Least singularity measure counted as regular [-] (the measures are sines and a
+        normalised determinant, see :class:`~aquarom.quadruped.fivebar.Singularity`).
+    """
     t = np.asarray(t, dtype=float)
     p = traj.position(t)
     q, ok = _ik_raw(geom, p)
@@ -299,6 +336,18 @@ def joint_trajectory(
     ``q1, q2`` [rad] and outputs ``omega1, omega2`` [rad/s] (omega = J^-1 dp/dt),
     ``x, y`` [m], ``vx, vy`` [m/s]. Raises :class:`WorkspaceError` if any target is
     outside the workspace or singular.
+
+    Parameters
+    ----------
+    geom:
+        The leg geometry.
+    traj:
+        The foot trajectory, or ``f(t) -> (p, v)`` [m, m/s].
+    t:
+        Sample times [s] (default: one cycle).
+    tol:
+        Least singularity measure counted as regular [-] (the measures are sines and a
+        normalised determinant, see :class:`~aquarom.quadruped.fivebar.Singularity`).
     """
     if isinstance(traj, FootTrajectory):
         t = traj.times() if t is None else np.asarray(t, dtype=float)

@@ -492,8 +492,8 @@ def simulate_joint(
         A :class:`JointSetpoint`, a :data:`TABLE6_SETPOINTS` name (``"q1"``, ``"q2"``), or
         ``f(t) -> (q_ref, dq_ref)`` [rad, rad/s].
     cycles, duration:
-        The run length, exactly one: setpoint periods (a :class:`JointSetpoint` only) or
-        seconds; rounded to whole controller periods.
+        The run length, exactly one: setpoint periods [-] (a :class:`JointSetpoint` only) or
+        a time [s]; rounded to whole controller periods.
     solver:
         :class:`JointLoop` options (``None``: the defaults; ``"zoh"`` accepted).
     backend:
@@ -747,6 +747,19 @@ def tracking_mse(
 
     ``signal="q_meas"``: the motor encoder's reading / N (what the paper's testbed
     measured; it cannot see gearbox backlash); ``"q"``: the true joint angle.
+
+    Parameters
+    ----------
+    result:
+        A run of :func:`simulate_joint`.
+    unit:
+        The angle unit of the result.
+    signal:
+        ``"q_meas"`` or ``"q"``.
+    skip_cycles:
+        Setpoint periods left out at the start [-] (the transient; needs ``period``).
+    period:
+        The setpoint period [s].
     """
     skip_cycles = check_number("skip_cycles", skip_cycles, ge=0)
     if period is not None:
@@ -802,6 +815,26 @@ def tune_pid(
     Nelder-Mead on log-gains over ``cycles`` setpoint periods, starting from ``initial``;
     a failed or unstable loop scores +inf. Every evaluation is recorded in ``history``
     as (kp, ki, kd, mse). The old order ``tune_pid(setpoint, drive)`` still works (deprecated).
+
+    Parameters
+    ----------
+    params:
+        The drive, or a :data:`DRIVE_PRESETS` name.
+    setpoint:
+        The setpoint, or a :data:`TABLE6_SETPOINTS` name.
+    initial:
+        The starting gains, or a :data:`PID_PRESETS` name.
+    command_map:
+        The controller's speed -> PWM map.
+    plant_map:
+        The ESC's true PWM -> speed map (default the fitted table map of the drive's motor).
+    cycles:
+        Setpoint periods each evaluation runs [-].
+    max_evaluations:
+        Budget of loop simulations [-].
+    progress:
+        Called after each evaluation with the number of evaluations so far [-] and its tracking
+        MSE [rad^2] (``inf`` for a failed loop).
     """
     cycles = check_number("cycles", cycles, gt=0, le=1e4)
     if isinstance(max_evaluations, bool) or not isinstance(max_evaluations, (int, np.integer)) or max_evaluations < 1:

@@ -63,13 +63,27 @@ __all__ = [
 
 
 def penetration_volume(radius: float = TIP_RADIUS) -> float:
-    """V_P = 2R x 2R x R = 4 R^3 [m^3] (paper section 3)."""
+    """V_P = 2R x 2R x R = 4 R^3 [m^3] (paper section 3).
+
+    Parameters
+    ----------
+    radius:
+        Radius R of the spherical leg tip [m].
+    """
     radius = check_number("radius", radius, "m", gt=0)
     return 4.0 * radius**3
 
 
 def soil_mass(density: float, radius: float = TIP_RADIUS) -> float:
-    """Soil mass in the penetration volume, rho V_P [kg]."""
+    """Soil mass in the penetration volume, rho V_P [kg].
+
+    Parameters
+    ----------
+    density:
+        Bulk density rho of the soil [kg/m^3].
+    radius:
+        Radius R of the spherical leg tip [m].
+    """
     density = check_number("density", density, "kg/m^3", gt=0)
     return density * penetration_volume(radius)
 
@@ -109,7 +123,17 @@ class PenetrationParams(Params):
 
     @classmethod
     def from_soil(cls, soil: SoilParams, *, radius: float = TIP_RADIUS, **kw: Any) -> PenetrationParams:
-        """The model for a :class:`SoilParams` (m = rho V_P, k, c, mu = mu_kinetic)."""
+        """The model for a :class:`SoilParams` (m = rho V_P, k, c, mu = mu_kinetic).
+
+        Parameters
+        ----------
+        soil:
+            The soil.
+        radius:
+            Radius R of the spherical leg tip [m].
+        kw:
+            Other fields of the model.
+        """
         return cls(
             mass=soil_mass(soil.density, radius),
             stiffness=soil.stiffness,
@@ -239,7 +263,8 @@ def simulate_penetration(
     (:class:`~aquarom.errors.PhysicalLimitWarning`: the paper's own load, 48.2 N on firm mud's
     26.2 N, does). A solver failure gives
     ``status="failed"`` with :attr:`~aquarom.results.Reason.SOLVER_ERROR`.
-    The old keywords ``t_end=``, ``rtol=``, ``atol=`` still work (deprecated).
+    The old keywords ``t_end=``, ``rtol=``, ``atol=`` still work (deprecated): ``t_end`` [s] is
+    ``duration``; ``rtol`` [-] and ``atol`` [m, m/s] are those of the solve_ivp solver.
     """
     if t_end is not None:
         deprecated("simulate_penetration(..., t_end=)", "duration=", stacklevel=4)

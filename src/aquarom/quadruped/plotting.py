@@ -38,7 +38,20 @@ def save(fig: Any, path: str | Path) -> Path:
 
 
 def plot_mechanism(geom: LegGeometry, q: ArrayLike | None = None, *, ax: Any = None, title: str | None = None) -> Any:
-    """The five-bar leg drawn at joint angles ``q`` (default: the home pose), labelled."""
+    """The five-bar leg drawn at joint angles ``q``, labelled.
+
+    Parameters
+    ----------
+    geom:
+        The leg geometry.
+    q:
+        Crank angles (2,) [rad]; default: an illustrative pose, the foot 5 cm behind and 7 cm
+        above the home stance point.
+    ax:
+        Axes to draw on (default: a new figure).
+    title:
+        The title (default: the leg's knee and assembly modes).
+    """
     from matplotlib.patches import Circle
 
     if q is None:  # an illustrative pose above and behind the home stance point
@@ -99,7 +112,19 @@ def plot_mechanism(geom: LegGeometry, q: ArrayLike | None = None, *, ax: Any = N
 def plot_workspace(
     ws: Workspace, *, targets: Mapping[str, ArrayLike] | None = None, ax: Any = None, title: str | None = None
 ) -> Any:
-    """Reachable foot positions, serial and parallel singular curves, optional marked targets."""
+    """Reachable foot positions, serial and parallel singular curves, optional marked targets.
+
+    Parameters
+    ----------
+    ws:
+        The sampled workspace.
+    targets:
+        ``{label: points (n, 2)}`` foot targets to mark [m], leg plane.
+    ax:
+        Axes to draw on (default: a new figure).
+    title:
+        The title.
+    """
     if ax is None:
         _, ax = subplots(figsize=(6.5, 6))
     pts = ws.points
@@ -237,7 +262,23 @@ def plot_envelope(
     labels: Sequence[str] = ("joint",),
     title: str | None = None,
 ) -> Any:
-    """Torque-speed samples against the geared motor's rated rectangle."""
+    """Torque-speed samples against the geared motor's rated rectangle.
+
+    Parameters
+    ----------
+    torque:
+        Joint torque samples [N m], one row per joint (absolute values are plotted).
+    speed:
+        Joint speed samples [rad/s], same shape.
+    output_torque:
+        The gearbox output's rated torque [N m].
+    output_speed:
+        The gearbox output's rated speed [rad/s].
+    labels:
+        One label per row.
+    title:
+        The title.
+    """
     fig, ax = subplots(figsize=(6, 4.5))
     torque = np.atleast_2d(torque)
     speed = np.atleast_2d(speed)

@@ -62,6 +62,7 @@ class PolynomialPWMMap:
 
     @property
     def poly(self) -> np.poly1d:
+        """The polynomial P: PWM [us] of motor speed [rpm] (:class:`numpy.poly1d`, highest power first)."""
         return np.poly1d(self.coefficients)
 
     def speed_range(self) -> tuple[float, float]:
@@ -109,6 +110,7 @@ class PolynomialPWMMap:
         return 0.5 * (a + b) * RPM
 
     def describe(self) -> dict[str, Any]:
+        """A JSON-ready description: kind, degree, coefficients, PWM at 0 rpm [us], speed range [rpm], monotone."""
         lo, hi = self.speed_range()
         return {
             "kind": "polynomial",
@@ -247,6 +249,7 @@ class TablePWMMap:
         return out
 
     def describe(self) -> dict[str, Any]:
+        """A JSON-ready description: kind, table source and rows, dead band and neutral [us], speed range [rpm]."""
         lo, hi = self.speed_range()
         return {
             "kind": "table (monotone PCHIP with dead band)",

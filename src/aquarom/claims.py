@@ -120,6 +120,7 @@ class Assumption:
     alternatives: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
+        """The assumption as JSON-ready data: name, doc and (when any) its alternatives."""
         d: dict[str, Any] = {"name": self.name, "doc": self.doc}
         if self.alternatives:
             d["alternatives"] = list(self.alternatives)
@@ -145,6 +146,7 @@ class Calibrated:
             object.__setattr__(self, "to", (self.to,))
 
     def to_dict(self) -> dict[str, Any]:
+        """The calibration as JSON-ready data: parameter, the claims it was calibrated to, figure, source."""
         return {"parameter": self.parameter, "to": list(self.to), "figure": self.figure, "source": self.source}
 
 
@@ -159,6 +161,7 @@ class Sensitivity:
     note: str = ""
 
     def to_dict(self) -> dict[str, Any]:
+        """The sensitivity as JSON-ready data: assumption, alternative, verdict, and our value and note when given."""
         d = {"assumption": self.assumption, "alternative": self.alternative, "verdict": self.verdict}
         if self.our_value is not None:
             d["our_value"] = self.our_value
@@ -294,6 +297,7 @@ class Claim:
         )
 
     def to_dict(self) -> dict[str, Any]:
+        """The claim as JSON-ready data (its fields; explanation, needs and sensitivity left out when empty)."""
         d = asdict(self)
         if d["explanation"] is None:
             d.pop("explanation")
@@ -367,6 +371,22 @@ def compare_number(
     reading accuracy, ...). ``if_differs`` (text, or a callable producing it) is
     the evidence shown when the values disagree; ``note`` is kept on success.
     A NaN ``our_value`` (e.g. a failed run) always differs.
+
+    Parameters
+    ----------
+    paper_value:
+        The published value [in ``unit``].
+    our_value:
+        What aquarom computes [in ``unit``].
+    unit:
+        The unit of both values (``"-"`` when dimensionless).
+    rel:
+        Relative tolerance [-] (a fraction of ``|paper_value|``).
+    abs:
+        Absolute tolerance [in ``unit``].
+
+    The other keywords are the :class:`Claim` fields of the same names (``assumptions``,
+    ``calibrated``, ``sensitivity``: its provenance).
     """
     if rel is None and abs is None:
         raise ValueError(f"claim {id}: give rel and/or abs tolerance")
@@ -420,7 +440,21 @@ def compare_range(
     calibrated: Iterable[Calibrated] = (),
     sensitivity: Iterable[Sensitivity] = (),
 ) -> Claim:
-    """Reproduced iff ``low <= ours <= high`` (e.g. "2.2 to 6.5 times", "under 8 deg")."""
+    """Reproduced iff ``low <= ours <= high`` (e.g. "2.2 to 6.5 times", "under 8 deg").
+
+    Parameters
+    ----------
+    paper_value:
+        The published claim (a number, a ``[lo, hi]`` range or text) [in ``unit``].
+    our_value:
+        What aquarom computes [in ``unit``].
+    unit:
+        The unit of both values (``"-"`` when dimensionless).
+    low, high:
+        The range that counts as agreement [in ``unit``].
+
+    The other keywords are as for :func:`compare_number`.
+    """
     ok = our_value is not None and math.isfinite(our_value) and low <= our_value <= high
     return _decided(
         ok,
@@ -650,6 +684,7 @@ class Context:
         self.tables.append({"title": title, "columns": list(columns), "rows": [list(r) for r in rows]})
 
     def take_figures(self) -> list[Figure]:
+        """The figures collected so far, emptying the collection."""
         figs, self._figures = self._figures, []
         return figs
 
@@ -672,6 +707,7 @@ class ClaimEntry:
 
     @property
     def is_material(self) -> bool:
+        """True for an entry that produces no claims itself (supporting material, no claim ids)."""
         return not self.ids
 
     def apply(self, claim: Claim) -> Claim:
@@ -761,6 +797,7 @@ class ClaimRegistry:
         return [i for e in self._entries for i in e.ids]
 
     def entry_for(self, claim_id: str) -> ClaimEntry:
+        """The entry that produces claim ``claim_id``; :class:`KeyError` naming the known ids if none does."""
         for e in self._entries:
             if claim_id in e.ids:
                 return e

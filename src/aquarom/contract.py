@@ -76,6 +76,17 @@ def check_horizon(
     (``(name, value)``) applies. The value must be finite and > 0; names in ``integer`` must be
     whole numbers; ``maximum`` caps a name (a guard against a run that cannot fit in memory).
     Raises :class:`ParameterError` naming the parameter, its value and the valid range.
+
+    Parameters
+    ----------
+    default:
+        ``(name, value)`` used when none is given.
+    integer:
+        ``{name: True}`` for the names that must be whole numbers.
+    maximum:
+        ``{name: cap}``, each cap in its name's unit (``duration`` [s], counts [-]).
+    given:
+        The accepted names and the caller's values.
     """
     chosen = [(k, v) for k, v in given.items() if v is not None]
     if len(chosen) > 1:
@@ -132,6 +143,18 @@ def check_number(
 
     The message names the parameter, its value (with ``unit``) and the valid range
     (``ge``/``gt``/``le``/``lt`` bounds; finite always). Booleans and strings are refused.
+
+    Parameters
+    ----------
+    name:
+        The parameter's name, for the message.
+    value:
+        The value to check [in ``unit``].
+    unit:
+        Its unit, for the message (``""``: none).
+    ge, gt, le, lt:
+        Bounds [in ``unit``]: greater-or-equal, greater-than, less-or-equal, less-than (None: no
+        bound).
     """
     u = f" {unit}" if unit else ""
     rng = _range_text(ge, gt, le, lt)
@@ -161,6 +184,18 @@ def check_array(
 
     The message names the parameter, the first offending element (its index and value) and the
     valid range. Scalars are accepted (a 0-d array is returned).
+
+    Parameters
+    ----------
+    name:
+        The parameter's name, for the message.
+    value:
+        The value to check [in ``unit``].
+    unit:
+        Its unit, for the message (``""``: none).
+    ge, gt, le, lt:
+        Bounds [in ``unit``]: greater-or-equal, greater-than, less-or-equal, less-than (None: no
+        bound).
     """
     u = f" {unit}" if unit else ""
     rng = _range_text(ge, gt, le, lt)

@@ -37,10 +37,12 @@ class Family:
 
     @property
     def package(self) -> str:
+        """The family's package, ``aquarom.<name>``."""
         return f"aquarom.{self.name}"
 
     @property
     def catalog(self) -> str:
+        """The module holding the family's model catalog, ``aquarom.<name>.catalog``."""
         return f"aquarom.{self.name}.catalog"
 
     def models(self) -> dict[str, ModelSpec]:

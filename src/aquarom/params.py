@@ -158,7 +158,7 @@ def param(
     unit:
         Unit of the value, e.g. ``"m"``, ``"rad/s"``, ``"-"``.
     ge, gt, le, lt:
-        Bounds: greater-or-equal, greater-than, less-or-equal, less-than.
+        Bounds [in ``unit``]: greater-or-equal, greater-than, less-or-equal, less-than.
     doc:
         One-line description.
     finite:
@@ -384,6 +384,9 @@ class PresetRegistry(Generic[T]):
         return self[name] if name in self else default
 
     def info(self, name: str) -> Preset[T]:
+        """The registered :class:`Preset` ``name`` (its value with its source and description);
+        :class:`~aquarom.errors.ParameterError` naming the known presets if there is none.
+        """
         try:
             return self._items[preset_key(name)]
         except (KeyError, AttributeError):
@@ -396,15 +399,18 @@ class PresetRegistry(Generic[T]):
         return [(k, p.value) for k, p in self._items.items()]
 
     def values(self) -> list[T]:
+        """The preset values in registration order."""
         return [p.value for p in self._items.values()]
 
     def keys(self) -> list[str]:
+        """The preset names in registration order (as :meth:`names`)."""
         return list(self._items)
 
     def __contains__(self, name: object) -> bool:
         return isinstance(name, str) and preset_key(name) in self._items
 
     def names(self) -> list[str]:
+        """The preset names in registration order."""
         return list(self._items)
 
     def __iter__(self) -> Iterator[str]:

@@ -243,6 +243,25 @@ class SimResult:
 
         ``message`` says what happened (and where, e.g. ``"step size underflow at t = 1.2 s"``);
         with ``hint`` (default) the reason's remedy is appended unless it is already there.
+
+        Parameters
+        ----------
+        message:
+            What happened.
+        state_names, state_units:
+            The model's state names and their units.
+        t:
+            Sample times reached [s] (None: nothing computed).
+        states:
+            The states at ``t``, one column per state [in ``state_units``].
+        params:
+            The run's parameters.
+        info:
+            Solver counters and the like.
+        reason:
+            Why the run failed: a :class:`Reason`, its code [-] or its label.
+        hint:
+            Append the reason's remedy to the message.
         """
         reason = Reason.parse(reason)
         if reason is Reason.SUCCESS:

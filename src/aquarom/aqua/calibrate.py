@@ -269,6 +269,10 @@ class Calibration:
     evaluations: int = 0
 
     def to_entry(self) -> dict[str, Any]:
+        """The calibrated preset as a JSON-ready entry: the model's parameters, the targets and their
+        source, the calibration's results (c_eq, s, kappa, objective, evaluations, fixed inputs) and
+        what it achieved.
+        """
         t = self.target
         return {
             "params": self.model.to_dict(),
@@ -417,7 +421,13 @@ def write_presets(path: str | Path | None = None) -> dict[str, Any]:
 
 
 def check_presets(rel: float = 1e-3) -> list[str]:
-    """Re-derive the presets and list differences from the stored ones beyond ``rel``."""
+    """Re-derive the presets and list differences from the stored ones beyond ``rel``.
+
+    Parameters
+    ----------
+    rel:
+        Relative tolerance [-] on each parameter value.
+    """
     problems = []
     for name, cal in calibrate_all().items():
         stored = PRESETS[name]

@@ -114,7 +114,23 @@ def step_responses(
     keep_records: bool = False,
     backend: str = "compiled",
 ) -> list[StepResponse]:
-    """Step responses from zero command to each of ``commands`` [%] (one batch run)."""
+    """Step responses from zero command to each of ``commands`` [%] (one batch run).
+
+    Parameters
+    ----------
+    model:
+        The axis model.
+    commands:
+        The step commands [%] (non-zero).
+    band:
+        Settling band as a fraction of ``|steady rate|`` [-], in (0, 1).
+    duration:
+        Length of each record [s] (default :func:`default_duration`).
+    keep_records:
+        Keep each response's time series.
+    backend:
+        ``"compiled"`` or ``"reference"``.
+    """
     cmds = np.asarray(commands, dtype=float).ravel()
     if cmds.size == 0:
         raise ParameterError("commands is empty")
@@ -179,7 +195,17 @@ def step_response(model: AxisModel, command_pct: float, **kwargs: Any) -> StepRe
 def response_time_curve(
     model: AxisModel, commands: Sequence[float] | np.ndarray | None = None, *, band: float = 0.1
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Response time [s] against command [%] (default 5 % to 100 % in 5 % steps)."""
+    """Response time [s] against command [%] (default 5 % to 100 % in 5 % steps).
+
+    Parameters
+    ----------
+    model:
+        The axis model.
+    commands:
+        The step commands [%].
+    band:
+        Settling band as a fraction of ``|steady rate|`` [-], in (0, 1).
+    """
     c = np.arange(5.0, 100.0 + 1e-9, 5.0) if commands is None else np.asarray(commands, float)
     rs = step_responses(model, c, band=band)
     return c, np.array([r.response_time for r in rs])
@@ -214,15 +240,24 @@ class Characterization:
     curve_response_time: np.ndarray
 
     def rows(self) -> list[dict[str, Any]]:
+        """One table row per step response, in the CLI's units (deg/s, s)."""
         return [r.row() for r in self.responses]
 
     def response(self, command_pct: float) -> StepResponse:
+        """The step response to ``command_pct`` [%]; :class:`KeyError` if there is none.
+
+        Parameters
+        ----------
+        command_pct:
+            The step command [%], exactly as characterised.
+        """
         for r in self.responses:
             if r.command_pct == command_pct:
                 return r
         raise KeyError(command_pct)
 
     def to_dict(self) -> dict[str, Any]:
+        """The characterisation as JSON-ready data, rates in deg/s and times in s."""
         return {
             "axis": self.axis,
             "band": self.band,
@@ -269,7 +304,21 @@ def characterize(
     band: float = 0.1,
     curve: bool = True,
 ) -> Characterization:
-    """Steady-state rate and response time at ``commands`` [%] (both signs by default)."""
+    """Steady-state rate and response time at ``commands`` [%] (both signs by default).
+
+    Parameters
+    ----------
+    model:
+        The axis model.
+    commands:
+        The step commands [%].
+    both_signs:
+        Also step to the negated commands.
+    band:
+        Settling band as a fraction of ``|steady rate|`` [-], in (0, 1).
+    curve:
+        Also compute the :func:`response_time_curve`.
+    """
     pos = sorted({abs(float(c)) for c in commands})
     if not pos or pos[0] == 0 or pos[-1] > 100:
         raise ParameterError(f"commands = {list(commands)} must be non-zero and within [-100, 100] %")

@@ -42,7 +42,17 @@ def moment(theta: float, theta_prev: float, p: Any) -> float:
 
 @kernel
 def solve_limited(theta_prev: float, target: float, p: Any) -> float:
-    """Effective surface angle [rad] where the (monotone) moment equals ``target`` = +-T_sat."""
+    """Effective surface angle [rad] where the (monotone) moment equals ``target`` = +-T_sat.
+
+    Parameters
+    ----------
+    theta_prev:
+        The surface angle of the previous period [rad].
+    target:
+        The moment to reach [N m], +-T_sat.
+    p:
+        The packed model (:class:`~aquarom.aqua.model.KernelParams`, SI).
+    """
     T = p.period
     k1 = p.k1
     if p.form == 0:
@@ -95,6 +105,26 @@ def run(
     else ``(n, 1)`` (angle only). Returns ``(n_done, y, theta, phi, v)``: ``n_done < n``
     when the body state left ``|phi|, |v| < p.max_abs`` or became non-finite during step
     ``n_done - 1`` (the rows after it are set to NaN).
+
+    Parameters
+    ----------
+    cmd:
+        The commands [%], one per period.
+    p:
+        The packed model (:class:`~aquarom.aqua.model.KernelParams`, SI).
+    y:
+        The filtered command [%].
+    theta:
+        The surface angle [rad].
+    phi:
+        The body angle [rad].
+    v:
+        The body rate [rad/s].
+    out:
+        Output: filter_pct [%], surface [rad], moment [N m], angle [rad], rate [rad/s] (or the
+        angle [rad] alone).
+    record:
+        Fill all five columns of ``out``.
     """
     n = cmd.shape[0]
     a = p.alpha

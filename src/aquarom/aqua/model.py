@@ -192,6 +192,15 @@ def surface_update(theta_c: float, theta_prev: float, model: AxisModel) -> tuple
     beyond ``+-T_sat``; it then stops where the moment equals ``+-T_sat`` (the
     moment is monotone in the new angle, so that point is unique). ``clip``: the
     surface goes to ``theta_c`` and the moment is clipped.
+
+    Parameters
+    ----------
+    theta_c:
+        The commanded surface angle [rad].
+    theta_prev:
+        The surface angle of the previous period [rad].
+    model:
+        The axis model.
     """
     f = model.flipper
     m = flipper_moment(theta_c, theta_prev, model)
@@ -280,6 +289,17 @@ def run_reference(
     Columns: filter_pct, surface, moment, angle, rate. ``n_done < n`` when the body state
     became non-finite or left ``|angle|, |rate| < solver.max_abs`` (the rows after it are NaN).
     The old order ``run_reference(commands, model, ...)`` works, with a deprecation warning.
+
+    Parameters
+    ----------
+    model:
+        The axis model.
+    commands:
+        The commands [%], one per model period.
+    initial:
+        The starting state.
+    solver:
+        The fixed-step solver options (default :class:`~aquarom.integrate.FixedStep`).
     """
     if _old_order(model, commands, "run_reference"):
         model, commands = commands, model  # type: ignore[assignment]
@@ -349,7 +369,19 @@ def steady_state_rate(model: AxisModel, command_pct: float) -> float:
 def filter_commands(
     commands: Sequence[float] | np.ndarray, tau: float = 0.3, period: float = 0.001, initial: float = 0.0
 ) -> np.ndarray:
-    """Eq. (2) applied to a command sequence [%] sampled at ``period`` [s]; ``initial`` is ``y(-1)``."""
+    """Eq. (2) applied to a command sequence [%] sampled at ``period`` [s]; ``initial`` is ``y(-1)``.
+
+    Parameters
+    ----------
+    commands:
+        The commands [%].
+    tau:
+        The filter's time constant [s].
+    period:
+        The sample period [s].
+    initial:
+        The filter output before the first sample [%].
+    """
     from scipy.signal import lfilter
 
     if not (tau > 0 and period > 0):
@@ -450,6 +482,20 @@ def run_compiled(
     where ``signals`` has shape ``(n, 5)`` (filter_pct, surface, moment, angle, rate)
     if ``record`` else ``(n, 1)`` (angle only); rows after a failure (``n_done < n``) are NaN.
     The old order ``run_compiled(commands, packed, ...)`` works, with a deprecation warning.
+
+    Parameters
+    ----------
+    packed:
+        The packed model and solver (:func:`pack`).
+    commands:
+        The commands [%], one per model period.
+    initial:
+        The starting state.
+    record:
+        Record all five signals (else the angle only).
+    out:
+        Preallocated output ``(n, 5)`` or ``(n, 1)`` (filter_pct [%], surface [rad], moment
+        [N m], angle [rad], rate [rad/s]); default: a new array.
     """
     kernel = _kernel_module()
     if type(packed) is not KernelParams:  # the checks cost microseconds: a batch calls this per run

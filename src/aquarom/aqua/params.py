@@ -256,7 +256,13 @@ class AxisModel(Params):
         }
 
     def scaled(self, factor: float) -> AxisModel:
-        """The equivalent model with ``I, C1, C2, K1, K2, T_sat, M_off`` all times ``factor`` (same response)."""
+        """The equivalent model with ``I, C1, C2, K1, K2, T_sat, M_off`` all times ``factor`` (same response).
+
+        Parameters
+        ----------
+        factor:
+            The scale factor [-] (> 0).
+        """
         if not (factor > 0 and math.isfinite(factor)):
             raise ParameterError(f"scale factor = {factor!r} must be a finite number > 0")
         b, f = self.body, self.flipper

@@ -100,7 +100,17 @@ def plot_characterization(ch: Characterization, model: AxisModel | None = None, 
 
 
 def plot_fit(result: FitResult, title: str | None = None, max_logs: int = 8) -> Figure:
-    """Measured against model angle for every estimation and validation log, with the error."""
+    """Measured against model angle for every estimation and validation log, with the error.
+
+    Parameters
+    ----------
+    result:
+        The fit.
+    title:
+        The figure title.
+    max_logs:
+        At most this many logs are drawn [-].
+    """
     items = list(result.predictions.items())[:max_logs]
     n = max(1, len(items))
     fig, axs = subplots(2 * n, 1, figsize=(9, 2.6 * n + 1.2), sharex=False, gridspec_kw={"height_ratios": [3, 1] * n})

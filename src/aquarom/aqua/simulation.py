@@ -88,6 +88,13 @@ class Command:
         object.__setattr__(self, "levels", v)
 
     def __call__(self, t: float | Sequence[float] | np.ndarray) -> np.ndarray:
+        """The command [%] at times ``t`` [s] (the level of the last switching time at or before ``t``).
+
+        Parameters
+        ----------
+        t:
+            Time(s) [s].
+        """
         t = np.asarray(t, dtype=float)
         # 1e-9 s tolerance: a log sample at 0.123 s applies at the grid point 0.123 s
         idx = np.searchsorted(self.times, t + 1e-9, side="right") - 1
@@ -102,7 +109,15 @@ def step_command(level: float, at: float = 0.0, before: float = 0.0) -> Command:
 
 
 def piecewise_command(times: Sequence[float], levels: Sequence[float]) -> Command:
-    """Levels [%] switched at ``times`` [s] (zero-order hold)."""
+    """Levels [%] switched at ``times`` [s] (zero-order hold).
+
+    Parameters
+    ----------
+    times:
+        Switching times [s], strictly increasing.
+    levels:
+        The command from each switching time on [%].
+    """
     return Command(np.asarray(times, float), np.asarray(levels, float))
 
 
@@ -375,6 +390,23 @@ def simulate_batch(
     ``reason`` and ``message``, ``params`` (the model of each run), ``inputs`` (each run's
     commands). It equals ``BatchResult.from_results`` of the single runs. The old order
     ``simulate_batch(commands, model, ...)`` (and ``model=``) still works, with a warning.
+
+    Parameters
+    ----------
+    params:
+        One model or preset name, or ``n_runs`` models.
+    commands:
+        The commands [%], ``(n_runs, n_steps)`` or ``(n_steps,)``.
+    initial:
+        One state, ``"rest"``/``"steady"``, or ``n_runs`` states.
+    solver:
+        The fixed-step solver options.
+    backend:
+        ``"compiled"`` or ``"reference"``.
+    t0:
+        Time of the first sample [s].
+    model:
+        Deprecated spelling of ``params``.
     """
     if model is not None:
         deprecated("simulate_batch(commands, model=...)", "simulate_batch(params, commands, ...)")

@@ -183,6 +183,31 @@ def synthesize(
     for a CSV header saying what was simulated. With ``return_truth`` the result is
     ``(df, truth)`` where ``truth`` has the noise-free ``angle`` [rad] and ``rate``
     [rad/s] at the sample times and the ``command`` object.
+
+    Parameters
+    ----------
+    model:
+        The axis model.
+    command:
+        The command [%] (default: a random :func:`command_sequence`).
+    duration:
+        Length of the log [s].
+    level:
+        Command magnitude(s) of the default sequence [%].
+    kind:
+        Kind of the default sequence (``"doublets"``, ...; see :func:`command_sequence`).
+    hold, gap:
+        Ranges [s] of the default sequence's hold and pause durations (uniform).
+    rate_hz:
+        IMU sample rate [Hz].
+    noise:
+        The IMU noise model (None: the default :class:`ImuNoise`).
+    initial_angle:
+        The starting body angle [rad].
+    seed:
+        Random seed.
+    return_truth:
+        Also return the noise-free signals.
     """
     if not (rate_hz > 0 and math.isfinite(rate_hz)):
         raise ParameterError(f"rate_hz = {rate_hz!r} Hz is outside the valid range (0, inf)")

@@ -5,14 +5,16 @@ The public API is walked as in ``tests/test_public_api.py``. Two checks cover wh
 
 * every public class, function and method has a docstring;
 * every numeric parameter (annotated ``float``, ``int``, an array, ...) of a public function is named in
-  its docstring (or its class's) with a unit: a bracketed ``[unit]``, a unit word (``s``, ``rad``,
-  ``N m``, ``%``, ``dimensionless``, ...), or a unit suffix in its name (``duration_s``); counts and
-  indices (``n``, ``seed``, ``max_steps``, ...) need none. Every numeric field of a
-  :class:`~aquarom.params.Params` class declares its unit and a description through ``param()``.
+  its docstring (or its class's) with its unit in square brackets in its own description (the line that
+  names it and the two after it): ``[s]``, ``[N m]``, ``[rad/s]``, ``[-]`` (dimensionless, counts,
+  indices), ``[%]``, or free text such as ``[SI unit of each parameter]``. The bracket must open a word
+  (after a space, ``(`` or the start of a line): an index expression such as ``x[i]`` is not a unit, and
+  neither is a bare unit word. A CLI option's own ``help=`` text stands for its description. A unit
+  suffix in the name (``duration_s``) is enough, and common counts (``n``, ``seed``, ``max_steps``, ...)
+  need none. Every numeric field of a :class:`~aquarom.params.Params` class declares its unit and a
+  description through ``param()``.
 
-The API predates the rule: what fails today is listed in ``docs_debt.txt`` next to this file, one
-``kind name`` per line. The test fails for any failure *not* listed (new code must comply) and for a
-listed entry that now passes or no longer exists (the list only shrinks: delete the line).
+There is no list of exceptions: the API is fully documented, and the test fails for any gap.
 """
 
 from __future__ import annotations
@@ -23,19 +25,17 @@ import inspect
 import re
 import typing
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import pytest
+import typer  # the CLI's option type; a test command below reads its help
 from test_public_api import _as_function, _class_members, _ours, _public_modules, _public_names
 
-DEBT = Path(__file__).with_name("docs_debt.txt")
-
 NUMERIC = re.compile(r"\b(float|int|ndarray|NDArray|ArrayLike|floating|integer|Real)\b")
-UNIT = re.compile(
-    r"\[[^\]]+\]"  # [rad/s], [-]
-    r"|\b(m|s|ms|rad|deg|rpm|N|kg|Hz|J|W|A|V|us|Pa|mm|cm|g|percent|SI|dimensionless|unitless|fraction|ratio)\b"
-    r"|rad/s|m/s|N m|kg m|%|``-``|\(-\)"
-)
+# A unit is written in square brackets in the parameter's own description: ``[s]``, ``[N m]``, ``[rad/s]``,
+# ``[-]``, ``[%]``, ``[units of the state]``. The bracket must open a word (after a space, an opening
+# parenthesis or the start of the line), so an index expression such as ``x[i]`` is not a unit.
+UNIT = re.compile(r"(?:^|(?<=[\s(]))\[[^\[\]\s][^\[\]]*\]")
 UNIT_SUFFIX = re.compile(r"_(m|s|ms|rad|deg|rpm|pct|hz|n|n_m|m_s|rad_s|deg_s|w|a|v|j|us|kg|pa)$")
 COUNT = re.compile(
     r"^(n|n_\w+|num_\w+|\w*_count|count|seed|seeds|threads|workers|\w*steps|max_iter\w*|maxiter|maxfev|index|"
@@ -67,11 +67,29 @@ def _public_callables() -> list[tuple[str, Any, type | None]]:
     return out
 
 
+ENTRY = re.compile(r"^\s*[\w*`, ]+:(\s|$)")  # a parameter's entry: ``name:`` or ``a, b:`` opening a line
+
+
+def _indent(line: str) -> int:
+    return len(line) - len(line.lstrip())
+
+
 def _mentions(doc: str, name: str) -> list[str]:
-    """The text around each mention of ``name`` in ``doc`` (its line and the two after it)."""
+    """The description of ``name`` at each mention in ``doc``: the mention's line and up to two after it,
+    up to a blank line or the next parameter's entry (``other:`` no deeper indented than the mention)."""
     lines = doc.splitlines()
     pat = re.compile(rf"(^|[\s`*(,\[]){re.escape(name)}([\s`:,)=\].]|$)")
-    return [" ".join(lines[i : i + 3]) for i, line in enumerate(lines) if pat.search(line)]
+    out = []
+    for i, line in enumerate(lines):
+        if not pat.search(line):
+            continue
+        own = [line]
+        for nxt in lines[i + 1 : i + 3]:
+            if not nxt.strip() or (ENTRY.match(nxt) and _indent(nxt) <= _indent(line)):
+                break
+            own.append(nxt)
+        out.append(" ".join(own))
+    return out
 
 
 def _numeric(annotation: Any) -> bool:
@@ -86,6 +104,10 @@ def param_problems(func: Any, owner: type | None) -> list[str]:
         sig = inspect.signature(func)
     except (TypeError, ValueError):
         return []
+    try:  # resolved annotations, to read a CLI option's own help (``Annotated[float, typer.Option(help=...)]``)
+        resolved = inspect.signature(func, eval_str=True).parameters
+    except Exception:  # noqa: BLE001 - unresolvable annotations: no help to read
+        resolved = {}
     doc = inspect.getdoc(func) or ""
     if owner is not None and func.__name__ == "__init__":
         doc += "\n" + (inspect.getdoc(owner) or "")
@@ -95,7 +117,9 @@ def param_problems(func: Any, owner: type | None) -> list[str]:
             continue
         if UNIT_SUFFIX.search(p.name) or COUNT.match(p.name):
             continue
-        around = _mentions(doc, p.name)
+        meta = getattr(resolved[p.name].annotation, "__metadata__", ()) if p.name in resolved else ()
+        helps = [h for m in meta if isinstance(h := getattr(m, "help", None), str)]
+        around = helps or _mentions(doc, p.name)  # a CLI option's own help, else the docstring's mentions
         if not around:
             out.append(f"{p.name} (undocumented)")
         elif not any(UNIT.search(t) for t in around):
@@ -140,37 +164,13 @@ def current_failures() -> set[str]:
     return failures
 
 
-HEADER = """\
-# Public objects and numeric parameters documented without a docstring or a unit, when the rule came in
-# (tests/test_docs.py). Do not add lines: document the object (a unit per numeric parameter, e.g.
-# "duration: run length [s]") and delete its line; the test fails while a listed entry passes.
-# After a rename or a move, `python tests/test_docs.py --rewrite` (from the root, PYTHONPATH=src) rewrites
-# the list from the code: check in its diff that it only renames entries.
-"""
-
-
-def _debt() -> set[str]:
-    return {line.strip() for line in DEBT.read_text(encoding="utf-8").splitlines() if line.strip() and line[0] != "#"}
-
-
 def test_public_api_is_documented_with_units() -> None:
-    now = current_failures()
-    known = _debt()
-    new = sorted(now - known)
-    fixed = sorted(known - now)
-    msg = []
-    if new:
-        msg.append(
-            f"{len(new)} public object(s) or parameter(s) are not documented (a docstring; a unit for each "
-            "numeric parameter, e.g. 'duration: run length [s]'):\n  " + "\n  ".join(new)
-        )
-    if fixed:
-        msg.append(
-            f"{len(fixed)} entr(y/ies) of tests/docs_debt.txt pass now or are gone; delete them:\n  "
-            + "\n  ".join(fixed)
-        )
-    if msg:
-        pytest.fail("\n".join(msg), pytrace=False)
+    gaps = sorted(current_failures())
+    assert not gaps, (
+        f"{len(gaps)} public object(s) or parameter(s) are not documented (a docstring; a unit in square "
+        "brackets for each numeric parameter, e.g. 'duration: run length [s]', '[-]' if dimensionless):\n  "
+        + "\n  ".join(gaps)
+    )
 
 
 def test_the_unit_check_can_fail() -> None:
@@ -191,6 +191,39 @@ def test_the_unit_check_can_fail() -> None:
         """No parameters described."""
 
     assert param_problems(g, None) == ["x (undocumented)"]
+
+
+def test_a_unit_is_a_bracket_in_the_parameters_own_description() -> None:
+    def h(m: float, y: float, w: float, q: float, k_gain: float, state: float, p: float, r: float) -> None:
+        """Parameters.
+
+        Parameters
+        ----------
+        m:
+            The mass, in kg (a bare unit word is not enough; nor is the name ``m`` itself).
+        y:
+            The ``y_out[i]`` sample (an index expression is not a unit).
+        w:
+            A weight.
+        q:
+            A charge [C] (a unit in the next entry does not count for the one above).
+        k_gain:
+            Stiffness [N m/rad].
+        state:
+            Offset [units of the state], free text.
+        p, r:
+            Ratios [-].
+        """
+
+    assert param_problems(h, None) == ["m (no unit)", "y (no unit)", "w (no unit)"]
+
+    def cmd(
+        dt: Annotated[float, typer.Option("--dt", help="Time step [s].")] = 1e-3,
+        gain: Annotated[float, typer.Option("--gain", help="Gain of the loop.")] = 1.0,
+    ) -> None:
+        """A command; its options are described by their help."""
+
+    assert param_problems(cmd, None) == ["gain (no unit)"]
 
     from aquarom.params import Params, param
 
@@ -302,13 +335,3 @@ def _ext_on_path() -> Any:
     sys.path.insert(0, ext)
     yield
     sys.path.remove(ext)
-
-
-if __name__ == "__main__":  # python tests/test_docs.py --rewrite
-    import sys
-
-    if sys.argv[1:] != ["--rewrite"]:
-        sys.exit("usage: python tests/test_docs.py --rewrite   (rewrites tests/docs_debt.txt from the code)")
-    entries = sorted(current_failures())
-    DEBT.write_text(HEADER + "\n".join(entries) + "\n", encoding="utf-8")
-    print(f"{DEBT}: {len(entries)} entries")

@@ -253,7 +253,7 @@ def print_table(
 
     Cell text is shown literally (square brackets such as units ``[deg]`` are not markup). Nothing
     is ever cut with an ellipsis: on a narrow terminal long cells fold onto the next line, and the
-    ``keep`` columns (default the first, which holds the names a user types: presets, gaits,
+    ``keep`` columns (indices [-]; default the first, which holds the names a user types: presets, gaits,
     parameters) are never folded or cut at all.
     """
     from rich.markup import escape
@@ -276,7 +276,8 @@ def print_table(
 def progress(description: str, total: int | None = None, *, enabled: bool = True) -> Iterator[Any]:
     """A Rich progress bar on stderr; yields ``advance(n=1, description=None)``.
 
-    Disabled (a no-op) when ``enabled`` is False.
+    ``total`` is the number of steps [-] (``None``: unknown, an indeterminate bar). Disabled (a no-op)
+    when ``enabled`` is False.
     """
     if not enabled:
         yield lambda n=1, description=None: None

@@ -80,7 +80,7 @@ def check_horizon(
     Parameters
     ----------
     default:
-        ``(name, value)`` used when none is given.
+        ``(name, value)`` used when none is given [value in its name's unit: ``duration`` [s], counts [-]].
     integer:
         ``{name: True}`` for the names that must be whole numbers.
     maximum:

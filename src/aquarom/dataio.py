@@ -76,6 +76,7 @@ class TableSchema:
     notes: tuple[str, ...] = field(default=())
 
     def column(self, name: str) -> Column:
+        """The column called ``name`` (``KeyError`` if the schema has none)."""
         for c in self.columns:
             if c.name == name:
                 return c

@@ -205,7 +205,7 @@ def step_metrics(
     y:
         Response [any unit], same length as ``t``.
     band:
-        Settling band as a fraction of the step size (0.1 = within 10 %).
+        Settling band as a fraction of the step size [-] (0.1 = within 10 %).
     initial:
         Value before the step [the unit of ``y``]; default ``y`` at ``t0``.
     final:

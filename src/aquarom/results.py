@@ -83,7 +83,7 @@ class Reason(enum.IntEnum):
 
     @classmethod
     def parse(cls, value: Reason | int | str) -> Reason:
-        """A member from itself, its integer value, or its name in any case (``"max_steps"``)."""
+        """A member from ``value``: itself, its integer value [-], or its name in any case (``"max_steps"``)."""
         if isinstance(value, Reason):
             return value
         if isinstance(value, str):

@@ -182,7 +182,9 @@ TARGETS: dict[str, CalibrationTarget] = {
 
 
 def build_model(target: CalibrationTarget, c_eq: float, s: float, kappa: float) -> AxisModel:
-    """The axis model of ``target`` for the calibration coordinates ``(c_eq, s, kappa)``."""
+    """The axis model of ``target`` for the calibration coordinates ``(c_eq, s, kappa)`` (module docstring):
+    ``c_eq`` the damping at the maximum rate [N m s/rad, with the inertia set to 1 kg m^2], ``s`` the torque
+    limit relative to the holding moment at 100 % [-], ``kappa`` the transient moment ratio [-]."""
     th = DEFAULT_SURFACE_ANGLE_MAX
     r_max = math.radians(target.max_rate_deg_s)
     q = target.quadratic_share

@@ -313,7 +313,7 @@ def characterize_cmd(
         str, typer.Option("--commands", help="Commands [%], comma-separated; both signs are run.")
     ] = "25,50,75,100",
     band: Annotated[
-        float, typer.Option("--band", help="Settling band, fraction of the steady rate (paper: 0.1).")
+        float, typer.Option("--band", help="Settling band, fraction of the steady rate [-] (paper: 0.1).")
     ] = 0.1,
     sets: SetOption = None,
     json_out: JsonFlag = False,

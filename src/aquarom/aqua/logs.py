@@ -110,10 +110,12 @@ class Experiment:
 
     @property
     def duration(self) -> float:
+        """Time from the first to the last sample [s]."""
         return float(self.t[-1] - self.t[0])
 
     @property
     def n(self) -> int:
+        """Number of samples [-]."""
         return int(self.t.size)
 
     def to_frame(self) -> pd.DataFrame:
@@ -135,7 +137,9 @@ def experiment_from_arrays(
     name: str = "<arrays>",
     plausibility: bool = True,
 ) -> Experiment:
-    """An :class:`Experiment` from arrays in the log's units, validated like a file (``plausibility``: see :func:`check_plausible`)."""
+    """An :class:`Experiment` from arrays in the log's units, validated like a file (``plausibility``: see
+    :func:`check_plausible`): sample times ``t`` [s], ``command_pct`` [%], ``angle_deg`` [deg] and
+    ``rate_deg_s`` [deg/s]."""
     import pandas as pd
 
     cols = {"time_s": t, "command_pct": command_pct, "angle_deg": angle_deg}

@@ -124,7 +124,8 @@ def reason_of(code: int) -> Reason:
 
 
 def status_message(code: int, t_reached: float | None = None, *, hint: bool = True) -> str:
-    """What a status code means, with the time reached on failure and (``hint``) the remedy.
+    """What the status ``code`` [-] means, with the time reached ``t_reached`` [s] on failure and (``hint``) the
+    remedy.
 
     ``status_message(MAX_STEPS, 1.2)`` is ``"maximum number of steps exceeded at t = 1.2 s. Raise
     the solver's max_steps, or loosen rtol/atol."``; ``status_message(SUCCESS)`` is ``"success"``.
@@ -593,7 +594,7 @@ def dense_value(W: np.ndarray, wf: np.ndarray, i: int, t: float) -> float:
         The work arrays of :func:`workspace` after an accepted step (state rows [units of the
         state], times [units of ``t``]).
     i:
-        State component (index).
+        State component (index) [-].
     t:
         Time inside the pending step [units of ``t``, s in aquarom's models].
     """
@@ -832,9 +833,9 @@ def solve(
     y0:
         Initial state, shape ``(n,)`` [the problem's units].
     args:
-        A float64 array passed to ``rhs`` unchanged (default: empty).
+        A float64 array passed to ``rhs`` unchanged [units as ``rhs`` reads them] (default: empty).
     t_eval:
-        Sorted output times in ``[t0, t_end]`` (default: ``[t0, t_end]``).
+        Sorted output times [the problem's time unit] in ``[t0, t_end]`` (default: ``[t0, t_end]``).
     breakpoints:
         Times where ``rhs`` is not smooth in ``t`` [time unit of ``t_span``]; the integrator stops
         and restarts there.

@@ -97,6 +97,7 @@ COMPILE_NOTICE = (
 
 
 def _to_stderr(message: str) -> None:
+    """The default :data:`compile_notice`: print message on stderr (flushed)."""
     print(message, file=sys.stderr, flush=True)
 
 

@@ -28,8 +28,8 @@ class CMAES:
 
     Parameters
     ----------
-    x0: start mean in the unit box, shape ``(d,)``.
-    sigma0: initial step size (fraction of each parameter's range), in (0, 1].
+    x0: start mean in the unit box [-], shape ``(d,)``.
+    sigma0: initial step size (fraction of each parameter's range) [-], in (0, 1].
     popsize: points per generation (default ``4 + 3 ln d``).
     seed: random seed (reproducible runs).
     max_evals: most evaluations [-] (``None``: no limit).

@@ -287,29 +287,29 @@ def optimize(
         Batch evaluator ``evaluate(points) -> BatchResult`` (or ``(metrics, status, message)``);
         ``points`` maps each parameter of ``space`` (plus ``fixed``) to an ``(n,)`` array of SI values.
     space:
-        The parameters and their bounds (SI), or ``{name: (lower, upper)}``.
+        The parameters and their bounds [SI unit of each parameter], or ``{name: (lower, upper)}``.
     metric:
         Which returned metric to optimise.
     method:
         ``"nelder-mead"`` (local; the paper's) or ``"cma-es"`` (global).
     x0:
-        Start of the first start (SI), default the centre of the box.
+        Start of the first start [SI unit of each parameter], default the centre of the box.
     starts:
         Number of starts (the others: a seeded Latin hypercube sample of the box).
     extra_starts:
-        More starts (SI, ``{name: value}``; names not given take ``x0``'s or the centre's
+        More starts (``{name: value}`` [SI unit of each parameter]; names not given take ``x0``'s or the centre's
         value), run after the first and before the sampled ones, e.g. the best point of a
         sweep (:func:`aquarom.swimmer.workbench.optimize_from_sweep`).
     max_evals:
-        Most evaluations per start.
+        Most evaluations per start [-].
     step:
-        Nelder–Mead initial simplex edge, fraction of each range.
+        Nelder–Mead initial simplex edge, fraction of each range [-].
     xatol, fatol:
-        Tolerances: on the unit box, and on the metric.
+        Tolerances: on the unit box [-], and on the metric [unit of the metric].
     sigma0, popsize:
-        CMA-ES initial step (fraction of each range) and population size.
+        CMA-ES initial step (fraction of each range) [-] and population size.
     fixed:
-        Values passed to ``evaluate`` for every point but not optimised.
+        Values passed to ``evaluate`` for every point but not optimised [SI unit of each parameter].
     journal:
         JSON-lines file recording each round durably; an existing journal of the same
         optimisation is replayed and continued.

@@ -126,7 +126,8 @@ _COMPILED: dict[str, Any] = {}
 
 
 def normal_equations(J: np.ndarray, r: np.ndarray, *, compiled: bool = True) -> tuple[np.ndarray, np.ndarray, float]:
-    """``(J^T J, J^T r, r^T r)`` of an ``(N, k)`` Jacobian and ``N`` residuals.
+    """``(J^T J, J^T r, r^T r)`` of an ``(N, k)`` Jacobian ``J`` [residual unit per unknown's unit] and ``N``
+    residuals ``r`` [residual unit].
 
     ``compiled`` (default): one single-threaded compiled pass (numba, cached on disk), rows
     in order, deliberately not BLAS: on a busy machine a multi-threaded BLAS call on the tall
@@ -235,7 +236,7 @@ def levenberg_marquardt(
         step length, projected gradient, and the gain in residual variances; ``chi2_tol = 0``
         switches the statistical criterion off.
     max_nfev:
-        Budget of ``fun`` evaluations (the finite-difference Jacobian's not counted).
+        Budget of ``fun`` evaluations [-] (the finite-difference Jacobian's not counted).
     compiled:
         Form the normal equations in compiled code (default) or with numpy/BLAS
         (:func:`normal_equations`).

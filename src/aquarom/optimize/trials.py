@@ -419,11 +419,11 @@ class TrialStore:
         objective: name of the measured quantity (e.g. ``forward_displacement_m``).
         objective_unit: its unit.
         direction: ``"max"`` or ``"min"``.
-        x0: first trial (SI), default the centre of the box.
-        step: initial simplex edge as a fraction of each range.
-        xatol: stop when every vertex is within this of the best (fraction of each range).
-        fatol: ... and every vertex's value within this of the best (objective unit).
-        max_trials: stop after this many told trials.
+        x0: first trial [SI unit of each parameter], default the centre of the box.
+        step: initial simplex edge as a fraction of each range [-].
+        xatol: stop when every vertex is within this of the best (fraction of each range) [-].
+        fatol: ... and every vertex's value within this of the best [objective unit].
+        max_trials: stop after this many told trials [-].
         metadata: free JSON-friendly description (robot, model, pool, ...).
         overwrite: replace an existing trial store at ``path`` (a file that is not one is refused, kept).
         """
@@ -617,7 +617,7 @@ class TrialStore:
         """The range of objective values taken as plausible for the next told value: ``(lo, hi, basis)``.
 
         The rule: with earlier successful trials (told, not retracted, not stored with ``force``;
-        ``exclude``: leave out that trial, the one being amended) spanning ``[vmin, vmax]``,
+        ``exclude``: leave out that trial number [-], the one being amended) spanning ``[vmin, vmax]``,
         ``w = max(vmax - vmin, |vmin|, |vmax|)`` and the range is
         ``[vmin - F w, vmax + F w]`` with ``F =`` :data:`PLAUSIBLE_FACTOR` (10): a value more than ten
         spreads (or ten magnitudes) from everything measured so far, such as a length in cm told as m
@@ -675,12 +675,14 @@ class TrialStore:
     ) -> Tell:
         """Record the measurement of an ask (default: the open one).
 
-        ``value`` is the objective as measured (not negated); it must be finite and, unless
+        ``value`` is the objective as measured (not negated) [objective unit]; it must be finite and, unless
         ``force=True`` (then it is stored flagged ``forced``), inside :meth:`plausible_range`.
         ``failed=True`` records a trial that could not be measured (counted as the worst value),
         with its cause ``reason`` (a :class:`~aquarom.results.Reason` or its label, default
         ``model_error``; a simulated trial passes its run's reason). ``reason`` implies a failure
         unless it is ``success``. A told value is corrected with :meth:`amend` or :meth:`retract`.
+        ``ask_id`` is the trial number [-] of the ask measured; ``metrics`` are more measured quantities
+        (``{name: value}`` [each in its own unit], stored alongside).
         """
         why = Reason.parse(reason) if reason is not None else None
         if why is not None and why is not Reason.SUCCESS:
@@ -774,7 +776,8 @@ class TrialStore:
         return int(r[0])
 
     def amend(self, ask_id: int, value: float, *, reason: str, force: bool = False) -> dict[str, Any]:
-        """Correct the measured value of told trial ``ask_id`` (a successful measurement ``value``).
+        """Correct the measured value of told trial ``ask_id`` [-] (a successful measurement ``value``
+        [objective unit]).
 
         Nothing is deleted: the told value and every earlier correction stay in :meth:`log`, with
         their times and reasons; queries and the optimiser use the latest value. ``reason``
@@ -803,7 +806,7 @@ class TrialStore:
         return {"trial": int(ask_id), "value": value, "forced": bool(force), "withdrawn": gone}
 
     def retract(self, ask_id: int, *, reason: str) -> dict[str, Any]:
-        """Take told trial ``ask_id`` out of the study (or withdraw it, if it is the open ask).
+        """Take told trial ``ask_id`` [-] out of the study (or withdraw it, if it is the open ask).
 
         Nothing is deleted: the trial and its values stay in :meth:`history` (status
         ``retracted``) and :meth:`log`; queries (the best trial) and the optimiser leave it out,

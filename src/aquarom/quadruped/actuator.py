@@ -517,7 +517,7 @@ def size_gearbox(
 
 
 def check_envelope(torque: ArrayLike, speed: ArrayLike, motor: MotorParams, gearbox: GearboxParams) -> dict[str, Any]:
-    """Check a joint torque-speed history [N m], [rad/s] against the geared motor.
+    """Check a joint's history of ``torque`` [N m] and ``speed`` [rad/s] against the geared motor.
 
     The rated-point model gives a rectangle |omega| <= omega_m / i, |tau| <= eta P i / omega_m;
     returns the fraction of samples inside, the worst speed and torque ratios and

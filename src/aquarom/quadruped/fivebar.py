@@ -465,8 +465,9 @@ def inverse_kinematics(geom: LegGeometry, p: Any, *, tol: float = DEFAULT_SINGUL
     """Joint angles q (..., 2) [rad] that put the foot at ``p`` (..., 2) [m].
 
     Raises :class:`~aquarom.errors.WorkspaceError` naming the first target that is
-    outside the workspace of the leg's working/assembly mode, or within ``tol``
-    of a singularity, and the nearest reachable, non-singular point. Never
+    outside the workspace of the leg's working/assembly mode, or within ``tol`` [-] (on the
+    normalised singularity measures, sines of angles) of a singularity, and the nearest reachable,
+    non-singular point. Never
     returns NaN.
     """
     tol = check_number("tol", tol, ge=0)

@@ -223,7 +223,7 @@ class FootTrajectory(Params):
         return self.replace(origin_x=float(o[0]), origin_y=float(o[1]))
 
     def scaled(self, factor: float) -> FootTrajectory:
-        """A copy with amplitudes and biases multiplied by ``factor`` (same frequency and phases)."""
+        """A copy with amplitudes and biases multiplied by ``factor`` [-] (same frequency and phases)."""
         factor = check_number("factor", factor)
         return self.replace(
             **{

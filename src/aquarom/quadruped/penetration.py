@@ -419,7 +419,7 @@ def table1_metrics(result: SimResult, *, t0: float | None = None, dt_published: 
     """Table 1's velocity range and depth from a penetration run (window [t0, end]).
 
     ``t0`` defaults to 20 m/c after the start (the initial velocity transient has
-    then decayed by e^-20; m/c = 1.6e-8 s for the paper's firm mud). ``dt_published`` is
+    then decayed by e^-20; m/c = 1.6e-8 s for the paper's firm mud). ``dt_published`` [s] is
     Table 1's "tmax - tmin" (1.5 s), used for the paper's depth arithmetic.
     """
     result.raise_for_status()

@@ -92,7 +92,8 @@ _META = re.compile(r"<meta name='aquarom-results-sha256' content='([0-9a-f]{64})
 
 
 class Interrupted(KeyboardInterrupt):  # noqa: N818 - it is a KeyboardInterrupt
-    """Ctrl-C during a run: what was committed before it is kept (``claims``, ``functions``, ``out``)."""
+    """Ctrl-C during a run: what was committed before it is kept (``claims`` and ``functions``, the numbers of
+    claims and figure functions committed [-], in the directory ``out``)."""
 
     def __init__(self, out: Path, claims: int, functions: int) -> None:
         super().__init__(f"interrupted; {out} keeps {claims} claims")

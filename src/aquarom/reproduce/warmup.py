@@ -49,9 +49,9 @@ def _least_squares() -> Any:
 def warmup(progress: Callable[[int, int, str], None] | None = None) -> dict[str, Any]:
     """Run every model of every family once (example and failing run), compiling what is not cached.
 
-    ``progress(done, total, name)`` is called before each run (``done`` runs finished) and after the last. Returns ``{"runs", "compiled",
-    "kernels", "kernels_ready", "seconds", "cache", "models", "errors"}``: ``compiled`` counts the
-    kernel compilations this call did (0 when everything was cached), ``kernels_ready`` the
+    ``progress``, if given, is called as ``progress(done, total, name)`` before each run (``done`` of
+    ``total`` runs finished [-]) and after the last. Returns ``{"runs", "compiled", "kernels",
+    "kernels_ready", "seconds", "cache", "models", "errors"}``: ``compiled`` counts the kernel compilations this call did (0 when everything was cached), ``kernels_ready`` the
     registered kernels that now have machine code, ``errors`` ``(run, message)`` of runs that raised.
     """
     from ..integrate import numba_settings as ns

@@ -196,7 +196,7 @@ class DaskExecutor(Executor):
     client:
         An existing ``distributed.Client`` (e.g. of a ``LocalCluster``); not closed by :meth:`close`.
     max_inflight:
-        Most chunks submitted at once (default 2 x the cluster's threads, followed as workers come
+        Most chunks submitted at once [-] (default 2 x the cluster's threads, followed as workers come
         and go: re-read from the scheduler at most every ``refresh_s`` seconds while chunks finish).
     timeout:
         How long to wait for the scheduler [s].

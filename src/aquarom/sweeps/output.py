@@ -103,7 +103,11 @@ def to_dataset(
     attrs: Mapping[str, Any] | None = None,
     run: Mapping[str, Any] | None = None,
 ) -> Any:
-    """Build the sweep Dataset from flat (C-order) arrays; ``reason``: a Reason code per point."""
+    """Build the sweep Dataset from flat (C-order) arrays, one entry per grid point.
+
+    ``metrics`` maps each metric name to its values [unit in ``metric_units``, SI]; ``reason`` holds a
+    :class:`~aquarom.results.Reason` code per point [-] and ``message`` its message (empty on success).
+    """
     import xarray as xr
 
     metric_units = dict(metric_units or {})

@@ -33,7 +33,8 @@ _RESERVED = ("status", "reason", "message")
 
 
 def select_plane(ds: Any, x: str, y: str, fixed: Mapping[str, float] | None = None) -> Any:
-    """The 2-D slice ``(y, x)`` of a sweep dataset; other axes at ``fixed`` (nearest) or their only value."""
+    """The 2-D slice ``(y, x)`` of a sweep dataset; other axes at ``fixed`` (``{axis: value}`` [SI unit of the
+    axis], nearest grid value) or their only value."""
     dims = [d for d in ds["status"].dims]
     for name in (x, y):
         if name not in dims:
@@ -95,18 +96,18 @@ def heatmap(
     ds: a sweep dataset (:func:`~aquarom.sweeps.output.to_dataset`).
     metric: the variable to colour.
     x, y: the two axes.
-    fixed: values for the other axes (nearest grid value is used).
-    scale: display factors per name (e.g. ``{"theta_max": 180/pi, "mean_speed_m_s": 100}``) applied to
+    fixed: values for the other axes [SI unit of each axis] (nearest grid value is used).
+    scale: display factors per name [-] (e.g. ``{"theta_max": 180/pi, "mean_speed_m_s": 100}``) applied to
         coordinates, overlays and the metric.
     labels: display labels per name (defaults: ``name [units]``).
-    optimum: ``{x: .., y: ..}`` drawn as a black star (SI units, like the axes), or an
+    optimum: ``{x: .., y: ..}`` drawn as a black star [SI units, like the axes], or an
         :class:`~aquarom.optimize.OptimizationResult` of this metric: then the sweep's best
         point of the plotted plane is marked too (a white star, "sweep best"), and the
         optimiser's point is labelled ``optimum_label`` only if it is at least as good as
         the sweep's best, otherwise "optimiser result (worse than the sweep best)".
-    points: more points drawn as grey dots (e.g. trials of a pool optimisation).
+    points: more points drawn as grey dots [SI units, like the axes] (e.g. trials of a pool optimisation).
     extra_markers: ``[{"x":..,"y":..,"marker":"*","color":..,"label":..}]``.
-    contours: number of contour levels, or the levels, drawn over the map.
+    contours: number of contour levels [-], or the levels [unit of the metric], drawn over the map.
     """
     from matplotlib.colors import ListedColormap
     from matplotlib.lines import Line2D

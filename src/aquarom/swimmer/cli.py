@@ -93,8 +93,13 @@ def simulate_cmd(
     duration: Annotated[
         float | None, typer.Option("--duration", help="Run length [s], instead of --strokes.", show_default=False)
     ] = None,
-    rtol: Annotated[float, typer.Option("--rtol", help="Relative tolerance of the integrator.")] = 1e-6,
-    atol: Annotated[float, typer.Option("--atol", help="Absolute tolerance of the integrator.")] = 1e-9,
+    rtol: Annotated[float, typer.Option("--rtol", help="Relative tolerance of the integrator [-].")] = 1e-6,
+    atol: Annotated[
+        float,
+        typer.Option(
+            "--atol", help="Absolute tolerance of the integrator [each state's SI unit: m, rad, m/s, rad/s, J]."
+        ),
+    ] = 1e-9,
     backend: Annotated[
         str,
         typer.Option(

@@ -145,10 +145,11 @@ class Gait:
     def evaluate(
         self, t: float | np.ndarray | list[float], n_joints: int, t_piece: float | np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Desired angles, rates and accelerations, each of shape ``(len(t), n_joints)``.
+        """Desired angles [rad], rates [rad/s] and accelerations [rad/s^2] at times ``t`` [s], each of shape
+        ``(len(t), n_joints)``.
 
         A plain numpy implementation, independent of the compiled one (tests compare them).
-        ``t_piece`` (same shape as ``t``) selects the smooth piece of a piecewise gait
+        ``t_piece`` [s] (same shape as ``t``) selects the smooth piece of a piecewise gait
         (the Buehler clock's power or recovery stroke, a linear segment); by default the
         piece containing ``t``.
         """
@@ -409,7 +410,7 @@ class JointTrajectory(Gait):
     ) -> JointTrajectory:
         """From sampled joint angles [rad] at times ``t`` [s] (``t[0] = 0``).
 
-        ``stroke_period`` defaults to ``t[-1]`` (one stroke).
+        ``stroke_period`` [s] defaults to ``t[-1]`` (one stroke).
         """
         t = np.asarray(t, dtype=float)
         period = float(t[-1]) if stroke_period is None else float(stroke_period)

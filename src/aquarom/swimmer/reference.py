@@ -543,8 +543,8 @@ def integrate_reference(
 ) -> ReferenceRun:
     """Integrate the numpy vector field under :func:`scipy.integrate.solve_ivp`, restarting at the gait's corners.
 
-    ``n_out`` samples, equally spaced over ``[0, t_end]`` (``samples_per_stroke`` per stroke,
-    ``strokes`` of them), receive the dense output. ``solver`` gives the method, tolerances and
+    ``n_out`` samples, equally spaced over ``[0, t_end]`` (``t_end`` [s]; ``samples_per_stroke`` [-] per
+    stroke, ``strokes`` of them), receive the dense output. ``solver`` gives the method, tolerances and
     step limits (:meth:`~aquarom.integrate.ScipyIVP.ivp_kwargs`), and ``max_abs``: a state beyond
     it ends the run (:attr:`Reason.BLOW_UP`, located by a terminal event). A non-finite state is
     :attr:`Reason.NON_FINITE`; any other solver failure :attr:`Reason.SOLVER_ERROR`.
@@ -639,7 +639,7 @@ def reference_metrics(
     t:
         Sample times [s], from 0 to the end of the run.
     Y:
-        The state at ``t``, one row per sample (SI: m, rad, m/s, rad/s, J).
+        The state at ``t``, one row per sample [SI: m, rad, m/s, rad/s, J].
     bp:
         The gait's breakpoints [s].
     strokes:
@@ -734,7 +734,7 @@ def joint_reactions(
     t:
         Sample times [s].
     states:
-        The SC state at ``t``, one row per sample (SI: m, rad, m/s, rad/s, J).
+        The SC state at ``t``, one row per sample [SI: m, rad, m/s, rad/s, J].
     bp:
         The gait's breakpoints [s].
     """

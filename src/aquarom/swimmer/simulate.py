@@ -506,7 +506,8 @@ def simulate(
     period:
         The stroke period [s] of a gait given as a function of time.
     rtol, atol, first_step, max_step, max_steps, max_abs:
-        Deprecated (aquarom 0.1): fields of the solver options, e.g. ``solver=Dopri5(rtol=1e-8)``.
+        Deprecated (aquarom 0.1): fields of the solver options, e.g. ``solver=Dopri5(rtol=1e-8)``
+        (``rtol`` [-]; ``atol``, ``max_abs`` [each state's SI unit]; ``first_step``, ``max_step`` [s]).
 
     Returns
     -------
@@ -649,7 +650,8 @@ def simulate_batch(
     threads:
         Worker threads (default: all cores). Results do not depend on it.
     rtol, atol, first_step, max_step, max_steps, max_abs:
-        Deprecated: fields of the solver options, e.g. ``solver=Dopri5(max_steps=10**6)``.
+        Deprecated: fields of the solver options, e.g. ``solver=Dopri5(max_steps=10**6)``
+        (``rtol`` [-]; ``atol``, ``max_abs`` [each state's SI unit]; ``first_step``, ``max_step`` [s]).
 
     Returns
     -------

@@ -51,6 +51,7 @@ class DampingComparison:
     quadratic: FitResult
 
     def rows(self) -> list[dict[str, Any]]:
+        """One row per damping law: its parameters, cost, AIC, BIC and fit (units as in :meth:`FitResult.to_dict`)."""
         out = []
         for label, r in (("linear", self.linear), ("linear+quadratic", self.quadratic)):
             out.append(
@@ -97,6 +98,7 @@ class DampingComparison:
         return self.quadratic if self.selected() == "linear+quadratic" else self.linear
 
     def to_dict(self) -> dict[str, Any]:
+        """The comparison as a dict (JSON-ready): rows, AIC and BIC differences, preferences and the selected law."""
         return {
             "rows": self.rows(),
             "delta_aic": self.quadratic.aic - self.linear.aic,

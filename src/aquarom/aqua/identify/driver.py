@@ -396,7 +396,7 @@ def fit(
     free:
         Model parameters to fit (see :data:`~aquarom.aqua.identify.FITTABLE`); the others stay as in ``model``.
     bounds:
-        ``{name: (low, high)}`` overriding the default bounds (SI units).
+        ``{name: (low, high)}`` overriding the default bounds [SI unit of each parameter].
     validate:
         Validation logs: predicted with the fitted parameters (initial state fitted).
     damping:
@@ -413,9 +413,9 @@ def fit(
     backend:
         ``"compiled"`` or ``"reference"`` (plain Python, for checks and benchmarks).
     max_nfev:
-        Limit on residual evaluations per start (Jacobian evaluations not counted).
+        Limit on residual evaluations per start [-] (Jacobian evaluations not counted).
     ftol:
-        Stop when an accepted step lowers the cost by less than this fraction.
+        Stop when an accepted step lowers the cost by less than this fraction [-].
     split_damping:
         With ``damping="linear+quadratic"`` and a start without quadratic damping, start
         from half the linear damping plus an equal quadratic share at the 90th-percentile

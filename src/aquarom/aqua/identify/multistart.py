@@ -106,7 +106,13 @@ def structured_starts(
     model: AxisModel,
     exps: Sequence[Experiment],
 ) -> list[Start]:
-    """The extra starts (see the module docstring) around the chosen start ``g0`` (scaled by ``scale``)."""
+    """The extra starts (see the module docstring) around the chosen start ``g0`` (scaled by ``scale``).
+
+    ``g0`` is the chosen start in scaled coordinates [-] (value / ``scale``), ``scale`` the scale of each
+    free parameter [SI unit of that parameter], ``lo`` and ``hi`` the scaled bounds [-]; each start is
+    clipped to them. ``model`` supplies the values of the parameters that are not free, ``exps`` the
+    measured rates used to convert quadratic into linear damping.
+    """
     free = list(free)
     val = {n: float(g0[i] * scale[i]) for i, n in enumerate(free)}
     k1 = val.get("k1", model.flipper.k1)
@@ -137,7 +143,8 @@ def structured_starts(
 
 
 def same_basin(ga: np.ndarray, gb: np.ndarray, tol: float = 0.02) -> bool:
-    """Whether two scaled parameter vectors agree to ``tol`` (relative to ``max(|a|, |b|, 1)``)."""
+    """Whether two scaled parameter vectors ``ga`` and ``gb`` [-] agree to ``tol`` [-] (relative to
+    ``max(|a|, |b|, 1)``)."""
     d = np.abs(ga - gb) / np.maximum(np.maximum(np.abs(ga), np.abs(gb)), 1.0)
     return bool(np.all(d <= tol))
 
@@ -160,7 +167,8 @@ def near_equal_minima(
     """The converged minima distinct from the best one that these logs cannot tell apart from it.
 
     ``minima`` holds ``(label, free parameter values [SI], ssr [deg^2], converged)``; ``best_g``
-    and ``se`` are the best minimum's values and standard errors [SI]. Returns the tolerance
+    and ``se`` are the best minimum's values and standard errors [SI], ``best_ssr`` its sum of squared
+    residuals [deg^2] and ``s2`` the residual variance [deg^2]. Returns the tolerance
     ``chi2_0.95(k) s^2`` [deg^2] and a dict per rival minimum (label, ssr, delta_ssr, values,
     and the parameters that differ).
     """
@@ -191,7 +199,8 @@ def near_equal_minima(
 
 
 def describe_rivals(best_g: np.ndarray, free: Sequence[str], rivals: Sequence[dict[str, Any]]) -> str:
-    """The rival minima in words (for the warning)."""
+    """The rival minima in words (for the warning); ``best_g`` holds the best minimum's values of ``free``
+    [SI unit of each parameter]."""
     parts = []
     for r in rivals:
         vs = ", ".join(

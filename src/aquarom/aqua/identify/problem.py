@@ -54,14 +54,16 @@ def get_value(model: AxisModel, name: str) -> float:
 
 
 def with_values(model: AxisModel, values: Mapping[str, float]) -> AxisModel:
-    """``model`` with the fittable parameters ``values`` (``{name: value}``, SI units) replaced."""
+    """``model`` with the fittable parameters ``values`` (``{name: value}`` [SI unit of each parameter])
+    replaced."""
     return model.replace(**{FITTABLE[k][0]: float(v) for k, v in values.items()})
 
 
 def check_free_and_bounds(
     model: AxisModel, free: Sequence[str], bounds: Mapping[str, tuple[float, float]] | None, damping: str
 ) -> tuple[AxisModel, list[str], dict[str, tuple[float, float]]]:
-    """Validate the free parameters, the damping law and the bounds.
+    """Validate the free parameters, the damping law and the ``bounds`` (``{name: (low, high)}`` [SI unit of
+    each parameter], overriding the defaults).
 
     Returns the model (``c2`` set to 0 for linear damping), the free names (``c2`` added for
     ``"linear+quadratic"``) and ``{name: (low, high)}`` bounds in SI units.
@@ -128,7 +130,10 @@ def starting_values(
     exps: list[Experiment],
     split_damping: bool = True,
 ) -> tuple[AxisModel, list[str]]:
-    """The starting model (a torque limit where there was none, a damping split) and notes saying what was chosen."""
+    """The starting model (a torque limit where there was none, a damping split) and notes saying what was chosen.
+
+    ``bnds`` holds the bounds ``{name: (low, high)}`` [SI unit of each parameter] the starting values are kept in.
+    """
     notes = []
     changes: dict[str, float] = {}
     scale_m = model.flipper.k1 * model.surface_angle_max
@@ -158,7 +163,11 @@ def starting_values(
 
 
 def steady_pairs(exps: list[Experiment], tau: float, min_hold: float) -> np.ndarray:
-    """(command %, settled rate rad/s) from every long constant-command segment of the logs."""
+    """(command %, settled rate rad/s) from every long constant-command segment of the logs.
+
+    A segment counts if it holds for at least ``min_hold`` [s]; its last 40 % (at least ``3 tau / 10``, with
+    ``tau`` the command filter's time constant [s]) gives the settled rate.
+    """
     pairs = []
     for e in exps:
         c = e.command_pct
@@ -220,7 +229,8 @@ def steady_start(model: AxisModel, exps: list[Experiment], free: list[str]) -> d
 
 
 def typical_scale(name: str, value: float, model: AxisModel) -> float:
-    """A magnitude for scaling and finite-difference steps (non-zero even where the value is 0)."""
+    """A magnitude [SI unit of parameter ``name``] for scaling and finite-difference steps of its ``value``
+    [same unit] (non-zero even where the value is 0)."""
     moment = max(model.flipper.k1 * model.surface_angle_max, 1e-9)
     if name == "m_off":
         return max(abs(value), 1e-2 * moment)

@@ -69,7 +69,8 @@ def initial_state_for(model: AxisModel, prep: Prepared, angle0: float, rate0: fl
 def replay(
     model: AxisModel, prep: Prepared, angle0: float, rate0: float, backend: str, packed: _m.KernelParams | None = None
 ) -> np.ndarray:
-    """Model angle [rad] at the log's sample times."""
+    """Model angle [rad] at the log's sample times, from the initial angle ``angle0`` [rad] and rate ``rate0``
+    [rad/s]."""
     init = initial_state_for(model, prep, angle0, rate0)
     if backend == "compiled":
         out, _, n_done = _m.run_compiled(packed if packed is not None else _m.pack(model), prep.cmd, init, record=False)
@@ -89,7 +90,7 @@ def simulate_experiment(
 ) -> np.ndarray:
     """The model's angle [rad] at the log's sample times, for the log's command.
 
-    ``angle0`` defaults to the first measured angle.
+    ``angle0`` [rad] defaults to the first measured angle; ``rate0`` is the initial rate [rad/s].
     """
     prep = prepare(exp, model)
     return replay(model, prep, float(exp.angle[0] if angle0 is None else angle0), float(rate0), backend)
@@ -135,13 +136,15 @@ class Problem:
         return with_values(self.base, dict(zip(self.free, g)))
 
     def predict(self, g: np.ndarray, a0: np.ndarray, r0: np.ndarray) -> list[np.ndarray]:
-        """The model angle [rad] at each log's sample times."""
+        """The model angle [rad] at each log's sample times, for the scaled free parameters ``g`` [-] and
+        each log's initial angle ``a0`` [rad] and rate ``r0`` [rad/s]."""
         model = self.model_for(g)
         packed = _m.pack(model) if self.backend == "compiled" else None
         return [replay(model, p, float(a), float(r), self.backend, packed) for p, a, r in zip(self.preps, a0, r0)]
 
     def residuals(self, x: np.ndarray) -> np.ndarray:
-        """Model minus measured angle [deg], all logs stacked (1e6 where the model fails)."""
+        """Model minus measured angle [deg], all logs stacked (1e6 where the model fails), at the unknowns
+        ``x`` [mixed: scaled parameters [-], initial angles [rad], initial rates [rad/s]]."""
         self.nfev += 1
         try:
             pred = self.predict(*self.split(x))
@@ -157,7 +160,8 @@ class Problem:
         return r
 
     def jacobian(self, x: np.ndarray, central: bool = False) -> np.ndarray:
-        """Jacobian of :meth:`residuals` (forward or ``central`` differences; exact for the initial angles)."""
+        """Jacobian of :meth:`residuals` at the unknowns ``x`` [as in :meth:`residuals`] (forward or ``central``
+        differences; exact for the initial angles)."""
         nx = x.size
         J = np.zeros((self.nres, nx))
         g, a0, r0 = self.split(x)

@@ -29,6 +29,7 @@ class ParamEstimate:
     at_bound: bool = False
 
     def to_dict(self) -> dict[str, Any]:
+        """The estimate as a dict (JSON-ready): name, value and standard error in ``unit``, free or fixed, ..."""
         return {
             "name": self.name,
             "value": self.value,
@@ -132,9 +133,11 @@ class FitResult:
 
     @property
     def ok(self) -> bool:
+        """Whether the optimiser reported success."""
         return bool(self.optimizer.get("success", False))
 
     def estimate(self, name: str) -> ParamEstimate:
+        """The estimate of parameter ``name`` (``KeyError`` if it is not one of the model's)."""
         for e in self.estimates:
             if e.name == name:
                 return e
@@ -154,6 +157,7 @@ class FitResult:
         }
 
     def to_dict(self) -> dict[str, Any]:
+        """The fit as a dict (JSON-ready): axis, damping law, estimates, correlation, per-log metrics, optimiser report."""
         return {
             "axis": self.model.axis,
             "damping": self.damping,
@@ -184,14 +188,18 @@ class FitResult:
 
 
 def lag1(r: np.ndarray) -> float:
-    """Lag-1 autocorrelation of the residuals ``r`` (NaN for fewer than 3 samples or zero variance)."""
+    """Lag-1 autocorrelation [-] of the residuals ``r`` [any unit] (NaN for fewer than 3 samples or zero
+    variance)."""
     r = r - r.mean()
     den = float(np.sum(r * r))
     return float(np.sum(r[:-1] * r[1:]) / den) if den > 0 and r.size > 2 else math.nan
 
 
 def log_metrics(name: str, role: str, meas: np.ndarray, pred: np.ndarray, a0: float, r0: float) -> LogMetrics:
-    """Agreement of the model angle ``pred`` with the measured ``meas`` [rad] of one log, in degrees."""
+    """Agreement of the model angle ``pred`` with the measured ``meas`` [rad] of one log, in degrees.
+
+    ``a0`` and ``r0`` are the log's initial angle [rad] and rate [rad/s] (reported in degrees).
+    """
     ym, yp = np.degrees(meas), np.degrees(pred)
     if not np.all(np.isfinite(yp)):
         nan = math.nan

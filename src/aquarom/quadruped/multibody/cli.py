@@ -59,7 +59,16 @@ def simulate_cmd(
             "--speed", help="Set the stride amplitude for this body speed [m/s] (no-slip kinematics, duty 0.5)."
         ),
     ] = None,
-    dt: Annotated[float, typer.Option("--dt", help="Time step [s] (at most 2e-3; validated 5e-4 to 2e-3).")] = 1e-3,
+    dt: Annotated[
+        float,
+        typer.Option(
+            "--dt",
+            help=(
+                "Time step [s] (accurate up to 2e-3; refused above the model's resolution limit, about 4.6e-3 "
+                "for the paper's robot)."
+            ),
+        ),
+    ] = 1e-3,
     contact: Annotated[
         str, typer.Option("--contact", help="Soil force integration: implicit or explicit.")
     ] = "implicit",

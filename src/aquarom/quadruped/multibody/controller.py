@@ -81,7 +81,7 @@ class ServoController:
         return cls(servo, np.ascontiguousarray(sp["q"]), np.ascontiguousarray(sp["qd"]), sp["feet"])
 
     def on_branch(self, q_model: np.ndarray) -> None:
-        """Shift the angle setpoints by whole turns onto the branch of the model's angles ``q_model`` (8,)."""
+        """Shift the angle setpoints by whole turns onto the branch of the model's angles ``q_model`` (8,) [rad]."""
         shift = 2 * np.pi * np.round((np.asarray(q_model) - self.q_ref[0]) / (2 * np.pi))
         self.q_ref = np.ascontiguousarray(self.q_ref + shift)
 

@@ -114,7 +114,7 @@ def gait_from_preset(name: str = "walk_demo", gait: str = "walk") -> QuadrupedGa
 def stride_amplitude_for_speed(speed: float, omega: float, duty: float = 0.5) -> float:
     """x amplitude [m] giving body ``speed`` [m/s] at gait frequency ``omega`` [rad/s], no slip.
 
-    A foot on a sinusoidal ellipse in stance over a fraction ``duty`` of the cycle
+    A foot on a sinusoidal ellipse in stance over a fraction ``duty`` [-] of the cycle
     (centred on its lowest point) sweeps ``2 A sin(pi duty)`` backwards relative to
     the hip while the body moves ``speed * duty * T``; so
     ``A = speed * duty * T / (2 sin(pi duty))`` with ``T = 2 pi / omega``

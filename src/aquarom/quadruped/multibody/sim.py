@@ -107,7 +107,7 @@ def simulate(
         Inverse kinematics ``ik(geometry, p (..., 2)) -> (..., 2)`` (default: the
         model's own five-bar IK).
     progress:
-        Called with the fraction done, about 100 times (the first call: the loop has started).
+        Called with the fraction done [-], about 100 times (the first call: the loop has started).
     robot, options:
         Deprecated spellings of ``params`` and ``solver`` (as is the old call
         ``simulate(gait, soil, duration=..., robot=..., options=...)``): they warn.
@@ -582,7 +582,7 @@ def run_loop(
     n_steps:
         Number of steps.
     log_every:
-        Log a sample every this many steps.
+        Log a sample every this many steps [-].
     backend:
         ``"compiled"`` (numba) or ``"reference"`` (the same kernels run by the interpreter).
     progress:

@@ -122,7 +122,7 @@ def explicit_step_limit(
 def resolution_limit(limits: Mapping[str, float]) -> tuple[float, str]:
     """``(dt [s], element)``: the largest step that still resolves the fastest stiff mode.
 
-    ``limits`` as :func:`explicit_step_limit` gives them; the bound is half the natural
+    ``limits`` (``{element: dt}`` [s]) as :func:`explicit_step_limit` gives them; the bound is half the natural
     period ``pi sqrt(m/k)`` of the servo mode and of the soil spring (``pi/2`` times their
     ``2 sqrt(m/k)`` stability limits), the smaller of the two, with the element that sets it.
     """

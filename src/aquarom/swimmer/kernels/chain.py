@@ -52,7 +52,7 @@ def chain(S: np.ndarray, P: np.ndarray) -> None:
         rad/s], writes headings [rad], angular velocities [rad/s], centroids and joints [m] and the
         velocity-product accelerations [m/s^2].
     P:
-        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
     """
     N = int(P[PARAM.n_links])
     b = int(P[PARAM.base_link])
@@ -100,7 +100,7 @@ def link_jacobian(P: np.ndarray, S: np.ndarray, i: int) -> tuple[int, int]:
     Parameters
     ----------
     P:
-        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
     S:
         Scratch rows :data:`~.layout.SROW` after :func:`chain`; the rows written hold the centroid
         velocity per generalised velocity, [-] in the x, y columns and [m] (m/s per rad/s) in the
@@ -164,7 +164,7 @@ def dynamics(S: np.ndarray, M: np.ndarray, P: np.ndarray, with_bias: bool) -> fl
     M:
         Output: the mass matrix [kg, kg m, kg m^2 by block].
     P:
-        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
     with_bias:
         Also assemble ``Q - h`` and the drag (otherwise ``M`` only).
     """

@@ -106,7 +106,7 @@ def segment_lines(G: np.ndarray, tp: float, lines: np.ndarray) -> None:
     Parameters
     ----------
     G:
-        The gait's joint table (see :func:`gait_eval`; mixed units, SI).
+        The gait's joint table (see :func:`gait_eval`) [mixed units, SI].
     tp:
         Time [s] inside the segment (its midpoint).
     lines:
@@ -150,7 +150,7 @@ def motor_torque(tau_pd: float, w: float, P: np.ndarray) -> float:
     w:
         Joint speed [rad/s].
     P:
-        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
 
     Returns the torque [N m].
     """
@@ -174,7 +174,7 @@ def motor_bounds(P: np.ndarray, w: float) -> tuple[float, float]:
     Parameters
     ----------
     P:
-        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
     w:
         Joint speed [rad/s].
     """
@@ -196,7 +196,7 @@ def torque_mode(P: np.ndarray, tau_pd: float, w: float) -> int:
     Parameters
     ----------
     P:
-        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
     tau_pd:
         The unlimited PD torque [N m].
     w:
@@ -217,7 +217,7 @@ def mode_torque(P: np.ndarray, mode: int, tau_pd: float, w: float) -> float:
     Parameters
     ----------
     P:
-        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
     mode:
         Branch [-]: 0 unsaturated, +1 upper bound, -1 lower bound (:func:`torque_mode`).
     tau_pd:
@@ -240,7 +240,7 @@ def pd_torque(
     Parameters
     ----------
     P:
-        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
     G, ppk, ppc:
         The gait as data (see :func:`gait_eval`): joint table (SI), knot times [s], cubic
         coefficients [rad, rad/s, rad/s^2, rad/s^3].
@@ -277,7 +277,7 @@ def fast_pd_torque(
     Parameters
     ----------
     P:
-        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
     G, ppk, ppc:
         The gait as data (see :func:`gait_eval`): joint table (SI), knot times [s], cubic
         coefficients [rad, rad/s, rad/s^2, rad/s^3].
@@ -313,7 +313,7 @@ def cp_offset(P: np.ndarray, i: int) -> float:
     Parameters
     ----------
     P:
-        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
     i:
         Link index, 0-based from the head.
     """
@@ -395,13 +395,13 @@ def ldl_solve(A: np.ndarray, L: np.ndarray, S: np.ndarray, rb: int, rx: int, m: 
     A:
         The matrix (the mass matrix, mixed SI units: kg, kg m, kg m^2).
     L:
-        Scratch of A's shape.
+        Scratch of A's shape [units of A].
     S:
         Scratch rows holding the right-hand side and the solution (the units of ``A x``).
     rb:
-        Row of ``S`` holding the right-hand side (index).
+        Row of ``S`` holding the right-hand side (index) [-].
     rx:
-        Row of ``S`` receiving the solution (index).
+        Row of ``S`` receiving the solution (index) [-].
     m:
         Size of the system [-].
     """

@@ -69,14 +69,14 @@ def initial_state(
     model:
         Model code [-]: :data:`~.layout.MODEL_SC` or :data:`~.layout.MODEL_PF`.
     P:
-        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
     G, ppk, ppc:
         The gait as data (see :func:`~.common.gait_eval`): joint table (SI), knot times [s], cubic
         coefficients [rad, rad/s, rad/s^2, rad/s^3].
     bp:
         The gait's breakpoints [s] (:func:`gait_breakpoints`).
     y0:
-        Output: the initial state (SI: m, rad, m/s, rad/s, J), overwritten.
+        Output: the initial state [SI: m, rad, m/s, rad/s, J], overwritten.
     """
     N = int(P[PARAM.n_links])
     for k in range(y0.size):
@@ -118,7 +118,7 @@ def run_one(
     model:
         Model code [-]: :data:`~.layout.MODEL_SC` or :data:`~.layout.MODEL_PF`.
     P:
-        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
     G, ppk, ppc:
         The gait as data (see :func:`~.common.gait_eval`): joint table (SI), knot times [s], cubic
         coefficients [rad, rad/s, rad/s^2, rad/s^3].
@@ -131,8 +131,8 @@ def run_one(
     rtol:
         Relative tolerance [-].
     atol:
-        Absolute tolerance, the same for every state, in each state's own SI unit (m, rad, m/s,
-        rad/s, J); the positive work is left out of the error control.
+        Absolute tolerance, the same for every state [each state's own SI unit: m, rad, m/s,
+        rad/s, J]; the positive work is left out of the error control.
     h0:
         First step [s] (``<= 0``: chosen automatically).
     hmax:
@@ -142,7 +142,7 @@ def run_one(
     max_abs:
         Blow-up threshold on ``max |y_i|`` [SI units of the state].
     y_out:
-        Output ``(len(t_out), n_states)``: the state at ``t_out`` (SI: m, rad, m/s, rad/s, J).
+        Output ``(len(t_out), n_states)``: the state at ``t_out`` [SI: m, rad, m/s, rad/s, J].
     info:
         Output: the solver counters, :data:`~.layout.INFO` (time reached [s], counts).
     """
@@ -296,14 +296,14 @@ def metrics(
     model:
         Model code [-]: :data:`~.layout.MODEL_SC` or :data:`~.layout.MODEL_PF`.
     P:
-        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
     G, ppk, ppc:
         The gait as data (see :func:`~.common.gait_eval`): joint table (SI), knot times [s], cubic
         coefficients [rad, rad/s, rad/s^2, rad/s^3].
     t_out:
         Sample times [s], from 0 to the end of the run.
     y_out:
-        The state at ``t_out`` (SI: m, rad, m/s, rad/s, J).
+        The state at ``t_out`` [SI: m, rad, m/s, rad/s, J].
     bp:
         The gait's breakpoints [s].
     strokes:
@@ -400,7 +400,7 @@ def gait_breakpoints(G: np.ndarray, ppk: np.ndarray, t_end: float) -> np.ndarray
     Parameters
     ----------
     G:
-        The gait's joint table (see :func:`~.common.gait_eval`; SI).
+        The gait's joint table (see :func:`~.common.gait_eval`) [mixed units, SI].
     ppk:
         Knot times of a piecewise-cubic gait [s].
     t_end:
@@ -493,11 +493,11 @@ def run_batch(
     Parameters
     ----------
     lo, hi:
-        The range of simulations to run (indices).
+        The range of simulations to run (indices) [-].
     model:
         Model code [-]: :data:`~.layout.MODEL_SC` or :data:`~.layout.MODEL_PF`.
     P_all:
-        One parameter vector :data:`~.layout.PARAM` per simulation (SI, each slot in its own unit).
+        One parameter vector :data:`~.layout.PARAM` per simulation [SI, each slot in its own unit].
     G_all, ppk_all, ppc_all:
         One gait per simulation (see :func:`~.common.gait_eval`): joint tables (SI), knot times [s],
         cubic coefficients [rad, rad/s, rad/s^2, rad/s^3].
@@ -512,7 +512,7 @@ def run_batch(
     rtol:
         Relative tolerance [-].
     atol:
-        Absolute tolerance, in each state's own SI unit (m, rad, m/s, rad/s, J).
+        Absolute tolerance [each state's own SI unit: m, rad, m/s, rad/s, J].
     h0:
         First step [s] (``<= 0``: chosen automatically).
     hmax:
@@ -530,7 +530,7 @@ def run_batch(
         Output: one row of solver counters :data:`~.layout.INFO` per simulation (time reached [s],
         counts).
     y_keep:
-        Output trajectories (SI: m, rad, m/s, rad/s, J), or an empty ``(0, ...)`` array to keep none.
+        Output trajectories [SI: m, rad, m/s, rad/s, J], or an empty ``(0, ...)`` array to keep none.
     """
     keep = y_keep.shape[0] > 0
     n_max = 1

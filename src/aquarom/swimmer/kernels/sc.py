@@ -49,12 +49,12 @@ def sc_rhs(
     t:
         Time [s].
     W:
-        The integrator's work array: row ``ri`` holds the state (SI: m, rad, m/s, rad/s, J), row
+        The integrator's work array: row ``ri`` holds the state [SI: m, rad, m/s, rad/s, J], row
         ``ro`` receives its time derivative (the same units per s).
     ri, ro:
-        Rows of ``W`` read and written (indices).
+        Rows of ``W`` read and written (indices) [-].
     P:
-        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
     G, ppk, ppc:
         The gait as data (see :func:`~.common.gait_eval`): joint table (SI), knot times [s], cubic
         coefficients [rad, rad/s, rad/s^2, rad/s^3].
@@ -65,7 +65,7 @@ def sc_rhs(
     M:
         Scratch for the mass matrix [kg, kg m, kg m^2 by block].
     Lf:
-        Scratch for its LDL^T factor (shape of ``M``; entries in the units of ``M``: kg, kg m, kg m^2).
+        Scratch for its LDL^T factor (shape of ``M``) [entries in the units of ``M``: kg, kg m, kg m^2].
     modes:
         Motor branch of each joint [-] (0 unsaturated, +-1 at a bound; :func:`~.common.torque_mode`).
     """
@@ -114,11 +114,11 @@ def sc_set_modes(
     t:
         Time [s].
     W:
-        The integrator's work array; row ``ri`` holds the state (SI: m, rad, m/s, rad/s, J).
+        The integrator's work array; row ``ri`` holds the state [SI: m, rad, m/s, rad/s, J].
     ri:
-        Row of ``W`` read (index).
+        Row of ``W`` read (index) [-].
     P:
-        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
     G, ppk, ppc:
         The gait as data (see :func:`~.common.gait_eval`): joint table (SI), knot times [s], cubic
         coefficients [rad, rad/s, rad/s^2, rad/s^3].
@@ -173,7 +173,7 @@ def sc_locate_switch(
     Parameters
     ----------
     P:
-        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
     G, ppk, ppc:
         The gait as data (see :func:`~.common.gait_eval`): joint table (SI), knot times [s], cubic
         coefficients [rad, rad/s, rad/s^2, rad/s^3].

@@ -132,12 +132,12 @@ def sc_rhs3(
     t:
         Time [s].
     W:
-        The integrator's work array: row ``ri`` holds the state (SI: m, rad, m/s, rad/s, J), row
+        The integrator's work array: row ``ri`` holds the state [SI: m, rad, m/s, rad/s, J], row
         ``ro`` receives its time derivative (the same units per s).
     ri, ro:
-        Rows of ``W`` read and written (indices).
+        Rows of ``W`` read and written (indices) [-].
     P:
-        The simulation's parameter vector :data:`~.layout.PARAM` (SI, each slot in its own unit).
+        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
     G, ppk, ppc:
         The gait as data (see :func:`~.common.gait_eval`): joint table (SI), knot times [s], cubic
         coefficients [rad, rad/s, rad/s^2, rad/s^3].

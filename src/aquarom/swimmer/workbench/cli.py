@@ -702,7 +702,7 @@ def optimize_cmd(
     x0: Annotated[
         list[str] | None, typer.Option("--x0", help="Start NAME=VALUE (default the centre).", metavar="NAME=VALUE")
     ] = None,
-    max_evals: Annotated[int, typer.Option("--max-evals", help="Most evaluations per start.")] = 400,
+    max_evals: Annotated[int, typer.Option("--max-evals", help="Most evaluations per start [-].")] = 400,
     seed: Annotated[int, typer.Option("--seed", help="Seed (multi-start sample, CMA-ES).")] = 0,
     gait: GaitOption = "rowing",
     gait_set: GaitSetOption = None,
@@ -808,7 +808,7 @@ def compare_cmd(
     strokes: Annotated[
         int | None, typer.Option("--strokes", help="Strokes to compare (default all complete ones).")
     ] = None,
-    skip: Annotated[int, typer.Option("--skip", help="Leave out the first SKIP strokes (start-up).")] = 0,
+    skip: Annotated[int, typer.Option("--skip", help="Leave out the first SKIP strokes (start-up) [-].")] = 0,
     max_gap_s: Annotated[float, typer.Option("--max-gap-s", help="Fill gaps and dropouts up to this long [s].")] = 0.1,
     axis_deg: Annotated[
         float | None,

@@ -83,9 +83,10 @@ def compare_recording(
     model: ``"sc"`` or ``"pf"``.
     t0: when the gait clock started in the recording [s] (default its first sample).
     strokes: strokes to compare (default every complete stroke of the recording).
-    skip: leave out the first ``skip`` strokes of both (start-up transient).
+    skip: leave out the first ``skip`` strokes of both [-] (start-up transient).
     max_gap_s: fill gaps and dropouts up to this long [s].
     rate_hz: resampling rate (default the recording's nominal rate).
+    phase_points: samples per stroke on the common phase grid [-].
     axis: forward axis [rad] CCW from the middle link's heading at each stroke's start;
         default: the model's mean direction of travel (the same axis for robot and model).
     options: more keywords for the swimmer's ``simulate`` (``samples_per_stroke``).

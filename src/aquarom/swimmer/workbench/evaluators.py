@@ -73,7 +73,8 @@ class Target:
         return np.asarray(values, float) * self.scale
 
     def check_range(self, lo: float, hi: float, what: str = "--vary") -> None:
-        """Refuse values (SI) that are outside the field's valid range, before computing."""
+        """Refuse values ``lo`` to ``hi`` [SI unit of the field] that are outside the field's valid range, before
+        computing (``what`` names the option in the message)."""
         for v in (lo, hi):
             try:
                 self.spec.check(self.where, self.name, float(v))
@@ -274,6 +275,7 @@ class SwimEvaluator:
         }
 
     def __call__(self, points: Mapping[str, np.ndarray]) -> BatchResult:
+        """Simulate every point: ``points`` maps each target to an ``(n,)`` array of values [SI unit of the target]."""
         names = list(points)
         n = len(points[names[0]]) if names else 0
         by = {t.name: t for t in self.targets}

@@ -114,6 +114,7 @@ class RecordingReport:
     rate_hz: float = math.nan
 
     def to_dict(self) -> dict[str, Any]:
+        """The report as a dict (JSON-ready)."""
         return to_jsonable(self.__dict__)
 
 
@@ -454,21 +455,26 @@ class StrokeSet:
 
     @property
     def n(self) -> int:
+        """Number of kept strokes [-]."""
         return int(self.index.size)
 
     def channel(self, name: str) -> np.ndarray:
+        """The per-stroke profiles of channel ``name`` (``forward``, ``lateral`` [m] or ``yaw`` [rad]), ``(K, P)``."""
         if name not in ("forward", "lateral", "yaw"):
             raise ParameterError(f"channel {name!r} must be forward, lateral or yaw")
         return getattr(self, name)
 
     def mean(self, name: str) -> np.ndarray:
+        """Mean profile of channel ``name`` over the kept strokes, ``(P,)``, in the channel's unit (:meth:`channel`)."""
         return np.mean(self.channel(name), axis=0)
 
     def std(self, name: str) -> np.ndarray:
+        """Sample standard deviation (ddof 1; zeros for one stroke) of channel ``name``, ``(P,)``, in its unit."""
         c = self.channel(name)
         return np.std(c, axis=0, ddof=1) if c.shape[0] > 1 else np.zeros(c.shape[1])
 
     def select(self, strokes: Sequence[int] | np.ndarray) -> StrokeSet:
+        """The strokes numbered ``strokes`` [-] (numbers from :attr:`index`; others dropped)."""
         keep = np.isin(self.index, np.asarray(list(strokes), int))
         return StrokeSet(
             self.period,
@@ -502,6 +508,7 @@ class StrokeSet:
         return float(np.mean(self.net_forward) / self.period) if self.n else math.nan
 
     def summary(self) -> dict[str, Any]:
+        """The stroke set as a dict (JSON-ready): stroke count, numbers, exclusions, period [s], mean speed [m/s], ..."""
         return to_jsonable(
             {
                 "strokes": self.n,
@@ -541,7 +548,7 @@ def segment_strokes(
     period: the gait period [s].
     t0: when the gait clock started [s] (default: the recording's first sample).
     n_strokes: how many strokes to take (default: every complete stroke).
-    phase_points: samples per stroke on the phase grid.
+    phase_points: samples per stroke on the phase grid [-].
     axis: direction of the ``forward`` channel [rad], counter-clockwise from the middle link's
         heading at each stroke's start (0: along the link; a rowing Trident travels
         sideways, about -90 deg in the SC model: give its direction of travel).
@@ -631,6 +638,7 @@ class StrokeComparison:
     info: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
+        """The comparison as a dict (JSON-ready): the mean and spread profiles of robot and model, and their errors."""
         r, m = self.robot, self.model
         profiles = {
             "phase": r.phase,
@@ -733,7 +741,8 @@ def synthesize_recording(
     seed: int = 0,
     source: str = "synthetic",
 ) -> Recording:
-    """A mocap-like recording from a (model) trajectory.
+    """A mocap-like recording from a (model) trajectory: times ``t`` [s], positions ``x``, ``y`` [m] and
+    heading ``yaw`` [rad] of the middle link.
 
     The trajectory is resampled at ``rate_hz``; displacements (not the heading)
     are scaled by ``scale`` (a robot slower than its model); the pose is moved

@@ -54,7 +54,7 @@ def optimize_from_sweep(
     Parameters
     ----------
     evaluate, space, metric, direction:
-        As for :func:`~aquarom.optimize.optimize` (``space`` bounds in SI).
+        As for :func:`~aquarom.optimize.optimize` (``space`` bounds [SI unit of each parameter]).
     sweep:
         A sweep dataset of the same evaluator (:meth:`aquarom.sweeps.Sweep.run`,
         :func:`aquarom.sweeps.open_dataset`) whose axes are parameters of ``space``

@@ -104,7 +104,8 @@ class SimulatedPool:
     def run(self, trial_params: Mapping[str, float], trial: int = 0) -> dict[str, Any]:
         """Run one trial: ``{"value", "model_value", "noise", "axis_deg", "status", "reason", "message", "model"}`` (value in m).
 
-        A failed trial has ``value`` None, ``status`` ``"failed"`` and its :class:`~aquarom.results.Reason`
+        ``trial_params`` maps each varied parameter to its value [SI unit of the parameter]; ``trial`` is the
+        trial number [-] (seeds the trial's noise with the pool's seed). A failed trial has ``value`` None, ``status`` ``"failed"`` and its :class:`~aquarom.results.Reason`
         label in ``reason`` (``bad_input`` for an invalid gait, else the simulation's).
         """
         params = self.params if self.params is not None else base_params("trident")

@@ -3,7 +3,7 @@
 Each claim function sleeps ``FAKE_SLEEP`` seconds (default 0), appends its name to the file
 ``FAKE_LOG`` (if set) when it starts and ``<name> done`` when it returns, and may add a figure.
 ``FAKE_FIG_TAG`` is part of one figure's name (so a rerun can rename it: the old one is stale);
-``FAKE_FAIL`` names a function that raises; ``FAKE_VALUE`` is the value claim ``fake.b`` reports.
+``FAKE_FAIL`` names a function that raises; ``FAKE_WARN`` one that warns; ``FAKE_VALUE`` is the value claim ``fake.b`` reports.
 """
 
 from __future__ import annotations
@@ -11,10 +11,12 @@ from __future__ import annotations
 import os
 import sys
 import time
+import warnings
 from pathlib import Path
 
 from aquarom import refs
 from aquarom.claims import ClaimRegistry, Context, compare_number
+from aquarom.errors import PhysicalLimitWarning
 
 FAKE = ClaimRegistry("fake", title="Fake paper A", paper=refs.AQUA)
 OTHER = ClaimRegistry("other", title="Fake paper B", paper=refs.TRIDENT)
@@ -36,6 +38,10 @@ def _work(name: str) -> None:
     _log(name)
     if os.environ.get("FAKE_FAIL") == name:
         raise RuntimeError(f"{name} failed on purpose")
+    if os.environ.get("FAKE_WARN") == name:  # twice: the report notes it once
+        for _ in range(2):
+            warnings.warn(f"{name} went past a physical limit", PhysicalLimitWarning, stacklevel=2)
+        warnings.warn(f"{name} also raised a plain warning", UserWarning, stacklevel=2)
     time.sleep(float(os.environ.get("FAKE_SLEEP", "0")))
 
 

@@ -241,3 +241,17 @@ def test_an_aquarom_010_directory_is_taken_over_by_a_complete_run_only(targets, 
     assert "fake.a" in ids and "other.x" in ids
     assert not (out / "figures" / "old_fig.png").exists()
     assert json.loads((out / runner.STATE).read_text())["layout"] == runner.LAYOUT
+
+
+def test_a_claim_functions_aquarom_warnings_become_one_note_each_in_the_report(targets, tmp_path, monkeypatch):
+    out = tmp_path / "results"
+    monkeypatch.setenv("FAKE_WARN", "fake_a")
+    with pytest.warns(UserWarning, match="plain warning"):  # not aquarom's: passed on
+        rp.run(["fake"], out)
+    check(out)
+    html = (out / "report.html").read_text()
+    note = "fake_a went past a physical limit"
+    assert html.count(note) == 1 and "PhysicalLimitWarning" in html
+    state = json.loads((out / runner.STATE).read_text())
+    notes = [n for s in state["sections"] for r in s["records"] for n in r.get("notes", ())]
+    assert sum(note in n for n in notes) == 1

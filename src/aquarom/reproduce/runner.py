@@ -49,6 +49,7 @@ import shutil
 import tempfile
 import time
 import traceback
+import warnings
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -56,7 +57,7 @@ from types import SimpleNamespace
 from typing import Any
 
 from ..claims import Claim, ClaimRegistry, Context, Figure, Section
-from ..errors import AquaromError
+from ..errors import AquaromDeprecationWarning, AquaromError, AquaromWarning
 from ..jsonutil import dumps, to_jsonable
 from .report import render
 
@@ -474,6 +475,24 @@ def _function_step(provider: Callable[[Context], Section], holder: dict[str, Any
     return _Step("(provider)", (), call)
 
 
+def _call_recording_warnings(step: Any, ctx: Context) -> tuple[Any, Any, list[str], Any, list[str]]:
+    """Run one claim function; the aquarom warnings it raises (a load past the soil's bearing limit, a
+    step above the accuracy band) become notes of its section in the report, once each, instead of
+    lines on stderr that the report would not show. Other warnings are passed on unchanged."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", AquaromWarning)
+        claims, figs, notes, tables = step.call(ctx)
+    seen: list[str] = []
+    for w in caught:
+        if issubclass(w.category, AquaromWarning) and not issubclass(w.category, AquaromDeprecationWarning):
+            text = f"Warning raised while computing {step.name} ({w.category.__name__}): {w.message}"
+            if text not in seen:
+                seen.append(text)
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return claims, figs, list(notes), tables, seen
+
+
 def run_steps(
     steps: Sequence[tuple[str, frozenset[str] | None]],
     out: str | Path,
@@ -549,7 +568,8 @@ def run_steps(
                 ctx.step(f"{key}: {wanted[0] if wanted else step.name}")
                 t0 = time.perf_counter()
                 try:
-                    claims, figs, notes, tables = step.call(ctx)
+                    claims, figs, notes, tables, caught = _call_recording_warnings(step, ctx)
+                    notes = [*notes, *caught]
                 except Exception:
                     ctx.take_figures()
                     shutil.rmtree(staging, ignore_errors=True)

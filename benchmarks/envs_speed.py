@@ -1,0 +1,140 @@
+"""Gymnasium environments: steps per second, with Gymnasium's own environments measured in the same run.
+
+Usage::
+
+    PYTHONPATH=src .venv/bin/python benchmarks/envs_speed.py            # about a minute on 2 cores
+    PYTHONPATH=src .venv/bin/python benchmarks/envs_speed.py --quick    # fewer repeats
+
+Prints medians (of ``--repeats`` timed runs, after a warm-up run that compiles the kernels):
+
+* ``aquarom/AquaAttitude-v0`` single environment (``gym.make``, with its wrappers), steps/s;
+* the vector environment of 1024 (``gym.make_vec(..., vectorization_mode="vector_entry_point")``),
+  environment steps/s (vector steps times 1024), against the issue's target of 1,000,000;
+* the peer reference: Gymnasium ``Pendulum-v1`` single and a ``SyncVectorEnv`` of 8;
+* the swimmer's part (``TridentSwim-v0`` against ``Swimmer-v5``) is ``swimmer_part()`` of
+  ``benchmarks/envs_speed_swimmer.py``, run here when that file exists.
+
+Actions are drawn beforehand (the cost of sampling is not timed); episodes end and reset as they do.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import importlib.util  # noqa: E402
+import json  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
+
+import gymnasium as gym  # noqa: E402
+from _timing import timed  # noqa: E402
+
+import aquarom.envs  # noqa: E402,F401 - registers aquarom/...
+
+AQUA_TARGET = 1_000_000  # env steps/s for the vector of 1024 (issue #12)
+
+
+def single_steps_per_s(env: gym.Env, n: int, repeats: int) -> float:
+    """Steps/s of a single environment over ``n`` steps (resetting when an episode ends)."""
+    env.action_space.seed(0)
+    acts = [env.action_space.sample() for _ in range(n)]
+
+    def run() -> None:
+        env.reset(seed=0)
+        for a in acts:
+            _, _, term, trunc, _ = env.step(a)
+            if term or trunc:
+                env.reset()
+
+    run()  # warm-up (compiles)
+    med, _, _ = timed(run, repeats)
+    return n / med
+
+
+def vector_steps_per_s(vec: Any, n: int, repeats: int) -> float:
+    """Environment steps/s of a vector environment over ``n`` vector steps (autoreset as it does)."""
+    vec.action_space.seed(0)
+    acts = [vec.action_space.sample() for _ in range(min(n, 64))]
+
+    def run() -> None:
+        vec.reset(seed=0)
+        for i in range(n):
+            vec.step(acts[i % len(acts)])
+
+    run()
+    med, _, _ = timed(run, repeats)
+    return n * vec.num_envs / med
+
+
+def aqua_part(repeats: int, quick: bool) -> dict[str, float]:
+    """AquaAttitude-v0: single and vector of 1024."""
+    n_single = 5_000 if quick else 20_000
+    n_vec = 500 if quick else 2_000
+    out = {
+        "aqua_single_steps_per_s": single_steps_per_s(gym.make("aquarom/AquaAttitude-v0"), n_single, repeats),
+        "aqua_single_unwrapped_steps_per_s": single_steps_per_s(
+            gym.make("aquarom/AquaAttitude-v0").unwrapped, n_single, repeats
+        ),
+    }
+    vec = gym.make_vec("aquarom/AquaAttitude-v0", num_envs=1024, vectorization_mode="vector_entry_point")
+    out["aqua_vector1024_env_steps_per_s"] = vector_steps_per_s(vec, n_vec, repeats)
+    noisy = gym.make_vec(
+        "aquarom/AquaAttitude-v0",
+        num_envs=1024,
+        vectorization_mode="vector_entry_point",
+        imu_noise=True,
+        observe_filter=True,
+    )
+    out["aqua_vector1024_noise_env_steps_per_s"] = vector_steps_per_s(noisy, n_vec, repeats)
+    return out
+
+
+def peer_part(repeats: int, quick: bool) -> dict[str, float]:
+    """Gymnasium's Pendulum-v1: single and SyncVectorEnv of 8."""
+    n = 5_000 if quick else 20_000
+    out = {"pendulum_single_steps_per_s": single_steps_per_s(gym.make("Pendulum-v1"), n, repeats)}
+    sync = gym.make_vec("Pendulum-v1", num_envs=8, vectorization_mode="sync")
+    out["pendulum_sync8_env_steps_per_s"] = vector_steps_per_s(sync, n // 8, repeats)
+    return out
+
+
+def swimmer_part_if_present(repeats: int, quick: bool) -> dict[str, float]:
+    """``swimmer_part(repeats, quick)`` of ``benchmarks/envs_speed_swimmer.py`` when it exists (the swimmer's own file)."""
+    path = Path(__file__).with_name("envs_speed_swimmer.py")
+    if not path.exists():
+        return {}
+    spec = importlib.util.spec_from_file_location("envs_speed_swimmer", path)
+    assert spec and spec.loader
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return dict(mod.swimmer_part(repeats, quick))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer steps and repeats")
+    ap.add_argument("--repeats", type=int, default=None, help="timed runs per case (median)")
+    ap.add_argument("--json", action="store_true", help="print the numbers as JSON")
+    args = ap.parse_args()
+    repeats = args.repeats or (3 if args.quick else 7)
+    res: dict[str, float] = {}
+    res.update(aqua_part(repeats, args.quick))
+    res.update(peer_part(repeats, args.quick))
+    res.update(swimmer_part_if_present(repeats, args.quick))
+    if args.json:
+        print(json.dumps(res, indent=1))
+        return
+    for k, v in res.items():
+        print(f"{k:45s} {v:14,.0f}")
+    v = res["aqua_vector1024_env_steps_per_s"]
+    verdict = "meets" if v >= AQUA_TARGET else "MISSES"
+    print(f"AquaAttitude-v0 vector of 1024: {v:,.0f} env steps/s {verdict} the target {AQUA_TARGET:,}")
+    print(f"  vs Pendulum-v1 SyncVectorEnv(8): {v / res['pendulum_sync8_env_steps_per_s']:.0f}x")
+
+
+if __name__ == "__main__":
+    main()

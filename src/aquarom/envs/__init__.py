@@ -1,0 +1,43 @@
+"""Gymnasium environments on aquarom's models (needs the ``envs`` extra: ``pip install aquarom[envs]``).
+
+Importing :mod:`aquarom.envs` registers the environments under the ``aquarom/`` namespace
+(:func:`register_envs`), so that::
+
+    import gymnasium as gym
+    import aquarom.envs  # registers aquarom/...
+
+    env = gym.make("aquarom/AquaAttitude-v0", axis="roll")
+    vec = gym.make_vec("aquarom/AquaAttitude-v0", num_envs=1024, vectorization_mode="vector_entry_point")
+
+``gym.make("aquarom.envs:aquarom/AquaAttitude-v0")`` does the import itself (Gymnasium's
+``module:id`` form). Gymnasium 1.x has no entry-point plugin discovery (Gym's
+``gym.envs`` entry points were dropped), so registration happens on this import.
+
+Environments: ``aquarom/AquaAttitude-v0`` (:mod:`aquarom.envs.aqua`: one AQUA axis,
+single and vector). The model-based baselines are in :mod:`aquarom.aqua.control`.
+This package sits above the model families: it imports them, they never import it, and
+gymnasium is imported nowhere else in aquarom.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+
+__all__ = ["ENV_IDS", "register_envs"]
+
+#: id -> (entry point, vector entry point or None). Each family's environment adds its line here.
+ENV_IDS: dict[str, tuple[str, str | None]] = {
+    "aquarom/AquaAttitude-v0": ("aquarom.envs.aqua:AquaAttitudeEnv", "aquarom.envs.aqua:AquaAttitudeVector"),
+    # "aquarom/TridentSwim-v0": (..., ...),  -- the swimmer's environment (aquarom.envs.swimmer)
+}
+
+
+def register_envs() -> None:
+    """Register every id of :data:`ENV_IDS` with Gymnasium (again: replaces the earlier registration)."""
+    for env_id, (entry, vector_entry) in ENV_IDS.items():
+        if env_id in gym.registry:
+            del gym.registry[env_id]
+        gym.register(env_id, entry_point=entry, vector_entry_point=vector_entry)
+
+
+register_envs()

@@ -307,3 +307,12 @@ def test_bad_arguments_are_refused():
         AquaAttitudeEnv(model=m.replace(flipper=m.flipper.replace(form="full")))
     with pytest.raises(gym.error.ResetNeeded):
         AquaAttitudeEnv().step(np.array([0.0]))
+
+
+def test_registration_is_gymnasiums_and_repeatable():
+    spec = gym.spec(ENV_ID)
+    assert spec.namespace == "aquarom" and spec.name == "AquaAttitude" and spec.version == 0
+    assert spec.vector_entry_point == "aquarom.envs.aqua:AquaAttitudeVector"
+    gym.register_envs(aquarom.envs)  # Gymnasium's documented no-op for third-party packages
+    aquarom.envs.register_envs()  # again: replaces, does not fail or duplicate
+    assert [k for k in gym.registry if k.startswith("aquarom/AquaAttitude")] == [ENV_ID]

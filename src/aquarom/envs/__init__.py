@@ -10,8 +10,10 @@ Importing :mod:`aquarom.envs` registers the environments under the ``aquarom/`` 
     vec = gym.make_vec("aquarom/AquaAttitude-v0", num_envs=1024, vectorization_mode="vector_entry_point")
 
 ``gym.make("aquarom.envs:aquarom/AquaAttitude-v0")`` does the import itself (Gymnasium's
-``module:id`` form). Gymnasium 1.x has no entry-point plugin discovery (Gym's
-``gym.envs`` entry points were dropped), so registration happens on this import.
+``module:id`` form), and ``gym.register_envs(aquarom.envs)`` marks the import as used for linters
+(Gymnasium's documented way for third-party packages). Gymnasium 1.x has no entry-point plugin
+discovery (Gym's ``gym.envs`` entry-point group is not read), so there is no entry point to declare:
+registration happens on this import.
 
 Environments: ``aquarom/AquaAttitude-v0`` (:mod:`aquarom.envs.aqua`: one AQUA axis,
 single and vector). The model-based baselines are in :mod:`aquarom.aqua.control`.

@@ -247,6 +247,8 @@ def test_vector_equals_a_loop_of_singles(kw):
             if done[i]:  # NEXT_STEP: this step resets the sub-environment
                 o, _ = e.reset()
                 r, term, trunc = 0.0, False, False
+                assert vinfo["command"][i] == 0.0 and vinfo["moment"][i] == 0.0
+                assert vinfo["error"][i] == pytest.approx(e.batch.S[0, 2] - e.batch.ref[0], abs=1e-15)
             else:
                 o, r, term, trunc, info = e.step(actions[t, i])
                 for key in ("error", "command", "moment", "filter_pct"):

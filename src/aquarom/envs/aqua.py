@@ -54,7 +54,8 @@ acted during the step), ``failure`` (code), and per reset the drawn model parame
 
 Vector environment: gymnasium's ``NEXT_STEP`` autoreset (``metadata["autoreset_mode"]``): the
 step after a sub-environment terminated or truncated resets it (observation of the new episode,
-reward 0, not done) instead of stepping it. ``reset(seed=s)`` seeds sub-environment ``i`` with
+reward 0, not done; its ``info`` then describes the new episode's start, ``command`` 0) instead of
+stepping it. ``reset(seed=s)`` seeds sub-environment ``i`` with
 ``s + i`` (as :class:`gymnasium.vector.SyncVectorEnv` does), or with ``seed[i]`` for a list.
 """
 
@@ -627,6 +628,7 @@ class AquaAttitudeVector(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             term[done_before] = False
             trunc[done_before] = False
             failure[done_before] = NO_FAILURE
+            u[done_before] = 0.0  # the action of a resetting sub-environment is ignored
         obs = self.batch.observe()
         info: dict[str, Any] = self.batch.info(u, failure)
         for k in list(info):

@@ -198,7 +198,9 @@ class LQRController:
     dt: controller period [s] (default: the model period ``filter.period``).
     angle_error_max: accepted angle error ``e_max`` in Bryson's rule [rad].
     integral_time: integral horizon ``t_i`` [s].
-    Q, R: explicit weights (4x4 for ``[y, e, phi_dot, z]``, 1x1) instead of Bryson's rule.
+    Q: explicit state weight, 4x4 for ``[y, e, phi_dot, z]`` instead of Bryson's rule [1/(unit of each
+        state)^2: 1/%^2, 1/rad^2, s^2/rad^2, 1/(rad s)^2].
+    R: explicit command weight, 1x1 instead of Bryson's rule [1/%^2].
     """
 
     def __init__(

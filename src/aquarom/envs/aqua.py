@@ -160,7 +160,7 @@ def step_batch(
     Parameters
     ----------
     cmd: the commands [%], shape ``(N,)``.
-    P: the packed parameters (:func:`pack_rows`), shape ``(N, 16)``.
+    P: the packed parameters (:func:`pack_rows`), shape ``(N, 16)`` [SI unit of each parameter].
     S: the states ``[y [%], theta [rad], phi [rad], v [rad/s]]``, shape ``(N, 4)``, updated.
     frame_skip: model periods per call [-].
     moment: output, the flipper moment of the last period [N m], shape ``(N,)``.
@@ -407,7 +407,12 @@ class AxisBatch:
         return 4 if self.observe_filter else 3
 
     def reset_rows(self, rows: Sequence[int] | np.ndarray) -> None:
-        """Start a new episode in ``rows``, drawing from each row's generator (module docstring order)."""
+        """Start a new episode in ``rows``, drawing from each row's generator (module docstring order).
+
+        Parameters
+        ----------
+        rows: indices of the sub-environments to reset [-].
+        """
         for i in rows:
             gen = self.gens[i]
             if self.intervals:

@@ -146,11 +146,77 @@ def run_one(
     info:
         Output: the solver counters, :data:`~.layout.INFO` (time reached [s], counts).
     """
+    ns = _n_states(model, int(P[PARAM.n_links]))
+    y0 = np.zeros(ns)
+    initial_state(model, P, G, ppk, ppc, bp, y0)
+    modes_out = np.zeros(max(int(P[PARAM.n_links]) - 1, 1), dtype=np.int64)
+    return run_from(
+        model,
+        P,
+        G,
+        ppk,
+        ppc,
+        0.0,
+        y0,
+        t_end,
+        bp,
+        t_out,
+        rtol,
+        atol,
+        h0,
+        hmax,
+        max_steps,
+        max_abs,
+        y_out,
+        info,
+        modes_out,
+    )
+
+
+@kernel(contract=True)
+def run_from(
+    model: int,
+    P: np.ndarray,
+    G: np.ndarray,
+    ppk: np.ndarray,
+    ppc: np.ndarray,
+    t0: float,
+    y0: np.ndarray,
+    t_end: float,
+    bp: np.ndarray,
+    t_out: np.ndarray,
+    rtol: float,
+    atol: float,
+    h0: float,
+    hmax: float,
+    max_steps: int,
+    max_abs: float,
+    y_out: np.ndarray,
+    info: np.ndarray,
+    modes_out: np.ndarray,
+) -> int:
+    """:func:`run_one` from the state ``y0`` at time ``t0`` (not from rest at the origin at 0).
+
+    The environments (:mod:`aquarom.envs`) step a swimmer one control period at a time with it;
+    the motor-limit branches are found again from the state at ``t0`` (as at a breakpoint), so
+    running ``[t0, t1]`` then ``[t1, t2]`` equals one run over ``[t0, t2]`` with a breakpoint at
+    ``t1``.
+
+    Parameters
+    ----------
+    model, P, G, ppk, ppc, t_end, bp, t_out, rtol, atol, h0, hmax, max_steps, max_abs, y_out, info:
+        As for :func:`run_one` (SI; ``t_out`` within ``[t0, t_end]`` [s]).
+    t0:
+        Start time [s].
+    y0:
+        The state at ``t0`` (SI: m, rad, m/s, rad/s, J), read only.
+    modes_out:
+        Output: each joint's motor-limit branch at the end [-] (0 free, -1/+1 on the lower/upper
+        limit; SC only).
+    """
     N = int(P[PARAM.n_links])
     n = N + 2
     ns = _n_states(model, N)
-    y0 = np.zeros(ns)
-    initial_state(model, P, G, ppk, ppc, bp, y0)
     W, wf, wi = dp.workspace(ns)
     atol_arr = np.full(ns, atol)
     S, M, Lf = alloc_ws(N)
@@ -172,7 +238,7 @@ def run_one(
             and P[PARAM.transverse_drag] == 0.0
             and P[PARAM.added_mass_origin] == 0.0
         )
-        dp.start(W, wf, wi, 0.0, t_end, y0, rtol, atol_arr, h0, hmax, max_steps, max_abs)
+        dp.start(W, wf, wi, t0, t_end, y0, rtol, atol_arr, h0, hmax, max_steps, max_abs)
         while True:
             task = dp.prepare(W, wf, wi, bp)
             if task == dp.NEED_RHS:
@@ -227,7 +293,7 @@ def run_one(
             else:
                 break
     else:
-        dp.start(W, wf, wi, 0.0, t_end, y0, rtol, atol_arr, h0, hmax, max_steps, max_abs)
+        dp.start(W, wf, wi, t0, t_end, y0, rtol, atol_arr, h0, hmax, max_steps, max_abs)
         while True:
             task = dp.prepare(W, wf, wi, bp)
             if task == dp.NEED_RHS:
@@ -240,6 +306,8 @@ def run_one(
                     dp.commit(W, wf, wi, t_out, y_out)
             else:
                 break
+    for j in range(min(N - 1, modes_out.size)):
+        modes_out[j] = modes[j] if model == MODEL_SC else 0
     info[INFO.t_reached] = wf[dp.T]
     info[INFO.nfev] = wi[dp.NFEV]
     info[INFO.nstep] = wi[dp.NSTEP]
@@ -575,6 +643,110 @@ def run_batch(
         else:
             for k in range(mo.size):
                 mo[k] = math.nan
+
+
+@kernel(contract=True)
+def step_batch(
+    model: int,
+    P_all: np.ndarray,
+    G_all: np.ndarray,
+    ppk_all: np.ndarray,
+    ppc_all: np.ndarray,
+    active: np.ndarray,
+    t0_all: np.ndarray,
+    dt: float,
+    y_all: np.ndarray,
+    rtol: float,
+    atol: float,
+    h0: float,
+    hmax: float,
+    max_steps: int,
+    max_abs: float,
+    status_out: np.ndarray,
+    info_out: np.ndarray,
+    modes_out: np.ndarray,
+) -> None:
+    """Advance each active simulation ``i`` from ``t0_all[i]`` by ``dt`` in place (the environments' step).
+
+    Each simulation has its own input over the step (its gait ``G_all[i]``, ``ppk_all[i]``,
+    ``ppc_all[i]``; one piece); the step is one :func:`run_from` with a breakpoint at both ends.
+
+    Parameters
+    ----------
+    model:
+        Model code [-]: :data:`~.layout.MODEL_SC` or :data:`~.layout.MODEL_PF`.
+    P_all:
+        One parameter vector :data:`~.layout.PARAM` per simulation (SI, each slot in its own unit).
+    G_all, ppk_all, ppc_all:
+        One input per simulation (see :func:`~.common.gait_eval`): joint tables (SI), knot times [s],
+        cubic coefficients [rad, rad/s, rad/s^2, rad/s^3].
+    active:
+        Which simulations to advance [-] (1 yes, 0 left as they are).
+    t0_all:
+        Start time of each simulation's step [s].
+    dt:
+        The step [s].
+    y_all:
+        The states (SI: m, rad, m/s, rad/s, J), ``(n, n_states)``, overwritten with the states at
+        ``t0 + dt``.
+    rtol:
+        Relative tolerance [-].
+    atol:
+        Absolute tolerance, in each state's own SI unit (m, rad, m/s, rad/s, J).
+    h0:
+        First step [s] (``<= 0``: chosen automatically).
+    hmax:
+        Largest step [s] (``<= 0``: no limit).
+    max_steps:
+        Step budget per simulation and step [-].
+    max_abs:
+        Blow-up threshold on ``max |y_i|`` [SI units of the state].
+    status_out:
+        Output: the status code of each simulation [-] (:class:`~aquarom.results.Reason` values).
+    info_out:
+        Output: solver counters :data:`~.layout.INFO` per simulation (time reached [s], counts).
+    modes_out:
+        Output: each joint's motor-limit branch at the end of the step [-], ``(n, n_joints)``.
+    """
+    ns = y_all.shape[1]
+    y_out = np.empty((1, ns))
+    t_out = np.empty(1)
+    bp = np.empty(2)
+    y0 = np.empty(ns)
+    for i in range(y_all.shape[0]):
+        if active[i] == 0:
+            continue
+        t0 = t0_all[i]
+        t1 = t0 + dt
+        t_out[0] = t1
+        bp[0] = t0
+        bp[1] = t1
+        for k in range(ns):
+            y0[k] = y_all[i, k]
+        st = run_from(
+            model,
+            P_all[i],
+            G_all[i],
+            ppk_all[i],
+            ppc_all[i],
+            t0,
+            y0,
+            t1,
+            bp,
+            t_out,
+            rtol,
+            atol,
+            h0,
+            hmax,
+            max_steps,
+            max_abs,
+            y_out,
+            info_out[i],
+            modes_out[i],
+        )
+        status_out[i] = st
+        for k in range(ns):
+            y_all[i, k] = y_out[0, k]
 
 
 # ---------------------------------------------------------------------------------------------

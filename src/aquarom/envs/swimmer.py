@@ -29,9 +29,10 @@ Reward (``task``)
 ``info``
     ``x_position``, ``y_position``, ``distance_from_origin``, ``x_velocity``, ``y_velocity``,
     ``reward_forward``, ``reward_ctrl`` as in ``Swimmer-v5``, plus ``energy_j`` (net joint work
-    this step [J]; SC only: the kinematic PF model has no joint torques, so no key), ``motor_limited`` (per joint, the
-    motor limit active at the end of the step), ``heading_error`` [rad], ``distance_to_target``
-    [m], ``reason`` (``"success"`` or the integration failure).
+    this step [J]; SC only: the kinematic PF model has no joint torques, so no key),
+    ``motor_limited`` (per joint, the motor limit active at the end of the step),
+    ``heading_error`` [rad] (task ``"heading"``), ``distance_to_target`` [m] (task ``"point"``),
+    ``reason`` (``"success"`` or the integration failure; single env only).
 """
 
 from __future__ import annotations
@@ -156,6 +157,7 @@ class _Core:
         self.info = np.zeros((n, 6))
         self.modes = np.zeros((n, max(nj, 1)), dtype=np.int64)
         self.active = np.ones(n, dtype=np.int64)
+        self._zero = np.zeros((n, nj))
         self.obs_dim = 2 * self.nq - (2 if self.exclude else 0)
         hi = np.full(nj, _HALF_PI, dtype=np.float64)
         self.action_space = spaces.Box(-hi, hi, dtype=np.float64)
@@ -184,28 +186,29 @@ class _Core:
 
     def obs(self) -> np.ndarray:
         """Observations ``(n, obs_dim)`` (layout in the module docstring)."""
-        n, nq = self.n, self.nq
-        if self.model == "sc":
-            o = np.concatenate([self.y[:, :nq], self.y[:, nq : 2 * nq]], axis=1)
-        else:
-            o = np.concatenate([self.y[:, :3], self.u, self.vel, self.rate], axis=1)
-        assert o.shape == (n, 2 * nq)
-        return o[:, 2:] if self.exclude else o
+        lo = 2 if self.exclude else 0
+        if self.model == "sc":  # the state starts [q, qdot]: a copy of one slice
+            return self.y[:, lo : 2 * self.nq].copy()
+        o = np.concatenate([self.y[:, :3], self.u, self.vel, self.rate], axis=1)
+        return o[:, lo:] if lo else o
 
-    def step(self, action: np.ndarray, active: np.ndarray) -> dict[str, np.ndarray]:
+    def step(self, action: np.ndarray, active: np.ndarray, all_active: bool) -> dict[str, np.ndarray]:
         """Advance the active swimmers one control period under ``action`` ``(n, nj)`` [rad]."""
-        a = np.clip(np.asarray(action, dtype=float).reshape(self.n, self.nj), -_HALF_PI, _HALF_PI)
+        a = np.clip(action.reshape(self.n, self.nj), -_HALF_PI, _HALF_PI)
+        dt = self.dt
         t0 = self.t
-        start = self.u if self.linear else a
-        slope = (a - self.u) / self.dt if self.linear else np.zeros_like(a)
+        if self.linear:
+            slope = (a - self.u) / dt
+            self.ppc[:, :, 0, 0] = self.u
+            self.ppc[:, :, 0, 1] = slope
+        else:
+            slope = self._zero
+            self.ppc[:, :, 0, 0] = a
         self.ppk[:, 0] = t0
-        self.ppk[:, 1] = t0 + self.dt
-        self.ppc[:, :, 0, 0] = start
-        self.ppc[:, :, 0, 1] = slope
-        xy0 = self.y[:, :2].copy()
-        th0 = self.y[:, 2].copy()
-        w0 = self.y[:, 2 * self.nq + 1].copy() if self.model == "sc" else None
-        d0 = np.hypot(*(xy0 - self.target_point).T)
+        self.ppk[:, 1] = t0 + dt
+        y = self.y
+        before = y[:, :3].copy()
+        w0 = y[:, 2 * self.nq + 1].copy() if self.model == "sc" else None
         o = self.opts
         self.K.step_batch(
             self.code,
@@ -215,8 +218,8 @@ class _Core:
             self.ppc,
             active,
             t0,
-            self.dt,
-            self.y,
+            dt,
+            y,
             o.rtol,
             o.atol,
             o.first_step,
@@ -227,44 +230,49 @@ class _Core:
             self.info,
             self.modes,
         )
-        act = active.astype(bool)
-        self.t = np.where(act, t0 + self.dt, t0)
-        self.u = np.where(act[:, None], a, self.u)
-        self.rate = np.where(act[:, None], slope, self.rate)
-        vxy = (self.y[:, :2] - xy0) / self.dt
-        if self.model == "pf":
-            self.vel = np.where(act[:, None], np.column_stack([vxy, (self.y[:, 2] - th0) / self.dt]), self.vel)
-        ctrl = self.w_ctrl * np.sum(a * a, axis=1)
-        fwd = self.w_fwd * vxy[:, 0]
-        d1 = np.hypot(*(self.y[:, :2] - self.target_point).T)
-        herr = _wrap(self.y[:, 2] - self.target_heading)
-        if self.task == "forward":
-            reward = fwd - ctrl
-        elif self.task == "heading":
-            reward = -self.w_heading * np.abs(herr) - ctrl
+        vel = (y[:, :3] - before) / dt
+        if all_active:
+            self.t = t0 + dt
+            self.u = a
+            self.rate = slope
+            if self.model == "pf":
+                self.vel = vel
         else:
-            reward = self.w_point * (d0 - d1) / self.dt - ctrl
-        ok = self.status == int(Reason.SUCCESS)
-        terminated = ~ok
-        if self.task == "point":
-            terminated = terminated | (d1 < self.arrival_radius)
+            act = active.astype(bool)
+            self.t = np.where(act, t0 + dt, t0)
+            self.u = np.where(act[:, None], a, self.u)
+            self.rate = np.where(act[:, None], slope, self.rate)
+            if self.model == "pf":
+                self.vel = np.where(act[:, None], vel, self.vel)
+        ctrl = self.w_ctrl * np.einsum("ij,ij->i", a, a)
+        vx = vel[:, 0]
+        fwd = self.w_fwd * vx
+        ok = self.status == 0
         out = {
-            "reward": reward,
-            "terminated": terminated,
-            "x_position": self.y[:, 0].copy(),
-            "y_position": self.y[:, 1].copy(),
-            "distance_from_origin": np.hypot(self.y[:, 0], self.y[:, 1]),
-            "x_velocity": vxy[:, 0],
-            "y_velocity": vxy[:, 1],
+            "x_velocity": vx,
+            "y_velocity": vel[:, 1],
             "reward_forward": fwd,
             "reward_ctrl": -ctrl,
             "motor_limited": self.modes[:, : self.nj] != 0,
-            "heading_error": herr,
-            "distance_to_target": d1,
             "ok": ok,
         }
+        if self.task == "forward":
+            out["reward"] = fwd - ctrl
+            out["terminated"] = ~ok
+        elif self.task == "heading":
+            herr = _wrap(y[:, 2] - self.target_heading)
+            out["heading_error"] = herr
+            out["reward"] = -self.w_heading * np.abs(herr) - ctrl
+            out["terminated"] = ~ok
+        else:
+            tp = self.target_point
+            d0 = np.hypot(before[:, 0] - tp[0], before[:, 1] - tp[1])
+            d1 = np.hypot(y[:, 0] - tp[0], y[:, 1] - tp[1])
+            out["distance_to_target"] = d1
+            out["reward"] = self.w_point * (d0 - d1) / dt - ctrl
+            out["terminated"] = ~ok | (d1 < self.arrival_radius)
         if w0 is not None:
-            out["energy_j"] = self.y[:, 2 * self.nq + 1] - w0
+            out["energy_j"] = y[:, 2 * self.nq + 1] - w0
         return out
 
 
@@ -392,14 +400,23 @@ class TridentSwimEnv(gymnasium.Env):
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """One control period under the joint setpoints ``action`` [rad]."""
-        r = self._c.step(np.asarray(action, dtype=float).reshape(1, -1), self._one)
-        info = {
-            k: (v[0].copy() if k == "motor_limited" else float(v[0]))
-            for k, v in r.items()
-            if k not in ("reward", "terminated", "ok")
+        c = self._c
+        r = c.step(np.asarray(action, dtype=np.float64), self._one, True)
+        y = c.y[0]
+        x, yy = float(y[0]), float(y[1])
+        info: dict[str, Any] = {
+            "x_position": x,
+            "y_position": yy,
+            "distance_from_origin": math.hypot(x, yy),
         }
-        info["reason"] = _reason_text(int(self._c.status[0]))
-        return self._c.obs()[0].copy(), float(r["reward"][0]), bool(r["terminated"][0]), False, info
+        for k, v in r.items():
+            if k == "motor_limited":
+                info[k] = v[0].copy()
+            elif k not in ("reward", "terminated", "ok"):
+                info[k] = float(v[0])
+        st = int(c.status[0])
+        info["reason"] = "success" if st == 0 else _reason_text(st)
+        return c.obs()[0], float(r["reward"][0]), bool(r["terminated"][0]), False, info
 
 
 class TridentSwimVector(VectorEnv):
@@ -488,7 +505,7 @@ class TridentSwimVector(VectorEnv):
         for i in np.flatnonzero(resetting):
             c.reset_one(i, self._rngs[i])
         active = (~resetting).astype(np.int64)
-        r = c.step(np.asarray(actions, dtype=float).reshape(self.num_envs, -1), active)
+        r = c.step(np.asarray(actions, dtype=np.float64), active, not resetting.any())
         self._steps = np.where(resetting, 0, self._steps + 1)
         terminated = r["terminated"] & ~resetting
         truncated = np.zeros(self.num_envs, dtype=bool)
@@ -496,5 +513,11 @@ class TridentSwimVector(VectorEnv):
             truncated = (self._steps >= self.max_episode_steps) & ~terminated & ~resetting
         reward = np.where(resetting, 0.0, r["reward"])
         self._autoreset = terminated | truncated
-        info = {k: v for k, v in r.items() if k not in ("reward", "terminated", "ok")}
-        return c.obs().copy(), reward, terminated, truncated, info
+        y = c.y
+        info = {
+            "x_position": y[:, 0].copy(),
+            "y_position": y[:, 1].copy(),
+            "distance_from_origin": np.hypot(y[:, 0], y[:, 1]),
+        }
+        info.update((k, v) for k, v in r.items() if k not in ("reward", "terminated", "ok"))
+        return c.obs(), reward, terminated, truncated, info

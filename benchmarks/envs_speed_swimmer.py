@@ -11,7 +11,7 @@ the rowing gait's setpoints (:class:`aquarom.swimmer.control.GaitPolicy`, precom
 uniform random actions (its usual load). Medians of several repeats of:
 
 * a single environment (``env.step`` in a Python loop; no wrappers);
-* ``TridentSwimVector`` of 64 (one compiled batch call per step) against
+* ``TridentSwimVector`` of 64 (one compiled batch call per step; also with ``threads=2``) against
   ``gymnasium.vector.SyncVectorEnv`` of 8 ``Swimmer-v5``, in environment steps per second.
 
 Targets (issue #12): single TridentSwim >= Swimmer-v5; vector of 64 >= 10x the synchronous Swimmer-v5 vector.
@@ -97,6 +97,9 @@ def main() -> None:
     vector_rate(sv, sva[:20], 1)
     r_tv = vector_rate(tv, tva, repeats)
     r_sv = vector_rate(sv, sva, repeats)
+    tv2 = TridentSwimVector(64, max_episode_steps=None, threads=2)
+    vector_rate(tv2, tva[:5], 1)
+    r_tv2 = vector_rate(tv2, tva, repeats)
 
     print(f"simulated time per step: {trident.dt} s (both)")
     print(f"single   TridentSwim-v0 (SC):   {r_t:10.0f} steps/s")
@@ -109,6 +112,7 @@ def main() -> None:
         f"vector   SyncVectorEnv x8 v5:   {r_sv:10.0f} env steps/s   ratio {r_tv / r_sv:.2f} (target >= 10: "
         f"{'met' if r_tv >= 10 * r_sv else 'NOT met'})"
     )
+    print(f"vector   TridentSwimVector x64, threads=2: {r_tv2:10.0f} env steps/s   ratio {r_tv2 / r_sv:.2f}")
     print(f"medians of {repeats} repeats; {steps} single steps, {vsteps} (Trident) / {4 * vsteps} (v5) vector steps")
 
 

@@ -277,3 +277,17 @@ def test_registered_and_made_through_gymnasium():
     o, _ = venv.reset(seed=0)
     assert o.shape == (3, 8)
     assert isinstance(venv.unwrapped, TridentSwimVector)
+
+
+def test_vector_threads_give_the_same_steps():
+    acts = np.random.default_rng(2).uniform(-1.0, 1.0, (6, 5, 2))
+    out = []
+    for threads in (1, 2):
+        v = TridentSwimVector(5, threads=threads)
+        o, _ = v.reset(seed=4)
+        for a in acts:
+            o = v.step(a)[0]
+        out.append(o)
+    assert np.array_equal(out[0], out[1])
+    with pytest.raises(ParameterError, match="threads"):
+        TridentSwimVector(2, threads=0)

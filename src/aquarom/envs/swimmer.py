@@ -158,10 +158,21 @@ class _Core:
         self.modes = np.zeros((n, max(nj, 1)), dtype=np.int64)
         self.active = np.ones(n, dtype=np.int64)
         self._zero = np.zeros((n, nj))
+        self.pool: Any = None
+        self.bounds: list[tuple[int, int]] = []
         self.obs_dim = 2 * self.nq - (2 if self.exclude else 0)
         hi = np.full(nj, _HALF_PI, dtype=np.float64)
         self.action_space = spaces.Box(-hi, hi, dtype=np.float64)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(self.obs_dim,), dtype=np.float64)
+
+    def use_threads(self, threads: int) -> None:
+        """Step the swimmers in ``threads`` chunks on a thread pool (the kernel releases the GIL)."""
+        from concurrent.futures import ThreadPoolExecutor
+
+        if threads > 1 and self.n > 1:
+            k = -(-self.n // threads)
+            self.bounds = [(lo, min(self.n, lo + k)) for lo in range(0, self.n, k)]
+            self.pool = ThreadPoolExecutor(max_workers=threads)
 
     def reset_one(self, i: int, rng: np.random.Generator, joint_angles: Any = None) -> None:
         """Swimmer ``i`` at the origin, heading 0, at rest, joints at ``joint_angles`` (default 0) plus noise."""
@@ -210,26 +221,44 @@ class _Core:
         before = y[:, :3].copy()
         w0 = y[:, 2 * self.nq + 1].copy() if self.model == "sc" else None
         o = self.opts
-        self.K.step_batch(
-            self.code,
-            self.P,
-            self.G,
-            self.ppk,
-            self.ppc,
-            active,
-            t0,
-            dt,
-            y,
-            o.rtol,
-            o.atol,
-            o.first_step,
-            o.max_step,
-            o.max_steps,
-            o.max_abs,
-            self.status,
-            self.info,
-            self.modes,
-        )
+        args = (o.rtol, o.atol, o.first_step, o.max_step, o.max_steps, o.max_abs)
+        if self.pool is None or self.n < 2:
+            self.K.step_batch(
+                self.code,
+                self.P,
+                self.G,
+                self.ppk,
+                self.ppc,
+                active,
+                t0,
+                dt,
+                y,
+                *args,
+                self.status,
+                self.info,
+                self.modes,
+            )
+        else:
+
+            def part(b: tuple[int, int]) -> None:
+                lo, hi = b
+                self.K.step_batch(
+                    self.code,
+                    self.P[lo:hi],
+                    self.G[lo:hi],
+                    self.ppk[lo:hi],
+                    self.ppc[lo:hi],
+                    active[lo:hi],
+                    t0[lo:hi],
+                    dt,
+                    y[lo:hi],
+                    *args,
+                    self.status[lo:hi],
+                    self.info[lo:hi],
+                    self.modes[lo:hi],
+                )
+
+            list(self.pool.map(part, self.bounds))
         vel = (y[:, :3] - before) / dt
         if all_active:
             self.t = t0 + dt
@@ -433,15 +462,22 @@ class TridentSwimVector(VectorEnv):
     max_episode_steps:
         Steps after which an episode is truncated [-] (``None``: never; the registered single
         environment uses 1000 like ``Swimmer-v5``).
+    threads:
+        Threads that share the batch [-] (default 1; the compiled kernel releases the GIL, so 2 on
+        2 free cores nearly halves the step time; results are the same).
     kwargs:
         As for :class:`TridentSwimEnv` (units there).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
-    def __init__(self, num_envs: int = 1, max_episode_steps: int | None = 1000, **kwargs: Any) -> None:
+    def __init__(
+        self, num_envs: int = 1, max_episode_steps: int | None = 1000, threads: int = 1, **kwargs: Any
+    ) -> None:
         if not isinstance(num_envs, int) or num_envs < 1:
             raise ParameterError(f"num_envs must be an int >= 1, got {num_envs!r}")
+        if not isinstance(threads, int) or not 1 <= threads <= 256:
+            raise ParameterError(f"threads must be an int in [1, 256], got {threads!r}")
         if kwargs.pop("render_mode", None) is not None:
             raise ParameterError("render_mode must be None (no renderer yet)")
         single = TridentSwimEnv(**kwargs)  # checks the arguments
@@ -465,6 +501,7 @@ class TridentSwimVector(VectorEnv):
             sc.w_point,
             sc.opts,
         )
+        self._c.use_threads(threads)
         self.num_envs = num_envs
         self.max_episode_steps = max_episode_steps
         self.render_mode = None

@@ -16,7 +16,9 @@ discovery (Gym's ``gym.envs`` entry-point group is not read), so there is no ent
 registration happens on this import.
 
 Environments: ``aquarom/AquaAttitude-v0`` (:mod:`aquarom.envs.aqua`: one AQUA axis,
-single and vector). The model-based baselines are in :mod:`aquarom.aqua.control`.
+single and vector) and ``aquarom/TridentSwim-v0`` (:mod:`aquarom.envs.swimmer`: the N-link swimmer,
+SC or PF, single and vector; episodes truncated at 1000 steps). The model-based baselines are in
+:mod:`aquarom.aqua.control` and :mod:`aquarom.swimmer.control`.
 This package sits above the model families: it imports them, they never import it, and
 gymnasium is imported nowhere else in aquarom.
 """
@@ -27,19 +29,20 @@ import gymnasium as gym
 
 __all__ = ["ENV_IDS", "register_envs"]
 
-#: id -> (entry point, vector entry point or None). Each family's environment adds its line here.
-ENV_IDS: dict[str, tuple[str, str | None]] = {
-    "aquarom/AquaAttitude-v0": ("aquarom.envs.aqua:AquaAttitudeEnv", "aquarom.envs.aqua:AquaAttitudeVector"),
-    # "aquarom/TridentSwim-v0": (..., ...),  -- the swimmer's environment (aquarom.envs.swimmer)
+#: id -> (entry point, vector entry point or None, max_episode_steps or None). Each family's
+#: environment adds its line here.
+ENV_IDS: dict[str, tuple[str, str | None, int | None]] = {
+    "aquarom/AquaAttitude-v0": ("aquarom.envs.aqua:AquaAttitudeEnv", "aquarom.envs.aqua:AquaAttitudeVector", None),
+    "aquarom/TridentSwim-v0": ("aquarom.envs.swimmer:TridentSwimEnv", "aquarom.envs.swimmer:TridentSwimVector", 1000),
 }
 
 
 def register_envs() -> None:
     """Register every id of :data:`ENV_IDS` with Gymnasium (again: replaces the earlier registration)."""
-    for env_id, (entry, vector_entry) in ENV_IDS.items():
+    for env_id, (entry, vector_entry, max_steps) in ENV_IDS.items():
         if env_id in gym.registry:
             del gym.registry[env_id]
-        gym.register(env_id, entry_point=entry, vector_entry_point=vector_entry)
+        gym.register(env_id, entry_point=entry, vector_entry_point=vector_entry, max_episode_steps=max_steps)
 
 
 register_envs()

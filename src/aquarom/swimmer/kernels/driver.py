@@ -209,7 +209,7 @@ def run_from(
     t0:
         Start time [s].
     y0:
-        The state at ``t0`` (SI: m, rad, m/s, rad/s, J), read only.
+        The state at ``t0``, read only [SI: m, rad, m/s, rad/s, J].
     modes_out:
         Output: each joint's motor-limit branch at the end [-] (0 free, -1/+1 on the lower/upper
         limit; SC only).
@@ -676,7 +676,7 @@ def step_batch(
     model:
         Model code [-]: :data:`~.layout.MODEL_SC` or :data:`~.layout.MODEL_PF`.
     P_all:
-        One parameter vector :data:`~.layout.PARAM` per simulation (SI, each slot in its own unit).
+        One parameter vector :data:`~.layout.PARAM` per simulation [SI, each slot in its own unit].
     G_all, ppk_all, ppc_all:
         One input per simulation (see :func:`~.common.gait_eval`): joint tables (SI), knot times [s],
         cubic coefficients [rad, rad/s, rad/s^2, rad/s^3].
@@ -687,12 +687,12 @@ def step_batch(
     dt:
         The step [s].
     y_all:
-        The states (SI: m, rad, m/s, rad/s, J), ``(n, n_states)``, overwritten with the states at
-        ``t0 + dt``.
+        The states, ``(n, n_states)``, overwritten with the states at ``t0 + dt`` [SI: m, rad, m/s,
+        rad/s, J].
     rtol:
         Relative tolerance [-].
     atol:
-        Absolute tolerance, in each state's own SI unit (m, rad, m/s, rad/s, J).
+        Absolute tolerance [each state's own SI unit: m, rad, m/s, rad/s, J].
     h0:
         First step [s] (``<= 0``: chosen automatically).
     hmax:

@@ -43,6 +43,7 @@ from typing import Any
 import gymnasium
 import numpy as np
 from gymnasium import spaces
+from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 
 from ..errors import ParameterError
@@ -528,7 +529,7 @@ class TridentSwimVector(VectorEnv):
         ja = (options or {}).get("joint_angles")
         for i, s in enumerate(seeds):
             if s is not None or seed is None and not hasattr(self, "_seeded"):
-                self._rngs[i], _ = gymnasium.utils.seeding.np_random(s)
+                self._rngs[i], _ = seeding.np_random(s)
             self._c.reset_one(i, self._rngs[i], ja)
         self._seeded = True
         self._steps[:] = 0
@@ -539,7 +540,7 @@ class TridentSwimVector(VectorEnv):
         """One control period for every sub-environment (``NEXT_STEP`` autoreset)."""
         c = self._c
         resetting = self._autoreset.copy()
-        for i in np.flatnonzero(resetting):
+        for i in np.flatnonzero(resetting).tolist():
             c.reset_one(i, self._rngs[i])
         active = (~resetting).astype(np.int64)
         r = c.step(np.asarray(actions, dtype=np.float64), active, not resetting.any())

@@ -83,6 +83,11 @@ VERSION = 2
 APPLICATION_ID = 0x41515453
 #: a told value is plausible within this many spreads of the earlier values (see :meth:`TrialStore.plausible_range`)
 PLAUSIBLE_FACTOR = 10.0
+#: ... and within this many while fewer than :data:`PLAUSIBLE_MIN_TRIALS` earlier values exist: the first
+#: trials of a search are often near zero (a poor start), and a good gait then moves tens of times further
+PLAUSIBLE_FACTOR_FEW = 100.0
+#: earlier successful trials needed before :data:`PLAUSIBLE_FACTOR` applies
+PLAUSIBLE_MIN_TRIALS = 3
 #: with no earlier value to compare with, a told value is plausible within +-this (objective unit)
 PLAUSIBLE_ABS = 1e6
 _SQLITE_MAGIC = b"SQLite format 3\x00"
@@ -619,9 +624,12 @@ class TrialStore:
         The rule: with earlier successful trials (told, not retracted, not stored with ``force``;
         ``exclude``: leave out that trial number [-], the one being amended) spanning ``[vmin, vmax]``,
         ``w = max(vmax - vmin, |vmin|, |vmax|)`` and the range is
-        ``[vmin - F w, vmax + F w]`` with ``F =`` :data:`PLAUSIBLE_FACTOR` (10): a value more than ten
-        spreads (or ten magnitudes) from everything measured so far, such as a length in cm told as m
-        (100x) or an overflow (``1e308``), is refused unless forced. With no earlier value (or all zero),
+        ``[vmin - F w, vmax + F w]`` with ``F =`` :data:`PLAUSIBLE_FACTOR` (10) once there are
+        :data:`PLAUSIBLE_MIN_TRIALS` (3) earlier values, :data:`PLAUSIBLE_FACTOR_FEW` (100) before: a value
+        more than ten spreads (or ten magnitudes) from everything measured so far, such as a length in cm
+        told as m (100x) or an overflow (``1e308``), is refused unless forced (before the third trial only
+        the grosser errors are caught: a search's first trials are often near zero, and a good gait then
+        moves tens of times further than a poor start). With no earlier value (or all zero),
         ``|value| <=`` :data:`PLAUSIBLE_ABS` (``1e6`` in the objective's unit). ``basis`` says which.
         """
         vals = [
@@ -638,11 +646,12 @@ class TrialStore:
         if vals:
             vmin, vmax = min(vals), max(vals)
             w = max(vmax - vmin, abs(vmin), abs(vmax))
+            f = PLAUSIBLE_FACTOR if len(vals) >= PLAUSIBLE_MIN_TRIALS else PLAUSIBLE_FACTOR_FEW
             if w > 0:
                 return (
-                    vmin - PLAUSIBLE_FACTOR * w,
-                    vmax + PLAUSIBLE_FACTOR * w,
-                    f"{PLAUSIBLE_FACTOR:g} spreads around the {len(vals)} earlier successful trial(s), "
+                    vmin - f * w,
+                    vmax + f * w,
+                    f"{f:g} spreads around the {len(vals)} earlier successful trial(s), "
                     f"{vmin:.4g} .. {vmax:.4g} {self.objective_unit}",
                 )
         return -PLAUSIBLE_ABS, PLAUSIBLE_ABS, "no earlier trial to compare with: |value| <= 1e6"

@@ -254,7 +254,7 @@ ForceOption = Annotated[
     bool,
     typer.Option(
         "--force",
-        help="Store a value far outside the plausible range (ten spreads of the earlier trials), flagged 'forced'.",
+        help="Store a value far outside the plausible range (ten spreads of the earlier trials; a hundred before the third), flagged 'forced'.",
     ),
 ]
 CorrectionReason = Annotated[str, typer.Option("--reason", help="Why the told value is wrong (kept in the history).")]

@@ -49,6 +49,7 @@ class BatchEvaluator(Protocol):
             ``{name: values}``, one array of the same length per varied parameter, each in the
             parameter's unit [SI].
         """
+        ...
 
 
 def reasons_from_status(status: Any, n: int) -> np.ndarray:

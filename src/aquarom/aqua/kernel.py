@@ -20,7 +20,116 @@ import numpy as np
 from ..integrate.fixed_step import EULER, RK4, damped_step, damped_steps, rk4_linear_gains
 from ..integrate.numba_settings import kernel
 
-__all__ = ["moment", "solve_limited", "run"]
+__all__ = [
+    "dead_band",
+    "restore_dead_band",
+    "small_angle_moment",
+    "small_angle_limited",
+    "small_angle_period",
+    "moment",
+    "solve_limited",
+    "run",
+]
+
+
+@kernel
+def dead_band(x: float, w: float) -> float:
+    """The effective angle [rad] of a surface angle ``x`` [rad] with the dead band ``w`` [rad] removed."""
+    if x > w:
+        return x - w
+    if x < -w:
+        return x + w
+    return 0.0
+
+
+@kernel
+def restore_dead_band(e: float, thc: float, w: float) -> float:
+    """The surface angle [rad] of an effective angle ``e`` [rad] (dead band ``w`` [rad]; ``thc`` [rad] the command, used when ``e = 0``)."""
+    if e > 0.0:
+        return e + w
+    if e < 0.0:
+        return e - w
+    return min(max(thc, -w), w)
+
+
+@kernel
+def small_angle_moment(ec: float, ep: float, k1: float, q: float, rho: float) -> float:
+    """Moment [N m] of the small-angle signed form: ``K1 e_c + g q d|d|``, ``d = e_c - e_p``.
+
+    Parameters
+    ----------
+    ec: effective commanded angle [rad].
+    ep: effective previous angle [rad].
+    k1: static moment gain [N m/rad].
+    q: transient gain ``K2 / T^2`` [N m/rad^2].
+    rho: retraction gain [-] (applies when the surface moves back towards zero).
+    """
+    d = ec - ep
+    g = rho if ep * d < 0.0 else 1.0
+    return k1 * ec + g * q * d * abs(d)
+
+
+@kernel
+def small_angle_limited(ep: float, target: float, k1: float, q: float, rho: float) -> float:
+    """Effective angle [rad] where the small-angle moment equals ``target`` [N m] (closed form).
+
+    Solves ``K1 (e_p + x) + g q x|x| = target`` for the step ``x``; the arguments as in
+    :func:`small_angle_moment` (``ep`` [rad], ``k1`` [N m/rad], ``q`` [N m/rad^2], ``rho`` [-]).
+    """
+    R = target - k1 * ep
+    sgn = 1.0 if R >= 0.0 else -1.0
+    g = rho if ep * sgn < 0.0 else 1.0
+    x = 2.0 * abs(R) / (k1 + math.sqrt(k1 * k1 + 4.0 * g * q * abs(R)))
+    return ep + sgn * x
+
+
+@kernel
+def small_angle_period(
+    y: float,
+    theta: float,
+    u: float,
+    a: float,
+    thmax: float,
+    w: float,
+    k1: float,
+    q: float,
+    rho: float,
+    tsat: float,
+    clip: bool,
+) -> tuple[float, float, float, bool]:
+    """One controller period of the filter and the small-angle flipper with its torque limit.
+
+    The one implementation of the period's flipper update, shared by :func:`run` and the
+    environments' batch step (:func:`aquarom.envs.aqua.step_batch`). Returns
+    ``(y, theta, moment, limited)``: the new filter state [%], surface angle [rad], the moment
+    [N m] and whether the torque limit acted.
+
+    Parameters
+    ----------
+    y: filtered command [%].
+    theta: previous surface angle [rad].
+    u: command [%].
+    a: filter coefficient alpha [-].
+    thmax: surface angle per percent of command [rad/%].
+    w: dead band [rad].
+    k1: static moment gain [N m/rad].
+    q: transient gain ``K2 / T^2`` [N m/rad^2].
+    rho: retraction gain [-].
+    tsat: torque limit [N m].
+    clip: the limit clips the moment (else the surface angle follows the limit, ``feedback``).
+    """
+    y = a * (u - y) + y
+    thc = y * thmax
+    ec = dead_band(thc, w)
+    ep = dead_band(theta, w)
+    m = small_angle_moment(ec, ep, k1, q, rho)
+    if abs(m) <= tsat:
+        return y, thc, m, False
+    target = tsat if m > 0.0 else -tsat
+    if clip:
+        return y, thc, target, True
+    e = small_angle_limited(ep, target, k1, q, rho)
+    return y, restore_dead_band(e, thc, w), target, True
 
 
 @kernel
@@ -147,50 +256,22 @@ def run(
     h = T / substeps
     linear = p.c2 == 0.0 and method == RK4
     P1, P2 = rk4_linear_gains(lam, h)
+    clip = p.saturation != 0
     for i in range(n):
-        y = a * (cmd[i] - y) + y
-        thc = y * thmax
-        # effective (dead-band removed) commanded and previous angles
-        if thc > w:
-            ec = thc - w
-        elif thc < -w:
-            ec = thc + w
-        else:
-            ec = 0.0
-        if theta > w:
-            ep = theta - w
-        elif theta < -w:
-            ep = theta + w
-        else:
-            ep = 0.0
         if small:
-            d = ec - ep
-            g = rho if ep * d < 0.0 else 1.0
-            m = k1 * ec + g * q * d * abs(d)
+            y, theta, m, _ = small_angle_period(y, theta, cmd[i], a, thmax, w, k1, q, rho, tsat, clip)
         else:
+            y = a * (cmd[i] - y) + y
+            thc = y * thmax
+            ec = dead_band(thc, w)
+            ep = dead_band(theta, w)
             m = moment(ec, ep, p)
-        if abs(m) <= tsat:
-            theta = thc
-        else:
-            target = tsat if m > 0.0 else -tsat
-            if p.saturation != 0:
+            if abs(m) <= tsat:
                 theta = thc
             else:
-                if small:  # closed form of K1 (e_p + d) + g q d|d| = target (as solve_limited)
-                    R = target - k1 * ep
-                    sgn = 1.0 if R >= 0.0 else -1.0
-                    g = rho if ep * sgn < 0.0 else 1.0
-                    x = 2.0 * abs(R) / (k1 + math.sqrt(k1 * k1 + 4.0 * g * q * abs(R)))
-                    e = ep + sgn * x
-                else:
-                    e = solve_limited(ep, target, p)
-                if e > 0.0:
-                    theta = e + w
-                elif e < 0.0:
-                    theta = e - w
-                else:
-                    theta = min(max(thc, -w), w)
-            m = target
+                target = tsat if m > 0.0 else -tsat
+                theta = thc if clip else restore_dead_band(solve_limited(ep, target, p), thc, w)
+                m = target
         if record:
             out[i, 0] = y
             out[i, 1] = theta

@@ -75,6 +75,7 @@ from gymnasium.vector.utils import batch_space
 
 from ..aqua.identify import FITTABLE, FitResult, IdentifiedModel, load_model
 from ..aqua.identify.problem import with_values
+from ..aqua.kernel import small_angle_period
 from ..aqua.model import fixed_step
 from ..aqua.params import AxisModel, preset
 from ..errors import ParameterError
@@ -155,7 +156,8 @@ def step_batch(
 ) -> None:
     """Advance every axis ``frame_skip`` model periods with its command held (in place).
 
-    Mirrors the small-angle path of :func:`aquarom.aqua.kernel.run`. A row whose state left
+    Each period is :func:`aquarom.aqua.kernel.small_angle_period` (the small-angle path of
+    :func:`aquarom.aqua.kernel.run`), then the body's RK4 step. A row whose state left
     ``max_abs`` (or became non-finite) stops being advanced within the call.
 
     Parameters
@@ -196,43 +198,8 @@ def step_batch(
         for _ in range(frame_skip):
             if not (abs(v) < bound and abs(phi) < bound):
                 break
-            y = a * (u - y) + y
-            thc = y * thmax
-            if thc > w:
-                ec = thc - w
-            elif thc < -w:
-                ec = thc + w
-            else:
-                ec = 0.0
-            if theta > w:
-                ep = theta - w
-            elif theta < -w:
-                ep = theta + w
-            else:
-                ep = 0.0
-            d = ec - ep
-            g = rho if ep * d < 0.0 else 1.0
-            m = k1 * ec + g * q * d * abs(d)
-            if abs(m) <= tsat:
-                theta = thc
-            else:
-                lim = True
-                target = tsat if m > 0.0 else -tsat
-                if clip:
-                    theta = thc
-                else:
-                    R = target - k1 * ep
-                    sgn = 1.0 if R >= 0.0 else -1.0
-                    g = rho if ep * sgn < 0.0 else 1.0
-                    x = 2.0 * abs(R) / (k1 + math.sqrt(k1 * k1 + 4.0 * g * q * abs(R)))
-                    e = ep + sgn * x
-                    if e > 0.0:
-                        theta = e + w
-                    elif e < 0.0:
-                        theta = e - w
-                    else:
-                        theta = min(max(thc, -w), w)
-                m = target
+            y, theta, m, hit = small_angle_period(y, theta, u, a, thmax, w, k1, q, rho, tsat, clip)
+            lim = lim or hit
             mt = (m + moff) * inv_i
             phi, v = damped_step(phi, v, mt, lam, c2i, h, RK4, linear, p1, p2)
         S[i, 0] = y
@@ -518,7 +485,7 @@ class AxisBatch:
         return out
 
 
-def _obs_space(batch: AxisBatch) -> spaces.Box:
+def _obs_space(batch: Any) -> spaces.Box:
     return spaces.Box(-np.inf, np.inf, shape=(batch.obs_dim,), dtype=np.float64)
 
 
@@ -604,29 +571,49 @@ class AquaAttitudeEnv(gym.Env[np.ndarray, np.ndarray]):
         return np.asarray(canvas.buffer_rgba())[:, :, :3].copy()
 
 
-class AquaAttitudeVector(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
-    """``num_envs`` AQUA axes stepped in one compiled call, with ``NEXT_STEP`` autoreset (module docstring).
+class BatchVector(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
+    """The shared part of the compiled AQUA vector environments: spaces, seeding, ``NEXT_STEP`` autoreset.
+
+    A subclass sets :meth:`_make_batch`, :meth:`_seed`, :meth:`_reset_info` and
+    :meth:`_step_batch`; the autoreset bookkeeping (a sub-environment that ended is reset on the
+    next call, its action ignored, its reward zero) lives here once.
 
     Parameters
     ----------
     num_envs: number of sub-environments [-].
-    **kwargs: those of :class:`AquaAttitudeEnv` (no rendering).
+    **kwargs: those of the batch (no rendering).
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+    metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
     def __init__(self, num_envs: int = 1, **kwargs: Any) -> None:
         kwargs.pop("render_mode", None)
-        self.batch = AxisBatch(num_envs, **kwargs)
+        self.batch = self._make_batch(num_envs, **kwargs)
         self.num_envs = self.batch.num
         self.single_observation_space = _obs_space(self.batch)
-        self.single_action_space = _act_space()
+        self.single_action_space = self._action_space()
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.dt = self.batch.dt
         self.render_mode = None
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
         self._started = False
+
+    def _make_batch(self, num_envs: int, **kwargs: Any) -> Any:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _action_space(self) -> spaces.Box:
+        return _act_space()
+
+    def _seed(self, seeds: Sequence[int | None]) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _reset_info(self) -> dict[str, Any]:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _step_batch(self, actions: np.ndarray) -> tuple[Any, ...]:  # pragma: no cover - abstract
+        """``(u, reward, term, trunc, failure, *extra)``; ``info`` is ``batch.info(u, failure, *extra)``."""
+        raise NotImplementedError
 
     def reset(
         self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None
@@ -636,36 +623,61 @@ class AquaAttitudeVector(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, (int, np.integer)) else list(seed)
             if len(seeds) != self.num_envs:
                 raise ParameterError(f"seed: {len(seeds)} seeds for num_envs = {self.num_envs}")
-            self.batch.gens = [seeding.np_random(s)[0] for s in seeds]
-            self._np_random, self._np_random_seed = seeding.np_random(seeds[0])
+            self._seed(seeds)
         self.batch.reset_rows(range(self.num_envs))
         self._autoreset[:] = False
         self._started = True
         return self.batch.observe(), self._reset_info()
 
-    def _reset_info(self) -> dict[str, Any]:
-        info: dict[str, Any] = {"reference": self.batch.ref.copy(), "_reference": np.ones(self.num_envs, bool)}
-        for name in self.batch.intervals:
-            info[name] = np.array([d.get(name, math.nan) for d in self.batch.drawn])
+    def _drawn_info(self, drawn: Sequence[Mapping[str, float]], names: Sequence[str]) -> dict[str, Any]:
+        info: dict[str, Any] = {}
+        for name in names:
+            info[name] = np.array([d.get(name, math.nan) for d in drawn])
             info["_" + name] = np.ones(self.num_envs, bool)
         return info
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-        """Step every sub-environment with ``actions`` [%] (shape ``(num_envs, 1)``)."""
+        """Step every sub-environment with ``actions`` [%] (shape ``(num_envs, n_axes)``)."""
         if not self._started:
             raise gym.error.ResetNeeded("call reset() before step()")
-        u, reward, term, trunc, failure = self.batch.step(actions)
+        u, reward, term, trunc, failure, *extra = self._step_batch(actions)
         done_before = np.flatnonzero(self._autoreset)
         if done_before.size:
             self.batch.reset_rows(done_before)
-            reward[done_before] = 0.0
+            for arr in (reward, *extra):
+                arr[done_before] = 0.0
             term[done_before] = False
             trunc[done_before] = False
             failure[done_before] = NO_FAILURE
             u[done_before] = 0.0  # the action of a resetting sub-environment is ignored
         obs = self.batch.observe()
-        info: dict[str, Any] = self.batch.info(u, failure)
+        info: dict[str, Any] = self.batch.info(u, failure, *extra)
         for k in list(info):
             info["_" + k] = np.ones(self.num_envs, bool)
         self._autoreset = term | trunc
         return obs, reward, term, trunc, info
+
+
+class AquaAttitudeVector(BatchVector):
+    """``num_envs`` AQUA axes stepped in one compiled call, with ``NEXT_STEP`` autoreset (module docstring).
+
+    Parameters
+    ----------
+    num_envs: number of sub-environments [-].
+    **kwargs: those of :class:`AquaAttitudeEnv` (no rendering).
+    """
+
+    def _make_batch(self, num_envs: int, **kwargs: Any) -> AxisBatch:
+        return AxisBatch(num_envs, **kwargs)
+
+    def _seed(self, seeds: Sequence[int | None]) -> None:
+        self.batch.gens = [seeding.np_random(s)[0] for s in seeds]
+        self._np_random, self._np_random_seed = seeding.np_random(seeds[0])
+
+    def _reset_info(self) -> dict[str, Any]:
+        info: dict[str, Any] = {"reference": self.batch.ref.copy(), "_reference": np.ones(self.num_envs, bool)}
+        info.update(self._drawn_info(self.batch.drawn, list(self.batch.intervals)))
+        return info
+
+    def _step_batch(self, actions: np.ndarray) -> tuple[Any, ...]:
+        return self.batch.step(actions)

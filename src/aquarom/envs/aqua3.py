@@ -40,7 +40,6 @@ Per-axis arguments
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from typing import Any, SupportsFloat
 
@@ -48,11 +47,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
-from gymnasium.vector import AutoresetMode, VectorEnv
-from gymnasium.vector.utils import batch_space
 
 from ..errors import ParameterError
-from .aqua import _NCOL, COMMAND_MAX, NO_FAILURE, AxisBatch, step_batch
+from .aqua import _NCOL, COMMAND_MAX, AxisBatch, BatchVector, step_batch
 
 __all__ = ["AXES", "AxesBatch", "AquaAttitude3Env", "AquaAttitude3Vector", "axis_seeds"]
 
@@ -313,7 +310,7 @@ class AquaAttitude3Env(gym.Env[np.ndarray, np.ndarray]):
         return np.asarray(canvas.buffer_rgba())[:, :, :3].copy()
 
 
-class AquaAttitude3Vector(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
+class AquaAttitude3Vector(BatchVector):
     """``num_envs`` three-axis vehicles, all ``3 * num_envs`` axes in one compiled call; ``NEXT_STEP`` autoreset.
 
     ``reset(seed=s)`` seeds sub-environment ``i`` with ``s + i`` (its axes with
@@ -325,62 +322,26 @@ class AquaAttitude3Vector(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
     **kwargs: those of :class:`AquaAttitude3Env` (no rendering).
     """
 
-    metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+    def _make_batch(self, num_envs: int, **kwargs: Any) -> AxesBatch:
+        return AxesBatch(num_envs, **kwargs)
 
-    def __init__(self, num_envs: int = 1, **kwargs: Any) -> None:
-        kwargs.pop("render_mode", None)
-        self.batch = AxesBatch(num_envs, **kwargs)
-        self.num_envs = self.batch.num
-        self.single_observation_space = _obs_space(self.batch)
-        self.single_action_space = _act_space()
-        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self.dt = self.batch.dt
-        self.render_mode = None
-        self._autoreset = np.zeros(self.num_envs, dtype=bool)
-        self._started = False
+    def _action_space(self) -> spaces.Box:
+        return _act_space()
 
-    def reset(
-        self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Reset every sub-environment (``seed`` [-]: ``s`` seeds sub-environment ``i`` with ``s + i``)."""
-        if seed is not None:
-            seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, (int, np.integer)) else list(seed)
-            if len(seeds) != self.num_envs:
-                raise ParameterError(f"seed: {len(seeds)} seeds for num_envs = {self.num_envs}")
-            self.batch.seed_rows(range(self.num_envs), seeds)
-            first = next((s for s in seeds if s is not None), None)
-            self._np_random, self._np_random_seed = seeding.np_random(first)
-        self.batch.reset_rows(range(self.num_envs))
-        self._autoreset[:] = False
-        self._started = True
+    def _seed(self, seeds: Sequence[int | None]) -> None:
+        self.batch.seed_rows(range(self.num_envs), seeds)
+        first = next((s for s in seeds if s is not None), None)
+        self._np_random, self._np_random_seed = seeding.np_random(first)
+
+    def _reset_info(self) -> dict[str, Any]:
         info: dict[str, Any] = {
             "reference": np.stack([b.ref for b in self.batch.axes], axis=1),
             "_reference": np.ones(self.num_envs, bool),
         }
         drawn = [self.batch.drawn(i) for i in range(self.num_envs)]
-        for name in drawn[0]:
-            info[name] = np.array([d.get(name, math.nan) for d in drawn])
-            info["_" + name] = np.ones(self.num_envs, bool)
-        return self.batch.observe(), info
+        info.update(self._drawn_info(drawn, list(drawn[0])))
+        return info
 
-    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-        """Step every sub-environment with ``actions`` [%] (shape ``(num_envs, 3)``)."""
-        if not self._started:
-            raise gym.error.ResetNeeded("call reset() before step()")
+    def _step_batch(self, actions: np.ndarray) -> tuple[Any, ...]:
         u, reward, r_axes, term, trunc, failure = self.batch.step(actions)
-        done_before = np.flatnonzero(self._autoreset)
-        if done_before.size:
-            self.batch.reset_rows(done_before)
-            reward[done_before] = 0.0
-            r_axes[done_before] = 0.0
-            term[done_before] = False
-            trunc[done_before] = False
-            failure[done_before] = NO_FAILURE
-            u[done_before] = 0.0  # the action of a resetting sub-environment is ignored
-        obs = self.batch.observe()
-        info: dict[str, Any] = self.batch.info(u, failure, r_axes)
-        for k in list(info):
-            info["_" + k] = np.ones(self.num_envs, bool)
-        self._autoreset = term | trunc
-        return obs, reward, term, trunc, info
+        return u, reward, term, trunc, failure, r_axes

@@ -62,6 +62,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from ..errors import ParameterError
+from ..metrics import step_metrics as shared_step_metrics
 from .model import AxisState, fixed_step, steady_state_rate
 from .model import _step as _model_step
 from .params import AxisModel
@@ -398,7 +399,8 @@ class StepMetrics:
     ----------
     rise_time: 10 % to 90 % of the reference [s] (``nan`` if never reached).
     overshoot: peak beyond the reference in % of the reference [%].
-    settling_time: last time outside the band ``|phi - r| <= band |r|`` [s] (``nan`` if it never settles).
+    settling_time: when ``|phi - r|`` enters the band ``band |r|`` for good [s], interpolated between samples
+        (:func:`aquarom.metrics.step_metrics`; ``nan`` if it never settles).
     steady_state_error: mean ``r - phi`` over the last 10 % of the run [rad].
     peak_command: largest ``|u|`` [%].
     torque_limited_fraction: share of steps with the torque limit acting [-].
@@ -422,26 +424,15 @@ def _measure_step(run: ClosedLoop, band: float) -> StepMetrics:
     r = run.reference
     if r == 0.0:
         raise ParameterError("reference = 0 rad: a step needs a non-zero reference")
-    s = run.angle / r  # normalised response, rising towards 1
-    t = run.t
-
-    def first(level: float) -> float:
-        idx = np.flatnonzero(s >= level)
-        return float(t[idx[0]]) if idx.size else math.nan
-
-    rise = first(0.9) - first(0.1)
-    outside = np.flatnonzero(np.abs(s - 1.0) > band)
-    if outside.size == 0:
-        settle = 0.0
-    elif outside[-1] == s.size - 1:
-        settle = math.nan
-    else:
-        settle = float(t[outside[-1] + 1])
-    tail = max(1, s.size // 10)
+    if not np.all(np.isfinite(run.angle)):
+        raise ParameterError("the closed loop diverged (non-finite angle): no step metrics; lower the controller gains")
+    # the shared step metrics, from rest (0) to the reference, timed from the first sample
+    m = shared_step_metrics(run.t, run.angle, band=band, initial=0.0, final=r)
+    tail = max(1, run.angle.size // 10)
     return StepMetrics(
-        rise_time=rise,
-        overshoot=float(max(0.0, (s.max() - 1.0) * 100.0)),
-        settling_time=settle,
+        rise_time=m.rise_time,
+        overshoot=m.overshoot_percent,
+        settling_time=float(run.t[0]) + m.response_time if math.isfinite(m.response_time) else math.nan,
         steady_state_error=float(np.mean(r - run.angle[-tail:])),
         peak_command=float(np.max(np.abs(run.command))),
         torque_limited_fraction=float(np.mean(run.torque_limited)),

@@ -349,3 +349,84 @@ def geometry_cmd(
             for r in rows
         ],
     )
+
+
+@app.command("export-mjcf")
+def export_mjcf_cmd(
+    out: Annotated[
+        str,
+        output_option("--out", help="The MJCF file to write (.xml).", suffixes=(".xml",), metavar="FILE.xml"),
+    ],
+    fit: Annotated[
+        str,
+        typer.Option(
+            "--fit",
+            help="none (the SC drag mapped onto blunt/slender drag along the principal directions) or sc "
+            "(fluidcoef fitted to the SC model over the gaits; about a minute).",
+        ),
+    ] = "none",
+    fluidcoef: Annotated[
+        str | None,
+        typer.Option(
+            "--fluidcoef",
+            help="Five numbers 'blunt,slender,angular,kutta,magnus' [-] (the start of --fit sc, or the coefficients).",
+            show_default=False,
+        ),
+    ] = None,
+    gait: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--gait", help="Gait preset the fit matches (repeatable; default rowing, sinusoid, limping-turn, z-turn)."
+        ),
+    ] = None,
+    strokes: Annotated[int, typer.Option("--strokes", help="Strokes per fit run, from rest [-] (1..20).")] = 2,
+    timestep: Annotated[float, typer.Option("--timestep", help="MuJoCo time step [s] (0 < dt <= 0.02).")] = 2e-3,
+    robot: RobotOption = "trident",
+    set_: SetOption = None,
+    json_out: JsonFlag = False,
+) -> None:
+    """Write the swimmer as MuJoCo MJCF (ellipsoid fluid model), optionally with its fluidcoef fitted to the SC model."""
+    from . import mujoco_model as mj
+
+    if fit not in ("none", "sc"):
+        raise ParameterError(f"--fit {fit!r} is not valid: must be 'none' or 'sc'")
+    if not 1 <= strokes <= 20:
+        raise ParameterError(f"--strokes {strokes} is not valid: must be in 1..20")
+    names = list(gait) if gait else list(mj.FIT_GAITS)
+    gaits = [GAITS[n] for n in names]
+    params, _ = apply_assignments(
+        ROBOTS[robot], GAITS["rowing"], [s for s in (set_ or []) if not s.startswith("gait.")]
+    )
+    mj._check_params(params)
+    base = mj.MujocoFluid.from_params(params, kutta=1.0 if fit == "sc" else 0.0, timestep=timestep)
+    if fluidcoef is not None:
+        try:
+            coef = [float(v) for v in fluidcoef.split(",")]
+        except ValueError:
+            coef = []
+        if len(coef) != 5:
+            raise ParameterError(
+                f"--fluidcoef {fluidcoef!r} is not valid: must be five comma-separated numbers "
+                "(blunt,slender,angular,kutta,magnus)"
+            )
+        base = base.with_fluidcoef(coef)
+    result: dict[str, Any] = {"robot": robot, "fit": fit, "out": out}
+    fluid: Any = base
+    if fit == "sc":
+        err.print(f"fitting fluidcoef to the SC model over {', '.join(names)} ({strokes} strokes each) ...")
+        ff = mj.fit_fluidcoef(params, "sc", gaits=gaits, strokes=strokes, fluid=base)
+        fluid = ff
+        result["fit_result"] = ff.to_dict()
+    path = mj.export_mjcf(out, params, fluid)
+    fl = fluid.fluid if isinstance(fluid, mj.FluidFit) else fluid
+    result["fluidcoef"] = dict(zip(mj.FLUIDCOEF_NAMES, fl.fluidcoef))
+    result["semi_axes_m"] = list(fl.semi_axes(params))
+    err.print(f"wrote {path}")
+    if json_out:
+        emit_json(result)
+        return
+    print_table(
+        f"MJCF {path}: fluidcoef ({fit})",
+        ["coefficient", "value"],
+        [[k, v] for k, v in result["fluidcoef"].items()],
+    )

@@ -24,6 +24,7 @@ MODEL_IDS: dict[str, str] = {
     "pf": "swimmer.pf",
     "hybrid": "swimmer.hybrid",
     "lighthill": "swimmer.lighthill",
+    "mujoco": "swimmer.mujoco",
 }
 
 

@@ -65,7 +65,8 @@ def _check_model(model: str) -> str:
     if model not in MODEL_IDS:
         raise ParameterError(
             f"model = {model!r} is not valid: must be 'sc' (slender cylinder), 'pf' (potential flow) "
-            "'hybrid' (SC drag and joints with the PF's coupled added mass) or 'lighthill' (elongated-body theory)"
+            "'hybrid' (SC drag and joints with the PF's coupled added mass), 'lighthill' (elongated-body theory) "
+            "or 'mujoco' (MuJoCo's ellipsoid fluid model)"
         )
     return model
 
@@ -624,6 +625,8 @@ def simulate(
         raise ParameterError(
             f"period= is the stroke period of a gait given as a function of time; the gait {gait!r} has its own"
         )
+    if model == "mujoco":
+        return _mujoco(params, gait, strokes, duration, sps, solver, backend, initial_velocity)
     params, g = _resolve(params, gait)
     _check_hybrid_backend(model, backend, params)
     v0 = _check_initial_velocity(initial_velocity, backend)
@@ -636,6 +639,28 @@ def simulate(
         return _reference_result(params, g, model, it, sps, opts, v0)
     assert isinstance(opts, Dopri5)
     return _compiled_result(params, g, model, it, sps, opts, _pack(model, [it]))
+
+
+def _mujoco(
+    params: Any, gait: Any, strokes: Any, duration: Any, sps: int, solver: Any, backend: str, v0: Any
+) -> SwimResult:
+    """``model="mujoco"``: :func:`aquarom.swimmer.mujoco_model.simulate_mujoco` with its default fluid
+    (:meth:`~aquarom.swimmer.mujoco_model.MujocoFluid.from_params`); MuJoCo steps with its own
+    integrator, so a solver other than the default and a nonzero initial velocity are refused."""
+    if backend != "compiled":
+        raise ParameterError(
+            f"model = 'mujoco' with backend = {backend!r}: MuJoCo is the only implementation; use backend='compiled'"
+        )
+    if solver is not None and solver != Dopri5():
+        raise ParameterError(
+            f"model = 'mujoco' with solver = {solver!r}: MuJoCo steps with its own integrator; set the step "
+            "and integrator through aquarom.swimmer.mujoco_model.simulate_mujoco(fluid=MujocoFluid(timestep=...))"
+        )
+    if v0 is not None and np.any(np.asarray(v0, dtype=float) != 0.0):
+        raise ParameterError(f"initial_velocity = {v0!r}: model = 'mujoco' starts from rest")
+    from .mujoco_model import simulate_mujoco
+
+    return simulate_mujoco(params, gait, strokes=strokes, duration=duration, samples_per_stroke=sps)
 
 
 def _as_list(value: Any, scalar_types: tuple[type, ...]) -> list[Any] | None:

@@ -52,7 +52,6 @@ from ..errors import ParameterError
 from ..params import Params, param
 from ..results import Reason
 from .gaits import GAITS, Gait, as_gait
-from .metrics import METRICS
 from .params import TRIDENT, SwimmerParams
 
 __all__ = [
@@ -511,6 +510,7 @@ def _run(
     ext = np.zeros(3)  # W+, W, E_drag
     cdamp = params.stall_torque / params.no_load_speed if params.motor_model == "dc" else 0.0
     qv_j = lay.qvel[3:]
+    split = fluid.integrator != "RK4"
 
     def state(e: np.ndarray) -> np.ndarray:
         return np.concatenate([data.qpos[lay.qpos], data.qvel[lay.qvel], e])
@@ -524,14 +524,20 @@ def _run(
     step = 0
     for step in range(nsteps):
         data.ctrl[:] = ctrl[step]
-        mujoco.mj_step1(model, data)  # positions, velocities, forces of the current state
+        if split:
+            mujoco.mj_step1(model, data)  # positions, velocities, forces of the current state
+        else:
+            mujoco.mj_forward(model, data)
         w = data.qvel[qv_j]
         tau = data.actuator_force - cdamp * w
         p = tau * w
         ext[0] += dt * float(np.sum(np.maximum(p, 0.0)))
         ext[1] += dt * float(np.sum(p))
         ext[2] -= dt * float(data.qfrc_fluid @ data.qvel)
-        mujoco.mj_step2(model, data)
+        if split:
+            mujoco.mj_step2(model, data)
+        else:  # mj_step1/mj_step2 would run RK4 as Euler
+            mujoco.mj_step(model, data)
         t_now = (step + 1) * dt
         cur = state(ext)
         if not np.all(np.isfinite(cur)):

@@ -7,6 +7,7 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any, cast
 
 import mujoco
 import numpy as np
@@ -174,10 +175,11 @@ def test_simulate_dispatches_model_mujoco_under_the_contract():
     assert r.state_names == simulate(TRIDENT, "rowing", strokes=1, samples_per_stroke=10).state_names
     assert set(r.metrics) >= {"mean_speed_m_s", "heading_change_per_stroke_rad", "peak_torque_n_m"}
     assert np.all(np.isfinite(list(r.metrics.values())))
-    for bad, match in (
+    cases: list[tuple[dict[str, Any], str]] = [
         (dict(backend="reference", solver=ScipyIVP()), "MuJoCo is the only"),
         (dict(solver=Dopri5(rtol=1e-8)), "own integrator"),
-    ):
+    ]
+    for bad, match in cases:
         with pytest.raises(ParameterError, match=match):
             simulate(TRIDENT, "rowing", model="mujoco", strokes=1, **bad)
 
@@ -192,7 +194,7 @@ def test_bad_input_is_refused_before_any_computation(tmp_path):
     with pytest.raises(ParameterError, match="symmetric"):
         mj.build_mjcf(TRIDENT.replace(motor_model="symmetric"))
     with pytest.raises(ParameterError, match="fluid must be"):
-        mj.simulate_mujoco(TRIDENT, "rowing", fluid="water")
+        mj.simulate_mujoco(TRIDENT, "rowing", fluid=cast(Any, "water"))
     with pytest.raises(ParameterError, match="fit ="):
         mj.fit_fluidcoef(TRIDENT, "sc", fit=("drag",))
     with pytest.raises(ParameterError, match="shape"):
@@ -234,3 +236,14 @@ def test_export_mjcf_cli_bad_input(tmp_path, args, needle):
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error:") and needle in lines[0], p.stderr
     assert not out.exists()
+
+
+def test_batch_of_model_mujoco_equals_single_runs():
+    from aquarom.swimmer import simulate_batch
+
+    b = simulate_batch(TRIDENT, ["rowing", "limping-turn"], model="mujoco", strokes=1, samples_per_stroke=10)
+    for k, g in enumerate(["rowing", "limping-turn"]):
+        r = simulate(TRIDENT, g, model="mujoco", strokes=1, samples_per_stroke=10)
+        assert b.metrics["mean_speed_m_s"][k] == r.metrics["mean_speed_m_s"]
+        assert b.metrics["heading_change_per_stroke_rad"][k] == r.metrics["heading_change_per_stroke_rad"]
+    assert b.info["model"] == "swimmer.mujoco"

@@ -71,6 +71,7 @@ __all__ = [
     "same_added_mass_params",
     "FIT_GAITS",
     "FIT_QUANTITIES",
+    "SC_FIT_FLUIDCOEF",
 ]
 
 #: the five ``fluidcoef`` entries, in MuJoCo's order
@@ -78,7 +79,11 @@ FLUIDCOEF_NAMES: tuple[str, ...] = ("blunt", "slender", "angular", "kutta", "mag
 #: MuJoCo's own default ``fluidcoef``
 MUJOCO_DEFAULT_FLUIDCOEF: tuple[float, ...] = (0.5, 0.25, 1.5, 1.0, 1.0)
 
-_N_HEAD = 3  # x, y, theta
+#: ``fluidcoef`` fitted to the SC model of :data:`~aquarom.swimmer.TRIDENT` (``added_mass="fluid"``, the
+#: link ellipsoid of :func:`fluid_ellipsoid`, :data:`FIT_GAITS`, 3 strokes each, 2 ms steps): the output of
+#: ``fit_fluidcoef(TRIDENT, "sc", strokes=3, fluid=MujocoFluid.from_params(TRIDENT, kutta=1.0,
+#: timestep=2e-3))`` (cost 160 -> 58, in 107 s on the shared machine), kept so that the report need not refit
+SC_FIT_FLUIDCOEF: tuple[float, ...] = (2.565, 0.2265, 0.5334, 2.596, 0.0052)
 
 
 @dataclass(frozen=True)

@@ -1418,3 +1418,106 @@ def geometry_figure(ctx: Context) -> None:
         ["gait", "body x [cm] Stokes / PF", "error [cm]", "min.-pert. x [cm]", "error [cm]", "heading [deg]"],
         rows,
     )
+
+
+# ---------------------------------------------------------------------------------------------
+# the MuJoCo ellipsoid-fluid model of the same robot (issue #13)
+# ---------------------------------------------------------------------------------------------
+
+MUJOCO_FIT = Assumption(
+    "the MuJoCo model's fluidcoef are the ones fitted to the SC model "
+    "(aquarom.swimmer.mujoco_model.SC_FIT_FLUIDCOEF; link ellipsoid with Table I's m_LL and m_theta_theta)",
+    _README + ": The MuJoCo model (ellipsoid fluid)",
+)
+
+
+def _mujoco_effect(ctx: Context) -> dict[str, Any]:
+    from . import mujoco_model as mj
+
+    def compute() -> dict[str, Any]:
+        fl = mj.MujocoFluid.from_params(P).with_fluidcoef(mj.SC_FIT_FLUIDCOEF)
+        return mj.added_mass_effect(P, mj.FIT_GAITS, fluid=fl, strokes=2 if ctx.quick else 5)
+
+    return ctx.memo("mujoco.added_mass_effect", compute)
+
+
+@reproduce.add(
+    "trident.mujoco.added_mass_effect",
+    basis="illustration",
+    inputs=(TABLE1,),
+    assumptions=(COEFFICIENTS, TURN_GAITS, MUJOCO_FIT),
+)
+def mujoco_added_mass_effect(ctx: Context) -> Claim:
+    """MuJoCo's ellipsoid model of Trident (added-mass acceleration missing) against the SC model with the same added mass."""
+    ctx.step("MuJoCo ellipsoid model")
+    eff = _mujoco_effect(ctx)
+    rows = eff["rows"]
+
+    def rel(mode: str) -> float:
+        return max(abs(r[f"{mode}_speed_diff_m_s"]) / max(abs(r["sc_speed_m_s"]), 1e-4) for r in rows)
+
+    worst_fluid, worst_inertia = rel("mujoco_fluid"), rel("mujoco_inertia")
+
+    def text() -> str:
+        parts = [
+            f"{r['gait']}: SC {100 * r['sc_speed_m_s']:.2f} cm/s {math.degrees(r['sc_turn_per_stroke_rad']):+.2f} "
+            f"deg/stroke; MuJoCo as is {100 * r['mujoco_fluid_speed_m_s']:.2f} cm/s "
+            f"{math.degrees(r['mujoco_fluid_turn_per_stroke_rad']):+.2f} deg/stroke; with the added mass in the "
+            f"inertia {100 * r['mujoco_inertia_speed_m_s']:.2f} cm/s "
+            f"{math.degrees(r['mujoco_inertia_turn_per_stroke_rad']):+.2f} deg/stroke"
+            for r in rows
+        ]
+        return (
+            "; ".join(parts)
+            + f". Worst speed difference: as is {100 * worst_fluid:.0f} %, added mass in "
+            + (f"the inertia {100 * worst_inertia:.0f} %.")
+        )
+
+    return compare_number(
+        "trident.mujoco.added_mass_effect",
+        paper=PAPER,
+        where="sec. III (the SC model; MuJoCo's ellipsoid model is not in the paper)",
+        claim="MuJoCo's ellipsoid fluid model of the robot (fluidcoef fitted to the SC model, its added-mass "
+        "acceleration not applied: MuJoCo issue #3452) predicts the SC model's speed with the same added mass "
+        "on every gait preset",
+        paper_value=0.0,
+        our_value=100 * worst_fluid,
+        unit="% (largest speed difference over the gait presets)",
+        abs=20.0,
+        why_tolerance="two reduced-order models of one robot are counted as agreeing within 20 % of the speed",
+        note=text(),
+        if_differs=text,
+        details=eff,
+    )
+
+
+@reproduce.material
+def mujoco_effect_table(ctx: Context) -> None:
+    """Table: per gait preset, SC vs MuJoCo as is vs MuJoCo with the added mass in the inertia."""
+    eff = _mujoco_effect(ctx)
+    ctx.add_table(
+        f"MuJoCo ellipsoid model vs SC with the same added mass ({eff['strokes']} strokes from rest; fluidcoef "
+        + ", ".join(f"{k} {v:.3g}" for k, v in eff["fluidcoef"].items())
+        + ")",
+        [
+            "gait",
+            "SC [cm/s]",
+            "MuJoCo as is [cm/s]",
+            "MuJoCo, added mass in inertia [cm/s]",
+            "SC turn [deg/stroke]",
+            "as is",
+            "in inertia",
+        ],
+        [
+            [
+                r["gait"],
+                f"{100 * r['sc_speed_m_s']:.3f}",
+                f"{100 * r['mujoco_fluid_speed_m_s']:.3f}",
+                f"{100 * r['mujoco_inertia_speed_m_s']:.3f}",
+                f"{math.degrees(r['sc_turn_per_stroke_rad']):+.3f}",
+                f"{math.degrees(r['mujoco_fluid_turn_per_stroke_rad']):+.3f}",
+                f"{math.degrees(r['mujoco_inertia_turn_per_stroke_rad']):+.3f}",
+            ]
+            for r in eff["rows"]
+        ],
+    )

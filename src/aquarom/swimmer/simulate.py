@@ -822,6 +822,27 @@ def simulate_batch(
     }
     units = {**METRIC_UNITS, **BATCH_EXTRA_UNITS}
     t0 = time.perf_counter()
+    if model == "mujoco":
+        runs = [
+            _mujoco(
+                it.params,
+                it.gait,
+                it.strokes if it.strokes == int(it.strokes) else None,
+                None if it.strokes == int(it.strokes) else it.t_end,
+                sps,
+                solver,
+                backend,
+                None,
+            )
+            for it in items
+        ]
+        info["seconds"] = time.perf_counter() - t0
+        out = BatchResult.from_results(
+            runs, batch_metric_functions(), metric_units=units, inputs=[it.gait for it in items], info=info
+        )
+        for k in BATCH_EXTRA_UNITS:
+            out.metrics[k][:] = [_extra(r, k) for r in runs]
+        return out
     if backend == "reference":
         assert isinstance(opts, ScipyIVP)
         runs = [_reference_result(it.params, it.gait, model, it, sps, opts) for it in items]

@@ -16,6 +16,7 @@ import pytest
 from aquarom.errors import ParameterError
 from aquarom.integrate import Dopri5, ScipyIVP
 from aquarom.swimmer import GAITS, TRIDENT, simulate
+from aquarom.swimmer import mujoco_fit as mf
 from aquarom.swimmer import mujoco_model as mj
 from aquarom.swimmer.kinematics import chain_outputs
 
@@ -145,28 +146,13 @@ def test_mirrored_gait_gives_the_mirrored_path(gait):
 def test_fit_recovers_known_coefficients_from_the_mujoco_model_itself():
     truth = mj.MujocoFluid.from_params(TRIDENT, **FAST).replace(blunt=1.2, kutta=1.6)
     gaits = ["sinusoid", "limping-turn"]
-    target = mj.fit_targets(TRIDENT, gaits, strokes=1, model="mujoco", fluid=truth)
+    target = mf.fit_targets(TRIDENT, gaits, strokes=1, model="mujoco", fluid=truth)
     start = truth.replace(blunt=2.0, kutta=0.8)
-    fit = mj.fit_fluidcoef(TRIDENT, target, gaits=gaits, strokes=1, fluid=start, fit=("blunt", "kutta"))
+    fit = mf.fit_fluidcoef(TRIDENT, target, gaits=gaits, strokes=1, fluid=start, fit=("blunt", "kutta"))
     assert fit.initial_cost > 100 * fit.cost
     assert fit.fluid.blunt == pytest.approx(1.2, rel=0.02)
     assert fit.fluid.kutta == pytest.approx(1.6, rel=0.02)
     assert fit.fluid.slender == truth.slender  # not fitted: kept
-
-
-def test_fit_recovers_coefficients_from_a_synthetic_recording():
-    from aquarom.swimmer.workbench.compare import pose_of
-    from aquarom.swimmer.workbench.mocap import synthesize_recording
-
-    truth = mj.MujocoFluid.from_params(TRIDENT, **FAST).replace(kutta=1.4)
-    res = mj.simulate_mujoco(TRIDENT, "sinusoid", fluid=truth, strokes=2)
-    pose = pose_of(res)
-    rec = synthesize_recording(
-        pose.t, pose.x, pose.y, pose.yaw, noise_m=0.0, noise_deg=0.0, dropout_fraction=0.0, origin=(0.0, 0.0, 0.0)
-    )
-    fit = mj.fit_fluidcoef(TRIDENT, rec, gaits=["sinusoid"], fluid=truth.replace(kutta=0.6), fit=("kutta",))
-    assert fit.fluid.kutta == pytest.approx(1.4, rel=0.03)
-    assert fit.cost < fit.initial_cost
 
 
 def test_simulate_dispatches_model_mujoco_under_the_contract():
@@ -196,9 +182,9 @@ def test_bad_input_is_refused_before_any_computation(tmp_path):
     with pytest.raises(ParameterError, match="fluid must be"):
         mj.simulate_mujoco(TRIDENT, "rowing", fluid=cast(Any, "water"))
     with pytest.raises(ParameterError, match="fit ="):
-        mj.fit_fluidcoef(TRIDENT, "sc", fit=("drag",))
+        mf.fit_fluidcoef(TRIDENT, "sc", fit=("drag",))
     with pytest.raises(ParameterError, match="shape"):
-        mj.fit_fluidcoef(TRIDENT, np.zeros((1, 4)), gaits=["rowing", "sinusoid"])
+        mf.fit_fluidcoef(TRIDENT, np.zeros((1, 4)), gaits=["rowing", "sinusoid"])
     with pytest.raises(ParameterError, match="cannot be exported"):
         mj.export_mjcf(tmp_path / "a.xml", TRIDENT, mj.MujocoFluid.from_params(TRIDENT, added_mass="inertia"))
     with pytest.raises(ParameterError, match="strokes"):
@@ -247,3 +233,17 @@ def test_batch_of_model_mujoco_equals_single_runs():
         assert b.metrics["mean_speed_m_s"][k] == r.metrics["mean_speed_m_s"]
         assert b.metrics["heading_change_per_stroke_rad"][k] == r.metrics["heading_change_per_stroke_rad"]
     assert b.info["model"] == "swimmer.mujoco"
+
+
+def test_export_mjcf_cli_fits_to_the_sc_model(tmp_path):
+    out = tmp_path / "fitted.xml"
+    p = _cli(
+        "swimmer", "export-mjcf", "--out", str(out), "--fit", "sc", "--gait", "limping-turn", "--strokes", "1", "--json"
+    )
+    assert p.returncode == 0, p.stderr
+    doc = json.loads(p.stdout)
+    fit = doc["fit_result"]
+    assert fit["cost"] <= fit["initial_cost"] and fit["nfev"] >= 2
+    model = mujoco.MjModel.from_xml_path(str(out))
+    written = np.asarray(model.geom_fluid).reshape(model.ngeom, -1)[0, 1:6]
+    assert np.allclose(written, list(doc["fluidcoef"].values()))

@@ -386,13 +386,14 @@ def export_mjcf_cmd(
     json_out: JsonFlag = False,
 ) -> None:
     """Write the swimmer as MuJoCo MJCF (ellipsoid fluid model), optionally with its fluidcoef fitted to the SC model."""
+    from . import mujoco_fit as mf
     from . import mujoco_model as mj
 
     if fit not in ("none", "sc"):
         raise ParameterError(f"--fit {fit!r} is not valid: must be 'none' or 'sc'")
     if not 1 <= strokes <= 20:
         raise ParameterError(f"--strokes {strokes} is not valid: must be in 1..20")
-    names = list(gait) if gait else list(mj.FIT_GAITS)
+    names = list(gait) if gait else list(mf.FIT_GAITS)
     gaits = [GAITS[n] for n in names]
     params, _ = apply_assignments(
         ROBOTS[robot], GAITS["rowing"], [s for s in (set_ or []) if not s.startswith("gait.")]
@@ -414,11 +415,11 @@ def export_mjcf_cmd(
     fluid: Any = base
     if fit == "sc":
         err.print(f"fitting fluidcoef to the SC model over {', '.join(names)} ({strokes} strokes each) ...")
-        ff = mj.fit_fluidcoef(params, "sc", gaits=gaits, strokes=strokes, fluid=base)
+        ff = mf.fit_fluidcoef(params, "sc", gaits=gaits, strokes=strokes, fluid=base)
         fluid = ff
         result["fit_result"] = ff.to_dict()
     path = mj.export_mjcf(out, params, fluid)
-    fl = fluid.fluid if isinstance(fluid, mj.FluidFit) else fluid
+    fl = fluid.fluid if isinstance(fluid, mf.FluidFit) else fluid
     result["fluidcoef"] = dict(zip(mj.FLUIDCOEF_NAMES, fl.fluidcoef))
     result["semi_axes_m"] = list(fl.semi_axes(params))
     err.print(f"wrote {path}")

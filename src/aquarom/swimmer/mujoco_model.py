@@ -32,8 +32,8 @@ log space; the axial added mass of a slender body cannot be reached, see
 :func:`ellipsoid_added_mass`). :meth:`MujocoFluid.from_params` maps the SC drag coefficients onto
 ``C_blunt`` (transverse) and ``C_slender`` (axial) exactly along the principal directions; the
 two models still differ for oblique motion (MuJoCo's drag is ``|v| v`` with one projected area,
-the SC model's is per component). :func:`fit_fluidcoef` fits the coefficients to the SC model or to
-a recording, :func:`added_mass_effect` measures what the missing added-mass acceleration does.
+the SC model's is per component). :func:`aquarom.swimmer.mujoco_fit` fits the coefficients to the SC model and measures what the missing
+added-mass acceleration does; :mod:`aquarom.swimmer.workbench.fluidcoef` fits them to a recording.
 """
 
 from __future__ import annotations
@@ -42,21 +42,24 @@ import functools
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..contract import check_horizon, check_memory
 from ..errors import ParameterError
 from ..params import Params, param
 from ..results import Reason
-from .gaits import GAITS, Gait, as_gait
+from .gaits import Gait, JointTrajectory, as_gait
+from .metrics import METRICS
 from .params import TRIDENT, SwimmerParams
+from .reference import reference_metrics
+from .results import MODEL_IDS, SwimResult, state_names, trajectory_outputs
 
 __all__ = [
     "MujocoFluid",
-    "FluidFit",
     "FLUIDCOEF_NAMES",
     "MUJOCO_DEFAULT_FLUIDCOEF",
     "build_mjcf",
@@ -64,26 +67,14 @@ __all__ = [
     "fluid_ellipsoid",
     "ellipsoid_added_mass",
     "simulate_mujoco",
-    "fit_fluidcoef",
-    "fit_targets",
     "export_mjcf",
-    "added_mass_effect",
-    "same_added_mass_params",
-    "FIT_GAITS",
-    "FIT_QUANTITIES",
-    "SC_FIT_FLUIDCOEF",
+    "pin_axes",
 ]
 
 #: the five ``fluidcoef`` entries, in MuJoCo's order
 FLUIDCOEF_NAMES: tuple[str, ...] = ("blunt", "slender", "angular", "kutta", "magnus")
 #: MuJoCo's own default ``fluidcoef``
 MUJOCO_DEFAULT_FLUIDCOEF: tuple[float, ...] = (0.5, 0.25, 1.5, 1.0, 1.0)
-
-#: ``fluidcoef`` fitted to the SC model of :data:`~aquarom.swimmer.TRIDENT` (``added_mass="fluid"``, the
-#: link ellipsoid of :func:`fluid_ellipsoid`, :data:`FIT_GAITS`, 3 strokes each, 2 ms steps): the output of
-#: ``fit_fluidcoef(TRIDENT, "sc", strokes=3, fluid=MujocoFluid.from_params(TRIDENT, kutta=1.0,
-#: timestep=2e-3))`` (cost 160 -> 58, in 107 s on the shared machine), kept so that the report need not refit
-SC_FIT_FLUIDCOEF: tuple[float, ...] = (2.565, 0.2265, 0.5334, 2.596, 0.0052)
 
 
 @dataclass(frozen=True)
@@ -428,62 +419,90 @@ def simulate_mujoco(
     max_abs:
         A state entry beyond this ends the run as :attr:`~aquarom.results.Reason.BLOW_UP` [SI].
     """
-    S = _sim()
-
     params = _check_params(params)
     fluid = _check_fluid(fluid, params)
-    sps = S._check_samples(samples_per_stroke)
+    if isinstance(samples_per_stroke, bool) or not (
+        isinstance(samples_per_stroke, (int, np.integer)) and samples_per_stroke >= 2
+    ):
+        raise ParameterError(f"samples_per_stroke = {samples_per_stroke!r} must be an integer >= 2")
+    sps = int(samples_per_stroke)
     if not (isinstance(max_abs, (int, float)) and max_abs > 0):
         raise ParameterError(f"max_abs = {max_abs!r} must be a number > 0")
-    params, g = S._resolve(params, gait)
-    t_end, count = S._horizon(strokes, duration, g.period)
-    S._check_size("sc", params, strokes, duration, count, sps)
-    S._check_coverage(g, t_end)
-    it = S._Item(params, g, t_end, count, S._n_out(count, sps))
-    run = _run(params, g, fluid, it.t_end, it.n_out, max_abs)
-    t, Y, reason, message, t_reached, nsteps, seconds = run
-    bp = g.breakpoints(it.t_end, params.n_joints)
-    info = S._info(
-        "mujoco",
-        g,
-        it,
-        sps,
-        _Solver(fluid),
-        "mujoco",
-        bp,
-        t_reached=t_reached,
-        nfev=nsteps,
-        seconds=seconds,
-        fluid={f: getattr(fluid, f) for f in _fluid_fields()},
-        semi_axes=list(fluid.semi_axes(params)),
+    g = as_gait(gait)
+    g.check_joints(params.n_joints, params.joint_limit)
+    name, value = check_horizon(default=("strokes", 10), integer={"strokes": True}, strokes=strokes, duration=duration)
+    if name == "strokes":
+        t_end, count = value * g.period, float(value)
+    else:
+        t_end, count = float(value), float(value) / g.period
+        if round(count) >= 1 and abs(count - round(count)) <= 1e-9 * count:
+            count = float(round(count))
+    if isinstance(g, JointTrajectory) and not g.covers(t_end):
+        raise ParameterError(
+            f"the JointTrajectory covers {g.t[-1]:g} s but the run needs {t_end:g} s "
+            "(give more samples or periodic=True)"
+        )
+    n_out = max(2, int(math.ceil(count * sps - 1e-9)) + 1)
+    check_memory(
+        float(n_out) * 2 * (4 * params.n_links + 11) * 8,
+        what=f"{n_out:.3g} output samples at samples_per_stroke = {sps}",
+        remedy="give fewer strokes (or a shorter duration), or a smaller samples_per_stroke",
     )
+    t, Y, reason, message, t_reached, nsteps, seconds = _run(params, g, fluid, t_end, n_out, max_abs)
+    bp = g.breakpoints(t_end, params.n_joints)
+    whole = count == int(count)
+    info = {
+        "model": MODEL_IDS["mujoco"],
+        "solver": {"name": "mujoco", "integrator": fluid.integrator, "timestep": fluid.timestep},
+        "backend": "mujoco",
+        "gait": g.describe_gait(),
+        "strokes": int(count) if whole else count,
+        "duration_s": t_end,
+        "samples_per_stroke": sps,
+        "period": g.period,
+        "breakpoints": np.asarray(bp, dtype=float).tolist(),
+        "t_reached": t_reached,
+        "nfev": nsteps,
+        "seconds": seconds,
+        "fluid": {f: getattr(fluid, f) for f in _fluid_fields()},
+        "semi_axes": list(fluid.semi_axes(params)),
+    }
+    names, units = state_names("sc", params.n_links)
+    common: dict[str, Any] = dict(info=info, gait=g, model="mujoco", strokes=int(count) if whole else count)
     if reason is not Reason.SUCCESS:
-        return S._result(params, g, "mujoco", it, t, Y, reason, message, {}, info)
-    from .reference import reference_metrics
-
-    mets = reference_metrics(params, g, "sc", t, Y, bp, it.strokes, sps)
-    return S._result(params, g, "mujoco", it, t, Y, reason, "", mets, info)
-
-
-def _sim() -> Any:
-    """The module :mod:`aquarom.swimmer.simulate` (its name is shadowed by the function in the package)."""
-    import importlib
-
-    return importlib.import_module("aquarom.swimmer.simulate")
+        return SwimResult(
+            t,
+            Y,
+            names,
+            units,
+            params,
+            "failed",
+            reason.describe(message),
+            metrics={k: math.nan for k in METRICS},
+            reason=reason,
+            **common,
+        )
+    mets = reference_metrics(params, g, "sc", t, Y, bp, count, sps)
+    outputs, ounits = trajectory_outputs(params, g, "sc", t, Y)
+    return SwimResult(
+        t,
+        Y,
+        names,
+        units,
+        params,
+        "success",
+        "",
+        outputs,
+        ounits,
+        metrics={k: float(mets[k]) for k in METRICS},
+        **common,
+    )
 
 
 def _fluid_fields() -> tuple[str, ...]:
     import dataclasses
 
     return tuple(f.name for f in dataclasses.fields(MujocoFluid))
-
-
-@dataclass(frozen=True)
-class _Solver:
-    fluid: MujocoFluid
-
-    def describe_solver(self) -> dict[str, Any]:
-        return {"name": "mujoco", "integrator": self.fluid.integrator, "timestep": self.fluid.timestep}
 
 
 def _run(
@@ -567,298 +586,14 @@ def _run(
     return t_out, Y, reason, message, t_end, nsteps, seconds
 
 
-# ---------------------------------------------------------------------------------------------
-# fitting the coefficients
-# ---------------------------------------------------------------------------------------------
-
-#: the gait presets the SC fit uses by default (a sideways rower, an undulator, two turns)
-FIT_GAITS: tuple[str, ...] = ("rowing", "sinusoid", "limping-turn", "z-turn")
-#: the quantities each gait contributes to the SC fit, with the scale each residual is divided by
-FIT_QUANTITIES: dict[str, float] = {
-    "forward_speed_m_s": 0.01,
-    "lateral_speed_m_s": 0.01,
-    "turn_per_stroke_rad": 0.01,
-    "rms_torque_n_m": 0.02,
-}
-
-
-def _quantities(res: Any) -> np.ndarray:
-    """forward speed, lateral speed [m/s], turn per stroke [rad], RMS joint torque [N m] of a run."""
-    m = res.metrics
-    T = float(m["duration_s"])
-    tau = np.asarray(res.outputs["joint_torque"])
-    return np.array(
-        [
-            m["forward_displacement_m"] / T,
-            m["lateral_displacement_m"] / T,
-            m["heading_change_per_stroke_rad"],
-            float(np.sqrt(np.mean(tau**2))),
-        ]
-    )
-
-
-def fit_targets(
-    params: SwimmerParams = TRIDENT,
-    gaits: Sequence[Gait | str] = FIT_GAITS,
-    *,
-    strokes: int = 3,
-    model: str = "sc",
-    fluid: MujocoFluid | None = None,
-) -> np.ndarray:
-    """The fit quantities (:data:`FIT_QUANTITIES`, one row per gait) of a model over ``gaits``.
-
-    Parameters
-    ----------
-    params:
-        The swimmer.
-    gaits:
-        Gaits or preset names.
-    strokes:
-        Strokes per run [-], from rest.
-    model:
-        ``"sc"`` (or another model of :func:`~aquarom.swimmer.simulate`) or ``"mujoco"`` (then with ``fluid``).
-    fluid:
-        The MuJoCo fluid (``model="mujoco"`` only).
-    """
-    from .simulate import simulate as _simulate
-
-    rows = []
-    for g in gaits:
-        if model == "mujoco":
-            r = simulate_mujoco(params, g, fluid=fluid, strokes=strokes)
-        else:
-            r = _simulate(params, g, model=model, strokes=strokes)
-        r.raise_for_status()
-        rows.append(_quantities(r))
-    return np.array(rows)
-
-
-@dataclass(frozen=True)
-class FluidFit:
-    """The result of :func:`fit_fluidcoef`.
-
-    Attributes
-    ----------
-    fluid:
-        The fitted :class:`MujocoFluid`.
-    fitted:
-        Names of the coefficients that were fitted.
-    target, achieved:
-        What was matched and what the fitted model gives (same shape; for the SC fit one row per
-        gait, columns :data:`FIT_QUANTITIES`; for a recording, the mean stroke's forward, lateral
-        [m] and yaw [rad] profiles).
-    cost:
-        Half the sum of squared scaled residuals at the optimum [-].
-    initial_cost:
-        The same at the start [-].
-    nfev:
-        Model evaluations [-].
-    info:
-        What was fitted to (target kind, gaits, strokes).
-    """
-
-    fluid: MujocoFluid
-    fitted: tuple[str, ...]
-    target: np.ndarray
-    achieved: np.ndarray
-    cost: float
-    initial_cost: float
-    nfev: int
-    info: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def fluidcoef(self) -> tuple[float, float, float, float, float]:
-        """The fitted five coefficients (MuJoCo's order) [-]."""
-        return self.fluid.fluidcoef
-
-    def to_dict(self) -> dict[str, Any]:
-        """The fit as a JSON-ready dict."""
-        return {
-            "fluidcoef": dict(zip(FLUIDCOEF_NAMES, self.fluidcoef)),
-            "fitted": list(self.fitted),
-            "semi_axes_m": [self.fluid.semi_length, self.fluid.semi_width, self.fluid.semi_height],
-            "added_mass": self.fluid.added_mass,
-            "cost": self.cost,
-            "initial_cost": self.initial_cost,
-            "nfev": self.nfev,
-            "target": np.asarray(self.target).tolist(),
-            "achieved": np.asarray(self.achieved).tolist(),
-            "info": self.info,
-        }
-
-
-def _check_fitted(fit: Sequence[str]) -> tuple[str, ...]:
-    names = tuple(fit)
-    bad = [n for n in names if n not in FLUIDCOEF_NAMES]
-    if bad or not names or len(set(names)) != len(names):
-        raise ParameterError(f"fit = {list(fit)!r} must name distinct coefficients among {', '.join(FLUIDCOEF_NAMES)}")
-    return names
-
-
-def _least_squares(
-    residual: Any, base: MujocoFluid, names: tuple[str, ...], upper: float, max_nfev: int
-) -> tuple[MujocoFluid, float, float, int]:
-    from scipy.optimize import least_squares
-
-    x0 = np.array([getattr(base, n) for n in names], dtype=float)
-    x0 = np.clip(x0, 0.0, upper)
-
-    def fluid_of(x: np.ndarray) -> MujocoFluid:
-        return base.replace(**{n: float(v) for n, v in zip(names, np.clip(x, 0.0, upper))})
-
-    r0 = residual(fluid_of(x0))
-    sol = least_squares(
-        lambda x: residual(fluid_of(x)),
-        x0,
-        bounds=(np.zeros(len(names)), np.full(len(names), upper)),
-        diff_step=1e-3,
-        x_scale=np.maximum(np.abs(x0), 0.1),
-        max_nfev=max_nfev,
-        xtol=1e-6,
-        ftol=1e-8,
-    )
-    return fluid_of(sol.x), float(sol.cost), 0.5 * float(r0 @ r0), int(sol.nfev) + 1
-
-
-def _pin_axes(params: SwimmerParams, fluid: MujocoFluid) -> MujocoFluid:
+def pin_axes(params: SwimmerParams, fluid: MujocoFluid) -> MujocoFluid:
+    """``fluid`` with its semi-axes [m] written out (those of :func:`fluid_ellipsoid` when derived)."""
     a, b, c = fluid.semi_axes(params)
     return fluid.replace(semi_length=a, semi_width=b, semi_height=c)
 
 
-def fit_fluidcoef(
-    params: SwimmerParams = TRIDENT,
-    target: Any = "sc",
-    *,
-    gaits: Sequence[Gait | str] = FIT_GAITS,
-    strokes: int = 3,
-    fluid: MujocoFluid | None = None,
-    fit: Sequence[str] = FLUIDCOEF_NAMES,
-    upper: float = 20.0,
-    max_nfev: int = 60,
-    t0: float | None = None,
-    phase_points: int = 51,
-) -> FluidFit:
-    """Fit the ``fluidcoef`` of the MuJoCo model (scipy least squares) to a model or to a recording.
-
-    ``target="sc"`` (or another model name of :func:`~aquarom.swimmer.simulate`): match, over
-    ``gaits`` run ``strokes`` strokes from rest, the forward and lateral speed, the turn per stroke
-    and the RMS joint torque (:data:`FIT_QUANTITIES`, each residual divided by its scale there).
-    ``target`` an array of that shape: match it (e.g. :func:`fit_targets` of a MuJoCo model).
-    ``target`` a :class:`~aquarom.swimmer.workbench.mocap.Recording`: match the recording's mean
-    stroke (forward, lateral displacement [m] scaled by 1 cm, yaw [rad] by 0.01 rad; cut by
-    :func:`~aquarom.swimmer.workbench.mocap.segment_strokes` with the gait clock from ``t0``, the
-    same cut as :func:`~aquarom.swimmer.workbench.compare.compare_recording`) for the one gait
-    ``gaits[0]`` run as many strokes as the recording holds.
-
-    Parameters
-    ----------
-    params:
-        The swimmer.
-    target:
-        A model name, an array ``(len(gaits), 4)``, or a recording.
-    gaits:
-        Gaits or preset names (a recording: its one gait).
-    strokes:
-        Strokes per run [-] (model targets).
-    fluid:
-        The starting point and the fixed fields (default :meth:`MujocoFluid.from_params` with the
-        Kutta lift 1, MuJoCo's default: the drag of an ellipsoid is along its velocity, so the
-        lift carries all the drag anisotropy that propels the swimmer).
-    fit:
-        Which coefficients to fit (the others stay at ``fluid``'s).
-    upper:
-        Upper bound of every coefficient [-] (lower bound 0).
-    max_nfev:
-        Most least-squares evaluations [-].
-    t0:
-        The recording's gait-clock start [s] (default its first sample).
-    phase_points:
-        Samples per stroke of the recording's phase grid [-].
-    """
-    params = _check_params(params)
-    names = _check_fitted(fit)
-    if isinstance(strokes, bool) or not isinstance(strokes, (int, np.integer)) or strokes < 1:
-        raise ParameterError(f"strokes = {strokes!r} must be an integer >= 1")
-    if not (math.isfinite(upper) and upper > 0):
-        raise ParameterError(f"upper = {upper!r} must be a finite number > 0")
-    glist = [as_gait(g) for g in (gaits if not isinstance(gaits, (str, Gait)) else [gaits])]
-    if not glist:
-        raise ParameterError("gaits is empty")
-    base = _pin_axes(params, fluid if fluid is not None else MujocoFluid.from_params(params, kutta=1.0))
-    from .workbench.mocap import Recording
-
-    if isinstance(target, Recording):
-        return _fit_recording(params, target, glist[0], base, names, upper, max_nfev, t0, phase_points)
-    scale = np.array(list(FIT_QUANTITIES.values()))
-    if isinstance(target, str):
-        goal = fit_targets(params, glist, strokes=strokes, model=target)
-        kind = f"model {target}"
-    else:
-        goal = np.asarray(target, dtype=float)
-        kind = "array"
-        if goal.shape != (len(glist), len(FIT_QUANTITIES)) or not np.all(np.isfinite(goal)):
-            raise ParameterError(
-                f"target has shape {goal.shape}; expected ({len(glist)}, {len(FIT_QUANTITIES)}) finite numbers "
-                f"(one row per gait: {', '.join(FIT_QUANTITIES)})"
-            )
-
-    def residual(fl: MujocoFluid) -> np.ndarray:
-        try:
-            got = fit_targets(params, glist, strokes=strokes, model="mujoco", fluid=fl)
-        except Exception:  # a coefficient set that blows up: a large residual, not a crash
-            return np.full(goal.size, 1e3)
-        return ((got - goal) / scale).ravel()
-
-    fl, cost, c0, nfev = _least_squares(residual, base, names, upper, max_nfev)
-    achieved = fit_targets(params, glist, strokes=strokes, model="mujoco", fluid=fl)
-    info = {"target": kind, "gaits": [g.describe_gait() for g in glist], "strokes": strokes}
-    return FluidFit(fl, names, goal, achieved, cost, c0, nfev, info)
-
-
-def _stroke_profiles(rec: Any, period: float, t0: float | None, n: int | None, pp: int) -> Any:
-    from .workbench.mocap import segment_strokes
-
-    return segment_strokes(rec, period, t0=t0, n_strokes=n, phase_points=pp, axis=0.0)
-
-
-def _fit_recording(
-    params: SwimmerParams,
-    rec: Any,
-    gait: Gait,
-    base: MujocoFluid,
-    names: tuple[str, ...],
-    upper: float,
-    max_nfev: int,
-    t0: float | None,
-    pp: int,
-) -> FluidFit:
-    from .workbench.compare import pose_of
-
-    clean = rec.resample(None)
-    robot = _stroke_profiles(clean, gait.period, t0, None, pp)
-    n = int(robot.index.max()) + 1
-    goal = np.concatenate([robot.mean("forward"), robot.mean("lateral"), robot.mean("yaw")])
-    scale = np.concatenate([np.full(pp, 0.01), np.full(pp, 0.01), np.full(pp, 0.01)])
-
-    def profiles(fl: MujocoFluid) -> np.ndarray:
-        res = simulate_mujoco(params, gait, fluid=fl, strokes=n)
-        res.raise_for_status()
-        mdl = _stroke_profiles(pose_of(res), gait.period, 0.0, n, pp).select(robot.index)
-        return np.concatenate([mdl.mean("forward"), mdl.mean("lateral"), mdl.mean("yaw")])
-
-    def residual(fl: MujocoFluid) -> np.ndarray:
-        try:
-            return (profiles(fl) - goal) / scale
-        except Exception:
-            return np.full(goal.size, 1e3)
-
-    fl, cost, c0, nfev = _least_squares(residual, base, names, upper, max_nfev)
-    info = {"target": f"recording {rec.source}".strip(), "gaits": [gait.describe_gait()], "strokes": n}
-    return FluidFit(fl, names, goal, profiles(fl), cost, c0, nfev, info)
-
-
-def export_mjcf(path: str | Path, params: SwimmerParams = TRIDENT, fluid: MujocoFluid | FluidFit | None = None) -> Path:
-    """Write :func:`build_mjcf` of ``params`` and ``fluid`` (a :class:`FluidFit`: its fluid) to ``path``.
+def export_mjcf(path: str | Path, params: SwimmerParams = TRIDENT, fluid: Any = None) -> Path:
+    """Write :func:`build_mjcf` of ``params`` and ``fluid`` (or a fit's ``fluid``) to ``path``.
 
     The semi-axes are written out, so the file stands alone. ``added_mass="inertia"`` cannot be
     written as MJCF (MuJoCo always derives the ellipsoid's virtual mass from its size) and is refused.
@@ -870,10 +605,10 @@ def export_mjcf(path: str | Path, params: SwimmerParams = TRIDENT, fluid: Mujoco
     params:
         The swimmer.
     fluid:
-        The fluid or a fit (default :meth:`MujocoFluid.from_params`).
+        A :class:`MujocoFluid` or a fit (its ``fluid``; default :meth:`MujocoFluid.from_params`).
     """
     params = _check_params(params)
-    fl = fluid.fluid if isinstance(fluid, FluidFit) else _check_fluid(fluid, params)
+    fl = _check_fluid(getattr(fluid, "fluid", fluid), params)
     if fl.added_mass != "fluid":
         raise ParameterError(
             f"MujocoFluid.added_mass = {fl.added_mass!r} cannot be exported: MJCF has no way to zero the "
@@ -882,85 +617,8 @@ def export_mjcf(path: str | Path, params: SwimmerParams = TRIDENT, fluid: Mujoco
     p = Path(path)
     if not p.parent.is_dir():
         raise ParameterError(f"out = {str(p)!r}: the folder {str(p.parent)!r} does not exist")
-    xml = build_mjcf(params, _pin_axes(params, fl))
+    xml = build_mjcf(params, pin_axes(params, fl))
     tmp = p.with_name(p.name + ".tmp")
     tmp.write_text(xml)
     tmp.replace(p)
     return p
-
-
-# ---------------------------------------------------------------------------------------------
-# the missing added-mass acceleration (MuJoCo issue #3452)
-# ---------------------------------------------------------------------------------------------
-
-
-def same_added_mass_params(params: SwimmerParams, fluid: MujocoFluid | None = None) -> SwimmerParams:
-    """``params`` with the SC added masses set to the MuJoCo link ellipsoid's (per link)."""
-    fl = _check_fluid(fluid, params)
-    am = ellipsoid_added_mass(params, fl.semi_axes(params))
-    scale = params.n_links if params.coefficient_basis == "total" else 1
-    return params.replace(
-        added_mass_axial=scale * am["axial"],
-        added_mass_transverse=scale * am["transverse"],
-        added_inertia=am["rotational"],
-    )
-
-
-def added_mass_effect(
-    params: SwimmerParams = TRIDENT,
-    gaits: Sequence[Gait | str] = tuple(GAITS),
-    *,
-    fluid: MujocoFluid | None = None,
-    strokes: int = 5,
-) -> dict[str, Any]:
-    """Per gait: speed and turn per stroke of the SC model with the MuJoCo ellipsoid's added mass,
-    of the MuJoCo model as is (``added_mass="fluid"``: the acceleration terms missing) and with that
-    added mass in the bodies' inertia (``"inertia"``), and the differences from SC.
-
-    Parameters
-    ----------
-    params:
-        The swimmer (its drag, joints and motor; the added masses are replaced by the ellipsoid's).
-    gaits:
-        Gaits or preset names.
-    fluid:
-        The MuJoCo fluid (default :meth:`MujocoFluid.from_params` with the Kutta lift 1).
-    strokes:
-        Strokes per run [-].
-    """
-    from .simulate import simulate as _simulate
-
-    params = _check_params(params)
-    fl = fluid if fluid is not None else MujocoFluid.from_params(params, kutta=1.0)
-    fl = _pin_axes(params, fl)
-    same = same_added_mass_params(params, fl)
-    rows = []
-    for g in gaits:
-        gg = as_gait(g)
-        runs = {
-            "sc": _simulate(same, gg, strokes=strokes),
-            "mujoco_fluid": simulate_mujoco(same, gg, fluid=fl.replace(added_mass="fluid"), strokes=strokes),
-            "mujoco_inertia": simulate_mujoco(same, gg, fluid=fl.replace(added_mass="inertia"), strokes=strokes),
-        }
-        row: dict[str, Any] = {"gait": g if isinstance(g, str) else gg.describe_gait()}
-        for name, r in runs.items():
-            r.raise_for_status()
-            row[f"{name}_speed_m_s"] = float(r.metrics["mean_speed_m_s"])
-            row[f"{name}_turn_per_stroke_rad"] = float(r.metrics["heading_change_per_stroke_rad"])
-            row[f"{name}_positive_work_j"] = float(r.metrics["positive_work_j"])
-        for name in ("mujoco_fluid", "mujoco_inertia"):
-            row[f"{name}_speed_diff_m_s"] = row[f"{name}_speed_m_s"] - row["sc_speed_m_s"]
-            row[f"{name}_turn_diff_rad"] = row[f"{name}_turn_per_stroke_rad"] - row["sc_turn_per_stroke_rad"]
-        rows.append(row)
-    am = ellipsoid_added_mass(params, fl.semi_axes(params))
-    return {
-        "rows": rows,
-        "fluidcoef": dict(zip(FLUIDCOEF_NAMES, fl.fluidcoef)),
-        "semi_axes_m": list(fl.semi_axes(params)),
-        "added_mass_per_link": {
-            "axial_kg": am["axial"],
-            "transverse_kg": am["transverse"],
-            "rotational_kg_m2": am["rotational"],
-        },
-        "strokes": strokes,
-    }

@@ -1426,17 +1426,18 @@ def geometry_figure(ctx: Context) -> None:
 
 MUJOCO_FIT = Assumption(
     "the MuJoCo model's fluidcoef are the ones fitted to the SC model "
-    "(aquarom.swimmer.mujoco_model.SC_FIT_FLUIDCOEF; link ellipsoid with Table I's m_LL and m_theta_theta)",
+    "(aquarom.swimmer.mujoco_fit.SC_FIT_FLUIDCOEF; link ellipsoid with Table I's m_LL and m_theta_theta)",
     _README + ": The MuJoCo model (ellipsoid fluid)",
 )
 
 
 def _mujoco_effect(ctx: Context) -> dict[str, Any]:
-    from . import mujoco_model as mj
+    from . import mujoco_fit as mf
+    from .mujoco_model import MujocoFluid
 
     def compute() -> dict[str, Any]:
-        fl = mj.MujocoFluid.from_params(P).with_fluidcoef(mj.SC_FIT_FLUIDCOEF)
-        return mj.added_mass_effect(P, mj.FIT_GAITS, fluid=fl, strokes=2 if ctx.quick else 5)
+        fl = MujocoFluid.from_params(P).with_fluidcoef(mf.SC_FIT_FLUIDCOEF)
+        return mf.added_mass_effect(P, mf.FIT_GAITS, fluid=fl, strokes=2 if ctx.quick else 5)
 
     return ctx.memo("mujoco.added_mass_effect", compute)
 

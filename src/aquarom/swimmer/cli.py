@@ -39,7 +39,8 @@ ModelOption = Annotated[
     str,
     typer.Option(
         "--model",
-        help="sc (slender cylinder), pf (potential flow) or hybrid (SC + coupled PF added mass; --backend reference).",
+        help="sc (slender cylinder), pf (potential flow), hybrid (SC + coupled PF added mass; --backend reference) "
+        "or mujoco (MuJoCo's ellipsoid fluid model; see export-mjcf).",
     ),
 ]
 GaitOption = Annotated[str, typer.Option("--gait", help="Gait preset (see `aquarom swimmer gaits`).")]

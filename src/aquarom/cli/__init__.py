@@ -37,8 +37,10 @@ from ..quadruped.cli import SUBGROUPS as _quadruped_subgroups  # noqa: E402
 from ..quadruped.cli import app as _quadruped_app  # noqa: E402
 from ..swimmer.cli import app as _swimmer_app  # noqa: E402
 from ..swimmer.workbench.cli import mount as _mount_workbench  # noqa: E402
+from .quadruped_design import mount as _mount_quadruped_design  # noqa: E402
 
 _mount_workbench(_swimmer_app)  # trial, sweep, optimize, compare: the swimmer's gait-design workbench
+_mount_quadruped_design(_quadruped_app)  # sweep, optimize: gait and actuator design on the multibody model
 
 app.add_typer(
     _aqua_app, name="aqua", help="AQUA six-flipper robot: per-axis attitude model, characterisation, fitting."

@@ -47,6 +47,8 @@ __all__ = [
     "gearbox_output",
     "size_gearbox",
     "check_envelope",
+    "motor_requirement",
+    "catalogue_fit",
     "PlanetaryStage",
     "PAPER_PLANETARY",
     "check_planetary",
@@ -539,6 +541,93 @@ def check_envelope(torque: ArrayLike, speed: ArrayLike, motor: MotorParams, gear
         "output_speed": o["speed"],
         "output_torque": o["torque"],
     }
+
+
+def motor_requirement(requirement: JointRequirement, gearbox: GearboxParams) -> dict[str, float]:
+    """What the motor behind ``gearbox`` must deliver for a joint ``requirement`` (the envelope at the motor).
+
+    Through a reduction ``i`` of efficiency ``eta``: motor torque = joint torque / (i eta) [N m],
+    motor speed = joint speed x i [rad/s], and the mechanical power at the motor
+    ``rated_power_w = T_joint omega_joint / eta`` [W] (the peak torque and the peak speed together: the rated point a
+    rated-point motor must reach, :func:`size_gearbox`'s model). RMS values are NaN when the
+    requirement has none.
+
+    Parameters
+    ----------
+    requirement:
+        The joint's peak (and RMS) torque [N m] and peak speed [rad/s].
+    gearbox:
+        The gearbox between motor and joint (ratio and efficiency).
+    """
+    i, eta = gearbox.ratio, gearbox.efficiency
+    w = requirement.peak_speed * i
+    return {
+        "ratio": i,
+        "efficiency": eta,
+        "peak_torque_n_m": requirement.peak_torque / (i * eta),
+        "rms_torque_n_m": requirement.rms_torque / (i * eta),
+        "peak_speed_rad_s": w,
+        "peak_speed_rpm": w / RPM,
+        "rated_power_w": requirement.peak_torque * requirement.peak_speed / eta,
+    }
+
+
+def catalogue_fit(
+    requirement: JointRequirement,
+    *,
+    stage_ratio: float = 6.0,
+    efficiency_per_stage: float = 1.0,
+    max_stages: int = 6,
+    basis: str = "peak",
+    motors: PresetRegistry[MotorParams] | None = None,
+) -> list[dict[str, Any]]:
+    """Every catalogue motor (default :data:`MOTOR_PRESETS`) sized for ``requirement`` with :func:`size_gearbox`.
+
+    One entry per motor: its name, rated power [W] and speed [rpm], whether some stage count meets the
+    requirement (``feasible``), the chosen stages, ratio and margins, and ``power_ratio`` = the rated
+    power over the power the requirement needs at the motor (below 1: no gearbox can make it).
+
+    Parameters
+    ----------
+    requirement:
+        The joint's torque [N m] and speed [rad/s].
+    stage_ratio:
+        Reduction of one stage [-].
+    efficiency_per_stage:
+        Efficiency of one stage [-].
+    max_stages:
+        Most stages to consider [-].
+    basis:
+        ``"peak"`` or ``"rms"`` torque.
+    motors:
+        The catalogue (default :data:`MOTOR_PRESETS`).
+    """
+    out = []
+    for name, m in (motors or MOTOR_PRESETS).items():
+        s = size_gearbox(
+            requirement,
+            m,
+            stage_ratio=stage_ratio,
+            efficiency_per_stage=efficiency_per_stage,
+            max_stages=max_stages,
+            basis=basis,
+        )
+        treq = requirement.peak_torque if basis == "peak" else requirement.rms_torque
+        need = treq * requirement.peak_speed / s.gearbox.efficiency
+        out.append(
+            {
+                "motor": name,
+                "rated_power_w": m.rated_power,
+                "rated_speed_rpm": m.rated_speed / RPM,
+                "feasible": s.feasible,
+                "stages": s.gearbox.stages,
+                "ratio": s.gearbox.ratio,
+                "speed_margin": s.speed_margin,
+                "torque_margin": s.torque_margin,
+                "power_ratio": m.rated_power / need if need > 0 else math.inf,
+            }
+        )
+    return out
 
 
 # -----------------------------------------------------------------------------

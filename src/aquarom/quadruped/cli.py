@@ -28,8 +28,10 @@ from .actuator import (
     RPM,
     JointRequirement,
     bluerobotics_table4,
+    catalogue_fit,
     check_planetary,
     load_requirements,
+    motor_requirement,
     planetary_for_ratio,
     requirement_from_file,
     size_gearbox,
@@ -377,7 +379,8 @@ def actuator_size(
         Path | None,
         typer.Option(
             "--requirements",
-            help="Requirements JSON from `aquarom quadruped simulate --envelope` (instead of --torque/--speed-rpm).",
+            help="Requirements JSON from `aquarom quadruped simulate --envelope` or the best point of `aquarom "
+            "quadruped sweep|optimize --requirements` (instead of --torque/--speed-rpm).",
             metavar="FILE",
         ),
     ] = None,
@@ -412,11 +415,17 @@ def actuator_size(
     s = size_gearbox(
         req, m, stage_ratio=stage_ratio, efficiency_per_stage=efficiency, max_stages=max_stages, basis=basis
     )
+    at_motor = motor_requirement(req, s.gearbox)
+    catalogue = catalogue_fit(
+        req, stage_ratio=stage_ratio, efficiency_per_stage=efficiency, max_stages=max_stages, basis=basis
+    )
     out = {
         "motor": m.to_dict(),
         "design": design,
         "requirements": str(requirements) if requirements else None,
         **s.to_dict(),
+        "at_motor": at_motor,
+        "catalogue": catalogue,
         "table5_stage_check": check_planetary(),
         "tooth_counts_for_stage_ratio": planetary_for_ratio(stage_ratio)[:3] if stage_ratio > 2 else [],
     }
@@ -429,6 +438,24 @@ def actuator_size(
             [[c["stages"], c["ratio"], c["speed_rpm"], c["torque_n_m"], c["ok"]] for c in out["candidates"]],
         )
         err.print(f"chosen: {s.gearbox.stages} x {stage_ratio:g} = {s.gearbox.ratio:g}, feasible: {s.feasible}")
+        print_table(
+            f"required at the motor through {s.gearbox.stages} x {stage_ratio:g} = {s.gearbox.ratio:g}",
+            ["quantity", "value"],
+            [
+                ["peak torque [N m]", at_motor["peak_torque_n_m"]],
+                ["RMS torque [N m]", at_motor["rms_torque_n_m"]],
+                ["peak speed [rpm]", at_motor["peak_speed_rpm"]],
+                ["rated power needed [W]", at_motor["rated_power_w"]],
+            ],
+        )
+        print_table(
+            "catalogue motors",
+            ["motor", "rated power [W]", "rated speed [rpm]", "meets", "stages", "power ratio"],
+            [
+                [c["motor"], c["rated_power_w"], c["rated_speed_rpm"], c["feasible"], c["stages"], c["power_ratio"]]
+                for c in catalogue
+            ],
+        )
 
 
 @actuator_app.command("pwm")

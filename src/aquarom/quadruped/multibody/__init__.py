@@ -26,6 +26,9 @@ What is here:
   error, :meth:`~QuadrupedResult.envelope` (torque-speed requirements,
   :class:`Envelope`, JSON for ``aquarom quadruped actuator size``).
 * :func:`write_video` -- GIF/MP4 of the gait (MuJoCo offscreen or matplotlib).
+* :class:`GaitDesign` / :class:`DesignGait` (:mod:`.design`) -- gait and actuator design: the batch
+  evaluator of ``aquarom quadruped sweep|optimize`` over stride, lift, duty factor, gait type, phase
+  offsets, speed and soil, with the torque-speed and motor metrics per point.
 
 Step size and accuracy (:class:`StepOptions`, measured with
 ``benchmarks/quadruped_multibody_dt_accuracy.py`` against dt = 0.25 ms on firm mud and
@@ -51,6 +54,7 @@ from ...contract import deprecated
 from .batch import simulate_batch
 from .contact import DEFAULT_SOIL, foot_forces, plane_depth, resolve_soil
 from .controller import ServoController
+from .design import DesignGait, GaitDesign
 from .envelope import Envelope, requirement_envelope
 from .hydro import HydroParams
 from .mjcf import ModelHandle, build_mjcf, build_model, nominal_pose
@@ -86,8 +90,10 @@ __all__ = [
     "DT_LIMIT",
     "DT_MAX",
     "DT_VALIDATED",
+    "DesignGait",
     "DragParams",
     "Envelope",
+    "GaitDesign",
     "GaitPolicy",
     "HydroParams",
     "JOINT_NAMES",

@@ -115,8 +115,8 @@ class Variable:
 VARIABLES: dict[str, Variable] = {
     v.name: v
     for v in (
-        Variable("stride", "m", 0.0, 0.2, "fore-aft sweep of a stance foot relative to its hip", lo_open=True),
-        Variable("lift", "m", 0.0, 0.1, "swing height of the foot above the stance line"),
+        Variable("stride", "m", 0.0, 0.5, "fore-aft sweep of a stance foot relative to its hip", lo_open=True),
+        Variable("lift", "m", 0.0, 0.3, "swing height of the foot above the stance line"),
         Variable("duty", "-", 0.0, 1.0, "stance fraction of the gait cycle", lo_open=True, hi_open=True),
         Variable("speed", "m/s", 0.0, 1.0, "commanded body speed (gait period = stride / (duty speed))", lo_open=True),
         Variable("gait", "-", 0, 99, "index into the evaluator's gait types", categorical=True),

@@ -101,6 +101,7 @@ def test_reproduce_quick(tmp_path):
         "quadruped.mb.torque_q2",
         "quadruped.mb.max_penetration",
         "quadruped.mb.hydro_negligible",
+        "quadruped.mb.design.smallest_motor",
     ]
     sec = reproduce(Context(tmp_path, quick=True))
     assert not sec.errors, sec.errors
@@ -119,8 +120,8 @@ def test_reproduce_quick(tmp_path):
             assert c.explanation
     assert (tmp_path / "quadruped_mb_requirements.json").exists()
     assert (tmp_path / "figures" / "quadruped_mb_envelope.png").exists()
-    # the runs, the hydrodynamic terms and the standing checks; quick: no convergence table
-    assert len(sec.tables) == 3 and sec.notes
+    # the smallest motor per soil, the runs, the hydrodynamic terms and the standing checks; quick: no convergence
+    assert len(sec.tables) == 4 and sec.notes
 
 
 def test_reproduce_one_claim_runs_only_what_it_needs(tmp_path):

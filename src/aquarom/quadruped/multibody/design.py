@@ -73,6 +73,8 @@ __all__ = [
     "check_value",
     "design_metrics",
     "metric_unit",
+    "SEARCH_BOUNDS",
+    "smallest_motor_search",
 ]
 
 
@@ -609,3 +611,148 @@ class GaitDesign:
             metric_units=dict(METRIC_UNITS),
             info={"model": MODEL_ID, "solver": self.solver.describe_solver(), "backend": "compiled"},
         )
+
+
+# -- the smallest motor for a speed, per soil -------------------------------------------------------------
+#: the searched box of :func:`smallest_motor_search` [SI unit of each variable] (speed: multiples of the target)
+SEARCH_BOUNDS: dict[str, tuple[float, float]] = {
+    "stride": (0.04, 0.14),
+    "duty": (0.5, 0.9),
+    "lift": (0.005, 0.04),
+    "speed": (1.0, 2.0),
+}
+
+
+def smallest_motor_search(
+    target_speed: float = 0.2,
+    *,
+    soils: tuple[str, ...] | None = None,
+    gaits: tuple[str, ...] = ("walk", "trot"),
+    quick: bool = False,
+    max_evals: int = 30,
+    speed_tol: float = 0.05,
+    progress: Any = None,
+) -> list[dict[str, Any]]:
+    """Per soil, the gait that needs the smallest motor while walking at ``target_speed``.
+
+    The search: a coarse grid (stride 0.08 and 0.12 m, duty 0.6, lift 0.02 m, commanded speed 1.25 x
+    the target, each gait type of ``gaits``; the quick mode stops here), then (full mode) Nelder-Mead on
+    ``design_cost_w`` over stride, duty, lift and the commanded speed (:data:`SEARCH_BOUNDS`) from the
+    grid's best point, with that point's gait type. A design *qualifies* when its achieved speed is at
+    least ``(1 - speed_tol) target_speed``; among the evaluated qualifying designs the smallest
+    ``motor_power_w`` wins. Every evaluation is a :class:`GaitDesign` point (2 measured cycles).
+
+    Parameters
+    ----------
+    target_speed:
+        The speed to reach [m/s].
+    soils:
+        Soil presets (default all).
+    gaits:
+        Gait types of the grid.
+    quick:
+        Grid only (a few runs per soil).
+    max_evals:
+        Nelder-Mead evaluations per soil [-] (full mode).
+    speed_tol:
+        Allowed shortfall of the achieved speed [-].
+    progress:
+        Called with a message per soil.
+
+    Returns
+    -------
+    list of dict
+        Per soil: ``soil``, ``evaluations``, ``qualified`` (bool), ``point`` (the winning variables, gait by
+        name) and its ``metrics`` (or the fastest design's when none qualifies), ``fastest_m_s``.
+    """
+    from ...optimize import optimize
+
+    soils = tuple(soils or SOIL_PRESETS.names())
+    out: list[dict[str, Any]] = []
+    lo_v, hi_v = SEARCH_BOUNDS["speed"]
+    for soil in soils:
+        if progress is not None:
+            progress(f"smallest motor for {target_speed:g} m/s on {soil}")
+        ev = GaitDesign(
+            base={"soil": soil, "lift": 0.02, "duty": 0.6},
+            gaits=gaits,
+            soils=(soil,),
+            target_speed=target_speed,
+            speed_tol=speed_tol,
+        )
+        st = np.array([0.08, 0.12] * len(gaits))
+        gi = np.repeat(np.arange(len(gaits), dtype=float), 2)
+        grid = {"stride": st, "gait": gi, "speed": np.full(st.size, 1.25 * target_speed)}
+        res = ev(grid)
+        rows: list[tuple[dict[str, Any], dict[str, float]]] = []
+        n_failed = int(np.count_nonzero(~res.ok))
+        for i in range(st.size):
+            if res.ok[i]:
+                rows.append(
+                    (
+                        {
+                            "stride": st[i],
+                            "duty": 0.6,
+                            "lift": 0.02,
+                            "speed": grid["speed"][i],
+                            "gait": gaits[int(gi[i])],
+                        },
+                        {k: float(res.metrics[k][i]) for k in METRICS},
+                    )
+                )
+        if not quick and rows:
+            best_grid = min(rows, key=lambda r: r[1]["design_cost_w"])
+            g = best_grid[0]["gait"]
+            ev_g = GaitDesign(
+                base={"soil": soil, "gait": g},
+                gaits=(g,),
+                soils=(soil,),
+                target_speed=target_speed,
+                speed_tol=speed_tol,
+            )
+            space = {
+                k: (lo * target_speed, hi * target_speed) if k == "speed" else (lo, hi)
+                for k, (lo, hi) in SEARCH_BOUNDS.items()
+            }
+            seen: list[Any] = []
+
+            def recording(
+                points: Mapping[str, np.ndarray], _ev: GaitDesign = ev_g, _g: str = g, _seen: list[Any] = seen
+            ) -> BatchResult:
+                r = _ev(points)
+                for i in range(len(r)):
+                    if not r.ok[i]:
+                        _seen.append(None)
+                    else:
+                        _seen.append(
+                            (
+                                {**{k: float(v[i]) for k, v in points.items()}, "gait": _g},
+                                {k: float(r.metrics[k][i]) for k in METRICS},
+                            )
+                        )
+                return r
+
+            x0 = {k: float(best_grid[0][k]) for k in SEARCH_BOUNDS}
+            optimize(recording, space, "design_cost_w", direction="min", x0=x0, max_evals=max_evals, step=0.25)
+            rows += [r for r in seen if r is not None]
+            n_failed += sum(r is None for r in seen)
+        ok = [r for r in rows if r[1]["speed_m_s"] >= (1 - speed_tol) * target_speed]
+        fastest = max((r[1]["speed_m_s"] for r in rows), default=math.nan)
+        if ok:
+            point, m = min(ok, key=lambda r: r[1]["motor_power_w"])
+        elif rows:
+            point, m = max(rows, key=lambda r: r[1]["speed_m_s"])
+        else:
+            point, m = {}, _nan_metrics()
+        out.append(
+            {
+                "soil": soil,
+                "evaluations": len(rows) + n_failed,
+                "failed": n_failed,
+                "qualified": bool(ok),
+                "point": {k: (v if isinstance(v, str) else float(v)) for k, v in point.items()},
+                "metrics": m,
+                "fastest_m_s": fastest,
+            }
+        )
+    return out

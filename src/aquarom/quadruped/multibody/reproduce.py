@@ -28,6 +28,7 @@ import numpy as np
 from ... import refs
 from ...claims import Assumption, Claim, ClaimRegistry, Context, compare_number, compare_range
 from ...plotting import subplots
+from ..actuator import MOTOR_PRESETS, PAPER_GEARBOX, gearbox_output
 from ..gait import TRAJECTORY_PRESETS, implied_speed
 from ..soil import SoilParams
 from ._mujoco import mujoco_module
@@ -487,6 +488,126 @@ def hydro_negligible(ctx: Context) -> Claim:
             "beyond that band; the paper's speed argument does not cover it."
         ),
         details={"runs": runs, "speeds_m_s": list(HYDRO_SPEEDS), "soil": "firm_mud"},
+    )
+
+
+DESIGN = Assumption(
+    "the design gait family: a stance line at constant speed and a C1 Hermite swing (stride, lift, duty, phase "
+    "offsets free), searched from a coarse grid (quick mode) then by Nelder-Mead (full mode), 2 measured cycles a run",
+    "docs/guides/multibody.md: Design loop; aquarom.quadruped.multibody.design.smallest_motor_search",
+)
+#: the paper's motor (Table 4) and gearbox (section 4.3): 10 W at 1120 rpm behind three 1/6 stages
+PAPER_MOTOR_W = 10.0
+
+
+def _design_search(ctx: Context) -> list[dict[str, Any]]:
+    """Per soil preset, the gait needing the smallest motor at 0.2 m/s (computed once)."""
+    from .design import smallest_motor_search
+
+    return ctx.memo(
+        "quadruped.mb:design",
+        lambda: smallest_motor_search(PAPER_SPEED, quick=ctx.quick, progress=ctx.step),
+    )
+
+
+@CLAIMS.add(
+    "quadruped.mb.design.smallest_motor",
+    tags=("quick",),
+    inputs=_INPUTS
+    + ("Table 4 motor: 10 W at 1120 rpm", "section 4.3 gearbox: three 1/6 stages", "section 4.1 0.2 m/s"),
+    assumptions=(ROBOT, DESIGN),
+)
+def smallest_motor(ctx: Context) -> Claim:
+    found = _design_search(ctx)
+    rows: list[list[Any]] = []
+    qualified = [f for f in found if f["qualified"]]
+    for f in found:
+        m, pt = f["metrics"], f["point"]
+        rows.append(
+            [
+                f["soil"],
+                pt.get("gait"),
+                pt.get("stride"),
+                pt.get("duty"),
+                pt.get("lift"),
+                pt.get("speed"),
+                m["speed_m_s"],
+                m["peak_torque_n_m"],
+                m["peak_speed_rad_s"],
+                m["motor_power_w"],
+                m["motor_load"],
+                m["bearing_ratio"],
+                f["qualified"],
+                f["evaluations"],
+            ]
+        )
+    ctx.add_table(
+        f"the gait needing the smallest motor for {PAPER_SPEED:g} m/s, per soil "
+        f"({'quick mode: coarse grid only' if ctx.quick else 'grid, then Nelder-Mead'}; motor load: the design point "
+        "over the paper's 10 W motor behind 6^3, > 1 does not fit)",
+        [
+            "soil",
+            "gait",
+            "stride m",
+            "duty",
+            "lift m",
+            "commanded m/s",
+            "speed m/s",
+            "peak torque N m",
+            "peak joint speed rad/s",
+            "rated power needed W",
+            "paper motor load",
+            "bearing ratio",
+            "reaches 0.2 m/s",
+            "runs",
+        ],
+        rows,
+    )
+    best = min(qualified, key=lambda f: f["metrics"]["motor_power_w"]) if qualified else None
+    ours = best["metrics"]["motor_power_w"] if best else math.nan
+    per_soil = ", ".join(
+        f"{f['soil']} {f['metrics']['motor_power_w']:.0f} W ({f['point'].get('gait')}, stride "
+        f"{1e3 * f['point'].get('stride', math.nan):.0f} mm, duty {f['point'].get('duty', math.nan):.2f}; "
+        f"{f['metrics']['peak_torque_n_m']:.1f} N m at {f['metrics']['peak_speed_rad_s']:.2f} rad/s)"
+        if f["qualified"]
+        else f"{f['soil']}: no searched gait reaches it (fastest {f['fastest_m_s']:.3f} m/s)"
+        for f in found
+    )
+    fits = [f["soil"] for f in qualified if f["metrics"]["fits_motor"] == 1.0]
+    gb = gearbox_output(MOTOR_PRESETS["bluerobotics-table4"], PAPER_GEARBOX)
+    t_gb, w_gb = gb["torque"], gb["speed"]
+    shown = qualified or found
+    t_lo = min(f["metrics"]["peak_torque_n_m"] for f in shown)
+    t_hi = max(f["metrics"]["peak_torque_n_m"] for f in shown)
+    w_lo = min(f["metrics"]["peak_speed_rad_s"] for f in shown)
+    w_hi = max(f["metrics"]["peak_speed_rad_s"] for f in shown)
+    return compare_range(
+        "quadruped.mb.design.smallest_motor",
+        paper=PAPER,
+        where="Sec. 4.3, Table 4",
+        claim=(
+            "the paper's 10 W motor (1120 rpm) behind three 1/6 stages drives the robot's joints for its 0.2 m/s gait: "
+            "here, the gait needing the smallest motor at 0.2 m/s on each soil preset needs at most 10 W"
+        ),
+        paper_value=PAPER_MOTOR_W,
+        our_value=ours,
+        unit="W",
+        low=0.0,
+        high=PAPER_MOTOR_W,
+        why_tolerance=(
+            "a rated-point motor of power P behind an ideal ratio delivers any (torque, speed) with T omega <= P: "
+            "the design point's T_peak omega_peak must be at most the motor's 10 W"
+        ),
+        if_differs=(
+            f"The smallest rated power any searched gait needs at {PAPER_SPEED:g} m/s is {ours:.0f} W "
+            f"({best['soil'] if best else '-'}), {ours / PAPER_MOTOR_W:.1f} x the paper's motor; per soil: {per_soil}. "
+            f"The design points' peak joint torques ({t_lo:.1f}-{t_hi:.1f} N m) are above the {t_gb:.1f} N m the "
+            f"paper's 6^3 gearbox gives at the 10 W rated point, and their peak joint speeds ({w_lo:.2f}-{w_hi:.2f} "
+            f"rad/s, in the swing) above its {w_gb:.2f} rad/s; no stage count fixes both, since T omega exceeds 10 W. "
+            f"The paper's motor fits {'on ' + ', '.join(fits) if fits else 'none of them'}. The paper sized it on "
+            "Table 3's sub-millimetre foot motion (T_Q2 = 16.02 N m at 4.32 rpm), which does not walk at 0.2 m/s."
+        ),
+        details={"search": found, "quick": ctx.quick, "fits_paper_motor": fits},
     )
 
 

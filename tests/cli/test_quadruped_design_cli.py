@@ -239,3 +239,47 @@ def test_optimize_writes_its_journal_and_requirements_and_resumes_without_new_ev
     r3 = _run("quadruped", "actuator", "size", "--requirements", "req.json", "--json", cwd=tmp_path)
     assert r3.returncode == 0, r3.stderr
     assert json.loads(r3.stdout)["design"]["torque_n_m"] == pytest.approx(d["design"]["torque_n_m"])
+
+
+@pytest.mark.dask_cluster
+def test_sweep_on_a_dask_cluster_of_worker_processes_equals_the_local_evaluation(tmp_path):
+    pytest.importorskip("distributed")
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sweeps"))
+    from daskcluster import ProcessCluster
+
+    from aquarom.quadruped.multibody.design import METRICS, GaitDesign
+    from aquarom.sweeps import open_dataset
+
+    with ProcessCluster(2) as cluster:
+        r = _run(
+            "quadruped",
+            "sweep",
+            "--vary",
+            "stride=0.05,0.08",
+            "--vary",
+            "soil=firm-mud,soft-clay",
+            "--set",
+            "speed=0.1",
+            "--cycles",
+            "1",
+            "--chunk-size",
+            "1",
+            "--executor",
+            "dask",
+            "--scheduler",
+            cluster.address,
+            "--out",
+            "d.nc",
+            "--json",
+            cwd=tmp_path,
+        )
+    assert r.returncode == 0, r.stderr
+    summary = json.loads(r.stdout)
+    assert summary["run"]["executor"] == "dask" and summary["success"] == 4
+    ds = open_dataset(tmp_path / "d.nc")
+    st, so = np.meshgrid([0.05, 0.08], [0.0, 1.0], indexing="ij")
+    ref = GaitDesign(base={"speed": 0.1}, soils=("firm-mud", "soft-clay"), cycles=1)(
+        {"stride": st.ravel(), "soil": so.ravel()}
+    )
+    for k in METRICS:
+        np.testing.assert_array_equal(ds[k].values.ravel(), ref.metrics[k])

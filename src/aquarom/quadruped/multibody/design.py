@@ -21,7 +21,8 @@ velocity at lift-off and touch-down, lifted by ``lift sin^2(pi s)``: the setpoin
 step for the servos' damping term). Each point is one :func:`~.sim.simulate` run with the default fast
 fused loop: ``settle_time`` standing (0.5 s), an amplitude ramp of one gait period, then ``cycles``
 whole gait periods (default 2) over which every metric is measured (the window: at the default point,
-walk on firm mud, 2 cycles change the speed by 3% and the peak torque by 1% from 4 cycles).
+walk on firm mud at 0.05 m/s, 2 against 4 cycles changes the walking speed by 1%, the peak joint torque and
+speed by under 0.5%).
 
 Metrics per point (:data:`METRICS`, units in :data:`METRIC_UNITS`): the achieved body speed, per joint
 and over the joints the peak and RMS torque and speed and the peak power, the cost of transport

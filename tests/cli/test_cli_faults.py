@@ -37,6 +37,7 @@ SRC = str(Path(aquarom.__file__).resolve().parents[1])
 #: values for required parameters that the generic filler cannot guess (command path, parameter name)
 REQUIRED: dict[tuple[str, str], list[str]] = {
     ("swimmer sweep", "vary"): ["--vary", "period=1:2:2"],
+    ("quadruped sweep", "vary"): ["--vary", "stride=0.05,0.08"],
 }
 
 #: commands that cannot be exercised here, with the reason (none so far: every command is covered)

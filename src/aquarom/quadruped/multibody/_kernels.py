@@ -54,6 +54,8 @@ from numba.np.numpy_support import carray as _carray
 
 from ...integrate.numba_settings import kernel
 from ..soil import contact_force_py, contact_kernel
+from . import terrain as _terrain
+from .terrain import KIND_FLAT, KIND_PLANE, T_HEAD, T_KIND, T_NPATCH, T_OFF_GEOM, T_OFF_ROWS, T_ROW_LEN
 
 __all__ = [
     "KernelParams",
@@ -65,6 +67,11 @@ __all__ = [
     "pre_kernel",
     "post_kernel",
     "run_fused",
+    "height_normal",
+    "soil_at",
+    "contact_frame",
+    "soil_row",
+    "terrain_frames",
 ]
 
 _ck = contact_kernel()
@@ -108,9 +115,12 @@ class KernelParams(NamedTuple):
     ang_quad_y: float
     ang_quad_z: float
 
-    def pack(self) -> np.ndarray:
-        """The float64 vector the kernels read (field order)."""
-        return np.array(self, dtype=np.float64)
+    def pack(self, terrain: Any = None) -> np.ndarray:
+        """The float64 vector the kernels read: the fields in order, then the packed ``terrain``.
+
+        ``terrain``: a :class:`~.terrain.Terrain` (``None``: flat; see :func:`.terrain.pack`).
+        """
+        return _terrain.pack(np.array(self, dtype=np.float64), terrain)
 
 
 class LoopArrays(NamedTuple):
@@ -157,6 +167,9 @@ class LoopArrays(NamedTuple):
 PRE_FIELDS: tuple[str, ...] = LoopArrays._fields[: LoopArrays._fields.index("act_force")]
 N_PRE = len(PRE_FIELDS)
 
+
+#: where the packed terrain starts in the kernels' parameter vector (:meth:`KernelParams.pack`)
+N_FC = len(KernelParams._fields)
 
 #: the soil law's part of :class:`KernelParams` (the order of ``SoilParams.kernel_args()``)
 SOIL_FIELDS: tuple[str, ...] = KernelParams._fields[: KernelParams._fields.index("radius")]
@@ -219,6 +232,99 @@ A_F_PREV, A_IN_CONTACT, A_N_PREV, A_TAU, A_QPOS_OLD = (
 )
 
 
+# -- the terrain (layout: :func:`.terrain.pack`) ------------------------------------------------
+@kernel
+def _grid_index(ter, o, n, v):
+    """Cell of ``v`` on the regular axis ``ter[o : o + n]`` and its fraction, clamped to the grid."""
+    x0 = ter[o]
+    hx = ter[o + 1] - x0
+    u = (v - x0) / hx
+    if u <= 0.0:
+        return 0, 0.0, 0.0
+    if u >= n - 1.0:
+        return n - 2, 1.0, 0.0
+    i = int(u)
+    if i > n - 2:
+        i = n - 2
+    return i, u - i, 1.0 / hx
+
+
+@kernel
+def height_normal(ter: np.ndarray, x: float, y: float) -> tuple[float, float, float, float]:
+    """Height ``z`` [m] and unit normal ``(nx, ny, nz)`` of the packed terrain ``ter`` at ``(x, y)`` [m]."""
+    kind = ter[T_KIND]
+    if kind == KIND_FLAT:
+        return 0.0, 0.0, 0.0, 1.0
+    o = int(ter[T_OFF_GEOM])
+    if kind == KIND_PLANE:
+        return ter[o] * x + ter[o + 1] * y, ter[o + 2], ter[o + 3], ter[o + 4]
+    nx = int(ter[o])
+    ny = int(ter[o + 1])
+    ox = o + 2
+    oy = ox + nx
+    oz = oy + ny
+    i, u, ix = _grid_index(ter, ox, nx, x)
+    j, v, iy = _grid_index(ter, oy, ny, y)
+    z00 = ter[oz + i * ny + j]
+    z01 = ter[oz + i * ny + j + 1]
+    z10 = ter[oz + (i + 1) * ny + j]
+    z11 = ter[oz + (i + 1) * ny + j + 1]
+    z = (1.0 - u) * (1.0 - v) * z00 + u * (1.0 - v) * z10 + (1.0 - u) * v * z01 + u * v * z11
+    gx = ((1.0 - v) * (z10 - z00) + v * (z11 - z01)) * ix
+    gy = ((1.0 - u) * (z01 - z00) + u * (z11 - z10)) * iy
+    nrm = np.sqrt(1.0 + gx * gx + gy * gy)
+    return z, -gx / nrm, -gy / nrm, 1.0 / nrm
+
+
+@kernel
+def soil_at(ter: np.ndarray, x: float, y: float) -> int:
+    """Soil index at ``(x, y)`` [m]: the first patch containing it (its index + 1), else 0."""
+    for p in range(int(ter[T_NPATCH])):
+        b = T_HEAD + 5 * p
+        if ter[b] <= x < ter[b + 1] and ter[b + 2] <= y < ter[b + 3]:
+            return int(ter[b + 4])
+    return 0
+
+
+@kernel
+def contact_frame(ter: np.ndarray, x: float, y: float, z: float) -> tuple[float, int, Any, Any, Any]:
+    """At a foot centre ``(x, y, z)`` [m]: its normal distance to the surface [m], the soil index,
+    and the local axes ``t1``, ``t2``, ``n`` (3-tuples, world frame)."""
+    h, nx, ny, nz = height_normal(ter, x, y)
+    s = soil_at(ter, x, y)
+    gap = (z - h) * nz
+    w = np.sqrt(1.0 - nx * nx)
+    t1 = ((1.0 - nx * nx) / w, -nx * ny / w, -nx * nz / w)
+    t2 = (ny * t1[2] - nz * t1[1], nz * t1[0] - nx * t1[2], nx * t1[1] - ny * t1[0])
+    return gap, s, t1, t2, (nx, ny, nz)
+
+
+@kernel
+def soil_row(fc: np.ndarray, ter_offset: int, s: int) -> np.ndarray:
+    """Soil row ``s`` of a packed vector ``fc`` whose terrain starts at ``ter_offset`` (a view)."""
+    ter = fc[ter_offset:]
+    o = ter_offset + int(ter[T_OFF_ROWS]) + s * int(ter[T_ROW_LEN])
+    return fc[o : o + int(ter[T_ROW_LEN])]
+
+
+@kernel
+def terrain_frames(ter, pos):
+    """:func:`contact_frame` at each point of ``pos`` (``(m, 3)``): gaps ``(m,)``, soil indices, frames ``(m, 3, 3)``."""
+    m = pos.shape[0]
+    gap = np.empty(m)
+    soil = np.empty(m, dtype=np.int64)
+    frame = np.empty((m, 3, 3))
+    for i in range(m):
+        g, s, t1, t2, n = contact_frame(ter, pos[i, 0], pos[i, 1], pos[i, 2])
+        gap[i] = g
+        soil[i] = s
+        for a in range(3):
+            frame[i, 0, a] = t1[a]
+            frame[i, 1, a] = t2[a]
+            frame[i, 2, a] = n[a]
+    return gap, soil, frame
+
+
 @kernel
 def _mu(s, fc):
     """Friction coefficient of the soil law at slip speed s (>0) [-]."""
@@ -248,6 +354,124 @@ def _damping(delta, fc):
     if u > 1.0:
         u = 1.0
     return c * u * u * (3.0 - 2.0 * u)
+
+
+@kernel
+def _terrain_on(fc):
+    """True unless the terrain is today's flat floor with one soil (the original code path)."""
+    return fc[N_FC + T_KIND] != 0.0 or fc[N_FC + T_NPATCH] != 0.0
+
+
+@kernel
+def _foot_delta(fc, ton, act_len, soil_act, f):
+    """Penetration of foot ``f`` [m]: along the local normal on a terrain, ``R - z`` on the flat floor."""
+    if not ton:
+        return fc[P_RADIUS] - act_len[soil_act[f, 2]]
+    gap = contact_frame(fc[N_FC:], act_len[soil_act[f, 0]], act_len[soil_act[f, 1]], act_len[soil_act[f, 2]])[0]
+    return fc[P_RADIUS] - gap
+
+
+@kernel
+def _foot_soil(fc, ton, act_len, soil_act, f):
+    """The parameter row of the soil under foot ``f`` (``fc`` itself on the flat one-soil floor)."""
+    if not ton:
+        return fc
+    return soil_row(fc, N_FC, soil_at(fc[N_FC:], act_len[soil_act[f, 0]], act_len[soil_act[f, 1]]))
+
+
+@kernel
+def _to_local(fc, act_len, soil_act, f, v, o, stride):
+    """World components ``v[o], v[o + stride], v[o + 2 stride]`` to the local (t1, t2, n) of foot ``f``, in place."""
+    _, _, t1, t2, n = contact_frame(
+        fc[N_FC:], act_len[soil_act[f, 0]], act_len[soil_act[f, 1]], act_len[soil_act[f, 2]]
+    )
+    x = v[o]
+    y = v[o + stride]
+    z = v[o + 2 * stride]
+    v[o] = t1[0] * x + t1[1] * y + t1[2] * z
+    v[o + stride] = t2[0] * x + t2[1] * y + t2[2] * z
+    v[o + 2 * stride] = n[0] * x + n[1] * y + n[2] * z
+
+
+@kernel
+def _rows_to_local(fc, act_len, soil_act, f, J, r):
+    """Rows ``J[r : r + 3]`` (foot ``f``'s world axes) to its local axes (t1, t2, n), in place."""
+    _, _, t1, t2, n = contact_frame(
+        fc[N_FC:], act_len[soil_act[f, 0]], act_len[soil_act[f, 1]], act_len[soil_act[f, 2]]
+    )
+    for a in range(J.shape[1]):
+        x = J[r, a]
+        y = J[r + 1, a]
+        z = J[r + 2, a]
+        J[r, a] = t1[0] * x + t1[1] * y + t1[2] * z
+        J[r + 1, a] = t2[0] * x + t2[1] * y + t2[2] * z
+        J[r + 2, a] = n[0] * x + n[1] * y + n[2] * z
+
+
+@kernel
+def _to_world(fc, act_len, soil_act, f, v):
+    """Local (t1, t2, n) components ``v[0:3]`` of foot ``f`` to world axes, in place."""
+    _, _, t1, t2, n = contact_frame(
+        fc[N_FC:], act_len[soil_act[f, 0]], act_len[soil_act[f, 1]], act_len[soil_act[f, 2]]
+    )
+    a = v[0]
+    b = v[1]
+    c = v[2]
+    for ax in range(3):
+        v[ax] = t1[ax] * a + t2[ax] * b + n[ax] * c
+
+
+@kernel
+def _pre_feet_terrain(fc, arrays):
+    """:func:`pre_kernel`'s soil part on a terrain: the law in each foot's local frame, forces in world axes."""
+    act_len = arrays[A_ACT_LEN]
+    act_vel = arrays[A_ACT_VEL]
+    ctrl = arrays[A_CTRL]
+    soil_act = arrays[A_SOIL_ACT]
+    f_prev = arrays[A_F_PREV]
+    in_contact_prev = arrays[A_IN_CONTACT]
+    implicit = fc[P_IMPLICIT] > 0.5
+    v = np.empty(3)
+    for f in range(soil_act.shape[0]):
+        ax = soil_act[f, 0]
+        ay = soil_act[f, 1]
+        az = soil_act[f, 2]
+        delta = _foot_delta(fc, True, act_len, soil_act, f)
+        if delta <= 0.0:
+            ctrl[ax] = 0.0
+            ctrl[ay] = 0.0
+            ctrl[az] = 0.0
+            continue
+        fs = _foot_soil(fc, True, act_len, soil_act, f)
+        if implicit and in_contact_prev[f]:
+            ctrl[ax] = f_prev[f, 0]
+            ctrl[ay] = f_prev[f, 1]
+            ctrl[az] = f_prev[f, 2]
+            continue
+        if implicit:
+            v[0] = 0.0
+            v[1] = 0.0
+            v[2] = _spring(delta, fs)[0]
+        else:
+            v[0] = act_vel[ax]
+            v[1] = act_vel[ay]
+            v[2] = act_vel[az]
+            _to_local(fc, act_len, soil_act, f, v, 0, 1)
+            fn, ft1, ft2 = _ck(
+                delta, -v[2], v[0], v[1], fs[P_K], fs[P_C], fs[P_E], fs[P_D], fs[P_MU_S], fs[P_MU_K],
+                fs[P_V_TH], fs[P_RATIO], fs[P_LAW], fs[P_DAMP],
+            )  # fmt: skip
+            v[0] = ft1
+            v[1] = ft2
+            v[2] = fn
+        _to_world(fc, act_len, soil_act, f, v)
+        ctrl[ax] = v[0]
+        ctrl[ay] = v[1]
+        ctrl[az] = v[2]
+        if not implicit:
+            f_prev[f, 0] = v[0]
+            f_prev[f, 1] = v[1]
+            f_prev[f, 2] = v[2]
 
 
 @kernel
@@ -281,7 +505,10 @@ def pre_kernel(i: int, fc: np.ndarray, arrays: tuple[Any, ...]) -> None:
     ki = fc[P_KI]
     ff = fc[P_FF]
     dt = fc[P_DT]
-    for f in range(soil_act.shape[0]):
+    ton = _terrain_on(fc)
+    if ton:
+        _pre_feet_terrain(fc, arrays)
+    for f in range(0 if ton else soil_act.shape[0]):
         ax = soil_act[f, 0]
         ay = soil_act[f, 1]
         az = soil_act[f, 2]
@@ -452,22 +679,20 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
     in_contact_prev = arrays[A_IN_CONTACT]
     n_prev = arrays[A_N_PREV]
     tau_out = arrays[A_TAU]
-    R = fc[P_RADIUS]
     kp = fc[P_KP]
     kd = fc[P_KD]
     h = fc[P_DT]
     implicit = fc[P_IMPLICIT] > 0.5
     lim = fc[P_TORQUE_LIMIT]
-    v_th = fc[P_V_TH]
-    mu_s = fc[P_MU_S]
     both = fc[P_DAMP] > 0.5
     nv = qvel.shape[0]
     nf = soil_act.shape[0]
     ns = servo_act.shape[0] * 2
     contact = W[0][:nf]
     contact[:] = False
+    ton = _terrain_on(fc)
     for f in range(nf):
-        if R - act_len[soil_act[f, 2]] > 0.0:
+        if _foot_delta(fc, ton, act_len, soil_act, f) > 0.0:
             contact[f] = True
     # contact rows (implicit mode)
     rid = W[1][: 3 * nf]
@@ -486,6 +711,8 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
         adr = mom_rowadr[act]
         for q in range(mom_rownnz[act]):
             Jr[r, mom_colind[adr + q]] = mom[adr + q]
+    for r in range(0, nr if ton else 0, 3):  # a terrain: the rows along the foot's local axes
+        _rows_to_local(fc, act_len, soil_act, rid[r] // 3, Jr, r)
     nzc = W[3][:nr]
     nzc[:] = 0
     nzi = W[4][:nr, :nv]
@@ -544,6 +771,9 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
         act = soil_act[rid[r] // 3, rid[r] % 3]
         F0[r] = ctrl[act]
         vold[r] = act_vel[act]
+    for r in range(0, nr if ton else 0, 3):
+        _to_local(fc, act_len, soil_act, rid[r] // 3, F0, r, 1)
+        _to_local(fc, act_len, soil_act, rid[r] // 3, vold, r, 1)
     nc = nr // 3
     damper = W[16][:nc]
     apart = W[17][:nc]
@@ -555,19 +785,20 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
     kspring[:] = 0.0
     for cidx in range(nc):
         f = rid[3 * cidx] // 3
-        delta = R - act_len[soil_act[f, 2]]
+        delta = _foot_delta(fc, ton, act_len, soil_act, f)
+        fcs = _foot_soil(fc, ton, act_len, soil_act, f)
         damper[cidx] = both or vold[3 * cidx + 2] < 0.0
-        fs, ks = _spring(delta, fc)
-        cdamp[cidx] = _damping(delta, fc)
+        fs, ks = _spring(delta, fcs)
+        cdamp[cidx] = _damping(delta, fcs)
         kspring[cidx] = ks
         nrm = n_prev[f] if in_contact_prev[f] else fs
         vx = vold[3 * cidx]
         vy = vold[3 * cidx + 1]
         sp = np.sqrt(vx * vx + vy * vy)
         if sp > 1e-12:
-            bt = -_mu(sp, fc) * nrm / sp
+            bt = -_mu(sp, fcs) * nrm / sp
         else:
-            bt = -mu_s * nrm / v_th
+            bt = -fcs[P_MU_S] * nrm / fcs[P_V_TH]
         dd[3 * cidx] = bt
         dd[3 * cidx + 1] = bt
         aa[3 * cidx + 2] = fs
@@ -691,6 +922,8 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
             f_prev[f, rid[r] % 3] = F0[r] + rhs[r]
         for f in range(nf):
             n_prev[f] = f_prev[f, 2]
+            if ton and contact[f]:
+                _to_world(fc, act_len, soil_act, f, f_prev[f])
     return True
 
 
@@ -1021,9 +1254,22 @@ def run_fused(
 
 #: every compiled function of this module (the reference twins replace each of them)
 _KERNELS: tuple[str, ...] = (
+    "_grid_index",
+    "height_normal",
+    "soil_at",
+    "contact_frame",
+    "soil_row",
+    "terrain_frames",
     "_mu",
     "_spring",
     "_damping",
+    "_terrain_on",
+    "_foot_delta",
+    "_foot_soil",
+    "_to_local",
+    "_rows_to_local",
+    "_to_world",
+    "_pre_feet_terrain",
     "pre_kernel",
     "_chol_rows_inplace",
     "_gauss_solve",

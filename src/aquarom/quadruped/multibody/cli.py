@@ -32,6 +32,7 @@ from .params import DragParams, RobotParams, ServoParams, StepOptions
 from .render import check_video_path, write_video
 from .setpoints import QuadrupedGait, stride_amplitude_for_speed
 from .sim import simulate
+from .terrain import Slope, Terrain, load_terrain
 
 __all__ = ["simulate_cmd"]
 
@@ -86,6 +87,27 @@ def simulate_cmd(
             ),
         ),
     ] = "off",
+    slope_deg: Annotated[
+        float | None,
+        typer.Option("--slope-deg", help="Walk on a plane rising at this angle [deg] (0 to 60)."),
+    ] = None,
+    slope_direction_deg: Annotated[
+        float,
+        typer.Option(
+            "--slope-direction-deg",
+            help="Azimuth of the slope's uphill direction from the walking (x) axis [deg]; 0: uphill, 180: downhill.",
+        ),
+    ] = 0.0,
+    terrain_file: Annotated[
+        Path | None,
+        typer.Option(
+            "--terrain",
+            help=(
+                'Terrain JSON: {"surface": {"type": "slope", "angle_deg": 10} or {"type": "heightmap", '
+                '"x": [...], "y": [...], "z": [[...]]}, "patches": [{"soil": "soft-clay", "x_min": 0.5}]}.'
+            ),
+        ),
+    ] = None,
     kp: Annotated[float | None, typer.Option("--kp", help="Servo proportional gain [N m/rad].")] = None,
     kd: Annotated[float | None, typer.Option("--kd", help="Servo derivative gain [N m s/rad].")] = None,
     video: Annotated[
@@ -136,6 +158,8 @@ def simulate_cmd(
                 f"one whole gait cycle, duration >= 2 T = {needed:.4g} s"
             )
         )
+    terrain = _terrain(slope_deg, slope_direction_deg, terrain_file)
+    terrain.check_soil(soil_p)
     terms = HydroParams.parse(hydro).terms  # validated before anything runs
     robot = RobotParams().with_assignments(set_ or [])
     if hydro.strip().lower() != "off" or not robot.hydro.enabled:  # --set hydro.drag=true alone also works
@@ -174,6 +198,7 @@ def simulate_cmd(
             servo=servo,
             drag=DragParams(enabled=drag),
             progress=prog,
+            terrain=None if terrain.is_flat else terrain,
         )
     if res.reason is Reason.INTERRUPTED:  # Ctrl-C: the samples so far go where the full run would have
         t_end = float(res.t[-1]) if len(res.t) else 0.0
@@ -192,6 +217,7 @@ def simulate_cmd(
         "gait": gait,
         "stride_amplitude_m": abs(qgait.trajectory.x.amplitude),
         "hydro": robot.hydro.label,
+        "terrain": terrain.to_dict(),
         "summary": summary,
         "design": env.design(),
         "joints": env.joints,
@@ -215,7 +241,8 @@ def simulate_cmd(
         _write_timeseries(res, out)
         payload["files"]["timeseries"] = str(out)
     if save_xml is not None:
-        save_xml.write_text(build_mjcf(robot, servo, options, res.info["stance_point"]))
+        xml_kw: dict[str, Any] = {} if terrain.is_flat else {"terrain": terrain}
+        save_xml.write_text(build_mjcf(robot, servo, options, res.info["stance_point"], **xml_kw))
         payload["files"]["mjcf"] = str(save_xml)
     if video is not None:
         payload["files"]["video"] = write_video(res, video)
@@ -239,6 +266,22 @@ def simulate_cmd(
     )
     for k, v in payload["files"].items():
         err.print(f"wrote {k}: {v if isinstance(v, str) else v['path']}")
+
+
+def _terrain(slope_deg: float | None, direction_deg: float, path: Path | None) -> Terrain:
+    """The floor of ``--slope-deg`` / ``--slope-direction-deg`` or ``--terrain FILE`` (validated; flat by default)."""
+    if slope_deg is not None and path is not None:
+        raise ParameterError("--slope-deg and --terrain both give the floor: choose one")
+    if path is not None:
+        return load_terrain(path)
+    if slope_deg is None:
+        return Terrain()
+    for name, v in (("--slope-deg", slope_deg), ("--slope-direction-deg", direction_deg)):
+        if not math.isfinite(v):
+            raise ParameterError(f"{name} = {v!r} is not valid: must be a finite number")
+    if not 0.0 <= slope_deg <= 60.0:
+        raise ParameterError(f"--slope-deg = {slope_deg:g} is not valid: must be in [0, 60] deg")
+    return Terrain(Slope(math.radians(slope_deg), math.radians(direction_deg)))
 
 
 def _write_timeseries(res: Any, out: Path) -> None:

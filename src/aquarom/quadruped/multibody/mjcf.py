@@ -126,6 +126,39 @@ def _hydrostatics(name: str, parts: Sequence[_Part], robot: RobotParams, indent:
     return 0.0, cob_body(f"{name}_cob", c_up, f_up * g, g, indent)
 
 
+def _ground_xml(terrain: Any) -> tuple[str, str]:
+    """The asset line (an hfield, or ``""``) and the geom line of the ground for ``terrain``."""
+    flat = '    <geom name="soil" type="plane" size="20 5 0.1" material="mud" contype="0" conaffinity="0"/>'
+    surf = None if terrain is None else terrain.surface
+    if surf is None or terrain.is_flat and not terrain.patches:
+        return "", flat
+    from .terrain import HeightMap, Slope
+
+    if isinstance(surf, Slope):
+        if surf.angle == 0.0:
+            return "", flat
+        sx, sy = surf.gradient()
+        return "", (
+            f'    <geom name="soil" type="plane" size="20 5 0.1" zaxis="{_v(-sx, -sy, 1.0)}" material="mud" '
+            'contype="0" conaffinity="0"/>'
+        )
+    assert isinstance(surf, HeightMap)
+    x, y, z = np.asarray(surf.x), np.asarray(surf.y), np.asarray(surf.z)
+    lo, hi = float(z.min()), float(z.max())
+    span = max(hi - lo, 1e-6)
+    # MuJoCo's hfield: nrow rows along y (from -y), ncol columns along x; data rescaled to [0, 1] x size[2]
+    elev = " ".join(_f(v) for v in ((z.T - lo) / span).ravel())
+    asset = (
+        f'    <hfield name="seabed" nrow="{y.size}" ncol="{x.size}" '
+        f'size="{_f((x[-1] - x[0]) / 2)} {_f((y[-1] - y[0]) / 2)} {_f(span)} 0.05" elevation="{elev}"/>'
+    )
+    geom = (
+        f'    <geom name="soil" type="hfield" hfield="seabed" pos="{_v((x[0] + x[-1]) / 2, (y[0] + y[-1]) / 2, lo)}" '
+        'material="mud" contype="0" conaffinity="0"/>'
+    )
+    return asset, geom
+
+
 def build_mjcf(
     robot: RobotParams,
     servo: ServoParams,
@@ -133,11 +166,14 @@ def build_mjcf(
     stance_point: Any,
     *,
     trunk_height_above_soil: float | None = None,
+    terrain: Any = None,
 ) -> str:
     """MJCF text of the robot standing with every foot at leg-plane point ``stance_point`` [m].
 
     ``trunk_height_above_soil``: trunk-centre height [m] at ``qpos0``; default:
-    the feet just touch the soil plane ``z = 0``.
+    the feet just touch the soil plane ``z = 0``. ``terrain``: a :class:`~.terrain.Terrain`
+    whose surface the ground geometry draws (a tilted plane, or an hfield for a height map;
+    MuJoCo's own contacts stay disabled: the soil law acts through the soil actuators).
     """
     g = robot.leg
     pose = nominal_pose(g, stance_point)
@@ -205,11 +241,14 @@ def build_mjcf(
         '    <texture name="grid" type="2d" builtin="checker" rgb1="0.42 0.36 0.26" rgb2="0.38 0.32 0.23" width="256" height="256"/>'
     )
     a('    <material name="mud" texture="grid" texrepeat="40 10" reflectance="0"/>')
+    ground = _ground_xml(terrain)
+    if ground[0]:
+        a(ground[0])
     a("  </asset>")
     a("  <worldbody>")
     a('    <light name="sun" pos="0 0 4" dir="0 0 -1" directional="true"/>')
     a('    <site name="soil_origin" pos="0 0 0" size="0.005"/>')
-    a('    <geom name="soil" type="plane" size="20 5 0.1" material="mud" contype="0" conaffinity="0"/>')
+    a(ground[1])
     a(f'    <body name="trunk" pos="0 0 {_f(z0)}" gravcomp="{_f(gc_trunk)}">')
     a('      <freejoint name="root"/>')
     a(

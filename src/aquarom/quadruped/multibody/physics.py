@@ -81,12 +81,17 @@ class Physics:
         self.mass = float(self.model.body_subtreemass[0])
 
     @classmethod
-    def from_params(cls, robot: RobotParams, servo: ServoParams, options: StepOptions, stance_point: Any) -> Physics:
+    def from_params(
+        cls, robot: RobotParams, servo: ServoParams, options: StepOptions, stance_point: Any, terrain: Any = None
+    ) -> Physics:
         """Build the MJCF model of ``robot`` assembled with every foot at the leg-plane point ``stance_point`` [m].
 
+        ``terrain`` (a :class:`~.terrain.Terrain`, default flat) is the ground the model draws.
         Raises :class:`~aquarom.errors.WorkspaceError` if the stance point is outside the leg's workspace.
         """
-        return cls(build_model(robot, servo, options, stance_point), robot)
+        if terrain is None or terrain.is_flat:
+            return cls(build_model(robot, servo, options, stance_point), robot)
+        return cls(build_model(robot, servo, options, stance_point, terrain=terrain), robot)
 
     # -- names -------------------------------------------------------------------
     def id(self, kind: str, name: str) -> int:
@@ -107,9 +112,33 @@ class Physics:
         return float(self.data.time)
 
     # -- state -------------------------------------------------------------------
-    def stand(self, q_active: np.ndarray, soil: SoilParams) -> None:
-        """Place the robot with crank angles ``q_active`` (4, 2) [rad] on ``soil`` (see :func:`initial_state`)."""
+    def stand(self, q_active: np.ndarray, soil: SoilParams, terrain: Any = None) -> None:
+        """Place the robot with crank angles ``q_active`` (4, 2) [rad] on ``soil`` (see :func:`initial_state`).
+
+        On a ``terrain`` (:class:`~.terrain.Terrain`) that is not flat, the trunk is tilted with a
+        :class:`~.terrain.Slope` and raised or lowered so that the deepest foot (along the local
+        normal) sits at the same static penetration as on the flat floor.
+        """
         self.data.qpos[:] = initial_state(self.handle, self.robot, q_active, soil)
+        self.mujoco.mj_forward(self.model, self.data)
+        if terrain is None or terrain.is_flat:
+            return
+        from .terrain import Slope
+
+        flat_gap = float(np.min(self.data.actuator_length[self.handle.soil_act[:, 2]]))
+        surf = terrain.surface
+        if isinstance(surf, Slope) and surf.angle > 0.0:
+            # rotate the trunk by the slope angle about the horizontal axis across the uphill direction
+            axis = np.array([-math.sin(surf.direction), math.cos(surf.direction), 0.0])
+            half = -0.5 * surf.angle
+            self.data.qpos[3:7] = (math.cos(half), *(math.sin(half) * axis))
+        for _ in range(3):  # the lowest foot's normal gap back to its flat value (exact for a plane)
+            self.mujoco.mj_forward(self.model, self.data)
+            feet = self.data.actuator_length[self.handle.soil_act]
+            z, n = terrain.height_normal(feet[:, 0], feet[:, 1])
+            gap = (feet[:, 2] - z) * n[:, 2]
+            f = int(np.argmin(gap))
+            self.data.qpos[2] += (flat_gap - gap[f]) / n[f, 2]
         self.mujoco.mj_forward(self.model, self.data)
 
     def closure_gaps(self) -> np.ndarray:

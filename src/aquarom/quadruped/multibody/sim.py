@@ -43,6 +43,7 @@ from .params import DT_ACCURACY, DT_ACCURATE, LEG_NAMES, ROBOTS, DragParams, Rob
 from .physics import Physics, initial_state
 from .results import QuadrupedResult, state_layout
 from .stepsize import check_step
+from .terrain import Terrain, terrain_foot_forces
 
 __all__ = ["simulate", "initial_state", "run_loop", "Recorder", "Termination", "LoopOutcome", "MODEL_ID"]
 
@@ -73,6 +74,7 @@ def simulate(
     progress: Callable[[float], None] | None = None,
     robot: RobotParams | None = None,
     options: StepOptions | None = None,
+    terrain: Terrain | None = None,
 ) -> QuadrupedResult:
     """Simulate the quadruped ``params`` walking ``gait`` on ``soil``.
 
@@ -115,6 +117,11 @@ def simulate(
     robot, options:
         Deprecated spellings of ``params`` and ``solver`` (as is the old call
         ``simulate(gait, soil, duration=..., robot=..., options=...)``): they warn.
+    terrain:
+        The floor, a :class:`~.terrain.Terrain`: a :class:`~.terrain.Slope` or
+        :class:`~.terrain.HeightMap` surface and soil :class:`~.terrain.Patch` es (default:
+        the flat plane ``z = 0``, all ``soil``). The robot starts on it (trunk tilted with a
+        slope); the logged penetration and normal force are along the local normal.
 
     Returns
     -------
@@ -141,6 +148,12 @@ def simulate(
             f"gait = {gait!r} is not valid: must have foot_positions(t) (e.g. gait_from_preset('walk_demo'))"
         )
     law = resolve_soil(soil)
+    if terrain is not None and not isinstance(terrain, Terrain):
+        raise ParameterError(
+            f"terrain = {terrain!r} is not valid: must be a Terrain (aquarom.quadruped.multibody.Terrain)"
+        )
+    ground = terrain if terrain is not None else Terrain()
+    ground.check_soil(law)
     period = float(getattr(gait, "period", 1.0))
     ramp = period if ramp_time is None else float(ramp_time)
     if not (ramp >= 0 and math.isfinite(ramp)):
@@ -161,6 +174,7 @@ def simulate(
         period,
         ik,
         progress,
+        ground,
     )
 
 
@@ -244,7 +258,9 @@ def _simulate(
     period: float,
     ik: Callable[..., Any] | None,
     progress: Callable[[float], None] | None,
+    terrain: Terrain | None = None,
 ) -> QuadrupedResult:
+    terrain = Terrain() if terrain is None else terrain
     mujoco = mujoco_module()
     depth = plane_depth(robot.leg.foot_radius)
     dt = options.dt
@@ -272,6 +288,8 @@ def _simulate(
         "drag": drag.to_dict(),
         "underwater_weight": robot.underwater_weight(),
     }
+    if not terrain.is_flat:
+        info["terrain"] = terrain.to_dict()
 
     def fail(msg: str, reason: Reason) -> QuadrupedResult:
         res = QuadrupedResult.failed(msg, state_names=names, state_units=units, params=robot, info=info, reason=reason)
@@ -288,7 +306,7 @@ def _simulate(
     stance = gait.stance_point() if hasattr(gait, "stance_point") else controller.feet[0, 0]
     info["stance_point"] = [float(stance[0]), float(stance[1])]
     try:
-        physics = Physics.from_params(robot, servo, options, stance)
+        physics = Physics.from_params(robot, servo, options, stance, terrain=terrain)
     except WorkspaceError as exc:
         return fail(f"the gait's stance point is outside the leg's workspace: {exc}", Reason.LEFT_WORKSPACE)
     controller.on_branch(np.tile(physics.handle.pose["q"], 4))
@@ -298,7 +316,7 @@ def _simulate(
         return fail(limit["refused"], Reason.STEP_TOO_LARGE)
     _check_accuracy(dt, limit, law, options)
 
-    physics.stand(controller.start, law)
+    physics.stand(controller.start, law, terrain=terrain)
     out = run_loop(
         physics,
         controller,
@@ -308,6 +326,7 @@ def _simulate(
         log_every=log_every,
         backend=backend,
         progress=progress,
+        terrain=terrain,
     )
     info["wall_time_s"] = out.wall_time
     info["steps"] = out.steps
@@ -315,7 +334,7 @@ def _simulate(
     info["real_time_factor"] = out.steps * dt / out.wall_time if out.wall_time > 0 else float("inf")
     k = out.samples
     t = t_grid[::log_every][:k]
-    res = out.recorder.to_result(t, k, law, robot, info, q_ref=controller.q_ref[::log_every][:k])
+    res = out.recorder.to_result(t, k, law, robot, info, q_ref=controller.q_ref[::log_every][:k], terrain=terrain)
     if out.reason is not Reason.SUCCESS:
         return dataclasses.replace(res, status="failed", reason=out.reason, message=out.reason.describe(out.message))
     b = res.bearing()
@@ -468,7 +487,14 @@ class Recorder:
         self.closure[k] = np.sqrt((gap * gap).sum(axis=1))
 
     def to_result(
-        self, t: np.ndarray, n: int, law: SoilParams, robot: RobotParams, info: dict[str, Any], q_ref: np.ndarray
+        self,
+        t: np.ndarray,
+        n: int,
+        law: SoilParams,
+        robot: RobotParams,
+        info: dict[str, Any],
+        q_ref: np.ndarray,
+        terrain: Terrain | None = None,
     ) -> QuadrupedResult:
         """The first ``n`` samples as a :class:`~.results.QuadrupedResult` on the time grid ``t``.
 
@@ -486,12 +512,23 @@ class Recorder:
             Run information for the result.
         q_ref:
             Joint setpoints at the samples [rad], shape ``(n, 8)``.
+        terrain:
+            The floor (``None``: flat). On a terrain the logged foot forces are in each foot's
+            local axes: ``friction_x/y`` along ``t1``/``t2`` (world x projected on the surface,
+            ``n x t1``), ``normal`` and ``penetration`` along the local normal ``n``.
         """
         sl = slice(0, n)
-        forces = foot_forces(law, robot.leg.foot_radius, self.foot_pos[sl], self.foot_vel[sl])
-        # the forces actually applied (implicit: the law at the step's end velocity)
-        forces["force"] = self.force[sl].copy()
-        forces["normal"] = self.force[sl, :, 2].copy()
+        if terrain is None or terrain.is_flat:
+            forces = foot_forces(law, robot.leg.foot_radius, self.foot_pos[sl], self.foot_vel[sl])
+            # the forces actually applied (implicit: the law at the step's end velocity)
+            forces["force"] = self.force[sl].copy()
+            forces["normal"] = self.force[sl, :, 2].copy()
+        else:
+            forces = terrain_foot_forces(terrain, law, robot.leg.foot_radius, self.foot_pos[sl], self.foot_vel[sl])
+            # the applied forces in each foot's local axes (t1, t2, n): friction_x/y along t1/t2
+            local = np.einsum("...ij,...j->...i", forces.pop("frame"), self.force[sl])
+            forces["force"] = local
+            forces["normal"] = local[..., 2].copy()
         return QuadrupedResult.from_arrays(
             t=t,
             trunk=self.trunk[sl],
@@ -591,6 +628,7 @@ def run_loop(
     backend: str = "compiled",
     progress: Callable[[float], None] | None = None,
     loop: str | None = None,
+    terrain: Terrain | None = None,
 ) -> LoopOutcome:
     """Step ``physics`` ``n_steps`` times under ``controller``, logging every ``log_every`` steps.
 
@@ -627,13 +665,15 @@ def run_loop(
         Called now and then with the fraction of the steps done [-] (0 to 1).
     loop:
         ``"fused"``, ``"python"`` or ``None`` (:data:`DEFAULT_LOOP`).
+    terrain:
+        The floor (:class:`~.terrain.Terrain`; ``None``: flat), packed after ``kparams``.
     """
     from ._kernels import N_PRE, RUN_CHECK, RUN_DONE, RUN_POST_FAILED, LoopArrays, run_fused, step_kernels
 
     mujoco = physics.mujoco
     m, d = physics.model, physics.data
     pre, post = step_kernels(backend)
-    fc = kparams.pack()
+    fc = kparams.pack(terrain)
     arrays = LoopArrays(
         **physics.kernel_views(),
         **controller.kernel_arrays(),

@@ -115,23 +115,22 @@ class Physics:
     def stand(self, q_active: np.ndarray, soil: SoilParams, terrain: Any = None) -> None:
         """Place the robot with crank angles ``q_active`` (4, 2) [rad] on ``soil`` (see :func:`initial_state`).
 
-        On a ``terrain`` (:class:`~.terrain.Terrain`) that is not flat, the trunk is tilted with a
-        :class:`~.terrain.Slope` and raised or lowered so that the deepest foot (along the local
+        On a ``terrain`` (:class:`~.terrain.Terrain`) that is not flat, the trunk is tilted onto
+        the surface normal below it and raised or lowered so that the deepest foot (along the local
         normal) sits at the same static penetration as on the flat floor.
         """
         self.data.qpos[:] = initial_state(self.handle, self.robot, q_active, soil)
         self.mujoco.mj_forward(self.model, self.data)
         if terrain is None or terrain.is_flat:
             return
-        from .terrain import Slope
-
         flat_gap = float(np.min(self.data.actuator_length[self.handle.soil_act[:, 2]]))
-        surf = terrain.surface
-        if isinstance(surf, Slope) and surf.angle > 0.0:
-            # rotate the trunk by the slope angle about the horizontal axis across the uphill direction
-            axis = np.array([-math.sin(surf.direction), math.cos(surf.direction), 0.0])
-            half = -0.5 * surf.angle
-            self.data.qpos[3:7] = (math.cos(half), *(math.sin(half) * axis))
+        # tilt the trunk's z axis onto the surface normal below the trunk
+        _, n = terrain.height_normal(float(self.data.qpos[0]), float(self.data.qpos[1]))
+        n = n.ravel()
+        s = math.hypot(n[0], n[1])
+        if s > 0.0:
+            half = 0.5 * math.atan2(s, n[2])
+            self.data.qpos[3:7] = (math.cos(half), -math.sin(half) * n[1] / s, math.sin(half) * n[0] / s, 0.0)
         for _ in range(3):  # the lowest foot's normal gap back to its flat value (exact for a plane)
             self.mujoco.mj_forward(self.model, self.data)
             feet = self.data.actuator_length[self.handle.soil_act]

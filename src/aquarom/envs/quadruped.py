@@ -123,6 +123,10 @@ class SeabedQuadrupedEnv(gymnasium.Env):
         ``None`` or ``"rgb_array"``.
     width, height:
         Rendered image size [px].
+    terrain:
+        The floor, a :class:`~aquarom.quadruped.multibody.Terrain` (a slope, a height map, soil
+        patches; default: flat). The observation's foot forces and penetrations are then along
+        each foot's local normal.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
@@ -148,6 +152,7 @@ class SeabedQuadrupedEnv(gymnasium.Env):
         render_mode: str | None = None,
         width: int = 480,
         height: int = 360,
+        terrain: Any = None,
     ) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ParameterError(f"render_mode = {render_mode!r} is not valid: must be None or 'rgb_array'")
@@ -177,6 +182,7 @@ class SeabedQuadrupedEnv(gymnasium.Env):
             servo=servo,
             max_tilt_deg=max_tilt_deg,
             max_closure_error=max_closure_error,
+            terrain=terrain,
         )
         st = self.stepper
         self.action_type = action_type

@@ -251,3 +251,25 @@ def test_cli_terrain_file_bad_soil(cli, tmp_path):
     p.write_text(json.dumps({"patches": [{"soil": "lava", "x_min": 0}]}))
     code, out, err = cli("quadruped", "simulate", "--terrain", str(p))
     assert code == 2 and "unknown soil" in err and "Traceback" not in err
+
+
+def test_stepper_and_env_stand_on_a_slope():
+    """The step-by-step API and SeabedQuadruped-v0 take the terrain: local normal forces carry W cos a."""
+    from aquarom.quadruped.multibody import Stepper
+
+    a = math.radians(10.0)
+    ter = Terrain(Slope(a))
+    st = Stepper("paper", "dense_sand", terrain=ter)
+    st.reset(settle_time=2.0)
+    o = st.observation()
+    assert o[27:31].sum() == pytest.approx(W * math.cos(a), rel=3e-2)
+    assert np.all(o[31:35] > 0)
+    with pytest.raises(ParameterError, match="terrain"):
+        Stepper("paper", "dense_sand", terrain="steep")
+    gymnasium = pytest.importorskip("gymnasium")
+    import aquarom.envs  # noqa: F401  (registers the environments)
+
+    env = gymnasium.make("aquarom/SeabedQuadruped-v0", soil="dense_sand", terrain=ter)
+    obs, _ = env.reset(seed=0)
+    assert obs[27:31].sum() > 0.5 * W * math.cos(a)
+    env.close()

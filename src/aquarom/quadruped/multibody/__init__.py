@@ -26,6 +26,8 @@ What is here:
   error, :meth:`~QuadrupedResult.envelope` (torque-speed requirements,
   :class:`Envelope`, JSON for ``aquarom quadruped actuator size``).
 * :func:`write_video` -- GIF/MP4 of the gait (MuJoCo offscreen or matplotlib).
+* :class:`Terrain` -- the floor: a :class:`Slope` or :class:`HeightMap` surface and soil
+  :class:`Patch` es (``simulate(..., terrain=...)``, :func:`load_terrain` for JSON files).
 
 Step size and accuracy (:class:`StepOptions`, measured with
 ``benchmarks/quadruped_multibody_dt_accuracy.py`` against dt = 0.25 ms on firm mud and
@@ -77,6 +79,7 @@ from .setpoints import QuadrupedGait, gait_from_preset, joint_setpoints, stride_
 from .sim import MODEL_ID, simulate
 from .stepper import PeriodResult, Stepper
 from .stepsize import apparent_masses, check_step, explicit_step_limit
+from .terrain import HeightMap, Patch, Slope, Terrain, load_terrain
 
 __all__ = [
     "ASSUMPTIONS",
@@ -89,11 +92,13 @@ __all__ = [
     "DragParams",
     "Envelope",
     "GaitPolicy",
+    "HeightMap",
     "HydroParams",
     "JOINT_NAMES",
     "LEG_NAMES",
     "MODEL_ID",
     "ModelHandle",
+    "Patch",
     "PeriodResult",
     "Physics",
     "QuadrupedGait",
@@ -103,8 +108,10 @@ __all__ = [
     "RunTooShortError",
     "ServoController",
     "ServoParams",
+    "Slope",
     "StepOptions",
     "Stepper",
+    "Terrain",
     "apparent_masses",
     "build_mjcf",
     "build_model",
@@ -114,6 +121,7 @@ __all__ = [
     "gait_from_preset",
     "initial_state",
     "joint_setpoints",
+    "load_terrain",
     "nominal_pose",
     "plane_depth",
     "requirement_envelope",

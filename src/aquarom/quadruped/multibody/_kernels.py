@@ -308,7 +308,7 @@ def soil_row(fc: np.ndarray, ter_offset: int, s: int) -> np.ndarray:
 
 
 @kernel
-def terrain_frames(ter, pos):
+def terrain_frames(ter: np.ndarray, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`contact_frame` at each point of ``pos`` (``(m, 3)``): gaps ``(m,)``, soil indices, frames ``(m, 3, 3)``."""
     m = pos.shape[0]
     gap = np.empty(m)

@@ -130,7 +130,7 @@ def _ground_xml(terrain: Any) -> tuple[str, str]:
     """The asset line (an hfield, or ``""``) and the geom line of the ground for ``terrain``."""
     flat = '    <geom name="soil" type="plane" size="20 5 0.1" material="mud" contype="0" conaffinity="0"/>'
     surf = None if terrain is None else terrain.surface
-    if surf is None or terrain.is_flat and not terrain.patches:
+    if surf is None:
         return "", flat
     from .terrain import HeightMap, Slope
 

@@ -106,6 +106,9 @@ class Stepper:
         Trunk tilt that ends the run (``FELL_OVER``) [deg].
     max_closure_error:
         Loop-closure gap that ends the run (``CONSTRAINT_VIOLATED``) [m].
+    terrain:
+        The floor, a :class:`~.terrain.Terrain` (default: flat). On a terrain the observation's
+        foot forces and penetrations are along each foot's local normal.
     """
 
     def __init__(
@@ -120,15 +123,22 @@ class Stepper:
         stance_point: Any = None,
         max_tilt_deg: float = 45.0,
         max_closure_error: float = 1e-3,
+        terrain: Any = None,
     ) -> None:
         from ._kernels import N_PRE, LoopArrays, step_kernels
         from .sim import Recorder, Termination, _kernel_params
+        from .terrain import Terrain
 
         robot = ROBOTS[params] if isinstance(params, str) else params
         if not isinstance(robot, RobotParams):
             raise ParameterError(f"params = {params!r} is not valid: must be a RobotParams or a robot preset name")
         self.robot = robot
         self.law = resolve_soil(soil)
+        if terrain is not None and not isinstance(terrain, Terrain):
+            raise ParameterError(f"terrain = {terrain!r} is not valid: must be a Terrain")
+        self.terrain = None if terrain is None or terrain.is_flat else terrain
+        if self.terrain is not None:
+            self.terrain.check_soil(self.law)
         self.options = StepOptions(
             dt=dt, log_dt=dt, settle_time=0.0, max_tilt_deg=max_tilt_deg, max_closure_error=max_closure_error
         )
@@ -148,7 +158,7 @@ class Stepper:
             raise ParameterError(f"stance_point = {stance_point!r} is not valid: must be 2 finite numbers [m]")
         self.stance_point = stance.astype(float)
         try:
-            self.physics = Physics.from_params(robot, self.servo, self.options, self.stance_point)
+            self.physics = Physics.from_params(robot, self.servo, self.options, self.stance_point, self.terrain)
             q_ik = np.asarray(inverse_kinematics(robot.leg, np.tile(self.stance_point, (4, 1))), dtype=float)
         except WorkspaceError as exc:
             raise ParameterError(f"stance_point = {stance.tolist()} is outside the leg's workspace: {exc}") from None
@@ -160,7 +170,7 @@ class Stepper:
         ph = self.physics
         m = ph.model
         self._kparams = _kernel_params(self.law, robot, self.controller, self.drag, self.options)
-        self._fc = self._kparams.pack()
+        self._fc = self._kparams.pack(self.terrain)
         self._arrays = LoopArrays(
             **ph.kernel_views(),
             **self.controller.kernel_arrays(),
@@ -202,7 +212,7 @@ class Stepper:
         for arr in (a.integ, a.f_prev, a.n_prev, a.tau, a.qpos_old, a.xfrc_trunk):
             arr[...] = 0.0
         a.in_contact[:] = False
-        ph.stand(q0.reshape(4, 2), self.law)
+        ph.stand(q0.reshape(4, 2), self.law, terrain=self.terrain)
         if self._eng is None:
             from ._engine import engine_table
 
@@ -325,8 +335,15 @@ class Stepper:
         o[5:11] = qvel[:6]
         o[11:19] = qpos[h.active_qpos.ravel()]
         o[19:27] = qvel[h.active_dof.ravel()]
-        o[27:31] = a.f_prev[:, 2]
-        o[31:35] = np.maximum(self.robot.leg.foot_radius - a.act_len[h.soil_act[:, 2]], 0.0)
+        if self.terrain is None:
+            o[27:31] = a.f_prev[:, 2]
+            o[31:35] = np.maximum(self.robot.leg.foot_radius - a.act_len[h.soil_act[:, 2]], 0.0)
+            return o
+        from ._kernels import terrain_frames
+
+        gap, _, frame = terrain_frames(self._fc[len(self._kparams) :], np.ascontiguousarray(a.act_len[h.soil_act]))
+        o[27:31] = np.einsum("fj,fj->f", frame[:, 2, :], a.f_prev)
+        o[31:35] = np.maximum(self.robot.leg.foot_radius - gap, 0.0)
         return o
 
     def tilt_deg(self) -> float:

@@ -273,3 +273,13 @@ def test_stepper_and_env_stand_on_a_slope():
     obs, _ = env.reset(seed=0)
     assert obs[27:31].sum() > 0.5 * W * math.cos(a)
     env.close()
+
+
+def test_a_patch_soil_limits_the_explicit_step(still_gait):
+    """The explicit step limit is checked on every patch's soil, not only the run's."""
+    opts = StepOptions(dt=5e-6, log_dt=1e-3, settle_time=0.0, contact="explicit")
+    ok = simulate("paper", still_gait, soil="soft_clay", duration=0.002, solver=opts, ramp_time=0.0)
+    assert ok.ok
+    ter = Terrain(patches=(Patch("dense_sand", x_min=0.0),))
+    r = simulate("paper", still_gait, soil="soft_clay", duration=0.002, solver=opts, ramp_time=0.0, terrain=ter)
+    assert not r.ok and r.reason.label == "step_too_large" and "dense_sand" in r.message

@@ -42,6 +42,7 @@ the fused loop allocates them once (:func:`post_workspace`) and calls :func:`_po
 from __future__ import annotations
 
 import functools
+import math
 import types
 from collections.abc import Callable
 from typing import Any, NamedTuple
@@ -54,8 +55,6 @@ from numba.np.numpy_support import carray as _carray
 
 from ...integrate.numba_settings import kernel
 from ..soil import contact_force_py, contact_kernel
-from . import terrain as _terrain
-from .terrain import KIND_FLAT, KIND_PLANE, T_HEAD, T_KIND, T_NPATCH, T_OFF_GEOM, T_OFF_ROWS, T_ROW_LEN
 
 __all__ = [
     "KernelParams",
@@ -72,6 +71,7 @@ __all__ = [
     "contact_frame",
     "soil_row",
     "terrain_frames",
+    "pack_terrain",
 ]
 
 _ck = contact_kernel()
@@ -118,9 +118,9 @@ class KernelParams(NamedTuple):
     def pack(self, terrain: Any = None) -> np.ndarray:
         """The float64 vector the kernels read: the fields in order, then the packed ``terrain``.
 
-        ``terrain``: a :class:`~.terrain.Terrain` (``None``: flat; see :func:`.terrain.pack`).
+        ``terrain``: a :class:`~.terrain.Terrain` (``None``: flat; see :func:`pack_terrain`).
         """
-        return _terrain.pack(np.array(self, dtype=np.float64), terrain)
+        return pack_terrain(np.array(self, dtype=np.float64), terrain)
 
 
 class LoopArrays(NamedTuple):
@@ -232,7 +232,58 @@ A_F_PREV, A_IN_CONTACT, A_N_PREV, A_TAU, A_QPOS_OLD = (
 )
 
 
-# -- the terrain (layout: :func:`.terrain.pack`) ------------------------------------------------
+# -- the terrain (layout: :func:`pack_terrain`) -------------------------------------------------
+#: layout of the packed terrain vector (after :class:`KernelParams`), see :func:`pack_terrain`
+T_KIND, T_NSOIL, T_NPATCH, T_OFF_GEOM, T_OFF_ROWS, T_ROW_LEN = range(6)
+T_HEAD = 6
+KIND_FLAT, KIND_PLANE, KIND_GRID = 0.0, 1.0, 2.0
+
+
+def pack_terrain(base: np.ndarray, terrain: Any) -> np.ndarray:
+    """The kernels' parameter vector: ``base`` followed by the packed terrain.
+
+    Layout after ``base`` (float64): ``kind`` (0 flat, 1 plane, 2 grid), ``n_soil``, ``n_patch``,
+    the offsets of the geometry and of the soil rows, the row length; the patches (``x_min,
+    x_max, y_min, y_max, soil index`` each); the geometry (plane: ``dz/dx, dz/dy, n``; grid:
+    ``nx, ny, x..., y..., z...`` row-major); the soil rows (``base`` with its leading soil fields
+    replaced by each patch's ``SoilParams.kernel_args()``; row 0 is ``base``).
+
+    Parameters
+    ----------
+    base : numpy.ndarray
+        The kernels' :class:`~._kernels.KernelParams` vector [SI].
+    terrain : Terrain or None
+        The terrain (:class:`~.terrain.Terrain`; ``None``: flat).
+    """
+    base = np.asarray(base, dtype=np.float64)
+    patches = []
+    patch_list = () if terrain is None else tuple(terrain.patches)
+    for i, p in enumerate(patch_list):
+        patches += [p.x_min, p.x_max, p.y_min, p.y_max, float(i + 1)]
+    surf = None if terrain is None else terrain.surface
+    is_slope = hasattr(surf, "gradient")  # a Slope (a HeightMap has x, y, z)
+    if surf is None or (is_slope and surf.angle == 0.0):
+        kind, geom = KIND_FLAT, []
+    elif is_slope:
+        sx, sy = surf.gradient()
+        nrm = math.sqrt(1.0 + sx * sx + sy * sy)
+        kind, geom = KIND_PLANE, [sx, sy, -sx / nrm, -sy / nrm, 1.0 / nrm]
+    else:
+        kind = KIND_GRID
+        geom = [float(len(surf.x)), float(len(surf.y)), *surf.x, *surf.y, *np.asarray(surf.z).ravel()]
+    rows = [base]
+    for p in patch_list:
+        r = base.copy()
+        args = np.array(p.law.kernel_args(), dtype=np.float64)
+        n = min(args.size, r.size)
+        r[:n] = args[:n]
+        rows.append(r)
+    off_geom = T_HEAD + len(patches)
+    off_rows = off_geom + len(geom)
+    head = [kind, float(len(rows)), float(len(patch_list)), float(off_geom), float(off_rows), float(base.size)]
+    return np.concatenate([base, np.array(head + patches + geom, dtype=np.float64), *rows])
+
+
 @kernel
 def _grid_index(ter, o, n, v):
     """Cell of ``v`` on the regular axis ``ter[o : o + n]`` and its fraction, clamped to the grid."""

@@ -315,6 +315,11 @@ def _simulate(
     if limit.get("refused"):
         return fail(limit["refused"], Reason.STEP_TOO_LARGE)
     _check_accuracy(dt, limit, law, options)
+    for patch in terrain.patches:  # each patch's soil limits the step as the run's own does
+        limit_p = check_step(physics.handle, robot, patch.law, options)
+        if limit_p.get("refused"):
+            return fail(f"on the patch of soil {patch.law.name!r}: {limit_p['refused']}", Reason.STEP_TOO_LARGE)
+        _check_accuracy(dt, limit_p, patch.law, options)
 
     physics.stand(controller.start, law, terrain=terrain)
     out = run_loop(

@@ -48,11 +48,6 @@ __all__ = [
 #: normal-distance penetration are outside what the model describes
 MAX_SLOPE = math.radians(60.0)
 
-# layout of the packed terrain vector (see :func:`pack`)
-T_KIND, T_NSOIL, T_NPATCH, T_OFF_GEOM, T_OFF_ROWS, T_ROW_LEN = range(6)
-T_HEAD = 6
-KIND_FLAT, KIND_PLANE, KIND_GRID = 0.0, 1.0, 2.0
-
 
 def _finite(name: str, value: Any) -> float:
     try:
@@ -377,11 +372,8 @@ def load_terrain(path: str | os.PathLike[str]) -> Terrain:
 def pack(base: np.ndarray, terrain: Terrain | None) -> np.ndarray:
     """The kernels' parameter vector: ``base`` followed by the packed terrain.
 
-    Layout after ``base`` (float64): ``kind`` (0 flat, 1 plane, 2 grid), ``n_soil``, ``n_patch``,
-    the offsets of the geometry and of the soil rows, the row length; the patches (``x_min,
-    x_max, y_min, y_max, soil index`` each); the geometry (plane: ``dz/dx, dz/dy, n``; grid:
-    ``nx, ny, x..., y..., z...`` row-major); the soil rows (``base`` with its leading soil fields
-    replaced by each patch's ``SoilParams.kernel_args()``; row 0 is ``base``).
+    The layout is :func:`aquarom.quadruped.multibody._kernels.pack_terrain`'s (with the compiled
+    functions that read it).
 
     Parameters
     ----------
@@ -390,32 +382,9 @@ def pack(base: np.ndarray, terrain: Terrain | None) -> np.ndarray:
     terrain : Terrain or None
         The terrain (``None``: flat).
     """
-    terrain = FLAT if terrain is None else terrain
-    base = np.asarray(base, dtype=np.float64)
-    patches = []
-    for i, p in enumerate(terrain.patches):
-        patches += [p.x_min, p.x_max, p.y_min, p.y_max, float(i + 1)]
-    surf = terrain.surface
-    if surf is None or (isinstance(surf, Slope) and surf.angle == 0.0):
-        kind, geom = KIND_FLAT, []
-    elif isinstance(surf, Slope):
-        sx, sy = surf.gradient()
-        nrm = math.sqrt(1.0 + sx * sx + sy * sy)
-        kind, geom = KIND_PLANE, [sx, sy, -sx / nrm, -sy / nrm, 1.0 / nrm]
-    else:
-        kind = KIND_GRID
-        geom = [float(len(surf.x)), float(len(surf.y)), *surf.x, *surf.y, *np.asarray(surf.z).ravel()]
-    rows = [base]
-    for p in terrain.patches:
-        r = base.copy()
-        args = np.array(p.law.kernel_args(), dtype=np.float64)
-        n = min(args.size, r.size)
-        r[:n] = args[:n]
-        rows.append(r)
-    off_geom = T_HEAD + len(patches)
-    off_rows = off_geom + len(geom)
-    head = [kind, float(len(rows)), float(len(terrain.patches)), float(off_geom), float(off_rows), float(base.size)]
-    return np.concatenate([base, np.array(head + patches + geom, dtype=np.float64), *rows])
+    from ._kernels import pack_terrain
+
+    return pack_terrain(base, FLAT if terrain is None else terrain)
 
 
 def terrain_foot_forces(terrain: Terrain, soil: SoilParams, radius: float, pos: Any, vel: Any) -> dict[str, np.ndarray]:

@@ -283,3 +283,16 @@ def test_a_patch_soil_limits_the_explicit_step(still_gait):
     ter = Terrain(patches=(Patch("dense_sand", x_min=0.0),))
     r = simulate("paper", still_gait, soil="soft_clay", duration=0.002, solver=opts, ramp_time=0.0, terrain=ter)
     assert not r.ok and r.reason.label == "step_too_large" and "dense_sand" in r.message
+
+
+def test_cli_walks_on_a_slope_and_a_terrain_file(cli, tmp_path):
+    xml = tmp_path / "m.xml"
+    args = ("quadruped", "simulate", "--soil", "soft-clay", "--duration", "3.2")
+    out = cli.json(*args, "--slope-deg", "5", "--save-xml", str(xml))
+    assert out["terrain"]["surface"]["angle"] == pytest.approx(math.radians(5.0))
+    assert out["summary"]["max_penetration_m"] > 0
+    assert 'zaxis="' in xml.read_text()
+    p = tmp_path / "floor.json"
+    p.write_text(json.dumps({"patches": [{"soil": "dense-sand", "x_max": 0.0}]}))
+    out = cli.json(*args, "--terrain", str(p))
+    assert out["terrain"]["patches"][0]["soil"]["name"] == "dense_sand"

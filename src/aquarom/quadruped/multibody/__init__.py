@@ -30,6 +30,9 @@ What is here:
   evaluator of ``aquarom quadruped sweep|optimize`` over stride, lift, duty factor, gait type, phase
   offsets, speed and soil, with the torque-speed and motor metrics per point.
 
+* :class:`Terrain` -- the floor: a :class:`Slope` or :class:`HeightMap` surface and soil
+  :class:`Patch` es (``simulate(..., terrain=...)``, :func:`load_terrain` for JSON files).
+
 Step size and accuracy (:class:`StepOptions`, measured with
 ``benchmarks/quadruped_multibody_dt_accuracy.py`` against dt = 0.25 ms on firm mud and
 soft clay): up to 2 ms (:data:`DT_ACCURATE`) the walking speed agrees within 31%, the
@@ -81,6 +84,7 @@ from .setpoints import QuadrupedGait, gait_from_preset, joint_setpoints, stride_
 from .sim import MODEL_ID, simulate
 from .stepper import PeriodResult, Stepper
 from .stepsize import apparent_masses, check_step, explicit_step_limit
+from .terrain import HeightMap, Patch, Slope, Terrain, load_terrain
 
 __all__ = [
     "ASSUMPTIONS",
@@ -95,11 +99,13 @@ __all__ = [
     "Envelope",
     "GaitDesign",
     "GaitPolicy",
+    "HeightMap",
     "HydroParams",
     "JOINT_NAMES",
     "LEG_NAMES",
     "MODEL_ID",
     "ModelHandle",
+    "Patch",
     "PeriodResult",
     "Physics",
     "QuadrupedGait",
@@ -109,8 +115,10 @@ __all__ = [
     "RunTooShortError",
     "ServoController",
     "ServoParams",
+    "Slope",
     "StepOptions",
     "Stepper",
+    "Terrain",
     "apparent_masses",
     "build_mjcf",
     "build_model",
@@ -120,6 +128,7 @@ __all__ = [
     "gait_from_preset",
     "initial_state",
     "joint_setpoints",
+    "load_terrain",
     "nominal_pose",
     "plane_depth",
     "requirement_envelope",

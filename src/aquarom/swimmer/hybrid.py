@@ -56,6 +56,12 @@ link gets exactly SC's per-link added masses :math:`(m_{ff}, m_{LL}, m_{\theta\t
 link's) **is the SC model** (centroid added-mass origin, Kirchhoff form; tested), and
 far-apart links recover it continuously. Only ``added_mass_origin="centroid"`` and
 ``added_mass_form="kirchhoff"`` are meaningful for the hybrid (others are refused).
+
+Tabulated or direct (``SwimmerParams.hybrid_added_mass``): by default (``"table"``, three links)
+:math:`\hat M_f(r)` and its shape derivatives come from a bicubic table built once per geometry
+(:mod:`aquarom.swimmer.hybrid_table`) and :func:`~aquarom.swimmer.simulate` runs the compiled vector
+field :func:`~aquarom.swimmer.hybrid_table.hybrid_rhs_compiled`; ``"panel"`` solves the panels at
+every evaluation with the numpy field below (the direct path the table is tested against).
 """
 
 from __future__ import annotations
@@ -105,6 +111,10 @@ def check_hybrid(params: SwimmerParams, model: str = "hybrid") -> None:
             f"SwimmerParams.added_mass_form = {params.added_mass_form!r} is not supported by model='{model}' "
             "(it is energy-consistent by construction); use 'kirchhoff'"
         )
+    if model == "hybrid":
+        from .hybrid_table import check_table
+
+        check_table(params)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -282,6 +292,10 @@ def fluid_mass_matrix(params: SwimmerParams, r: np.ndarray) -> np.ndarray:
     S = _scale(params)
     if params.added_mass_coupling == "decoupled":
         return np.diag(S * S * np.tile(_isolated(params), params.n_links))
+    if params.hybrid_added_mass == "table":
+        from .hybrid_table import table_added_mass
+
+        return table_added_mass(params, np.asarray(r, dtype=float))[0]
     return S[:, None] * coupled_added_mass(params, r) * S[None, :]
 
 
@@ -406,7 +420,12 @@ def _dynamics(
     else:
         Mn = np.diag(_body_diag(params)) + (fluid_mass_matrix(params, r) if fluid is None else fluid(params, r))
     dMn = np.zeros((n, *Mn.shape))
-    if fluid is None and params.added_mass_coupling != "decoupled":
+    if fluid is None and params.added_mass_coupling != "decoupled" and params.hybrid_added_mass == "table":
+        from .hybrid_table import table_added_mass
+
+        Mf, dMn[3:] = table_added_mass(params, r)
+        Mn = np.diag(_body_diag(params)) + Mf
+    elif fluid is None and params.added_mass_coupling != "decoupled":
         # M_f at r and r +- FD steps, in one batched panel solution
         E = _FD_R * np.eye(r.size)
         Mb = _coupled_batch(params, np.concatenate([r[None, :], r + E, r - E]))

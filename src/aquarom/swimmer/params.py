@@ -151,6 +151,15 @@ class SwimmerParams(Params):
     pf_panels: int = param(
         32, unit="-", ge=8, le=400, integer=True, doc="hybrid model: boundary-element panels per ellipse"
     )
+    hybrid_added_mass: str = param(
+        "table",
+        choices=("table", "panel"),
+        doc="hybrid model: the coupled added mass interpolated from a joint-angle table built once per "
+        "geometry (fast; three links) or solved by the panel method at every evaluation (direct, slow)",
+    )
+    hybrid_table_points: int = param(
+        25, unit="-", ge=9, le=201, integer=True, doc="hybrid model: table grid points per joint angle"
+    )
 
     def __check_init__(self) -> None:
         if self.transverse_drag == "strip" and self.center_of_pressure != 0.5:

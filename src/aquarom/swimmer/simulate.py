@@ -453,16 +453,23 @@ def _status_text(code: int, t_reached: float) -> str:
     return status_message(code, t_reached, hint=False)
 
 
-def _reference_field(model: str) -> Any:
-    """The vector field of a reference-only model with the SC state (None: the reference's own)."""
+def _reference_field(model: str, params: SwimmerParams) -> Any:
+    """The vector field of a reference-only model with the SC state (None: the reference's own):
+    the compiled one (tabulated added mass) unless ``hybrid_added_mass="panel"`` asks for the
+    direct panel solution (the numpy field); the decoupled limit runs the numpy field (it is the
+    SC model, checked against the SC reference)."""
     if model == "hybrid":
-        from .hybrid import hybrid_rhs_reference
+        if params.hybrid_added_mass == "panel" or params.added_mass_coupling == "decoupled":
+            from .hybrid import hybrid_rhs_reference
 
-        return hybrid_rhs_reference
+            return hybrid_rhs_reference
+        from .hybrid_table import hybrid_rhs_compiled
+
+        return hybrid_rhs_compiled
     if model == "lighthill":
-        from .lighthill import lighthill_rhs_reference
+        from .hybrid_table import lighthill_rhs_compiled
 
-        return lighthill_rhs_reference
+        return lighthill_rhs_compiled
     return None
 
 
@@ -516,7 +523,7 @@ def _reference_result(
         samples_per_stroke=sps,
         solver=opts,
         initial_velocity=initial_velocity,
-        vector_field=_reference_field(model),
+        vector_field=_reference_field(model, params),
     )
     info = _info(
         model,

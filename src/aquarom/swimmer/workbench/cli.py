@@ -6,6 +6,7 @@ Objects (this is the CLI layer: nothing in the library imports this module):
 * :func:`sweep_cmd` -- ``aquarom swimmer sweep``
 * :func:`optimize_cmd` -- ``aquarom swimmer optimize``
 * :func:`compare_cmd` -- ``aquarom swimmer compare``
+* :func:`~aquarom.swimmer.workbench.models_cli.compare_models_cmd` -- ``aquarom swimmer compare-models``
 
 What a sweep or an optimisation sends to its workers (the evaluator, the chunk job) lives in
 the library (:mod:`aquarom.swimmer.workbench.evaluators`, :mod:`aquarom.sweeps.engine`), so a
@@ -53,6 +54,7 @@ from .compare import compare_recording
 from .evaluators import SwimEvaluator, metric_names, metric_unit, model_id, short_model
 from .mocap import load_recording, plot_comparison
 from .model import base_gait, base_params, parse_bounds, parse_point, resolve
+from .models_cli import compare_models_cmd
 from .polish import sweep_start
 from .pool import SimulatedPool
 
@@ -899,3 +901,4 @@ def mount(app: typer.Typer) -> None:
     app.command("sweep")(sweep_cmd)
     app.command("optimize")(optimize_cmd)
     app.command("compare")(compare_cmd)
+    app.command("compare-models")(compare_models_cmd)

@@ -53,10 +53,12 @@ def _map_json(ds: Any) -> dict[str, Any]:
         "period_s": [float(v) for v in ds["period"].values],
         "duty": [float(v) for v in ds["duty"].values],
         "models": [str(m) for m in ds["model"].values],
-        "speed_m_s": {str(m): arr(ds["speed_m_s"].sel(model=m).values) for m in ds["model"].values},
-        "turn_per_stroke_rad": {str(m): arr(ds["turn_per_stroke_rad"].sel(model=m).values) for m in ds["model"].values},
-        "speed_difference": {str(p): arr(ds["speed_difference"].sel(pair=p).values) for p in ds["pair"].values},
-        "turn_difference": {str(p): arr(ds["turn_difference"].sel(pair=p).values) for p in ds["pair"].values},
+        "speed_m_s": {str(m): arr(ds["speed_m_s"].values[i]) for i, m in enumerate(ds["model"].values)},
+        "turn_per_stroke_rad": {
+            str(m): arr(ds["turn_per_stroke_rad"].values[i]) for i, m in enumerate(ds["model"].values)
+        },
+        "speed_difference": {str(p): arr(ds["speed_difference"].values[i]) for i, p in enumerate(ds["pair"].values)},
+        "turn_difference": {str(p): arr(ds["turn_difference"].values[i]) for i, p in enumerate(ds["pair"].values)},
         "strokes": int(ds.attrs["strokes"]),
         "speed_floor_m_s": float(ds.attrs["speed_floor_m_s"]),
         "turn_floor_rad": float(ds.attrs["turn_floor_rad"]),
@@ -124,7 +126,7 @@ def compare_models_cmd(
 ) -> None:
     """Every swimmer model on every gait preset (speed, drift, turn, torque, work, cost of transport),
     and where they disagree over Fig. 5's timing grid."""
-    entries = model_names(model or None)
+    entries = model_names(list(dict.fromkeys(model)) if model else None)
     P = _floats("--periods", periods)
     D = _floats("--duties", duties)
     wants_map = grid > 0 or P is not None or D is not None

@@ -467,21 +467,16 @@ def disagreement_map(
         ds = sweep.run(None if store is None else Path(store) / m.name, executor=executor)
         per_model.append(ds[[*_MAP_METRICS, "reason", "message"]].expand_dims(model=[m.name]))
     out = xr.concat(per_model, dim="model")
-    pairs = list(itertools.combinations([m.name for m in entries], 2))
-    names = [f"{a}|{b}" for a, b in pairs]
-    sd = [
-        relative_difference(out["speed_m_s"].sel(model=a), out["speed_m_s"].sel(model=b), SPEED_FLOOR) for a, b in pairs
-    ]
-    td = [
-        relative_difference(
-            out["turn_per_stroke_rad"].sel(model=a), out["turn_per_stroke_rad"].sel(model=b), TURN_FLOOR
-        )
-        for a, b in pairs
-    ]
+    pairs = list(itertools.combinations(range(len(entries)), 2))
+    names = [f"{entries[a].name}|{entries[b].name}" for a, b in pairs]
+    sp = out["speed_m_s"].values
+    tu = out["turn_per_stroke_rad"].values
     shape = (len(pairs), P.size, D.size)
+    sd = np.array([relative_difference(sp[a], sp[b], SPEED_FLOOR) for a, b in pairs]).reshape(shape)
+    td = np.array([relative_difference(tu[a], tu[b], TURN_FLOOR) for a, b in pairs]).reshape(shape)
     out = out.assign_coords(pair=names)
-    out["speed_difference"] = (("pair", "period", "duty"), np.array(sd).reshape(shape) if pairs else np.zeros(shape))
-    out["turn_difference"] = (("pair", "period", "duty"), np.array(td).reshape(shape) if pairs else np.zeros(shape))
+    out["speed_difference"] = (("pair", "period", "duty"), sd)
+    out["turn_difference"] = (("pair", "period", "duty"), td)
     out["speed_difference"].attrs["units"] = "-"
     out["turn_difference"].attrs["units"] = "-"
     out.attrs.update({"strokes": strokes, "speed_floor_m_s": SPEED_FLOOR, "turn_floor_rad": TURN_FLOOR})
@@ -514,7 +509,7 @@ def plot_disagreement(ds: Any, path: str | Path, quantity: str = "speed") -> Non
     rows = -(-k // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 3.4 * rows), squeeze=False)
     for ax, pair in zip(axes.ravel(), pairs):
-        v = var.sel(pair=pair).values
+        v = var.values[pairs.index(pair)]
         im = ax.pcolormesh(ds["duty"].values, ds["period"].values, v, vmin=0.0, vmax=max(1.0, float(np.nanmax(v))))
         ax.set_title(pair.replace("|", " vs "))
         ax.set_xlabel("duty [-]")

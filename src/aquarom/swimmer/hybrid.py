@@ -68,6 +68,8 @@ from __future__ import annotations
 
 import functools
 import math
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -85,6 +87,13 @@ __all__ = [
     "hybrid_connection",
     "hybrid_rhs_reference",
     "check_hybrid",
+    "AddedMassTable",
+    "added_mass_table",
+    "table_added_mass",
+    "table_added_mass_numpy",
+    "table_range",
+    "check_table",
+    "TABLE_TOLERANCE",
 ]
 
 _FD_Q = 1e-6  # central-difference step for dB/dq [rad, m]
@@ -112,8 +121,6 @@ def check_hybrid(params: SwimmerParams, model: str = "hybrid") -> None:
             "(it is energy-consistent by construction); use 'kirchhoff'"
         )
     if model == "hybrid":
-        from .hybrid_table import check_table
-
         check_table(params)
 
 
@@ -293,8 +300,6 @@ def fluid_mass_matrix(params: SwimmerParams, r: np.ndarray) -> np.ndarray:
     if params.added_mass_coupling == "decoupled":
         return np.diag(S * S * np.tile(_isolated(params), params.n_links))
     if params.hybrid_added_mass == "table":
-        from .hybrid_table import table_added_mass
-
         return table_added_mass(params, np.asarray(r, dtype=float))[0]
     return S[:, None] * coupled_added_mass(params, r) * S[None, :]
 
@@ -421,8 +426,6 @@ def _dynamics(
         Mn = np.diag(_body_diag(params)) + (fluid_mass_matrix(params, r) if fluid is None else fluid(params, r))
     dMn = np.zeros((n, *Mn.shape))
     if fluid is None and params.added_mass_coupling != "decoupled" and params.hybrid_added_mass == "table":
-        from .hybrid_table import table_added_mass
-
         Mf, dMn[3:] = table_added_mass(params, r)
         Mn = np.diag(_body_diag(params)) + Mf
     elif fluid is None and params.added_mass_coupling != "decoupled":
@@ -484,3 +487,203 @@ def hybrid_rhs_reference(
     qdd, diss = _dynamics(params, q, qd, Q)
     p = tau * qd[3:]
     return np.concatenate([qd, qdd, [np.sum(np.maximum(p, 0.0)), np.sum(p), diss]])
+
+
+# ---------------------------------------------------------------------------------------------
+# the tabulated coupled added mass (aquarom.swimmer.hybrid_table describes it)
+# ---------------------------------------------------------------------------------------------
+
+#: relative accuracy of the tabulated entries against the panel solution at the default grid, as
+#: the largest error over the largest entry [-] (tests/swimmer/test_hybrid_table.py measures it)
+TABLE_TOLERANCE = 1e-4
+
+_MARGIN = 0.35  # rad beyond the joint limit that the table covers (overshoot of the PD joints)
+
+
+@dataclass(frozen=True)
+class AddedMassTable:
+    """The tabulated unscaled coupled added mass of a three-link robot (per unit density and depth).
+
+    Attributes
+    ----------
+    lo:
+        First grid value of both joint angles [rad].
+    h:
+        Grid spacing [rad].
+    F, Fx, Fy, Fxy:
+        Nodal values and derivatives of the 45 upper-triangle entries, ``(n, n, 45)``
+        [m^2, m^3, m^4 by block, per rad and rad^2 for the derivatives].
+    iu:
+        Row and column indices of the entries in the 9 x 9 matrix.
+    seconds:
+        Time it took to build [s].
+    """
+
+    lo: float
+    h: float
+    F: np.ndarray
+    Fx: np.ndarray
+    Fy: np.ndarray
+    Fxy: np.ndarray
+    iu: tuple[np.ndarray, np.ndarray]
+    seconds: float
+
+    @property
+    def r_max(self) -> float:
+        """The largest |joint angle| the table covers [rad]."""
+        return -self.lo
+
+
+def table_range(params: SwimmerParams) -> float:
+    """The largest |joint angle| the added-mass table of ``params`` covers [rad].
+
+    Parameters
+    ----------
+    params:
+        The swimmer (its joint limit).
+    """
+    return min(math.pi, params.joint_limit + _MARGIN)
+
+
+_CACHE: dict[tuple[Any, ...], AddedMassTable] = {}
+
+
+def _key(params: SwimmerParams) -> tuple[Any, ...]:
+    return (
+        params.n_links,
+        params.base_link,
+        params.link_length,
+        params.pf_alpha,
+        params.pf_beta,
+        params.pf_epsilon,
+        params.pf_panels,
+        params.joint_limit,
+        params.hybrid_table_points,
+    )
+
+
+def check_table(params: SwimmerParams) -> None:
+    """Refuse a tabulated hybrid the table cannot describe (before any computation).
+
+    Parameters
+    ----------
+    params:
+        The swimmer.
+    """
+    if params.hybrid_added_mass == "table" and params.added_mass_coupling == "coupled" and params.n_links != 3:
+        raise ParameterError(
+            f"SwimmerParams.hybrid_added_mass = 'table' needs n_links = 3 (a joint-angle grid in two "
+            f"dimensions), got n_links = {params.n_links}; use hybrid_added_mass='panel' (the direct, slow path)"
+        )
+
+
+def added_mass_table(params: SwimmerParams) -> AddedMassTable:
+    """The coupled added-mass table of ``params``'s geometry (built on first use, cached in the process).
+
+    Parameters
+    ----------
+    params:
+        The swimmer (three links; PF ellipse geometry, panels, joint limit, ``hybrid_table_points``).
+    """
+    import time
+
+    from scipy.interpolate import RectBivariateSpline
+
+    key = _key(params)
+    if key in _CACHE:
+        return _CACHE[key]
+    if params.n_links != 3:
+        check_table(params.replace(hybrid_added_mass="table", added_mass_coupling="coupled"))
+    t0 = time.perf_counter()
+    n = params.hybrid_table_points
+    R = table_range(params)
+    g = np.linspace(-R, R, n)
+    G1, G2 = np.meshgrid(g, g, indexing="ij")
+    shapes = np.stack([G1.ravel(), G2.ravel()], -1)
+    M = np.concatenate([_coupled_batch(params, shapes[k : k + 64]) for k in range(0, shapes.shape[0], 64)])
+    iu = np.triu_indices(9)
+    vals = M[:, iu[0], iu[1]].reshape(n, n, -1)
+    E = vals.shape[2]
+    F = np.empty((n, n, E))
+    Fx, Fy, Fxy = np.empty_like(F), np.empty_like(F), np.empty_like(F)
+    for e in range(E):
+        s = RectBivariateSpline(g, g, vals[:, :, e], kx=3, ky=3, s=0)
+        F[:, :, e] = vals[:, :, e]
+        Fx[:, :, e] = s(g, g, dx=1)
+        Fy[:, :, e] = s(g, g, dy=1)
+        Fxy[:, :, e] = s(g, g, dx=1, dy=1)
+    table = AddedMassTable(float(g[0]), float(g[1] - g[0]), F, Fx, Fy, Fxy, iu, time.perf_counter() - t0)
+    # positive definite at every cell centre
+    mids = 0.5 * (g[:-1] + g[1:])
+    for a in mids:
+        for b in mids:
+            Mh, _ = _unscaled(table, np.array([a, b]))
+            w = np.linalg.eigvalsh(Mh)
+            if not w[0] > 0:
+                raise ParameterError(
+                    f"the coupled added-mass table is not positive definite at joint angles ({a:.3f}, {b:.3f}) rad "
+                    "(do the ellipses overlap there?); lower joint_limit (the table spans it + 0.35 rad), raise "
+                    "hybrid_table_points or pf_panels, or use hybrid_added_mass='panel'"
+                )
+    _CACHE[key] = table
+    return table
+
+
+def _unscaled(table: AddedMassTable, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(M_hat (9, 9), dM_hat/dr (2, 9, 9))`` from the compiled Hermite kernel (NaN outside the table)."""
+    from .hybrid_kernels import hermite_eval
+
+    E = table.F.shape[2]
+    val, d1, d2 = np.empty(E), np.empty(E), np.empty(E)
+    hermite_eval(table.lo, table.h, table.F, table.Fx, table.Fy, table.Fxy, float(r[0]), float(r[1]), val, d1, d2)
+    out = np.empty((3, 9, 9))
+    i, j = table.iu
+    for k, v in enumerate((val, d1, d2)):
+        out[k, i, j] = v
+        out[k, j, i] = v
+    return out[0], out[1:]
+
+
+def table_added_mass(params: SwimmerParams, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The hybrid's scaled fluid added mass from the table: ``M_f(r)`` ``(9, 9)`` [kg, kg m, kg m^2 by
+    block] and ``dM_f/dr`` ``(2, 9, 9)`` [the same per rad]; NaN outside the table.
+
+    Parameters
+    ----------
+    params:
+        The swimmer (three links).
+    r:
+        Joint angles, shape ``(2,)`` [rad].
+    """
+
+    M, dM = _unscaled(added_mass_table(params), np.asarray(r, dtype=float))
+    S = _scale(params)
+    SS = S[:, None] * S[None, :]
+    return M * SS, dM * SS[None]
+
+
+def table_added_mass_numpy(params: SwimmerParams, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`table_added_mass` through scipy's spline objects (the independent check of the kernel).
+
+    Parameters
+    ----------
+    params:
+        The swimmer (three links).
+    r:
+        Joint angles, shape ``(2,)`` [rad].
+    """
+    from scipy.interpolate import RectBivariateSpline
+
+    t = added_mass_table(params)
+    n = t.F.shape[0]
+    g = t.lo + t.h * np.arange(n)
+    r = np.asarray(r, dtype=float)
+    out = np.empty((3, 9, 9))
+    for e, (i, j) in enumerate(zip(*t.iu)):
+        s = RectBivariateSpline(g, g, t.F[:, :, e], kx=3, ky=3, s=0)
+        for k, (dx, dy) in enumerate(((0, 0), (1, 0), (0, 1))):
+            v = float(s(r[0], r[1], dx=dx, dy=dy)[0, 0])
+            out[k, i, j] = out[k, j, i] = v
+    S = _scale(params)
+    SS = S[:, None] * S[None, :]
+    return out[0] * SS, out[1:] * SS[None]

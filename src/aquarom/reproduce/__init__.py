@@ -67,7 +67,11 @@ __all__ = [
 #: where NAME is a :class:`~aquarom.claims.ClaimRegistry` (or a function ``f(ctx) -> Section``).
 TARGETS: dict[str, tuple[str, ...]] = {
     "aqua": ("aquarom.aqua.reproduce:reproduce",),
-    "swimmer": ("aquarom.swimmer.reproduce:reproduce", "aquarom.swimmer.workbench.reproduce:reproduce"),
+    "swimmer": (
+        "aquarom.swimmer.reproduce:reproduce",
+        "aquarom.swimmer.workbench.reproduce:reproduce",
+        "aquarom.swimmer.workbench.models_reproduce:reproduce",
+    ),
     "quadruped": ("aquarom.quadruped.reproduce:reproduce", "aquarom.quadruped.multibody.reproduce:reproduce"),
 }
 

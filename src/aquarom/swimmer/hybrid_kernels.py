@@ -37,10 +37,21 @@ def hermite_eval(
 ) -> bool:
     """Bicubic Hermite interpolation of every entry of a table on a square grid.
 
-    ``F, Fx, Fy, Fxy`` ``(n, n, E)``: nodal values and derivatives of ``E`` entries on the grid
-    ``lo + h k`` (``lo`` [rad], ``h`` [rad]); ``(r1, r2)`` [rad] the point. Writes the values and
-    the two partial derivatives into ``val``, ``d1``, ``d2`` ``(E,)``; returns False (NaN written)
-    outside the grid.
+    Parameters
+    ----------
+    lo:
+        First grid value of both axes [rad].
+    h:
+        Grid spacing [rad].
+    F, Fx, Fy, Fxy:
+        Nodal values and derivatives of ``E`` entries on the grid ``lo + h k``, ``(n, n, E)``
+        [entry unit, per rad, per rad^2].
+    r1, r2:
+        The point [rad].
+    val, d1, d2:
+        Outputs ``(E,)``: the values and the two partial derivatives [entry unit, per rad].
+
+    Returns False (NaN written) outside the grid.
     """
     n = F.shape[0]
     E = F.shape[2]
@@ -155,12 +166,34 @@ def dynamics(
 ) -> float:
     """Lagrange's equations of bodies and fluid, as :func:`aquarom.swimmer.hybrid._dynamics`.
 
-    ``Mn`` ``(3N, 3N)`` the link-frame mass (bodies + fluid) [kg, kg m, kg m^2], ``dMn`` ``(N+2, 3N, 3N)``
-    its derivatives along ``q`` [per m or rad]; ``Q`` the external generalised force (joints) [N, N m];
-    ``C`` the heading map, ``b`` the base link, ``L`` [m] the link length, ``cf``, ``cl`` [kg/m] per-link
-    drag coefficients, ``off`` [m] centre-of-pressure offsets, ``strip`` strip-theory drag, ``wake_m``
-    [kg/m] Lighthill's added mass per length for the tail's wake force (0: none). Writes ``qdd``
-    [m/s^2, rad/s^2]; returns the dissipation [W].
+    Parameters
+    ----------
+    q, qd:
+        Generalised coordinates and velocities ``(N+2,)`` [m, rad; m/s, rad/s].
+    Q:
+        External generalised force (the joints) ``(N+2,)`` [N, N m].
+    Mn:
+        Link-frame mass of bodies and fluid ``(3N, 3N)`` [kg, kg m, kg m^2].
+    dMn:
+        Its derivatives along ``q``, ``(N+2, 3N, 3N)`` [the same per m or rad].
+    C:
+        The heading map ``(N, N-1)`` [-].
+    b:
+        The base link [-].
+    L:
+        Link length [m].
+    cf, cl:
+        Per-link axial and transverse drag coefficients [kg/m].
+    off:
+        Centre-of-pressure offsets ``(N,)`` [m].
+    strip:
+        Strip-theory transverse drag (else at the centre of pressure) [-].
+    wake_m:
+        Lighthill's added mass per unit length for the tail's wake force, 0 for none [kg/m].
+    qdd:
+        Output: the generalised accelerations ``(N+2,)`` [m/s^2, rad/s^2].
+
+    Returns the dissipation (drag and wake) [W].
     """
     N = C.shape[0]
     n = N + 2

@@ -54,6 +54,7 @@ __all__ = [
     "ModelEvaluator",
     "disagreement_map",
     "plot_disagreement",
+    "disagreement_figure",
     "model_names",
 ]
 
@@ -483,6 +484,39 @@ def disagreement_map(
     return out
 
 
+def disagreement_figure(ds: Any, quantity: str = "speed") -> Any:
+    """The heat maps of the disagreement, one per model pair (a matplotlib figure, no pyplot).
+
+    Parameters
+    ----------
+    ds:
+        A :func:`disagreement_map` dataset.
+    quantity:
+        ``"speed"`` or ``"turn"``.
+    """
+    from ...plotting import subplots
+
+    if quantity not in ("speed", "turn"):
+        raise ParameterError(f"quantity = {quantity!r} must be 'speed' or 'turn'")
+    var = ds[f"{quantity}_difference"]
+    pairs = [str(p) for p in var["pair"].values]
+    k = max(1, len(pairs))
+    cols = min(3, k)
+    rows = -(-k // cols)
+    fig, axes = subplots(rows, cols, figsize=(4.2 * cols, 3.4 * rows), squeeze=False)
+    for i, (ax, pair) in enumerate(zip(axes.ravel(), pairs)):
+        v = var.values[i]
+        top = float(np.nanmax(v)) if np.any(np.isfinite(v)) else 1.0
+        im = ax.pcolormesh(ds["duty"].values, ds["period"].values, v, vmin=0.0, vmax=max(1.0, top), shading="nearest")
+        ax.set_title(pair.replace("|", " vs "))
+        ax.set_xlabel("duty [-]")
+        ax.set_ylabel("period [s]")
+        fig.colorbar(im, ax=ax, label=f"relative {quantity} difference [-]")
+    for ax in axes.ravel()[len(pairs) :]:
+        ax.axis("off")
+    return fig
+
+
 def plot_disagreement(ds: Any, path: str | Path, quantity: str = "speed") -> None:
     """Heat maps of the disagreement, one per model pair, into one figure file.
 
@@ -495,28 +529,6 @@ def plot_disagreement(ds: Any, path: str | Path, quantity: str = "speed") -> Non
     quantity:
         ``"speed"`` or ``"turn"``.
     """
-    if quantity not in ("speed", "turn"):
-        raise ParameterError(f"quantity = {quantity!r} must be 'speed' or 'turn'")
-    import matplotlib
+    from ...plotting import save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    var = ds[f"{quantity}_difference"]
-    pairs = list(var["pair"].values)
-    k = max(1, len(pairs))
-    cols = min(3, k)
-    rows = -(-k // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 3.4 * rows), squeeze=False)
-    for ax, pair in zip(axes.ravel(), pairs):
-        v = var.values[pairs.index(pair)]
-        im = ax.pcolormesh(ds["duty"].values, ds["period"].values, v, vmin=0.0, vmax=max(1.0, float(np.nanmax(v))))
-        ax.set_title(pair.replace("|", " vs "))
-        ax.set_xlabel("duty [-]")
-        ax.set_ylabel("period [s]")
-        fig.colorbar(im, ax=ax, label=f"relative {quantity} difference [-]")
-    for ax in axes.ravel()[len(pairs) :]:
-        ax.axis("off")
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    save_figure(disagreement_figure(ds, quantity), path)

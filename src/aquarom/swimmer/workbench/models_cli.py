@@ -13,6 +13,7 @@ import typer
 from ...console import JsonFlag, SetOption, emit_json, err, output_option, print_table
 from ...errors import ParameterError
 from ...sweeps import save_dataset
+from ..gaits import GAITS
 from .model import base_params
 from .models_compare import (
     COMPARED_MODELS,
@@ -141,8 +142,6 @@ def compare_models_cmd(
             raise ParameterError(f"{name} {v}: must be at least 1")
     params = base_params(robot, set_ or [])
     names = [m.name for m in entries]
-    from ..gaits import GAITS
-
     for g in gait or []:
         GAITS[g]  # unknown preset -> ParameterError before computing
     err.print(f"comparing {', '.join(names)} on {len(gait) if gait else len(GAITS)} gaits ...", markup=False)

@@ -31,7 +31,9 @@ from typing import Any
 import numpy as np
 
 from ...errors import ParameterError
+from ...plotting import save_figure, subplots
 from ...results import BatchResult, Reason
+from ...sweeps import Sweep
 from ..gaits import GAITS, BuehlerGait, Gait
 from ..params import TRIDENT, SwimmerParams
 from ..results import SwimResult
@@ -440,8 +442,6 @@ def disagreement_map(
     """
     import xarray as xr
 
-    from ...sweeps import Sweep
-
     entries = model_names(models)
     strokes = _check_strokes(strokes)
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
@@ -494,8 +494,6 @@ def disagreement_figure(ds: Any, quantity: str = "speed") -> Any:
     quantity:
         ``"speed"`` or ``"turn"``.
     """
-    from ...plotting import subplots
-
     if quantity not in ("speed", "turn"):
         raise ParameterError(f"quantity = {quantity!r} must be 'speed' or 'turn'")
     var = ds[f"{quantity}_difference"]
@@ -529,6 +527,4 @@ def plot_disagreement(ds: Any, path: str | Path, quantity: str = "speed") -> Non
     quantity:
         ``"speed"`` or ``"turn"``.
     """
-    from ...plotting import save_figure
-
     save_figure(disagreement_figure(ds, quantity), path)

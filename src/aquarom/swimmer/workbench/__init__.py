@@ -13,6 +13,9 @@ this subpackage is the swimmer's glue, the layer above both:
 * :mod:`.mocap` -- middle-link pose recordings (CSV/Parquet schema, Vicon-style
   exports), cleaning of gaps and dropouts, gait-clock strokes.
 * :mod:`.compare` -- recordings against the models, stroke by stroke.
+* :mod:`.models_compare` -- every swimmer model side by side: :func:`compare_models` (the table
+  over the gait presets), :func:`disagreement_map` (each model pair over Fig. 5's timing grid);
+  the registry :data:`COMPARED_MODELS`; its report section in :mod:`.models_reproduce`.
 * :mod:`.polish` -- :func:`optimize_from_sweep`: an optimisation that also starts from a
   sweep's best grid point, so it never ends worse than the sweep.
 * :mod:`.cli` -- ``aquarom swimmer trial|sweep|optimize|compare`` (see :func:`.cli.mount`; the
@@ -39,6 +42,14 @@ from .mocap import (
     synthesize_recording,
 )
 from .model import PAPER_SPACE, Target, paper_space, resolve, valid_names
+from .models_compare import (
+    COMPARED_MODELS,
+    ComparedModel,
+    ModelComparison,
+    compare_models,
+    disagreement_map,
+    plot_disagreement,
+)
 from .polish import optimize_from_sweep, sweep_start
 from .pool import SimulatedPool
 
@@ -63,4 +74,10 @@ __all__ = [
     "SimulatedPool",
     "optimize_from_sweep",
     "sweep_start",
+    "COMPARED_MODELS",
+    "ComparedModel",
+    "ModelComparison",
+    "compare_models",
+    "disagreement_map",
+    "plot_disagreement",
 ]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -92,7 +94,7 @@ def test_compiled_fields_equal_the_numpy_fields(drag):
 def test_tabulated_stroke_matches_the_direct_panel_stroke():
     """One stroke, tabulated vs direct panels (selectable): displacement and heading within 0.1 %
     of the displacement, joint work within 0.1 %, and both energy-consistent."""
-    kw = dict(model="hybrid", backend="reference", strokes=1, samples_per_stroke=10, solver=TIGHT)
+    kw: dict[str, Any] = dict(model="hybrid", backend="reference", strokes=1, samples_per_stroke=10, solver=TIGHT)
     tab = simulate(FAST, SHORT, **kw)
     direct = simulate(FAST.replace(hybrid_added_mass="panel"), SHORT, **kw)
     assert tab.status == direct.status == "success"

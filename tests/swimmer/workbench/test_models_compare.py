@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -68,7 +69,9 @@ def test_the_table_is_mirror_symmetric_under_mirrored_gaits():
 
 
 def test_disagreement_of_a_model_with_itself_is_zero_and_the_map_resumes(tmp_path):
-    kw = dict(models=["sc", "sc", "pf"], periods=[0.5, 1.5], duties=[0.2, 0.6], strokes=1, store=tmp_path)
+    kw: dict[str, Any] = dict(
+        models=["sc", "sc", "pf"], periods=[0.5, 1.5], duties=[0.2, 0.6], strokes=1, store=tmp_path
+    )
     ds = MC.disagreement_map(TRIDENT, **kw)
     assert list(ds["pair"].values) == ["sc|sc", "sc|pf", "sc|pf"]
     assert np.all(ds["speed_difference"].values[0] == 0.0)

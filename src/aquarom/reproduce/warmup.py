@@ -36,7 +36,22 @@ def warmup_runs() -> list[tuple[str, Callable[[], Any]]]:
                 runs.append((f"{mid} failing run", spec.failing))
     runs.append(("optimize least squares", _least_squares))
     runs.append(("swimmer geometry", _swimmer_geometry))
+    runs.append(("swimmer hybrid and lighthill", _swimmer_hybrid))
     return runs
+
+
+def _swimmer_hybrid() -> Any:
+    """The hybrid/Lighthill kernels (tabulated added mass, compiled dynamics) on one state and a dummy table."""
+    import numpy as np
+
+    from ..swimmer import GAITS, TRIDENT
+    from ..swimmer.hybrid_kernels import hermite_eval
+    from ..swimmer.hybrid_table import lighthill_rhs_compiled
+
+    z = np.zeros((2, 2, 1))
+    out = np.empty(1)
+    hermite_eval(-1.0, 2.0, z, z, z, z, 0.0, 0.0, out, out.copy(), out.copy())
+    return lighthill_rhs_compiled(0.0, np.zeros(2 * (TRIDENT.n_links + 2) + 3), TRIDENT, GAITS["rowing"])
 
 
 def _swimmer_geometry() -> Any:

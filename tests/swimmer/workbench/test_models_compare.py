@@ -24,7 +24,10 @@ def test_the_table_equals_individual_simulate_runs():
     assert len(cmp.rows) == 2 * len(MC.COMPARED_MODELS)
     for gname, g in (("sin", SIN), ("row", ROW)):
         for m in MC.COMPARED_MODELS:
-            r = simulate(FAST, g, model=m.name, backend=m.backend, strokes=1, samples_per_stroke=20)
+            if m.runner is None:
+                r = simulate(FAST, g, model=m.name, backend=m.backend, strokes=1, samples_per_stroke=20)
+            else:
+                r = m.run(FAST, g, 1, 20)
             assert r.status == "success"
             T = r.metrics["duration_s"]
             assert cmp.value(gname, m.name, "forward_speed_m_s") == pytest.approx(
@@ -113,3 +116,22 @@ def test_a_model_can_be_added_with_one_registry_entry(monkeypatch):
     monkeypatch.setattr(MC, "COMPARED_MODELS", (*MC.COMPARED_MODELS[:1], extra))
     cmp = MC.compare_models(TRIDENT, {"row": ROW}, strokes=1)
     assert cmp.value("row", "sc-again", "speed_m_s") == cmp.value("row", "sc", "speed_m_s")
+
+
+def test_the_fitted_mujoco_entry_is_the_mujoco_model_with_the_sc_fit():
+    from aquarom.swimmer.mujoco_fit import SC_FIT_FLUIDCOEF
+    from aquarom.swimmer.mujoco_model import MujocoFluid, simulate_mujoco
+
+    (m,) = [m for m in MC.COMPARED_MODELS if m.name == "mujoco-fit"]
+    a = m.run(TRIDENT, ROW, 1, 20)
+    b = simulate_mujoco(
+        TRIDENT,
+        ROW,
+        fluid=MujocoFluid.from_params(TRIDENT).with_fluidcoef(SC_FIT_FLUIDCOEF),
+        strokes=1,
+        samples_per_stroke=20,
+    )
+    assert np.array_equal(a.states, b.states)
+    # and it is not the unfitted default: the fit changes the stroke
+    c = simulate(TRIDENT, ROW, model="mujoco", strokes=1, samples_per_stroke=20)
+    assert not np.allclose(a.states, c.states)

@@ -42,6 +42,7 @@ from ..simulate import simulate
 __all__ = [
     "ComparedModel",
     "COMPARED_MODELS",
+    "run_mujoco_fitted",
     "QUANTITIES",
     "QUANTITY_UNITS",
     "FIG5_PERIOD",
@@ -106,11 +107,39 @@ class ComparedModel:
 
 
 #: the models compared, in table order (add one line for a new model)
+def run_mujoco_fitted(params: SwimmerParams, gait: Gait, strokes: int, samples_per_stroke: int = 50) -> SwimResult:
+    """The MuJoCo ellipsoid model with the ``fluidcoef`` fitted to the SC model
+    (:data:`aquarom.swimmer.mujoco_fit.SC_FIT_FLUIDCOEF`, fitted for Trident's geometry).
+
+    Parameters
+    ----------
+    params:
+        The swimmer.
+    gait:
+        The gait.
+    strokes:
+        Whole strokes [-].
+    samples_per_stroke:
+        Output samples per stroke [-].
+    """
+    from ..mujoco_fit import SC_FIT_FLUIDCOEF
+    from ..mujoco_model import MujocoFluid, simulate_mujoco
+
+    fluid = MujocoFluid.from_params(params).with_fluidcoef(SC_FIT_FLUIDCOEF)
+    return simulate_mujoco(params, gait, fluid=fluid, strokes=strokes, samples_per_stroke=samples_per_stroke)
+
+
 COMPARED_MODELS: tuple[ComparedModel, ...] = (
     ComparedModel("sc", "compiled", "slender cylinders: drag, added mass, PD joints with motor limits"),
     ComparedModel("pf", "compiled", "potential flow at zero momentum (kinematic)"),
     ComparedModel("hybrid", "reference", "SC drag and joints with the coupled PF added mass (tabulated)"),
     ComparedModel("lighthill", "reference", "Lighthill's elongated-body theory with SC drag and joints"),
+    ComparedModel(
+        "mujoco-fit",
+        "compiled",
+        "MuJoCo's ellipsoid fluid model, fluidcoef fitted to the SC model (Trident), added-mass acceleration not applied",
+        runner=run_mujoco_fitted,
+    ),
 )
 
 #: the compared quantities, their units and meanings

@@ -88,6 +88,11 @@ def _kernel_inputs(soil, pos, vel, *, implicit=0.0):
         n_prev=np.zeros(4),
         tau=np.zeros(8),
         qpos_old=np.zeros(nq),
+        m_csr=np.zeros(1),
+        m_rowadr=np.zeros(nq, dtype=np.int32),
+        m_rownnz=np.zeros(nq, dtype=np.int32),
+        m_colind=np.zeros(1, dtype=np.int32),
+        perm=np.arange(nq, dtype=np.int64),
     )
     return kp, arrays
 

@@ -55,6 +55,20 @@ def test_fused_loop_equals_python_loop(walk_gait, monkeypatch, soil, log_dt):
     assert seen["fused"] == sorted(seen["fused"])
 
 
+def test_fused_loop_equals_python_loop_dense_solve(walk_gait, monkeypatch):
+    """The dense solve (``sim.DEFAULT_SOLVE = "dense"``, the previous path) too: fused = Python loop, bit for bit."""
+    import aquarom.quadruped.multibody.sim as S
+    from aquarom.quadruped.multibody import StepOptions
+
+    monkeypatch.setattr(S, "DEFAULT_SOLVE", "dense")
+    opts = StepOptions(dt=1e-3, log_dt=0.01, settle_time=0.2)
+    a, b = (_run(walk_gait, loop, monkeypatch, solver=opts, duration=0.5) for loop in ("python", "fused"))
+    assert a.ok and b.ok and a.info["loop"] == "python" and b.info["loop"] == "fused"
+    assert np.array_equal(a.states, b.states)  # bit for bit
+    for key in a.outputs:
+        assert np.array_equal(np.asarray(a.outputs[key]), np.asarray(b.outputs[key]), equal_nan=True), key
+
+
 def test_fused_loop_stops_with_the_same_reason(walk_gait, monkeypatch):
     """A run that falls over (tilt limit forced low) fails at the same instant with the same reason in both loops."""
     from aquarom.quadruped.multibody import StepOptions

@@ -30,7 +30,8 @@ further: it calls MuJoCo's C functions (``mj_step1``, ``mj_step2``, ``mj_fullM``
 ``intrinsic`` calls below; the addresses and ``mjData`` offsets come from
 :func:`~._engine.engine_table`), so that a whole stretch of steps, with the logging and the
 termination checks, is one call: the same calls in the same order as the Python loop,
-the same results bit for bit. :func:`post_kernel` allocates its scratch arrays per call;
+the same results bit for bit (``mj_fullM`` only with the dense solve, ``KernelParams.solve`` = 0).
+:func:`post_kernel` allocates its scratch arrays per call;
 the fused loop allocates them once (:func:`post_workspace`) and calls :func:`_post_core`.
 
 :func:`step_kernels` hands out ``(pre, post)`` for a backend: ``"compiled"``
@@ -107,6 +108,10 @@ class KernelParams(NamedTuple):
     ang_quad_x: float  #: [N m s^2/rad^2]
     ang_quad_y: float
     ang_quad_z: float
+    #: the implicit correction's linear solve: 1 "sparse" (the default: MuJoCo's sparse inertia,
+    #: a structure-exploiting Cholesky, :func:`_env_factor`), 0 "dense" (``mj_fullM`` and a dense
+    #: Cholesky, the previous path, kept selectable: ``sim.DEFAULT_SOLVE``) [-]
+    solve: float = 1.0
 
     def pack(self) -> np.ndarray:
         """The float64 vector the kernels read (field order)."""
@@ -151,6 +156,12 @@ class LoopArrays(NamedTuple):
     active_dof: np.ndarray  #: (4, 2) int64
     n_prev: np.ndarray  #: (4,) last normal forces [N]
     tau: np.ndarray  #: (8,) servo torques applied over the last step [N m]
+    # the sparse solve (``solve`` = 1): MuJoCo's inertia in its own sparse layout, and the elimination order
+    m_csr: np.ndarray  #: (nM,) ``d.M``: the lower triangle of the inertia, rows by ``M_rowadr`` (CSR)
+    m_rowadr: np.ndarray  #: (nv,) ``m.M_rowadr``
+    m_rownnz: np.ndarray  #: (nv,) ``m.M_rownnz``
+    m_colind: np.ndarray  #: (nM,) ``m.M_colind``
+    perm: np.ndarray  #: (nv,) int64 elimination order: the legs' dofs first, the trunk's last
 
 
 #: the leading fields of :class:`LoopArrays` that :func:`pre_kernel` reads (it is passed ``tuple(arrays)[:N_PRE]``)
@@ -181,7 +192,7 @@ P_RADIUS, P_IMPLICIT, P_KP, P_KD, P_KI, P_FF, P_DT = (
     _p("ff"),
     _p("dt"),
 )
-P_TORQUE_LIMIT, P_DRAG_ON = _p("torque_limit"), _p("drag_on")
+P_TORQUE_LIMIT, P_DRAG_ON, P_SOLVE = _p("torque_limit"), _p("drag_on"), _p("solve")
 P_LIN_X, P_LIN_Y, P_LIN_Z = _p("lin_x"), _p("lin_y"), _p("lin_z")
 P_QUAD_X, P_QUAD_Y, P_QUAD_Z = _p("quad_x"), _p("quad_y"), _p("quad_z")
 P_ANG_LIN_X, P_ANG_LIN_Y, P_ANG_LIN_Z = _p("ang_lin_x"), _p("ang_lin_y"), _p("ang_lin_z")
@@ -210,6 +221,13 @@ A_SOIL_ACT, A_SERVO_ACT, A_ACTIVE_QPOS, A_ACTIVE_DOF = (
     _a("active_dof"),
 )
 A_Q_REF, A_QD_REF, A_INTEG = _a("q_ref"), _a("qd_ref"), _a("integ")
+A_M_CSR, A_M_ROWADR, A_M_ROWNNZ, A_M_COLIND, A_PERM = (
+    _a("m_csr"),
+    _a("m_rowadr"),
+    _a("m_rownnz"),
+    _a("m_colind"),
+    _a("perm"),
+)
 A_F_PREV, A_IN_CONTACT, A_N_PREV, A_TAU, A_QPOS_OLD = (
     _a("f_prev"),
     _a("in_contact"),
@@ -429,6 +447,83 @@ def _gauss_solve(S, r, n):
         r[i] = x / S[i, i]
 
 
+# -- the sparse solve ----------------------------------------------------------------------------
+# The correction solves with H = M + Je^T D Je + diag(h (kd + h kp)) on the free servos' joints (nv = 22:
+# the trunk's free joint, 6 dofs, and four legs of two 2-dof branches). Its structure: M is MuJoCo's
+# kinematic-tree matrix (a dof couples with its ancestors only); each leg's loop-closure rows (3 per leg)
+# couple that leg's 4 dofs with each other and, through rounding-size terms, the trunk's rotation; the
+# servo terms are diagonal. Ordered legs first, trunk last (``perm``), H is block "arrow" shaped: four
+# dense 4x4 leg blocks, a dense 6x6 trunk block, and the leg-trunk borders. A Cholesky factor H = L L^T in
+# that order has no fill outside the rows' envelopes (row i's entries from its first nonzero ``fnz[i]``
+# to the diagonal: a leg row spans its own leg only, a trunk row everything), so the envelope
+# ("profile") Cholesky below computes exactly the dense factor's nonzeros: about 0.9 k multiply-adds
+# instead of nv^3/6 = 1.8 k.
+#
+# Why not MuJoCo's own factor of M (``qLD``, ``mj_solveM``) with a Woodbury update: the low-rank part
+# U^T C U has rank 20 here (12 closure rows, 8 servo joints) on nv = 22, so
+# H^-1 = M^-1 - M^-1 U^T (C^-1 + U M^-1 U^T)^-1 U M^-1 costs 20 extra sparse solves for M^-1 U^T, a
+# 20 x 20 capacitance matrix and its factor (about 12 k multiply-adds) per step before any right-hand
+# side is solved: more than refactoring H (the servo active set changes it, too). The envelope factor
+# of the same H is the cheaper exact route; MuJoCo's sparse M (``d.M``, CSR, lower triangle) is read
+# directly, so ``mj_fullM`` is not called.
+#
+# What the correction needs from H^-1 is small: the contact response A = Jr H^-1 Jr^T (nr x nr), the
+# servo correction H^-1 b_s and, at the end, H^-1 Jr^T rhs. With H = L L^T, A = Y^T Y with the columns
+# of Y = L^-1 Jr^T: forward substitutions only, each starting at its row's first nonzero (a foot's row
+# lives on its leg and the trunk), and the two full vectors by one forward + backward solve each (the
+# dense path solves nr + 1 right-hand sides forward and backward: 13 of them with four feet down).
+@kernel
+def _env_factor(Hp, fnz, n):
+    """In place envelope Cholesky of the (permuted) SPD matrix whose lower triangle is in ``Hp``.
+
+    ``fnz[i]`` receives row i's first nonzero column; the factor L (lower, its envelope) overwrites
+    ``Hp``'s lower triangle. Returns False if a pivot is not positive.
+    """
+    for i in range(n):
+        f = i
+        for j in range(i):
+            if Hp[i, j] != 0.0:
+                f = j
+                break
+        fnz[i] = f
+    for i in range(n):
+        fi = fnz[i]
+        for j in range(fi, i):
+            s = Hp[i, j]
+            k0 = fi if fi > fnz[j] else fnz[j]
+            for k in range(k0, j):
+                s -= Hp[i, k] * Hp[j, k]
+            Hp[i, j] = s / Hp[j, j]
+        s = Hp[i, i]
+        for k in range(fi, i):
+            s -= Hp[i, k] * Hp[i, k]
+        if not s > 0.0:
+            return False
+        Hp[i, i] = np.sqrt(s)
+    return True
+
+
+@kernel
+def _env_forward(Lp, fnz, y, s0, n):
+    """y <- L^-1 y for the envelope factor of :func:`_env_factor`, y zero before index ``s0``."""
+    for i in range(s0, n):
+        x = y[i]
+        k0 = fnz[i] if fnz[i] > s0 else s0
+        for k in range(k0, i):
+            x -= Lp[i, k] * y[k]
+        y[i] = x / Lp[i, i]
+
+
+@kernel
+def _env_backward(Lp, fnz, y, n):
+    """y <- L^-T y for the envelope factor of :func:`_env_factor`."""
+    for i in range(n - 1, -1, -1):
+        xi = y[i] / Lp[i, i]
+        y[i] = xi
+        for k in range(fnz[i], i):
+            y[k] -= Lp[i, k] * xi
+
+
 @kernel
 def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
     """:func:`post_kernel` on the preallocated workspace ``W`` (:func:`post_workspace`)."""
@@ -497,22 +592,60 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
                 nzc[r] += 1
     # constrained inertia M + Je^T D Je (without the servos), kept for re-use
     H0 = W[5]
-    H0[:, :] = Mfull
     nzj = W[6]  # the row's nonzero columns, ascending (the same sums as a dense pass)
-    for r in range(nefc):
-        dr = efc_D[r]
-        base = r * nv
-        nn = 0
+    sparse = fc[P_SOLVE] > 0.5
+    ip = W[31]  # sparse: dof -> position in the elimination order
+    if sparse:
+        # lower triangle of P H0 P^T, from MuJoCo's sparse M (CSR rows of the lower triangle)
+        perm = arrays[A_PERM]
+        m_csr = arrays[A_M_CSR]
+        m_rowadr = arrays[A_M_ROWADR]
+        m_rownnz = arrays[A_M_ROWNNZ]
+        m_colind = arrays[A_M_COLIND]
+        for p in range(nv):
+            ip[perm[p]] = p
+        H0[:, :] = 0.0
         for a in range(nv):
-            if efc_J[base + a] != 0.0:
-                nzj[nn] = a
-                nn += 1
-        for ia in range(nn):
-            a = nzj[ia]
-            dja = dr * efc_J[base + a]
-            for ib in range(nn):
-                b = nzj[ib]
-                H0[a, b] += dja * efc_J[base + b]
+            pa = ip[a]
+            adr = m_rowadr[a]
+            for t in range(m_rownnz[a]):
+                pb = ip[m_colind[adr + t]]
+                if pa >= pb:
+                    H0[pa, pb] += m_csr[adr + t]
+                else:
+                    H0[pb, pa] += m_csr[adr + t]
+        for r in range(nefc):
+            dr = efc_D[r]
+            base = r * nv
+            nn = 0
+            for a in range(nv):
+                if efc_J[base + a] != 0.0:
+                    nzj[nn] = a
+                    nn += 1
+            for ia in range(nn):
+                a = nzj[ia]
+                pa = ip[a]
+                dja = dr * efc_J[base + a]
+                for ib in range(nn):
+                    b = nzj[ib]
+                    if ip[b] <= pa:
+                        H0[pa, ip[b]] += dja * efc_J[base + b]
+    else:
+        H0[:, :] = Mfull
+        for r in range(nefc):
+            dr = efc_D[r]
+            base = r * nv
+            nn = 0
+            for a in range(nv):
+                if efc_J[base + a] != 0.0:
+                    nzj[nn] = a
+                    nn += 1
+            for ia in range(nn):
+                a = nzj[ia]
+                dja = dr * efc_J[base + a]
+                for ib in range(nn):
+                    b = nzj[ib]
+                    H0[a, b] += dja * efc_J[base + b]
     # servo terms: tau = a_s + d_s v_new, explicit F0_s, predicted rate
     a_s = W[7][:ns]
     d_s = W[8][:ns]
@@ -585,36 +718,81 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
     rhs[:] = 0.0
     vnew[:] = 0.0
     ws[:] = 0.0
+    fnz = W[30]
+    Y = W[32][:nr, :nv]  # sparse: rows L^-1 Jr_r^T (permuted), zero before first[r]
+    first = W[33][:nr]
+    sv = W[34]  # sparse: a full right-hand side, permuted
     for _outer in range(4):
         # H = H0 + h (kd + h kp) on the free servos' joints
         H[:, :] = H0
-        for c in range(ns):
-            if clamped[c] == 0:
-                H[dofs[c], dofs[c]] -= h * d_s[c]
-        # servo correction h H^-1 J_s^T (r_s + d_s v_pred_s), r_s = a_s - F0_s (clamped: limit - F0_s)
-        Gt[:nr, :] = Jr[:nr, :]
-        Gt[nr, :] = 0.0
-        for c in range(ns):
-            if clamped[c] == 0:
-                Gt[nr, dofs[c]] += h * (a_s[c] - F0s[c] + d_s[c] * qvel[dofs[c]])
-            else:
-                Gt[nr, dofs[c]] += h * (clamped[c] * lim - F0s[c])
-        if not _chol_rows_inplace(H, U, Gt, nv, nr + 1):
-            return False
-        # predicted velocities with the servo correction, and the contact response
-        for a in range(nv):
-            ws[a] = qvel[a] + Gt[nr, a]
-        for r in range(nr):
-            acc = 0.0
-            for t in range(nzc[r]):
-                acc += Jr[r, nzi[r, t]] * ws[nzi[r, t]]
-            vpred[r] = acc
-            for q in range(nr):
+        if sparse:
+            for c in range(ns):
+                if clamped[c] == 0:
+                    H[ip[dofs[c]], ip[dofs[c]]] -= h * d_s[c]
+            if not _env_factor(H, fnz, nv):
+                return False
+            # servo correction h H^-1 J_s^T (r_s + d_s v_pred_s), r_s = a_s - F0_s (clamped: limit - F0_s)
+            sv[:] = 0.0
+            for c in range(ns):
+                if clamped[c] == 0:
+                    sv[ip[dofs[c]]] += h * (a_s[c] - F0s[c] + d_s[c] * qvel[dofs[c]])
+                else:
+                    sv[ip[dofs[c]]] += h * (clamped[c] * lim - F0s[c])
+            _env_forward(H, fnz, sv, 0, nv)
+            _env_backward(H, fnz, sv, nv)
+            for a in range(nv):
+                ws[a] = qvel[a] + sv[ip[a]]
+            # the contact response A = Jr H^-1 Jr^T = Y^T Y, Y = L^-1 Jr^T (forward substitutions only)
+            for r in range(nr):
+                Y[r, :] = 0.0
+                s0 = nv
+                for t in range(nzc[r]):
+                    pa = ip[nzi[r, t]]
+                    Y[r, pa] = Jr[r, nzi[r, t]]
+                    if pa < s0:
+                        s0 = pa
+                first[r] = s0
+                _env_forward(H, fnz, Y[r], s0, nv)
+            for r in range(nr):
                 acc = 0.0
                 for t in range(nzc[r]):
-                    a = nzi[r, t]
-                    acc += Jr[r, a] * Gt[q, a]
-                A[r, q] = acc
+                    acc += Jr[r, nzi[r, t]] * ws[nzi[r, t]]
+                vpred[r] = acc
+                for q in range(r + 1):
+                    k0 = first[r] if first[r] > first[q] else first[q]
+                    acc = 0.0
+                    for kk in range(k0, nv):
+                        acc += Y[r, kk] * Y[q, kk]
+                    A[r, q] = acc
+                    A[q, r] = acc
+        else:
+            for c in range(ns):
+                if clamped[c] == 0:
+                    H[dofs[c], dofs[c]] -= h * d_s[c]
+            # servo correction h H^-1 J_s^T (r_s + d_s v_pred_s), r_s = a_s - F0_s (clamped: limit - F0_s)
+            Gt[:nr, :] = Jr[:nr, :]
+            Gt[nr, :] = 0.0
+            for c in range(ns):
+                if clamped[c] == 0:
+                    Gt[nr, dofs[c]] += h * (a_s[c] - F0s[c] + d_s[c] * qvel[dofs[c]])
+                else:
+                    Gt[nr, dofs[c]] += h * (clamped[c] * lim - F0s[c])
+            if not _chol_rows_inplace(H, U, Gt, nv, nr + 1):
+                return False
+            # predicted velocities with the servo correction, and the contact response
+            for a in range(nv):
+                ws[a] = qvel[a] + Gt[nr, a]
+            for r in range(nr):
+                acc = 0.0
+                for t in range(nzc[r]):
+                    acc += Jr[r, nzi[r, t]] * ws[nzi[r, t]]
+                vpred[r] = acc
+                for q in range(nr):
+                    acc = 0.0
+                    for t in range(nzc[r]):
+                        a = nzi[r, t]
+                        acc += Jr[r, a] * Gt[q, a]
+                    A[r, q] = acc
         for _it in range(10):
             for cidx in range(nc):
                 if apart[cidx]:
@@ -654,11 +832,23 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
             if not changed:
                 break
         # end velocities and the servo torques
-        for a in range(nv):
-            acc = ws[a]
+        if sparse:
+            # qend = ws + h H^-1 Jr^T rhs: one more solve
+            sv[:] = 0.0
             for r in range(nr):
-                acc += h * rhs[r] * Gt[r, a]
-            qend[a] = acc
+                for t in range(nzc[r]):
+                    a = nzi[r, t]
+                    sv[ip[a]] += rhs[r] * Jr[r, a]
+            _env_forward(H, fnz, sv, 0, nv)
+            _env_backward(H, fnz, sv, nv)
+            for a in range(nv):
+                qend[a] = ws[a] + h * sv[ip[a]]
+        else:
+            for a in range(nv):
+                acc = ws[a]
+                for r in range(nr):
+                    acc += h * rhs[r] * Gt[r, a]
+                qend[a] = acc
         sat = False
         for c in range(ns):
             if clamped[c] == 0:
@@ -729,6 +919,11 @@ def post_workspace(nv, nf, ns):
         np.zeros(nr),
         np.zeros(nr),
         np.zeros(nv),
+        np.zeros(nv, dtype=np.int64),
+        np.zeros(nv, dtype=np.int64),
+        np.zeros((nr + 1, nv)),
+        np.zeros(nr + 1, dtype=np.int64),
+        np.zeros(nv),
     )
 
 
@@ -758,6 +953,11 @@ def post_kernel(fc: np.ndarray, arrays: tuple[Any, ...], efc_J: np.ndarray, efc_
     Solves the (3 n_contact)-row contact system, updates ``qvel`` in place and
     ``f_prev`` (applied foot forces), ``tau`` (applied servo torques).
     Returns False if the effective inertia was not positive definite.
+
+    The solves with ``H``: ``fc[P_SOLVE]`` 1 (sparse, the default) builds ``H`` from MuJoCo's
+    sparse inertia ``d.M`` in the legs-first order ``perm`` and factors it by its envelope
+    (:func:`_env_factor`; the derivation above it); 0 (dense) reads ``mfull`` (``mj_fullM``)
+    and solves every right-hand side with a dense Cholesky, the previous path.
     """
     W = post_workspace(arrays[A_QVEL].shape[0], arrays[A_SOIL_ACT].shape[0], 2 * arrays[A_SERVO_ACT].shape[0])
     return _post_core(fc, arrays, efc_J, efc_D, nefc, W)
@@ -982,6 +1182,7 @@ def run_fused(
     p_qpos = qpos.ctypes.data
     p_qvel = qvel.ctypes.data
     W = post_workspace(nv, arrays[A_SOIL_ACT].shape[0], 2 * arrays[A_SERVO_ACT].shape[0])
+    sparse = fc[P_SOLVE] > 0.5  # the sparse solve reads MuJoCo's sparse M: no mj_fullM
     first = True
     while True:
         if i % log_every == 0 and not (first and resume):
@@ -1004,7 +1205,8 @@ def run_fused(
             out[2] = RUN_DONE
             return
         _call_md(eng[E_STEP2], m, d)
-        _call_mdp(eng[E_FULLM], m, d, p_mfull)
+        if not sparse:
+            _call_mdp(eng[E_FULLM], m, d, p_mfull)
         nefc = _load_i32(d + eng[E_OFF_NEFC])
         efc_J = _carray(_f64_ptr(_load_ptr(d + eng[E_OFF_EFC_J])), nefc * nv)
         efc_D = _carray(_f64_ptr(_load_ptr(d + eng[E_OFF_EFC_D])), nefc)
@@ -1027,6 +1229,9 @@ _KERNELS: tuple[str, ...] = (
     "pre_kernel",
     "_chol_rows_inplace",
     "_gauss_solve",
+    "_env_factor",
+    "_env_forward",
+    "_env_backward",
     "_post_core",
     "post_workspace",
     "post_kernel",

@@ -129,8 +129,9 @@ class Physics:
     def kernel_views(self) -> dict[str, np.ndarray]:
         """The engine's part of the kernels' :class:`~._kernels.LoopArrays`, by field name.
 
-        Views into ``data`` (fixed buffers, updated in place by the engine), the dense-inertia
-        buffer ``mfull`` and the model's index maps.
+        Views into ``data`` (fixed buffers, updated in place by the engine: ``d.M`` the sparse
+        inertia the sparse solve reads), the dense-inertia buffer ``mfull`` (the dense solve's),
+        the model's index maps and the sparse solve's elimination order ``perm``.
         """
         d, h, m = self.data, self.handle, self.model
         return {
@@ -151,4 +152,12 @@ class Physics:
             "servo_act": h.servo_act,
             "active_qpos": h.active_qpos,
             "active_dof": h.active_dof,
+            "m_csr": d.M,
+            "m_rowadr": m.M_rowadr,
+            "m_rownnz": m.M_rownnz,
+            "m_colind": m.M_colind,
+            # the sparse solve's elimination order: every other body's dofs first, the trunk's last
+            "perm": np.concatenate(
+                [np.flatnonzero(m.dof_bodyid != h.trunk_body), np.flatnonzero(m.dof_bodyid == h.trunk_body)]
+            ).astype(np.int64),
         }

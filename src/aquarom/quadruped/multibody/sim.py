@@ -52,6 +52,11 @@ MODEL_ID = "quadruped.multibody"
 #: the loop :func:`run_loop` uses when not told: ``"fused"`` (compiled steps between the logged
 #: instants) or ``"python"`` (a return to Python every step; the benchmark's "before")
 DEFAULT_LOOP = "fused"
+#: the implicit correction's linear solve: ``"sparse"`` (MuJoCo's sparse inertia ``d.M`` and an
+#: envelope Cholesky in the legs-first order, no ``mj_fullM``; agrees with the dense solve to about
+#: 1e-12 relative per step) or ``"dense"`` (``mj_fullM`` and a dense Cholesky with every right-hand
+#: side solved: the previous path, bit for bit). Read when a run or a stepper is set up.
+DEFAULT_SOLVE = "sparse"
 
 #: solver shorthands: the contact integration with the default step
 _SOLVER_SHORTHANDS = {"implicit": StepOptions(), "explicit": StepOptions(contact="explicit")}
@@ -393,7 +398,15 @@ def _kernel_params(
         drag_on=1.0 if drag.enabled else 0.0,
         **controller.kernel_gains(),
         **drag_terms,
+        solve=_solve_flag(),
     )
+
+
+def _solve_flag() -> float:
+    """:data:`DEFAULT_SOLVE` as the kernels' ``solve`` number (1 sparse, 0 dense), checked."""
+    if DEFAULT_SOLVE not in ("sparse", "dense"):
+        raise ParameterError(f"DEFAULT_SOLVE = {DEFAULT_SOLVE!r} is not valid: must be 'sparse' or 'dense'")
+    return 1.0 if DEFAULT_SOLVE == "sparse" else 0.0
 
 
 # -- the loop -------------------------------------------------------------------------
@@ -634,6 +647,7 @@ def run_loop(
     m, d = physics.model, physics.data
     pre, post = step_kernels(backend)
     fc = kparams.pack()
+    dense = kparams.solve < 0.5  # the dense solve reads mj_fullM's matrix, the sparse one MuJoCo's own
     arrays = LoopArrays(
         **physics.kernel_views(),
         **controller.kernel_arrays(),
@@ -709,7 +723,8 @@ def run_loop(
                 if i == n_steps:
                     break
                 step2(m, d)
-                full_m(m, d, mfull)
+                if dense:
+                    full_m(m, d, mfull)
                 if not post(fc, packed, d.efc_J, d.efc_D, d.nefc):
                     reason = Reason.BLOW_UP
                     message = f"the effective inertia lost positive definiteness at t = {i * dt:.4g} s"

@@ -293,7 +293,8 @@ class Stepper:
         for i in range(n + 1):
             if i > 0:
                 mj.mj_step2(m, d)
-                mj.mj_fullM(m, d, a.mfull)
+                if self._kparams.solve < 0.5:  # the dense solve's matrix (the sparse one reads d.M)
+                    mj.mj_fullM(m, d, a.mfull)
                 if not self._post(self._fc, self._packed, d.efc_J, d.efc_D, d.nefc):
                     msg = f"the effective inertia lost positive definiteness at t = {self.time + i * dt:.4g} s"
                     return i - 1, k, Reason.BLOW_UP, Reason.BLOW_UP.describe(msg)

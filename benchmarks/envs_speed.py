@@ -18,7 +18,9 @@ Prints medians (of ``--repeats`` timed runs, after a warm-up run that compiles t
   torque-action ones included, use the environment's default integrator, whose error against a
   rtol 1e-10 run over an episode, ``default_accuracy()``, is printed with them);
 * ``aquarom/SeabedQuadruped-v0``: real-time factor of one environment (simulated time over wall
-  time), skipped with a message while that id is not registered.
+  time) stepped by the model-based ``GaitPolicy``, at dt = 2 ms (the default) and 1 ms, each with
+  the dense solve of the implicit correction (before) and the sparse one (after, the default);
+  skipped with a message while that id is not registered.
 
 The last lines check the issue's targets (#12): TridentSwim single >= Swimmer-v5 single, TridentSwim
 vector of 64 >= 10x the Swimmer-v5 sync vector, AquaAttitude vector of 1024 >= 1,000,000 env steps/s,
@@ -135,14 +137,47 @@ def swimmer_part_if_present(repeats: int, quick: bool) -> dict[str, float]:
 
 
 def quadruped_part(repeats: int, quick: bool) -> dict[str, float]:
-    """Real-time factor of one ``SeabedQuadruped-v0`` (empty, with a message, while the id is not registered)."""
+    """Real-time factor of one ``SeabedQuadruped-v0`` driven by ``GaitPolicy`` (empty while the id is not registered).
+
+    At the default dt = 2 ms and at 1 ms, each with the implicit correction's dense solve ("before",
+    ``sim.DEFAULT_SOLVE = "dense"``) and its sparse one ("after", the default), in this run.
+    """
     if QUADRUPED_ID not in gym.registry:
         print(f"{QUADRUPED_ID}: skipped (not registered in this checkout)")
         return {}
-    env = gym.make(QUADRUPED_ID).unwrapped
-    n = 200 if quick else 1000
-    rate = single_steps_per_s(env, n, repeats)
-    return {"quadruped_single_steps_per_s": rate, "quadruped_real_time_factor": rate * float(env.dt)}
+    import time
+
+    import aquarom.quadruped.multibody.sim as sim_mod
+    from aquarom.quadruped.multibody import GaitPolicy
+
+    n = 100 if quick else 300
+    out: dict[str, float] = {}
+    for dt in (2e-3, 1e-3):
+        for solve in ("dense", "sparse"):
+            sim_mod.DEFAULT_SOLVE = solve  # read when the environment's stepper is made
+            env = gym.make(QUADRUPED_ID, dt=dt).unwrapped
+            sim_mod.DEFAULT_SOLVE = "sparse"
+            rates = []
+            for _ in range(repeats + 1):  # the first: warm-up (kernels loaded)
+                obs, _ = env.reset(seed=0)
+                pol = GaitPolicy(control_period=float(env.dt))
+                t0 = time.perf_counter()
+                k = 0
+                while k < n:
+                    obs, _, term, trunc, _ = env.step(pol.act(obs))
+                    k += 1
+                    if term or trunc:
+                        break
+                rates.append(k / (time.perf_counter() - t0))
+            rate = sorted(rates[1:])[len(rates[1:]) // 2]
+            tag = f"{solve}_{dt * 1e3:.0f}ms"
+            out[f"quadruped_{tag}_steps_per_s"] = rate
+            out[f"quadruped_{tag}_real_time_factor"] = rate * float(env.dt)
+            env.close()
+    # the verdict's number: the default environment (dt = 2 ms, sparse solve)
+    out["quadruped_single_steps_per_s"] = out["quadruped_sparse_2ms_steps_per_s"]
+    out["quadruped_real_time_factor"] = out["quadruped_sparse_2ms_real_time_factor"]
+    return out
 
 
 def verdicts(res: dict[str, float]) -> list[str]:
@@ -170,6 +205,11 @@ def verdicts(res: dict[str, float]) -> list[str]:
     line("AquaAttitude-v0 vector(1024)", res["aqua_vector1024_env_steps_per_s"], AQUA_TARGET, "env steps/s")
     if "quadruped_real_time_factor" in res:
         line("SeabedQuadruped-v0 single", res["quadruped_real_time_factor"], QUADRUPED_TARGET, "x real time")
+        for dt in ("2ms", "1ms"):
+            a, b = res[f"quadruped_sparse_{dt}_real_time_factor"], res[f"quadruped_dense_{dt}_real_time_factor"]
+            out.append(
+                f"SeabedQuadruped-v0 at {dt}: sparse / dense solve {a / b:.2f}x ({b:.1f} -> {a:.1f} x real time)"
+            )
     return out
 
 

@@ -92,12 +92,13 @@ def main() -> None:
     )
 
     gait = gait_from_preset("walk_demo")
-    for loop in ("python", "fused"):  # compile / load the kernels
-        sim_mod.DEFAULT_LOOP = loop
+    for solve in ("dense", "sparse"):  # compile / load the kernels
+        sim_mod.DEFAULT_SOLVE = solve
         simulate("paper", gait, soil="soft-clay", duration=0.2)
 
-    def rtf(soil, opts, duration, loop="fused"):
+    def rtf(soil, opts, duration, loop="fused", solve="sparse"):
         sim_mod.DEFAULT_LOOP = loop
+        sim_mod.DEFAULT_SOLVE = solve
         vals, loops = [], []
         for _ in range(args.repeats):
             t0 = time.perf_counter()
@@ -107,6 +108,7 @@ def main() -> None:
             vals.append((duration + opts.settle_time) / wall)
             loops.append(r.info["real_time_factor"])
         sim_mod.DEFAULT_LOOP = "fused"
+        sim_mod.DEFAULT_SOLVE = "sparse"
         best[0] = max(vals)
         loop_rtf[0] = statistics.median(loops)
         return statistics.median(vals), r
@@ -115,10 +117,10 @@ def main() -> None:
     best = [float("nan")]
     loop_rtf = [float("nan")]
     opts1 = StepOptions(dt=1e-3, log_dt=0.01)
-    v_before, r_before = rtf("firm_mud", opts1, args.duration, loop="python")
+    v_before, r_before = rtf("firm_mud", opts1, args.duration, solve="dense")
     rows.append(
         (
-            "before: loop='python', firm_mud",
+            "before: fused, solve='dense', firm_mud",
             opts1.dt,
             v_before,
             r_before.summary().get("walking_speed_m_s", float("nan")),
@@ -131,7 +133,7 @@ def main() -> None:
         v, r = rtf(soil, opts, args.duration)
         rows.append(
             (
-                f"aquarom implicit (fused), {soil}",
+                f"after: fused, solve='sparse', {soil}",
                 opts.dt,
                 v,
                 r.summary().get("walking_speed_m_s", float("nan")),
@@ -140,20 +142,21 @@ def main() -> None:
         )
         loops_col[rows[-1][0]] = loop_rtf[0]
         if soil == "firm_mud":
-            same = bool(np.array_equal(r.states, r_before.states))
+            same = float(np.abs(r.states - r_before.states).max() / np.abs(r_before.states).max())
 
     opts2 = StepOptions(dt=2e-3, log_dt=0.01)
-    v2, r2 = rtf("firm_mud", opts2, args.duration)
-    rows.append(
-        (
-            "aquarom implicit, firm_mud, dt = 2 ms",
-            opts2.dt,
-            v2,
-            r2.summary().get("walking_speed_m_s", float("nan")),
-            best[0],
+    for solve in ("dense", "sparse"):
+        v2, r2 = rtf("firm_mud", opts2, args.duration, solve=solve)
+        rows.append(
+            (
+                f"{'before' if solve == 'dense' else 'after'}: solve='{solve}', firm_mud, dt = 2 ms",
+                opts2.dt,
+                v2,
+                r2.summary().get("walking_speed_m_s", float("nan")),
+                best[0],
+            )
         )
-    )
-    loops_col[rows[-1][0]] = loop_rtf[0]
+        loops_col[rows[-1][0]] = loop_rtf[0]
 
     # explicit soil force at its stability step (soft clay)
     h0 = build_model(RobotParams(), ServoParams(), StepOptions(), gait.stance_point())
@@ -228,8 +231,10 @@ def main() -> None:
 
     # the environment, stepped by the model-based policy, at its default dt = 2 ms and at 1 ms
     env_rows = []
-    for dt_env in (2e-3, 1e-3):
+    for dt_env, solve in ((2e-3, "dense"), (2e-3, "sparse"), (1e-3, "dense"), (1e-3, "sparse")):
+        sim_mod.DEFAULT_SOLVE = solve  # read when the environment's stepper is made
         env = gymnasium.make("aquarom/SeabedQuadruped-v0", dt=dt_env)
+        sim_mod.DEFAULT_SOLVE = "sparse"
         n_env = int(args.duration / env.unwrapped.dt)
         vals = []
         for _ in range(args.repeats):
@@ -250,10 +255,10 @@ def main() -> None:
         dx = info["x_position"] - x0
         cot = work / (env.unwrapped.weight * max(abs(dx), 1e-9))
         sps = statistics.median(vals)
-        env_rows.append((dt_env, sps, sps * env.unwrapped.dt, dx / T, cot, peak, info["termination"]))
+        env_rows.append((dt_env, solve, sps, sps * env.unwrapped.dt, dx / T, cot, peak, info["termination"]))
         rows.append(
             (
-                f"SeabedQuadruped-v0 + GaitPolicy, dt = {dt_env * 1e3:.0f} ms",
+                f"SeabedQuadruped-v0 + GaitPolicy, {solve}, dt = {dt_env * 1e3:.0f} ms",
                 dt_env,
                 sps * env.unwrapped.dt,
                 dx / T,
@@ -270,9 +275,9 @@ def main() -> None:
     ours = rows[1][2]
     eng = next(r[2] for r in rows if r[0].startswith("baseline engine only (mj_step"))
     eng_walk = next(r[2] for r in rows if r[0].startswith("baseline engine only, walking"))
-    for dt_env, sps, e_rtf, spd, cot, peak, why in env_rows:
+    for dt_env, solve, sps, e_rtf, spd, cot, peak, why in env_rows:
         print(
-            f"SeabedQuadruped-v0 dt = {dt_env * 1e3:.0f} ms: {sps:.0f} env steps/s ({e_rtf:.1f} x real time at "
+            f"SeabedQuadruped-v0 {solve:6s} dt = {dt_env * 1e3:.0f} ms: {sps:.0f} env steps/s ({e_rtf:.1f} x real time at "
             f"20 ms per step); episode (seed 0, {args.duration:g} s): speed {spd:.4f} m/s, CoT {cot:.2f}, "
             f"peak foot force {peak:.0f} N, termination {why}"
         )
@@ -280,11 +285,22 @@ def main() -> None:
         f"engine only: walking state / idle legs = {eng_walk / eng:.2f} "
         f"(Newton iterations per step in the walk: {niter_walk:.1f})"
     )
-    print(f"fused results identical to the python loop's (firm mud): {same}")
+    print(f"sparse vs dense solve (firm mud, 1 ms): largest state difference {same:.1e} of the largest state")
     print(f"ratio after / before (firm mud, 1 ms, whole call): {ours / v_before:.2f}x")
+    for dt_env in (2e-3, 1e-3):
+        e = {sv: r for r in env_rows if r[0] == dt_env for sv in [r[1]]}
+        print(
+            f"SeabedQuadruped-v0 dt = {dt_env * 1e3:.0f} ms: after / before {e['sparse'][3] / e['dense'][3]:.2f}x; "
+            f"/ engine only walking state {e['sparse'][3] / eng_walk:.2f}"
+        )
     print(f"ratio aquarom (firm mud, 1 ms) / explicit baseline: {ours / v_e:.1f}x")
     print(f"ratio aquarom (firm mud, 1 ms) / engine only: {ours / eng:.2f} (target >= 0.5)")
-    print(f"ratio aquarom (firm mud, 1 ms) / engine only, walking state: {ours / eng_walk:.2f}")
+    print(f"ratio aquarom (firm mud, 1 ms) / engine only, walking state: {ours / eng_walk:.2f} (target >= 0.5)")
+    print(
+        f"quiet-core estimate (MuJoCo's idle-legs rate there, 95x at 1 ms, issue #15, times the ratio to "
+        f"engine only): {95.0 * ours / eng:.0f}x real time at 1 ms"
+    )
+    print(f"load during the run: {os.getloadavg()[0]:.1f} (1-minute average; rely on the ratios)")
     print(
         f"target >= 50x real time at dt = 1 ms, firm mud: {'met' if ours >= 50 else 'NOT met'} (median); "
         f"{'met' if rows[1][4] >= 50 else 'NOT met'} (best repeat)"

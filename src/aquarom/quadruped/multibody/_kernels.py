@@ -515,6 +515,32 @@ def _env_forward(Lp, fnz, y, s0, n):
 
 
 @kernel
+def _env_forward_nz(Lp, fnz, y, s0, n, idx):
+    """:func:`_env_forward` visiting only y's nonzeros; ``idx`` receives their positions (ascending), returns their count.
+
+    A foot's row lives on its leg and the trunk: the other legs' entries of ``L^-1`` times it stay
+    zero, and the trunk rows' inner products skip them (the same sums: only exact zeros are left out).
+    """
+    cnt = 0
+    for i in range(s0, n):
+        x = y[i]
+        f = fnz[i]
+        p = 0
+        while p < cnt and idx[p] < f:
+            p += 1
+        for q in range(p, cnt):
+            k = idx[q]
+            x -= Lp[i, k] * y[k]
+        if x != 0.0:
+            y[i] = x / Lp[i, i]
+            idx[cnt] = i
+            cnt += 1
+        else:
+            y[i] = 0.0
+    return cnt
+
+
+@kernel
 def _env_backward(Lp, fnz, y, n):
     """y <- L^-T y for the envelope factor of :func:`_env_factor`."""
     for i in range(n - 1, -1, -1):
@@ -719,9 +745,10 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
     vnew[:] = 0.0
     ws[:] = 0.0
     fnz = W[30]
-    Y = W[32][:nr, :nv]  # sparse: rows L^-1 Jr_r^T (permuted), zero before first[r]
+    Y = W[32][:nr, :nv]  # sparse: rows L^-1 Jr_r^T (permuted)
     first = W[33][:nr]
     sv = W[34]  # sparse: a full right-hand side, permuted
+    ynz = W[35][:nr, :nv]  # sparse: the nonzero positions of Y's rows (ascending), first[r] of them
     for _outer in range(4):
         # H = H0 + h (kd + h kp) on the free servos' joints
         H[:, :] = H0
@@ -751,17 +778,16 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
                     Y[r, pa] = Jr[r, nzi[r, t]]
                     if pa < s0:
                         s0 = pa
-                first[r] = s0
-                _env_forward(H, fnz, Y[r], s0, nv)
+                first[r] = _env_forward_nz(H, fnz, Y[r], s0, nv, ynz[r])  # first: the count of nonzeros
             for r in range(nr):
                 acc = 0.0
                 for t in range(nzc[r]):
                     acc += Jr[r, nzi[r, t]] * ws[nzi[r, t]]
                 vpred[r] = acc
                 for q in range(r + 1):
-                    k0 = first[r] if first[r] > first[q] else first[q]
                     acc = 0.0
-                    for kk in range(k0, nv):
+                    for t in range(first[r]):
+                        kk = ynz[r, t]
                         acc += Y[r, kk] * Y[q, kk]
                     A[r, q] = acc
                     A[q, r] = acc
@@ -924,6 +950,7 @@ def post_workspace(nv, nf, ns):
         np.zeros((nr + 1, nv)),
         np.zeros(nr + 1, dtype=np.int64),
         np.zeros(nv),
+        np.zeros((nr + 1, nv), dtype=np.int64),
     )
 
 
@@ -1231,6 +1258,7 @@ _KERNELS: tuple[str, ...] = (
     "_gauss_solve",
     "_env_factor",
     "_env_forward",
+    "_env_forward_nz",
     "_env_backward",
     "_post_core",
     "post_workspace",

@@ -214,7 +214,7 @@ def verdicts(res: dict[str, float]) -> list[str]:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=(__doc__ or "envs speed").splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer steps and repeats")
     ap.add_argument("--repeats", type=int, default=None, help="timed runs per case (median)")
     ap.add_argument("--json", action="store_true", help="print the numbers as JSON")

@@ -10,14 +10,17 @@ Measures (medians over the repeats, all in this run, pinned to one CPU):
   too: no explicit stiffness remains; results within ~10% of 1 ms). The default
   loop is the fused one (``sim.DEFAULT_LOOP = "fused"``: MuJoCo's C step functions
   called from compiled code, logging and checks compiled, Python once per ~1% of
-  the run); "before" is the same run with ``loop="python"`` (a return to Python
-  every step, the loop of the previous release), measured in this run. Both give
-  the same results bit for bit. "RTF" is of the whole ``simulate`` call (setup:
+  the run) with the sparse solve of the implicit correction (``sim.DEFAULT_SOLVE =
+  "sparse"``: MuJoCo's sparse inertia, an envelope Cholesky in legs-first order);
+  "before" is the same fused run with ``DEFAULT_SOLVE = "dense"`` (``mj_fullM`` and
+  a dense Cholesky, the previous release's solve), measured in this run; the two agree
+  to ~1e-12 relative (printed). "RTF" is of the whole ``simulate`` call (setup:
   the setpoint table's inverse kinematics, the model build, the result), "loop"
   of the stepping alone (``info["real_time_factor"]``);
 * ``aquarom/SeabedQuadruped-v0``: the environment stepped by the IK gait policy
   (``GaitPolicy``), 20 ms control period, firm mud, at its default dt = 2 ms and
-  at 1 ms: real-time factor and environment steps/s (resets not counted), and
+  at 1 ms, each with the dense and the sparse solve: real-time factor and environment
+  steps/s (resets not counted), and
   what the step changes over the episode (speed, cost of transport, peak foot force);
 * baseline "explicit": the same model with the soil force applied explicitly,
   at the largest step its stick-slip friction allows (the step-size rule), on
@@ -35,20 +38,21 @@ kernels compiled for ``NUMBA_CPU_NAME=generic`` so that the cache also serves va
 ``valgrind --tool=callgrind python -c "...simulate('paper', gait_from_preset('walk_demo'),
 soil='firm-mud', duration=1.0)"``, inclusive counts per call). Measured at this version:
 
-* MuJoCo, 137 k: ``mj_step1`` 86 k (position stage 58 k, velocity 28 k), ``mj_step2`` 43 k
-  (the constraint solver 33 k: one Newton iteration per step), ``mj_fullM`` 6 k,
-  ``mj_integratePos`` 1 k, ``mj_subtreeVel`` 0.5 k (logged steps only);
-* aquarom's implicit soil/servo correction (``_post_core``), 142 k: the dense Cholesky
-  solve of ``H = M + Je^T D Je + servos`` (22 dofs) for the 12 contact rows plus the
-  servo row, 82 k; the rest of ``_post_core`` (``H0``, contact Jacobian, response matrix) 49 k;
-  the contact-space Gauss solves (about 1.5 active-set passes per step), 12 k;
-* the fused loop itself (``pre_kernel``, logging, checks), about 1 k.
+* MuJoCo, 130 k: ``mj_step1`` 86 k (position stage 58 k, of it ``mj_transmission`` 16 k, velocity
+  28 k), ``mj_step2`` 43 k (the constraint solver 33 k: one Newton iteration per step),
+  ``mj_integratePos`` 1 k, ``mj_subtreeVel`` 0.5 k (logged steps only); the dense solve adds
+  ``mj_fullM``, 6 k;
+* aquarom's implicit soil/servo correction (``_post_core``): 144 k with the dense solve (the
+  dense Cholesky of ``H = M + Je^T D Je + servos``, 22 dofs, for the 12 contact rows plus the servo
+  row, was 82 k of it), 104 k with the sparse one;
+* the fused loop itself (``pre_kernel``, logging, checks), about 1 k;
+* the whole fused step: 287 k dense, 241 k sparse.
 
 The ceiling: bare ``mj_step`` 95 k with idle legs (no solver iteration) and 130 k in
-the walking state (so about 0.73 of the idle rate, matching the timing below); the loop,
-about 281 k per step, is at about 0.46 of the walking ceiling and 0.34 of the idle one in
-instructions. The dense Cholesky is the biggest single item: MuJoCo's own sparse ``qLD``
-(``mj_solveM``) with a low-rank update for the 12 loop-closure rows would replace it.
+the walking state (so about 0.73 of the idle rate, matching the timing below); the loop is at
+0.54 of the walking ceiling (0.45 dense) and 0.39 of the idle one in instructions, so on a
+quiet core where MuJoCo steps the idle model at about 95x real time (issue #15) the loop
+runs at about 37x at 1 ms (the target's 50x is not reached at 1 ms).
 
 Real-time factor = simulated time / wall time (median; "best" = the fastest
 repeat, the least disturbed by other load). The targets (issue #15): >= 50 at

@@ -10,14 +10,17 @@ Measures (medians over the repeats, all in this run, pinned to one CPU):
   too: no explicit stiffness remains; results within ~10% of 1 ms). The default
   loop is the fused one (``sim.DEFAULT_LOOP = "fused"``: MuJoCo's C step functions
   called from compiled code, logging and checks compiled, Python once per ~1% of
-  the run); "before" is the same run with ``loop="python"`` (a return to Python
-  every step, the loop of the previous release), measured in this run. Both give
-  the same results bit for bit. "RTF" is of the whole ``simulate`` call (setup:
+  the run) with the sparse solve of the implicit correction (``sim.DEFAULT_SOLVE =
+  "sparse"``: MuJoCo's sparse inertia, an envelope Cholesky in legs-first order);
+  "before" is the same fused run with ``DEFAULT_SOLVE = "dense"`` (``mj_fullM`` and
+  a dense Cholesky, the previous release's solve), measured in this run; the two agree
+  to ~1e-12 relative (printed). "RTF" is of the whole ``simulate`` call (setup:
   the setpoint table's inverse kinematics, the model build, the result), "loop"
   of the stepping alone (``info["real_time_factor"]``);
 * ``aquarom/SeabedQuadruped-v0``: the environment stepped by the IK gait policy
   (``GaitPolicy``), 20 ms control period, firm mud, at its default dt = 2 ms and
-  at 1 ms: real-time factor and environment steps/s (resets not counted), and
+  at 1 ms, each with the dense and the sparse solve: real-time factor and environment
+  steps/s (resets not counted), and
   what the step changes over the episode (speed, cost of transport, peak foot force);
 * baseline "explicit": the same model with the soil force applied explicitly,
   at the largest step its stick-slip friction allows (the step-size rule), on
@@ -35,20 +38,21 @@ kernels compiled for ``NUMBA_CPU_NAME=generic`` so that the cache also serves va
 ``valgrind --tool=callgrind python -c "...simulate('paper', gait_from_preset('walk_demo'),
 soil='firm-mud', duration=1.0)"``, inclusive counts per call). Measured at this version:
 
-* MuJoCo, 137 k: ``mj_step1`` 86 k (position stage 58 k, velocity 28 k), ``mj_step2`` 43 k
-  (the constraint solver 33 k: one Newton iteration per step), ``mj_fullM`` 6 k,
-  ``mj_integratePos`` 1 k, ``mj_subtreeVel`` 0.5 k (logged steps only);
-* aquarom's implicit soil/servo correction (``_post_core``), 142 k: the dense Cholesky
-  solve of ``H = M + Je^T D Je + servos`` (22 dofs) for the 12 contact rows plus the
-  servo row, 82 k; the rest of ``_post_core`` (``H0``, contact Jacobian, response matrix) 49 k;
-  the contact-space Gauss solves (about 1.5 active-set passes per step), 12 k;
-* the fused loop itself (``pre_kernel``, logging, checks), about 1 k.
+* MuJoCo, 130 k: ``mj_step1`` 86 k (position stage 58 k, of it ``mj_transmission`` 16 k, velocity
+  28 k), ``mj_step2`` 43 k (the constraint solver 33 k: one Newton iteration per step),
+  ``mj_integratePos`` 1 k, ``mj_subtreeVel`` 0.5 k (logged steps only); the dense solve adds
+  ``mj_fullM``, 6 k;
+* aquarom's implicit soil/servo correction (``_post_core``): 144 k with the dense solve (the
+  dense Cholesky of ``H = M + Je^T D Je + servos``, 22 dofs, for the 12 contact rows plus the servo
+  row, was 82 k of it), 104 k with the sparse one;
+* the fused loop itself (``pre_kernel``, logging, checks), about 1 k;
+* the whole fused step: 287 k dense, 241 k sparse.
 
 The ceiling: bare ``mj_step`` 95 k with idle legs (no solver iteration) and 130 k in
-the walking state (so about 0.73 of the idle rate, matching the timing below); the loop,
-about 281 k per step, is at about 0.46 of the walking ceiling and 0.34 of the idle one in
-instructions. The dense Cholesky is the biggest single item: MuJoCo's own sparse ``qLD``
-(``mj_solveM``) with a low-rank update for the 12 loop-closure rows would replace it.
+the walking state (so about 0.73 of the idle rate, matching the timing below); the loop is at
+0.54 of the walking ceiling (0.45 dense) and 0.39 of the idle one in instructions, so on a
+quiet core where MuJoCo steps the idle model at about 95x real time (issue #15) the loop
+runs at about 37x at 1 ms (the target's 50x is not reached at 1 ms).
 
 Real-time factor = simulated time / wall time (median; "best" = the fastest
 repeat, the least disturbed by other load). The targets (issue #15): >= 50 at
@@ -92,12 +96,13 @@ def main() -> None:
     )
 
     gait = gait_from_preset("walk_demo")
-    for loop in ("python", "fused"):  # compile / load the kernels
-        sim_mod.DEFAULT_LOOP = loop
+    for solve in ("dense", "sparse"):  # compile / load the kernels
+        sim_mod.DEFAULT_SOLVE = solve
         simulate("paper", gait, soil="soft-clay", duration=0.2)
 
-    def rtf(soil, opts, duration, loop="fused"):
+    def rtf(soil, opts, duration, loop="fused", solve="sparse"):
         sim_mod.DEFAULT_LOOP = loop
+        sim_mod.DEFAULT_SOLVE = solve
         vals, loops = [], []
         for _ in range(args.repeats):
             t0 = time.perf_counter()
@@ -107,6 +112,7 @@ def main() -> None:
             vals.append((duration + opts.settle_time) / wall)
             loops.append(r.info["real_time_factor"])
         sim_mod.DEFAULT_LOOP = "fused"
+        sim_mod.DEFAULT_SOLVE = "sparse"
         best[0] = max(vals)
         loop_rtf[0] = statistics.median(loops)
         return statistics.median(vals), r
@@ -115,10 +121,10 @@ def main() -> None:
     best = [float("nan")]
     loop_rtf = [float("nan")]
     opts1 = StepOptions(dt=1e-3, log_dt=0.01)
-    v_before, r_before = rtf("firm_mud", opts1, args.duration, loop="python")
+    v_before, r_before = rtf("firm_mud", opts1, args.duration, solve="dense")
     rows.append(
         (
-            "before: loop='python', firm_mud",
+            "before: fused, solve='dense', firm_mud",
             opts1.dt,
             v_before,
             r_before.summary().get("walking_speed_m_s", float("nan")),
@@ -131,7 +137,7 @@ def main() -> None:
         v, r = rtf(soil, opts, args.duration)
         rows.append(
             (
-                f"aquarom implicit (fused), {soil}",
+                f"after: fused, solve='sparse', {soil}",
                 opts.dt,
                 v,
                 r.summary().get("walking_speed_m_s", float("nan")),
@@ -140,20 +146,21 @@ def main() -> None:
         )
         loops_col[rows[-1][0]] = loop_rtf[0]
         if soil == "firm_mud":
-            same = bool(np.array_equal(r.states, r_before.states))
+            same = float(np.abs(r.states - r_before.states).max() / np.abs(r_before.states).max())
 
     opts2 = StepOptions(dt=2e-3, log_dt=0.01)
-    v2, r2 = rtf("firm_mud", opts2, args.duration)
-    rows.append(
-        (
-            "aquarom implicit, firm_mud, dt = 2 ms",
-            opts2.dt,
-            v2,
-            r2.summary().get("walking_speed_m_s", float("nan")),
-            best[0],
+    for solve in ("dense", "sparse"):
+        v2, r2 = rtf("firm_mud", opts2, args.duration, solve=solve)
+        rows.append(
+            (
+                f"{'before' if solve == 'dense' else 'after'}: solve='{solve}', firm_mud, dt = 2 ms",
+                opts2.dt,
+                v2,
+                r2.summary().get("walking_speed_m_s", float("nan")),
+                best[0],
+            )
         )
-    )
-    loops_col[rows[-1][0]] = loop_rtf[0]
+        loops_col[rows[-1][0]] = loop_rtf[0]
 
     # explicit soil force at its stability step (soft clay)
     h0 = build_model(RobotParams(), ServoParams(), StepOptions(), gait.stance_point())
@@ -228,8 +235,10 @@ def main() -> None:
 
     # the environment, stepped by the model-based policy, at its default dt = 2 ms and at 1 ms
     env_rows = []
-    for dt_env in (2e-3, 1e-3):
+    for dt_env, solve in ((2e-3, "dense"), (2e-3, "sparse"), (1e-3, "dense"), (1e-3, "sparse")):
+        sim_mod.DEFAULT_SOLVE = solve  # read when the environment's stepper is made
         env = gymnasium.make("aquarom/SeabedQuadruped-v0", dt=dt_env)
+        sim_mod.DEFAULT_SOLVE = "sparse"
         n_env = int(args.duration / env.unwrapped.dt)
         vals = []
         for _ in range(args.repeats):
@@ -250,10 +259,10 @@ def main() -> None:
         dx = info["x_position"] - x0
         cot = work / (env.unwrapped.weight * max(abs(dx), 1e-9))
         sps = statistics.median(vals)
-        env_rows.append((dt_env, sps, sps * env.unwrapped.dt, dx / T, cot, peak, info["termination"]))
+        env_rows.append((dt_env, solve, sps, sps * env.unwrapped.dt, dx / T, cot, peak, info["termination"]))
         rows.append(
             (
-                f"SeabedQuadruped-v0 + GaitPolicy, dt = {dt_env * 1e3:.0f} ms",
+                f"SeabedQuadruped-v0 + GaitPolicy, {solve}, dt = {dt_env * 1e3:.0f} ms",
                 dt_env,
                 sps * env.unwrapped.dt,
                 dx / T,
@@ -270,9 +279,9 @@ def main() -> None:
     ours = rows[1][2]
     eng = next(r[2] for r in rows if r[0].startswith("baseline engine only (mj_step"))
     eng_walk = next(r[2] for r in rows if r[0].startswith("baseline engine only, walking"))
-    for dt_env, sps, e_rtf, spd, cot, peak, why in env_rows:
+    for dt_env, solve, sps, e_rtf, spd, cot, peak, why in env_rows:
         print(
-            f"SeabedQuadruped-v0 dt = {dt_env * 1e3:.0f} ms: {sps:.0f} env steps/s ({e_rtf:.1f} x real time at "
+            f"SeabedQuadruped-v0 {solve:6s} dt = {dt_env * 1e3:.0f} ms: {sps:.0f} env steps/s ({e_rtf:.1f} x real time at "
             f"20 ms per step); episode (seed 0, {args.duration:g} s): speed {spd:.4f} m/s, CoT {cot:.2f}, "
             f"peak foot force {peak:.0f} N, termination {why}"
         )
@@ -280,11 +289,22 @@ def main() -> None:
         f"engine only: walking state / idle legs = {eng_walk / eng:.2f} "
         f"(Newton iterations per step in the walk: {niter_walk:.1f})"
     )
-    print(f"fused results identical to the python loop's (firm mud): {same}")
+    print(f"sparse vs dense solve (firm mud, 1 ms): largest state difference {same:.1e} of the largest state")
     print(f"ratio after / before (firm mud, 1 ms, whole call): {ours / v_before:.2f}x")
+    for dt_env in (2e-3, 1e-3):
+        e = {sv: r for r in env_rows if r[0] == dt_env for sv in [r[1]]}
+        print(
+            f"SeabedQuadruped-v0 dt = {dt_env * 1e3:.0f} ms: after / before {e['sparse'][3] / e['dense'][3]:.2f}x; "
+            f"/ engine only walking state {e['sparse'][3] / eng_walk:.2f}"
+        )
     print(f"ratio aquarom (firm mud, 1 ms) / explicit baseline: {ours / v_e:.1f}x")
     print(f"ratio aquarom (firm mud, 1 ms) / engine only: {ours / eng:.2f} (target >= 0.5)")
-    print(f"ratio aquarom (firm mud, 1 ms) / engine only, walking state: {ours / eng_walk:.2f}")
+    print(f"ratio aquarom (firm mud, 1 ms) / engine only, walking state: {ours / eng_walk:.2f} (target >= 0.5)")
+    print(
+        f"quiet-core estimate (MuJoCo's idle-legs rate there, 95x at 1 ms, issue #15, times the ratio to "
+        f"engine only): {95.0 * ours / eng:.0f}x real time at 1 ms"
+    )
+    print(f"load during the run: {os.getloadavg()[0]:.1f} (1-minute average; rely on the ratios)")
     print(
         f"target >= 50x real time at dt = 1 ms, firm mud: {'met' if ours >= 50 else 'NOT met'} (median); "
         f"{'met' if rows[1][4] >= 50 else 'NOT met'} (best repeat)"

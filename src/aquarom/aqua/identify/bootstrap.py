@@ -35,6 +35,19 @@ AR-sieve bootstrap (``scheme="ar-sieve"``, :func:`ar_sieve_fit`)
     by ``1 - |h|/b``, a Bartlett window: with AR(1) 0.8 noise and ``b ~ 40`` that drops ~10 % of
     the variance, ~5 % of the standard error). Intervals: centre ``+- 1.96`` bootstrap SE.
     Both schemes share the same refit (one Gauss-Newton step by default).
+
+Jacobian at the estimates' spread (:func:`spread_jacobian`, the default of :func:`~aquarom.aqua.identify.fit`)
+    The flipper model switches per control period (torque limit on or off, retraction gain by the
+    sign of the surface step), so its residuals are not smooth in K1, K2 and T_sat: the columns of a
+    Jacobian by differences of ``1e-6`` move by 10-40 % as the step grows to ``1e-2``, and the local
+    slope misstates how the estimates move under the noise (with the *true* noise covariance, the
+    linearised intervals of 100 synthetic logs with AR(1) 0.8 noise covered 88-91 %). What the
+    Gauss-Newton step needs is the slope over the region the estimates actually spread over, the
+    secant over about one standard error. So the Jacobian is taken by central differences with steps
+    of :data:`SPREAD_FACTOR` (1) bootstrap standard errors, the bootstrap repeated with it, and the
+    two iterated until no standard error changes by more than 5 % (at most 4 Jacobians). The model is
+    not changed; the white-noise intervals keep the local Jacobian. Measured by
+    ``benchmarks/aqua_interval_coverage.py`` (the table is in the CHANGELOG, #14).
 """
 
 from __future__ import annotations
@@ -56,7 +69,9 @@ __all__ = [
     "block_length",
     "block_bootstrap",
     "ar_sieve_fit",
+    "spread_jacobian",
     "SCHEMES",
+    "SPREAD_FACTOR",
 ]
 
 #: The resampling schemes of :func:`block_bootstrap`.
@@ -64,6 +79,8 @@ SCHEMES = ("moving-block", "ar-sieve")
 
 #: A Ljung-Box p-value below this flags the white-noise assumption as failed.
 LJUNG_BOX_ALPHA = 0.01
+#: The Jacobian at the estimates' spread uses difference steps of this many bootstrap standard errors.
+SPREAD_FACTOR = 1.0
 #: Blocks span this many decorrelation lags (see :func:`block_length`).
 BLOCK_FACTOR = 3
 
@@ -292,3 +309,89 @@ def block_bootstrap(
         "seconds": time.perf_counter() - t0,
         "seed": seed,
     }
+
+
+def spread_jacobian(
+    jacobian: Callable[[np.ndarray | None], np.ndarray],
+    x: np.ndarray,
+    resid: np.ndarray,
+    offsets: np.ndarray,
+    scale: np.ndarray,
+    ng: int,
+    *,
+    bounds: tuple[np.ndarray, np.ndarray] | None = None,
+    resamples: int = 200,
+    seed: int = 0,
+    scheme: str = "ar-sieve",
+    factor: float = SPREAD_FACTOR,
+    iterations: int = 4,
+    rtol: float = 0.05,
+) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """The Jacobian at the scale of the estimates' spread: central differences with steps of ``factor``
+    bootstrap standard errors, iterated (see the module docstring).
+
+    Parameters
+    ----------
+    jacobian:
+        ``jacobian(steps)``: the central-difference Jacobian [deg per unit of x] with the given steps of the
+        free parameters [scaled units] (``None``: the default small step).
+    x:
+        The unknowns at the optimum [mixed].
+    resid:
+        The stacked residuals there [deg].
+    offsets:
+        Start row of each log (or segment) and the end [-].
+    scale:
+        The scale of the free parameters [SI unit of each].
+    ng:
+        The number of free model parameters [-].
+    bounds:
+        The scaled bounds ``(low, high)`` of the free parameters [-]; a step is at most a quarter of the range.
+    resamples:
+        Bootstrap resamples per iteration [-].
+    seed:
+        Random seed [-].
+    scheme:
+        The bootstrap scheme of the standard errors (see :data:`SCHEMES`).
+    factor:
+        Step in bootstrap standard errors [-].
+    iterations:
+        At most this many re-evaluations of the Jacobian [-].
+    rtol:
+        Stop when no standard error changes by more than this fraction [-].
+
+    Returns ``(J, steps [scaled units], info)``; ``info`` has ``iterations`` (Jacobians at the spread),
+    ``converged`` and the relative steps ``steps_rel``.
+    """
+    x = np.asarray(x, dtype=float)
+    floor = 1e-6 * np.maximum(np.abs(x[:ng]), 1.0)
+    cap = np.full(ng, np.inf)
+    if bounds is not None:
+        rng_ = np.asarray(bounds[1], dtype=float)[:ng] - np.asarray(bounds[0], dtype=float)[:ng]
+        cap = np.where(np.isfinite(rng_), 0.25 * rng_, np.inf)
+    J = jacobian(None)
+    se_prev = None
+    steps = floor.copy()
+    done = 0
+    converged = False
+    while True:
+        b = block_bootstrap(x, resid, J, offsets, scale, ng, resamples=resamples, seed=seed, scheme=scheme)
+        se = np.asarray(b["se"], dtype=float) / scale
+        if se_prev is not None and np.all(np.abs(se - se_prev) <= rtol * np.maximum(se_prev, 1e-300)):
+            converged = True
+            break
+        if done >= iterations:
+            break
+        se_prev = se
+        steps = np.clip(np.where(np.isfinite(se), factor * se, floor), floor, cap)
+        J = jacobian(steps)
+        done += 1
+    return (
+        J,
+        steps,
+        {
+            "iterations": done,
+            "converged": converged,
+            "steps_rel": [float(v) for v in steps / np.maximum(np.abs(x[:ng]), 1e-12)],
+        },
+    )

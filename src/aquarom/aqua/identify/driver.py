@@ -22,7 +22,7 @@ from ...errors import AquaromWarning, ParameterError
 from ...optimize.least_squares import MAX_NFEV, STALLED, levenberg_marquardt, normal_equations
 from ..logs import Experiment
 from ..params import AxisModel
-from .bootstrap import block_bootstrap, residual_diagnostics
+from .bootstrap import block_bootstrap, residual_diagnostics, spread_jacobian
 from .multistart import (
     MAX_POLISH,
     POLISH_RATIO,
@@ -241,12 +241,21 @@ def _multistart(
             continue  # already at the chosen start's optimum
         if any(same_basin(res.x[:ng], x, tol=2e-3) for x in polished_x):
             continue
-        full = _solve(prob, res.x, box, solver=solver, ftol=ftol, max_nfev=max_nfev)
+        # Levenberg-Marquardt alone: a polish that stalls in a curved valley far above the best cost is not
+        # worth SciPy's trust-region finish (on 30 s at 1 kHz one such finish took 25 s of the 29 s fit);
+        # the winner alone gets the finish below
+        full = _solve(prob, res.x, box, solver=solver, ftol=ftol, max_nfev=max_nfev, finish=False)
         n_pol += 1
         polished_x.append(full.x[:ng])
         runs.append((label, full))
         record[j + 1].update(ssr_deg2=2.0 * float(full.cost), polished=True)
     winner = min(runs, key=lambda lr: float(lr[1].cost))
+    if winner is not runs[0] and solver == "lm" and winner[1].status in (MAX_NFEV, STALLED):
+        k = runs.index(winner)
+        done = _solve(prob, winner[1].x, box, solver=solver, ftol=ftol, max_nfev=max_nfev)
+        if float(done.cost) <= float(winner[1].cost):
+            runs[k] = winner = (winner[0], done)
+            record[1 + [r["start"] for r in record[1:]].index(winner[0])].update(ssr_deg2=2.0 * float(done.cost))
     # a minimum lower than the chosen start's by less than the noise (chi2_0.95(k) s^2) is a tie: keep the chosen one
     dof = max(prob.nres - best.x.size, 1)
     tol = chi2_95(ng) * 2.0 * float(winner[1].cost) / dof
@@ -407,7 +416,8 @@ def fit(
     bootstrap: int = 0,
     bootstrap_seed: int = 0,
     bootstrap_refit: bool = False,
-    bootstrap_scheme: str = "moving-block",
+    bootstrap_scheme: str = "ar-sieve",
+    bootstrap_jacobian: str = "spread",
 ) -> FitResult:
     """Joint least-squares fit of ``model``'s free parameters to ``experiments``.
 
@@ -459,7 +469,7 @@ def fit(
         Weight [s] of the rate-continuity penalty at the segment boundaries (multiple shooting
         only; 0: none).
     bootstrap:
-        Number of moving-block bootstrap resamples [-] (0: none; at least 20): intervals that
+        Number of bootstrap resamples [-] (0: none; at least 20): intervals that
         survive coloured noise and drift, reported beside the white-noise ones
         (``ParamEstimate.boot_low``/``boot_high``; :mod:`aquarom.aqua.identify.bootstrap`).
     bootstrap_seed:
@@ -467,8 +477,13 @@ def fit(
     bootstrap_refit:
         Refit each resample by least squares (slow) instead of one Gauss-Newton step from the optimum.
     bootstrap_scheme:
-        ``"moving-block"`` (default) or ``"ar-sieve"`` (an autoregression of the residuals resampled by its
-        innovations; see :mod:`aquarom.aqua.identify.bootstrap`).
+        ``"ar-sieve"`` (default: an autoregression of the residuals resampled by its innovations) or
+        ``"moving-block"`` (see :mod:`aquarom.aqua.identify.bootstrap`).
+    bootstrap_jacobian:
+        The Jacobian of the bootstrap's Gauss-Newton step: ``"spread"`` (default: central differences with
+        steps of one bootstrap standard error, iterated, the secant slope over the estimates' spread; the
+        flipper model's residuals are not smooth at smaller scales) or ``"local"`` (the 1e-6 step of the
+        white-noise intervals); see :func:`~aquarom.aqua.identify.bootstrap.spread_jacobian`.
     solver:
         ``"lm"`` (default: the bounded Levenberg-Marquardt of
         :func:`aquarom.optimize.least_squares.levenberg_marquardt`, fast for many samples, handing
@@ -487,6 +502,8 @@ def fit(
         raise ParameterError(
             f"bootstrap_scheme = {bootstrap_scheme!r} is not valid: choose 'moving-block' or 'ar-sieve'"
         )
+    if bootstrap_jacobian not in ("spread", "local"):
+        raise ParameterError(f"bootstrap_jacobian = {bootstrap_jacobian!r} is not valid: choose 'spread' or 'local'")
     if bootstrap and not (isinstance(bootstrap, int) and bootstrap >= 20):
         raise ParameterError(f"bootstrap = {bootstrap!r} must be 0 or an integer >= 20 (resamples)")
     prob: Problem
@@ -557,10 +574,26 @@ def fit(
         refit_fn = None
         if bootstrap_refit:
             refit_fn = _refitter(prob, x, resid, box, solver=solver, ftol=ftol, max_nfev=max_nfev)
+        spread: dict[str, Any] = {}
+        if bootstrap_jacobian == "spread" and refit_fn is None:
+            J_boot, _, spread = spread_jacobian(
+                lambda st: prob.jacobian(x, central=True, steps=st),
+                x,
+                resid,
+                prob.offsets,
+                prob.scale,
+                prob.ng,
+                bounds=(prob.x_lo, prob.x_hi),
+                resamples=bootstrap,
+                seed=bootstrap_seed,
+                scheme=bootstrap_scheme,
+            )
+        else:
+            J_boot = prob.jacobian(x, central=True)
         boot = block_bootstrap(
             x,
             resid,
-            prob.jacobian(x, central=True),
+            J_boot,
             prob.offsets,
             prob.scale,
             prob.ng,
@@ -569,6 +602,11 @@ def fit(
             refit=refit_fn,
             scheme=bootstrap_scheme,
         )
+        boot["jacobian"] = "spread" if spread else "local"
+        if spread:
+            boot["spread_iterations"] = spread["iterations"]
+            boot["spread_converged"] = spread["converged"]
+            boot["spread_steps_rel"] = spread["steps_rel"]
 
     warnings: list[str] = []
     notes = [
@@ -612,6 +650,14 @@ def fit(
                 else f"({boot['method']}), AR orders {sorted(set(boot['ar_orders']))} (Yule-Walker, AIC)"
             )
             + f", 95 % intervals = estimate +- {boot['t_quantile']:.3f} bootstrap SE"
+            + (
+                "; Gauss-Newton step with the Jacobian at the estimates' spread (central differences of one "
+                f"bootstrap SE, {boot['spread_iterations']} iterations"
+                + ("" if boot.get("spread_converged") else ", not converged to 5 %")
+                + ")"
+                if boot.get("jacobian") == "spread"
+                else ""
+            )
         )
     rivals: list[dict[str, Any]] = []
     tol_ssr = math.nan

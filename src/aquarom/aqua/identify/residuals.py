@@ -159,15 +159,17 @@ class Problem:
             r[~np.isfinite(r)] = 1e6
         return r
 
-    def jacobian(self, x: np.ndarray, central: bool = False) -> np.ndarray:
+    def jacobian(self, x: np.ndarray, central: bool = False, steps: np.ndarray | None = None) -> np.ndarray:
         """Jacobian of :meth:`residuals` at the unknowns ``x`` [as in :meth:`residuals`] (forward or ``central``
-        differences; exact for the initial angles)."""
+        differences; exact for the initial angles). ``steps`` [scaled units of x]: the difference step of each
+        free model parameter (default ``1e-6 max(|x|, 1)``; a step at the scale of the estimates' spread gives
+        the secant slope over it, see :func:`~aquarom.aqua.identify.bootstrap.spread_steps`)."""
         nx = x.size
         J = np.zeros((self.nres, nx))
         g, a0, r0 = self.split(x)
         base = None if central else self.residuals(x)
         for i in range(self.ng):
-            h = 1e-6 * max(abs(x[i]), 1.0)
+            h = 1e-6 * max(abs(x[i]), 1.0) if steps is None else float(steps[i])
             up_ok = x[i] + h <= self.x_hi[i]
             down_ok = x[i] - h >= self.x_lo[i]
             if central and up_ok and down_ok:

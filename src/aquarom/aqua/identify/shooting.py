@@ -196,10 +196,11 @@ class SegmentedProblem(Problem):
             r[~np.isfinite(r)] = 1e6
         return r
 
-    def jacobian(self, x: np.ndarray, central: bool = False) -> np.ndarray:
+    def jacobian(self, x: np.ndarray, central: bool = False, steps: np.ndarray | None = None) -> np.ndarray:
         """Jacobian of :meth:`residuals` at the unknowns ``x`` [as in :meth:`residuals`]; the continuity rows'
-        rate columns from perturbing the even and the odd segments apart."""
-        J = super().jacobian(x, central)
+        rate columns from perturbing the even and the odd segments apart (``steps`` [scaled units of x]: as in
+        :meth:`Problem.jacobian`)."""
+        J = super().jacobian(x, central, steps)
         if not (self.ncont and self.fit_rate0):
             return J
         h = 1e-6

@@ -2,20 +2,21 @@
 
 Stated levels: pitch preset, 10 s logs at 100 Hz, AR(1) angle noise with lag-1 coefficient
 0.8 per sample (time constant 45 ms) and standard deviation 0.1 deg, one log per seed, the
-five default free parameters. Over N = 40 logs (200 intervals) the white-noise intervals
-cover the truth about half the time; the moving-block bootstrap's should cover ~95 %.
-Tolerance: the 200 intervals are correlated within a log (C1, K1, K2 move together), so
-they count as about 80 independent ones; the binomial standard deviation at 0.93 is then
-0.03, and [0.85, 0.99] is the nominal level -3.3/+1.3 sd (the moving-block bootstrap is
-known to be a little narrow: blocks cut the correlation at their edges, ~5 % in SE here).
-The benchmark ``benchmarks/aqua_fit_axes.py --coverage N`` runs more logs.
+five default free parameters. The bootstrap is the fit's default: AR-sieve resampling, one
+Gauss-Newton step per resample with the Jacobian at the estimates' spread.
 
-Measured (``ident2``, 2026-12-17): these 40 seeds give 0.86 (bootstrap) and 0.38 (white
-noise), so the lower bound holds with little margin; over 100 logs 0.864 and 0.468. The
-shortfall is not the bootstrap alone: the linearised interval with the *true* noise
-covariance covers only 0.906 over the 100 logs, because the residuals are not smooth in K1,
-K2 and T_sat (``--jacobian-steps``); see the CHANGELOG (#14). The bounds are left as they
-were; raising the lower one needs a smooth model or a Jacobian at the estimates' scale.
+The full study (``benchmarks/aqua_interval_coverage.py --logs 100``, every interval method from
+the same fits, with the Monte-Carlo error) measured 0.926 for these intervals (MC SE 0.012 over
+the 500 intervals, 0.026 counting each log as one draw) against 0.468 for the white-noise ones
+and 0.850 for the moving-block bootstrap with the local Jacobian (the old default); see the
+CHANGELOG (#14).
+
+Reduced test: N = 40 logs (200 intervals). The five intervals of one log are correlated (C1,
+K1, K2 move together), so they count as about 80 independent ones (between 40 and 200); the
+binomial SE at 0.926 is then 0.029, and the band [0.85, 0.99] is the measured level -2.6/+2.2
+SE (a chance failure of the lower bound has probability about 0.005 even at n = 80, about 0.03
+at the conservative n = 40), while the old default (0.85) would sit on the bound. The white-noise
+intervals must stay below 0.75 (0.468 measured; 9 SE at n = 80).
 """
 
 from __future__ import annotations
@@ -56,7 +57,7 @@ def coverage(n_logs: int, noise: ImuNoise, seed0: int = 1000) -> tuple[float, fl
 
 
 @pytest.mark.slow
-def test_bootstrap_intervals_cover_white_noise_ones_do_not():
+def test_default_bootstrap_intervals_cover_white_noise_ones_do_not():
     white, boot = coverage(N_LOGS, NOISE)
     assert 0.85 <= boot <= 0.99, (white, boot)
     assert white < 0.75, (white, boot)

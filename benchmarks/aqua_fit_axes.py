@@ -4,9 +4,11 @@ Ours: :func:`aquarom.aqua.identify.fit_axes` (the three decoupled axes in thread
 compiled kernel releases the GIL). Baseline (same run, same data, same starts): the
 single-axis :func:`aquarom.aqua.identify.fit` called three times, one axis after the
 other. Both with the multi-start on (the default) and off (``--single-start`` fits).
-Then the moving-block bootstrap with 200 resamples on one axis (target: under 30 s), and
-with ``--coverage N`` the coverage of the 95 % intervals (white-noise and bootstrap) over N
-synthetic logs with AR(1) noise (the levels of ``tests/aqua/identify/test_interval_coverage.py``).
+Then the bootstrap with 200 resamples on one axis (the default: AR-sieve, Gauss-Newton steps with
+the Jacobian at the estimates' spread; target: under 30 s), and with ``--coverage N`` the coverage
+of the 95 % intervals (white-noise and bootstrap) over N synthetic logs with AR(1) noise (the levels
+of ``tests/aqua/identify/test_interval_coverage.py``; ``benchmarks/aqua_interval_coverage.py``
+compares every interval method on the same fits, with drift as well).
 
     .venv/bin/python benchmarks/aqua_fit_axes.py              # 3 x 30 s at 1 kHz
     .venv/bin/python benchmarks/aqua_fit_axes.py --quick      # 3 x 8 s

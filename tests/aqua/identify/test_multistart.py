@@ -125,3 +125,32 @@ def test_a_log_that_never_saturates_is_flagged_not_identifiable():
     assert ok.identifiable and not ok.minima
     assert ok.estimate("t_sat").value == pytest.approx(m.flipper.t_sat, rel=0.05)
     assert math.isfinite(ok.estimate("t_sat").se)
+
+
+def test_a_1khz_recording_whose_single_start_is_wrong_gets_the_global_fit_cheaply():
+    """The yaw axis of the three-axis benchmark recording (``benchmarks/aqua_fit_axes.py``; 12 s here):
+    its single start converges to a minimum with 1.7x the sum of squares of the one the ``kappa = 8``
+    start finds. The default multi-start finds it, and the polishes of starts that do not win stay on
+    their budget (``POLISH_NFEV``, no trust-region finish): fewer than 6x the single start's evaluations
+    (the trust-region finish of one losing polish once took 20x on the 30 s pitch axis)."""
+    from aqua_fit_axes import start_model
+
+    from aquarom.aqua.recording import recording_from_frame
+    from aquarom.aqua.synth import synthesize_recording
+
+    models = {a: preset(a) for a in ("roll", "pitch", "yaw")}
+    rec = recording_from_frame(synthesize_recording(models, duration=12.0, rate_hz=1000.0, seed=11), "bench")
+    for axis in ("yaw", "pitch"):
+        e, s = rec.experiment(axis), start_model(models[axis])
+        single = fit([e], s, multistart=False)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", AquaromWarning)
+            multi = fit([e], s)
+        assert multi.ssr <= single.ssr * (1 + 1e-9)
+        assert multi.optimizer["nfev"] < 6 * single.optimizer["nfev"], (axis, multi.optimizer["nfev"])
+        if axis == "yaw":
+            assert single.ssr > 1.5 * multi.ssr  # a wrong minimum, far beyond the noise
+            assert multi.optimizer["multistart"]["best_start"] != "chosen start"
+            truth = models["yaw"]
+            assert multi.estimate("k1").value == pytest.approx(truth.flipper.k1, rel=0.1)
+            assert abs(multi.estimate("k1").value - truth.flipper.k1) <= 4 * multi.estimate("k1").se

@@ -25,6 +25,7 @@ from ..params import AxisModel
 from .bootstrap import block_bootstrap, residual_diagnostics, spread_jacobian
 from .multistart import (
     MAX_POLISH,
+    POLISH_NFEV,
     POLISH_RATIO,
     REMEDY,
     SCREEN_NFEV,
@@ -241,10 +242,10 @@ def _multistart(
             continue  # already at the chosen start's optimum
         if any(same_basin(res.x[:ng], x, tol=2e-3) for x in polished_x):
             continue
-        # Levenberg-Marquardt alone: a polish that stalls in a curved valley far above the best cost is not
-        # worth SciPy's trust-region finish (on 30 s at 1 kHz one such finish took 25 s of the 29 s fit);
-        # the winner alone gets the finish below
-        full = _solve(prob, res.x, box, solver=solver, ftol=ftol, max_nfev=max_nfev, finish=False)
+        # Levenberg-Marquardt alone on a budget of POLISH_NFEV: a polish that stalls in a curved valley far
+        # above the best cost is not worth the full budget and SciPy's trust-region finish (on 30 s at 1 kHz
+        # one such finish took 25 s of the 29 s fit); the winner alone gets them below
+        full = _solve(prob, res.x, box, solver=solver, ftol=ftol, max_nfev=min(max_nfev, POLISH_NFEV), finish=False)
         n_pol += 1
         polished_x.append(full.x[:ng])
         runs.append((label, full))

@@ -21,8 +21,10 @@ Each extra start is first *screened*: a Levenberg-Marquardt run with a small bud
 (:data:`SCREEN_NFEV` evaluations). The most promising screened points (at most
 :data:`MAX_POLISH`, only those whose cost is below :data:`POLISH_RATIO` times the chosen
 start's optimum and that have not already reached it: within 2 % in every parameter and
-0.1 % in cost) are then run to convergence, and the lowest cost
-wins, unless it is lower than the chosen start's optimum by less than the noise
+0.1 % in cost) are then polished: Levenberg-Marquardt alone with a budget of :data:`POLISH_NFEV`
+evaluations (a polish stalling in a curved valley far above the best cost is not worth more; on a
+30 s, 1 kHz log one such run, finished by the trust-region method, took 25 s). The lowest cost
+wins (and, if its polish has not converged, is finished with the fit's full budget), unless it is lower than the chosen start's optimum by less than the noise
 (``chi2_0.95(k) s^2``, see below): such a tie keeps the chosen start's optimum (and is
 reported as a disagreement).
 
@@ -53,6 +55,7 @@ from .problem import FITTABLE, abs_rate
 __all__ = [
     "SCREEN_NFEV",
     "MAX_POLISH",
+    "POLISH_NFEV",
     "POLISH_RATIO",
     "DISTINCT_SE",
     "Start",
@@ -68,6 +71,9 @@ __all__ = [
 SCREEN_NFEV: int = 8
 #: At most this many extra starts are run to convergence.
 MAX_POLISH: int = 2
+#: Evaluation budget of the Levenberg-Marquardt polish of an extra start [-]; only the winner, if it has not
+#: converged by then, gets the fit's full budget and the trust-region finish.
+POLISH_NFEV: int = 25
 #: An extra start is run to convergence only if its screened cost is below this multiple of the chosen start's optimum.
 POLISH_RATIO: float = 4.0
 #: Minima whose free parameters differ by more than this many standard errors are distinct.

@@ -31,6 +31,7 @@ import argparse
 import math
 import time
 import warnings
+from typing import Any
 
 import numpy as np
 from _timing import timed
@@ -127,7 +128,11 @@ def main() -> None:
     print(f"AQUA three-axis fit: {len(AXES)} axes x {duration:g} s at 1 kHz ({rec.t.size} samples per axis)")
     fit([rec.experiment("pitch")], starts["pitch"], multistart=False)  # warm-up: load the cached kernels
     fit_axes(rec, starts, axes=("roll",), multistart=False)  # warm-up: the map check's imports
-    for label, kw in (("single start", {"multistart": False}), ("multi-start (default)", {})):
+    variants: list[tuple[str, dict[str, Any]]] = [
+        ("single start", {"multistart": False}),
+        ("multi-start (default)", {}),
+    ]
+    for label, kw in variants:
         t_ours, runs, r_ours = timed(lambda kw=kw: fit_axes(rec, starts, check_map=True, **kw), args.repeats)
 
         def baseline(kw=kw):

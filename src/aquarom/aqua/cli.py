@@ -541,8 +541,9 @@ def fit_cmd(
         int,
         typer.Option(
             "--bootstrap",
-            help="Moving-block bootstrap resamples [-] (0: none; at least 20): intervals that survive coloured "
-            "noise and drift, shown beside the white-noise ones.",
+            help="Bootstrap resamples [-] (0: none; at least 20; AR-sieve, Jacobian at the estimates' spread): "
+            "intervals that survive coloured noise, shown beside the white-noise ones (with drift add "
+            "--multiple-shooting).",
         ),
     ] = 0,
     multiple_shooting: Annotated[

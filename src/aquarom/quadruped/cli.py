@@ -539,3 +539,10 @@ from .multibody.cli import simulate_cmd as _multibody_simulate  # noqa: E402
 app.command("simulate", help="Multibody gait (MuJoCo) on the seabed: joint torques, speeds, envelope, video.")(
     _multibody_simulate
 )
+
+# the soil law exported to MuJoCo's native contact and Drake: ``aquarom quadruped export-contact``
+from .multibody.contact_cli import export_contact_cmd as _export_contact  # noqa: E402
+
+app.command("export-contact", help="The soil law as MuJoCo solref/solimp pairs or Drake proximity properties.")(
+    _export_contact
+)

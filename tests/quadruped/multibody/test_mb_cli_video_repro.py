@@ -101,6 +101,7 @@ def test_reproduce_quick(tmp_path):
         "quadruped.mb.torque_q2",
         "quadruped.mb.max_penetration",
         "quadruped.mb.hydro_negligible",
+        "quadruped.mb.native_contact",
     ]
     sec = reproduce(Context(tmp_path, quick=True))
     assert not sec.errors, sec.errors

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -27,6 +28,7 @@ import numpy as np
 
 from ... import refs
 from ...claims import Assumption, Claim, ClaimRegistry, Context, compare_number, compare_range
+from ...errors import PhysicalLimitWarning
 from ...plotting import subplots
 from ..gait import TRAJECTORY_PRESETS, implied_speed
 from ..soil import SoilParams
@@ -487,6 +489,63 @@ def hydro_negligible(ctx: Context) -> Claim:
             "beyond that band; the paper's speed argument does not cover it."
         ),
         details={"runs": runs, "speeds_m_s": list(HYDRO_SPEEDS), "soil": "firm_mud"},
+    )
+
+
+NATIVE = Assumption(
+    "the soil law linearised at the standing load (secant stiffness W0/x0, the damper c) as MuJoCo's direct-form "
+    "solref/solimp with a constant impedance 0.01 and mu_k, impratio for aquarom's stick slope where stable",
+    "aquarom.quadruped.multibody.contact_export (module docstring: the derivation, what MuJoCo cannot represent)",
+)
+
+
+@CLAIMS.add(
+    "quadruped.mb.native_contact",
+    inputs=_INPUTS + ("section 3.2: the Simscape contact law (k, c, mu_s, mu_k, v_th)",),
+    assumptions=(ROBOT, NATIVE),
+)
+def native_contact(ctx: Context) -> Claim:
+    from .contact_export import compare_rig, compare_walk
+
+    ctx.step("quadruped multibody: the soil law against MuJoCo's native contact (rig and walk)")
+    cycles = 2 if ctx.quick else 4
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PhysicalLimitWarning)
+        walk = {r["engine"]: r for r in compare_walk("soft-clay", cycles=cycles)}
+    rig = {r["engine"]: r for r in compare_rig("soft-clay", engines=("aquarom", "mujoco"))}
+    mud = {r["engine"]: r for r in compare_rig("firm-mud", engines=("aquarom", "mujoco"))}
+    aq, mj = walk["aquarom"], walk["mujoco-native"]
+    ours = mj.get("speed_m_s", math.nan)
+    return compare_number(
+        "quadruped.mb.native_contact",
+        paper=PAPER,
+        where="Sec. 3.2",
+        claim=(
+            "the paper's soil law (linear spring-damper, stick-slip friction) carried over to MuJoCo's native soft "
+            "contact walks the same gait as aquarom's law (soft clay, walk_demo, walking speed)"
+        ),
+        paper_value=aq["speed_m_s"],
+        our_value=ours,
+        unit="m/s",
+        rel=0.31,
+        why_tolerance="the model's own speed accuracy band (DT_ACCURACY: 31% in walking speed)",
+        basis="illustration",
+        note=(
+            f"Rig (a block with the robot's weight on four feet): static penetration {rig['mujoco']['penetration_m']:.4g} m "
+            f"in MuJoCo against W0/K = {rig['expected']['penetration_m']:.4g} m, sliding {rig['mujoco']['slide_speed_m_s']:.3g} "
+            f"against {rig['expected']['slide_speed_m_s']:.3g} m/s, creep under mu N {rig['mujoco']['creep_speed_m_s']:.3g} "
+            f"against aquarom's {rig['aquarom']['creep_speed_m_s']:.3g} m/s. Walk: mean foot load "
+            f"{mj.get('mean_normal_n', math.nan):.3g} against {aq['mean_normal_n']:.3g} N, peak "
+            f"{mj.get('peak_normal_n', math.nan):.3g} against {aq['peak_normal_n']:.3g} N, deepest penetration "
+            f"{mj.get('max_penetration_m', math.nan):.3g} against {aq['max_penetration_m']:.3g} m, foot slip "
+            f"{mj.get('slip_speed_m_s', math.nan):.3g} against {aq['slip_speed_m_s']:.3g} m/s. MuJoCo cannot hold a foot "
+            "(one friction coefficient, creep instead of stick; on the walker the stick slope is capped by stability), "
+            "damps both ways, has no plastic sinkage or bearing limit. The paper's own firm mud cannot be carried over: "
+            f"its damper (1.166e7 N s/m) is far above MuJoCo's explicit limit, and with k = 0.62 N/m the capped contact "
+            f"lets the block sink {mud['mujoco']['penetration_m']:.3g} m in 1 s (aquarom's law: "
+            f"{mud['aquarom']['penetration_m']:.3g} m)."
+        ),
+        details={"walk": walk, "rig_soft_clay": rig, "rig_firm_mud": mud},
     )
 
 

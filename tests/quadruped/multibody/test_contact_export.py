@@ -314,3 +314,15 @@ def test_walk_side_by_side_on_soft_clay():
     assert mj["mean_normal_n"] == pytest.approx(aq["mean_normal_n"], rel=0.3)
     assert mj["max_penetration_m"] == pytest.approx(aq["max_penetration_m"], rel=0.5)
     assert 0 < mj["duty_factor"] <= 1
+
+
+def test_export_contact_cli_json(cli):
+    data = cli.json("quadruped", "export-contact", "--engine", "mujoco", "--soil", "soft-clay", "--load", "30")
+    feet = {k: v for k, v in data["contact"].items() if k.endswith("_foot")}
+    assert sorted(feet) == ["LF_foot", "LH_foot", "RF_foot", "RH_foot"]
+    law = SOIL_PRESETS["soft-clay"]
+    for c in feet.values():
+        assert c["load"] == 30.0 and c["stiffness"] == pytest.approx(law.stiffness)
+        assert c["solref"][0] < 0 and c["solref"][1] < 0
+        assert c["friction"][0] == pytest.approx(law.mu_kinetic)
+    assert data["contact"]["limitations"] == list(MUJOCO_LIMITATIONS)

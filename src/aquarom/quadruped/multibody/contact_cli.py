@@ -3,12 +3,13 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from ...console import err, output_option
+from ...console import JsonFlag, emit_json, err, output_option
 from ...errors import ParameterError
 from .contact import resolve_soil
 from .contact_export import ENGINES, export_contact
@@ -39,6 +40,7 @@ def export_contact_cmd(
             suffixes=tuple(_FORMATS),
         ),
     ] = None,
+    json_out: JsonFlag = False,
 ) -> None:
     """The soil law linearised at the standing load as MuJoCo solref/solimp/friction pairs or Drake proximity properties."""
     # -- validate before computing
@@ -53,6 +55,18 @@ def export_contact_cmd(
     if fmt == "urdf" and engine != "drake":
         raise ParameterError(f"--out = {str(out)!r}: a .urdf file is for --engine drake (MuJoCo reads .xml MJCF)")
     text = export_contact(engine, law, load=load, dt=dt, fmt=fmt)
+    if json_out:  # one JSON document on stdout (the file, if any, keeps its own format)
+        if out is not None:
+            out.write_text(text)
+        emit_json(
+            {
+                "engine": engine,
+                "soil": law.name,
+                "out": str(out) if out else None,
+                "contact": json.loads(export_contact(engine, law, load=load, dt=dt, fmt="json")),
+            }
+        )
+        return
     if out is None:
         typer.echo(text, nl=False)
         return

@@ -265,7 +265,8 @@ def test_drake_block_from_the_sdf_snippet_rests_at_w_over_k(soil):
         "</link></model></sdf>"
     )
     builder = DiagramBuilder()
-    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=1e-3, contact_model="point"), builder)
+    cfg = MultibodyPlantConfig(time_step=1e-3, contact_model="point", discrete_contact_approximation="lagged")
+    plant, _ = AddMultibodyPlant(cfg, builder)
     Parser(plant).AddModelsFromString(sdf, "sdf")
     gp = dc.geometry_properties()
     props = ProximityProperties()

@@ -327,3 +327,11 @@ def test_export_contact_cli_json(cli):
         assert c["solref"][0] < 0 and c["solref"][1] < 0
         assert c["friction"][0] == pytest.approx(law.mu_kinetic)
     assert data["contact"]["limitations"] == list(MUJOCO_LIMITATIONS)
+
+
+def test_contacts_sharing_a_body_tighten_the_caps():
+    one = mujoco_contact("firm-mud", load=26.5, mass=19.0, dt=1e-3)
+    four = mujoco_contact("firm-mud", load=26.5, mass=19.0, dt=1e-3, shared=4)
+    assert -four.solref[1] == pytest.approx(-one.solref[1] / 4)
+    with pytest.raises(ParameterError, match="shared"):
+        mujoco_contact("firm-mud", load=26.5, mass=19.0, shared=0)

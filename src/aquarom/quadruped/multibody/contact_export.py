@@ -35,7 +35,7 @@ nonlinearity in depth (one secant stiffness; the exported ``s`` is right at ``W0
 damping only while pressing in (MuJoCo's damps both ways, the force clamped at zero),
 plastic penetration and sinkage history, and the bearing limit. The force is computed from
 the step's start state (explicit), so the paper's firm-mud damper (1.166e7 N s/m) would be
-unstable at any practical step: the export caps ``b`` at ``1/dt`` and says so in
+unstable at any practical step: the export caps ``b`` at ``1/(n dt)`` (``n`` contacts on one body) and says so in
 :attr:`MujocoContact.notes`.
 
 **Drake** (:func:`drake_contact`). Point contact with the Hunt-Crossley force
@@ -100,7 +100,8 @@ MUJOCO_LIMITATIONS = (
     "damping only while pressing in: MuJoCo damps both ways (the normal force is clamped at zero)",
     "plastic penetration and sinkage history: the contact is elastic, the foot rises back",
     "the bearing limit: no failure of the soil above F_limit",
-    "explicit in the step: the damping b is capped at 1/dt (the firm-mud damper 1.166e7 N s/m is far above)",
+    "explicit in the step: the damping b is capped at 1/(n dt), n contacts on one body (the firm-mud damper "
+    "1.166e7 N s/m is far above)",
 )
 #: what Drake's point contact cannot represent of the soil law
 DRAKE_LIMITATIONS = (
@@ -211,6 +212,7 @@ def mujoco_contact(
     impedance: float = 0.01,
     friction: str = "kinetic",
     width: float = 1e-3,
+    shared: int = 1,
 ) -> MujocoContact:
     """MuJoCo ``solref``/``solimp``/friction equivalent to ``soil`` at the standing ``load`` (see the module text).
 
@@ -231,11 +233,17 @@ def mujoco_contact(
         Which coefficient MuJoCo's single one carries: ``"kinetic"`` (sliding right) or ``"static"``.
     width:
         The solimp width [m] (irrelevant with a constant impedance), > 0.
+    shared:
+        How many such contacts push the same body [-] (the rig's block: 4): their rates add, so the
+        stability caps are ``n b dt <= 1`` and ``sqrt(n s) dt <= 1``.
     """
     law = resolve_soil(soil)
     m = _positive("mass", mass, "kg")
     h = _positive("dt", dt, "s")
     _positive("width", width, "m")
+    if not (isinstance(shared, int) and shared >= 1):
+        raise ParameterError(f"shared = {shared!r} is not valid: must be an integer >= 1")
+    hn = h * shared  # the step the stability caps see: n contacts on one body add their rates
     d = float(impedance)
     if not (0 < d <= 0.5):
         raise ParameterError(
@@ -248,16 +256,16 @@ def mujoco_contact(
     notes: list[str] = []
     s = K * (1 - d) * inv
     b = C * math.sqrt(1 - d) * inv
-    if b * h > 1.0:
+    if b * hn > 1.0:
         notes.append(
-            f"damping capped: C = {C:.4g} N s/m needs b = {b:.4g} 1/s, above the explicit limit 1/dt = {1 / h:.4g} 1/s; "
-            f"exported b = 1/dt (an effective damper of {C / (b * h):.4g} N s/m)"
+            f"damping capped: C = {C:.4g} N s/m needs b = {b:.4g} 1/s, above the explicit limit 1/(n dt) = "
+            f"{1 / hn:.4g} 1/s (n = {shared}); exported b = 1/(n dt) (an effective damper of {C / (b * hn):.4g} N s/m)"
         )
-        b = 1.0 / h
-    if math.sqrt(s) * h > 1.0:
+        b = 1.0 / hn
+    if math.sqrt(s * shared) * h > 1.0:
         notes.append(
-            f"stiff: the contact mode sqrt(s) = {math.sqrt(s):.4g} rad/s needs dt <= {1 / math.sqrt(s):.3g} s "
-            f"(given {h:g} s)"
+            f"stiff: the contact mode sqrt(n s) = {math.sqrt(s * shared):.4g} rad/s needs dt <= "
+            f"{1 / math.sqrt(s * shared):.3g} s (given {h:g} s)"
         )
     if x0 > 0.5 * TIP_RADIUS:
         notes.append(
@@ -268,7 +276,7 @@ def mujoco_contact(
     stick = law.mu_static * float(load) / law.velocity_threshold
     ip = max(1.0, stick * (1 - d) * inv / b) if b > 0 else 1.0
     # stability of the friction rows: d_t (b/d) dt <= 1 with d_t = 1 / (1 + (1 - d) / (d ip))
-    dt_max = min(1.0, d / (b * h)) if b > 0 else 1.0
+    dt_max = min(1.0, d / (b * hn)) if b > 0 else 1.0
     if dt_max < 1.0:
         ip_max = (1 - d) * dt_max / (d * (1 - dt_max)) if dt_max < 1.0 else math.inf
         if ip > ip_max:
@@ -601,7 +609,7 @@ def _rig_mjcf(mass: float, weight: float, radius: float, dt: float, contact: Muj
 def _rig_mujoco(law: SoilParams, mass: float, weight: float, radius: float, dt: float) -> dict[str, Any]:
     mujoco = mujoco_module()
     probe = mujoco.MjModel.from_xml_string(_rig_mjcf(mass, weight, radius, dt, None))
-    mc = mujoco_contact(law, load=weight / 4, mass=contact_mass(probe, "foot0"), dt=dt)
+    mc = mujoco_contact(law, load=weight / 4, mass=contact_mass(probe, "foot0"), dt=dt, shared=4)
     m = mujoco.MjModel.from_xml_string(_rig_mjcf(mass, weight, radius, dt, mc))
     d = mujoco.MjData(m)
     out: dict[str, Any] = {"notes": list(mc.notes)}

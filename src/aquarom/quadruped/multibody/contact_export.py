@@ -656,7 +656,7 @@ def _rig_drake(law: SoilParams, mass: float, weight: float, radius: float, dt: f
     )
     plant, _ = AddMultibodyPlant(cfg, builder)
     # a large rotational inertia: the friction at the soil, below the centre, would otherwise pitch the block
-    body = plant.AddRigidBody("block", SpatialInertia(mass, np.zeros(3), UnitInertia(1e3, 1e3, 1e3)))
+    body = plant.AddRigidBody("block", SpatialInertia(mass, np.zeros(3), UnitInertia(1e3, 1e3, 1e3)))  # pyright: ignore[reportArgumentType, reportCallIssue]  (pydrake stubs want float64 ndarrays)
 
     def props() -> Any:
         pp = ProximityProperties()
@@ -669,7 +669,7 @@ def _rig_drake(law: SoilParams, mass: float, weight: float, radius: float, dt: f
         return pp
 
     for i, (fx, fy) in enumerate(_RIG_FEET):
-        plant.RegisterCollisionGeometry(body, RigidTransform([fx, fy, 0.0]), Sphere(radius), f"foot{i}", props())
+        plant.RegisterCollisionGeometry(body, RigidTransform([fx, fy, 0.0]), Sphere(radius), f"foot{i}", props())  # pyright: ignore[reportArgumentType, reportCallIssue]  (pydrake stubs want float64 ndarrays)
     plant.RegisterCollisionGeometry(plant.world_body(), RigidTransform(), HalfSpace(), "soil", props())
     plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -weight / mass])
     plant.Finalize()
@@ -677,7 +677,7 @@ def _rig_drake(law: SoilParams, mass: float, weight: float, radius: float, dt: f
     sim = Simulator(diagram)
     ctx = sim.get_mutable_context()
     pc = plant.GetMyMutableContextFromRoot(ctx)
-    plant.SetFreeBodyPose(pc, body, RigidTransform([0.0, 0.0, radius]))
+    plant.SetFreeBodyPose(pc, body, RigidTransform([0.0, 0.0, radius]))  # pyright: ignore[reportArgumentType, reportCallIssue]  (pydrake stubs want float64 ndarrays)
     port = plant.get_applied_spatial_force_input_port()
     out: dict[str, Any] = {}
     t = 0.0
@@ -685,7 +685,7 @@ def _rig_drake(law: SoilParams, mass: float, weight: float, radius: float, dt: f
         f = ExternallyAppliedSpatialForce()
         f.body_index = body.index()
         f.p_BoBq_B = np.zeros(3)
-        f.F_Bq_W = SpatialForce(np.zeros(3), np.array([drag, 0.0, 0.0]))
+        f.F_Bq_W = SpatialForce(np.zeros(3), np.array([drag, 0.0, 0.0]))  # pyright: ignore[reportArgumentType, reportCallIssue]  (pydrake stubs want float64 ndarrays)
         port.FixValue(pc, [f])
         n = int(round(dur / dt))
         vs = np.empty(n)

@@ -499,8 +499,8 @@ def disagreement_map(
     out = xr.concat(per_model, dim="model")
     pairs = list(itertools.combinations(range(len(entries)), 2))
     names = [f"{entries[a].name}|{entries[b].name}" for a, b in pairs]
-    sp = out["speed_m_s"].values
-    tu = out["turn_per_stroke_rad"].values
+    sp = np.asarray(out["speed_m_s"])
+    tu = np.asarray(out["turn_per_stroke_rad"])
     shape = (len(pairs), P.size, D.size)
     sd = np.array([relative_difference(sp[a], sp[b], SPEED_FLOOR) for a, b in pairs]).reshape(shape)
     td = np.array([relative_difference(tu[a], tu[b], TURN_FLOOR) for a, b in pairs]).reshape(shape)

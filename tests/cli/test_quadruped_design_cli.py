@@ -283,3 +283,21 @@ def test_sweep_on_a_dask_cluster_of_worker_processes_equals_the_local_evaluation
     )
     for k in METRICS:
         np.testing.assert_array_equal(ds[k].values.ravel(), ref.metrics[k])
+
+
+def test_actuator_size_warns_once_about_a_bearing_limit_in_its_requirements_file(tmp_path):
+    req = tmp_path / "req.json"
+    _requirements(req, 12.0, 0.4, 6.0)
+    doc = json.loads(req.read_text())
+    doc["bearing"] = {
+        "ratio_max": 3.0,
+        "foot": "LF",
+        "soil": "soft-clay",
+        "peak_load_n": {"LF": 90.0},
+        "bearing_limit_n": 30.0,
+    }
+    req.write_text(json.dumps(doc))
+    r = _run("quadruped", "actuator", "size", "--requirements", str(req), "--json", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert r.stderr.count("bearing limit") == 1, r.stderr
+    assert json.loads(r.stdout)["at_motor"]["peak_torque_n_m"] > 0

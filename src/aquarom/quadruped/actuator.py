@@ -19,6 +19,7 @@ import functools
 import json
 import math
 import warnings
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -57,6 +58,7 @@ __all__ = [
     "REQUIREMENT_KEY_ALIASES",
     "load_requirements",
     "requirement_from_file",
+    "requirement_of",
 ]
 
 #: rad/s per rpm
@@ -434,7 +436,18 @@ def _warn_bearing(bearing: Any, path: Path) -> None:
 
 def requirement_from_file(path: str | Path) -> JointRequirement:
     """The design-point :class:`JointRequirement` of a requirements file (see :func:`load_requirements`)."""
-    d = load_requirements(path)["design"]
+    return requirement_of(load_requirements(path)["design"])
+
+
+def requirement_of(d: Mapping[str, Any]) -> JointRequirement:
+    """The :class:`JointRequirement` of a requirements file's ``design`` block, as :func:`load_requirements` returns it.
+
+    Parameters
+    ----------
+    d:
+        The block: ``torque_n_m`` [N m], ``speed_rad_s`` [rad/s], optionally ``rms_torque_n_m`` [N m] and
+        ``power_w`` [W].
+    """
     return JointRequirement(
         float(d["torque_n_m"]),
         float(d["speed_rad_s"]),

@@ -33,7 +33,7 @@ from .actuator import (
     load_requirements,
     motor_requirement,
     planetary_for_ratio,
-    requirement_from_file,
+    requirement_of,
     size_gearbox,
 )
 from .fivebar import (
@@ -398,8 +398,10 @@ def actuator_size(
     if requirements is not None:
         if torque is not None or speed_rpm is not None:
             raise ParameterError("give either --requirements FILE or --torque/--speed-rpm, not both")
-        req = requirement_from_file(requirements)
-        design = load_requirements(requirements)["design"]  # the file's block, canonical keys added
+        design = load_requirements(requirements)[
+            "design"
+        ]  # the file's block, canonical keys added (read once: one warning)
+        req = requirement_of(design)
     else:
         if basis == "rms":
             raise ParameterError(

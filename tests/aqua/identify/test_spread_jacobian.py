@@ -80,3 +80,23 @@ def test_bootstrap_jacobian_is_checked_before_fitting():
     m = preset("pitch")
     with pytest.raises(ParameterError, match="bootstrap_jacobian = 'wide'.*'spread' or 'local'"):
         fit([make_experiment(m, 5, duration=2.0)], m, bootstrap=50, bootstrap_jacobian="wide")
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"bootstrap_jacobian": "wide"}, "bootstrap_jacobian = 'wide'"),
+        ({"bootstrap_scheme": "iid"}, "bootstrap_scheme = 'iid'"),
+        ({"bootstrap": 5}, "bootstrap = 5"),
+    ],
+)
+def test_bootstrap_options_are_refused_before_any_computation(monkeypatch, kwargs, match):
+    import aquarom.aqua.identify.driver as driver
+
+    def no_work(*args, **kw):
+        raise AssertionError("starting values computed before the bootstrap options were checked")
+
+    monkeypatch.setattr(driver, "starting_values", no_work)
+    m = preset("pitch")
+    with pytest.raises(ParameterError, match=match):
+        fit([make_experiment(m, 5, duration=2.0)], m, **{"bootstrap": 50, **kwargs})

@@ -498,7 +498,6 @@ def fit(
     _check_arguments(exps, model, backend, solver, starts)
     damping = "linear+quadratic" if damping == "quadratic" else damping
     model, free_l, bnds = check_free_and_bounds(model, list(free), bounds, damping)
-    model, start_notes = starting_values(model, free_l, bnds, exps, split_damping)
     if bootstrap_scheme not in ("moving-block", "ar-sieve"):
         raise ParameterError(
             f"bootstrap_scheme = {bootstrap_scheme!r} is not valid: choose 'moving-block' or 'ar-sieve'"
@@ -507,6 +506,7 @@ def fit(
         raise ParameterError(f"bootstrap_jacobian = {bootstrap_jacobian!r} is not valid: choose 'spread' or 'local'")
     if bootstrap and not (isinstance(bootstrap, int) and bootstrap >= 20):
         raise ParameterError(f"bootstrap = {bootstrap!r} must be 0 or an integer >= 20 (resamples)")
+    model, start_notes = starting_values(model, free_l, bnds, exps, split_damping)
     prob: Problem
     if segment_s is not None:
         prob = SegmentedProblem(model, free_l, exps, backend, fit_initial_rate, segment_s, continuity)

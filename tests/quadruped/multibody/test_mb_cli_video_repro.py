@@ -72,7 +72,7 @@ def test_cli_bad_input(cli, args, match):
     assert match in err and "Traceback" not in err
 
 
-def test_video_matplotlib_and_mujoco(tmp_path, walking_run):
+def test_video_matplotlib(tmp_path, walking_run):
     from PIL import Image
 
     from aquarom.quadruped.multibody import write_video
@@ -81,11 +81,39 @@ def test_video_matplotlib_and_mujoco(tmp_path, walking_run):
     assert info["backend"] == "matplotlib" and info["frames"] == 4
     im = Image.open(tmp_path / "g.gif")
     assert im.n_frames == 4 and im.size == (320, 180)
-    info = write_video(walking_run, tmp_path / "m.gif", backend="auto", max_frames=3, width=160, height=90)
+
+
+_MUJOCO_VIDEO = """
+import json, sys
+from aquarom.quadruped.multibody import StepOptions, gait_from_preset, simulate, write_video
+g = gait_from_preset("walk_demo")
+r = simulate("paper", g, soil="soft_clay", duration=3 * g.period + 0.02, solver=StepOptions(dt=1e-3, log_dt=0.005))
+r.raise_for_status()
+print(json.dumps(write_video(r, sys.argv[1], backend="auto", max_frames=3, width=160, height=90)))
+"""
+
+
+def test_video_mujoco_backend_in_its_own_process(tmp_path):
+    """MuJoCo's offscreen renderer in a fresh process, as the CLI renders. A failing GL context aborts
+    the process in C (no Python exception): once, late in a whole-suite run, ``mujoco.MjrContext``
+    aborted there after hundreds of earlier tests had run MuJoCo in that process, while the same test
+    passes alone and after each test file before it; in its own process such an abort fails this test
+    instead of killing the suite."""
+    import json
+    import subprocess
+    import sys
+
+    out = tmp_path / "m.gif"
+    r = subprocess.run([sys.executable, "-c", _MUJOCO_VIDEO, str(out)], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    info = json.loads(r.stdout.strip().splitlines()[-1])
     # offscreen GL if available, otherwise the documented fallback
     assert info["backend"] in ("mujoco", "matplotlib") and info["frames"] == 3
     if info["backend"] == "matplotlib":
         assert info["fallback_reason"]
+    from PIL import Image
+
+    assert Image.open(out).n_frames == 3
 
 
 def test_reproduce_quick(tmp_path):

@@ -165,12 +165,30 @@ def test_gait_policy_walks_forward(env):
     assert obs[obs_slice("trunk_height")][0] > 0.2  # still standing
 
 
+_RENDER = """
+import json
+import numpy as np
+from aquarom.envs.quadruped import SeabedQuadrupedEnv
+e = SeabedQuadrupedEnv(settle_time=0.0, render_mode="rgb_array", width=64, height=48)
+e.reset(seed=0)
+img = e.render()
+e.close()
+print(json.dumps({"shape": list(img.shape), "dtype": str(img.dtype), "std": float(img.std())}))
+"""
+
+
 def test_render_rgb_array():
-    e = SeabedQuadrupedEnv(settle_time=0.0, render_mode="rgb_array", width=64, height=48)
-    e.reset(seed=0)
-    img = e.render()
-    e.close()
-    assert img.shape == (48, 64, 3) and img.dtype == np.uint8 and img.std() > 1.0
+    """MuJoCo's offscreen renderer in a fresh process (as ``tests/quadruped/multibody`` renders its video):
+    in a full single-process suite run, offscreen GL on Mesa's software renderer once aborted the
+    interpreter and once returned a blank frame, late in the run, while this test passes alone."""
+    import json
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-c", _RENDER], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    img = json.loads(r.stdout.strip().splitlines()[-1])
+    assert img["shape"] == [48, 64, 3] and img["dtype"] == "uint8" and img["std"] > 1.0
     assert SeabedQuadrupedEnv(settle_time=0.0).render() is None
 
 

@@ -96,9 +96,9 @@ print(json.dumps(write_video(r, sys.argv[1], backend="auto", max_frames=3, width
 def test_video_mujoco_backend_in_its_own_process(tmp_path):
     """MuJoCo's offscreen renderer in a fresh process, as the CLI renders. A failing GL context aborts
     the process in C (no Python exception): once, late in a whole-suite run, ``mujoco.MjrContext``
-    aborted there after hundreds of earlier tests had run MuJoCo in that process, while the same test
-    passes alone and after each test file before it; in its own process such an abort fails this test
-    instead of killing the suite."""
+    aborted there (Mesa's software GL, in a process that had JIT-compiled many numba kernels), while
+    the same test passes alone and after each test file before it, and a second whole run passed it;
+    in its own process such an abort fails this test instead of killing the suite."""
     import json
     import subprocess
     import sys

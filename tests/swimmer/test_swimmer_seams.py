@@ -38,6 +38,10 @@ def test_only_the_reference_dispatch_reaches_the_reference(graph):
         "aquarom.swimmer.results",
         "aquarom.swimmer.hybrid",
         "aquarom.swimmer.lighthill",
+        # the tabulated hybrid's fields reuse the reference's centre-of-pressure offsets, heading map and
+        # torque sampling; the MuJoCo model computes its metrics with the reference's metric function
+        "aquarom.swimmer.hybrid_table",
+        "aquarom.swimmer.mujoco_model",
     }, importers
     for m in (
         "aquarom.swimmer.kinematics",

@@ -35,6 +35,8 @@ from ...plotting import save_figure, subplots
 from ...results import BatchResult, Reason
 from ...sweeps import Sweep
 from ..gaits import GAITS, BuehlerGait, Gait
+from ..mujoco_fit import SC_FIT_FLUIDCOEF
+from ..mujoco_model import MujocoFluid, simulate_mujoco
 from ..params import TRIDENT, SwimmerParams
 from ..results import SwimResult
 from ..simulate import simulate
@@ -122,9 +124,6 @@ def run_mujoco_fitted(params: SwimmerParams, gait: Gait, strokes: int, samples_p
     samples_per_stroke:
         Output samples per stroke [-].
     """
-    from ..mujoco_fit import SC_FIT_FLUIDCOEF
-    from ..mujoco_model import MujocoFluid, simulate_mujoco
-
     fluid = MujocoFluid.from_params(params).with_fluidcoef(SC_FIT_FLUIDCOEF)
     return simulate_mujoco(params, gait, fluid=fluid, strokes=strokes, samples_per_stroke=samples_per_stroke)
 

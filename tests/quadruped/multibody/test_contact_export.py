@@ -335,3 +335,25 @@ def test_contacts_sharing_a_body_tighten_the_caps():
     assert -four.solref[1] == pytest.approx(-one.solref[1] / 4)
     with pytest.raises(ParameterError, match="shared"):
         mujoco_contact("firm-mud", load=26.5, mass=19.0, shared=0)
+
+
+@pytest.mark.parametrize("native_speed", [0.05, 0.09])
+def test_the_native_contact_claim_explains_a_difference(tmp_path, monkeypatch, native_speed):
+    """Within the 31 % band the claim is illustrated; outside it (as the full report's 4-cycle walk
+    measured: 0.050 vs 0.068 m/s) it differs with its explanation, never an error."""
+    from aquarom.claims import Context
+    from aquarom.quadruped.multibody import contact_export as ce
+    from aquarom.quadruped.multibody import reproduce as rep
+
+    walk_row = {"mean_normal_n": 46.0, "peak_normal_n": 150.0, "max_penetration_m": 7e-4, "slip_speed_m_s": 1e-3}
+    rows = [
+        {"engine": "aquarom", "speed_m_s": 0.06, **walk_row},
+        {"engine": "mujoco-native", "speed_m_s": native_speed, **walk_row},
+    ]
+    monkeypatch.setattr(ce, "compare_walk", lambda *a, **k: rows)
+    entry = rep.reproduce.entry_for("quadruped.mb.native_contact")
+    claim = entry.func(Context(tmp_path, quick=True))
+    if native_speed == 0.05:
+        assert claim.status == "illustrated"
+    else:
+        assert claim.status == "differs" and "outside the 31 % band" in claim.explanation

@@ -637,6 +637,21 @@ def native_contact(ctx: Context) -> Claim:
     mud = {r["engine"]: r for r in compare_rig("firm-mud", engines=("aquarom", "mujoco"))}
     aq, mj = walk["aquarom"], walk["mujoco-native"]
     ours = mj.get("speed_m_s", math.nan)
+    text = (
+        f"Rig (a block with the robot's weight on four feet): static penetration {rig['mujoco']['penetration_m']:.4g} m "
+        f"in MuJoCo against W0/K = {rig['expected']['penetration_m']:.4g} m, sliding {rig['mujoco']['slide_speed_m_s']:.3g} "
+        f"against {rig['expected']['slide_speed_m_s']:.3g} m/s, creep under mu N {rig['mujoco']['creep_speed_m_s']:.3g} "
+        f"against aquarom's {rig['aquarom']['creep_speed_m_s']:.3g} m/s. Walk: mean foot load "
+        f"{mj.get('mean_normal_n', math.nan):.3g} against {aq['mean_normal_n']:.3g} N, peak "
+        f"{mj.get('peak_normal_n', math.nan):.3g} against {aq['peak_normal_n']:.3g} N, deepest penetration "
+        f"{mj.get('max_penetration_m', math.nan):.3g} against {aq['max_penetration_m']:.3g} m, foot slip "
+        f"{mj.get('slip_speed_m_s', math.nan):.3g} against {aq['slip_speed_m_s']:.3g} m/s. MuJoCo cannot hold a foot "
+        "(one friction coefficient, creep instead of stick; on the walker the stick slope is capped by stability), "
+        "damps both ways, has no plastic sinkage or bearing limit. The paper's own firm mud cannot be carried over: "
+        f"its damper (1.166e7 N s/m) is far above MuJoCo's explicit limit, and with k = 0.62 N/m the capped contact "
+        f"lets the block sink {mud['mujoco']['penetration_m']:.3g} m in 1 s (aquarom's law: "
+        f"{mud['aquarom']['penetration_m']:.3g} m)."
+    )
     return compare_number(
         "quadruped.mb.native_contact",
         paper=PAPER,
@@ -651,20 +666,11 @@ def native_contact(ctx: Context) -> Claim:
         rel=0.31,
         why_tolerance="the model's own speed accuracy band (DT_ACCURACY: 31% in walking speed)",
         basis="illustration",
-        note=(
-            f"Rig (a block with the robot's weight on four feet): static penetration {rig['mujoco']['penetration_m']:.4g} m "
-            f"in MuJoCo against W0/K = {rig['expected']['penetration_m']:.4g} m, sliding {rig['mujoco']['slide_speed_m_s']:.3g} "
-            f"against {rig['expected']['slide_speed_m_s']:.3g} m/s, creep under mu N {rig['mujoco']['creep_speed_m_s']:.3g} "
-            f"against aquarom's {rig['aquarom']['creep_speed_m_s']:.3g} m/s. Walk: mean foot load "
-            f"{mj.get('mean_normal_n', math.nan):.3g} against {aq['mean_normal_n']:.3g} N, peak "
-            f"{mj.get('peak_normal_n', math.nan):.3g} against {aq['peak_normal_n']:.3g} N, deepest penetration "
-            f"{mj.get('max_penetration_m', math.nan):.3g} against {aq['max_penetration_m']:.3g} m, foot slip "
-            f"{mj.get('slip_speed_m_s', math.nan):.3g} against {aq['slip_speed_m_s']:.3g} m/s. MuJoCo cannot hold a foot "
-            "(one friction coefficient, creep instead of stick; on the walker the stick slope is capped by stability), "
-            "damps both ways, has no plastic sinkage or bearing limit. The paper's own firm mud cannot be carried over: "
-            f"its damper (1.166e7 N s/m) is far above MuJoCo's explicit limit, and with k = 0.62 N/m the capped contact "
-            f"lets the block sink {mud['mujoco']['penetration_m']:.3g} m in 1 s (aquarom's law: "
-            f"{mud['aquarom']['penetration_m']:.3g} m)."
+        note=text,
+        if_differs=lambda: (
+            f"MuJoCo's native contact walks at {ours:.3g} m/s against aquarom's {aq['speed_m_s']:.3g} m/s, outside the "
+            "31 % band: with one friction coefficient and no stick its feet creep in stance, and the speed moves "
+            "with the step size (at 0.4 ms the two come within 13 %, docs/guides/multibody.md). " + text
         ),
         details={"walk": walk, "rig_soft_clay": rig, "rig_firm_mud": mud},
     )

@@ -149,7 +149,9 @@ def main() -> None:
     # --- Trident: turn to and hold a heading of 0.3 rad -----------------------------------------------
     HEADING_KW = {"task": "heading", "target_heading": 0.3}
     gens, train_seeds, held = (3, range(2), range(1000, 1002)) if QUICK else (30, range(4), range(1000, 1008))
-    train_steps, eval_steps = (100, 250) if QUICK else (500, None)
+    # trained on the horizon it is evaluated on (1000 steps, 40 s): a policy trained on 20 s turned and then
+    # drifted off the heading in the next 20 s (0.155 rad mean error on the held-out seeds, against 0.069)
+    train_steps, eval_steps = (100, 250) if QUICK else (1000, None)
     policy = LinearPolicy.for_env(TRIDENT, obs_scale=[1, 1, 1, 0.1, 0.1, 1, 5, 5], clock_period=1.0)
     t0 = time.perf_counter()
     res = train(

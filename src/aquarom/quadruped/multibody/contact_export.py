@@ -49,10 +49,11 @@ acts both ways and grows with depth; no plasticity, no bearing limit.
 
 :func:`compare_rig` puts the three laws side by side on a rig every engine can load (a
 block on four spherical feet, dropped, then dragged below and above the friction limit);
-:func:`compare_walk` runs the multibody walker's gait with aquarom's law and with
-MuJoCo's native contact (the soil actuators left at zero, the pairs switched on). The
-walker's loop closures are MuJoCo ``connect`` equalities, which Drake's MJCF parser does
-not read, so Drake is compared on the rig only.
+:func:`compare_walk` runs the multibody walker's gait with aquarom's law, with
+MuJoCo's native contact (the soil actuators left at zero, the pairs switched on) and in
+Drake (:mod:`.drake_walk`: the same MJCF parsed by Drake, the loop closures, MuJoCo
+``connect`` equalities that Drake's parser does not read, added back as SAP ball
+constraints, the servos as PD-controlled actuators, the exported point contact).
 """
 
 from __future__ import annotations
@@ -816,13 +817,17 @@ def compare_walk(
     robot: RobotParams | None = None,
     servo: ServoParams | None = None,
     options: StepOptions | None = None,
+    engines: tuple[str, ...] = ("aquarom", "mujoco"),
 ) -> list[dict[str, Any]]:
-    """The walker's gait with aquarom's soil law (:func:`~.sim.simulate`) and with MuJoCo's native contact
+    """The walker's gait with aquarom's soil law (:func:`~.sim.simulate`), with MuJoCo's native contact
     (the exported :func:`mujoco_contact` pairs on, the soil actuators at zero, the same servos, setpoints,
-    step and start), measured over the last ``cycles`` gait cycles: walking speed [m/s], mean and peak
-    normal force per foot [N], mean and largest penetration [m], slip speed of the feet in contact [m/s],
-    contact duty factor [-], peak joint torque [N m]. One row per engine; the native row carries the
-    export's notes.
+    step and start) and in Drake (:func:`~.drake_walk.walk_in_drake`: the same MJCF with the loop closures
+    as ball constraints, PD actuators, the exported :func:`drake_contact`), measured over the last ``cycles``
+    gait cycles: walking speed [m/s], mean and peak normal force per foot [N], mean and largest penetration
+    [m], slip speed of the feet in contact [m/s], contact duty factor [-], peak joint torque [N m] (Drake's
+    row also the ball constraints' largest error [m]). One row per engine (``aquarom``, ``mujoco-native``,
+    ``drake``); the exported engines' rows carry the export's notes; a ``drake`` row has ``skipped`` when
+    pydrake is not installed.
 
     Parameters
     ----------
@@ -838,16 +843,19 @@ def compare_walk(
         The servo gains (default: :class:`ServoParams`).
     options:
         The step options (default: :class:`StepOptions`).
+    engines:
+        Which to run: ``"aquarom"`` (always run: the reference), ``"mujoco"``, ``"drake"``.
     """
-    from .controller import ServoController
     from .params import ROBOTS
-    from .physics import Physics
     from .setpoints import gait_from_preset
     from .sim import simulate
 
     law = resolve_soil(soil)
     if not (isinstance(cycles, int) and cycles >= 1):
         raise ParameterError(f"cycles = {cycles!r} is not valid: must be an integer >= 1")
+    bad = [e for e in engines if e not in ("aquarom", "mujoco", "drake")]
+    if bad:
+        raise ParameterError(f"engines = {bad!r} is not valid: each must be 'aquarom', 'mujoco' or 'drake'")
     rob = robot if robot is not None else ROBOTS["paper"]
     g = gait if gait is not None else gait_from_preset()
     sv = servo or ServoParams()
@@ -875,7 +883,28 @@ def compare_walk(
             "wall_s": wall_a,
         }
     ]
-    # (b) MuJoCo's native contact with the exported parameters
+    if "mujoco" in engines:
+        rows.append(_walk_mujoco_native(law, g, cycles, rob, sv, opts, start))
+    if "drake" in engines:
+        try:
+            import pydrake  # noqa: F401
+        except ImportError:
+            rows.append({"engine": "drake", "skipped": "pydrake is not installed (pip install 'aquarom[contact]')"})
+            return rows
+        from .drake_walk import walk_in_drake
+
+        rows.append(walk_in_drake(law, gait=g, cycles=cycles, robot=rob, servo=sv, options=opts))
+    return rows
+
+
+def _walk_mujoco_native(
+    law: SoilParams, g: Any, cycles: int, rob: RobotParams, sv: ServoParams, opts: StepOptions, start: float
+) -> dict[str, Any]:
+    """The walk with MuJoCo's native contact with the exported parameters (one row of :func:`compare_walk`)."""
+    from .controller import ServoController
+    from .physics import Physics
+
+    period = float(g.period)
     t0 = time.perf_counter()
     mujoco = mujoco_module()
     dt = opts.dt
@@ -933,16 +962,12 @@ def compare_walk(
             break
     wall_b = time.perf_counter() - t0
     if status != "success":
-        rows.append({"engine": "mujoco-native", "status": status, "notes": list(next(iter(contacts.values())).notes)})
-        return rows
-    rows.append(
-        {
-            **_walk_metrics("mujoco-native", t_l[:k], x_l[:k], feet_l[:k], fn_l[:k], pen_l[:k], tau_l[:k], start),
-            "wall_s": wall_b,
-            "notes": list(next(iter(contacts.values())).notes),
-        }
-    )
-    return rows
+        return {"engine": "mujoco-native", "status": status, "notes": list(next(iter(contacts.values())).notes)}
+    return {
+        **_walk_metrics("mujoco-native", t_l[:k], x_l[:k], feet_l[:k], fn_l[:k], pen_l[:k], tau_l[:k], start),
+        "wall_s": wall_b,
+        "notes": list(next(iter(contacts.values())).notes),
+    }
 
 
 def format_table(rows: list[dict[str, Any]]) -> str:

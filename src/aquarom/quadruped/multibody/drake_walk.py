@@ -35,6 +35,7 @@ so the start state is the aquarom run's (:meth:`~.physics.Physics.stand`).
 
 from __future__ import annotations
 
+import logging
 import math
 import re
 import time
@@ -130,7 +131,10 @@ class DrakeWalker:
         """``(4, 3)`` the foot centres in the world [m]."""
         k = self.foot_link - 1
         return np.array(
-            [np.asarray(self.plant.EvalBodyPoseInWorld(self.context, c[k]).multiply(self.p_foot)) for c in self.couplers]
+            [
+                np.asarray(self.plant.EvalBodyPoseInWorld(self.context, c[k]).multiply(self.p_foot))
+                for c in self.couplers
+            ]
         )
 
     def foot_contacts(self) -> tuple[np.ndarray, np.ndarray]:
@@ -187,6 +191,7 @@ def build_drake_walker(
         The standing load per foot W0 [N] the contact is linearised at (default: a quarter of the underwater weight).
     """
     from pydrake.geometry import (
+        AddContactMaterial,
         CollisionFilterDeclaration,
         GeometrySet,
         HalfSpace,
@@ -194,7 +199,6 @@ def build_drake_walker(
         Role,
         RoleAssign,
     )
-    from pydrake.geometry import AddContactMaterial as _add_material
     from pydrake.math import RigidTransform
     from pydrake.multibody.math import SpatialForce
     from pydrake.multibody.parsing import Parser
@@ -248,7 +252,9 @@ def build_drake_walker(
     actuators = []
     lim = float(servo.torque_limit)
     for name in JOINT_NAMES:
-        a = plant.AddJointActuator(f"{name}_servo", plant.GetJointByName(name, inst), lim if math.isfinite(lim) else math.inf)
+        a = plant.AddJointActuator(
+            f"{name}_servo", plant.GetJointByName(name, inst), lim if math.isfinite(lim) else math.inf
+        )
         a.set_controller_gains(gains)
         if robot.armature > 0:
             a.set_default_rotor_inertia(float(robot.armature))
@@ -259,7 +265,7 @@ def build_drake_walker(
 
     def props() -> Any:
         pp = ProximityProperties()
-        _add_material(
+        AddContactMaterial(
             dissipation=gp["hunt_crossley_dissipation"],
             point_stiffness=gp["point_contact_stiffness"],
             friction=CoulombFriction(gp["mu_static"], gp["mu_dynamic"]),
@@ -267,10 +273,10 @@ def build_drake_walker(
         )
         return pp
 
-    ground = plant.RegisterCollisionGeometry(plant.world_body(), RigidTransform(), HalfSpace(), "seabed", props())
+    plant.RegisterCollisionGeometry(plant.world_body(), RigidTransform(), HalfSpace(), "seabed", props())
     inspector = sg.model_inspector()
     src = plant.get_source_id()
-    foot_geoms, others = [], []
+    foot_geoms: list[Any] = []
     for L in LEG_NAMES:
         for gid in plant.GetCollisionGeometriesForBody(couplers[LEG_NAMES.index(L)][k - 1]):
             if inspector.GetName(gid).endswith(f"::{L}_foot"):
@@ -286,10 +292,16 @@ def build_drake_walker(
         sg.RemoveRole(src, g, Role.kProximity)
     cfm = sg.collision_filter_manager()
     cfm.Apply(CollisionFilterDeclaration().ExcludeWithin(GeometrySet(foot_geoms)))
-    del ground
-    plant.Finalize()
-    diagram = builder.Build()
-    simulator = Simulator(diagram)
+    # (Drake warns that a rigid half-space takes no part in *deformable* contact: irrelevant here, silenced)
+    log = logging.getLogger("drake")  # pydrake syncs this logger's level into Drake's own
+    level = log.level
+    log.setLevel(logging.ERROR)
+    try:
+        plant.Finalize()
+        diagram = builder.Build()
+        simulator = Simulator(diagram)
+    finally:
+        log.setLevel(level)
     root = simulator.get_mutable_context()
     ctx = plant.GetMyMutableContextFromRoot(root)
     # buoyancy: gravcomp m g up at each body's centre of mass (MuJoCo's gravcomp force)
@@ -304,7 +316,7 @@ def build_drake_walker(
             continue
         f = ExternallyAppliedSpatialForce()
         f.body_index = b
-        f.p_BoBq_B = np.asarray(body.CalcCenterOfMassInBodyFrame(ctx), dtype=float)
+        f.p_BoBq_B = np.asarray(body.CalcCenterOfMassInBodyFrame(ctx), dtype=float)  # pyright: ignore[reportAttributeAccessIssue]  (pydrake stubs)
         f.F_Bq_W = SpatialForce(np.zeros(3), np.array([0.0, 0.0, up]))  # pyright: ignore[reportArgumentType, reportCallIssue]  (pydrake stubs want float64 ndarrays)
         forces.append(f)
         up_total += up

@@ -615,9 +615,18 @@ def smallest_motor(ctx: Context) -> Claim:
 
 NATIVE = Assumption(
     "the soil law linearised at the standing load (secant stiffness W0/x0, the damper c) as MuJoCo's direct-form "
-    "solref/solimp with a constant impedance 0.01 and mu_k, impratio for aquarom's stick slope where stable",
-    "aquarom.quadruped.multibody.contact_export (module docstring: the derivation, what MuJoCo cannot represent)",
+    "solref/solimp with a constant impedance 0.01 and mu_k, impratio for aquarom's stick slope where stable; and as "
+    "Drake's point contact (stiffness K, Hunt-Crossley h = c/W0, mu_s, mu_k) on the same MJCF parsed by Drake, the "
+    "loop closures as SAP ball constraints and the servos as PD-controlled actuators",
+    "aquarom.quadruped.multibody.contact_export and .drake_walk (module docstrings: the derivation, what each engine "
+    "cannot represent, what the Drake walker carries over)",
 )
+
+
+def _speed_gap(row: dict[str, Any], ref: float) -> float:
+    """Relative speed difference of an engine's walk row from aquarom's (inf where it has no speed)."""
+    v = row.get("speed_m_s", math.nan)
+    return abs(v - ref) / abs(ref) if math.isfinite(v) and ref != 0 else math.inf
 
 
 @CLAIMS.add(
@@ -628,51 +637,99 @@ NATIVE = Assumption(
 def native_contact(ctx: Context) -> Claim:
     from .contact_export import compare_rig, compare_walk
 
-    ctx.step("quadruped multibody: the soil law against MuJoCo's native contact (rig and walk)")
+    ctx.step("quadruped multibody: the soil law against MuJoCo's native contact and Drake (rig and walk)")
     cycles = 2 if ctx.quick else 4
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", PhysicalLimitWarning)
-        walk = {r["engine"]: r for r in compare_walk("soft-clay", cycles=cycles)}
-    rig = {r["engine"]: r for r in compare_rig("soft-clay", engines=("aquarom", "mujoco"))}
+        walk = {
+            r["engine"]: r for r in compare_walk("soft-clay", cycles=cycles, engines=("aquarom", "mujoco", "drake"))
+        }
+    rig = {r["engine"]: r for r in compare_rig("soft-clay", engines=("aquarom", "mujoco", "drake"))}
     mud = {r["engine"]: r for r in compare_rig("firm-mud", engines=("aquarom", "mujoco"))}
     aq, mj = walk["aquarom"], walk["mujoco-native"]
-    ours = mj.get("speed_m_s", math.nan)
+    dk = walk.get("drake", {"skipped": "not run"})
+    ref = aq["speed_m_s"]
+    # the verdict: every exported engine that ran must walk within the band (the farthest one is compared)
+    ran = {"MuJoCo native": mj} | ({} if "skipped" in dk else {"Drake": dk})
+    worst = max(ran, key=lambda e: _speed_gap(ran[e], ref))
+    ours = ran[worst].get("speed_m_s", math.nan)
+
+    def walk_text(name: str, r: dict[str, Any]) -> str:
+        if "skipped" in r:
+            return f"{name}: skipped ({r['skipped']})."
+        if "status" in r:
+            return f"{name}: the walk {r['status']}."
+        extra = (
+            f", ball-constraint closure error at most {r['max_closure_error_m']:.2g} m"
+            if "max_closure_error_m" in r
+            else ""
+        )
+        return (
+            f"{name}: speed {r['speed_m_s']:.3g} m/s ({100 * (r['speed_m_s'] / ref - 1):+.0f} %), mean foot load "
+            f"{r['mean_normal_n']:.3g} N, peak {r['peak_normal_n']:.3g} N, deepest penetration "
+            f"{r['max_penetration_m']:.3g} m, foot slip {r['slip_speed_m_s']:.3g} m/s{extra}."
+        )
+
+    rig_dk = rig.get("drake", {})
+    rig_drake = (
+        f" Drake on the rig: {rig_dk['penetration_m']:.4g} m, sliding {rig_dk['slide_speed_m_s']:.3g} m/s."
+        if "penetration_m" in rig_dk
+        else ""
+    )
     text = (
         f"Rig (a block with the robot's weight on four feet): static penetration {rig['mujoco']['penetration_m']:.4g} m "
         f"in MuJoCo against W0/K = {rig['expected']['penetration_m']:.4g} m, sliding {rig['mujoco']['slide_speed_m_s']:.3g} "
         f"against {rig['expected']['slide_speed_m_s']:.3g} m/s, creep under mu N {rig['mujoco']['creep_speed_m_s']:.3g} "
-        f"against aquarom's {rig['aquarom']['creep_speed_m_s']:.3g} m/s. Walk: mean foot load "
-        f"{mj.get('mean_normal_n', math.nan):.3g} against {aq['mean_normal_n']:.3g} N, peak "
-        f"{mj.get('peak_normal_n', math.nan):.3g} against {aq['peak_normal_n']:.3g} N, deepest penetration "
-        f"{mj.get('max_penetration_m', math.nan):.3g} against {aq['max_penetration_m']:.3g} m, foot slip "
-        f"{mj.get('slip_speed_m_s', math.nan):.3g} against {aq['slip_speed_m_s']:.3g} m/s. MuJoCo cannot hold a foot "
-        "(one friction coefficient, creep instead of stick; on the walker the stick slope is capped by stability), "
-        "damps both ways, has no plastic sinkage or bearing limit. The paper's own firm mud cannot be carried over: "
+        f"against aquarom's {rig['aquarom']['creep_speed_m_s']:.3g} m/s.{rig_drake} Walk ({cycles} cycles of walk_demo "
+        f"on soft clay, dt = 1 ms): aquarom's law: speed {ref:.3g} m/s, mean foot load {aq['mean_normal_n']:.3g} N, peak "
+        f"{aq['peak_normal_n']:.3g} N, deepest penetration {aq['max_penetration_m']:.3g} m, foot slip "
+        f"{aq['slip_speed_m_s']:.3g} m/s. {walk_text('MuJoCo native', mj)} {walk_text('Drake', dk)} MuJoCo cannot hold a "
+        "foot (one friction coefficient, creep instead of stick; on the walker the stick slope is capped by stability), "
+        "damps both ways, has no plastic sinkage or bearing limit; Drake's discrete solver has mu_dynamic only and a "
+        "Hunt-Crossley damper. The paper's own firm mud cannot be carried over to MuJoCo: "
         f"its damper (1.166e7 N s/m) is far above MuJoCo's explicit limit, and with k = 0.62 N/m the capped contact "
         f"lets the block sink {mud['mujoco']['penetration_m']:.3g} m in 1 s (aquarom's law: "
         f"{mud['aquarom']['penetration_m']:.3g} m)."
     )
+
+    def differs() -> str:
+        out = [
+            f"{e} walks at {r.get('speed_m_s', math.nan):.3g} m/s against aquarom's {ref:.3g} m/s, "
+            + ("outside" if _speed_gap(r, ref) > 0.31 else "within")
+            + " the 31 % band"
+            for e, r in ran.items()
+        ]
+        why = ""
+        if _speed_gap(mj, ref) > 0.31:
+            why = (
+                ": with one friction coefficient and no stick MuJoCo's feet creep in stance, and its speed moves with "
+                "the step size (at 0.4 ms the two come within 13 %, docs/guides/multibody.md)"
+            )
+        if "Drake" in ran and _speed_gap(dk, ref) > 0.31:
+            why += (
+                "; Drake's regularised friction (mu_dynamic only) and its both-ways Hunt-Crossley damper differ from "
+                "the stick-slip law"
+            )
+        return "; ".join(out) + why + ". " + text
+
     return compare_number(
         "quadruped.mb.native_contact",
         paper=PAPER,
         where="Sec. 3.2",
         claim=(
             "the paper's soil law (linear spring-damper, stick-slip friction) carried over to MuJoCo's native soft "
-            "contact walks the same gait as aquarom's law (soft clay, walk_demo, walking speed)"
+            "contact and to Drake's point contact walks the same gait as aquarom's law (soft clay, walk_demo, walking "
+            "speed; the engine farthest from aquarom's is compared)"
         ),
-        paper_value=aq["speed_m_s"],
+        paper_value=ref,
         our_value=ours,
         unit="m/s",
         rel=0.31,
         why_tolerance="the model's own speed accuracy band (DT_ACCURACY: 31% in walking speed)",
         basis="illustration",
         note=text,
-        if_differs=lambda: (
-            f"MuJoCo's native contact walks at {ours:.3g} m/s against aquarom's {aq['speed_m_s']:.3g} m/s, outside the "
-            "31 % band: with one friction coefficient and no stick its feet creep in stance, and the speed moves "
-            "with the step size (at 0.4 ms the two come within 13 %, docs/guides/multibody.md). " + text
-        ),
-        details={"walk": walk, "rig_soft_clay": rig, "rig_firm_mud": mud},
+        if_differs=differs,
+        details={"walk": walk, "rig_soft_clay": rig, "rig_firm_mud": mud, "compared_engine": worst},
     )
 
 

@@ -337,10 +337,22 @@ def test_contacts_sharing_a_body_tighten_the_caps():
         mujoco_contact("firm-mud", load=26.5, mass=19.0, shared=0)
 
 
-@pytest.mark.parametrize("native_speed", [0.05, 0.09])
-def test_the_native_contact_claim_explains_a_difference(tmp_path, monkeypatch, native_speed):
-    """Within the 31 % band the claim is illustrated; outside it (as the full report's 4-cycle walk
-    measured: 0.050 vs 0.068 m/s) it differs with its explanation, never an error."""
+@pytest.mark.parametrize(
+    ("native_speed", "drake_speed", "status", "named"),
+    [
+        (0.05, None, "illustrated", None),
+        (0.09, None, "differs", "MuJoCo native walks at 0.09"),
+        (0.05, 0.058, "illustrated", None),
+        (0.05, 0.10, "differs", "Drake walks at 0.1"),
+        (0.09, 0.058, "differs", "MuJoCo native walks at 0.09"),
+    ],
+)
+def test_the_native_contact_claim_explains_a_difference(
+    tmp_path, monkeypatch, native_speed, drake_speed, status, named
+):
+    """Within the 31 % band the claim is illustrated; outside it (as the full report's 4-cycle MuJoCo walk
+    measured: 0.050 vs 0.068 m/s) it differs with its explanation, never an error. The farthest of the
+    exported engines that ran decides (Drake's row is absent where pydrake is not installed)."""
     from aquarom.claims import Context
     from aquarom.quadruped.multibody import contact_export as ce
     from aquarom.quadruped.multibody import reproduce as rep
@@ -350,10 +362,13 @@ def test_the_native_contact_claim_explains_a_difference(tmp_path, monkeypatch, n
         {"engine": "aquarom", "speed_m_s": 0.06, **walk_row},
         {"engine": "mujoco-native", "speed_m_s": native_speed, **walk_row},
     ]
+    if drake_speed is not None:
+        rows.append({"engine": "drake", "speed_m_s": drake_speed, "max_closure_error_m": 2e-6, **walk_row})
     monkeypatch.setattr(ce, "compare_walk", lambda *a, **k: rows)
     entry = rep.reproduce.entry_for("quadruped.mb.native_contact")
     claim = entry.func(Context(tmp_path, quick=True))
-    if native_speed == 0.05:
-        assert claim.status == "illustrated"
-    else:
-        assert claim.status == "differs" and "outside the 31 % band" in claim.explanation
+    assert claim.status == status
+    if status == "differs":
+        assert "outside the 31 % band" in claim.explanation and named in claim.explanation
+    if drake_speed is not None:
+        assert "Drake: speed" in claim.explanation

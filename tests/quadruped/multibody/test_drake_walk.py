@@ -14,8 +14,14 @@ import pytest
 
 from aquarom.errors import ParameterError, PhysicalLimitWarning
 from aquarom.quadruped.multibody import ROBOTS, ServoParams, StepOptions, gait_from_preset
-from aquarom.quadruped.multibody.contact_export import compare_walk, drake_contact
-from aquarom.quadruped.multibody.drake_walk import build_drake_walker, drake_mjcf, stand_in_drake, walk_in_drake
+from aquarom.quadruped.multibody.contact_export import (
+    build_drake_walker,
+    compare_walk,
+    drake_contact,
+    drake_mjcf,
+    stand_in_drake,
+    walk_in_drake,
+)
 from aquarom.quadruped.multibody.mjcf import build_mjcf
 
 pytest.importorskip("pydrake")

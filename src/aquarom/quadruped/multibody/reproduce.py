@@ -618,7 +618,7 @@ NATIVE = Assumption(
     "solref/solimp with a constant impedance 0.01 and mu_k, impratio for aquarom's stick slope where stable; and as "
     "Drake's point contact (stiffness K, Hunt-Crossley h = c/W0, mu_s, mu_k) on the same MJCF parsed by Drake, the "
     "loop closures as SAP ball constraints and the servos as PD-controlled actuators",
-    "aquarom.quadruped.multibody.contact_export and .drake_walk (module docstrings: the derivation, what each engine "
+    "aquarom.quadruped.multibody.contact_export (module docstring and the Drake walker section: the derivation, what each engine "
     "cannot represent, what the Drake walker carries over)",
 )
 

@@ -27,8 +27,9 @@ from aquarom.quadruped.multibody.mjcf import build_mjcf
 pytest.importorskip("pydrake")
 
 #: the ball constraints' closure error bound [m] over a run: SAP holds them as near-rigid compliant
-#: constraints; measured 0.7 um standing and 2.6 um walking at dt = 1 ms (the MuJoCo model's own
-#: connect equalities stay below 10 um), so 10 um leaves a factor of about 4
+#: constraints; measured 0.7 um standing and 2.2-2.7 um walking at dt = 1 ms on four soils (the MuJoCo
+#: model's own connect equalities: 1.0 um on the same walk), so 10 um leaves a factor of about 4 and is
+#: still 1e-4 of the 0.15 m links
 CLOSURE_BOUND = 1e-5
 
 

@@ -281,7 +281,7 @@ def test_drake_block_from_the_sdf_snippet_rests_at_w_over_k(soil):
     sim = Simulator(builder.Build())
     pc = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
     body = plant.GetBodyByName("b")
-    plant.SetFreeBodyPose(pc, body, RigidTransform(np.array([0.0, 0.0, R])))
+    plant.SetFreeBodyPose(pc, body, RigidTransform([0.0, 0.0, R]))  # pyright: ignore[reportArgumentType, reportCallIssue]  (pydrake stubs want float64 ndarrays)
     sim.AdvanceTo(1.0)
     pen = R - plant.EvalBodyPoseInWorld(pc, body).translation()[2]
     assert pen == pytest.approx(mass * G / law.stiffness, rel=0.01)

@@ -5,18 +5,26 @@ while it steps (it calls MuJoCo from compiled code), so the parallel unit is a p
 each worker runs :func:`~.sim.simulate` on its share of the runs and sends the
 :class:`~.results.QuadrupedResult` back. A run is deterministic, so a batch's results are
 the single runs' results, bit for bit, whatever the number of workers or their order.
+
+A warning a run raises (the soil's bearing limit, a step above the accuracy band) is raised in
+its worker, where nobody sees it: each run records its warnings in ``result.info["warnings"]``
+(``[{"category": "aquarom.errors.PhysicalLimitWarning", "message": ...}]``) and
+:func:`simulate_batch` warns them again in the caller, once each, naming the run.
 """
 
 from __future__ import annotations
 
 import concurrent.futures as cf
+import dataclasses
 import inspect
 import multiprocessing
 import os
 import pickle
 import signal
-from collections.abc import Mapping, Sequence
-from typing import Any
+import sys
+import warnings
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, TypeVar
 
 from ...errors import ParameterError
 from .results import QuadrupedResult
@@ -33,8 +41,56 @@ def _ignore_sigint() -> None:  # pragma: no cover - runs in the workers
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+_T = TypeVar("_T")
+
+
+def _recorded(fn: Callable[..., _T], *args: Any, **kwargs: Any) -> tuple[_T, list[dict[str, str]]]:
+    """``fn(*args, **kwargs)`` and the warnings it raised, each once, as JSON-able records.
+
+    Each record is ``{"category": "module.Class", "message": text}``, in the order raised, a
+    repeated (category, message) kept once. What a worker process sends back instead of warning
+    where nobody sees it; :func:`_reemit` warns them again in the caller.
+    """
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        value = fn(*args, **kwargs)
+    out: list[dict[str, str]] = []
+    for w in caught:
+        rec = {"category": f"{w.category.__module__}.{w.category.__qualname__}", "message": str(w.message)}
+        if rec not in out:
+            out.append(rec)
+    return value, out
+
+
+def _warning_category(name: str) -> type[Warning]:
+    """The warning class of a record's ``category`` (``"aquarom.errors.PhysicalLimitWarning"``); ``UserWarning`` if unknown."""
+    module, _, qualname = name.rpartition(".")
+    obj: Any = sys.modules.get(module or "builtins")
+    for part in qualname.split("."):
+        obj = getattr(obj, part, None)
+    return obj if isinstance(obj, type) and issubclass(obj, Warning) else UserWarning
+
+
+def _reemit(records: Sequence[Mapping[str, str]], where: str, *, stacklevel: int = 3) -> None:
+    """Warn each record again in this process, its text prefixed with ``where`` (the run it came from)."""
+    for rec in records:
+        warnings.warn(f"{where}: {rec['message']}", _warning_category(rec["category"]), stacklevel=stacklevel)
+
+
 def _one(kwargs: dict[str, Any]) -> QuadrupedResult:
-    return simulate(**kwargs)
+    res, caught = _recorded(simulate, **kwargs)
+    if not caught:
+        return res
+    return dataclasses.replace(res, info={**res.info, "warnings": caught})
+
+
+def _describe_run(i: int, run: Mapping[str, Any]) -> str:
+    """``runs[i] (soil='soft_clay', duration=0.4)``: the run's own arguments, each value shortened."""
+    parts = []
+    for k, v in run.items():
+        text = repr(v)
+        parts.append(f"{k}={text if len(text) <= 40 else text[:37] + '...'}")
+    return f"runs[{i}]" + (f" ({', '.join(parts)})" if parts else "")
 
 
 def simulate_batch(
@@ -66,7 +122,10 @@ def simulate_batch(
     -------
     list of QuadrupedResult
         ``n`` results in the order of ``runs``, each equal to ``simulate(**{**common, **run})``
-        (a failed run is a failed result with its reason, the others are unaffected).
+        (a failed run is a failed result with its reason, the others are unaffected). A run that
+        warned has its warnings in ``info["warnings"]``; each is warned again here, once, prefixed
+        with the run (``runs[1] (soil='soft_clay'): foot LF's load peaks at ...``), whether the run
+        went to a worker process or not.
 
     Raises
     ------
@@ -93,7 +152,7 @@ def simulate_batch(
         jobs.append(kw)
     n_workers = min(len(jobs), os.cpu_count() or 1) if workers is None else min(workers, len(jobs))
     if n_workers == 1:
-        return [_one(kw) for kw in jobs]
+        return _reemit_all([_one(kw) for kw in jobs], runs)
     for i, kw in enumerate(jobs):
         try:
             pickle.dumps(kw)
@@ -101,4 +160,11 @@ def simulate_batch(
             raise ParameterError(f"runs[{i}] cannot be sent to a worker process ({exc}); use workers=1") from exc
     ctx = multiprocessing.get_context(start_method)
     with cf.ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx, initializer=_ignore_sigint) as pool:
-        return list(pool.map(_one, jobs))
+        out = list(pool.map(_one, jobs))
+    return _reemit_all(out, runs)
+
+
+def _reemit_all(results: list[QuadrupedResult], runs: Sequence[Mapping[str, Any]]) -> list[QuadrupedResult]:
+    for i, (res, run) in enumerate(zip(results, runs)):
+        _reemit(res.info.get("warnings", ()), _describe_run(i, run), stacklevel=4)
+    return results

@@ -36,6 +36,11 @@ by a speed shortfall (what :func:`aquarom.optimize.optimize` minimises). A faile
 :class:`~aquarom.results.Reason` (``fell_over``, ``constraint_violated``, ``blow_up``,
 ``left_workspace``; ``bearing_limit`` with ``bearing="fail"``) and NaN metrics, never a number.
 
+A point's warnings (the soil's bearing limit, a step above the accuracy band) are raised in whatever
+process ran it; the evaluator records them and returns them in its result's ``info["warnings"]``
+(``{"index", "point", "category", "message"}`` each) and warns them again in its caller, once per
+warning category (the first point, and how many warned).
+
 Everything here imports from the library alone, so a pickled evaluator runs in a process pool's
 worker or on a Dask worker.
 """
@@ -45,20 +50,20 @@ from __future__ import annotations
 import concurrent.futures as cf
 import math
 import multiprocessing
-import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from ...errors import AquaromWarning, ParameterError
+from ...errors import ParameterError
 from ...params import preset_key
 from ...results import BatchResult, Reason
 from ..actuator import MOTOR_PRESETS, PAPER_GEARBOX, GearboxParams, MotorParams
 from ..fivebar import home_pose
 from ..gait import GAITS
 from ..soil import SOIL_PRESETS
+from .batch import _recorded, _reemit
 from .params import JOINT_NAMES, LEG_NAMES, RobotParams, StepOptions
 from .results import QuadrupedResult, RunTooShortError
 from .sim import MODEL_ID, simulate
@@ -390,29 +395,50 @@ def _nan_metrics() -> dict[str, float]:
     return {k: math.nan for k in METRICS}
 
 
-def _evaluate_one(job: tuple[dict[str, Any], dict[str, Any]]) -> tuple[dict[str, float], int, str]:
-    """One point in a worker: ``(simulate kwargs, metric settings)`` -> ``(metrics, reason code, message)``."""
+_Outcome = tuple[dict[str, float], int, str, list[dict[str, str]]]
+
+
+def _evaluate_one(job: tuple[dict[str, Any], dict[str, Any]]) -> _Outcome:
+    """One point in a worker: ``(simulate kwargs, metric settings)`` -> ``(metrics, reason code, message, warnings)``.
+
+    The run's warnings (the bearing limit, a step above the accuracy band) are recorded, not raised
+    where nobody sees them (:func:`~.batch._recorded`); the evaluator warns them in its caller.
+    """
     kwargs, settings = job
     bearing = settings.pop("bearing", "report")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", AquaromWarning)  # the bearing limit and such: the metrics carry them
-        res = simulate(**kwargs)
+    res, caught = _recorded(simulate, **kwargs)
     if not res.ok:
         r = res.reason if isinstance(res.reason, Reason) else Reason.MODEL_ERROR
-        return _nan_metrics(), int(r), res.message or r.describe("simulation failed")
+        return _nan_metrics(), int(r), res.message or r.describe("simulation failed"), caught
     assert isinstance(res, QuadrupedResult)
     try:
         m = design_metrics(res, **settings)
     except RunTooShortError as exc:
-        return _nan_metrics(), int(Reason.TOO_SHORT), str(exc)
+        return _nan_metrics(), int(Reason.TOO_SHORT), str(exc), caught
     if bearing == "fail" and m["bearing_ratio"] > 1.0:
         b = res.bearing()
         msg = Reason.BEARING_LIMIT.describe(
             f"foot {b['foot']}'s load peaks at {b['peak_load_n'][b['foot']]:.4g} N, {b['ratio_max']:.2f} x the bearing "
             f"limit F_limit = {b['bearing_limit_n']:.4g} N of soil {b['soil']!r} (eq. 7)"
         )
-        return _nan_metrics(), int(Reason.BEARING_LIMIT), msg
-    return m, int(Reason.SUCCESS), ""
+        return _nan_metrics(), int(Reason.BEARING_LIMIT), msg, caught
+    return m, int(Reason.SUCCESS), "", caught
+
+
+def _reemit_points(records: list[dict[str, Any]], n: int, names: Mapping[str, tuple[str, ...]]) -> None:
+    """Warn the points' recorded warnings in the caller: once per category, with the first point and a count.
+
+    ``names`` maps ``gait``/``soil`` to the names their indices pick (shown instead of the index).
+    """
+    by_category: dict[str, list[dict[str, Any]]] = {}
+    for rec in records:
+        by_category.setdefault(rec["category"], []).append(rec)
+    for category, recs in by_category.items():
+        first = recs[0]
+        point = ", ".join(f"{k}={names[k][int(v)]}" if k in names else f"{k}={v:g}" for k, v in first["point"].items())
+        points = sorted({r["index"] for r in recs})
+        more = f" ({len(points)} of {n} points warned: {category.rpartition('.')[2]}; all in info['warnings'])"
+        _reemit([first], f"design point {first['index']} ({point}){more}", stacklevel=4)
 
 
 # -- the batch evaluator ----------------------------------------------------------------------------------
@@ -585,8 +611,10 @@ class GaitDesign:
         reason = np.full(n, Reason.SUCCESS, np.int16)
         message = [""] * n
         jobs: list[tuple[int, tuple[dict[str, Any], dict[str, Any]]]] = []
+        given: list[dict[str, float]] = []
         for i in range(n):
             point = {k: float(points[k][i]) for k in names}
+            given.append(point)
             try:
                 kw = self.run_kwargs(point)
             except ParameterError as exc:
@@ -600,18 +628,18 @@ class GaitDesign:
                 outs = list(pool.map(_evaluate_one, [j for _, j in jobs]))
         else:
             outs = [_evaluate_one(j) for _, j in jobs]
-        for (i, _), (m, r, msg) in zip(jobs, outs):
+        caught: list[dict[str, Any]] = []
+        for (i, _), (m, r, msg, ws) in zip(jobs, outs):
             for k in METRICS:
                 metrics[k][i] = m[k]
             reason[i] = r
             message[i] = msg
-        return BatchResult(
-            metrics,
-            reason,
-            tuple(message),
-            metric_units=dict(METRIC_UNITS),
-            info={"model": MODEL_ID, "solver": self.solver.describe_solver(), "backend": "compiled"},
-        )
+            caught += [{"index": i, "point": given[i], **w} for w in ws]
+        info: dict[str, Any] = {"model": MODEL_ID, "solver": self.solver.describe_solver(), "backend": "compiled"}
+        if caught:
+            info["warnings"] = caught
+            _reemit_points(caught, n, {"gait": self.gaits, "soil": self.soils})
+        return BatchResult(metrics, reason, tuple(message), metric_units=dict(METRIC_UNITS), info=info)
 
 
 # -- the smallest motor for a speed, per soil -------------------------------------------------------------

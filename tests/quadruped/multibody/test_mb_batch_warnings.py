@@ -1,0 +1,68 @@
+"""A run's warnings survive a worker process: simulate_batch and the design evaluator record them and warn
+them again in the caller, naming the run (the paper's tip area puts every stance load above the soil's
+bearing limit, so every walking run warns PhysicalLimitWarning)."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from aquarom.errors import AquaromWarning, PhysicalLimitWarning
+from aquarom.quadruped.multibody import StepOptions, simulate, simulate_batch
+from aquarom.quadruped.multibody.design import GaitDesign
+
+OPTS = StepOptions(dt=1e-3, log_dt=0.01, settle_time=0.2)
+
+
+def _caught(fn, *args, **kwargs):
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        out = fn(*args, **kwargs)
+    return out, w
+
+
+@pytest.fixture(scope="module")
+def single(walk_gait):
+    return _caught(simulate, gait=walk_gait, duration=0.6, solver=OPTS, soil="firm_mud")
+
+
+@pytest.mark.parametrize("workers", [2, 1])
+def test_batch_warnings_reach_the_caller_from_worker_processes(walk_gait, single, workers):
+    _, w_single = single
+    expected = [str(x.message) for x in w_single if issubclass(x.category, PhysicalLimitWarning)]
+    assert expected, "the single run should warn about the bearing limit"
+    runs = [{"soil": "firm_mud"}, {"soil": "firm_mud", "duration": 0.4}]
+    out, w = _caught(simulate_batch, runs, gait=walk_gait, duration=0.6, solver=OPTS, workers=workers)
+    got = [x for x in w if issubclass(x.category, PhysicalLimitWarning)]
+    # each run's warning once, prefixed with that run, from the worker's own text
+    first = [str(x.message) for x in got if str(x.message).startswith("runs[0] (soil='firm_mud'): ")]
+    assert first == [f"runs[0] (soil='firm_mud'): {m}" for m in expected]
+    assert any(str(x.message).startswith("runs[1] (soil='firm_mud', duration=0.4): ") for x in got)
+    assert all(x.filename == __file__ for x in got)  # pointed at the caller's line, not at batch.py
+    # and the result carries them (JSON-able records)
+    recs = out[0].info["warnings"]
+    assert {"category": "aquarom.errors.PhysicalLimitWarning", "message": expected[0]} in recs
+    assert np.array_equal(out[0].states, single[0].states)
+
+
+def test_a_run_that_does_not_warn_carries_no_warnings(still_gait):
+    out, w = _caught(
+        simulate_batch, [{"soil": "firm_mud"}], gait=still_gait, duration=0.3, solver=OPTS, params="paper", workers=1
+    )
+    recs = out[0].info.get("warnings", [])
+    assert len([x for x in w if issubclass(x.category, AquaromWarning)]) == len(recs)
+
+
+def test_design_evaluator_warnings_reach_the_caller_from_worker_processes():
+    ev = GaitDesign(base={"speed": 0.1}, soils=("firm-mud",), cycles=1, solver=StepOptions(settle_time=0.2), workers=2)
+    res, w = _caught(ev, {"stride": np.array([0.06, 0.08])})
+    assert res.ok.all(), res.message
+    recs = [r for r in res.info["warnings"] if r["category"].endswith("PhysicalLimitWarning")]
+    assert sorted({r["index"] for r in recs}) == [0, 1]
+    assert recs[0]["point"] == {"stride": 0.06} and "bearing limit" in recs[0]["message"]
+    got = [str(x.message) for x in w if issubclass(x.category, PhysicalLimitWarning)]
+    assert len(got) == 1  # once per category, not once per point
+    assert got[0].startswith("design point 0 (stride=0.06) (2 of 2 points warned")
+    assert recs[0]["message"] in got[0]

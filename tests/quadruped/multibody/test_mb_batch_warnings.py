@@ -66,3 +66,7 @@ def test_design_evaluator_warnings_reach_the_caller_from_worker_processes():
     assert len(got) == 1  # once per category, not once per point
     assert got[0].startswith("design point 0 (stride=0.06) (2 of 2 points warned")
     assert recs[0]["message"] in got[0]
+    # an optimisation calls the evaluator once per point: the category is not warned again, still recorded
+    res2, w2 = _caught(ev, {"stride": np.array([0.07])})
+    assert not [x for x in w2 if issubclass(x.category, PhysicalLimitWarning)]
+    assert any(r["category"].endswith("PhysicalLimitWarning") for r in res2.info["warnings"])

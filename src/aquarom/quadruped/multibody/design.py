@@ -39,7 +39,7 @@ by a speed shortfall (what :func:`aquarom.optimize.optimize` minimises). A faile
 A point's warnings (the soil's bearing limit, a step above the accuracy band) are raised in whatever
 process ran it; the evaluator records them and returns them in its result's ``info["warnings"]``
 (``{"index", "point", "category", "message"}`` each) and warns them again in its caller, once per
-warning category (the first point, and how many warned).
+warning category and evaluator (the first point, and how many of that call's points warned).
 
 Everything here imports from the library alone, so a pickled evaluator runs in a process pool's
 worker or on a Dask worker.
@@ -425,19 +425,28 @@ def _evaluate_one(job: tuple[dict[str, Any], dict[str, Any]]) -> _Outcome:
     return m, int(Reason.SUCCESS), "", caught
 
 
-def _reemit_points(records: list[dict[str, Any]], n: int, names: Mapping[str, tuple[str, ...]]) -> None:
+def _reemit_points(
+    records: list[dict[str, Any]], n: int, names: Mapping[str, tuple[str, ...]], warned: set[str]
+) -> None:
     """Warn the points' recorded warnings in the caller: once per category, with the first point and a count.
 
-    ``names`` maps ``gait``/``soil`` to the names their indices pick (shown instead of the index).
+    ``names`` maps ``gait``/``soil`` to the names their indices pick (shown instead of the index); a
+    category in ``warned`` (already warned by this evaluator) is not warned again, and is added.
     """
     by_category: dict[str, list[dict[str, Any]]] = {}
     for rec in records:
         by_category.setdefault(rec["category"], []).append(rec)
     for category, recs in by_category.items():
+        if category in warned:
+            continue
+        warned.add(category)
         first = recs[0]
         point = ", ".join(f"{k}={names[k][int(v)]}" if k in names else f"{k}={v:g}" for k, v in first["point"].items())
         points = sorted({r["index"] for r in recs})
-        more = f" ({len(points)} of {n} points warned: {category.rpartition('.')[2]}; all in info['warnings'])"
+        more = (
+            f" ({len(points)} of {n} points warned: {category.rpartition('.')[2]}; this evaluator warns it once, "
+            "every point's warnings are in its result's info['warnings'])"
+        )
         _reemit([first], f"design point {first['index']} ({point}){more}", stacklevel=4)
 
 
@@ -490,6 +499,9 @@ class GaitDesign:
     speed_tol: float = 0.05
     bearing: str = "report"
     workers: int = 1
+    #: warning categories already warned in this process (each once per evaluator: an optimisation
+    #: calls it once per point; every warning stays in each result's ``info["warnings"]``)
+    _warned: set[str] = field(default_factory=set, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         base = {**DEFAULT_POINT, **dict(self.base)}
@@ -638,7 +650,7 @@ class GaitDesign:
         info: dict[str, Any] = {"model": MODEL_ID, "solver": self.solver.describe_solver(), "backend": "compiled"}
         if caught:
             info["warnings"] = caught
-            _reemit_points(caught, n, {"gait": self.gaits, "soil": self.soils})
+            _reemit_points(caught, n, {"gait": self.gaits, "soil": self.soils}, self._warned)
         return BatchResult(metrics, reason, tuple(message), metric_units=dict(METRIC_UNITS), info=info)
 
 

@@ -70,3 +70,12 @@ def test_design_evaluator_warnings_reach_the_caller_from_worker_processes():
     res2, w2 = _caught(ev, {"stride": np.array([0.07])})
     assert not [x for x in w2 if issubclass(x.category, PhysicalLimitWarning)]
     assert any(r["category"].endswith("PhysicalLimitWarning") for r in res2.info["warnings"])
+
+
+def test_the_smallest_motor_search_warns_each_category_once_over_its_evaluators():
+    from aquarom.quadruped.multibody.design import smallest_motor_search
+
+    rows, w = _caught(smallest_motor_search, 0.1, soils=("firm-mud", "soft-clay"), gaits=("walk",), quick=True)
+    assert [r["soil"] for r in rows] == ["firm-mud", "soft-clay"] and all(r["evaluations"] == 2 for r in rows)
+    got = [str(x.message) for x in w if issubclass(x.category, PhysicalLimitWarning)]
+    assert len(got) == 1 and got[0].startswith("smallest_motor_search (2 such warning(s) over the search; the first)")

@@ -706,6 +706,24 @@ def smallest_motor_search(
         Per soil: ``soil``, ``evaluations``, ``qualified`` (bool), ``point`` (the winning variables, gait by
         name) and its ``metrics`` (or the fastest design's when none qualifies), ``fastest_m_s``.
     """
+    out, caught = _recorded(_smallest_motor_search, target_speed, soils, gaits, quick, max_evals, speed_tol, progress)
+    by_category: dict[str, list[dict[str, str]]] = {}
+    for rec in caught:
+        by_category.setdefault(rec["category"], []).append(rec)
+    for recs in by_category.values():  # once per category for the whole search (an evaluator per soil)
+        _reemit(recs[:1], f"smallest_motor_search ({len(recs)} such warning(s) over the search; the first)")
+    return out
+
+
+def _smallest_motor_search(
+    target_speed: float,
+    soils: tuple[str, ...] | None,
+    gaits: tuple[str, ...],
+    quick: bool,
+    max_evals: int,
+    speed_tol: float,
+    progress: Any,
+) -> list[dict[str, Any]]:
     from ...optimize import optimize
 
     soils = tuple(soils or SOIL_PRESETS.names())

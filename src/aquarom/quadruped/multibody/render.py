@@ -11,6 +11,7 @@ animation (frames drawn on a plain :class:`matplotlib.figure.Figure`, no pyplot)
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -21,12 +22,12 @@ import numpy as np
 from ...errors import ParameterError
 from ...plotting import subplots
 from ..fivebar import leg_pose
-from ._mujoco import mujoco_module
+from ._mujoco import GLBackendError, check_gl, mujoco_module
 from .mjcf import ModelHandle, build_model, nominal_pose
 from .params import LEG_NAMES, ServoParams, StepOptions
 from .results import QuadrupedResult
 
-__all__ = ["write_video", "mujoco_module", "check_video_path", "follow_camera"]
+__all__ = ["write_video", "mujoco_module", "check_video_path", "follow_camera", "offscreen_renderer", "GLBackendError"]
 
 
 def check_video_path(path: str | Path) -> Path:
@@ -89,6 +90,35 @@ def follow_camera(mujoco: Any, qpos: np.ndarray) -> Any:
     return cam
 
 
+def offscreen_renderer(mujoco: Any, model: Any, height: int, width: int) -> Any:
+    """``mujoco.Renderer(model, height, width)``, or a :class:`GLBackendError` naming ``MUJOCO_GL`` and the remedy.
+
+    The GL backend MuJoCo bound at its import is checked first (:func:`~._mujoco.check_gl`: a ``glfw``
+    bound on a machine without a display is refused before any context is made); a context that still
+    fails (missing EGL or OSMesa libraries, no device) is reported the same way, not as MuJoCo's
+    ``FatalError``.
+
+    Parameters
+    ----------
+    mujoco:
+        The mujoco module (:func:`mujoco_module`).
+    model:
+        The ``mujoco.MjModel``.
+    height, width:
+        Frame size [pixels].
+    """
+    backend = check_gl(mujoco)
+    try:
+        return mujoco.Renderer(model, height, width)
+    except Exception as exc:
+        env = os.environ.get("MUJOCO_GL")
+        raise GLBackendError(
+            f"MuJoCo could not make an offscreen GL context with its {backend} backend (MUJOCO_GL = {env!r}): "
+            f"{type(exc).__name__}: {exc}; try MUJOCO_GL=egl or MUJOCO_GL=osmesa (set before Python starts), "
+            "or render with backend='matplotlib' (no OpenGL)"
+        ) from exc
+
+
 def _frames_mujoco(result: QuadrupedResult, idx: np.ndarray, width: int, height: int) -> list[np.ndarray]:
     mujoco = mujoco_module()
     opts = StepOptions(dt=float(result.info["dt"]), log_dt=1.0)
@@ -96,7 +126,7 @@ def _frames_mujoco(result: QuadrupedResult, idx: np.ndarray, width: int, height:
     m = handle.model
     d = mujoco.MjData(m)
     qs = _qpos_frames(result, handle, idx)
-    renderer = mujoco.Renderer(m, height, width)
+    renderer = offscreen_renderer(mujoco, m, height, width)
     frames = []
     try:
         for q in qs:

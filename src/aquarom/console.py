@@ -46,6 +46,14 @@ __all__ = [
     "progress",
     "err",
     "out",
+    "SWEEP_SUFFIXES",
+    "SweepOutOption",
+    "SweepStoreOption",
+    "SchedulerOption",
+    "MaxMemoryOption",
+    "OverwriteOption",
+    "KeepStoreOption",
+    "check_sweep_store",
 ]
 
 #: stderr console (progress, messages, errors)
@@ -215,6 +223,55 @@ SetOption = Annotated[
         metavar="KEY=VALUE",
     ),
 ]
+
+
+# -- the durable sweep's options: one declaration for every family's ``sweep`` command ------------
+
+#: what a sweep's ``--out`` writes: NetCDF, or a Zarr directory
+SWEEP_SUFFIXES = (".nc", ".zarr")
+SweepOutOption = Annotated[
+    Path,
+    output_option(
+        "--out", help="Result file: .nc (NetCDF) or .zarr.", suffixes=SWEEP_SUFFIXES, directory_suffixes=(".zarr",)
+    ),
+]
+SweepStoreOption = Annotated[
+    Path | None,
+    output_option("--store", help="Chunk directory for resuming (default OUT.parts; created).", kind="dir"),
+]
+SchedulerOption = Annotated[str | None, typer.Option("--scheduler", help="Dask scheduler address tcp://host:port.")]
+MaxMemoryOption = Annotated[
+    str | None, typer.Option("--max-memory", help="Refuse grids whose result needs more (e.g. 2G).")
+]
+OverwriteOption = Annotated[bool, typer.Option("--overwrite", help="Replace OUT if it exists.")]
+KeepStoreOption = Annotated[bool, typer.Option("--keep-store", help="Keep the chunk directory after success.")]
+
+
+def check_sweep_store(store: Path) -> Path:
+    """Refuse a ``--store`` that cannot be a sweep's chunk store, before the sweep starts (and its progress bar).
+
+    Parameters
+    ----------
+    store:
+        The chunk directory (it may not exist yet).
+
+    Raises
+    ------
+    ForeignFileError
+        ``store`` is a file (or anything but a directory).
+    StoreError
+        ``store`` is a non-empty directory without a sweep manifest.
+    """
+    from .dataio import describe_file
+    from .errors import ForeignFileError, StoreError
+
+    if store.exists() and not store.is_dir():
+        raise ForeignFileError(
+            f"--store {store} is {describe_file(store)}, not a sweep chunk store (a directory); choose another --store path"
+        )
+    if store.is_dir() and any(store.iterdir()) and not (store / "manifest.json").exists():
+        raise StoreError(f"--store {store} exists, is not empty and is not a sweep store; choose another directory")
+    return store
 
 
 def emit_json(obj: Any) -> None:

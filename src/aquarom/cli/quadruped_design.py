@@ -24,9 +24,22 @@ from typing import Annotated, Any
 import numpy as np
 import typer
 
-from ..console import JsonFlag, emit_json, err, output_option, print_table, progress
-from ..dataio import describe_file
-from ..errors import AquaromWarning, ForeignFileError, ParameterError, StoreError
+from ..console import (
+    JsonFlag,
+    KeepStoreOption,
+    MaxMemoryOption,
+    OverwriteOption,
+    SchedulerOption,
+    SweepOutOption,
+    SweepStoreOption,
+    check_sweep_store,
+    emit_json,
+    err,
+    output_option,
+    print_table,
+    progress,
+)
+from ..errors import AquaromWarning, ParameterError
 from ..jsonutil import write_json_atomic
 from ..optimize import Space, optimize
 from ..optimize.driver import check_journal
@@ -54,8 +67,6 @@ from ..sweeps import (
 )
 
 __all__ = ["sweep_cmd", "optimize_cmd", "mount", "write_requirements"]
-
-SWEEP_SUFFIXES = (".nc", ".zarr")
 
 GaitTypeOption = Annotated[
     str, typer.Option("--gait", help=f"Gait type where not varied ({', '.join(GAITS.names())}).")
@@ -219,12 +230,7 @@ def sweep_cmd(
             metavar="NAME=VALUES",
         ),
     ],
-    out: Annotated[
-        Path,
-        output_option(
-            "--out", help="Result file: .nc (NetCDF) or .zarr.", suffixes=SWEEP_SUFFIXES, directory_suffixes=(".zarr",)
-        ),
-    ],
+    out: SweepOutOption,
     gait: GaitTypeOption = "walk",
     soil: SoilOption = "firm-mud",
     set_: BaseOption = None,
@@ -236,23 +242,16 @@ def sweep_cmd(
     target_speed: TargetOption = None,
     bearing: BearingOption = "report",
     metric: Annotated[list[str] | None, typer.Option("--metric", help="Metrics to keep (default: all).")] = None,
-    store: Annotated[
-        Path | None,
-        output_option("--store", help="Chunk directory for resuming (default OUT.parts; created).", kind="dir"),
-    ] = None,
+    store: SweepStoreOption = None,
     executor: Annotated[
         str, typer.Option("--executor", help="auto (local processes), serial, threads, processes, dask.")
     ] = "auto",
     workers: Annotated[int | None, typer.Option("--workers", help="Local workers (default: all cores).")] = None,
-    scheduler: Annotated[
-        str | None, typer.Option("--scheduler", help="Dask scheduler address tcp://host:port.")
-    ] = None,
+    scheduler: SchedulerOption = None,
     chunk_size: Annotated[int, typer.Option("--chunk-size", help="Points per stored chunk.", min=1)] = 2,
-    max_memory: Annotated[
-        str | None, typer.Option("--max-memory", help="Refuse grids whose result needs more (e.g. 2G).")
-    ] = None,
-    overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace OUT if it exists.")] = False,
-    keep_store: Annotated[bool, typer.Option("--keep-store", help="Keep the chunk directory after success.")] = False,
+    max_memory: MaxMemoryOption = None,
+    overwrite: OverwriteOption = False,
+    keep_store: KeepStoreOption = False,
     best_metric: Annotated[
         str, typer.Option("--best-metric", help="Metric minimised to pick the best point.")
     ] = "design_cost_w",
@@ -310,13 +309,7 @@ def sweep_cmd(
         },
         chunk_size=chunk_size,
     )
-    store = store or out.with_name(out.name + ".parts")
-    if store.exists() and not store.is_dir():
-        raise ForeignFileError(
-            f"--store {store} is {describe_file(store)}, not a sweep chunk store (a directory); choose another --store path"
-        )
-    if store.is_dir() and any(store.iterdir()) and not (store / "manifest.json").exists():
-        raise StoreError(f"--store {store} exists, is not empty and is not a sweep store; choose another directory")
+    store = check_sweep_store(store or out.with_name(out.name + ".parts"))
     state = {"done": 0}
     with progress(f"sweep {grid.size:,} points", total=grid.size, enabled=not json_out) as advance:
 

@@ -79,3 +79,28 @@ def test_the_smallest_motor_search_warns_each_category_once_over_its_evaluators(
     assert [r["soil"] for r in rows] == ["firm-mud", "soft-clay"] and all(r["evaluations"] == 2 for r in rows)
     got = [str(x.message) for x in w if issubclass(x.category, PhysicalLimitWarning)]
     assert len(got) == 1 and got[0].startswith("smallest_motor_search (2 such warning(s) over the search; the first)")
+
+
+def test_an_evaluator_in_a_sweeps_worker_process_records_but_does_not_print(tmp_path):
+    """In a sweep's worker process a warning would only reach that worker's stderr (raw, once per chunk): the
+    evaluator records it in its result and prints nothing there; in the main process it warns once."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    src = str(Path(__file__).resolve().parents[3] / "src")
+    env = {**os.environ, "NO_COLOR": "1"}
+    env["PYTHONPATH"] = os.pathsep.join([src, env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    base = ["quadruped", "sweep", "--vary", "stride=0.06:0.08:2", "--set", "speed=0.1", "--cycles", "1"]
+    runs = {}
+    for executor in ("processes", "serial"):
+        args = [*base, "--executor", executor, "--workers", "2", "--chunk-size", "1", "--out", f"{executor}.nc"]
+        r = subprocess.run(
+            [sys.executable, "-m", "aquarom.cli", *args], capture_output=True, text=True, env=env, cwd=tmp_path
+        )
+        assert r.returncode == 0, r.stderr
+        runs[executor] = r.stderr
+    assert "PhysicalLimitWarning" not in runs["processes"] and "warning" not in runs["processes"].lower()
+    warned = [ln for ln in runs["serial"].splitlines() if ln.startswith("warning: design point 0 (stride=0.06)")]
+    assert len(warned) == 1 and "bearing limit" in warned[0]

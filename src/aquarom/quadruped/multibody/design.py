@@ -39,7 +39,9 @@ by a speed shortfall (what :func:`aquarom.optimize.optimize` minimises). A faile
 A point's warnings (the soil's bearing limit, a step above the accuracy band) are raised in whatever
 process ran it; the evaluator records them and returns them in its result's ``info["warnings"]``
 (``{"index", "point", "category", "message"}`` each) and warns them again in its caller, once per
-warning category and evaluator (the first point, and how many of that call's points warned).
+warning category and evaluator (the first point, and how many of that call's points warned), unless the
+evaluator itself runs in a worker process (a sweep's chunk), where a warning would only reach the
+worker's stderr: there the result's ``info["warnings"]`` is all.
 
 Everything here imports from the library alone, so a pickled evaluator runs in a process pool's
 worker or on a Dask worker.
@@ -650,7 +652,8 @@ class GaitDesign:
         info: dict[str, Any] = {"model": MODEL_ID, "solver": self.solver.describe_solver(), "backend": "compiled"}
         if caught:
             info["warnings"] = caught
-            _reemit_points(caught, n, {"gait": self.gaits, "soil": self.soils}, self._warned)
+            if multiprocessing.parent_process() is None:  # in a worker process (a sweep's) nobody would see it
+                _reemit_points(caught, n, {"gait": self.gaits, "soil": self.soils}, self._warned)
         return BatchResult(metrics, reason, tuple(message), metric_units=dict(METRIC_UNITS), info=info)
 
 

@@ -36,6 +36,13 @@ by a speed shortfall (what :func:`aquarom.optimize.optimize` minimises). A faile
 :class:`~aquarom.results.Reason` (``fell_over``, ``constraint_violated``, ``blow_up``,
 ``left_workspace``; ``bearing_limit`` with ``bearing="fail"``) and NaN metrics, never a number.
 
+A point's warnings (the soil's bearing limit, a step above the accuracy band) are raised in whatever
+process ran it; the evaluator records them and returns them in its result's ``info["warnings"]``
+(``{"index", "point", "category", "message"}`` each) and warns them again in its caller, once per
+warning category and evaluator (the first point, and how many of that call's points warned), unless the
+evaluator itself runs in a worker process (a sweep's chunk), where a warning would only reach the
+worker's stderr: there the result's ``info["warnings"]`` is all.
+
 Everything here imports from the library alone, so a pickled evaluator runs in a process pool's
 worker or on a Dask worker.
 """
@@ -45,20 +52,20 @@ from __future__ import annotations
 import concurrent.futures as cf
 import math
 import multiprocessing
-import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from ...errors import AquaromWarning, ParameterError
+from ...errors import ParameterError
 from ...params import preset_key
 from ...results import BatchResult, Reason
 from ..actuator import MOTOR_PRESETS, PAPER_GEARBOX, GearboxParams, MotorParams
 from ..fivebar import home_pose
 from ..gait import GAITS
 from ..soil import SOIL_PRESETS
+from .batch import _recorded, _reemit
 from .params import JOINT_NAMES, LEG_NAMES, RobotParams, StepOptions
 from .results import QuadrupedResult, RunTooShortError
 from .sim import MODEL_ID, simulate
@@ -390,29 +397,59 @@ def _nan_metrics() -> dict[str, float]:
     return {k: math.nan for k in METRICS}
 
 
-def _evaluate_one(job: tuple[dict[str, Any], dict[str, Any]]) -> tuple[dict[str, float], int, str]:
-    """One point in a worker: ``(simulate kwargs, metric settings)`` -> ``(metrics, reason code, message)``."""
+_Outcome = tuple[dict[str, float], int, str, list[dict[str, str]]]
+
+
+def _evaluate_one(job: tuple[dict[str, Any], dict[str, Any]]) -> _Outcome:
+    """One point in a worker: ``(simulate kwargs, metric settings)`` -> ``(metrics, reason code, message, warnings)``.
+
+    The run's warnings (the bearing limit, a step above the accuracy band) are recorded, not raised
+    where nobody sees them (:func:`~.batch._recorded`); the evaluator warns them in its caller.
+    """
     kwargs, settings = job
     bearing = settings.pop("bearing", "report")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", AquaromWarning)  # the bearing limit and such: the metrics carry them
-        res = simulate(**kwargs)
+    res, caught = _recorded(simulate, **kwargs)
     if not res.ok:
         r = res.reason if isinstance(res.reason, Reason) else Reason.MODEL_ERROR
-        return _nan_metrics(), int(r), res.message or r.describe("simulation failed")
+        return _nan_metrics(), int(r), res.message or r.describe("simulation failed"), caught
     assert isinstance(res, QuadrupedResult)
     try:
         m = design_metrics(res, **settings)
     except RunTooShortError as exc:
-        return _nan_metrics(), int(Reason.TOO_SHORT), str(exc)
+        return _nan_metrics(), int(Reason.TOO_SHORT), str(exc), caught
     if bearing == "fail" and m["bearing_ratio"] > 1.0:
         b = res.bearing()
         msg = Reason.BEARING_LIMIT.describe(
             f"foot {b['foot']}'s load peaks at {b['peak_load_n'][b['foot']]:.4g} N, {b['ratio_max']:.2f} x the bearing "
             f"limit F_limit = {b['bearing_limit_n']:.4g} N of soil {b['soil']!r} (eq. 7)"
         )
-        return _nan_metrics(), int(Reason.BEARING_LIMIT), msg
-    return m, int(Reason.SUCCESS), ""
+        return _nan_metrics(), int(Reason.BEARING_LIMIT), msg, caught
+    return m, int(Reason.SUCCESS), "", caught
+
+
+def _reemit_points(
+    records: list[dict[str, Any]], n: int, names: Mapping[str, tuple[str, ...]], warned: set[str]
+) -> None:
+    """Warn the points' recorded warnings in the caller: once per category, with the first point and a count.
+
+    ``names`` maps ``gait``/``soil`` to the names their indices pick (shown instead of the index); a
+    category in ``warned`` (already warned by this evaluator) is not warned again, and is added.
+    """
+    by_category: dict[str, list[dict[str, Any]]] = {}
+    for rec in records:
+        by_category.setdefault(rec["category"], []).append(rec)
+    for category, recs in by_category.items():
+        if category in warned:
+            continue
+        warned.add(category)
+        first = recs[0]
+        point = ", ".join(f"{k}={names[k][int(v)]}" if k in names else f"{k}={v:g}" for k, v in first["point"].items())
+        points = sorted({r["index"] for r in recs})
+        more = (
+            f" ({len(points)} of {n} points warned: {category.rpartition('.')[2]}; this evaluator warns it once, "
+            "every point's warnings are in its result's info['warnings'])"
+        )
+        _reemit([first], f"design point {first['index']} ({point}){more}", stacklevel=4)
 
 
 # -- the batch evaluator ----------------------------------------------------------------------------------
@@ -464,6 +501,9 @@ class GaitDesign:
     speed_tol: float = 0.05
     bearing: str = "report"
     workers: int = 1
+    #: warning categories already warned in this process (each once per evaluator: an optimisation
+    #: calls it once per point; every warning stays in each result's ``info["warnings"]``)
+    _warned: set[str] = field(default_factory=set, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         base = {**DEFAULT_POINT, **dict(self.base)}
@@ -585,8 +625,10 @@ class GaitDesign:
         reason = np.full(n, Reason.SUCCESS, np.int16)
         message = [""] * n
         jobs: list[tuple[int, tuple[dict[str, Any], dict[str, Any]]]] = []
+        given: list[dict[str, float]] = []
         for i in range(n):
             point = {k: float(points[k][i]) for k in names}
+            given.append(point)
             try:
                 kw = self.run_kwargs(point)
             except ParameterError as exc:
@@ -600,18 +642,19 @@ class GaitDesign:
                 outs = list(pool.map(_evaluate_one, [j for _, j in jobs]))
         else:
             outs = [_evaluate_one(j) for _, j in jobs]
-        for (i, _), (m, r, msg) in zip(jobs, outs):
+        caught: list[dict[str, Any]] = []
+        for (i, _), (m, r, msg, ws) in zip(jobs, outs):
             for k in METRICS:
                 metrics[k][i] = m[k]
             reason[i] = r
             message[i] = msg
-        return BatchResult(
-            metrics,
-            reason,
-            tuple(message),
-            metric_units=dict(METRIC_UNITS),
-            info={"model": MODEL_ID, "solver": self.solver.describe_solver(), "backend": "compiled"},
-        )
+            caught += [{"index": i, "point": given[i], **w} for w in ws]
+        info: dict[str, Any] = {"model": MODEL_ID, "solver": self.solver.describe_solver(), "backend": "compiled"}
+        if caught:
+            info["warnings"] = caught
+            if multiprocessing.parent_process() is None:  # in a worker process (a sweep's) nobody would see it
+                _reemit_points(caught, n, {"gait": self.gaits, "soil": self.soils}, self._warned)
+        return BatchResult(metrics, reason, tuple(message), metric_units=dict(METRIC_UNITS), info=info)
 
 
 # -- the smallest motor for a speed, per soil -------------------------------------------------------------
@@ -666,6 +709,24 @@ def smallest_motor_search(
         Per soil: ``soil``, ``evaluations``, ``qualified`` (bool), ``point`` (the winning variables, gait by
         name) and its ``metrics`` (or the fastest design's when none qualifies), ``fastest_m_s``.
     """
+    out, caught = _recorded(_smallest_motor_search, target_speed, soils, gaits, quick, max_evals, speed_tol, progress)
+    by_category: dict[str, list[dict[str, str]]] = {}
+    for rec in caught:
+        by_category.setdefault(rec["category"], []).append(rec)
+    for recs in by_category.values():  # once per category for the whole search (an evaluator per soil)
+        _reemit(recs[:1], f"smallest_motor_search ({len(recs)} such warning(s) over the search; the first)")
+    return out
+
+
+def _smallest_motor_search(
+    target_speed: float,
+    soils: tuple[str, ...] | None,
+    gaits: tuple[str, ...],
+    quick: bool,
+    max_evals: int,
+    speed_tol: float,
+    progress: Any,
+) -> list[dict[str, Any]]:
     from ...optimize import optimize
 
     soils = tuple(soils or SOIL_PRESETS.names())

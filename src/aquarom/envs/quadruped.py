@@ -238,9 +238,10 @@ class SeabedQuadrupedEnv(gymnasium.Env):
         """Hold ``action`` for one control period; reward, termination and ``info`` as the module says."""
         st = self.stepper
         a = np.asarray(action, dtype=np.float64).reshape(self.action_space.shape)
-        if not np.all(np.isfinite(a)):
+        if not np.isfinite(a).all():
             raise ParameterError(f"action = {a.tolist()} must be finite")
-        a = np.clip(a, self.action_space.low, self.action_space.high)
+        # np.clip's result for a finite action (np.clip costs several microseconds more per call)
+        a = np.minimum(np.maximum(a, self.action_space.low), self.action_space.high)
         q = self._setpoints(a)
         if q is None:
             obs = st.observation()

@@ -67,6 +67,8 @@ __all__ = [
     "pre_kernel",
     "post_kernel",
     "run_fused",
+    "run_period",
+    "N_SUMMARY",
     "height_normal",
     "soil_at",
     "contact_frame",
@@ -1530,6 +1532,149 @@ def run_fused(
         _call_md(eng[E_STEP1], m, d)
         pre_kernel(i + 1, fc, arrays_pre)
         i += 1
+
+
+#: the period summary :func:`run_period` writes (``summary``), by these positions: the trunk's x at
+#: the period's start and end [m], the joint work ``dt * sum |tau qd|`` [J], the peak soil normal
+#: force of each foot (4) [N] and the peak ``|tau|`` of each joint (8) [N m]
+S_X_START, S_X_END, S_ENERGY, S_PEAK_NORMAL, S_PEAK_TORQUE = 0, 1, 2, 3, 7
+N_SUMMARY = 15
+
+
+@kernel
+def _pairwise_block(a, lo, n):
+    """``a[lo:lo + n].sum()`` for ``n <= 128``: numpy's pairwise-summation leaf (8 accumulators)."""
+    if n < 8:
+        res = -0.0
+        for i in range(lo, lo + n):
+            res += a[i]
+        return res
+    r = np.empty(8)
+    for j in range(8):
+        r[j] = a[lo + j]
+    i = 8
+    while i < n - (n % 8):
+        for j in range(8):
+            r[j] += a[lo + i + j]
+        i += 8
+    res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+@kernel
+def _pairwise_sum(a, lo, n):
+    """``a[lo:lo + n].sum()`` with numpy's pairwise summation (the same blocks, the same rounding).
+
+    numpy halves a run longer than 128 (at a multiple of 8) and adds the halves' sums; this walks
+    that tree with an explicit stack (a recursive kernel does not survive numba's on-disk cache).
+    """
+    if n <= 128:
+        return _pairwise_block(a, lo, n)
+    f_lo = np.empty(64, dtype=np.int64)
+    f_n = np.empty(64, dtype=np.int64)
+    f_phase = np.empty(64, dtype=np.int64)
+    vals = np.empty(64)
+    sp = 1
+    vsp = 0
+    f_lo[0] = lo
+    f_n[0] = n
+    f_phase[0] = 0
+    while sp > 0:
+        t = sp - 1
+        m = f_n[t]
+        if m <= 128:
+            vals[vsp] = _pairwise_block(a, f_lo[t], m)
+            vsp += 1
+            sp -= 1
+            continue
+        n2 = m // 2
+        n2 -= n2 % 8
+        if f_phase[t] == 0:  # the left half first
+            f_phase[t] = 1
+            f_lo[sp] = f_lo[t]
+            f_n[sp] = n2
+            f_phase[sp] = 0
+            sp += 1
+        elif f_phase[t] == 1:  # then the right half
+            f_phase[t] = 2
+            f_lo[sp] = f_lo[t] + n2
+            f_n[sp] = m - n2
+            f_phase[sp] = 0
+            sp += 1
+        else:  # both done: their sum
+            vals[vsp - 2] = vals[vsp - 2] + vals[vsp - 1]
+            vsp -= 1
+            sp -= 1
+    return vals[0]
+
+
+@kernel
+def _period_summary(k, dt, rec, summary):
+    """The reductions ``Stepper.step`` made with numpy over samples ``1 .. k - 1``, the same arithmetic."""
+    tau = rec[R_TAU]
+    qd = rec[R_QD]
+    force = rec[R_FORCE]
+    nj = tau.shape[1]
+    nf = force.shape[1]
+    ns = k - 1
+    power = np.empty(max(ns, 0) * nj)
+    for s in range(ns):
+        for j in range(nj):
+            power[s * nj + j] = abs(tau[1 + s, j] * qd[1 + s, j])
+    summary[S_ENERGY] = (0.0 + _pairwise_sum(power, 0, power.shape[0])) * dt
+    for f in range(nf):  # the maximum as numpy takes it (a NaN sticks)
+        m = 0.0
+        if ns > 0:
+            m = force[1, f, 2]
+            for s in range(2, k):
+                v = force[s, f, 2]
+                if v > m or v != v:
+                    m = v
+        summary[S_PEAK_NORMAL + f] = m
+    for j in range(nj):
+        m = 0.0
+        if ns > 0:
+            m = abs(tau[1, j])
+            for s in range(2, k):
+                v = abs(tau[s, j])
+                if v > m or v != v:
+                    m = v
+        summary[S_PEAK_TORQUE + j] = m
+
+
+@kernel
+def run_period(start, q_set, i, k, n, resume, fc, arrays, arrays_pre, eng, rec, lim, out, summary):
+    """One control period of ``Stepper.step`` in one call: the setpoint change, :func:`run_fused`, the summary.
+
+    ``start`` (a fresh period, ``i = k = 0``): the integral of the last :func:`pre_kernel` call is
+    undone (it ran at the previous period's end with the old setpoint ``q_ref``), ``q_set`` (8,)
+    [rad] becomes the setpoint of every row of ``q_ref``, :func:`pre_kernel` remakes step 0's
+    inputs and ``summary[S_X_START]`` takes the trunk's x. Then :func:`run_fused` over the period's
+    ``n`` steps from step ``i``, sample ``k`` (``resume``: after a check the caller overruled), and
+    ``summary`` (:data:`N_SUMMARY`) gets the period's reductions over the samples logged so far
+    (``out = (i, k, what)`` as :func:`run_fused`'s).
+    """
+    qpos = arrays[A_QPOS]
+    if start:
+        integ = arrays[A_INTEG]
+        qref = arrays[A_Q_REF]
+        active_qpos = arrays[A_ACTIVE_QPOS]
+        dt = fc[P_DT]
+        for L in range(active_qpos.shape[0]):
+            for j in range(2):
+                c = 2 * L + j
+                integ[c] -= (qref[0, c] - qpos[active_qpos[L, j]]) * dt
+        for r in range(qref.shape[0]):
+            for c in range(qref.shape[1]):
+                qref[r, c] = q_set[c]
+        pre_kernel(0, fc, arrays_pre)
+        summary[S_X_START] = qpos[0]
+    run_fused(i, k, n + 1, n, 1, resume, fc, arrays, arrays_pre, eng, rec, lim, out)
+    summary[S_X_END] = qpos[0]
+    _period_summary(out[1], fc[P_DT], rec, summary)
 
 
 #: every compiled function of this module (the reference twins replace each of them)

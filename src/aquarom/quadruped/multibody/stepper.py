@@ -32,7 +32,13 @@ from .params import ROBOTS, DragParams, RobotParams, ServoParams, StepOptions
 from .physics import Physics
 from .setpoints import gait_from_preset
 
-__all__ = ["Stepper", "PeriodResult", "OBS_FIELDS", "OBS_SIZE", "obs_slice"]
+__all__ = ["Stepper", "PeriodResult", "OBS_FIELDS", "OBS_SIZE", "obs_slice", "PERIOD_KERNEL"]
+
+#: :meth:`Stepper.step` makes a whole period in one compiled call (:func:`~._kernels.run_period`:
+#: the setpoint change, the fused steps and the period's reductions). False: the previous
+#: release's path (the fused steps, the setpoint change and the reductions in numpy), kept for
+#: the before/after benchmarks; both give the same numbers bit for bit (tested).
+PERIOD_KERNEL = True
 
 #: the observation :meth:`Stepper.observation` builds: (name, size, unit), in order
 OBS_FIELDS: tuple[tuple[str, int, str], ...] = (
@@ -189,6 +195,13 @@ class Stepper:
         self._rec: Any = None
         self._lim = np.array([self._stop.cos_tilt, self._stop._max_abs2, max_closure_error, ph.mass])
         self._state = np.zeros(3, dtype=np.int64)
+        from ._kernels import N_SUMMARY, run_period
+
+        self._summary = np.zeros(N_SUMMARY)  # what run_period reduces a period to (S_* positions)
+        self._run_period = run_period
+        h = ph.handle
+        #: the observation's gathers, flattened once: active qpos, active dofs, the feet's z actuators
+        self._obs_index = (h.active_qpos.ravel().copy(), h.active_dof.ravel().copy(), h.soil_act[:, 2].copy())
         self.bearing_limit = TIP_AREA * float(self.law.bearing_pressure)  #: F_limit (eq. 7) [N]
         self.time = 0.0
         self._set = self.q_stance.copy()
@@ -237,9 +250,97 @@ class Stepper:
         q_set:
             Active-joint setpoints on the model's branch [rad], :data:`~.params.JOINT_NAMES` order.
         """
+        q_set = np.asarray(q_set, dtype=float).reshape(8)
+        if self._eng is None:  # the engine did not bind: the same steps from Python
+            return self._python_step(q_set)
+        if not PERIOD_KERNEL:
+            return self._fused_numpy_step(q_set)
+        from ._kernels import RUN_CHECK, RUN_POST_FAILED, S_PEAK_NORMAL, S_PEAK_TORQUE, S_X_END, S_X_START
+
+        dt = self.options.dt
+        n = self.n_sub
+        out = self._state
+        summary = self._summary
+        reason, message = Reason.SUCCESS, ""
+        # the period's start (setpoint change, step 0's inputs remade), its steps and their summary: one call
+        self._run_period(
+            True, q_set, 0, 0, n, False, self._fc, self._packed, self._packed_pre, self._eng, self._rec, self._lim,
+            out, summary,
+        )  # fmt: skip
+        self._set = q_set.copy()
+        while True:
+            what = out[2]
+            if what == RUN_POST_FAILED:
+                i = int(out[0])
+                reason = Reason.BLOW_UP
+                message = Reason.BLOW_UP.describe(
+                    f"the effective inertia lost positive definiteness at t = {self.time + i * dt:.4g} s"
+                )
+            elif what == RUN_CHECK:
+                i, k = int(out[0]), int(out[1])
+                why = self._stop.check(self.time + i * dt, i, self._arrays.f_prev, self.recorder.closure[k - 1])
+                if why is None:
+                    self._run_period(
+                        False, q_set, i, k, n, True, self._fc, self._packed, self._packed_pre, self._eng, self._rec,
+                        self._lim, out, summary,
+                    )  # fmt: skip
+                    continue
+                reason, message = why[0], why[0].describe(why[1])
+            break
+        i = int(out[0])
+        self.time += i * dt
+        return PeriodResult(
+            reason=reason,
+            message=message,
+            steps=i,
+            duration=i * dt,
+            x_start=float(summary[S_X_START]),
+            x_end=float(summary[S_X_END]),
+            energy=float(summary[2]),
+            peak_normal=summary[S_PEAK_NORMAL : S_PEAK_NORMAL + 4].copy(),
+            peak_torque=summary[S_PEAK_TORQUE : S_PEAK_TORQUE + 8].copy(),
+        )
+
+    def _fused_numpy_step(self, q_set: np.ndarray) -> PeriodResult:
+        """:meth:`step` as the previous release made it (:data:`PERIOD_KERNEL` False): the fused steps, the rest in numpy."""
         from ._kernels import RUN_CHECK, RUN_POST_FAILED, run_fused
 
-        q_set = np.asarray(q_set, dtype=float).reshape(8)
+        a = self._arrays
+        ph = self.physics
+        dt = self.options.dt
+        qpos = a.qpos
+        q_act = qpos[ph.handle.active_qpos.ravel()]
+        a.integ[:] -= (self._set - q_act) * dt
+        a.q_ref[:] = q_set
+        self._set = q_set.copy()
+        self._pre(0, self._fc, self._packed_pre)
+        x0 = float(qpos[0])
+        n = self.n_sub
+        reason, message = Reason.SUCCESS, ""
+        i, k = 0, 0
+        resume = False
+        while True:
+            run_fused(
+                i, k, n + 1, n, 1, resume, self._fc, self._packed, self._packed_pre, self._eng, self._rec,
+                self._lim, self._state,
+            )  # fmt: skip
+            i, k, what = (int(v) for v in self._state)
+            if what == RUN_POST_FAILED:
+                reason = Reason.BLOW_UP
+                message = Reason.BLOW_UP.describe(
+                    f"the effective inertia lost positive definiteness at t = {self.time + i * dt:.4g} s"
+                )
+            elif what == RUN_CHECK:
+                why = self._stop.check(self.time + i * dt, i, a.f_prev, self.recorder.closure[k - 1])
+                if why is None:
+                    resume = True
+                    continue
+                reason, message = why[0], why[0].describe(why[1])
+            break
+        return self._numpy_result(i, k, reason, message, x0)
+
+    def _python_step(self, q_set: np.ndarray) -> PeriodResult:
+        """:meth:`step` from Python (the fallback of the fused period, the reference the tests hold it to)."""
         a = self._arrays
         ph = self.physics
         dt = self.options.dt
@@ -252,31 +353,13 @@ class Stepper:
         self._set = q_set.copy()
         self._pre(0, self._fc, self._packed_pre)
         x0 = float(qpos[0])
-        n = self.n_sub
-        reason, message = Reason.SUCCESS, ""
-        i, k = 0, 0
-        if self._eng is not None:
-            resume = False
-            while True:
-                run_fused(
-                    i, k, n + 1, n, 1, resume, self._fc, self._packed, self._packed_pre, self._eng, self._rec,
-                    self._lim, self._state,
-                )  # fmt: skip
-                i, k, what = (int(v) for v in self._state)
-                if what == RUN_POST_FAILED:
-                    reason = Reason.BLOW_UP
-                    message = Reason.BLOW_UP.describe(
-                        f"the effective inertia lost positive definiteness at t = {self.time + i * dt:.4g} s"
-                    )
-                elif what == RUN_CHECK:
-                    why = self._stop.check(self.time + i * dt, i, a.f_prev, self.recorder.closure[k - 1])
-                    if why is None:
-                        resume = True
-                        continue
-                    reason, message = why[0], why[0].describe(why[1])
-                break
-        else:  # the engine did not bind: the same steps from Python
-            i, k, reason, message = self._python_period(n)
+        i, k, reason, message = self._python_period(self.n_sub)
+        return self._numpy_result(i, k, reason, message, x0)
+
+    def _numpy_result(self, i: int, k: int, reason: Reason, message: str, x0: float) -> PeriodResult:
+        """The period's :class:`PeriodResult` from the recorder's samples ``1 .. k - 1``, reduced by numpy."""
+        dt = self.options.dt
+        qpos = self._arrays.qpos
         rec = self.recorder
         sl = slice(1, k)  # samples 1..: the steps of this period (sample 0 is the period's start)
         power = np.abs(rec.tau[sl] * rec.qd[sl])
@@ -334,11 +417,11 @@ class Stepper:
         o[0] = qpos[2]
         o[1:5] = qpos[3:7]
         o[5:11] = qvel[:6]
-        o[11:19] = qpos[h.active_qpos.ravel()]
-        o[19:27] = qvel[h.active_dof.ravel()]
+        o[11:19] = qpos[self._obs_index[0]]
+        o[19:27] = qvel[self._obs_index[1]]
         if self.terrain is None:
             o[27:31] = a.f_prev[:, 2]
-            o[31:35] = np.maximum(self.robot.leg.foot_radius - a.act_len[h.soil_act[:, 2]], 0.0)
+            o[31:35] = np.maximum(self.robot.leg.foot_radius - a.act_len[self._obs_index[2]], 0.0)
             return o
         from ._kernels import terrain_frames
 

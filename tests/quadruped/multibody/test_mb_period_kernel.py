@@ -112,3 +112,26 @@ def test_environment_rewards_and_info_unchanged():
         assert ia.keys() == ib.keys()
         for key in ia:
             assert np.array_equal(ia[key], ib[key]), key
+
+
+def test_island_discovery_off_changes_nothing(monkeypatch, walk_gait):
+    """``mjcf.DISABLE_ISLANDS`` (MuJoCo's mj_island skipped): the same walk bit for bit, the flag really set."""
+    import mujoco
+
+    import aquarom.quadruped.multibody.mjcf as J
+    from aquarom.quadruped.multibody import RobotParams, ServoParams, StepOptions, build_model, simulate
+
+    opts = StepOptions(dt=2e-3, log_dt=2e-3, settle_time=0.05)
+    on = simulate("paper", walk_gait, soil="firm_mud", duration=0.4, solver=opts)
+    h = build_model(RobotParams(), ServoParams(), opts, walk_gait.stance_point())
+    assert h.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_ISLAND
+    monkeypatch.setattr(J, "DISABLE_ISLANDS", False)
+    h = build_model(RobotParams(), ServoParams(), opts, walk_gait.stance_point())
+    assert not h.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_ISLAND
+    off = simulate("paper", walk_gait, soil="firm_mud", duration=0.4, solver=opts)
+    assert on.ok and off.ok and on.states.shape == off.states.shape
+    assert np.array_equal(on.states, off.states)
+    s_on, s_off = on.summary(), off.summary()
+    for s in (s_on, s_off):
+        s.pop("real_time_factor", None)  # a wall-clock figure
+    assert s_on == s_off and s_on["peak_foot_load_n"] > 0

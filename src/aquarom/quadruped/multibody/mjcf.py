@@ -399,6 +399,13 @@ def _name2id(model: Any, kind: str, name: str) -> int:
     return i
 
 
+#: :func:`build_model` turns off MuJoCo's constraint-island discovery (``mjDSBL_ISLAND`` on the
+#: compiled model, not in the MJCF text): the legs' loop closures all hang on the trunk, so there is
+#: only ever one island, and ``mj_island`` each step (1.6 % of ``mj_step`` in the walking state,
+#: callgrind) is work without a use; the runs are the same bit for bit (tested). False: MuJoCo's default.
+DISABLE_ISLANDS = True
+
+
 def build_model(
     robot: RobotParams, servo: ServoParams, options: StepOptions, stance_point: Any, **kw: Any
 ) -> ModelHandle:
@@ -408,6 +415,9 @@ def build_model(
     m = mujoco.MjModel.from_xml_string(xml)
     if robot.hydro.drag:
         strip_virtual_mass(m)
+    island = getattr(mujoco.mjtDisableBit, "mjDSBL_ISLAND", None)
+    if DISABLE_ISLANDS and island is not None:
+        m.opt.disableflags |= int(island)
 
     def ids(kind: str, fmt: str, parts: tuple[str, ...]) -> np.ndarray:
         return np.array([[_name2id(m, kind, fmt.format(L=L, p=p)) for p in parts] for L in LEG_NAMES], dtype=np.int64)

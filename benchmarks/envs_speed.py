@@ -19,8 +19,10 @@ Prints medians (of ``--repeats`` timed runs, after a warm-up run that compiles t
   rtol 1e-10 run over an episode, ``default_accuracy()``, is printed with them);
 * ``aquarom/SeabedQuadruped-v0``: real-time factor of one environment (simulated time over wall
   time) stepped by the model-based ``GaitPolicy``, at dt = 2 ms (the default) and 1 ms, each with
-  the dense solve of the implicit correction (before) and the sparse one (after, the default);
-  skipped with a message while that id is not registered.
+  the previous release's per-period path (before: the fused steps, then numpy) and the current one
+  (after: the whole period in one compiled call), alternating in this run, the two episodes' returns
+  checked equal; MuJoCo's bare ``mj_step`` of the same model at 2 ms (the ceiling) in the same run
+  (``benchmarks/_quadruped_env.py``); skipped with a message while that id is not registered.
 
 The last lines check the issue's targets (#12): TridentSwim single >= Swimmer-v5 single, TridentSwim
 vector of 64 >= 10x the Swimmer-v5 sync vector, AquaAttitude vector of 1024 >= 1,000,000 env steps/s,
@@ -139,44 +141,30 @@ def swimmer_part_if_present(repeats: int, quick: bool) -> dict[str, float]:
 def quadruped_part(repeats: int, quick: bool) -> dict[str, float]:
     """Real-time factor of one ``SeabedQuadruped-v0`` driven by ``GaitPolicy`` (empty while the id is not registered).
 
-    At the default dt = 2 ms and at 1 ms, each with the implicit correction's dense solve ("before",
-    ``sim.DEFAULT_SOLVE = "dense"``) and its sparse one ("after", the default), in this run.
+    At the default dt = 2 ms and at 1 ms, the previous release's per-period path ("before") and
+    the current one ("after", the default) alternating in this run (``_quadruped_env.env_rates``),
+    and MuJoCo's own stepping of the same model at 2 ms as the ceiling.
     """
     if QUADRUPED_ID not in gym.registry:
         print(f"{QUADRUPED_ID}: skipped (not registered in this checkout)")
         return {}
-    import time
-
-    import aquarom.quadruped.multibody.sim as sim_mod
-    from aquarom.quadruped.multibody import GaitPolicy
+    from _quadruped_env import engine_ceiling, env_rates
 
     n = 100 if quick else 300
     out: dict[str, float] = {}
     for dt in (2e-3, 1e-3):
-        for solve in ("dense", "sparse"):
-            sim_mod.DEFAULT_SOLVE = solve  # read when the environment's stepper is made
-            env = gym.make(QUADRUPED_ID, dt=dt).unwrapped
-            sim_mod.DEFAULT_SOLVE = "sparse"
-            rates = []
-            for _ in range(repeats + 1):  # the first: warm-up (kernels loaded)
-                obs, _ = env.reset(seed=0)
-                pol = GaitPolicy(control_period=float(env.dt))
-                t0 = time.perf_counter()
-                k = 0
-                while k < n:
-                    obs, _, term, trunc, _ = env.step(pol.act(obs))
-                    k += 1
-                    if term or trunc:
-                        break
-                rates.append(k / (time.perf_counter() - t0))
-            rate = sorted(rates[1:])[len(rates[1:]) // 2]
-            tag = f"{solve}_{dt * 1e3:.0f}ms"
-            out[f"quadruped_{tag}_steps_per_s"] = rate
-            out[f"quadruped_{tag}_real_time_factor"] = rate * float(env.dt)
-            env.close()
-    # the verdict's number: the default environment (dt = 2 ms, sparse solve)
-    out["quadruped_single_steps_per_s"] = out["quadruped_sparse_2ms_steps_per_s"]
-    out["quadruped_real_time_factor"] = out["quadruped_sparse_2ms_real_time_factor"]
+        r = env_rates(dt, n, repeats)
+        if r["returns"]["before"] != r["returns"]["after"]:
+            raise AssertionError(f"before/after episodes differ: {r['returns']}")
+        for v in ("before", "after"):
+            tag = f"{v}_{dt * 1e3:.0f}ms"
+            out[f"quadruped_{tag}_steps_per_s"] = r[f"{v}_steps_per_s"]
+            out[f"quadruped_{tag}_real_time_factor"] = r[f"{v}_rtf"]
+    c = engine_ceiling(2e-3, repeats)
+    out["quadruped_mujoco_only_2ms_real_time_factor"] = c["engine_after_rtf"]
+    # the verdict's number: the default environment (dt = 2 ms, the current path)
+    out["quadruped_single_steps_per_s"] = out["quadruped_after_2ms_steps_per_s"]
+    out["quadruped_real_time_factor"] = out["quadruped_after_2ms_real_time_factor"]
     return out
 
 
@@ -206,10 +194,13 @@ def verdicts(res: dict[str, float]) -> list[str]:
     if "quadruped_real_time_factor" in res:
         line("SeabedQuadruped-v0 single", res["quadruped_real_time_factor"], QUADRUPED_TARGET, "x real time")
         for dt in ("2ms", "1ms"):
-            a, b = res[f"quadruped_sparse_{dt}_real_time_factor"], res[f"quadruped_dense_{dt}_real_time_factor"]
-            out.append(
-                f"SeabedQuadruped-v0 at {dt}: sparse / dense solve {a / b:.2f}x ({b:.1f} -> {a:.1f} x real time)"
-            )
+            a, b = res[f"quadruped_after_{dt}_real_time_factor"], res[f"quadruped_before_{dt}_real_time_factor"]
+            out.append(f"SeabedQuadruped-v0 at {dt}: after / before {a / b:.2f}x ({b:.1f} -> {a:.1f} x real time)")
+        c = res["quadruped_mujoco_only_2ms_real_time_factor"]
+        out.append(
+            f"SeabedQuadruped-v0 at 2ms / MuJoCo alone on the same model (walking state, {c:.1f} x real time): "
+            f"{res['quadruped_real_time_factor'] / c:.2f}"
+        )
     return out
 
 

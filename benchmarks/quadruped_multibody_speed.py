@@ -19,9 +19,12 @@ Measures (medians over the repeats, all in this run, pinned to one CPU):
   of the stepping alone (``info["real_time_factor"]``);
 * ``aquarom/SeabedQuadruped-v0``: the environment stepped by the IK gait policy
   (``GaitPolicy``), 20 ms control period, firm mud, at its default dt = 2 ms and
-  at 1 ms, each with the dense and the sparse solve: real-time factor and environment
-  steps/s (resets not counted), and
-  what the step changes over the episode (speed, cost of transport, peak foot force);
+  at 1 ms: "before" the previous release's per-period path (``stepper.PERIOD_KERNEL =
+  False``: the fused steps, then the setpoint change and the period's reductions in numpy;
+  MuJoCo's island discovery on), "after" the current one (the whole period in one compiled
+  call, ``_kernels.run_period``; islands off), alternating repeats in this run, the episodes'
+  returns checked equal (``benchmarks/_quadruped_env.py``), and their ratio to MuJoCo's
+  bare stepping of the same model at 2 ms;
 * baseline "explicit": the same model with the soil force applied explicitly,
   at the largest step its stick-slip friction allows (the step-size rule), on
   soft clay (the paper's firm mud would need dt ~ 3e-8 s, not run);
@@ -30,7 +33,8 @@ Measures (medians over the repeats, all in this run, pinned to one CPU):
   floor of any loop over MuJoCo), idle (gravity off: the equality constraints
   already satisfied, no solver iteration) and in the walking state (snapshots of
   a walk, servos passive, soil forces held: the constraints loaded, as the loop
-  sees them).
+  sees them), with MuJoCo's constraint-island discovery on (the previous model) and off
+  (``mjcf.DISABLE_ISLANDS``, the default now: one island only, the same run bit for bit).
 
 Per-step cost by parts, in instructions (valgrind's callgrind: a count, not a time, so
 independent of the machine's load; walking on firm mud at dt = 1 ms, 1500 steps, numba
@@ -194,82 +198,36 @@ def main() -> None:
     # engine only, walking state: the same model with the equality constraints loaded as in a walk
     # (snapshots of a GaitPolicy walk on firm mud, servos made passive as above -- stiff explicit
     # servos diverge at 1 ms without aquarom's implicit correction -- and the soil forces held),
-    # bare mj_step in bursts of 50 steps from each snapshot (the copy not timed)
-    import gymnasium
+    # bare mj_step in bursts of 50 steps from each snapshot (the copy not timed); MuJoCo's island
+    # discovery on (before, the previous release's model) and off (after, mjcf.DISABLE_ISLANDS)
+    from _quadruped_env import engine_ceiling, env_rates
 
-    import aquarom.envs  # noqa: F401  (registers aquarom/...)
-    from aquarom.quadruped.multibody import GaitPolicy
-
-    env = gymnasium.make("aquarom/SeabedQuadruped-v0", dt=1e-3)
-    obs, _ = env.reset(seed=0)
-    pol = GaitPolicy(control_period=env.unwrapped.dt)
-    ph = env.unwrapped.stepper.physics
-    mw, dw = ph.model, ph.data
-    snaps = []
-    for i in range(60):
-        obs, *_ = env.step(pol.act(obs))
-        if i >= 20 and i % 4 == 0:
-            s = mujoco.MjData(mw)
-            mujoco.mj_copyData(s, mw, dw)
-            snaps.append(s)
-    niter_walk = float(np.mean([s.solver_niter[0] for s in snaps]))
-    mw.actuator_gainprm[ph.handle.servo_act.ravel(), 0] = 0.0
-    mw.actuator_biasprm[ph.handle.servo_act.ravel(), :3] = 0.0
-    w = mujoco.MjData(mw)
-    vals = []
-    for _ in range(args.repeats):
-        tot, nst = 0.0, 0
-        for _ in range(max(1, int(args.duration / (50e-3 * len(snaps))))):
-            for s in snaps:
-                mujoco.mj_copyData(w, mw, s)
-                t0 = time.perf_counter()
-                for _ in range(50):
-                    mujoco.mj_step(mw, w)
-                tot += time.perf_counter() - t0
-                nst += 50
-        vals.append(nst * 1e-3 / tot)
+    ceil = engine_ceiling(1e-3, args.repeats, duration=args.duration)
     rows.append(
-        ("baseline engine only, walking state (mj_step)", 1e-3, statistics.median(vals), float("nan"), max(vals))
+        ("baseline engine only, walking, islands on", 1e-3, ceil["engine_before_rtf"], float("nan"), float("nan"))
     )
-    env.close()
+    rows.append(
+        ("baseline engine only, walking state (mj_step)", 1e-3, ceil["engine_after_rtf"], float("nan"), float("nan"))
+    )
+    ceil2 = engine_ceiling(2e-3, args.repeats, duration=args.duration)
 
-    # the environment, stepped by the model-based policy, at its default dt = 2 ms and at 1 ms
+    # the environment, stepped by the model-based policy, at its default dt = 2 ms and at 1 ms: the
+    # previous release's per-period path (before) and the current one (after), alternating
     env_rows = []
-    for dt_env, solve in ((2e-3, "dense"), (2e-3, "sparse"), (1e-3, "dense"), (1e-3, "sparse")):
-        sim_mod.DEFAULT_SOLVE = solve  # read when the environment's stepper is made
-        env = gymnasium.make("aquarom/SeabedQuadruped-v0", dt=dt_env)
-        sim_mod.DEFAULT_SOLVE = "sparse"
-        n_env = int(args.duration / env.unwrapped.dt)
-        vals = []
-        for _ in range(args.repeats):
-            obs, info = env.reset(seed=0)
-            x0 = info["x_position"]
-            pol = GaitPolicy(control_period=env.unwrapped.dt)
-            work, peak, n_done = 0.0, 0.0, 0
-            t0 = time.perf_counter()
-            for _ in range(n_env):
-                obs, _, term, trunc, info = env.step(pol.act(obs))
-                work += info["energy_j"]
-                peak = max(peak, float(np.max(info["peak_foot_force_n"])))
-                n_done += 1
-                if term or trunc:
-                    break
-            vals.append(n_done / (time.perf_counter() - t0))
-        T = n_done * env.unwrapped.dt
-        dx = info["x_position"] - x0
-        cot = work / (env.unwrapped.weight * max(abs(dx), 1e-9))
-        sps = statistics.median(vals)
-        env_rows.append((dt_env, solve, sps, sps * env.unwrapped.dt, dx / T, cot, peak, info["termination"]))
-        rows.append(
-            (
-                f"SeabedQuadruped-v0 + GaitPolicy, {solve}, dt = {dt_env * 1e3:.0f} ms",
-                dt_env,
-                sps * env.unwrapped.dt,
-                dx / T,
-                max(vals) * env.unwrapped.dt,
+    for dt_env in (2e-3, 1e-3):
+        r = env_rates(dt_env, int(args.duration / 0.02), args.repeats)
+        same_return = r["returns"]["before"] == r["returns"]["after"]
+        env_rows.append((dt_env, r, same_return))
+        for v in ("before", "after"):
+            rows.append(
+                (
+                    f"{v}: SeabedQuadruped-v0 + GaitPolicy, dt = {dt_env * 1e3:.0f} ms",
+                    dt_env,
+                    r[f"{v}_rtf"],
+                    float("nan"),
+                    float("nan"),
+                )
             )
-        )
-        env.close()
 
     print(f"quadruped multibody speed, {args.repeats} repeats, median real-time factor (1 core)")
     print(f"{'case':48s} {'dt [s]':>10s} {'RTF':>9s} {'loop':>8s} {'best':>7s} {'speed m/s':>10s}")
@@ -279,24 +237,25 @@ def main() -> None:
     ours = rows[1][2]
     eng = next(r[2] for r in rows if r[0].startswith("baseline engine only (mj_step"))
     eng_walk = next(r[2] for r in rows if r[0].startswith("baseline engine only, walking"))
-    for dt_env, solve, sps, e_rtf, spd, cot, peak, why in env_rows:
+    for dt_env, r, same_return in env_rows:
         print(
-            f"SeabedQuadruped-v0 {solve:6s} dt = {dt_env * 1e3:.0f} ms: {sps:.0f} env steps/s ({e_rtf:.1f} x real time at "
-            f"20 ms per step); episode (seed 0, {args.duration:g} s): speed {spd:.4f} m/s, CoT {cot:.2f}, "
-            f"peak foot force {peak:.0f} N, termination {why}"
+            f"SeabedQuadruped-v0 dt = {dt_env * 1e3:.0f} ms: before {r['before_steps_per_s']:.0f} -> after "
+            f"{r['after_steps_per_s']:.0f} env steps/s ({r['before_rtf']:.1f} -> {r['after_rtf']:.1f} x real time, "
+            f"{r['after_rtf'] / r['before_rtf']:.2f}x); the episodes' returns {'equal' if same_return else 'DIFFER'}"
         )
     print(
-        f"engine only: walking state / idle legs = {eng_walk / eng:.2f} "
-        f"(Newton iterations per step in the walk: {niter_walk:.1f})"
+        f"engine only, walking state, islands off / on: {ceil['engine_after_rtf'] / ceil['engine_before_rtf']:.3f} "
+        f"at 1 ms, {ceil2['engine_after_rtf'] / ceil2['engine_before_rtf']:.3f} at 2 ms"
     )
+    e2 = next(r for d_, r, _ in env_rows if d_ == 2e-3)
+    print(
+        f"SeabedQuadruped-v0 dt = 2 ms / MuJoCo alone on its model at 2 ms ({ceil2['engine_after_rtf']:.1f} x real "
+        f"time): after {e2['after_rtf'] / ceil2['engine_after_rtf']:.2f}, before "
+        f"{e2['before_rtf'] / ceil2['engine_before_rtf']:.2f}"
+    )
+    print(f"engine only: walking state / idle legs = {eng_walk / eng:.2f}")
     print(f"sparse vs dense solve (firm mud, 1 ms): largest state difference {same:.1e} of the largest state")
     print(f"ratio after / before (firm mud, 1 ms, whole call): {ours / v_before:.2f}x")
-    for dt_env in (2e-3, 1e-3):
-        e = {sv: r for r in env_rows if r[0] == dt_env for sv in [r[1]]}
-        print(
-            f"SeabedQuadruped-v0 dt = {dt_env * 1e3:.0f} ms: after / before {e['sparse'][3] / e['dense'][3]:.2f}x; "
-            f"/ engine only walking state {e['sparse'][3] / eng_walk:.2f}"
-        )
     print(f"ratio aquarom (firm mud, 1 ms) / explicit baseline: {ours / v_e:.1f}x")
     print(f"ratio aquarom (firm mud, 1 ms) / engine only: {ours / eng:.2f} (target >= 0.5)")
     print(f"ratio aquarom (firm mud, 1 ms) / engine only, walking state: {ours / eng_walk:.2f} (target >= 0.5)")

@@ -54,9 +54,11 @@ soil='firm-mud', duration=1.0)"``, inclusive counts per call). Measured at this 
 
 The ceiling: bare ``mj_step`` 95 k with idle legs (no solver iteration) and 130 k in
 the walking state (so about 0.73 of the idle rate, matching the timing below); the loop is at
-0.54 of the walking ceiling (0.45 dense) and 0.39 of the idle one in instructions, so on a
-quiet core where MuJoCo steps the idle model at about 95x real time (issue #15) the loop
-runs at about 37x at 1 ms (the target's 50x is not reached at 1 ms).
+0.54 of the walking ceiling (0.45 dense) and 0.39 of the idle one in instructions. MuJoCo
+alone steps the idle model at about 47x real time on a quiet core of the 2-core development
+machine (the issue's "95x" was an estimate, not a measurement: ``docs/guides/multibody.md``),
+so an absolute 50x at 1 ms is above the engine's own rate there; the ratio target (>= 0.5 of
+MuJoCo's own rate) is the one this machine can test.
 
 Real-time factor = simulated time / wall time (median; "best" = the fastest
 repeat, the least disturbed by other load). The targets (issue #15): >= 50 at
@@ -259,10 +261,6 @@ def main() -> None:
     print(f"ratio aquarom (firm mud, 1 ms) / explicit baseline: {ours / v_e:.1f}x")
     print(f"ratio aquarom (firm mud, 1 ms) / engine only: {ours / eng:.2f} (target >= 0.5)")
     print(f"ratio aquarom (firm mud, 1 ms) / engine only, walking state: {ours / eng_walk:.2f} (target >= 0.5)")
-    print(
-        f"quiet-core estimate (MuJoCo's idle-legs rate there, 95x at 1 ms, issue #15, times the ratio to "
-        f"engine only): {95.0 * ours / eng:.0f}x real time at 1 ms"
-    )
     print(f"load during the run: {os.getloadavg()[0]:.1f} (1-minute average; rely on the ratios)")
     print(
         f"target >= 50x real time at dt = 1 ms, firm mud: {'met' if ours >= 50 else 'NOT met'} (median); "

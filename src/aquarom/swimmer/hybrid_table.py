@@ -58,6 +58,7 @@ __all__ = [
     "table_added_mass_numpy",
     "hybrid_rhs_compiled",
     "lighthill_rhs_compiled",
+    "kernel_arrays",
     "TABLE_TOLERANCE",
     "table_range",
     "check_table",
@@ -215,3 +216,47 @@ def lighthill_rhs_compiled(
     Mn = c.body + lighthill_added_mass(params)
     m = params.per_link("added_mass_transverse") / params.link_length
     return _field(params, gait, t, y, t if t_piece is None else t_piece, Mn, None, m)
+
+
+#: the placeholder table of a model with a constant fluid mass (the kernels read no entry of it)
+_NO_TABLE = (np.zeros((4, 2, 2, 1)), np.zeros((1, 2), dtype=np.int64))
+
+
+def kernel_arrays(params: SwimmerParams, model: str) -> tuple[dict[str, float], np.ndarray, np.ndarray, np.ndarray]:
+    """What the compiled driver needs of a hybrid or Lighthill swimmer besides the SC parameter vector:
+    ``(slots, Mc, TF, iu)``.
+
+    ``slots`` are the model's parameter-vector entries by name
+    (:data:`~aquarom.swimmer.kernels.layout.PARAM`: ``wake_added_mass`` [kg/m], ``coupled_table`` [-],
+    ``table_lo`` [rad], ``table_h`` [rad]); ``Mc`` ``(3N, 3N)`` the constant link-frame mass of bodies
+    and fluid [kg, kg m, kg m^2] (the whole of it for Lighthill and the decoupled hybrid, the bodies
+    for the coupled hybrid); ``TF`` ``(4, n, n, 45)`` the scaled coupled added-mass table (values and
+    derivatives, as :func:`hybrid_rhs_compiled` uses it) [kg, kg m, kg m^2, per rad and rad^2] and ``iu``
+    ``(45, 2)`` its entries' rows and columns [-]; a placeholder table when there is none.
+
+    Parameters
+    ----------
+    params:
+        The swimmer (the coupled hybrid: three links, ``hybrid_added_mass="table"``).
+    model:
+        ``"hybrid"`` or ``"lighthill"``.
+    """
+    c = _consts(params)
+    slots = {"wake_added_mass": 0.0, "coupled_table": 0.0, "table_lo": 0.0, "table_h": 0.0}
+    TF, iu = _NO_TABLE
+    if model == "lighthill":
+        from .lighthill import lighthill_added_mass
+
+        Mc = c.body + lighthill_added_mass(params)
+        slots["wake_added_mass"] = params.per_link("added_mass_transverse") / params.link_length
+    elif c.table is None:
+        if params.added_mass_coupling == "coupled":
+            raise ValueError("the compiled hybrid needs hybrid_added_mass='table'")  # refused earlier, by simulate
+        Mc = c.body + fluid_mass_matrix(params, np.zeros(params.n_joints))
+    else:
+        t = c.table
+        Mc = c.body.copy()
+        TF = np.ascontiguousarray(np.stack([t.F, t.Fx, t.Fy, t.Fxy]))
+        iu = np.ascontiguousarray(np.stack([t.iu[0], t.iu[1]], -1).astype(np.int64))
+        slots.update(coupled_table=1.0, table_lo=float(t.lo), table_h=float(t.h))
+    return slots, np.ascontiguousarray(Mc, dtype=float), TF, iu

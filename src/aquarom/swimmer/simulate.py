@@ -72,22 +72,30 @@ def _check_model(model: str) -> str:
 
 
 def _check_hybrid_backend(model: str, backend: str, params: Any = None) -> None:
-    """The hybrid and Lighthill models exist in the numpy reference only (refused before any computation)."""
-    if model not in _REFERENCE_ONLY:
+    """Refuse, before any computation, what the hybrid and Lighthill models cannot run: parameters they
+    do not support (:func:`~aquarom.swimmer.hybrid.check_hybrid`), and on the compiled backend the
+    direct panel solution (``hybrid_added_mass="panel"``: numpy only)."""
+    if model not in _SC_STATE_MODELS:
         return
-    if backend != "reference":
-        raise ParameterError(
-            f"model = {model!r} with backend = {backend!r}: the {model} model has no compiled kernel yet; "
-            "use backend='reference' (solver=ScipyIVP(...))"
-        )
     if isinstance(params, SwimmerParams):
         from .hybrid import check_hybrid
 
         check_hybrid(params, model)
+        if (
+            backend == "compiled"
+            and model == "hybrid"
+            and params.added_mass_coupling == "coupled"
+            and params.hybrid_added_mass == "panel"
+        ):
+            raise ParameterError(
+                "SwimmerParams.hybrid_added_mass = 'panel' (the direct panel solution at every step) runs on "
+                "backend='reference' only: give backend='reference' (solver=ScipyIVP(...)), or "
+                "hybrid_added_mass='table' (three links) for the compiled kernels"
+            )
 
 
-#: the models with the SC state that only the numpy reference runs
-_REFERENCE_ONLY = ("hybrid", "lighthill")
+#: the models with the SC state besides SC: their own vector field, SC's joints, events and metrics
+_SC_STATE_MODELS = ("hybrid", "lighthill")
 
 
 def _check_samples(samples_per_stroke: Any) -> int:
@@ -157,7 +165,7 @@ def _check_size(model: str, params: SwimmerParams, strokes: Any, duration: Any, 
     floats.
     """
     n = _n_out(count, sps)
-    per = 2 * (n_states("sc" if model in _REFERENCE_ONLY else model, params.n_links) + 3 * params.n_joints + 10) * 8
+    per = 2 * (n_states(model, params.n_links) + 3 * params.n_joints + 10) * 8
     given = f"strokes = {strokes!r}" if strokes is not None else f"duration = {duration!r} s"
     check_memory(
         float(n) * per,
@@ -207,6 +215,11 @@ class _Packed:
     t_end: np.ndarray
     n_out: np.ndarray
     strokes: np.ndarray
+    #: hybrid / Lighthill: the constant link-frame masses ``(n, 3N, 3N)``, the shared coupled
+    #: added-mass table and its entries' positions (:func:`~aquarom.swimmer.hybrid_table.kernel_arrays`)
+    Mc: np.ndarray | None = None
+    TF: np.ndarray | None = None
+    iu: np.ndarray | None = None
 
 
 def _gait_tables(gaits: list[Gait], nj: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -254,16 +267,29 @@ def _gait_tables(gaits: list[Gait], nj: int) -> tuple[np.ndarray, np.ndarray, np
 
 
 def _pack(model: str, items: Sequence[_Item]) -> _Packed:
-    """Stack the inputs of simulations that share one number of links."""
+    """Stack the inputs of simulations that share one number of links (hybrid: and one added-mass table)."""
     n = len(items)
     nj = items[0].params.n_links - 1
     P = np.empty((n, N_PARAMS))
     pcache: dict[int, np.ndarray] = {}
+    hybrid = model in _SC_STATE_MODELS
+    Mc = np.empty((n, 3 * (nj + 1), 3 * (nj + 1))) if hybrid else None
+    TF = iu = None
+    mcache: dict[int, np.ndarray] = {}
     for i, it in enumerate(items):
         key = id(it.params)
         if key not in pcache:
             pcache[key] = pack_params(it.params, model)
+            if hybrid:
+                from .hybrid_table import kernel_arrays
+
+                slots, mc, TF, iu = kernel_arrays(it.params, model)
+                for name, v in slots.items():
+                    pcache[key][getattr(PARAM, name)] = v
+                mcache[key] = mc
         P[i] = pcache[key]
+        if Mc is not None:
+            Mc[i] = mcache[key]
     G, ppk, ppc = _gait_tables([it.gait for it in items], nj)
     return _Packed(
         P,
@@ -273,6 +299,9 @@ def _pack(model: str, items: Sequence[_Item]) -> _Packed:
         np.array([it.t_end for it in items], dtype=float),
         np.array([it.n_out for it in items], dtype=np.int64),
         np.array([it.strokes for it in items], dtype=float),
+        Mc,
+        TF,
+        iu,
     )
 
 
@@ -301,12 +330,14 @@ def _run(
     info = np.zeros((n, N_INFO))
     ns = n_states(model, int(pk.P[0, PARAM.n_links]))
     y_keep = np.empty((n, int(pk.n_out[0]), ns)) if keep else np.empty((0, 1, ns))
+    if model in _SC_STATE_MODELS:
+        kern: Any = K.run_batch_hybrid
+        head: tuple[Any, ...] = (pk.P, pk.G, pk.ppk, pk.ppc, pk.Mc, pk.TF, pk.iu)
+    else:
+        kern = K.run_batch
+        head = (MODEL_CODES[model], pk.P, pk.G, pk.ppk, pk.ppc)
     args = (
-        MODEL_CODES[model],
-        pk.P,
-        pk.G,
-        pk.ppk,
-        pk.ppc,
+        *head,
         pk.t_end,
         pk.n_out,
         pk.strokes,
@@ -324,12 +355,12 @@ def _run(
     )
     workers = max(1, int(threads) if threads else (os.cpu_count() or 1))
     if keep or workers == 1 or n < 2:
-        K.run_batch(0, n, *args)
+        kern(0, n, *args)
     else:
         chunk = max(1, min(64, -(-n // (workers * 4))))
         bounds = [(lo, min(n, lo + chunk)) for lo in range(0, n, chunk)]
         with ThreadPoolExecutor(max_workers=workers) as pool:
-            list(pool.map(lambda b: K.run_batch(b[0], b[1], *args), bounds))
+            list(pool.map(lambda b: kern(b[0], b[1], *args), bounds))
     return metrics, status, info, y_keep
 
 
@@ -439,7 +470,8 @@ def _compiled_result(
         valid = np.all(np.isfinite(y), axis=1)
         nv = int(np.argmin(valid)) if not valid.all() else valid.size
         return _result(params, g, model, it, t[:nv], y[:nv], reason, _status_text(code, t_reached), {}, info)
-    return _result(params, g, model, it, t, y, reason, "", dict(zip(METRICS, metrics[0])), info)
+    extra = _energy_output(model, params, y) if model in _SC_STATE_MODELS else None
+    return _result(params, g, model, it, t, y, reason, "", dict(zip(METRICS, metrics[0])), info, extra)
 
 
 def _reason(code: int) -> Reason:
@@ -466,12 +498,21 @@ def _reference_field(model: str, params: SwimmerParams) -> Any:
             return hybrid_rhs_reference
         from .hybrid_table import hybrid_rhs_compiled
 
+        _driver()  # the compiled field shares the kernels' on-disk cache guard
         return hybrid_rhs_compiled
     if model == "lighthill":
         from .hybrid_table import lighthill_rhs_compiled
 
+        _driver()
         return lighthill_rhs_compiled
     return None
+
+
+def _energy_output(model: str, params: SwimmerParams, states: np.ndarray) -> dict[str, tuple[np.ndarray, str]]:
+    """The hybrid's and Lighthill's extra output: the kinetic energy of bodies and fluid [J] per sample."""
+    energy = _reference_energy(model)
+    n = params.n_links + 2
+    return {"kinetic_energy": (np.array([energy(params, y[:n], y[n : 2 * n]) for y in states]), "J")}
 
 
 def _reference_energy(model: str) -> Any:
@@ -540,11 +581,8 @@ def _reference_result(
         **({} if initial_velocity is None else {"initial_velocity": [float(v) for v in initial_velocity]}),
     )
     extra = {"joint_reaction": (run.joint_reaction, "N")} if run.joint_reaction is not None else None
-    if model in _REFERENCE_ONLY and run.reason is Reason.SUCCESS:
-        energy = _reference_energy(model)
-        n = params.n_links + 2
-        ke = np.array([energy(params, y[:n], y[n : 2 * n]) for y in run.states])
-        extra = {"kinetic_energy": (ke, "J")}
+    if model in _SC_STATE_MODELS and run.reason is Reason.SUCCESS:
+        extra = _energy_output(model, params, run.states)
     return _result(params, g, model, it, run.t, run.states, run.reason, run.message, run.metrics, info, extra)
 
 
@@ -864,9 +902,9 @@ def simulate_batch(
     metrics = np.full((n, N_METRICS), np.nan)
     status_code = np.full(n, -1, dtype=np.int64)
     info_rows = np.zeros((n, N_INFO))
-    groups: dict[int, list[int]] = {}
+    groups: dict[Any, list[int]] = {}
     for i, it in enumerate(items):
-        groups.setdefault(it.params.n_links, []).append(i)
+        groups.setdefault(_group_key(model, it.params), []).append(i)
     for idx in groups.values():
         m, st, inf, _ = _run(model, _pack(model, [items[i] for i in idx]), sps, opts, threads, keep=False)
         metrics[idx] = m
@@ -891,6 +929,15 @@ def simulate_batch(
         inputs=tuple(it.gait for it in items),
         info=info,
     )
+
+
+def _group_key(model: str, p: SwimmerParams) -> Any:
+    """Simulations run together share their number of links and (coupled hybrid) their added-mass table."""
+    if model == "hybrid" and p.added_mass_coupling == "coupled":
+        from .hybrid import _key
+
+        return (p.n_links, _key(p))
+    return p.n_links
 
 
 def _extra(r: SwimResult, name: str) -> float:

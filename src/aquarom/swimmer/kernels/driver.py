@@ -19,10 +19,11 @@ import numpy as np
 
 from ...integrate import dopri5 as dp
 from ...integrate.numba_settings import kernel
-from . import chain, common, pf, sc, sc3
+from . import chain, common, hybrid, pf, sc, sc3
 from .chain import alloc_ws
 from .common import fast_pd_torque, gait_eval, leaf, motor_torque, segment_lines, torque_mode
 from .layout import GAIT, INFO, KIND_BUEHLER, KIND_PPOLY, METRIC, MODEL_SC, MOTOR_NONE, PARAM, SOURCE_ID
+from .hybrid import cp_offsets, heading_map, hybrid_rhs
 from .pf import pf_rhs
 from .sc import sc_locate_switch, sc_rhs, sc_set_modes
 from .sc3 import sc_rhs3
@@ -867,11 +868,268 @@ def step_batch(
 
 
 # ---------------------------------------------------------------------------------------------
+# the hybrid SC+PF and Lighthill models (the SC state, joints and events; their own vector field)
+# ---------------------------------------------------------------------------------------------
+
+
+@kernel(contract=True)
+def run_hybrid(
+    P: np.ndarray,
+    G: np.ndarray,
+    ppk: np.ndarray,
+    ppc: np.ndarray,
+    Mc: np.ndarray,
+    TF: np.ndarray,
+    iu: np.ndarray,
+    t_end: float,
+    bp: np.ndarray,
+    t_out: np.ndarray,
+    rtol: float,
+    atol: float,
+    h0: float,
+    hmax: float,
+    max_steps: int,
+    max_abs: float,
+    y_out: np.ndarray,
+    info: np.ndarray,
+) -> int:
+    """Integrate one hybrid or Lighthill simulation from rest (:func:`~.hybrid.hybrid_rhs`), with the SC
+    model's motor-limit events; fill ``y_out`` at ``t_out``; return the status code.
+
+    Parameters
+    ----------
+    P:
+        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
+    G, ppk, ppc:
+        The gait as data (see :func:`~.common.gait_eval`): joint table (SI), knot times [s], cubic
+        coefficients [rad, rad/s, rad/s^2, rad/s^3].
+    Mc, TF, iu:
+        The constant link-frame mass [kg, kg m, kg m^2], the coupled added-mass table [the same, per
+        rad and rad^2] and its entries' positions [-] (see :func:`~.hybrid.hybrid_rhs`).
+    t_end:
+        End of the simulation [s].
+    bp:
+        The gait's breakpoints [s] (:func:`gait_breakpoints`).
+    t_out:
+        Sorted output times [s] in ``[0, t_end]``.
+    rtol:
+        Relative tolerance [-].
+    atol:
+        Absolute tolerance [each state's own SI unit: m, rad, m/s, rad/s, J]; the positive work is
+        left out of the error control.
+    h0:
+        First step [s] (``<= 0``: chosen automatically).
+    hmax:
+        Largest step [s] (``<= 0``: no limit).
+    max_steps:
+        Step budget [-].
+    max_abs:
+        Blow-up threshold on ``max |y_i|`` [SI units of the state].
+    y_out:
+        Output ``(len(t_out), n_states)``: the state at ``t_out`` [SI: m, rad, m/s, rad/s, J].
+    info:
+        Output: the solver counters, :data:`~.layout.INFO` (time reached [s], counts).
+    """
+    N = int(P[PARAM.n_links])
+    n = N + 2
+    ns = _n_states(MODEL_SC, N)
+    nj = max(N - 1, 1)
+    y0 = np.zeros(ns)
+    initial_state(MODEL_SC, P, G, ppk, ppc, bp, y0)
+    W, wf, wi = dp.workspace(ns)
+    atol_arr = np.full(ns, atol)
+    atol_arr[2 * n] = math.inf  # the positive work integrates a kinked power
+    C = heading_map(P)
+    off = cp_offsets(P)
+    modes = np.zeros(nj, dtype=np.int64)
+    lines = np.zeros((nj, 3))
+    next_mode = np.zeros(nj, dtype=np.int64)
+    roots = np.zeros(nj)
+    last_cut = -math.inf
+    zeno = 0
+    events = int(P[PARAM.motor]) != MOTOR_NONE
+    dp.start(W, wf, wi, 0.0, t_end, y0, rtol, atol_arr, h0, hmax, max_steps, max_abs)
+    while True:
+        task = dp.prepare(W, wf, wi, bp)
+        if task == dp.NEED_RHS:
+            if wi[dp.SLOT] == dp.K0 and wi[dp.RESTART] == 0:
+                sc_set_modes(wf[dp.T_EVAL], W, dp.ARG, P, G, ppk, ppc, wf[dp.T_PIECE], modes)
+                segment_lines(G, wf[dp.T_PIECE], lines)
+            hybrid_rhs(wf[dp.T_EVAL], W, dp.ARG, wi[dp.SLOT], P, G, ppk, ppc, wf[dp.T_PIECE], modes, Mc, TF, iu, C, off)
+        elif task == dp.STEP:
+            for st in range(1, 7):
+                dp.stage(W, wf, wi, st)
+                hybrid_rhs(
+                    wf[dp.T_EVAL], W, dp.ARG, dp.K0 + st, P, G, ppk, ppc, wf[dp.T_PIECE], modes, Mc, TF, iu, C, off
+                )
+            if not dp.finish(W, wf, wi):
+                continue
+            if events:
+                t_new = wf[dp.T_NEW]
+                t_star = math.inf
+                n_changed = 0
+                for j in range(N - 1):
+                    tpd = fast_pd_torque(
+                        P, G, ppk, ppc, lines, j, t_new, wf[dp.T_PIECE], W[dp.YNEW, 3 + j], W[dp.YNEW, n + 3 + j]
+                    )
+                    m_new = torque_mode(P, tpd, W[dp.YNEW, n + 3 + j])
+                    roots[j] = math.inf
+                    if m_new != modes[j]:
+                        n_changed += 1
+                        roots[j] = sc_locate_switch(P, G, ppk, ppc, W, wf, j, n, modes[j], m_new)
+                        next_mode[j] = m_new if modes[j] == 0 else 0
+                        t_star = min(t_star, roots[j])
+                if n_changed > 0:
+                    tol_same = 1e-10 * max(1.0, abs(t_star))
+                    if t_star < t_new:
+                        if t_star - last_cut <= tol_same:
+                            zeno += 1
+                        else:
+                            zeno = 0
+                        last_cut = t_star
+                        if zeno > 50:
+                            events = False
+                        dp.cut(W, wf, wi, t_star, t_out, y_out)
+                    for j in range(N - 1):
+                        if roots[j] <= t_star + tol_same:
+                            modes[j] = next_mode[j]
+            dp.commit(W, wf, wi, t_out, y_out)
+        else:
+            break
+    info[INFO.t_reached] = wf[dp.T]
+    info[INFO.nfev] = wi[dp.NFEV]
+    info[INFO.nstep] = wi[dp.NSTEP]
+    info[INFO.naccept] = wi[dp.NACCEPT]
+    info[INFO.nreject] = wi[dp.NREJECT]
+    info[INFO.ncut] = wi[dp.N_CUTS]
+    return wi[dp.STATUS]
+
+
+@kernel(contract=True)
+def run_batch_hybrid(
+    lo: int,
+    hi: int,
+    P_all: np.ndarray,
+    G_all: np.ndarray,
+    ppk_all: np.ndarray,
+    ppc_all: np.ndarray,
+    Mc_all: np.ndarray,
+    TF: np.ndarray,
+    iu: np.ndarray,
+    t_end_all: np.ndarray,
+    n_out_all: np.ndarray,
+    strokes_all: np.ndarray,
+    sps: int,
+    rtol: float,
+    atol: float,
+    h0: float,
+    hmax: float,
+    max_steps: int,
+    max_abs: float,
+    metrics_out: np.ndarray,
+    status_out: np.ndarray,
+    info_out: np.ndarray,
+    y_keep: np.ndarray,
+) -> None:
+    """:func:`run_batch` for the hybrid and Lighthill models (:func:`run_hybrid`; the SC metrics).
+
+    Parameters
+    ----------
+    lo, hi:
+        The range of simulations to run (indices) [-].
+    P_all:
+        One parameter vector :data:`~.layout.PARAM` per simulation [SI, each slot in its own unit].
+    G_all, ppk_all, ppc_all:
+        One gait per simulation (see :func:`~.common.gait_eval`): joint tables (SI), knot times [s],
+        cubic coefficients [rad, rad/s, rad/s^2, rad/s^3].
+    Mc_all:
+        One constant link-frame mass ``(3N, 3N)`` per simulation [kg, kg m, kg m^2].
+    TF, iu:
+        The coupled added-mass table the simulations share [kg, kg m, kg m^2, per rad and rad^2] and
+        its entries' positions [-] (see :func:`~.hybrid.hybrid_rhs`).
+    t_end_all:
+        End of each simulation [s].
+    n_out_all:
+        Output samples of each simulation [-].
+    strokes_all:
+        Strokes of each simulation [-] (may be fractional).
+    sps:
+        Samples per stroke [-].
+    rtol:
+        Relative tolerance [-].
+    atol:
+        Absolute tolerance [each state's own SI unit: m, rad, m/s, rad/s, J].
+    h0:
+        First step [s] (``<= 0``: chosen automatically).
+    hmax:
+        Largest step [s] (``<= 0``: no limit).
+    max_steps:
+        Step budget per simulation [-].
+    max_abs:
+        Blow-up threshold on ``max |y_i|`` [SI units of the state].
+    metrics_out:
+        Output: one row of :data:`~.layout.METRIC` columns per simulation [SI], NaN after a failure.
+    status_out:
+        Output: the status code of each simulation [-] (:class:`~aquarom.results.Reason` values).
+    info_out:
+        Output: one row of solver counters :data:`~.layout.INFO` per simulation (time reached [s],
+        counts).
+    y_keep:
+        Output trajectories [SI: m, rad, m/s, rad/s, J], or an empty ``(0, ...)`` array to keep none.
+    """
+    keep = y_keep.shape[0] > 0
+    n_max = 1
+    for i in range(lo, hi):
+        n_max = max(n_max, n_out_all[i])
+    scratch = np.empty((0 if keep else n_max, _n_states(MODEL_SC, int(P_all[lo, PARAM.n_links])) if hi > lo else 1))
+    for i in range(lo, hi):
+        P = P_all[i]
+        n_out = n_out_all[i]
+        t_out = uniform_grid(t_end_all[i], n_out)
+        if keep:
+            y_out = y_keep[i - lo]
+            for r in range(n_out):
+                for c in range(y_out.shape[1]):
+                    y_out[r, c] = math.nan
+        else:
+            y_out = scratch[:n_out]
+        info = info_out[i]
+        bp = gait_breakpoints(G_all[i], ppk_all[i], t_end_all[i])
+        st = run_hybrid(
+            P,
+            G_all[i],
+            ppk_all[i],
+            ppc_all[i],
+            Mc_all[i],
+            TF,
+            iu,
+            t_end_all[i],
+            bp,
+            t_out,
+            rtol,
+            atol,
+            h0,
+            hmax,
+            max_steps,
+            max_abs,
+            y_out,
+            info,
+        )
+        status_out[i] = st
+        mo = metrics_out[i]
+        if st == dp.SUCCESS:
+            metrics(MODEL_SC, P, G_all[i], ppk_all[i], ppc_all[i], t_out, y_out, bp, strokes_all[i], sps, mo)
+        else:
+            for k in range(mo.size):
+                mo[k] = math.nan
+
+
+# ---------------------------------------------------------------------------------------------
 # the on-disk cache: discard what was compiled from other sources
 # ---------------------------------------------------------------------------------------------
 
 #: every module of compiled swimmer kernels, callees first
-MODULES: tuple[ModuleType, ...] = (common, chain, sc, sc3, pf)
+MODULES: tuple[ModuleType, ...] = (common, chain, sc, sc3, pf, hybrid)
 
 
 def _all_modules() -> tuple[ModuleType, ...]:

@@ -50,6 +50,8 @@ __all__ = [
     "N_SROWS",
     "MODEL_SC",
     "MODEL_PF",
+    "MODEL_HYBRID",
+    "MODEL_LIGHTHILL",
     "MODEL_CODES",
     "MOTOR_NONE",
     "MOTOR_DC",
@@ -92,6 +94,10 @@ class ParamIndex(NamedTuple):
     transverse_drag: int  # SC transverse drag: 0 at the centre of pressure, 1 strip theory
     added_mass_origin: int  # SC added mass of the outer links about: 0 their centroid, 1 their inner joint
     torque_command: int  # 1: the joint command is the torque demand [N m] (no PD law); 0: the PD setpoint [rad]
+    wake_added_mass: int  # Lighthill: transverse added mass per unit length for the tail's wake force [kg/m]; else 0
+    coupled_table: int  # hybrid: 1 when the coupled added mass comes from the table (three links), else 0
+    table_lo: int  # first grid value of the added-mass table's joint-angle axes [rad]
+    table_h: int  # grid spacing of the added-mass table [rad]
 
 
 PARAM = ParamIndex(*range(len(ParamIndex._fields)))
@@ -149,8 +155,10 @@ N_SROWS = len(SROW)
 
 MODEL_SC = 0
 MODEL_PF = 1
-#: model name -> the integer code the kernels take
-MODEL_CODES: dict[str, int] = {"sc": MODEL_SC, "pf": MODEL_PF}
+MODEL_HYBRID = 2
+MODEL_LIGHTHILL = 3
+#: model name -> the integer code the kernels take (hybrid and Lighthill have the SC state and joints)
+MODEL_CODES: dict[str, int] = {"sc": MODEL_SC, "pf": MODEL_PF, "hybrid": MODEL_HYBRID, "lighthill": MODEL_LIGHTHILL}
 
 MOTOR_NONE = 0
 MOTOR_DC = 1
@@ -160,8 +168,8 @@ MOTOR_CODES: dict[str, int] = {"none": MOTOR_NONE, "dc": MOTOR_DC, "symmetric": 
 
 
 def n_states(model: str, n_links: int) -> int:
-    """State size: SC ``[q, qdot, W+, W, E_drag]`` = 2(N+2)+3; PF ``[x, y, theta]`` = 3."""
-    return 2 * (n_links + 2) + 3 if model == "sc" else 3
+    """State size: SC (and hybrid, Lighthill) ``[q, qdot, W+, W, E_drag]`` = 2(N+2)+3; PF ``[x, y, theta]`` = 3."""
+    return 3 if model == "pf" else 2 * (n_links + 2) + 3
 
 
 def pack_params(params: SwimmerParams, model: str) -> np.ndarray:
@@ -170,7 +178,7 @@ def pack_params(params: SwimmerParams, model: str) -> np.ndarray:
     P[PARAM.n_links] = params.n_links
     P[PARAM.base_link] = params.base_link
     P[PARAM.link_length] = params.link_length
-    if model == "sc":
+    if model != "pf":
         m = params.link_mass
         inertia = params.link_inertia
         P[PARAM.link_mass] = m
@@ -218,7 +226,7 @@ def _source_id() -> int:
         InfoIndex._fields,
         TABLE_COLUMNS,
         ScratchRow._fields,
-        (MODEL_SC, MODEL_PF, MOTOR_NONE, MOTOR_DC, MOTOR_SYMMETRIC, KIND_SINUSOID, KIND_BUEHLER, KIND_PPOLY),
+        (MODEL_SC, MODEL_PF, MODEL_HYBRID, MODEL_LIGHTHILL, MOTOR_NONE, MOTOR_DC, MOTOR_SYMMETRIC, KIND_SINUSOID, KIND_BUEHLER, KIND_PPOLY),
     )
     return zlib.crc32(repr(layouts).encode(), crc) & 0x7FFFFFFF
 

@@ -123,8 +123,11 @@ def test_mirror_symmetry_of_the_vector_field():
 
 
 def test_bad_input_is_refused_before_computing():
-    with pytest.raises(ParameterError, match="backend='reference'"):
-        simulate(FAST, "sinusoid", model="hybrid")
+    # the direct panel solution is numpy only: refused on the compiled (default) backend, naming the remedy
+    with pytest.raises(ParameterError, match=r"hybrid_added_mass = 'panel'.*backend='reference'"):
+        simulate(FAST.replace(hybrid_added_mass="panel"), "sinusoid", model="hybrid")
+    with pytest.raises(ParameterError, match="added_mass_origin"):
+        simulate(FAST.replace(added_mass_origin="inner_joint"), "sinusoid", model="hybrid")
     with pytest.raises(ParameterError, match="added_mass_origin"):
         simulate(FAST.replace(added_mass_origin="inner_joint"), "sinusoid", model="hybrid", backend="reference")
     with pytest.raises(ParameterError, match="pf_panels"):

@@ -86,6 +86,9 @@ def test_mirror_symmetry_of_the_vector_field():
     assert np.allclose(fm, S * f, rtol=1e-7, atol=1e-9)
 
 
-def test_refused_on_the_compiled_backend():
-    with pytest.raises(ParameterError, match="backend='reference'"):
-        simulate(TRIDENT, "sinusoid", model="lighthill")
+def test_unsupported_options_are_refused_on_both_backends():
+    for backend in ("compiled", "reference"):
+        with pytest.raises(ParameterError, match="added_mass_form"):
+            simulate(TRIDENT.replace(added_mass_form="paper"), "sinusoid", model="lighthill", backend=backend)
+    with pytest.raises(ParameterError, match="initial_velocity"):
+        simulate(TRIDENT, "sinusoid", model="lighthill", initial_velocity=(0.1, 0.0, 0.0))

@@ -78,15 +78,17 @@ class _Consts:
     table: AddedMassTable | None  # scaled to M_f's units (None: no coupled table)
 
 
-_CONSTS: dict[int, tuple[SwimmerParams, _Consts]] = {}
+_CONSTS: dict[tuple[int, bool], tuple[SwimmerParams, _Consts]] = {}
 
 
-def _consts(params: SwimmerParams) -> _Consts:
-    hit = _CONSTS.get(id(params))
+def _consts(params: SwimmerParams, with_table: bool = True) -> _Consts:
+    """The swimmer's constants for the compiled fields; ``with_table=False`` (Lighthill) builds no
+    coupled added-mass table (Lighthill's strips do not interact, and need not be three links)."""
+    hit = _CONSTS.get((id(params), with_table))
     if hit is not None and hit[0] is params:
         return hit[1]
     table = None
-    if params.added_mass_coupling == "coupled" and params.hybrid_added_mass == "table":
+    if with_table and params.added_mass_coupling == "coupled" and params.hybrid_added_mass == "table":
         t = added_mass_table(params)
         S = _scale(params)
         SS = (S[:, None] * S[None, :])[t.iu]
@@ -104,7 +106,7 @@ def _consts(params: SwimmerParams) -> _Consts:
     )
     if len(_CONSTS) > 256:
         _CONSTS.clear()
-    _CONSTS[id(params)] = (params, c)
+    _CONSTS[(id(params), with_table)] = (params, c)
     return c
 
 
@@ -138,7 +140,7 @@ def _field(params: SwimmerParams, gait: Gait, t: float, y: np.ndarray, t_piece: 
     tau = sample_torques(params, th_d, thd_d, q[3:], qd[3:])
     Q = np.zeros(n)
     Q[3:] = tau
-    c = _consts(params)
+    c = _consts(params, with_table=False)  # the field needs the geometry only
     dMn = np.zeros((n, 3 * N, 3 * N))
     if dMr is not None:
         dMn[3:] = dMr
@@ -212,7 +214,7 @@ def lighthill_rhs_compiled(
     """
     from .lighthill import lighthill_added_mass
 
-    c = _consts(params)
+    c = _consts(params, with_table=False)
     Mn = c.body + lighthill_added_mass(params)
     m = params.per_link("added_mass_transverse") / params.link_length
     return _field(params, gait, t, y, t if t_piece is None else t_piece, Mn, None, m)
@@ -241,7 +243,7 @@ def kernel_arrays(params: SwimmerParams, model: str) -> tuple[dict[str, float], 
     model:
         ``"hybrid"`` or ``"lighthill"``.
     """
-    c = _consts(params)
+    c = _consts(params, with_table=model == "hybrid")
     slots = {"wake_added_mass": 0.0, "coupled_table": 0.0, "table_lo": 0.0, "table_h": 0.0}
     TF, iu = _NO_TABLE
     if model == "lighthill":

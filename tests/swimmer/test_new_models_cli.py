@@ -24,11 +24,19 @@ def _cli(*args: str) -> subprocess.CompletedProcess:
     )
 
 
-def test_cli_refuses_the_hybrid_on_the_compiled_backend():
-    p = _cli("swimmer", "simulate", "--model", "hybrid", "--strokes", "1")
+def test_cli_runs_the_hybrid_on_the_compiled_backend_by_default():
+    p = _cli("swimmer", "simulate", "--model", "hybrid", "--gait", "sinusoid-2hz", "--strokes", "1", "--json")
+    assert p.returncode == 0, p.stderr
+    d = json.loads(p.stdout)
+    assert d["status"] == "success" and d["backend"] == "compiled"
+    assert d["metrics"]["drag_dissipation_j"] > 0
+
+
+def test_cli_refuses_a_bad_backend_for_the_hybrid():
+    p = _cli("swimmer", "simulate", "--model", "hybrid", "--backend", "gpu", "--strokes", "1")
     assert p.returncode == 2
     lines = p.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error:") and "backend='reference'" in lines[0]
+    assert len(lines) == 1 and lines[0].startswith("error:") and "backend" in lines[0]
     assert "Traceback" not in p.stderr
 
 

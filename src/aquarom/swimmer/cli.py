@@ -39,8 +39,8 @@ ModelOption = Annotated[
     str,
     typer.Option(
         "--model",
-        help="sc (slender cylinder), pf (potential flow), hybrid (SC + coupled PF added mass; --backend reference) "
-        "or mujoco (MuJoCo's ellipsoid fluid model; see export-mjcf).",
+        help="sc (slender cylinder), pf (potential flow), hybrid (SC + coupled PF added mass), lighthill "
+        "(elongated-body theory) or mujoco (MuJoCo's ellipsoid fluid model; see export-mjcf).",
     ),
 ]
 GaitOption = Annotated[str, typer.Option("--gait", help="Gait preset (see `aquarom swimmer gaits`).")]

@@ -16,6 +16,10 @@ Prints medians and ratios:
   path on the same simulations (the fast path is kept only while it pays at least 1.3x);
 * a batch of 1000 different Buehler gaits (random theta_O, theta_max, period, duty) per second, 1 and 2 threads;
 * the PF model, single and batch;
+* the hybrid SC+PF and Lighthill models: a single 10-stroke simulation (rowing, sinusoid) and a batch
+  of 20 Buehler gaits, compiled (the kernels' Dopri5 driver) against ``backend="reference"`` (their
+  compiled vector fields under solve_ivp, RK45, the same tolerances) in the same run
+  (``--hybrid-only`` runs this section alone);
 * numba compile time (a cold cache, in a subprocess), reported apart;
 * accuracy: final displacement at the default tolerances against scipy DOP853 at rtol 1e-12 on the
   numpy implementation; energy-balance residuals.
@@ -74,8 +78,13 @@ def random_gaits(n: int, seed: int = 0) -> list:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats and a 3-stroke accuracy reference")
+    ap.add_argument("--hybrid-only", action="store_true", help="only the hybrid and Lighthill section")
     args = ap.parse_args(argv)
     quick = args.quick
+    if args.hybrid_only:
+        print(f"python {sys.version.split()[0]}, {os.cpu_count()} cores; medians of repeated runs")
+        hybrid_section(quick)
+        return 0
 
     from aquarom.integrate import Dopri5, ScipyIVP
     from aquarom.swimmer import GAITS, TRIDENT, simulate, simulate_batch
@@ -148,6 +157,8 @@ def main(argv: list[str] | None = None) -> int:
     t = timed(lambda: simulate_batch(TRIDENT, gaits, model="pf", threads=2), 1 if quick else 3)[0]
     print(f"batch of 1000 Buehler gaits, 2 threads: {1000 / t:.0f} simulations/s")
 
+    hybrid_section(quick)
+
     print("\n== accuracy at the default tolerances vs scipy DOP853 (rtol 1e-12) on the numpy implementation ==")
     strokes = 3 if quick else 10
     for gait in ("rowing", "sinusoid", "z-turn"):
@@ -176,6 +187,41 @@ def main(argv: list[str] | None = None) -> int:
             res = np.max(np.abs(r["net_work"] - (T - T[0]) - r["drag_dissipation"])) / r["positive_work"][-1]
             print(f"{gait:13s} rtol {rtol:g}: {res:.2e}")
     return 0
+
+
+def hybrid_section(quick: bool) -> None:
+    """The hybrid and Lighthill models, compiled against the reference backend, medians in the same run."""
+    from aquarom.integrate import ScipyIVP
+    from aquarom.swimmer import TRIDENT, simulate, simulate_batch
+
+    reference = ScipyIVP(method="RK45")
+    print("\n== hybrid SC+PF and Lighthill: compiled (Dopri5 driver) vs reference (solve_ivp RK45), 10 strokes ==")
+    for model in ("hybrid", "lighthill"):
+        simulate(TRIDENT, "rowing", model=model, strokes=1)  # compile / build the table outside the timings
+        simulate(TRIDENT, "rowing", model=model, strokes=1, backend="reference", solver=reference)
+        for gait in ("rowing", "sinusoid"):
+            ref = timed(
+                lambda gait=gait, model=model: simulate(
+                    TRIDENT, gait, model=model, backend="reference", solver=reference
+                ),
+                1 if quick else 3,
+            )
+            comp = timed(lambda gait=gait, model=model: simulate(TRIDENT, gait, model=model), 3 if quick else 10)
+            d = abs(comp[2].metrics["displacement_m"] - ref[2].metrics["displacement_m"])
+            print(
+                f"{model:9s} {gait:8s}: reference {ref[0] * 1e3:8.1f} ms ({ref[2].info['nfev']} evaluations), "
+                f"compiled {comp[0] * 1e3:7.1f} ms ({comp[2].info['nfev']} evaluations)   ratio {ref[0] / comp[0]:5.1f}x"
+                f"   |displacement difference| {d:.1e} m"
+            )
+        gaits = random_gaits(20, seed=2)
+        ref_b = timed(
+            lambda model=model: simulate_batch(TRIDENT, gaits, model=model, backend="reference", solver=reference), 1
+        )[0]
+        comp_b = timed(lambda model=model: simulate_batch(TRIDENT, gaits, model=model, threads=2), 1 if quick else 3)[0]
+        print(
+            f"{model:9s} batch of 20 Buehler gaits: reference {ref_b:.2f} s, compiled (2 threads) {comp_b:.2f} s"
+            f"   ratio {ref_b / comp_b:.1f}x"
+        )
 
 
 if __name__ == "__main__":

@@ -135,3 +135,21 @@ def test_the_fitted_mujoco_entry_is_the_mujoco_model_with_the_sc_fit():
     # and it is not the unfitted default: the fit changes the stroke
     c = simulate(TRIDENT, ROW, model="mujoco", strokes=1, samples_per_stroke=20)
     assert not np.allclose(a.states, c.states)
+
+
+@pytest.mark.parametrize("name", ["hybrid", "lighthill"])
+def test_the_hybrid_and_lighthill_rows_run_compiled_and_match_their_reference(name):
+    """The comparison runs them in the compiled driver; their quantities are the reference backend's
+    within 1e-3 (floored relative difference; measured <= 3e-4 over the presets at the default
+    tolerances, the size of either backend's own error there: the positive work is left out of the
+    compiled error control, and the reference integrates the motor clip without events)."""
+    (entry,) = MC.model_names([name])
+    assert entry.backend == "compiled"
+    ref = MC.ComparedModel(name, "reference")
+    for g in (SIN, ROW):
+        c = MC.model_quantities(entry.run(FAST, g, 1, 20))
+        r = MC.model_quantities(ref.run(FAST, g, 1, 20))
+        assert abs(c["speed_m_s"]) > 1e-3
+        for k in MC.QUANTITIES:
+            floor = MC.TURN_FLOOR if k.startswith("turn") else (MC.SPEED_FLOOR if k.endswith("m_s") else 1e-9)
+            assert float(MC.relative_difference(c[k], r[k], floor)) <= 1e-3, (name, k, c[k], r[k])

@@ -73,7 +73,8 @@ class ComparedModel:
     name:
         Its :func:`~aquarom.swimmer.simulate` model name (the table's key).
     backend:
-        The backend it runs on (``"compiled"``; ``"reference"`` for the models without a kernel).
+        The backend it runs on (``"compiled"``, every :func:`~aquarom.swimmer.simulate` model has one;
+        ``"reference"`` to compare against the numpy implementations).
     description:
         One line for tables and help.
     runner:
@@ -131,8 +132,11 @@ def run_mujoco_fitted(params: SwimmerParams, gait: Gait, strokes: int, samples_p
 COMPARED_MODELS: tuple[ComparedModel, ...] = (
     ComparedModel("sc", "compiled", "slender cylinders: drag, added mass, PD joints with motor limits"),
     ComparedModel("pf", "compiled", "potential flow at zero momentum (kinematic)"),
-    ComparedModel("hybrid", "reference", "SC drag and joints with the coupled PF added mass (tabulated)"),
-    ComparedModel("lighthill", "reference", "Lighthill's elongated-body theory with SC drag and joints"),
+    # the hybrid and Lighthill run in the kernels' Dopri5 driver (5-9x faster than their reference
+    # backend over the presets; the table's quantities agree with it within 3e-4 relative, the size of
+    # either backend's own error at the default tolerances)
+    ComparedModel("hybrid", "compiled", "SC drag and joints with the coupled PF added mass (tabulated)"),
+    ComparedModel("lighthill", "compiled", "Lighthill's elongated-body theory with SC drag and joints"),
     ComparedModel(
         "mujoco-fit",
         "compiled",

@@ -76,7 +76,7 @@ def random_gaits(n: int, seed: int = 0) -> list:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats and a 3-stroke accuracy reference")
     ap.add_argument("--hybrid-only", action="store_true", help="only the hybrid and Lighthill section")
     args = ap.parse_args(argv)
@@ -215,9 +215,14 @@ def hybrid_section(quick: bool) -> None:
             )
         gaits = random_gaits(20, seed=2)
         ref_b = timed(
-            lambda model=model: simulate_batch(TRIDENT, gaits, model=model, backend="reference", solver=reference), 1
+            lambda model=model, gaits=gaits: simulate_batch(
+                TRIDENT, gaits, model=model, backend="reference", solver=reference
+            ),
+            1,
         )[0]
-        comp_b = timed(lambda model=model: simulate_batch(TRIDENT, gaits, model=model, threads=2), 1 if quick else 3)[0]
+        comp_b = timed(
+            lambda model=model, gaits=gaits: simulate_batch(TRIDENT, gaits, model=model, threads=2), 1 if quick else 3
+        )[0]
         print(
             f"{model:9s} batch of 20 Buehler gaits: reference {ref_b:.2f} s, compiled (2 threads) {comp_b:.2f} s"
             f"   ratio {ref_b / comp_b:.1f}x"

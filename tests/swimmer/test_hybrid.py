@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -98,7 +99,7 @@ def test_no_drag_conserves_momentum_and_is_the_kinematic_reconstruction():
 def test_decoupled_added_mass_is_the_sc_model():
     p = TRIDENT.replace(added_mass_coupling="decoupled")
     g = SinusoidGait(period=0.5)
-    kw = dict(backend="reference", strokes=1, samples_per_stroke=10, solver=TIGHT)
+    kw: dict[str, Any] = dict(backend="reference", strokes=1, samples_per_stroke=10, solver=TIGHT)
     h = simulate(p, g, model="hybrid", **kw)
     s = simulate(p, g, model="sc", **kw)
     assert h.status == s.status == "success"

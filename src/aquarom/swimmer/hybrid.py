@@ -1,4 +1,4 @@
-r"""The hybrid SC+PF swimmer (``simulate(..., model="hybrid", backend="reference")``), in plain numpy.
+r"""The hybrid SC+PF swimmer (``simulate(..., model="hybrid")``): its derivation and the plain numpy implementation.
 
 The links carry the robot's body inertia (as in SC) and the fluid's kinetic energy is the
 potential flow's, with the links **hydrodynamically coupled**: the 3N x 3N added-mass matrix
@@ -59,9 +59,11 @@ far-apart links recover it continuously. Only ``added_mass_origin="centroid"`` a
 
 Tabulated or direct (``SwimmerParams.hybrid_added_mass``): by default (``"table"``, three links)
 :math:`\hat M_f(r)` and its shape derivatives come from a bicubic table built once per geometry
-(:mod:`aquarom.swimmer.hybrid_table`) and :func:`~aquarom.swimmer.simulate` runs the compiled vector
-field :func:`~aquarom.swimmer.hybrid_table.hybrid_rhs_compiled`; ``"panel"`` solves the panels at
-every evaluation with the numpy field below (the direct path the table is tested against).
+(:mod:`aquarom.swimmer.hybrid_table`); :func:`~aquarom.swimmer.simulate` integrates it in the compiled
+Dopri5 driver (``backend="compiled"``, the default: :mod:`aquarom.swimmer.kernels.hybrid`) or the
+compiled vector field :func:`~aquarom.swimmer.hybrid_table.hybrid_rhs_compiled` under solve_ivp
+(``backend="reference"``); ``"panel"`` solves the panels at every evaluation with the numpy field
+below (the direct path the table is tested against; ``backend="reference"`` only).
 """
 
 from __future__ import annotations

@@ -1,5 +1,6 @@
 r"""Lighthill's large-amplitude elongated-body theory for the N-link robot
-(``simulate(..., model="lighthill", backend="reference")``), in plain numpy.
+(``simulate(..., model="lighthill")``), in plain numpy; the compiled backend integrates the same
+equations in the kernels' Dopri5 driver (:mod:`aquarom.swimmer.kernels.hybrid`).
 
 Lighthill (1971), "Large-amplitude elongated-body theory of fish locomotion" (Proc. R. Soc. B 179):
 the fluid's lateral momentum per unit length is :math:`m\,w\,n` (:math:`m` the transverse added

@@ -470,7 +470,12 @@ def _compiled_result(
         valid = np.all(np.isfinite(y), axis=1)
         nv = int(np.argmin(valid)) if not valid.all() else valid.size
         return _result(params, g, model, it, t[:nv], y[:nv], reason, _status_text(code, t_reached), {}, info)
-    extra = _energy_output(model, params, y) if model in _SC_STATE_MODELS else None
+    extra = None
+    if model in _SC_STATE_MODELS:
+        ke = np.empty(y.shape[0])
+        assert pk.Mc is not None and pk.TF is not None and pk.iu is not None
+        _driver().hybrid.kinetic_energies(pk.P[0], pk.Mc[0], pk.TF, pk.iu, np.ascontiguousarray(y), ke)
+        extra = {"kinetic_energy": (ke, "J")}
     return _result(params, g, model, it, t, y, reason, "", dict(zip(METRICS, metrics[0])), info, extra)
 
 
@@ -626,7 +631,10 @@ def simulate(
         bodies, joints and drag with the potential flow's hydrodynamically coupled added mass,
         :mod:`aquarom.swimmer.hybrid`) or ``"lighthill"`` (Lighthill's elongated-body theory:
         strip added mass, the wake's momentum flux at the tail, SC's drag and joints,
-        :mod:`aquarom.swimmer.lighthill`); these two on ``backend="reference"`` only.
+        :mod:`aquarom.swimmer.lighthill`). These two have the SC state, joints, events and metrics,
+        and a ``kinetic_energy`` output [J]; both run on either backend (compiled: the kernels'
+        Dopri5 driver, :mod:`aquarom.swimmer.kernels.hybrid`). The coupled hybrid's direct panel
+        solution (``SwimmerParams(hybrid_added_mass="panel")``) runs on ``backend="reference"`` only.
     strokes, duration:
         The run length: a whole number of gait periods, or a time [s]; give at most one
         (default: 10 strokes).
@@ -807,8 +815,8 @@ def simulate_batch(
         One gait (shared) or a sequence of ``n`` gaits (objects or preset names). At
         least one of ``params`` / ``gaits`` fixes ``n``; a single value is broadcast.
     model:
-        ``"sc"``, ``"pf"``, ``"hybrid"`` or ``"lighthill"`` (one model per call; the last two with
-        ``backend="reference"``).
+        ``"sc"``, ``"pf"``, ``"hybrid"`` or ``"lighthill"`` (one model per call; the hybrid's
+        ``hybrid_added_mass="panel"`` with ``backend="reference"`` only).
     strokes, duration:
         The run length, one value or ``n`` of them, as for :func:`simulate`: whole strokes, or a
         time [s] (default 10 strokes).

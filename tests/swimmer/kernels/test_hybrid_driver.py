@@ -3,6 +3,8 @@ the same results as the reference backend, batch equals single, the limits, what
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -41,7 +43,7 @@ def test_compiled_equals_the_reference(model, gait):
     limit is an event on the compiled backend and a clip inside solve_ivp's steps on the reference
     (rowing saturates the motors), which the tolerance covers too. The positive work integrates a
     kinked power and is left out of the compiled error control (as for SC): its bound is 1e-4."""
-    kw = dict(model=model, strokes=1, samples_per_stroke=20)
+    kw: dict[str, Any] = dict(model=model, strokes=1, samples_per_stroke=20)
     c = simulate(TRIDENT, gait, solver=Dopri5(rtol=RTOL, atol=ATOL), **kw)
     r = simulate(TRIDENT, gait, backend="reference", solver=ScipyIVP(rtol=RTOL, atol=ATOL), **kw)
     assert c.status == r.status == "success"
@@ -92,6 +94,11 @@ def test_energy_balance_on_the_compiled_backend(model):
     scale = float(np.max(np.abs(W)))
     assert scale > 1e-3 and D[-1] > 0
     assert np.max(np.abs(W - (ke - ke[0]) - D)) < 1e-6 * scale
+    # the compiled kinetic energy output is the numpy one of the same states
+    energy = H.hybrid_kinetic_energy if model == "hybrid" else LH.lighthill_kinetic_energy
+    n = FAST.n_links + 2
+    ke_np = np.array([energy(FAST, y[:n], y[n : 2 * n]) for y in r.states])
+    assert np.allclose(ke, ke_np, rtol=1e-12, atol=1e-15) and np.max(ke) > 1e-3
 
 
 def test_no_drag_conserves_momentum_on_the_compiled_backend():
@@ -113,7 +120,7 @@ def test_no_drag_conserves_momentum_on_the_compiled_backend():
 def test_decoupled_added_mass_is_the_sc_model_on_the_compiled_backend():
     p = TRIDENT.replace(added_mass_coupling="decoupled")
     g = SinusoidGait(period=0.5)
-    kw = dict(strokes=1, samples_per_stroke=10, solver=Dopri5(rtol=1e-9, atol=1e-11))
+    kw: dict[str, Any] = dict(strokes=1, samples_per_stroke=10, solver=Dopri5(rtol=1e-9, atol=1e-11))
     h = simulate(p, g, model="hybrid", **kw)
     s = simulate(p, g, model="sc", **kw)
     assert h.status == s.status == "success"
@@ -136,6 +143,7 @@ def test_driver_field_equals_the_reference_backends_compiled_field():
         n = p.n_links + 2
         for model, ref in (("hybrid", HT.hybrid_rhs_compiled), ("lighthill", HT.lighthill_rhs_compiled)):
             pk = _pack(model, [_Item(p, g, 1.0, 1.0, 2)])
+            assert pk.Mc is not None and pk.TF is not None and pk.iu is not None
             P = pk.P[0]
             for _ in range(3):
                 y = np.concatenate([rng.normal(size=n) * 0.3, rng.normal(size=n) * 0.5, np.zeros(3)])

@@ -9,6 +9,8 @@ The package (numba; imported on the first simulation, not with :mod:`aquarom.swi
 * :mod:`~.sc` -- the slender-cylinder vector field and the motor-limit events;
 * :mod:`~.sc3` -- the three-link slender-cylinder vector field, unrolled (the fast path);
 * :mod:`~.pf` -- the potential-flow reconstruction;
+* :mod:`~.hybrid` -- the hybrid SC+PF and Lighthill vector fields (the SC state and joints; derived in
+  :mod:`aquarom.swimmer.hybrid` and :mod:`aquarom.swimmer.lighthill`);
 * :mod:`~.driver` -- the integration loop over simulations, the metrics, the cache guard.
 
 The user-facing API is :func:`aquarom.swimmer.simulate` / :func:`~aquarom.swimmer.simulate_batch`;

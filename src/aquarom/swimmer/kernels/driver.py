@@ -1,4 +1,7 @@
-"""The driver loop: integrate simulations of either model with the compiled Dormand-Prince 5(4).
+"""The driver loop: integrate simulations of every model with the compiled Dormand-Prince 5(4).
+
+:func:`run_batch_hybrid` / :func:`run_hybrid` integrate the hybrid SC+PF and Lighthill models
+(:mod:`~.hybrid`) with the SC model's motor-limit events and metrics (they share its state).
 
 :func:`run_batch` integrates any number of simulations of either model (slender cylinder or
 potential flow) for any gait, reading the gait as data (a per-joint table, see
@@ -22,8 +25,8 @@ from ...integrate.numba_settings import kernel
 from . import chain, common, hybrid, pf, sc, sc3
 from .chain import alloc_ws
 from .common import fast_pd_torque, gait_eval, leaf, motor_torque, segment_lines, torque_mode
-from .layout import GAIT, INFO, KIND_BUEHLER, KIND_PPOLY, METRIC, MODEL_SC, MOTOR_NONE, PARAM, SOURCE_ID
 from .hybrid import cp_offsets, heading_map, hybrid_rhs
+from .layout import GAIT, INFO, KIND_BUEHLER, KIND_PPOLY, METRIC, MODEL_SC, MOTOR_NONE, PARAM, SOURCE_ID
 from .pf import pf_rhs
 from .sc import sc_locate_switch, sc_rhs, sc_set_modes
 from .sc3 import sc_rhs3

@@ -377,9 +377,7 @@ def hybrid_rhs(
         val = np.empty(E)
         d1 = np.empty(E)
         d2 = np.empty(E)
-        inside = hermite_eval(
-            P[PARAM.table_lo], P[PARAM.table_h], TF[0], TF[1], TF[2], TF[3], q[3], q[4], val, d1, d2
-        )
+        inside = hermite_eval(P[PARAM.table_lo], P[PARAM.table_h], TF[0], TF[1], TF[2], TF[3], q[3], q[4], val, d1, d2)
         if not inside:  # a joint angle outside the table: a non-finite state ends the run
             for k in range(2 * n + 3):
                 W[ro, k] = math.nan
@@ -429,3 +427,56 @@ def hybrid_rhs(
     W[ro, 2 * n] = wpos
     W[ro, 2 * n + 1] = wnet
     W[ro, 2 * n + 2] = diss
+
+
+@kernel(contract=True)
+def kinetic_energies(
+    P: np.ndarray, Mc: np.ndarray, TF: np.ndarray, iu: np.ndarray, Y: np.ndarray, out: np.ndarray
+) -> None:
+    """Kinetic energy of bodies and fluid ``T = nu^T M_n(r) nu / 2`` at every state row of ``Y`` (as
+    :func:`aquarom.swimmer.hybrid.hybrid_kinetic_energy` and
+    :func:`aquarom.swimmer.lighthill.lighthill_kinetic_energy`; NaN outside the table).
+
+    Parameters
+    ----------
+    P:
+        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
+    Mc, TF, iu:
+        The constant link-frame mass [kg, kg m, kg m^2], the coupled added-mass table [the same, per
+        rad and rad^2] and its entries' positions [-] (see :func:`hybrid_rhs`).
+    Y:
+        States ``(m, 2(N+2) + 3)`` [SI: m, rad, m/s, rad/s, J].
+    out:
+        Output ``(m,)``: the kinetic energies [J].
+    """
+    N = int(P[PARAM.n_links])
+    n = N + 2
+    m3 = 3 * N
+    C = heading_map(P)
+    b = int(P[PARAM.base_link])
+    L = P[PARAM.link_length]
+    B = np.empty((m3, n))
+    E = TF.shape[3]
+    val = np.empty(E)
+    d1 = np.empty(E)
+    d2 = np.empty(E)
+    q = np.empty(n)
+    for s in range(Y.shape[0]):
+        for k in range(n):
+            q[k] = Y[s, k]
+        Mn = Mc.copy()
+        if P[PARAM.coupled_table] != 0.0:
+            if not hermite_eval(
+                P[PARAM.table_lo], P[PARAM.table_h], TF[0], TF[1], TF[2], TF[3], q[3], q[4], val, d1, d2
+            ):
+                out[s] = math.nan
+                continue
+            for e in range(E):
+                i = iu[e, 0]
+                j = iu[e, 1]
+                Mn[i, j] += val[e]
+                if i != j:
+                    Mn[j, i] += val[e]
+        _bmat(q, C, b, L, B)
+        nu = B @ Y[s, n : 2 * n].copy()
+        out[s] = 0.5 * np.dot(nu, Mn @ nu)

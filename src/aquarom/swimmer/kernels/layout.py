@@ -226,7 +226,18 @@ def _source_id() -> int:
         InfoIndex._fields,
         TABLE_COLUMNS,
         ScratchRow._fields,
-        (MODEL_SC, MODEL_PF, MODEL_HYBRID, MODEL_LIGHTHILL, MOTOR_NONE, MOTOR_DC, MOTOR_SYMMETRIC, KIND_SINUSOID, KIND_BUEHLER, KIND_PPOLY),
+        (
+            MODEL_SC,
+            MODEL_PF,
+            MODEL_HYBRID,
+            MODEL_LIGHTHILL,
+            MOTOR_NONE,
+            MOTOR_DC,
+            MOTOR_SYMMETRIC,
+            KIND_SINUSOID,
+            KIND_BUEHLER,
+            KIND_PPOLY,
+        ),
     )
     return zlib.crc32(repr(layouts).encode(), crc) & 0x7FFFFFFF
 

@@ -352,9 +352,9 @@ def hybrid_rhs(
     Mc:
         The constant part of the link-frame mass of bodies and fluid ``(3N, 3N)`` [kg, kg m, kg m^2].
     TF:
-        The scaled coupled added-mass table ``(4, n, n, E)`` (values and derivatives
-        :math:`f, f_1, f_2, f_{12}` of its ``E`` upper-triangle entries) [kg, kg m, kg m^2, per rad
-        and rad^2], used when ``P[PARAM.coupled_table] == 1`` (three links).
+        The scaled coupled added-mass table ``(4, n, n, E)`` [kg, kg m, kg m^2; per rad, rad^2]:
+        values and derivatives :math:`f, f_1, f_2, f_{12}` of its ``E`` upper-triangle entries, used
+        when ``P[PARAM.coupled_table] == 1`` (three links).
     iu:
         Row and column of each table entry in the ``3N x 3N`` matrix, ``(E, 2)`` [-].
     C:

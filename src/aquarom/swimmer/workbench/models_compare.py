@@ -132,9 +132,9 @@ def run_mujoco_fitted(params: SwimmerParams, gait: Gait, strokes: int, samples_p
 COMPARED_MODELS: tuple[ComparedModel, ...] = (
     ComparedModel("sc", "compiled", "slender cylinders: drag, added mass, PD joints with motor limits"),
     ComparedModel("pf", "compiled", "potential flow at zero momentum (kinematic)"),
-    # the hybrid and Lighthill run in the kernels' Dopri5 driver (5-9x faster than their reference
-    # backend over the presets; the table's quantities agree with it within 3e-4 relative, the size of
-    # either backend's own error at the default tolerances)
+    # the hybrid and Lighthill run in the kernels' Dopri5 driver: 10-35x faster than their reference
+    # backend per run (benchmarks/swimmer_speed.py --hybrid-only); the table's quantities agree with
+    # it within 3e-4 relative, the size of either backend's own error at the default tolerances
     ComparedModel("hybrid", "compiled", "SC drag and joints with the coupled PF added mass (tabulated)"),
     ComparedModel("lighthill", "compiled", "Lighthill's elongated-body theory with SC drag and joints"),
     ComparedModel(

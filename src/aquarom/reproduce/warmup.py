@@ -41,17 +41,13 @@ def warmup_runs() -> list[tuple[str, Callable[[], Any]]]:
 
 
 def _swimmer_hybrid() -> Any:
-    """The hybrid/Lighthill kernels (tabulated added mass, compiled dynamics) on one state and a dummy table."""
-    import numpy as np
+    """The hybrid and Lighthill models on the compiled backend: one short run each, single and batched
+    (the driver's ``run_hybrid`` and ``run_batch_hybrid``; the first compile takes a minute or more)."""
+    from ..swimmer import TRIDENT, simulate, simulate_batch
 
-    from ..swimmer import GAITS, TRIDENT
-    from ..swimmer.hybrid_kernels import hermite_eval
-    from ..swimmer.hybrid_table import lighthill_rhs_compiled
-
-    z = np.zeros((2, 2, 1))
-    out = np.empty(1)
-    hermite_eval(-1.0, 2.0, z, z, z, z, 0.0, 0.0, out, out.copy(), out.copy())
-    return lighthill_rhs_compiled(0.0, np.zeros(2 * (TRIDENT.n_links + 2) + 3), TRIDENT, GAITS["rowing"])
+    for model in ("hybrid", "lighthill"):
+        simulate(TRIDENT, "rowing", model=model, duration=0.05)
+    return simulate_batch(TRIDENT, ("rowing",), model="hybrid", duration=0.05, threads=1)
 
 
 def _swimmer_geometry() -> Any:

@@ -63,7 +63,7 @@ def true_cov(t: np.ndarray, noise: ImuNoise) -> np.ndarray:
     return S
 
 
-def one_log(seed: int, noise: ImuNoise, resamples: int, refit: int, segment_s: float | None = None) -> dict:
+def one_log(seed: int, noise: ImuNoise, resamples: int, refit: int, segment_s: float | str | None = "auto") -> dict:
     m = preset("pitch")
     truth = np.array([m.body.c1, m.flipper.k1, m.flipper.k2, m.flipper.t_sat, 0.0])
     df = synthesize(m, duration=10.0, rate_hz=100.0, hold=(1.0, 2.0), noise=noise, seed=seed)
@@ -140,6 +140,7 @@ def one_log(seed: int, noise: ImuNoise, resamples: int, refit: int, segment_s: f
         "steps_rel": list(steps[:ng] / np.maximum(np.abs(x[:ng]), 1e-12)),
         "iterations": info["iterations"],
         "refit_s": secs,
+        "multiple": r.optimizer["shooting"]["chosen"] == "multiple",
     }
 
 
@@ -166,19 +167,26 @@ def main() -> None:
         "--refit", type=int, default=0, help="also the full-refit AR-sieve bootstrap with this many resamples"
     )
     ap.add_argument("--seed0", type=int, default=1000)
-    ap.add_argument("--segment", type=float, default=None, help="fit by multiple shooting with segments of this [s]")
+    ap.add_argument(
+        "--segment", default="auto", help="segment length [s] of multiple shooting, 'auto' (default) or 'none'"
+    )
     ap.add_argument("--out", default="", help="append one JSON line per log here (durable)")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
     rows = []
     t0 = time.perf_counter()
+    seg: float | str | None = (
+        None if args.segment == "none" else "auto" if args.segment == "auto" else float(args.segment)
+    )
     for s in range(args.logs):
-        row = one_log(args.seed0 + s, CASES[args.case], args.resamples, args.refit, args.segment)
+        row = one_log(args.seed0 + s, CASES[args.case], args.resamples, args.refit, seg)
         rows.append(row)
         if args.out:
             with open(args.out, "a") as f:
                 f.write(json.dumps(row) + "\n")
-    print(f"{time.perf_counter() - t0:.1f} s")
+    print(
+        f"{time.perf_counter() - t0:.1f} s; segment_s = {seg!r}: multiple shooting in {sum(r['multiple'] for r in rows)}/{len(rows)} logs"
+    )
     table(rows, args.case)
 
 

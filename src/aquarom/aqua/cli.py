@@ -551,7 +551,8 @@ def fit_cmd(
         typer.Option(
             "--multiple-shooting",
             help="Multiple shooting: cut the logs into segments of SEG_S [s], each with its own fitted initial "
-            "angle and rate (for long logs with drift).",
+            "angle and rate (for long logs with drift). Default: automatic (single shooting unless a drift "
+            "test on its residuals fires, then 2.5 s segments; the choice is in the report and the export).",
         ),
     ] = None,
     continuity: Annotated[
@@ -621,7 +622,7 @@ def fit_cmd(
                 starts=starts,
                 seed=seed,
                 multistart=multistart,
-                segment_s=multiple_shooting,
+                segment_s=multiple_shooting if multiple_shooting is not None else "auto",
                 continuity=continuity,
                 bootstrap=bootstrap,
                 damping=damping,
@@ -643,7 +644,7 @@ def fit_cmd(
         starts=starts,
         seed=seed,
         multistart=multistart,
-        segment_s=multiple_shooting,
+        segment_s=multiple_shooting if multiple_shooting is not None else "auto",
         continuity=continuity,
         bootstrap=bootstrap,
     )

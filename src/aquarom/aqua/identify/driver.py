@@ -40,12 +40,33 @@ from .residuals import Problem, simulate_experiment
 from .results import FitResult, LogMetrics, ParamEstimate, log_metrics
 from .shooting import SegmentedProblem
 
-__all__ = ["fit", "fit_initial_only", "SOLVERS"]
+__all__ = [
+    "fit",
+    "fit_initial_only",
+    "drift_choice",
+    "drift_test",
+    "SOLVERS",
+    "DRIFT_KNOT_S",
+    "DRIFT_MIN_LOG_S",
+    "AUTO_SEGMENT_S",
+    "DRIFT_TEST_ALPHA",
+    "DRIFT_TEST_MEMORY_S",
+]
 
 #: The optimisers :func:`fit` offers (``solver=``).
 SOLVERS: tuple[str, ...] = ("lm", "scipy")
 
 _CORR_WARN = 0.95
+#: Segment length [s] that ``segment_s="auto"`` chooses when the drift test fires.
+AUTO_SEGMENT_S: float = 2.5
+#: The drift test fires (``segment_s="auto"`` then shoots multiply) below this p-value.
+DRIFT_TEST_ALPHA: float = 0.01
+#: The drift test's long-run noise variance counts residual correlation up to this lag [s].
+DRIFT_TEST_MEMORY_S: float = 0.25
+#: Knot spacing [s] of the piecewise-linear angle drift that ``drift="auto"`` estimates.
+DRIFT_KNOT_S: float = 2.5
+#: ``drift="auto"`` estimates the drift only in logs at least this long [s] (two knots).
+DRIFT_MIN_LOG_S: float = 2 * DRIFT_KNOT_S
 _Z95 = 1.959963984540054
 
 
@@ -59,8 +80,8 @@ class _Box:
     x_hi: np.ndarray
 
 
-def _unknowns(g: np.ndarray, a0: np.ndarray, r0: np.ndarray, fit_rate0: bool) -> np.ndarray:
-    return np.concatenate([g, a0] + ([r0] if fit_rate0 else []))
+def _unknowns(g: np.ndarray, a0: np.ndarray, r0: np.ndarray, fit_rate0: bool, nd: int = 0) -> np.ndarray:
+    return np.concatenate([g, a0] + ([r0] if fit_rate0 else []) + [np.zeros(nd)])
 
 
 def _choose_start(
@@ -79,12 +100,12 @@ def _choose_start(
     g0 = np.array([get_value(model, n) for n in free]) / prob.scale
     ss_start = steady_start(model, exps, free)
     if ss_start:
-        x_user = _unknowns(g0, a0, r0, fit_rate0)
+        x_user = _unknowns(g0, a0, r0, fit_rate0, prob.nd)
         g_ss = g0.copy()
         for name, v in ss_start.items():
             i = free.index(name)
             g_ss[i] = min(max(v / prob.scale[i], lo[i]), hi[i])
-        x_ss = _unknowns(g_ss, a0, r0, fit_rate0)
+        x_ss = _unknowns(g_ss, a0, r0, fit_rate0, prob.nd)
         r_user, r_ss = prob.residuals(x_user), prob.residuals(x_ss)
         if float(r_ss @ r_ss) < float(r_user @ r_user):
             g0 = g_ss
@@ -97,7 +118,7 @@ def _choose_start(
         # The torque limit has no gradient where it never acts; start from the best of a
         # coarse scan of T_sat / (K1 theta_max) so that a limit the data need is found.
         i_t = free.index("t_sat")
-        x_try = _unknowns(g0, a0, r0, fit_rate0)
+        x_try = _unknowns(g0, a0, r0, fit_rate0, prob.nd)
         hold = get_value(model, "k1") * model.surface_angle_max
         cands = [g0[i_t]] + [f * hold / prob.scale[i_t] for f in (0.3, 0.45, 0.6, 0.75, 0.9, 1.05, 1.25, 1.6, 2.5)]
         costs = []
@@ -187,7 +208,7 @@ def _optimise(
     best: Any = None
     for k in range(starts):
         g = g0 if k == 0 else np.clip(g0 * np.exp(rng.uniform(-math.log(3), math.log(3), g0.size)), lo, hi)
-        res = _solve(prob, _unknowns(g, a0, r0, fit_rate0), box, solver=solver, ftol=ftol, max_nfev=max_nfev)
+        res = _solve(prob, _unknowns(g, a0, r0, fit_rate0, prob.nd), box, solver=solver, ftol=ftol, max_nfev=max_nfev)
         if best is None or res.cost < best.cost:
             best = res
     assert best is not None
@@ -223,7 +244,13 @@ def _multistart(
     screened = []
     for st in structured_starts(g0, free, prob.scale, box.lo, box.hi, model, exps):
         res = _solve(
-            prob, _unknowns(st.g, a0, r0, fit_rate0), box, solver="lm", ftol=ftol, max_nfev=SCREEN_NFEV, finish=False
+            prob,
+            _unknowns(st.g, a0, r0, fit_rate0, prob.nd),
+            box,
+            solver="lm",
+            ftol=ftol,
+            max_nfev=SCREEN_NFEV,
+            finish=False,
         )
         screened.append((st.label, res))
         record.append(
@@ -272,6 +299,7 @@ class _Uncertainty:
     corr: np.ndarray  # correlation matrix of the free parameters
     deficient: int  # rank deficiency of J
     undetermined: np.ndarray  # unknowns along a null direction of J
+    J: np.ndarray  # the central-difference Jacobian at the optimum
 
 
 def _uncertainty(prob: Problem, x: np.ndarray, resid: np.ndarray, ssr: float) -> _Uncertainty:
@@ -303,7 +331,7 @@ def _uncertainty(prob: Problem, x: np.ndarray, resid: np.ndarray, ssr: float) ->
     d = np.where(se_g > 0, se_g, 1.0)
     corr = cov[: prob.ng, : prob.ng] / np.outer(d, d)
     np.fill_diagonal(corr, 1.0)
-    return _Uncertainty(s2, se_all, corr, deficient, undetermined)
+    return _Uncertainty(s2, se_all, corr, deficient, undetermined, J)
 
 
 def _estimates(
@@ -352,6 +380,7 @@ def _refitter(
     def refit(es: np.ndarray) -> np.ndarray:
         p2 = copy.copy(prob)
         p2.meas = [bp + es[prob.offsets[j] : prob.offsets[j + 1]] * math.pi / 180.0 for j, bp in enumerate(base_pred)]
+        p2._last = None  # the latest residuals belong to the original measurements
         return _solve(p2, x, box, solver=solver, ftol=ftol, max_nfev=max_nfev).x
 
     return refit
@@ -395,6 +424,93 @@ def _check_arguments(exps: list[Experiment], model: Any, backend: str, solver: s
         raise ParameterError(f"starts = {starts!r} must be an integer >= 1")
 
 
+def _long_run_variance(r: np.ndarray, lags: int) -> float:
+    """Bartlett (Newey-West) long-run variance [unit of r squared] of ``r`` over ``lags`` [samples]."""
+    from .bootstrap import acf
+
+    r = np.asarray(r, dtype=float)
+    c0 = float(np.mean((r - r.mean()) ** 2))
+    L = int(max(0, min(lags, r.size - 2)))
+    if L == 0 or c0 <= 0:
+        return c0
+    rho = acf(r, L)[1:]
+    w = 1.0 - np.arange(1, L + 1) / (L + 1)
+    return max(c0 * (1.0 + 2.0 * float(np.sum(w * rho))), 1e-3 * c0)
+
+
+def drift_test(
+    J: np.ndarray, resid: np.ndarray, offsets: Sequence[int] | np.ndarray, times: Sequence[np.ndarray], segment_s: float
+) -> dict[str, Any]:
+    """Score (Lagrange-multiplier) test for a slow angle drift in the residuals of a single-shooting fit.
+
+    The alternative: each log's angle carries a bias piecewise linear in time with knots every
+    ``segment_s`` [s] (:func:`~aquarom.aqua.identify.residuals.drift_basis`). Its columns, made orthogonal
+    to the fit's Jacobian ``J`` [deg per unknown], are tested against the residuals ``resid`` [deg] (rows
+    ``offsets[j]:offsets[j+1]`` of log ``j``, sample times ``times[j]`` [s]), each log's rows scaled by its
+    long-run noise standard deviation (Bartlett, correlation up to :data:`DRIFT_TEST_MEMORY_S`), so that
+    coloured noise of short memory does not fire the test; the statistic is chi-square with one degree of
+    freedom per knot under no drift. Returns ``{"statistic", "dof", "p", "alpha", "drift"}``.
+    """
+    from scipy.stats import chi2
+
+    from .residuals import drift_basis
+
+    n, k = J.shape
+    cols, w = [], np.empty(n)
+    for j, t in enumerate(times):
+        a, b = int(offsets[j]), int(offsets[j + 1])
+        B = drift_basis(t, segment_s)
+        full = np.zeros((n, B.shape[1]))
+        full[a:b] = B
+        cols.append(full)
+        dt = float(np.median(np.diff(t))) if t.size > 1 else 1.0
+        lrv = _long_run_variance(resid[a:b], int(math.ceil(DRIFT_TEST_MEMORY_S / max(dt, 1e-12))))
+        w[a:b] = 1.0 / math.sqrt(lrv) if lrv > 0 else 0.0
+    D = np.hstack(cols) * w[:, None]
+    Jw = J[:, :k] * w[:, None]
+    rw = resid[:n] * w
+    Q, _ = np.linalg.qr(Jw)
+    Dt = D - Q @ (Q.T @ D)
+    g = Dt.T @ rw
+    G = Dt.T @ Dt
+    lam, V = np.linalg.eigh(G)
+    keep = lam > max(float(lam.max()), 0.0) * 1e-9
+    z = (V.T @ g)[keep]
+    stat = float(np.sum(z**2 / lam[keep]))
+    dof = int(np.sum(keep))
+    p = float(chi2.sf(stat, dof)) if dof else 1.0
+    return {"statistic": stat, "dof": dof, "p": p, "alpha": DRIFT_TEST_ALPHA, "drift": bool(p < DRIFT_TEST_ALPHA)}
+
+
+def drift_choice(
+    drift: str | float | None, exps: Sequence[Experiment], segment_s: float | None
+) -> tuple[float | None, str]:
+    """``(knot spacing [s] or None, why)``: the angle-drift terms :func:`fit` estimates for ``drift``
+    (``"auto"``, ``None``/``"none"`` or a knot spacing [s]) on the logs ``exps``, with multiple shooting
+    segments of ``segment_s`` [s] (or ``None``)."""
+    if drift is None or drift == "none":
+        return None, "none (drift=None)"
+    if isinstance(drift, str):
+        if drift != "auto":
+            raise ParameterError(
+                f"drift = {drift!r} is not valid: choose 'auto', None/'none' or a knot spacing [s] > 0"
+            )
+        if segment_s is not None:
+            return None, "none: multiple shooting (segment_s) absorbs the drift in the segments' initial angles"
+        shortest = min(e.duration for e in exps)
+        if shortest < DRIFT_MIN_LOG_S:
+            return None, f"none: the shortest log ({shortest:.3g} s) is shorter than {DRIFT_MIN_LOG_S:g} s"
+        return DRIFT_KNOT_S, f"auto: piecewise-linear angle drift with knots every {DRIFT_KNOT_S:g} s"
+    if isinstance(drift, bool) or not isinstance(drift, (int, float)) or not (math.isfinite(drift) and drift > 0):
+        raise ParameterError(f"drift = {drift!r} is not valid: choose 'auto', None/'none' or a knot spacing [s] > 0")
+    if segment_s is not None:
+        raise ParameterError(
+            f"drift = {drift!r} s and segment_s = {segment_s!r} s: choose one remedy for drift (multiple shooting or "
+            "estimated drift terms), not both"
+        )
+    return float(drift), f"piecewise-linear angle drift with knots every {float(drift):g} s (drift={drift!r})"
+
+
 def fit(
     experiments: Sequence[Experiment],
     model: AxisModel,
@@ -412,8 +528,9 @@ def fit(
     solver: str = "lm",
     split_damping: bool = True,
     multistart: bool = True,
-    segment_s: float | None = None,
+    segment_s: float | str | None = "auto",
     continuity: float = 1.0,
+    drift: str | float | None = None,
     bootstrap: int = 0,
     bootstrap_seed: int = 0,
     bootstrap_refit: bool = False,
@@ -465,10 +582,24 @@ def fit(
     segment_s:
         Multiple shooting: cut every log into segments of this length [s], each with its own
         fitted initial angle and rate (see :mod:`aquarom.aqua.identify.shooting`); for long
-        logs with drift. ``None`` (default): single shooting, one initial state per log.
+        logs with drift. ``None``: single shooting, one initial state per log. ``"auto"``
+        (default): single shooting, then a score test for a slow angle drift in its residuals
+        (:func:`drift_test`, robust to coloured noise of short memory); if it fires (p below
+        :data:`DRIFT_TEST_ALPHA`) the fit is redone by multiple shooting with segments of
+        :data:`AUTO_SEGMENT_S` (2.5 s), started from the single-shooting optimum. The choice and
+        the test are recorded in ``FitResult.optimizer["shooting"]`` (and the model export).
     continuity:
         Weight [s] of the rate-continuity penalty at the segment boundaries (multiple shooting
         only; 0: none).
+    drift:
+        Angle drift of the IMU estimated as nuisance unknowns: a bias piecewise linear in time
+        per log, zero at its first sample, with knots every ``drift`` seconds [s] (exact Jacobian
+        columns, no extra model evaluations). ``"auto"``: knots every :data:`DRIFT_KNOT_S`
+        (2.5 s) in single-shooting fits of logs at least :data:`DRIFT_MIN_LOG_S` long, none
+        otherwise; ``None`` (default): none. A bias linear in time cannot be told from ``M_off``
+        (a constant moment gives a constant rate) except by the transients, so ``m_off`` is then
+        poorly determined; for drift the default is ``segment_s="auto"`` instead. The choice is
+        recorded in ``FitResult.optimizer["drift"]``.
     bootstrap:
         Number of bootstrap resamples [-] (0: none; at least 20): intervals that
         survive coloured noise and drift, reported beside the white-noise ones
@@ -506,12 +637,17 @@ def fit(
         raise ParameterError(f"bootstrap_jacobian = {bootstrap_jacobian!r} is not valid: choose 'spread' or 'local'")
     if bootstrap and not (isinstance(bootstrap, int) and bootstrap >= 20):
         raise ParameterError(f"bootstrap = {bootstrap!r} must be 0 or an integer >= 20 (resamples)")
+    auto_shooting = isinstance(segment_s, str)
+    if auto_shooting and segment_s != "auto":
+        raise ParameterError(f"segment_s = {segment_s!r} is not valid: choose 'auto', None or a segment length [s] > 0")
+    seg_fixed: float | None = None if isinstance(segment_s, str) else segment_s
+    drift_s, drift_why = drift_choice(drift, exps, seg_fixed)
     model, start_notes = starting_values(model, free_l, bnds, exps, split_damping)
     prob: Problem
-    if segment_s is not None:
-        prob = SegmentedProblem(model, free_l, exps, backend, fit_initial_rate, segment_s, continuity)
+    if seg_fixed is not None:
+        prob = SegmentedProblem(model, free_l, exps, backend, fit_initial_rate, seg_fixed, continuity)
     else:
-        prob = Problem(model, free_l, exps, backend, fit_initial_rate)
+        prob = Problem(model, free_l, exps, backend, fit_initial_rate, drift_s)
     lo = np.array([bnds[n][0] for n in free_l]) / prob.scale
     hi = np.array([bnds[n][1] for n in free_l]) / prob.scale
     prob.x_lo, prob.x_hi = lo, hi
@@ -520,8 +656,16 @@ def fit(
     box = _Box(
         lo,
         hi,
-        np.concatenate([lo, np.full(prob.ne, -np.inf)] + ([np.full(prob.ne, -50.0)] if fit_initial_rate else [])),
-        np.concatenate([hi, np.full(prob.ne, np.inf)] + ([np.full(prob.ne, 50.0)] if fit_initial_rate else [])),
+        np.concatenate(
+            [lo, np.full(prob.ne, -np.inf)]
+            + ([np.full(prob.ne, -50.0)] if fit_initial_rate else [])
+            + [np.full(prob.nd, -np.inf)]
+        ),
+        np.concatenate(
+            [hi, np.full(prob.ne, np.inf)]
+            + ([np.full(prob.ne, 50.0)] if fit_initial_rate else [])
+            + [np.full(prob.nd, np.inf)]
+        ),
     )
     g0 = _choose_start(prob, model, exps, free_l, box, a0, r0, fit_initial_rate, start_notes)
     best = _optimise(
@@ -570,8 +714,31 @@ def fit(
     N = prob.nres
     kfree = x.size
     unc = _uncertainty(prob, x, resid, ssr)
+    shooting_info: dict[str, Any] = {
+        "mode": "auto" if auto_shooting else ("multiple" if seg_fixed is not None else "single"),
+        "chosen": "multiple" if seg_fixed is not None else "single",
+        "segment_s": seg_fixed,
+        "drift_test": None,
+        "why": "segment_s given" if seg_fixed is not None else "segment_s=None",
+    }
+    redo = False
+    if auto_shooting:
+        if drift_s is not None:
+            shooting_info["why"] = "auto: single shooting (the drift is estimated as nuisance terms, drift=...)"
+        elif max(e.duration for e in exps) < 2 * AUTO_SEGMENT_S:
+            shooting_info["why"] = f"auto: single shooting (no log is {2 * AUTO_SEGMENT_S:g} s long)"
+        else:
+            test = drift_test(unc.J, resid, prob.offsets, [e.t for e in exps], AUTO_SEGMENT_S)
+            shooting_info["drift_test"] = test
+            redo = test["drift"]
+            shooting_info["why"] = (
+                f"auto: the drift test fired (chi2 = {test['statistic']:.3g} on {test['dof']} dof, p = {test['p']:.2g} "
+                f"< {DRIFT_TEST_ALPHA:g}): multiple shooting with {AUTO_SEGMENT_S:g} s segments"
+                if redo
+                else f"auto: single shooting (drift test p = {test['p']:.2g} >= {DRIFT_TEST_ALPHA:g})"
+            )
     boot: dict[str, Any] = {}
-    if bootstrap:
+    if bootstrap and not redo:
         refit_fn = None
         if bootstrap_refit:
             refit_fn = _refitter(prob, x, resid, box, solver=solver, ftol=ftol, max_nfev=max_nfev)
@@ -675,6 +842,59 @@ def fit(
         )
         warnings.append(msg)
         _warnings.warn(msg, AquaromWarning, stacklevel=2)
+    if redo:
+        from dataclasses import replace as _replace
+
+        shooting_info.update(chosen="multiple", segment_s=AUTO_SEGMENT_S)
+        r2 = fit(
+            exps,
+            fitted,
+            free=free_l,
+            bounds=bounds,
+            validate=vals,
+            damping=damping,
+            fit_initial_rate=fit_initial_rate,
+            starts=1,
+            seed=seed,
+            backend=backend,
+            max_nfev=max_nfev,
+            ftol=ftol,
+            solver=solver,
+            split_damping=split_damping,
+            multistart=False,
+            segment_s=AUTO_SEGMENT_S,
+            continuity=continuity,
+            drift=None,
+            bootstrap=bootstrap,
+            bootstrap_seed=bootstrap_seed,
+            bootstrap_refit=bootstrap_refit,
+            bootstrap_scheme=bootstrap_scheme,
+            bootstrap_jacobian=bootstrap_jacobian,
+        )
+        opt = dict(r2.optimizer)
+        opt.update(
+            shooting=shooting_info,
+            nfev=int(opt["nfev"]) + int(prob.nfev),
+            single_shooting_nfev=int(prob.nfev),
+            multistart={
+                "enabled": multistart,
+                "best_start": best_label,
+                "ssr_tolerance_deg2": tol_ssr,
+                "starts": ms_record,
+            },
+            seconds=time.perf_counter() - t_start,
+        )
+        return _replace(
+            r2,
+            optimizer=opt,
+            notes=(
+                shooting_info["why"] + "; started from the single-shooting optimum (its multi-start chose the basin)",
+            )
+            + r2.notes,
+            warnings=tuple(w for w in warnings if "not identifiable" in w) + r2.warnings,
+            identifiable=r2.identifiable and not rivals,
+            minima=tuple(rivals) + r2.minima,
+        )
     corr = unc.corr
     pairs = [
         f"{free_l[i]}-{free_l[j]} ({corr[i, j]:+.3f})"
@@ -689,6 +909,19 @@ def fit(
         )
 
     preds = prob.predict(g, a0f, r0f)
+    drifts = prob.drift_of(x)
+    drift_info: dict[str, Any] = {"mode": "auto" if drift == "auto" else drift, "knot_s": drift_s, "why": drift_why}
+    if prob.nd:
+        preds = [p + d for p, d in zip(preds, drifts)]  # the fit's prediction: the model angle plus the drift
+        drift_info["knots"] = [int(b.shape[1]) for b in prob.drift_bases]
+        drift_info["end_drift_deg"] = [math.degrees(float(d[-1])) for d in drifts]
+        drift_info["max_abs_drift_deg"] = [math.degrees(float(np.max(np.abs(d)))) for d in drifts]
+        notes.append(
+            f"angle drift estimated: a bias piecewise linear in time per log, knots every {drift_s:g} s "
+            f"({prob.nd} nuisance unknowns, exact Jacobian columns); largest fitted drift "
+            f"{max(drift_info['max_abs_drift_deg']):.3g} deg; 'model_deg' of the predictions includes it "
+            "('drift_deg' alone); drift=None switches it off"
+        )
     shooting: dict[str, Any] = {}
     if isinstance(prob, SegmentedProblem):
         jumps = [
@@ -734,10 +967,13 @@ def fit(
                 else "use bootstrap intervals (bootstrap=200, --bootstrap 200) and for drift multiple shooting (segment_s, --multiple-shooting)"
             )
         )
-    predictions = {
+    predictions: dict[str, dict[str, Any]] = {
         e.name: {"t": e.t, "measured_deg": np.degrees(e.angle), "model_deg": np.degrees(p), "role": "estimation"}
         for e, p in zip(exps, preds)
     }
+    if prob.nd:
+        for e, d in zip(exps, drifts):
+            predictions[e.name]["drift_deg"] = np.degrees(d)
     val_metrics: list[LogMetrics] = []
     if vals:
         inits = fit_initial_only(fitted, vals, backend, fit_initial_rate)
@@ -786,6 +1022,8 @@ def fit(
             },
             "solver": solver,
             "backend": backend,
+            "drift": drift_info,
+            "shooting": shooting_info,
             "seconds": time.perf_counter() - t_start,
         },
         predictions=predictions,

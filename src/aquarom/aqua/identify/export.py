@@ -174,6 +174,8 @@ def _axis_doc(fit: FitResult) -> dict[str, Any]:
             "identifiable": fit.identifiable,
             "bootstrap_resamples": fit.bootstrap.get("resamples", 0),
             "multiple_shooting_segment_s": fit.shooting.get("segment_s"),
+            "shooting": fit.optimizer.get("shooting"),
+            "drift": fit.optimizer.get("drift"),
         },
         "warnings": list(fit.warnings),
     }

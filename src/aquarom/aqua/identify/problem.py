@@ -9,12 +9,16 @@ works in.
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import math
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from ...errors import ParameterError
+from ...params import _META_KEY
 from ..logs import Experiment
 from ..params import AxisModel
 
@@ -23,6 +27,7 @@ __all__ = [
     "DEFAULT_FREE",
     "get_value",
     "with_values",
+    "with_values_fast",
     "check_free_and_bounds",
     "abs_rate",
     "starting_values",
@@ -57,6 +62,38 @@ def with_values(model: AxisModel, values: Mapping[str, float]) -> AxisModel:
     """``model`` with the fittable parameters ``values`` (``{name: value}`` [SI unit of each parameter])
     replaced."""
     return model.replace(**{FITTABLE[k][0]: float(v) for k, v in values.items()})
+
+
+_SPECS: dict[tuple[type, str], Any] = {}
+
+
+def _spec(obj: Any, name: str) -> Any:
+    key = (type(obj), name)
+    if key not in _SPECS:
+        _SPECS[key] = next(f for f in dataclasses.fields(obj) if f.name == name).metadata.get(_META_KEY)
+    return _SPECS[key]
+
+
+def with_values_fast(model: AxisModel, values: Mapping[str, float]) -> AxisModel:
+    """:func:`with_values` for the inner loop of a fit: the same validated model, checking only the changed
+    fields (``values``: ``{name: value}`` [SI unit of each parameter]) and the cross-field rules instead of
+    every field of every nested parameter set (a tenth of the cost; raises the same
+    :class:`~aquarom.errors.ParameterError`)."""
+    subs: dict[str, Any] = {}
+    for k, v in values.items():
+        head, _, tail = FITTABLE[k][0].partition(".")
+        sub = subs.get(head)
+        if sub is None:
+            sub = subs[head] = copy.copy(getattr(model, head))
+        spec = _spec(sub, tail)
+        val = spec.check(type(sub).__name__, tail, float(v)) if spec is not None else float(v)
+        object.__setattr__(sub, tail, val)
+    out = copy.copy(model)
+    for head, sub in subs.items():
+        sub.__check_init__()
+        object.__setattr__(out, head, sub)
+    out.__check_init__()
+    return out
 
 
 def check_free_and_bounds(

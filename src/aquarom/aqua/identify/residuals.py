@@ -19,9 +19,9 @@ from ...errors import DataFormatError, ParameterError
 from .. import model as _m
 from ..logs import Experiment
 from ..params import AxisModel
-from .problem import get_value, rate_guess, typical_scale, with_values
+from .problem import get_value, rate_guess, typical_scale, with_values_fast
 
-__all__ = ["Prepared", "prepare", "initial_state_for", "replay", "simulate_experiment", "Problem"]
+__all__ = ["Prepared", "prepare", "initial_state_for", "replay", "simulate_experiment", "drift_basis", "Problem"]
 
 
 @dataclass(frozen=True)
@@ -96,16 +96,44 @@ def simulate_experiment(
     return replay(model, prep, float(exp.angle[0] if angle0 is None else angle0), float(rate0), backend)
 
 
+def drift_basis(t: np.ndarray, knot_s: float) -> np.ndarray:
+    """The piecewise-linear angle-bias basis of a log with sample times ``t`` [s]: knots every ``knot_s`` [s]
+    (rounded so that they split the log evenly; at least one, at the log's end), one hat function per knot
+    after the first sample, each 1 at its knot and 0 at the others [-]; shape ``(n, knots)``. The bias is
+    0 at the first sample (the initial angle carries the constant part)."""
+    tt = np.asarray(t, dtype=float) - float(t[0])
+    T = float(tt[-1])
+    k = max(1, int(round(T / knot_s))) if T > 0 else 1
+    knots = np.linspace(0.0, T if T > 0 else 1.0, k + 1)
+    B = np.empty((tt.size, k))
+    eye = np.eye(k + 1)
+    for i in range(k):
+        B[:, i] = np.interp(tt, knots, eye[i + 1])
+    return B
+
+
 class Problem:
     """Stacked residuals [deg] of several experiments and their Jacobian.
 
     The unknowns are ``x = [free parameters / scale, initial angles [rad], initial rates
-    [rad/s] (if fitted)]``; :meth:`split` takes them apart. ``x_lo``/``x_hi`` (the scaled
-    bounds of the free parameters) keep the finite-difference steps inside the box.
+    [rad/s] (if fitted), angle-drift coefficients [rad] (with drift_s)]``; :meth:`split` takes the
+    first three apart, :meth:`drift_of` the drift. ``x_lo``/``x_hi`` (the scaled bounds of the free
+    parameters) keep the finite-difference steps inside the box.
+
+    With ``drift_s`` [s] each log's measured angle is modelled as the model angle plus a slowly varying
+    IMU bias, piecewise linear in time with knots every ``drift_s`` seconds (:func:`drift_basis`): the
+    coefficients are linear nuisance unknowns with exact Jacobian columns (the dynamics do not depend on
+    the angle), so they cost no model evaluation.
     """
 
     def __init__(
-        self, model: AxisModel, free: list[str], exps: list[Experiment], backend: str, fit_rate0: bool
+        self,
+        model: AxisModel,
+        free: list[str],
+        exps: list[Experiment],
+        backend: str,
+        fit_rate0: bool,
+        drift_s: float | None = None,
     ) -> None:
         self.base = model
         self.free = free
@@ -123,17 +151,46 @@ class Problem:
         self.x_hi = np.full(self.ng, np.inf)
         self.nres = int(self.offsets[-1])
         self.nfev = 0
+        self._last: tuple[np.ndarray, np.ndarray] | None = None
+        self.drift_s = drift_s
+        self.drift_bases = [drift_basis(e.t, drift_s) for e in exps] if drift_s is not None else []
+        self.nd = int(sum(b.shape[1] for b in self.drift_bases))
+        self.drift_offsets = np.cumsum([0] + [b.shape[1] for b in self.drift_bases])
+
+    @property
+    def n_state(self) -> int:
+        """The number of unknowns before the drift coefficients [-]."""
+        return self.ng + self.ne * (2 if self.fit_rate0 else 1)
+
+    def drift_of(self, x: np.ndarray) -> list[np.ndarray]:
+        """The fitted angle bias [rad] at each log's samples (zeros without drift terms), at the unknowns ``x``."""
+        if not self.nd:
+            return [np.zeros(e.n) for e in self.exps]
+        d = x[self.n_state :]
+        return [b @ d[self.drift_offsets[j] : self.drift_offsets[j + 1]] for j, b in enumerate(self.drift_bases)]
+
+    def _remember(self, x: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """Keep ``(x, r)`` of the latest evaluation: the optimiser asks for the Jacobian at the point it has
+        just evaluated, whose residuals the forward differences then reuse (one evaluation fewer each)."""
+        self._last = (x.copy(), r.copy())
+        return r
+
+    def recalled(self, x: np.ndarray) -> np.ndarray | None:
+        """The residuals [deg] at ``x`` if they are the latest evaluated (a copy), else ``None``."""
+        if self._last is not None and np.array_equal(self._last[0], x):
+            return self._last[1].copy()
+        return None
 
     def split(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(free parameter values [SI], initial angles [rad], initial rates [rad/s])`` of ``x``."""
         g = x[: self.ng] * self.scale
         a0 = x[self.ng : self.ng + self.ne]
-        r0 = x[self.ng + self.ne :] if self.fit_rate0 else self.rate0_fixed
+        r0 = x[self.ng + self.ne : self.ng + 2 * self.ne] if self.fit_rate0 else self.rate0_fixed
         return g, a0, r0
 
     def model_for(self, g: np.ndarray) -> AxisModel:
         """The model with the free parameters at ``g`` [SI]."""
-        return with_values(self.base, dict(zip(self.free, g)))
+        return with_values_fast(self.base, dict(zip(self.free, g)))
 
     def predict(self, g: np.ndarray, a0: np.ndarray, r0: np.ndarray) -> list[np.ndarray]:
         """The model angle [rad] at each log's sample times, for the scaled free parameters ``g`` [-] and
@@ -151,13 +208,16 @@ class Problem:
         except ParameterError:
             return np.full(self.nres, 1e6)
         r = np.empty(self.nres)
+        drift = self.drift_of(x) if self.nd else None
         for j, p in enumerate(pred):
             sl = slice(self.offsets[j], self.offsets[j + 1])
             np.subtract(p, self.meas[j], out=r[sl])
+            if drift is not None:
+                r[sl] += drift[j]
         r *= 180.0 / math.pi
         if not np.all(np.isfinite(r)):
             r[~np.isfinite(r)] = 1e6
-        return r
+        return self._remember(x, r)
 
     def jacobian(self, x: np.ndarray, central: bool = False, steps: np.ndarray | None = None) -> np.ndarray:
         """Jacobian of :meth:`residuals` at the unknowns ``x`` [as in :meth:`residuals`] (forward or ``central``
@@ -166,8 +226,9 @@ class Problem:
         the secant slope over it, see :func:`~aquarom.aqua.identify.bootstrap.spread_steps`)."""
         nx = x.size
         J = np.zeros((self.nres, nx))
-        g, a0, r0 = self.split(x)
-        base = None if central else self.residuals(x)
+        base = None if central else self.recalled(x)
+        if base is None and not central:
+            base = self.residuals(x)
         for i in range(self.ng):
             h = 1e-6 * max(abs(x[i]), 1.0) if steps is None else float(steps[i])
             up_ok = x[i] + h <= self.x_hi[i]
@@ -201,4 +262,8 @@ class Problem:
             for j in range(self.ne):
                 sl = slice(self.offsets[j], self.offsets[j + 1])
                 J[sl, cols[j]] = d[sl]
+        # drift coefficients: exact (an additive bias)
+        for j, b in enumerate(self.drift_bases):
+            c0 = self.n_state + int(self.drift_offsets[j])
+            J[self.offsets[j] : self.offsets[j + 1], c0 : c0 + b.shape[1]] = math.degrees(1.0) * b
         return J

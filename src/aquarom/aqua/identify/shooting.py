@@ -194,7 +194,7 @@ class SegmentedProblem(Problem):
             r[self.nsamples :] = self.continuity * np.degrees(end_rates[kb] - r0[kb + 1])
         if not np.all(np.isfinite(r)):
             r[~np.isfinite(r)] = 1e6
-        return r
+        return self._remember(x, r)
 
     def jacobian(self, x: np.ndarray, central: bool = False, steps: np.ndarray | None = None) -> np.ndarray:
         """Jacobian of :meth:`residuals` at the unknowns ``x`` [as in :meth:`residuals`]; the continuity rows'

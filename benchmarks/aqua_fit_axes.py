@@ -147,7 +147,8 @@ def main() -> None:
         print(
             f"  {label:22s} ours (fit_axes, threads, map check) median {t_ours:7.3f} s {[f'{x:.3f}' for x in runs]}; "
             f"baseline (fit x 3) median {t_base:7.3f} s; ratio {t_base / t_ours:.2f}x; "
-            f"target < 1 s -> {'met' if t_ours < 1.0 else 'NOT met'}; same estimates: {same}"
+            f"target < 1 s -> {'met' if t_ours < 1.0 else 'NOT met'}; same estimates: {same}; model runs "
+            f"{sum(int(r_ours[a].optimizer['nfev']) for a in AXES)} (load-independent; the Jacobians' included)"
         )
     e = rec.experiment("pitch")
     t_fit, _, _ = timed(lambda: fit([e], starts["pitch"], multistart=False), args.repeats)

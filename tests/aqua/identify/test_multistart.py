@@ -142,10 +142,12 @@ def test_a_1khz_recording_whose_single_start_is_wrong_gets_the_global_fit_cheapl
     rec = recording_from_frame(synthesize_recording(models, duration=12.0, rate_hz=1000.0, seed=11), "bench")
     for axis in ("yaw", "pitch"):
         e, s = rec.experiment(axis), start_model(models[axis])
-        single = fit([e], s, multistart=False)
+        # single shooting in both (the wrong minimum's systematic residuals fire the drift test of
+        # segment_s="auto", whose multiple-shooting refit is not what this test is about)
+        single = fit([e], s, multistart=False, segment_s=None)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", AquaromWarning)
-            multi = fit([e], s)
+            multi = fit([e], s, segment_s=None)
         assert multi.ssr <= single.ssr * (1 + 1e-9)
         assert multi.optimizer["nfev"] < 6 * single.optimizer["nfev"], (axis, multi.optimizer["nfev"])
         if axis == "yaw":

@@ -446,7 +446,7 @@ def drift_test(
     The alternative: each log's angle carries a bias piecewise linear in time with knots every
     ``segment_s`` [s] (:func:`~aquarom.aqua.identify.residuals.drift_basis`). Its columns, made orthogonal
     to the fit's Jacobian ``J`` [deg per unknown], are tested against the residuals ``resid`` [deg] (rows
-    ``offsets[j]:offsets[j+1]`` of log ``j``, sample times ``times[j]`` [s]), each log's rows scaled by its
+    ``offsets[j]:offsets[j+1]`` of log ``j``, ``offsets`` [samples], sample times ``times[j]`` [s]), each log's rows scaled by its
     long-run noise standard deviation (Bartlett, correlation up to :data:`DRIFT_TEST_MEMORY_S`), so that
     coloured noise of short memory does not fire the test; the statistic is chi-square with one degree of
     freedom per knot under no drift. Returns ``{"statistic", "dof", "p", "alpha", "drift"}``.

@@ -63,7 +63,7 @@ def true_cov(t: np.ndarray, noise: ImuNoise) -> np.ndarray:
     return S
 
 
-def one_log(seed: int, noise: ImuNoise, resamples: int, refit: int, segment_s: float | str | None = "auto") -> dict:
+def one_log(seed: int, noise: ImuNoise, resamples: int, refit: int, segment_s: float | str | None = None) -> dict:
     m = preset("pitch")
     truth = np.array([m.body.c1, m.flipper.k1, m.flipper.k2, m.flipper.t_sat, 0.0])
     df = synthesize(m, duration=10.0, rate_hz=100.0, hold=(1.0, 2.0), noise=noise, seed=seed)
@@ -168,7 +168,9 @@ def main() -> None:
     )
     ap.add_argument("--seed0", type=int, default=1000)
     ap.add_argument(
-        "--segment", default="auto", help="segment length [s] of multiple shooting, 'auto' (default) or 'none'"
+        "--segment",
+        default="none",
+        help="segment length [s] of multiple shooting, 'auto' or 'none' (default: single shooting, the fit's default)",
     )
     ap.add_argument("--out", default="", help="append one JSON line per log here (durable)")
     args = ap.parse_args()

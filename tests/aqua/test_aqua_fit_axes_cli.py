@@ -78,6 +78,7 @@ def _cli(*args, cwd):
     [
         (["--axes", "all", "--bootstrap", "5"], ["--bootstrap", "20"]),
         (["--axes", "all", "--multiple-shooting", "-1"], ["--multiple-shooting"]),
+        (["--axes", "all", "--auto-shooting", "--multiple-shooting", "2"], ["--auto-shooting", "--multiple-shooting"]),
         (["--axes", "surge"], ["--axes", "surge"]),
         (["--axes", "all", "--command-map", "roll=heave"], ["--command-map"]),
         (["--command-map", "roll=yaw"], ["--command-map", "--axes"]),

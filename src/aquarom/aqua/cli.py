@@ -551,10 +551,17 @@ def fit_cmd(
         typer.Option(
             "--multiple-shooting",
             help="Multiple shooting: cut the logs into segments of SEG_S [s], each with its own fitted initial "
-            "angle and rate (for long logs with drift). Default: automatic (single shooting unless a drift "
-            "test on its residuals fires, then 2.5 s segments; the choice is in the report and the export).",
+            "angle and rate (for long logs with drift). Default: single shooting.",
         ),
     ] = None,
+    auto_shooting: Annotated[
+        bool,
+        typer.Option(
+            "--auto-shooting",
+            help="Single shooting, then multiple shooting with 2.5 s segments if a drift test on its residuals "
+            "fires (the choice is in the report and the export; the test also fires on model error).",
+        ),
+    ] = False,
     continuity: Annotated[
         float,
         typer.Option("--continuity", help="Weight of the rate-continuity penalty at segment boundaries [s]."),
@@ -585,6 +592,9 @@ def fit_cmd(
         raise ParameterError(f"--bootstrap {bootstrap} is outside the valid range: 0 or at least 20 resamples")
     if multiple_shooting is not None and not (math.isfinite(multiple_shooting) and multiple_shooting > 0):
         raise ParameterError(f"--multiple-shooting {multiple_shooting:g} s is outside the valid range (0, inf)")
+    if auto_shooting and multiple_shooting is not None:
+        raise ParameterError("--auto-shooting and --multiple-shooting exclude each other: give one of them")
+    shooting: float | str | None = "auto" if auto_shooting else multiple_shooting
     if not (math.isfinite(continuity) and continuity >= 0):
         raise ParameterError(f"--continuity {continuity:g} s is outside the valid range [0, inf)")
     if command_map is not None and axes is None:
@@ -622,7 +632,7 @@ def fit_cmd(
                 starts=starts,
                 seed=seed,
                 multistart=multistart,
-                segment_s=multiple_shooting if multiple_shooting is not None else "auto",
+                segment_s=shooting,
                 continuity=continuity,
                 bootstrap=bootstrap,
                 damping=damping,
@@ -644,7 +654,7 @@ def fit_cmd(
         starts=starts,
         seed=seed,
         multistart=multistart,
-        segment_s=multiple_shooting if multiple_shooting is not None else "auto",
+        segment_s=shooting,
         continuity=continuity,
         bootstrap=bootstrap,
     )

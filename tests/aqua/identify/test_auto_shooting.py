@@ -1,4 +1,4 @@
-"""``segment_s="auto"`` (the default): a drift test on the single-shooting residuals chooses multiple
+"""``segment_s="auto"`` (opt-in; the default is single shooting): a drift test on the single-shooting residuals chooses multiple
 shooting; the choice is recorded, honoured when given explicitly, and survives the JSON export. Also the
 estimated drift terms (``drift=``) and the cheaper inner loop (the same fit as the checked models)."""
 
@@ -26,9 +26,20 @@ DRIFT = ImuNoise(angle_noise=math.radians(0.1), angle_walk=math.radians(0.5))
 
 
 def _fit(e, **kw):
+    kw.setdefault("segment_s", "auto")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return fit([e], preset("pitch"), multistart=False, **kw)
+
+
+def test_the_default_is_single_shooting_even_where_the_drift_test_would_fire():
+    """``"auto"`` is opt-in: its test also fires on model error, so the default fit is not switched."""
+    e = make_experiment(preset("pitch"), 7, duration=10.0, noise=DRIFT)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = fit([e], preset("pitch"), multistart=False)
+    assert r.optimizer["shooting"]["mode"] == "single" and r.optimizer["shooting"]["chosen"] == "single"
+    assert r.optimizer["shooting"]["drift_test"] is None and not r.shooting
 
 
 def test_strong_drift_switches_to_multiple_shooting_and_the_choice_is_recorded_and_exported(tmp_path):

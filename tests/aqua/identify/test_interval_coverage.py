@@ -67,15 +67,15 @@ DRIFT_NOISE = ImuNoise(angle_noise=math.radians(0.1), angle_ar1=0.8, angle_walk=
 
 
 @pytest.mark.slow
-def test_default_options_with_drift_keep_their_measured_coverage_and_record_the_shooting_choice():
-    """The drift case with the fit's default options (``segment_s="auto"``): the same 40 logs plus a
+def test_default_options_with_drift_keep_their_measured_coverage():
+    """The drift case with the fit's default options (single shooting): the same 40 logs plus a
     random-walk drift of 0.03 deg/s^0.5 (0.095 deg after 10 s, about the noise level). The full study
-    (``benchmarks/aqua_interval_coverage.py --logs 40 --case ar1+drift``, seeds 1000-1039) measured 0.735
-    for the default bootstrap intervals (single shooting on these logs: 0.755; the drift test fired on
-    6 of 40) and 0.335 for the white-noise ones. At n = 80 effective intervals the binomial SE at 0.735
-    is 0.049: the band [0.60, 0.87] is -2.8/+2.8 SE; the white-noise intervals must stay below 0.6 (5 SE).
-    A drift this small is below what 10 s of data can tell from coloured noise, so the intervals stay
-    under the nominal 95 % (see the CHANGELOG, #14)."""
+    (``benchmarks/aqua_interval_coverage.py --logs 40 --case ar1+drift --segment none``, seeds 1000-1039)
+    measured 0.755 for the default bootstrap intervals (0.735 with ``segment_s="auto"``, whose drift test
+    fired on 6 of 40; 0.875 with 2.5 s multiple shooting) and 0.335 for the white-noise ones. At n = 80
+    effective intervals the binomial SE at 0.755 is 0.048: the band [0.60, 0.87] is -3.2/+2.4 SE; the
+    white-noise intervals must stay below 0.6 (5 SE). A drift this small is below what 10 s of data can
+    tell from coloured noise, so the intervals stay under the nominal 95 % (see the CHANGELOG, #14)."""
     white, boot = coverage(N_LOGS, DRIFT_NOISE)
     assert 0.60 <= boot <= 0.87, (white, boot)
     assert white < 0.6, (white, boot)

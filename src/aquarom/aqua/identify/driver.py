@@ -528,7 +528,7 @@ def fit(
     solver: str = "lm",
     split_damping: bool = True,
     multistart: bool = True,
-    segment_s: float | str | None = "auto",
+    segment_s: float | str | None = None,
     continuity: float = 1.0,
     drift: str | float | None = None,
     bootstrap: int = 0,
@@ -582,12 +582,15 @@ def fit(
     segment_s:
         Multiple shooting: cut every log into segments of this length [s], each with its own
         fitted initial angle and rate (see :mod:`aquarom.aqua.identify.shooting`); for long
-        logs with drift. ``None``: single shooting, one initial state per log. ``"auto"``
-        (default): single shooting, then a score test for a slow angle drift in its residuals
+        logs with drift. ``None`` (default): single shooting, one initial state per log. ``"auto"``:
+        single shooting, then a score test for a slow angle drift in its residuals
         (:func:`drift_test`, robust to coloured noise of short memory); if it fires (p below
         :data:`DRIFT_TEST_ALPHA`) the fit is redone by multiple shooting with segments of
         :data:`AUTO_SEGMENT_S` (2.5 s), started from the single-shooting optimum. The choice and
         the test are recorded in ``FitResult.optimizer["shooting"]`` (and the model export).
+        Not the default: the test also fires on model error (a model whose structure is not the
+        data's, a wrong local minimum), where multiple shooting changes the fit without a drift
+        to remove, and on the coverage study's small drift it did not raise the coverage.
     continuity:
         Weight [s] of the rate-continuity penalty at the segment boundaries (multiple shooting
         only; 0: none).
@@ -598,7 +601,7 @@ def fit(
         (2.5 s) in single-shooting fits of logs at least :data:`DRIFT_MIN_LOG_S` long, none
         otherwise; ``None`` (default): none. A bias linear in time cannot be told from ``M_off``
         (a constant moment gives a constant rate) except by the transients, so ``m_off`` is then
-        poorly determined; for drift the default is ``segment_s="auto"`` instead. The choice is
+        poorly determined; for drift prefer multiple shooting (``segment_s``). The choice is
         recorded in ``FitResult.optimizer["drift"]``.
     bootstrap:
         Number of bootstrap resamples [-] (0: none; at least 20): intervals that

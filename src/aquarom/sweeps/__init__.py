@@ -60,6 +60,7 @@ from .output import (
     reasons_of,
     save_dataset,
     to_dataset,
+    warning_counts,
 )
 from .plot import heatmap, select_plane
 from .store import STATUS_FAILED, STATUS_PENDING, STATUS_SUCCESS, ChunkStore
@@ -95,6 +96,7 @@ __all__ = [
     "STATUS_SUCCESS",
     "STATUS_FAILED",
     "to_dataset",
+    "warning_counts",
     "save_dataset",
     "open_dataset",
     "dataset_from_store",

@@ -46,6 +46,7 @@ from .output import to_dataset
 from .store import ChunkStore
 
 __all__ = [
+    "point_warnings",
     "Sweep",
     "SweepProgress",
     "SweepInterrupted",
@@ -58,7 +59,7 @@ __all__ = [
 ]
 
 #: names a metric may not have (they are variables of every sweep dataset)
-RESERVED = ("status", "reason", "message")
+RESERVED = ("status", "reason", "message", "warnings")
 
 
 class SweepInterrupted(AquaromError):
@@ -121,6 +122,46 @@ class ChunkResult(NamedTuple):
     reason: np.ndarray
     message: list[str]
     seconds: float
+    #: one text per point: the warnings its evaluation raised (``""`` when none), from the batch's
+    #: ``info["warnings"]`` (see :func:`point_warnings`)
+    warnings: Sequence[str] = ()
+
+
+def _warning_text(w: Any) -> str:
+    if isinstance(w, Mapping):
+        cat = str(w.get("category", "") or "").rsplit(".", 1)[-1]
+        msg = str(w.get("message", "") or "")
+        return f"{cat}: {msg}" if cat and msg else (msg or cat)
+    return str(w)
+
+
+def point_warnings(info: Mapping[str, Any], n: int) -> list[str]:
+    """One text per point of a batch from its ``info["warnings"]`` (``""`` for a point that did not warn).
+
+    A record with an integer ``index`` (``{"index", "category", "message"}``, as the evaluators of
+    :mod:`aquarom.quadruped.multibody.design` write them) belongs to that point; one without (a plain
+    string, or a record of the whole call) to every point of the batch. A point's several warnings are
+    joined by ``"; "``, each once.
+
+    Parameters
+    ----------
+    info:
+        The batch's ``info`` mapping.
+    n:
+        Points in the batch [-].
+    """
+    raw = info.get("warnings") if isinstance(info, Mapping) else None
+    per: list[list[str]] = [[] for _ in range(n)]
+    for w in raw if isinstance(raw, (list, tuple)) else ([raw] if raw else []):
+        text = _warning_text(w)
+        if not text:
+            continue
+        idx = w.get("index") if isinstance(w, Mapping) else None
+        targets = [int(idx)] if isinstance(idx, (int, np.integer)) and 0 <= int(idx) < n else range(n)
+        for i in targets:
+            if text not in per[i]:
+                per[i].append(text)
+    return ["; ".join(t) for t in per]
 
 
 def normalise_status(status: Any, n: int) -> np.ndarray:
@@ -208,7 +249,8 @@ def evaluate_chunk(
     t0 = time.perf_counter()
     batch = as_batch_result(evaluate(points), n, metrics=metrics)
     out = {k: np.asarray(batch.metrics[k], dtype=float) for k in metrics}
-    return ChunkResult(out, batch.reason, list(batch.message), time.perf_counter() - t0)
+    seconds = time.perf_counter() - t0
+    return ChunkResult(out, batch.reason, list(batch.message), seconds, point_warnings(batch.info, n))
 
 
 def run_chunk(evaluate_range: Callable[[int, int], ChunkResult], item: tuple[int, int, int]) -> tuple[int, ChunkResult]:
@@ -376,14 +418,17 @@ class Sweep:
         metrics = {k: np.full(n, np.nan) for k in self.metrics}
         reason = np.full(n, Reason.NOT_RUN, np.int16)
         message = np.full(n, "", dtype=object)
+        warns = np.full(n, "", dtype=object)
         if cs is not None and done:
             metrics, reason, message = cs.assemble()
+            warns = cs.assemble_warnings()
             for i in sorted(done):  # a chunk with points the evaluator did not run is redone whole
                 start, stop = ranges[i]
                 if np.any(reason[start:stop] == Reason.NOT_RUN):
                     done.discard(i)
                     reason[start:stop] = Reason.NOT_RUN
                     message[start:stop] = ""
+                    warns[start:stop] = ""
                     for k in self.metrics:
                         metrics[k][start:stop] = np.nan
         resumed = int(np.count_nonzero(reason != Reason.NOT_RUN))
@@ -416,11 +461,12 @@ class Sweep:
                 compute_s += res.seconds
                 start, stop = ranges[i]
                 if cs is not None:
-                    cs.write_chunk(i, res.metrics, res.reason, res.message)
+                    cs.write_chunk(i, res.metrics, res.reason, res.message, warnings=res.warnings)
                 for k in self.metrics:
                     metrics[k][start:stop] = res.metrics[k]
                 reason[start:stop] = res.reason
                 message[start:stop] = res.message
+                warns[start:stop] = list(res.warnings) or ""
                 finished += int(np.count_nonzero(res.reason != Reason.NOT_RUN))
                 causes.update(_failure_counts(res.reason))
                 report()
@@ -461,6 +507,7 @@ class Sweep:
             inputs=self.inputs,
             attrs=self.attrs,
             run=run_info,
+            warnings=warns,
         )
 
 

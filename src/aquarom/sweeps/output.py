@@ -102,11 +102,13 @@ def to_dataset(
     inputs: Mapping[str, Any] | None = None,
     attrs: Mapping[str, Any] | None = None,
     run: Mapping[str, Any] | None = None,
+    warnings: np.ndarray | Sequence[str] | None = None,
 ) -> Any:
     """Build the sweep Dataset from flat (C-order) arrays, one entry per grid point.
 
     ``metrics`` maps each metric name to its values [unit in ``metric_units``, SI]; ``reason`` holds a
-    :class:`~aquarom.results.Reason` code per point [-] and ``message`` its message (empty on success).
+    :class:`~aquarom.results.Reason` code per point [-] and ``message`` its message (empty on success);
+    ``warnings`` (when given) the warnings each point raised (empty when none), the variable ``warnings``.
     """
     import xarray as xr
 
@@ -140,6 +142,10 @@ def to_dataset(
     msg = np.empty(len(message), dtype=object)
     msg[:] = [str(m) for m in message]
     data_vars["message"] = (dims, msg.reshape(shape), {"long_name": "why the point failed (empty on success)"})
+    if warnings is not None:
+        wv = np.empty(len(warnings), dtype=object)
+        wv[:] = [str(w) for w in warnings]
+        data_vars["warnings"] = (dims, wv.reshape(shape), {"long_name": "the warnings each point raised (empty: none)"})
     coords = {
         a.name: (a.name, np.asarray(a.values, float), {"units": a.unit, "long_name": a.doc or a.name, "vary": a.spec})
         for a in grid.axes
@@ -209,6 +215,22 @@ def failures(data: Any, *, pending: bool = False) -> dict[str, int]:
     return dict(pairs)
 
 
+def warning_counts(ds: Any) -> dict[str, int]:
+    """Points per distinct warning text of a sweep dataset, most frequent first (empty if none warned).
+
+    A point that raised several warnings (its ``warnings`` text joins them with ``"; "``) counts once
+    for each; a dataset without a ``warnings`` variable (made before aquarom kept them) gives ``{}``.
+    """
+    if "warnings" not in getattr(ds, "data_vars", {}):
+        return {}
+    tally: dict[str, int] = {}
+    for text in np.asarray(ds["warnings"].values, dtype=object).ravel():
+        for w in dict.fromkeys(t.strip() for t in str(text or "").split("; ")):
+            if w:
+                tally[w] = tally.get(w, 0) + 1
+    return dict(sorted(tally.items(), key=lambda kv: -kv[1]))
+
+
 def best_point(ds: Any, metric: str, direction: str = "max") -> tuple[dict[str, float], float]:
     """The best successful grid point of a sweep: ``({axis: value (SI)}, metric value)``.
 
@@ -219,7 +241,7 @@ def best_point(ds: Any, metric: str, direction: str = "max") -> tuple[dict[str, 
     if direction not in ("max", "min"):
         raise ParameterError(f"direction = {direction!r} must be 'max' or 'min'")
     if metric not in ds.data_vars:
-        known = [v for v in ds.data_vars if v not in ("status", "reason", "message")]
+        known = [v for v in ds.data_vars if v not in ("status", "reason", "message", "warnings")]
         raise ParameterError(f"metric {metric!r} is not in the sweep; metrics: {', '.join(map(str, known))}")
     dims = list(ds["status"].dims)
     z = np.asarray(ds[metric].transpose(*dims).values, dtype=float)
@@ -265,6 +287,8 @@ def save_dataset(ds: Any, path: str | Path, *, overwrite: bool = True) -> Path:
     p.parent.mkdir(parents=True, exist_ok=True)
     ds = ds.copy()
     ds["message"] = ds["message"].astype(object)
+    if "warnings" in ds.data_vars:
+        ds["warnings"] = ds["warnings"].astype(object)
     if fmt == "netcdf":
         with atomic_path(p) as tmp:
             ds.to_netcdf(tmp, engine="h5netcdf")
@@ -362,4 +386,5 @@ def dataset_from_store(path: str | Path) -> Any:
         metric_units=cs.manifest.get("metric_units", {}),
         inputs=cs.manifest.get("inputs", {}),
         attrs=cs.manifest.get("attrs", {}),
+        warnings=cs.assemble_warnings(),
     )

@@ -237,7 +237,13 @@ class ChunkStore:
 
     # -- chunks ------------------------------------------------------------------------
     def write_chunk(
-        self, i: int, metrics: Mapping[str, np.ndarray], reason: np.ndarray, message: Sequence[str]
+        self,
+        i: int,
+        metrics: Mapping[str, np.ndarray],
+        reason: np.ndarray,
+        message: Sequence[str],
+        *,
+        warnings: Sequence[str] = (),
     ) -> Path:
         """Store chunk ``i`` atomically (temp file, fsync, rename); ``reason``: a Reason code per point.
 
@@ -252,8 +258,13 @@ class ChunkStore:
             One :class:`~aquarom.results.Reason` code per point [-].
         message:
             One message per point (empty on success).
+        warnings:
+            One text per point: the warnings its evaluation raised (empty when none); none given: no
+            point warned.
         """
         start, stop = self.chunk_ranges()[i]
+        if len(warnings) not in (0, stop - start):
+            raise StoreError(f"chunk {i}: {len(warnings)} warning texts for {stop - start} points")
         codes = _as_reasons(reason, "ChunkStore.write_chunk")
         arrays: dict[str, np.ndarray] = {f"m_{k}": np.asarray(metrics[k], float) for k in self.metrics}
         arrays["reason"] = codes
@@ -261,6 +272,8 @@ class ChunkStore:
         arrays["message"] = (
             np.asarray([str(m) for m in message], dtype=str) if len(message) else np.zeros(0, dtype="<U1")
         )
+        if any(warnings):
+            arrays["warnings"] = np.asarray([str(w) for w in warnings], dtype=str)
         arrays["range"] = np.asarray([start, stop], np.int64)
         final = self._chunk_path(i)
         savez: Any = np.savez  # (its stub reads **arrays as its own keywords)
@@ -285,6 +298,31 @@ class ChunkStore:
                 f"{path}: chunk holds points {rng.tolist()}, expected [{start}, {stop}); delete it and re-run"
             )
         return metrics, reason, message
+
+    def read_warnings(self, i: int) -> np.ndarray:
+        """The warnings of each point of finished chunk ``i`` (``""`` where none; a chunk without any: all ``""``)."""
+        path = self._chunk_path(i)
+        start, stop = self.chunk_ranges()[i]
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                got = z["warnings"].astype(object) if "warnings" in z.files else None
+        except Exception as exc:
+            raise StoreError(f"{path}: damaged chunk file ({exc}); delete it and re-run to recompute it") from exc
+        if got is None:
+            return np.full(stop - start, "", dtype=object)
+        if got.shape != (stop - start,):
+            raise StoreError(f"{path}: {got.size} warning texts for {stop - start} points; delete it and re-run")
+        return got
+
+    def assemble_warnings(self) -> np.ndarray:
+        """The warnings of every point over the whole grid (``""`` where none, or not run yet)."""
+        out = np.full(int(self.manifest["n_points"]), "", dtype=object)
+        ranges = self.chunk_ranges()
+        for i in sorted(self.done()):
+            if i < len(ranges):
+                start, stop = ranges[i]
+                out[start:stop] = self.read_warnings(i)
+        return out
 
     def assemble(self) -> Assembled:
         """Flat ``(metrics, reason, message)`` over the whole grid; pending points are ``not_run`` and NaN."""

@@ -1,8 +1,13 @@
-"""The package's one way to import MuJoCo: a headless GL backend is chosen before it loads.
+"""aquarom's one way to import MuJoCo: a headless GL backend is chosen before it loads.
+
+Shared by every family that uses MuJoCo (the quadruped's multibody model and its environment, the
+swimmer's ``model="mujoco"``), so it sits below them; :mod:`aquarom.quadruped.multibody._mujoco` and
+:mod:`aquarom.quadruped.multibody.render` re-export it. A ``MUJOCO_GL`` that MuJoCo refuses at import
+(``MUJOCO_GL=bogus``) is a :class:`GLBackendError` naming it and the remedy, not MuJoCo's traceback.
 
 MuJoCo reads ``MUJOCO_GL`` once, when it is imported, and binds its GL context class then
 (``egl``, ``osmesa``, or ``glfw``, which needs a display); setting the variable later changes
-nothing in that process. Offscreen rendering (:mod:`.render`) needs a headless backend on a
+nothing in that process. Offscreen rendering (:func:`offscreen_renderer`) needs a headless backend on a
 machine without a display. Every module of this package that needs mujoco calls
 :func:`mujoco_module` (at function level: importing the package imports neither mujoco nor numba),
 importing this module (which the package does) chooses it too, and the render path calls :func:`check_gl` before it makes a context, so a process whose mujoco
@@ -18,9 +23,9 @@ import sys
 from types import ModuleType
 from typing import Any
 
-from ...errors import AquaromError
+from .errors import AquaromError
 
-__all__ = ["mujoco_module", "gl_backend", "check_gl", "GLBackendError"]
+__all__ = ["mujoco_module", "gl_backend", "check_gl", "offscreen_renderer", "GLBackendError"]
 
 _HEADLESS = ("egl", "osmesa")
 _REMEDY = (
@@ -47,13 +52,19 @@ def _choose_gl() -> None:
 def mujoco_module() -> ModuleType:
     """Import mujoco, choosing a headless GL backend (EGL) when there is no display and none was chosen."""
     _choose_gl()
-    import mujoco
-
+    try:
+        import mujoco
+    except RuntimeError as exc:  # mujoco refuses a MUJOCO_GL it does not know while it is imported
+        if "MUJOCO_GL" not in str(exc):
+            raise
+        raise GLBackendError(
+            f"MuJoCo refused MUJOCO_GL = {os.environ.get('MUJOCO_GL')!r} while it was imported ({exc}); "
+            "set MUJOCO_GL=egl, osmesa or glfw (with a display), or unset it, before Python starts"
+        ) from None
     return mujoco
 
 
-# chosen when the package is imported (it imports no mujoco), so that a later plain ``import mujoco`` binds it too
-_choose_gl()
+# (importing this module chooses nothing: aquarom.quadruped.multibody's import calls _choose_gl, see its _mujoco)
 
 
 def gl_backend(mujoco: Any) -> str:
@@ -111,3 +122,32 @@ def check_gl(mujoco: Any) -> str:
             f"aquarom could choose a headless backend); {_REMEDY}"
         )
     return backend
+
+
+def offscreen_renderer(mujoco: Any, model: Any, height: int, width: int) -> Any:
+    """``mujoco.Renderer(model, height, width)``, or a :class:`GLBackendError` naming ``MUJOCO_GL`` and the remedy.
+
+    The GL backend MuJoCo bound at its import is checked first (:func:`check_gl`: a ``glfw``
+    bound on a machine without a display is refused before any context is made); a context that still
+    fails (missing EGL or OSMesa libraries, no device) is reported the same way, not as MuJoCo's
+    ``FatalError``.
+
+    Parameters
+    ----------
+    mujoco:
+        The mujoco module (:func:`mujoco_module`).
+    model:
+        The ``mujoco.MjModel``.
+    height, width:
+        Frame size [pixels].
+    """
+    backend = check_gl(mujoco)
+    try:
+        return mujoco.Renderer(model, height, width)
+    except Exception as exc:
+        env = os.environ.get("MUJOCO_GL")
+        raise GLBackendError(
+            f"MuJoCo could not make an offscreen GL context with its {backend} backend (MUJOCO_GL = {env!r}): "
+            f"{type(exc).__name__}: {exc}; try MUJOCO_GL=egl or MUJOCO_GL=osmesa (set before Python starts), "
+            "or render with backend='matplotlib' (no OpenGL)"
+        ) from exc

@@ -290,12 +290,12 @@ class SeabedQuadrupedEnv(gymnasium.Env):
         """An RGB image ``(height, width, 3)`` uint8 of the current state (``render_mode="rgb_array"``)."""
         if self.render_mode != "rgb_array":
             return None
-        from ..quadruped.multibody.render import follow_camera
+        from ..quadruped.multibody.render import follow_camera, offscreen_renderer
 
         ph = self.stepper.physics
         mj = ph.mujoco
-        if self._renderer is None:
-            self._renderer = mj.Renderer(ph.model, self.height, self.width)
+        if self._renderer is None:  # a GL backend that cannot render: GLBackendError naming MUJOCO_GL
+            self._renderer = offscreen_renderer(mj, ph.model, self.height, self.width)
         cam = follow_camera(mj, ph.data.qpos)
         self._renderer.update_scene(ph.data, camera=cam)
         return np.asarray(self._renderer.render()).copy()

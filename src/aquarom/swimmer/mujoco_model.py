@@ -48,6 +48,7 @@ from typing import Any
 
 import numpy as np
 
+from .._mujoco_gl import mujoco_module
 from ..contract import check_horizon, check_memory
 from ..errors import ParameterError
 from ..params import Params, param
@@ -268,7 +269,7 @@ def build_mjcf(params: SwimmerParams = TRIDENT, fluid: MujocoFluid | None = None
 
 @functools.lru_cache(maxsize=64)
 def _compiled(xml: str, strip: bool) -> Any:
-    import mujoco
+    mujoco = mujoco_module()  # GLBackendError (naming MUJOCO_GL) for a backend MuJoCo refuses
 
     model = mujoco.MjModel.from_xml_string(xml)
     if strip:
@@ -313,7 +314,7 @@ def ellipsoid_added_mass(params: SwimmerParams, semi_axes: Sequence[float]) -> d
 
 @functools.lru_cache(maxsize=256)
 def _added_mass_cached(a: float, b: float, c: float, rho: float) -> dict[str, float]:
-    import mujoco
+    mujoco = mujoco_module()  # GLBackendError (naming MUJOCO_GL) for a backend MuJoCo refuses
 
     xml = (
         f'<mujoco><option density="{_f(rho)}"/><worldbody><body><freejoint/>'
@@ -508,7 +509,7 @@ def _fluid_fields() -> tuple[str, ...]:
 def _run(
     params: SwimmerParams, g: Gait, fluid: MujocoFluid, t_end: float, n_out: int, max_abs: float
 ) -> tuple[np.ndarray, np.ndarray, Reason, str, float, int, float]:
-    import mujoco
+    mujoco = mujoco_module()  # GLBackendError (naming MUJOCO_GL) for a backend MuJoCo refuses
 
     model = build_model(params, fluid)
     data = mujoco.MjData(model)

@@ -11,7 +11,6 @@ animation (frames drawn on a plain :class:`matplotlib.figure.Figure`, no pyplot)
 
 from __future__ import annotations
 
-import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -19,10 +18,11 @@ from typing import Any
 
 import numpy as np
 
+from ..._mujoco_gl import offscreen_renderer
 from ...errors import ParameterError
 from ...plotting import subplots
 from ..fivebar import leg_pose
-from ._mujoco import GLBackendError, check_gl, mujoco_module
+from ._mujoco import GLBackendError, mujoco_module
 from .mjcf import ModelHandle, build_model, nominal_pose
 from .params import LEG_NAMES, ServoParams, StepOptions
 from .results import QuadrupedResult
@@ -88,35 +88,6 @@ def follow_camera(mujoco: Any, qpos: np.ndarray) -> Any:
     cam.elevation = -15.0
     cam.lookat[:] = (qpos[0], qpos[1], 0.25)
     return cam
-
-
-def offscreen_renderer(mujoco: Any, model: Any, height: int, width: int) -> Any:
-    """``mujoco.Renderer(model, height, width)``, or a :class:`GLBackendError` naming ``MUJOCO_GL`` and the remedy.
-
-    The GL backend MuJoCo bound at its import is checked first (:func:`~._mujoco.check_gl`: a ``glfw``
-    bound on a machine without a display is refused before any context is made); a context that still
-    fails (missing EGL or OSMesa libraries, no device) is reported the same way, not as MuJoCo's
-    ``FatalError``.
-
-    Parameters
-    ----------
-    mujoco:
-        The mujoco module (:func:`mujoco_module`).
-    model:
-        The ``mujoco.MjModel``.
-    height, width:
-        Frame size [pixels].
-    """
-    backend = check_gl(mujoco)
-    try:
-        return mujoco.Renderer(model, height, width)
-    except Exception as exc:
-        env = os.environ.get("MUJOCO_GL")
-        raise GLBackendError(
-            f"MuJoCo could not make an offscreen GL context with its {backend} backend (MUJOCO_GL = {env!r}): "
-            f"{type(exc).__name__}: {exc}; try MUJOCO_GL=egl or MUJOCO_GL=osmesa (set before Python starts), "
-            "or render with backend='matplotlib' (no OpenGL)"
-        ) from exc
 
 
 def _frames_mujoco(result: QuadrupedResult, idx: np.ndarray, width: int, height: int) -> list[np.ndarray]:

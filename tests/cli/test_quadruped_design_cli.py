@@ -301,3 +301,20 @@ def test_actuator_size_warns_once_about_a_bearing_limit_in_its_requirements_file
     assert r.returncode == 0, r.stderr
     assert r.stderr.count("bearing limit") == 1, r.stderr
     assert json.loads(r.stdout)["at_motor"]["peak_torque_n_m"] > 0
+
+
+def test_sweep_keeps_and_shows_each_points_bearing_warning(tmp_path):
+    """On soft clay every stride overloads a foot: each point's warning is in OUT and in the summary."""
+    args = ["quadruped", "sweep", "--vary", "stride=0.05,0.08", "--soil", "soft-clay", "--set", "speed=0.1"]
+    r = _run(
+        *args, "--cycles", "1", "--executor", "serial", "--chunk-size", "1", "--out", "s.nc", "--json", cwd=tmp_path
+    )
+    assert r.returncode == 0, r.stderr
+    summary = json.loads(r.stdout)
+    from aquarom.sweeps import open_dataset, warning_counts
+
+    ds = open_dataset(tmp_path / "s.nc")
+    per_point = [str(w) for w in ds["warnings"].values.ravel()]
+    assert len(per_point) == 2 and all("bearing limit" in w for w in per_point), per_point
+    assert summary["warned"] == 2
+    assert summary["warnings"] == warning_counts(ds) and sum(summary["warnings"].values()) == 2

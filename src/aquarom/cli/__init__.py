@@ -7,62 +7,155 @@ line on stderr and a non-zero exit status.
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, get_args, get_origin
 
 import typer
+import typer.main
 from rich.markup import escape
+from typer.core import TyperGroup
 
 from ..errors import AquaromError, AquaromWarning
 from ._common import JsonFlag, emit_json, err, output_option, print_table, progress
 
 __all__ = ["app", "command", "main", "NONFINITE_OK"]
 
-app = typer.Typer(
+
+class _LazyRoot(TyperGroup):
+    """The root group: a family's group is a placeholder (name, help) until it is run or listed in full.
+
+    Its own ``--help`` lists the placeholders; :meth:`get_command` (which running a command, a group's
+    help and a walk of the tree go through) swaps in the real group, numbers hardened like the rest.
+    """
+
+    _pending: frozenset[str] = frozenset()
+    _listing = False
+
+    def get_command(self, ctx: Any, cmd_name: str) -> Any:
+        if cmd_name in self._pending and not self._listing:
+            real = _harden(_click_group(cmd_name, _GROUPS[cmd_name]), f"aquarom {cmd_name}")
+            self.commands[cmd_name] = real
+            self._pending = self._pending - {cmd_name}
+        return super().get_command(ctx, cmd_name)
+
+    def format_help(self, ctx: Any, formatter: Any) -> None:
+        self._listing = True  # the command list needs only each group's name and help
+        try:
+            super().format_help(ctx, formatter)
+        finally:
+            self._listing = False
+
+
+_base = typer.Typer(
     name="aquarom",
     help="Fast, validated reduced-order models of underwater robot locomotion.",
     no_args_is_help=True,
     pretty_exceptions_enable=False,
     add_completion=False,
+    cls=_LazyRoot,  # the family groups load lazily
 )
 
-# -- robot families: one group per family, named as its package ---------------------------------
-# (The old spellings stay for one release as hidden, deprecated aliases: ``swim`` for ``swimmer``,
+# -- robot families: one group per family, named as its package, loaded lazily -------------------
+# A group's module (and the models it imports) is imported only when that group is run or asked for
+# its help: ``aquarom --help``, ``aquarom version`` and ``aquarom reproduce`` never import a family's
+# CLI. (The old spellings stay for one release as hidden, deprecated aliases: ``swim`` for ``swimmer``,
 # ``leg``/``seabed``/``actuator``/``joint`` for ``quadruped leg|seabed|actuator|joint``.)
-from ..aqua.cli import app as _aqua_app  # noqa: E402
-from ..quadruped.cli import SUBGROUPS as _quadruped_subgroups  # noqa: E402
-from ..quadruped.cli import app as _quadruped_app  # noqa: E402
-from ..swimmer.cli import app as _swimmer_app  # noqa: E402
-from ..swimmer.workbench.cli import mount as _mount_workbench  # noqa: E402
-from .quadruped_design import mount as _mount_quadruped_design  # noqa: E402
-
-_mount_workbench(_swimmer_app)  # trial, sweep, optimize, compare: the swimmer's gait-design workbench
-_mount_quadruped_design(_quadruped_app)  # sweep, optimize: gait and actuator design on the multibody model
-
-app.add_typer(
-    _aqua_app, name="aqua", help="AQUA six-flipper robot: per-axis attitude model, characterisation, fitting."
-)
-app.add_typer(
-    _swimmer_app,
-    name="swimmer",
-    help="N-link swimmers (Trident): slender-cylinder and potential-flow models, gait design.",
-)
-app.add_typer(
-    _quadruped_app,
-    name="quadruped",
-    help="Seabed quadruped with 5R legs: kinematics, soil, actuators, joint control, multibody gait.",
-)
-app.add_typer(_swimmer_app, name="swim", hidden=True, deprecated=True, help="Deprecated alias of 'aquarom swimmer'.")
-for _name, (_sub, _help) in _quadruped_subgroups.items():
-    app.add_typer(
-        _sub, name=_name, hidden=True, deprecated=True, help=f"Deprecated alias of 'aquarom quadruped {_name}'."
-    )
 
 
-@app.command("reproduce")
+@functools.cache
+def _aqua() -> typer.Typer:
+    from ..aqua.cli import app as aqua_app
+
+    return aqua_app
+
+
+@functools.cache
+def _swimmer() -> typer.Typer:
+    from ..swimmer.cli import app as swimmer_app
+    from ..swimmer.workbench.cli import mount
+
+    mount(swimmer_app)  # trial, sweep, optimize, compare: the swimmer's gait-design workbench
+    return swimmer_app
+
+
+@functools.cache
+def _quadruped() -> typer.Typer:
+    from ..quadruped.cli import app as quadruped_app
+    from .quadruped_design import mount
+
+    mount(quadruped_app)  # sweep, optimize: gait and actuator design on the multibody model
+    return quadruped_app
+
+
+def _quadruped_sub(name: str) -> Callable[[], typer.Typer]:
+    def load() -> typer.Typer:
+        from ..quadruped.cli import SUBGROUPS
+
+        _quadruped()
+        return SUBGROUPS[name][0]
+
+    return load
+
+
+def _logs() -> typer.Typer:
+    from .logs import app as logs_app
+
+    return logs_app
+
+
+@dataclass(frozen=True)
+class _Group:
+    """A sub-command group of the root, imported on first use."""
+
+    load: Callable[[], typer.Typer]
+    help: str
+    hidden: bool = False
+
+
+#: the root's groups in the order ``--help`` lists them (after the plain commands)
+_GROUPS: dict[str, _Group] = {
+    "aqua": _Group(_aqua, "AQUA six-flipper robot: per-axis attitude model, characterisation, fitting."),
+    "swimmer": _Group(_swimmer, "N-link swimmers (Trident): slender-cylinder and potential-flow models, gait design."),
+    "quadruped": _Group(
+        _quadruped, "Seabed quadruped with 5R legs: kinematics, soil, actuators, joint control, multibody gait."
+    ),
+    "swim": _Group(_swimmer, "Deprecated alias of 'aquarom swimmer'.", hidden=True),
+    **{
+        n: _Group(_quadruped_sub(n), f"Deprecated alias of 'aquarom quadruped {n}'.", hidden=True)
+        for n in ("leg", "seabed", "actuator", "joint")
+    },
+    "logs": _Group(_logs, "Recordings: ROS bags, motion-capture exports, CSV/Parquet logs."),
+}
+
+
+def _click_group(name: str, spec: _Group) -> Any:
+    """The click group of one of the root's groups, as ``add_typer`` on the root would build it."""
+    holder = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
+    holder.add_typer(spec.load(), name=name, help=spec.help, hidden=spec.hidden, deprecated=spec.hidden)
+    return typer.main.get_command(holder).commands[name]  # type: ignore[attr-defined]
+
+
+def __getattr__(name: str) -> Any:
+    """``app``: the whole command tree as one Typer app, every family group mounted (imports them all).
+
+    :func:`main` does not use it: it runs :func:`command`, whose family groups load on first use.
+    """
+    if name == "app":
+        mounted = {g.name for g in _base.registered_groups}
+        for group, spec in _GROUPS.items():
+            if group not in mounted:
+                _base.add_typer(spec.load(), name=group, help=spec.help, hidden=spec.hidden, deprecated=spec.hidden)
+        return _base
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+@_base.command("reproduce")
 def reproduce_cmd(
     targets: Annotated[
         list[str] | None,
@@ -187,7 +280,7 @@ def _functions(provider: str, only: frozenset[str] | None) -> list[str]:
     return [e.name for e in obj.entries() if (only is None) or (not e.is_material and bool(only & set(e.ids)))]
 
 
-@app.command("warmup")
+@_base.command("warmup")
 def warmup_cmd(
     json_out: JsonFlag = False,
 ) -> None:
@@ -230,7 +323,7 @@ def warmup_cmd(
         raise typer.Exit(1)
 
 
-@app.command("version")
+@_base.command("version")
 def version_cmd() -> None:
     """Print the installed aquarom version."""
     from importlib.metadata import version
@@ -238,15 +331,10 @@ def version_cmd() -> None:
     typer.echo(version("aquarom"))
 
 
-# -- logs: recordings (aquarom.cli.logs) ----------------------------------------------------------
-from .logs import app as _logs_app  # noqa: E402
-
-app.add_typer(_logs_app, name="logs", help="Recordings: ROS bags, motion-capture exports, CSV/Parquet logs.")
-
 # -- cite, docs (aquarom.cli.docs) ----------------------------------------------------------------
 from .docs import register as _register_docs  # noqa: E402
 
-_register_docs(app)
+_register_docs(_base)
 
 # -- the hardened command tree ------------------------------------------------------------------
 
@@ -354,10 +442,19 @@ _COMMAND: Any = None
 
 
 def command() -> Any:
-    """The click command tree of :data:`app`, as :func:`main` runs it (help escaped, numbers checked)."""
+    """The click command tree of :data:`app`, as :func:`main` runs it (help escaped, numbers checked).
+
+    A family's group is imported when it is first looked up (run, asked for its help, walked).
+    """
     global _COMMAND
     if _COMMAND is None:
-        _COMMAND = _harden(typer.main.get_command(app))
+        root = _harden(typer.main.get_command(_base))
+        for name, spec in _GROUPS.items():  # not mounted yet (no one asked for ``app``): placeholders
+            if name not in root.commands:
+                stub = TyperGroup(name=name, help=spec.help, hidden=spec.hidden, deprecated=spec.hidden)
+                root.commands[name] = _harden(stub)
+                root._pending = root._pending | {name}
+        _COMMAND = root
     return _COMMAND
 
 

@@ -64,6 +64,7 @@ from ..sweeps import (
     parse_bytes,
     parse_values,
     save_dataset,
+    warning_counts,
 )
 
 __all__ = ["sweep_cmd", "optimize_cmd", "mount", "write_requirements"]
@@ -345,6 +346,9 @@ def sweep_cmd(
         },
         "metrics": metrics,
         "run": json.loads(ds.attrs.get("run_json", "{}")),
+        # each point's warnings stay in OUT's ``warnings`` variable; here: points per distinct warning
+        "warned": int(np.count_nonzero(ds["warnings"].values != "")) if "warnings" in ds else 0,
+        "warnings": warning_counts(ds),
     }
     if best_metric in metrics:
         v = ds[best_metric].where(ds["reason"] == Reason.SUCCESS)
@@ -367,6 +371,8 @@ def sweep_cmd(
         _say(
             f"wrote {out}: {summary['points']:,} points, {summary['failed']:,} failed{_failures_text(summary['failures'])}"
         )
+        for text, k in list(summary["warnings"].items())[:5]:
+            _say(f"warning: {k:,} of {summary['points']:,} points: {text} (each point's in {out}, variable 'warnings')")
         if "best" in summary:
             _say(f"best {best_metric} = {summary['best']['value']:.4g} at {summary['best']['point']}")
 

@@ -108,7 +108,8 @@ def to_dataset(
 
     ``metrics`` maps each metric name to its values [unit in ``metric_units``, SI]; ``reason`` holds a
     :class:`~aquarom.results.Reason` code per point [-] and ``message`` its message (empty on success);
-    ``warnings`` (when given) the warnings each point raised (empty when none), the variable ``warnings``.
+    ``warnings`` (when given) the text of the warnings each point raised [-] (empty when none), the
+    variable ``warnings``.
     """
     import xarray as xr
 

@@ -85,6 +85,7 @@ def test_an_evaluator_in_a_sweeps_worker_process_records_but_does_not_print(tmp_
     """In a sweep's worker process a warning would only reach that worker's stderr (raw, once per chunk): the
     evaluator records it in its result and prints nothing there; in the main process it warns once."""
     import os
+    import re
     import subprocess
     import sys
     from pathlib import Path
@@ -101,6 +102,9 @@ def test_an_evaluator_in_a_sweeps_worker_process_records_but_does_not_print(tmp_
         )
         assert r.returncode == 0, r.stderr
         runs[executor] = r.stderr
-    assert "PhysicalLimitWarning" not in runs["processes"] and "warning" not in runs["processes"].lower()
+    # nothing raw from the workers: the sweep's summary shows the points' warnings (kept in OUT's 'warnings')
+    lines = [ln for ln in runs["processes"].splitlines() if "warning" in ln.lower()]
+    assert lines and all(re.match(r"warning: [12] of 2 points: PhysicalLimitWarning: ", ln) for ln in lines), lines
+    assert not any(ln.startswith("warning: design point") for ln in lines)
     warned = [ln for ln in runs["serial"].splitlines() if ln.startswith("warning: design point 0 (stride=0.06)")]
     assert len(warned) == 1 and "bearing limit" in warned[0]

@@ -3,7 +3,15 @@
 Ours: :func:`aquarom.aqua.identify.fit_axes` (the three decoupled axes in threads, the
 compiled kernel releases the GIL). Baseline (same run, same data, same starts): the
 single-axis :func:`aquarom.aqua.identify.fit` called three times, one axis after the
-other. Both with the multi-start on (the default) and off (``--single-start`` fits).
+other. Both with the multi-start on (the default) and off (``--single-start`` fits), and each
+with the optimiser's Jacobian by forward sensitivities (``jacobian="sensitivities"``,
+:func:`~aquarom.aqua.identify.fit_axes`' default: one compiled run per log with the derivative
+states alongside) and by finite differences (``"FD"``: one run per free parameter, the single-axis
+:func:`~aquarom.aqua.identify.fit`'s default and fit_axes' before #14's fit3); the speed-up of the
+sensitivities is the ratio of the two medians of the same run. Model runs count a sensitivity run as
+one (it costs about 1.3 plain runs).
+
+Measured (one pinned core, ``taskset -c 1``, busy 2-core machine, same run): see the CHANGELOG (#14).
 Then the bootstrap with 200 resamples on one axis (the default: AR-sieve, Gauss-Newton steps with
 the Jacobian at the estimates' spread; target: under 30 s), and with ``--coverage N`` the coverage
 of the 95 % intervals (white-noise and bootstrap) over N synthetic logs with AR(1) noise (the levels
@@ -129,9 +137,12 @@ def main() -> None:
     fit([rec.experiment("pitch")], starts["pitch"], multistart=False)  # warm-up: load the cached kernels
     fit_axes(rec, starts, axes=("roll",), multistart=False)  # warm-up: the map check's imports
     variants: list[tuple[str, dict[str, Any]]] = [
-        ("single start", {"multistart": False}),
-        ("multi-start (default)", {}),
+        ("single start, FD", {"multistart": False, "jacobian": "differences"}),
+        ("single start", {"multistart": False, "jacobian": "sensitivities"}),
+        ("multi-start, FD", {"jacobian": "differences"}),
+        ("multi-start (default)", {"jacobian": "sensitivities"}),
     ]
+    medians: dict[str, float] = {}
     for label, kw in variants:
         t_ours, runs, r_ours = timed(lambda kw=kw: fit_axes(rec, starts, check_map=True, **kw), args.repeats)
 
@@ -144,12 +155,15 @@ def main() -> None:
             for a in AXES
             for n in r_base[a].free
         )
+        medians[label] = t_ours
         print(
             f"  {label:22s} ours (fit_axes, threads, map check) median {t_ours:7.3f} s {[f'{x:.3f}' for x in runs]}; "
             f"baseline (fit x 3) median {t_base:7.3f} s; ratio {t_base / t_ours:.2f}x; "
             f"target < 1 s -> {'met' if t_ours < 1.0 else 'NOT met'}; same estimates: {same}; model runs "
             f"{sum(int(r_ours[a].optimizer['nfev']) for a in AXES)} (load-independent; the Jacobians' included)"
         )
+    for a, b in (("single start", "single start, FD"), ("multi-start (default)", "multi-start, FD")):
+        print(f"  {a}: sensitivity Jacobian against finite differences (FD): {medians[b] / medians[a]:.2f}x faster")
     e = rec.experiment("pitch")
     t_fit, _, _ = timed(lambda: fit([e], starts["pitch"], multistart=False), args.repeats)
     t_boot, _, rb = timed(lambda: fit([e], starts["pitch"], multistart=False, bootstrap=200), args.repeats)

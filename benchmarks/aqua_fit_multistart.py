@@ -77,6 +77,12 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--cases", type=int, default=60, help="number of random cases (seeds 0 .. N-1)")
     ap.add_argument("--verbose", action="store_true", help="one line per case")
+    ap.add_argument(
+        "--jacobian",
+        default="sensitivities",
+        choices=("sensitivities", "differences"),
+        help="the optimiser's Jacobian (fit(jacobian=...); 'differences': finite differences, as before #14's fit3)",
+    )
     args = ap.parse_args()
     fit(case(0)[2][:1], preset("pitch"), multistart=False)  # warm-up: load the cached kernel
     stats = {
@@ -90,7 +96,7 @@ def main() -> None:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 t0 = time.perf_counter()
-                r = fit(exps, start, multistart=ms)
+                r = fit(exps, start, multistart=ms, jacobian=args.jacobian)
                 dt = time.perf_counter() - t0
             s = stats[ms]
             s["t"].append(dt)
@@ -105,7 +111,10 @@ def main() -> None:
         if args.verbose:
             print("  ".join(line), flush=True)
     n = args.cases
-    print(f"AQUA joint fit, {n} random cases (2 logs x 12 s at 100 Hz; free c1,k1,k2,t_sat,m_off)")
+    print(
+        f"AQUA joint fit, {n} random cases (2 logs x 12 s at 100 Hz; free c1,k1,k2,t_sat,m_off; "
+        f"Jacobian: {args.jacobian})"
+    )
     for ms in (False, True):
         s = stats[ms]
         unflagged = s["wrong"] - s["flagged"]

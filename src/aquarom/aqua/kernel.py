@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from ..integrate.fixed_step import EULER, RK4, damped_step, damped_steps, rk4_linear_gains
+from ..integrate.fixed_step import EULER, RK4, damped_linear_step, damped_step, damped_steps, rk4_linear_gains
 from ..integrate.numba_settings import kernel
 
 __all__ = [
@@ -29,7 +29,14 @@ __all__ = [
     "moment",
     "solve_limited",
     "run",
+    "SENSITIVITY_PARAMS",
+    "run_sensitivities",
+    "sample_sensitivities",
 ]
+
+#: The parameters :func:`run_sensitivities` differentiates by, in its column order: C1, K1, K2,
+#: T_sat, M_off and the initial body rate.
+SENSITIVITY_PARAMS: tuple[str, ...] = ("c1", "k1", "k2", "t_sat", "m_off", "rate0")
 
 
 @kernel
@@ -291,3 +298,253 @@ def run(
                     out[j, k] = np.nan
             return i + 1, y, theta, phi, v
     return n, y, theta, phi, v
+
+
+@kernel
+def run_sensitivities(
+    cmd: np.ndarray,
+    p: Any,
+    y: float,
+    theta: float,
+    phi: float,
+    v: float,
+    dtheta0: np.ndarray,
+    out: np.ndarray,
+    sens: np.ndarray,
+    stride: int,
+    colmap: np.ndarray,
+    fac: np.ndarray,
+    J: np.ndarray,
+    row0: int,
+    rows: int,
+) -> int:
+    """Simulate like :func:`run` (angle only) and integrate the forward sensitivities alongside.
+
+    For the small-angle flipper (``form`` 0, ``transient`` 0) with linear damping (``c2 = 0``),
+    the closed-form RK4 body step and one substep only (the caller checks). ``sens[i, k]`` is the
+    derivative of the body angle ``out[i]`` [rad] by the parameter ``k`` of
+    :data:`SENSITIVITY_PARAMS` [rad per SI unit]: each period's derivative of the active branch of
+    the flipper update (unlimited, or the torque limit acting, clipping or by feedback) carried by
+    the surface angle and the body state. At a switch (the limit starting or stopping to act, the
+    retraction gain's sign test, the dead band's edge) the residuals are continuous but not smooth
+    in the parameters; the sensitivity is then the one-sided derivative of the branch the run takes.
+    Returns ``n_done`` as :func:`run` (``n_done < n``: the state left ``p.max_abs``), or -1 where a
+    sensitivity became non-finite.
+
+    With ``stride > 0`` (a log sampled every ``stride`` periods from the first) ``sens`` is not written:
+    the sensitivities at the samples go straight into the Jacobian rows ``J[row0 + r]``, ``r < rows``,
+    parameter ``k`` into column ``colmap[k]`` (none where -1) times ``fac[k]``.
+
+    Parameters
+    ----------
+    cmd:
+        The commands [%], one per period.
+    p:
+        The packed model (:class:`~aquarom.aqua.model.KernelParams`, SI).
+    y:
+        The filtered command [%].
+    theta:
+        The surface angle [rad].
+    phi:
+        The body angle [rad].
+    v:
+        The body rate [rad/s].
+    dtheta0:
+        The derivative of the initial surface angle by each parameter, shape ``(6,)`` [rad per SI unit].
+    out:
+        Output, shape ``(n,)``: the body angle [rad] at the start of each period.
+    sens:
+        Output, shape ``(n, 6)``: the sensitivities [rad per SI unit] (``stride = 0``; else unused).
+    stride:
+        The samples are every ``stride`` periods (> 0: write ``J``), or 0 (write ``sens``) [-].
+    colmap:
+        The Jacobian column of each parameter, or -1, shape ``(6,)`` [-].
+    fac:
+        The factor from each sensitivity to its Jacobian column, shape ``(6,)`` [Jacobian unit / (rad per SI unit)].
+    J:
+        The Jacobian written with ``stride > 0`` [deg per unknown].
+    row0:
+        The log's first row in ``J`` [-].
+    rows:
+        The log's number of samples (rows of ``J``) [-].
+    """
+    n = cmd.shape[0]
+    a = p.alpha
+    thmax = p.surface_angle_max / 100.0
+    tsat = p.t_sat
+    moff = p.m_off
+    T = p.period
+    inv_i = 1.0 / p.inertia
+    lam = p.c1 * inv_i
+    k1 = p.k1
+    rho = p.retraction_gain
+    q = p.k2 / (T * T)
+    w = p.dead_band
+    bound = p.max_abs
+    h = T
+    p1, p2 = rk4_linear_gains(lam, h)
+    z = lam * h
+    dp1 = h * h * (-0.5 + z / 3.0 - z * z / 8.0) * inv_i  # d p1 / d C1
+    dp2 = h * h * h * (-1.0 / 6.0 + z / 12.0) * inv_i  # d p2 / d C1
+    clip = p.saturation != 0
+    inv_t2 = 1.0 / (T * T)
+    # the surface angle moves with K1, K2, T_sat only (the flipper does not see the body)
+    s1, s2, s3 = dtheta0[1], dtheta0[2], dtheta0[3]
+    # body angle and rate by C1, K1, K2, T_sat, M_off, rate0
+    a0 = a1 = a2 = a3 = a4 = a5 = 0.0
+    b0 = b1 = b2 = b3 = b4 = 0.0
+    b5 = 1.0
+    for i in range(n):
+        y = a * (cmd[i] - y) + y
+        thc = y * thmax
+        ec = dead_band(thc, w)
+        ep = dead_band(theta, w)
+        live = not (w > 0.0 and abs(theta) <= w)  # d ep / d theta = 1 outside the dead band
+        e1 = s1 if live else 0.0
+        e2 = s2 if live else 0.0
+        e3 = s3 if live else 0.0
+        d = ec - ep
+        g = rho if ep * d < 0.0 else 1.0
+        m = k1 * ec + g * q * d * abs(d)
+        if abs(m) <= tsat:
+            # m = K1 ec + g (K2 / T^2) d|d| with d = ec - ep(theta_prev); the surface follows the command
+            c = -2.0 * g * q * abs(d)
+            m1 = c * e1 + ec
+            m2 = c * e2 + g * d * abs(d) * inv_t2
+            m3 = c * e3
+            theta = thc
+            s1 = s2 = s3 = 0.0
+        else:
+            sgn_t = 1.0 if m > 0.0 else -1.0
+            target = sgn_t * tsat
+            m1 = m2 = 0.0
+            m3 = sgn_t
+            if clip:
+                theta = thc
+                s1 = s2 = s3 = 0.0
+            else:
+                e = small_angle_limited(ep, target, k1, q, rho)
+                # F = K1 e + g' (K2 / T^2) x|x| - target = 0 with x = e - ep: d e = -(dF / dp) / (dF / de)
+                R = target - k1 * ep
+                g2 = rho if ep * (1.0 if R >= 0.0 else -1.0) < 0.0 else 1.0
+                xx = e - ep
+                fe = k1 + 2.0 * g2 * q * abs(xx)
+                fep = -2.0 * g2 * q * abs(xx)
+                if e != 0.0:
+                    s1 = -(fep * e1 + e) / fe
+                    s2 = -(fep * e2 + g2 * xx * abs(xx) * inv_t2) / fe
+                    s3 = -(fep * e3 - sgn_t) / fe
+                else:
+                    s1 = s2 = s3 = 0.0
+                theta = restore_dead_band(e, thc, w)
+            m = target
+        out[i] = phi
+        if stride > 0:
+            if i % stride == 0 and i // stride < rows:
+                rr = row0 + i // stride
+                if colmap[0] >= 0:
+                    J[rr, colmap[0]] = a0 * fac[0]
+                if colmap[1] >= 0:
+                    J[rr, colmap[1]] = a1 * fac[1]
+                if colmap[2] >= 0:
+                    J[rr, colmap[2]] = a2 * fac[2]
+                if colmap[3] >= 0:
+                    J[rr, colmap[3]] = a3 * fac[3]
+                if colmap[4] >= 0:
+                    J[rr, colmap[4]] = a4 * fac[4]
+                if colmap[5] >= 0:
+                    J[rr, colmap[5]] = a5 * fac[5]
+        else:
+            sens[i, 0] = a0
+            sens[i, 1] = a1
+            sens[i, 2] = a2
+            sens[i, 3] = a3
+            sens[i, 4] = a4
+            sens[i, 5] = a5
+        if not math.isfinite(a0 + a1 + a2 + a3 + a4 + a5):
+            return -1
+        mt = (m + moff) * inv_i
+        u = mt - lam * v
+        # phi+ = phi + h v + p2 u, v+ = v + p1 u, u = M / I - lam v (p1, p2 depend on lam = C1 / I)
+        du = -v * inv_i - lam * b0
+        a0 += h * b0 + dp2 * u + p2 * du
+        b0 += dp1 * u + p1 * du
+        du = m1 * inv_i - lam * b1
+        a1 += h * b1 + p2 * du
+        b1 += p1 * du
+        du = m2 * inv_i - lam * b2
+        a2 += h * b2 + p2 * du
+        b2 += p1 * du
+        du = m3 * inv_i - lam * b3
+        a3 += h * b3 + p2 * du
+        b3 += p1 * du
+        du = inv_i - lam * b4
+        a4 += h * b4 + p2 * du
+        b4 += p1 * du
+        du = -lam * b5
+        a5 += h * b5 + p2 * du
+        b5 += p1 * du
+        phi, v = damped_linear_step(phi, v, mt, lam, h, p1, p2)
+        if not (abs(v) < bound and abs(phi) < bound):
+            return i + 1
+    return n
+
+
+@kernel
+def sample_sensitivities(
+    sens: np.ndarray,
+    idx: np.ndarray,
+    w: np.ndarray,
+    stride: int,
+    cols: np.ndarray,
+    fac: np.ndarray,
+    J: np.ndarray,
+    row0: int,
+    col_rate: int,
+) -> bool:
+    """Write the sensitivities at a log's sample times into Jacobian rows; whether all are finite.
+
+    Parameters
+    ----------
+    sens:
+        The sensitivities of :func:`run_sensitivities`, shape ``(n, 6)`` [rad per SI unit].
+    idx:
+        The left model-grid index of each sample [-].
+    w:
+        The interpolation weight of ``idx + 1`` [-].
+    stride:
+        > 0: the samples are every ``stride`` grid points (``idx``, ``w`` unused) [-].
+    cols:
+        For each free parameter (Jacobian column ``k``), its column in ``sens`` [-].
+    fac:
+        For each free parameter, the factor from ``sens`` to the Jacobian [deg per scaled unit / (rad per SI unit)].
+    J:
+        The Jacobian, rows ``row0 .. row0 + len(idx)`` written [deg per unknown].
+    row0:
+        The log's first row [-].
+    col_rate:
+        The Jacobian column of the log's initial rate (the last column of ``sens``, times 180/pi), or -1 [-].
+    """
+    m = idx.shape[0]
+    nc = cols.shape[0]
+    deg = 180.0 / math.pi
+    ok = True
+    for r in range(m):
+        if stride > 0:
+            i0 = r * stride
+            for k in range(nc):
+                J[row0 + r, k] = sens[i0, cols[k]] * fac[k]
+            if col_rate >= 0:
+                J[row0 + r, col_rate] = sens[i0, 5] * deg
+        else:
+            i0 = idx[r]
+            ww = w[r]
+            for k in range(nc):
+                c = cols[k]
+                J[row0 + r, k] = ((1.0 - ww) * sens[i0, c] + ww * sens[i0 + 1, c]) * fac[k]
+            if col_rate >= 0:
+                J[row0 + r, col_rate] = ((1.0 - ww) * sens[i0, 5] + ww * sens[i0 + 1, 5]) * deg
+        for k in range(nc):
+            if not math.isfinite(J[row0 + r, k]):
+                ok = False
+    return ok

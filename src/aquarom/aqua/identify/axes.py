@@ -240,6 +240,7 @@ def fit_axes(
     command_map: Mapping[str, str] | None = None,
     check_map: bool = True,
     workers: int | None = None,
+    jacobian: str = "sensitivities",
     **fit_kwargs: Any,
 ) -> AxesFit:
     """Fit every axis of one (or several) multi-axis recordings, independently, in one call.
@@ -259,6 +260,10 @@ def fit_axes(
         Check the map against the data first and refuse a contradicted one (see the module docstring).
     workers:
         Threads [-] (default: one per axis, at most the CPU count; 1: sequential).
+    jacobian:
+        The optimiser's Jacobian of every axis' fit (see :func:`~aquarom.aqua.identify.fit`): ``"sensitivities"``
+        (default here: forward sensitivities, one compiled run per log instead of one per free parameter;
+        finite differences where they do not apply) or ``"differences"`` (the single-axis fit's default).
     **fit_kwargs:
         Passed on to :func:`~aquarom.aqua.identify.fit` for every axis (``free``, ``segment_s``, ``bootstrap``, ...).
     """
@@ -312,7 +317,7 @@ def fit_axes(
         raise ParameterError(f"workers = {workers!r} must be an integer >= 1")
 
     def one(a: str) -> FitResult:
-        return fit(exps[a], models[a], **fit_kwargs)
+        return fit(exps[a], models[a], jacobian=jacobian, **fit_kwargs)
 
     if n_workers == 1 or len(axes_l) == 1:
         results = {a: one(a) for a in axes_l}
@@ -336,5 +341,6 @@ def fit_axes(
         checked,
         sources,
         time.perf_counter() - t0,
-        {k: v for k, v in fit_kwargs.items() if isinstance(v, (int, float, str, bool, type(None)))},
+        {"jacobian": jacobian}
+        | {k: v for k, v in fit_kwargs.items() if isinstance(v, (int, float, str, bool, type(None)))},
     )

@@ -19,7 +19,7 @@ import numpy as np
 
 from ...contract import check_backend
 from ...errors import AquaromWarning, ParameterError
-from ...optimize.least_squares import MAX_NFEV, STALLED, levenberg_marquardt, normal_equations
+from ...optimize.least_squares import FTOL, MAX_NFEV, STALLED, levenberg_marquardt, normal_equations
 from ..logs import Experiment
 from ..params import AxisModel
 from .bootstrap import block_bootstrap, residual_diagnostics, spread_jacobian
@@ -157,6 +157,24 @@ def _solve(
             gtol=ftol,
             max_nfev=max_nfev,
         )
+        if res.status == FTOL and prob.sensitivities and res.nfev < max_nfev:
+            # With the sensitivity Jacobian the damping can grow in the valley of the per-period switches
+            # until an accepted step gains less than ftol well above the optimum (on the 30 s pitch log of
+            # benchmarks/aqua_fit_axes.py: 2 residual variances above it); one restart (damping reset) confirms
+            # the stop or finishes the descent, in a few evaluations.
+            again = levenberg_marquardt(
+                prob.residuals,
+                res.x,
+                prob.jacobian,
+                bounds=(x_lo, x_hi),
+                ftol=ftol,
+                xtol=ftol,
+                gtol=ftol,
+                max_nfev=max_nfev - res.nfev,
+            )
+            if float(again.cost) <= float(res.cost):
+                again.message = f"{res.message}; restarted: {again.message}"
+                res = again
         if finish and res.status in (MAX_NFEV, STALLED):
             # stalled in a curved valley or out of evaluations: finish with scipy's trf
             lm_msg = res.message
@@ -536,6 +554,7 @@ def fit(
     bootstrap_refit: bool = False,
     bootstrap_scheme: str = "ar-sieve",
     bootstrap_jacobian: str = "spread",
+    jacobian: str = "differences",
 ) -> FitResult:
     """Joint least-squares fit of ``model``'s free parameters to ``experiments``.
 
@@ -619,6 +638,16 @@ def fit(
         steps of one bootstrap standard error, iterated, the secant slope over the estimates' spread; the
         flipper model's residuals are not smooth at smaller scales) or ``"local"`` (the 1e-6 step of the
         white-noise intervals); see :func:`~aquarom.aqua.identify.bootstrap.spread_jacobian`.
+    jacobian:
+        The optimiser's Jacobian: ``"differences"`` (default: forward differences, one model run per free
+        parameter) or ``"sensitivities"`` (forward sensitivities integrated alongside the model, one
+        compiled run per log, :meth:`~aquarom.aqua.identify.residuals.Problem.sensitivity_jacobian`, where
+        they apply: single shooting, the small-angle flipper with linear damping, only C1, K1, K2, T_sat,
+        M_off free; finite differences otherwise; the default of
+        :func:`~aquarom.aqua.identify.fit_axes`). Both reach the same minimum to the fit's tolerance, not
+        to the last digit (the residuals are not smooth at the per-period switches, and the stopping
+        tests decide on small gains), so the single-axis default stays the one the reproduction's claims
+        were computed with. The intervals' Jacobian is central differences either way.
     solver:
         ``"lm"`` (default: the bounded Levenberg-Marquardt of
         :func:`aquarom.optimize.least_squares.levenberg_marquardt`, fast for many samples, handing
@@ -640,6 +669,8 @@ def fit(
         raise ParameterError(f"bootstrap_jacobian = {bootstrap_jacobian!r} is not valid: choose 'spread' or 'local'")
     if bootstrap and not (isinstance(bootstrap, int) and bootstrap >= 20):
         raise ParameterError(f"bootstrap = {bootstrap!r} must be 0 or an integer >= 20 (resamples)")
+    if jacobian not in ("sensitivities", "differences"):
+        raise ParameterError(f"jacobian = {jacobian!r} is not valid: choose 'sensitivities' or 'differences'")
     auto_shooting = isinstance(segment_s, str)
     if auto_shooting and segment_s != "auto":
         raise ParameterError(f"segment_s = {segment_s!r} is not valid: choose 'auto', None or a segment length [s] > 0")
@@ -651,6 +682,7 @@ def fit(
         prob = SegmentedProblem(model, free_l, exps, backend, fit_initial_rate, seg_fixed, continuity)
     else:
         prob = Problem(model, free_l, exps, backend, fit_initial_rate, drift_s)
+    prob.use_sensitivities = jacobian == "sensitivities"
     lo = np.array([bnds[n][0] for n in free_l]) / prob.scale
     hi = np.array([bnds[n][1] for n in free_l]) / prob.scale
     prob.x_lo, prob.x_hi = lo, hi
@@ -873,6 +905,7 @@ def fit(
             bootstrap_refit=bootstrap_refit,
             bootstrap_scheme=bootstrap_scheme,
             bootstrap_jacobian=bootstrap_jacobian,
+            jacobian=jacobian,
         )
         opt = dict(r2.optimizer)
         opt.update(
@@ -1024,6 +1057,7 @@ def fit(
                 "starts": ms_record,
             },
             "solver": solver,
+            "jacobian": "sensitivities" if prob.sensitivities else "differences",
             "backend": backend,
             "drift": drift_info,
             "shooting": shooting_info,

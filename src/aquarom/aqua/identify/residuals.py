@@ -21,6 +21,10 @@ from ..logs import Experiment
 from ..params import AxisModel
 from .problem import get_value, rate_guess, typical_scale, with_values_fast
 
+#: The parameters of :func:`aquarom.aqua.kernel.run_sensitivities`, in its column order (kept here so that
+#: importing this module does not import numba).
+SENSITIVITY_PARAMS: tuple[str, ...] = ("c1", "k1", "k2", "t_sat", "m_off", "rate0")
+
 __all__ = ["Prepared", "prepare", "initial_state_for", "replay", "simulate_experiment", "drift_basis", "Problem"]
 
 
@@ -156,6 +160,98 @@ class Problem:
         self.drift_bases = [drift_basis(e.t, drift_s) for e in exps] if drift_s is not None else []
         self.nd = int(sum(b.shape[1] for b in self.drift_bases))
         self.drift_offsets = np.cumsum([0] + [b.shape[1] for b in self.drift_bases])
+        #: The optimiser's Jacobian by forward sensitivities where they apply (:attr:`sensitivities`; off by
+        #: default, ``fit(jacobian="sensitivities")`` turns it on).
+        self.use_sensitivities = False
+
+    @property
+    def sensitivities(self) -> bool:
+        """Whether :meth:`jacobian`'s forward (optimiser) Jacobian comes from :meth:`sensitivity_jacobian`:
+        single shooting with the compiled backend and only parameters of
+        :data:`~aquarom.aqua.kernel.SENSITIVITY_PARAMS` free (the model's form is checked per call)."""
+        return (
+            type(self) is Problem
+            and self.backend == "compiled"
+            and self.use_sensitivities
+            and all(n in SENSITIVITY_PARAMS for n in self.free)
+        )
+
+    def _dtheta0(self, model: AxisModel, prep: Prepared) -> np.ndarray:
+        """Derivative of the initial surface angle (settled under the first command) by each parameter of
+        :data:`~aquarom.aqua.kernel.SENSITIVITY_PARAMS` [rad per SI unit]: it moves with K1 and T_sat where
+        the torque limit holds the settled surface (the feedback reading)."""
+        out = np.zeros(len(SENSITIVITY_PARAMS))
+        th0 = _m.steady_state(model, prep.first_cmd)["surface"]
+        for k, name in ((1, "k1"), (3, "t_sat")):
+            v = get_value(model, name)
+            hh = 1e-7 * max(abs(v), 1e-3)
+            th1 = _m.steady_state(with_values_fast(model, {name: v + hh}), prep.first_cmd)["surface"]
+            out[k] = (th1 - th0) / hh
+        return out
+
+    def sensitivity_jacobian(self, x: np.ndarray) -> np.ndarray | None:
+        """The Jacobian of :meth:`residuals` at ``x`` [as there] by forward sensitivities: one compiled run
+        per log with the derivative states integrated alongside
+        (:func:`~aquarom.aqua.kernel.run_sensitivities`) instead of one run per free parameter. ``None``
+        where it does not apply (a model form other than the small-angle flipper with linear damping, the
+        closed-form RK4 body step and one substep, or a run that fails): then finite differences."""
+        from .. import kernel as _k
+
+        g, a0, r0 = self.split(x)
+        try:
+            model = self.model_for(g)
+        except ParameterError:
+            return None
+        packed = _m.pack(model)
+        if packed.form != 0 or packed.transient != 0 or packed.c2 != 0.0 or packed.method != 0 or packed.substeps != 1:
+            return None
+        self.nfev += 1
+        J = np.zeros((self.nres, x.size))
+        deg = 180.0 / math.pi
+        cols = np.array([SENSITIVITY_PARAMS.index(n) for n in self.free], dtype=np.int64)
+        fac = self.scale * deg
+        empty = np.empty((0, len(SENSITIVITY_PARAMS)))
+        for j, prep in enumerate(self.preps):
+            init = initial_state_for(model, prep, float(a0[j]), float(r0[j]))
+            n = prep.cmd.size
+            row0 = int(self.offsets[j])
+            col_rate = self.ng + self.ne + j if self.fit_rate0 else -1
+            out = np.empty(n)
+            colmap = np.full(len(SENSITIVITY_PARAMS), -1, dtype=np.int64)
+            fac6 = np.zeros(len(SENSITIVITY_PARAMS))
+            colmap[cols] = np.arange(self.ng)
+            fac6[cols] = fac
+            colmap[5], fac6[5] = col_rate, deg
+            # regularly sampled logs: the sensitivities at the samples go straight into J's rows
+            S = empty if prep.stride else np.empty((n, len(SENSITIVITY_PARAMS)))
+            n_done = _k.run_sensitivities(
+                prep.cmd,
+                packed,
+                float(init.filter_pct),
+                float(init.surface),
+                float(init.angle),
+                float(init.rate),
+                self._dtheta0(model, prep),
+                out,
+                S,
+                prep.stride,
+                colmap,
+                fac6,
+                J,
+                row0,
+                prep.idx.size,
+            )
+            if n_done < n:
+                return None
+            if not prep.stride and not _k.sample_sensitivities(
+                S, prep.idx, prep.w, prep.stride, cols, fac, J, row0, col_rate
+            ):
+                return None
+            J[row0 : int(self.offsets[j + 1]), self.ng + j] = deg
+        for j, b in enumerate(self.drift_bases):
+            c0 = self.n_state + int(self.drift_offsets[j])
+            J[self.offsets[j] : self.offsets[j + 1], c0 : c0 + b.shape[1]] = deg * b
+        return J
 
     @property
     def n_state(self) -> int:
@@ -224,6 +320,10 @@ class Problem:
         differences; exact for the initial angles). ``steps`` [scaled units of x]: the difference step of each
         free model parameter (default ``1e-6 max(|x|, 1)``; a step at the scale of the estimates' spread gives
         the secant slope over it, see :func:`~aquarom.aqua.identify.bootstrap.spread_steps`)."""
+        if not central and steps is None and self.sensitivities:
+            Js = self.sensitivity_jacobian(x)
+            if Js is not None:
+                return Js
         nx = x.size
         J = np.zeros((self.nres, nx))
         base = None if central else self.recalled(x)

@@ -300,7 +300,7 @@ def run(
     return n, y, theta, phi, v
 
 
-@kernel
+@kernel(contract=True)
 def run_sensitivities(
     cmd: np.ndarray,
     p: Any,

@@ -50,7 +50,7 @@ def test_three_axes_recover_their_own_presets(rec):
 def test_threads_give_the_same_result_as_one_by_one(rec):
     par = fit_axes(rec, axes=("roll", "yaw"), workers=2, **FAST)
     seq = fit_axes(rec, axes=("roll", "yaw"), workers=1, **FAST)
-    single = fit([rec.experiment("yaw")], preset("yaw"), **FAST)
+    single = fit([rec.experiment("yaw")], preset("yaw"), jacobian="sensitivities", **FAST)  # fit_axes' default
     for a in ("roll", "yaw"):
         for n in par[a].free:
             assert par[a].estimate(n).value == seq[a].estimate(n).value

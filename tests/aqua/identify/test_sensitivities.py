@@ -91,6 +91,20 @@ def test_columns_match_central_differences_through_the_switches(change):
     assert np.all(err < 1e-4), err
 
 
+def test_a_log_starting_at_full_command_moves_the_settled_surface():
+    from aquarom.aqua.identify.residuals import simulate_experiment
+
+    m = preset("pitch").replace(**{"flipper.t_sat": 2.0})  # below K1 theta_max: the limit holds the hold
+    t = np.arange(0.0, 4.0, 0.01)
+    cmd = np.where(t < 1.0, 100.0, np.where(t < 2.0, -100.0, 30.0))
+    e0 = experiment_from_arrays(t, cmd, np.zeros_like(t), None, name="full-start")
+    ang = np.degrees(simulate_experiment(m, e0, 0.0, 0.0)) + 0.05 * np.random.default_rng(1).standard_normal(t.size)
+    exp = experiment_from_arrays(t, cmd, ang, None, name="full-start")
+    prob, x = _problem(m, [exp])
+    assert prob._dtheta0(m, prob.preps[0])[3] != 0.0  # the torque limit holds the settled surface
+    assert np.all(_col_errors(prob, x) < 1e-5)
+
+
 def test_irregular_sampling_interpolates_the_sensitivities():
     m = preset("pitch")
     exp = _irregular(make_experiment(m, 6, 100.0, duration=6.0, rate_hz=250.0))

@@ -163,6 +163,7 @@ class Problem:
         #: The optimiser's Jacobian by forward sensitivities where they apply (:attr:`sensitivities`; off by
         #: default, ``fit(jacobian="sensitivities")`` turns it on).
         self.use_sensitivities = False
+        self._model_cache: tuple[bytes, AxisModel, _m.KernelParams | None] | None = None
 
     @property
     def sensitivities(self) -> bool:
@@ -181,12 +182,12 @@ class Problem:
         :data:`~aquarom.aqua.kernel.SENSITIVITY_PARAMS` [rad per SI unit]: it moves with K1 and T_sat where
         the torque limit holds the settled surface (the feedback reading)."""
         out = np.zeros(len(SENSITIVITY_PARAMS))
-        th0 = _m.steady_state(model, prep.first_cmd)["surface"]
-        for k, name in ((1, "k1"), (3, "t_sat")):
-            v = get_value(model, name)
-            hh = 1e-7 * max(abs(v), 1e-3)
-            th1 = _m.steady_state(with_values_fast(model, {name: v + hh}), prep.first_cmd)["surface"]
-            out[k] = (th1 - th0) / hh
+        f = model.flipper
+        theta_e = _m.dead_band(prep.first_cmd / 100.0 * model.surface_angle_max, f.dead_band)
+        if f.saturation == "feedback" and f.k1 > 0 and abs(f.k1 * theta_e) > f.t_sat:
+            te = math.copysign(f.t_sat, theta_e) / f.k1  # the settled surface: K1 e = +-T_sat (small-angle form)
+            out[1] = -te / f.k1
+            out[3] = math.copysign(1.0, theta_e) / f.k1
         return out
 
     def sensitivity_jacobian(self, x: np.ndarray) -> np.ndarray | None:
@@ -199,11 +200,17 @@ class Problem:
 
         g, a0, r0 = self.split(x)
         try:
-            model = self.model_for(g)
+            model, packed = self._model_packed(g)
         except ParameterError:
             return None
-        packed = _m.pack(model)
-        if packed.form != 0 or packed.transient != 0 or packed.c2 != 0.0 or packed.method != 0 or packed.substeps != 1:
+        if (
+            packed is None
+            or packed.form != 0
+            or packed.transient != 0
+            or packed.c2 != 0.0
+            or packed.method != 0
+            or packed.substeps != 1
+        ):
             return None
         self.nfev += 1
         J = np.zeros((self.nres, x.size))
@@ -291,9 +298,19 @@ class Problem:
     def predict(self, g: np.ndarray, a0: np.ndarray, r0: np.ndarray) -> list[np.ndarray]:
         """The model angle [rad] at each log's sample times, for the scaled free parameters ``g`` [-] and
         each log's initial angle ``a0`` [rad] and rate ``r0`` [rad/s]."""
+        model, packed = self._model_packed(g)
+        return [replay(model, p, float(a), float(r), self.backend, packed) for p, a, r in zip(self.preps, a0, r0)]
+
+    def _model_packed(self, g: np.ndarray) -> tuple[AxisModel, _m.KernelParams | None]:
+        """The model and its packed form (compiled backend) at ``g`` [SI], the latest one kept: the optimiser
+        asks for the Jacobian at the point whose residuals it has just evaluated."""
+        key = np.asarray(g, dtype=float).tobytes()
+        if self._model_cache is not None and self._model_cache[0] == key:
+            return self._model_cache[1], self._model_cache[2]
         model = self.model_for(g)
         packed = _m.pack(model) if self.backend == "compiled" else None
-        return [replay(model, p, float(a), float(r), self.backend, packed) for p, a, r in zip(self.preps, a0, r0)]
+        self._model_cache = (key, model, packed)
+        return model, packed
 
     def residuals(self, x: np.ndarray) -> np.ndarray:
         """Model minus measured angle [deg], all logs stacked (1e6 where the model fails), at the unknowns

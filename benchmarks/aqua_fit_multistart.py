@@ -11,6 +11,10 @@ is not identifiable (``FitResult.identifiable`` is False).
 
     .venv/bin/python benchmarks/aqua_fit_multistart.py            # 60 cases
     .venv/bin/python benchmarks/aqua_fit_multistart.py --cases 99 # more
+    .venv/bin/python benchmarks/aqua_fit_multistart.py --jacobian differences  # finite differences (fit's default)
+
+The default here is ``--jacobian sensitivities`` (the optimiser's Jacobian of ``fit_axes``); with either,
+4/60 wrong minima, 3 of them flagged (2026-12-17, #14 ``fit3``).
 """
 
 from __future__ import annotations

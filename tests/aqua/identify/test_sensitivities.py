@@ -219,3 +219,24 @@ def test_fit_axes_defaults_to_sensitivities_and_fit_to_differences():
     assert res.options["jacobian"] == "sensitivities"
     assert single.optimizer["jacobian"] == "differences"
     assert same["roll"].estimate("k1").value == single.estimate("k1").value  # the same fit, to the last digit
+
+
+def test_multistart_with_sensitivities_flags_its_wrong_minima():
+    """The cases of ``test_multistart.py`` (from ``benchmarks/aqua_fit_multistart.py``): with the sensitivity
+    Jacobian no case ends in a wrong minimum reported as identifiable, and every parameter lies within 4 SE."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[3] / "benchmarks"))
+    from aqua_fit_multistart import CHECKED, case, wrong
+
+    for seed in (*range(6), 15, 23):
+        truth, start, exps, _ = case(seed)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", AquaromWarning)
+            r = fit(exps, start, jacobian="sensitivities")
+        assert r.ok and r.optimizer["jacobian"] == "sensitivities", (seed, r.optimizer["message"])
+        assert not wrong(r, truth) or not r.identifiable, f"case {seed}: a wrong minimum reported as identifiable"
+        for n in CHECKED:
+            e = r.estimate(n)
+            assert abs(e.value - get_value(truth, n)) <= 4 * e.se or not r.identifiable, (seed, n, e.value, e.se)

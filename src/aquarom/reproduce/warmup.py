@@ -35,6 +35,7 @@ def warmup_runs() -> list[tuple[str, Callable[[], Any]]]:
             if spec.failing is not None:
                 runs.append((f"{mid} failing run", spec.failing))
     runs.append(("optimize least squares", _least_squares))
+    runs.append(("aqua fit sensitivities", _aqua_sensitivities))
     runs.append(("swimmer geometry", _swimmer_geometry))
     runs.append(("swimmer hybrid and lighthill", _swimmer_hybrid))
     return runs
@@ -57,6 +58,20 @@ def _swimmer_geometry() -> Any:
     from ..swimmer.geometry import constraint_curvature
 
     return constraint_curvature(None, np.zeros((2, 2, 2)))
+
+
+def _aqua_sensitivities() -> Any:
+    """A short AQUA pitch fit with the sensitivity Jacobian (``fit_axes``' default; its kernel
+    ``run_sensitivities`` is compiled by no model run)."""
+    from ..aqua.identify import fit
+    from ..aqua.logs import experiment_from_arrays
+    from ..aqua.params import preset
+    from ..aqua.synth import synthesize
+
+    m = preset("pitch")
+    df = synthesize(m, duration=2.0, level=100.0, kind="doublets", hold=(0.5, 1.0), rate_hz=100.0, seed=0)
+    exp = experiment_from_arrays(df.time_s, df.command_pct, df.angle_deg, df.rate_deg_s, name="warmup")
+    return fit([exp], m, jacobian="sensitivities", multistart=False)
 
 
 def _least_squares() -> Any:

@@ -266,6 +266,54 @@ def pd_torque(
 
 
 @leaf
+def joint_torques(
+    P: np.ndarray,
+    G: np.ndarray,
+    ppk: np.ndarray,
+    ppc: np.ndarray,
+    modes: np.ndarray,
+    t: float,
+    tp: float,
+    q: np.ndarray,
+    qd: np.ndarray,
+    tau: np.ndarray,
+) -> tuple[float, float]:
+    """Add every joint's motor-limited PD torque on its branch to ``tau[3 + j]``; return the joints'
+    positive and net power [W, W] (the SC vector fields' joints).
+
+    Parameters
+    ----------
+    P:
+        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
+    G, ppk, ppc:
+        The gait as data (see :func:`gait_eval`): joint table (SI), knot times [s], cubic
+        coefficients [rad, rad/s, rad/s^2, rad/s^3].
+    modes:
+        Motor branch of each joint [-] (0 unsaturated, +-1 at a bound; :func:`torque_mode`).
+    t:
+        Time [s].
+    tp:
+        Time [s] that selects the gait's smooth piece (the integrator's segment midpoint).
+    q, qd:
+        The generalised coordinates and velocities ``(N + 2,)`` [m, rad; m/s, rad/s].
+    tau:
+        The generalised forces ``(N + 2,)`` [N, N m]; the joint torques [N m] are added to ``tau[3:]``.
+    """
+    wpos = 0.0
+    wnet = 0.0
+    for j in range(int(P[PARAM.n_links]) - 1):
+        phid = qd[3 + j]
+        tpd = pd_torque(P, G, ppk, ppc, j, t, tp, q[3 + j], phid)
+        tj = mode_torque(P, modes[j], tpd, phid)
+        tau[3 + j] += tj
+        p = tj * phid
+        wnet += p
+        if p > 0.0:
+            wpos += p
+    return wpos, wnet
+
+
+@leaf
 def fast_pd_torque(
     P: np.ndarray,
     G: np.ndarray,

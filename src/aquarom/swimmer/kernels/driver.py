@@ -92,6 +92,165 @@ def initial_state(
             y0[3 + j] = th
 
 
+#: slots of the motor-limit events' state (:func:`motor_events_start`, :func:`motor_events`)
+EV_LAST_CUT = 0  # time of the last cut [s]
+EV_ZENO = 1  # cuts in a row at the same time [-]
+EV_ON = 2  # 1 while the events are on, 0 once off [-]
+N_EV = 3
+
+
+@leaf
+def motor_events_start(P: np.ndarray, ev: np.ndarray) -> None:
+    """Reset the events' state ``ev`` (:data:`N_EV` slots): no cut yet, on unless the motor is unlimited.
+
+    Parameters
+    ----------
+    P:
+        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
+    ev:
+        Output: the events' state (last cut [s], zeno count [-], on flag [-]).
+    """
+    ev[EV_LAST_CUT] = -math.inf
+    ev[EV_ZENO] = 0.0
+    ev[EV_ON] = 1.0 if int(P[PARAM.motor]) != MOTOR_NONE else 0.0
+
+
+@leaf
+def sc_fresh_modes(
+    W: np.ndarray,
+    wf: np.ndarray,
+    wi: np.ndarray,
+    P: np.ndarray,
+    G: np.ndarray,
+    ppk: np.ndarray,
+    ppc: np.ndarray,
+    modes: np.ndarray,
+    lines: np.ndarray,
+) -> None:
+    """On a fresh derivative at a start or breakpoint (not after a cut): find every joint's motor branch
+    again and the segment's joint lines.
+
+    Parameters
+    ----------
+    W, wf, wi:
+        The integrator's work arrays, a derivative requested (state in SI, times [s], counters [-]).
+    P:
+        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
+    G, ppk, ppc:
+        The gait as data (see :func:`~.common.gait_eval`): joint table (SI), knot times [s], cubic
+        coefficients [rad, rad/s, rad/s^2, rad/s^3].
+    modes:
+        Output: the motor branch of each joint [-].
+    lines:
+        Output: the segment's joint lines (:func:`~.common.segment_lines`; flag [-], intercept [rad],
+        rate [rad/s]).
+    """
+    if wi[dp.SLOT] == dp.K0 and wi[dp.RESTART] == 0:
+        sc_set_modes(wf[dp.T_EVAL], W, dp.ARG, P, G, ppk, ppc, wf[dp.T_PIECE], modes)
+        segment_lines(G, wf[dp.T_PIECE], lines)
+
+
+@leaf
+def motor_events(
+    P: np.ndarray,
+    G: np.ndarray,
+    ppk: np.ndarray,
+    ppc: np.ndarray,
+    W: np.ndarray,
+    wf: np.ndarray,
+    wi: np.ndarray,
+    lines: np.ndarray,
+    modes: np.ndarray,
+    next_mode: np.ndarray,
+    roots: np.ndarray,
+    ev: np.ndarray,
+    t_out: np.ndarray,
+    y_out: np.ndarray,
+) -> None:
+    """The SC state's motor-limit events after an accepted step (before :func:`~aquarom.integrate.dopri5.commit`).
+
+    A joint whose branch changed over the step has its switching time located on the dense output;
+    the step is cut at the first one and the joints that switch there change branch. Fifty cuts in a
+    row at the same time switch the events off (the kinks are then left to the step-size control).
+
+    Parameters
+    ----------
+    P:
+        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
+    G, ppk, ppc:
+        The gait as data (see :func:`~.common.gait_eval`): joint table (SI), knot times [s], cubic
+        coefficients [rad, rad/s, rad/s^2, rad/s^3].
+    W, wf, wi:
+        The integrator's work arrays after an accepted step (state in SI, times [s], counters [-]).
+    lines:
+        The segment's joint lines (:func:`~.common.segment_lines`; flag [-], intercept [rad], rate [rad/s]).
+    modes:
+        The motor branch of each joint [-], updated.
+    next_mode:
+        Scratch ``(max(N - 1, 1),)`` int64: the branch each joint switches to [-].
+    roots:
+        Scratch ``(max(N - 1, 1),)``: switching times [s].
+    ev:
+        The events' state (:func:`motor_events_start`; last cut [s], zeno count [-], on flag [-]), updated.
+    t_out:
+        Sorted output times [s].
+    y_out:
+        Output ``(len(t_out), n_states)``: the state at ``t_out`` [SI: m, rad, m/s, rad/s, J].
+    """
+    if ev[EV_ON] == 0.0:
+        return
+    N = int(P[PARAM.n_links])
+    n = N + 2
+    t_new = wf[dp.T_NEW]
+    t_star = math.inf
+    n_changed = 0
+    for j in range(N - 1):
+        tpd = fast_pd_torque(P, G, ppk, ppc, lines, j, t_new, wf[dp.T_PIECE], W[dp.YNEW, 3 + j], W[dp.YNEW, n + 3 + j])
+        m_new = torque_mode(P, tpd, W[dp.YNEW, n + 3 + j])
+        roots[j] = math.inf
+        if m_new != modes[j]:
+            n_changed += 1
+            roots[j] = sc_locate_switch(P, G, ppk, ppc, W, wf, j, n, modes[j], m_new)
+            # a branch is always left towards the unsaturated one
+            next_mode[j] = m_new if modes[j] == 0 else 0
+            t_star = min(t_star, roots[j])
+    if n_changed > 0:
+        tol_same = 1e-10 * max(1.0, abs(t_star))
+        if t_star < t_new:
+            if t_star - ev[EV_LAST_CUT] <= tol_same:
+                ev[EV_ZENO] += 1.0
+            else:
+                ev[EV_ZENO] = 0.0
+            ev[EV_LAST_CUT] = t_star
+            if ev[EV_ZENO] > 50.0:
+                # switching without progress: leave the kinks to the step-size control
+                ev[EV_ON] = 0.0
+            dp.cut(W, wf, wi, t_star, t_out, y_out)
+        for j in range(N - 1):
+            if roots[j] <= t_star + tol_same:
+                modes[j] = next_mode[j]
+
+
+@leaf
+def fill_info(info: np.ndarray, wf: np.ndarray, wi: np.ndarray) -> int:
+    """Copy the integrator's counters into ``info`` (:data:`~.layout.INFO`); return its status code.
+
+    Parameters
+    ----------
+    info:
+        Output: time reached [s], counts [-].
+    wf, wi:
+        The integrator's work arrays at the end (times [s], counters [-]).
+    """
+    info[INFO.t_reached] = wf[dp.T]
+    info[INFO.nfev] = wi[dp.NFEV]
+    info[INFO.nstep] = wi[dp.NSTEP]
+    info[INFO.naccept] = wi[dp.NACCEPT]
+    info[INFO.nreject] = wi[dp.NREJECT]
+    info[INFO.ncut] = wi[dp.N_CUTS]
+    return wi[dp.STATUS]
+
+
 @kernel(contract=True)
 def run_one(
     model: int,
@@ -254,6 +413,7 @@ def run_from(
         np.zeros((nj, 3)),
         np.zeros(nj, dtype=np.int64),
         np.zeros(nj),
+        np.zeros(N_EV),
     )
 
 
@@ -289,6 +449,7 @@ def _run_from_ws(
     lines: np.ndarray,
     next_mode: np.ndarray,
     roots: np.ndarray,
+    ev: np.ndarray,
 ) -> int:
     """:func:`run_from` in caller-owned work arrays (the environments' step reuses them).
 
@@ -311,6 +472,9 @@ def _run_from_ws(
         Scratch ``(max(N - 1, 1), 3)``: the gait's segment lines (flag [-], intercept [rad], rate [rad/s]).
     roots:
         Scratch ``(max(N - 1, 1),)``: switching times [s].
+    ev:
+        Scratch ``(N_EV,)``: the motor-limit events' state (:func:`motor_events_start`; a time [s],
+        a count [-], a flag [-]).
     """
     N = int(P[PARAM.n_links])
     n = N + 2
@@ -324,12 +488,10 @@ def _run_from_ws(
     lines[:, :] = 0.0
     next_mode[:] = 0
     roots[:] = 0.0
-    last_cut = -math.inf
-    zeno = 0
     if model == MODEL_SC:
         # the positive work integrates a kinked power: kept out of the error control
         atol_arr[2 * n] = math.inf
-        events = int(P[PARAM.motor]) != MOTOR_NONE
+        motor_events_start(P, ev)
         # the scalar three-link path has the default equations only (Kirchhoff, point drag)
         fast3 = (
             N == 3
@@ -342,9 +504,7 @@ def _run_from_ws(
         while True:
             task = dp.prepare(W, wf, wi, bp)
             if task == dp.NEED_RHS:
-                if wi[dp.SLOT] == dp.K0 and wi[dp.RESTART] == 0:
-                    sc_set_modes(wf[dp.T_EVAL], W, dp.ARG, P, G, ppk, ppc, wf[dp.T_PIECE], modes)
-                    segment_lines(G, wf[dp.T_PIECE], lines)
+                sc_fresh_modes(W, wf, wi, P, G, ppk, ppc, modes, lines)
                 if fast3:
                     sc_rhs3(wf[dp.T_EVAL], W, dp.ARG, wi[dp.SLOT], P, G, ppk, ppc, wf[dp.T_PIECE], modes, lines)
                 else:
@@ -358,37 +518,7 @@ def _run_from_ws(
                         sc_rhs(wf[dp.T_EVAL], W, dp.ARG, dp.K0 + st, P, G, ppk, ppc, wf[dp.T_PIECE], S, M, Lf, modes)
                 if not dp.finish(W, wf, wi):
                     continue
-                if events:
-                    t_new = wf[dp.T_NEW]
-                    t_star = math.inf
-                    n_changed = 0
-                    for j in range(N - 1):
-                        tpd = fast_pd_torque(
-                            P, G, ppk, ppc, lines, j, t_new, wf[dp.T_PIECE], W[dp.YNEW, 3 + j], W[dp.YNEW, n + 3 + j]
-                        )
-                        m_new = torque_mode(P, tpd, W[dp.YNEW, n + 3 + j])
-                        roots[j] = math.inf
-                        if m_new != modes[j]:
-                            n_changed += 1
-                            roots[j] = sc_locate_switch(P, G, ppk, ppc, W, wf, j, n, modes[j], m_new)
-                            # a branch is always left towards the unsaturated one
-                            next_mode[j] = m_new if modes[j] == 0 else 0
-                            t_star = min(t_star, roots[j])
-                    if n_changed > 0:
-                        tol_same = 1e-10 * max(1.0, abs(t_star))
-                        if t_star < t_new:
-                            if t_star - last_cut <= tol_same:
-                                zeno += 1
-                            else:
-                                zeno = 0
-                            last_cut = t_star
-                            if zeno > 50:
-                                # switching without progress: leave the kinks to the step-size control
-                                events = False
-                            dp.cut(W, wf, wi, t_star, t_out, y_out)
-                        for j in range(N - 1):
-                            if roots[j] <= t_star + tol_same:
-                                modes[j] = next_mode[j]
+                motor_events(P, G, ppk, ppc, W, wf, wi, lines, modes, next_mode, roots, ev, t_out, y_out)
                 dp.commit(W, wf, wi, t_out, y_out)
             else:
                 break
@@ -408,13 +538,7 @@ def _run_from_ws(
                 break
     for j in range(min(N - 1, modes_out.size)):
         modes_out[j] = modes[j] if model == MODEL_SC else 0
-    info[INFO.t_reached] = wf[dp.T]
-    info[INFO.nfev] = wi[dp.NFEV]
-    info[INFO.nstep] = wi[dp.NSTEP]
-    info[INFO.naccept] = wi[dp.NACCEPT]
-    info[INFO.nreject] = wi[dp.NREJECT]
-    info[INFO.ncut] = wi[dp.N_CUTS]
-    return wi[dp.STATUS]
+    return fill_info(info, wf, wi)
 
 
 @leaf
@@ -628,6 +752,53 @@ def gait_breakpoints(G: np.ndarray, ppk: np.ndarray, t_end: float) -> np.ndarray
 
 
 @kernel(contract=True)
+def _batch_scratch(y_keep: np.ndarray, n_out_all: np.ndarray, lo: int, hi: int, ns: int) -> np.ndarray:
+    """The batch's one output buffer when it keeps no trajectory (else empty): ``(max n_out, ns)``."""
+    n_max = 1
+    for i in range(lo, hi):
+        n_max = max(n_max, n_out_all[i])
+    return np.empty((0 if y_keep.shape[0] > 0 else n_max, ns))
+
+
+@kernel(contract=True)
+def _batch_outputs(
+    y_keep: np.ndarray, scratch: np.ndarray, k: int, t_end: float, n_out: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The output times and samples of a batch's ``k``-th simulation (its kept trajectory, NaN, or the scratch)."""
+    t_out = uniform_grid(t_end, n_out)
+    if y_keep.shape[0] > 0:
+        y_out = y_keep[k]
+        for r in range(n_out):
+            for c in range(y_out.shape[1]):
+                y_out[r, c] = math.nan
+        return t_out, y_out
+    return t_out, scratch[:n_out]
+
+
+@kernel(contract=True)
+def _batch_metrics(
+    st: int,
+    model: int,
+    P: np.ndarray,
+    G: np.ndarray,
+    ppk: np.ndarray,
+    ppc: np.ndarray,
+    t_out: np.ndarray,
+    y_out: np.ndarray,
+    bp: np.ndarray,
+    strokes: float,
+    sps: int,
+    mo: np.ndarray,
+) -> None:
+    """A batch simulation's metrics row ``mo``: :func:`metrics` after a success, NaN after a failure."""
+    if st == dp.SUCCESS:
+        metrics(model, P, G, ppk, ppc, t_out, y_out, bp, strokes, sps, mo)
+    else:
+        for k in range(mo.size):
+            mo[k] = math.nan
+
+
+@kernel(contract=True)
 def run_batch(
     lo: int,
     hi: int,
@@ -700,22 +871,11 @@ def run_batch(
     y_keep:
         Output trajectories [SI: m, rad, m/s, rad/s, J], or an empty ``(0, ...)`` array to keep none.
     """
-    keep = y_keep.shape[0] > 0
-    n_max = 1
-    for i in range(lo, hi):
-        n_max = max(n_max, n_out_all[i])
-    scratch = np.empty((0 if keep else n_max, _n_states(model, int(P_all[lo, PARAM.n_links])) if hi > lo else 1))
+    ns = _n_states(model, int(P_all[lo, PARAM.n_links])) if hi > lo else 1
+    scratch = _batch_scratch(y_keep, n_out_all, lo, hi, ns)
     for i in range(lo, hi):
         P = P_all[i]
-        n_out = n_out_all[i]
-        t_out = uniform_grid(t_end_all[i], n_out)
-        if keep:
-            y_out = y_keep[i - lo]
-            for r in range(n_out):
-                for c in range(y_out.shape[1]):
-                    y_out[r, c] = math.nan
-        else:
-            y_out = scratch[:n_out]
+        t_out, y_out = _batch_outputs(y_keep, scratch, i - lo, t_end_all[i], n_out_all[i])
         info = info_out[i]
         bp = gait_breakpoints(G_all[i], ppk_all[i], t_end_all[i])
         st = run_one(
@@ -737,12 +897,9 @@ def run_batch(
             info,
         )
         status_out[i] = st
-        mo = metrics_out[i]
-        if st == dp.SUCCESS:
-            metrics(model, P, G_all[i], ppk_all[i], ppc_all[i], t_out, y_out, bp, strokes_all[i], sps, mo)
-        else:
-            for k in range(mo.size):
-                mo[k] = math.nan
+        _batch_metrics(
+            st, model, P, G_all[i], ppk_all[i], ppc_all[i], t_out, y_out, bp, strokes_all[i], sps, metrics_out[i]
+        )
 
 
 @kernel(contract=True)
@@ -823,6 +980,7 @@ def step_batch(
     lines = np.zeros((nj, 3))
     next_mode = np.zeros(nj, dtype=np.int64)
     roots = np.zeros(nj)
+    ev = np.zeros(N_EV)
     for i in range(y_all.shape[0]):
         if active[i] == 0:
             continue
@@ -864,6 +1022,7 @@ def step_batch(
             lines,
             next_mode,
             roots,
+            ev,
         )
         status_out[i] = st
         for k in range(ns):
@@ -901,37 +1060,11 @@ def run_hybrid(
 
     Parameters
     ----------
-    P:
-        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
-    G, ppk, ppc:
-        The gait as data (see :func:`~.common.gait_eval`): joint table (SI), knot times [s], cubic
-        coefficients [rad, rad/s, rad/s^2, rad/s^3].
+    P, G, ppk, ppc, t_end, bp, t_out, rtol, atol, h0, hmax, max_steps, max_abs, y_out, info:
+        As for :func:`run_one` with the SC model (SI; tolerances [-] and [SI], steps [s], counts [-]).
     Mc, TF, iu:
         The constant link-frame mass [kg, kg m, kg m^2], the coupled added-mass table [the same, per
         rad and rad^2] and its entries' positions [-] (see :func:`~.hybrid.hybrid_rhs`).
-    t_end:
-        End of the simulation [s].
-    bp:
-        The gait's breakpoints [s] (:func:`gait_breakpoints`).
-    t_out:
-        Sorted output times [s] in ``[0, t_end]``.
-    rtol:
-        Relative tolerance [-].
-    atol:
-        Absolute tolerance [each state's own SI unit: m, rad, m/s, rad/s, J]; the positive work is
-        left out of the error control.
-    h0:
-        First step [s] (``<= 0``: chosen automatically).
-    hmax:
-        Largest step [s] (``<= 0``: no limit).
-    max_steps:
-        Step budget [-].
-    max_abs:
-        Blow-up threshold on ``max |y_i|`` [SI units of the state].
-    y_out:
-        Output ``(len(t_out), n_states)``: the state at ``t_out`` [SI: m, rad, m/s, rad/s, J].
-    info:
-        Output: the solver counters, :data:`~.layout.INFO` (time reached [s], counts).
     """
     N = int(P[PARAM.n_links])
     n = N + 2
@@ -948,16 +1081,13 @@ def run_hybrid(
     lines = np.zeros((nj, 3))
     next_mode = np.zeros(nj, dtype=np.int64)
     roots = np.zeros(nj)
-    last_cut = -math.inf
-    zeno = 0
-    events = int(P[PARAM.motor]) != MOTOR_NONE
+    ev = np.empty(N_EV)
+    motor_events_start(P, ev)
     dp.start(W, wf, wi, 0.0, t_end, y0, rtol, atol_arr, h0, hmax, max_steps, max_abs)
     while True:
         task = dp.prepare(W, wf, wi, bp)
         if task == dp.NEED_RHS:
-            if wi[dp.SLOT] == dp.K0 and wi[dp.RESTART] == 0:
-                sc_set_modes(wf[dp.T_EVAL], W, dp.ARG, P, G, ppk, ppc, wf[dp.T_PIECE], modes)
-                segment_lines(G, wf[dp.T_PIECE], lines)
+            sc_fresh_modes(W, wf, wi, P, G, ppk, ppc, modes, lines)
             hybrid_rhs(wf[dp.T_EVAL], W, dp.ARG, wi[dp.SLOT], P, G, ppk, ppc, wf[dp.T_PIECE], modes, Mc, TF, iu, C, off)
         elif task == dp.STEP:
             for st in range(1, 7):
@@ -967,45 +1097,11 @@ def run_hybrid(
                 )
             if not dp.finish(W, wf, wi):
                 continue
-            if events:
-                t_new = wf[dp.T_NEW]
-                t_star = math.inf
-                n_changed = 0
-                for j in range(N - 1):
-                    tpd = fast_pd_torque(
-                        P, G, ppk, ppc, lines, j, t_new, wf[dp.T_PIECE], W[dp.YNEW, 3 + j], W[dp.YNEW, n + 3 + j]
-                    )
-                    m_new = torque_mode(P, tpd, W[dp.YNEW, n + 3 + j])
-                    roots[j] = math.inf
-                    if m_new != modes[j]:
-                        n_changed += 1
-                        roots[j] = sc_locate_switch(P, G, ppk, ppc, W, wf, j, n, modes[j], m_new)
-                        next_mode[j] = m_new if modes[j] == 0 else 0
-                        t_star = min(t_star, roots[j])
-                if n_changed > 0:
-                    tol_same = 1e-10 * max(1.0, abs(t_star))
-                    if t_star < t_new:
-                        if t_star - last_cut <= tol_same:
-                            zeno += 1
-                        else:
-                            zeno = 0
-                        last_cut = t_star
-                        if zeno > 50:
-                            events = False
-                        dp.cut(W, wf, wi, t_star, t_out, y_out)
-                    for j in range(N - 1):
-                        if roots[j] <= t_star + tol_same:
-                            modes[j] = next_mode[j]
+            motor_events(P, G, ppk, ppc, W, wf, wi, lines, modes, next_mode, roots, ev, t_out, y_out)
             dp.commit(W, wf, wi, t_out, y_out)
         else:
             break
-    info[INFO.t_reached] = wf[dp.T]
-    info[INFO.nfev] = wi[dp.NFEV]
-    info[INFO.nstep] = wi[dp.NSTEP]
-    info[INFO.naccept] = wi[dp.NACCEPT]
-    info[INFO.nreject] = wi[dp.NREJECT]
-    info[INFO.ncut] = wi[dp.N_CUTS]
-    return wi[dp.STATUS]
+    return fill_info(info, wf, wi)
 
 
 @kernel(contract=True)
@@ -1038,64 +1134,21 @@ def run_batch_hybrid(
 
     Parameters
     ----------
-    lo, hi:
-        The range of simulations to run (indices) [-].
-    P_all:
-        One parameter vector :data:`~.layout.PARAM` per simulation [SI, each slot in its own unit].
-    G_all, ppk_all, ppc_all:
-        One gait per simulation (see :func:`~.common.gait_eval`): joint tables (SI), knot times [s],
-        cubic coefficients [rad, rad/s, rad/s^2, rad/s^3].
+    lo, hi, P_all, G_all, ppk_all, ppc_all, t_end_all, n_out_all, strokes_all, sps, rtol, atol, h0:
+        As for :func:`run_batch` with the SC model (SI; indices and counts [-], times [s]).
+    hmax, max_steps, max_abs, metrics_out, status_out, info_out, y_keep:
+        As for :func:`run_batch` (SI; the largest step [s], counts [-], outputs in SI).
     Mc_all:
         One constant link-frame mass ``(3N, 3N)`` per simulation [kg, kg m, kg m^2].
     TF, iu:
         The coupled added-mass table the simulations share [kg, kg m, kg m^2, per rad and rad^2] and
         its entries' positions [-] (see :func:`~.hybrid.hybrid_rhs`).
-    t_end_all:
-        End of each simulation [s].
-    n_out_all:
-        Output samples of each simulation [-].
-    strokes_all:
-        Strokes of each simulation [-] (may be fractional).
-    sps:
-        Samples per stroke [-].
-    rtol:
-        Relative tolerance [-].
-    atol:
-        Absolute tolerance [each state's own SI unit: m, rad, m/s, rad/s, J].
-    h0:
-        First step [s] (``<= 0``: chosen automatically).
-    hmax:
-        Largest step [s] (``<= 0``: no limit).
-    max_steps:
-        Step budget per simulation [-].
-    max_abs:
-        Blow-up threshold on ``max |y_i|`` [SI units of the state].
-    metrics_out:
-        Output: one row of :data:`~.layout.METRIC` columns per simulation [SI], NaN after a failure.
-    status_out:
-        Output: the status code of each simulation [-] (:class:`~aquarom.results.Reason` values).
-    info_out:
-        Output: one row of solver counters :data:`~.layout.INFO` per simulation (time reached [s],
-        counts).
-    y_keep:
-        Output trajectories [SI: m, rad, m/s, rad/s, J], or an empty ``(0, ...)`` array to keep none.
     """
-    keep = y_keep.shape[0] > 0
-    n_max = 1
-    for i in range(lo, hi):
-        n_max = max(n_max, n_out_all[i])
-    scratch = np.empty((0 if keep else n_max, _n_states(MODEL_SC, int(P_all[lo, PARAM.n_links])) if hi > lo else 1))
+    ns = _n_states(MODEL_SC, int(P_all[lo, PARAM.n_links])) if hi > lo else 1
+    scratch = _batch_scratch(y_keep, n_out_all, lo, hi, ns)
     for i in range(lo, hi):
         P = P_all[i]
-        n_out = n_out_all[i]
-        t_out = uniform_grid(t_end_all[i], n_out)
-        if keep:
-            y_out = y_keep[i - lo]
-            for r in range(n_out):
-                for c in range(y_out.shape[1]):
-                    y_out[r, c] = math.nan
-        else:
-            y_out = scratch[:n_out]
+        t_out, y_out = _batch_outputs(y_keep, scratch, i - lo, t_end_all[i], n_out_all[i])
         info = info_out[i]
         bp = gait_breakpoints(G_all[i], ppk_all[i], t_end_all[i])
         st = run_hybrid(
@@ -1119,12 +1172,9 @@ def run_batch_hybrid(
             info,
         )
         status_out[i] = st
-        mo = metrics_out[i]
-        if st == dp.SUCCESS:
-            metrics(MODEL_SC, P, G_all[i], ppk_all[i], ppc_all[i], t_out, y_out, bp, strokes_all[i], sps, mo)
-        else:
-            for k in range(mo.size):
-                mo[k] = math.nan
+        _batch_metrics(
+            st, MODEL_SC, P, G_all[i], ppk_all[i], ppc_all[i], t_out, y_out, bp, strokes_all[i], sps, metrics_out[i]
+        )
 
 
 # ---------------------------------------------------------------------------------------------

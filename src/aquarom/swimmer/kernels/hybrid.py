@@ -23,7 +23,7 @@ import math
 import numpy as np
 
 from ...integrate.numba_settings import kernel
-from .common import cp_offset, mode_torque, pd_torque, strip_drag
+from .common import cp_offset, joint_torques, strip_drag
 from .layout import PARAM, SOURCE_ID
 
 _FD_Q = 1e-6  # central-difference step for dB/dq [rad], as aquarom.swimmer.hybrid._FD_Q
@@ -333,22 +333,9 @@ def hybrid_rhs(
 
     Parameters
     ----------
-    t:
-        Time [s].
-    W:
-        The integrator's work array: row ``ri`` holds the state [SI: m, rad, m/s, rad/s, J], row
-        ``ro`` receives its time derivative (the same units per s).
-    ri, ro:
-        Rows of ``W`` read and written (indices) [-].
-    P:
-        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
-    G, ppk, ppc:
-        The gait as data (see :func:`~.common.gait_eval`): joint table (SI), knot times [s], cubic
-        coefficients [rad, rad/s, rad/s^2, rad/s^3].
-    tp:
-        Time [s] that selects the gait's smooth piece (the integrator's segment midpoint).
-    modes:
-        Motor branch of each joint [-] (0 unsaturated, +-1 at a bound; :func:`~.common.torque_mode`).
+    t, W, ri, ro, P, G, ppk, ppc, tp, modes:
+        As for :func:`~.sc.sc_rhs`: time [s], the work array [SI] and its rows [-], the parameters
+        [SI], the gait [SI], the piece's time [s] and the motor branches [-].
     Mc:
         The constant part of the link-frame mass of bodies and fluid ``(3N, 3N)`` [kg, kg m, kg m^2].
     TF:
@@ -393,17 +380,7 @@ def hybrid_rhs(
                 dMn[3, j, i] = d1[e]
                 dMn[4, j, i] = d2[e]
     Q = np.zeros(n)
-    wpos = 0.0
-    wnet = 0.0
-    for j in range(N - 1):
-        phid = qd[3 + j]
-        tpd = pd_torque(P, G, ppk, ppc, j, t, tp, q[3 + j], phid)
-        tj = mode_torque(P, modes[j], tpd, phid)
-        Q[3 + j] = tj
-        p = tj * phid
-        wnet += p
-        if p > 0.0:
-            wpos += p
+    wpos, wnet = joint_torques(P, G, ppk, ppc, modes, t, tp, q, qd, Q)
     qdd = np.empty(n)
     diss = dynamics(
         q,

@@ -39,26 +39,12 @@ def pf_rhs(
 
     Parameters
     ----------
-    t:
-        Time [s].
+    t, ri, ro, P, G, ppk, ppc, tp, S, M, Lf:
+        As for :func:`~.sc.sc_rhs`: time [s], rows of ``W`` [-], the parameters [SI], the gait [SI],
+        the piece's time [s], the scratch [SI].
     W:
         The integrator's work array: row ``ri`` holds the state [m, m, rad], row
         ``ro`` receives its time derivative (the same units per s).
-    ri, ro:
-        Rows of ``W`` read and written (indices) [-].
-    P:
-        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
-    G, ppk, ppc:
-        The gait as data (see :func:`~.common.gait_eval`): joint table (SI), knot times [s], cubic
-        coefficients [rad, rad/s, rad/s^2, rad/s^3].
-    tp:
-        Time [s] that selects the gait's smooth piece (the integrator's segment midpoint).
-    S:
-        Scratch rows :data:`~.layout.SROW` (SI: headings [rad], positions [m], velocities, ...).
-    M:
-        Scratch for the mass matrix [kg, kg m, kg m^2 by block].
-    Lf:
-        Scratch for its LDL^T factor (shape of ``M``) [entries in the units of ``M``: kg, kg m, kg m^2].
     """
     N = int(P[PARAM.n_links])
     S[SROW.q, 0] = W[ri, 0]

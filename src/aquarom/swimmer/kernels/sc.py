@@ -15,7 +15,7 @@ import numpy as np
 from ...integrate import dopri5 as dp
 from ...integrate.numba_settings import kernel
 from .chain import dynamics
-from .common import ldl_solve, leaf, mode_torque, motor_bounds, pd_torque, torque_mode
+from .common import joint_torques, ldl_solve, leaf, motor_bounds, pd_torque, torque_mode
 from .layout import PARAM, SOURCE_ID, SROW
 
 
@@ -75,17 +75,7 @@ def sc_rhs(
         S[SROW.q, k] = W[ri, k]
         S[SROW.qd, k] = W[ri, n + k]
     diss = dynamics(S, M, P, True)
-    wpos = 0.0
-    wnet = 0.0
-    for j in range(N - 1):
-        phid = S[SROW.qd, 3 + j]
-        tpd = pd_torque(P, G, ppk, ppc, j, t, tp, S[SROW.q, 3 + j], phid)
-        tj = mode_torque(P, modes[j], tpd, phid)
-        S[SROW.rhs, 3 + j] += tj
-        p = tj * phid
-        wnet += p
-        if p > 0.0:
-            wpos += p
+    wpos, wnet = joint_torques(P, G, ppk, ppc, modes, t, tp, S[SROW.q], S[SROW.qd], S[SROW.rhs])
     ok = ldl_solve(M, Lf, S, SROW.rhs, SROW.qdd, n)
     for k in range(n):
         W[ro, k] = S[SROW.qd, k]

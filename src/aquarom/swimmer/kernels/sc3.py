@@ -129,22 +129,9 @@ def sc_rhs3(
 
     Parameters
     ----------
-    t:
-        Time [s].
-    W:
-        The integrator's work array: row ``ri`` holds the state [SI: m, rad, m/s, rad/s, J], row
-        ``ro`` receives its time derivative (the same units per s).
-    ri, ro:
-        Rows of ``W`` read and written (indices) [-].
-    P:
-        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
-    G, ppk, ppc:
-        The gait as data (see :func:`~.common.gait_eval`): joint table (SI), knot times [s], cubic
-        coefficients [rad, rad/s, rad/s^2, rad/s^3].
-    tp:
-        Time [s] that selects the gait's smooth piece (the integrator's segment midpoint).
-    modes:
-        Motor branch of each joint [-] (0 unsaturated, +-1 at a bound; :func:`~.common.torque_mode`).
+    t, W, ri, ro, P, G, ppk, ppc, tp, modes:
+        As for :func:`~.sc.sc_rhs`: time [s], the work array [SI] and its rows [-], the parameters
+        [SI], the gait [SI], the piece's time [s] and the motor branches [-].
     lines:
         The segment's straight-line joint commands from :func:`~.common.segment_lines` (flag [-],
         intercept [rad], rate [rad/s]).

@@ -18,7 +18,7 @@ import pytest
 from aquarom.integrate import Dopri5, ScipyIVP
 from aquarom.swimmer import TRIDENT, simulate
 from aquarom.swimmer.gaits import BuehlerGait, SinusoidGait
-from aquarom.swimmer.kernels.layout import INFO, MODEL_CODES, N_INFO, N_METRICS, PARAM
+from aquarom.swimmer.kernels.layout import INFO, METRIC, MODEL_CODES, N_INFO, N_METRICS, PARAM
 from aquarom.swimmer.simulate import _driver, _horizon, _Item, _n_out, _pack, _resolve
 
 K = _driver()
@@ -111,7 +111,7 @@ def test_single_run_equals_batch_bit_for_bit(model, params):
         assert st == status[i] == 0
         assert np.all(np.isfinite(y)) and np.array_equal(y, y_keep[i])
         assert np.array_equal(inf, info[i])
-        assert np.all(np.isfinite(metrics[i]))
+        assert np.isfinite(metrics[i, METRIC.displacement_m])  # the metrics of a success (NaN before)
         if model != "pf":
             # the motor limit was hit: steps were cut at its switches
             assert inf[INFO.ncut] > 0

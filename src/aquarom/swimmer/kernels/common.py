@@ -283,17 +283,10 @@ def joint_torques(
 
     Parameters
     ----------
-    P:
-        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
-    G, ppk, ppc:
-        The gait as data (see :func:`gait_eval`): joint table (SI), knot times [s], cubic
-        coefficients [rad, rad/s, rad/s^2, rad/s^3].
+    P, G, ppk, ppc, t, tp:
+        The parameters, the gait and the times as for :func:`pd_torque` [SI; times in s].
     modes:
         Motor branch of each joint [-] (0 unsaturated, +-1 at a bound; :func:`torque_mode`).
-    t:
-        Time [s].
-    tp:
-        Time [s] that selects the gait's smooth piece (the integrator's segment midpoint).
     q, qd:
         The generalised coordinates and velocities ``(N + 2,)`` [m, rad; m/s, rad/s].
     tau:

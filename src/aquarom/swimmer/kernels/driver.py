@@ -134,11 +134,8 @@ def sc_fresh_modes(
     ----------
     W, wf, wi:
         The integrator's work arrays, a derivative requested (state in SI, times [s], counters [-]).
-    P:
-        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
-    G, ppk, ppc:
-        The gait as data (see :func:`~.common.gait_eval`): joint table (SI), knot times [s], cubic
-        coefficients [rad, rad/s, rad/s^2, rad/s^3].
+    P, G, ppk, ppc:
+        The parameters and the gait, as for :func:`~.sc.sc_set_modes` [SI].
     modes:
         Output: the motor branch of each joint [-].
     lines:
@@ -156,14 +153,14 @@ def motor_events(
     G: np.ndarray,
     ppk: np.ndarray,
     ppc: np.ndarray,
-    W: np.ndarray,
-    wf: np.ndarray,
-    wi: np.ndarray,
     lines: np.ndarray,
     modes: np.ndarray,
     next_mode: np.ndarray,
     roots: np.ndarray,
     ev: np.ndarray,
+    W: np.ndarray,
+    wf: np.ndarray,
+    wi: np.ndarray,
     t_out: np.ndarray,
     y_out: np.ndarray,
 ) -> None:
@@ -175,13 +172,8 @@ def motor_events(
 
     Parameters
     ----------
-    P:
-        The simulation's parameter vector :data:`~.layout.PARAM` [SI, each slot in its own unit].
-    G, ppk, ppc:
-        The gait as data (see :func:`~.common.gait_eval`): joint table (SI), knot times [s], cubic
-        coefficients [rad, rad/s, rad/s^2, rad/s^3].
-    W, wf, wi:
-        The integrator's work arrays after an accepted step (state in SI, times [s], counters [-]).
+    P, G, ppk, ppc:
+        The parameters and the gait, as for :func:`~.sc.sc_set_modes` [SI].
     lines:
         The segment's joint lines (:func:`~.common.segment_lines`; flag [-], intercept [rad], rate [rad/s]).
     modes:
@@ -192,6 +184,8 @@ def motor_events(
         Scratch ``(max(N - 1, 1),)``: switching times [s].
     ev:
         The events' state (:func:`motor_events_start`; last cut [s], zeno count [-], on flag [-]), updated.
+    W, wf, wi:
+        The integrator's work arrays after an accepted step (state in SI, times [s], counters [-]).
     t_out:
         Sorted output times [s].
     y_out:
@@ -518,7 +512,7 @@ def _run_from_ws(
                         sc_rhs(wf[dp.T_EVAL], W, dp.ARG, dp.K0 + st, P, G, ppk, ppc, wf[dp.T_PIECE], S, M, Lf, modes)
                 if not dp.finish(W, wf, wi):
                     continue
-                motor_events(P, G, ppk, ppc, W, wf, wi, lines, modes, next_mode, roots, ev, t_out, y_out)
+                motor_events(P, G, ppk, ppc, lines, modes, next_mode, roots, ev, W, wf, wi, t_out, y_out)
                 dp.commit(W, wf, wi, t_out, y_out)
             else:
                 break
@@ -776,29 +770,6 @@ def _batch_outputs(
 
 
 @kernel(contract=True)
-def _batch_metrics(
-    st: int,
-    model: int,
-    P: np.ndarray,
-    G: np.ndarray,
-    ppk: np.ndarray,
-    ppc: np.ndarray,
-    t_out: np.ndarray,
-    y_out: np.ndarray,
-    bp: np.ndarray,
-    strokes: float,
-    sps: int,
-    mo: np.ndarray,
-) -> None:
-    """A batch simulation's metrics row ``mo``: :func:`metrics` after a success, NaN after a failure."""
-    if st == dp.SUCCESS:
-        metrics(model, P, G, ppk, ppc, t_out, y_out, bp, strokes, sps, mo)
-    else:
-        for k in range(mo.size):
-            mo[k] = math.nan
-
-
-@kernel(contract=True)
 def run_batch(
     lo: int,
     hi: int,
@@ -897,9 +868,10 @@ def run_batch(
             info,
         )
         status_out[i] = st
-        _batch_metrics(
-            st, model, P, G_all[i], ppk_all[i], ppc_all[i], t_out, y_out, bp, strokes_all[i], sps, metrics_out[i]
-        )
+        if st == dp.SUCCESS:
+            metrics(model, P, G_all[i], ppk_all[i], ppc_all[i], t_out, y_out, bp, strokes_all[i], sps, metrics_out[i])
+        else:
+            metrics_out[i, :] = math.nan
 
 
 @kernel(contract=True)
@@ -1097,7 +1069,7 @@ def run_hybrid(
                 )
             if not dp.finish(W, wf, wi):
                 continue
-            motor_events(P, G, ppk, ppc, W, wf, wi, lines, modes, next_mode, roots, ev, t_out, y_out)
+            motor_events(P, G, ppk, ppc, lines, modes, next_mode, roots, ev, W, wf, wi, t_out, y_out)
             dp.commit(W, wf, wi, t_out, y_out)
         else:
             break
@@ -1172,9 +1144,12 @@ def run_batch_hybrid(
             info,
         )
         status_out[i] = st
-        _batch_metrics(
-            st, MODEL_SC, P, G_all[i], ppk_all[i], ppc_all[i], t_out, y_out, bp, strokes_all[i], sps, metrics_out[i]
-        )
+        if st == dp.SUCCESS:
+            metrics(
+                MODEL_SC, P, G_all[i], ppk_all[i], ppc_all[i], t_out, y_out, bp, strokes_all[i], sps, metrics_out[i]
+            )
+        else:
+            metrics_out[i, :] = math.nan
 
 
 # ---------------------------------------------------------------------------------------------

@@ -805,6 +805,14 @@ def _env_forward_nz(Lp, fnz, y, s0, n, idx):
     for i in range(s0, n):
         x = y[i]
         f = fnz[i]
+        if cnt == 0 or idx[cnt - 1] < f:  # no nonzero inside the row's envelope: nothing to subtract
+            if x != 0.0:
+                y[i] = x / Lp[i, i]
+                idx[cnt] = i
+                cnt += 1
+            else:
+                y[i] = 0.0
+            continue
         p = 0
         while p < cnt and idx[p] < f:
             p += 1
@@ -879,7 +887,7 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
                     rid[nr] = 3 * f + ax
                     nr += 1
     Jr = W[2][: nr + 1, :nv]
-    Jr[:, :] = 0.0
+    Jr[:nr, :] = 0.0  # (row nr is not read)
     for r in range(nr):
         act = soil_act[rid[r] // 3, rid[r] % 3]
         adr = mom_rowadr[act]
@@ -889,8 +897,7 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
         _rows_to_local(fc, act_len, soil_act, rid[r] // 3, Jr, r)
     nzc = W[3][:nr]
     nzc[:] = 0
-    nzi = W[4][:nr, :nv]
-    nzi[:, :] = 0
+    nzi = W[4][:nr, :nv]  # (only the first nzc[r] entries of a row are read)
     for r in range(nr):
         for a in range(nv):
             if Jr[r, a] != 0.0:
@@ -910,7 +917,9 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
         m_colind = arrays[A_M_COLIND]
         for p in range(nv):
             ip[perm[p]] = p
-        H0[:, :] = 0.0
+        for a in range(nv):  # the lower triangle: all the envelope factor reads
+            for b in range(a + 1):
+                H0[a, b] = 0.0
         for a in range(nv):
             pa = ip[a]
             adr = m_rowadr[a]
@@ -920,6 +929,7 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
                     H0[pa, pb] += m_csr[adr + t]
                 else:
                     H0[pb, pa] += m_csr[adr + t]
+        pj = W[36]  # the row's nonzero columns' positions in the elimination order
         for r in range(nefc):
             dr = efc_D[r]
             base = r * nv
@@ -927,15 +937,15 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
             for a in range(nv):
                 if efc_J[base + a] != 0.0:
                     nzj[nn] = a
+                    pj[nn] = ip[a]
                     nn += 1
             for ia in range(nn):
-                a = nzj[ia]
-                pa = ip[a]
-                dja = dr * efc_J[base + a]
+                pa = pj[ia]
+                dja = dr * efc_J[base + nzj[ia]]
                 for ib in range(nn):
-                    b = nzj[ib]
-                    if ip[b] <= pa:
-                        H0[pa, ip[b]] += dja * efc_J[base + b]
+                    pb = pj[ib]
+                    if pb <= pa:
+                        H0[pa, pb] += dja * efc_J[base + nzj[ib]]
     else:
         H0[:, :] = Mfull
         for r in range(nefc):
@@ -957,10 +967,6 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
     d_s = W[8][:ns]
     F0s = W[9][:ns]
     dofs = W[10][:ns]
-    a_s[:] = 0.0
-    d_s[:] = 0.0
-    F0s[:] = 0.0
-    dofs[:] = 0
     for L in range(servo_act.shape[0]):
         for j in range(2):
             c = 2 * L + j
@@ -975,10 +981,7 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
     vold = W[13][:nr]
     aa = W[14][:nr]
     dd = W[15][:nr]
-    F0[:] = 0.0
-    vold[:] = 0.0
-    aa[:] = 0.0
-    dd[:] = 0.0
+    aa[:] = 0.0  # (F0, vold: set below; dd: its normal entries set in the active-set loop before use)
     for r in range(nr):
         act = soil_act[rid[r] // 3, rid[r] % 3]
         F0[r] = ctrl[act]
@@ -991,10 +994,7 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
     apart = W[17][:nc]
     cdamp = W[18][:nc]
     kspring = W[19][:nc]
-    damper[:] = False
-    apart[:] = False
-    cdamp[:] = 0.0
-    kspring[:] = 0.0
+    apart[:] = False  # (damper, cdamp, kspring: set below for every contact)
     for cidx in range(nc):
         f = rid[3 * cidx] // 3
         delta = _foot_delta(fc, ton, act_len, soil_act, f)
@@ -1024,10 +1024,6 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
     rhs = W[27][:nr]
     vnew = W[28][:nr]
     ws = W[29]
-    vpred[:] = 0.0
-    rhs[:] = 0.0
-    vnew[:] = 0.0
-    ws[:] = 0.0
     fnz = W[30]
     Y = W[32][:nr, :nv]  # sparse: rows L^-1 Jr_r^T (permuted)
     first = W[33][:nr]
@@ -1035,8 +1031,10 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
     ynz = W[35][:nr, :nv]  # sparse: the nonzero positions of Y's rows (ascending), first[r] of them
     for _outer in range(4):
         # H = H0 + h (kd + h kp) on the free servos' joints
-        H[:, :] = H0
         if sparse:
+            for a in range(nv):  # the lower triangle
+                for b in range(a + 1):
+                    H[a, b] = H0[a, b]
             for c in range(ns):
                 if clamped[c] == 0:
                     H[ip[dofs[c]], ip[dofs[c]]] -= h * d_s[c]
@@ -1070,12 +1068,20 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
                 vpred[r] = acc
                 for q in range(r + 1):
                     acc = 0.0
-                    for t in range(first[r]):
+                    t0 = 0
+                    if first[q] > 0:
+                        q0 = ynz[q, 0]
+                        while t0 < first[r] and ynz[r, t0] < q0:
+                            t0 += 1
+                    else:
+                        t0 = first[r]
+                    for t in range(t0, first[r]):
                         kk = ynz[r, t]
                         acc += Y[r, kk] * Y[q, kk]
                     A[r, q] = acc
                     A[q, r] = acc
         else:
+            H[:, :] = H0
             for c in range(ns):
                 if clamped[c] == 0:
                     H[dofs[c], dofs[c]] -= h * d_s[c]
@@ -1237,6 +1243,7 @@ def post_workspace(nv, nf, ns):
         np.zeros(nr + 1, dtype=np.int64),
         np.zeros(nv),
         np.zeros((nr + 1, nv), dtype=np.int64),
+        np.zeros(nv, dtype=np.int64),
     )
 
 

@@ -191,3 +191,35 @@ def test_bad_solve_name_is_refused(walk_gait, monkeypatch):
     monkeypatch.setattr(S, "DEFAULT_SOLVE", "cholmod")
     with pytest.raises(ParameterError, match="DEFAULT_SOLVE = 'cholmod'"):
         simulate("paper", walk_gait, soil="firm_mud", duration=0.1)
+
+
+@pytest.mark.parametrize("solve", [1.0, 0.0])
+def test_correction_reads_no_stale_workspace(solve):
+    """The fused loop reuses one workspace: filled with NaN (ints -1, flags True) it gives the same step, bit for bit.
+
+    The correction sets each scratch entry it reads in the same step (it zeroes only what it accumulates
+    into); a read of a stale entry would carry the NaN (or the garbage index) into the result.
+    """
+    from aquarom.quadruped.multibody import _kernels as K
+
+    s = _stepper_after_walking()
+    s.step(s.q_stance + 0.05)
+    mj = s.physics.mujoco
+    m, d = s.physics.model, s.physics.data
+    a = s._arrays
+    mj.mj_step2(m, d)
+    mj.mj_fullM(m, d, a.mfull)
+    fc = s._kparams._replace(solve=solve).pack()
+    keep = [x.copy() for x in (a.qvel, a.qpos, a.f_prev, a.in_contact, a.n_prev, a.tau)]
+    assert np.count_nonzero(a.act_len[a.soil_act[:, 2]] < s._kparams.radius) >= 2  # feet down: contact rows
+    res = []
+    for stale in (False, True):
+        for x, v in zip((a.qvel, a.qpos, a.f_prev, a.in_contact, a.n_prev, a.tau), keep):
+            x[...] = v
+        W = K.post_workspace(a.qvel.shape[0], a.soil_act.shape[0], 2 * a.servo_act.shape[0])
+        if stale:
+            for w in W:
+                w[...] = True if w.dtype == np.bool_ else (-1 if w.dtype.kind == "i" else np.nan)
+        assert K._post_core(fc, s._packed, d.efc_J, d.efc_D, d.nefc, W)
+        res.append(np.concatenate([a.qvel, a.f_prev.ravel(), a.tau, a.n_prev]))
+    assert np.isfinite(res[0]).all() and np.array_equal(res[0], res[1])

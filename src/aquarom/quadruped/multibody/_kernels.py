@@ -1053,13 +1053,15 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
                 ws[a] = qvel[a] + sv[ip[a]]
             # the contact response A = Jr H^-1 Jr^T = Y^T Y, Y = L^-1 Jr^T (forward substitutions only)
             for r in range(nr):
-                Y[r, :] = 0.0
                 s0 = nv
                 for t in range(nzc[r]):
                     pa = ip[nzi[r, t]]
-                    Y[r, pa] = Jr[r, nzi[r, t]]
                     if pa < s0:
                         s0 = pa
+                for a in range(s0, nv):  # (entries before s0 are never read: below, A skips Y's leading zeros)
+                    Y[r, a] = 0.0
+                for t in range(nzc[r]):
+                    Y[r, ip[nzi[r, t]]] = Jr[r, nzi[r, t]]
                 first[r] = _env_forward_nz(H, fnz, Y[r], s0, nv, ynz[r])  # first: the count of nonzeros
             for r in range(nr):
                 acc = 0.0
@@ -1126,7 +1128,7 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
                 rhs[r] = aa[r] - F0[r] + dd[r] * vpred[r]
             _gauss_solve(S, rhs, nr)
             changed = False
-            for r in range(nr):
+            for r in range(2, nr, 3):  # the normal rows only: the active sets read their velocities alone
                 acc = 0.0
                 for q in range(nr):
                     acc += A[r, q] * rhs[q]

@@ -52,6 +52,11 @@ soil='firm-mud', duration=1.0)"``, inclusive counts per call). Measured at this 
 * the fused loop itself (``pre_kernel``, logging, checks), about 1 k;
 * the whole fused step: 287 k dense, 241 k sparse.
 
+The correction's bit-for-bit trims (less zeroing, lower triangles, fewer scans; whole-process callgrind,
+the difference of a 0.6 s and a 0.1 s walk, so Python's per-chunk work included): 279.8 k -> 275.9 k per
+model step, ``_post_core`` 110.7 k -> 108.3 k inclusive per call, of which the contact system's Gauss
+solve 13 k (1.4 per step), the envelope Cholesky 12 k and the inlined loops about 81 k.
+
 The ceiling: bare ``mj_step`` 95 k with idle legs (no solver iteration) and 130 k in
 the walking state (so about 0.73 of the idle rate, matching the timing below); the loop is at
 0.54 of the walking ceiling (0.45 dense) and 0.39 of the idle one in instructions. MuJoCo

@@ -63,7 +63,14 @@ def true_cov(t: np.ndarray, noise: ImuNoise) -> np.ndarray:
     return S
 
 
-def one_log(seed: int, noise: ImuNoise, resamples: int, refit: int, segment_s: float | str | None = None) -> dict:
+def one_log(
+    seed: int,
+    noise: ImuNoise,
+    resamples: int,
+    refit: int,
+    segment_s: float | str | None = None,
+    drift: float | str | None = None,
+) -> dict:
     m = preset("pitch")
     truth = np.array([m.body.c1, m.flipper.k1, m.flipper.k2, m.flipper.t_sat, 0.0])
     df = synthesize(m, duration=10.0, rate_hz=100.0, hold=(1.0, 2.0), noise=noise, seed=seed)
@@ -77,7 +84,7 @@ def one_log(seed: int, noise: ImuNoise, resamples: int, refit: int, segment_s: f
 
     drv._uncertainty = spy
     try:
-        r = fit([e], m, multistart=False, segment_s=segment_s)
+        r = fit([e], m, multistart=False, segment_s=segment_s, drift=drift)
     finally:
         drv._uncertainty = orig
     prob, x = seen["prob"], seen["x"]
@@ -172,6 +179,11 @@ def main() -> None:
         default="none",
         help="segment length [s] of multiple shooting, 'auto' or 'none' (default: single shooting, the fit's default)",
     )
+    ap.add_argument(
+        "--drift",
+        default="none",
+        help="knot spacing [s] of the estimated piecewise-linear angle drift, 'auto' or 'none' (the fit's default)",
+    )
     ap.add_argument("--out", default="", help="append one JSON line per log here (durable)")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
@@ -180,14 +192,17 @@ def main() -> None:
     seg: float | str | None = (
         None if args.segment == "none" else "auto" if args.segment == "auto" else float(args.segment)
     )
+    drift: float | str | None = (
+        None if args.drift == "none" else "auto" if args.drift == "auto" else float(args.drift)
+    )
     for s in range(args.logs):
-        row = one_log(args.seed0 + s, CASES[args.case], args.resamples, args.refit, seg)
+        row = one_log(args.seed0 + s, CASES[args.case], args.resamples, args.refit, seg, drift)
         rows.append(row)
         if args.out:
             with open(args.out, "a") as f:
                 f.write(json.dumps(row) + "\n")
     print(
-        f"{time.perf_counter() - t0:.1f} s; segment_s = {seg!r}: multiple shooting in {sum(r['multiple'] for r in rows)}/{len(rows)} logs"
+        f"{time.perf_counter() - t0:.1f} s; segment_s = {seg!r}, drift = {drift!r}: multiple shooting in {sum(r['multiple'] for r in rows)}/{len(rows)} logs"
     )
     table(rows, args.case)
 

@@ -41,7 +41,8 @@ process ran it; the evaluator records them and returns them in its result's ``in
 (``{"index", "point", "category", "message"}`` each) and warns them again in its caller, once per
 warning category and evaluator (the first point, and how many of that call's points warned), unless the
 evaluator itself runs in a worker process (a sweep's chunk), where a warning would only reach the
-worker's stderr: there the result's ``info["warnings"]`` is all.
+worker's stderr: there the result's ``info["warnings"]`` is all, and the sweep engine keeps it, one text per
+point, through its chunk store, a resume and the dataset's ``warnings`` variable (:mod:`aquarom.sweeps`).
 
 Everything here imports from the library alone, so a pickled evaluator runs in a process pool's
 worker or on a Dask worker.

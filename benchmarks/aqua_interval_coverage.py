@@ -192,9 +192,7 @@ def main() -> None:
     seg: float | str | None = (
         None if args.segment == "none" else "auto" if args.segment == "auto" else float(args.segment)
     )
-    drift: float | str | None = (
-        None if args.drift == "none" else "auto" if args.drift == "auto" else float(args.drift)
-    )
+    drift: float | str | None = None if args.drift == "none" else "auto" if args.drift == "auto" else float(args.drift)
     for s in range(args.logs):
         row = one_log(args.seed0 + s, CASES[args.case], args.resamples, args.refit, seg, drift)
         rows.append(row)

@@ -168,14 +168,15 @@ def test_a_bag_as_a_multi_axis_recording_fits_every_commanded_axis(tmp_path):
         warnings.simplefilter("ignore", AquaromWarning)
         start = {a: preset(a).replace(**{"flipper.k1": 1.4 * preset(a).flipper.k1}) for a in ("pitch", "roll")}
         res = fit_axes(rec, start, axes=("pitch", "roll"), multistart=False)
-        alone = fit([load_log(tmp_path / "pitch.csv")], start["pitch"], multistart=False)
+        # fit_axes' default Jacobian is the sensitivities', fit's the differences': compare like with like
+        alone = fit([load_log(tmp_path / "pitch.csv")], start["pitch"], multistart=False, jacobian="sensitivities")
     for name in ("c1", "k1", "k2", "t_sat"):
         # the CSV holds 12 significant digits and the optimiser stops at its tolerance: 1e-4 relative
         assert res["pitch"].estimate(name).value == pytest.approx(alone.estimate(name).value, rel=1e-4), name
     # the roll axis, from the same bag in the same call, is the single-axis fit of its experiment
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", AquaromWarning)
-        roll = fit([exps["roll"]], start["roll"], multistart=False)
+        roll = fit([exps["roll"]], start["roll"], multistart=False, jacobian="sensitivities")
     assert res["roll"].ssr == pytest.approx(roll.ssr, rel=1e-6)
 
 

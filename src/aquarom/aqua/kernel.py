@@ -28,6 +28,7 @@ __all__ = [
     "small_angle_period",
     "moment",
     "solve_limited",
+    "period_constants",
     "run",
     "SENSITIVITY_PARAMS",
     "run_sensitivities",
@@ -205,6 +206,43 @@ def solve_limited(theta_prev: float, target: float, p: Any) -> float:
 
 
 @kernel
+def period_constants(
+    p: Any,
+) -> tuple[float, float, float, float, float, float, float, float, float, float, float, float, bool]:
+    """The packed model's per-period constants: the one unpacking :func:`run` and :func:`run_sensitivities` share.
+
+    Returns ``(a, thmax, tsat, moff, T, inv_i, lam, k1, rho, q, w, bound, clip)``: the filter
+    coefficient alpha [-], the surface angle per percent of command [rad/%], the torque limit [N m],
+    the moment offset [N m], the period [s], the inverse inertia [1/(kg m^2)], the linear damping
+    rate ``C1 / I`` [1/s], the static moment gain [N m/rad], the retraction gain [-], the transient
+    gain ``K2 / T^2`` [N m/rad^2], the dead band [rad], the bound on the body state's angle [rad]
+    and rate [rad/s], and whether the torque limit clips the moment (else ``feedback``).
+
+    Parameters
+    ----------
+    p:
+        The packed model (:class:`~aquarom.aqua.model.KernelParams`, SI).
+    """
+    T = p.period
+    inv_i = 1.0 / p.inertia
+    return (
+        p.alpha,
+        p.surface_angle_max / 100.0,
+        p.t_sat,
+        p.m_off,
+        T,
+        inv_i,
+        p.c1 * inv_i,
+        p.k1,
+        p.retraction_gain,
+        p.k2 / (T * T),
+        p.dead_band,
+        p.max_abs,
+        p.saturation != 0,
+    )
+
+
+@kernel
 def run(
     cmd: np.ndarray,
     p: Any,
@@ -243,27 +281,15 @@ def run(
         Fill all five columns of ``out``.
     """
     n = cmd.shape[0]
-    a = p.alpha
-    thmax = p.surface_angle_max / 100.0
-    tsat = p.t_sat
-    moff = p.m_off
-    T = p.period
-    inv_i = 1.0 / p.inertia
-    lam = p.c1 * inv_i
+    a, thmax, tsat, moff, T, inv_i, lam, k1, rho, q, w, bound, clip = period_constants(p)
     c2i = p.c2 * inv_i
-    k1 = p.k1
-    rho = p.retraction_gain
     small = p.form == 0 and p.transient == 0
-    q = p.k2 / (T * T)
-    w = p.dead_band
-    bound = p.max_abs
     # the body integrator: substeps of h per period; RK4 of the linear body in closed form
     method = EULER if p.method == EULER else RK4
     substeps = p.substeps
     h = T / substeps
     linear = p.c2 == 0.0 and method == RK4
     P1, P2 = rk4_linear_gains(lam, h)
-    clip = p.saturation != 0
     for i in range(n):
         if small:
             y, theta, m, _ = small_angle_period(y, theta, cmd[i], a, thmax, w, k1, q, rho, tsat, clip)
@@ -369,24 +395,12 @@ def run_sensitivities(
         The log's number of samples (rows of ``J``) [-].
     """
     n = cmd.shape[0]
-    a = p.alpha
-    thmax = p.surface_angle_max / 100.0
-    tsat = p.t_sat
-    moff = p.m_off
-    T = p.period
-    inv_i = 1.0 / p.inertia
-    lam = p.c1 * inv_i
-    k1 = p.k1
-    rho = p.retraction_gain
-    q = p.k2 / (T * T)
-    w = p.dead_band
-    bound = p.max_abs
+    a, thmax, tsat, moff, T, inv_i, lam, k1, rho, q, w, bound, clip = period_constants(p)
     h = T
     p1, p2 = rk4_linear_gains(lam, h)
     z = lam * h
     dp1 = h * h * (-0.5 + z / 3.0 - z * z / 8.0) * inv_i  # d p1 / d C1
     dp2 = h * h * h * (-1.0 / 6.0 + z / 12.0) * inv_i  # d p2 / d C1
-    clip = p.saturation != 0
     inv_t2 = 1.0 / (T * T)
     # the surface angle moves with K1, K2, T_sat only (the flipper does not see the body)
     s1, s2, s3 = dtheta0[1], dtheta0[2], dtheta0[3]

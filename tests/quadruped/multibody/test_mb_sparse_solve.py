@@ -69,6 +69,36 @@ def _stepper_after_walking(torque_limit=None):
     return s
 
 
+#: The loop state the correction writes (and reads): a test restores it before each correction.
+_CORRECTED = ("qvel", "qpos", "f_prev", "in_contact", "n_prev", "tau")
+
+
+@pytest.fixture(scope="module")
+def stepped():
+    """A stepper one control step off stance (+0.05 rad) and through ``mj_step2`` (and the dense inertia),
+    the state before its correction; and ``restore()``, which puts back the state the correction changes.
+
+    Module scope: the correction (compiled, reference, dense or sparse) writes only the arrays of
+    ``_CORRECTED`` (MuJoCo's ``efc_J``/``efc_D`` and the inertia are read only), so a test that calls
+    ``restore()`` before each correction starts from the same state whatever ran before it.
+    """
+    s = _stepper_after_walking()
+    s.step(s.q_stance + 0.05)
+    mj = s.physics.mujoco
+    m, d = s.physics.model, s.physics.data
+    a = s._arrays
+    mj.mj_step2(m, d)
+    mj.mj_fullM(m, d, a.mfull)
+    assert np.count_nonzero(a.act_len[a.soil_act[:, 2]] < s._kparams.radius) >= 2  # feet down: contact rows
+    keep = {n: getattr(a, n).copy() for n in _CORRECTED}
+
+    def restore():
+        for n, v in keep.items():
+            getattr(a, n)[...] = v
+
+    return s, restore
+
+
 def _post_both(s, backend="compiled"):
     """One correction from the same state with the dense and the sparse solve: (qvel, f_prev, tau) each."""
     from aquarom.quadruped.multibody._kernels import step_kernels
@@ -123,21 +153,15 @@ def test_sparse_step_equals_dense_step(torque_limit, rel_state):
         assert clamped > 0  # the saturated branch (the servo active set) was exercised
 
 
-def test_sparse_reference_twin_equals_compiled():
+def test_sparse_reference_twin_equals_compiled(stepped):
     """The plain-Python twin of the sparse path agrees with the compiled one to rounding."""
     from aquarom.quadruped.multibody._kernels import step_kernels
 
-    s = _stepper_after_walking()
-    s.step(s.q_stance + 0.1)
-    mj = s.physics.mujoco
-    m, d = s.physics.model, s.physics.data
-    a = s._arrays
-    mj.mj_step2(m, d)
-    keep = [x.copy() for x in (a.qvel, a.qpos, a.f_prev, a.in_contact, a.n_prev, a.tau)]
+    s, restore = stepped
+    a, d = s._arrays, s.physics.data
     res = []
     for backend in ("compiled", "reference"):
-        for x, v in zip((a.qvel, a.qpos, a.f_prev, a.in_contact, a.n_prev, a.tau), keep):
-            x[...] = v
+        restore()
         assert step_kernels(backend)[1](s._fc, s._packed, d.efc_J, d.efc_D, d.nefc)
         res.append((a.qvel.copy(), a.f_prev.copy()))
     for x, y in zip(*res):
@@ -194,7 +218,7 @@ def test_bad_solve_name_is_refused(walk_gait, monkeypatch):
 
 
 @pytest.mark.parametrize("solve", [1.0, 0.0])
-def test_correction_reads_no_stale_workspace(solve):
+def test_correction_reads_no_stale_workspace(stepped, solve):
     """The fused loop reuses one workspace: filled with NaN (ints -1, flags True) it gives the same step, bit for bit.
 
     The correction sets each scratch entry it reads in the same step (it zeroes only what it accumulates
@@ -202,20 +226,12 @@ def test_correction_reads_no_stale_workspace(solve):
     """
     from aquarom.quadruped.multibody import _kernels as K
 
-    s = _stepper_after_walking()
-    s.step(s.q_stance + 0.05)
-    mj = s.physics.mujoco
-    m, d = s.physics.model, s.physics.data
-    a = s._arrays
-    mj.mj_step2(m, d)
-    mj.mj_fullM(m, d, a.mfull)
+    s, restore = stepped
+    a, d = s._arrays, s.physics.data
     fc = s._kparams._replace(solve=solve).pack()
-    keep = [x.copy() for x in (a.qvel, a.qpos, a.f_prev, a.in_contact, a.n_prev, a.tau)]
-    assert np.count_nonzero(a.act_len[a.soil_act[:, 2]] < s._kparams.radius) >= 2  # feet down: contact rows
     res = []
     for stale in (False, True):
-        for x, v in zip((a.qvel, a.qpos, a.f_prev, a.in_contact, a.n_prev, a.tau), keep):
-            x[...] = v
+        restore()
         W = K.post_workspace(a.qvel.shape[0], a.soil_act.shape[0], 2 * a.servo_act.shape[0])
         if stale:
             for w in W:

@@ -13,13 +13,26 @@ Everything here is importable from the library alone (no CLI, no test helper), s
 pickled evaluator unpickles in a fresh interpreter, a process pool's worker or a Dask
 worker. The results record the model id (``"swimmer.sc"``/``"swimmer.pf"``) and the
 solver options object (:class:`~aquarom.integrate.Dopri5`).
+
+A point's warnings (anything its gait, parameter copies or run warns) are recorded, not lost in a
+worker: the result's ``info["warnings"]`` holds one ``{"index", "point", "category", "message"}``
+record each, which the sweep engine keeps, one text per point, through its chunk store and the
+dataset's ``warnings`` variable (:mod:`aquarom.sweeps`), as for the quadruped's design evaluator.
+The evaluator warns them again in its caller, once per category (unless it runs in a worker
+process, where nobody would see them). The recording is per thread, so the chunks of a
+``threads`` executor (the swimmer sweep's default) each keep their own points' warnings.
 """
 
 from __future__ import annotations
 
+import contextlib
 import inspect
 import math
-from collections.abc import Mapping, Sequence
+import multiprocessing
+import sys
+import threading
+import warnings
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -186,6 +199,95 @@ def batch_reasons(batch: Any) -> np.ndarray:
     return np.where(ok, Reason.SUCCESS, Reason.MODEL_ERROR).astype(np.int16)
 
 
+# -- the warnings of a point, recorded per thread ------------------------------------------------
+# ``warnings.catch_warnings`` swaps process-wide state and is not thread-safe: two chunks of a
+# threads executor recording at once would lose warnings or leave a dead log installed. Instead one
+# recording hook is installed while any thread records (a count under a lock), "always" shown so a
+# repeated warning is seen at each point, and each warning goes to the log of the thread that raised
+# it; a thread that is not recording gets the display it had.
+_REC_LOCK = threading.Lock()
+_REC: dict[str, Any] = {"depth": 0, "saved": None, "show": None}
+_REC_LOCAL = threading.local()
+
+
+def _dispatch(message: Any, category: Any, filename: Any, lineno: Any, file: Any = None, line: Any = None) -> None:
+    """``warnings.showwarning`` while recording: into this thread's log, else the display it replaced."""
+    log = getattr(_REC_LOCAL, "log", None)
+    if log is not None:
+        rec = {"category": f"{category.__module__}.{category.__qualname__}", "message": str(message)}
+        if rec not in log:
+            log.append(rec)
+        return
+    show = _REC["show"] or warnings.showwarning
+    if show is not _dispatch:
+        show(message, category, filename, lineno, file, line)
+
+
+@contextlib.contextmanager
+def _recording() -> Iterator[list[dict[str, str]]]:
+    """The warnings raised in this thread meanwhile, each once, as ``{"category", "message"}`` records."""
+    with _REC_LOCK:
+        if _REC["depth"] == 0:
+            saved = warnings.catch_warnings()
+            saved.__enter__()
+            warnings.simplefilter("always")
+            _REC["saved"], _REC["show"] = saved, warnings.showwarning
+            warnings.showwarning = _dispatch
+        _REC["depth"] += 1
+    outer = getattr(_REC_LOCAL, "log", None)
+    log: list[dict[str, str]] = []
+    _REC_LOCAL.log = log
+    try:
+        yield log
+    finally:
+        _REC_LOCAL.log = outer
+        if outer is not None:
+            outer.extend(r for r in log if r not in outer)
+        with _REC_LOCK:
+            _REC["depth"] -= 1
+            if _REC["depth"] == 0:
+                saved = _REC["saved"]
+                _REC["saved"], _REC["show"] = None, None
+                saved.__exit__(None, None, None)
+
+
+def _recorded(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> tuple[Any, list[dict[str, str]]]:
+    """``fn(*args, **kwargs)`` and the warnings it raised in this thread (see :func:`_recording`)."""
+    with _recording() as log:
+        value = fn(*args, **kwargs)
+    return value, list(log)
+
+
+def _category(name: str) -> type[Warning]:
+    """The warning class of a record's ``category`` (``"aquarom.errors.PhysicalLimitWarning"``); ``UserWarning`` if unknown."""
+    module, _, qualname = name.rpartition(".")
+    obj: Any = sys.modules.get(module or "builtins")
+    for part in qualname.split("."):
+        obj = getattr(obj, part, None)
+    return obj if isinstance(obj, type) and issubclass(obj, Warning) else UserWarning
+
+
+def _reemit(records: list[dict[str, Any]], n: int, warned: set[str]) -> None:
+    """Warn the points' records again in the caller: once per category (not in ``warned``, then added)."""
+    by_category: dict[str, list[dict[str, Any]]] = {}
+    for rec in records:
+        by_category.setdefault(rec["category"], []).append(rec)
+    for category, recs in by_category.items():
+        if category in warned:
+            continue
+        warned.add(category)
+        first = recs[0]
+        point = ", ".join(f"{k}={v:g}" for k, v in first["point"].items())
+        points = len({r["index"] for r in recs})
+        warnings.warn(
+            f"swimmer point {point}: {first['message']} ({points} of {n} points of this batch warned: "
+            f"{category.rpartition('.')[2]}; this evaluator warns it once, every point's warnings are in its "
+            "result's info['warnings'])",
+            _category(category),
+            stacklevel=3,
+        )
+
+
 class _UnpackableBatch(BatchResult):
     """A :class:`BatchResult` that still unpacks as the old ``(metrics, ok, message)`` (deprecated)."""
 
@@ -232,6 +334,9 @@ class SwimEvaluator:
     options: Mapping[str, Any] = field(default_factory=dict)
     axis: float | None = None
     solver: Dopri5 = field(default_factory=Dopri5)
+    #: warning categories already warned again in this process (each once per evaluator; every
+    #: point's warnings stay in each result's ``info["warnings"]``)
+    _warned: set[str] = field(default_factory=set, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.axis is not None and not math.isfinite(self.axis):
@@ -276,6 +381,15 @@ class SwimEvaluator:
 
     def __call__(self, points: Mapping[str, np.ndarray]) -> BatchResult:
         """Simulate every point: ``points`` maps each target to an ``(n,)`` array of values [SI unit of the target]."""
+        with _recording():  # one recording hook for the whole call; each step records its own warnings
+            res = self._evaluate(points)
+        caught = res.info.get("warnings")
+        if caught and multiprocessing.parent_process() is None:  # in a worker process nobody would see it
+            _reemit(caught, len(res.reason), self._warned)
+        return res
+
+    def _evaluate(self, points: Mapping[str, np.ndarray]) -> BatchResult:
+        """:meth:`__call__` without warning the recorded warnings again."""
         names = list(points)
         n = len(points[names[0]]) if names else 0
         by = {t.name: t for t in self.targets}
@@ -287,34 +401,48 @@ class SwimEvaluator:
         msg = [""] * n
         groups: dict[Any, list[tuple[int, Any]]] = {}
         param_objs: dict[Any, Params] = {}
+        given = [{k: float(points[k][i]) for k in names} for i in range(n)]
+        caught: list[dict[str, Any]] = []
+
+        def keep(i: int, records: list[dict[str, str]]) -> None:
+            caught.extend({"index": i, "point": given[i], **w} for w in records)
+
         for i in range(n):
-            gch = {k: float(points[k][i]) for k in names if by[k].where == "gait"}
-            pch = {k: float(points[k][i]) for k in names if by[k].where == "params"}
+            gch = {k: v for k, v in given[i].items() if by[k].where == "gait"}
+            pch = {k: v for k, v in given[i].items() if by[k].where == "params"}
             try:
-                g = self.gait.replace(**gch) if gch else self.gait
-                key = tuple(sorted(pch.items()))
-                if key not in param_objs:
-                    param_objs[key] = self.params.replace(**pch) if pch else self.params
-                p = param_objs[key]
-                if hasattr(g, "check_joints"):
-                    g.check_joints(p.n_joints, p.joint_limit)
+                with _recording() as log:
+                    g = self.gait.replace(**gch) if gch else self.gait
+                    key = tuple(sorted(pch.items()))
+                    if key not in param_objs:
+                        param_objs[key] = self.params.replace(**pch) if pch else self.params
+                    p = param_objs[key]
+                    if hasattr(g, "check_joints"):
+                        g.check_joints(p.n_joints, p.joint_limit)
             except ParameterError as exc:
                 reason[i] = Reason.BAD_INPUT
                 msg[i] = Reason.BAD_INPUT.describe(f"invalid parameters: {exc}")
                 continue
+            finally:
+                keep(i, log)
             groups.setdefault(key, []).append((i, g))
         short = short_model(self.model)
+        kw = {"model": short, "strokes": int(self.strokes), "threads": self.threads, "solver": self.solver}
         for key, items in groups.items():
             idx = np.asarray([i for i, _ in items])
-            res = simulate_batch(
-                param_objs[key],
-                [g for _, g in items],
-                model=short,
-                strokes=int(self.strokes),
-                threads=self.threads,
-                solver=self.solver,
-                **dict(self.options),
-            )
+            res, ws = _recorded(simulate_batch, param_objs[key], [g for _, g in items], **kw, **dict(self.options))
+            if ws and len(items) > 1:
+                # the batch warned: which of its runs did? One run at a time (the same numbers, the
+                # same warnings; only for a batch that warned); a warning no single run gives is the batch's
+                left = list(ws)
+                for i, g in items:
+                    _, own = _recorded(simulate_batch, param_objs[key], [g], **kw, **dict(self.options))
+                    keep(i, own)
+                    left = [w for w in left if w not in own]
+                for i, _ in items:
+                    keep(i, left)
+            elif ws:
+                keep(items[0][0], ws)
             for k, v in dict(res.metrics).items():
                 metrics_out.setdefault(k, np.full(n, np.nan))[idx] = np.asarray(v, float).reshape(-1)
             r = batch_reasons(res)
@@ -329,15 +457,14 @@ class SwimEvaluator:
                 metrics_out[AXIS_METRIC] = (
                     c * metrics_out["forward_displacement_m"] + s_ * metrics_out["lateral_displacement_m"]
                 ) / metrics_out["duration_s"]
+        info: dict[str, Any] = {
+            "model": self.model_id,
+            "solver": self.solver.describe_solver(),
+            "backend": "compiled",
+            "strokes": int(self.strokes),
+        }
+        if caught:
+            info["warnings"] = caught
         return _UnpackableBatch(
-            metrics_out,
-            reason,
-            tuple(msg),
-            metric_units={k: metric_unit(k) for k in metrics_out},
-            info={
-                "model": self.model_id,
-                "solver": self.solver.describe_solver(),
-                "backend": "compiled",
-                "strokes": int(self.strokes),
-            },
+            metrics_out, reason, tuple(msg), metric_units={k: metric_unit(k) for k in metrics_out}, info=info
         )

@@ -1035,10 +1035,24 @@ def _quadratic_fit_100(ctx: Context) -> FitResult:
 )
 def pitch_damping_50pct(ctx: Context) -> Claim:
     """Refitting the linear damping at 50 % on a quadratic-damping robot lowers it by about 30 %."""
-    _, q50 = _quadratic_logs(ctx)
+    q100, q50 = _quadratic_logs(ctx)
     f_q100 = _quadratic_fit_100(ctx)
     f_q50 = fit(q50, f_q100.model, free=("c1",))
     red = 100.0 * (1.0 - f_q50.model.body.c1 / f_q100.model.body.c1)
+    # the same two fits with the other Jacobian (0.8-1.5 s on one busy core): where the mis-specified fit stops
+    # moves the verdict (21.8 % against 24.1 % in the full run), so the note says so
+    s_q100 = fit(q100, PRESETS["pitch"], jacobian="sensitivities")
+    s_q50 = fit(q50, s_q100.model, free=("c1",), jacobian="sensitivities")
+    red_s = 100.0 * (1.0 - s_q50.model.body.c1 / s_q100.model.body.c1)
+    paper_pct, band = 30.0, 7.5
+    inside_s = abs(red_s - paper_pct) <= band
+    fragile = (  # in the note (kept on success) and in the explanation (shown when it differs)
+        "The verdict is fragile: the linear model is mis-specified for this robot, and where its 100 % fit stops in "
+        f"the flat valley that leaves moves C. With the finite-difference Jacobian (fit's default, the value above) C "
+        f"drops by {red:.1f} % (the 100 % fit's SSR {f_q100.ssr:.1f} deg^2); with the sensitivity Jacobian "
+        f"(fit(..., jacobian='sensitivities'), the same logs and start) by {red_s:.1f} % (SSR {s_q100.ssr:.1f} deg^2), "
+        f"{'inside' if inside_s else 'outside'} the +-{band:g} band. The verdict is the default fit's."
+    )
     ch = _characterization(ctx, "pitch-quadratic")
     ss_ratio = math.degrees(ch.response(50.0).steady_rate) / math.degrees(ch.response(100.0).steady_rate)
     return compare_number(
@@ -1046,22 +1060,25 @@ def pitch_damping_50pct(ctx: Context) -> Claim:
         paper=PAPER,
         where="section V-E",
         claim="for the 50 % case the (linear) damping had to be reduced by about 30 %",
-        paper_value=30.0,
+        paper_value=paper_pct,
         our_value=red,
         unit="%",
-        abs=7.5,
+        abs=band,
         why_tolerance="'about 30 %': +-7.5 percentage points",
         note=CONS
         + f"a robot with purely quadratic damping (preset 'pitch-quadratic', same calibration targets) fitted with the "
         f"paper's linear model at 100 %, then with only C refitted at 50 %: C drops by {red:.1f} %. The steady-state argument "
         f"gives 1 - 1/sqrt(2) = 29.3 %. The price: its steady rate at 50 % is {ss_ratio:.3f} of the 100 % rate (sqrt law), "
         "not the 0.5 of a linear Fig. 3; the paper's 30 % damping change with K1 unchanged implies the same 0.71 ratio, "
-        "a tension with Fig. 3's 'fairly linear' pitch rates that the text leaves open.",
-        if_differs=lambda: f"refitting C at 50 % changed it by {red:.1f} %, not ~30 %",
+        "a tension with Fig. 3's 'fairly linear' pitch rates that the text leaves open. " + fragile,
+        if_differs=lambda: f"refitting C at 50 % changed it by {red:.1f} %, not ~30 %. " + fragile,
         details={
             "c1_fit_100": f_q100.model.body.c1,
             "c1_fit_50": f_q50.model.body.c1,
             "steady_rate_ratio_50_100": ss_ratio,
+            "reduction_pct_sensitivity_jacobian": red_s,
+            "c1_fit_100_sensitivity_jacobian": s_q100.model.body.c1,
+            "c1_fit_50_sensitivity_jacobian": s_q50.model.body.c1,
         },
     )
 

@@ -46,12 +46,8 @@ def test_envelope_cholesky_equals_dense_factor_and_solves():
     y = b.copy()
     K._env_forward(Hp, fnz, y, 4, n)
     np.testing.assert_allclose(y, np.linalg.solve(L, b), rtol=1e-12, atol=1e-14)
-    y2 = b.copy()
-    idx = np.zeros(n, dtype=np.int64)
-    cnt = K._env_forward_nz(Hp, fnz, y2, 4, n, idx)
-    assert np.array_equal(y2, y)  # only exact zeros skipped: the same numbers
-    assert np.array_equal(idx[:cnt], np.flatnonzero(y))  # leg 1's block and the trunk: legs 2, 3 stay zero
-    assert cnt == 3 + 6  # rows 5..7 of leg 1 (row 4 precedes the right-hand side) and the trunk
+    # leg 1's block and the trunk only: legs 2, 3 stay exactly zero (what the correction's skips rely on)
+    assert np.array_equal(np.flatnonzero(y), np.r_[5:8, n - 6 : n])
     K._env_backward(Hp, fnz, y, n)
     np.testing.assert_allclose(y, np.linalg.solve(H, b), rtol=1e-11, atol=1e-14)
     bad = np.tril(H - 2.0 * np.linalg.eigvalsh(H).max() * np.eye(n)).copy()

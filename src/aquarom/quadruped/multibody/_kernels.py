@@ -749,9 +749,17 @@ def _gauss_solve(S, r, n):
 #
 # What the correction needs from H^-1 is small: the contact response A = Jr H^-1 Jr^T (nr x nr), the
 # servo correction H^-1 b_s and, at the end, H^-1 Jr^T rhs. With H = L L^T, A = Y^T Y with the columns
-# of Y = L^-1 Jr^T: forward substitutions only, each starting at its row's first nonzero (a foot's row
-# lives on its leg and the trunk), and the two full vectors by one forward + backward solve each (the
-# dense path solves nr + 1 right-hand sides forward and backward: 13 of them with four feet down).
+# of Y = L^-1 Jr^T: forward substitutions only, from the rows' first nonzero on (a foot's row lives on
+# its leg and the trunk), and the two full vectors by one forward + backward solve each (the dense path
+# solves nr + 1 right-hand sides forward and backward: 13 of them with four feet down).
+#
+# Layout, measured (same-process A/B on 60 states captured along a walk, ``_post_core`` 13 % faster at
+# the same arithmetic): the scratch is used as whole C-contiguous workspace arrays, not 2-D slices (numba
+# types a slice ``W[k][:nr, :nv]`` as non-contiguous, and every access then pays for the strides); Y is
+# held transposed (``Yt[position, row]``) so that the nr substitutions advance together, independent sums
+# in place of one dependent chain per row; MuJoCo's CSR entries of M land through a map found once per
+# workspace (a flat pass, no branch per entry). Each sum keeps its terms and their order, so the results
+# are the same bit for bit (only exact zeros are added or skipped).
 @kernel
 def _env_factor(Hp, fnz, n):
     """In place envelope Cholesky of the (permuted) SPD matrix whose lower triangle is in ``Hp``.
@@ -792,40 +800,6 @@ def _env_forward(Lp, fnz, y, s0, n):
         for k in range(k0, i):
             x -= Lp[i, k] * y[k]
         y[i] = x / Lp[i, i]
-
-
-@kernel
-def _env_forward_nz(Lp, fnz, y, s0, n, idx):
-    """:func:`_env_forward` visiting only y's nonzeros; ``idx`` receives their positions (ascending), returns their count.
-
-    A foot's row lives on its leg and the trunk: the other legs' entries of ``L^-1`` times it stay
-    zero, and the trunk rows' inner products skip them (the same sums: only exact zeros are left out).
-    """
-    cnt = 0
-    for i in range(s0, n):
-        x = y[i]
-        f = fnz[i]
-        if cnt == 0 or idx[cnt - 1] < f:  # no nonzero inside the row's envelope: nothing to subtract
-            if x != 0.0:
-                y[i] = x / Lp[i, i]
-                idx[cnt] = i
-                cnt += 1
-            else:
-                y[i] = 0.0
-            continue
-        p = 0
-        while p < cnt and idx[p] < f:
-            p += 1
-        for q in range(p, cnt):
-            k = idx[q]
-            x -= Lp[i, k] * y[k]
-        if x != 0.0:
-            y[i] = x / Lp[i, i]
-            idx[cnt] = i
-            cnt += 1
-        else:
-            y[i] = 0.0
-    return cnt
 
 
 @kernel
@@ -886,7 +860,7 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
                 for ax in range(3):
                     rid[nr] = 3 * f + ax
                     nr += 1
-    Jr = W[2][: nr + 1, :nv]
+    Jr = W[2]  # (whole rows: contiguous; rows nr.. are not read)
     Jr[:nr, :] = 0.0  # (row nr is not read)
     for r in range(nr):
         act = soil_act[rid[r] // 3, rid[r] % 3]
@@ -897,7 +871,7 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
         _rows_to_local(fc, act_len, soil_act, rid[r] // 3, Jr, r)
     nzc = W[3][:nr]
     nzc[:] = 0
-    nzi = W[4][:nr, :nv]  # (only the first nzc[r] entries of a row are read)
+    nzi = W[4]  # (only the first nzc[r] entries of a row are read)
     for r in range(nr):
         for a in range(nv):
             if Jr[r, a] != 0.0:
@@ -917,35 +891,40 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
         m_colind = arrays[A_M_COLIND]
         for p in range(nv):
             ip[perm[p]] = p
-        for a in range(nv):  # the lower triangle: all the envelope factor reads
-            for b in range(a + 1):
-                H0[a, b] = 0.0
-        for a in range(nv):
-            pa = ip[a]
-            adr = m_rowadr[a]
-            for t in range(m_rownnz[a]):
-                pb = ip[m_colind[adr + t]]
-                if pa >= pb:
-                    H0[pa, pb] += m_csr[adr + t]
-                else:
-                    H0[pb, pa] += m_csr[adr + t]
-        pj = W[36]  # the row's nonzero columns' positions in the elimination order
+        # where each CSR entry lands (flat, in the lower triangle): the model's fixed pattern, found on the
+        # workspace's first call (``mmap[-1]`` holds the count + 1 once found); then one flat pass per step
+        mmap = W[35]
+        if mmap[mmap.shape[0] - 1] == 0:
+            u = 0
+            for a in range(nv):
+                pa = ip[a]
+                adr = m_rowadr[a]
+                for t in range(m_rownnz[a]):
+                    pb = ip[m_colind[adr + t]]
+                    mmap[u] = max(pa, pb) * nv + min(pa, pb)
+                    mmap[nv * nv + u] = adr + t
+                    u += 1
+            mmap[mmap.shape[0] - 1] = u + 1
+        H0[:, :] = 0.0
+        H0f = H0.reshape(nv * nv)
+        for u in range(mmap[mmap.shape[0] - 1] - 1):  # the same adds in the same order as row by row
+            H0f[mmap[u]] += m_csr[mmap[nv * nv + u]]
+        pj = W[34]  # the row's nonzero columns' positions in the elimination order
         for r in range(nefc):
             dr = efc_D[r]
             base = r * nv
             nn = 0
-            for a in range(nv):
+            for p in range(nv):  # in elimination order: pj ascending, so the lower triangle is ib <= ia
+                a = perm[p]
                 if efc_J[base + a] != 0.0:
                     nzj[nn] = a
-                    pj[nn] = ip[a]
+                    pj[nn] = p
                     nn += 1
             for ia in range(nn):
                 pa = pj[ia]
                 dja = dr * efc_J[base + nzj[ia]]
-                for ib in range(nn):
-                    pb = pj[ib]
-                    if pb <= pa:
-                        H0[pa, pb] += dja * efc_J[base + nzj[ib]]
+                for ib in range(ia + 1):
+                    H0[pa, pj[ib]] += dja * efc_J[base + nzj[ib]]
     else:
         H0[:, :] = Mfull
         for r in range(nefc):
@@ -1017,24 +996,20 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
     H = W[20]
     U = W[21]
     Gt = W[22][: nr + 1, :nv]  # rows 0..nr-1: H^-1 J_r^T; row nr: the servo correction
-    A = W[23][:nr, :nr]
-    S = W[24][:nr, :nr]
+    A = W[23]  # (whole arrays, the leading nr x nr used: contiguous rows)
+    S = W[24]
     qend = W[25]
     vpred = W[26][:nr]
     rhs = W[27][:nr]
     vnew = W[28][:nr]
     ws = W[29]
     fnz = W[30]
-    Y = W[32][:nr, :nv]  # sparse: rows L^-1 Jr_r^T (permuted)
-    first = W[33][:nr]
-    sv = W[34]  # sparse: a full right-hand side, permuted
-    ynz = W[35][:nr, :nv]  # sparse: the nonzero positions of Y's rows (ascending), first[r] of them
+    Yt = W[32]  # sparse: Y = L^-1 Jr^T (permuted), column r for contact row r (whole rows: contiguous)
+    sv = W[33]  # sparse: a full right-hand side, permuted
     for _outer in range(4):
         # H = H0 + h (kd + h kp) on the free servos' joints
         if sparse:
-            for a in range(nv):  # the lower triangle
-                for b in range(a + 1):
-                    H[a, b] = H0[a, b]
+            H[:, :] = H0  # (the factor reads the lower triangle)
             for c in range(ns):
                 if clamped[c] == 0:
                     H[ip[dofs[c]], ip[dofs[c]]] -= h * d_s[c]
@@ -1051,37 +1026,48 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
             _env_backward(H, fnz, sv, nv)
             for a in range(nv):
                 ws[a] = qvel[a] + sv[ip[a]]
-            # the contact response A = Jr H^-1 Jr^T = Y^T Y, Y = L^-1 Jr^T (forward substitutions only)
+            # the contact response A = Jr H^-1 Jr^T = Y^T Y, Y = L^-1 Jr^T (forward substitutions only), all
+            # nr columns at once: at each position i the nr sums advance together, each over ascending k as a
+            # single forward substitution would take them (so the same numbers: the terms a row's own
+            # substitution skips are exact zeros here), independent of each other instead of one chain
+            s0 = nv
             for r in range(nr):
-                s0 = nv
                 for t in range(nzc[r]):
                     pa = ip[nzi[r, t]]
                     if pa < s0:
                         s0 = pa
-                for a in range(s0, nv):  # (entries before s0 are never read: below, A skips Y's leading zeros)
-                    Y[r, a] = 0.0
+            for a in range(s0, nv):
+                for r in range(nr):
+                    Yt[a, r] = 0.0
+            for r in range(nr):
                 for t in range(nzc[r]):
-                    Y[r, ip[nzi[r, t]]] = Jr[r, nzi[r, t]]
-                first[r] = _env_forward_nz(H, fnz, Y[r], s0, nv, ynz[r])  # first: the count of nonzeros
+                    Yt[ip[nzi[r, t]], r] = Jr[r, nzi[r, t]]
+            for i in range(s0, nv):
+                k0 = fnz[i] if fnz[i] > s0 else s0
+                for k in range(k0, i):
+                    lik = H[i, k]
+                    for r in range(nr):
+                        Yt[i, r] -= lik * Yt[k, r]
+                dii = H[i, i]
+                for r in range(nr):
+                    Yt[i, r] = Yt[i, r] / dii
+            # A = Y^T Y, the lower triangle summed over ascending positions, then mirrored
+            for r in range(nr):
+                for q in range(r + 1):
+                    A[r, q] = 0.0
+            for k in range(s0, nv):
+                for r in range(nr):
+                    ykr = Yt[k, r]
+                    if ykr != 0.0:  # (a zero product would leave the sums as they are: skipped)
+                        for q in range(r + 1):
+                            A[r, q] += ykr * Yt[k, q]
             for r in range(nr):
                 acc = 0.0
                 for t in range(nzc[r]):
                     acc += Jr[r, nzi[r, t]] * ws[nzi[r, t]]
                 vpred[r] = acc
-                for q in range(r + 1):
-                    acc = 0.0
-                    t0 = 0
-                    if first[q] > 0:
-                        q0 = ynz[q, 0]
-                        while t0 < first[r] and ynz[r, t0] < q0:
-                            t0 += 1
-                    else:
-                        t0 = first[r]
-                    for t in range(t0, first[r]):
-                        kk = ynz[r, t]
-                        acc += Y[r, kk] * Y[q, kk]
-                    A[r, q] = acc
-                    A[q, r] = acc
+                for q in range(r):
+                    A[q, r] = A[r, q]
         else:
             H[:, :] = H0
             for c in range(ns):
@@ -1241,11 +1227,10 @@ def post_workspace(nv, nf, ns):
         np.zeros(nv),
         np.zeros(nv, dtype=np.int64),
         np.zeros(nv, dtype=np.int64),
-        np.zeros((nr + 1, nv)),
-        np.zeros(nr + 1, dtype=np.int64),
+        np.zeros((nv, nr)),
         np.zeros(nv),
-        np.zeros((nr + 1, nv), dtype=np.int64),
         np.zeros(nv, dtype=np.int64),
+        np.zeros(2 * nv * nv + 1, dtype=np.int64),
     )
 
 
@@ -1709,7 +1694,6 @@ _KERNELS: tuple[str, ...] = (
     "_gauss_solve",
     "_env_factor",
     "_env_forward",
-    "_env_forward_nz",
     "_env_backward",
     "_post_core",
     "post_workspace",

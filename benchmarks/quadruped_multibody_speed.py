@@ -266,10 +266,17 @@ def main() -> None:
     print(f"ratio aquarom (firm mud, 1 ms) / explicit baseline: {ours / v_e:.1f}x")
     print(f"ratio aquarom (firm mud, 1 ms) / engine only: {ours / eng:.2f} (target >= 0.5)")
     print(f"ratio aquarom (firm mud, 1 ms) / engine only, walking state: {ours / eng_walk:.2f} (target >= 0.5)")
+    loop = loops_col[rows[1][0]]  # the stepping alone (the "soil and servo loop"), without the setup
+    eng_walk_off = next(r[2] for r in rows if r[0].startswith("baseline engine only, walking state"))
+    print(
+        f"ratio aquarom loop (firm mud, 1 ms, stepping only) / engine only: {loop / eng:.2f}, walking state "
+        f"(islands off, as the loop runs): {loop / eng_walk_off:.2f} (target >= 0.5)"
+    )
     print(f"load during the run: {os.getloadavg()[0]:.1f} (1-minute average; rely on the ratios)")
     print(
         f"target >= 50x real time at dt = 1 ms, firm mud: {'met' if ours >= 50 else 'NOT met'} (median); "
-        f"{'met' if rows[1][4] >= 50 else 'NOT met'} (best repeat)"
+        f"{'met' if rows[1][4] >= 50 else 'NOT met'} (best repeat); the loop alone "
+        f"{'met' if loop >= 50 else 'NOT met'} ({loop:.1f} x, median)"
     )
 
 

@@ -93,6 +93,7 @@ def _kernel_inputs(soil, pos, vel, *, implicit=0.0):
         m_rownnz=np.zeros(nq, dtype=np.int32),
         m_colind=np.zeros(1, dtype=np.int32),
         perm=np.arange(nq, dtype=np.int64),
+        m_map=np.zeros((2, 0), dtype=np.int64),
     )
     return kp, arrays
 

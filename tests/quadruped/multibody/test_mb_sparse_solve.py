@@ -54,6 +54,36 @@ def test_envelope_cholesky_equals_dense_factor_and_solves():
     assert not K._env_factor(bad, fnz, n)
 
 
+def _row_by_row_factor(Hp, fnz, n):
+    """The envelope Cholesky one row at a time (the factor's definition, plain Python)."""
+    for i in range(n):
+        fi = fnz[i]
+        for j in range(fi, i):
+            s = Hp[i, j]
+            for k in range(max(fi, fnz[j]), j):
+                s -= Hp[i, k] * Hp[j, k]
+            Hp[i, j] = s / Hp[j, j]
+        s = Hp[i, i]
+        for k in range(fi, i):
+            s -= Hp[i, k] * Hp[i, k]
+        Hp[i, i] = np.sqrt(s)
+
+
+@pytest.mark.parametrize("legs", [1, 3, 4])
+def test_paired_rows_factor_is_the_row_by_row_factor_bit_for_bit(legs):
+    """The factor takes two rows of the same envelope at once; every entry must keep its terms and their order."""
+    from aquarom.quadruped.multibody import _kernels as K
+
+    H = _arrow_matrix(np.random.default_rng(10 + legs), legs=legs, leg=4, trunk=7)  # odd trunk: a single row left
+    n = H.shape[0]
+    Hp = np.tril(H).copy()
+    fnz = np.zeros(n, dtype=np.int64)
+    assert K._env_factor(Hp, fnz, n)
+    ref = np.tril(H).copy()
+    _row_by_row_factor(ref, fnz, n)
+    assert np.array_equal(Hp, ref)
+
+
 def _stepper_after_walking(torque_limit=None):
     from aquarom.quadruped.multibody.stepper import Stepper
 

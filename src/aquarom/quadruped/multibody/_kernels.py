@@ -174,6 +174,11 @@ class LoopArrays(NamedTuple):
     m_rownnz: np.ndarray  #: (nv,) ``m.M_rownnz``
     m_colind: np.ndarray  #: (nM,) ``m.M_colind``
     perm: np.ndarray  #: (nv,) int64 elimination order: the legs' dofs first, the trunk's last
+    #: (2, nM) int64: where each CSR entry of ``d.M`` lands, in ``m_csr``'s order: row 0 its flat position
+    #: ``max(pa, pb) * nv + min(pa, pb)`` in the lower triangle of the permuted inertia (``pa``, ``pb`` the
+    #: positions of its row and column in ``perm``), row 1 its index in ``m_csr``
+    #: (:func:`~.physics.m_csr_map`; the model's fixed pattern)
+    m_map: np.ndarray
 
 
 #: the leading fields of :class:`LoopArrays` that :func:`pre_kernel` reads (it is passed ``tuple(arrays)[:N_PRE]``)
@@ -236,12 +241,13 @@ A_SOIL_ACT, A_SERVO_ACT, A_ACTIVE_QPOS, A_ACTIVE_DOF = (
     _a("active_dof"),
 )
 A_Q_REF, A_QD_REF, A_INTEG = _a("q_ref"), _a("qd_ref"), _a("integ")
-A_M_CSR, A_M_ROWADR, A_M_ROWNNZ, A_M_COLIND, A_PERM = (
+A_M_CSR, A_M_ROWADR, A_M_ROWNNZ, A_M_COLIND, A_PERM, A_M_MAP = (
     _a("m_csr"),
     _a("m_rowadr"),
     _a("m_rownnz"),
     _a("m_colind"),
     _a("perm"),
+    _a("m_map"),
 )
 A_F_PREV, A_IN_CONTACT, A_N_PREV, A_TAU, A_QPOS_OLD = (
     _a("f_prev"),
@@ -757,8 +763,8 @@ def _gauss_solve(S, r, n):
 # the same arithmetic): the scratch is used as whole C-contiguous workspace arrays, not 2-D slices (numba
 # types a slice ``W[k][:nr, :nv]`` as non-contiguous, and every access then pays for the strides); Y is
 # held transposed (``Yt[position, row]``) so that the nr substitutions advance together, independent sums
-# in place of one dependent chain per row; MuJoCo's CSR entries of M land through a map found once per
-# workspace (a flat pass, no branch per entry). Each sum keeps its terms and their order, so the results
+# in place of one dependent chain per row; MuJoCo's CSR entries of M land through the model's map
+# (``LoopArrays.m_map``: a flat pass, no branch per entry). Each sum keeps its terms and their order, so the results
 # are the same bit for bit (only exact zeros are added or skipped).
 @kernel
 def _env_factor(Hp, fnz, n):
@@ -774,8 +780,41 @@ def _env_factor(Hp, fnz, n):
                 f = j
                 break
         fnz[i] = f
-    for i in range(n):
+    i = 0
+    while i < n:
         fi = fnz[i]
+        if i + 1 < n and fnz[i + 1] == fi:
+            # two rows with the same envelope at once: their sums are independent (two chains, not one);
+            # each entry takes the same terms in the same order as row by row
+            b = i + 1
+            for j in range(fi, i):
+                sa = Hp[i, j]
+                sb = Hp[b, j]
+                k0 = fi if fi > fnz[j] else fnz[j]
+                for k in range(k0, j):
+                    ljk = Hp[j, k]
+                    sa -= Hp[i, k] * ljk
+                    sb -= Hp[b, k] * ljk
+                Hp[i, j] = sa / Hp[j, j]
+                Hp[b, j] = sb / Hp[j, j]
+            s = Hp[i, i]
+            for k in range(fi, i):
+                s -= Hp[i, k] * Hp[i, k]
+            if not s > 0.0:
+                return False
+            Hp[i, i] = np.sqrt(s)
+            s = Hp[b, i]
+            for k in range(fi, i):
+                s -= Hp[b, k] * Hp[i, k]
+            Hp[b, i] = s / Hp[i, i]
+            s = Hp[b, b]
+            for k in range(fi, b):
+                s -= Hp[b, k] * Hp[b, k]
+            if not s > 0.0:
+                return False
+            Hp[b, b] = np.sqrt(s)
+            i += 2
+            continue
         for j in range(fi, i):
             s = Hp[i, j]
             k0 = fi if fi > fnz[j] else fnz[j]
@@ -788,6 +827,7 @@ def _env_factor(Hp, fnz, n):
         if not s > 0.0:
             return False
         Hp[i, i] = np.sqrt(s)
+        i += 1
     return True
 
 
@@ -886,29 +926,15 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
         # lower triangle of P H0 P^T, from MuJoCo's sparse M (CSR rows of the lower triangle)
         perm = arrays[A_PERM]
         m_csr = arrays[A_M_CSR]
-        m_rowadr = arrays[A_M_ROWADR]
-        m_rownnz = arrays[A_M_ROWNNZ]
-        m_colind = arrays[A_M_COLIND]
+        m_map = arrays[A_M_MAP]
         for p in range(nv):
             ip[perm[p]] = p
-        # where each CSR entry lands (flat, in the lower triangle): the model's fixed pattern, found on the
-        # workspace's first call (``mmap[-1]`` holds the count + 1 once found); then one flat pass per step
-        mmap = W[35]
-        if mmap[mmap.shape[0] - 1] == 0:
-            u = 0
-            for a in range(nv):
-                pa = ip[a]
-                adr = m_rowadr[a]
-                for t in range(m_rownnz[a]):
-                    pb = ip[m_colind[adr + t]]
-                    mmap[u] = max(pa, pb) * nv + min(pa, pb)
-                    mmap[nv * nv + u] = adr + t
-                    u += 1
-            mmap[mmap.shape[0] - 1] = u + 1
+        # each CSR entry to its place in the lower triangle through the model's fixed map: one flat pass,
+        # the same adds in the same order as row by row
         H0[:, :] = 0.0
         H0f = H0.reshape(nv * nv)
-        for u in range(mmap[mmap.shape[0] - 1] - 1):  # the same adds in the same order as row by row
-            H0f[mmap[u]] += m_csr[mmap[nv * nv + u]]
+        for u in range(m_map.shape[1]):
+            H0f[m_map[0, u]] += m_csr[m_map[1, u]]
         pj = W[34]  # the row's nonzero columns' positions in the elimination order
         for r in range(nefc):
             dr = efc_D[r]
@@ -1230,7 +1256,6 @@ def post_workspace(nv, nf, ns):
         np.zeros((nv, nr)),
         np.zeros(nv),
         np.zeros(nv, dtype=np.int64),
-        np.zeros(2 * nv * nv + 1, dtype=np.int64),
     )
 
 

@@ -162,6 +162,9 @@ class Physics:
         the model's index maps and the sparse solve's elimination order ``perm``.
         """
         d, h, m = self.data, self.handle, self.model
+        perm = np.concatenate(
+            [np.flatnonzero(m.dof_bodyid != h.trunk_body), np.flatnonzero(m.dof_bodyid == h.trunk_body)]
+        ).astype(np.int64)
         return {
             "qpos": d.qpos,
             "qvel": d.qvel,
@@ -185,7 +188,25 @@ class Physics:
             "m_rownnz": m.M_rownnz,
             "m_colind": m.M_colind,
             # the sparse solve's elimination order: every other body's dofs first, the trunk's last
-            "perm": np.concatenate(
-                [np.flatnonzero(m.dof_bodyid != h.trunk_body), np.flatnonzero(m.dof_bodyid == h.trunk_body)]
-            ).astype(np.int64),
+            "perm": perm,
+            "m_map": m_csr_map(m.M_rowadr, m.M_rownnz, m.M_colind, perm),
         }
+
+
+def m_csr_map(rowadr: np.ndarray, rownnz: np.ndarray, colind: np.ndarray, perm: np.ndarray) -> np.ndarray:
+    """Where each entry of MuJoCo's sparse inertia lands in the lower triangle of the permuted dense one.
+
+    ``rowadr``, ``rownnz``, ``colind`` are the model's CSR layout of ``d.M`` (``m.M_rowadr``, ...) and
+    ``perm`` the elimination order (``perm[p]`` the dof at position ``p``). Returns ``(2, nM)`` int64 in
+    the CSR's row-by-row order: row 0 the flat position ``max(pa, pb) * nv + min(pa, pb)`` (``pa``, ``pb``
+    the positions of the entry's row and column), row 1 the entry's index in ``d.M``; the soil/servo
+    correction adds ``d.M`` through it in one flat pass (:class:`~._kernels.LoopArrays` ``m_map``).
+    """
+    nv = int(perm.shape[0])
+    ip = np.empty(nv, dtype=np.int64)
+    ip[np.asarray(perm, dtype=np.int64)] = np.arange(nv)
+    rows = np.repeat(np.arange(nv), np.asarray(rownnz, dtype=np.int64))
+    src = np.concatenate([np.arange(a, a + n) for a, n in zip(np.asarray(rowadr), np.asarray(rownnz))] or [[]])
+    src = src.astype(np.int64)
+    pa, pb = ip[rows], ip[np.asarray(colind, dtype=np.int64)[src]]
+    return np.stack([np.maximum(pa, pb) * nv + np.minimum(pa, pb), src]).astype(np.int64)

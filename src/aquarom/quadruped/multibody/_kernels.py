@@ -783,10 +783,11 @@ def _env_factor(Hp, fnz, n):
     i = 0
     while i < n:
         fi = fnz[i]
-        if i + 1 < n and fnz[i + 1] == fi:
+        pair = i + 1 < n and fnz[i + 1] == fi
+        b = i + 1
+        if pair:
             # two rows with the same envelope at once: their sums are independent (two chains, not one);
             # each entry takes the same terms in the same order as row by row
-            b = i + 1
             for j in range(fi, i):
                 sa = Hp[i, j]
                 sb = Hp[b, j]
@@ -797,37 +798,37 @@ def _env_factor(Hp, fnz, n):
                     sb -= Hp[b, k] * ljk
                 Hp[i, j] = sa / Hp[j, j]
                 Hp[b, j] = sb / Hp[j, j]
-            s = Hp[i, i]
-            for k in range(fi, i):
-                s -= Hp[i, k] * Hp[i, k]
-            if not s > 0.0:
-                return False
-            Hp[i, i] = np.sqrt(s)
+        else:
+            for j in range(fi, i):
+                s = Hp[i, j]
+                k0 = fi if fi > fnz[j] else fnz[j]
+                for k in range(k0, j):
+                    s -= Hp[i, k] * Hp[j, k]
+                Hp[i, j] = s / Hp[j, j]
+        if not _env_pivot(Hp, i, fi):
+            return False
+        if pair:  # row b's last column (row i's, just finished), then its pivot
             s = Hp[b, i]
             for k in range(fi, i):
                 s -= Hp[b, k] * Hp[i, k]
             Hp[b, i] = s / Hp[i, i]
-            s = Hp[b, b]
-            for k in range(fi, b):
-                s -= Hp[b, k] * Hp[b, k]
-            if not s > 0.0:
+            if not _env_pivot(Hp, b, fi):
                 return False
-            Hp[b, b] = np.sqrt(s)
             i += 2
-            continue
-        for j in range(fi, i):
-            s = Hp[i, j]
-            k0 = fi if fi > fnz[j] else fnz[j]
-            for k in range(k0, j):
-                s -= Hp[i, k] * Hp[j, k]
-            Hp[i, j] = s / Hp[j, j]
-        s = Hp[i, i]
-        for k in range(fi, i):
-            s -= Hp[i, k] * Hp[i, k]
-        if not s > 0.0:
-            return False
-        Hp[i, i] = np.sqrt(s)
-        i += 1
+        else:
+            i += 1
+    return True
+
+
+@kernel
+def _env_pivot(Hp, i, f):
+    """Row i's pivot of the envelope factor (its entries from column ``f`` on done): False if not positive."""
+    s = Hp[i, i]
+    for k in range(f, i):
+        s -= Hp[i, k] * Hp[i, k]
+    if not s > 0.0:
+        return False
+    Hp[i, i] = np.sqrt(s)
     return True
 
 
@@ -1718,6 +1719,7 @@ _KERNELS: tuple[str, ...] = (
     "_chol_rows_inplace",
     "_gauss_solve",
     "_env_factor",
+    "_env_pivot",
     "_env_forward",
     "_env_backward",
     "_post_core",

@@ -8,6 +8,9 @@ catches ``ValueError`` keeps working.
 
 from __future__ import annotations
 
+import sys
+import warnings
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 __all__ = [
@@ -100,3 +103,38 @@ class ForeignFileError(StoreError, DataFormatError):
     The message names the file, what it is, what was expected and the remedy; the file was only read,
     never written. Both a :class:`StoreError` and a :class:`DataFormatError`, so either ``except`` catches it.
     """
+
+
+# -- warnings recorded in one place (a worker, a batch) and warned again in another ---------------------------
+# Records are ``{"category": "<module>.<qualname>", "message": str, ...}`` dicts (picklable, JSON-ready), as the
+# sweep evaluators keep them in a result's ``info["warnings"]``.
+def warning_category(name: str) -> type[Warning]:
+    """The warning class a record's ``category`` names (``"aquarom.errors.PhysicalLimitWarning"``); ``UserWarning`` if unknown."""
+    module, _, qualname = name.rpartition(".")
+    obj: Any = sys.modules.get(module or "builtins")
+    for part in qualname.split("."):
+        obj = getattr(obj, part, None)
+    return obj if isinstance(obj, type) and issubclass(obj, Warning) else UserWarning
+
+
+def warn_once_per_category(
+    records: Sequence[Mapping[str, Any]],
+    warned: set[str],
+    text: Callable[[str, list[Mapping[str, Any]]], str],
+    *,
+    stacklevel: int = 3,
+) -> None:
+    """Warn ``records`` again in this process: one warning per category not yet in ``warned`` (then added).
+
+    ``text(category, records_of_it)`` writes the warning's message (for example the first point and a count);
+    the warning's class is the records' :func:`warning_category`. ``stacklevel`` [-] is counted from the
+    caller of this function, as :func:`warnings.warn` counts it.
+    """
+    by_category: dict[str, list[Mapping[str, Any]]] = {}
+    for rec in records:
+        by_category.setdefault(str(rec["category"]), []).append(rec)
+    for category, recs in by_category.items():
+        if category in warned:
+            continue
+        warned.add(category)
+        warnings.warn(text(category, recs), warning_category(category), stacklevel=stacklevel + 1)

@@ -21,12 +21,11 @@ import multiprocessing
 import os
 import pickle
 import signal
-import sys
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, TypeVar
 
-from ...errors import ParameterError
+from ...errors import ParameterError, warning_category
 from .results import QuadrupedResult
 from .sim import simulate
 
@@ -62,19 +61,10 @@ def _recorded(fn: Callable[..., _T], *args: Any, **kwargs: Any) -> tuple[_T, lis
     return value, out
 
 
-def _warning_category(name: str) -> type[Warning]:
-    """The warning class of a record's ``category`` (``"aquarom.errors.PhysicalLimitWarning"``); ``UserWarning`` if unknown."""
-    module, _, qualname = name.rpartition(".")
-    obj: Any = sys.modules.get(module or "builtins")
-    for part in qualname.split("."):
-        obj = getattr(obj, part, None)
-    return obj if isinstance(obj, type) and issubclass(obj, Warning) else UserWarning
-
-
 def _reemit(records: Sequence[Mapping[str, str]], where: str, *, stacklevel: int = 3) -> None:
     """Warn each record again in this process, its text prefixed with ``where`` (the run it came from)."""
     for rec in records:
-        warnings.warn(f"{where}: {rec['message']}", _warning_category(rec["category"]), stacklevel=stacklevel)
+        warnings.warn(f"{where}: {rec['message']}", warning_category(rec["category"]), stacklevel=stacklevel)
 
 
 def _one(kwargs: dict[str, Any]) -> QuadrupedResult:

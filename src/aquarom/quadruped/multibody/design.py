@@ -59,7 +59,7 @@ from typing import Any
 
 import numpy as np
 
-from ...errors import ParameterError
+from ...errors import ParameterError, warn_once_per_category
 from ...params import preset_key
 from ...results import BatchResult, Reason
 from ..actuator import MOTOR_PRESETS, PAPER_GEARBOX, GearboxParams, MotorParams
@@ -436,13 +436,8 @@ def _reemit_points(
     ``names`` maps ``gait``/``soil`` to the names their indices pick (shown instead of the index); a
     category in ``warned`` (already warned by this evaluator) is not warned again, and is added.
     """
-    by_category: dict[str, list[dict[str, Any]]] = {}
-    for rec in records:
-        by_category.setdefault(rec["category"], []).append(rec)
-    for category, recs in by_category.items():
-        if category in warned:
-            continue
-        warned.add(category)
+
+    def text(category: str, recs: list[Any]) -> str:
         first = recs[0]
         point = ", ".join(f"{k}={names[k][int(v)]}" if k in names else f"{k}={v:g}" for k, v in first["point"].items())
         points = sorted({r["index"] for r in recs})
@@ -450,7 +445,9 @@ def _reemit_points(
             f" ({len(points)} of {n} points warned: {category.rpartition('.')[2]}; this evaluator warns it once, "
             "every point's warnings are in its result's info['warnings'])"
         )
-        _reemit([first], f"design point {first['index']} ({point}){more}", stacklevel=4)
+        return f"design point {first['index']} ({point}){more}: {first['message']}"
+
+    warn_once_per_category(records, warned, text, stacklevel=3)
 
 
 # -- the batch evaluator ----------------------------------------------------------------------------------

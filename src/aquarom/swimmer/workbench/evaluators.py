@@ -29,7 +29,6 @@ import contextlib
 import inspect
 import math
 import multiprocessing
-import sys
 import threading
 import warnings
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -40,7 +39,7 @@ import numpy as np
 
 from ... import swimmer as sw
 from ...contract import deprecated
-from ...errors import ParameterError
+from ...errors import ParameterError, warn_once_per_category
 from ...integrate import Dopri5
 from ...params import Params, ParamSpec
 from ...results import BatchResult, Reason
@@ -258,34 +257,20 @@ def _recorded(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> tuple[Any, l
     return value, list(log)
 
 
-def _category(name: str) -> type[Warning]:
-    """The warning class of a record's ``category`` (``"aquarom.errors.PhysicalLimitWarning"``); ``UserWarning`` if unknown."""
-    module, _, qualname = name.rpartition(".")
-    obj: Any = sys.modules.get(module or "builtins")
-    for part in qualname.split("."):
-        obj = getattr(obj, part, None)
-    return obj if isinstance(obj, type) and issubclass(obj, Warning) else UserWarning
-
-
 def _reemit(records: list[dict[str, Any]], n: int, warned: set[str]) -> None:
     """Warn the points' records again in the caller: once per category (not in ``warned``, then added)."""
-    by_category: dict[str, list[dict[str, Any]]] = {}
-    for rec in records:
-        by_category.setdefault(rec["category"], []).append(rec)
-    for category, recs in by_category.items():
-        if category in warned:
-            continue
-        warned.add(category)
+
+    def text(category: str, recs: list[Any]) -> str:
         first = recs[0]
         point = ", ".join(f"{k}={v:g}" for k, v in first["point"].items())
         points = len({r["index"] for r in recs})
-        warnings.warn(
+        return (
             f"swimmer point {point}: {first['message']} ({points} of {n} points of this batch warned: "
             f"{category.rpartition('.')[2]}; this evaluator warns it once, every point's warnings are in its "
-            "result's info['warnings'])",
-            _category(category),
-            stacklevel=3,
+            "result's info['warnings'])"
         )
+
+    warn_once_per_category(records, warned, text, stacklevel=3)
 
 
 class _UnpackableBatch(BatchResult):

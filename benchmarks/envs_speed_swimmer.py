@@ -17,9 +17,11 @@ alternating, so that a change of load falls on both) of:
   ``gymnasium.vector.SyncVectorEnv`` of 8 ``Swimmer-v5``, in environment steps per second.
 
 Every TridentSwim row runs the environment's default integrator (``aquarom.envs.swimmer.ENV_SOLVER``,
-rtol 1e-4) unless its label says otherwise; the verdicts are those of the default. The accuracy of
-that default is printed too: the largest centroid and heading error over an episode of noisy rowing
-setpoints against a rtol 1e-10 run of the same actions.
+rtol 1e-3, the first step after a motor-limit switch chosen afresh) unless its label says otherwise; the
+verdicts are those of the default. The accuracy of that default is printed too: the largest centroid and
+heading error over an episode of noisy rowing setpoints against a rtol 1e-10 run of the same actions. The
+previous default (rtol 1e-4, continuing with the proposed step after a switch) is measured beside it, for
+speed and accuracy.
 
 Targets (issue #12): single TridentSwim >= Swimmer-v5; vector of 64 >= 10x the synchronous Swimmer-v5 vector.
 """
@@ -123,6 +125,10 @@ def swimmer_part(repeats: int, quick: bool) -> dict[str, float]:
     tv2 = TridentSwimVector(64, max_episode_steps=None, threads=2)
     vector_rate(tv2, tva[:5], 1)
     r_tv2 = vector_rate(tv2, tva, repeats)
+    tvp = TridentSwimVector(64, max_episode_steps=None, solver=PREVIOUS_SOLVER)
+    tvp._c.fresh_after_cut = False  # the previous default: continue with the proposed step after a switch
+    vector_rate(tvp, tva[:5], 1)
+    r_tvp = vector_rate(tvp, tva, repeats)
     tv6 = TridentSwimVector(64, max_episode_steps=None, solver=Dopri5())
     vector_rate(tv6, tva[:5], 1)
     r_tv6 = vector_rate(tv6, tva, repeats)
@@ -135,6 +141,7 @@ def swimmer_part(repeats: int, quick: bool) -> dict[str, float]:
     single_rate(tq, tqa[:50, 0], 1)
     r_tq = single_rate(tq, np.repeat(tqa[:, 0], steps // vsteps, axis=0), repeats)
     return {
+        "trident_vector64_previous_default_env_steps_per_s": r_tvp,
         "trident_single_torque_steps_per_s": r_tq,
         "trident_vector64_dopri5_rtol1e-6_env_steps_per_s": r_tv6,
         "trident_vector64_torque_env_steps_per_s": r_tvq,
@@ -145,6 +152,11 @@ def swimmer_part(repeats: int, quick: bool) -> dict[str, float]:
         "trident_vector64_threads2_env_steps_per_s": r_tv2,
         "swimmer_v5_sync8_env_steps_per_s": r_sv,
     }
+
+
+#: The environments' default integrator before this release's: rtol 1e-4, and after a motor-limit switch the
+#: step the controller proposed before it (``_c.fresh_after_cut = False``); measured beside the default.
+PREVIOUS_SOLVER = Dopri5(rtol=1e-4, atol=1e-7)
 
 
 def default_accuracy(n_envs: int = 8, steps: int = 1000, seed: int = 3) -> dict[str, float]:
@@ -158,8 +170,9 @@ def default_accuracy(n_envs: int = 8, steps: int = 1000, seed: int = 3) -> dict[
     rng = np.random.default_rng(1)
     acts = np.repeat(gait_actions(steps)[:, None, :], n_envs, axis=1) + rng.normal(0, 0.05, (steps, n_envs, 2))
 
-    def run(solver: Dopri5) -> np.ndarray:
+    def run(solver: Dopri5, fresh: bool = True) -> np.ndarray:
         v = TridentSwimVector(n_envs, max_episode_steps=None, solver=solver)
+        v._c.fresh_after_cut = fresh
         v.reset(seed=seed)
         out = []
         for a in acts:
@@ -169,7 +182,10 @@ def default_accuracy(n_envs: int = 8, steps: int = 1000, seed: int = 3) -> dict[
 
     ref = run(Dopri5(rtol=1e-10, atol=1e-13))
     got = run(ENV_SOLVER)
+    prev = run(PREVIOUS_SOLVER, fresh=False)
     return {
+        "previous_max_position_error_m": float(np.hypot(*(prev[..., :2] - ref[..., :2]).transpose(2, 0, 1)).max()),
+        "previous_max_heading_error_rad": float(np.abs(prev[..., 2] - ref[..., 2]).max()),
         "default_max_position_error_m": float(np.hypot(*(got[..., :2] - ref[..., :2]).transpose(2, 0, 1)).max()),
         "default_max_heading_error_rad": float(np.abs(got[..., 2] - ref[..., 2]).max()),
         "default_max_joint_error_rad": float(np.abs(got[..., 3:5] - ref[..., 3:5]).max()),
@@ -194,6 +210,11 @@ def print_swimmer(res: dict[str, float]) -> None:
         f"{'met' if r_tv >= 10 * r_sv else 'NOT met'})"
     )
     print(f"vector   TridentSwimVector x64, threads=2: {r_tv2:10.0f} env steps/s   ratio {r_tv2 / r_sv:.2f}")
+    rp = res["trident_vector64_previous_default_env_steps_per_s"]
+    print(
+        f"vector   TridentSwimVector x64, previous default (rtol 1e-4, continuing after a motor switch): {rp:10.0f} "
+        f"env steps/s   ratio {rp / r_sv:.2f}; the default is {r_tv / rp:.2f}x as fast"
+    )
     r6 = res["trident_vector64_dopri5_rtol1e-6_env_steps_per_s"]
     print(
         f"vector   TridentSwimVector x64, solver=Dopri5() (rtol 1e-6): {r6:10.0f} env steps/s   ratio {r6 / r_sv:.2f}"
@@ -209,6 +230,11 @@ def print_swimmer(res: dict[str, float]) -> None:
             f"accuracy of the default over {res.get('accuracy_steps', 1000):.0f} steps (vs rtol 1e-10): centroid "
             f"{res['default_max_position_error_m'] * 1e3:.3f} mm (net displacement {res['reference_net_displacement_m'] * 1e3:.0f} mm), "
             f"heading {res['default_max_heading_error_rad']:.2e} rad, joints {res['default_max_joint_error_rad']:.2e} rad"
+        )
+    if "previous_max_position_error_m" in res:
+        print(
+            f"accuracy of the previous default, same actions: centroid {res['previous_max_position_error_m'] * 1e3:.3f} mm, "
+            f"heading {res['previous_max_heading_error_rad']:.2e} rad"
         )
 
 

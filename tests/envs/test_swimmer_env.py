@@ -293,3 +293,44 @@ def test_vector_threads_give_the_same_steps():
     assert np.array_equal(out[0], out[1])
     with pytest.raises(ParameterError, match="threads"):
         TridentSwimVector(2, threads=0)
+
+
+@pytest.mark.parametrize("kw", [dict(), dict(model="pf"), dict(action_type="torque"), dict(task="heading")])
+def test_vector_returns_arrays_that_later_steps_do_not_change(kw):
+    """What a step returns is the caller's: later steps and autoresets leave it as it was.
+
+    (Found by a bit-for-bit comparison: the PF vector's ``info["x_velocity"]`` was a view of the
+    environment's own velocity store, so the autoreset that followed a truncation zeroed it in the
+    caller's hands.) The info values also equal the single environments' on the same seeds.
+    """
+    n, k, seed, mes = 3, 12, 5, 4
+    vec = TridentSwimVector(n, max_episode_steps=mes, **kw)
+    hi = vec.single_action_space.high
+    actions = np.random.default_rng(3).uniform(-1.2, 1.2, (k, n, 2)) * hi
+    singles = [TridentSwimEnv(**kw) for _ in range(n)]
+    for i, e in enumerate(singles):
+        e.reset(seed=seed + i)
+    vec.reset(seed=seed)
+    held, snapshots = [], []
+    done = np.zeros(n, bool)
+    steps = np.zeros(n, int)
+    for a in actions:
+        out = vec.step(a)
+        o, r, te, tr, info = out
+        arrays = [o, r, te, tr, *(np.asarray(v) for v in info.values())]
+        held.append(arrays)
+        snapshots.append([x.copy() for x in arrays])
+        for i, e in enumerate(singles):
+            if done[i]:
+                e.reset()
+                steps[i] = 0
+                continue
+            _, _, s_te, _, s_info = e.step(a[i])
+            steps[i] += 1
+            for key, v in info.items():
+                assert np.array_equal(v[i], s_info[key]), key
+            done[i] = s_te or steps[i] >= mes
+    assert done.any() or steps.max() >= mes  # an autoreset happened
+    for arrays, snaps in zip(held, snapshots):
+        for x, s in zip(arrays, snaps):
+            assert np.array_equal(x, s, equal_nan=True)

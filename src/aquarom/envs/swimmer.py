@@ -45,7 +45,7 @@ Reward (``task``)
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import gymnasium
 import numpy as np
@@ -63,13 +63,20 @@ from ..swimmer.params import TRIDENT, SwimmerParams
 
 __all__ = ["ENV_SOLVER", "TridentSwimEnv", "TridentSwimVector", "joint_torques"]
 
-#: The environments' default integrator options: Dormand-Prince 5(4) at rtol 1e-4, atol 1e-7 (the
+#: The environments' default integrator options: Dormand-Prince 5(4) at rtol 1e-3, atol 1e-7 (the
 #: library's ``simulate`` keeps ``Dopri5()``, rtol 1e-6). An environment is a controller-design model:
-#: over a 1000-step episode (40 s) of noisy rowing setpoints the centroid stays within 0.5 mm and the
-#: heading within 1e-3 rad of a rtol 1e-10 run (``benchmarks/envs_speed_swimmer.py`` prints the
-#: figure; ``tests/envs/test_swimmer_env_solver.py`` checks it), at about half the vector-field
-#: evaluations of rtol 1e-6. Pass ``solver=Dopri5()`` (or tighter) for the library's accuracy.
-ENV_SOLVER = Dopri5(rtol=1e-4, atol=1e-7)
+#: over a 1000-step episode (40 s) of noisy rowing setpoints the centroid stays within 0.25 mm and the
+#: heading within 5e-4 rad of a rtol 1e-10 run (measured 0.14 mm and 2.8e-4 rad;
+#: ``benchmarks/envs_speed_swimmer.py`` prints the figure, ``tests/envs/test_swimmer_env_solver.py``
+#: checks it), at about 28 vector-field evaluations per step against 58 at rtol 1e-6. Whatever the
+#: solver, the environments' step chooses the first step after each motor-limit switch afresh
+#: (:func:`aquarom.integrate.dopri5.set_fresh_after_cut`; ``simulate`` continues with the proposed
+#: one): a held setpoint drives a motor into its limit and out again in most control periods, and the
+#: proposal made before a switch is too long after it, so it was rejected and the steps that followed
+#: ran close to the tolerance. Choosing afresh made the episode 3x more accurate than the previous
+#: default (rtol 1e-4, continuing: 0.40 mm and 9.2e-4 rad) at 16 % fewer evaluations (27.7 against
+#: 33.0 per step). Pass ``solver=Dopri5()`` (or tighter) for the library's accuracy.
+ENV_SOLVER = Dopri5(rtol=1e-3, atol=1e-7)
 
 _TASKS = ("forward", "heading", "point")
 _HALF_PI = math.pi / 2
@@ -127,6 +134,199 @@ def joint_torques(
                 lim = max(0.0, stall_torque * (1.0 - abs(w) / no_load_speed))
                 d = min(max(d, -lim), lim)
             out[i, j] = d
+
+
+class _PostRows(NamedTuple):
+    """Rows of the float block :func:`_post_step` fills (each row one ``info``/reward array)."""
+
+    x_velocity: int
+    y_velocity: int
+    reward_forward: int
+    reward_ctrl: int
+    reward: int
+    task_value: int  # heading error [rad] ("heading") or distance to the target [m] ("point")
+    energy: int
+    x_position: int
+    y_position: int
+    distance_from_origin: int
+
+
+_POST = _PostRows(*range(len(_PostRows._fields)))
+_N_POST = len(_POST)
+
+
+@kernel
+def _pre_step(
+    action: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    u: np.ndarray,
+    t: np.ndarray,
+    dt: float,
+    linear: bool,
+    y: np.ndarray,
+    e_col: int,
+    a: np.ndarray,
+    slope: np.ndarray,
+    ppc: np.ndarray,
+    ppk: np.ndarray,
+    before: np.ndarray,
+    w0: np.ndarray,
+) -> None:
+    """Before the compiled step: clip the actions, write each swimmer's input piece, keep the pose.
+
+    Parameters
+    ----------
+    action: the actions ``(n, nj)``: setpoints [rad] or torque demands [N m].
+    lo, hi: the action space's bounds ``(nj,)`` [rad or N m].
+    u: the previous step's commands ``(n, nj)`` [rad or N m].
+    t: each swimmer's time [s].
+    dt: the control period [s].
+    linear: ramp from ``u`` (True) or hold (False) [-].
+    y: the states ``(n, n_states)`` [SI].
+    e_col: the net-work state's column (SC), or -1 [-].
+    a: output, the clipped actions ``(n, nj)`` [rad or N m] (NaN stays NaN).
+    slope: output, the commands' rates ``(n, nj)`` [rad/s or N m/s] (0 on a hold).
+    ppc, ppk: output, each swimmer's one-piece input: coefficients [rad, rad/s] and knots [s].
+    before: output, ``x, y, theta`` before the step ``(n, 3)`` [m, m, rad].
+    w0: output, the net joint work before the step [J] (SC).
+    """
+    for i in range(action.shape[0]):
+        for j in range(action.shape[1]):
+            x = action[i, j]
+            if x < lo[j]:
+                x = lo[j]
+            elif x > hi[j]:
+                x = hi[j]
+            a[i, j] = x
+            if linear:
+                r = (x - u[i, j]) / dt
+                slope[i, j] = r
+                ppc[i, j, 0, 0] = u[i, j]
+                ppc[i, j, 0, 1] = r
+            else:
+                slope[i, j] = 0.0
+                ppc[i, j, 0, 0] = x
+        ppk[i, 0] = t[i]
+        ppk[i, 1] = t[i] + dt
+        for k in range(3):
+            before[i, k] = y[i, k]
+        if e_col >= 0:
+            w0[i] = y[i, e_col]
+
+
+@kernel
+def _post_step(
+    y: np.ndarray,
+    before: np.ndarray,
+    w0: np.ndarray,
+    a: np.ndarray,
+    slope: np.ndarray,
+    active: np.ndarray,
+    dt: float,
+    e_col: int,
+    nq: int,
+    w_fwd: float,
+    w_ctrl: float,
+    task: int,
+    target_heading: float,
+    tpx: float,
+    tpy: float,
+    arrival_radius: float,
+    w_heading: float,
+    w_point: float,
+    status: np.ndarray,
+    modes: np.ndarray,
+    stiffness: float,
+    damping: float,
+    stall_torque: float,
+    no_load_speed: float,
+    motor: int,
+    torque: bool,
+    t: np.ndarray,
+    u: np.ndarray,
+    rate: np.ndarray,
+    vel: np.ndarray,
+    F: np.ndarray,
+    B: np.ndarray,
+    limited: np.ndarray,
+    tau: np.ndarray,
+) -> None:
+    """After the compiled step: the swimmers' clocks and commands, rewards, terminations and ``info``.
+
+    Parameters
+    ----------
+    y, before, w0: the states after the step [SI], the pose [m, m, rad] and net work [J] before it.
+    a, slope: the applied actions [rad or N m] and their rates [rad/s or N m/s] ``(n, nj)``.
+    active: which swimmers stepped [-] (the others, being reset, get reward 0 and are not terminated).
+    dt: the control period [s].
+    e_col: the net-work state's column (SC), or -1 (PF) [-].
+    nq: the number of generalised coordinates N + 2 [-].
+    w_fwd, w_ctrl: the forward reward's weight [1/(m/s)] and the control cost's [1/rad^2 or 1/(N m)^2].
+    task: 0 forward, 1 heading, 2 point [-].
+    target_heading: the heading task's target [rad].
+    tpx, tpy: the point task's target [m].
+    arrival_radius: the point task's arrival distance [m].
+    w_heading, w_point: the heading task's weight [1/rad] and the point task's [1/(m/s)].
+    status: each swimmer's integration status [-] (0 success).
+    modes: each joint's motor-limit branch ``(n, >= nj)`` [-].
+    stiffness, damping, stall_torque, no_load_speed, motor, torque: as for :func:`joint_torques`.
+    t, u, rate, vel: updated in place for the active swimmers: time [s], command [rad or N m],
+        command rate [rad/s or N m/s], the step's mean body velocity [m/s, m/s, rad/s].
+    F: output ``(len(_POST), n)``: the rows of :data:`_POST` (SI).
+    B: output ``(2, n)`` bool: integration ok, terminated.
+    limited: output ``(n, nj)`` bool: the motor limit active at the end of the step.
+    tau: output ``(n, nj)``: the joint torques after the motor limit [N m] (SC; untouched for PF).
+    """
+    n, nj = a.shape
+    two_pi = 2.0 * math.pi
+    for i in range(n):
+        vx = (y[i, 0] - before[i, 0]) / dt
+        vy = (y[i, 1] - before[i, 1]) / dt
+        if active[i] != 0:
+            t[i] = t[i] + dt
+            for j in range(nj):
+                u[i, j] = a[i, j]
+                rate[i, j] = slope[i, j]
+            vel[i, 0] = vx
+            vel[i, 1] = vy
+            vel[i, 2] = (y[i, 2] - before[i, 2]) / dt
+        c = 0.0
+        for j in range(nj):
+            c += a[i, j] * a[i, j]
+            limited[i, j] = modes[i, j] != 0
+        ctrl = w_ctrl * c
+        fwd = w_fwd * vx
+        ok = status[i] == 0
+        F[_POST.x_velocity, i] = vx
+        F[_POST.y_velocity, i] = vy
+        F[_POST.reward_forward, i] = fwd
+        F[_POST.reward_ctrl, i] = -ctrl
+        term = not ok
+        if task == 0:
+            F[_POST.reward, i] = fwd - ctrl
+            F[_POST.task_value, i] = 0.0
+        elif task == 1:
+            herr = (y[i, 2] - target_heading + math.pi) % two_pi - math.pi
+            F[_POST.task_value, i] = herr
+            F[_POST.reward, i] = -w_heading * abs(herr) - ctrl
+        else:
+            d0 = math.hypot(before[i, 0] - tpx, before[i, 1] - tpy)
+            d1 = math.hypot(y[i, 0] - tpx, y[i, 1] - tpy)
+            F[_POST.task_value, i] = d1
+            F[_POST.reward, i] = w_point * (d0 - d1) / dt - ctrl
+            term = term or d1 < arrival_radius
+        F[_POST.energy, i] = y[i, e_col] - w0[i] if e_col >= 0 else 0.0
+        F[_POST.x_position, i] = y[i, 0]
+        F[_POST.y_position, i] = y[i, 1]
+        F[_POST.distance_from_origin, i] = math.hypot(y[i, 0], y[i, 1])
+        B[0, i] = ok
+        if active[i] == 0:  # a sub-environment being reset: no reward, not terminated
+            F[_POST.reward, i] = 0.0
+            term = False
+        B[1, i] = term
+    if e_col >= 0:
+        joint_torques(y, a, slope, nq, stiffness, damping, stall_torque, no_load_speed, motor, torque, tau)
 
 
 class _Core:
@@ -226,6 +426,12 @@ class _Core:
         self.rate = np.zeros((n, nj))  # the last command rate [rad/s] (PF observation)
         self.vel = np.zeros((n, 3))  # PF: the last step's mean body velocity
         self.status = np.zeros(n, dtype=np.int64)
+        self._before = np.zeros((n, 3))  # scratch: x, y, theta before the step [m, m, rad]
+        self._w0 = np.zeros(n)  # scratch: net joint work before the step [J]
+        self.e_col = 2 * self.nq + 1 if model == "sc" else -1  # the net-work state's column (SC)
+        self.motor = MOTOR_CODES[params.motor_model]
+        self.fresh_after_cut = True  # the first step after a motor-limit switch chosen afresh (ENV_SOLVER)
+        self._no_torque = np.zeros((n, nj))
         self.info = np.zeros((n, 6))
         self.modes = np.zeros((n, max(nj, 1)), dtype=np.int64)
         self.active = np.ones(n, dtype=np.int64)
@@ -277,126 +483,130 @@ class _Core:
         o = np.concatenate([self.y[:, :3], self.u, self.vel, self.rate], axis=1)
         return o[:, lo:] if lo else o
 
-    def step(self, action: np.ndarray, active: np.ndarray, all_active: bool) -> dict[str, np.ndarray]:
+    def step(self, action: np.ndarray, active: np.ndarray) -> dict[str, np.ndarray]:
         """Advance the active swimmers one control period under ``action`` ``(n, nj)`` [rad]."""
-        a = np.minimum(np.maximum(action.reshape(self.n, self.nj), self.a_lo), self.a_hi)
-        dt = self.dt
-        t0 = self.t
-        if self.linear:
-            slope = (a - self.u) / dt
-            self.ppc[:, :, 0, 0] = self.u
-            self.ppc[:, :, 0, 1] = slope
-        else:
-            slope = self._zero
-            self.ppc[:, :, 0, 0] = a
-        self.ppk[:, 0] = t0
-        self.ppk[:, 1] = t0 + dt
-        y = self.y
-        before = y[:, :3].copy()
-        w0 = y[:, 2 * self.nq + 1].copy() if self.model == "sc" else None
-        o = self.opts
-        args = (o.rtol, o.atol, o.first_step, o.max_step, o.max_steps, o.max_abs)
-        if self.pool is None or self.n < 2:
-            self.K.step_batch(
-                self.code,
-                self.P,
-                self.G,
-                self.ppk,
-                self.ppc,
-                active,
-                t0,
-                dt,
-                y,
-                *args,
-                self.status,
-                self.info,
-                self.modes,
-            )
-        else:
-
-            def part(b: tuple[int, int]) -> None:
-                lo, hi = b
-                self.K.step_batch(
-                    self.code,
-                    self.P[lo:hi],
-                    self.G[lo:hi],
-                    self.ppk[lo:hi],
-                    self.ppc[lo:hi],
-                    active[lo:hi],
-                    t0[lo:hi],
-                    dt,
-                    y[lo:hi],
-                    *args,
-                    self.status[lo:hi],
-                    self.info[lo:hi],
-                    self.modes[lo:hi],
-                )
-
-            list(self.pool.map(part, self.bounds))
-        vel = (y[:, :3] - before) / dt
-        if all_active:
-            self.t = t0 + dt
-            self.u = a
-            self.rate = slope
-            if self.model == "pf":
-                self.vel = vel
-        else:
-            act = active.astype(bool)
-            self.t = np.where(act, t0 + dt, t0)
-            self.u = np.where(act[:, None], a, self.u)
-            self.rate = np.where(act[:, None], slope, self.rate)
-            if self.model == "pf":
-                self.vel = np.where(act[:, None], vel, self.vel)
-        ctrl = self.w_ctrl * np.einsum("ij,ij->i", a, a)
-        vx = vel[:, 0]
-        fwd = self.w_fwd * vx
-        ok = self.status == 0
-        out = {
-            "x_velocity": vx,
-            "y_velocity": vel[:, 1],
-            "reward_forward": fwd,
-            "reward_ctrl": -ctrl,
-            "motor_limited": self.modes[:, : self.nj] != 0,
-            "ok": ok,
-        }
-        if self.task == "forward":
-            out["reward"] = fwd - ctrl
-            out["terminated"] = ~ok
-        elif self.task == "heading":
-            herr = _wrap(y[:, 2] - self.target_heading)
-            out["heading_error"] = herr
-            out["reward"] = -self.w_heading * np.abs(herr) - ctrl
-            out["terminated"] = ~ok
-        else:
-            tp = self.target_point
-            d0 = np.hypot(before[:, 0] - tp[0], before[:, 1] - tp[1])
-            d1 = np.hypot(y[:, 0] - tp[0], y[:, 1] - tp[1])
-            out["distance_to_target"] = d1
-            out["reward"] = self.w_point * (d0 - d1) / dt - ctrl
-            out["terminated"] = ~ok | (d1 < self.arrival_radius)
-        if w0 is not None:
-            out["energy_j"] = y[:, 2 * self.nq + 1] - w0
-            out["joint_torque"] = self.joint_torque(a, slope)
-        return out
-
-    def joint_torque(self, a: np.ndarray, slope: np.ndarray) -> np.ndarray:
-        """SC: the joint torques [N m] ``(n, nj)`` at the end of the step, after the motor limit."""
-        out = np.empty((self.n, self.nj))
-        p = self.params
-        joint_torques(
+        n, nj = self.n, self.nj
+        a = np.empty((n, nj))
+        slope = np.empty((n, nj))
+        before = self._before
+        w0 = self._w0
+        _pre_step(
+            action.reshape(n, nj),
+            self.a_lo,
+            self.a_hi,
+            self.u,
+            self.t,
+            self.dt,
+            self.linear,
             self.y,
+            self.e_col,
             a,
             slope,
+            self.ppc,
+            self.ppk,
+            before,
+            w0,
+        )
+        if self.pool is None or n < 2:
+            self._kernel_step(0, n, active)
+        else:
+            # one chunk on this thread, the others on the pool (the kernel releases the GIL)
+            futures = [self.pool.submit(self._kernel_step, lo, hi, active) for lo, hi in self.bounds[1:]]
+            self._kernel_step(self.bounds[0][0], self.bounds[0][1], active)
+            for f in futures:
+                f.result()
+        F = np.empty((_N_POST, n))
+        B = np.empty((2, n), dtype=np.bool_)
+        limited = np.empty((n, nj), dtype=np.bool_)
+        torque = np.empty((n, nj)) if self.e_col >= 0 else self._no_torque
+        p = self.params
+        _post_step(
+            self.y,
+            before,
+            w0,
+            a,
+            slope,
+            active,
+            self.dt,
+            self.e_col,
             self.nq,
+            self.w_fwd,
+            self.w_ctrl,
+            _TASKS.index(self.task),
+            self.target_heading,
+            self.target_point[0],
+            self.target_point[1],
+            self.arrival_radius,
+            self.w_heading,
+            self.w_point,
+            self.status,
+            self.modes,
             p.stiffness,
             p.damping,
             p.stall_torque,
             p.no_load_speed,
-            MOTOR_CODES[p.motor_model],
+            self.motor,
             self.torque,
-            out,
+            self.t,
+            self.u,
+            self.rate,
+            self.vel,
+            F,
+            B,
+            limited,
+            torque,
         )
+        out = {
+            "x_position": F[_POST.x_position],
+            "y_position": F[_POST.y_position],
+            "distance_from_origin": F[_POST.distance_from_origin],
+            "x_velocity": F[_POST.x_velocity],
+            "y_velocity": F[_POST.y_velocity],
+            "reward_forward": F[_POST.reward_forward],
+            "reward_ctrl": F[_POST.reward_ctrl],
+            "motor_limited": limited,
+            "ok": B[0],
+            "reward": F[_POST.reward],
+            "terminated": B[1],
+        }
+        if self.task == "heading":
+            out["heading_error"] = F[_POST.task_value]
+        elif self.task == "point":
+            out["distance_to_target"] = F[_POST.task_value]
+        if self.e_col >= 0:
+            out["energy_j"] = F[_POST.energy]
+            out["joint_torque"] = torque
         return out
+
+    def _kernel_step(self, lo: int, hi: int, active: np.ndarray) -> None:
+        """The compiled step of swimmers ``lo:hi`` (the whole batch, or one thread's chunk)."""
+        o = self.opts
+        whole = lo == 0 and hi == self.n
+
+        def part(x: np.ndarray) -> np.ndarray:
+            return x if whole else x[lo:hi]
+
+        self.K.step_batch(
+            self.code,
+            part(self.P),
+            part(self.G),
+            part(self.ppk),
+            part(self.ppc),
+            part(active),
+            part(self.t),
+            self.dt,
+            part(self.y),
+            o.rtol,
+            o.atol,
+            o.first_step,
+            o.max_step,
+            o.max_steps,
+            o.max_abs,
+            part(self.status),
+            part(self.info),
+            part(self.modes),
+            self.fresh_after_cut,
+        )
 
 
 def _reason_text(code: int) -> str:
@@ -442,8 +652,8 @@ class TridentSwimEnv(gymnasium.Env):
     point_weight:
         Weight of the distance decrease rate [s/m].
     solver:
-        Integrator options (default :data:`ENV_SOLVER`: ``Dopri5(rtol=1e-4, atol=1e-7)``, within
-        0.5 mm and 1e-3 rad of a tight solver over a 1000-step episode; ``Dopri5()`` for rtol 1e-6).
+        Integrator options (default :data:`ENV_SOLVER`: ``Dopri5(rtol=1e-3, atol=1e-7)``, within
+        0.25 mm and 5e-4 rad of a tight solver over a 1000-step episode; ``Dopri5()`` for rtol 1e-6).
     render_mode:
         ``None`` or ``"rgb_array"``: :meth:`render` returns a ``(height, width, 3)`` uint8 frame of
         the links and the path of the central link so far (drawn by
@@ -541,7 +751,7 @@ class TridentSwimEnv(gymnasium.Env):
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """One control period under the joint setpoints ``action`` [rad] (or torque demands [N m])."""
         c = self._c
-        r = c.step(np.asarray(action, dtype=np.float64), self._one, True)
+        r = c.step(np.asarray(action, dtype=np.float64), self._one)
         y = c.y[0]
         x, yy = float(y[0]), float(y[1])
         info: dict[str, Any] = {
@@ -552,7 +762,7 @@ class TridentSwimEnv(gymnasium.Env):
         for k, v in r.items():
             if k in ("motor_limited", "joint_torque"):
                 info[k] = v[0].copy()
-            elif k not in ("reward", "terminated", "ok"):
+            elif k not in info and k not in ("reward", "terminated", "ok"):
                 info[k] = float(v[0])
         st = int(c.status[0])
         info["reason"] = "success" if st == 0 else _reason_text(st)
@@ -693,7 +903,7 @@ class TridentSwimVector(VectorEnv):
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """One control period for every sub-environment (``NEXT_STEP`` autoreset)."""
         c = self._c
-        resetting = self._autoreset.copy()
+        resetting = self._autoreset  # rebound, never written in place, by this step
         any_reset = bool(resetting.any())
         if any_reset:
             for i in np.flatnonzero(resetting).tolist():
@@ -701,19 +911,20 @@ class TridentSwimVector(VectorEnv):
             active = (~resetting).astype(np.int64)
         else:
             active = c.active  # all ones, never written
-        r = c.step(np.asarray(actions, dtype=np.float64), active, not any_reset)
-        self._steps = np.where(resetting, 0, self._steps + 1)
-        terminated = r["terminated"] & ~resetting
-        truncated = np.zeros(self.num_envs, dtype=bool)
+        r = c.step(np.asarray(actions, dtype=np.float64), active)
+        self._steps += 1
+        if any_reset:
+            self._steps[resetting] = 0
+        terminated = r.pop("terminated")  # False for the sub-environments being reset
+        reward = r.pop("reward")  # 0 for them
+        r.pop("ok")
         if self.max_episode_steps is not None:
-            truncated = (self._steps >= self.max_episode_steps) & ~terminated & ~resetting
-        reward = np.where(resetting, 0.0, r["reward"])
-        self._autoreset = terminated | truncated
-        y = c.y
-        info = {
-            "x_position": y[:, 0].copy(),
-            "y_position": y[:, 1].copy(),
-            "distance_from_origin": np.hypot(y[:, 0], y[:, 1]),
-        }
-        info.update((k, v) for k, v in r.items() if k not in ("reward", "terminated", "ok"))
+            truncated = (self._steps >= self.max_episode_steps) & ~terminated
+            if any_reset:
+                truncated &= ~resetting
+            self._autoreset = terminated | truncated
+        else:
+            truncated = np.zeros(self.num_envs, dtype=bool)
+            self._autoreset = terminated.copy()
+        info = r
         return c.obs(), reward, terminated, truncated, info

@@ -79,6 +79,7 @@ __all__ = [
     "finish",
     "commit",
     "cut",
+    "set_fresh_after_cut",
     "dense_value",
     "solve",
     "Dopri5Solution",
@@ -191,6 +192,7 @@ REJECTED = 12
 NONFINITE_REJ = 13
 LO_BP = 14  # 1 when the current segment starts at a breakpoint
 HI_BP = 15  # 1 when the current segment ends at a breakpoint
+FRESH_AFTER_CUT = 16  # 1: after an event's cut the first step is chosen afresh (hinit), 0: the proposed one
 RESTART = 17  # why the last fresh derivative was requested: 0 start/breakpoint, 1 cut (event)
 N_CUTS = 18  # number of steps cut at an event
 PENDING = 19  # 1 while an accepted step awaits commit
@@ -314,6 +316,28 @@ def start(
     wi[SLOT] = K0
     wi[STATUS] = RUNNING
     wi[MAXSTEPS] = max_steps
+
+
+@_leaf
+def set_fresh_after_cut(wi: np.ndarray, fresh: bool) -> None:
+    """After :func:`start`: choose the first step after each event's :func:`cut` afresh (``fresh``), by
+    Hairer's ``hinit`` from the new piece's derivative as at a start, instead of continuing with the step the
+    controller proposed before the event (the default).
+
+    The proposal was made for the field before the event; where the event changes the field sharply (a motor
+    leaving its torque limit) it is often too long and rejected, and the steps after the rejection run close to
+    the tolerance. Choosing afresh costs one evaluation per event and no rejection; on the swimmer
+    environments' held setpoints (a motor-limit switch in most control periods) it gives 4-30x smaller
+    errors at the same number of evaluations (``benchmarks/envs_speed_swimmer.py`` prints the accuracy).
+
+    Parameters
+    ----------
+    wi:
+        The integer scalars of :func:`workspace` (phase, counters, status) [-].
+    fresh:
+        Choose the step after a cut afresh [-].
+    """
+    wi[FRESH_AFTER_CUT] = 1 if fresh else 0
 
 
 @_leaf
@@ -733,7 +757,9 @@ def cut(W: np.ndarray, wf: np.ndarray, wi: np.ndarray, t_cut: float, t_out: np.n
         W[Y, i] = W[ARG, i]
         big = max(big, abs(W[Y, i]))
     wf[T] = t_cut
-    wf[H] = wf[H_NEXT]
+    # continue with the step the controller proposed, or (set_fresh_after_cut) choose it afresh from
+    # the new piece's derivative, as at a start (one more evaluation)
+    wf[H] = 0.0 if wi[FRESH_AFTER_CUT] == 1 else wf[H_NEXT]
     wi[LAST] = 0
     wi[N_CUTS] += 1
     if not math.isfinite(big):

@@ -152,6 +152,7 @@ def test_run_from_equals_step_batch_bit_for_bit():
         st_out,
         info_out,
         modes_out,
+        False,  # continuing after a motor switch, as run_from does
     )
     assert np.all(st_out == 0)
     for i in range(n):
@@ -180,6 +181,20 @@ def test_run_from_equals_step_batch_bit_for_bit():
         assert np.array_equal(modes, modes_out[i])
     # some joint ends the step on the motor limit or the step was cut at a switch
     assert np.any(modes_out != 0) or np.any(info_out[:, INFO.ncut] > 0)
+    # choosing the step afresh after a switch (the environments' choice) changes only the steps after a
+    # cut: the simulations without one are the same bits, the others within the tolerance's reach (its
+    # effect on accuracy: tests/envs/test_swimmer_env_solver.py)
+    y_fresh = y.copy()
+    info_fresh = np.zeros((n, N_INFO))
+    K.step_batch(
+        mc, pk.P, pk.G, pk.ppk, pk.ppc, np.ones(n, dtype=np.int64), t0, dt, y_fresh, *_solver_args(),
+        st_out, info_fresh, modes_out, True,
+    )  # fmt: skip
+    assert np.all(st_out == 0)
+    cut = info_out[:, INFO.ncut] > 0
+    assert cut.any() and (~cut).any()
+    assert np.array_equal(y_fresh[~cut], y_steps[~cut])
+    np.testing.assert_allclose(y_fresh[cut, :10], y_steps[cut, :10], rtol=0, atol=1e-6)
 
 
 def test_single_run_agrees_with_the_reference_backend():

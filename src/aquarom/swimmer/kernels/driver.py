@@ -408,6 +408,7 @@ def run_from(
         np.zeros(nj, dtype=np.int64),
         np.zeros(nj),
         np.zeros(N_EV),
+        False,
     )
 
 
@@ -444,6 +445,7 @@ def _run_from_ws(
     next_mode: np.ndarray,
     roots: np.ndarray,
     ev: np.ndarray,
+    fresh_after_cut: bool,
 ) -> int:
     """:func:`run_from` in caller-owned work arrays (the environments' step reuses them).
 
@@ -469,6 +471,9 @@ def _run_from_ws(
     ev:
         Scratch ``(N_EV,)``: the motor-limit events' state (:func:`motor_events_start`; a time [s],
         a count [-], a flag [-]).
+    fresh_after_cut:
+        Choose the first step after each motor-limit switch afresh
+        (:func:`aquarom.integrate.dopri5.set_fresh_after_cut`) [-]; :func:`run_from` continues.
     """
     N = int(P[PARAM.n_links])
     n = N + 2
@@ -495,6 +500,7 @@ def _run_from_ws(
             and P[PARAM.added_mass_origin] == 0.0
         )
         dp.start(W, wf, wi, t0, t_end, y0, rtol, atol_arr, h0, hmax, max_steps, max_abs)
+        dp.set_fresh_after_cut(wi, fresh_after_cut)
         while True:
             task = dp.prepare(W, wf, wi, bp)
             if task == dp.NEED_RHS:
@@ -894,6 +900,7 @@ def step_batch(
     status_out: np.ndarray,
     info_out: np.ndarray,
     modes_out: np.ndarray,
+    fresh_after_cut: bool,
 ) -> None:
     """Advance each active simulation ``i`` from ``t0_all[i]`` by ``dt`` in place (the environments' step).
 
@@ -937,6 +944,9 @@ def step_batch(
         Output: solver counters :data:`~.layout.INFO` per simulation (time reached [s], counts).
     modes_out:
         Output: each joint's motor-limit branch at the end of the step [-], ``(n, n_joints)``.
+    fresh_after_cut:
+        Choose the first step after each motor-limit switch afresh instead of continuing with the
+        proposed one (:func:`aquarom.integrate.dopri5.set_fresh_after_cut`) [-].
     """
     ns = y_all.shape[1]
     N = int(P_all[0, PARAM.n_links]) if y_all.shape[0] > 0 else 3
@@ -995,6 +1005,7 @@ def step_batch(
             next_mode,
             roots,
             ev,
+            fresh_after_cut,
         )
         status_out[i] = st
         for k in range(ns):

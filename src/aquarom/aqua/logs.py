@@ -36,6 +36,7 @@ from numpy.typing import ArrayLike
 
 from ..dataio import Column, TableSchema, atomic_path
 from ..errors import DataFormatError
+from ..optimize.blas import with_single_threaded_blas
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -155,6 +156,7 @@ def experiment_from_arrays(
     return _from_frame(df, name)
 
 
+@with_single_threaded_blas  # the tall least squares (LAPACK gelsd) in the same bits on any core count
 def _scale_of_integrated_rate(t: np.ndarray, angle: np.ndarray, rate: np.ndarray) -> tuple[float, float]:
     """``(b, r2)``: the least-squares ``angle ~ a + b * integral(rate dt) + c t`` and its R^2 (NaN if undetermined)."""
     integ = np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(t))])

@@ -11,6 +11,9 @@
   trial is asked, run in the pool, and told; the Nelder–Mead state is rebuilt by
   replaying the told history, so it can never disagree with it.
 
+* :func:`single_threaded_blas` (:mod:`.blas`) -- run a block with the BLAS on one thread, so that
+  least-squares fits give the same bits on any core count.
+
 * :mod:`.evaluator` -- the batch-evaluator protocol shared with :mod:`aquarom.sweeps`:
   ``evaluate(points) -> BatchResult`` (the older ``(metrics, status, message)`` is
   accepted), :func:`as_batch_result`.
@@ -21,6 +24,7 @@ sweep and no workbench): give it a batch evaluator.
 
 from __future__ import annotations
 
+from .blas import blas_libraries, single_threaded_blas, with_single_threaded_blas
 from .cmaes import CMAES
 from .driver import METHODS, OptimizationResult, optimize, plot_convergence
 from .evaluator import BatchEvaluator, as_batch_result, reasons_from_status
@@ -46,4 +50,7 @@ __all__ = [
     "reasons_from_status",
     "LeastSquaresResult",
     "levenberg_marquardt",
+    "single_threaded_blas",
+    "with_single_threaded_blas",
+    "blas_libraries",
 ]

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from ...errors import ParameterError
+from ...optimize.blas import with_single_threaded_blas
 from ..logs import Experiment
 from ..params import AXES, AxisModel, preset
 from ..recording import AXES_ORDER, Recording, load_recording
@@ -122,6 +123,7 @@ def _rate(t: np.ndarray, angle: np.ndarray, window: float = 0.1) -> tuple[np.nda
     return r, 0.5 * (t[k:] + t[:-k])
 
 
+@with_single_threaded_blas
 def check_command_map(
     recording: Recording | Sequence[Recording],
     declared: Mapping[str, str] | None = None,
@@ -232,6 +234,7 @@ def _as_recordings(recording: Any) -> list[Recording]:
     return recs
 
 
+@with_single_threaded_blas
 def fit_axes(
     recording: Recording | str | Path | Sequence[Recording | str | Path],
     model: AxisModel | Mapping[str, AxisModel] | None = None,

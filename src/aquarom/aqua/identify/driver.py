@@ -19,6 +19,7 @@ import numpy as np
 
 from ...contract import check_backend
 from ...errors import AquaromWarning, ParameterError
+from ...optimize.blas import with_single_threaded_blas
 from ...optimize.least_squares import FTOL, MAX_NFEV, STALLED, levenberg_marquardt, normal_equations
 from ..logs import Experiment
 from ..params import AxisModel
@@ -404,6 +405,7 @@ def _refitter(
     return refit
 
 
+@with_single_threaded_blas
 def fit_initial_only(
     model: AxisModel, exps: list[Experiment], backend: str, fit_rate0: bool
 ) -> list[tuple[float, float]]:
@@ -456,6 +458,7 @@ def _long_run_variance(r: np.ndarray, lags: int) -> float:
     return max(c0 * (1.0 + 2.0 * float(np.sum(w * rho))), 1e-3 * c0)
 
 
+@with_single_threaded_blas
 def drift_test(
     J: np.ndarray, resid: np.ndarray, offsets: Sequence[int] | np.ndarray, times: Sequence[np.ndarray], segment_s: float
 ) -> dict[str, Any]:
@@ -529,6 +532,7 @@ def drift_choice(
     return float(drift), f"piecewise-linear angle drift with knots every {float(drift):g} s (drift={drift!r})"
 
 
+@with_single_threaded_blas
 def fit(
     experiments: Sequence[Experiment],
     model: AxisModel,
@@ -557,6 +561,9 @@ def fit(
     jacobian: str = "differences",
 ) -> FitResult:
     """Joint least-squares fit of ``model``'s free parameters to ``experiments``.
+
+    It runs with the BLAS on one thread (:func:`aquarom.optimize.blas.single_threaded_blas`), so that the
+    fitted values are the same bits on any core count and any ``OPENBLAS_NUM_THREADS``.
 
     Parameters
     ----------

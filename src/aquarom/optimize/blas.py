@@ -51,6 +51,16 @@ _depth = 0
 _saved: list[tuple[Callable[[int], None], int]] = []
 _libraries: dict[str, tuple[Callable[[], int], Callable[[int], None]]] | None = None
 
+
+def _new_lock_in_child() -> None:
+    """After a fork: a fresh lock (another thread of the parent may have held this one)."""
+    global _LOCK
+    _LOCK = threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_new_lock_in_child)
+
 P = ParamSpec("P")
 R = TypeVar("R")
 

@@ -1,7 +1,7 @@
 """single_threaded_blas: every loaded OpenBLAS on one thread inside, the thread counts restored after.
 
-Run in a subprocess with ``OPENBLAS_NUM_THREADS=2`` so that there is something to restore whatever
-the environment of the test run; nested and concurrent users (threads) keep the BLAS on one thread
+Run in a subprocess with the OpenBLAS libraries set to two threads, so that there is something to restore
+whatever the environment of the test run; nested and concurrent users (threads) keep the BLAS on one thread
 until the last one leaves.
 """
 
@@ -21,7 +21,10 @@ SRC = Path(__file__).resolve().parents[2] / "src"
 
 SCRIPT = r"""
 import json, threading
-from aquarom.optimize.blas import blas_libraries, single_threaded_blas
+from aquarom.optimize.blas import _find, blas_libraries, single_threaded_blas
+
+for _, set_threads in _find().values():  # two threads even where taskset or one core would cap them at one
+    set_threads(2)
 
 def counts():
     return sorted(set(blas_libraries().values()))
@@ -70,7 +73,7 @@ def test_one_thread_inside_and_restored_after():
     if out["libraries"] == 0:
         pytest.skip("no OpenBLAS loaded (another BLAS): nothing to control")
     before = out["before"]
-    assert len(before) == 1 and before[0] >= 1
+    assert before == [2]
     assert out["inside"] == out["nested"] == out["after_nested"] == out["b_inside_after_a_left"] == [1]
     assert out["after"] == out["after_threads"] == out["after_exception"] == before
 

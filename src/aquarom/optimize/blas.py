@@ -23,7 +23,7 @@ Accelerate) are left alone (:func:`blas_libraries` says what was found); there t
 may still depend on their thread count. This module is generic: it knows nothing about any
 model.
 
-Why not ``threadpoolctl``: since 3.6 it lets only one "controlling" Python thread change a
+Why not ``threadpoolctl``: its 3.8 (the version checked) lets only one "controlling" Python thread change a
 pthreads OpenBLAS's limit (the others' calls do nothing), so a fit entered from a worker
 thread while another fit's thread holds the control, or a restore made by another thread than
 the one that limited, silently leaves the BLAS as it was; the fits here run in worker threads

@@ -8,10 +8,12 @@ catches ``ValueError`` keeps working.
 
 from __future__ import annotations
 
+import contextlib
 import sys
+import threading
 import warnings
-from collections.abc import Callable, Mapping, Sequence
-from typing import Any
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from typing import Any, TypeVar
 
 __all__ = [
     "AquaromError",
@@ -108,6 +110,78 @@ class ForeignFileError(StoreError, DataFormatError):
 # -- warnings recorded in one place (a worker, a batch) and warned again in another ---------------------------
 # Records are ``{"category": "<module>.<qualname>", "message": str, ...}`` dicts (picklable, JSON-ready), as the
 # sweep evaluators keep them in a result's ``info["warnings"]``.
+#
+# ``warnings.catch_warnings`` swaps process-wide state (the filters, ``showwarning``) and is not thread-safe: two
+# chunks of a threads executor recording at once would each restore what the other installed, losing warnings or
+# putting one thread's warnings in the other's record. Instead one recording hook is installed while any thread
+# records (a count under a lock), with the "always" filter (a repeated warning is recorded at each point, whatever
+# the filters or the modules' warning registries say), and each warning goes to the record of the thread that
+# raised it (its innermost recording); a thread that is not recording gets the display installed before.
+_T = TypeVar("_T")
+_REC_LOCK = threading.Lock()
+_REC: dict[str, Any] = {"depth": 0, "saved": None, "show": None}
+_REC_LOCAL = threading.local()
+
+
+def _record_or_show(
+    message: Any, category: Any, filename: Any, lineno: Any, file: Any = None, line: Any = None
+) -> None:
+    """``warnings.showwarning`` while recording: into this thread's record, else the display it replaced."""
+    log: list[dict[str, str]] | None = getattr(_REC_LOCAL, "log", None)
+    if log is not None:
+        rec = {"category": f"{category.__module__}.{category.__qualname__}", "message": str(message)}
+        if rec not in log:
+            log.append(rec)
+        return
+    show = _REC["show"] or warnings.showwarning  # kept after the last recording ended (a thread racing it)
+    if show is not _record_or_show:
+        show(message, category, filename, lineno, file, line)
+
+
+@contextlib.contextmanager
+def recording_warnings() -> Iterator[list[dict[str, str]]]:
+    """Record the warnings this thread raises meanwhile, instead of showing them; thread-safe.
+
+    Yields the record: a list of ``{"category": "<module>.<qualname>", "message": text}`` dicts, in the order
+    raised, a repeated (category, message) kept once. Every warning is recorded (the "always" filter holds
+    while any thread records), each into the record of the thread that raised it (of its innermost
+    recording: a nested recording's warnings are not in the outer one's); other threads' warnings are shown
+    as before, and the filters and ``warnings.showwarning`` are restored when the last recording ends.
+    (While any thread records, every thread sees the "always" filter.)
+    """
+    with _REC_LOCK:
+        if _REC["depth"] == 0:
+            saved = warnings.catch_warnings()
+            saved.__enter__()
+            warnings.simplefilter("always")
+            _REC["saved"], _REC["show"] = saved, warnings.showwarning
+            warnings.showwarning = _record_or_show
+        _REC["depth"] += 1
+    outer = getattr(_REC_LOCAL, "log", None)
+    log: list[dict[str, str]] = []
+    _REC_LOCAL.log = log
+    try:
+        yield log
+    finally:
+        _REC_LOCAL.log = outer
+        with _REC_LOCK:
+            _REC["depth"] -= 1
+            if _REC["depth"] == 0:
+                saved, _REC["saved"] = _REC["saved"], None
+                saved.__exit__(None, None, None)
+
+
+def recorded_warnings(fn: Callable[..., _T], *args: Any, **kwargs: Any) -> tuple[_T, list[dict[str, str]]]:
+    """``fn(*args, **kwargs)`` and the warnings it raised in this thread, as :func:`recording_warnings` records.
+
+    What a worker (a process, a thread of a threads executor) keeps instead of warning where nobody sees
+    it; :func:`warn_once_per_category` (or the family's own re-emitter) warns them again in the caller.
+    """
+    with recording_warnings() as log:
+        value = fn(*args, **kwargs)
+    return value, list(log)
+
+
 def warning_category(name: str) -> type[Warning]:
     """The warning class a record's ``category`` names (``"aquarom.errors.PhysicalLimitWarning"``); ``UserWarning`` if unknown."""
     module, _, qualname = name.rpartition(".")

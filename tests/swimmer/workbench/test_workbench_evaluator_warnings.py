@@ -2,8 +2,9 @@
 
 The swimmer's own runs (``sc``, ``pf``) raise no warning today, so the warning point uses a gait
 that warns when its joint table is built (inside ``simulate_batch``, as a user's gait may); a clean
-point carries none, also through the real ``aquarom swimmer sweep``. The recording is per thread: the
-chunks of a threads executor (the swimmer sweep's default) run concurrently.
+point carries none, also through the real ``aquarom swimmer sweep``. The recording is per thread (the
+chunks of a threads executor, the swimmer sweep's default, run concurrently): its own tests are in
+``tests/core/test_recorded_warnings.py``.
 """
 
 from __future__ import annotations
@@ -11,7 +12,6 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
-import threading
 import warnings
 
 import numpy as np
@@ -23,7 +23,6 @@ from aquarom.sweeps import Sweep, open_dataset
 from aquarom.swimmer import GAITS, TRIDENT
 from aquarom.swimmer.gaits import BuehlerGait
 from aquarom.swimmer.workbench import SwimEvaluator, resolve
-from aquarom.swimmer.workbench import evaluators as E
 
 HOT_DEG = 45.0  # a stroke beyond this warns
 
@@ -98,29 +97,3 @@ def test_a_clean_cli_sweep_has_an_empty_warnings_variable(tmp_path):
     assert ds["warnings"].shape == ds["mean_speed_m_s"].shape == (2,)
     assert (ds["warnings"].values.astype(str) == "").all()
     assert (ds["reason"].values == Reason.SUCCESS).all()
-
-
-def test_recording_is_per_thread_and_restores_the_warnings_state():
-    before = (warnings.showwarning, list(warnings.filters))
-    go = threading.Barrier(6)
-    logs: dict[int, list[dict[str, str]]] = {}
-
-    def work(k: int) -> None:
-        with E._recording() as log:
-            go.wait()  # all six record at once
-            for _ in range(3):
-                warnings.warn(f"thread {k}", PhysicalLimitWarning, stacklevel=2)
-            go.wait()
-        logs[k] = log
-
-    threads = [threading.Thread(target=work, args=(k,)) for k in range(6)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
-    assert sorted(logs) == list(range(6))
-    for k, log in logs.items():  # each thread's own warning, once (a repeat kept once), nobody else's
-        assert log == [{"category": "aquarom.errors.PhysicalLimitWarning", "message": f"thread {k}"}]
-    assert (warnings.showwarning, list(warnings.filters)) == before
-    with pytest.warns(PhysicalLimitWarning, match="after"):  # warnings are shown again, not recorded
-        warnings.warn("after", PhysicalLimitWarning, stacklevel=2)

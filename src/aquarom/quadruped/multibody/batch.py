@@ -22,10 +22,10 @@ import os
 import pickle
 import signal
 import warnings
-from collections.abc import Callable, Mapping, Sequence
-from typing import Any, TypeVar
+from collections.abc import Mapping, Sequence
+from typing import Any
 
-from ...errors import ParameterError, warning_category
+from ...errors import ParameterError, recorded_warnings, warning_category
 from .results import QuadrupedResult
 from .sim import simulate
 
@@ -40,27 +40,6 @@ def _ignore_sigint() -> None:  # pragma: no cover - runs in the workers
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-_T = TypeVar("_T")
-
-
-def _recorded(fn: Callable[..., _T], *args: Any, **kwargs: Any) -> tuple[_T, list[dict[str, str]]]:
-    """``fn(*args, **kwargs)`` and the warnings it raised, each once, as JSON-able records.
-
-    Each record is ``{"category": "module.Class", "message": text}``, in the order raised, a
-    repeated (category, message) kept once. What a worker process sends back instead of warning
-    where nobody sees it; :func:`_reemit` warns them again in the caller.
-    """
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        value = fn(*args, **kwargs)
-    out: list[dict[str, str]] = []
-    for w in caught:
-        rec = {"category": f"{w.category.__module__}.{w.category.__qualname__}", "message": str(w.message)}
-        if rec not in out:
-            out.append(rec)
-    return value, out
-
-
 def _reemit(records: Sequence[Mapping[str, str]], where: str, *, stacklevel: int = 3) -> None:
     """Warn each record again in this process, its text prefixed with ``where`` (the run it came from)."""
     for rec in records:
@@ -68,7 +47,7 @@ def _reemit(records: Sequence[Mapping[str, str]], where: str, *, stacklevel: int
 
 
 def _one(kwargs: dict[str, Any]) -> QuadrupedResult:
-    res, caught = _recorded(simulate, **kwargs)
+    res, caught = recorded_warnings(simulate, **kwargs)
     if not caught:
         return res
     return dataclasses.replace(res, info={**res.info, "warnings": caught})

@@ -59,14 +59,14 @@ from typing import Any
 
 import numpy as np
 
-from ...errors import ParameterError, warn_once_per_category
+from ...errors import ParameterError, recorded_warnings, warn_once_per_category
 from ...params import preset_key
 from ...results import BatchResult, Reason
 from ..actuator import MOTOR_PRESETS, PAPER_GEARBOX, GearboxParams, MotorParams
 from ..fivebar import home_pose
 from ..gait import GAITS
 from ..soil import SOIL_PRESETS
-from .batch import _recorded, _reemit
+from .batch import _reemit
 from .params import JOINT_NAMES, LEG_NAMES, RobotParams, StepOptions
 from .results import QuadrupedResult, RunTooShortError
 from .sim import MODEL_ID, simulate
@@ -405,11 +405,12 @@ def _evaluate_one(job: tuple[dict[str, Any], dict[str, Any]]) -> _Outcome:
     """One point in a worker: ``(simulate kwargs, metric settings)`` -> ``(metrics, reason code, message, warnings)``.
 
     The run's warnings (the bearing limit, a step above the accuracy band) are recorded, not raised
-    where nobody sees them (:func:`~.batch._recorded`); the evaluator warns them in its caller.
+    where nobody sees them (:func:`aquarom.errors.recorded_warnings`: per thread, so the chunks of a
+    ``threads`` executor keep their own); the evaluator warns them in its caller.
     """
     kwargs, settings = job
     bearing = settings.pop("bearing", "report")
-    res, caught = _recorded(simulate, **kwargs)
+    res, caught = recorded_warnings(simulate, **kwargs)
     if not res.ok:
         r = res.reason if isinstance(res.reason, Reason) else Reason.MODEL_ERROR
         return _nan_metrics(), int(r), res.message or r.describe("simulation failed"), caught
@@ -707,7 +708,9 @@ def smallest_motor_search(
         Per soil: ``soil``, ``evaluations``, ``qualified`` (bool), ``point`` (the winning variables, gait by
         name) and its ``metrics`` (or the fastest design's when none qualifies), ``fastest_m_s``.
     """
-    out, caught = _recorded(_smallest_motor_search, target_speed, soils, gaits, quick, max_evals, speed_tol, progress)
+    out, caught = recorded_warnings(
+        _smallest_motor_search, target_speed, soils, gaits, quick, max_evals, speed_tol, progress
+    )
     by_category: dict[str, list[dict[str, str]]] = {}
     for rec in caught:
         by_category.setdefault(rec["category"], []).append(rec)

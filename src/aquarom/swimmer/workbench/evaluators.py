@@ -19,19 +19,17 @@ worker: the result's ``info["warnings"]`` holds one ``{"index", "point", "catego
 record each, which the sweep engine keeps, one text per point, through its chunk store and the
 dataset's ``warnings`` variable (:mod:`aquarom.sweeps`), as for the quadruped's design evaluator.
 The evaluator warns them again in its caller, once per category (unless it runs in a worker
-process, where nobody would see them). The recording is per thread, so the chunks of a
-``threads`` executor (the swimmer sweep's default) each keep their own points' warnings.
+process, where nobody would see them). The recording is per thread
+(:func:`aquarom.errors.recording_warnings`), so the chunks of a ``threads`` executor (the swimmer
+sweep's default) each keep their own points' warnings.
 """
 
 from __future__ import annotations
 
-import contextlib
 import inspect
 import math
 import multiprocessing
-import threading
-import warnings
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -39,7 +37,7 @@ import numpy as np
 
 from ... import swimmer as sw
 from ...contract import deprecated
-from ...errors import ParameterError, warn_once_per_category
+from ...errors import ParameterError, recorded_warnings, recording_warnings, warn_once_per_category
 from ...integrate import Dopri5
 from ...params import Params, ParamSpec
 from ...results import BatchResult, Reason
@@ -198,65 +196,6 @@ def batch_reasons(batch: Any) -> np.ndarray:
     return np.where(ok, Reason.SUCCESS, Reason.MODEL_ERROR).astype(np.int16)
 
 
-# -- the warnings of a point, recorded per thread ------------------------------------------------
-# ``warnings.catch_warnings`` swaps process-wide state and is not thread-safe: two chunks of a
-# threads executor recording at once would lose warnings or leave a dead log installed. Instead one
-# recording hook is installed while any thread records (a count under a lock), "always" shown so a
-# repeated warning is seen at each point, and each warning goes to the log of the thread that raised
-# it; a thread that is not recording gets the display it had.
-_REC_LOCK = threading.Lock()
-_REC: dict[str, Any] = {"depth": 0, "saved": None, "show": None}
-_REC_LOCAL = threading.local()
-
-
-def _dispatch(message: Any, category: Any, filename: Any, lineno: Any, file: Any = None, line: Any = None) -> None:
-    """``warnings.showwarning`` while recording: into this thread's log, else the display it replaced."""
-    log = getattr(_REC_LOCAL, "log", None)
-    if log is not None:
-        rec = {"category": f"{category.__module__}.{category.__qualname__}", "message": str(message)}
-        if rec not in log:
-            log.append(rec)
-        return
-    show = _REC["show"] or warnings.showwarning
-    if show is not _dispatch:
-        show(message, category, filename, lineno, file, line)
-
-
-@contextlib.contextmanager
-def _recording() -> Iterator[list[dict[str, str]]]:
-    """The warnings raised in this thread meanwhile, each once, as ``{"category", "message"}`` records."""
-    with _REC_LOCK:
-        if _REC["depth"] == 0:
-            saved = warnings.catch_warnings()
-            saved.__enter__()
-            warnings.simplefilter("always")
-            _REC["saved"], _REC["show"] = saved, warnings.showwarning
-            warnings.showwarning = _dispatch
-        _REC["depth"] += 1
-    outer = getattr(_REC_LOCAL, "log", None)
-    log: list[dict[str, str]] = []
-    _REC_LOCAL.log = log
-    try:
-        yield log
-    finally:
-        _REC_LOCAL.log = outer
-        if outer is not None:
-            outer.extend(r for r in log if r not in outer)
-        with _REC_LOCK:
-            _REC["depth"] -= 1
-            if _REC["depth"] == 0:
-                saved = _REC["saved"]
-                _REC["saved"], _REC["show"] = None, None
-                saved.__exit__(None, None, None)
-
-
-def _recorded(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> tuple[Any, list[dict[str, str]]]:
-    """``fn(*args, **kwargs)`` and the warnings it raised in this thread (see :func:`_recording`)."""
-    with _recording() as log:
-        value = fn(*args, **kwargs)
-    return value, list(log)
-
-
 def _reemit(records: list[dict[str, Any]], n: int, warned: set[str]) -> None:
     """Warn the points' records again in the caller: once per category (not in ``warned``, then added)."""
 
@@ -366,7 +305,7 @@ class SwimEvaluator:
 
     def __call__(self, points: Mapping[str, np.ndarray]) -> BatchResult:
         """Simulate every point: ``points`` maps each target to an ``(n,)`` array of values [SI unit of the target]."""
-        with _recording():  # one recording hook for the whole call; each step records its own warnings
+        with recording_warnings():  # one recording hook for the whole call; each step records its own warnings
             res = self._evaluate(points)
         caught = res.info.get("warnings")
         if caught and multiprocessing.parent_process() is None:  # in a worker process nobody would see it
@@ -396,7 +335,7 @@ class SwimEvaluator:
             gch = {k: v for k, v in given[i].items() if by[k].where == "gait"}
             pch = {k: v for k, v in given[i].items() if by[k].where == "params"}
             try:
-                with _recording() as log:
+                with recording_warnings() as log:
                     g = self.gait.replace(**gch) if gch else self.gait
                     key = tuple(sorted(pch.items()))
                     if key not in param_objs:
@@ -415,13 +354,15 @@ class SwimEvaluator:
         kw = {"model": short, "strokes": int(self.strokes), "threads": self.threads, "solver": self.solver}
         for key, items in groups.items():
             idx = np.asarray([i for i, _ in items])
-            res, ws = _recorded(simulate_batch, param_objs[key], [g for _, g in items], **kw, **dict(self.options))
+            res, ws = recorded_warnings(
+                simulate_batch, param_objs[key], [g for _, g in items], **kw, **dict(self.options)
+            )
             if ws and len(items) > 1:
                 # the batch warned: which of its runs did? One run at a time (the same numbers, the
                 # same warnings; only for a batch that warned); a warning no single run gives is the batch's
                 left = list(ws)
                 for i, g in items:
-                    _, own = _recorded(simulate_batch, param_objs[key], [g], **kw, **dict(self.options))
+                    _, own = recorded_warnings(simulate_batch, param_objs[key], [g], **kw, **dict(self.options))
                     keep(i, own)
                     left = [w for w in left if w not in own]
                 for i, _ in items:

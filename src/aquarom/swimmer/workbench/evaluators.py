@@ -39,7 +39,7 @@ from ... import swimmer as sw
 from ...contract import deprecated
 from ...errors import ParameterError, recorded_warnings, recording_warnings, warn_once_per_category
 from ...integrate import Dopri5
-from ...params import Params, ParamSpec
+from ...params import ParamSpec
 from ...results import BatchResult, Reason
 
 __all__ = [
@@ -324,7 +324,7 @@ class SwimEvaluator:
         reason = np.full(n, Reason.SUCCESS, np.int16)
         msg = [""] * n
         groups: dict[Any, list[tuple[int, Any]]] = {}
-        param_objs: dict[Any, Params] = {}
+        param_objs: dict[Any, sw.SwimmerParams] = {}
         given = [{k: float(points[k][i]) for k in names} for i in range(n)]
         caught: list[dict[str, Any]] = []
 

@@ -36,34 +36,20 @@ Measures (medians over the repeats, all in this run, pinned to one CPU):
   sees them), with MuJoCo's constraint-island discovery on (the previous model) and off
   (``mjcf.DISABLE_ISLANDS``, the default now: one island only, the same run bit for bit).
 
-Per-step cost by parts, in instructions (valgrind's callgrind: a count, not a time, so
-independent of the machine's load; walking on firm mud at dt = 1 ms, 1500 steps, numba
-kernels compiled for ``NUMBA_CPU_NAME=generic`` so that the cache also serves valgrind's CPU;
+Per-step cost by parts is not measured here: count it in instructions with valgrind's callgrind (a
+count, not a time, so independent of the machine's load), walking on firm mud at dt = 1 ms, with the
+numba kernels compiled for ``NUMBA_CPU_NAME=generic`` so that the cache also serves valgrind's CPU:
 ``valgrind --tool=callgrind python -c "...simulate('paper', gait_from_preset('walk_demo'),
-soil='firm-mud', duration=1.0)"``, inclusive counts per call). Measured at this version:
+soil='firm-mud', duration=1.0)"``, and read the inclusive counts per call of ``mj_step1``,
+``mj_step2`` (MuJoCo), ``_post_core`` (aquarom's implicit soil/servo correction) and the fused
+loop's own work. Such counts change with every MuJoCo release and every kernel change, so none is
+quoted here; measure them at the version you study.
 
-* MuJoCo, 130 k: ``mj_step1`` 86 k (position stage 58 k, of it ``mj_transmission`` 16 k, velocity
-  28 k), ``mj_step2`` 43 k (the constraint solver 33 k: one Newton iteration per step),
-  ``mj_integratePos`` 1 k, ``mj_subtreeVel`` 0.5 k (logged steps only); the dense solve adds
-  ``mj_fullM``, 6 k;
-* aquarom's implicit soil/servo correction (``_post_core``): 144 k with the dense solve (the
-  dense Cholesky of ``H = M + Je^T D Je + servos``, 22 dofs, for the 12 contact rows plus the servo
-  row, was 82 k of it), 104 k with the sparse one;
-* the fused loop itself (``pre_kernel``, logging, checks), about 1 k;
-* the whole fused step: 287 k dense, 241 k sparse.
-
-The correction's bit-for-bit trims (less zeroing, lower triangles, fewer scans; whole-process callgrind,
-the difference of a 0.6 s and a 0.1 s walk, so Python's per-chunk work included): 279.8 k -> 275.9 k per
-model step, ``_post_core`` 110.7 k -> 108.3 k inclusive per call, of which the contact system's Gauss
-solve 13 k (1.4 per step), the envelope Cholesky 12 k and the inlined loops about 81 k.
-
-The ceiling: bare ``mj_step`` 95 k with idle legs (no solver iteration) and 130 k in
-the walking state (so about 0.73 of the idle rate, matching the timing below); the loop is at
-0.54 of the walking ceiling (0.45 dense) and 0.39 of the idle one in instructions. MuJoCo
-alone steps the idle model at about 47x real time on a quiet core of the 2-core development
-machine (the issue's "95x" was an estimate, not a measurement: ``docs/guides/multibody.md``),
-so an absolute 50x at 1 ms is above the engine's own rate there; the ratio target (>= 0.5 of
-MuJoCo's own rate) is the one this machine can test.
+The ceiling is MuJoCo's own stepping of the same model ("engine only" below; the script prints its
+walking-state / idle-legs ratio and the loop's ratio to both). MuJoCo alone steps the idle model at
+about 47x real time on a quiet core of the 2-core development machine (the issue's "95x" was an
+estimate, not a measurement: ``docs/guides/multibody.md``), so an absolute 50x at 1 ms is above the
+engine's own rate there; the ratio target (>= 0.5 of MuJoCo's own rate) is the one this machine can test.
 
 Real-time factor = simulated time / wall time (median; "best" = the fastest
 repeat, the least disturbed by other load). The targets (issue #15): >= 50 at

@@ -108,3 +108,31 @@ def test_an_evaluator_in_a_sweeps_worker_process_records_but_does_not_print(tmp_
     assert not any(ln.startswith("warning: design point") for ln in lines)
     warned = [ln for ln in runs["serial"].splitlines() if ln.startswith("warning: design point 0 (stride=0.06)")]
     assert len(warned) == 1 and "bearing limit" in warned[0]
+
+
+def test_a_threads_sweep_keeps_each_points_own_warnings(tmp_path):
+    """The chunks of a ``threads`` executor record at once: each point keeps its own warning, as in a serial sweep
+    (a ``warnings.catch_warnings`` recorder, not thread-safe, left two of these three points without theirs)."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from aquarom.sweeps import open_dataset
+
+    src = str(Path(__file__).resolve().parents[3] / "src")
+    env = {**os.environ, "NO_COLOR": "1"}
+    env["PYTHONPATH"] = os.pathsep.join([src, env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    base = ["quadruped", "sweep", "--vary", "stride=0.06:0.08:3", "--set", "speed=0.1", "--cycles", "1"]
+    texts = {}
+    for executor in ("threads", "serial"):
+        args = [*base, "--executor", executor, "--workers", "3", "--chunk-size", "1", "--out", f"{executor}.nc"]
+        r = subprocess.run(
+            [sys.executable, "-m", "aquarom.cli", *args], capture_output=True, text=True, env=env, cwd=tmp_path
+        )
+        assert r.returncode == 0, r.stderr
+        texts[executor] = [str(v) for v in open_dataset(tmp_path / f"{executor}.nc")["warnings"].values]
+    serial = texts["serial"]
+    assert len(serial) == 3 and all(t.startswith("PhysicalLimitWarning: ") for t in serial), serial
+    assert len(set(serial)) == 3  # each point's own load in its text
+    assert texts["threads"] == serial

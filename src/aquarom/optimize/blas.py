@@ -43,6 +43,8 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import ParamSpec, TypeVar
 
+import numpy  # noqa: F401  (loads numpy's BLAS: one of the libraries controlled here)
+
 __all__ = ["single_threaded_blas", "with_single_threaded_blas", "blas_libraries"]
 
 # (get, set) symbol pairs of OpenBLAS builds: plain, 64-bit interface, and the scipy-openblas wheels' prefixed names
@@ -99,7 +101,6 @@ def _find() -> dict[str, tuple[Callable[[], int], Callable[[int], None]]]:
     """``{path: (get, set)}`` of the OpenBLAS thread controls in this process (looked up once)."""
     global _libraries
     if _libraries is None:
-        import numpy  # noqa: F401  (loads numpy's BLAS)
         import scipy.linalg  # noqa: F401  (loads SciPy's)
 
         found: dict[str, tuple[Callable[[], int], Callable[[int], None]]] = {}

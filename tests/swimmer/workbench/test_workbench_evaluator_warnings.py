@@ -45,14 +45,14 @@ HOT = HotGait(**{k: getattr(ROWING, k) for k in ("theta_offset", "theta_max", "p
 THETA_DEG = np.array([30.0, 50.0, 40.0, 60.0, 35.0, 55.0])
 
 
-def _sweep(gait, tmp_path, name, executor="threads"):
+def _sweep(gait, tmp_path, name, executor="threads", category=PhysicalLimitWarning):
     t = resolve("theta_max_deg", gait, TRIDENT)
     ev = SwimEvaluator(gait, TRIDENT, (t,), strokes=2, threads=1)
     sw = Sweep({"theta_max": np.radians(THETA_DEG)}, ev, ["mean_speed_m_s"], chunk_size=3)
     with warnings.catch_warnings(record=True) as shown:
         warnings.simplefilter("always")
         ds = sw.run(tmp_path / f"{name}.sweep", executor=executor, workers=2)
-    return ds, [w for w in shown if issubclass(w.category, PhysicalLimitWarning)]
+    return ds, [w for w in shown if issubclass(w.category, category)]
 
 
 @pytest.mark.parametrize("executor", ["threads", "serial"])
@@ -97,3 +97,62 @@ def test_a_clean_cli_sweep_has_an_empty_warnings_variable(tmp_path):
     assert ds["warnings"].shape == ds["mean_speed_m_s"].shape == (2,)
     assert (ds["warnings"].values.astype(str) == "").all()
     assert (ds["reason"].values == Reason.SUCCESS).all()
+
+
+class AssemblyWarning(UserWarning):
+    """What the monkeypatched result assembly warns (outside every point's own recording)."""
+
+
+def _assembly_warns(monkeypatch, then_raise=False):
+    """Make the evaluator's result assembly (``batch_reasons``, after each group's run) warn, and maybe fail."""
+    from aquarom.swimmer.workbench import evaluators
+
+    real = evaluators.batch_reasons
+
+    def warning_batch_reasons(res):
+        warnings.warn("the assembly warned", AssemblyWarning, stacklevel=2)
+        if then_raise:
+            raise RuntimeError("the assembly failed")
+        return real(res)
+
+    monkeypatch.setattr(evaluators, "batch_reasons", warning_batch_reasons)
+
+
+def test_a_warning_outside_every_points_recording_reaches_the_caller_and_the_result(monkeypatch):
+    from aquarom.sweeps.engine import point_warnings
+
+    _assembly_warns(monkeypatch)
+    ev = SwimEvaluator(HOT, TRIDENT, (resolve("theta_max_deg", HOT, TRIDENT),), strokes=2, threads=1)
+    with pytest.warns(AssemblyWarning, match=r"swimmer batch of 2 points: the assembly warned"):
+        res = ev({"theta_max": np.radians([30.0, 40.0])})
+    recs = res.info["warnings"]
+    assert recs == [{"category": f"{__name__}.AssemblyWarning", "message": "the assembly warned"}]
+    # a record of the whole call (no index): the sweep engine gives it to every point of the batch
+    assert point_warnings(res.info, 2) == ["AssemblyWarning: the assembly warned"] * 2
+    assert (res.reason == Reason.SUCCESS).all()
+    # warned once per evaluator, as a point's warning is; the record stays in every result
+    with warnings.catch_warnings(record=True) as again:
+        warnings.simplefilter("always")
+        res2 = ev({"theta_max": np.radians([30.0, 40.0])})
+    assert [w for w in again if issubclass(w.category, AssemblyWarning)] == []
+    assert res2.info["warnings"] == recs
+
+
+def test_a_warning_before_the_call_fails_still_reaches_the_caller(monkeypatch):
+    _assembly_warns(monkeypatch, then_raise=True)
+    ev = SwimEvaluator(HOT, TRIDENT, (resolve("theta_max_deg", HOT, TRIDENT),), strokes=2, threads=1)
+    with (
+        pytest.raises(RuntimeError, match="the assembly failed"),
+        pytest.warns(AssemblyWarning, match="assembly warned"),
+    ):
+        ev({"theta_max": np.radians([30.0])})
+
+
+def test_a_warning_of_the_whole_call_reaches_every_point_of_a_sweep(tmp_path, monkeypatch):
+    _assembly_warns(monkeypatch)
+    ds, shown = _sweep(HOT, tmp_path, "stray", "threads", (PhysicalLimitWarning, AssemblyWarning))
+    for deg, got in zip(THETA_DEG, (str(v) for v in ds["warnings"].values)):
+        own = [f"PhysicalLimitWarning: stroke end {deg:.0f} deg beyond 45 deg"] if deg > HOT_DEG else []
+        assert got == "; ".join([*own, "AssemblyWarning: the assembly warned"]), (deg, got)
+    # the caller was told of each, once per evaluator (the warning points' one, the whole call's one)
+    assert sorted(w.category.__name__ for w in shown) == ["AssemblyWarning", "PhysicalLimitWarning"], shown

@@ -18,6 +18,9 @@ A point's warnings (anything its gait, parameter copies or run warns) are record
 worker: the result's ``info["warnings"]`` holds one ``{"index", "point", "category", "message"}``
 record each, which the sweep engine keeps, one text per point, through its chunk store and the
 dataset's ``warnings`` variable (:mod:`aquarom.sweeps`), as for the quadruped's design evaluator.
+A warning the call raises outside every point's own steps (its setup, the result's assembly) is a
+record of the whole call, ``{"category", "message"}`` with no index, which the engine gives to every
+point of the batch.
 The evaluator warns them again in its caller, once per category (unless it runs in a worker
 process, where nobody would see them). The recording is per thread
 (:func:`aquarom.errors.recording_warnings`), so the chunks of a ``threads`` executor (the swimmer
@@ -26,6 +29,7 @@ sweep's default) each keep their own points' warnings.
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 import math
 import multiprocessing
@@ -201,6 +205,12 @@ def _reemit(records: list[dict[str, Any]], n: int, warned: set[str]) -> None:
 
     def text(category: str, recs: list[Any]) -> str:
         first = recs[0]
+        if "point" not in first:  # a record of the whole call (outside every point's own steps)
+            return (
+                f"swimmer batch of {n} points: {first['message']} ({category.rpartition('.')[2]}, warned by the "
+                "evaluation of the whole batch; this evaluator warns it once, it is in every result's "
+                "info['warnings'])"
+            )
         point = ", ".join(f"{k}={v:g}" for k, v in first["point"].items())
         points = len({r["index"] for r in recs})
         return (
@@ -305,9 +315,21 @@ class SwimEvaluator:
 
     def __call__(self, points: Mapping[str, np.ndarray]) -> BatchResult:
         """Simulate every point: ``points`` maps each target to an ``(n,)`` array of values [SI unit of the target]."""
-        with recording_warnings():  # one recording hook for the whole call; each step records its own warnings
-            res = self._evaluate(points)
-        caught = res.info.get("warnings")
+        # One recording held across the whole call: the hook and the "always" filter stay installed between
+        # the steps (not swapped in and out at each point, while other threads' chunks record too). Each
+        # step records its own warnings (a nested recording keeps them); what the call warns outside every
+        # step (its setup, the result's assembly) lands in ``stray``: a record of the whole call (no index).
+        stray: list[dict[str, str]] = []
+        try:
+            with recording_warnings() as stray:
+                res = self._evaluate(points)
+        except BaseException:
+            if stray and multiprocessing.parent_process() is None:
+                _reemit(stray, len(next(iter(points.values()), ())), self._warned)
+            raise
+        caught = [*res.info.get("warnings", ()), *stray]
+        if stray:
+            res = dataclasses.replace(res, info={**res.info, "warnings": caught})
         if caught and multiprocessing.parent_process() is None:  # in a worker process nobody would see it
             _reemit(caught, len(res.reason), self._warned)
         return res

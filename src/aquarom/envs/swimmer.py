@@ -82,11 +82,6 @@ _TASKS = ("forward", "heading", "point")
 _HALF_PI = math.pi / 2
 
 
-def _wrap(a: np.ndarray | float) -> Any:
-    """Angle wrapped to ``[-pi, pi)`` [rad]."""
-    return (np.asarray(a) + math.pi) % (2 * math.pi) - math.pi
-
-
 @kernel
 def joint_torques(
     y: np.ndarray,
@@ -307,7 +302,7 @@ def _post_step(
             F[_POST.reward, i] = fwd - ctrl
             F[_POST.task_value, i] = 0.0
         elif task == 1:
-            herr = (y[i, 2] - target_heading + math.pi) % two_pi - math.pi
+            herr = (y[i, 2] - target_heading + math.pi) % two_pi - math.pi  # wrapped to [-pi, pi)
             F[_POST.task_value, i] = herr
             F[_POST.reward, i] = -w_heading * abs(herr) - ctrl
         else:
@@ -435,7 +430,6 @@ class _Core:
         self.info = np.zeros((n, 6))
         self.modes = np.zeros((n, max(nj, 1)), dtype=np.int64)
         self.active = np.ones(n, dtype=np.int64)
-        self._zero = np.zeros((n, nj))
         self.pool: Any = None
         self.bounds: list[tuple[int, int]] = []
         self.obs_dim = 2 * self.nq - (2 if self.exclude else 0)

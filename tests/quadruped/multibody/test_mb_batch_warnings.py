@@ -81,11 +81,10 @@ def test_the_smallest_motor_search_warns_each_category_once_over_its_evaluators(
     assert len(got) == 1 and got[0].startswith("smallest_motor_search (2 such warning(s) over the search; the first)")
 
 
-def test_an_evaluator_in_a_sweeps_worker_process_records_but_does_not_print(tmp_path):
-    """In a sweep's worker process a warning would only reach that worker's stderr (raw, once per chunk): the
-    evaluator records it in its result and prints nothing there; in the main process it warns once."""
+def _cli_sweep(tmp_path, points, executor, workers):
+    """``aquarom quadruped sweep`` of ``points`` strides (0.06 to 0.08 m, 0.1 m/s, one cycle) in a subprocess,
+    into ``tmp_path/<executor>.nc``; one chunk per point."""
     import os
-    import re
     import subprocess
     import sys
     from pathlib import Path
@@ -93,15 +92,21 @@ def test_an_evaluator_in_a_sweeps_worker_process_records_but_does_not_print(tmp_
     src = str(Path(__file__).resolve().parents[3] / "src")
     env = {**os.environ, "NO_COLOR": "1"}
     env["PYTHONPATH"] = os.pathsep.join([src, env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
-    base = ["quadruped", "sweep", "--vary", "stride=0.06:0.08:2", "--set", "speed=0.1", "--cycles", "1"]
-    runs = {}
-    for executor in ("processes", "serial"):
-        args = [*base, "--executor", executor, "--workers", "2", "--chunk-size", "1", "--out", f"{executor}.nc"]
-        r = subprocess.run(
-            [sys.executable, "-m", "aquarom.cli", *args], capture_output=True, text=True, env=env, cwd=tmp_path
-        )
-        assert r.returncode == 0, r.stderr
-        runs[executor] = r.stderr
+    args = ["quadruped", "sweep", "--vary", f"stride=0.06:0.08:{points}", "--set", "speed=0.1", "--cycles", "1"]
+    args += ["--executor", executor, "--workers", str(workers), "--chunk-size", "1", "--out", f"{executor}.nc"]
+    r = subprocess.run(
+        [sys.executable, "-m", "aquarom.cli", *args], capture_output=True, text=True, env=env, cwd=tmp_path
+    )
+    assert r.returncode == 0, r.stderr
+    return r
+
+
+def test_an_evaluator_in_a_sweeps_worker_process_records_but_does_not_print(tmp_path):
+    """In a sweep's worker process a warning would only reach that worker's stderr (raw, once per chunk): the
+    evaluator records it in its result and prints nothing there; in the main process it warns once."""
+    import re
+
+    runs = {ex: _cli_sweep(tmp_path, 2, ex, 2).stderr for ex in ("processes", "serial")}
     # nothing raw from the workers: the sweep's summary shows the points' warnings (kept in OUT's 'warnings')
     lines = [ln for ln in runs["processes"].splitlines() if "warning" in ln.lower()]
     assert lines and all(re.match(r"warning: [12] of 2 points: PhysicalLimitWarning: ", ln) for ln in lines), lines
@@ -113,24 +118,11 @@ def test_an_evaluator_in_a_sweeps_worker_process_records_but_does_not_print(tmp_
 def test_a_threads_sweep_keeps_each_points_own_warnings(tmp_path):
     """The chunks of a ``threads`` executor record at once: each point keeps its own warning, as in a serial sweep
     (a ``warnings.catch_warnings`` recorder, not thread-safe, left two of these three points without theirs)."""
-    import os
-    import subprocess
-    import sys
-    from pathlib import Path
-
     from aquarom.sweeps import open_dataset
 
-    src = str(Path(__file__).resolve().parents[3] / "src")
-    env = {**os.environ, "NO_COLOR": "1"}
-    env["PYTHONPATH"] = os.pathsep.join([src, env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
-    base = ["quadruped", "sweep", "--vary", "stride=0.06:0.08:3", "--set", "speed=0.1", "--cycles", "1"]
     texts = {}
     for executor in ("threads", "serial"):
-        args = [*base, "--executor", executor, "--workers", "3", "--chunk-size", "1", "--out", f"{executor}.nc"]
-        r = subprocess.run(
-            [sys.executable, "-m", "aquarom.cli", *args], capture_output=True, text=True, env=env, cwd=tmp_path
-        )
-        assert r.returncode == 0, r.stderr
+        _cli_sweep(tmp_path, 3, executor, 3)
         texts[executor] = [str(v) for v in open_dataset(tmp_path / f"{executor}.nc")["warnings"].values]
     serial = texts["serial"]
     assert len(serial) == 3 and all(t.startswith("PhysicalLimitWarning: ") for t in serial), serial

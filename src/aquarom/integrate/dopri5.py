@@ -326,9 +326,11 @@ def set_fresh_after_cut(wi: np.ndarray, fresh: bool) -> None:
 
     The proposal was made for the field before the event; where the event changes the field sharply (a motor
     leaving its torque limit) it is often too long and rejected, and the steps after the rejection run close to
-    the tolerance. Choosing afresh costs one evaluation per event and no rejection; on the swimmer
-    environments' held setpoints (a motor-limit switch in most control periods) it gives 4-30x smaller
-    errors at the same number of evaluations (``benchmarks/envs_speed_swimmer.py`` prints the accuracy).
+    the tolerance. Choosing afresh costs one evaluation per event and no rejection. On the swimmer
+    environments' held setpoints (a motor-limit switch in most control periods; 8 swimmers, 300 periods,
+    against rtol 1e-12) the largest centroid error fell 35x at rtol 1e-3, 24x at 1e-4, 2.4x at 1e-5 and not
+    at all at 1e-6, for the same evaluations within 5 % (``benchmarks/envs_speed_swimmer.py`` prints the
+    accuracy of the environments' default).
 
     Parameters
     ----------

@@ -11,12 +11,15 @@ Measures (medians over the repeats, all in this run, pinned to one CPU):
   loop is the fused one (``sim.DEFAULT_LOOP = "fused"``: MuJoCo's C step functions
   called from compiled code, logging and checks compiled, Python once per ~1% of
   the run) with the sparse solve of the implicit correction (``sim.DEFAULT_SOLVE =
-  "sparse"``: MuJoCo's sparse inertia, an envelope Cholesky in legs-first order);
-  "before" is the same fused run with ``DEFAULT_SOLVE = "dense"`` (``mj_fullM`` and
-  a dense Cholesky, the previous release's solve), measured in this run; the two agree
-  to ~1e-12 relative (printed). "RTF" is of the whole ``simulate`` call (setup:
-  the setpoint table's inverse kinematics, the model build, the result), "loop"
-  of the stepping alone (``info["real_time_factor"]``);
+  "sparse"``: MuJoCo's sparse inertia, an envelope Cholesky in legs-first order), and
+  the loop closures solved in that correction (``StepOptions.constraints = "correction"``:
+  ``mj_step2`` stops before MuJoCo's constraint solver and integrator). "before" is the
+  same run with ``constraints="engine"`` (``mj_step2`` whole: MuJoCo's Newton solver
+  converges the closures first; the previous release), "after" the default, in
+  alternating repeats; the script prints the median ratio of the pairs and the two
+  walks' largest state difference (and the dense solve's, the reference arithmetic). "RTF"
+  is of the whole ``simulate`` call (setup: the setpoint table's inverse kinematics, the
+  model build, the result), "loop" of the stepping alone (``info["real_time_factor"]``);
 * ``aquarom/SeabedQuadruped-v0``: the environment stepped by the IK gait policy
   (``GaitPolicy``), 20 ms control period, firm mud, at its default dt = 2 ms and
   at 1 ms: "before" the previous release's per-period path (``stepper.PERIOD_KERNEL =
@@ -114,50 +117,58 @@ def main() -> None:
         loop_rtf[0] = statistics.median(loops)
         return statistics.median(vals), r
 
+    def rtf_ab(soil, variants, duration):
+        """Alternating repeats of each (label, options) variant: {label: (median, best, loop median, result)}."""
+        vals = {lb: [] for lb, _ in variants}
+        loops = {lb: [] for lb, _ in variants}
+        last = {}
+        for rep in range(args.repeats):
+            for lb, opts in variants if rep % 2 == 0 else variants[::-1]:
+                t0 = time.perf_counter()
+                r = simulate("paper", gait, soil=soil, duration=duration, solver=opts)
+                wall = time.perf_counter() - t0
+                r.raise_for_status()
+                vals[lb].append((duration + opts.settle_time) / wall)
+                loops[lb].append(r.info["real_time_factor"])
+                last[lb] = r
+        pair = [c / e for c, e in zip(loops[variants[1][0]], loops[variants[0][0]])]
+        out = {
+            lb: (statistics.median(vals[lb]), max(vals[lb]), statistics.median(loops[lb]), last[lb])
+            for lb, _ in variants
+        }
+        return out, statistics.median(pair)
+
+    def speed(r):
+        return r.summary().get("walking_speed_m_s", float("nan"))
+
     rows = []
     best = [float("nan")]
     loop_rtf = [float("nan")]
-    opts1 = StepOptions(dt=1e-3, log_dt=0.01)
-    v_before, r_before = rtf("firm_mud", opts1, args.duration, solve="dense")
-    rows.append(
-        (
-            "before: fused, solve='dense', firm_mud",
-            opts1.dt,
-            v_before,
-            r_before.summary().get("walking_speed_m_s", float("nan")),
-            best[0],
-        )
-    )
-    loops_col = {rows[-1][0]: loop_rtf[0]}
-    for soil in ("firm_mud", "soft_clay"):
-        opts = StepOptions(dt=1e-3, log_dt=0.01)
-        v, r = rtf(soil, opts, args.duration)
-        rows.append(
-            (
-                f"after: fused, solve='sparse', {soil}",
-                opts.dt,
-                v,
-                r.summary().get("walking_speed_m_s", float("nan")),
-                best[0],
-            )
-        )
-        loops_col[rows[-1][0]] = loop_rtf[0]
-        if soil == "firm_mud":
-            same = float(np.abs(r.states - r_before.states).max() / np.abs(r_before.states).max())
-
-    opts2 = StepOptions(dt=2e-3, log_dt=0.01)
-    for solve in ("dense", "sparse"):
-        v2, r2 = rtf("firm_mud", opts2, args.duration, solve=solve)
-        rows.append(
-            (
-                f"{'before' if solve == 'dense' else 'after'}: solve='{solve}', firm_mud, dt = 2 ms",
-                opts2.dt,
-                v2,
-                r2.summary().get("walking_speed_m_s", float("nan")),
-                best[0],
-            )
-        )
-        loops_col[rows[-1][0]] = loop_rtf[0]
+    loops_col = {}
+    pair_ratio = {}
+    # before: MuJoCo's Newton solver converges the loop closures in mj_step2, then the correction (the
+    # previous release); after: the correction solves them with the soil and the servos (the default)
+    for soil, dt_ in (("firm_mud", 1e-3), ("soft_clay", 1e-3), ("firm_mud", 2e-3)):
+        variants = [
+            (f"before: constraints='engine', {soil}" + (", dt = 2 ms" if dt_ > 1e-3 else ""),
+             StepOptions(dt=dt_, log_dt=0.01, constraints="engine")),
+            (f"after: constraints='correction', {soil}" + (", dt = 2 ms" if dt_ > 1e-3 else ""),
+             StepOptions(dt=dt_, log_dt=0.01)),
+        ]  # fmt: skip
+        res, pr = rtf_ab(soil, variants, args.duration)
+        pair_ratio[(soil, dt_)] = pr
+        for lb, (med, bst, lp, r) in res.items():
+            rows.append((lb, dt_, med, speed(r), bst))
+            loops_col[lb] = lp
+        if (soil, dt_) == ("firm_mud", 1e-3):
+            r_engine, r_after = res[variants[0][0]][3], res[variants[1][0]][3]
+            v_before = res[variants[0][0]][0]
+    scale = np.abs(r_engine.states).max()
+    same_c = float(np.abs(r_after.states - r_engine.states).max() / scale)
+    sim_mod.DEFAULT_SOLVE = "dense"  # the dense solve (the reference arithmetic): the same walk to rounding
+    r_dense = simulate("paper", gait, soil="firm_mud", duration=args.duration, solver=StepOptions(dt=1e-3, log_dt=0.01))
+    sim_mod.DEFAULT_SOLVE = "sparse"
+    same = float(np.abs(r_after.states - r_dense.states).max() / np.abs(r_dense.states).max())
 
     # explicit soil force at its stability step (soft clay)
     h0 = build_model(RobotParams(), ServoParams(), StepOptions(), gait.stance_point())
@@ -227,7 +238,7 @@ def main() -> None:
     for name, dt, v, spd, b in rows:
         lp = loops_col.get(name, float("nan"))
         print(f"{name:48s} {dt:10.3g} {v:9.2f} {lp:8.2f} {b:7.2f} {spd:10.4f}")
-    ours = rows[1][2]
+    ours = rows[1][2]  # after, firm mud, 1 ms (whole call)
     eng = next(r[2] for r in rows if r[0].startswith("baseline engine only (mj_step"))
     eng_walk = next(r[2] for r in rows if r[0].startswith("baseline engine only, walking"))
     for dt_env, r, same_return in env_rows:
@@ -248,7 +259,12 @@ def main() -> None:
     )
     print(f"engine only: walking state / idle legs = {eng_walk / eng:.2f}")
     print(f"sparse vs dense solve (firm mud, 1 ms): largest state difference {same:.1e} of the largest state")
+    print(
+        f"constraints correction vs engine (firm mud, 1 ms): largest state difference {same_c:.1e} of the largest state"
+    )
     print(f"ratio after / before (firm mud, 1 ms, whole call): {ours / v_before:.2f}x")
+    for (soil, dt_), pr in pair_ratio.items():
+        print(f"loop after / before, median of the alternating pairs ({soil}, {dt_ * 1e3:.0f} ms): {pr:.2f}x")
     print(f"ratio aquarom (firm mud, 1 ms) / explicit baseline: {ours / v_e:.1f}x")
     print(f"ratio aquarom (firm mud, 1 ms) / engine only: {ours / eng:.2f} (target >= 0.5)")
     print(f"ratio aquarom (firm mud, 1 ms) / engine only, walking state: {ours / eng_walk:.2f} (target >= 0.5)")

@@ -94,6 +94,9 @@ def _kernel_inputs(soil, pos, vel, *, implicit=0.0):
         m_colind=np.zeros(1, dtype=np.int32),
         perm=np.arange(nq, dtype=np.int64),
         m_map=np.zeros((2, 0), dtype=np.int64),
+        qfrc_constraint=np.zeros(nq),
+        qacc_smooth=np.zeros(nq),
+        qacc=np.zeros(nq),
     )
     return kp, arrays
 

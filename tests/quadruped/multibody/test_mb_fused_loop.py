@@ -31,6 +31,9 @@ def test_engine_table_binds_the_bindings_library(walk_gait):
     read = ctypes.c_uint64.from_address
     assert read(tab["data"] + tab["off_efc_J"]).value == ph.data.efc_J.ctypes.data
     assert read(tab["data"] + tab["off_efc_D"]).value == ph.data.efc_D.ctypes.data
+    assert read(tab["data"] + tab["off_efc_aref"]).value == ph.data.efc_aref.ctypes.data
+    for name in ("mj_fwdActuation", "mj_fwdAcceleration", "mj_sensorAcc", "mj_checkAcc"):
+        assert tab[name] != 0
     assert ctypes.c_int32.from_address(tab["data"] + tab["off_nefc"]).value == ph.data.nefc > 0
 
 
@@ -53,6 +56,18 @@ def test_fused_loop_equals_python_loop(walk_gait, monkeypatch, soil, log_dt):
     assert a.info["steps"] == b.info["steps"]
     assert 0.0 < seen["fused"][0] < 0.05 and seen["fused"][-1] == 1.0 and len(seen["fused"]) >= 50
     assert seen["fused"] == sorted(seen["fused"])
+
+
+def test_fused_loop_equals_python_loop_engine_constraints(walk_gait, monkeypatch):
+    """``constraints="engine"`` (MuJoCo's solver and ``mj_step2`` whole, the previous path): fused = Python loop."""
+    from aquarom.quadruped.multibody import StepOptions
+
+    opts = StepOptions(dt=1e-3, log_dt=0.01, settle_time=0.2, constraints="engine")
+    a, b = (_run(walk_gait, loop, monkeypatch, solver=opts, duration=0.5) for loop in ("python", "fused"))
+    assert a.ok and b.ok and a.info["loop"] == "python" and b.info["loop"] == "fused"
+    assert np.array_equal(a.states, b.states)  # bit for bit
+    for key in a.outputs:
+        assert np.array_equal(np.asarray(a.outputs[key]), np.asarray(b.outputs[key]), equal_nan=True), key
 
 
 def test_fused_loop_equals_python_loop_dense_solve(walk_gait, monkeypatch):

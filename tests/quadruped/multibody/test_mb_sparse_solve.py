@@ -101,7 +101,7 @@ _CORRECTED = ("qvel", "qpos", "f_prev", "in_contact", "n_prev", "tau")
 
 @pytest.fixture(scope="module")
 def stepped():
-    """A stepper one control step off stance (+0.05 rad) and through ``mj_step2`` (and the dense inertia),
+    """A stepper one control step off stance (+0.05 rad) and through its ``mj_step2`` stage (``Physics.step2``; and the dense inertia),
     the state before its correction; and ``restore()``, which puts back the state the correction changes.
 
     Module scope: the correction (compiled, reference, dense or sparse) writes only the arrays of
@@ -113,7 +113,7 @@ def stepped():
     mj = s.physics.mujoco
     m, d = s.physics.model, s.physics.data
     a = s._arrays
-    mj.mj_step2(m, d)
+    s.physics.step2(s._kparams.constraints)
     mj.mj_fullM(m, d, a.mfull)
     assert np.count_nonzero(a.act_len[a.soil_act[:, 2]] < s._kparams.radius) >= 2  # feet down: contact rows
     keep = {n: getattr(a, n).copy() for n in _CORRECTED}
@@ -132,7 +132,7 @@ def _post_both(s, backend="compiled"):
     mj = s.physics.mujoco
     m, d = s.physics.model, s.physics.data
     a = s._arrays
-    mj.mj_step2(m, d)
+    s.physics.step2(s._kparams.constraints)
     mj.mj_fullM(m, d, a.mfull)
     keep = [x.copy() for x in (a.qvel, a.qpos, a.f_prev, a.in_contact, a.n_prev, a.tau)]
     out = {}
@@ -140,7 +140,7 @@ def _post_both(s, backend="compiled"):
         for x, v in zip((a.qvel, a.qpos, a.f_prev, a.in_contact, a.n_prev, a.tau), keep):
             x[...] = v
         post = step_kernels(backend if solve else "compiled")[1]
-        assert post(s._kparams._replace(solve=solve).pack(), s._packed, d.efc_J, d.efc_D, d.nefc)
+        assert post(s._kparams._replace(solve=solve).pack(), s._packed, d.efc_J, d.efc_D, d.efc_aref, d.nefc)
         out[solve] = (a.qvel.copy(), a.f_prev.copy(), a.tau.copy())
     return out[0.0], out[1.0]
 
@@ -188,7 +188,7 @@ def test_sparse_reference_twin_equals_compiled(stepped):
     res = []
     for backend in ("compiled", "reference"):
         restore()
-        assert step_kernels(backend)[1](s._fc, s._packed, d.efc_J, d.efc_D, d.nefc)
+        assert step_kernels(backend)[1](s._fc, s._packed, d.efc_J, d.efc_D, d.efc_aref, d.nefc)
         res.append((a.qvel.copy(), a.f_prev.copy()))
     for x, y in zip(*res):
         assert _close(x, y, 1e-12)
@@ -262,6 +262,6 @@ def test_correction_reads_no_stale_workspace(stepped, solve):
         if stale:
             for w in W:
                 w[...] = True if w.dtype == np.bool_ else (-1 if w.dtype.kind == "i" else np.nan)
-        assert K._post_core(fc, s._packed, d.efc_J, d.efc_D, d.nefc, W)
+        assert K._post_core(fc, s._packed, d.efc_J, d.efc_D, d.efc_aref, d.nefc, W)
         res.append(np.concatenate([a.qvel, a.f_prev.ravel(), a.tau, a.n_prev]))
     assert np.isfinite(res[0]).all() and np.array_equal(res[0], res[1])

@@ -1,14 +1,15 @@
 """MuJoCo's C entry points and ``mjData`` field offsets, for the fused compiled loop.
 
 The fused loop (:func:`~._kernels.run_fused`) steps MuJoCo from compiled code, without
-returning to Python between steps: it calls ``mj_step1``, ``mj_step2``, ``mj_fullM`` and
-``mj_integratePos`` of the very library the Python bindings loaded (the shared object in
+returning to Python between steps: it calls ``mj_step1``, ``mj_step2`` (or its stages before the
+constraint solver: ``mj_fwdActuation``, ``mj_fwdAcceleration``, ``mj_sensorAcc``, ``mj_checkAcc``),
+``mj_fullM`` and ``mj_integratePos`` of the very library the Python bindings loaded (the shared object in
 the ``mujoco`` package, opened again by :mod:`ctypes`: the same loaded copy), by address,
 on the bindings' own ``mjModel`` / ``mjData`` (their ``_address``).
 
-Per step it also reads three ``mjData`` fields the bindings expose only as Python
-attributes: ``nefc`` and the arena pointers ``efc_J``, ``efc_D`` (their values move with
-the number of constraints). Their byte offsets are found on the live struct, not assumed:
+Per step it also reads four ``mjData`` fields the bindings expose only as Python
+attributes: ``nefc`` and the arena pointers ``efc_J``, ``efc_D``, ``efc_aref`` (their values
+move with the number of constraints). Their byte offsets are found on the live struct, not assumed:
 the pointer block is located by the value of ``qpos``'s pointer (``d.qpos``'s buffer
 address), the field order comes from the bindings' own header description
 (:mod:`mujoco.introspect`), and each offset is checked against the bindings' values
@@ -41,7 +42,14 @@ ENGINE_FIELDS: tuple[str, ...] = (
     "off_nefc",
     "mj_subtreeVel",
     "off_warning",
+    "mj_fwdActuation",
+    "mj_fwdAcceleration",
+    "mj_sensorAcc",
+    "mj_checkAcc",
+    "off_efc_aref",
 )
+#: the entry points :func:`engine_table` looks up, in the table's order
+_FUNCTIONS = ("mj_step1", "mj_step2", "mj_fullM", "mj_integratePos", "mj_subtreeVel") + ENGINE_FIELDS[11:15]
 
 _LIB: list[Any] = []
 #: offsets found once per process (the same library: the same struct layout), re-checked on each use
@@ -75,15 +83,15 @@ def _i32(addr: int) -> int:
     return int(ctypes.c_int32.from_address(addr).value)
 
 
-def _offsets(mujoco: Any, d: Any) -> tuple[int, int, int] | None:
-    """Byte offsets of ``efc_J``, ``efc_D`` (pointers) and ``nefc`` (int) in the live ``mjData``, checked."""
+def _offsets(mujoco: Any, d: Any) -> tuple[int, int, int, int] | None:
+    """Byte offsets of ``efc_J``, ``efc_D``, ``efc_aref`` (pointers) and ``nefc`` (int) in the live ``mjData``, checked."""
     try:
         from mujoco.introspect import structs
     except ImportError:  # pragma: no cover - bindings without the header description
         return None
     fields = [f.name for f in structs.STRUCTS["mjData"].fields]
     types = {f.name: str(getattr(f, "type", "")) for f in structs.STRUCTS["mjData"].fields}
-    need = ("qpos", "efc_J", "efc_D", "ncon", "nefc", "ne", "nJ")
+    need = ("qpos", "efc_J", "efc_D", "efc_aref", "ncon", "nefc", "ne", "nJ")
     if any(n not in fields for n in need):
         return None
     base = int(d._address)
@@ -107,7 +115,7 @@ def _offsets(mujoco: Any, d: Any) -> tuple[int, int, int] | None:
     if int(d.nefc) <= 0:
         return None
     offs = []
-    for name in ("efc_J", "efc_D"):
+    for name in ("efc_J", "efc_D", "efc_aref"):
         target = np.uint64(int(getattr(d, name).ctypes.data))
         found = None
         for start in range(off_qpos, off_qpos + 8 * (len(fields) - fields.index("qpos")), 8):
@@ -117,9 +125,10 @@ def _offsets(mujoco: Any, d: Any) -> tuple[int, int, int] | None:
         if found is None:
             return None
         offs.append(found)
-    if offs[1] - offs[0] != 8 * (fields.index("efc_D") - fields.index("efc_J")):
-        return None
-    if any("*" not in types[f] for f in fields[fields.index("efc_J") : fields.index("efc_D") + 1]):
+    for name, off in (("efc_D", offs[1]), ("efc_aref", offs[2])):
+        if off - offs[0] != 8 * (fields.index(name) - fields.index("efc_J")):
+            return None
+    if any("*" not in types[f] for f in fields[fields.index("efc_J") : fields.index("efc_aref") + 1]):
         return None
     # nefc: in the header, the run of ints (ncon, ne, nf, nl, nefc, nJ), found by its values
     order = ("ncon", "ne", "nf", "nl", "nefc", "nJ")
@@ -138,7 +147,7 @@ def _offsets(mujoco: Any, d: Any) -> tuple[int, int, int] | None:
     if _i32(base + off_nefc - 12) != int(d.ne) or _i32(base + off_nefc + 4) != int(d.nJ):
         return None
     _CACHE.update(off_qpos=off_qpos, off_nefc=off_nefc)
-    return offs[0], offs[1], off_nefc
+    return offs[0], offs[1], offs[2], off_nefc
 
 
 def _warning_offset(d: Any, off_qpos: int) -> int | None:
@@ -188,7 +197,7 @@ def engine_table(physics: Any) -> np.ndarray | None:
     if lib is None:
         return None
     try:
-        fns = [ctypes.cast(getattr(lib, n), ctypes.c_void_p).value for n in (*ENGINE_FIELDS[:4], "mj_subtreeVel")]
+        fns = [ctypes.cast(getattr(lib, n), ctypes.c_void_p).value for n in _FUNCTIONS]
     except AttributeError:
         return None
     offs = _offsets(mujoco, d)
@@ -197,4 +206,8 @@ def engine_table(physics: Any) -> np.ndarray | None:
     off_warning = _warning_offset(d, _CACHE["off_qpos"])
     if off_warning is None:
         return None
-    return np.array([*fns[:4], int(m._address), int(d._address), *offs, fns[4], off_warning], dtype=np.int64)
+    off_j, off_d, off_aref, off_nefc = offs
+    return np.array(
+        [*fns[:4], int(m._address), int(d._address), off_j, off_d, off_nefc, fns[4], off_warning, *fns[5:], off_aref],
+        dtype=np.int64,
+    )

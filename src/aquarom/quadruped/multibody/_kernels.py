@@ -121,6 +121,13 @@ class KernelParams(NamedTuple):
     #: a structure-exploiting Cholesky, :func:`_env_factor`), 0 "dense" (``mj_fullM`` and a dense
     #: Cholesky, the previous path, kept selectable: ``sim.DEFAULT_SOLVE``) [-]
     solve: float = 1.0
+    #: who solves the loop-closure constraints (``StepOptions.constraints``): 1 "correction" (the
+    #: default: the loop skips MuJoCo's constraint solver and integrator, ``mj_fwdConstraint`` and
+    #: ``mj_Euler``, and the correction takes the unconstrained step ``qvel += h qacc_smooth`` and solves
+    #: the closures with the soil and the servos in one linear system, the closures' force at that step
+    #: in its right-hand side), 0 "engine" (``mj_step2``: MuJoCo's Newton solver converges them first,
+    #: then the correction: the previous path, bit for bit) [-]
+    constraints: float = 1.0
 
     def pack(self, terrain: Any = None) -> np.ndarray:
         """The float64 vector the kernels read: the fields in order, then the packed ``terrain``.
@@ -179,6 +186,11 @@ class LoopArrays(NamedTuple):
     #: positions of its row and column in ``perm``), row 1 its index in ``m_csr``
     #: (:func:`~.physics.m_csr_map`; the model's fixed pattern)
     m_map: np.ndarray
+    #: (nv,) ``d.qfrc_constraint`` [N, N m]: with ``constraints`` = 1 written by the correction, the
+    #: closures' force at the unconstrained step (what MuJoCo's solver would start from)
+    qfrc_constraint: np.ndarray
+    qacc_smooth: np.ndarray  #: (nv,) ``d.qacc_smooth``: the unconstrained acceleration [m/s^2, rad/s^2]
+    qacc: np.ndarray  #: (nv,) ``d.qacc``: with ``constraints`` = 1 the loop sets it to ``qacc_smooth``
 
 
 #: the leading fields of :class:`LoopArrays` that :func:`pre_kernel` reads (it is passed ``tuple(arrays)[:N_PRE]``)
@@ -212,7 +224,7 @@ P_RADIUS, P_IMPLICIT, P_KP, P_KD, P_KI, P_FF, P_DT = (
     _p("ff"),
     _p("dt"),
 )
-P_TORQUE_LIMIT, P_DRAG_ON, P_SOLVE = _p("torque_limit"), _p("drag_on"), _p("solve")
+P_TORQUE_LIMIT, P_DRAG_ON, P_SOLVE, P_CONSTRAINTS = _p("torque_limit"), _p("drag_on"), _p("solve"), _p("constraints")
 P_LIN_X, P_LIN_Y, P_LIN_Z = _p("lin_x"), _p("lin_y"), _p("lin_z")
 P_QUAD_X, P_QUAD_Y, P_QUAD_Z = _p("quad_x"), _p("quad_y"), _p("quad_z")
 P_ANG_LIN_X, P_ANG_LIN_Y, P_ANG_LIN_Z = _p("ang_lin_x"), _p("ang_lin_y"), _p("ang_lin_z")
@@ -249,6 +261,7 @@ A_M_CSR, A_M_ROWADR, A_M_ROWNNZ, A_M_COLIND, A_PERM, A_M_MAP = (
     _a("perm"),
     _a("m_map"),
 )
+A_QFRC_CONSTRAINT, A_QACC_SMOOTH, A_QACC = _a("qfrc_constraint"), _a("qacc_smooth"), _a("qacc")
 A_F_PREV, A_IN_CONTACT, A_N_PREV, A_TAU, A_QPOS_OLD = (
     _a("f_prev"),
     _a("in_contact"),
@@ -854,7 +867,18 @@ def _env_backward(Lp, fnz, y, n):
 
 
 @kernel
-def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
+def _closure_force(efc_J, base, nzj, nn, a0, dr, aref, out):
+    """``out += J^T f`` for one closure row (``efc_J[base:]``, nonzeros ``nzj[:nn]``), ``f = -dr (J a0 - aref)``."""
+    acc = 0.0
+    for ia in range(nn):
+        acc += efc_J[base + nzj[ia]] * a0[nzj[ia]]
+    fr = -dr * (acc - aref)
+    for ia in range(nn):
+        out[nzj[ia]] += efc_J[base + nzj[ia]] * fr
+
+
+@kernel
+def _post_core(fc, arrays, efc_J, efc_D, efc_aref, nefc, W):
     """:func:`post_kernel` on the preallocated workspace ``W`` (:func:`post_workspace`)."""
     Mfull = arrays[A_MFULL]
     mom = arrays[A_MOMENT]
@@ -876,6 +900,8 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
     in_contact_prev = arrays[A_IN_CONTACT]
     n_prev = arrays[A_N_PREV]
     tau_out = arrays[A_TAU]
+    qfrc_c = arrays[A_QFRC_CONSTRAINT]
+    own = fc[P_CONSTRAINTS] > 0.5  # the closures solved here (the engine stopped before its solver)
     kp = fc[P_KP]
     kd = fc[P_KD]
     h = fc[P_DT]
@@ -885,6 +911,15 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
     nv = qvel.shape[0]
     nf = soil_act.shape[0]
     ns = servo_act.shape[0] * 2
+    qacc_s = arrays[A_QACC_SMOOTH]
+    if own:
+        # the engine's step without its constraint solver: Euler's velocity update with the unconstrained
+        # acceleration (mj_Euler's arithmetic); the closures' force there, Je^T f with f = -D (Je a0 - aref)
+        # (MuJoCo's soft equality law; its solver would start from this force), is summed below, row by
+        # row over each closure row's nonzeros, where H0 takes the same rows
+        for a in range(nv):
+            qvel[a] += h * qacc_s[a]
+            qfrc_c[a] = 0.0
     contact = W[0][:nf]
     contact[:] = False
     ton = _terrain_on(fc)
@@ -903,21 +938,32 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
                     nr += 1
     Jr = W[2]  # (whole rows: contiguous; rows nr.. are not read)
     Jr[:nr, :] = 0.0  # (row nr is not read)
+    nzc = W[3][:nr]
+    nzc[:] = 0
+    nzi = W[4]  # (only the first nzc[r] entries of a row are read): each row's nonzero columns, ascending
+    ordered = not ton  # the flat floor's rows are MuJoCo's moment rows: their nonzeros come listed
     for r in range(nr):
         act = soil_act[rid[r] // 3, rid[r] % 3]
         adr = mom_rowadr[act]
+        prev = -1
         for q in range(mom_rownnz[act]):
-            Jr[r, mom_colind[adr + q]] = mom[adr + q]
+            col = mom_colind[adr + q]
+            Jr[r, col] = mom[adr + q]
+            if col <= prev:
+                ordered = False  # (not ascending: the scan below finds them)
+            prev = col
+            if mom[adr + q] != 0.0:
+                nzi[r, nzc[r]] = col
+                nzc[r] += 1
     for r in range(0, nr if ton else 0, 3):  # a terrain: the rows along the foot's local axes
         _rows_to_local(fc, act_len, soil_act, rid[r] // 3, Jr, r)
-    nzc = W[3][:nr]
-    nzc[:] = 0
-    nzi = W[4]  # (only the first nzc[r] entries of a row are read)
-    for r in range(nr):
-        for a in range(nv):
-            if Jr[r, a] != 0.0:
-                nzi[r, nzc[r]] = a
-                nzc[r] += 1
+    if not ordered:
+        nzc[:] = 0
+        for r in range(nr):
+            for a in range(nv):
+                if Jr[r, a] != 0.0:
+                    nzi[r, nzc[r]] = a
+                    nzc[r] += 1
     # constrained inertia M + Je^T D Je (without the servos), kept for re-use
     H0 = W[5]
     nzj = W[6]  # the row's nonzero columns, ascending (the same sums as a dense pass)
@@ -952,6 +998,8 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
                 dja = dr * efc_J[base + nzj[ia]]
                 for ib in range(ia + 1):
                     H0[pa, pj[ib]] += dja * efc_J[base + nzj[ib]]
+            if own:
+                _closure_force(efc_J, base, nzj, nn, qacc_s, dr, efc_aref[r], qfrc_c)
     else:
         H0[:, :] = Mfull
         for r in range(nefc):
@@ -968,6 +1016,8 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
                 for ib in range(nn):
                     b = nzj[ib]
                     H0[a, b] += dja * efc_J[base + b]
+            if own:
+                _closure_force(efc_J, base, nzj, nn, qacc_s, dr, efc_aref[r], qfrc_c)
     # servo terms: tau = a_s + d_s v_new, explicit F0_s, predicted rate
     a_s = W[7][:ns]
     d_s = W[8][:ns]
@@ -1042,8 +1092,15 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
                     H[ip[dofs[c]], ip[dofs[c]]] -= h * d_s[c]
             if not _env_factor(H, fnz, nv):
                 return False
-            # servo correction h H^-1 J_s^T (r_s + d_s v_pred_s), r_s = a_s - F0_s (clamped: limit - F0_s)
-            sv[:] = 0.0
+            # servo correction h H^-1 J_s^T (r_s + d_s v_pred_s), r_s = a_s - F0_s (clamped: limit - F0_s); with
+            # the closures solved here, also h H^-1 qfrc_c: the step so far is unconstrained, and the closures'
+            # force there is minus the gradient of their quadratic cost, so one linear solve with H (which
+            # holds their Hessian Je^T D Je) lands on the constrained step (Newton's first step, exact here)
+            if own:
+                for a in range(nv):
+                    sv[ip[a]] = h * qfrc_c[a]
+            else:
+                sv[:] = 0.0
             for c in range(ns):
                 if clamped[c] == 0:
                     sv[ip[dofs[c]]] += h * (a_s[c] - F0s[c] + d_s[c] * qvel[dofs[c]])
@@ -1102,7 +1159,11 @@ def _post_core(fc, arrays, efc_J, efc_D, nefc, W):
                     H[dofs[c], dofs[c]] -= h * d_s[c]
             # servo correction h H^-1 J_s^T (r_s + d_s v_pred_s), r_s = a_s - F0_s (clamped: limit - F0_s)
             Gt[:nr, :] = Jr[:nr, :]
-            Gt[nr, :] = 0.0
+            if own:  # (the closures' force at the unconstrained step, as in the sparse branch)
+                for a in range(nv):
+                    Gt[nr, a] = h * qfrc_c[a]
+            else:
+                Gt[nr, :] = 0.0
             for c in range(ns):
                 if clamped[c] == 0:
                     Gt[nr, dofs[c]] += h * (a_s[c] - F0s[c] + d_s[c] * qvel[dofs[c]])
@@ -1261,7 +1322,9 @@ def post_workspace(nv, nf, ns):
 
 
 @kernel
-def post_kernel(fc: np.ndarray, arrays: tuple[Any, ...], efc_J: np.ndarray, efc_D: np.ndarray, nefc: int) -> bool:
+def post_kernel(
+    fc: np.ndarray, arrays: tuple[Any, ...], efc_J: np.ndarray, efc_D: np.ndarray, efc_aref: np.ndarray, nefc: int
+) -> bool:
     """Linearly implicit correction of the stiff force elements after the engine's step.
 
     The engine (semi-implicit Euler) stepped with explicit forces F0: the soil
@@ -1291,15 +1354,24 @@ def post_kernel(fc: np.ndarray, arrays: tuple[Any, ...], efc_J: np.ndarray, efc_
     sparse inertia ``d.M`` in the legs-first order ``perm`` and factors it by its envelope
     (:func:`_env_factor`; the derivation above it); 0 (dense) reads ``mfull`` (``mj_fullM``)
     and solves every right-hand side with a dense Cholesky, the previous path.
+
+    Who solves the closures: ``fc[P_CONSTRAINTS]`` 1 ("correction", the default) expects the engine
+    stopped before its constraint solver (``mj_fwdActuation``, ``mj_fwdAcceleration``: ``qvel`` still
+    the step's start velocity); the kernel takes the unconstrained Euler step ``qvel += h qacc_smooth``,
+    puts the closures' force there (``-Je^T D (Je qacc_smooth - efc_aref)``, into ``qfrc_constraint``)
+    into the right-hand side of its solve with ``H``, which already holds their Hessian, so the same
+    system now also solves the closures. 0 ("engine") expects ``mj_step2`` done (MuJoCo's solver
+    converged the closures, ``efc_aref`` unread).
     """
     W = post_workspace(arrays[A_QVEL].shape[0], arrays[A_SOIL_ACT].shape[0], 2 * arrays[A_SERVO_ACT].shape[0])
-    return _post_core(fc, arrays, efc_J, efc_D, nefc, W)
+    return _post_core(fc, arrays, efc_J, efc_D, efc_aref, nefc, W)
 
 
 # -- the fused loop: MuJoCo's C functions called by address from compiled code ------------------
 # (the table of addresses and mjData offsets: :func:`~._engine.engine_table`, fields ENGINE_FIELDS)
 E_STEP1, E_STEP2, E_FULLM, E_INTPOS, E_MODEL, E_DATA, E_OFF_EFC_J, E_OFF_EFC_D, E_OFF_NEFC = range(9)
 E_SUBTREEVEL, E_OFF_WARNING = 9, 10
+E_FWDACTUATION, E_FWDACCELERATION, E_SENSORACC, E_CHECKACC, E_OFF_EFC_AREF = 11, 12, 13, 14, 15
 #: MuJoCo's mjWARN_BADQACC (mjtWarning), the warning the termination checks read
 WARN_BADQACC = 5
 #: the recorder's arrays as :func:`run_fused` takes them (a tuple, by these positions), see ``sim.Recorder``
@@ -1495,7 +1567,9 @@ def run_fused(
 
     At each logged instant (``i % log_every == 0``) it logs sample ``k`` into the recorder's arrays
     ``rec`` (:func:`_record`) and evaluates the termination checks (:func:`_should_stop`, the
-    limits ``lim``); between them it steps: ``mj_step2``, ``mj_fullM``, :func:`post_kernel`,
+    limits ``lim``); between them it steps: ``mj_step2`` (``constraints`` = 1: only its stages before
+    the constraint solver, ``mj_fwdActuation`` and ``mj_fwdAcceleration``, then ``qacc = qacc_smooth``,
+    ``mj_sensorAcc`` and ``mj_checkAcc``), ``mj_fullM`` (dense solve only), :func:`post_kernel`,
     ``mj_integratePos``, then ``mj_step1`` and :func:`pre_kernel` of the next step. It returns, with
     ``out = (i, k, what)``, when the run is done (``RUN_DONE``), a check fired at sample ``k - 1``
     (``RUN_CHECK``: the caller words the reason, and calls again with ``resume=True`` if it
@@ -1516,6 +1590,9 @@ def run_fused(
     p_qvel = qvel.ctypes.data
     W = post_workspace(nv, arrays[A_SOIL_ACT].shape[0], 2 * arrays[A_SERVO_ACT].shape[0])
     sparse = fc[P_SOLVE] > 0.5  # the sparse solve reads MuJoCo's sparse M: no mj_fullM
+    own = fc[P_CONSTRAINTS] > 0.5  # the correction solves the closures: no mj_fwdConstraint, no mj_Euler
+    qacc = arrays[A_QACC]
+    qacc_s = arrays[A_QACC_SMOOTH]
     first = True
     while True:
         if i % log_every == 0 and not (first and resume):
@@ -1537,13 +1614,22 @@ def run_fused(
             out[1] = k
             out[2] = RUN_DONE
             return
-        _call_md(eng[E_STEP2], m, d)
+        if own:  # mj_step2 up to the constraint solver (:func:`post_kernel` takes it from there)
+            _call_md(eng[E_FWDACTUATION], m, d)
+            _call_md(eng[E_FWDACCELERATION], m, d)
+            for a in range(nv):
+                qacc[a] = qacc_s[a]
+            _call_md(eng[E_SENSORACC], m, d)
+            _call_md(eng[E_CHECKACC], m, d)
+        else:
+            _call_md(eng[E_STEP2], m, d)
         if not sparse:
             _call_mdp(eng[E_FULLM], m, d, p_mfull)
         nefc = _load_i32(d + eng[E_OFF_NEFC])
         efc_J = _carray(_f64_ptr(_load_ptr(d + eng[E_OFF_EFC_J])), nefc * nv)
         efc_D = _carray(_f64_ptr(_load_ptr(d + eng[E_OFF_EFC_D])), nefc)
-        if not _post_core(fc, arrays, efc_J, efc_D, nefc, W):
+        efc_aref = _carray(_f64_ptr(_load_ptr(d + eng[E_OFF_EFC_AREF])), nefc)
+        if not _post_core(fc, arrays, efc_J, efc_D, efc_aref, nefc, W):
             out[0] = i
             out[1] = k
             out[2] = RUN_POST_FAILED
@@ -1722,6 +1808,7 @@ _KERNELS: tuple[str, ...] = (
     "_env_pivot",
     "_env_forward",
     "_env_backward",
+    "_closure_force",
     "_post_core",
     "post_workspace",
     "post_kernel",

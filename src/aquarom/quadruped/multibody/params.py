@@ -319,8 +319,19 @@ class StepOptions(SolverOptions):
         0.5, unit="s", ge=0, le=100.0, doc="standing time at the gait's start pose before walking"
     )
     closure_timeconst: float = param(0.0, unit="s", ge=0, le=1.0, doc="loop-closure constraint time constant (0: 2 dt)")
-    solver_iterations: int = param(100, unit="-", ge=1, le=10000, integer=True, doc="constraint solver iterations")
-    solver_tolerance: float = param(1e-12, unit="-", gt=0, le=1e-2, doc="constraint solver tolerance")
+    constraints: str = param(
+        "correction",
+        choices=("correction", "engine"),
+        doc="who solves the loop-closure constraints: 'correction' (the implicit correction, with the soil and "
+        "servos in one linear system; MuJoCo's solver does no iteration) or 'engine' (MuJoCo's Newton solver "
+        "first, with solver_iterations and solver_tolerance; the previous path)",
+    )
+    solver_iterations: int = param(
+        100, unit="-", ge=1, le=10000, integer=True, doc="MuJoCo's constraint solver iterations (constraints='engine')"
+    )
+    solver_tolerance: float = param(
+        1e-12, unit="-", gt=0, le=1e-2, doc="MuJoCo's constraint solver tolerance (constraints='engine')"
+    )
     step_safety: float = param(
         0.5, unit="-", gt=0, le=1.0, doc="fraction of the stability limit an explicit step may use"
     )

@@ -190,7 +190,31 @@ class Physics:
             # the sparse solve's elimination order: every other body's dofs first, the trunk's last
             "perm": perm,
             "m_map": m_csr_map(m.M_rowadr, m.M_rownnz, m.M_colind, perm),
+            "qfrc_constraint": d.qfrc_constraint,
+            "qacc_smooth": d.qacc_smooth,
+            "qacc": d.qacc,
         }
+
+    def step2(self, constraints: float) -> None:
+        """``mj_step2`` as the loop's correction expects it (``constraints``: ``KernelParams.constraints``).
+
+        0 ("engine"): ``mj_step2`` itself (MuJoCo's solver converges the loop closures, Euler steps).
+        1 ("correction"): only its stages before the constraint solver, ``mj_fwdActuation`` and
+        ``mj_fwdAcceleration``, then ``qacc = qacc_smooth``, ``mj_sensorAcc`` and ``mj_checkAcc``
+        (MuJoCo's checks, on the unconstrained acceleration), and ``data.time`` advanced by one step:
+        the correction takes the Euler step and solves the closures (:func:`~._kernels.post_kernel`), so
+        MuJoCo's solver and integrator would be work done twice.
+        """
+        mujoco, m, d = self.mujoco, self.model, self.data
+        if constraints > 0.5:
+            mujoco.mj_fwdActuation(m, d)
+            mujoco.mj_fwdAcceleration(m, d)
+            d.qacc[:] = d.qacc_smooth
+            mujoco.mj_sensorAcc(m, d)
+            mujoco.mj_checkAcc(m, d)
+            d.time += m.opt.timestep
+        else:
+            mujoco.mj_step2(m, d)
 
 
 def m_csr_map(rowadr: np.ndarray, rownnz: np.ndarray, colind: np.ndarray, perm: np.ndarray) -> np.ndarray:

@@ -423,6 +423,7 @@ def _kernel_params(
         **controller.kernel_gains(),
         **drag_terms,
         solve=_solve_flag(),
+        constraints=1.0 if options.constraints == "correction" else 0.0,
     )
 
 
@@ -707,7 +708,7 @@ def run_loop(
     f_prev, tau, mfull, qpos, qvel = arrays.f_prev, arrays.tau, arrays.mfull, arrays.qpos, arrays.qvel
     recorder = Recorder(n_steps // log_every + 1, physics)
     stop = Termination(physics, options)
-    step1, step2, full_m, integrate = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_fullM, mujoco.mj_integratePos
+    step1, full_m, integrate = mujoco.mj_step1, mujoco.mj_fullM, mujoco.mj_integratePos
     dt = options.dt
     tick = max(1, n_steps // 100)
     reason, message = Reason.SUCCESS, ""
@@ -735,9 +736,12 @@ def run_loop(
             step1(m, d)
             pre(0, fc, packed_pre)
             resume = False
+            t0 = float(d.time)
             while True:
                 run_fused(i, k, i + chunk, n_steps, log_every, resume, fc, packed, packed_pre, eng, rec, lim, state)
                 i, k, what = int(state[0]), int(state[1]), int(state[2])
+                if kparams.constraints > 0.5:  # (mj_step2's time update is skipped then)
+                    d.time = t0 + i * dt
                 resume = False
                 if what == RUN_POST_FAILED:
                     reason = Reason.BLOW_UP
@@ -767,10 +771,10 @@ def run_loop(
                         break
                 if i == n_steps:
                     break
-                step2(m, d)
+                physics.step2(kparams.constraints)
                 if dense:
                     full_m(m, d, mfull)
-                if not post(fc, packed, d.efc_J, d.efc_D, d.nefc):
+                if not post(fc, packed, d.efc_J, d.efc_D, d.efc_aref, d.nefc):
                     reason = Reason.BLOW_UP
                     message = f"the effective inertia lost positive definiteness at t = {i * dt:.4g} s"
                     break

@@ -289,6 +289,8 @@ class Stepper:
             break
         i = int(out[0])
         self.time += i * dt
+        if self._kparams.constraints > 0.5:  # (the compiled steps skip mj_step2's time update then)
+            self.physics.data.time += i * dt
         return PeriodResult(
             reason=reason,
             message=message,
@@ -337,6 +339,8 @@ class Stepper:
                     continue
                 reason, message = why[0], why[0].describe(why[1])
             break
+        if self._kparams.constraints > 0.5:  # (the compiled steps skip mj_step2's time update then)
+            ph.data.time += i * dt
         return self._numpy_result(i, k, reason, message, x0)
 
     def _python_step(self, q_set: np.ndarray) -> PeriodResult:
@@ -385,10 +389,10 @@ class Stepper:
         k = 0
         for i in range(n + 1):
             if i > 0:
-                mj.mj_step2(m, d)
+                self.physics.step2(self._kparams.constraints)
                 if self._kparams.solve < 0.5:  # the dense solve's matrix (the sparse one reads d.M)
                     mj.mj_fullM(m, d, a.mfull)
-                if not self._post(self._fc, self._packed, d.efc_J, d.efc_D, d.nefc):
+                if not self._post(self._fc, self._packed, d.efc_J, d.efc_D, d.efc_aref, d.nefc):
                     msg = f"the effective inertia lost positive definiteness at t = {self.time + i * dt:.4g} s"
                     return i - 1, k, Reason.BLOW_UP, Reason.BLOW_UP.describe(msg)
                 mj.mj_integratePos(m, a.qpos, a.qvel, dt)

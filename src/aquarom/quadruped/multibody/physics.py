@@ -196,7 +196,9 @@ class Physics:
         }
 
     def step2(self, constraints: float) -> None:
-        """``mj_step2`` as the loop's correction expects it (``constraints``: ``KernelParams.constraints``).
+        """``mj_step2`` as the loop's correction expects it.
+
+        constraints: ``KernelParams.constraints`` [-], 1 "correction" or 0 "engine".
 
         0 ("engine"): ``mj_step2`` itself (MuJoCo's solver converges the loop closures, Euler steps).
         1 ("correction"): only its stages before the constraint solver, ``mj_fwdActuation`` and

@@ -49,10 +49,11 @@ loop's own work. Such counts change with every MuJoCo release and every kernel c
 quoted here; measure them at the version you study.
 
 The ceiling is MuJoCo's own stepping of the same model ("engine only" below; the script prints its
-walking-state / idle-legs ratio and the loop's ratio to both). MuJoCo alone steps the idle model at
-about 47x real time on a quiet core of the 2-core development machine (the issue's "95x" was an
-estimate, not a measurement: ``docs/guides/multibody.md``), so an absolute 50x at 1 ms is above the
-engine's own rate there; the ratio target (>= 0.5 of MuJoCo's own rate) is the one this machine can test.
+walking-state / idle-legs ratio and the loop's ratio to both). On one core of the 2-core development
+machine MuJoCo alone steps the idle model at 70x to 100x real time and the walking-state one at 52x to
+75x, depending on the hour (2026-12-18; earlier sessions measured 47x idle in a loaded hour): the
+absolute rates move with the machine's load, the ratios much less, so read the absolute 50x target
+with the engine's rate of the same run beside it.
 
 Real-time factor = simulated time / wall time (median; "best" = the fastest
 repeat, the least disturbed by other load). The targets (issue #15): >= 50 at

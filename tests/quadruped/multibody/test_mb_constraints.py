@@ -70,13 +70,14 @@ def test_the_closures_force_is_mujocos_at_the_unconstrained_step():
     assert np.array_equal(d.qacc, d.qacc_smooth)
     assert step_kernels("compiled")[1](s._fc, s._packed, d.efc_J, d.efc_D, d.efc_aref, d.nefc)
     mine = d.qfrc_constraint.copy()
+    saved = (m.opt.solver, m.opt.iterations, m.opt.disableflags)
     m.opt.solver = int(mj.mjtSolver.mjSOL_CG)
     m.opt.iterations = 0
     m.opt.disableflags |= int(mj.mjtDisableBit.mjDSBL_WARMSTART)
     try:
         mj.mj_forward(m, ref)
     finally:
-        s.physics.model.opt.solver = int(mj.mjtSolver.mjSOL_NEWTON)
+        m.opt.solver, m.opt.iterations, m.opt.disableflags = saved
     assert np.array_equal(ref.qacc, ref.qacc_smooth)  # MuJoCo stopped where the correction starts
     assert np.abs(mine).max() > 1.0  # the closures do load the unconstrained step
     np.testing.assert_allclose(mine, ref.qfrc_constraint, rtol=1e-9, atol=1e-9 * np.abs(mine).max())

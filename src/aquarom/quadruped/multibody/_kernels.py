@@ -25,8 +25,9 @@ overhead, measured); keeping the layouts in this file keeps the cache honest
 module does).
 
 The fused loop (:func:`run_fused`) goes one level
-further: it calls MuJoCo's C functions (``mj_step1``, ``mj_step2``, ``mj_fullM``,
-``mj_integratePos``, ``mj_subtreeVel``) by address from compiled code (the small
+further: it calls MuJoCo's C functions (``mj_step1``, ``mj_step2`` or, with the closures solved in the
+correction, its stages before the solver, ``mj_fullM``, ``mj_integratePos``, ``mj_subtreeVel``) by
+address from compiled code (the small
 ``intrinsic`` calls below; the addresses and ``mjData`` offsets come from
 :func:`~._engine.engine_table`), so that a whole stretch of steps, with the logging and the
 termination checks, is one call: the same calls in the same order as the Python loop,

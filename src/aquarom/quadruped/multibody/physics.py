@@ -205,7 +205,9 @@ class Physics:
         ``mj_fwdAcceleration``, then ``qacc = qacc_smooth``, ``mj_sensorAcc`` and ``mj_checkAcc``
         (MuJoCo's checks, on the unconstrained acceleration), and ``data.time`` advanced by one step:
         the correction takes the Euler step and solves the closures (:func:`~._kernels.post_kernel`), so
-        MuJoCo's solver and integrator would be work done twice.
+        MuJoCo's solver and integrator would be work done twice. After such a step ``data.qfrc_constraint``
+        holds the closures' force at the unconstrained step (what the correction starts from), not the
+        force of the constrained step, and ``data.efc_force`` is not updated.
         """
         mujoco, m, d = self.mujoco, self.model, self.data
         if constraints > 0.5:

@@ -108,3 +108,18 @@ def test_option_is_validated():
 
     with pytest.raises(ParameterError, match="constraints"):
         StepOptions(constraints="newton")
+
+
+@pytest.mark.parametrize("path", ["period_kernel", "python"])
+def test_data_time_advances_one_step_per_step(path):
+    """The compiled steps skip ``mj_step2``'s time update with the closures in the correction: the loop makes it up."""
+    from aquarom.quadruped.multibody.stepper import Stepper
+
+    s = Stepper("paper", "firm_mud", dt=1e-3)
+    s.reset(settle_time=0.02)
+    d = s.physics.data
+    t0 = float(d.time)
+    step = s.step if path == "period_kernel" else s._python_step
+    r = step(s.q_stance)
+    assert r.steps == s.n_sub > 1
+    assert d.time == pytest.approx(t0 + r.steps * 1e-3, abs=1e-12)

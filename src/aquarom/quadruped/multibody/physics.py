@@ -220,6 +220,15 @@ class Physics:
         else:
             mujoco.mj_step2(m, d)
 
+    def advance_time(self, steps: int, constraints: float) -> None:
+        """After ``steps`` compiled steps [-]: the time update of :meth:`step2` (``constraints`` [-] as there).
+
+        The compiled loop runs :meth:`step2`'s stages by address, without its ``data.time`` update when the
+        correction solves the closures (``constraints`` 1; ``mj_step2`` keeps time itself otherwise).
+        """
+        if constraints > 0.5:
+            self.data.time += steps * self.model.opt.timestep
+
 
 def m_csr_map(rowadr: np.ndarray, rownnz: np.ndarray, colind: np.ndarray, perm: np.ndarray) -> np.ndarray:
     """Where each entry of MuJoCo's sparse inertia lands in the lower triangle of the permuted dense one.

@@ -736,12 +736,11 @@ def run_loop(
             step1(m, d)
             pre(0, fc, packed_pre)
             resume = False
-            t0 = float(d.time)
             while True:
+                i_was = i
                 run_fused(i, k, i + chunk, n_steps, log_every, resume, fc, packed, packed_pre, eng, rec, lim, state)
                 i, k, what = int(state[0]), int(state[1]), int(state[2])
-                if kparams.constraints > 0.5:  # (mj_step2's time update is skipped then)
-                    d.time = t0 + i * dt
+                physics.advance_time(i - i_was, kparams.constraints)
                 resume = False
                 if what == RUN_POST_FAILED:
                     reason = Reason.BLOW_UP

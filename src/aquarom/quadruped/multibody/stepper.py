@@ -289,8 +289,7 @@ class Stepper:
             break
         i = int(out[0])
         self.time += i * dt
-        if self._kparams.constraints > 0.5:  # (the compiled steps skip mj_step2's time update then)
-            self.physics.data.time += i * dt
+        self.physics.advance_time(i, self._kparams.constraints)
         return PeriodResult(
             reason=reason,
             message=message,
@@ -339,8 +338,7 @@ class Stepper:
                     continue
                 reason, message = why[0], why[0].describe(why[1])
             break
-        if self._kparams.constraints > 0.5:  # (the compiled steps skip mj_step2's time update then)
-            ph.data.time += i * dt
+        ph.advance_time(i, self._kparams.constraints)
         return self._numpy_result(i, k, reason, message, x0)
 
     def _python_step(self, q_set: np.ndarray) -> PeriodResult:
